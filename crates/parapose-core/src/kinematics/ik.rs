@@ -1,0 +1,167 @@
+//! Closed-form inverse kinematics: sphere ∩ circle per leg (DESIGN.md §3).
+//!
+//! With `d = A_i − B_i − L_z u_i`: `P cos φ + Q sin φ = K`, `P = 2 L_BT d·e1`, `Q = 2 L_BT d·e2`,
+//! `K = |d|² + L_BT² − L_AT²`, `φ = atan2(Q, P) ± acos(K / ρ)` with `ρ = hypot(P, Q)`; the actuator
+//! angle is `θ = wrap(φ − θ0)` in `(−π, π]`. No division by a coordinate difference.
+
+use nalgebra::Vector3;
+
+use crate::model::{Leg, RobotModel, LEG_COUNT};
+use crate::pose::Pose;
+
+/// Status of one leg for one pose.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum LegStatus {
+    /// Reachable and within the joint limits.
+    Ok = 0,
+    /// Reachable, but the angle lies outside the joint limits.
+    OutsideLimits = 1,
+    /// The crank circle and the coupler sphere do not meet.
+    Unreachable = 2,
+    /// The pose has a NaN or infinite component.
+    NonFinite = 3,
+}
+
+/// Inverse kinematics of one leg.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LegSolution {
+    /// Actuator angle, rad in `(−π, π]`; NaN when `status` is `Unreachable` or `NonFinite`.
+    pub angle_rad: f64,
+    /// `1 − |K|/ρ` in `[0, 1]`: 0 at the serial singularity (crank and coupler aligned); negative
+    /// when unreachable (by how much the sphere misses the circle, relative to `ρ`).
+    pub margin: f64,
+    /// Reachability and limit status.
+    pub status: LegStatus,
+}
+
+/// Inverse kinematics of the six legs for one pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkSolution {
+    /// Actuator angles, rad (NaN for legs that are not reachable).
+    pub angles_rad: [f64; LEG_COUNT],
+    /// Per-leg margin to the serial singularity, see [`LegSolution::margin`].
+    pub margins: [f64; LEG_COUNT],
+    /// Per-leg status.
+    pub status: [LegStatus; LEG_COUNT],
+}
+
+impl IkSolution {
+    /// True when every leg is reachable and within its limits.
+    pub fn is_ok(&self) -> bool {
+        self.status.iter().all(|s| *s == LegStatus::Ok)
+    }
+
+    /// True when every leg is reachable (limits ignored).
+    pub fn is_reachable(&self) -> bool {
+        self.status.iter().all(|s| matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
+    }
+
+    /// The smallest margin over the legs.
+    pub fn min_margin(&self) -> f64 {
+        self.margins.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Wrap an angle to `(−π, π]`, rad.
+pub fn wrap_angle(angle_rad: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    let wrapped = angle_rad - two_pi * ((angle_rad + std::f64::consts::PI) / two_pi).floor();
+    // `floor` maps exactly π to −π; keep the half-open interval (−π, π].
+    if wrapped <= -std::f64::consts::PI {
+        wrapped + two_pi
+    } else {
+        wrapped
+    }
+}
+
+/// Inverse kinematics of one leg for its platform joint at `platform_point_m` (base frame, m).
+pub fn solve_leg(leg: &Leg, platform_point_m: &Vector3<f64>) -> LegSolution {
+    let d = platform_point_m - leg.crank_centre_m;
+    let p = 2.0 * leg.l_bt_m * d.dot(&leg.e1);
+    let q = 2.0 * leg.l_bt_m * d.dot(&leg.e2);
+    let k = d.norm_squared() + leg.l_bt_m * leg.l_bt_m - leg.l_at_m * leg.l_at_m;
+    let rho = p.hypot(q);
+    if !(rho.is_finite() && k.is_finite()) {
+        return LegSolution { angle_rad: f64::NAN, margin: f64::NAN, status: LegStatus::NonFinite };
+    }
+    if rho == 0.0 || k.abs() > rho {
+        let margin = if rho == 0.0 { f64::NEG_INFINITY } else { 1.0 - k.abs() / rho };
+        return LegSolution { angle_rad: f64::NAN, margin, status: LegStatus::Unreachable };
+    }
+    let ratio = k / rho;
+    let phi = q.atan2(p) + leg.ik_branch.sign() * ratio.acos();
+    let angle_rad = wrap_angle(phi - leg.theta0_rad);
+    let status = if leg.within_limits(angle_rad) { LegStatus::Ok } else { LegStatus::OutsideLimits };
+    LegSolution { angle_rad, margin: 1.0 - ratio.abs(), status }
+}
+
+/// Inverse kinematics of the robot at `pose`. Allocates nothing.
+pub fn inverse_kinematics(model: &RobotModel, pose: &Pose) -> IkSolution {
+    let mut solution = IkSolution {
+        angles_rad: [f64::NAN; LEG_COUNT],
+        margins: [f64::NAN; LEG_COUNT],
+        status: [LegStatus::NonFinite; LEG_COUNT],
+    };
+    if !pose.is_finite() {
+        return solution;
+    }
+    let rotation = pose.rotation();
+    for (index, leg) in model.legs().iter().enumerate() {
+        let platform_point = pose.position_m + rotation * leg.platform_joint_m;
+        let leg_solution = solve_leg(leg, &platform_point);
+        solution.angles_rad[index] = leg_solution.angle_rad;
+        solution.margins[index] = leg_solution.margin;
+        solution.status[index] = leg_solution.status;
+    }
+    solution
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::thesis_spec;
+
+    #[test]
+    fn home_is_zero() {
+        let model = RobotModel::new(&thesis_spec()).unwrap();
+        let solution = inverse_kinematics(&model, &model.home());
+        assert!(solution.is_ok());
+        for angle in solution.angles_rad {
+            assert!(angle.abs() < 2.5e-11, "{angle}");
+        }
+    }
+
+    #[test]
+    fn solution_closes_every_leg() {
+        let model = RobotModel::new(&thesis_spec()).unwrap();
+        let pose = Pose::from_array([0.01, -0.008, 0.125, 0.02, -0.015, 0.04]);
+        let solution = inverse_kinematics(&model, &pose);
+        assert!(solution.is_ok());
+        let rotation = pose.rotation();
+        for (leg, angle) in model.legs().iter().zip(solution.angles_rad) {
+            let a = pose.position_m + rotation * leg.platform_joint_m;
+            let length = (a - leg.crank_tip(angle)).norm();
+            assert!((length - leg.l_at_m).abs() < 1e-14, "{length}");
+        }
+    }
+
+    #[test]
+    fn far_pose_is_unreachable_and_nan_is_non_finite() {
+        let model = RobotModel::new(&thesis_spec()).unwrap();
+        let far = inverse_kinematics(&model, &Pose::from_array([0.0, 0.0, 0.4, 0.0, 0.0, 0.0]));
+        assert!(far.status.iter().all(|s| *s == LegStatus::Unreachable));
+        assert!(far.min_margin() < 0.0);
+        let nan = inverse_kinematics(&model, &Pose::from_array([f64::NAN, 0.0, 0.1, 0.0, 0.0, 0.0]));
+        assert!(nan.status.iter().all(|s| *s == LegStatus::NonFinite));
+    }
+
+    #[test]
+    fn wrap_angle_keeps_half_open_interval() {
+        use std::f64::consts::PI;
+        assert_eq!(wrap_angle(PI), PI);
+        assert_eq!(wrap_angle(-PI), PI);
+        assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-15);
+        assert!((wrap_angle(0.25) - 0.25).abs() < 1e-16);
+    }
+}

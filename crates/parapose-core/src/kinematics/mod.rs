@@ -1,0 +1,43 @@
+//! Kinematics of the 6-RSS robot: closed-form IK, verified Newton FK, Jacobians, singularities,
+//! feasibility and workspace assessment, and their batch versions.
+
+mod batch;
+mod feasibility;
+mod fk;
+pub(crate) mod ik;
+mod jacobian;
+
+pub use batch::{
+    assess_batch, forward_kinematics_batch, inverse_kinematics_batch, FkBatchMode, FkBatchSample,
+    PARALLEL_MIN_SAMPLES,
+};
+pub use feasibility::{
+    assess_pose, check_trajectory, FeasibilityLimits, PoseAssessment, TrajectoryCheck, TrajectoryFailure,
+    TrajectoryFailureReason,
+};
+pub use fk::{forward_kinematics, FkFailure, FkOptions, FkSolution, FkStatus};
+pub use ik::{inverse_kinematics, solve_leg, wrap_angle, IkSolution, LegSolution, LegStatus};
+pub use jacobian::{
+    condition_number, conditioning, jacobians, singularity, Conditioning, Jacobians, SingularityKind,
+    SingularityReport, SingularityTolerances,
+};
+
+/// Why a pose-level kinematic quantity could not be computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum KinematicsError {
+    /// The pose has a NaN or infinite component.
+    #[error("the pose is not finite")]
+    NonFinite,
+    /// A leg cannot reach the pose.
+    #[error("leg {} cannot reach the pose", leg + 1)]
+    Unreachable {
+        /// Leg index, 0-based.
+        leg: usize,
+    },
+    /// A leg is at a serial singularity (crank and coupler aligned).
+    #[error("leg {} is at a serial singularity (crank and coupler aligned)", leg + 1)]
+    SerialSingularity {
+        /// Leg index, 0-based.
+        leg: usize,
+    },
+}

@@ -1,0 +1,20 @@
+//! Parapose core: the model and kinematics of 6-DOF parallel robots (6-RSS first).
+//!
+//! No I/O and no Python: everything here is deterministic and the hot paths allocate nothing.
+//! Units are SI throughout (m, rad, s). A pose is `(x, y, z, alpha, beta, gamma)` with
+//! `R = Rz(gamma) Ry(beta) Rx(alpha)`.
+//!
+//! - [`model`]: the validated robot description ([`RobotModel`] built from a [`RobotSpec`]).
+//! - [`kinematics`]: IK, FK, Jacobians, singularities, feasibility, batch versions.
+//! - [`trajectory`]: the thesis trajectories.
+//! - [`presets`]: built-in robots.
+#![warn(missing_docs)]
+
+pub mod kinematics;
+pub mod model;
+pub mod pose;
+pub mod presets;
+pub mod trajectory;
+
+pub use model::{IkBranch, LegSpec, ModelError, RobotModel, RobotSpec, LEG_COUNT};
+pub use pose::Pose;

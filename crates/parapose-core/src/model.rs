@@ -1,0 +1,473 @@
+//! The 6-RSS robot description: a validated, immutable model (DESIGN.md §3).
+//!
+//! Leg `i`: a revolute joint at `B_i` with unit axis `u_i` and reference direction `e1_i ⊥ u_i`
+//! (`e2_i = u_i × e1_i`); a crank of length `L_BT,i` in the plane offset `L_z,i` along `u_i`; a
+//! coupler of length `L_AT,i` between spherical joints at the crank tip `T_i` and at the platform
+//! point `A_i = p + R a_i`. The crank direction at actuator angle `theta_i` is `theta_i + theta0_i`
+//! measured from `e1_i` towards `e2_i`.
+//!
+//! A [`RobotModel`] is built once from a [`RobotSpec`] and never changes; the kinematics functions
+//! take it by reference and allocate nothing (the Pinocchio `Model`/`Data` split).
+
+use nalgebra::Vector3;
+
+use crate::kinematics::ik::solve_leg;
+use crate::pose::Pose;
+
+/// Number of legs of a 6-DOF parallel robot.
+pub const LEG_COUNT: usize = 6;
+
+/// Tolerance on `|u| = 1`, `|e1| = 1` and `u · e1 = 0` for the crank frame of a leg.
+pub const AXIS_TOLERANCE: f64 = 1e-9;
+
+/// Which of the two sphere-circle intersections the inverse kinematics of a leg returns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IkBranch {
+    /// `phi = atan2(Q, P) + acos(K / rho)`.
+    Plus,
+    /// `phi = atan2(Q, P) - acos(K / rho)`.
+    Minus,
+}
+
+impl IkBranch {
+    /// `+1.0` for [`IkBranch::Plus`], `-1.0` for [`IkBranch::Minus`].
+    pub fn sign(self) -> f64 {
+        match self {
+            IkBranch::Plus => 1.0,
+            IkBranch::Minus => -1.0,
+        }
+    }
+}
+
+/// The description of one leg as given by a user, SI units, before validation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LegSpec {
+    /// Centre of the base revolute joint `B_i` in the base frame, m.
+    pub base_joint_m: [f64; 3],
+    /// Unit crank rotation axis `u_i` in the base frame.
+    pub crank_axis: [f64; 3],
+    /// Unit reference direction `e1_i ⊥ u_i` from which crank angles are measured.
+    pub crank_reference: [f64; 3],
+    /// Crank direction at zero actuator angle, rad from `e1_i` about `u_i`.
+    pub theta0_rad: f64,
+    /// Offset of the crank plane along `u_i`, m.
+    pub l_z_m: f64,
+    /// Crank length `|B_i T_i|` in the crank plane, m.
+    pub l_bt_m: f64,
+    /// Coupler length `|T_i A_i|`, m.
+    pub l_at_m: f64,
+    /// Platform joint `a_i` in the platform frame, m.
+    pub platform_joint_m: [f64; 3],
+    /// Actuator angle limits `(min, max)`, rad.
+    pub joint_limits_rad: [f64; 2],
+    /// IK branch; `None` picks the branch whose angle at the home pose is closest to zero.
+    pub ik_branch: Option<IkBranch>,
+}
+
+/// The description of a robot as given by a user, SI units, before validation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotSpec {
+    /// The six legs, in order 1…6.
+    pub legs: [LegSpec; LEG_COUNT],
+    /// Home pose `(x, y, z, alpha, beta, gamma)`, m and rad.
+    pub home: [f64; 6],
+    /// Optional tool frame (e.g. a mandrel pivot) as a pose relative to the platform frame.
+    pub tool: Option<[f64; 6]>,
+}
+
+/// One validated leg with its derived crank frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Leg {
+    /// `B_i` in the base frame, m.
+    pub base_joint_m: Vector3<f64>,
+    /// Unit crank axis `u_i`.
+    pub crank_axis: Vector3<f64>,
+    /// Unit reference direction `e1_i`.
+    pub e1: Vector3<f64>,
+    /// `e2_i = u_i × e1_i`.
+    pub e2: Vector3<f64>,
+    /// Crank direction at zero actuator angle, rad.
+    pub theta0_rad: f64,
+    /// Crank plane offset along `u_i`, m.
+    pub l_z_m: f64,
+    /// Crank length, m.
+    pub l_bt_m: f64,
+    /// Coupler length, m.
+    pub l_at_m: f64,
+    /// `a_i` in the platform frame, m.
+    pub platform_joint_m: Vector3<f64>,
+    /// `(min, max)` actuator angle, rad.
+    pub joint_limits_rad: [f64; 2],
+    /// The resolved IK branch.
+    pub ik_branch: IkBranch,
+    /// `B_i + L_z,i u_i`: the centre of the crank circle, m (derived).
+    pub crank_centre_m: Vector3<f64>,
+}
+
+impl Leg {
+    /// Crank tip `T_i` at actuator angle `theta_rad`, base frame, m.
+    pub fn crank_tip(&self, theta_rad: f64) -> Vector3<f64> {
+        let (s, c) = (theta_rad + self.theta0_rad).sin_cos();
+        self.crank_centre_m + self.l_bt_m * (c * self.e1 + s * self.e2)
+    }
+
+    /// `dT_i / dtheta` at actuator angle `theta_rad`, m/rad.
+    pub fn crank_tip_derivative(&self, theta_rad: f64) -> Vector3<f64> {
+        let (s, c) = (theta_rad + self.theta0_rad).sin_cos();
+        self.l_bt_m * (-s * self.e1 + c * self.e2)
+    }
+
+    /// True when `theta_rad` lies within the joint limits (inclusive).
+    pub fn within_limits(&self, theta_rad: f64) -> bool {
+        theta_rad >= self.joint_limits_rad[0] && theta_rad <= self.joint_limits_rad[1]
+    }
+}
+
+/// The field of a leg or robot description that an error refers to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModelField {
+    /// `LegSpec::base_joint_m`.
+    BaseJoint,
+    /// `LegSpec::crank_axis`.
+    CrankAxis,
+    /// `LegSpec::crank_reference`.
+    CrankReference,
+    /// `LegSpec::theta0_rad`.
+    Theta0,
+    /// `LegSpec::l_z_m`.
+    LZ,
+    /// `LegSpec::l_bt_m`.
+    LBt,
+    /// `LegSpec::l_at_m`.
+    LAt,
+    /// `LegSpec::platform_joint_m`.
+    PlatformJoint,
+    /// `LegSpec::joint_limits_rad`.
+    JointLimits,
+    /// `RobotSpec::home`.
+    Home,
+    /// `RobotSpec::tool`.
+    Tool,
+}
+
+impl ModelField {
+    /// Stable name of the field (the robot file's key without its unit suffix).
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelField::BaseJoint => "base_joint",
+            ModelField::CrankAxis => "crank_axis",
+            ModelField::CrankReference => "crank_reference",
+            ModelField::Theta0 => "theta0",
+            ModelField::LZ => "l_z",
+            ModelField::LBt => "l_bt",
+            ModelField::LAt => "l_at",
+            ModelField::PlatformJoint => "platform_joint",
+            ModelField::JointLimits => "joint_limits",
+            ModelField::Home => "home",
+            ModelField::Tool => "tool",
+        }
+    }
+}
+
+/// Why a [`RobotSpec`] was refused. `leg` is 0-based; every variant names the field to change.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// A value is NaN or infinite.
+    #[error("{}: value is not finite; give a finite number", field_path(*.leg, *.field))]
+    NonFinite {
+        /// Leg index (0-based), `None` for robot-level fields.
+        leg: Option<usize>,
+        /// The offending field.
+        field: ModelField,
+    },
+    /// An axis is not of unit length.
+    #[error("{}: length is {norm:.9}, must be 1 (within {AXIS_TOLERANCE:e}); normalise the vector", field_path(Some(*.leg), *.field))]
+    NonUnitAxis {
+        /// Leg index (0-based).
+        leg: usize,
+        /// `CrankAxis` or `CrankReference`.
+        field: ModelField,
+        /// The norm found.
+        norm: f64,
+    },
+    /// `crank_reference` is not perpendicular to `crank_axis`.
+    #[error("{}: crank_reference · crank_axis = {dot:.3e}, must be 0; choose a reference direction perpendicular to the axis", field_path(Some(*.leg), ModelField::CrankReference))]
+    NotOrthogonal {
+        /// Leg index (0-based).
+        leg: usize,
+        /// The dot product found.
+        dot: f64,
+    },
+    /// A length is zero or negative.
+    #[error("{}: length is {value_m} m, must be > 0", field_path(Some(*.leg), *.field))]
+    NonPositiveLength {
+        /// Leg index (0-based).
+        leg: usize,
+        /// `LBt` or `LAt`.
+        field: ModelField,
+        /// The value found, m.
+        value_m: f64,
+    },
+    /// Joint limits are not `min < max` within `[-pi, pi]`.
+    #[error("{}: limits ({min_rad:.6}, {max_rad:.6}) rad must satisfy -pi <= min < max <= pi", field_path(Some(*.leg), ModelField::JointLimits))]
+    InvalidLimits {
+        /// Leg index (0-based).
+        leg: usize,
+        /// Lower limit, rad.
+        min_rad: f64,
+        /// Upper limit, rad.
+        max_rad: f64,
+    },
+    /// The home pose cannot be reached by a leg (sphere and circle do not meet).
+    #[error("{}: the home pose is unreachable by this leg (crank circle and coupler sphere do not meet); check its lengths and joint positions or move the home pose", field_path(Some(*.leg), ModelField::Home))]
+    HomeUnreachable {
+        /// Leg index (0-based).
+        leg: usize,
+    },
+    /// The home pose puts a leg outside its joint limits.
+    #[error("{}: the home pose needs an actuator angle of {angle_rad:.6} rad, outside the joint limits; check theta0, ik_branch and joint_limits", field_path(Some(*.leg), ModelField::Home))]
+    HomeOutsideLimits {
+        /// Leg index (0-based).
+        leg: usize,
+        /// Angle required at home, rad.
+        angle_rad: f64,
+    },
+}
+
+fn field_path(leg: Option<usize>, field: ModelField) -> String {
+    match leg {
+        Some(index) => format!("legs[{index}].{}", field.name()),
+        None => field.name().to_string(),
+    }
+}
+
+impl ModelError {
+    /// Stable machine-readable code of the error kind.
+    pub fn code(&self) -> &'static str {
+        match self {
+            ModelError::NonFinite { .. } => "non_finite",
+            ModelError::NonUnitAxis { .. } => "non_unit_axis",
+            ModelError::NotOrthogonal { .. } => "not_orthogonal",
+            ModelError::NonPositiveLength { .. } => "non_positive_length",
+            ModelError::InvalidLimits { .. } => "invalid_limits",
+            ModelError::HomeUnreachable { .. } => "home_unreachable",
+            ModelError::HomeOutsideLimits { .. } => "home_outside_limits",
+        }
+    }
+
+    /// The leg (0-based) the error refers to, if any.
+    pub fn leg(&self) -> Option<usize> {
+        match self {
+            ModelError::NonFinite { leg, .. } => *leg,
+            ModelError::NonUnitAxis { leg, .. }
+            | ModelError::NotOrthogonal { leg, .. }
+            | ModelError::NonPositiveLength { leg, .. }
+            | ModelError::InvalidLimits { leg, .. }
+            | ModelError::HomeUnreachable { leg }
+            | ModelError::HomeOutsideLimits { leg, .. } => Some(*leg),
+        }
+    }
+
+    /// The field the error refers to.
+    pub fn field(&self) -> ModelField {
+        match self {
+            ModelError::NonFinite { field, .. }
+            | ModelError::NonUnitAxis { field, .. }
+            | ModelError::NonPositiveLength { field, .. } => *field,
+            ModelError::NotOrthogonal { .. } => ModelField::CrankReference,
+            ModelError::InvalidLimits { .. } => ModelField::JointLimits,
+            ModelError::HomeUnreachable { .. } | ModelError::HomeOutsideLimits { .. } => ModelField::Home,
+        }
+    }
+}
+
+/// A validated, immutable 6-RSS robot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobotModel {
+    legs: [Leg; LEG_COUNT],
+    home: Pose,
+    tool: Option<Pose>,
+    platform_radius_m: f64,
+}
+
+fn check_finite(values: &[f64], leg: Option<usize>, field: ModelField) -> Result<(), ModelError> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(ModelError::NonFinite { leg, field })
+    }
+}
+
+fn validate_leg(index: usize, spec: &LegSpec) -> Result<Leg, ModelError> {
+    check_finite(&spec.base_joint_m, Some(index), ModelField::BaseJoint)?;
+    check_finite(&spec.crank_axis, Some(index), ModelField::CrankAxis)?;
+    check_finite(&spec.crank_reference, Some(index), ModelField::CrankReference)?;
+    check_finite(&[spec.theta0_rad], Some(index), ModelField::Theta0)?;
+    check_finite(&[spec.l_z_m], Some(index), ModelField::LZ)?;
+    check_finite(&[spec.l_bt_m], Some(index), ModelField::LBt)?;
+    check_finite(&[spec.l_at_m], Some(index), ModelField::LAt)?;
+    check_finite(&spec.platform_joint_m, Some(index), ModelField::PlatformJoint)?;
+    check_finite(&spec.joint_limits_rad, Some(index), ModelField::JointLimits)?;
+
+    let axis = Vector3::from(spec.crank_axis);
+    let e1 = Vector3::from(spec.crank_reference);
+    for (vector, field) in [(axis, ModelField::CrankAxis), (e1, ModelField::CrankReference)] {
+        let norm = vector.norm();
+        if (norm - 1.0).abs() > AXIS_TOLERANCE {
+            return Err(ModelError::NonUnitAxis { leg: index, field, norm });
+        }
+    }
+    let dot = axis.dot(&e1);
+    if dot.abs() > AXIS_TOLERANCE {
+        return Err(ModelError::NotOrthogonal { leg: index, dot });
+    }
+    for (value_m, field) in [(spec.l_bt_m, ModelField::LBt), (spec.l_at_m, ModelField::LAt)] {
+        if value_m <= 0.0 {
+            return Err(ModelError::NonPositiveLength { leg: index, field, value_m });
+        }
+    }
+    let [min_rad, max_rad] = spec.joint_limits_rad;
+    let pi = std::f64::consts::PI;
+    if !(min_rad < max_rad && min_rad >= -pi && max_rad <= pi) {
+        return Err(ModelError::InvalidLimits { leg: index, min_rad, max_rad });
+    }
+    let base_joint_m = Vector3::from(spec.base_joint_m);
+    Ok(Leg {
+        base_joint_m,
+        crank_axis: axis,
+        e1,
+        e2: axis.cross(&e1),
+        theta0_rad: spec.theta0_rad,
+        l_z_m: spec.l_z_m,
+        l_bt_m: spec.l_bt_m,
+        l_at_m: spec.l_at_m,
+        platform_joint_m: Vector3::from(spec.platform_joint_m),
+        joint_limits_rad: spec.joint_limits_rad,
+        ik_branch: spec.ik_branch.unwrap_or(IkBranch::Plus),
+        crank_centre_m: base_joint_m + spec.l_z_m * axis,
+    })
+}
+
+impl RobotModel {
+    /// Validate a description and build the model.
+    ///
+    /// Checks, per leg: finite values, unit and orthogonal crank frame, positive lengths, ordered
+    /// limits within `[-pi, pi]`; then that the home pose is reachable by every leg within its
+    /// limits. A leg with `ik_branch = None` gets the branch whose home angle is closest to zero.
+    pub fn new(spec: &RobotSpec) -> Result<Self, ModelError> {
+        check_finite(&spec.home, None, ModelField::Home)?;
+        if let Some(tool) = &spec.tool {
+            check_finite(tool, None, ModelField::Tool)?;
+        }
+        let home = Pose::from_array(spec.home);
+        let rotation = home.rotation();
+        let mut legs = [validate_leg(0, &spec.legs[0])?; LEG_COUNT];
+        for (index, leg_spec) in spec.legs.iter().enumerate() {
+            let mut leg = validate_leg(index, leg_spec)?;
+            let platform_point = home.position_m + rotation * leg.platform_joint_m;
+            let angle_rad = match leg_spec.ik_branch {
+                Some(_) => solve_leg(&leg, &platform_point).angle_rad,
+                None => {
+                    let plus = solve_leg(&leg, &platform_point);
+                    leg.ik_branch = IkBranch::Minus;
+                    let minus = solve_leg(&leg, &platform_point);
+                    if plus.angle_rad.abs() <= minus.angle_rad.abs() {
+                        leg.ik_branch = IkBranch::Plus;
+                        plus.angle_rad
+                    } else {
+                        minus.angle_rad
+                    }
+                }
+            };
+            if !angle_rad.is_finite() {
+                return Err(ModelError::HomeUnreachable { leg: index });
+            }
+            if !leg.within_limits(angle_rad) {
+                return Err(ModelError::HomeOutsideLimits { leg: index, angle_rad });
+            }
+            legs[index] = leg;
+        }
+        let platform_radius_m =
+            legs.iter().map(|leg| leg.platform_joint_m.norm()).sum::<f64>() / LEG_COUNT as f64;
+        Ok(Self { legs, home, tool: spec.tool.map(Pose::from_array), platform_radius_m })
+    }
+
+    /// The six validated legs.
+    pub fn legs(&self) -> &[Leg; LEG_COUNT] {
+        &self.legs
+    }
+
+    /// The home pose (m, rad).
+    pub fn home(&self) -> Pose {
+        self.home
+    }
+
+    /// The tool frame relative to the platform frame, if any.
+    pub fn tool(&self) -> Option<Pose> {
+        self.tool
+    }
+
+    /// Mean distance of the platform joints from the platform origin, m: the length that scales
+    /// rotations against translations in condition numbers.
+    pub fn platform_radius_m(&self) -> f64 {
+        self.platform_radius_m
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::presets::thesis_spec;
+
+    #[test]
+    fn thesis_preset_validates_and_picks_branches() {
+        let model = RobotModel::new(&thesis_spec()).expect("thesis preset is valid");
+        assert!((model.platform_radius_m() - 0.220435965).abs() < 1e-9);
+    }
+
+    #[test]
+    fn non_unit_axis_is_named() {
+        let mut spec = thesis_spec();
+        spec.legs[2].crank_axis = [0.0, 0.0, 2.0];
+        let err = RobotModel::new(&spec).unwrap_err();
+        assert_eq!(err.code(), "non_unit_axis");
+        assert_eq!(err.leg(), Some(2));
+        assert!(err.to_string().contains("legs[2].crank_axis"), "{err}");
+    }
+
+    #[test]
+    fn non_orthogonal_reference_is_refused() {
+        let mut spec = thesis_spec();
+        spec.legs[0].crank_reference = [0.0, 0.6, 0.8];
+        assert_eq!(RobotModel::new(&spec).unwrap_err().code(), "not_orthogonal");
+    }
+
+    #[test]
+    fn non_positive_length_and_bad_limits_are_refused() {
+        let mut spec = thesis_spec();
+        spec.legs[4].l_at_m = 0.0;
+        assert_eq!(RobotModel::new(&spec).unwrap_err().code(), "non_positive_length");
+        let mut spec = thesis_spec();
+        spec.legs[1].joint_limits_rad = [0.5, -0.5];
+        assert_eq!(RobotModel::new(&spec).unwrap_err().code(), "invalid_limits");
+    }
+
+    #[test]
+    fn unreachable_home_and_nan_are_refused() {
+        let mut spec = thesis_spec();
+        spec.home[2] = 0.5;
+        let err = RobotModel::new(&spec).unwrap_err();
+        assert_eq!(err.code(), "home_unreachable");
+        let mut spec = thesis_spec();
+        spec.legs[3].l_z_m = f64::NAN;
+        let err = RobotModel::new(&spec).unwrap_err();
+        assert_eq!((err.code(), err.leg(), err.field()), ("non_finite", Some(3), ModelField::LZ));
+    }
+
+    #[test]
+    fn home_outside_limits_is_refused() {
+        let mut spec = thesis_spec();
+        spec.legs[5].joint_limits_rad = [0.1, 0.2];
+        assert_eq!(RobotModel::new(&spec).unwrap_err().code(), "home_outside_limits");
+    }
+}

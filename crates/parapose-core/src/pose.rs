@@ -1,0 +1,126 @@
+//! Platform pose: position and fixed-axis roll/pitch/yaw.
+//!
+//! A pose is `(x, y, z, alpha, beta, gamma)`: the position of the platform frame origin `O'` in the
+//! base frame `O` (m) and the rotation `R = Rz(gamma) · Ry(beta) · Rx(alpha)` (rad), thesis eq. 2.2.
+
+use nalgebra::{Matrix3, Vector3, Vector6};
+
+/// Platform pose in SI units: `position_m` (m) and `rpy_rad = (alpha, beta, gamma)` (rad).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// Position of the platform frame origin in the base frame, m.
+    pub position_m: Vector3<f64>,
+    /// Roll `alpha` about x, pitch `beta` about y, yaw `gamma` about z, rad; `R = Rz·Ry·Rx`.
+    pub rpy_rad: Vector3<f64>,
+}
+
+/// The rotation of a pose and its partial derivatives with respect to `alpha`, `beta`, `gamma`.
+#[derive(Clone, Copy, Debug)]
+pub struct RotationWithDerivatives {
+    /// `R = Rz(gamma) Ry(beta) Rx(alpha)`.
+    pub rotation: Matrix3<f64>,
+    /// `[dR/dalpha, dR/dbeta, dR/dgamma]`, per rad.
+    pub derivatives: [Matrix3<f64>; 3],
+}
+
+impl Pose {
+    /// The pose `(x, y, z, alpha, beta, gamma)` in m and rad.
+    pub fn from_array(values: [f64; 6]) -> Self {
+        Self {
+            position_m: Vector3::new(values[0], values[1], values[2]),
+            rpy_rad: Vector3::new(values[3], values[4], values[5]),
+        }
+    }
+
+    /// The pose as `(x, y, z, alpha, beta, gamma)` in m and rad.
+    pub fn to_array(&self) -> [f64; 6] {
+        [
+            self.position_m.x,
+            self.position_m.y,
+            self.position_m.z,
+            self.rpy_rad.x,
+            self.rpy_rad.y,
+            self.rpy_rad.z,
+        ]
+    }
+
+    /// The pose as a 6-vector `(x, y, z, alpha, beta, gamma)`, m and rad.
+    pub fn to_vector(&self) -> Vector6<f64> {
+        Vector6::from(self.to_array())
+    }
+
+    /// The pose of a 6-vector `(x, y, z, alpha, beta, gamma)`, m and rad.
+    pub fn from_vector(values: &Vector6<f64>) -> Self {
+        Self::from_array([values[0], values[1], values[2], values[3], values[4], values[5]])
+    }
+
+    /// True when all six components are finite.
+    pub fn is_finite(&self) -> bool {
+        self.position_m.iter().chain(self.rpy_rad.iter()).all(|v| v.is_finite())
+    }
+
+    /// The rotation matrix `R = Rz(gamma) Ry(beta) Rx(alpha)`.
+    pub fn rotation(&self) -> Matrix3<f64> {
+        self.rotation_with_derivatives().rotation
+    }
+
+    /// The rotation matrix and its three partial derivatives (for Jacobians), from one set of
+    /// sines and cosines.
+    pub fn rotation_with_derivatives(&self) -> RotationWithDerivatives {
+        let (sa, ca) = self.rpy_rad.x.sin_cos();
+        let (sb, cb) = self.rpy_rad.y.sin_cos();
+        let (sg, cg) = self.rpy_rad.z.sin_cos();
+        let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, ca, -sa, 0.0, sa, ca);
+        let ry = Matrix3::new(cb, 0.0, sb, 0.0, 1.0, 0.0, -sb, 0.0, cb);
+        let rz = Matrix3::new(cg, -sg, 0.0, sg, cg, 0.0, 0.0, 0.0, 1.0);
+        let drx = Matrix3::new(0.0, 0.0, 0.0, 0.0, -sa, -ca, 0.0, ca, -sa);
+        let dry = Matrix3::new(-sb, 0.0, cb, 0.0, 0.0, 0.0, -cb, 0.0, -sb);
+        let drz = Matrix3::new(-sg, -cg, 0.0, cg, -sg, 0.0, 0.0, 0.0, 0.0);
+        let rzy = rz * ry;
+        RotationWithDerivatives {
+            rotation: rzy * rx,
+            derivatives: [rzy * drx, rz * dry * rx, drz * ry * rx],
+        }
+    }
+
+    /// The point `p + R · local_m` of the platform (base frame, m) for a point given in the
+    /// platform frame (m).
+    pub fn transform_point(&self, local_m: &Vector3<f64>) -> Vector3<f64> {
+        self.position_m + self.rotation() * local_m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_is_orthonormal_and_derivatives_match_finite_differences() {
+        let pose = Pose::from_array([0.01, -0.02, 0.12, 0.3, -0.2, 0.7]);
+        let rd = pose.rotation_with_derivatives();
+        let should_be_identity = rd.rotation.transpose() * rd.rotation;
+        assert!((should_be_identity - Matrix3::identity()).abs().max() < 1e-15);
+        assert!((rd.rotation.determinant() - 1.0).abs() < 1e-15);
+        let h = 1e-7;
+        for (k, derivative) in rd.derivatives.iter().enumerate() {
+            let mut plus = pose;
+            let mut minus = pose;
+            plus.rpy_rad[k] += h;
+            minus.rpy_rad[k] -= h;
+            let fd = (plus.rotation() - minus.rotation()) / (2.0 * h);
+            assert!((fd - derivative).abs().max() < 1e-8, "axis {k}");
+        }
+    }
+
+    #[test]
+    fn rotation_order_is_z_y_x() {
+        // A pure yaw of 90 degrees maps x onto y.
+        let yaw = Pose::from_array([0.0, 0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2]);
+        let mapped = yaw.rotation() * Vector3::x();
+        assert!((mapped - Vector3::y()).norm() < 1e-15);
+        // Roll then yaw: Rz(90) Rx(90) maps y onto z, then z stays z.
+        let roll_yaw = Pose::from_array([0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0, std::f64::consts::FRAC_PI_2]);
+        let mapped = roll_yaw.rotation() * Vector3::y();
+        assert!((mapped - Vector3::z()).norm() < 1e-15);
+    }
+}

@@ -1,0 +1,47 @@
+//! Built-in robot descriptions for Rust users, tests and benchmarks.
+//!
+//! The Python package ships the same robots as TOML files (`python/parapose/robots/`); a test
+//! checks that both give the same model to the last digit.
+
+use crate::model::{LegSpec, RobotSpec, LEG_COUNT};
+
+/// `(B_i x, B_i y, a_i x, a_i y)` in mm and `theta0_i` in deg of the `thesis` preset (DESIGN.md §3).
+const THESIS_LEGS_MM_DEG: [[f64; 5]; LEG_COUNT] = [
+    [147.126094542, 29.221777918, 131.467563772, 176.941500000, 21.075658897],
+    [-48.256245251, 142.025824392, 87.502052098, 202.325000000, 98.924341103],
+    [-98.869849292, 112.804046475, -218.969615870, 25.383500000, 141.075658897],
+    [-98.869849292, -112.804046475, -218.969615870, -25.383500000, -141.075658897],
+    [-48.256245251, -142.025824392, 87.502052098, -202.325000000, -98.924341103],
+    [147.126094542, -29.221777918, 131.467563772, -176.941500000, -21.075658897],
+];
+
+/// Coupler length `L_AT` of the `thesis` preset, mm.
+const THESIS_L_AT_MM: f64 = 163.7236;
+/// Crank length `L_BT` of the `thesis` preset, mm.
+const THESIS_L_BT_MM: f64 = 38.509;
+/// Crank plane offset `L_z` of the `thesis` preset, mm.
+const THESIS_L_Z_MM: f64 = 39.62;
+/// Home height of the `thesis` preset, mm.
+const THESIS_HOME_Z_MM: f64 = 118.5;
+/// Default joint limit magnitude, deg.
+const THESIS_LIMIT_DEG: f64 = 90.0;
+
+/// The `thesis` robot of DESIGN.md §3: vertical crank axes, base joints at radius 150 mm, home
+/// `(0, 0, 118.5 mm, 0, 0, 0)`, joint limits ±90°, IK branch picked at home.
+pub fn thesis_spec() -> RobotSpec {
+    let mm = 1e-3;
+    let limit_rad = THESIS_LIMIT_DEG.to_radians();
+    let legs = THESIS_LEGS_MM_DEG.map(|[bx, by, ax, ay, theta0_deg]| LegSpec {
+        base_joint_m: [bx * mm, by * mm, 0.0],
+        crank_axis: [0.0, 0.0, 1.0],
+        crank_reference: [1.0, 0.0, 0.0],
+        theta0_rad: theta0_deg.to_radians(),
+        l_z_m: THESIS_L_Z_MM * mm,
+        l_bt_m: THESIS_L_BT_MM * mm,
+        l_at_m: THESIS_L_AT_MM * mm,
+        platform_joint_m: [ax * mm, ay * mm, 0.0],
+        joint_limits_rad: [-limit_rad, limit_rad],
+        ik_branch: None,
+    });
+    RobotSpec { legs, home: [0.0, 0.0, THESIS_HOME_Z_MM * mm, 0.0, 0.0, 0.0], tool: None }
+}

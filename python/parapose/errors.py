@@ -1,0 +1,114 @@
+"""Typed errors of Parapose.
+
+Every error raised on purpose by Parapose is a :class:`ParaposeError`. Each carries a stable
+``code`` (snake case, for scripts and logs) and a message that says what is wrong and what to
+change. Errors about bad values also derive from :class:`ValueError`, so generic handlers work.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+__all__ = [
+    "ParaposeError",
+    "InvalidInputError",
+    "RobotConfigError",
+    "UnreachablePoseError",
+    "ForwardKinematicsError",
+    "SingularPoseError",
+]
+
+
+class ParaposeError(Exception):
+    """Base class of all Parapose errors.
+
+    Attributes
+    ----------
+    code : str
+        Stable machine-readable kind of the error.
+    """
+
+    code: str = "parapose_error"
+
+    def __init__(self, message: str, *, code: str | None = None) -> None:
+        super().__init__(message)
+        if code is not None:
+            self.code = code
+
+
+class InvalidInputError(ParaposeError, ValueError):
+    """An argument has the wrong shape, dtype, or a NaN/infinite value."""
+
+    code = "invalid_input"
+
+
+class RobotConfigError(ParaposeError, ValueError):
+    """A robot description (TOML file or preset) is malformed or inconsistent.
+
+    Attributes
+    ----------
+    field : str or None
+        The offending key as written in the robot file, e.g. ``"legs[2].crank_axis"``.
+    source : str or None
+        The file (or preset) the description came from.
+    """
+
+    code = "robot_config"
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        field: str | None = None,
+        source: str | None = None,
+        code: str | None = None,
+    ) -> None:
+        prefix = f"{source}: " if source else ""
+        super().__init__(prefix + message, code=code)
+        self.field = field
+        self.source = source
+
+
+class UnreachablePoseError(ParaposeError, ValueError):
+    """One or more poses cannot be reached (or need angles outside the joint limits).
+
+    Attributes
+    ----------
+    samples : tuple of int
+        0-based indices of the offending poses.
+    legs : tuple of tuple of int
+        For each offending sample, the 1-based legs that fail.
+    """
+
+    code = "unreachable_pose"
+
+    def __init__(self, message: str, *, samples: Sequence[int], legs: Sequence[Sequence[int]]) -> None:
+        super().__init__(message)
+        self.samples = tuple(int(s) for s in samples)
+        self.legs = tuple(tuple(int(leg) for leg in group) for group in legs)
+
+
+class ForwardKinematicsError(ParaposeError):
+    """Forward kinematics did not converge to a verified pose.
+
+    Attributes
+    ----------
+    status : str
+        The solver status (``not_converged``, ``singular``, ``verification_failed``, ``stalled``,
+        ``non_finite_input``) of the first failing sample.
+    samples : tuple of int
+        0-based indices of the failing samples.
+    """
+
+    code = "forward_kinematics"
+
+    def __init__(self, message: str, *, status: str, samples: Sequence[int]) -> None:
+        super().__init__(message)
+        self.status = status
+        self.samples = tuple(int(s) for s in samples)
+
+
+class SingularPoseError(ParaposeError, ValueError):
+    """A quantity is undefined at a singular pose (e.g. a leg at a serial singularity)."""
+
+    code = "singular_pose"
