@@ -1,0 +1,24 @@
+//! `parapose._core`: the Python extension of Parapose (PyO3 + rust-numpy).
+//!
+//! Thin bindings: conversions live in [`convert`], exceptions in [`errors`]; all computation is
+//! in `parapose-core`. The public Python API is `parapose` (python/parapose), not this module.
+
+mod convert;
+mod errors;
+mod robot;
+mod trajectory;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<robot::PyRobotModel>()?;
+    m.add("ModelError", py.get_type::<errors::ModelError>())?;
+    m.add("KinematicsError", py.get_type::<errors::KinematicsError>())?;
+    m.add_function(wrap_pyfunction!(trajectory::thesis_trajectory, m)?)?;
+    m.add_function(wrap_pyfunction!(trajectory::thesis_trajectory_names, m)?)?;
+    m.add_function(wrap_pyfunction!(trajectory::thesis_trajectory_duration, m)?)?;
+    Ok(())
+}

@@ -18,11 +18,7 @@ pub struct PoseAssessment {
 impl Default for PoseAssessment {
     fn default() -> Self {
         Self {
-            ik: IkSolution {
-                angles_rad: [f64::NAN; LEG_COUNT],
-                margins: [f64::NAN; LEG_COUNT],
-                status: [LegStatus::NonFinite; LEG_COUNT],
-            },
+            ik: IkSolution::default(),
             conditioning: Conditioning { joint_rates: f64::INFINITY, platform: f64::INFINITY },
         }
     }
@@ -144,7 +140,8 @@ fn pose_failure(sample: usize, assessment: &PoseAssessment, limits: &Feasibility
         }
     }
     let condition = assessment.conditioning.joint_rates;
-    if !(condition <= limits.max_condition) {
+    // NaN counts as ill-conditioned.
+    if condition.is_nan() || condition > limits.max_condition {
         return fail(None, TrajectoryFailureReason::IllConditioned, condition);
     }
     None

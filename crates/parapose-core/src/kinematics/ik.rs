@@ -46,6 +46,17 @@ pub struct IkSolution {
     pub status: [LegStatus; LEG_COUNT],
 }
 
+impl Default for IkSolution {
+    /// The solution of a non-finite pose: NaN angles and margins, every leg `NonFinite`.
+    fn default() -> Self {
+        Self {
+            angles_rad: [f64::NAN; LEG_COUNT],
+            margins: [f64::NAN; LEG_COUNT],
+            status: [LegStatus::NonFinite; LEG_COUNT],
+        }
+    }
+}
+
 impl IkSolution {
     /// True when every leg is reachable and within its limits.
     pub fn is_ok(&self) -> bool {
@@ -98,11 +109,7 @@ pub fn solve_leg(leg: &Leg, platform_point_m: &Vector3<f64>) -> LegSolution {
 
 /// Inverse kinematics of the robot at `pose`. Allocates nothing.
 pub fn inverse_kinematics(model: &RobotModel, pose: &Pose) -> IkSolution {
-    let mut solution = IkSolution {
-        angles_rad: [f64::NAN; LEG_COUNT],
-        margins: [f64::NAN; LEG_COUNT],
-        status: [LegStatus::NonFinite; LEG_COUNT],
-    };
+    let mut solution = IkSolution::default();
     if !pose.is_finite() {
         return solution;
     }

@@ -1,0 +1,47 @@
+# Parapose — `make help` lists the targets. Everything runs inside .venv, created on first use.
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+BUILT := $(VENV)/.parapose-built
+RUST_SOURCES := Cargo.toml Cargo.lock $(shell find crates -name '*.rs' -o -name Cargo.toml)
+PY_SOURCES := pyproject.toml $(shell find python/parapose -name '*.toml')
+OUT ?= out/demo
+
+.PHONY: help demo test lint bench install clean
+
+help: ## List the targets
+	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  make %-8s %s\n", $$1, $$2}'
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+
+$(BUILT): $(PY) $(RUST_SOURCES) $(PY_SOURCES)
+	@echo "building parapose (Rust extension, release) into $(VENV) ..."
+	$(PY) -m pip install --quiet -e '.[test,lint,bench]'
+	@touch $@
+
+install: $(BUILT) ## Create .venv and build/install parapose with its test, lint and bench extras
+
+demo: $(BUILT) ## Run the main job on the built-in robot (writes $(OUT)/)
+	$(VENV)/bin/parapose demo --out $(OUT)
+
+test: $(BUILT) ## Rust tests (cargo test) and Python tests (pytest)
+	cargo test --quiet
+	$(PY) -m pytest -q
+
+lint: $(BUILT) ## rustfmt, clippy -D warnings, ruff, and the _core.pyi stub checked against the build
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets --quiet -- -D warnings
+	$(VENV)/bin/ruff check python tests benches examples
+	$(PY) -m mypy.stubtest parapose._core
+
+bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches against NumPy/SciPy
+	cargo bench -p parapose-core --bench kinematics
+	$(PY) benches/bench_kinematics.py
+
+clean: ## Remove build products, the venv and demo output
+	rm -rf target $(VENV) out python/parapose/_core*.so

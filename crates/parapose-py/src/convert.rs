@@ -1,0 +1,68 @@
+//! Conversions between NumPy arrays and the core's fixed-size types, in one place.
+//!
+//! The Python layer (`parapose.robot`) already coerces to C-contiguous float64 of the right shape
+//! and rejects NaN where it matters; these functions check the shape again so that a direct
+//! caller of `parapose._core` gets a `ValueError`, never a panic.
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+/// Borrow an `(N, C)` C-contiguous float64 array as `N` rows of `C` values.
+pub fn rows<'a, const C: usize>(array: &'a PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<&'a [[f64; C]]> {
+    let shape = array.shape();
+    if shape[1] != C {
+        return Err(PyValueError::new_err(format!("{name}: expected shape (N, {C}), got {shape:?}")));
+    }
+    let flat = array
+        .as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{name}: array must be C-contiguous")))?;
+    let (chunks, rest) = flat.as_chunks::<C>();
+    debug_assert!(rest.is_empty());
+    Ok(chunks)
+}
+
+/// Read a 1-D float64 array of exactly `C` values.
+pub fn vector<const C: usize>(array: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<[f64; C]> {
+    let view = array.as_array();
+    if view.len() != C {
+        return Err(PyValueError::new_err(format!("{name}: expected shape ({C},), got ({},)", view.len())));
+    }
+    let mut out = [0.0; C];
+    for (o, v) in out.iter_mut().zip(view.iter()) {
+        *o = *v;
+    }
+    Ok(out)
+}
+
+/// Read an `(R, C)` float64 array of exactly `R` rows.
+pub fn matrix<const R: usize, const C: usize>(
+    array: &PyReadonlyArray2<'_, f64>,
+    name: &str,
+) -> PyResult<[[f64; C]; R]> {
+    let view = array.as_array();
+    if view.shape() != [R, C] {
+        return Err(PyValueError::new_err(format!("{name}: expected shape ({R}, {C}), got {:?}", view.shape())));
+    }
+    let mut out = [[0.0; C]; R];
+    for ((r, c), v) in view.indexed_iter() {
+        out[r][c] = *v;
+    }
+    Ok(out)
+}
+
+/// A new `(N, C)` float64 array from rows.
+pub fn rows_to_array<'py, const C: usize>(py: Python<'py>, rows: &[[f64; C]]) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    PyArray1::from_slice(py, rows.as_flattened()).reshape([rows.len(), C])
+}
+
+/// A new `(N, C)` array of any element type from a flat vector of `N * C` values.
+pub fn flat_to_array<'py, T: numpy::Element>(
+    py: Python<'py>,
+    flat: Vec<T>,
+    columns: usize,
+) -> PyResult<Bound<'py, PyArray2<T>>> {
+    use numpy::IntoPyArray;
+    let row_count = flat.len() / columns;
+    flat.into_pyarray(py).reshape([row_count, columns])
+}

@@ -1,0 +1,49 @@
+"""Parapose: real-time pose control of 6-DOF parallel robots.
+
+The public API, in SI units (m, rad, s):
+
+- :class:`Robot` — a validated robot (``Robot.preset("thesis")``, ``Robot.from_toml(path)``) with
+  its kinematics: ``ik``, ``fk``, ``jacobian``, ``condition_number``, ``singularity``,
+  ``check_trajectory``, ``workspace``.
+- :mod:`parapose.trajectory` — the thesis trajectories.
+- Typed errors, all subclasses of :class:`ParaposeError`.
+"""
+
+from ._core import __version__
+from .config import RobotSpec, preset_names
+from .errors import (
+    ForwardKinematicsError,
+    InvalidInputError,
+    ParaposeError,
+    RobotConfigError,
+    SingularPoseError,
+    UnreachablePoseError,
+)
+from .feasibility import TrajectoryFailure, TrajectoryReport
+from .robot import Assessment, FkResult, IkResult, Robot, SingularityReport
+from .trajectory import Trajectory, thesis_names, thesis_trajectory
+from .workspace import Workspace, WorkspaceSlice
+
+__all__ = [
+    "Assessment",
+    "FkResult",
+    "ForwardKinematicsError",
+    "IkResult",
+    "InvalidInputError",
+    "ParaposeError",
+    "Robot",
+    "RobotConfigError",
+    "RobotSpec",
+    "SingularPoseError",
+    "SingularityReport",
+    "Trajectory",
+    "TrajectoryFailure",
+    "TrajectoryReport",
+    "UnreachablePoseError",
+    "Workspace",
+    "WorkspaceSlice",
+    "__version__",
+    "preset_names",
+    "thesis_names",
+    "thesis_trajectory",
+]
