@@ -124,21 +124,21 @@ def test_thesis_preset_has_exact_si_numbers() -> None:
     assert spec.name == "thesis"
     assert spec.source == "preset 'thesis'"
     assert "table 5.3" in spec.description
-    assert spec.home == (0.0, 0.0, 118.5 * 1e-3, 0.0, 0.0, 0.0)
+    assert spec.home == (0.0, 0.0, 0.1185, 0.0, 0.0, 0.0)
     assert spec.tool is None
     assert len(spec.legs) == 6
     limit = math.radians(90.0)
     for leg, (bx, by, ax, ay, theta0) in zip(spec.legs, THESIS_TABLE, strict=True):
-        # The same arithmetic as crates/parapose-core/src/presets.rs: value * 1e-3 and to_radians().
+        # The same arithmetic as crates/parapose-core/src/presets.rs: value / 1000 and to_radians().
         assert leg == LegSpec(
-            base_joint_m=(bx * 1e-3, by * 1e-3, 0.0),
+            base_joint_m=(bx / 1000, by / 1000, 0.0),
             crank_axis=(0.0, 0.0, 1.0),
             crank_reference=(1.0, 0.0, 0.0),
             theta0_rad=math.radians(theta0),
-            l_z_m=39.62 * 1e-3,
-            l_bt_m=38.509 * 1e-3,
-            l_at_m=163.7236 * 1e-3,
-            platform_joint_m=(ax * 1e-3, ay * 1e-3, 0.0),
+            l_z_m=39.62 / 1000,
+            l_bt_m=38.509 / 1000,
+            l_at_m=163.7236 / 1000,
+            platform_joint_m=(ax / 1000, ay / 1000, 0.0),
             joint_limits_rad=(-limit, limit),
             ik_branch=0,
         )
@@ -167,7 +167,7 @@ def test_built_in_fallbacks_apply_when_neither_leg_nor_defaults_sets_a_key() -> 
         assert leg.crank_reference == (1.0, 0.0, 0.0)
         assert leg.joint_limits_rad == (-math.pi / 2, math.pi / 2)
         assert leg.ik_branch == 0
-        assert leg.l_at_m == 163.7236 * 1e-3
+        assert leg.l_at_m == 163.7236 / 1000
 
 
 def test_leg_values_override_defaults_which_override_fallbacks() -> None:
@@ -178,7 +178,7 @@ def test_leg_values_override_defaults_which_override_fallbacks() -> None:
     spec = parse(doc)
     assert spec.legs[1].l_at_m == pytest.approx(0.170, rel=1e-15)
     assert isinstance(spec.legs[1].l_at_m, float)
-    assert [leg.l_at_m for i, leg in enumerate(spec.legs) if i != 1] == [163.7236 * 1e-3] * 5
+    assert [leg.l_at_m for i, leg in enumerate(spec.legs) if i != 1] == [163.7236 / 1000] * 5
     assert [leg.ik_branch for leg in spec.legs] == [-1, 1, -1, -1, -1, -1]
     assert spec.legs[1].joint_limits_rad == pytest.approx((math.radians(-45.0), math.radians(30.0)))
     assert spec.legs[0].joint_limits_rad == pytest.approx((math.radians(-60.0), math.radians(60.0)))
@@ -299,7 +299,7 @@ def test_syntax_error_reports_line_and_column() -> None:
 
 def test_integer_values_are_accepted_as_numbers() -> None:
     spec = parse(edit(robot_doc(), "legs[0].base_joint_mm", [147, 29, 0]))
-    assert spec.legs[0].base_joint_m == (147 * 1e-3, 29 * 1e-3, 0.0)
+    assert spec.legs[0].base_joint_m == (147 / 1000, 29 / 1000, 0.0)
     assert all(isinstance(x, float) for x in spec.legs[0].base_joint_m)
 
 

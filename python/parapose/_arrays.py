@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -37,7 +38,19 @@ def as_rows(values: Any, columns: int, name: str) -> tuple[NDArray[np.float64], 
         When the values are not real numbers or the shape is neither ``(columns,)`` nor
         ``(N, columns)`` with ``N >= 1``.
     """
-    array = np.asarray(values)
+    if type(values) is np.ndarray and values.dtype == np.float64 and values.flags.c_contiguous:
+        # Fast path for what the API itself passes around: no copy, no conversion.
+        if values.ndim == 2 and values.shape[1] == columns and values.shape[0] > 0:
+            return values, False
+        if values.shape == (columns,):
+            return values.reshape(1, columns), True
+    try:
+        array = np.asarray(values)
+    except (ValueError, TypeError) as error:
+        raise InvalidInputError(
+            f"{name}: cannot be read as an array of numbers ({error}); "
+            f"pass a (N, {columns}) array or a list of rows of {columns} numbers"
+        ) from None
     if array.dtype.kind not in "iuf":
         raise InvalidInputError(
             f"{name}: expected real numbers, got an array of dtype {array.dtype}; "
@@ -65,7 +78,8 @@ def as_vector(values: Any, length: int, name: str) -> NDArray[np.float64]:
     if not single:
         raise InvalidInputError(f"{name}: expected shape ({length},), got {np.shape(values)}")
     vector = rows[0]
-    if not np.all(np.isfinite(vector)):
+    # For a handful of values plain Python is cheaper than a NumPy ufunc call.
+    if not all(map(math.isfinite, vector.tolist())):
         raise InvalidInputError(f"{name}: contains NaN or infinite values: {vector.tolist()}")
     return vector
 

@@ -10,10 +10,10 @@ __all__ = [
     "KinematicsError",
     "ModelError",
     "RobotModel",
+    "__version__",
     "thesis_trajectory",
     "thesis_trajectory_duration",
     "thesis_trajectory_names",
-    "__version__",
 ]
 
 __version__: str

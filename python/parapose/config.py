@@ -21,7 +21,7 @@ import difflib
 import math
 import os
 import sys
-from collections.abc import Collection, Iterable, Mapping
+from collections.abc import Callable, Collection, Iterable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -182,16 +182,18 @@ def _describe(value: object) -> str:
 
 @dataclass(frozen=True)
 class _Unit:
-    """The unit of a file value: ``si = file_value * factor``."""
+    """The unit of a file value and its exact conversions to and from SI."""
 
-    factor: float
+    to_si: Callable[[float], float]
+    from_si: Callable[[float], float]
     phrase: str
     """How messages name the unit, e.g. "lengths are given in mm"."""
 
 
-_MM = _Unit(1e-3, "lengths are given in mm")
-_DEG = _Unit(math.pi / 180.0, "angles are given in degrees")
-_ONE = _Unit(1.0, "this value is dimensionless")
+# mm divide by 1000 (118.5 mm -> 0.1185 m exactly rounded); degrees as Rust's `to_radians`.
+_MM = _Unit(lambda mm: mm / 1000.0, lambda m: m * 1000.0, "lengths are given in mm")
+_DEG = _Unit(math.radians, math.degrees, "angles are given in degrees")
+_ONE = _Unit(float, float, "this value is dimensionless")
 
 _UNIT_OF_SUFFIX = {"_mm": _MM, "_deg": _DEG}
 _UNIT_SUFFIXES = ("_mm", "_cm", "_m", "_deg", "_rad")
@@ -250,13 +252,13 @@ class _Numbers:
                 "non_finite",
                 f"{what} is {number}, which is not finite; give a finite number ({self.unit.phrase})",
             )
-        return number * self.unit.factor
+        return self.unit.to_si(number)
 
     def write(self, value: float | tuple[float, ...]) -> float | list[float]:
         """Convert an SI number (or tuple) back to file units."""
         if isinstance(value, tuple):
-            return [float(item) / self.unit.factor for item in value]
-        return float(value) / self.unit.factor
+            return [self.unit.from_si(float(item)) for item in value]
+        return self.unit.from_si(float(value))
 
 
 @dataclass(frozen=True)
@@ -323,9 +325,7 @@ _LEG_KEYS: dict[str, _LegKey] = {
     "l_z_mm": _LegKey("l_z_m", _Numbers(_MM)),
     "l_bt_mm": _LegKey("l_bt_m", _Numbers(_MM)),
     "l_at_mm": _LegKey("l_at_m", _Numbers(_MM)),
-    "joint_limits_deg": _LegKey(
-        "joint_limits_rad", _Numbers(_DEG, 2), (-90.0 * _DEG.factor, 90.0 * _DEG.factor)
-    ),
+    "joint_limits_deg": _LegKey("joint_limits_rad", _Numbers(_DEG, 2), (_DEG.to_si(-90.0), _DEG.to_si(90.0))),
     "ik_branch": _LegKey("ik_branch", _Branch(), 0),
 }
 _LEG_CODECS: dict[str, _Codec] = {key: leg_key.codec for key, leg_key in _LEG_KEYS.items()}

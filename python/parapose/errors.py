@@ -10,12 +10,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 __all__ = [
-    "ParaposeError",
-    "InvalidInputError",
-    "RobotConfigError",
-    "UnreachablePoseError",
     "ForwardKinematicsError",
+    "InvalidInputError",
+    "ParaposeError",
+    "RobotConfigError",
     "SingularPoseError",
+    "UnreachablePoseError",
 ]
 
 

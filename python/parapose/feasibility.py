@@ -12,7 +12,20 @@ from .errors import UnreachablePoseError
 
 __all__ = ["TrajectoryFailure", "TrajectoryReport"]
 
+#: Unit of ``TrajectoryFailure.value`` per reason, and the factor from SI to that unit.
+_REASON_UNIT = {
+    "unreachable": ("(margin)", 1.0),
+    "other_assembly": ("(margin)", 1.0),
+    "outside_limits": ("deg", 180.0 / np.pi),
+    "near_serial_singularity": ("(margin)", 1.0),
+    "ill_conditioned": ("(condition number)", 1.0),
+    "joint_speed": ("deg/s", 180.0 / np.pi),
+    "time_not_increasing": ("s", 1.0),
+    "non_finite": ("", 1.0),
+}
+
 _REASON_TEXT = {
+    "other_assembly": "a platform joint would be on the other side of its crank plane (mirrored assembly)",
     "non_finite": "a pose or time value is NaN or infinite",
     "unreachable": "the leg cannot reach the pose",
     "outside_limits": "the leg's angle is outside its joint limits",
@@ -34,7 +47,7 @@ class TrajectoryFailure:
     leg : int or None
         1-based leg, when the reason concerns one leg.
     reason : str
-        Stable code: ``non_finite``, ``unreachable``, ``outside_limits``,
+        Stable code: ``non_finite``, ``unreachable``, ``other_assembly``, ``outside_limits``,
         ``near_serial_singularity``, ``ill_conditioned``, ``joint_speed``, ``time_not_increasing``.
     value : float
         The offending value: angle (rad), margin, condition number, speed (rad/s) or time (s).
@@ -52,7 +65,9 @@ class TrajectoryFailure:
         """One line: where and why."""
         where = f"sample {self.sample}" + ("" if self.time is None else f" (t = {self.time:.4f} s)")
         leg = "" if self.leg is None else f", leg {self.leg}"
-        return f"{where}{leg}: {_REASON_TEXT[self.reason]} (value {self.value:.6g})"
+        unit, factor = _REASON_UNIT[self.reason]
+        value = "" if not unit else f" ({self.value * factor:.6g} {unit})"
+        return f"{where}{leg}: {_REASON_TEXT[self.reason]}{value}"
 
 
 @dataclass(frozen=True)
@@ -89,7 +104,9 @@ class TrajectoryReport:
     max_joint_speed_sample: int
 
     @classmethod
-    def from_core(cls, raw: dict[str, Any], samples: int, times: NDArray[np.float64] | None) -> TrajectoryReport:
+    def from_core(
+        cls, raw: dict[str, Any], samples: int, times: NDArray[np.float64] | None
+    ) -> TrajectoryReport:
         """Build the report from the dict that ``_core.RobotModel.check_trajectory`` returns."""
         failure = None
         if raw["first_failure"] is not None:
@@ -143,6 +160,7 @@ class TrajectoryReport:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (infinities as None)."""
+
         def clean(value: Any) -> Any:
             if isinstance(value, float) and not np.isfinite(value):
                 return None

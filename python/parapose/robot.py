@@ -9,7 +9,6 @@ returns the same leading shape.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from ._arrays import as_rows, as_vector, nonfinite_rows
+from ._arrays import as_rows, as_vector
 from .config import RobotSpec, load_preset, load_robot_file, parse_robot_toml, spec_to_toml, toml_key
 from .errors import (
     ForwardKinematicsError,
@@ -32,9 +31,16 @@ from .workspace import Workspace, sample_workspace
 __all__ = ["Assessment", "FkResult", "IkResult", "Robot", "SingularityReport"]
 
 #: Per-leg IK status codes of the core (``LegStatus``).
-LEG_STATUS_NAMES = ("ok", "outside_limits", "unreachable", "non_finite")
+LEG_STATUS_NAMES = ("ok", "outside_limits", "unreachable", "non_finite", "other_assembly")
 #: FK status codes of the core (``FkStatus``).
-FK_STATUS_NAMES = ("converged", "non_finite_input", "not_converged", "singular", "verification_failed", "stalled")
+FK_STATUS_NAMES = (
+    "converged",
+    "non_finite_input",
+    "not_converged",
+    "singular",
+    "verification_failed",
+    "stalled",
+)
 #: Singularity kinds of the core (``SingularityKind``).
 SINGULARITY_NAMES = ("none", "serial", "parallel", "both")
 
@@ -129,8 +135,15 @@ class SingularityReport:
     parallel_condition: float
 
 
-def _leg_list(legs: Sequence[int]) -> str:
-    return ("leg " if len(legs) == 1 else "legs ") + ", ".join(str(leg) for leg in legs)
+def _config_error(error: _core.ModelError, source: str) -> RobotConfigError:
+    """The robot-file error of a core ``ModelError``: the file's key, and the leg counted from 1."""
+    code, leg, field, message = error.args
+    key = toml_key(field)
+    # Home and tool are robot-level keys even when one leg is the cause.
+    path = key if leg is None or field in ("home", "tool") else f"legs[{leg}].{key}"
+    detail = message.split(": ", 1)[1] if ": " in message else message
+    where = path if leg is None else f"{path} (leg {leg + 1})"
+    return RobotConfigError(f"{where}: {detail}", field=path, source=source, code=code)
 
 
 class Robot:
@@ -165,13 +178,7 @@ class Robot:
                 None if spec.tool is None else np.array(spec.tool, dtype=np.float64),
             )
         except _core.ModelError as error:
-            code, leg, field, message = error.args
-            key = toml_key(field)
-            path = key if leg is None else f"legs[{leg}].{key}"
-            where = "" if leg is None else f"leg {leg + 1}: "
-            raise RobotConfigError(
-                f"{where}{message} (robot file key {path})", field=path, source=spec.source, code=code
-            ) from None
+            raise _config_error(error, spec.source) from None
 
     # ----------------------------------------------------------------------------------------
     # Construction and description
@@ -324,17 +331,17 @@ class Robot:
             With ``strict=True``: the offending sample indices and legs.
         """
         rows, single = as_rows(poses, 6, "poses")
-        if strict:
-            bad = nonfinite_rows(rows)
-            if bad.size:
-                raise InvalidInputError(
-                    f"poses: sample(s) {bad[:_LISTED_SAMPLES].tolist()} contain NaN or infinite values; "
-                    f"give finite poses (m, rad)"
-                )
         angles, _, status = self._model.ik(rows)
         ok = (status == 0).all(axis=1)
         if strict and not ok.all():
-            raise self._unreachable_error(rows, angles, status, np.flatnonzero(~ok))
+            bad = np.flatnonzero(~ok)
+            nonfinite = bad[(status[bad] == 3).any(axis=1)]
+            if nonfinite.size:
+                raise InvalidInputError(
+                    f"poses: sample(s) {nonfinite[:_LISTED_SAMPLES].tolist()} contain NaN or infinite "
+                    f"values; give finite poses (m, rad)"
+                )
+            raise self._unreachable_error(rows, angles, status, bad)
         if not strict:
             angles[~ok] = np.nan
             return (angles[0], ok[0]) if single else (angles, ok)
@@ -350,7 +357,7 @@ class Robot:
         legs = [tuple(int(leg) + 1 for leg in np.flatnonzero(status[s] != 0)) for s in bad]
         limits_deg = np.degrees(self.joint_limits)
         parts = []
-        for sample, sample_legs in zip(bad[:_LISTED_SAMPLES], legs):
+        for sample, sample_legs in zip(bad[:_LISTED_SAMPLES], legs[:_LISTED_SAMPLES], strict=True):
             reasons = []
             for leg in sample_legs:
                 if status[sample, leg - 1] == 1:
@@ -359,10 +366,17 @@ class Robot:
                         f"leg {leg} needs {np.degrees(angles[sample, leg - 1]):.2f} deg, "
                         f"outside its limits [{lo:.1f}, {hi:.1f}] deg"
                     )
+                elif status[sample, leg - 1] == 4:
+                    reasons.append(
+                        f"leg {leg} would close on the other side of its crank plane (a mirrored assembly "
+                        f"the robot cannot reach)"
+                    )
                 else:
                     reasons.append(f"leg {leg} cannot reach it")
             pose_mm_deg = np.concatenate([rows[sample, :3] * 1e3, np.degrees(rows[sample, 3:])])
-            parts.append(f"sample {sample} {np.round(pose_mm_deg, 3).tolist()} (mm, deg): " + "; ".join(reasons))
+            parts.append(
+                f"sample {sample} {np.round(pose_mm_deg, 3).tolist()} (mm, deg): " + "; ".join(reasons)
+            )
         more = f" and {bad.size - _LISTED_SAMPLES} more" if bad.size > _LISTED_SAMPLES else ""
         message = (
             f"{bad.size} of {rows.shape[0]} pose(s) are not reachable within the joint limits: "
@@ -382,19 +396,41 @@ class Robot:
         chained: bool = True,
         max_iterations: int = 50,
         tolerance_m: float = 1e-14,
+        verify_tolerance_rad: float | None = None,
     ) -> FkResult:
         """FK of angle sets (6,) or (N, 6) with per-sample iterations and status, always (N,).
 
-        ``chained=True`` warm-starts each solve from the previous solution (a trajectory);
-        ``chained=False`` starts every solve from ``guess`` (independent samples).
+        Parameters
+        ----------
+        theta : array_like, shape (6,) or (N, 6)
+            Actuator angles, rad.
+        guess : array_like, shape (6,), optional
+            Starting pose, m and rad; default the home pose.
+        chained : bool
+            True: a trajectory, each solve starting from the extrapolation of the previous three
+            solutions (sequential). False: independent solves from ``guess`` (all cores for
+            N >= 4096).
+        max_iterations : int
+            Newton steps at most per solve.
+        tolerance_m : float
+            Converged when every leg-length error is at most this, m.
+        verify_tolerance_rad : float, optional
+            How closely ``IK(pose)`` must reproduce ``theta``, rad; default
+            ``max(1e-9, 1e3 * tolerance_m)`` (a leg-length error moves an angle by about
+            25 rad/m on this robot, more near a serial singularity).
         """
         rows, _ = as_rows(theta, 6, "theta")
-        start = self.home if guess is None else as_vector(guess, 6, "guess")
-        if max_iterations < 1:
+        start = self._model.home if guess is None else as_vector(guess, 6, "guess")
+        if not max_iterations >= 1:
             raise InvalidInputError(f"max_iterations: must be >= 1, got {max_iterations}")
         if not tolerance_m > 0:
             raise InvalidInputError(f"tolerance_m: must be > 0, got {tolerance_m}")
-        poses, iterations, status = self._model.fk(rows, start, chained, int(max_iterations), float(tolerance_m))
+        verify = max(1e-9, 1e3 * tolerance_m) if verify_tolerance_rad is None else verify_tolerance_rad
+        if not verify > 0:
+            raise InvalidInputError(f"verify_tolerance_rad: must be > 0, got {verify_tolerance_rad}")
+        poses, iterations, status = self._model.fk(
+            rows, start, chained, int(max_iterations), float(tolerance_m), float(verify)
+        )
         return FkResult(poses, iterations, status)
 
     def fk(self, theta: ArrayLike, guess: ArrayLike | None = None, strict: bool = True) -> Any:
@@ -404,7 +440,7 @@ class Robot:
         ----------
         theta : array_like, shape (6,) or (N, 6)
             Actuator angles, rad. A batch is treated as a trajectory: each solve warm-starts from
-            the previous result.
+            the previous results.
         guess : array_like, shape (6,), optional
             Starting pose of the (first) solve, m and rad; default the home pose.
         strict : bool
@@ -413,7 +449,7 @@ class Robot:
         Returns
         -------
         poses : ndarray, shape (6,) or (N, 6)
-            Poses, m and rad.
+            Poses, m and rad (angles in (-pi, pi]).
         ok : ndarray of bool, shape () or (N,)
             Only with ``strict=False``: True where the solve converged and was verified.
 
@@ -425,29 +461,29 @@ class Robot:
             With ``strict=True``: the status of the first failing sample and all failing indices.
         """
         rows, single = as_rows(theta, 6, "theta")
-        if strict:
-            bad = nonfinite_rows(rows)
-            if bad.size:
+        start = self._model.home if guess is None else as_vector(guess, 6, "guess")
+        poses, iterations, status = self._model.fk(rows, start)
+        if strict and status.any():
+            failed = np.flatnonzero(status)
+            if (status[failed] == 1).any():
+                nonfinite = failed[status[failed] == 1]
                 raise InvalidInputError(
-                    f"theta: sample(s) {bad[:_LISTED_SAMPLES].tolist()} contain NaN or infinite values; "
-                    f"give finite actuator angles (rad)"
+                    f"theta: sample(s) {nonfinite[:_LISTED_SAMPLES].tolist()} contain NaN or infinite "
+                    f"values; give finite actuator angles (rad)"
                 )
-        result = self.fk_details(rows, guess)
-        ok = result.ok
-        if strict and not ok.all():
-            failed = np.flatnonzero(~ok)
-            status = FK_STATUS_NAMES[int(result.status[failed[0]])]
+            name = FK_STATUS_NAMES[int(status[failed[0]])]
             raise ForwardKinematicsError(
                 f"forward kinematics failed for {failed.size} of {rows.shape[0]} sample(s) "
-                f"(first: sample {failed[0]}, status {status}, after {int(result.iterations[failed[0]])} "
+                f"(first: sample {failed[0]}, status {name}, after {int(iterations[failed[0]])} "
                 f"iterations). The angles may be outside the workspace or in another assembly mode; "
                 f"give a guess near the expected pose (e.g. the previous pose) or check the angles.",
-                status=status,
+                status=name,
                 samples=failed.tolist(),
             )
         if not strict:
-            return (result.poses[0], ok[0]) if single else (result.poses, ok)
-        return result.poses[0] if single else result.poses
+            ok = status == 0
+            return (poses[0], ok[0]) if single else (poses, ok)
+        return poses[0] if single else poses
 
     # ----------------------------------------------------------------------------------------
     # Jacobians, conditioning, singularities
@@ -458,7 +494,14 @@ class Robot:
         except _core.KinematicsError as error:
             code, leg, message = error.args
             if code == "serial_singularity":
-                raise SingularPoseError(f"{message}; the Jacobian is undefined here, move away from it") from None
+                raise SingularPoseError(
+                    f"{message}; the Jacobian is undefined here, move away from it"
+                ) from None
+            if code == "non_finite":
+                raise InvalidInputError(
+                    f"pose: {message} (a value is NaN, infinite, or so large that it overflows); "
+                    f"give a pose in m and rad"
+                ) from None
             raise UnreachablePoseError(
                 f"{message}; the Jacobian needs a reachable pose", samples=[0], legs=[(leg + 1,)]
             ) from None
@@ -502,7 +545,8 @@ class Robot:
     ) -> SingularityReport:
         """Classify the singularity of a reachable pose (serial, parallel, both or none)."""
         kind, legs, margin, condition = self._checked(
-            lambda p: self._model.singularity(p, serial_margin, parallel_condition), as_vector(pose, 6, "pose")
+            lambda p: self._model.singularity(p, serial_margin, parallel_condition),
+            as_vector(pose, 6, "pose"),
         )
         serial = tuple(i + 1 for i, flag in enumerate(legs) if flag)
         return SingularityReport(SINGULARITY_NAMES[kind], serial, float(margin), float(condition))

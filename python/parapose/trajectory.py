@@ -60,11 +60,13 @@ def thesis_trajectory(name: str, duration: float | None = None, rate_hz: float =
         Unknown name, or a non-positive duration or rate.
     """
     if name not in thesis_names():
-        raise InvalidInputError(f"unknown thesis trajectory {name!r}; choose one of {', '.join(thesis_names())}")
+        raise InvalidInputError(
+            f"unknown thesis trajectory {name!r}; choose one of {', '.join(thesis_names())}"
+        )
     length = _core.thesis_trajectory_duration(name) if duration is None else float(duration)
     if not (np.isfinite(length) and length > 0 and np.isfinite(rate_hz) and rate_hz > 0):
         raise InvalidInputError(
             f"duration ({length}) and rate_hz ({rate_hz}) must be finite and > 0; give e.g. 10 s at 1000 Hz"
         )
-    times = np.arange(int(round(length * rate_hz)) + 1, dtype=np.float64) / rate_hz
+    times = np.arange(round(length * rate_hz) + 1, dtype=np.float64) / rate_hz
     return Trajectory(name, times, _core.thesis_trajectory(name, times))

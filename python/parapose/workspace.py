@@ -55,7 +55,12 @@ class WorkspaceSlice:
         if not self.feasible.any():
             return None
         rows, cols = np.nonzero(self.feasible)
-        return float(self.x[cols.min()]), float(self.x[cols.max()]), float(self.y[rows.min()]), float(self.y[rows.max()])
+        return (
+            float(self.x[cols.min()]),
+            float(self.x[cols.max()]),
+            float(self.y[rows.min()]),
+            float(self.y[rows.max()]),
+        )
 
 
 @dataclass(frozen=True)
@@ -101,14 +106,19 @@ class Workspace:
 
 
 def _axis(bounds: Sequence[float], resolution_m: float, name: str) -> NDArray[np.float64]:
-    if len(bounds) != 2 or not (np.all(np.isfinite(bounds)) and bounds[0] < bounds[1]):
-        raise InvalidInputError(f"{name}: expected (min, max) with min < max, in m; got {tuple(bounds)}")
-    count = int(np.floor((bounds[1] - bounds[0]) / resolution_m + 1e-9)) + 1
+    try:
+        low, high = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{name}: expected (min, max) in m, got {bounds!r}") from None
+    if not (np.isfinite(low) and np.isfinite(high) and low < high):
+        raise InvalidInputError(f"{name}: expected (min, max) with min < max, in m; got {(low, high)}")
+    count = int(np.floor((high - low) / resolution_m + 1e-9)) + 1
     if count < 2 or count > 2001:
         raise InvalidInputError(
-            f"{name}: {count} grid points at resolution {resolution_m} m; choose a resolution that gives 2 to 2001"
+            f"{name}: {count} grid points at resolution {resolution_m} m; "
+            f"choose a resolution that gives 2 to 2001"
         )
-    return bounds[0] + resolution_m * np.arange(count, dtype=np.float64)
+    return low + resolution_m * np.arange(count, dtype=np.float64)
 
 
 def sample_workspace(
@@ -140,15 +150,25 @@ def sample_workspace(
         A sample is feasible when reachable within the limits, every leg margin >= ``min_margin``
         and the condition number <= ``max_condition``.
     """
-    if not (np.isfinite(resolution) and resolution > 0):
+    for name, value in (("resolution", resolution), ("min_margin", min_margin)):
+        if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value)):
+            raise InvalidInputError(f"{name}: must be a finite number, got {value!r}")
+    if not resolution > 0:
         raise InvalidInputError(f"resolution: must be a positive length in m, got {resolution}")
+    if not (isinstance(max_condition, (int, float, np.floating)) and max_condition >= 1):
+        raise InvalidInputError(
+            f"max_condition: must be a number >= 1 (inf for no limit), got {max_condition!r}"
+        )
     x = _axis(x_range, resolution, "x_range")
     y = _axis(y_range, resolution, "y_range")
-    heights = (
-        robot.home[2] + np.array([-0.02, -0.01, 0.0, 0.01, 0.02])
-        if z_values is None
-        else np.atleast_1d(np.asarray(z_values, dtype=np.float64))
-    )
+    try:
+        heights = (
+            robot.home[2] + np.array([-0.02, -0.01, 0.0, 0.01, 0.02])
+            if z_values is None
+            else np.atleast_1d(np.asarray(z_values, dtype=np.float64))
+        )
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"z_values: expected heights in m, got {z_values!r}") from None
     if heights.ndim != 1 or heights.size == 0 or not np.all(np.isfinite(heights)):
         raise InvalidInputError(f"z_values: expected finite heights in m, got {heights.tolist()}")
     rpy = as_vector(orientation, 3, "orientation")

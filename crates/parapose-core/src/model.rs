@@ -102,6 +102,13 @@ pub struct Leg {
     pub ik_branch: IkBranch,
     /// `B_i + L_z,i u_i`: the centre of the crank circle, m (derived).
     pub crank_centre_m: Vector3<f64>,
+    /// `cos(theta0_i)` (derived).
+    pub cos_theta0: f64,
+    /// `sin(theta0_i)` (derived).
+    pub sin_theta0: f64,
+    /// Sign of `(A_i − crank centre) · u_i` at home (+1 or −1; 0 when `A_i` lies in the crank
+    /// plane at home): the side of the crank plane the platform joint stays on (derived).
+    pub assembly_side: f64,
 }
 
 impl Leg {
@@ -225,12 +232,14 @@ pub enum ModelError {
         leg: usize,
     },
     /// The home pose puts a leg outside its joint limits.
-    #[error("{}: the home pose needs an actuator angle of {angle_rad:.6} rad, outside the joint limits; check theta0, ik_branch and joint_limits", field_path(Some(*.leg), ModelField::Home))]
+    #[error("{}: the home pose needs an actuator angle of {:.3} deg, outside the joint limits [{:.3}, {:.3}] deg; check theta0, ik_branch and joint_limits", field_path(Some(*.leg), ModelField::Home), .angle_rad.to_degrees(), .limits_rad[0].to_degrees(), .limits_rad[1].to_degrees())]
     HomeOutsideLimits {
         /// Leg index (0-based).
         leg: usize,
         /// Angle required at home, rad.
         angle_rad: f64,
+        /// The leg's joint limits `(min, max)`, rad.
+        limits_rad: [f64; 2],
     },
 }
 
@@ -345,6 +354,9 @@ fn validate_leg(index: usize, spec: &LegSpec) -> Result<Leg, ModelError> {
         joint_limits_rad: spec.joint_limits_rad,
         ik_branch: spec.ik_branch.unwrap_or(IkBranch::Plus),
         crank_centre_m: base_joint_m + spec.l_z_m * axis,
+        cos_theta0: spec.theta0_rad.cos(),
+        sin_theta0: spec.theta0_rad.sin(),
+        assembly_side: 0.0,
     })
 }
 
@@ -365,6 +377,8 @@ impl RobotModel {
         for (index, leg_spec) in spec.legs.iter().enumerate() {
             let mut leg = validate_leg(index, leg_spec)?;
             let platform_point = home.position_m + rotation * leg.platform_joint_m;
+            let side = (platform_point - leg.crank_centre_m).dot(&leg.crank_axis);
+            leg.assembly_side = if side == 0.0 { 0.0 } else { side.signum() };
             let angle_rad = match leg_spec.ik_branch {
                 Some(_) => solve_leg(&leg, &platform_point).angle_rad,
                 None => {
@@ -383,7 +397,11 @@ impl RobotModel {
                 return Err(ModelError::HomeUnreachable { leg: index });
             }
             if !leg.within_limits(angle_rad) {
-                return Err(ModelError::HomeOutsideLimits { leg: index, angle_rad });
+                return Err(ModelError::HomeOutsideLimits {
+                    leg: index,
+                    angle_rad,
+                    limits_rad: leg.joint_limits_rad,
+                });
             }
             legs[index] = leg;
         }

@@ -61,26 +61,31 @@ impl Pose {
 
     /// The rotation matrix `R = Rz(gamma) Ry(beta) Rx(alpha)`.
     pub fn rotation(&self) -> Matrix3<f64> {
-        self.rotation_with_derivatives().rotation
+        let (sa, ca) = self.rpy_rad.x.sin_cos();
+        let (sb, cb) = self.rpy_rad.y.sin_cos();
+        let (sg, cg) = self.rpy_rad.z.sin_cos();
+        rotation_from(sa, ca, sb, cb, sg, cg)
     }
 
     /// The rotation matrix and its three partial derivatives (for Jacobians), from one set of
-    /// sines and cosines.
+    /// sines and cosines, in closed form.
     pub fn rotation_with_derivatives(&self) -> RotationWithDerivatives {
         let (sa, ca) = self.rpy_rad.x.sin_cos();
         let (sb, cb) = self.rpy_rad.y.sin_cos();
         let (sg, cg) = self.rpy_rad.z.sin_cos();
-        let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, ca, -sa, 0.0, sa, ca);
-        let ry = Matrix3::new(cb, 0.0, sb, 0.0, 1.0, 0.0, -sb, 0.0, cb);
-        let rz = Matrix3::new(cg, -sg, 0.0, sg, cg, 0.0, 0.0, 0.0, 1.0);
-        let drx = Matrix3::new(0.0, 0.0, 0.0, 0.0, -sa, -ca, 0.0, ca, -sa);
-        let dry = Matrix3::new(-sb, 0.0, cb, 0.0, 0.0, 0.0, -cb, 0.0, -sb);
-        let drz = Matrix3::new(-sg, -cg, 0.0, cg, -sg, 0.0, 0.0, 0.0, 0.0);
-        let rzy = rz * ry;
-        RotationWithDerivatives {
-            rotation: rzy * rx,
-            derivatives: [rzy * drx, rz * dry * rx, drz * ry * rx],
-        }
+        let rotation = rotation_from(sa, ca, sb, cb, sg, cg);
+        let zero = Vector3::zeros();
+        // dR/dalpha = R · [x]× acting on columns: (0, R e3, −R e2).
+        let d_alpha = Matrix3::from_columns(&[zero, rotation.column(2).into(), -rotation.column(1)]);
+        #[rustfmt::skip]
+        let d_beta = Matrix3::new(
+            -cg * sb, cg * cb * sa, cg * cb * ca,
+            -sg * sb, sg * cb * sa, sg * cb * ca,
+            -cb, -sb * sa, -sb * ca,
+        );
+        // dR/dgamma = [z]× · R: rows (−R row 2, R row 1, 0).
+        let d_gamma = Matrix3::from_rows(&[-rotation.row(1), rotation.row(0).into(), zero.transpose()]);
+        RotationWithDerivatives { rotation, derivatives: [d_alpha, d_beta, d_gamma] }
     }
 
     /// The point `p + R · local_m` of the platform (base frame, m) for a point given in the
@@ -88,6 +93,17 @@ impl Pose {
     pub fn transform_point(&self, local_m: &Vector3<f64>) -> Vector3<f64> {
         self.position_m + self.rotation() * local_m
     }
+}
+
+/// `Rz(gamma) Ry(beta) Rx(alpha)` from the sines and cosines of the three angles.
+fn rotation_from(sa: f64, ca: f64, sb: f64, cb: f64, sg: f64, cg: f64) -> Matrix3<f64> {
+    #[rustfmt::skip]
+    let rotation = Matrix3::new(
+        cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa,
+        sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa,
+        -sb, cb * sa, cb * ca,
+    );
+    rotation
 }
 
 #[cfg(test)]
@@ -113,13 +129,24 @@ mod tests {
     }
 
     #[test]
+    fn closed_form_rotation_equals_the_product_of_elementary_rotations() {
+        let pose = Pose::from_array([0.0, 0.0, 0.0, 0.4, -1.1, 2.5]);
+        let (a, b, g) = (pose.rpy_rad.x, pose.rpy_rad.y, pose.rpy_rad.z);
+        let product = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), g)
+            * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), b)
+            * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), a);
+        assert!((product.matrix() - pose.rotation()).abs().max() < 1e-15);
+    }
+
+    #[test]
     fn rotation_order_is_z_y_x() {
         // A pure yaw of 90 degrees maps x onto y.
         let yaw = Pose::from_array([0.0, 0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2]);
         let mapped = yaw.rotation() * Vector3::x();
         assert!((mapped - Vector3::y()).norm() < 1e-15);
         // Roll then yaw: Rz(90) Rx(90) maps y onto z, then z stays z.
-        let roll_yaw = Pose::from_array([0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0, std::f64::consts::FRAC_PI_2]);
+        let roll_yaw =
+            Pose::from_array([0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0, std::f64::consts::FRAC_PI_2]);
         let mapped = roll_yaw.rotation() * Vector3::y();
         assert!((mapped - Vector3::z()).norm() < 1e-15);
     }

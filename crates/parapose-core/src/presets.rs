@@ -29,19 +29,20 @@ const THESIS_LIMIT_DEG: f64 = 90.0;
 /// The `thesis` robot of DESIGN.md §3: vertical crank axes, base joints at radius 150 mm, home
 /// `(0, 0, 118.5 mm, 0, 0, 0)`, joint limits ±90°, IK branch picked at home.
 pub fn thesis_spec() -> RobotSpec {
-    let mm = 1e-3;
+    // Divide (not multiply by 1e-3) so that e.g. 118.5 mm is 0.1185 m correctly rounded.
+    let mm = |value_mm: f64| value_mm / 1000.0;
     let limit_rad = THESIS_LIMIT_DEG.to_radians();
     let legs = THESIS_LEGS_MM_DEG.map(|[bx, by, ax, ay, theta0_deg]| LegSpec {
-        base_joint_m: [bx * mm, by * mm, 0.0],
+        base_joint_m: [mm(bx), mm(by), 0.0],
         crank_axis: [0.0, 0.0, 1.0],
         crank_reference: [1.0, 0.0, 0.0],
         theta0_rad: theta0_deg.to_radians(),
-        l_z_m: THESIS_L_Z_MM * mm,
-        l_bt_m: THESIS_L_BT_MM * mm,
-        l_at_m: THESIS_L_AT_MM * mm,
-        platform_joint_m: [ax * mm, ay * mm, 0.0],
+        l_z_m: mm(THESIS_L_Z_MM),
+        l_bt_m: mm(THESIS_L_BT_MM),
+        l_at_m: mm(THESIS_L_AT_MM),
+        platform_joint_m: [mm(ax), mm(ay), 0.0],
         joint_limits_rad: [-limit_rad, limit_rad],
         ik_branch: None,
     });
-    RobotSpec { legs, home: [0.0, 0.0, THESIS_HOME_Z_MM * mm, 0.0, 0.0, 0.0], tool: None }
+    RobotSpec { legs, home: [0.0, 0.0, mm(THESIS_HOME_Z_MM), 0.0, 0.0, 0.0], tool: None }
 }

@@ -4,19 +4,27 @@
 //! and rejects NaN where it matters; these functions check the shape again so that a direct
 //! caller of `parapose._core` gets a `ValueError`, never a panic.
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 /// Borrow an `(N, C)` C-contiguous float64 array as `N` rows of `C` values.
-pub fn rows<'a, const C: usize>(array: &'a PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<&'a [[f64; C]]> {
+pub fn rows<'a, const C: usize>(
+    array: &'a PyReadonlyArray2<'_, f64>,
+    name: &str,
+) -> PyResult<&'a [[f64; C]]> {
     let shape = array.shape();
     if shape[1] != C {
         return Err(PyValueError::new_err(format!("{name}: expected shape (N, {C}), got {shape:?}")));
     }
-    let flat = array
-        .as_slice()
-        .map_err(|_| PyValueError::new_err(format!("{name}: array must be C-contiguous")))?;
+    // `as_slice` accepts any contiguous layout: a Fortran-ordered array would be misread.
+    if !array.is_c_contiguous() {
+        return Err(PyValueError::new_err(format!(
+            "{name}: array must be C-contiguous (np.ascontiguousarray)"
+        )));
+    }
+    let flat =
+        array.as_slice().map_err(|_| PyValueError::new_err(format!("{name}: array must be C-contiguous")))?;
     let (chunks, rest) = flat.as_chunks::<C>();
     debug_assert!(rest.is_empty());
     Ok(chunks)
@@ -42,7 +50,10 @@ pub fn matrix<const R: usize, const C: usize>(
 ) -> PyResult<[[f64; C]; R]> {
     let view = array.as_array();
     if view.shape() != [R, C] {
-        return Err(PyValueError::new_err(format!("{name}: expected shape ({R}, {C}), got {:?}", view.shape())));
+        return Err(PyValueError::new_err(format!(
+            "{name}: expected shape ({R}, {C}), got {:?}",
+            view.shape()
+        )));
     }
     let mut out = [[0.0; C]; R];
     for ((r, c), v) in view.indexed_iter() {
@@ -51,12 +62,15 @@ pub fn matrix<const R: usize, const C: usize>(
     Ok(out)
 }
 
-/// A new `(N, C)` float64 array from rows.
-pub fn rows_to_array<'py, const C: usize>(py: Python<'py>, rows: &[[f64; C]]) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    PyArray1::from_slice(py, rows.as_flattened()).reshape([rows.len(), C])
+/// A new `(N, C)` float64 array that takes over `rows` without copying.
+pub fn rows_to_array<'py, const C: usize>(
+    py: Python<'py>,
+    rows: Vec<[f64; C]>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    flat_to_array(py, rows.into_flattened(), C)
 }
 
-/// A new `(N, C)` array of any element type from a flat vector of `N * C` values.
+/// A new `(N, C)` array of any element type that takes over a flat vector of `N * C` values.
 pub fn flat_to_array<'py, T: numpy::Element>(
     py: Python<'py>,
     flat: Vec<T>,

@@ -39,7 +39,7 @@ fn ik_arrays<'py>(py: Python<'py>, solutions: &[IkSolution]) -> PyResult<IkArray
     let angles: Vec<[f64; LEG_COUNT]> = solutions.iter().map(|s| s.angles_rad).collect();
     let margins: Vec<[f64; LEG_COUNT]> = solutions.iter().map(|s| s.margins).collect();
     let status: Vec<u8> = solutions.iter().flat_map(|s| s.status.map(|x| x as u8)).collect();
-    Ok((rows_to_array(py, &angles)?, rows_to_array(py, &margins)?, flat_to_array(py, status, LEG_COUNT)?))
+    Ok((rows_to_array(py, angles)?, rows_to_array(py, margins)?, flat_to_array(py, status, LEG_COUNT)?))
 }
 
 #[pymethods]
@@ -130,11 +130,13 @@ impl PyRobotModel {
         let options = FkOptions { max_iterations, tolerance_m, verify_tolerance_rad, ..FkOptions::default() };
         let mode = if chained { FkBatchMode::Chained } else { FkBatchMode::Cold };
         let mut samples = vec![FkBatchSample::default(); angles.len()];
-        py.detach(|| kinematics::forward_kinematics_batch(&self.model, angles, &guess, mode, &options, &mut samples));
+        py.detach(|| {
+            kinematics::forward_kinematics_batch(&self.model, angles, &guess, mode, &options, &mut samples)
+        });
         let poses: Vec<[f64; 6]> = samples.iter().map(|s| s.pose).collect();
         let iterations: Vec<u32> = samples.iter().map(|s| s.iterations).collect();
         let status: Vec<u8> = samples.iter().map(|s| s.status as u8).collect();
-        Ok((rows_to_array(py, &poses)?, iterations.to_pyarray(py), status.to_pyarray(py)))
+        Ok((rows_to_array(py, poses)?, iterations.to_pyarray(py), status.to_pyarray(py)))
     }
 
     /// Jacobians at one pose: `(dtheta/dpose (6, 6), J_x (6, 6), diag J_theta (6,))`.
@@ -145,11 +147,18 @@ impl PyRobotModel {
         pose: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
         let pose = Pose::from_array(vector(&pose, "pose")?);
-        let j = kinematics::jacobians(&self.model, &pose).map_err(|e: KinematicsError| kinematics_error(&e))?;
-        let to_rows = |m: &nalgebra::Matrix6<f64>| -> [[f64; 6]; 6] { std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])) };
+        let j =
+            kinematics::jacobians(&self.model, &pose).map_err(|e: KinematicsError| kinematics_error(&e))?;
+        let to_rows = |m: &nalgebra::Matrix6<f64>| -> Vec<[f64; 6]> {
+            (0..6).map(|r| std::array::from_fn(|c| m[(r, c)])).collect()
+        };
         let joint_rates = to_rows(&j.joint_rates);
         let platform = to_rows(&j.platform);
-        Ok((rows_to_array(py, &joint_rates)?, rows_to_array(py, &platform)?, j.actuator.as_slice().to_pyarray(py)))
+        Ok((
+            rows_to_array(py, joint_rates)?,
+            rows_to_array(py, platform)?,
+            j.actuator.as_slice().to_pyarray(py),
+        ))
     }
 
     /// Assess `(N, 6)` poses: `(angles, margins, status, condition (N,), parallel_condition (N,))`.
@@ -186,7 +195,8 @@ impl PyRobotModel {
     ) -> PyResult<(u8, [bool; LEG_COUNT], f64, f64)> {
         let pose = Pose::from_array(vector(&pose, "pose")?);
         let tolerances = SingularityTolerances { serial_margin, parallel_condition };
-        let report = kinematics::singularity(&self.model, &pose, &tolerances).map_err(|e| kinematics_error(&e))?;
+        let report =
+            kinematics::singularity(&self.model, &pose, &tolerances).map_err(|e| kinematics_error(&e))?;
         Ok((report.kind as u8, report.serial_legs, report.min_margin, report.parallel_condition))
     }
 
@@ -204,9 +214,11 @@ impl PyRobotModel {
         max_joint_speed: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let poses = rows::<6>(&poses, "poses")?;
-        let times_view = times.as_ref().map(|t| t.as_slice()).transpose().map_err(|_| {
-            pyo3::exceptions::PyValueError::new_err("times: array must be C-contiguous")
-        })?;
+        let times_view = times
+            .as_ref()
+            .map(|t| t.as_slice())
+            .transpose()
+            .map_err(|_| pyo3::exceptions::PyValueError::new_err("times: array must be C-contiguous"))?;
         if let Some(t) = times_view {
             if t.len() != poses.len() {
                 return Err(pyo3::exceptions::PyValueError::new_err(format!(
@@ -233,16 +245,25 @@ impl PyRobotModel {
     }
 
     /// Platform joints `A_i = p + R a_i` in the base frame at `pose` (6,), `(6, 3)` m.
-    fn platform_points<'py>(&self, py: Python<'py>, pose: PyReadonlyArray1<'py, f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn platform_points<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let pose = Pose::from_array(vector(&pose, "pose")?);
         self.leg_vectors(py, |leg| pose.transform_point(&leg.platform_joint_m).into())
     }
 
     /// Crank tips `T_i` in the base frame for actuator angles `theta` (6,) rad, `(6, 3)` m.
-    fn crank_tips<'py>(&self, py: Python<'py>, theta: PyReadonlyArray1<'py, f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn crank_tips<'py>(
+        &self,
+        py: Python<'py>,
+        theta: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let theta: [f64; LEG_COUNT] = vector(&theta, "theta")?;
-        let tips: Vec<[f64; 3]> = self.model.legs().iter().zip(theta).map(|(leg, angle)| leg.crank_tip(angle).into()).collect();
-        rows_to_array(py, &tips)
+        let tips: Vec<[f64; 3]> =
+            self.model.legs().iter().zip(theta).map(|(leg, angle)| leg.crank_tip(angle).into()).collect();
+        rows_to_array(py, tips)
     }
 
     /// Base joints `B_i`, `(6, 3)` m.
@@ -297,7 +318,7 @@ impl PyRobotModel {
     #[getter]
     fn joint_limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let limits: Vec<[f64; 2]> = self.model.legs().iter().map(|leg| leg.joint_limits_rad).collect();
-        rows_to_array(py, &limits)
+        rows_to_array(py, limits)
     }
 
     /// Resolved IK branches `(6,)`: +1 plus, −1 minus.
@@ -333,7 +354,7 @@ impl PyRobotModel {
         field: impl Fn(&parapose_core::model::Leg) -> [f64; 3],
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let values: Vec<[f64; 3]> = self.model.legs().iter().map(field).collect();
-        rows_to_array(py, &values)
+        rows_to_array(py, values)
     }
 
     fn leg_scalars<'py>(

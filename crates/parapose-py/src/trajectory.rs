@@ -10,7 +10,10 @@ use crate::convert::rows_to_array;
 fn preset(name: &str) -> PyResult<ThesisTrajectory> {
     ThesisTrajectory::from_name(name).ok_or_else(|| {
         let names: Vec<&str> = ThesisTrajectory::ALL.iter().map(|t| t.name()).collect();
-        PyValueError::new_err(format!("unknown thesis trajectory {name:?}; choose one of {}", names.join(", ")))
+        PyValueError::new_err(format!(
+            "unknown thesis trajectory {name:?}; choose one of {}",
+            names.join(", ")
+        ))
     })
 }
 
@@ -35,5 +38,5 @@ pub fn thesis_trajectory<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let trajectory = preset(name)?;
     let poses: Vec<[f64; 6]> = times.as_array().iter().map(|t| trajectory.pose_at(*t).to_array()).collect();
-    rows_to_array(py, &poses)
+    rows_to_array(py, poses)
 }

@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 
 use super::feasibility::{assess_pose, PoseAssessment};
-use super::fk::{forward_kinematics, FkOptions, FkStatus};
+use super::fk::{forward_kinematics, FkFailure, FkOptions, FkStatus};
 use super::ik::{inverse_kinematics, IkSolution};
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
@@ -54,9 +54,10 @@ pub fn assess_batch(model: &RobotModel, poses: &[[f64; 6]], assessments: &mut [P
 pub enum FkBatchMode {
     /// Every solve starts from the guess (independent samples).
     Cold,
-    /// Each solve starts from the previous sample's solution (a trajectory); the first sample,
-    /// and the first of each parallel chunk, starts from the guess; after a failure the chain
-    /// restarts from the last solution or the guess.
+    /// A trajectory, solved in order on the calling thread: each solve starts from the quadratic
+    /// extrapolation of the three previous solutions (fewer at the start and after a failure;
+    /// the guess for the first sample); a solve that fails from there is retried from the
+    /// previous solution and then from the guess.
     Chained,
 }
 
@@ -77,7 +78,7 @@ impl Default for FkBatchSample {
     }
 }
 
-fn solve_chain(
+fn solve_samples(
     model: &RobotModel,
     angles: &[[f64; LEG_COUNT]],
     guess: &Pose,
@@ -85,17 +86,45 @@ fn solve_chain(
     options: &FkOptions,
     out: &mut [FkBatchSample],
 ) {
-    let mut start = *guess;
+    // In a chain, the last three solutions predict the next pose by quadratic extrapolation: on a
+    // 1 kHz trajectory the prediction is within ~1e-10 m, so one Newton step converges.
+    let mut previous: [Option<Pose>; 3] = [None, None, None];
     for (sample, angle) in out.iter_mut().zip(angles) {
-        *sample = match forward_kinematics(model, angle, &start, options) {
-            Ok(solution) => {
-                if mode == FkBatchMode::Chained {
-                    start = solution.pose;
-                }
-                FkBatchSample { pose: solution.pose.to_array(), iterations: solution.iterations, status: FkStatus::Converged }
+        let predicted = match (mode, previous) {
+            (FkBatchMode::Chained, [Some(p0), Some(p1), Some(p2)]) => {
+                Some(Pose::from_vector(&(3.0 * (p0.to_vector() - p1.to_vector()) + p2.to_vector())))
             }
-            Err(failure) => FkBatchSample { pose: [f64::NAN; 6], iterations: failure.iterations, status: failure.status },
+            (FkBatchMode::Chained, [Some(p0), Some(p1), None]) => {
+                Some(Pose::from_vector(&(2.0 * p0.to_vector() - p1.to_vector())))
+            }
+            _ => None,
         };
+        // A batch that is not a smooth trajectory can make the prediction worse than the last
+        // solution: then fall back to the last solution, then to the guess.
+        let fallbacks = [predicted, previous[0], Some(*guess)];
+        let mut result = Err(FkFailure { status: FkStatus::NotConverged, iterations: 0 });
+        for start in fallbacks.iter().flatten() {
+            result = forward_kinematics(model, angle, start, options);
+            if result.is_ok() || matches!(result, Err(FkFailure { status: FkStatus::NonFiniteInput, .. })) {
+                break;
+            }
+        }
+        *sample = match result {
+            Ok(solution) => FkBatchSample {
+                pose: solution.pose.to_array(),
+                iterations: solution.iterations,
+                status: FkStatus::Converged,
+            },
+            Err(failure) => {
+                FkBatchSample { pose: [f64::NAN; 6], iterations: failure.iterations, status: failure.status }
+            }
+        };
+        if mode == FkBatchMode::Chained {
+            previous = match result {
+                Ok(solution) => [Some(solution.pose), previous[0], previous[1]],
+                Err(_) => [previous[0], None, None],
+            };
+        }
     }
 }
 
@@ -112,12 +141,13 @@ pub fn forward_kinematics_batch(
     samples: &mut [FkBatchSample],
 ) {
     assert_eq!(angles.len(), samples.len(), "batch input and output lengths differ");
-    if angles.len() >= PARALLEL_MIN_SAMPLES {
+    // A chain is sequential by nature; independent solves go to the thread pool.
+    if mode == FkBatchMode::Cold && angles.len() >= PARALLEL_MIN_SAMPLES {
         samples
             .par_chunks_mut(CHUNK_SAMPLES)
             .zip(angles.par_chunks(CHUNK_SAMPLES))
-            .for_each(|(out, inp)| solve_chain(model, inp, guess, mode, options, out));
+            .for_each(|(out, inp)| solve_samples(model, inp, guess, mode, options, out));
     } else {
-        solve_chain(model, angles, guess, mode, options, samples);
+        solve_samples(model, angles, guess, mode, options, samples);
     }
 }

@@ -69,6 +69,8 @@ pub enum TrajectoryFailureReason {
     JointSpeed = 6,
     /// Sample times do not strictly increase.
     TimeNotIncreasing = 7,
+    /// A platform joint would be on the other side of its crank plane (mirrored assembly mode).
+    OtherAssembly = 8,
 }
 
 impl TrajectoryFailureReason {
@@ -82,6 +84,7 @@ impl TrajectoryFailureReason {
             Self::IllConditioned => "ill_conditioned",
             Self::JointSpeed => "joint_speed",
             Self::TimeNotIncreasing => "time_not_increasing",
+            Self::OtherAssembly => "other_assembly",
         }
     }
 }
@@ -121,13 +124,22 @@ impl TrajectoryCheck {
     }
 }
 
-fn pose_failure(sample: usize, assessment: &PoseAssessment, limits: &FeasibilityLimits) -> Option<TrajectoryFailure> {
+fn pose_failure(
+    sample: usize,
+    assessment: &PoseAssessment,
+    limits: &FeasibilityLimits,
+) -> Option<TrajectoryFailure> {
     let ik = &assessment.ik;
     let fail = |leg, reason, value| Some(TrajectoryFailure { sample, leg, reason, value });
     for (leg, status) in ik.status.iter().enumerate() {
         match status {
             LegStatus::NonFinite => return fail(None, TrajectoryFailureReason::NonFinite, f64::NAN),
-            LegStatus::Unreachable => return fail(Some(leg), TrajectoryFailureReason::Unreachable, ik.margins[leg]),
+            LegStatus::Unreachable => {
+                return fail(Some(leg), TrajectoryFailureReason::Unreachable, ik.margins[leg])
+            }
+            LegStatus::OtherAssembly => {
+                return fail(Some(leg), TrajectoryFailureReason::OtherAssembly, ik.margins[leg])
+            }
             LegStatus::OutsideLimits => {
                 return fail(Some(leg), TrajectoryFailureReason::OutsideLimits, ik.angles_rad[leg])
             }
@@ -238,7 +250,11 @@ mod tests {
     #[test]
     fn unreachable_sample_is_named() {
         let model = RobotModel::new(&thesis_spec()).unwrap();
-        let poses = [[0.0, 0.0, 0.1185, 0.0, 0.0, 0.0], [0.0, 0.0, 0.12, 0.0, 0.0, 0.0], [0.0, 0.0, 0.5, 0.0, 0.0, 0.0]];
+        let poses = [
+            [0.0, 0.0, 0.1185, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.12, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.5, 0.0, 0.0, 0.0],
+        ];
         let check = check_trajectory(&assess(&model, &poses), None, &FeasibilityLimits::default());
         let failure = check.first_failure.unwrap();
         assert_eq!((failure.sample, failure.reason), (2, TrajectoryFailureReason::Unreachable));
@@ -249,7 +265,11 @@ mod tests {
     #[test]
     fn joint_speed_and_time_order_are_checked() {
         let model = RobotModel::new(&thesis_spec()).unwrap();
-        let poses = [[0.0, 0.0, 0.1185, 0.0, 0.0, 0.0], [0.01, 0.0, 0.1185, 0.0, 0.0, 0.0], [0.01, 0.0, 0.1185, 0.0, 0.0, 0.0]];
+        let poses = [
+            [0.0, 0.0, 0.1185, 0.0, 0.0, 0.0],
+            [0.01, 0.0, 0.1185, 0.0, 0.0, 0.0],
+            [0.01, 0.0, 0.1185, 0.0, 0.0, 0.0],
+        ];
         let assessments = assess(&model, &poses);
         let limits = FeasibilityLimits { max_joint_speed_rad_s: 1.0, ..FeasibilityLimits::default() };
         let fast = check_trajectory(&assessments, Some(&[0.0, 0.01, 0.02]), &limits);

@@ -22,7 +22,9 @@ pub struct FkOptions {
     pub tolerance_m: f64,
     /// Step halvings at most per iteration before the solve is declared stalled.
     pub max_step_halvings: u32,
-    /// Verification: `|IK(pose) − θ|` per leg at most this, rad.
+    /// Verification: `|IK(pose) − θ|` per leg at most this, rad. A leg-length error of
+    /// `tolerance_m` moves an angle by about `tolerance_m / L_BT` (more near a serial
+    /// singularity), so keep this well above `tolerance_m / L_BT`.
     pub verify_tolerance_rad: f64,
 }
 
@@ -65,7 +67,7 @@ impl FkStatus {
     }
 }
 
-/// A verified forward-kinematics solution.
+/// A verified forward-kinematics solution (angles wrapped to `(−π, π]`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FkSolution {
     /// The platform pose, m and rad.
@@ -112,18 +114,22 @@ pub fn forward_kinematics(
     }
     let mut pose = *guess;
     let mut iterations = 0;
-    let (mut residual, mut jacobian) = closure_residual_and_jacobian(model, &pose, &tips);
+    // The residual at the current iterate: the accepted line-search candidate's, so each Newton
+    // step costs one Jacobian and (normally) one residual evaluation.
+    let mut residual = closure_residual(model, &pose, &tips);
     loop {
         let error_m = leg_length_error_m(model, &residual);
         if !error_m.is_finite() {
             return fail(FkStatus::Stalled, iterations);
         }
         if error_m <= options.tolerance_m {
+            pose.rpy_rad = pose.rpy_rad.map(wrap_angle);
             return verify(model, angles_rad, pose, iterations, error_m, options);
         }
         if iterations >= options.max_iterations {
             return fail(FkStatus::NotConverged, iterations);
         }
+        let (_, jacobian) = closure_residual_and_jacobian(model, &pose, &tips);
         let Some(step) = jacobian.lu().solve(&(-residual)) else {
             return fail(FkStatus::Singular, iterations);
         };
@@ -136,9 +142,10 @@ pub fn forward_kinematics(
         let mut halvings = 0;
         loop {
             let candidate = Pose::from_vector(&(start + scale * step));
-            let candidate_norm = closure_residual(model, &candidate, &tips).norm();
-            if candidate_norm < norm {
+            let candidate_residual = closure_residual(model, &candidate, &tips);
+            if candidate_residual.norm() < norm {
                 pose = candidate;
+                residual = candidate_residual;
                 break;
             }
             if halvings >= options.max_step_halvings {
@@ -148,7 +155,6 @@ pub fn forward_kinematics(
             scale *= 0.5;
         }
         iterations += 1;
-        (residual, jacobian) = closure_residual_and_jacobian(model, &pose, &tips);
     }
 }
 
@@ -188,6 +194,22 @@ mod tests {
         let error = (solution.pose.to_vector() - target.to_vector()).abs().max();
         assert!(error < 1e-12, "{error}");
         assert!(solution.iterations <= 8);
+    }
+
+    #[test]
+    fn mirrored_assembly_is_not_returned() {
+        // From a guess below the crank planes Newton lands on the mirror image of home, which
+        // has the same angles; verification must refuse it.
+        let model = RobotModel::new(&thesis_spec()).unwrap();
+        let angles = inverse_kinematics(&model, &model.home()).angles_rad;
+        let below = Pose::from_array([0.0; 6]);
+        let result = forward_kinematics(&model, &angles, &below, &FkOptions::default());
+        match result {
+            Ok(solution) => {
+                assert!((solution.pose.to_vector() - model.home().to_vector()).abs().max() < 1e-12)
+            }
+            Err(failure) => assert_eq!(failure.status, FkStatus::VerificationFailed),
+        }
     }
 
     #[test]

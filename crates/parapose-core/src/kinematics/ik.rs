@@ -21,12 +21,16 @@ pub enum LegStatus {
     Unreachable = 2,
     /// The pose has a NaN or infinite component.
     NonFinite = 3,
+    /// The platform joint lies on the other side of the crank plane than at home: the angle
+    /// would close the loop in the mirrored assembly mode, which the robot cannot reach.
+    OtherAssembly = 4,
 }
 
 /// Inverse kinematics of one leg.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LegSolution {
-    /// Actuator angle, rad in `(−π, π]`; NaN when `status` is `Unreachable` or `NonFinite`.
+    /// Actuator angle, rad in `(−π, π]`; NaN when `status` is `Unreachable`, `NonFinite` or
+    /// `OtherAssembly`.
     pub angle_rad: f64,
     /// `1 − |K|/ρ` in `[0, 1]`: 0 at the serial singularity (crank and coupler aligned); negative
     /// when unreachable (by how much the sphere misses the circle, relative to `ρ`).
@@ -87,12 +91,16 @@ pub fn wrap_angle(angle_rad: f64) -> f64 {
 }
 
 /// Inverse kinematics of one leg for its platform joint at `platform_point_m` (base frame, m).
+///
+/// `φ = atan2(Q, P) ± acos(K/ρ)` is evaluated as one `atan2` of `cos φ = (P K ∓ Q s)/ρ²`,
+/// `sin φ = (Q K ± P s)/ρ²` with `s = √(ρ² − K²)`, rotated by `−θ0` with its precomputed sine
+/// and cosine, so the angle lands in `(−π, π]` without wrapping.
 pub fn solve_leg(leg: &Leg, platform_point_m: &Vector3<f64>) -> LegSolution {
     let d = platform_point_m - leg.crank_centre_m;
     let p = 2.0 * leg.l_bt_m * d.dot(&leg.e1);
     let q = 2.0 * leg.l_bt_m * d.dot(&leg.e2);
     let k = d.norm_squared() + leg.l_bt_m * leg.l_bt_m - leg.l_at_m * leg.l_at_m;
-    let rho = p.hypot(q);
+    let rho = (p * p + q * q).sqrt();
     if !(rho.is_finite() && k.is_finite()) {
         return LegSolution { angle_rad: f64::NAN, margin: f64::NAN, status: LegStatus::NonFinite };
     }
@@ -100,11 +108,18 @@ pub fn solve_leg(leg: &Leg, platform_point_m: &Vector3<f64>) -> LegSolution {
         let margin = if rho == 0.0 { f64::NEG_INFINITY } else { 1.0 - k.abs() / rho };
         return LegSolution { angle_rad: f64::NAN, margin, status: LegStatus::Unreachable };
     }
-    let ratio = k / rho;
-    let phi = q.atan2(p) + leg.ik_branch.sign() * ratio.acos();
-    let angle_rad = wrap_angle(phi - leg.theta0_rad);
+    let margin = 1.0 - k.abs() / rho;
+    // The mirror image of A through the crank plane has the same angle: refuse the other side.
+    if d.dot(&leg.crank_axis) * leg.assembly_side < 0.0 {
+        return LegSolution { angle_rad: f64::NAN, margin, status: LegStatus::OtherAssembly };
+    }
+    let s = leg.ik_branch.sign() * ((rho - k.abs()) * (rho + k.abs())).sqrt();
+    let cos_phi = p * k - q * s;
+    let sin_phi = q * k + p * s;
+    let angle_rad = (sin_phi * leg.cos_theta0 - cos_phi * leg.sin_theta0)
+        .atan2(cos_phi * leg.cos_theta0 + sin_phi * leg.sin_theta0);
     let status = if leg.within_limits(angle_rad) { LegStatus::Ok } else { LegStatus::OutsideLimits };
-    LegSolution { angle_rad, margin: 1.0 - ratio.abs(), status }
+    LegSolution { angle_rad, margin, status }
 }
 
 /// Inverse kinematics of the robot at `pose`. Allocates nothing.
@@ -161,6 +176,35 @@ mod tests {
         assert!(far.min_margin() < 0.0);
         let nan = inverse_kinematics(&model, &Pose::from_array([f64::NAN, 0.0, 0.1, 0.0, 0.0, 0.0]));
         assert!(nan.status.iter().all(|s| *s == LegStatus::NonFinite));
+    }
+
+    #[test]
+    fn mirrored_pose_below_the_crank_planes_is_refused() {
+        // Reflecting the platform through the crank planes (z -> 2 L_z - z) gives the same
+        // angles; the robot cannot be there.
+        let model = RobotModel::new(&thesis_spec()).unwrap();
+        let l_z = model.legs()[0].l_z_m;
+        let mirrored = Pose::from_array([0.0, 0.0, 2.0 * l_z - 0.1185, 0.0, 0.0, 0.0]);
+        let solution = inverse_kinematics(&model, &mirrored);
+        assert!(solution.status.iter().all(|s| *s == LegStatus::OtherAssembly), "{solution:?}");
+        assert!(!solution.is_reachable());
+    }
+
+    #[test]
+    fn single_atan2_form_equals_the_acos_form() {
+        let model = RobotModel::new(&thesis_spec()).unwrap();
+        let pose = Pose::from_array([0.013, 0.004, 0.112, -0.03, 0.02, 0.05]);
+        let rotation = pose.rotation();
+        for leg in model.legs() {
+            let a = pose.position_m + rotation * leg.platform_joint_m;
+            let d = a - leg.crank_centre_m;
+            let (p, q) = (2.0 * leg.l_bt_m * d.dot(&leg.e1), 2.0 * leg.l_bt_m * d.dot(&leg.e2));
+            let k = d.norm_squared() + leg.l_bt_m.powi(2) - leg.l_at_m.powi(2);
+            let phi = q.atan2(p) + leg.ik_branch.sign() * (k / p.hypot(q)).acos();
+            let expected = wrap_angle(phi - leg.theta0_rad);
+            let solved = solve_leg(leg, &a).angle_rad;
+            assert!((solved - expected).abs() < 1e-14, "{solved} vs {expected}");
+        }
     }
 
     #[test]

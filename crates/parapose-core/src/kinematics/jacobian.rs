@@ -73,7 +73,9 @@ fn reachable_tips(
     for (leg, status) in ik.status.iter().enumerate() {
         match status {
             LegStatus::NonFinite => return Err(KinematicsError::NonFinite),
-            LegStatus::Unreachable => return Err(KinematicsError::Unreachable { leg }),
+            LegStatus::Unreachable | LegStatus::OtherAssembly => {
+                return Err(KinematicsError::Unreachable { leg })
+            }
             LegStatus::Ok | LegStatus::OutsideLimits => {}
         }
     }
@@ -248,7 +250,10 @@ mod tests {
             for leg in 0..6 {
                 let fd = (ip.angles_rad[leg] - im.angles_rad[leg]) / (2.0 * h);
                 let analytic = j.joint_rates[(leg, k)];
-                assert!((fd - analytic).abs() <= 1e-6 * (1.0 + analytic.abs()), "leg {leg} col {k}: {fd} vs {analytic}");
+                assert!(
+                    (fd - analytic).abs() <= 1e-6 * (1.0 + analytic.abs()),
+                    "leg {leg} col {k}: {fd} vs {analytic}"
+                );
             }
         }
     }
@@ -258,7 +263,7 @@ mod tests {
         let model = model();
         let home = model.home();
         let cond = condition_number(&model, &home).unwrap();
-        assert!(cond >= 1.0 && cond < 5.0, "{cond}");
+        assert!((1.0..5.0).contains(&cond), "{cond}");
         let report = singularity(&model, &home, &SingularityTolerances::default()).unwrap();
         assert_eq!(report.kind, SingularityKind::None);
     }

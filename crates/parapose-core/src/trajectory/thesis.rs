@@ -73,7 +73,14 @@ impl ThesisTrajectory {
             Self::Experiment => {
                 let (s, c) = t_s.sin_cos();
                 let tilt_rad = 0.0175 * s;
-                Pose::from_array([10.0 * mm * s, 10.0 * mm * c, HOME_Z_M + 10.0 * mm * s, tilt_rad, tilt_rad, tilt_rad])
+                Pose::from_array([
+                    10.0 * mm * s,
+                    10.0 * mm * c,
+                    HOME_Z_M + 10.0 * mm * s,
+                    tilt_rad,
+                    tilt_rad,
+                    tilt_rad,
+                ])
             }
         }
     }
