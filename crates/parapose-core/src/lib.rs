@@ -6,10 +6,15 @@
 //!
 //! - [`model`]: the validated robot description ([`RobotModel`] built from a [`RobotSpec`]).
 //! - [`kinematics`]: IK, FK, Jacobians, singularities, feasibility, batch versions.
+//! - [`actuator`]: BLDC motor models (linear, nonlinear friction), PD servo, angle sensor, the six
+//!   actuators of the digital twin.
 //! - [`trajectory`]: the thesis trajectories.
+//! - [`control`]: the joint-space controllers of the cascade (open loop, PID, filtered PI).
 //! - [`presets`]: built-in robots.
 #![warn(missing_docs)]
 
+pub mod actuator;
+pub mod control;
 pub mod kinematics;
 pub mod model;
 pub mod pose;

@@ -1,0 +1,206 @@
+//! Why a controller refused a call ([`ControlFault`], at run time) or a configuration
+//! ([`ControllerSpecError`], at construction).
+
+/// The input of [`JointController`](super::JointController) a [`ControlFault`] refers to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Signal {
+    /// The joint setpoint `θ_ff`, rad.
+    Setpoint,
+    /// The joint measurement `IK(pose_estimate)`, rad.
+    Measurement,
+    /// The output to continue from given to `reset`, rad.
+    PriorOutput,
+}
+
+impl Signal {
+    /// Stable name of the signal (`setpoint`, `measurement`, `prior_output`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Signal::Setpoint => "setpoint",
+            Signal::Measurement => "measurement",
+            Signal::PriorOutput => "prior_output",
+        }
+    }
+}
+
+/// Why a controller call was refused. The controller's state is as before the call, so the caller
+/// may retry, skip the tick or stop (the runtime stops, DESIGN.md §9). `joint` is 0-based.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum ControlFault {
+    /// `dt_s` is NaN, infinite, zero or negative.
+    #[error(
+        "control time step dt = {dt_s} s must be finite and > 0; pass the time since the previous update"
+    )]
+    InvalidTimeStep {
+        /// The value given, s.
+        dt_s: f64,
+    },
+    /// An input is NaN or infinite.
+    #[error("{} of joint {} is not finite; check the kinematics and the pose estimate feeding the controller", signal.name(), joint + 1)]
+    NonFiniteInput {
+        /// Which input.
+        signal: Signal,
+        /// Joint index, 0-based.
+        joint: usize,
+    },
+    /// The output or the state would overflow (gains or inputs far too large).
+    #[error("joint {}: the controller output or state would not be finite; reduce the gains or the error", joint + 1)]
+    NonFiniteOutput {
+        /// Joint index, 0-based.
+        joint: usize,
+    },
+}
+
+impl ControlFault {
+    /// Stable machine-readable code of the fault kind.
+    pub fn code(&self) -> &'static str {
+        match self {
+            ControlFault::InvalidTimeStep { .. } => "invalid_time_step",
+            ControlFault::NonFiniteInput { .. } => "non_finite_input",
+            ControlFault::NonFiniteOutput { .. } => "non_finite_output",
+        }
+    }
+
+    /// The joint (0-based) the fault refers to, if any.
+    pub fn joint(&self) -> Option<usize> {
+        match self {
+            ControlFault::InvalidTimeStep { .. } => None,
+            ControlFault::NonFiniteInput { joint, .. } | ControlFault::NonFiniteOutput { joint } => {
+                Some(*joint)
+            }
+        }
+    }
+}
+
+/// The field of a controller configuration that a [`ControllerSpecError`] refers to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlField {
+    /// Proportional gain, rad/rad.
+    Kp,
+    /// Integral gain, 1/s.
+    Ki,
+    /// Derivative gain, s.
+    Kd,
+    /// `PidSpec::derivative_filter_s`, s.
+    DerivativeFilter,
+    /// `FilteredPiSpec::filter_time_constant_s`, s.
+    FilterTimeConstant,
+    /// `OutputLimits::min_rad` and `OutputLimits::max_rad`, rad.
+    OutputLimits,
+    /// `OutputLimits::max_rate_rad_s`, rad/s.
+    MaxRate,
+    /// `AntiWindup::BackCalculation::tracking_time_s`, s.
+    TrackingTime,
+}
+
+impl ControlField {
+    /// Stable name of the field (the configuration key, with its SI unit suffix).
+    pub fn name(self) -> &'static str {
+        match self {
+            ControlField::Kp => "kp",
+            ControlField::Ki => "ki",
+            ControlField::Kd => "kd",
+            ControlField::DerivativeFilter => "derivative_filter_s",
+            ControlField::FilterTimeConstant => "filter_time_constant_s",
+            ControlField::OutputLimits => "output_limits_rad",
+            ControlField::MaxRate => "max_rate_rad_s",
+            ControlField::TrackingTime => "tracking_time_s",
+        }
+    }
+}
+
+/// Why a controller configuration was refused. `joint` is 0-based; every variant names the field
+/// to change.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum ControllerSpecError {
+    /// A value is NaN, or infinite where only a finite value makes sense.
+    #[error("{}: value {value} is not allowed; give a finite number", field_path(*.joint, *.field))]
+    NonFinite {
+        /// Joint index (0-based), `None` for settings shared by all joints.
+        joint: Option<usize>,
+        /// The offending field.
+        field: ControlField,
+        /// The value found.
+        value: f64,
+    },
+    /// A gain or a time constant is negative.
+    #[error("{}: value {value} is negative; give a value >= 0", field_path(*.joint, *.field))]
+    Negative {
+        /// Joint index (0-based), `None` for settings shared by all joints.
+        joint: Option<usize>,
+        /// The offending field.
+        field: ControlField,
+        /// The value found.
+        value: f64,
+    },
+    /// A rate limit or a tracking time is zero or negative.
+    #[error("{}: value {value} must be > 0 (use infinity for no rate limit)", field.name())]
+    NonPositive {
+        /// `MaxRate` or `TrackingTime`.
+        field: ControlField,
+        /// The value found.
+        value: f64,
+    },
+    /// The output limits do not satisfy `min < max` with `min <= 0 <= max`.
+    #[error("output_limits_rad: ({min_rad}, {max_rad}) must satisfy min <= 0 <= max and min < max (the zero correction must be allowed)")]
+    InvalidOutputLimits {
+        /// Lower limit, rad.
+        min_rad: f64,
+        /// Upper limit, rad.
+        max_rad: f64,
+    },
+}
+
+fn field_path(joint: Option<usize>, field: ControlField) -> String {
+    match joint {
+        Some(index) => format!("joints[{index}].{}", field.name()),
+        None => field.name().to_string(),
+    }
+}
+
+impl ControllerSpecError {
+    /// Stable machine-readable code of the error kind.
+    pub fn code(&self) -> &'static str {
+        match self {
+            ControllerSpecError::NonFinite { .. } => "non_finite",
+            ControllerSpecError::Negative { .. } => "negative",
+            ControllerSpecError::NonPositive { .. } => "non_positive",
+            ControllerSpecError::InvalidOutputLimits { .. } => "invalid_output_limits",
+        }
+    }
+
+    /// The field the error refers to.
+    pub fn field(&self) -> ControlField {
+        match self {
+            ControllerSpecError::NonFinite { field, .. }
+            | ControllerSpecError::Negative { field, .. }
+            | ControllerSpecError::NonPositive { field, .. } => *field,
+            ControllerSpecError::InvalidOutputLimits { .. } => ControlField::OutputLimits,
+        }
+    }
+
+    /// The joint (0-based) the error refers to, if any.
+    pub fn joint(&self) -> Option<usize> {
+        match self {
+            ControllerSpecError::NonFinite { joint, .. } | ControllerSpecError::Negative { joint, .. } => {
+                *joint
+            }
+            ControllerSpecError::NonPositive { .. } | ControllerSpecError::InvalidOutputLimits { .. } => None,
+        }
+    }
+}
+
+/// `Ok` when `value` is finite and `>= 0`.
+pub(crate) fn check_non_negative(
+    value: f64,
+    joint: Option<usize>,
+    field: ControlField,
+) -> Result<(), ControllerSpecError> {
+    if !value.is_finite() {
+        Err(ControllerSpecError::NonFinite { joint, field, value })
+    } else if value < 0.0 {
+        Err(ControllerSpecError::Negative { joint, field, value })
+    } else {
+        Ok(())
+    }
+}

@@ -1,0 +1,237 @@
+//! Controller configurations as plain data: gains, filters, limits, anti-windup and start mode.
+//!
+//! Gains act on the joint error `e = θ_ff − θ_measured` (rad) and give the correction `C` (rad), so
+//! `Kp` is rad/rad, `Ki` 1/s and `Kd` s (thesis eq. 4.1: `u = Kp e + Ki ∫e dt + Kd de/dt`).
+
+use crate::model::LEG_COUNT;
+
+use super::error::{check_non_negative, ControlField, ControllerSpecError};
+use super::limits::{AntiWindup, OutputLimits};
+
+/// Default time constant of the PID's derivative filter, s: Simulink's default filter coefficient
+/// `N = 100` rad/s (`Kd s / (s/N + 1)`), which the thesis's Simulink PID presumably used.
+pub const DEFAULT_DERIVATIVE_FILTER_S: f64 = 0.01;
+
+/// Default time constant of the filtered PI's low-pass filter, s (cut-off 7.96 Hz). The thesis
+/// tuned its filters by trial and error and gives no value. 0.02 s attenuates the 29 Hz tracker's
+/// staircase and noise to 0.26, keeps ≥ 53° of phase margin with table 5.6's gains on the linear
+/// servo of DESIGN.md §4 for tracker delays up to 0.1 s, and costs little tracking on the 1 rad/s
+/// experiment trajectory when filtering the measurement (a filter on the measurement alone makes a
+/// phantom error of about `ω τ` of the joint motion; 0.1 s would cost more than the PI gains).
+pub const DEFAULT_MEASUREMENT_FILTER_S: f64 = 0.02;
+
+/// PID gains on the joint error, as in thesis eq. 4.1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PidGains {
+    /// Proportional gain `Kp`, rad/rad.
+    pub kp: f64,
+    /// Integral gain `Ki`, 1/s.
+    pub ki: f64,
+    /// Derivative gain `Kd`, s.
+    pub kd: f64,
+}
+
+impl PidGains {
+    /// `Ok` when all three are finite and `>= 0`; `joint` (0-based) names the joint in the error.
+    pub fn validate(&self, joint: Option<usize>) -> Result<(), ControllerSpecError> {
+        check_non_negative(self.kp, joint, ControlField::Kp)?;
+        check_non_negative(self.ki, joint, ControlField::Ki)?;
+        check_non_negative(self.kd, joint, ControlField::Kd)
+    }
+}
+
+/// PI gains of one joint on the joint error (thesis table 5.6).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PiGains {
+    /// Proportional gain `Kp`, rad/rad.
+    pub kp: f64,
+    /// Integral gain `Ki`, 1/s.
+    pub ki: f64,
+}
+
+impl PiGains {
+    /// `Ok` when both are finite and `>= 0`; `joint` (0-based) names the joint in the error.
+    pub fn validate(&self, joint: Option<usize>) -> Result<(), ControllerSpecError> {
+        check_non_negative(self.kp, joint, ControlField::Kp)?;
+        check_non_negative(self.ki, joint, ControlField::Ki)
+    }
+}
+
+/// How `reset` initialises the integrator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum StartMode {
+    /// Bumpless: the integrator is set to `C_prior − Kp e_0` so that, while the error stays at its
+    /// reset value `e_0`, the first output equals the prior output `C_prior` (0 rad when starting
+    /// from open loop); the output then moves away from it continuously, by `Ki e dt` and the
+    /// proportional and derivative responses to the change of the error. Without integral action
+    /// (`Ki = 0`) there is no state to absorb the step and the first output is `Kp e_0`. The default.
+    #[default]
+    Bumpless,
+    /// Cold: the integrator starts at 0 (as the thesis's Simulink PID), so the first output is
+    /// `Kp e_0` whatever the prior output, except for the rate limit, which starts from it.
+    Cold,
+}
+
+/// What the filtered PI's low-pass filter acts on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum FilterTarget {
+    /// The measurement only: `e = θ_ff − H θ_measured` (DESIGN.md §5); the default.
+    #[default]
+    Measurement,
+    /// The error: `e = H (θ_ff − θ_measured)`. Same loop (stability, noise) as `Measurement`, but
+    /// without the phantom error `(1 − H) θ_measured` that filtering the moving measurement alone
+    /// adds when tracking.
+    Error,
+}
+
+/// A PID with the same gains on the six joints (thesis tables 4.1 and 4.4).
+///
+/// Discrete law, per joint, at update `k` with step `dt`:
+/// `d_k = a d_{k−1} + (1 − a) (e_k − e_{k−1})/dt` with `a = exp(−dt/τ_d)` (the backward difference
+/// through the first-order filter), `v_k = Kp e_k + I_k + Kd d_k`, `C_k = limits(v_k)`, then
+/// `I_{k+1} = I_k + Ki e_k dt` (forward Euler) subject to the anti-windup.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PidSpec {
+    /// The gains, shared by the six joints.
+    pub gains: PidGains,
+    /// Time constant `τ_d` of the first-order filter on the derivative, s (`>= 0`; 0 = unfiltered
+    /// backward difference).
+    pub derivative_filter_s: f64,
+    /// Output magnitude and rate limits.
+    pub limits: OutputLimits,
+    /// Integrator behaviour under saturation.
+    pub anti_windup: AntiWindup,
+    /// Integrator initialisation at reset.
+    pub start: StartMode,
+}
+
+impl PidSpec {
+    /// A PID with `gains` and the defaults: `τ_d` = [`DEFAULT_DERIVATIVE_FILTER_S`], unlimited
+    /// output, clamping anti-windup, bumpless start.
+    pub fn new(gains: PidGains) -> Self {
+        PidSpec {
+            gains,
+            derivative_filter_s: DEFAULT_DERIVATIVE_FILTER_S,
+            limits: OutputLimits::UNLIMITED,
+            anti_windup: AntiWindup::Clamping,
+            start: StartMode::Bumpless,
+        }
+    }
+
+    /// `Ok` when every field is valid.
+    pub fn validate(&self) -> Result<(), ControllerSpecError> {
+        self.gains.validate(None)?;
+        check_non_negative(self.derivative_filter_s, None, ControlField::DerivativeFilter)?;
+        self.limits.validate()?;
+        self.anti_windup.validate()
+    }
+}
+
+/// Six PI controllers, each joint its own gains, with a first-order low-pass filter on each
+/// joint's measurement (thesis §5.3, table 5.6).
+///
+/// Discrete law, per joint: `m_k = a m_{k−1} + (1 − a) θ_measured,k` with `a = exp(−dt/τ)`,
+/// `e_k = θ_ff,k − m_k` (or the filtered error, see [`FilterTarget`]), `v_k = Kp e_k + I_k`,
+/// `C_k = limits(v_k)`, `I_{k+1} = I_k + Ki e_k dt` subject to the anti-windup.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilteredPiSpec {
+    /// The gains of joints 1…6.
+    pub gains: [PiGains; LEG_COUNT],
+    /// Time constant `τ` of each joint's low-pass filter, s (`>= 0`; 0 = no filter).
+    pub filter_time_constant_s: [f64; LEG_COUNT],
+    /// What the filter acts on.
+    pub filter_target: FilterTarget,
+    /// Output magnitude and rate limits, the same for the six joints.
+    pub limits: OutputLimits,
+    /// Integrator behaviour under saturation.
+    pub anti_windup: AntiWindup,
+    /// Integrator initialisation at reset.
+    pub start: StartMode,
+}
+
+impl FilteredPiSpec {
+    /// Six PIs with `gains` and the defaults: `τ` = [`DEFAULT_MEASUREMENT_FILTER_S`] on the
+    /// measurement, unlimited output, clamping anti-windup, bumpless start.
+    pub fn new(gains: [PiGains; LEG_COUNT]) -> Self {
+        FilteredPiSpec {
+            gains,
+            filter_time_constant_s: [DEFAULT_MEASUREMENT_FILTER_S; LEG_COUNT],
+            filter_target: FilterTarget::Measurement,
+            limits: OutputLimits::UNLIMITED,
+            anti_windup: AntiWindup::Clamping,
+            start: StartMode::Bumpless,
+        }
+    }
+
+    /// `Ok` when every field is valid.
+    pub fn validate(&self) -> Result<(), ControllerSpecError> {
+        for (joint, (gains, tau_s)) in self.gains.iter().zip(&self.filter_time_constant_s).enumerate() {
+            gains.validate(Some(joint))?;
+            check_non_negative(*tau_s, Some(joint), ControlField::FilterTimeConstant)?;
+        }
+        self.limits.validate()?;
+        self.anti_windup.validate()
+    }
+}
+
+/// Any controller of the cascade, as data (what a scenario file or a preset names).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ControllerSpec {
+    /// No feedback, `C = 0` ("without controller").
+    OpenLoop,
+    /// A PID with the same gains on the six joints.
+    Pid(PidSpec),
+    /// Six PIs with a low-pass filter on the measurement.
+    FilteredPi(FilteredPiSpec),
+}
+
+impl ControllerSpec {
+    /// Stable name of the controller kind (`open-loop`, `pid`, `filtered-pi`).
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            ControllerSpec::OpenLoop => "open-loop",
+            ControllerSpec::Pid(_) => "pid",
+            ControllerSpec::FilteredPi(_) => "filtered-pi",
+        }
+    }
+
+    /// `Ok` when every field is valid.
+    pub fn validate(&self) -> Result<(), ControllerSpecError> {
+        match self {
+            ControllerSpec::OpenLoop => Ok(()),
+            ControllerSpec::Pid(spec) => spec.validate(),
+            ControllerSpec::FilteredPi(spec) => spec.validate(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validation_names_field_and_joint() {
+        let mut pi = FilteredPiSpec::new([PiGains { kp: 1.0, ki: 1.0 }; LEG_COUNT]);
+        assert!(pi.validate().is_ok());
+        pi.gains[4].ki = -1.0;
+        let err = pi.validate().unwrap_err();
+        assert_eq!((err.code(), err.joint(), err.field()), ("negative", Some(4), ControlField::Ki));
+        assert!(err.to_string().contains("joints[4].ki"), "{err}");
+        pi.gains[4].ki = 1.0;
+        pi.filter_time_constant_s[2] = f64::NAN;
+        let err = pi.validate().unwrap_err();
+        assert_eq!(
+            (err.code(), err.joint(), err.field()),
+            ("non_finite", Some(2), ControlField::FilterTimeConstant)
+        );
+
+        let mut pid = PidSpec::new(PidGains { kp: 1.0, ki: 0.0, kd: 0.0 });
+        assert!(pid.validate().is_ok());
+        pid.derivative_filter_s = -1e-3;
+        assert_eq!(pid.validate().unwrap_err().field(), ControlField::DerivativeFilter);
+        pid.derivative_filter_s = 0.0;
+        pid.gains.kd = f64::INFINITY;
+        assert_eq!(ControllerSpec::Pid(pid).validate().unwrap_err().field(), ControlField::Kd);
+        assert!(ControllerSpec::OpenLoop.validate().is_ok());
+    }
+}
