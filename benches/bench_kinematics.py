@@ -1,0 +1,407 @@
+"""Side-by-side kinematics benchmark: parapose against the NumPy/SciPy code a Python user would write.
+
+Run ``python benches/bench_kinematics.py [--quick] [--json PATH]``. Everything runs in one process on
+the same poses:
+
+1. IK of 10^5 poses of the thesis workspace: ``Robot.ik`` against the vectorised NumPy IK of
+   ``tests/reference_closure.py``.
+2. FK along a 1 kHz thesis trajectory, each solve warm-started from the previous pose:
+   ``Robot.fk(theta, guess=previous)`` in a Python loop, and ``Robot.fk(theta_batch)`` (one call),
+   against ``scipy.optimize.root(method="hybr")`` on the reference closure equations.
+3. FK cold from home over seeded random workspace poses (``Robot.fk_details(chained=False)``):
+   convergence and iterations, with SciPy's cold-start convergence beside it.
+
+Figures are medians over repeats; machine noise applies. This is not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+import parapose
+import reference_closure as ref
+from parapose import _core
+
+# Targets the project states (README/brief); printed beside the measurements, never adjusted.
+TARGET_IK_RATIO = 10.0
+TARGET_FK_RATIO = 300.0
+
+HOME_Z_M = 0.1185
+BOX_LO = np.array([-0.025, -0.025, HOME_Z_M - 0.015, -0.06, -0.06, -0.06])
+BOX_HI = np.array([0.025, 0.025, HOME_Z_M + 0.015, 0.06, 0.06, 0.06])
+
+
+def workspace_poses(robot: parapose.Robot, count: int, seed: int) -> np.ndarray:
+    """``count`` seeded uniform poses of the thesis workspace box that the robot can reach."""
+    rng = np.random.default_rng(seed)
+    out = np.empty((0, 6))
+    while out.shape[0] < count:
+        candidates = rng.uniform(BOX_LO, BOX_HI, (count, 6))
+        out = np.vstack([out, candidates[robot.ik_details(candidates).ok]])
+    return out[:count]
+
+
+def median_seconds(work: Callable[[], Any], repeats: int) -> tuple[float, float]:
+    """``(median, min)`` wall time of ``work()`` over ``repeats`` runs after one warm-up run."""
+    work()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        work()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), min(times)
+
+
+def result_row(
+    section: str,
+    what: str,
+    timing: tuple[float, float],
+    items: int,
+    baseline_per_item: float,
+    target: float | None = None,
+    note: str = "",
+) -> dict[str, Any]:
+    """One table row: per-item median (and min) time and the ratio baseline / this (medians)."""
+    median, fastest = timing
+    return {
+        "section": section,
+        "what": what,
+        "seconds_per_item": median / items,
+        "seconds_per_item_min": fastest / items,
+        "ratio": baseline_per_item / (median / items),
+        "target": target,
+        "note": note,
+    }
+
+
+def machine() -> dict[str, Any]:
+    info: dict[str, Any] = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "nproc": os.cpu_count(),
+        "usable_cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "parapose": parapose.__version__,
+        "rayon_num_threads": os.environ.get("RAYON_NUM_THREADS"),
+        "load_average_1_5_15": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    }
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
+            models = [line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name")]
+        info["cpu"] = models[0] if models else None
+    except OSError:
+        info["cpu"] = None
+    try:
+        import threadpoolctl  # type: ignore[import-not-found]
+
+        info["blas"] = [
+            {k: pool.get(k) for k in ("internal_api", "version", "num_threads", "threading_layer")}
+            for pool in threadpoolctl.threadpool_info()
+            if pool.get("user_api") == "blas"
+        ]
+    except ImportError:
+        info["blas"] = "skipped (threadpoolctl not installed)"
+    return info
+
+
+def bench_ik(robot: parapose.Robot, geometry: ref.Geometry, count: int, repeats: int) -> list[dict[str, Any]]:
+    poses = workspace_poses(robot, count, seed=1)
+    agreement = float(np.abs(robot.ik(poses) - ref.ik(geometry, poses)[0]).max())
+    t_numpy = median_seconds(lambda: ref.ik(geometry, poses), repeats)
+    t_mine = median_seconds(lambda: robot.ik(poses), repeats)
+    # The core parallelises batches of >= 4096 poses; calls of 4000 stay on the calling thread.
+    chunks = [np.ascontiguousarray(poses[i : i + 4000]) for i in range(0, count, 4000)]
+    t_single = median_seconds(lambda: [robot.ik(chunk) for chunk in chunks], repeats)
+    base = t_numpy[0] / count
+    note = f"max |parapose - NumPy| = {agreement:.1e} rad"
+    return [
+        result_row(
+            "IK", f"parapose Robot.ik, one call of {count} poses", t_mine, count, base, TARGET_IK_RATIO, note
+        ),
+        result_row("IK", "parapose Robot.ik, calls of 4000 poses (one thread)", t_single, count, base),
+        result_row("IK", "NumPy vectorised IK, reference_closure.ik (baseline)", t_numpy, count, base),
+    ]
+
+
+def bench_fk_trajectory(
+    robot: parapose.Robot, geometry: ref.Geometry, count: int, repeats: int, scipy_repeats: int
+) -> list[dict[str, Any]]:
+    poses = parapose.thesis_trajectory("thesis-fk").poses[:count]
+    theta = robot.ik(poses)
+    home = robot.home
+    model = _core.RobotModel.builtin_thesis()
+
+    def loop_public() -> np.ndarray:
+        previous = home
+        out = np.empty_like(theta)
+        for i, angles in enumerate(theta):
+            previous = out[i] = robot.fk(angles, guess=previous)
+        return out
+
+    def loop_core() -> np.ndarray:
+        previous = home
+        out = np.empty_like(theta)
+        for i in range(theta.shape[0]):
+            previous = out[i] = model.fk(theta[i : i + 1], previous)[0][0]
+        return out
+
+    def scipy_loop(analytic: bool, xtol: float) -> Callable[[], np.ndarray]:
+        def run() -> np.ndarray:
+            previous = home
+            out = np.empty_like(theta)
+            for i, angles in enumerate(theta):
+                previous = out[i] = ref.fk_scipy(
+                    geometry, angles, previous, analytic_jacobian=analytic, xtol=xtol
+                )[0]
+            return out
+
+        return run
+
+    # What a Python user writes first: root(f, x0, method="hybr"), scipy's finite-difference
+    # Jacobian and default xtol. The analytic-Jacobian variant is tighter but slower here.
+    scipy_plain = scipy_loop(False, 1.49012e-08)
+    scipy_analytic = scipy_loop(True, 1e-12)
+
+    def error(work: Callable[[], np.ndarray]) -> str:
+        return f"max err {np.abs(work() - poses).max():.1e}"
+
+    notes = {
+        "loop": error(loop_public),
+        "batch": error(lambda: robot.fk(theta)),
+        "core": error(loop_core),
+        "plain": error(scipy_plain),
+        "analytic": error(scipy_analytic),
+    }
+    n = theta.shape[0]
+    t_plain = median_seconds(scipy_plain, scipy_repeats)
+    t_analytic = median_seconds(scipy_analytic, scipy_repeats)
+    t_loop = median_seconds(loop_public, repeats)
+    t_core = median_seconds(loop_core, repeats)
+    t_batch = median_seconds(lambda: robot.fk(theta), repeats)
+    base = t_plain[0] / n
+    section = "FK traj"
+    return [
+        result_row(
+            section,
+            "parapose Robot.fk(theta, guess=previous), Python loop",
+            t_loop,
+            n,
+            base,
+            TARGET_FK_RATIO,
+            notes["loop"],
+        ),
+        result_row(
+            section,
+            f"parapose Robot.fk(theta_batch), one call of {n}",
+            t_batch,
+            n,
+            base,
+            TARGET_FK_RATIO,
+            notes["batch"],
+        ),
+        result_row(
+            section,
+            "parapose._core RobotModel.fk loop (private; diagnostic)",
+            t_core,
+            n,
+            base,
+            None,
+            notes["core"],
+        ),
+        result_row(
+            section,
+            "scipy root hybr, FD Jacobian, default xtol (baseline)",
+            t_plain,
+            n,
+            base,
+            None,
+            notes["plain"],
+        ),
+        result_row(
+            section,
+            "scipy root hybr, analytic Jacobian, xtol 1e-12",
+            t_analytic,
+            n,
+            base,
+            None,
+            notes["analytic"],
+        ),
+    ]
+
+
+def bench_fk_cold(
+    robot: parapose.Robot, geometry: ref.Geometry, count: int, scipy_count: int, repeats: int
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    targets = workspace_poses(robot, count, seed=2)
+    theta = robot.ik(targets)
+    result = robot.fk_details(theta, chained=False)
+    t_cold = median_seconds(lambda: robot.fk_details(theta, chained=False), repeats)
+    converged = result.ok
+    correct = converged & (np.abs(result.poses - targets).max(axis=1) <= 1e-9)
+    iterations = result.iterations[converged]
+    statuses = {
+        name: int((result.status == code).sum()) for code, name in enumerate(parapose.robot.FK_STATUS_NAMES)
+    }
+
+    scipy_ok = 0
+    scipy_correct = 0
+    nfev = []
+    start = time.perf_counter()
+    for i in range(scipy_count):
+        pose, success, evaluations = ref.fk_scipy(
+            geometry, theta[i], robot.home, analytic_jacobian=False, xtol=1.49012e-08
+        )
+        scipy_ok += success
+        scipy_correct += success and np.abs(pose - targets[i]).max() <= 1e-9
+        nfev.append(evaluations)
+    elapsed = time.perf_counter() - start
+    summary = {
+        "poses": count,
+        "converged_percent": 100.0 * converged.mean(),
+        "correct_pose_percent": 100.0 * correct.mean(),
+        "median_iterations": float(np.median(iterations)) if iterations.size else None,
+        "max_iterations": int(iterations.max()) if iterations.size else None,
+        "status_counts": statuses,
+        "scipy_poses": scipy_count,
+        "scipy_success_percent": 100.0 * scipy_ok / scipy_count,
+        "scipy_correct_percent": 100.0 * scipy_correct / scipy_count,
+        "scipy_median_nfev": float(np.median(nfev)),
+    }
+    base = elapsed / scipy_count
+    mine_note = (
+        f"{summary['converged_percent']:.2f}% converged, {summary['correct_pose_percent']:.2f}% right pose, "
+        f"median {summary['median_iterations']:.0f} it (max {summary['max_iterations']})"
+    )
+    scipy_note = (
+        f"{summary['scipy_success_percent']:.2f}% success, "
+        f"{summary['scipy_correct_percent']:.2f}% right pose, median nfev {summary['scipy_median_nfev']:.0f}"
+    )
+    rows = [
+        result_row(
+            "FK cold",
+            f"parapose fk_details(chained=False), {count} poses",
+            t_cold,
+            count,
+            base,
+            None,
+            mine_note,
+        ),
+        result_row(
+            "FK cold",
+            f"scipy root hybr FD J from home, {scipy_count} poses (1 run)",
+            (elapsed, elapsed),
+            scipy_count,
+            base,
+            None,
+            scipy_note,
+        ),
+    ]
+    return rows, summary
+
+
+def format_time(seconds: float) -> str:
+    if seconds >= 1e-3:
+        return f"{seconds * 1e3:8.3f} ms"
+    if seconds >= 1e-6:
+        return f"{seconds * 1e6:8.3f} us"
+    return f"{seconds * 1e9:8.1f} ns"
+
+
+def print_table(rows: list[dict[str, Any]]) -> None:
+    header = f"{'section':<8} {'what':<62} {'per item':>11} {'ratio':>9} {'target':>8}  note"
+    print(header)
+    print("-" * len(header))
+    for row in rows:
+        target = row.get("target")
+        target_text = "" if target is None else f">={target:g}x"
+        verdict = "" if target is None else ("  MET" if row["ratio"] >= target else "  NOT MET")
+        print(
+            f"{row['section']:<8} {row['what']:<62} {format_time(row['seconds_per_item']):>11} "
+            f"{row['ratio']:>8.1f}x {target_text:>8}{verdict}  {row.get('note', '')}"
+        )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer poses and repeats (a smoke run)")
+    parser.add_argument("--json", type=Path, metavar="PATH", help="also write the results as JSON")
+    args = parser.parse_args(argv)
+
+    if args.quick:
+        settings = {
+            "ik_poses": 100_000,
+            "fk_trajectory_samples": 1_001,
+            "fk_cold_poses": 2_000,
+            "scipy_cold_poses": 200,
+            "repeats": 5,
+            "scipy_repeats": 5,
+        }
+    else:
+        settings = {
+            "ik_poses": 100_000,
+            "fk_trajectory_samples": 10_001,
+            "fk_cold_poses": 10_000,
+            "scipy_cold_poses": 1_000,
+            "repeats": 7,
+            "scipy_repeats": 5,
+        }
+
+    robot = parapose.Robot.preset("thesis")
+    geometry = ref.Geometry.thesis()
+    info = machine()
+    print("parapose kinematics benchmark" + (" (--quick)" if args.quick else ""))
+    print(f"machine: {info['cpu']}, nproc {info['nproc']} (usable {info['usable_cpus']}), {info['platform']}")
+    print(
+        f"python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, parapose {info['parapose']}"
+    )
+    print(f"numpy BLAS: {info['blas']}")
+    print(f"load average at start (1, 5, 15 min): {info['load_average_1_5_15']}")
+    print(f"settings: {settings}")
+    print("Figures are medians of repeated runs (after a warm-up) of wall time; machine noise applies.")
+    print("'ratio' is the baseline's time over this row's (higher = faster than the baseline).\n")
+
+    rows = bench_ik(robot, geometry, settings["ik_poses"], settings["repeats"])
+    rows += bench_fk_trajectory(
+        robot, geometry, settings["fk_trajectory_samples"], settings["repeats"], settings["scipy_repeats"]
+    )
+    cold_rows, cold = bench_fk_cold(
+        robot, geometry, settings["fk_cold_poses"], settings["scipy_cold_poses"], settings["repeats"]
+    )
+    rows += cold_rows
+    print_table(rows)
+    print(
+        "\nIK baseline: NumPy vectorised IK. FK baseline: scipy.optimize.root(f, x0, method='hybr') on the "
+        "reference closure equations (finite-difference Jacobian, default xtol), warm-started from the "
+        "previous pose along thesis-fk at 1 kHz; FK cold: the same from the home pose. 'max err' is "
+        "against the trajectory's poses (m and rad mixed, max over components)."
+    )
+    print(f"FK cold start status counts: {cold['status_counts']}")
+    if args.json:
+        args.json.write_text(
+            json.dumps(
+                {"machine": info, "settings": settings, "rows": rows, "fk_cold": cold},
+                indent=2,
+                default=float,
+            )
+        )
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
