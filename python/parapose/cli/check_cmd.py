@@ -1,0 +1,196 @@
+"""``parapose check``: is a whole trajectory feasible before anything moves?"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from parapose.errors import InvalidInputError
+from parapose.feasibility import TrajectoryFailure, TrajectoryReport
+from parapose.posecsv import read_pose_csv
+from parapose.robot import Robot
+from parapose.trajectory import Trajectory, thesis_names, thesis_trajectory
+
+from .common import Report, UsageError, add_common_arguments, finite_float, format_table, load_robot
+
+__all__ = ["feasibility", "feasibility_rows", "load_trajectory", "register", "run_check"]
+
+_ANGULAR_VALUES = {"outside_limits": "deg", "joint_speed": "deg/s"}
+"""Failure reasons whose value (rad, rad/s) the CLI also shows in degrees."""
+
+_EPILOG = f"""\
+TRAJECTORY is a thesis trajectory ({", ".join(thesis_names())}), sampled at --rate-hz for --duration s
+(default: the thesis's duration), or a pose CSV file (header e.g. t_s,x_mm,y_mm,z_mm,alpha_deg,beta_deg,
+gamma_deg, t_s required). Every sample must be reachable within the joint limits,
+with leg margin >= --min-margin, condition number <= --max-condition and actuator speed
+<= --max-joint-speed-deg-s (deg/s). Exit code 1 when not feasible, naming the first failing sample,
+its time and leg.
+
+examples:
+  parapose check --trajectory thesis-experiment
+  parapose check --trajectory thesis-fk --duration 5 --rate-hz 500 --max-joint-speed-deg-s 60
+  parapose check --robot my-robot.toml --trajectory poses.csv --json
+"""
+
+
+def register(commands: argparse._SubParsersAction[Any]) -> None:
+    """Add ``check`` to the top-level sub-commands."""
+    parser = commands.add_parser(
+        "check",
+        help="whole-trajectory feasibility check",
+        description="Check a whole trajectory: reachability, joint limits, margins, conditioning, speed.",
+        epilog=_EPILOG,
+    )
+    add_common_arguments(parser)
+    parser.add_argument(
+        "--trajectory", required=True, metavar="NAME_OR_CSV", help="thesis trajectory or pose CSV"
+    )
+    parser.add_argument("--duration", type=finite_float, metavar="S", help="thesis trajectory length, s")
+    parser.add_argument(
+        "--rate-hz", type=finite_float, metavar="HZ", help="thesis trajectory sample rate, Hz (1000)"
+    )
+    parser.add_argument(
+        "--max-joint-speed-deg-s",
+        type=finite_float,
+        default=float("inf"),
+        metavar="V",
+        help="largest actuator speed, deg/s (default: no limit)",
+    )
+    parser.add_argument(
+        "--min-margin", type=finite_float, default=0.0, metavar="M", help="smallest leg margin (0)"
+    )
+    parser.add_argument(
+        "--max-condition",
+        type=finite_float,
+        default=float("inf"),
+        metavar="C",
+        help="largest condition number (default: no limit)",
+    )
+    parser.set_defaults(run=run_check)
+
+
+def load_trajectory(
+    name_or_csv: str, duration: float | None = None, rate_hz: float | None = None
+) -> Trajectory:
+    """A thesis trajectory by name, else the pose CSV file (with a ``t_s`` column) at that path.
+
+    Raises
+    ------
+    UsageError
+        ``duration`` or ``rate_hz`` given for a CSV file.
+    InvalidInputError
+        Neither a thesis name nor a CSV file; a malformed file or one without ``t_s``; bad duration or rate.
+    """
+    if name_or_csv in thesis_names():
+        return thesis_trajectory(name_or_csv, duration, 1000.0 if rate_hz is None else rate_hz)
+    if duration is not None or rate_hz is not None:
+        raise UsageError(
+            "--duration and --rate-hz apply to thesis trajectories only; a CSV file has its own t_s"
+        )
+    if not Path(name_or_csv).is_file() and not name_or_csv.endswith(".csv"):
+        raise InvalidInputError(
+            f"unknown trajectory {name_or_csv!r}: not a thesis trajectory ({', '.join(thesis_names())}) "
+            "and not a CSV file"
+        )
+    times, poses = read_pose_csv(name_or_csv)
+    if times is None:
+        raise InvalidInputError(
+            f"{name_or_csv}: no t_s column; a trajectory needs sample times, add a first column t_s (s)"
+        )
+    return Trajectory(name_or_csv, times, poses)
+
+
+def feasibility(
+    robot: Robot, trajectory: Trajectory, **limits: float
+) -> tuple[TrajectoryReport, dict[str, Any]]:
+    """Check ``trajectory`` and summarise it in CLI units.
+
+    Parameters
+    ----------
+    robot : Robot
+    trajectory : Trajectory
+    **limits
+        ``min_margin``, ``max_condition``, ``max_joint_speed`` (rad/s) of :meth:`Robot.check_trajectory`.
+
+    Returns
+    -------
+    report : TrajectoryReport
+    data : dict
+        Worst margin, worst condition number, max joint speed (deg/s) and max |theta| (deg), the
+        first three with the time (s) where they occur, and the first failure.
+    """
+    times = trajectory.times
+    report = robot.check_trajectory(trajectory.poses, times, **limits)
+    angles = robot.ik_details(trajectory.poses).angles
+    reachable = np.isfinite(angles).all(axis=1)
+    failure = report.first_failure
+    data = {
+        "trajectory": trajectory.name,
+        "samples": report.samples,
+        "duration_s": trajectory.duration,
+        "feasible": report.feasible,
+        "failing_samples": report.failing_samples,
+        "first_failure": None if failure is None else {**asdict(failure), "message": failure.describe()},
+        "worst_margin": report.worst_margin,
+        "worst_margin_t_s": times[report.worst_margin_sample],
+        "worst_condition": report.worst_condition,
+        "worst_condition_t_s": times[report.worst_condition_sample],
+        "max_joint_speed_deg_s": np.degrees(report.max_joint_speed),
+        "max_joint_speed_t_s": times[report.max_joint_speed_sample],
+        "max_abs_theta_deg": float(np.abs(np.degrees(angles[reachable])).max()) if reachable.any() else None,
+    }
+    return report, data
+
+
+def feasibility_rows(data: dict[str, Any]) -> list[tuple[str, Any]]:
+    """Key/value rows of :func:`feasibility`'s summary for :func:`format_table`."""
+
+    def at(key: str) -> str:
+        return f" at t = {data[key]:.3f} s"
+
+    def number(key: str, digits: int) -> str:
+        return "-" if data[key] is None else f"{data[key]:.{digits}f}"
+
+    return [
+        ("feasible", data["feasible"]),
+        ("samples", data["samples"]),
+        ("duration (s)", data["duration_s"]),
+        ("worst leg margin", number("worst_margin", 4) + at("worst_margin_t_s")),
+        ("worst condition number", number("worst_condition", 3) + at("worst_condition_t_s")),
+        ("max joint speed (deg/s)", number("max_joint_speed_deg_s", 2) + at("max_joint_speed_t_s")),
+        ("max |theta| (deg)", number("max_abs_theta_deg", 2)),
+    ]
+
+
+def _describe(failure: TrajectoryFailure) -> str:
+    """The failure's one-line description, its value also in deg or deg/s when it is an angle or a speed."""
+    unit = _ANGULAR_VALUES.get(failure.reason)
+    return failure.describe() + ("" if unit is None else f" = {np.degrees(failure.value):.2f} {unit}")
+
+
+def run_check(args: argparse.Namespace) -> Report:
+    """Feasibility of ``--trajectory``; exit 1 naming the first failing sample, time and leg."""
+    robot = load_robot(args.robot)
+    trajectory = load_trajectory(args.trajectory, args.duration, args.rate_hz)
+    report, data = feasibility(
+        robot,
+        trajectory,
+        min_margin=args.min_margin,
+        max_condition=args.max_condition,
+        max_joint_speed=np.radians(args.max_joint_speed_deg_s),
+    )
+    rows = feasibility_rows(data)
+    failure = None
+    if report.first_failure is not None:
+        where = _describe(report.first_failure)
+        failure = (
+            f"trajectory {trajectory.name} is not feasible: {report.failing_samples} of {report.samples} "
+            f"samples fail; first at {where}"
+        )
+        rows.insert(1, ("first failure", where))
+    text = format_table(None, rows, title=f"trajectory {trajectory.name} on robot '{robot.name}':")
+    return Report({"robot": robot.name, **data}, text, failure)

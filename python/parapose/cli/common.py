@@ -1,0 +1,247 @@
+"""What every command shares: the parser class, the robot resolver, units at the edge, output.
+
+The CLI speaks mm and degrees; everything behind it is SI. The conversions happen here, once.
+Every command returns a :class:`Report`; :func:`parapose.cli.main.main` prints it as text or as one
+JSON document (:func:`to_json`) and turns its ``failure`` into exit code 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import difflib
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from parapose.config import preset_names
+from parapose.errors import RobotConfigError
+from parapose.robot import Robot
+
+__all__ = [
+    "POSE_HELP",
+    "POSE_METAVAR",
+    "Parser",
+    "Report",
+    "UsageError",
+    "add_common_arguments",
+    "finite_float",
+    "format_table",
+    "load_robot",
+    "output_dir",
+    "pose_from_cli",
+    "pose_json",
+    "pose_text",
+    "pose_to_cli",
+    "to_json",
+    "to_jsonable",
+]
+
+POSE_METAVAR = ("X", "Y", "Z", "A", "B", "G")
+POSE_HELP = (
+    "x y z in mm, alpha beta gamma in deg (fixed-axis roll/pitch/yaw, R = Rz(gamma) Ry(beta) Rx(alpha))"
+)
+
+
+class UsageError(Exception):
+    """The command line is wrong (exit code 2)."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are exceptions, so that ``main`` prints them as one line."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str) -> NoReturn:
+        """Raise :class:`UsageError` naming the command whose help explains the usage."""
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+@dataclasses.dataclass(frozen=True)
+class Report:
+    """The outcome of a command.
+
+    Attributes
+    ----------
+    data : dict
+        The JSON document (``--json``), CLI units (mm, deg) with the unit in every key.
+    text : str
+        The same for people.
+    failure : str or None
+        Why the command exits with code 1 although it produced a result (an unreachable row, an
+        infeasible trajectory); None on success.
+    """
+
+    data: dict[str, Any]
+    text: str
+    failure: str | None = None
+
+
+# --- arguments -----------------------------------------------------------------------------------
+
+
+def finite_float(text: str) -> float:
+    """``argparse`` type: a finite float (NaN and inf are usage errors)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return value
+
+
+def add_common_arguments(parser: argparse.ArgumentParser, *, robot: bool = True) -> None:
+    """Add ``--robot ROBOT`` (when ``robot``) and ``--json`` to a command's parser."""
+    if robot:
+        parser.add_argument(
+            "--robot",
+            default="thesis",
+            metavar="ROBOT",
+            help=f"preset name ({', '.join(preset_names())}) or path to a .toml robot file (default: thesis)",
+        )
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON document on stdout and nothing else"
+    )
+
+
+def load_robot(name_or_path: str) -> Robot:
+    """The robot named by a CLI argument: a preset name, else a path to a ``.toml`` robot file.
+
+    Raises
+    ------
+    RobotConfigError
+        Unknown preset (with the available names), missing or malformed file.
+    """
+    presets = preset_names()
+    if name_or_path in presets:
+        return Robot.preset(name_or_path)
+    if name_or_path.endswith(".toml") or os.sep in name_or_path or Path(name_or_path).is_file():
+        return Robot.from_toml(name_or_path)
+    close = difflib.get_close_matches(name_or_path, presets, n=1)
+    raise RobotConfigError(
+        f"unknown robot {name_or_path!r}: not a preset ({', '.join(presets)}) and not a .toml robot file"
+        + (f"; did you mean {close[0]!r}?" if close else ""),
+        code="unknown_preset",
+    )
+
+
+def output_dir(path: str | os.PathLike[str]) -> Path:
+    """Create (with parents) and return the output directory ``path``."""
+    out = Path(path)
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+# --- units at the edge -----------------------------------------------------------------------------
+
+
+def pose_from_cli(values: ArrayLike) -> NDArray[np.float64]:
+    """Poses (..., 6) from mm and deg to m and rad, converted as :mod:`parapose.posecsv` reads them."""
+    pose = np.array(values, dtype=np.float64)
+    pose[..., :3] /= 1e3
+    pose[..., 3:] = np.radians(pose[..., 3:])
+    return pose
+
+
+def pose_to_cli(poses: ArrayLike) -> NDArray[np.float64]:
+    """Poses (..., 6) from m and rad to mm and deg."""
+    pose = np.array(poses, dtype=np.float64)
+    pose[..., :3] *= 1e3
+    pose[..., 3:] = np.degrees(pose[..., 3:])
+    return pose
+
+
+def pose_json(pose: ArrayLike) -> dict[str, list[float]]:
+    """A pose (6,) m and rad as ``{"position_mm": [x, y, z], "orientation_deg": [alpha, beta, gamma]}``."""
+    values = pose_to_cli(pose)
+    return {"position_mm": values[:3].tolist(), "orientation_deg": values[3:].tolist()}
+
+
+def pose_text(pose: ArrayLike) -> str:
+    """A pose (6,) m and rad as ``(x, y, z) mm, (alpha, beta, gamma) deg`` with 4 decimals."""
+    values = np.round(pose_to_cli(pose), 4) + 0.0  # + 0.0 turns -0.0 into 0.0
+    return f"({', '.join(f'{v:g}' for v in values[:3])}) mm, ({', '.join(f'{v:g}' for v in values[3:])}) deg"
+
+
+# --- output ------------------------------------------------------------------------------------------
+
+
+def to_jsonable(value: Any) -> Any:
+    """``value`` with NumPy arrays and scalars, tuples, paths and dataclasses turned into JSON types.
+
+    Non-finite floats (inf at a singularity, NaN for an unreachable leg) become ``None``.
+    """
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return to_jsonable(dataclasses.asdict(value))
+    if isinstance(value, dict):
+        return {str(key): to_jsonable(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [to_jsonable(item) for item in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    return value
+
+
+def to_json(value: Any) -> str:
+    """One JSON document (indented) of ``value``, via :func:`to_jsonable`."""
+    return json.dumps(to_jsonable(value), indent=2, allow_nan=False)
+
+
+_SIGNIFICANT_DIGITS = 10
+"""Digits of a float cell; callers round to the precision they mean."""
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, (float, np.floating)):
+        return f"{value + 0.0:.{_SIGNIFICANT_DIGITS}g}"  # + 0.0 turns -0.0 into 0.0
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return "(" + ", ".join(_cell(item) for item in value) + ")"
+    return str(value)
+
+
+def format_table(
+    header: Sequence[str] | None, rows: Sequence[Sequence[Any]], title: str | None = None
+) -> str:
+    """A plain-text table: with a header, the first column left-aligned and the others right-aligned.
+
+    Parameters
+    ----------
+    header : sequence of str, or None
+        Column titles (with units); None for a key/value block (all columns left-aligned).
+    rows : sequence of sequences
+        Cells: strings as given, floats with up to 10 significant digits (round them first),
+        sequences as ``(a, b, c)``, None as ``-``, booleans as yes/no.
+    title : str, optional
+        A line above the table.
+    """
+    lines = [[_cell(cell) for cell in row] for row in rows]
+    if header is not None:
+        lines.insert(0, list(header))
+    widths = [max(len(line[col]) for line in lines if col < len(line)) for col in range(max(map(len, lines)))]
+
+    def align(col: int, cell: str) -> str:
+        return cell.ljust(widths[col]) if col == 0 or header is None else cell.rjust(widths[col])
+
+    rendered = ["  ".join(align(col, cell) for col, cell in enumerate(line)).rstrip() for line in lines]
+    if header is not None:
+        rendered.insert(1, "  ".join("-" * width for width in widths))
+    return "\n".join(([title] if title else []) + rendered)

@@ -1,0 +1,95 @@
+"""The ``parapose`` command: argument parsing, dispatch, output and exit codes.
+
+Exit codes: 0 success; 1 a Parapose error (unknown robot, bad file, unreachable pose, infeasible
+trajectory, failed round trip, ...); 2 a usage error (wrong options or values). Every error is one
+line ``parapose: error: <message>`` on stderr. With ``--json`` stdout carries one JSON document only.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Sequence
+
+from parapose import __version__
+from parapose.errors import ParaposeError
+
+from . import check_cmd, demo_cmd, kinematics_cmd, robot_cmd, workspace_cmd
+from .common import Parser, Report, UsageError, to_json
+
+__all__ = ["build_parser", "main"]
+
+_DESCRIPTION = """\
+Parapose: kinematics of 6-RSS parallel robots.
+
+At the command line lengths are mm and angles degrees; a pose is x y z (mm) alpha beta gamma (deg),
+fixed-axis roll/pitch/yaw with R = Rz(gamma) Ry(beta) Rx(alpha). ROBOT is a preset name (e.g.
+thesis) or the path of a .toml robot file (docs/robot-file.md).
+"""
+
+_EPILOG = """\
+examples:
+  parapose robot show thesis --out out/robot
+  parapose ik --pose 0 0 118.5 0 0 0
+  parapose fk --angles 10 -5 0 0 5 -10
+  parapose workspace --out out/workspace
+  parapose check --trajectory thesis-experiment
+  parapose demo --out out/demo
+
+Run 'parapose COMMAND --help' for a command's options and units.
+"""
+
+
+def build_parser() -> Parser:
+    """The parser of the whole command line, every sub-command registered."""
+    parser = Parser(prog="parapose", description=_DESCRIPTION, epilog=_EPILOG)
+    parser.add_argument("--version", action="version", version=f"parapose {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for module in (robot_cmd, kinematics_cmd, workspace_cmd, check_cmd, demo_cmd):
+        module.register(commands)
+    return parser
+
+
+def _fail(message: str, code: int) -> int:
+    one_line = "; ".join(part.strip() for part in message.splitlines() if part.strip())
+    print(f"parapose: error: {one_line}", file=sys.stderr)
+    return code
+
+
+def _emit(report: Report, as_json: bool) -> None:
+    print(to_json(report.data) if as_json else report.text)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``parapose`` command line.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit code: 0 success, 1 Parapose error, 2 usage error.
+    """
+    try:
+        args = build_parser().parse_args(argv)
+        report: Report = args.run(args)
+        _emit(report, args.json)
+    except BrokenPipeError:  # the reader of stdout went away (`parapose ... | head`): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except SystemExit as done:  # --help and --version
+        return done.code if isinstance(done.code, int) else 0
+    except UsageError as error:
+        return _fail(str(error), 2)
+    except ParaposeError as error:
+        return _fail(str(error), 1)
+    except OSError as error:
+        return _fail(f"{error.filename or ''}: {error.strerror or error}".lstrip(": "), 1)
+    except KeyboardInterrupt:
+        return _fail("interrupted", 130)
+    except Exception as error:  # a bug: still one line, but say so
+        return _fail(f"internal error ({type(error).__name__}: {error}); this is a bug, please report it", 1)
+    return 0 if report.failure is None else _fail(report.failure, 1)

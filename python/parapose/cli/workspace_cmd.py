@@ -1,0 +1,174 @@
+"""``parapose workspace``: constant-orientation slices of the feasible region, figures and summary."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from parapose.robot import Robot
+from parapose.workspace import Workspace, WorkspaceSlice
+
+from .common import Report, add_common_arguments, finite_float, format_table, load_robot, output_dir, to_json
+
+__all__ = ["register", "run_workspace", "summary_table", "write_workspace"]
+
+_EPILOG = """\
+All lengths are mm, angles deg. A grid point is feasible when every leg reaches the pose within its
+joint limits, with margin >= --min-margin (0 = at the serial singularity) and condition number of
+dtheta/dpose (rotations scaled by the platform radius) <= --max-condition.
+Writes DIR/workspace_slices.png, DIR/workspace_conditioning.png (at the home height) and
+DIR/workspace.json.
+
+examples:
+  parapose workspace --out out/workspace
+  parapose workspace --robot my-robot.toml --out out/ws --z-mm 110 120 130 --orientation-deg 0 0 5 \\
+      --resolution-mm 1 --range-mm -60 60 -60 60 --max-condition 10
+"""
+
+
+def register(commands: argparse._SubParsersAction[Any]) -> None:
+    """Add ``workspace`` to the top-level sub-commands."""
+    parser = commands.add_parser(
+        "workspace",
+        help="workspace slices at a fixed orientation, with figures",
+        description="Sample the workspace on horizontal slices at a fixed platform orientation.",
+        epilog=_EPILOG,
+    )
+    add_common_arguments(parser)
+    parser.add_argument(
+        "--out", required=True, metavar="DIR", help="directory for the figures and workspace.json"
+    )
+    parser.add_argument(
+        "--z-mm",
+        nargs="+",
+        type=finite_float,
+        metavar="Z",
+        help="slice heights, mm (default: home and ±10, ±20 mm)",
+    )
+    parser.add_argument(
+        "--orientation-deg",
+        nargs=3,
+        type=finite_float,
+        default=[0.0, 0.0, 0.0],
+        metavar=("A", "B", "G"),
+        help="alpha beta gamma of every sample, deg (default 0 0 0)",
+    )
+    parser.add_argument(
+        "--resolution-mm", type=finite_float, default=2.0, metavar="R", help="grid step, mm (default 2)"
+    )
+    parser.add_argument(
+        "--range-mm",
+        nargs=4,
+        type=finite_float,
+        default=[-80.0, 80.0, -80.0, 80.0],
+        metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
+        help="grid bounds, mm (default -80 80 -80 80)",
+    )
+    parser.add_argument(
+        "--min-margin", type=finite_float, default=0.0, metavar="M", help="smallest leg margin (default 0)"
+    )
+    parser.add_argument(
+        "--max-condition",
+        type=finite_float,
+        default=float("inf"),
+        metavar="C",
+        help="largest condition number (default: no limit)",
+    )
+    parser.set_defaults(run=run_workspace)
+
+
+def _home_slice(robot: Robot, workspace: Workspace, options: dict[str, Any]) -> WorkspaceSlice:
+    """The slice at the home height: one of ``workspace``'s, else sampled with the same options."""
+    home_z = float(robot.home[2])
+    for piece in workspace.slices:
+        if abs(piece.z - home_z) < 1e-9:
+            return piece
+    return robot.workspace(**{**options, "z_values": [home_z]}).slices[0]
+
+
+def write_workspace(robot: Robot, out: Path, **options: Any) -> tuple[Workspace, list[Path]]:
+    """Sample the workspace and write its two figures and ``workspace.json`` into ``out``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    out : Path
+        An existing directory.
+    **options
+        Passed to :meth:`Robot.workspace` (SI units).
+
+    Returns
+    -------
+    workspace : Workspace
+    files : list of Path
+        ``workspace_slices.png``, ``workspace_conditioning.png``, ``workspace.json``.
+    """
+    from parapose import plots  # matplotlib only when a figure is asked for
+
+    workspace = robot.workspace(**options)
+    home = _home_slice(robot, workspace, options)
+    files = [
+        plots.save_figure(plots.workspace_figure(workspace), out / "workspace_slices.png"),
+        plots.save_figure(
+            plots.workspace_conditioning_figure(workspace, home), out / "workspace_conditioning.png"
+        ),
+    ]
+    summary_path = out / "workspace.json"
+    summary_path.write_text(to_json(workspace.summary()) + "\n", encoding="utf-8")
+    files.append(summary_path)
+    return workspace, files
+
+
+def summary_table(workspace: Workspace) -> str:
+    """One row per slice: height, feasible area, extent and conditioning."""
+    rows = [
+        (
+            round(piece["z_mm"], 3),
+            round(piece["feasible_area_mm2"]),
+            None if piece["extent_mm"] is None else np.round(piece["extent_mm"], 1),
+            None if piece["best_condition"] is None else round(piece["best_condition"], 3),
+            None
+            if piece["worst_feasible_condition"] is None
+            else round(piece["worst_feasible_condition"], 3),
+        )
+        for piece in workspace.summary()["slices"]
+    ]
+    header = (
+        "z (mm)",
+        "feasible area (mm²)",
+        "extent x0 x1 y0 y1 (mm)",
+        "best condition",
+        "worst feasible cond.",
+    )
+    return format_table(header, rows)
+
+
+def run_workspace(args: argparse.Namespace) -> Report:
+    """Sample, write the figures and JSON, print the per-slice summary and the paths."""
+    robot = load_robot(args.robot)
+    xmin, xmax, ymin, ymax = (value / 1e3 for value in args.range_mm)
+    options = {
+        "x_range": (xmin, xmax),
+        "y_range": (ymin, ymax),
+        "z_values": None if args.z_mm is None else np.asarray(args.z_mm) / 1e3,
+        "orientation": np.radians(args.orientation_deg),
+        "resolution": args.resolution_mm / 1e3,
+        "min_margin": args.min_margin,
+        "max_condition": args.max_condition,
+    }
+    workspace, files = write_workspace(robot, output_dir(args.out), **options)
+    orientation = ", ".join(f"{v:g}" for v in args.orientation_deg)
+    text = "\n".join(
+        [
+            f"workspace of robot '{robot.name}' at orientation ({orientation}) deg, "
+            f"grid {args.resolution_mm:g} mm:",
+            summary_table(workspace),
+            "",
+            *(f"wrote {path}" for path in files),
+        ]
+    )
+    return Report({"robot": robot.name, **workspace.summary(), "files": files}, text)

@@ -1,0 +1,271 @@
+"""Figures of robots, workspaces and kinematic round trips (matplotlib, no pyplot state).
+
+Every function builds and returns a :class:`matplotlib.figure.Figure` (rendered with the Agg
+canvas, never registered with pyplot, so nothing leaks between calls); :func:`save_figure` writes it
+as PNG. Inputs are SI (m, rad, s); the figures show mm and degrees.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from matplotlib.colors import ListedColormap, LogNorm
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from matplotlib.ticker import FormatStrFormatter, MaxNLocator, NullFormatter
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from .robot import Robot
+    from .workspace import Workspace, WorkspaceSlice
+
+__all__ = [
+    "robot_figure",
+    "roundtrip_figure",
+    "save_figure",
+    "workspace_conditioning_figure",
+    "workspace_figure",
+]
+
+_AXIS_LABELS = ("x (mm)", "y (mm)", "z (mm)", "α (deg)", "β (deg)", "γ (deg)")
+_FEASIBLE_MAP = ListedColormap(["#eeeeee", "#4c9f70"])
+_DPI = 120
+_LOG_TICKS = tuple(mantissa * 10.0**exponent for exponent in range(6) for mantissa in (1, 2, 3, 5))
+
+
+def save_figure(figure: Figure, path: str | os.PathLike[str]) -> Path:
+    """Write ``figure`` as a PNG file at ``path`` and return the path."""
+    out = Path(path)
+    figure.savefig(out, dpi=_DPI, format="png")
+    return out
+
+
+def _pose_label(pose: NDArray[np.float64]) -> str:
+    x, y, z = pose[:3] * 1e3
+    a, b, g = np.degrees(pose[3:])
+    return f"(x, y, z) = ({x:.1f}, {y:.1f}, {z:.1f}) mm, (α, β, γ) = ({a:.1f}, {b:.1f}, {g:.1f}) deg"
+
+
+def _closed(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.vstack([points, points[:1]])
+
+
+def _draw_robot(axes: Any, points: dict[str, NDArray[np.float64]], dims: int) -> None:
+    """Draw base, cranks, couplers and platform (mm) on 3-D (``dims=3``, Axes3D) or top-view (2) axes."""
+
+    def line(a: NDArray[np.float64], b: NDArray[np.float64], **style: object) -> None:
+        axes.plot(*np.stack([a, b])[:, :dims].T, **style)
+
+    base, centre, tip, joint = points["base"], points["centre"], points["tip"], points["platform"]
+    axes.plot(*_closed(base)[:, :dims].T, color="0.55", linestyle="--", linewidth=1, label="base (B1…B6)")
+    axes.plot(*_closed(joint)[:, :dims].T, color="tab:green", linewidth=2, label="platform (A1…A6)")
+    axes.scatter(*base[:, :dims].T, color="0.3", s=18, zorder=3)
+    for leg in range(6):
+        line(base[leg], centre[leg], color="0.55", linewidth=1)
+        line(centre[leg], tip[leg], color="tab:blue", linewidth=3, label="crank" if leg == 0 else None)
+        line(tip[leg], joint[leg], color="tab:orange", linewidth=1.5, label="coupler" if leg == 0 else None)
+    axes.scatter(*joint[:, :dims].T, color="tab:green", s=18, zorder=3)
+    axes.scatter(
+        *points["origin"][:dims], color="tab:green", marker="+", s=80, label="platform origin (pose)"
+    )
+    centroid = base[:, :2].mean(axis=0)
+    for leg in range(6):
+        for anchor, colour in ((base[leg], "0.25"), (joint[leg], "tab:green")):
+            outward = anchor[:2] - centroid
+            offset = 14.0 * outward / max(float(np.linalg.norm(outward)), 1e-9)
+            position = [anchor[0] + offset[0], anchor[1] + offset[1], anchor[2]][:dims]
+            axes.text(*position, str(leg + 1), color=colour, fontsize=9, ha="center", va="center")
+
+
+def robot_figure(robot: Robot, pose: ArrayLike) -> Figure:
+    """The robot at ``pose``: a 3-D view and a top view side by side.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    pose : array_like, shape (6,)
+        A reachable pose, m and rad.
+
+    Raises
+    ------
+    UnreachablePoseError
+        When the pose cannot be reached (the cranks have no position then).
+    """
+    pose = np.asarray(pose, dtype=np.float64)
+    theta = robot.ik(pose)
+    points = {
+        "base": robot.base_joints * 1e3,
+        "centre": (robot.base_joints + robot.crank_offsets[:, None] * robot.crank_axes) * 1e3,
+        "tip": robot.crank_tips(theta) * 1e3,
+        "platform": robot.platform_points(pose) * 1e3,
+        "origin": pose[:3] * 1e3,
+    }
+    figure = Figure(figsize=(13, 6.2), layout="constrained")
+    view = figure.add_subplot(1, 2, 1, projection="3d")
+    _draw_robot(view, points, 3)
+    stacked = np.vstack([points["base"], points["tip"], points["platform"]])
+    view.set_box_aspect(tuple(np.ptp(stacked, axis=0) + 1.0))
+    view.set(xlabel="x (mm)", ylabel="y (mm)", zlabel="z (mm)", title="3-D view")
+    top = figure.add_subplot(1, 2, 2)
+    _draw_robot(top, points, 2)
+    top.set(xlabel="x (mm)", ylabel="y (mm)", title="top view (numbers: legs at B_i and A_i)", aspect="equal")
+    top.fill(*points["platform"][:, :2].T, color="tab:green", alpha=0.08)
+    top.grid(alpha=0.3)
+    figure.legend(*top.get_legend_handles_labels(), loc="outside lower center", ncols=5)
+    figure.suptitle(f"robot '{robot.name}' at {_pose_label(pose)}")
+    return figure
+
+
+def _zoom(axes: Axes, pieces: tuple[WorkspaceSlice, ...] | list[WorkspaceSlice]) -> None:
+    """Limit ``axes`` to the feasible cells of ``pieces`` plus a quarter of their size (mm)."""
+    extents = np.array([extent for piece in pieces if (extent := piece.extent()) is not None]) * 1e3
+    if extents.size == 0:
+        return
+    lo, hi = extents[:, [0, 2]].min(axis=0), extents[:, [1, 3]].max(axis=0)
+    pad = 0.25 * (hi - lo).max() + 2.0
+    axes.set(xlim=(lo[0] - pad, hi[0] + pad), ylim=(lo[1] - pad, hi[1] + pad))
+
+
+def _slice_title(piece: WorkspaceSlice) -> str:
+    return f"z = {piece.z * 1e3:.1f} mm, feasible {piece.area * 1e6:.0f} mm²"
+
+
+def workspace_figure(workspace: Workspace) -> Figure:
+    """The feasible region of every slice of ``workspace``, one panel per height (x, y in mm)."""
+    count = len(workspace.slices)
+    cols = min(count, 3)
+    rows = math.ceil(count / cols)
+    figure = Figure(figsize=(4.2 * cols, 4.0 * rows + 0.6), layout="constrained")
+    panels = figure.subplots(rows, cols, squeeze=False)
+    for axes, piece in zip(panels.flat[:count], workspace.slices, strict=True):
+        extent = (piece.x[0] * 1e3, piece.x[-1] * 1e3, piece.y[0] * 1e3, piece.y[-1] * 1e3)
+        axes.imshow(piece.feasible, origin="lower", extent=extent, cmap=_FEASIBLE_MAP, vmin=0, vmax=1)
+        axes.plot(0, 0, "k+", markersize=8)
+        axes.set(title=_slice_title(piece), xlabel="x (mm)", ylabel="y (mm)")
+        _zoom(axes, workspace.slices)
+    for axes in panels.flat[count:]:
+        axes.set_visible(False)
+    handles = [
+        Patch(color=_FEASIBLE_MAP(1), label="feasible"),
+        Patch(color=_FEASIBLE_MAP(0), label="not feasible"),
+        Line2D([], [], color="k", marker="+", linestyle="", markersize=8, label="x = y = 0"),
+    ]
+    figure.legend(handles=handles, loc="outside lower center", ncols=3)
+    figure.suptitle(f"workspace slices, {_thresholds(workspace)}")
+    return figure
+
+
+def _thresholds(workspace: Workspace) -> str:
+    orientation = ", ".join(f"{v:.1f}" for v in np.degrees(workspace.orientation))
+    limit = "" if not np.isfinite(workspace.max_condition) else f", condition ≤ {workspace.max_condition:g}"
+    return f"orientation (α, β, γ) = ({orientation}) deg, margin ≥ {workspace.min_margin:g}{limit}"
+
+
+def workspace_conditioning_figure(workspace: Workspace, piece: WorkspaceSlice) -> Figure:
+    """Condition-number map of one slice (log colour scale), feasible boundary outlined.
+
+    Parameters
+    ----------
+    workspace : Workspace
+        The sampling the slice belongs to (for its orientation and thresholds).
+    piece : WorkspaceSlice
+        The slice to map.
+    """
+    figure = Figure(figsize=(7.5, 6.2), layout="constrained")
+    axes = figure.add_subplot()
+    reachable = np.isfinite(piece.condition)
+    x_mm, y_mm = piece.x * 1e3, piece.y * 1e3
+    if reachable.any():
+        values = np.ma.masked_where(~reachable, piece.condition)
+        lowest, highest = float(values.min()), float(values.max())
+        norm = LogNorm(vmin=lowest, vmax=highest)
+        mesh = axes.pcolormesh(x_mm, y_mm, values, norm=norm, cmap="viridis_r", shading="nearest")
+        bar = figure.colorbar(
+            mesh, ax=axes, label="condition number of dθ/dpose (rotations × platform radius)"
+        )
+        bar.set_ticks([tick for tick in _LOG_TICKS if lowest <= tick <= highest], labels=None, minor=False)
+        bar.ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
+        bar.ax.yaxis.set_minor_formatter(NullFormatter())
+        axes.contour(x_mm, y_mm, piece.feasible.astype(float), levels=[0.5], colors="red", linewidths=1.2)
+        best = np.unravel_index(
+            np.argmin(np.where(reachable, piece.condition, np.inf)), piece.condition.shape
+        )
+        axes.plot(
+            x_mm[best[1]],
+            y_mm[best[0]],
+            "r*",
+            markersize=12,
+            label=f"best condition {piece.condition[best]:.2f}",
+        )
+    axes.plot([], [], color="red", label="feasible boundary")
+    axes.set_facecolor("#dddddd")
+    axes.legend(loc="upper right", fontsize=8, title="grey: unreachable", title_fontsize=8)
+    axes.set(xlabel="x (mm)", ylabel="y (mm)", aspect="equal", title=f"conditioning at {_slice_title(piece)}")
+    _zoom(axes, [piece])
+    figure.suptitle(_thresholds(workspace), fontsize=10)
+    return figure
+
+
+def roundtrip_figure(
+    times: ArrayLike, setpoint: ArrayLike, fk_poses: ArrayLike, iterations: ArrayLike, title: str
+) -> Figure:
+    """IK → FK round trip of a trajectory: setpoint and FK pose per axis, the errors and FK iterations.
+
+    Parameters
+    ----------
+    times : array_like, shape (N,)
+        Sample times, s.
+    setpoint : array_like, shape (N, 6)
+        The trajectory fed to IK, m and rad.
+    fk_poses : array_like, shape (N, 6)
+        FK of the IK angles, m and rad.
+    iterations : array_like, shape (N,)
+        Newton iterations per FK solve.
+    title : str
+        Figure title.
+    """
+    t = np.asarray(times, dtype=np.float64)
+    wanted, got = np.asarray(setpoint, dtype=np.float64), np.asarray(fk_poses, dtype=np.float64)
+    scale = np.array([1e3, 1e3, 1e3, *(3 * [180.0 / math.pi])])
+    figure = Figure(figsize=(14, 9.5), layout="constrained")
+    panels = figure.subplots(3, 3, sharex=True)
+    for axis, axes in enumerate(panels[:2].flat):
+        axes.plot(
+            t, wanted[:, axis] * scale[axis], color="tab:blue", linewidth=2.5, label="setpoint (IK input)"
+        )
+        axes.plot(
+            t, got[:, axis] * scale[axis], color="tab:orange", linestyle="--", linewidth=1.2, label="FK pose"
+        )
+        axes.set(ylabel=_AXIS_LABELS[axis])
+        axes.ticklabel_format(axis="y", useOffset=False)
+    figure.legend(*panels[0, 0].get_legend_handles_labels(), loc="outside lower center", ncols=2)
+    error = got - wanted
+    position_error = np.linalg.norm(error[:, :3], axis=1)
+    angle_error = np.abs(error[:, 3:]).max(axis=1)
+    panels[2, 0].plot(t, position_error, color="tab:red")
+    panels[2, 0].set(
+        ylabel="|position error| (m)", title=f"position error (max {np.nanmax(position_error):.2g} m)"
+    )
+    panels[2, 1].plot(t, angle_error, color="tab:purple")
+    panels[2, 1].set(
+        ylabel="max |angle error| (rad)", title=f"orientation error (max {np.nanmax(angle_error):.2g} rad)"
+    )
+    panels[2, 2].plot(t, np.asarray(iterations), color="0.3", drawstyle="steps-mid")
+    panels[2, 2].set(ylabel="iterations", title="FK Newton iterations (chained warm start)")
+    panels[2, 2].yaxis.set_major_locator(MaxNLocator(integer=True))
+    for axes in panels[2]:
+        axes.set_xlabel("t (s)")
+    for axes in panels.flat:
+        axes.grid(alpha=0.3)
+    for axes in panels[2, :2]:
+        axes.yaxis.set_major_formatter(FormatStrFormatter("%.1e"))
+    figure.suptitle(title)
+    return figure
