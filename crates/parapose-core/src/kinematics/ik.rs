@@ -116,8 +116,12 @@ pub fn solve_leg(leg: &Leg, platform_point_m: &Vector3<f64>) -> LegSolution {
     let s = leg.ik_branch.sign() * ((rho - k.abs()) * (rho + k.abs())).sqrt();
     let cos_phi = p * k - q * s;
     let sin_phi = q * k + p * s;
-    let angle_rad = (sin_phi * leg.cos_theta0 - cos_phi * leg.sin_theta0)
-        .atan2(cos_phi * leg.cos_theta0 + sin_phi * leg.sin_theta0);
+    // atan2 is most of the IK's cost; `libm` (Rust's port of musl/fdlibm) agrees with the
+    // platform's to 1 ulp and measured faster than glibc's here (`make bench`, ik/single_pose).
+    let angle_rad = libm::atan2(
+        sin_phi * leg.cos_theta0 - cos_phi * leg.sin_theta0,
+        cos_phi * leg.cos_theta0 + sin_phi * leg.sin_theta0,
+    );
     let status = if leg.within_limits(angle_rad) { LegStatus::Ok } else { LegStatus::OutsideLimits };
     LegSolution { angle_rad, margin, status }
 }
