@@ -5,10 +5,13 @@ The public API, in SI units (m, rad, s):
 - :class:`Robot` — a validated robot (``Robot.preset("thesis")``, ``Robot.from_toml(path)``) with
   its kinematics: ``ik``, ``fk``, ``jacobian``, ``condition_number``, ``singularity``,
   ``check_trajectory``, ``workspace``.
-- :mod:`parapose.trajectory` — the thesis trajectories.
+- :mod:`parapose.trajectory` — trajectories: the thesis's, CSV files, jerk-limited moves.
+- :mod:`parapose.actuators` — the linear and nonlinear BLDC models behind the PD servo, and
+  their responses.
 - Typed errors, all subclasses of :class:`ParaposeError`.
 """
 
+from . import actuators
 from ._core import __version__
 from .config import RobotSpec, preset_names
 from .errors import (
@@ -21,7 +24,7 @@ from .errors import (
 )
 from .feasibility import TrajectoryFailure, TrajectoryReport
 from .robot import Assessment, FkResult, IkResult, Robot, SingularityReport
-from .trajectory import Trajectory, thesis_names, thesis_trajectory
+from .trajectory import Trajectory, jerk_limited_move, load_trajectory_csv, thesis_names, thesis_trajectory
 from .workspace import Workspace, WorkspaceSlice
 
 __all__ = [
@@ -43,6 +46,9 @@ __all__ = [
     "Workspace",
     "WorkspaceSlice",
     "__version__",
+    "actuators",
+    "jerk_limited_move",
+    "load_trajectory_csv",
     "preset_names",
     "thesis_names",
     "thesis_trajectory",

@@ -7,10 +7,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "ActuatorError",
     "KinematicsError",
     "ModelError",
     "RobotModel",
     "__version__",
+    "actuator_defaults",
+    "check_motor",
+    "check_servo",
+    "motor_servo_response",
+    "motor_spread_six",
+    "motor_voltage_response",
+    "nonlinear_motor_limits",
     "thesis_trajectory",
     "thesis_trajectory_duration",
     "thesis_trajectory_names",
@@ -102,3 +110,41 @@ class RobotModel:
 def thesis_trajectory_names() -> list[str]: ...
 def thesis_trajectory_duration(name: str) -> float: ...
 def thesis_trajectory(name: str, times: _F64) -> _F64: ...
+
+# --- actuators (crates/parapose-py/src/actuator.rs) ----------------------------------------------
+# A motor is (kind, params, sign_epsilon): "linear" with [K, J, b, L, R] or "nonlinear" with
+# [K1, ..., K8] and sign_epsilon rad/s (unused by the linear model). A servo is
+# (kp V/rad, kd V s/rad, voltage_limit V, derivative_filter_tau s).
+
+class ActuatorError(ValueError):
+    """An actuator model, servo or response was refused.
+
+    args: (code, parameter or None, sample index or None, message).
+    """
+
+def actuator_defaults() -> dict[str, Any]: ...
+def check_motor(kind: str, params: list[float], sign_epsilon: float) -> None: ...
+def check_servo(servo: tuple[float, float, float, float]) -> None: ...
+def nonlinear_motor_limits(params: list[float], sign_epsilon: float, kp: float) -> tuple[float, float]: ...
+def motor_spread_six(
+    kind: str, params: list[float], sign_epsilon: float, fraction: float, seed: int
+) -> _F64: ...  # (6, P)
+def motor_voltage_response(
+    kind: str,
+    params: list[float],
+    sign_epsilon: float,
+    initial_state: tuple[float, float, float],  # (rad, rad/s, A)
+    dt_s: float,
+    substeps: int,
+    voltages: _F64,  # (N,) V
+) -> _F64: ...  # (N,) rad
+def motor_servo_response(
+    kind: str,
+    params: list[float],
+    sign_epsilon: float,
+    servo: tuple[float, float, float, float],
+    initial_angle: float,
+    dt_s: float,
+    substeps: int,
+    setpoints: _F64,  # (N,) rad
+) -> tuple[_F64, _F64]: ...  # angles (N,) rad, voltages (N,) V

@@ -1,16 +1,49 @@
-"""Pose trajectories: time-stamped platform poses, starting with the thesis's analytic ones."""
+"""Pose trajectories: time-stamped platform poses (SI: s, m, rad).
+
+Every helper returns a :class:`Trajectory`:
+
+- :func:`thesis_trajectory` — the thesis's analytic trajectories (DESIGN.md §6);
+- :func:`load_trajectory_csv` — a pose CSV file with a ``t_s`` column (format:
+  :mod:`parapose.posecsv`; units in the header), optionally resampled to a fixed rate;
+- :func:`jerk_limited_move` — a time-optimal point-to-point move from rest to rest under per-axis
+  velocity, acceleration and jerk limits, all six axes finishing together (computed by
+  `ruckig <https://github.com/pantor/ruckig>`_, the maintained Online Trajectory Generation
+  library).
+
+Check a trajectory against a robot before it is used: ``trajectory.check(robot)`` (the robot's
+:meth:`~parapose.Robot.check_trajectory` report).
+"""
 
 from __future__ import annotations
 
+import math
+import os
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from ._arrays import as_vector
 from .errors import InvalidInputError
+from .posecsv import read_pose_csv, write_pose_csv
 
-__all__ = ["Trajectory", "thesis_names", "thesis_trajectory"]
+if TYPE_CHECKING:
+    from .feasibility import TrajectoryReport
+    from .robot import Robot
+
+__all__ = [
+    "Trajectory",
+    "jerk_limited_move",
+    "load_trajectory_csv",
+    "thesis_names",
+    "thesis_trajectory",
+]
+
+_GRID_TOLERANCE = 1e-9
+"""Relative to one sample period: a time this close to a grid point is on it (resampling)."""
 
 
 @dataclass(frozen=True)
@@ -31,10 +64,78 @@ class Trajectory:
     times: NDArray[np.float64]
     poses: NDArray[np.float64]
 
+    def __post_init__(self) -> None:
+        times = np.ascontiguousarray(self.times, dtype=np.float64)
+        poses = np.ascontiguousarray(self.poses, dtype=np.float64)
+        if times.ndim != 1 or times.size == 0 or poses.shape != (times.size, 6):
+            raise InvalidInputError(
+                f"Trajectory {self.name!r}: expected times (N,) and poses (N, 6) with N >= 1, got "
+                f"{times.shape} and {poses.shape}",
+                code="wrong_shape",
+            )
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "poses", poses)
+
     @property
     def duration(self) -> float:
         """Time from the first to the last sample, s."""
         return float(self.times[-1] - self.times[0])
+
+    def __len__(self) -> int:
+        return int(self.times.size)
+
+    def resample(self, rate_hz: float) -> Trajectory:
+        """The trajectory on the fixed grid ``t0 + k / rate_hz``, by linear interpolation.
+
+        The grid starts at the first sample time ``t0`` and ends at the last grid point not after
+        the last sample time (a grid point within 1e-9 of a period of it counts as on it, so a file
+        written at 100 Hz resamples to 100 Hz exactly). Each of the six pose components is
+        interpolated linearly between the two neighbouring samples (``numpy.interp``): exact for
+        piecewise-linear motion, second-order accurate otherwise; angles are interpolated as
+        numbers (no wrapping at ±π, fine for the small angles of these robots).
+
+        Parameters
+        ----------
+        rate_hz : float
+            Sample rate, Hz (> 0).
+
+        Raises
+        ------
+        InvalidInputError
+            A bad rate, or sample times that are not finite and strictly increasing.
+        """
+        rate = float(rate_hz)
+        if not (math.isfinite(rate) and rate > 0):
+            raise InvalidInputError(f"rate_hz: {rate_hz!r}, must be finite and > 0", code="invalid_rate")
+        times = self.times
+        steps = np.diff(times)
+        bad = np.flatnonzero(~np.isfinite(times[1:]) | ~(steps > 0)) + 1
+        if not math.isfinite(times[0]) or bad.size:
+            index = 0 if not math.isfinite(times[0]) else int(bad[0])
+            raise InvalidInputError(
+                f"Trajectory {self.name!r}: t[{index}] = {times[index]!r} is not finite or does not "
+                "increase; sample times must be finite and strictly increasing",
+                code="time_not_increasing",
+            )
+        count = math.floor(self.duration * rate + _GRID_TOLERANCE) + 1
+        grid = times[0] + np.arange(count, dtype=np.float64) / rate
+        grid[-1] = min(grid[-1], times[-1])
+        poses = np.column_stack([np.interp(grid, times, self.poses[:, axis]) for axis in range(6)])
+        return Trajectory(self.name, grid, poses)
+
+    def check(self, robot: Robot, **limits: float) -> TrajectoryReport:
+        """Feasibility of this trajectory on ``robot``: :meth:`parapose.Robot.check_trajectory`.
+
+        ``limits`` are its keyword arguments (``min_margin``, ``max_condition``,
+        ``max_joint_speed`` rad/s). Returns the :class:`~parapose.TrajectoryReport`; call its
+        ``raise_if_infeasible()`` to refuse an infeasible trajectory with an error naming the first
+        failing sample and leg.
+        """
+        return robot.check_trajectory(self.poses, self.times, **limits)
+
+    def to_csv(self, path: str | os.PathLike[str], length_unit: str = "mm", angle_unit: str = "deg") -> Path:
+        """Write it as a pose CSV file with a ``t_s`` column (read back by :func:`load_trajectory_csv`)."""
+        return write_pose_csv(path, self.poses, self.times, angle_unit=angle_unit, length_unit=length_unit)
 
 
 def thesis_names() -> list[str]:
@@ -70,3 +171,155 @@ def thesis_trajectory(name: str, duration: float | None = None, rate_hz: float =
         )
     times = np.arange(round(length * rate_hz) + 1, dtype=np.float64) / rate_hz
     return Trajectory(name, times, _core.thesis_trajectory(name, times))
+
+
+def _header_line(path: str | os.PathLike[str]) -> int:
+    """1-based number of the header line (the first line that is neither blank nor a comment)."""
+    for number, line in enumerate(Path(path).read_text(encoding="utf-8").splitlines(), start=1):
+        if line.strip() and not line.strip().startswith("#"):
+            return number
+    return 1
+
+
+def load_trajectory_csv(
+    path: str | os.PathLike[str], rate_hz: float | None = None, name: str | None = None
+) -> Trajectory:
+    """Read a trajectory from a pose CSV file.
+
+    The file format is that of :mod:`parapose.posecsv`: a header naming every column with its unit
+    (``t_s``, ``x_mm`` or ``x_m``, …, ``alpha_deg`` or ``alpha_rad``, …), one sample per line; the
+    time column ``t_s`` is required here and must strictly increase.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file.
+    rate_hz : float, optional
+        Resample to this fixed rate (Hz) with :meth:`Trajectory.resample`; default: keep the file's
+        own sample times.
+    name : str, optional
+        Name of the trajectory; default the file path.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming the file, the line and what to change (a malformed file, no ``t_s`` column, …).
+    """
+    times, poses = read_pose_csv(path)
+    if times is None:
+        raise InvalidInputError(
+            f"{os.fspath(path)}, line {_header_line(path)}: no t_s column; a trajectory needs sample "
+            "times, add a column t_s (s), e.g. t_s,x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg",
+            code="missing_time",
+        )
+    trajectory = Trajectory(os.fspath(path) if name is None else name, times, poses)
+    return trajectory if rate_hz is None else trajectory.resample(rate_hz)
+
+
+def _limit_vector(values: ArrayLike, name: str) -> NDArray[np.float64]:
+    try:
+        array = np.broadcast_to(np.asarray(values, dtype=np.float64), (6,)).copy()
+    except (TypeError, ValueError):
+        raise InvalidInputError(
+            f"{name}: expected a number or 6 numbers (x, y, z in m/s^n; alpha, beta, gamma in rad/s^n), "
+            f"got {values!r}",
+            code="wrong_shape",
+        ) from None
+    bad = np.flatnonzero(~(np.isfinite(array) & (array > 0)))
+    if bad.size:
+        axis = ("x", "y", "z", "alpha", "beta", "gamma")[bad[0]]
+        raise InvalidInputError(
+            f"{name}[{bad[0]}] ({axis}) is {array[bad[0]]}, must be finite and > 0", code="invalid_limit"
+        )
+    return array
+
+
+def jerk_limited_move(
+    start_pose: ArrayLike,
+    goal_pose: ArrayLike,
+    max_velocity: ArrayLike,
+    max_acceleration: ArrayLike,
+    max_jerk: ArrayLike,
+    rate_hz: float = 1000.0,
+    *,
+    name: str = "jerk-limited-move",
+) -> Trajectory:
+    """A jerk-limited point-to-point move from rest at ``start_pose`` to rest at ``goal_pose``.
+
+    The move is time-optimal under the per-axis limits with all six pose axes time-synchronised
+    (they start and finish together; axes with a shorter own optimum move more slowly), computed by
+    ruckig (``Synchronization.Time``) with the duration rounded up to a whole number of sample
+    periods (``DurationDiscretization.Discrete``). Each axis is a 7-segment S-curve: velocity,
+    acceleration and jerk never exceed their limits, and the move starts and ends with zero
+    velocity and acceleration. The pose axes are treated as independent coordinates (the Euler
+    angles α, β, γ are interpolated as numbers).
+
+    Parameters
+    ----------
+    start_pose, goal_pose : array_like, shape (6,)
+        ``(x, y, z, alpha, beta, gamma)``, m and rad.
+    max_velocity : float or array_like, shape (6,)
+        Limits per axis: m/s for x, y, z and rad/s for the angles (> 0); a number applies to all six.
+    max_acceleration : float or array_like, shape (6,)
+        m/s², rad/s² (> 0).
+    max_jerk : float or array_like, shape (6,)
+        m/s³, rad/s³ (> 0).
+    rate_hz : float
+        Sample rate, Hz.
+    name : str
+        Name of the trajectory.
+
+    Returns
+    -------
+    Trajectory
+        Samples at ``k / rate_hz``, ``k = 0 … n`` with ``n / rate_hz`` the duration of the move; the
+        first pose is ``start_pose`` and the last exactly ``goal_pose``. A move of zero length has
+        one sample.
+
+    Raises
+    ------
+    InvalidInputError
+        A bad pose, limit or rate; ``ruckig`` not installed.
+    """
+    start = as_vector(start_pose, 6, "start_pose")
+    goal = as_vector(goal_pose, 6, "goal_pose")
+    velocity = _limit_vector(max_velocity, "max_velocity")
+    acceleration = _limit_vector(max_acceleration, "max_acceleration")
+    jerk = _limit_vector(max_jerk, "max_jerk")
+    rate = float(rate_hz)
+    if not (math.isfinite(rate) and rate > 0):
+        raise InvalidInputError(f"rate_hz: {rate_hz!r}, must be finite and > 0", code="invalid_rate")
+    if np.array_equal(start, goal):
+        return Trajectory(name, np.zeros(1), goal.reshape(1, 6).copy())
+    try:
+        import ruckig  # type: ignore[import-not-found]
+    except ImportError:  # pragma: no cover - ruckig is a dependency of parapose
+        raise InvalidInputError(
+            "jerk_limited_move needs the ruckig package: pip install ruckig", code="missing_dependency"
+        ) from None
+    generator = ruckig.Ruckig(6, 1.0 / rate)
+    request = ruckig.InputParameter(6)
+    request.current_position = start.tolist()
+    request.target_position = goal.tolist()
+    request.current_velocity = request.current_acceleration = [0.0] * 6
+    request.target_velocity = request.target_acceleration = [0.0] * 6
+    request.max_velocity = velocity.tolist()
+    request.max_acceleration = acceleration.tolist()
+    request.max_jerk = jerk.tolist()
+    request.synchronization = ruckig.Synchronization.Time
+    request.duration_discretization = ruckig.DurationDiscretization.Discrete
+    profile = ruckig.Trajectory(6)
+    try:
+        result = generator.calculate(request, profile)
+    except ruckig.RuckigError as error:
+        raise InvalidInputError(f"jerk_limited_move: ruckig refused the move ({error})") from None
+    if result != ruckig.Result.Working:
+        raise InvalidInputError(f"jerk_limited_move: ruckig could not plan the move ({result})")
+    count = round(profile.duration * rate)
+    times = np.arange(count + 1, dtype=np.float64) / rate
+    poses = np.empty((count + 1, 6))
+    for index, time in enumerate(times[:-1]):
+        poses[index] = profile.at_time(float(time))[0]
+    poses[0] = start
+    poses[-1] = goal
+    return Trajectory(name, times, poses)

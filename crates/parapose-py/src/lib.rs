@@ -3,6 +3,7 @@
 //! Thin bindings: conversions live in [`convert`], exceptions in [`errors`]; all computation is
 //! in `parapose-core`. The public Python API is `parapose` (python/parapose), not this module.
 
+mod actuator;
 mod convert;
 mod errors;
 mod robot;
@@ -20,5 +21,13 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(trajectory::thesis_trajectory, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory::thesis_trajectory_names, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory::thesis_trajectory_duration, m)?)?;
+    m.add("ActuatorError", py.get_type::<actuator::ActuatorError>())?;
+    m.add_function(wrap_pyfunction!(actuator::actuator_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(actuator::check_motor, m)?)?;
+    m.add_function(wrap_pyfunction!(actuator::check_servo, m)?)?;
+    m.add_function(wrap_pyfunction!(actuator::nonlinear_motor_limits, m)?)?;
+    m.add_function(wrap_pyfunction!(actuator::motor_spread_six, m)?)?;
+    m.add_function(wrap_pyfunction!(actuator::motor_voltage_response, m)?)?;
+    m.add_function(wrap_pyfunction!(actuator::motor_servo_response, m)?)?;
     Ok(())
 }
