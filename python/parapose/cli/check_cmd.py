@@ -11,11 +11,18 @@ import numpy as np
 
 from parapose.errors import InvalidInputError
 from parapose.feasibility import TrajectoryFailure, TrajectoryReport
-from parapose.posecsv import read_pose_csv
 from parapose.robot import Robot
-from parapose.trajectory import Trajectory, thesis_names, thesis_trajectory
+from parapose.trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
 
-from .common import Report, UsageError, add_common_arguments, finite_float, format_table, load_robot
+from .common import (
+    Report,
+    UsageError,
+    add_common_arguments,
+    add_feasibility_limits,
+    finite_float,
+    format_table,
+    load_robot,
+)
 
 __all__ = ["feasibility", "feasibility_rows", "load_trajectory", "register", "run_check"]
 
@@ -60,16 +67,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         metavar="V",
         help="largest actuator speed, deg/s (default: no limit)",
     )
-    parser.add_argument(
-        "--min-margin", type=finite_float, default=0.0, metavar="M", help="smallest leg margin (0)"
-    )
-    parser.add_argument(
-        "--max-condition",
-        type=finite_float,
-        default=float("inf"),
-        metavar="C",
-        help="largest condition number (default: no limit)",
-    )
+    add_feasibility_limits(parser)
     parser.set_defaults(run=run_check)
 
 
@@ -96,12 +94,7 @@ def load_trajectory(
             f"unknown trajectory {name_or_csv!r}: not a thesis trajectory ({', '.join(thesis_names())}) "
             "and not a CSV file"
         )
-    times, poses = read_pose_csv(name_or_csv)
-    if times is None:
-        raise InvalidInputError(
-            f"{name_or_csv}: no t_s column; a trajectory needs sample times, add a first column t_s (s)"
-        )
-    return Trajectory(name_or_csv, times, poses)
+    return load_trajectory_csv(name_or_csv)
 
 
 def feasibility(

@@ -113,6 +113,20 @@ def add_common_arguments(parser: argparse.ArgumentParser, *, robot: bool = True)
     )
 
 
+def add_feasibility_limits(parser: argparse.ArgumentParser) -> None:
+    """Add ``--min-margin`` and ``--max-condition``: the thresholds that make a pose feasible."""
+    parser.add_argument(
+        "--min-margin", type=finite_float, default=0.0, metavar="M", help="smallest leg margin (default 0)"
+    )
+    parser.add_argument(
+        "--max-condition",
+        type=finite_float,
+        default=float("inf"),
+        metavar="C",
+        help="largest condition number (default: no limit)",
+    )
+
+
 def load_robot(name_or_path: str) -> Robot:
     """The robot named by a CLI argument: a preset name, else a path to a ``.toml`` robot file.
 

@@ -11,7 +11,16 @@ import numpy as np
 from parapose.robot import Robot
 from parapose.workspace import Workspace, WorkspaceSlice
 
-from .common import Report, add_common_arguments, finite_float, format_table, load_robot, output_dir, to_json
+from .common import (
+    Report,
+    add_common_arguments,
+    add_feasibility_limits,
+    finite_float,
+    format_table,
+    load_robot,
+    output_dir,
+    to_json,
+)
 
 __all__ = ["register", "run_workspace", "summary_table", "write_workspace"]
 
@@ -67,16 +76,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
         help="grid bounds, mm (default -80 80 -80 80)",
     )
-    parser.add_argument(
-        "--min-margin", type=finite_float, default=0.0, metavar="M", help="smallest leg margin (default 0)"
-    )
-    parser.add_argument(
-        "--max-condition",
-        type=finite_float,
-        default=float("inf"),
-        metavar="C",
-        help="largest condition number (default: no limit)",
-    )
+    add_feasibility_limits(parser)
     parser.set_defaults(run=run_workspace)
 
 
