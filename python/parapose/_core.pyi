@@ -148,3 +148,112 @@ def motor_servo_response(
     substeps: int,
     setpoints: _F64,  # (N,) rad
 ) -> tuple[_F64, _F64]: ...  # angles (N,) rad, voltages (N,) V
+
+# --- simulator and metrics (crates/parapose-py/src/sim.rs) -----------------------------------------
+# One closed-loop run per step dt (s): IK_model(setpoint) -> controller -> servo -> motor (RK4) ->
+# FK_plant -> (+ disturbance) -> estimate (ideal or tracker, + measurement noise). Plain inputs:
+#   setpoints             (N + 1, 6) float64, one pose (x, y, z m, alpha, beta, gamma rad) per step.
+#   model                 the controller's robot (default: the plant).
+#   controller            a preset name ("open-loop", "thesis-pid", "thesis-ga-pid", "thesis-pi"), or
+#                         {"kind": "open-loop"} | {"kind": "pid", "kp", "ki" 1/s, "kd" s,
+#                         "derivative_filter_s"} | {"kind": "filtered-pi", "kp", "ki" (number or 6),
+#                         "filter_time_constant_s", "filter_target": "measurement" | "error"}, each
+#                         also with "output_limits" (min, max) rad, "max_rate" rad/s,
+#                         "anti_windup" ("clamping" | "none" | tracking time s), "start"
+#                         ("bumpless" | "cold"). Default open loop.
+#   actuators             {"kind": "linear" | "nonlinear", "params" ([K, J, b, L, R] or [K1..K8],
+#                         default nominal), "sign_epsilon" rad/s, "spread" (relative, default 0),
+#                         "models" ((6, P): one parameter row per actuator, instead of a spread),
+#                         "seed", "servo" (kp V/rad, kd V s/rad, voltage_limit V, tau s),
+#                         "sensor" (quantisation_step rad, noise_sigma rad)}. Default six nominal
+#                         linear motors, nominal servo, ideal sensor.
+#   feedback              None | "ideal" | "tracker" (29 Hz, 35 ms, sigma 0.03 mm / 0.05 mrad,
+#                         1e-7 quantisation) | {"rate_hz", "latency_s", "phase_s",
+#                         "position_sigma_m", "angle_sigma_rad", "dropout", "position_step_m",
+#                         "angle_step_rad"} over those defaults.
+#   measurement_noise     None | "thesis" (variance 0.5 mm^2, 0.5 mrad^2) | {"position_sigma_m",
+#                         "angle_sigma_rad"} | {"position_variance_m2", "angle_variance_rad2"}.
+#   disturbances          None | "thesis" (+2 mm on x, y, z at 6 s and again at 8 s) |
+#                         [(time_s, (dx, dy, dz m, dalpha, dbeta, dgamma rad)), ...].
+#   seed                  tracker and measurement noise (the actuators have their own "seed").
+#   stop                  {"joint_limit_margin_rad" (0.1), "max_joint_setpoint_rad" (pi),
+#                         "max_position_error_m" (0.05), "max_angle_error_rad" (0.5)}.
+#   metrics               {"steady_state_fraction" (0.25), "max_lag_s" (1.5)}.
+#   initial_joint_angles  (6,) rad at t = 0 (default IK_model(setpoints[0])).
+# Metrics arrays are (6 axes AXIS_NAMES, 6 metrics METRIC_NAMES): itae (m s^2 | rad s^2), nitae,
+# rms, max_abs, steady_state (m | rad), lag_s (s; NaN unless signals were recorded). "metrics" is
+# against the true pose, "metrics_measured" against the estimate. A run that stops early covers the
+# samples run; its status names the sample (the first one not run).
+
+__all__ += [
+    "AXIS_NAMES",
+    "METRIC_NAMES",
+    "STATUS_NAMES",
+    "SimulationError",
+    "pose_metrics",
+    "simulate",
+    "simulate_batch",
+]
+
+AXIS_NAMES: list[str]  # ["x", "y", "z", "alpha", "beta", "gamma"]
+METRIC_NAMES: list[str]  # ["itae", "nitae", "rms", "max_abs", "steady_state", "lag_s"]
+STATUS_NAMES: list[str]  # index = status code: completed, diverged, fk_failed, actuator_fault, ...
+
+class SimulationError(ValueError):
+    """A simulation was refused before it ran.
+
+    args: (code, sample (0-based) or None, leg (0-based) or None, message).
+    """
+
+def simulate(
+    plant: RobotModel,
+    setpoints: _F64,  # (N + 1, 6)
+    dt: float = 1e-3,
+    *,
+    model: RobotModel | None = None,
+    controller: str | dict[str, Any] | None = None,
+    actuators: dict[str, Any] | None = None,
+    feedback: str | dict[str, Any] | None = None,
+    measurement_noise: str | dict[str, Any] | None = None,
+    disturbances: str | list[tuple[float, Any]] | None = None,
+    seed: int = 0,
+    stop: dict[str, Any] | None = None,
+    metrics: dict[str, Any] | None = None,
+    initial_joint_angles: _F64 | None = None,
+    record: bool = True,
+) -> dict[str, Any]:
+    """One run. Keys: status (str), status_code (int), detail (str), stop_sample (int | None),
+    message, samples_run, duration (s), metrics (6, 6), metrics_measured (6, 6), tracker
+    ({captured, dropped, delivered} | None), max_fk_iterations, signals (None unless record: time
+    (n,), pose_setpoint, pose_true, pose_estimate (n, 6), joint_setpoints, joint_angles,
+    joint_measured (n, 6) rad, voltages (n, 6) V; n = samples_run)."""
+
+def simulate_batch(
+    plant: RobotModel,
+    setpoints: _F64,  # (N + 1, 6)
+    variants: list[dict[str, Any]],  # each {"controller", "actuators" (merged over actuators), "seed"}
+    dt: float = 1e-3,
+    *,
+    model: RobotModel | None = None,
+    controller: str | dict[str, Any] | None = None,
+    actuators: dict[str, Any] | None = None,
+    feedback: str | dict[str, Any] | None = None,
+    measurement_noise: str | dict[str, Any] | None = None,
+    disturbances: str | list[tuple[float, Any]] | None = None,
+    seed: int = 0,
+    stop: dict[str, Any] | None = None,
+    metrics: dict[str, Any] | None = None,
+    initial_joint_angles: _F64 | None = None,
+) -> dict[str, Any]:
+    """K runs on all cores, no signals (lag NaN). Keys: metrics, metrics_measured (K, 6, 6),
+    status_code (K,) uint8 (5 = refused: the variant's configuration was invalid, metrics NaN),
+    stop_sample (K,) int64 (-1 = none), samples_run (K,) int64, messages, details (K strings)."""
+
+def pose_metrics(
+    times: _F64,  # (N,) s
+    reference: _F64,  # (N, 6)
+    response: _F64,  # (N, 6)
+    steady_state_fraction: float = 0.25,
+    max_lag_s: float = 1.5,
+) -> _F64:  # (6, 6): AXIS_NAMES x METRIC_NAMES
+    """The metrics of recorded signals (lag needs uniform times)."""

@@ -16,9 +16,11 @@
 pub mod actuator;
 pub mod control;
 pub mod kinematics;
+pub mod metrics;
 pub mod model;
 pub mod pose;
 pub mod presets;
+pub mod sim;
 pub mod trajectory;
 
 pub use model::{IkBranch, LegSpec, ModelError, RobotModel, RobotSpec, LEG_COUNT};

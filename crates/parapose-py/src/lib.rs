@@ -7,6 +7,7 @@ mod actuator;
 mod convert;
 mod errors;
 mod robot;
+mod sim;
 mod trajectory;
 
 use pyo3::prelude::*;
@@ -29,5 +30,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(actuator::motor_spread_six, m)?)?;
     m.add_function(wrap_pyfunction!(actuator::motor_voltage_response, m)?)?;
     m.add_function(wrap_pyfunction!(actuator::motor_servo_response, m)?)?;
+    sim::register(m)?;
     Ok(())
 }

@@ -1,0 +1,29 @@
+//! Many runs of one simulation with different parameters, in parallel (for the optimisers).
+
+use rayon::prelude::*;
+
+use super::error::SimError;
+use super::plant::PlantActuators;
+use super::simulator::Simulation;
+use super::summary::RunSummary;
+use crate::control::ControllerSpec;
+
+/// What one run of a batch changes in the common [`Simulation`]; `None` keeps the common value.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Variant {
+    /// Another controller (e.g. PID gains proposed by a tuner).
+    pub controller: Option<ControllerSpec>,
+    /// Other actuators (e.g. motor parameters proposed by an identification).
+    pub actuators: Option<PlantActuators>,
+    /// Another simulation seed (tracker and measurement noise), e.g. for Monte Carlo runs.
+    pub seed: Option<u64>,
+}
+
+/// Run every variant of `simulation` (no signals recorded, so lags are NaN) on rayon's global
+/// pool (all cores), in any order; result `i` is variant `i`'s. Each run is independent and
+/// deterministic, so the results are bit-for-bit those of
+/// [`Simulation::run_variant`] one at a time. A variant whose configuration is refused gives its
+/// [`SimError`] and the others run.
+pub fn simulate_batch(simulation: &Simulation, variants: &[Variant]) -> Vec<Result<RunSummary, SimError>> {
+    variants.par_iter().with_max_len(1).map(|variant| simulation.run_variant(variant, None)).collect()
+}

@@ -1,0 +1,130 @@
+//! Why a simulation was refused before it ran ([`SimError`]).
+
+use crate::actuator::ActuatorError;
+use crate::control::ControllerSpecError;
+use crate::kinematics::LegStatus;
+
+/// Why a simulation (or one variant of a batch) was refused before its first step. Every
+/// variant names what to change; [`SimError::code`] is a stable machine-readable code. Faults
+/// *during* a run are not errors: the run stops with a [`RunStatus`](super::RunStatus).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A numeric setting is NaN, infinite or out of its range.
+    #[error("{name}: value {value} is out of range; {expected}")]
+    InvalidParameter {
+        /// Stable name of the setting (e.g. `"dt_s"`, `"tracker.rate_hz"`).
+        name: &'static str,
+        /// The value found.
+        value: f64,
+        /// The range accepted.
+        expected: &'static str,
+    },
+    /// The trajectory has fewer than two samples.
+    #[error(
+        "the trajectory has {samples} samples; give at least 2 setpoint poses (N + 1 rows, one per step)"
+    )]
+    TrajectoryTooShort {
+        /// Samples found.
+        samples: usize,
+    },
+    /// A setpoint pose has a NaN or infinite component.
+    #[error("trajectory sample {sample} (t = {time_s} s): {} is not finite", crate::metrics::AXIS_NAMES[*.axis])]
+    NonFiniteSetpoint {
+        /// Sample index, 0-based.
+        sample: usize,
+        /// Time of the sample, s.
+        time_s: f64,
+        /// Axis index, 0-based (x, y, z, alpha, beta, gamma).
+        axis: usize,
+    },
+    /// The model robot's IK fails for a setpoint pose (the first such sample and leg).
+    #[error(
+        "trajectory sample {sample} (t = {time_s} s): leg {} of the model robot {}; change the trajectory or the robot",
+        leg + 1,
+        leg_problem(*status, *angle_rad)
+    )]
+    InfeasibleSetpoint {
+        /// Sample index, 0-based.
+        sample: usize,
+        /// Time of the sample, s.
+        time_s: f64,
+        /// Leg index, 0-based.
+        leg: usize,
+        /// Why: unreachable, other assembly mode, or outside the joint limits.
+        status: LegStatus,
+        /// The angle when it is outside the limits, rad (NaN otherwise).
+        angle_rad: f64,
+    },
+    /// An actuator model, servo or sensor setting was refused.
+    #[error("actuators: {0}")]
+    Actuator(#[from] ActuatorError),
+    /// A controller configuration was refused.
+    #[error("controller: {0}")]
+    Controller(#[from] ControllerSpecError),
+    /// A recording buffer does not have one row per sample.
+    #[error("{buffer} has {found} rows, must have {expected} (one per trajectory sample)")]
+    BufferLength {
+        /// Stable name of the buffer (e.g. `"pose_true"`).
+        buffer: &'static str,
+        /// Rows required.
+        expected: usize,
+        /// Rows found.
+        found: usize,
+    },
+}
+
+fn leg_problem(status: LegStatus, angle_rad: f64) -> String {
+    match status {
+        LegStatus::OutsideLimits => format!("needs {angle_rad} rad, outside its joint limits"),
+        LegStatus::OtherAssembly => "would need the other assembly mode".to_string(),
+        LegStatus::NonFinite => "got a non-finite pose".to_string(),
+        LegStatus::Unreachable | LegStatus::Ok => "cannot reach the pose".to_string(),
+    }
+}
+
+impl SimError {
+    /// Stable machine-readable code of the error kind.
+    pub fn code(&self) -> &'static str {
+        match self {
+            SimError::InvalidParameter { .. } => "invalid_parameter",
+            SimError::TrajectoryTooShort { .. } => "trajectory_too_short",
+            SimError::NonFiniteSetpoint { .. } => "non_finite_setpoint",
+            SimError::InfeasibleSetpoint { .. } => "infeasible_setpoint",
+            SimError::Actuator(_) => "invalid_actuators",
+            SimError::Controller(_) => "invalid_controller",
+            SimError::BufferLength { .. } => "buffer_length",
+        }
+    }
+
+    /// The trajectory sample (0-based) the error refers to, if any.
+    pub fn sample(&self) -> Option<usize> {
+        match self {
+            SimError::NonFiniteSetpoint { sample, .. } | SimError::InfeasibleSetpoint { sample, .. } => {
+                Some(*sample)
+            }
+            _ => None,
+        }
+    }
+
+    /// The leg (0-based) the error refers to, if any.
+    pub fn leg(&self) -> Option<usize> {
+        match self {
+            SimError::InfeasibleSetpoint { leg, .. } => Some(*leg),
+            _ => None,
+        }
+    }
+}
+
+/// `Ok(value)` when `value` is finite and `ok(value)` holds; otherwise `InvalidParameter`.
+pub(crate) fn check(
+    name: &'static str,
+    value: f64,
+    expected: &'static str,
+    ok: impl Fn(f64) -> bool,
+) -> Result<f64, SimError> {
+    if value.is_finite() && ok(value) {
+        Ok(value)
+    } else {
+        Err(SimError::InvalidParameter { name, value, expected })
+    }
+}

@@ -1,0 +1,863 @@
+//! The closed-loop simulator and the metrics of `parapose-core` for Python: `simulate` (one run,
+//! signals and metrics), `simulate_batch` (K variants on all cores, metrics only) and
+//! `pose_metrics` (the metrics of recorded signals).
+//!
+//! Inputs are plain data: robots as `_core.RobotModel`, the trajectory as a `(N + 1, 6)` float64
+//! array of setpoint poses (m, rad) one per step, and small dicts (or preset names) for the
+//! controller, actuators, tracker, noise, disturbances, stop limits and metrics; every key is
+//! checked and an unknown one is refused, naming it. SI units throughout. Refusals raise
+//! `SimulationError` (args `(code, sample or None, leg or None, message)`) or, for actuator
+//! parameters, `ActuatorError` (see `actuator.rs`). Both functions release the GIL while they run.
+
+use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use parapose_core::actuator::{
+    LinearMotorParams, MotorModel, NonlinearMotorParams, SensorParams, ServoParams,
+    DEFAULT_SIGN_EPSILON_RAD_S,
+};
+use parapose_core::control::{
+    controller_preset, AntiWindup, ControllerSpec, ControllerSpecError, FilterTarget, FilteredPiSpec,
+    OutputLimits, PiGains, PidGains, PidSpec, StartMode, CONTROLLER_PRESET_NAMES,
+};
+use parapose_core::metrics::{self, MetricsOptions, PoseMetrics, AXIS_NAMES, METRIC_NAMES};
+use parapose_core::model::{IkBranch, LegSpec, RobotModel, RobotSpec, LEG_COUNT};
+use parapose_core::sim::{
+    self, thesis_disturbance, MeasurementNoise, MotorSource, PlantActuators, PoseFeedback, PoseStep,
+    RunSummary, SimConfig, SimError, SimSetup, Simulation, StatusCode, StopLimits, TrackerParams, Variant,
+};
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyString};
+
+use crate::actuator::actuator_error;
+use crate::convert::{matrix, rows, rows_to_array, vector};
+use crate::robot::PyRobotModel;
+
+create_exception!(
+    _core,
+    SimulationError,
+    PyValueError,
+    "A simulation was refused before it ran. args: (code, sample (0-based) or None, leg (0-based) or \
+     None, message)."
+);
+
+/// Register the simulator's functions, exception and constants on the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("SimulationError", py.get_type::<SimulationError>())?;
+    m.add("AXIS_NAMES", AXIS_NAMES.to_vec())?;
+    m.add("METRIC_NAMES", METRIC_NAMES.to_vec())?;
+    m.add("STATUS_NAMES", StatusCode::ALL.map(|c| c.name()).to_vec())?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(pose_metrics, m)?)?;
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// Errors
+
+fn invalid(message: String) -> PyErr {
+    SimulationError::new_err(("invalid_argument", None::<usize>, None::<usize>, message))
+}
+
+fn sim_error(error: &SimError) -> PyErr {
+    match error {
+        SimError::Actuator(inner) => actuator_error(inner),
+        SimError::Controller(inner) => controller_error(inner),
+        _ => SimulationError::new_err((error.code(), error.sample(), error.leg(), error.to_string())),
+    }
+}
+
+fn controller_error(error: &ControllerSpecError) -> PyErr {
+    SimulationError::new_err((
+        "invalid_controller",
+        None::<usize>,
+        error.joint(),
+        format!("controller: {error} (code {})", error.code()),
+    ))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Dicts with checked keys
+
+/// A dict whose keys are read one by one; [`Fields::finish`] refuses the keys nobody read.
+struct Fields<'py> {
+    dict: Bound<'py, PyDict>,
+    context: &'static str,
+    known: Vec<&'static str>,
+}
+
+impl<'py> Fields<'py> {
+    fn new(object: &Bound<'py, PyAny>, context: &'static str) -> PyResult<Self> {
+        let dict = object
+            .cast::<PyDict>()
+            .map_err(|_| invalid(format!("{context}: expected a dict, got {}", type_name(object))))?
+            .clone();
+        Ok(Self { dict, context, known: Vec::new() })
+    }
+
+    fn item(&mut self, key: &'static str) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.known.push(key);
+        Ok(self.dict.get_item(key)?.filter(|value| !value.is_none()))
+    }
+
+    fn float(&mut self, key: &'static str) -> PyResult<Option<f64>> {
+        let context = self.context;
+        self.item(key)?
+            .map(|v| v.extract::<f64>().map_err(|_| invalid(format!("{context}.{key}: expected a number"))))
+            .transpose()
+    }
+
+    fn float_or(&mut self, key: &'static str, default: f64) -> PyResult<f64> {
+        Ok(self.float(key)?.unwrap_or(default))
+    }
+
+    fn seed(&mut self, key: &'static str) -> PyResult<Option<u64>> {
+        let context = self.context;
+        self.item(key)?
+            .map(|v| {
+                v.extract::<u64>().map_err(|_| invalid(format!("{context}.{key}: expected an integer >= 0")))
+            })
+            .transpose()
+    }
+
+    fn string(&mut self, key: &'static str) -> PyResult<Option<String>> {
+        let context = self.context;
+        self.item(key)?
+            .map(|v| {
+                v.extract::<String>().map_err(|_| invalid(format!("{context}.{key}: expected a string")))
+            })
+            .transpose()
+    }
+
+    fn floats(&mut self, key: &'static str) -> PyResult<Option<Vec<f64>>> {
+        let context = self.context;
+        self.item(key)?
+            .map(|v| {
+                v.extract::<Vec<f64>>()
+                    .map_err(|_| invalid(format!("{context}.{key}: expected a sequence of numbers")))
+            })
+            .transpose()
+    }
+
+    /// A number for all six joints, or six numbers.
+    fn per_joint(&mut self, key: &'static str, default: f64) -> PyResult<[f64; LEG_COUNT]> {
+        let context = self.context;
+        match self.item(key)? {
+            None => Ok([default; LEG_COUNT]),
+            Some(v) => {
+                if let Ok(value) = v.extract::<f64>() {
+                    return Ok([value; LEG_COUNT]);
+                }
+                v.extract::<[f64; LEG_COUNT]>().map_err(|_| {
+                    invalid(format!("{context}.{key}: expected a number or 6 numbers (one per joint)"))
+                })
+            }
+        }
+    }
+
+    fn finish(self) -> PyResult<()> {
+        for key in self.dict.keys() {
+            let name = key.str()?.to_string();
+            if !self.known.contains(&name.as_str()) {
+                return Err(invalid(format!(
+                    "{}: unknown key {name:?}; known keys: {}",
+                    self.context,
+                    self.known.join(", ")
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn type_name(object: &Bound<'_, PyAny>) -> String {
+    object.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".to_string())
+}
+
+// ---------------------------------------------------------------------------------------------
+// Conversions of the inputs
+
+/// The core model of a `_core.RobotModel`, rebuilt from its validated fields (exact: the getters
+/// return the model's own numbers and its resolved IK branches).
+fn core_model(robot: &Bound<'_, PyRobotModel>) -> PyResult<RobotModel> {
+    let any = robot.as_any();
+    let m3 = |name: &str| -> PyResult<[[f64; 3]; LEG_COUNT]> {
+        matrix::<LEG_COUNT, 3>(&any.getattr(name)?.extract::<PyReadonlyArray2<'_, f64>>()?, name)
+    };
+    let v6 = |name: &str| -> PyResult<[f64; LEG_COUNT]> {
+        vector::<LEG_COUNT>(&any.getattr(name)?.extract::<PyReadonlyArray1<'_, f64>>()?, name)
+    };
+    let base = m3("base_joints")?;
+    let axes = m3("crank_axes")?;
+    let references = m3("crank_references")?;
+    let platform = m3("platform_joints")?;
+    let (theta0, l_z, l_bt, l_at) =
+        (v6("theta0")?, v6("crank_offsets")?, v6("crank_lengths")?, v6("coupler_lengths")?);
+    let limits = matrix::<LEG_COUNT, 2>(
+        &any.getattr("joint_limits")?.extract::<PyReadonlyArray2<'_, f64>>()?,
+        "joint_limits",
+    )?;
+    let branches: Vec<i8> = any.getattr("ik_branch")?.extract()?;
+    let home = v6("home")?;
+    let tool: Option<PyReadonlyArray1<'_, f64>> = any.getattr("tool")?.extract()?;
+    let legs = std::array::from_fn(|i| LegSpec {
+        base_joint_m: base[i],
+        crank_axis: axes[i],
+        crank_reference: references[i],
+        theta0_rad: theta0[i],
+        l_z_m: l_z[i],
+        l_bt_m: l_bt[i],
+        l_at_m: l_at[i],
+        platform_joint_m: platform[i],
+        joint_limits_rad: limits[i],
+        ik_branch: Some(if branches.get(i).copied().unwrap_or(1) < 0 {
+            IkBranch::Minus
+        } else {
+            IkBranch::Plus
+        }),
+    });
+    let spec = RobotSpec { legs, home, tool: tool.map(|t| vector::<6>(&t, "tool")).transpose()? };
+    RobotModel::new(&spec).map_err(|e| crate::errors::model_error(&e))
+}
+
+fn output_limits(fields: &mut Fields<'_>) -> PyResult<OutputLimits> {
+    let mut limits = OutputLimits::UNLIMITED;
+    if let Some(pair) = fields.floats("output_limits")? {
+        let [min, max]: [f64; 2] = pair
+            .try_into()
+            .map_err(|_| invalid("controller.output_limits: expected (min, max) rad".to_string()))?;
+        (limits.min_rad, limits.max_rad) = (min, max);
+    }
+    limits.max_rate_rad_s = fields.float_or("max_rate", f64::INFINITY)?;
+    Ok(limits)
+}
+
+fn anti_windup(fields: &mut Fields<'_>) -> PyResult<AntiWindup> {
+    match fields.item("anti_windup")? {
+        None => Ok(AntiWindup::Clamping),
+        Some(v) => {
+            if let Ok(tracking_time_s) = v.extract::<f64>() {
+                return Ok(AntiWindup::BackCalculation { tracking_time_s });
+            }
+            match v.extract::<String>().as_deref() {
+                Ok("clamping") => Ok(AntiWindup::Clamping),
+                Ok("none") => Ok(AntiWindup::None),
+                _ => Err(invalid(
+                    "controller.anti_windup: use \"clamping\", \"none\" or a back-calculation tracking time (s)"
+                        .to_string(),
+                )),
+            }
+        }
+    }
+}
+
+fn start_mode(fields: &mut Fields<'_>) -> PyResult<StartMode> {
+    match fields.string("start")?.as_deref() {
+        None | Some("bumpless") => Ok(StartMode::Bumpless),
+        Some("cold") => Ok(StartMode::Cold),
+        Some(other) => Err(invalid(format!("controller.start: {other:?}; use \"bumpless\" or \"cold\""))),
+    }
+}
+
+/// A preset name, or `{"kind": "open-loop" | "pid" | "filtered-pi", ...}`.
+fn controller_spec(object: Option<&Bound<'_, PyAny>>) -> PyResult<ControllerSpec> {
+    let Some(object) = object.filter(|o| !o.is_none()) else {
+        return Ok(ControllerSpec::OpenLoop);
+    };
+    if let Ok(name) = object.extract::<String>() {
+        return controller_preset(&name).ok_or_else(|| {
+            invalid(format!(
+                "controller: unknown preset {name:?}; use one of {} or a dict with \"kind\"",
+                CONTROLLER_PRESET_NAMES.join(", ")
+            ))
+        });
+    }
+    let mut f = Fields::new(object, "controller")?;
+    let kind = f.string("kind")?.ok_or_else(|| {
+        invalid("controller: a dict needs \"kind\": \"open-loop\", \"pid\" or \"filtered-pi\"".to_string())
+    })?;
+    let spec = match kind.as_str() {
+        "open-loop" => ControllerSpec::OpenLoop,
+        "pid" => {
+            let gains = PidGains {
+                kp: f.float_or("kp", 0.0)?,
+                ki: f.float_or("ki", 0.0)?,
+                kd: f.float_or("kd", 0.0)?,
+            };
+            let mut spec = PidSpec::new(gains);
+            spec.derivative_filter_s = f.float_or("derivative_filter_s", spec.derivative_filter_s)?;
+            spec.limits = output_limits(&mut f)?;
+            spec.anti_windup = anti_windup(&mut f)?;
+            spec.start = start_mode(&mut f)?;
+            ControllerSpec::Pid(spec)
+        }
+        "filtered-pi" => {
+            let (kp, ki) = (f.per_joint("kp", 0.0)?, f.per_joint("ki", 0.0)?);
+            let mut spec = FilteredPiSpec::new(std::array::from_fn(|j| PiGains { kp: kp[j], ki: ki[j] }));
+            spec.filter_time_constant_s =
+                f.per_joint("filter_time_constant_s", spec.filter_time_constant_s[0])?;
+            spec.filter_target = match f.string("filter_target")?.as_deref() {
+                None | Some("measurement") => FilterTarget::Measurement,
+                Some("error") => FilterTarget::Error,
+                Some(other) => {
+                    return Err(invalid(format!(
+                        "controller.filter_target: {other:?}; use \"measurement\" or \"error\""
+                    )))
+                }
+            };
+            spec.limits = output_limits(&mut f)?;
+            spec.anti_windup = anti_windup(&mut f)?;
+            spec.start = start_mode(&mut f)?;
+            ControllerSpec::FilteredPi(spec)
+        }
+        other => {
+            return Err(invalid(format!(
+                "controller.kind: {other:?}; use \"open-loop\", \"pid\" or \"filtered-pi\""
+            )))
+        }
+    };
+    f.finish()?;
+    // Values are validated by the core: the common controller when the simulation is built (an
+    // error), a variant's when it runs (status `refused`, the other variants run).
+    Ok(spec)
+}
+
+/// The motor of `(kind, params, sign_epsilon)`, shape-checked but not validated (the core
+/// validates it when the actuators are built, so that a batch variant with invalid values is
+/// refused on its own).
+fn unchecked_motor(kind: &str, params: &[f64], sign_epsilon: f64) -> PyResult<MotorModel> {
+    match kind {
+        "linear" => {
+            let values: [f64; 5] = params.try_into().map_err(|_| {
+                invalid(format!(
+                    "actuators.params: a linear motor has 5 parameters [K, J, b, L, R], got {}",
+                    params.len()
+                ))
+            })?;
+            Ok(MotorModel::Linear(LinearMotorParams::from_array(values)))
+        }
+        "nonlinear" => {
+            let k: [f64; 8] = params.try_into().map_err(|_| {
+                invalid(format!(
+                    "actuators.params: a nonlinear motor has 8 parameters [K1, …, K8], got {}",
+                    params.len()
+                ))
+            })?;
+            Ok(MotorModel::Nonlinear(NonlinearMotorParams { k, sign_epsilon_rad_s: sign_epsilon }))
+        }
+        other => Err(invalid(format!("actuators.kind: {other:?}; use \"linear\" or \"nonlinear\""))),
+    }
+}
+
+fn nominal_params(kind: &str) -> Vec<f64> {
+    match kind {
+        "nonlinear" => NonlinearMotorParams::NOMINAL.k.to_vec(),
+        _ => LinearMotorParams::NOMINAL.to_array().to_vec(),
+    }
+}
+
+/// `{"kind", "params", "sign_epsilon", "spread", "models", "seed", "servo", "sensor"}`, all
+/// optional (default: six nominal linear motors, nominal servo, ideal sensor, seed 0).
+fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<PlantActuators> {
+    let empty = object.map(|o| o.py()).map(PyDict::new);
+    let object = match (object.filter(|o| !o.is_none()), &empty) {
+        (Some(o), _) => o.clone(),
+        (None, Some(e)) => e.clone().into_any(),
+        (None, None) => return Ok(PlantActuators::spread(MotorModel::nominal_linear(), 0.0, 0)),
+    };
+    let mut f = Fields::new(&object, "actuators")?;
+    let kind = f.string("kind")?.unwrap_or_else(|| "linear".to_string());
+    let sign_epsilon = f.float_or("sign_epsilon", DEFAULT_SIGN_EPSILON_RAD_S)?;
+    let params = f.floats("params")?.unwrap_or_else(|| nominal_params(&kind));
+    let spread = f.float_or("spread", 0.0)?;
+    let models = match f.item("models")? {
+        None => None,
+        Some(v) => {
+            let rows: Vec<Vec<f64>> = v.extract().map_err(|_| {
+                invalid(
+                    "actuators.models: expected 6 rows of motor parameters (one per actuator)".to_string(),
+                )
+            })?;
+            if rows.len() != LEG_COUNT {
+                return Err(invalid(format!("actuators.models: expected 6 rows, got {}", rows.len())));
+            }
+            let mut built = [MotorModel::nominal_linear(); LEG_COUNT];
+            for (slot, row) in built.iter_mut().zip(&rows) {
+                *slot = unchecked_motor(&kind, row, sign_epsilon)?;
+            }
+            Some(built)
+        }
+    };
+    let seed = f.seed("seed")?.unwrap_or(0);
+    let servo = match f.item("servo")? {
+        None => ServoParams::NOMINAL,
+        Some(v) => {
+            let (kp_v_per_rad, kd_v_s_per_rad, voltage_limit_v, derivative_filter_tau_s) =
+                v.extract().map_err(|_| {
+                    invalid(
+                        "actuators.servo: expected (kp V/rad, kd V s/rad, voltage_limit V, tau s)"
+                            .to_string(),
+                    )
+                })?;
+            ServoParams { kp_v_per_rad, kd_v_s_per_rad, voltage_limit_v, derivative_filter_tau_s }
+        }
+    };
+    let sensor = match f.item("sensor")? {
+        None => SensorParams::IDEAL,
+        Some(v) => {
+            let (quantisation_step_rad, noise_sigma_rad): (f64, f64) = v.extract().map_err(|_| {
+                invalid("actuators.sensor: expected (quantisation_step rad, noise_sigma rad)".to_string())
+            })?;
+            SensorParams { quantisation_step_rad, noise_sigma_rad }
+                .validate()
+                .map_err(|e| actuator_error(&e))?
+        }
+    };
+    f.finish()?;
+    let motors = match models {
+        Some(models) => {
+            if spread != 0.0 {
+                return Err(invalid("actuators: give either \"models\" or \"spread\", not both".to_string()));
+            }
+            MotorSource::PerActuator(models)
+        }
+        None => {
+            MotorSource::Spread { nominal: unchecked_motor(&kind, &params, sign_epsilon)?, fraction: spread }
+        }
+    };
+    Ok(PlantActuators { motors, servo, sensor, seed })
+}
+
+/// `None` / `"ideal"`, `"tracker"` (the thesis's tracker) or a dict of tracker parameters over the
+/// thesis's.
+fn feedback(object: Option<&Bound<'_, PyAny>>) -> PyResult<PoseFeedback> {
+    let Some(object) = object.filter(|o| !o.is_none()) else {
+        return Ok(PoseFeedback::Ideal);
+    };
+    if let Ok(name) = object.extract::<String>() {
+        return match name.as_str() {
+            "ideal" => Ok(PoseFeedback::Ideal),
+            "tracker" => Ok(PoseFeedback::Tracker(TrackerParams::THESIS)),
+            other => Err(invalid(format!("feedback: {other:?}; use \"ideal\", \"tracker\" or a dict"))),
+        };
+    }
+    let mut f = Fields::new(object, "feedback")?;
+    let t = TrackerParams::THESIS;
+    let params = TrackerParams {
+        rate_hz: f.float_or("rate_hz", t.rate_hz)?,
+        latency_s: f.float_or("latency_s", t.latency_s)?,
+        phase_s: f.float_or("phase_s", t.phase_s)?,
+        position_sigma_m: f.float_or("position_sigma_m", t.position_sigma_m)?,
+        angle_sigma_rad: f.float_or("angle_sigma_rad", t.angle_sigma_rad)?,
+        dropout_probability: f.float_or("dropout", t.dropout_probability)?,
+        position_step_m: f.float_or("position_step_m", t.position_step_m)?,
+        angle_step_rad: f.float_or("angle_step_rad", t.angle_step_rad)?,
+    };
+    f.finish()?;
+    Ok(PoseFeedback::Tracker(params))
+}
+
+/// `None`, `"thesis"`, or `{"position_sigma_m", "angle_sigma_rad"}` / `{"position_variance_m2",
+/// "angle_variance_rad2"}`.
+fn measurement_noise(object: Option<&Bound<'_, PyAny>>) -> PyResult<MeasurementNoise> {
+    let Some(object) = object.filter(|o| !o.is_none()) else {
+        return Ok(MeasurementNoise::NONE);
+    };
+    if let Ok(name) = object.extract::<String>() {
+        return match name.as_str() {
+            "thesis" => Ok(MeasurementNoise::thesis()),
+            other => Err(invalid(format!("measurement_noise: {other:?}; use \"thesis\" or a dict"))),
+        };
+    }
+    let mut f = Fields::new(object, "measurement_noise")?;
+    let sigma = (f.float("position_sigma_m")?, f.float("angle_sigma_rad")?);
+    let variance = (f.float("position_variance_m2")?, f.float("angle_variance_rad2")?);
+    f.finish()?;
+    let pick = |s: Option<f64>, v: Option<f64>, name: &str| match (s, v) {
+        (Some(_), Some(_)) => {
+            Err(invalid(format!("measurement_noise: give the {name} sigma or its variance, not both")))
+        }
+        (Some(s), None) => Ok(s),
+        (None, Some(v)) if v >= 0.0 => Ok(v.sqrt()),
+        (None, Some(v)) => Err(invalid(format!("measurement_noise: {name} variance {v} is negative"))),
+        (None, None) => Ok(0.0),
+    };
+    Ok(MeasurementNoise {
+        position_sigma_m: pick(sigma.0, variance.0, "position")?,
+        angle_sigma_rad: pick(sigma.1, variance.1, "angle")?,
+    })
+}
+
+/// `None`, `"thesis"`, or a sequence of `(time_s, offset (6,))`.
+fn disturbances(object: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<PoseStep>> {
+    let Some(object) = object.filter(|o| !o.is_none()) else {
+        return Ok(Vec::new());
+    };
+    if let Ok(name) = object.extract::<String>() {
+        return match name.as_str() {
+            "thesis" => Ok(thesis_disturbance()),
+            other => {
+                Err(invalid(format!("disturbances: {other:?}; use \"thesis\" or a list of (time_s, offset)")))
+            }
+        };
+    }
+    let steps: Vec<(f64, [f64; 6])> = object.extract().map_err(|_| {
+        invalid(
+            "disturbances: expected a list of (time_s, (dx, dy, dz m, dalpha, dbeta, dgamma rad))"
+                .to_string(),
+        )
+    })?;
+    Ok(steps.into_iter().map(|(time_s, offset)| PoseStep { time_s, offset }).collect())
+}
+
+fn stop_limits(object: Option<&Bound<'_, PyAny>>) -> PyResult<StopLimits> {
+    let d = StopLimits::default();
+    let Some(object) = object.filter(|o| !o.is_none()) else {
+        return Ok(d);
+    };
+    let mut f = Fields::new(object, "stop")?;
+    let limits = StopLimits {
+        joint_limit_margin_rad: f.float_or("joint_limit_margin_rad", d.joint_limit_margin_rad)?,
+        max_joint_setpoint_rad: f.float_or("max_joint_setpoint_rad", d.max_joint_setpoint_rad)?,
+        max_position_error_m: f.float_or("max_position_error_m", d.max_position_error_m)?,
+        max_angle_error_rad: f.float_or("max_angle_error_rad", d.max_angle_error_rad)?,
+    };
+    f.finish()?;
+    Ok(limits)
+}
+
+fn metrics_options(object: Option<&Bound<'_, PyAny>>) -> PyResult<MetricsOptions> {
+    let d = MetricsOptions::default();
+    let Some(object) = object.filter(|o| !o.is_none()) else {
+        return Ok(d);
+    };
+    let mut f = Fields::new(object, "metrics")?;
+    let options = MetricsOptions {
+        steady_state_fraction: f.float_or("steady_state_fraction", d.steady_state_fraction)?,
+        max_lag_s: f.float_or("max_lag_s", d.max_lag_s)?,
+    };
+    f.finish()?;
+    Ok(options)
+}
+
+/// The arguments shared by `simulate` and `simulate_batch`.
+struct Common<'a, 'py> {
+    plant: &'a Bound<'py, PyRobotModel>,
+    setpoints: PyReadonlyArray2<'py, f64>,
+    dt: f64,
+    model: Option<&'a Bound<'py, PyRobotModel>>,
+    controller: Option<&'a Bound<'py, PyAny>>,
+    actuators: Option<&'a Bound<'py, PyAny>>,
+    feedback: Option<&'a Bound<'py, PyAny>>,
+    measurement_noise: Option<&'a Bound<'py, PyAny>>,
+    disturbances: Option<&'a Bound<'py, PyAny>>,
+    seed: u64,
+    stop: Option<&'a Bound<'py, PyAny>>,
+    metrics: Option<&'a Bound<'py, PyAny>>,
+    initial_joint_angles: Option<PyReadonlyArray1<'py, f64>>,
+}
+
+impl Common<'_, '_> {
+    fn setup(&self) -> PyResult<SimSetup> {
+        let plant = core_model(self.plant)?;
+        let model = match self.model {
+            Some(m) => core_model(m)?,
+            None => plant.clone(),
+        };
+        let setpoints = rows::<6>(&self.setpoints, "setpoints")?.to_vec();
+        let config = SimConfig {
+            dt_s: self.dt,
+            feedback: feedback(self.feedback)?,
+            measurement_noise: measurement_noise(self.measurement_noise)?,
+            disturbances: disturbances(self.disturbances)?,
+            seed: self.seed,
+            stop: stop_limits(self.stop)?,
+            metrics: metrics_options(self.metrics)?,
+            initial_joint_angles_rad: self
+                .initial_joint_angles
+                .as_ref()
+                .map(|a| vector::<LEG_COUNT>(a, "initial_joint_angles"))
+                .transpose()?,
+            ..SimConfig::default()
+        };
+        Ok(SimSetup {
+            plant,
+            model,
+            setpoints,
+            controller: controller_spec(self.controller)?,
+            actuators: plant_actuators(self.actuators)?,
+            config,
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Outputs
+
+fn metrics_array<'py>(py: Python<'py>, metrics: &PoseMetrics) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    rows_to_array(py, metrics.to_rows().to_vec())
+}
+
+fn summary_dict<'py>(py: Python<'py>, summary: &RunSummary) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("status", summary.status.name())?;
+    out.set_item("status_code", summary.status.code() as u8)?;
+    out.set_item("detail", summary.status.detail())?;
+    out.set_item("stop_sample", summary.status.sample())?;
+    out.set_item("message", summary.status.to_string())?;
+    out.set_item("samples_run", summary.samples_run)?;
+    out.set_item("duration", summary.duration_s)?;
+    out.set_item("metrics", metrics_array(py, &summary.metrics)?)?;
+    out.set_item("metrics_measured", metrics_array(py, &summary.metrics_measured)?)?;
+    let tracker = match summary.tracker {
+        Some(stats) => {
+            let d = PyDict::new(py);
+            d.set_item("captured", stats.captured)?;
+            d.set_item("dropped", stats.dropped)?;
+            d.set_item("delivered", stats.delivered)?;
+            Some(d)
+        }
+        None => None,
+    };
+    out.set_item("tracker", tracker)?;
+    out.set_item("max_fk_iterations", summary.max_fk_iterations)?;
+    Ok(out)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Functions
+
+/// One closed-loop run; returns a dict with the status, metrics and (when `record`) the signals.
+#[pyfunction]
+#[pyo3(signature = (plant, setpoints, dt=1e-3, *, model=None, controller=None, actuators=None, feedback=None,
+    measurement_noise=None, disturbances=None, seed=0, stop=None, metrics=None, initial_joint_angles=None,
+    record=true))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    plant: &Bound<'py, PyRobotModel>,
+    setpoints: PyReadonlyArray2<'py, f64>,
+    dt: f64,
+    model: Option<&Bound<'py, PyRobotModel>>,
+    controller: Option<&Bound<'py, PyAny>>,
+    actuators: Option<&Bound<'py, PyAny>>,
+    feedback: Option<&Bound<'py, PyAny>>,
+    measurement_noise: Option<&Bound<'py, PyAny>>,
+    disturbances: Option<&Bound<'py, PyAny>>,
+    seed: u64,
+    stop: Option<&Bound<'py, PyAny>>,
+    metrics: Option<&Bound<'py, PyAny>>,
+    initial_joint_angles: Option<PyReadonlyArray1<'py, f64>>,
+    record: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let common = Common {
+        plant,
+        setpoints,
+        dt,
+        model,
+        controller,
+        actuators,
+        feedback,
+        measurement_noise,
+        disturbances,
+        seed,
+        stop,
+        metrics,
+        initial_joint_angles,
+    };
+    let setup = common.setup()?;
+    let outcome = py.detach(move || -> Result<_, SimError> {
+        let simulation = Simulation::new(setup)?;
+        if record {
+            let mut signals = sim::Signals::zeros(simulation.samples());
+            let summary = simulation.run(Some(&mut signals.view_mut()))?;
+            signals.truncate(summary.samples_run);
+            Ok((summary, Some(signals)))
+        } else {
+            Ok((simulation.run(None)?, None))
+        }
+    });
+    let (summary, signals) = outcome.map_err(|e| sim_error(&e))?;
+    let out = summary_dict(py, &summary)?;
+    let signals = match signals {
+        None => None,
+        Some(s) => {
+            let d = PyDict::new(py);
+            d.set_item("time", s.time_s.into_pyarray(py))?;
+            d.set_item("pose_setpoint", rows_to_array(py, s.pose_setpoint)?)?;
+            d.set_item("pose_true", rows_to_array(py, s.pose_true)?)?;
+            d.set_item("pose_estimate", rows_to_array(py, s.pose_estimate)?)?;
+            d.set_item("joint_setpoints", rows_to_array(py, s.joint_setpoints_rad)?)?;
+            d.set_item("joint_angles", rows_to_array(py, s.joint_angles_rad)?)?;
+            d.set_item("joint_measured", rows_to_array(py, s.joint_measured_rad)?)?;
+            d.set_item("voltages", rows_to_array(py, s.voltages_v)?)?;
+            Some(d)
+        }
+    };
+    out.set_item("signals", signals)?;
+    Ok(out)
+}
+
+/// One variant dict: `{"controller", "actuators" (merged over the common actuators), "seed"}`.
+fn variant(
+    object: &Bound<'_, PyAny>,
+    common_actuators: Option<&Bound<'_, PyAny>>,
+    index: usize,
+) -> PyResult<Variant> {
+    let context_error = |e: PyErr| {
+        let py = object.py();
+        if !e.is_instance_of::<SimulationError>(py) {
+            return e;
+        }
+        let message = e
+            .value(py)
+            .getattr("args")
+            .and_then(|args| args.get_item(3))
+            .and_then(|m| m.extract::<String>())
+            .unwrap_or_else(|_| e.value(py).to_string());
+        invalid(format!("variants[{index}]: {message}"))
+    };
+    let mut f = Fields::new(object, "variant").map_err(context_error)?;
+    let controller =
+        f.item("controller")?.map(|c| controller_spec(Some(&c))).transpose().map_err(context_error)?;
+    let actuators = match f.item("actuators")? {
+        None => None,
+        Some(overrides) => {
+            let merged = PyDict::new(object.py());
+            if let Some(base) = common_actuators.filter(|b| !b.is_none()) {
+                merged.update(
+                    base.cast::<PyDict>()
+                        .map_err(|_| invalid("actuators: expected a dict".to_string()))?
+                        .as_mapping(),
+                )?;
+            }
+            let overrides = overrides
+                .cast::<PyDict>()
+                .map_err(|_| invalid(format!("variants[{index}].actuators: expected a dict")))?;
+            merged.update(overrides.as_mapping())?;
+            Some(plant_actuators(Some(merged.as_any())).map_err(context_error)?)
+        }
+    };
+    let seed = f.seed("seed")?;
+    f.finish().map_err(context_error)?;
+    Ok(Variant { controller, actuators, seed })
+}
+
+/// K runs of one simulation with per-variant overrides, on all cores; metrics only.
+#[pyfunction]
+#[pyo3(signature = (plant, setpoints, variants, dt=1e-3, *, model=None, controller=None, actuators=None,
+    feedback=None, measurement_noise=None, disturbances=None, seed=0, stop=None, metrics=None,
+    initial_joint_angles=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_batch<'py>(
+    py: Python<'py>,
+    plant: &Bound<'py, PyRobotModel>,
+    setpoints: PyReadonlyArray2<'py, f64>,
+    variants: &Bound<'py, PyAny>,
+    dt: f64,
+    model: Option<&Bound<'py, PyRobotModel>>,
+    controller: Option<&Bound<'py, PyAny>>,
+    actuators: Option<&Bound<'py, PyAny>>,
+    feedback: Option<&Bound<'py, PyAny>>,
+    measurement_noise: Option<&Bound<'py, PyAny>>,
+    disturbances: Option<&Bound<'py, PyAny>>,
+    seed: u64,
+    stop: Option<&Bound<'py, PyAny>>,
+    metrics: Option<&Bound<'py, PyAny>>,
+    initial_joint_angles: Option<PyReadonlyArray1<'py, f64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    if variants.is_instance_of::<PyString>() || variants.is_instance_of::<PyDict>() {
+        return Err(invalid("variants: expected a list of dicts".to_string()));
+    }
+    let list: Vec<Bound<'py, PyAny>> = variants
+        .try_iter()?
+        .collect::<PyResult<_>>()
+        .map_err(|_| invalid("variants: expected a list of dicts".to_string()))?;
+    let parsed: Vec<Variant> =
+        list.iter().enumerate().map(|(i, v)| variant(v, actuators, i)).collect::<PyResult<_>>()?;
+    let common = Common {
+        plant,
+        setpoints,
+        dt,
+        model,
+        controller,
+        actuators,
+        feedback,
+        measurement_noise,
+        disturbances,
+        seed,
+        stop,
+        metrics,
+        initial_joint_angles,
+    };
+    let setup = common.setup()?;
+    let results = py
+        .detach(move || -> Result<_, SimError> {
+            let simulation = Simulation::new(setup)?;
+            Ok(sim::simulate_batch(&simulation, &parsed))
+        })
+        .map_err(|e| sim_error(&e))?;
+    let k = results.len();
+    let mut metrics_flat: Vec<f64> = Vec::with_capacity(k * 36);
+    let mut measured_flat: Vec<f64> = Vec::with_capacity(k * 36);
+    let mut codes = Vec::with_capacity(k);
+    let mut stop_samples = Vec::with_capacity(k);
+    let mut samples_run = Vec::with_capacity(k);
+    let mut messages = Vec::with_capacity(k);
+    let mut details = Vec::with_capacity(k);
+    for result in &results {
+        let (metrics, measured) = match result {
+            Ok(summary) => {
+                codes.push(summary.status.code() as u8);
+                stop_samples.push(summary.status.sample().map_or(-1, |s| s as i64));
+                samples_run.push(summary.samples_run as i64);
+                messages.push(summary.status.to_string());
+                details.push(summary.status.detail().to_string());
+                (summary.metrics, summary.metrics_measured)
+            }
+            Err(error) => {
+                codes.push(StatusCode::Refused as u8);
+                stop_samples.push(-1);
+                samples_run.push(0);
+                messages.push(error.to_string());
+                details.push(error.code().to_string());
+                (PoseMetrics::UNDEFINED, PoseMetrics::UNDEFINED)
+            }
+        };
+        metrics_flat.extend(metrics.to_rows().iter().flatten());
+        measured_flat.extend(measured.to_rows().iter().flatten());
+    }
+    let out = PyDict::new(py);
+    out.set_item("metrics", metrics_flat.into_pyarray(py).reshape([k, 6, 6])?)?;
+    out.set_item("metrics_measured", measured_flat.into_pyarray(py).reshape([k, 6, 6])?)?;
+    out.set_item("status_code", codes.into_pyarray(py))?;
+    out.set_item("stop_sample", stop_samples.into_pyarray(py))?;
+    out.set_item("samples_run", samples_run.into_pyarray(py))?;
+    out.set_item("messages", PyList::new(py, messages)?)?;
+    out.set_item("details", PyList::new(py, details)?)?;
+    Ok(out)
+}
+
+/// The metrics `(6 axes, 6 metrics)` of `response` `(N, 6)` against `reference` `(N, 6)` at
+/// `times` `(N,)` s (see `parapose_core::metrics::pose_metrics`).
+#[pyfunction]
+#[pyo3(signature = (times, reference, response, steady_state_fraction=0.25, max_lag_s=1.5))]
+pub fn pose_metrics<'py>(
+    py: Python<'py>,
+    times: PyReadonlyArray1<'py, f64>,
+    reference: PyReadonlyArray2<'py, f64>,
+    response: PyReadonlyArray2<'py, f64>,
+    steady_state_fraction: f64,
+    max_lag_s: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let times = times.as_slice().map_err(|_| invalid("times: array must be C-contiguous".to_string()))?;
+    let reference = rows::<6>(&reference, "reference")?;
+    let response = rows::<6>(&response, "response")?;
+    let options = MetricsOptions { steady_state_fraction, max_lag_s };
+    let computed = py
+        .detach(|| metrics::pose_metrics(times, reference, response, &options))
+        .map_err(|e| SimulationError::new_err((e.code(), None::<usize>, None::<usize>, e.to_string())))?;
+    metrics_array(py, &computed)
+}
