@@ -165,8 +165,9 @@ def motor_servo_response(
 #                         default nominal), "sign_epsilon" rad/s, "spread" (relative, default 0),
 #                         "models" ((6, P): one parameter row per actuator, instead of a spread),
 #                         "seed", "servo" (kp V/rad, kd V s/rad, voltage_limit V, tau s),
-#                         "sensor" (quantisation_step rad, noise_sigma rad)}. Default six nominal
-#                         linear motors, nominal servo, ideal sensor.
+#                         "sensor" (quantisation_step rad, noise_sigma rad), "zero_offset_bound"
+#                         (rad: potentiometer zero offsets drawn uniformly in +-bound, seeded)}.
+#                         Default six nominal linear motors, nominal servo, ideal sensor.
 #   feedback              None | "ideal" | "tracker" (29 Hz, 35 ms, sigma 0.03 mm / 0.05 mrad,
 #                         1e-7 quantisation) | {"rate_hz", "latency_s", "phase_s",
 #                         "position_sigma_m", "angle_sigma_rad", "dropout", "position_step_m",

@@ -348,6 +348,11 @@ impl PyRobotModel {
 }
 
 impl PyRobotModel {
+    /// The validated core model, for the other bindings.
+    pub(crate) fn core(&self) -> &CoreModel {
+        &self.model
+    }
+
     fn leg_vectors<'py>(
         &self,
         py: Python<'py>,

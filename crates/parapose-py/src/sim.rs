@@ -19,7 +19,7 @@ use parapose_core::control::{
     OutputLimits, PiGains, PidGains, PidSpec, StartMode, CONTROLLER_PRESET_NAMES,
 };
 use parapose_core::metrics::{self, MetricsOptions, PoseMetrics, AXIS_NAMES, METRIC_NAMES};
-use parapose_core::model::{IkBranch, LegSpec, RobotModel, RobotSpec, LEG_COUNT};
+use parapose_core::model::{RobotModel, LEG_COUNT};
 use parapose_core::sim::{
     self, thesis_disturbance, MeasurementNoise, MotorSource, PlantActuators, PoseFeedback, PoseStep,
     RunSummary, SimConfig, SimError, SimSetup, Simulation, StatusCode, StopLimits, TrackerParams, Variant,
@@ -30,7 +30,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 
 use crate::actuator::actuator_error;
-use crate::convert::{matrix, rows, rows_to_array, vector};
+use crate::convert::{rows, rows_to_array, vector};
 use crate::robot::PyRobotModel;
 
 create_exception!(
@@ -179,47 +179,9 @@ fn type_name(object: &Bound<'_, PyAny>) -> String {
 // ---------------------------------------------------------------------------------------------
 // Conversions of the inputs
 
-/// The core model of a `_core.RobotModel`, rebuilt from its validated fields (exact: the getters
-/// return the model's own numbers and its resolved IK branches).
+/// The core model of a `_core.RobotModel` (a copy: the simulation owns its robots).
 fn core_model(robot: &Bound<'_, PyRobotModel>) -> PyResult<RobotModel> {
-    let any = robot.as_any();
-    let m3 = |name: &str| -> PyResult<[[f64; 3]; LEG_COUNT]> {
-        matrix::<LEG_COUNT, 3>(&any.getattr(name)?.extract::<PyReadonlyArray2<'_, f64>>()?, name)
-    };
-    let v6 = |name: &str| -> PyResult<[f64; LEG_COUNT]> {
-        vector::<LEG_COUNT>(&any.getattr(name)?.extract::<PyReadonlyArray1<'_, f64>>()?, name)
-    };
-    let base = m3("base_joints")?;
-    let axes = m3("crank_axes")?;
-    let references = m3("crank_references")?;
-    let platform = m3("platform_joints")?;
-    let (theta0, l_z, l_bt, l_at) =
-        (v6("theta0")?, v6("crank_offsets")?, v6("crank_lengths")?, v6("coupler_lengths")?);
-    let limits = matrix::<LEG_COUNT, 2>(
-        &any.getattr("joint_limits")?.extract::<PyReadonlyArray2<'_, f64>>()?,
-        "joint_limits",
-    )?;
-    let branches: Vec<i8> = any.getattr("ik_branch")?.extract()?;
-    let home = v6("home")?;
-    let tool: Option<PyReadonlyArray1<'_, f64>> = any.getattr("tool")?.extract()?;
-    let legs = std::array::from_fn(|i| LegSpec {
-        base_joint_m: base[i],
-        crank_axis: axes[i],
-        crank_reference: references[i],
-        theta0_rad: theta0[i],
-        l_z_m: l_z[i],
-        l_bt_m: l_bt[i],
-        l_at_m: l_at[i],
-        platform_joint_m: platform[i],
-        joint_limits_rad: limits[i],
-        ik_branch: Some(if branches.get(i).copied().unwrap_or(1) < 0 {
-            IkBranch::Minus
-        } else {
-            IkBranch::Plus
-        }),
-    });
-    let spec = RobotSpec { legs, home, tool: tool.map(|t| vector::<6>(&t, "tool")).transpose()? };
-    RobotModel::new(&spec).map_err(|e| crate::errors::model_error(&e))
+    Ok(robot.get().core().clone())
 }
 
 fn output_limits(fields: &mut Fields<'_>) -> PyResult<OutputLimits> {
@@ -358,8 +320,9 @@ fn nominal_params(kind: &str) -> Vec<f64> {
     }
 }
 
-/// `{"kind", "params", "sign_epsilon", "spread", "models", "seed", "servo", "sensor"}`, all
-/// optional (default: six nominal linear motors, nominal servo, ideal sensor, seed 0).
+/// `{"kind", "params", "sign_epsilon", "spread", "models", "seed", "servo", "sensor",
+/// "zero_offset_bound"}`, all optional (default: six nominal linear motors, nominal servo, ideal
+/// sensor without zero offsets, seed 0).
 fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<PlantActuators> {
     let empty = object.map(|o| o.py()).map(PyDict::new);
     let object = match (object.filter(|o| !o.is_none()), &empty) {
@@ -391,6 +354,7 @@ fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<PlantActuators
         }
     };
     let seed = f.seed("seed")?.unwrap_or(0);
+    let zero_offset_bound_rad = f.float_or("zero_offset_bound", 0.0)?;
     let servo = match f.item("servo")? {
         None => ServoParams::NOMINAL,
         Some(v) => {
@@ -427,7 +391,9 @@ fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<PlantActuators
             MotorSource::Spread { nominal: unchecked_motor(&kind, &params, sign_epsilon)?, fraction: spread }
         }
     };
-    Ok(PlantActuators { motors, servo, sensor, seed })
+    let actuators = PlantActuators { motors, servo, sensor, seed, zero_offset_bound_rad };
+    actuators.zero_offsets_rad().map_err(|e| actuator_error(&e))?;
+    Ok(actuators)
 }
 
 /// `None` / `"ideal"`, `"tracker"` (the thesis's tracker) or a dict of tracker parameters over the

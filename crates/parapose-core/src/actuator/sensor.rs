@@ -1,6 +1,7 @@
 //! Angle measurement: the potentiometer read through an ADC (DESIGN.md §4).
 //!
-//! `θ_measured = q · round((θ + σ z) / q)`, `z ~ N(0, 1)` from a seeded stream: additive Gaussian
+//! `θ_measured = q · round((θ + δ + σ z) / q)`, `z ~ N(0, 1)` from a seeded stream: the
+//! potentiometer's zero offset `δ` (its misalignment on the shaft, 0 unless set), additive Gaussian
 //! noise of the analog signal, then the ADC's mid-tread quantisation of step `q`. `q = 0` means no
 //! quantisation, `σ = 0` no noise (and no random draw). For `σ ≳ q/2` the error has mean ≈ 0 and
 //! variance ≈ `σ² + q²/12` (Sheppard's correction); for `σ = 0` it is deterministic and bounded
@@ -50,12 +51,27 @@ impl Default for SensorParams {
 pub struct AngleSensor {
     params: SensorParams,
     rng: ActuatorRng,
+    zero_offset_rad: f64,
 }
 
 impl AngleSensor {
     /// A sensor with validated `params` drawing its noise from `rng`.
     pub fn new(params: SensorParams, rng: ActuatorRng) -> Result<Self, ActuatorError> {
-        Ok(Self { params: params.validate()?, rng })
+        Ok(Self { params: params.validate()?, rng, zero_offset_rad: 0.0 })
+    }
+
+    /// The zero offset `δ` added to every reading, rad.
+    pub fn zero_offset_rad(&self) -> f64 {
+        self.zero_offset_rad
+    }
+
+    /// Set the zero offset `δ` added to every reading (rad, finite).
+    pub fn set_zero_offset(&mut self, offset_rad: f64) -> Result<(), ActuatorError> {
+        if !offset_rad.is_finite() {
+            return Err(ActuatorError::NonFinite { parameter: "zero_offset", value: offset_rad });
+        }
+        self.zero_offset_rad = offset_rad;
+        Ok(())
     }
 
     /// A sensor drawing its noise from stream 0 of `seed` (see [`stream_rng`]).
@@ -76,7 +92,7 @@ impl AngleSensor {
     /// One measurement of the true angle `angle_rad` (rad), rad. Finite for a finite angle.
     #[inline]
     pub fn measure(&mut self, angle_rad: f64) -> f64 {
-        let mut value = angle_rad;
+        let mut value = angle_rad + self.zero_offset_rad;
         if self.params.noise_sigma_rad > 0.0 {
             let z: f64 = StandardNormal.sample(&mut self.rng);
             value += self.params.noise_sigma_rad * z;

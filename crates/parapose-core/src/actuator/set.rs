@@ -53,6 +53,15 @@ impl ActuatorSet {
         Self::new(models, servo, sensor, seed)
     }
 
+    /// The same set with potentiometer zero offsets `offsets_rad` (rad, finite; reading =
+    /// `θ + offset`), e.g. as mounted on a real robot.
+    pub fn with_zero_offsets(mut self, offsets_rad: &[f64; LEG_COUNT]) -> Result<Self, ActuatorError> {
+        for (actuator, &offset) in self.actuators.iter_mut().zip(offsets_rad) {
+            actuator.set_zero_offset(offset)?;
+        }
+        Ok(self)
+    }
+
     /// The seed of the random streams.
     pub fn seed(&self) -> u64 {
         self.seed

@@ -91,6 +91,15 @@ impl Actuator {
         self.sensor.params()
     }
 
+    /// Give the potentiometer a zero offset (rad, finite; the reading is `θ + offset`) and retake
+    /// the current measurement with it.
+    pub fn set_zero_offset(&mut self, offset_rad: f64) -> Result<(), ActuatorError> {
+        self.sensor.set_zero_offset(offset_rad)?;
+        self.sensor.set_rng(self.initial_rng.clone());
+        self.measured_rad = self.sensor.measure(self.state.angle_rad);
+        Ok(())
+    }
+
     /// The true motor state `(rad, rad/s, A)`.
     pub fn state(&self) -> &MotorState {
         &self.state

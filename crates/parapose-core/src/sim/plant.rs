@@ -1,7 +1,13 @@
 //! The plant's six actuators as data: which motor models, servo, sensor and seed.
 
-use crate::actuator::{ActuatorError, ActuatorSet, MotorModel, SensorParams, ServoParams};
+use rand::RngExt;
+
+use crate::actuator::{stream_rng, ActuatorError, ActuatorSet, MotorModel, SensorParams, ServoParams};
 use crate::model::LEG_COUNT;
+
+/// Random stream of the actuator seed that draws the zero offsets (0 is the spread, 1…6 the
+/// sensor noise of each actuator).
+const ZERO_OFFSET_STREAM: u64 = 7;
 
 /// Where the six motor models come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,8 +35,11 @@ pub struct PlantActuators {
     pub servo: ServoParams,
     /// The potentiometer read by the servo.
     pub sensor: SensorParams,
-    /// Seed of the spread and of the sensor noise.
+    /// Seed of the spread, of the sensor noise and of the zero offsets.
     pub seed: u64,
+    /// Potentiometer zero offsets are drawn uniformly in `±zero_offset_bound_rad` (rad, >= 0; 0 =
+    /// none) from stream 7 of `seed`, one per actuator (the thesis robot's as mounted: up to ±0.5°).
+    pub zero_offset_bound_rad: f64,
 }
 
 impl PlantActuators {
@@ -41,16 +50,50 @@ impl PlantActuators {
             servo: ServoParams::NOMINAL,
             sensor: SensorParams::IDEAL,
             seed,
+            zero_offset_bound_rad: 0.0,
         }
+    }
+
+    /// The six potentiometer zero offsets, rad (see `zero_offset_bound_rad`).
+    pub fn zero_offsets_rad(&self) -> Result<[f64; LEG_COUNT], ActuatorError> {
+        let bound = self.zero_offset_bound_rad;
+        if !(bound.is_finite() && bound >= 0.0) {
+            return Err(ActuatorError::Negative { parameter: "zero_offset_bound", value: bound });
+        }
+        let mut rng = stream_rng(self.seed, ZERO_OFFSET_STREAM);
+        Ok(std::array::from_fn(|_| if bound > 0.0 { rng.random_range(-bound..=bound) } else { 0.0 }))
     }
 
     /// The validated set of six, at rest at angle 0.
     pub fn build(&self) -> Result<ActuatorSet, ActuatorError> {
-        match self.motors {
+        let set = match self.motors {
             MotorSource::Spread { nominal, fraction } => {
                 ActuatorSet::with_spread(nominal, fraction, self.servo, self.sensor, self.seed)
             }
             MotorSource::PerActuator(models) => ActuatorSet::new(models, self.servo, self.sensor, self.seed),
+        }?;
+        set.with_zero_offsets(&self.zero_offsets_rad()?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zero_offsets_are_seeded_bounded_and_read_by_the_potentiometers() {
+        let mut actuators = PlantActuators::spread(MotorModel::nominal_linear(), 0.0, 11);
+        assert_eq!(actuators.zero_offsets_rad().unwrap(), [0.0; LEG_COUNT]);
+        actuators.zero_offset_bound_rad = 0.5_f64.to_radians();
+        let offsets = actuators.zero_offsets_rad().unwrap();
+        assert_eq!(offsets, actuators.zero_offsets_rad().unwrap(), "deterministic for a seed");
+        assert!(offsets.iter().all(|o| o.abs() <= 0.5_f64.to_radians()));
+        assert!(offsets.windows(2).all(|pair| pair[0] != pair[1]), "{offsets:?}");
+        let set = actuators.build().unwrap();
+        for (actuator, offset) in set.actuators().iter().zip(offsets) {
+            assert!((actuator.measured_angle_rad() - offset).abs() < 1e-15);
         }
+        actuators.zero_offset_bound_rad = -1.0;
+        assert_eq!(actuators.zero_offsets_rad().unwrap_err().code(), "negative");
     }
 }
