@@ -8,6 +8,9 @@ The public API, in SI units (m, rad, s):
 - :mod:`parapose.trajectory` — trajectories: the thesis's, CSV files, jerk-limited moves.
 - :mod:`parapose.actuators` — the linear and nonlinear BLDC models behind the PD servo, and
   their responses.
+- :func:`simulate` / :func:`simulate_batch` — the closed-loop digital twin on a :class:`Scenario`
+  (presets: :func:`list_scenarios`; controllers: :func:`list_controllers`), giving a
+  :class:`SimulationResult` with the signals, the status and the metrics.
 - Typed errors, all subclasses of :class:`ParaposeError`.
 """
 
@@ -24,6 +27,8 @@ from .errors import (
 )
 from .feasibility import TrajectoryFailure, TrajectoryReport
 from .robot import Assessment, FkResult, IkResult, Robot, SingularityReport
+from .scenario import Scenario, ScenarioError, list_controllers, list_scenarios
+from .simulation import SimulationResult, simulate, simulate_batch
 from .trajectory import Trajectory, jerk_limited_move, load_trajectory_csv, thesis_names, thesis_trajectory
 from .workspace import Workspace, WorkspaceSlice
 
@@ -37,6 +42,9 @@ __all__ = [
     "Robot",
     "RobotConfigError",
     "RobotSpec",
+    "Scenario",
+    "ScenarioError",
+    "SimulationResult",
     "SingularPoseError",
     "SingularityReport",
     "Trajectory",
@@ -48,8 +56,12 @@ __all__ = [
     "__version__",
     "actuators",
     "jerk_limited_move",
+    "list_controllers",
+    "list_scenarios",
     "load_trajectory_csv",
     "preset_names",
+    "simulate",
+    "simulate_batch",
     "thesis_names",
     "thesis_trajectory",
 ]

@@ -188,6 +188,7 @@ def motor_servo_response(
 
 __all__ += [
     "AXIS_NAMES",
+    "CONTROLLER_PRESET_NAMES",
     "METRIC_NAMES",
     "STATUS_NAMES",
     "SimulationError",
@@ -197,6 +198,7 @@ __all__ += [
 ]
 
 AXIS_NAMES: list[str]  # ["x", "y", "z", "alpha", "beta", "gamma"]
+CONTROLLER_PRESET_NAMES: list[str]  # the core's controller presets: open-loop, thesis-pid, ...
 METRIC_NAMES: list[str]  # ["itae", "nitae", "rms", "max_abs", "steady_state", "lag_s"]
 STATUS_NAMES: list[str]  # index = status code: completed, diverged, fk_failed, actuator_fault, ...
 

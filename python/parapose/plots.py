@@ -1,4 +1,4 @@
-"""Figures of robots, workspaces and kinematic round trips (matplotlib, no pyplot state).
+"""Figures of robots, workspaces, kinematic round trips and closed-loop runs (matplotlib, no pyplot).
 
 Every function builds and returns a :class:`matplotlib.figure.Figure` (rendered with the Agg
 canvas, never registered with pyplot, so nothing leaks between calls); :func:`save_figure` writes it
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -20,16 +21,22 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import FormatStrFormatter, MaxNLocator, NullFormatter
 from numpy.typing import ArrayLike, NDArray
 
+from .simulation import AXES
+
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
     from .robot import Robot
+    from .simulation import SimulationResult
     from .workspace import Workspace, WorkspaceSlice
 
 __all__ = [
+    "comparison_figure",
     "robot_figure",
     "roundtrip_figure",
     "save_figure",
+    "tracking_error_figure",
+    "tracking_figure",
     "workspace_conditioning_figure",
     "workspace_figure",
 ]
@@ -268,4 +275,144 @@ def roundtrip_figure(
     for axes in panels[2, :2]:
         axes.yaxis.set_major_formatter(FormatStrFormatter("%.1e"))
     figure.suptitle(title)
+    return figure
+
+
+# --- closed-loop simulations -------------------------------------------------------------------------
+
+_SI_TO_PLOT = np.array([1e3, 1e3, 1e3, *(3 * [180.0 / math.pi])])
+"""Per axis, m and rad to the figures' mm and degrees."""
+_RUN_COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:pink")
+
+
+def _axis_panels(figure: Figure) -> list[Axes]:
+    """Six panels for x, y, z (left column) and α, β, γ (right column), sharing the time axis."""
+    panels = figure.subplots(3, 2, sharex=True)
+    for axes in panels[-1]:
+        axes.set_xlabel("t (s)")
+    for axes in panels.flat:
+        axes.grid(alpha=0.3)
+    return [panels[row, col] for col in range(2) for row in range(3)]
+
+
+def _mark_events(axes: Axes, result: SimulationResult) -> None:
+    """Vertical lines at the disturbance steps (grey) and where a run that did not complete stopped (red)."""
+    for step in result.scenario.disturbances:
+        axes.axvline(step.time_s, color="0.35", linewidth=0.8, linestyle=":")
+    if result.stop_time_s is not None:
+        axes.axvline(result.stop_time_s, color="red", linewidth=1, linestyle=":")
+
+
+def _run_title(result: SimulationResult, what: str) -> str:
+    """``scenario, controller: what``, and where a run that did not complete stopped."""
+    stop = (
+        "" if result.stop_time_s is None else f"\nstopped at t = {result.stop_time_s:.3f} s, {result.message}"
+    )
+    return f"{result.scenario.name}, controller {result.controller}: {what}{stop}"
+
+
+def _metric_text(value: float, unit: str) -> str:
+    """A metric for a title: three significant digits, ``n/a`` when undefined."""
+    return f"{value:.3g} {unit}" if math.isfinite(value) else "n/a"
+
+
+def tracking_figure(result: SimulationResult) -> Figure:
+    """Setpoint, true pose and measured pose per axis (as the thesis's figs 4.30–4.35), mm and deg.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A recorded run (``record=True``).
+    """
+    t = result.signal("time")
+    setpoint = result.signal("pose_setpoint") * _SI_TO_PLOT
+    true = result.signal("pose_true") * _SI_TO_PLOT
+    measured = result.signal("pose_measured") * _SI_TO_PLOT
+    figure = Figure(figsize=(14, 9.5), layout="constrained")
+    for axis, axes in enumerate(_axis_panels(figure)):
+        if result.scenario.measurement_differs:
+            axes.plot(t, measured[:, axis], color="tab:orange", linewidth=0.6, alpha=0.7, label="measured")
+        axes.plot(t, true[:, axis], color="tab:blue", linewidth=1.6, label="true pose")
+        axes.plot(t, setpoint[:, axis], color="black", linestyle="--", linewidth=1.0, label="setpoint")
+        axes.set(ylabel=_AXIS_LABELS[axis])
+        axes.ticklabel_format(axis="y", useOffset=False)
+        _mark_events(axes, result)
+    handles, labels = figure.axes[0].get_legend_handles_labels()
+    figure.legend(handles[::-1], labels[::-1], loc="outside lower center", ncols=3)
+    figure.suptitle(_run_title(result, "pose tracking"))
+    return figure
+
+
+def _window_start_s(result: SimulationResult) -> float:
+    """Start of the steady-state window of a run, s."""
+    return (1.0 - result.scenario.steady_state_fraction) * result.duration_s
+
+
+def tracking_error_figure(result: SimulationResult) -> Figure:
+    """Tracking error ``setpoint − pose`` per axis, of the true and of the measured pose, mm and deg.
+
+    The steady-state window is shaded; each panel's title gives the steady-state error and the
+    normalised ITAE of the true pose.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A recorded run (``record=True``).
+    """
+    t = result.signal("time")
+    true = result.error() * _SI_TO_PLOT
+    measured = result.error(measured=True) * _SI_TO_PLOT
+    figure = Figure(figsize=(14, 9.5), layout="constrained")
+    window = _window_start_s(result)
+    for axis, axes in enumerate(_axis_panels(figure)):
+        name = _AXIS_LABELS[axis].split()[0]
+        unit = "mm" if axis < 3 else "deg"
+        if result.scenario.measurement_differs:
+            axes.plot(
+                t, measured[:, axis], color="tab:orange", linewidth=0.6, alpha=0.6, label="measured pose"
+            )
+        axes.plot(t, true[:, axis], color="tab:blue", linewidth=1.2, label="true pose")
+        axes.axvspan(window, result.duration_s, color="0.5", alpha=0.12, label="steady-state window")
+        axes.axhline(0.0, color="black", linewidth=0.6)
+        metrics = result.metrics[AXES[axis]]
+        scale = 1.0 if axis < 3 else 180.0 / math.pi  # the metrics are in mm and rad
+        axes.set(
+            ylabel=f"error {name} ({unit})",
+            title=f"{name}: steady state {_metric_text(metrics['steady_state'] * scale, unit)}, "
+            f"nITAE {_metric_text(metrics['nitae'] * scale, unit)}",
+        )
+        _mark_events(axes, result)
+    figure.legend(*figure.axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=3)
+    figure.suptitle(_run_title(result, "tracking error (setpoint − pose)"))
+    return figure
+
+
+def comparison_figure(results: Sequence[SimulationResult]) -> Figure:
+    """Tracking error of the true pose per axis for several runs of one scenario, mm and deg.
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        Recorded runs of the same scenario (e.g. :func:`parapose.simulation.compare`'s).
+    """
+    figure = Figure(figsize=(14, 9.5), layout="constrained")
+    panels = _axis_panels(figure)
+    for index, result in enumerate(results):
+        colour = _RUN_COLOURS[index % len(_RUN_COLOURS)]
+        t = result.signal("time")
+        error = result.error() * _SI_TO_PLOT
+        label = result.controller if result.completed else f"{result.controller} ({result.status})"
+        for axis, axes in enumerate(panels):
+            axes.plot(t, error[:, axis], color=colour, linewidth=1.0, label=label)
+            if not result.completed:
+                axes.plot(t[-1], error[-1, axis], color=colour, marker="x", markersize=8)
+    for axis, axes in enumerate(panels):
+        axes.axhline(0.0, color="black", linewidth=0.6)
+        axes.axvspan(_window_start_s(results[0]), results[0].duration_s, color="0.5", alpha=0.12)
+        axes.set(ylabel=f"error {_AXIS_LABELS[axis]}")
+    figure.legend(*panels[0].get_legend_handles_labels(), loc="outside lower center", ncols=len(results))
+    figure.suptitle(
+        f"{results[0].scenario.name}: tracking error of the true pose (setpoint − pose); "
+        "shaded: steady-state window"
+    )
     return figure

@@ -48,6 +48,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("AXIS_NAMES", AXIS_NAMES.to_vec())?;
     m.add("METRIC_NAMES", METRIC_NAMES.to_vec())?;
     m.add("STATUS_NAMES", StatusCode::ALL.map(|c| c.name()).to_vec())?;
+    m.add("CONTROLLER_PRESET_NAMES", parapose_core::control::CONTROLLER_PRESET_NAMES.to_vec())?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(pose_metrics, m)?)?;

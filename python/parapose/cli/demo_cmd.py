@@ -1,4 +1,5 @@
-"""``parapose demo``: the kinematics tour over the thesis trajectories, with figures and timing."""
+"""``parapose demo``: the kinematics tour over the thesis trajectories, with figures and timing, and a
+simulated comparison of the controllers on ``thesis-nonlinear`` beside the thesis's table 4.5."""
 
 from __future__ import annotations
 
@@ -14,10 +15,12 @@ from typing import Any, TypeVar
 import numpy as np
 
 from parapose.robot import Robot
+from parapose.scenario import Scenario, controller_preset_names
 from parapose.trajectory import Trajectory, thesis_names, thesis_trajectory
 
 from .check_cmd import feasibility
 from .common import Report, add_common_arguments, format_table, output_dir, to_json
+from .simulate_cmd import run_comparison
 from .workspace_cmd import summary_table, write_workspace
 
 __all__ = ["ANGLE_TOLERANCE_RAD", "POSITION_TOLERANCE_M", "register", "run_demo"]
@@ -31,15 +34,23 @@ _TIMING_NOTE = "measured now on this machine"
 _TIMING_REPEATS = 3
 """Each batch call is timed this many times; the shortest counts (the others include warm-up noise)."""
 _Result = TypeVar("_Result")
+_SIMULATED = "thesis-nonlinear"
+"""The scenario of the simulated comparison (thesis §4.2, table 4.5)."""
+_BASELINE, _TUNED = "open-loop", "thesis-ga-pid"
 
 _EPILOG = f"""\
 For every thesis trajectory ({", ".join(thesis_names())}) at 1 kHz over the thesis's duration, on the
 preset robot 'thesis': the feasibility check (leg margin, condition number, max |theta| in deg, max joint
 speed in deg/s), the IK -> FK round trip (errors in m and rad, FK iterations) and the time per IK pose
 and per chained FK solve (microseconds, {_TIMING_NOTE}: the best of {_TIMING_REPEATS} batch calls).
-Writes roundtrip_<name>.png, robot.png, the workspace figures and summary.json to DIR.
-Exit code 1 when a trajectory is infeasible or a round trip errs by more than {POSITION_TOLERANCE_M:g} m
-or {ANGLE_TOLERANCE_RAD:g} rad.
+Then the closed-loop digital twin on scenario {_SIMULATED} (nonlinear motors, six spread actuators) with
+{_BASELINE}, {_TUNED} and every other controller preset: steady-state error and normalised ITAE per axis
+(x, y, z in mm, angles in deg) beside the thesis's table 4.5.
+Writes roundtrip_<name>.png, robot.png, the workspace figures and summary.json to DIR, and the
+comparison (compare.json, compare.png, <controller>/metrics.json, and {_TUNED}/tracking.png and
+error.png: the thesis's figs 4.30-4.35) to DIR/simulation/. Exit code 1 when a trajectory is
+infeasible, a round trip errs by more than {POSITION_TOLERANCE_M:g} m or {ANGLE_TOLERANCE_RAD:g} rad,
+or {_TUNED} does not reduce the x and y steady-state errors of {_BASELINE}.
 
 example:
   parapose demo --out out/demo
@@ -50,8 +61,9 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     """Add ``demo`` to the top-level sub-commands."""
     parser = commands.add_parser(
         "demo",
-        help="kinematics tour of the thesis trajectories, with figures",
-        description="Feasibility, IK -> FK round trip and timing of the thesis trajectories.",
+        help="kinematics tour of the thesis trajectories and a simulated controller comparison",
+        description="Feasibility, IK -> FK round trip and timing of the thesis trajectories; a simulated "
+        "comparison of the controller presets.",
         epilog=_EPILOG,
     )
     add_common_arguments(parser, robot=False)
@@ -176,8 +188,24 @@ def _tables(results: dict[str, dict[str, Any]]) -> str:
     return f"{feasible}\n\n{trips}"
 
 
+def _simulated_comparison(out: Path) -> tuple[dict[str, Any], str, bool]:
+    """The controller presets on :data:`_SIMULATED`: JSON, tables, and whether the tuned PID won."""
+    controllers = [_BASELINE, _TUNED]
+    controllers += [name for name in controller_preset_names() if name not in controllers]
+    data, text = run_comparison(
+        Scenario.preset(_SIMULATED), controllers, out, figures_of={_TUNED}, progress=False
+    )
+    baseline, tuned = (data["runs"][controllers.index(name)] for name in (_BASELINE, _TUNED))
+    reduced = tuned["status"] == "completed" and all(
+        tuned["metrics"][axis]["steady_state"] < baseline["metrics"][axis]["steady_state"]
+        for axis in ("x", "y")
+    )
+    return data, text, reduced
+
+
 def run_demo(args: argparse.Namespace) -> Report:
-    """Run the tour; exit 1 when a trajectory is infeasible or a round trip exceeds the tolerances."""
+    """Run the tour and the comparison; exit 1 on an infeasible trajectory, a round trip beyond the
+    tolerances, or a tuned PID that does not beat open loop on x and y."""
     from parapose import plots  # matplotlib only when a figure is asked for
 
     out = output_dir(args.out)
@@ -187,6 +215,7 @@ def run_demo(args: argparse.Namespace) -> Report:
     files.append(plots.save_figure(plots.robot_figure(robot, robot.home), out / "robot.png"))
     workspace, workspace_files = write_workspace(robot, out)
     files.extend(workspace_files)
+    simulation, simulation_text, reduced = _simulated_comparison(out / "simulation")
     summary_path = out / "summary.json"
     files.append(summary_path)
     failed = [name for name, r in results.items() if not r["passed"]]
@@ -196,7 +225,8 @@ def run_demo(args: argparse.Namespace) -> Report:
         "tolerances": {"position_m": POSITION_TOLERANCE_M, "angle_rad": ANGLE_TOLERANCE_RAD},
         "trajectories": results,
         "workspace": workspace.summary(),
-        "passed": not failed,
+        "simulation": simulation,
+        "passed": not failed and reduced,
         "files": files,
     }
     summary_path.write_text(to_json(data) + "\n", encoding="utf-8")
@@ -205,6 +235,7 @@ def run_demo(args: argparse.Namespace) -> Report:
             f"Parapose kinematics tour, robot '{robot.name}'",
             _tables(results),
             "workspace at orientation (0, 0, 0) deg, grid 2 mm:\n" + summary_table(workspace),
+            f"closed-loop simulation, {simulation_text}\n\nits figures and JSON: {out / 'simulation'}",
             "files written:\n" + "\n".join(f"  {path}" for path in files),
         ]
     )
@@ -214,4 +245,6 @@ def run_demo(args: argparse.Namespace) -> Report:
             f"trajectory(ies) {', '.join(failed)} failed: infeasible, or IK -> FK error above "
             f"{POSITION_TOLERANCE_M:g} m / {ANGLE_TOLERANCE_RAD:g} rad (see {summary_path})"
         )
+    elif not reduced:
+        failure = f"on {_SIMULATED}, {_TUNED} did not reduce the x and y steady-state errors of {_BASELINE}"
     return Report(data, text, failure)

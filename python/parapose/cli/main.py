@@ -14,13 +14,13 @@ from collections.abc import Sequence
 from parapose import __version__
 from parapose.errors import ParaposeError
 
-from . import check_cmd, demo_cmd, kinematics_cmd, robot_cmd, workspace_cmd
+from . import check_cmd, demo_cmd, kinematics_cmd, robot_cmd, simulate_cmd, workspace_cmd
 from .common import Parser, Report, UsageError, to_json
 
 __all__ = ["build_parser", "main"]
 
 _DESCRIPTION = """\
-Parapose: kinematics of 6-RSS parallel robots.
+Parapose: kinematics and closed-loop simulation of 6-RSS parallel robots.
 
 At the command line lengths are mm and angles degrees; a pose is x y z (mm) alpha beta gamma (deg),
 fixed-axis roll/pitch/yaw with R = Rz(gamma) Ry(beta) Rx(alpha). ROBOT is a preset name (e.g.
@@ -34,6 +34,7 @@ examples:
   parapose fk --angles 10 -5 0 0 5 -10
   parapose workspace --out out/workspace
   parapose check --trajectory thesis-experiment
+  parapose simulate thesis-nonlinear --compare open-loop,thesis-ga-pid
   parapose demo --out out/demo
 
 Run 'parapose COMMAND --help' for a command's options and units.
@@ -45,7 +46,7 @@ def build_parser() -> Parser:
     parser = Parser(prog="parapose", description=_DESCRIPTION, epilog=_EPILOG)
     parser.add_argument("--version", action="version", version=f"parapose {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module in (robot_cmd, kinematics_cmd, workspace_cmd, check_cmd, demo_cmd):
+    for module in (robot_cmd, kinematics_cmd, workspace_cmd, check_cmd, simulate_cmd, demo_cmd):
         module.register(commands)
     return parser
 
