@@ -456,3 +456,24 @@ def test_cli_malformed_scenario_files(capsys: pytest.CaptureFixture[str], tmp_pa
 def test_cli_help(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run(capsys, "simulate", "--help")
     assert code == 0 and "example" in out and "mm" in out and "deg" in out and "--compare" in out
+
+
+# ------------------------------------------------------------------------------------------------
+# Parapose's own controller against issue 3's accuracy targets (true pose, steady state)
+
+
+@pytest.mark.parametrize(
+    ("scenario", "position_mm", "angle_rad"),
+    [("thesis-nonlinear", 0.02, 1e-4), ("thesis-linear", 0.003, 1e-4)],
+)
+def test_parapose_ff_reaches_the_accuracy_targets(scenario: str, position_mm: float, angle_rad: float) -> None:
+    # The plant's six actuators are the seeded, differing ones; the controller knows only the
+    # nominal model.
+    result = parapose.simulate(scenario, controller="parapose-ff")
+    assert result.status == "completed"
+    for axis in ("x", "y", "z"):
+        assert result.metrics[axis]["steady_state"] <= position_mm, axis
+    for axis in ("alpha", "beta", "gamma"):
+        assert result.metrics[axis]["steady_state"] <= angle_rad, axis
+    baseline = parapose.simulate(scenario, controller="thesis-ga-pid")
+    assert result.metrics["x"]["steady_state"] * 20 < baseline.metrics["x"]["steady_state"]

@@ -740,6 +740,8 @@ _CONTROLLER_DESCRIPTIONS = {
     "thesis-pid": "joint-space PID tuned by trial and error, thesis table 4.1: Kp 12, Ki 100 1/s, Kd 0.2 s",
     "thesis-ga-pid": "joint-space PID tuned by GA, thesis table 4.4: Kp 7.627, Ki 7.692 1/s, Kd 2.561 s",
     "thesis-pi": "per-joint PI with a low-pass filter on the measurement, thesis table 5.6 (experiment)",
+    "parapose-ff": "Parapose's own: feedforward inverting the nominal servo and motor model (flatness), "
+    "an on-line correction of it, and PI feedback",
 }
 """One line per controller preset; the names are the core's (``_core.CONTROLLER_PRESET_NAMES``)."""
 

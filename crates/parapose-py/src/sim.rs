@@ -15,8 +15,9 @@ use parapose_core::actuator::{
     DEFAULT_SIGN_EPSILON_RAD_S,
 };
 use parapose_core::control::{
-    controller_preset, AntiWindup, ControllerSpec, ControllerSpecError, FilterTarget, FilteredPiSpec,
-    OutputLimits, PiGains, PidGains, PidSpec, StartMode, CONTROLLER_PRESET_NAMES,
+    controller_preset, model_based_preset, AntiWindup, ControllerSpec, ControllerSpecError, FilterTarget,
+    FilteredPiSpec, OutputLimits, PiGains, PidGains, PidSpec, StartMode, CONTROLLER_PRESET_NAMES,
+    MODEL_BASED_PRESET_NAMES,
 };
 use parapose_core::metrics::{self, MetricsOptions, PoseMetrics, AXIS_NAMES, METRIC_NAMES};
 use parapose_core::model::{RobotModel, LEG_COUNT};
@@ -48,7 +49,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("AXIS_NAMES", AXIS_NAMES.to_vec())?;
     m.add("METRIC_NAMES", METRIC_NAMES.to_vec())?;
     m.add("STATUS_NAMES", StatusCode::ALL.map(|c| c.name()).to_vec())?;
-    m.add("CONTROLLER_PRESET_NAMES", parapose_core::control::CONTROLLER_PRESET_NAMES.to_vec())?;
+    m.add("CONTROLLER_PRESET_NAMES", preset_names())?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(pose_metrics, m)?)?;
@@ -224,16 +225,40 @@ fn start_mode(fields: &mut Fields<'_>) -> PyResult<StartMode> {
     }
 }
 
-/// A preset name, or `{"kind": "open-loop" | "pid" | "filtered-pi", ...}`.
-fn controller_spec(object: Option<&Bound<'_, PyAny>>) -> PyResult<ControllerSpec> {
+/// Every controller preset name: the model-free ones, then the model-based ones.
+fn preset_names() -> Vec<&'static str> {
+    CONTROLLER_PRESET_NAMES.iter().chain(MODEL_BASED_PRESET_NAMES.iter()).copied().collect()
+}
+
+/// The models a model-based controller preset may use: the nominal model of a spread (never the
+/// spread plant's own), or the given per-actuator models (e.g. identified ones).
+fn controller_models(actuators: &PlantActuators) -> [MotorModel; LEG_COUNT] {
+    match actuators.motors {
+        MotorSource::Spread { nominal, .. } => [nominal; LEG_COUNT],
+        MotorSource::PerActuator(models) => models,
+    }
+}
+
+/// A preset name, or `{"kind": "open-loop" | "pid" | "filtered-pi", ...}`; a model-based preset
+/// (`parapose-ff`) is built on `actuators`' nominal models and servo.
+fn controller_spec(
+    object: Option<&Bound<'_, PyAny>>,
+    actuators: &PlantActuators,
+) -> PyResult<ControllerSpec> {
     let Some(object) = object.filter(|o| !o.is_none()) else {
         return Ok(ControllerSpec::OpenLoop);
     };
     if let Ok(name) = object.extract::<String>() {
+        if let Some(mut spec) = model_based_preset(&name, controller_models(actuators)) {
+            if let ControllerSpec::Feedforward(ff) = &mut spec {
+                ff.servo = actuators.servo;
+            }
+            return Ok(spec);
+        }
         return controller_preset(&name).ok_or_else(|| {
             invalid(format!(
                 "controller: unknown preset {name:?}; use one of {} or a dict with \"kind\"",
-                CONTROLLER_PRESET_NAMES.join(", ")
+                preset_names().join(", ")
             ))
         });
     }
@@ -549,12 +574,13 @@ impl Common<'_, '_> {
                 .transpose()?,
             ..SimConfig::default()
         };
+        let actuators = plant_actuators(self.actuators)?;
         Ok(SimSetup {
             plant,
             model,
             setpoints,
-            controller: controller_spec(self.controller)?,
-            actuators: plant_actuators(self.actuators)?,
+            controller: controller_spec(self.controller, &actuators)?,
+            actuators,
             config,
         })
     }
@@ -687,8 +713,7 @@ fn variant(
         invalid(format!("variants[{index}]: {message}"))
     };
     let mut f = Fields::new(object, "variant").map_err(context_error)?;
-    let controller =
-        f.item("controller")?.map(|c| controller_spec(Some(&c))).transpose().map_err(context_error)?;
+    let controller_item = f.item("controller")?;
     let actuators = match f.item("actuators")? {
         None => None,
         Some(overrides) => {
@@ -705,6 +730,16 @@ fn variant(
                 .map_err(|_| invalid(format!("variants[{index}].actuators: expected a dict")))?;
             merged.update(overrides.as_mapping())?;
             Some(plant_actuators(Some(merged.as_any())).map_err(context_error)?)
+        }
+    };
+    let controller = match controller_item {
+        None => None,
+        Some(c) => {
+            let base = match &actuators {
+                Some(own) => *own,
+                None => plant_actuators(common_actuators).map_err(context_error)?,
+            };
+            Some(controller_spec(Some(&c), &base).map_err(context_error)?)
         }
     };
     let seed = f.seed("seed")?;

@@ -5,6 +5,7 @@ use crate::model::LEG_COUNT;
 
 use super::contract::JointController;
 use super::error::{ControlFault, ControllerSpecError};
+use super::feedforward::Feedforward;
 use super::filtered_pi::FilteredPi;
 use super::open_loop::OpenLoop;
 use super::pid::Pid;
@@ -13,6 +14,8 @@ use super::spec::ControllerSpec;
 
 /// One of the built-in controllers; dispatches [`JointController`] by `match`.
 #[derive(Clone, Debug, PartialEq)]
+// One controller is held by value per simulation or runtime loop: no point boxing the large state.
+#[allow(clippy::large_enum_variant)]
 pub enum Controller {
     /// `C = 0`.
     OpenLoop(OpenLoop),
@@ -20,6 +23,8 @@ pub enum Controller {
     Pid(Pid),
     /// Per-joint PI with a low-pass filter on the measurement.
     FilteredPi(FilteredPi),
+    /// Model-based feedforward with PI feedback.
+    Feedforward(Feedforward),
 }
 
 impl Controller {
@@ -29,6 +34,7 @@ impl Controller {
             ControllerSpec::OpenLoop => Controller::OpenLoop(OpenLoop),
             ControllerSpec::Pid(pid) => Controller::Pid(Pid::new(pid)?),
             ControllerSpec::FilteredPi(pi) => Controller::FilteredPi(FilteredPi::new(pi)?),
+            ControllerSpec::Feedforward(ff) => Controller::Feedforward(Feedforward::new(ff)?),
         })
     }
 
@@ -44,6 +50,7 @@ impl Controller {
             Controller::OpenLoop(_) => ControllerSpec::OpenLoop,
             Controller::Pid(pid) => ControllerSpec::Pid(*pid.spec()),
             Controller::FilteredPi(pi) => ControllerSpec::FilteredPi(*pi.spec()),
+            Controller::Feedforward(ff) => ControllerSpec::Feedforward(*ff.spec()),
         }
     }
 }
@@ -59,6 +66,7 @@ impl JointController for Controller {
             Controller::OpenLoop(c) => c.reset(setpoint_rad, measurement_rad, prior_output_rad),
             Controller::Pid(c) => c.reset(setpoint_rad, measurement_rad, prior_output_rad),
             Controller::FilteredPi(c) => c.reset(setpoint_rad, measurement_rad, prior_output_rad),
+            Controller::Feedforward(c) => c.reset(setpoint_rad, measurement_rad, prior_output_rad),
         }
     }
 
@@ -72,6 +80,7 @@ impl JointController for Controller {
             Controller::OpenLoop(c) => c.update(dt_s, setpoint_rad, measurement_rad),
             Controller::Pid(c) => c.update(dt_s, setpoint_rad, measurement_rad),
             Controller::FilteredPi(c) => c.update(dt_s, setpoint_rad, measurement_rad),
+            Controller::Feedforward(c) => c.update(dt_s, setpoint_rad, measurement_rad),
         }
     }
 
@@ -80,6 +89,7 @@ impl JointController for Controller {
             Controller::OpenLoop(c) => c.output(),
             Controller::Pid(c) => c.output(),
             Controller::FilteredPi(c) => c.output(),
+            Controller::Feedforward(c) => c.output(),
         }
     }
 }

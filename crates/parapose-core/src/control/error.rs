@@ -91,6 +91,8 @@ pub enum ControlField {
     MaxRate,
     /// `AntiWindup::BackCalculation::tracking_time_s`, s.
     TrackingTime,
+    /// A setting of the feedforward controller's own (models, servo, adaptation).
+    Feedforward,
 }
 
 impl ControlField {
@@ -105,6 +107,7 @@ impl ControlField {
             ControlField::OutputLimits => "output_limits_rad",
             ControlField::MaxRate => "max_rate_rad_s",
             ControlField::TrackingTime => "tracking_time_s",
+            ControlField::Feedforward => "feedforward",
         }
     }
 }
@@ -141,6 +144,16 @@ pub enum ControllerSpecError {
         /// The value found.
         value: f64,
     },
+    /// A setting of the feedforward controller's own (its models, servo or adaptation) is refused.
+    #[error("feedforward.{setting}: refused ({code}); check the nominal actuator models and the feedforward settings")]
+    Feedforward {
+        /// The setting, e.g. `models`, `servo`, `sign_epsilon_rad_s`.
+        setting: &'static str,
+        /// The stable code of the underlying error.
+        code: &'static str,
+        /// Joint index (0-based), when one joint's model is at fault.
+        joint: Option<usize>,
+    },
     /// The output limits do not satisfy `min < max` with `min <= 0 <= max`.
     #[error("output_limits_rad: ({min_rad}, {max_rad}) must satisfy min <= 0 <= max and min < max (the zero correction must be allowed)")]
     InvalidOutputLimits {
@@ -166,6 +179,7 @@ impl ControllerSpecError {
             ControllerSpecError::Negative { .. } => "negative",
             ControllerSpecError::NonPositive { .. } => "non_positive",
             ControllerSpecError::InvalidOutputLimits { .. } => "invalid_output_limits",
+            ControllerSpecError::Feedforward { code, .. } => code,
         }
     }
 
@@ -176,6 +190,7 @@ impl ControllerSpecError {
             | ControllerSpecError::Negative { field, .. }
             | ControllerSpecError::NonPositive { field, .. } => *field,
             ControllerSpecError::InvalidOutputLimits { .. } => ControlField::OutputLimits,
+            ControllerSpecError::Feedforward { .. } => ControlField::Feedforward,
         }
     }
 
@@ -185,6 +200,7 @@ impl ControllerSpecError {
             ControllerSpecError::NonFinite { joint, .. } | ControllerSpecError::Negative { joint, .. } => {
                 *joint
             }
+            ControllerSpecError::Feedforward { joint, .. } => *joint,
             ControllerSpecError::NonPositive { .. } | ControllerSpecError::InvalidOutputLimits { .. } => None,
         }
     }
@@ -202,5 +218,19 @@ pub(crate) fn check_non_negative(
         Err(ControllerSpecError::Negative { joint, field, value })
     } else {
         Ok(())
+    }
+}
+
+impl From<super::feedforward::FeedforwardSpecError> for ControllerSpecError {
+    /// A feedback error stays what it is; the feedforward's own settings become `Feedforward`.
+    fn from(error: super::feedforward::FeedforwardSpecError) -> Self {
+        match error {
+            super::feedforward::FeedforwardSpecError::Feedback(inner) => inner,
+            other => ControllerSpecError::Feedforward {
+                setting: other.field(),
+                code: other.code(),
+                joint: other.joint(),
+            },
+        }
     }
 }

@@ -6,7 +6,9 @@
 
 use crate::model::LEG_COUNT;
 
+use super::feedforward::FeedforwardSpec;
 use super::spec::{ControllerSpec, FilteredPiSpec, PiGains, PidGains, PidSpec};
+use crate::actuator::MotorModel;
 
 /// Table 4.1, "PID tuned by trial and error": `Kp = 12`, `Ki = 100` 1/s, `Kd = 0.2` s.
 pub const THESIS_PID_GAINS: PidGains = PidGains { kp: 12.0, ki: 100.0, kd: 0.2 };
@@ -41,6 +43,23 @@ pub fn controller_preset(name: &str) -> Option<ControllerSpec> {
         "thesis-pid" => Some(ControllerSpec::Pid(PidSpec::new(THESIS_PID_GAINS))),
         "thesis-ga-pid" => Some(ControllerSpec::Pid(PidSpec::new(THESIS_GA_PID_GAINS))),
         "thesis-pi" => Some(ControllerSpec::FilteredPi(FilteredPiSpec::new(THESIS_PI_GAINS))),
+        _ => None,
+    }
+}
+
+/// The presets that need the actuators' model ([`model_based_preset`]).
+pub const MODEL_BASED_PRESET_NAMES: [&str; 1] = ["parapose-ff"];
+
+/// The configuration of a preset built on actuator models, `None` when the name is unknown:
+/// - `parapose-ff`: [`FeedforwardSpec`] over `models` — the nominal (or identified) models of the
+///   six actuators, never the plant's hidden ones — with its default PI feedback and adaptation.
+pub fn model_based_preset(name: &str, models: [MotorModel; LEG_COUNT]) -> Option<ControllerSpec> {
+    match name {
+        "parapose-ff" => {
+            let mut spec = FeedforwardSpec::new(models[0]);
+            spec.models = models;
+            Some(ControllerSpec::Feedforward(spec))
+        }
         _ => None,
     }
 }
@@ -99,5 +118,29 @@ mod tests {
         }
         assert_eq!(controller_preset("thesis"), None);
         assert_eq!(controller_preset("Thesis-PID"), None);
+    }
+
+    #[test]
+    fn parapose_ff_is_built_on_the_given_models_and_refuses_invalid_ones() {
+        use crate::control::{Controller, ControllerSpecError};
+        // `validate` maps the feedforward's own errors into `ControllerSpecError`.
+        let models = MotorModel::nominal_nonlinear().spread_six(0.03, 5).unwrap();
+        let Some(ControllerSpec::Feedforward(spec)) = model_based_preset("parapose-ff", models) else {
+            panic!("parapose-ff is a feedforward preset");
+        };
+        assert_eq!(spec.models, models);
+        assert!(Controller::new(&ControllerSpec::Feedforward(spec)).is_ok());
+        assert_eq!(model_based_preset("thesis-pid", models), None);
+        let mut bad = spec;
+        bad.sign_epsilon_rad_s = -1.0;
+        let error = ControllerSpec::Feedforward(bad).validate().unwrap_err();
+        assert!(
+            matches!(error, ControllerSpecError::Feedforward { setting: "sign_epsilon_rad_s", .. }),
+            "{error}"
+        );
+        let mut bad = spec;
+        bad.feedback[2].kp = -1.0;
+        let error = ControllerSpec::Feedforward(bad).validate().unwrap_err();
+        assert_eq!((error.code(), error.joint()), ("negative", Some(2)));
     }
 }

@@ -6,6 +6,7 @@
 use crate::model::LEG_COUNT;
 
 use super::error::{check_non_negative, ControlField, ControllerSpecError};
+use super::feedforward::FeedforwardSpec;
 use super::limits::{AntiWindup, OutputLimits};
 
 /// Default time constant of the PID's derivative filter, s: Simulink's default filter coefficient
@@ -176,6 +177,7 @@ impl FilteredPiSpec {
 
 /// Any controller of the cascade, as data (what a scenario file or a preset names).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)] // configuration data, copied once per run
 pub enum ControllerSpec {
     /// No feedback, `C = 0` ("without controller").
     OpenLoop,
@@ -183,6 +185,8 @@ pub enum ControllerSpec {
     Pid(PidSpec),
     /// Six PIs with a low-pass filter on the measurement.
     FilteredPi(FilteredPiSpec),
+    /// Model-based feedforward of the servo and motor dynamics with PI feedback (`parapose-ff`).
+    Feedforward(FeedforwardSpec),
 }
 
 impl ControllerSpec {
@@ -192,6 +196,7 @@ impl ControllerSpec {
             ControllerSpec::OpenLoop => "open-loop",
             ControllerSpec::Pid(_) => "pid",
             ControllerSpec::FilteredPi(_) => "filtered-pi",
+            ControllerSpec::Feedforward(_) => "feedforward",
         }
     }
 
@@ -201,6 +206,7 @@ impl ControllerSpec {
             ControllerSpec::OpenLoop => Ok(()),
             ControllerSpec::Pid(spec) => spec.validate(),
             ControllerSpec::FilteredPi(spec) => spec.validate(),
+            ControllerSpec::Feedforward(spec) => spec.validate().map_err(ControllerSpecError::from),
         }
     }
 }
