@@ -466,7 +466,9 @@ def test_cli_help(capsys: pytest.CaptureFixture[str]) -> None:
     ("scenario", "position_mm", "angle_rad"),
     [("thesis-nonlinear", 0.02, 1e-4), ("thesis-linear", 0.003, 1e-4)],
 )
-def test_parapose_ff_reaches_the_accuracy_targets(scenario: str, position_mm: float, angle_rad: float) -> None:
+def test_parapose_ff_reaches_the_accuracy_targets(
+    scenario: str, position_mm: float, angle_rad: float
+) -> None:
     # The plant's six actuators are the seeded, differing ones; the controller knows only the
     # nominal model.
     result = parapose.simulate(scenario, controller="parapose-ff")
