@@ -41,8 +41,9 @@ lint: $(BUILT) ## rustfmt, clippy -D warnings, ruff (check and format), and the 
 	$(PY) -m mypy.stubtest parapose._core
 
 bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches against NumPy/SciPy
-	cargo bench -p parapose-core --bench kinematics
+	cargo bench -p parapose-core --bench kinematics --bench simulation
 	$(PY) benches/bench_kinematics.py
+	$(PY) benches/bench_simulation.py
 
 clean: ## Remove build products, the venv and demo output
 	rm -rf target $(VENV) out python/parapose/_core*.so

@@ -59,21 +59,76 @@ impl Pose {
         self.position_m.iter().chain(self.rpy_rad.iter()).all(|v| v.is_finite())
     }
 
-    /// The rotation matrix `R = Rz(gamma) Ry(beta) Rx(alpha)`.
-    pub fn rotation(&self) -> Matrix3<f64> {
+    /// The sines and cosines of `alpha`, `beta`, `gamma` (one `sin_cos` each), from which
+    /// [`AngleTrig::rotation`] and [`AngleTrig::derivatives`] are built without further
+    /// trigonometry.
+    #[inline]
+    pub fn angle_trig(&self) -> AngleTrig {
         let (sa, ca) = self.rpy_rad.x.sin_cos();
         let (sb, cb) = self.rpy_rad.y.sin_cos();
         let (sg, cg) = self.rpy_rad.z.sin_cos();
-        rotation_from(sa, ca, sb, cb, sg, cg)
+        AngleTrig { sa, ca, sb, cb, sg, cg }
+    }
+
+    /// The rotation matrix `R = Rz(gamma) Ry(beta) Rx(alpha)`.
+    #[inline]
+    pub fn rotation(&self) -> Matrix3<f64> {
+        self.angle_trig().rotation()
     }
 
     /// The rotation matrix and its three partial derivatives (for Jacobians), from one set of
     /// sines and cosines, in closed form.
     pub fn rotation_with_derivatives(&self) -> RotationWithDerivatives {
-        let (sa, ca) = self.rpy_rad.x.sin_cos();
-        let (sb, cb) = self.rpy_rad.y.sin_cos();
-        let (sg, cg) = self.rpy_rad.z.sin_cos();
-        let rotation = rotation_from(sa, ca, sb, cb, sg, cg);
+        let trig = self.angle_trig();
+        let rotation = trig.rotation();
+        RotationWithDerivatives { rotation, derivatives: trig.derivatives(&rotation) }
+    }
+
+    /// The point `p + R · local_m` of the platform (base frame, m) for a point given in the
+    /// platform frame (m).
+    pub fn transform_point(&self, local_m: &Vector3<f64>) -> Vector3<f64> {
+        self.position_m + self.rotation() * local_m
+    }
+}
+
+/// The sines and cosines of a pose's angles `alpha`, `beta`, `gamma` (dimensionless): one
+/// evaluation of the trigonometry that the rotation and its derivatives share (the FK's Newton
+/// iteration builds its residual, Jacobian and verification from one set per iterate).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AngleTrig {
+    /// `sin alpha`.
+    pub sa: f64,
+    /// `cos alpha`.
+    pub ca: f64,
+    /// `sin beta`.
+    pub sb: f64,
+    /// `cos beta`.
+    pub cb: f64,
+    /// `sin gamma`.
+    pub sg: f64,
+    /// `cos gamma`.
+    pub cg: f64,
+}
+
+impl AngleTrig {
+    /// `R = Rz(gamma) Ry(beta) Rx(alpha)` in closed form.
+    #[inline]
+    pub fn rotation(&self) -> Matrix3<f64> {
+        let AngleTrig { sa, ca, sb, cb, sg, cg } = *self;
+        #[rustfmt::skip]
+        let rotation = Matrix3::new(
+            cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa,
+            sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa,
+            -sb, cb * sa, cb * ca,
+        );
+        rotation
+    }
+
+    /// `[dR/dalpha, dR/dbeta, dR/dgamma]` (per rad) in closed form, given `rotation`, the
+    /// [`AngleTrig::rotation`] of the same angles.
+    #[inline]
+    pub fn derivatives(&self, rotation: &Matrix3<f64>) -> [Matrix3<f64>; 3] {
+        let AngleTrig { sa, ca, sb, cb, sg, cg } = *self;
         let zero = Vector3::zeros();
         // dR/dalpha = R · [x]× acting on columns: (0, R e3, −R e2).
         let d_alpha = Matrix3::from_columns(&[zero, rotation.column(2).into(), -rotation.column(1)]);
@@ -85,25 +140,8 @@ impl Pose {
         );
         // dR/dgamma = [z]× · R: rows (−R row 2, R row 1, 0).
         let d_gamma = Matrix3::from_rows(&[-rotation.row(1), rotation.row(0).into(), zero.transpose()]);
-        RotationWithDerivatives { rotation, derivatives: [d_alpha, d_beta, d_gamma] }
+        [d_alpha, d_beta, d_gamma]
     }
-
-    /// The point `p + R · local_m` of the platform (base frame, m) for a point given in the
-    /// platform frame (m).
-    pub fn transform_point(&self, local_m: &Vector3<f64>) -> Vector3<f64> {
-        self.position_m + self.rotation() * local_m
-    }
-}
-
-/// `Rz(gamma) Ry(beta) Rx(alpha)` from the sines and cosines of the three angles.
-fn rotation_from(sa: f64, ca: f64, sb: f64, cb: f64, sg: f64, cg: f64) -> Matrix3<f64> {
-    #[rustfmt::skip]
-    let rotation = Matrix3::new(
-        cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa,
-        sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa,
-        -sb, cb * sa, cb * ca,
-    );
-    rotation
 }
 
 #[cfg(test)]

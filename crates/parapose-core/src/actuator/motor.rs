@@ -123,21 +123,10 @@ impl MotorModel {
     /// [`MotorModel::checked_rk4_step`].
     #[inline]
     pub fn rk4_step(&self, state: &MotorState, voltage_v: f64, dt_s: f64) -> MotorState {
-        let k1 = self.derivative(state, voltage_v);
-        let k2 = self.derivative(&state.add_scaled(0.5 * dt_s, &k1), voltage_v);
-        let k3 = self.derivative(&state.add_scaled(0.5 * dt_s, &k2), voltage_v);
-        let k4 = self.derivative(&state.add_scaled(dt_s, &k3), voltage_v);
-        let h6 = dt_s / 6.0;
-        MotorState {
-            angle_rad: state.angle_rad
-                + h6 * (k1.angle_rad + 2.0 * k2.angle_rad + 2.0 * k3.angle_rad + k4.angle_rad),
-            velocity_rad_s: state.velocity_rad_s
-                + h6 * (k1.velocity_rad_s
-                    + 2.0 * k2.velocity_rad_s
-                    + 2.0 * k3.velocity_rad_s
-                    + k4.velocity_rad_s),
-            current_a: state.current_a
-                + h6 * (k1.current_a + 2.0 * k2.current_a + 2.0 * k3.current_a + k4.current_a),
+        // One dispatch on the model per step, not one per stage.
+        match self {
+            MotorModel::Linear(p) => rk4(state, dt_s, |x| p.derivative(x, voltage_v)),
+            MotorModel::Nonlinear(p) => rk4(state, dt_s, |x| p.derivative(x, voltage_v)),
         }
     }
 
@@ -198,6 +187,27 @@ impl MotorModel {
             *model = self.spread(&mut rng, fraction)?;
         }
         Ok(models)
+    }
+}
+
+/// One classical RK4 step of `dt_s` (s) of `x' = derivative(x)` from `state`.
+#[inline(always)]
+fn rk4(state: &MotorState, dt_s: f64, derivative: impl Fn(&MotorState) -> MotorState) -> MotorState {
+    let k1 = derivative(state);
+    let k2 = derivative(&state.add_scaled(0.5 * dt_s, &k1));
+    let k3 = derivative(&state.add_scaled(0.5 * dt_s, &k2));
+    let k4 = derivative(&state.add_scaled(dt_s, &k3));
+    let h6 = dt_s / 6.0;
+    MotorState {
+        angle_rad: state.angle_rad
+            + h6 * (k1.angle_rad + 2.0 * k2.angle_rad + 2.0 * k3.angle_rad + k4.angle_rad),
+        velocity_rad_s: state.velocity_rad_s
+            + h6 * (k1.velocity_rad_s
+                + 2.0 * k2.velocity_rad_s
+                + 2.0 * k3.velocity_rad_s
+                + k4.velocity_rad_s),
+        current_a: state.current_a
+            + h6 * (k1.current_a + 2.0 * k2.current_a + 2.0 * k3.current_a + k4.current_a),
     }
 }
 

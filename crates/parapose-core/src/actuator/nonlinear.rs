@@ -29,11 +29,24 @@ pub const DEFAULT_SIGN_EPSILON_RAD_S: f64 = 1e-3;
 /// Real-axis stability limit of classical RK4: `|λ dt| ≤ 2.785293…` for `x' = −λ x`.
 pub const RK4_STABILITY_LIMIT: f64 = 2.785_293_563_405_282;
 
-/// `sgn(x)` smoothed: `tanh(x / epsilon)`; odd, smooth, `|·| < 1`, slope `1/epsilon` at 0.
+/// `|u|` from which `tanh(u)` is `±1` in `f64`: `1 − tanh|u| = 2/(e^{2|u|} + 1) < 2⁻⁶²` there,
+/// far below half the spacing of doubles below 1 (`2⁻⁵⁴`), so `±1` is the correctly rounded
+/// value (and what glibc's and fdlibm's `tanh` return: their own branch for `|u| ≥ 22`).
+pub const TANH_SATURATION: f64 = 22.0;
+
+/// `sgn(x)` smoothed: `tanh(x / epsilon)`; odd, smooth, `|·| ≤ 1`, slope `1/epsilon` at 0.
 /// `epsilon` is in the unit of `x` and must be `> 0`.
+///
+/// Beyond `|x / epsilon| ≥` [`TANH_SATURATION`] the value is exactly `±1`, returned without
+/// calling `tanh` (the same bits: the motor runs there whenever `|ω| ≥ 22 ε`, i.e. almost always).
 #[inline]
 pub fn smooth_sign(x: f64, epsilon: f64) -> f64 {
-    (x / epsilon).tanh()
+    let u = x / epsilon;
+    if u.abs() >= TANH_SATURATION {
+        1.0_f64.copysign(u)
+    } else {
+        u.tanh()
+    }
 }
 
 /// Parameters of the nonlinear model.
@@ -161,6 +174,29 @@ mod tests {
             |w: f64| p.derivative(&MotorState { angle_rad: 0.0, velocity_rad_s: w, current_a: 0.01 }, 1.0);
         let step = (at(1e-9).velocity_rad_s - at(-1e-9).velocity_rad_s).abs();
         assert!(step < 1e-5, "{step}");
+    }
+
+    #[test]
+    fn smooth_sign_is_tanh_bit_for_bit_including_the_saturated_range() {
+        let eps = DEFAULT_SIGN_EPSILON_RAD_S;
+        let mut checked = 0;
+        // Dense around the saturation threshold and 0, and log-spaced up to 1e300.
+        let threshold = TANH_SATURATION * eps;
+        let mut values: Vec<f64> = (-20_000..=20_000).map(|k| threshold * (1.0 + k as f64 * 1e-6)).collect();
+        values.extend((-4000..=4000).map(|k| k as f64 * 1e-5 * eps));
+        values.extend((0..=3000).map(|k| 10f64.powf(-20.0 + k as f64 * 0.1)));
+        values.extend([f64::MIN_POSITIVE, f64::MAX, f64::INFINITY, 19.0 * eps, 19.1 * eps, 21.999_999 * eps]);
+        for &x in &values {
+            for v in [x, -x] {
+                let expected = (v / eps).tanh();
+                assert_eq!(smooth_sign(v, eps).to_bits(), expected.to_bits(), "x = {v:e}");
+                checked += 1;
+            }
+        }
+        assert!(smooth_sign(f64::NAN, eps).is_nan());
+        assert!(checked > 50_000);
+        // The saturated value really is the correctly rounded tanh: 1 − tanh(22) < 2^-62.
+        assert!(2.0 / ((2.0 * TANH_SATURATION).exp() + 1.0) < 2f64.powi(-62));
     }
 
     #[test]

@@ -9,6 +9,10 @@ use nalgebra::Vector3;
 use crate::model::{Leg, RobotModel, LEG_COUNT};
 use crate::pose::Pose;
 
+// `fk` is a private module; this is the crate's path to the FK that returns its verifying IK
+// (the simulator reuses it as the controller's IK of the same pose).
+pub(crate) use super::fk::forward_kinematics_verified;
+
 /// Status of one leg for one pose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
@@ -80,6 +84,12 @@ impl IkSolution {
 
 /// Wrap an angle to `(−π, π]`, rad.
 pub fn wrap_angle(angle_rad: f64) -> f64 {
+    // Well inside (−π, π] the formula below gives the angle itself, bit for bit
+    // (`floor((a + π)/2π) = 0` and `a − 2π·0 = a`): skip the `floor` (a call on x86-64 without
+    // SSE4.1) for the angles that almost always come here.
+    if angle_rad.abs() < 3.0 {
+        return angle_rad;
+    }
     let two_pi = std::f64::consts::TAU;
     let wrapped = angle_rad - two_pi * ((angle_rad + std::f64::consts::PI) / two_pi).floor();
     // `floor` maps exactly π to −π; keep the half-open interval (−π, π].
@@ -209,6 +219,29 @@ mod tests {
             let solved = solve_leg(leg, &a).angle_rad;
             assert!((solved - expected).abs() < 1e-14, "{solved} vs {expected}");
         }
+    }
+
+    /// The formula of [`wrap_angle`] without its shortcut for `|a| < 3`.
+    fn wrap_by_formula(angle_rad: f64) -> f64 {
+        let two_pi = std::f64::consts::TAU;
+        let wrapped = angle_rad - two_pi * ((angle_rad + std::f64::consts::PI) / two_pi).floor();
+        if wrapped <= -std::f64::consts::PI {
+            wrapped + two_pi
+        } else {
+            wrapped
+        }
+    }
+
+    #[test]
+    fn wrap_angle_shortcut_is_the_formula_bit_for_bit() {
+        let mut values = vec![0.0, -0.0, 3.0, -3.0, f64::MIN_POSITIVE, -f64::MIN_POSITIVE, 1e-300];
+        values.extend((-300_000..=300_000).map(|k| k as f64 * 1e-5));
+        values.extend((-1000..=1000).map(|k| 3.0 + k as f64 * 1e-12));
+        values.extend((-1000..=1000).map(|k| -3.0 + k as f64 * 1e-12));
+        for a in values {
+            assert_eq!(wrap_angle(a).to_bits(), wrap_by_formula(a).to_bits(), "{a:e}");
+        }
+        assert!(wrap_angle(f64::NAN).is_nan());
     }
 
     #[test]

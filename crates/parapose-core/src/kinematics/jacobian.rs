@@ -6,26 +6,85 @@
 //! Pose derivatives are with respect to the roll/pitch/yaw parameters of [`Pose`], not angular
 //! velocity.
 
-use nalgebra::{Matrix6, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 use super::ik::{inverse_kinematics, IkSolution, LegStatus};
 use super::KinematicsError;
 use crate::model::{RobotModel, LEG_COUNT};
-use crate::pose::Pose;
+use crate::pose::{AngleTrig, Pose};
 
-/// Closure residuals `f` (m²) at `pose` for fixed crank tips `tips_m` (base frame, m).
-pub(crate) fn closure_residual(
-    model: &RobotModel,
-    pose: &Pose,
-    tips_m: &[Vector3<f64>; LEG_COUNT],
-) -> Vector6<f64> {
-    let rotation = pose.rotation();
-    let mut residual = Vector6::zeros();
-    for (index, leg) in model.legs().iter().enumerate() {
-        let w = pose.position_m + rotation * leg.platform_joint_m - tips_m[index];
-        residual[index] = w.norm_squared() - leg.l_at_m * leg.l_at_m;
+/// The closure equations evaluated at one pose for fixed crank tips: everything the FK's Newton
+/// iteration needs at an iterate, from one set of sines and cosines (the residual, then the
+/// Jacobian if the iterate has not converged, then the IK verification if it has).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ClosureEval {
+    /// Sines and cosines of the pose's angles.
+    trig: AngleTrig,
+    /// `R` of the pose.
+    rotation: Matrix3<f64>,
+    /// The platform joints `A_i = p + R a_i` (base frame, m).
+    pub(crate) points_m: [Vector3<f64>; LEG_COUNT],
+    /// `w_i = A_i − T_i`, m.
+    w_m: [Vector3<f64>; LEG_COUNT],
+    /// `f_i = |w_i|² − L_AT,i²`, m².
+    pub(crate) residual: Vector6<f64>,
+}
+
+impl ClosureEval {
+    /// The closure at `pose` for the crank tips `tips_m` (base frame, m).
+    #[inline]
+    pub(crate) fn new(model: &RobotModel, pose: &Pose, tips_m: &[Vector3<f64>; LEG_COUNT]) -> Self {
+        let mut eval = Self::unevaluated();
+        eval.update(model, pose, tips_m);
+        eval
     }
-    residual
+
+    /// A slot for [`ClosureEval::update`]; its values mean nothing until then.
+    #[inline]
+    pub(crate) fn unevaluated() -> Self {
+        Self {
+            trig: AngleTrig { sa: 0.0, ca: 1.0, sb: 0.0, cb: 1.0, sg: 0.0, cg: 1.0 },
+            rotation: Matrix3::identity(),
+            points_m: [Vector3::zeros(); LEG_COUNT],
+            w_m: [Vector3::zeros(); LEG_COUNT],
+            residual: Vector6::zeros(),
+        }
+    }
+
+    /// Re-evaluate in place at `pose` (the same tips).
+    #[inline]
+    pub(crate) fn update(&mut self, model: &RobotModel, pose: &Pose, tips_m: &[Vector3<f64>; LEG_COUNT]) {
+        self.trig = pose.angle_trig();
+        self.rotation = self.trig.rotation();
+        for (index, leg) in model.legs().iter().enumerate() {
+            self.points_m[index] = pose.position_m + self.rotation * leg.platform_joint_m;
+            let w = self.points_m[index] - tips_m[index];
+            self.residual[index] = w.norm_squared() - leg.l_at_m * leg.l_at_m;
+            self.w_m[index] = w;
+        }
+    }
+
+    /// The platform Jacobian `∂f/∂pose` at the pose (m²/m, m²/rad) as rows: row `i`: `2 wᵀ` for
+    /// the position, `2 wᵀ (∂R/∂angle) a_i` for the angles.
+    #[inline]
+    pub(crate) fn jacobian_rows(&self, model: &RobotModel) -> [[f64; 6]; LEG_COUNT] {
+        let derivatives = self.trig.derivatives(&self.rotation);
+        let mut rows = [[0.0; 6]; LEG_COUNT];
+        for ((row, leg), w) in rows.iter_mut().zip(model.legs()).zip(&self.w_m) {
+            let a = &leg.platform_joint_m;
+            for k in 0..3 {
+                row[k] = 2.0 * w[k];
+                row[3 + k] = 2.0 * w.dot(&(derivatives[k] * a));
+            }
+        }
+        rows
+    }
+
+    /// [`ClosureEval::jacobian_rows`] as a matrix.
+    pub(crate) fn jacobian(&self, model: &RobotModel) -> Matrix6<f64> {
+        let rows = self.jacobian_rows(model);
+        Matrix6::from_fn(|r, c| rows[r][c])
+    }
 }
 
 /// Closure residuals `f` (m²) and the platform Jacobian `∂f/∂pose` at `pose` for fixed crank
@@ -36,19 +95,8 @@ pub(crate) fn closure_residual_and_jacobian(
     pose: &Pose,
     tips_m: &[Vector3<f64>; LEG_COUNT],
 ) -> (Vector6<f64>, Matrix6<f64>) {
-    let rd = pose.rotation_with_derivatives();
-    let mut residual = Vector6::zeros();
-    let mut jacobian = Matrix6::zeros();
-    for (index, leg) in model.legs().iter().enumerate() {
-        let a = &leg.platform_joint_m;
-        let w = pose.position_m + rd.rotation * a - tips_m[index];
-        residual[index] = w.norm_squared() - leg.l_at_m * leg.l_at_m;
-        for k in 0..3 {
-            jacobian[(index, k)] = 2.0 * w[k];
-            jacobian[(index, 3 + k)] = 2.0 * w.dot(&(rd.derivatives[k] * a));
-        }
-    }
-    (residual, jacobian)
+    let eval = ClosureEval::new(model, pose, tips_m);
+    (eval.residual, eval.jacobian(model))
 }
 
 /// The Jacobians of the robot at one pose.

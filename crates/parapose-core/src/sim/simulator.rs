@@ -11,7 +11,8 @@ use super::summary::RunSummary;
 use super::tracker::Tracker;
 use crate::actuator::{stream_rng, ActuatorSet};
 use crate::control::{Controller, ControllerSpec, JointController};
-use crate::kinematics::{forward_kinematics, inverse_kinematics, LegStatus};
+use crate::kinematics::ik::forward_kinematics_verified;
+use crate::kinematics::{inverse_kinematics, LegStatus};
 use crate::metrics::{pose_error, MetricsAccumulator, AXIS_COUNT};
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
@@ -46,7 +47,9 @@ pub struct SimSetup {
 ///
 /// 1. *Estimate* `ê_k`: the true pose `p_k`, or the [`Tracker`]'s latest delivered sample; plus
 ///    the measurement noise.
-/// 2. *Controller*: `θ_ff,k = IK_model(s_k)`, `θ_m,k = IK_model(ê_k)`; at `k = 0` the controller
+/// 2. *Controller*: `θ_ff,k = IK_model(s_k)`, `θ_m,k = IK_model(ê_k)` (when the model is the
+///    plant and `ê_k` is exactly the FK pose, this is the IK that verified the FK, reused bit for
+///    bit rather than computed again); at `k = 0` the controller
 ///    is reset at these signals and `C_0` is its bumpless output (0 for the built-in
 ///    controllers), afterwards `C_k = C.update(dt, θ_ff,k, θ_m,k)`; `θ_set,k = θ_ff,k + C_k`.
 /// 3. *Metrics and recording* of sample `k` (errors `s_k − p_k` and `s_k − ê_k`).
@@ -84,6 +87,9 @@ pub struct Simulation {
     feedforward: Vec<[f64; LEG_COUNT]>,
     disturbance: DisturbanceSchedule,
     window_start_sample: usize,
+    /// The controller's model is the plant: the IK of an estimate that is exactly the FK pose is
+    /// then the FK's verifying IK, which the loop reuses.
+    model_is_plant: bool,
 }
 
 impl Simulation {
@@ -119,7 +125,8 @@ impl Simulation {
         let window_start_sample =
             ((1.0 - config.metrics.steady_state_fraction) * last - 1e-9).ceil().max(0.0) as usize;
         let disturbance = DisturbanceSchedule::new(&config.disturbances, dt_s);
-        Ok(Self { setup, feedforward, disturbance, window_start_sample })
+        let model_is_plant = setup.model == setup.plant;
+        Ok(Self { setup, feedforward, disturbance, window_start_sample, model_is_plant })
     }
 
     /// The setup it was built from.
@@ -211,13 +218,15 @@ impl Loop<'_> {
             }
             self.actuators.reset(&initial).expect("initial angles are finite (validated)");
             let start = Pose::from_array(setup.setpoints[0]);
-            let mut pose_fk = match forward_kinematics(&setup.plant, &initial, &start, &config.fk) {
-                Ok(solution) => {
-                    max_fk_iterations = solution.iterations;
-                    solution.pose
-                }
-                Err(failure) => break 'run RunStatus::FkFailed { sample: 0, failure },
-            };
+            // `fk_ik`: the IK of `pose_fk` on the plant, which verified the FK.
+            let (mut pose_fk, mut fk_ik) =
+                match forward_kinematics_verified(&setup.plant, &initial, &start, &config.fk) {
+                    Ok((solution, ik)) => {
+                        max_fk_iterations = solution.iterations;
+                        (solution.pose, ik)
+                    }
+                    Err(failure) => break 'run RunStatus::FkFailed { sample: 0, failure },
+                };
             let mut fk_history = [pose_fk.to_array(); 2];
             let mut pose_true = add(&pose_fk.to_array(), &disturbance.offset_at(0));
             let mut previous_true = pose_true;
@@ -234,7 +243,14 @@ impl Loop<'_> {
                 config.measurement_noise.apply(&mut estimate, &mut noise_rng);
                 // 2. The controller.
                 let feedforward = &sim.feedforward[k];
-                let ik = inverse_kinematics(&setup.model, &Pose::from_array(estimate));
+                // With the plant as the model and the estimate exactly the FK pose (ideal
+                // feedback, no noise or disturbance at this sample), its IK is the FK's
+                // verifying IK, bit for bit: reuse it.
+                let ik = if sim.model_is_plant && same_bits(&estimate, &pose_fk.to_array()) {
+                    fk_ik
+                } else {
+                    inverse_kinematics(&setup.model, &Pose::from_array(estimate))
+                };
                 if let Some(leg) =
                     ik.status.iter().position(|s| !matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
                 {
@@ -311,13 +327,16 @@ impl Loop<'_> {
                     2 => std::array::from_fn(|i| 2.0 * history[0][i] - history[1][i]),
                     _ => std::array::from_fn(|i| 3.0 * (history[0][i] - history[1][i]) + history[2][i]),
                 };
-                let solved = forward_kinematics(&setup.plant, &angles, &Pose::from_array(guess), &config.fk)
-                    .or_else(|_| forward_kinematics(&setup.plant, &angles, &pose_fk, &config.fk));
+                let plant = &setup.plant;
+                let solved =
+                    forward_kinematics_verified(plant, &angles, &Pose::from_array(guess), &config.fk)
+                        .or_else(|_| forward_kinematics_verified(plant, &angles, &pose_fk, &config.fk));
                 match solved {
-                    Ok(solution) => {
+                    Ok((solution, ik)) => {
                         max_fk_iterations = max_fk_iterations.max(solution.iterations);
                         fk_history = [history[0], history[1]];
                         pose_fk = solution.pose;
+                        fk_ik = ik;
                     }
                     Err(failure) => break 'run RunStatus::FkFailed { sample: next, failure },
                 }
@@ -365,6 +384,12 @@ impl Loop<'_> {
     }
 }
 
+/// True when `a` and `b` are the same numbers, bit for bit.
+#[inline]
+fn same_bits(a: &[f64; 6], b: &[f64; 6]) -> bool {
+    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 #[inline]
 fn add(a: &[f64; 6], b: &[f64; 6]) -> [f64; 6] {
     std::array::from_fn(|i| a[i] + b[i])
@@ -378,4 +403,59 @@ pub fn simulate(setup: SimSetup) -> Result<(RunSummary, Signals), SimError> {
     let summary = simulation.run(Some(&mut signals.view_mut()))?;
     signals.truncate(summary.samples_run);
     Ok((summary, signals))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::actuator::MotorModel;
+    use crate::control::controller_preset;
+    use crate::presets::thesis_spec;
+    use crate::sim::PoseStep;
+    use crate::trajectory::ThesisTrajectory;
+
+    /// thesis-nonlinear for 1.5 s with a pose step at 0.7 s, the model `model`.
+    fn run(model: RobotModel) -> (RunSummary, Signals) {
+        let plant = RobotModel::new(&thesis_spec()).unwrap();
+        let setpoints =
+            (0..=1500).map(|k| ThesisTrajectory::Nonlinear.pose_at(k as f64 * 1e-3).to_array()).collect();
+        let offset = [1e-4, -2e-4, 5e-5, 1e-4, 0.0, -1e-4];
+        let setup = SimSetup {
+            plant,
+            model,
+            setpoints,
+            controller: controller_preset("thesis-ga-pid").unwrap(),
+            actuators: PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 7),
+            config: SimConfig {
+                disturbances: vec![PoseStep { time_s: 0.7, offset }],
+                ..SimConfig::default()
+            },
+        };
+        simulate(setup).unwrap()
+    }
+
+    #[test]
+    fn reusing_the_verifying_ik_changes_no_bit() {
+        // The plant as the model: the FK's verifying IK is reused until the step at 0.7 s. A model
+        // with the plant's geometry but wider joint limits (which do not change an IK angle) is
+        // not the plant: its IK is computed at every sample. The runs must agree to the bit.
+        let mut spec = thesis_spec();
+        for leg in &mut spec.legs {
+            leg.joint_limits_rad = [leg.joint_limits_rad[0] - 1e-3, leg.joint_limits_rad[1] + 1e-3];
+        }
+        let other = RobotModel::new(&spec).unwrap();
+        let plant = RobotModel::new(&thesis_spec()).unwrap();
+        assert_ne!(other, plant);
+        let (reused, reused_signals) = run(plant);
+        let (computed, computed_signals) = run(other);
+        assert!(reused.status.is_completed(), "{}", reused.status);
+        let bits = |s: &Signals| -> Vec<u64> {
+            [&s.pose_true, &s.pose_estimate, &s.joint_setpoints_rad, &s.joint_angles_rad, &s.voltages_v]
+                .iter()
+                .flat_map(|rows| rows.iter().flatten().map(|v| v.to_bits()))
+                .collect()
+        };
+        assert_eq!(bits(&reused_signals), bits(&computed_signals));
+        assert_eq!(format!("{reused:?}"), format!("{computed:?}"));
+    }
 }
