@@ -18,9 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
-import statistics
 import sys
 import time
 from collections.abc import Callable
@@ -28,12 +25,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import parapose
 import reference_closure as ref
+from _benchutil import machine, median_seconds
 from parapose import _core
 
 # Targets the project states (README/brief); printed beside the measurements, never adjusted.
@@ -53,17 +50,6 @@ def workspace_poses(robot: parapose.Robot, count: int, seed: int) -> np.ndarray:
         candidates = rng.uniform(BOX_LO, BOX_HI, (count, 6))
         out = np.vstack([out, candidates[robot.ik_details(candidates).ok]])
     return out[:count]
-
-
-def median_seconds(work: Callable[[], Any], repeats: int) -> tuple[float, float]:
-    """``(median, min)`` wall time of ``work()`` over ``repeats`` runs after one warm-up run."""
-    work()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        work()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), min(times)
 
 
 def result_row(
@@ -86,37 +72,6 @@ def result_row(
         "target": target,
         "note": note,
     }
-
-
-def machine() -> dict[str, Any]:
-    info: dict[str, Any] = {
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "nproc": os.cpu_count(),
-        "usable_cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "parapose": parapose.__version__,
-        "rayon_num_threads": os.environ.get("RAYON_NUM_THREADS"),
-        "load_average_1_5_15": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-    }
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
-            models = [line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name")]
-        info["cpu"] = models[0] if models else None
-    except OSError:
-        info["cpu"] = None
-    try:
-        import threadpoolctl  # type: ignore[import-not-found]
-
-        info["blas"] = [
-            {k: pool.get(k) for k in ("internal_api", "version", "num_threads", "threading_layer")}
-            for pool in threadpoolctl.threadpool_info()
-            if pool.get("user_api") == "blas"
-        ]
-    except ImportError:
-        info["blas"] = "skipped (threadpoolctl not installed)"
-    return info
 
 
 def bench_ik(robot: parapose.Robot, geometry: ref.Geometry, count: int, repeats: int) -> list[dict[str, Any]]:

@@ -43,7 +43,6 @@ import argparse
 import json
 import math
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -54,14 +53,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-import parapose
 import reference_closure as ref
+from _benchutil import machine, median_seconds
 from parapose import _core
 
 # Targets of issue 3, printed beside the measurements, never adjusted.
@@ -81,31 +79,6 @@ IVP_RTOL, IVP_ATOL = 1e-6, 1e-9
 # FK: Newton until every leg-length error |f_i| / (2 L_AT) is at most this, m (parapose's default).
 FK_TOLERANCE_M = 1e-14
 FK_MAX_ITERATIONS = 50
-
-
-def median_seconds(work: Callable[[], Any], repeats: int) -> tuple[float, float]:
-    """``(median, min)`` wall time of ``work()`` over ``repeats`` runs after one warm-up run."""
-    work()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        work()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), min(times)
-
-
-def machine() -> dict[str, Any]:
-    return {
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "nproc": os.cpu_count(),
-        "usable_cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "parapose": parapose.__version__,
-        "rayon_num_threads": os.environ.get("RAYON_NUM_THREADS"),
-        "load_average_1_5_15": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-    }
 
 
 # ---------------------------------------------------------------------------------------------

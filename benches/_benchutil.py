@@ -1,0 +1,58 @@
+"""What the side-by-side benches share: timing by medians and a description of the machine."""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import scipy
+
+import parapose
+
+
+def median_seconds(work: Callable[[], Any], repeats: int) -> tuple[float, float]:
+    """``(median, min)`` wall time of ``work()`` over ``repeats`` runs after one warm-up run."""
+    work()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        work()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), min(times)
+
+
+def machine() -> dict[str, Any]:
+    """Versions, CPUs, load and BLAS of this run, to print beside the figures."""
+    info: dict[str, Any] = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "nproc": os.cpu_count(),
+        "usable_cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "parapose": parapose.__version__,
+        "rayon_num_threads": os.environ.get("RAYON_NUM_THREADS"),
+        "load_average_1_5_15": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    }
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
+            models = [line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name")]
+        info["cpu"] = models[0] if models else None
+    except OSError:
+        info["cpu"] = None
+    try:
+        import threadpoolctl  # type: ignore[import-not-found]
+
+        info["blas"] = [
+            {k: pool.get(k) for k in ("internal_api", "version", "num_threads", "threading_layer")}
+            for pool in threadpoolctl.threadpool_info()
+            if pool.get("user_api") == "blas"
+        ]
+    except ImportError:
+        info["blas"] = "skipped (threadpoolctl not installed)"
+    return info
