@@ -438,3 +438,28 @@ def test_controller_file_refusals(tmp_path: Path, text: str, code: str, fragment
         load_controller(path)
     assert caught.value.code == code and fragment in str(caught.value), str(caught.value)
     assert str(caught.value).startswith(str(path))
+
+
+def test_controller_file_with_an_estimator(tmp_path: Path) -> None:
+    path = tmp_path / "cascade.toml"
+    path.write_text('[controller]\nkind = "feedforward"\nkp = 0.4\n[estimator]\nwindow_s = 0.5\n')
+    config = load_controller(path)
+    assert config.spec == {"kind": "feedforward", "kp": 0.4}
+    assert config.estimator == {"window_s": 0.5}
+    assert load_controller("parapose-cascade").estimator is None  # the preset's own
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("[estimator]\nwindw_s = 0.5\n", 'unknown key "windw_s"'),
+        ("[estimator]\nwindow_s = -1.0\n", "estimator.window_s"),
+        ("[estimator]\nposition_rate_m_s = 0.0\n", "estimator.position_rate_m_s"),
+    ],
+)
+def test_controller_file_estimator_refusals(tmp_path: Path, text: str, fragment: str) -> None:
+    path = tmp_path / "c.toml"
+    path.write_text('[controller]\nkind = "feedforward"\n' + text, encoding="utf-8")
+    with pytest.raises(ScenarioError) as caught:
+        load_controller(path)
+    assert caught.value.code == "invalid_controller" and fragment in str(caught.value), str(caught.value)

@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 import parapose
 from parapose import Scenario, ScenarioError, SimulationResult, simulate, simulate_batch
 from parapose.cli.main import main
+from parapose.scenario import ControllerConfig
 from parapose.simulation import AXES, METRICS, UNITS, compare
 
 SHORT_S = 2.0
@@ -479,3 +480,32 @@ def test_parapose_ff_reaches_the_accuracy_targets(
         assert result.metrics[axis]["steady_state"] <= angle_rad, axis
     baseline = parapose.simulate(scenario, controller="thesis-ga-pid")
     assert result.metrics["x"]["steady_state"] * 20 < baseline.metrics["x"]["steady_state"]
+
+
+def test_the_cascade_holds_the_experiment_where_pose_feedback_cannot() -> None:
+    """thesis-experiment (as-built plant, ruler model, 29 Hz tracker 35 ms late): the estimator's
+    offset removes the geometric error the late, slow tracker shows; issue 5's target is 0.1 mm."""
+    cascade = simulate("thesis-experiment", controller="parapose-cascade", record=False)
+    pose_feedback = simulate("thesis-experiment", controller="parapose-ff", record=False)
+    for axis in ("x", "y", "z"):
+        assert cascade.metrics[axis]["steady_state"] < 0.1, cascade.metrics[axis]
+        assert pose_feedback.metrics[axis]["steady_state"] > 3 * cascade.metrics[axis]["steady_state"]
+
+
+def test_the_estimator_can_be_switched_off_and_configured() -> None:
+    plain = simulate("thesis-linear-noise", controller="parapose-ff", duration=2.0, record=False)
+    off = simulate(
+        "thesis-linear-noise",
+        controller=ControllerConfig("cascade-off", "parapose-cascade", "preset", estimator=False),
+        duration=2.0,
+        record=False,
+    )
+    assert json.dumps(off.metrics) == json.dumps(plain.metrics)  # lags are NaN without signals
+    cascade = simulate("thesis-linear-noise", controller="parapose-cascade", duration=2.0, record=False)
+    assert json.dumps(cascade.metrics) != json.dumps(plain.metrics)
+    with pytest.raises(ScenarioError, match=r"estimator\.smoothing_s"):
+        simulate(
+            "thesis-linear",
+            controller=ControllerConfig("c", "parapose-ff", "preset", estimator={"smoothing_s": -1}),
+            duration=0.1,
+        )

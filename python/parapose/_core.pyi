@@ -223,6 +223,7 @@ def simulate(
     stop: dict[str, Any] | None = None,
     metrics: dict[str, Any] | None = None,
     initial_joint_angles: _F64 | None = None,
+    estimator: bool | dict[str, Any] | None = None,
     record: bool = True,
 ) -> dict[str, Any]:
     """One run. Keys: status (str), status_code (int), detail (str), stop_sample (int | None),
@@ -247,6 +248,7 @@ def simulate_batch(
     stop: dict[str, Any] | None = None,
     metrics: dict[str, Any] | None = None,
     initial_joint_angles: _F64 | None = None,
+    estimator: bool | dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """K runs on all cores, no signals (lag NaN). Keys: metrics, metrics_measured (K, 6, 6),
     status_code (K,) uint8 (5 = refused: the variant's configuration was invalid, metrics NaN),

@@ -742,6 +742,8 @@ _CONTROLLER_DESCRIPTIONS = {
     "thesis-pi": "per-joint PI with a low-pass filter on the measurement, thesis table 5.6 (experiment)",
     "parapose-ff": "Parapose's own: feedforward inverting the nominal servo and motor model (flatness), "
     "an on-line correction of it, and PI feedback",
+    "parapose-cascade": "parapose-ff closed on the actuator angles, steered to IK(setpoint - offset) by "
+    "Parapose's pose estimator (tracker offset: latency-compensated, step-detecting mean)",
 }
 """One line per controller preset; the names are the core's (``_core.CONTROLLER_PRESET_NAMES``)."""
 
@@ -771,18 +773,30 @@ class ControllerConfig:
         What the core takes: a preset name or the ``{"kind": ...}`` configuration (SI).
     source : str
         ``"preset"``, the file path, or ``"<dict>"``.
+    estimator : dict or bool, optional
+        The pose estimator (the core's ``estimator`` keys, SI: ``window_s``, ``drift_sigma``,
+        ``threshold_sigma``, ``position_rate_m_s``, ``angle_rate_rad_s``, ``smoothing_s``, ...),
+        ``True`` for its defaults, ``False`` for none; ``None``: the preset's (``parapose-cascade``
+        has one, the others none).
     """
 
     name: str
     spec: str | dict[str, Any]
     source: str
+    estimator: dict[str, Any] | bool | None = None
 
 
 def _check_with_core(config: ControllerConfig) -> ControllerConfig:
     """``config`` once the core accepted it (a two-sample run at home: the core's own validation)."""
     model = _core.RobotModel.builtin_thesis()
     try:
-        _core.simulate(model, np.repeat(model.home[None, :], 2, axis=0), controller=config.spec, record=False)
+        _core.simulate(
+            model,
+            np.repeat(model.home[None, :], 2, axis=0),
+            controller=config.spec,
+            estimator=config.estimator,
+            record=False,
+        )
     except (_core.SimulationError, _core.ActuatorError) as error:
         source = None if config.source == "<dict>" else config.source
         raise ScenarioError(
@@ -798,15 +812,17 @@ def _dict_name(spec: Mapping[str, Any]) -> str:
 
 
 def _controller_file(path: str | os.PathLike[str]) -> ControllerConfig:
-    """A controller TOML file: optional ``name`` and ``description``, and the ``[controller]`` table."""
+    """A controller TOML file: optional ``name`` and ``description``, the ``[controller]`` table, and
+    an optional ``[estimator]`` table (the pose estimator the controller closes on, SI keys)."""
     source = os.fspath(path)
     root = _parse_toml(_read_text(path, "controller"), source)
     name = root.text("name", Path(path).stem)
     root.text("description", "")
     table = root.table("controller", required=True)
     table.text("kind", fix='give e.g. kind = "pid" with kp, ki (1/s), kd (s)')
+    estimator = root.table("estimator").raw() if root.has("estimator") else None
     root.finish()
-    return _check_with_core(ControllerConfig(name, table.raw(), source))
+    return _check_with_core(ControllerConfig(name, table.raw(), source, estimator))
 
 
 def load_controller(

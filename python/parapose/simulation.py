@@ -422,6 +422,7 @@ def simulate(
             trajectory.poses,
             chosen.step_s,
             controller=config.spec,
+            estimator=config.estimator,
             seed=run_seed,
             record=record,
             **_core_arguments(chosen),
@@ -490,7 +491,8 @@ def simulate_batch(
         merged over the scenario's: ``"params"``, ``"models"`` (6, P), ``"spread"`` (fraction),
         ``"seed"``, ``"servo"``, ``"sensor"``) and ``"seed"`` (the noise seed).
     controller : optional
-        The controller of variants that give none.
+        The controller of variants that give none; its pose estimator (if any) is every
+        variant's.
     duration, seed : optional
         As :func:`simulate`.
 
@@ -515,6 +517,7 @@ def simulate_batch(
             [variant for _, _, variant in items],
             chosen.step_s,
             controller=default.spec,
+            estimator=default.estimator,
             seed=run_seed,
             **_core_arguments(chosen),
         ),

@@ -10,11 +10,14 @@
 //!   actuators of the digital twin.
 //! - [`trajectory`]: the thesis trajectories.
 //! - [`control`]: the joint-space controllers of the cascade (open loop, PID, filtered PI).
+//! - [`estimator`]: the pose estimator of the cascade (actuator angles corrected by the tracker).
+//! - [`sim`]: the closed-loop digital twin; [`metrics`]: tracking metrics.
 //! - [`presets`]: built-in robots.
 #![warn(missing_docs)]
 
 pub mod actuator;
 pub mod control;
+pub mod estimator;
 pub mod kinematics;
 pub mod metrics;
 pub mod model;

@@ -15,10 +15,11 @@ use parapose_core::actuator::{
     DEFAULT_SIGN_EPSILON_RAD_S,
 };
 use parapose_core::control::{
-    controller_preset, model_based_preset, AntiWindup, ControllerSpec, ControllerSpecError, FilterTarget,
-    FilteredPiSpec, OutputLimits, PiGains, PidGains, PidSpec, StartMode, CONTROLLER_PRESET_NAMES,
-    MODEL_BASED_PRESET_NAMES,
+    controller_preset, model_based_preset, preset_estimator, AntiWindup, ControllerSpec, ControllerSpecError,
+    FilterTarget, FilteredPiSpec, OutputLimits, PiGains, PidGains, PidSpec, StartMode,
+    CONTROLLER_PRESET_NAMES, MODEL_BASED_PRESET_NAMES,
 };
+use parapose_core::estimator::EstimatorSpec;
 use parapose_core::metrics::{self, MetricsOptions, PoseMetrics, AXIS_NAMES, METRIC_NAMES};
 use parapose_core::model::{RobotModel, LEG_COUNT};
 use parapose_core::sim::{
@@ -264,7 +265,10 @@ fn controller_spec(
     }
     let mut f = Fields::new(object, "controller")?;
     let kind = f.string("kind")?.ok_or_else(|| {
-        invalid("controller: a dict needs \"kind\": \"open-loop\", \"pid\" or \"filtered-pi\"".to_string())
+        invalid(
+            "controller: a dict needs \"kind\": \"open-loop\", \"pid\", \"filtered-pi\" or \"feedforward\""
+                .to_string(),
+        )
     })?;
     let spec = match kind.as_str() {
         "open-loop" => ControllerSpec::OpenLoop,
@@ -300,9 +304,30 @@ fn controller_spec(
             spec.start = start_mode(&mut f)?;
             ControllerSpec::FilteredPi(spec)
         }
+        "feedforward" => {
+            let ControllerSpec::Feedforward(mut spec) =
+                model_based_preset("parapose-ff", controller_models(actuators)).expect("a built-in preset")
+            else {
+                unreachable!("parapose-ff is a feedforward controller")
+            };
+            spec.servo = actuators.servo;
+            let d = spec.feedback[0];
+            let (kp, ki) = (f.per_joint("kp", d.kp)?, f.per_joint("ki", d.ki)?);
+            spec.feedback = std::array::from_fn(|j| PiGains { kp: kp[j], ki: ki[j] });
+            spec.feedback_filter_s = f.float_or("feedback_filter_s", spec.feedback_filter_s)?;
+            spec.sign_epsilon_rad_s = f.float_or("sign_epsilon", spec.sign_epsilon_rad_s)?;
+            let a = &mut spec.adaptation;
+            a.time_constant_s = f.float_or("adaptation_time_constant_s", a.time_constant_s)?;
+            a.bound_fraction = f.float_or("adaptation_bound", a.bound_fraction)?;
+            a.error_limit_v = f.float_or("adaptation_error_limit_v", a.error_limit_v)?;
+            spec.limits = output_limits(&mut f)?;
+            spec.anti_windup = anti_windup(&mut f)?;
+            spec.start = start_mode(&mut f)?;
+            ControllerSpec::Feedforward(spec)
+        }
         other => {
             return Err(invalid(format!(
-                "controller.kind: {other:?}; use \"open-loop\", \"pid\" or \"filtered-pi\""
+                "controller.kind: {other:?}; use \"open-loop\", \"pid\", \"filtered-pi\" or \"feedforward\""
             )))
         }
     };
@@ -451,6 +476,35 @@ fn feedback(object: Option<&Bound<'_, PyAny>>) -> PyResult<PoseFeedback> {
     Ok(PoseFeedback::Tracker(params))
 }
 
+/// `None`: the controller preset's estimator (`parapose-cascade` runs with one); `False`: none;
+/// `True`: the default; a dict of [`EstimatorSpec`] fields over the default.
+fn estimator_spec(
+    object: Option<&Bound<'_, PyAny>>,
+    controller: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<EstimatorSpec>> {
+    let Some(object) = object.filter(|o| !o.is_none()) else {
+        let name = controller.and_then(|c| c.extract::<String>().ok());
+        return Ok(name.and_then(|name| preset_estimator(&name)));
+    };
+    if let Ok(flag) = object.extract::<bool>() {
+        return Ok(flag.then(EstimatorSpec::default));
+    }
+    let mut f = Fields::new(object, "estimator")?;
+    let d = EstimatorSpec::default();
+    let spec = EstimatorSpec {
+        window_s: f.float_or("window_s", d.window_s)?,
+        drift_sigma: f.float_or("drift_sigma", d.drift_sigma)?,
+        threshold_sigma: f.float_or("threshold_sigma", d.threshold_sigma)?,
+        position_rate_m_s: f.float_or("position_rate_m_s", d.position_rate_m_s)?,
+        angle_rate_rad_s: f.float_or("angle_rate_rad_s", d.angle_rate_rad_s)?,
+        smoothing_s: f.float_or("smoothing_s", d.smoothing_s)?,
+        position_sigma_floor_m: f.float_or("position_sigma_floor_m", d.position_sigma_floor_m)?,
+        angle_sigma_floor_rad: f.float_or("angle_sigma_floor_rad", d.angle_sigma_floor_rad)?,
+    };
+    f.finish()?;
+    Ok(Some(spec))
+}
+
 /// `None`, `"thesis"`, or `{"position_sigma_m", "angle_sigma_rad"}` / `{"position_variance_m2",
 /// "angle_variance_rad2"}`.
 fn measurement_noise(object: Option<&Bound<'_, PyAny>>) -> PyResult<MeasurementNoise> {
@@ -549,6 +603,7 @@ struct Common<'a, 'py> {
     stop: Option<&'a Bound<'py, PyAny>>,
     metrics: Option<&'a Bound<'py, PyAny>>,
     initial_joint_angles: Option<PyReadonlyArray1<'py, f64>>,
+    estimator: Option<&'a Bound<'py, PyAny>>,
 }
 
 impl Common<'_, '_> {
@@ -572,6 +627,7 @@ impl Common<'_, '_> {
                 .as_ref()
                 .map(|a| vector::<LEG_COUNT>(a, "initial_joint_angles"))
                 .transpose()?,
+            estimator: estimator_spec(self.estimator, self.controller)?,
             ..SimConfig::default()
         };
         let actuators = plant_actuators(self.actuators)?;
@@ -626,7 +682,7 @@ fn summary_dict<'py>(py: Python<'py>, summary: &RunSummary) -> PyResult<Bound<'p
 #[pyfunction]
 #[pyo3(signature = (plant, setpoints, dt=1e-3, *, model=None, controller=None, actuators=None, feedback=None,
     measurement_noise=None, disturbances=None, seed=0, stop=None, metrics=None, initial_joint_angles=None,
-    record=true))]
+    estimator=None, record=true))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -643,6 +699,7 @@ pub fn simulate<'py>(
     stop: Option<&Bound<'py, PyAny>>,
     metrics: Option<&Bound<'py, PyAny>>,
     initial_joint_angles: Option<PyReadonlyArray1<'py, f64>>,
+    estimator: Option<&Bound<'py, PyAny>>,
     record: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let common = Common {
@@ -659,6 +716,7 @@ pub fn simulate<'py>(
         stop,
         metrics,
         initial_joint_angles,
+        estimator,
     };
     let setup = common.setup()?;
     let outcome = py.detach(move || -> Result<_, SimError> {
@@ -751,7 +809,7 @@ fn variant(
 #[pyfunction]
 #[pyo3(signature = (plant, setpoints, variants, dt=1e-3, *, model=None, controller=None, actuators=None,
     feedback=None, measurement_noise=None, disturbances=None, seed=0, stop=None, metrics=None,
-    initial_joint_angles=None))]
+    initial_joint_angles=None, estimator=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_batch<'py>(
     py: Python<'py>,
@@ -769,6 +827,7 @@ pub fn simulate_batch<'py>(
     stop: Option<&Bound<'py, PyAny>>,
     metrics: Option<&Bound<'py, PyAny>>,
     initial_joint_angles: Option<PyReadonlyArray1<'py, f64>>,
+    estimator: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     if variants.is_instance_of::<PyString>() || variants.is_instance_of::<PyDict>() {
         return Err(invalid("variants: expected a list of dicts".to_string()));
@@ -793,6 +852,7 @@ pub fn simulate_batch<'py>(
         stop,
         metrics,
         initial_joint_angles,
+        estimator,
     };
     let setup = common.setup()?;
     let results = py

@@ -4,6 +4,7 @@
 //! (so the anti-windup never acts), bumpless start. Their filter time constants are Parapose
 //! defaults, as the thesis gives none.
 
+use crate::estimator::EstimatorSpec;
 use crate::model::LEG_COUNT;
 
 use super::feedforward::FeedforwardSpec;
@@ -48,20 +49,29 @@ pub fn controller_preset(name: &str) -> Option<ControllerSpec> {
 }
 
 /// The presets that need the actuators' model ([`model_based_preset`]).
-pub const MODEL_BASED_PRESET_NAMES: [&str; 1] = ["parapose-ff"];
+pub const MODEL_BASED_PRESET_NAMES: [&str; 2] = ["parapose-ff", "parapose-cascade"];
 
 /// The configuration of a preset built on actuator models, `None` when the name is unknown:
 /// - `parapose-ff`: [`FeedforwardSpec`] over `models` — the nominal (or identified) models of the
-///   six actuators, never the plant's hidden ones — with its default PI feedback and adaptation.
+///   six actuators, never the plant's hidden ones — with its default PI feedback and adaptation;
+/// - `parapose-cascade`: the same joint controller, run by the simulator (and the runtime) with
+///   the pose estimator of [`preset_estimator`]: it closes on the actuator angles and steers them
+///   to `IK(setpoint − b̂)`.
 pub fn model_based_preset(name: &str, models: [MotorModel; LEG_COUNT]) -> Option<ControllerSpec> {
     match name {
-        "parapose-ff" => {
+        "parapose-ff" | "parapose-cascade" => {
             let mut spec = FeedforwardSpec::new(models[0]);
             spec.models = models;
             Some(ControllerSpec::Feedforward(spec))
         }
         _ => None,
     }
+}
+
+/// The pose estimator a preset runs with, `None` for the presets that close on the pose
+/// feedback: `parapose-cascade` takes [`EstimatorSpec::default`].
+pub fn preset_estimator(name: &str) -> Option<EstimatorSpec> {
+    (name == "parapose-cascade").then(EstimatorSpec::default)
 }
 
 #[cfg(test)]

@@ -5,6 +5,7 @@ use super::disturbance::PoseStep;
 use super::error::{check, SimError};
 use super::noise::MeasurementNoise;
 use super::tracker::TrackerParams;
+use crate::estimator::EstimatorSpec;
 use crate::kinematics::FkOptions;
 use crate::metrics::MetricsOptions;
 
@@ -70,6 +71,11 @@ pub struct SimConfig {
     pub dt_s: f64,
     /// The pose estimate the controller sees.
     pub feedback: PoseFeedback,
+    /// `None`: the controller closes its loop on `IK_model(estimate)` (the thesis's cascade).
+    /// `Some`: on the measured actuator angles, towards `IK_model(setpoint − b̂)`, where the
+    /// [`PoseEstimator`](crate::estimator::PoseEstimator) finds the offset `b̂` between the pose
+    /// feedback and the FK of the angles.
+    pub estimator: Option<EstimatorSpec>,
     /// White noise added to the estimate at every step.
     pub measurement_noise: MeasurementNoise,
     /// Step pose disturbances on the plant.
@@ -94,6 +100,7 @@ impl Default for SimConfig {
         Self {
             dt_s: DEFAULT_DT_S,
             feedback: PoseFeedback::Ideal,
+            estimator: None,
             measurement_noise: MeasurementNoise::NONE,
             disturbances: Vec::new(),
             seed: 0,
@@ -111,6 +118,9 @@ impl SimConfig {
         check("dt_s", self.dt_s, "finite and > 0", |v| v > 0.0)?;
         if let PoseFeedback::Tracker(params) = self.feedback {
             params.validate()?;
+        }
+        if let Some(spec) = self.estimator {
+            spec.validate()?;
         }
         self.measurement_noise.validate()?;
         for step in &self.disturbances {

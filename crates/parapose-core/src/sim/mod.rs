@@ -46,7 +46,7 @@
 mod batch;
 mod config;
 mod disturbance;
-mod error;
+pub(crate) mod error;
 mod noise;
 mod plant;
 mod signals;

@@ -11,6 +11,7 @@ use super::summary::RunSummary;
 use super::tracker::Tracker;
 use crate::actuator::{stream_rng, ActuatorSet};
 use crate::control::{Controller, ControllerSpec, JointController};
+use crate::estimator::PoseEstimator;
 use crate::kinematics::ik::forward_kinematics_verified;
 use crate::kinematics::{inverse_kinematics, LegStatus};
 use crate::metrics::{pose_error, MetricsAccumulator, AXIS_COUNT};
@@ -52,6 +53,10 @@ pub struct SimSetup {
 ///    bit rather than computed again); at `k = 0` the controller
 ///    is reset at these signals and `C_0` is its bumpless output (0 for the built-in
 ///    controllers), afterwards `C_k = C.update(dt, θ_ff,k, θ_m,k)`; `θ_set,k = θ_ff,k + C_k`.
+///    With an estimator ([`SimConfig::estimator`]) the reference and the measurement change:
+///    `θ_m,k` is the actuators' measured angles, the [`PoseEstimator`] takes them and the estimate
+///    (a new tracker sample, by its capture time) and gives the offset `b̂_k`, and the reference is
+///    `θ_ref,k = IK_model(s_k − b̂_k)` in place of `θ_ff,k`.
 /// 3. *Metrics and recording* of sample `k` (errors `s_k − p_k` and `s_k − ê_k`).
 /// 4. If `k < N`, *actuators*: `ActuatorSet::step(dt, θ_set,k)` (servo on the potentiometer, RK4
 ///    motor) gives the true angles `θ_{k+1}`; *plant*: `p_{k+1} = FK_plant(θ_{k+1}) + d(t_{k+1})`,
@@ -168,10 +173,22 @@ impl Simulation {
             PoseFeedback::Ideal => None,
             PoseFeedback::Tracker(params) => Some(Tracker::new(params, self.setup.config.dt_s, seed)?),
         };
+        let estimator = match self.setup.config.estimator {
+            None => None,
+            Some(spec) => {
+                let dt_s = self.setup.config.dt_s;
+                let interval_s = match self.setup.config.feedback {
+                    PoseFeedback::Ideal => dt_s,
+                    PoseFeedback::Tracker(params) => 1.0 / params.rate_hz,
+                };
+                let guess = Pose::from_array(self.setup.setpoints[0]);
+                Some(PoseEstimator::new(spec, dt_s, interval_s, &guess)?)
+            }
+        };
         if let Some(buffers) = &signals {
             buffers.check_length(self.samples())?;
         }
-        let mut loop_state = Loop { sim: self, controller, actuators, tracker, seed };
+        let mut loop_state = Loop { sim: self, controller, actuators, tracker, estimator, seed };
         Ok(loop_state.execute(signals))
     }
 
@@ -191,6 +208,7 @@ struct Loop<'a> {
     controller: Controller,
     actuators: ActuatorSet,
     tracker: Option<Tracker>,
+    estimator: Option<PoseEstimator>,
     seed: u64,
 }
 
@@ -241,25 +259,45 @@ impl Loop<'_> {
                     Some(tracker) => tracker.step(k, &previous_true, &pose_true),
                 };
                 config.measurement_noise.apply(&mut estimate, &mut noise_rng);
-                // 2. The controller.
-                let feedforward = &sim.feedforward[k];
-                // With the plant as the model and the estimate exactly the FK pose (ideal
-                // feedback, no noise or disturbance at this sample), its IK is the FK's
-                // verifying IK, bit for bit: reuse it.
-                let ik = if sim.model_is_plant && same_bits(&estimate, &pose_fk.to_array()) {
-                    fk_ik
-                } else {
-                    inverse_kinematics(&setup.model, &Pose::from_array(estimate))
+                // 2. The controller: towards θ_ff on IK(estimate), or, with the estimator,
+                // towards IK(setpoint − b̂) on the measured angles.
+                let (reference, measurement) = match &mut self.estimator {
+                    None => {
+                        // With the plant as the model and the estimate exactly the FK pose
+                        // (ideal feedback, no noise or disturbance at this sample), its IK is
+                        // the FK's verifying IK, bit for bit: reuse it.
+                        let ik = if sim.model_is_plant && same_bits(&estimate, &pose_fk.to_array()) {
+                            fk_ik
+                        } else {
+                            inverse_kinematics(&setup.model, &Pose::from_array(estimate))
+                        };
+                        if let Some(leg) = first_failing_leg(&ik.status) {
+                            let reason = Divergence::EstimateUnreachable { leg };
+                            break 'run RunStatus::Diverged { sample: k, reason };
+                        }
+                        (sim.feedforward[k], ik.angles_rad)
+                    }
+                    Some(estimator) => {
+                        let angles = self.actuators.measured_angles();
+                        if estimator.update_angles(&setup.model, k, &angles, &config.fk).is_err() {
+                            break 'run RunStatus::Diverged {
+                                sample: k,
+                                reason: Divergence::AnglesUnassembled,
+                            };
+                        }
+                        let capture_s = self.tracker.as_ref().map_or(t_s, Tracker::estimate_capture_time_s);
+                        estimator.measure(capture_s, &estimate);
+                        let offset = estimator.step_offset();
+                        let target: [f64; 6] = std::array::from_fn(|i| setpoint[i] - offset[i]);
+                        let ik = inverse_kinematics(&setup.model, &Pose::from_array(target));
+                        if let Some(leg) = first_failing_leg(&ik.status) {
+                            let reason = Divergence::TargetUnreachable { leg };
+                            break 'run RunStatus::Diverged { sample: k, reason };
+                        }
+                        (ik.angles_rad, angles)
+                    }
                 };
-                if let Some(leg) =
-                    ik.status.iter().position(|s| !matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
-                {
-                    break 'run RunStatus::Diverged {
-                        sample: k,
-                        reason: Divergence::EstimateUnreachable { leg },
-                    };
-                }
-                let measurement = ik.angles_rad;
+                let feedforward = &reference;
                 let correction = if k == 0 {
                     match self.controller.reset(feedforward, &measurement, &[0.0; LEG_COUNT]) {
                         Ok(()) => self.controller.output(),
@@ -382,6 +420,12 @@ impl Loop<'_> {
             max_fk_iterations,
         }
     }
+}
+
+/// The first leg whose IK status is neither ok nor outside limits.
+#[inline]
+fn first_failing_leg(status: &[LegStatus; LEG_COUNT]) -> Option<usize> {
+    status.iter().position(|s| !matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
 }
 
 /// True when `a` and `b` are the same numbers, bit for bit.

@@ -83,11 +83,19 @@ pub enum Divergence {
         /// The first failing leg, 0-based.
         leg: usize,
     },
+    /// With the estimator: the model robot's IK fails for the target `setpoint − b̂`.
+    TargetUnreachable {
+        /// The first failing leg, 0-based.
+        leg: usize,
+    },
+    /// With the estimator: the measured actuator angles assemble no verified pose of the model
+    /// robot near the last one.
+    AnglesUnassembled,
 }
 
 impl Divergence {
     /// Stable name of the reason (`non_finite`, `joint_angle`, `joint_setpoint`, `pose_error`,
-    /// `estimate_unreachable`).
+    /// `estimate_unreachable`, `target_unreachable`, `angles_unassembled`).
     pub fn name(&self) -> &'static str {
         match self {
             Divergence::NonFinite { .. } => "non_finite",
@@ -95,6 +103,8 @@ impl Divergence {
             Divergence::JointSetpoint { .. } => "joint_setpoint",
             Divergence::PoseError { .. } => "pose_error",
             Divergence::EstimateUnreachable { .. } => "estimate_unreachable",
+            Divergence::TargetUnreachable { .. } => "target_unreachable",
+            Divergence::AnglesUnassembled => "angles_unassembled",
         }
     }
 }
@@ -202,6 +212,14 @@ impl std::fmt::Display for RunStatus {
                     }
                     Divergence::EstimateUnreachable { leg } => {
                         write!(f, "leg {} of the model robot cannot reach the pose estimate", leg + 1)
+                    }
+                    Divergence::TargetUnreachable { leg } => write!(
+                        f,
+                        "leg {} of the model robot cannot reach the setpoint less the estimated offset",
+                        leg + 1
+                    ),
+                    Divergence::AnglesUnassembled => {
+                        write!(f, "the measured actuator angles assemble no pose of the model robot")
                     }
                 }
             }

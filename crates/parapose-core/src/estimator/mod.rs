@@ -1,0 +1,11 @@
+//! State estimation for the cascade: the pose from the actuator angles, corrected by the tracker
+//! (`pose_estimator.rs`), built on an offset estimator with step detection (`offset.rs`) and a
+//! third-order smoother (`smoother.rs`). Shared by the simulator and the runtime.
+
+mod offset;
+mod pose_estimator;
+mod smoother;
+
+pub use offset::{OffsetEstimator, OffsetSettings};
+pub use pose_estimator::{EstimatorSpec, EstimatorStats, PoseEstimator, HISTORY_SAMPLES};
+pub use smoother::ThirdOrderSmoother;
