@@ -509,3 +509,12 @@ def test_the_estimator_can_be_switched_off_and_configured() -> None:
             controller=ControllerConfig("c", "parapose-ff", "preset", estimator={"smoothing_s": -1}),
             duration=0.1,
         )
+
+
+def test_thesis_pi_on_the_experiment_is_in_the_range_of_table_5_7() -> None:
+    """Table 5.7: 0.75 / 0.25 / 1.1 mm; issue 5 asks every axis within twice the worst (2.2 mm). The
+    filter of DEFAULT_MEASUREMENT_FILTER_S keeps the loop stable with the tracker's 35 ms."""
+    result = simulate("thesis-experiment", controller="thesis-pi", record=False)
+    assert result.status == "completed"
+    for axis in ("x", "y", "z"):
+        assert result.metrics[axis]["steady_state"] < 2.2, result.metrics[axis]

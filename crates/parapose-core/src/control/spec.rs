@@ -13,13 +13,16 @@ use super::limits::{AntiWindup, OutputLimits};
 /// `N = 100` rad/s (`Kd s / (s/N + 1)`), which the thesis's Simulink PID presumably used.
 pub const DEFAULT_DERIVATIVE_FILTER_S: f64 = 0.01;
 
-/// Default time constant of the filtered PI's low-pass filter, s (cut-off 7.96 Hz). The thesis
-/// tuned its filters by trial and error and gives no value. 0.02 s attenuates the 29 Hz tracker's
-/// staircase and noise to 0.26, keeps ≥ 53° of phase margin with table 5.6's gains on the linear
-/// servo of DESIGN.md §4 for tracker delays up to 0.1 s, and costs little tracking on the 1 rad/s
-/// experiment trajectory when filtering the measurement (a filter on the measurement alone makes a
-/// phantom error of about `ω τ` of the joint motion; 0.1 s would cost more than the PI gains).
-pub const DEFAULT_MEASUREMENT_FILTER_S: f64 = 0.02;
+/// Default time constant of the filtered PI's low-pass filter, s (cut-off 32 Hz, about the tracker's
+/// rate). The thesis tuned its filters by trial and error and gives no value; so does this, in the
+/// loop the filter is for: `thesis-experiment` (nonlinear motors, a 29 Hz tracker 35 ms late, the
+/// as-built plant), table 5.6's gains, steady state x / y / z: τ = 0 → 0.64 / 0.74 / 0.91 mm,
+/// 5 ms → 0.97 / 0.76 / 1.06 mm, 10 ms → 1.2 / 0.9 / 1.4 mm, 20 ms → a slowly growing oscillation
+/// (8.7 / 4.0 / 8.4 mm after 16 s), 40 ms → worse. The lightly damped nonlinear servo leaves little
+/// phase for the filter on top of the tracker's delay and hold; 5 ms keeps the thesis's figures
+/// (0.75 / 0.25 / 1.1 mm) in range with margin for the runtime's extra latency. A filter on the
+/// measurement alone also makes a phantom error of about `ω τ` of the joint motion.
+pub const DEFAULT_MEASUREMENT_FILTER_S: f64 = 0.005;
 
 /// PID gains on the joint error, as in thesis eq. 4.1.
 #[derive(Clone, Copy, Debug, PartialEq)]
