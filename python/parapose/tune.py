@@ -66,6 +66,7 @@ if TYPE_CHECKING:
 __all__ = [
     "BASELINE",
     "DEFAULT_BOUNDS",
+    "GAIN_UNITS",
     "KINDS",
     "OBJECTIVES",
     "PENALTY",
@@ -90,10 +91,15 @@ KINDS: dict[str, tuple[str, ...]] = {"pid": ("kp", "ki", "kd"), "filtered-pi": (
 GAIN_UNITS: dict[str, str] = {"kp": "rad/rad", "ki": "1/s", "kd": "s"}
 """Units of the gains."""
 
-DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {"kp": (0.0, 50.0), "ki": (0.0, 150.0), "kd": (0.0, 5.0)}
-"""Default search bounds ``(lower, upper)`` per gain (``kp`` rad/rad, ``ki`` 1/s, ``kd`` s); both thesis PIDs
-(table 4.1: Kp 12, Ki 100, Kd 0.2; table 4.4: Kp 7.627, Ki 7.692, Kd 2.561) lie inside. The core needs
-gains ``>= 0``."""
+DEFAULT_BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
+    "pid": {"kp": (0.0, 50.0), "ki": (0.0, 300.0), "kd": (0.0, 5.0)},
+    "filtered-pi": {"kp": (0.0, 10.0), "ki": (0.0, 50.0)},
+}
+"""Default search bounds ``(lower, upper)`` per kind and gain (``kp`` rad/rad, ``ki`` 1/s, ``kd`` s).
+The thesis's controllers lie inside: PID table 4.1 (Kp 12, Ki 100, Kd 0.2) and table 4.4 (Kp 7.627,
+Ki 7.692, Kd 2.561); PI table 5.6 (Kp 0.8-1.1, Ki 3.75-3.9). The upper bounds reach into the unstable
+region (the penalty handles it), so the search is limited by stability rather than by the box. The
+core needs gains ``>= 0``."""
 
 BASELINE = "thesis-ga-pid"
 """The controller a tuned one is compared with by default (thesis table 4.4)."""
@@ -205,7 +211,7 @@ def gain_space(
         The controller to tune (``"pi"`` is accepted for ``"filtered-pi"``).
     bounds : mapping, optional
         ``{gain: (lower, upper)}`` for some of the kind's gains (``kp`` rad/rad, ``ki`` 1/s, ``kd`` s);
-        the others keep :data:`DEFAULT_BOUNDS`. Per joint, the same bounds apply to every joint.
+        the others keep the kind's :data:`DEFAULT_BOUNDS`. Per joint, the same bounds apply to every joint.
     per_joint : bool
         Six values of every gain. The core's PID has one gain set for the six joints, so this needs
         ``kind = "filtered-pi"``.
@@ -236,7 +242,7 @@ def gain_space(
             f"bounds: unknown gain {unknown[0]!r} for {kind}; its gains are {', '.join(gains)}",
             code="invalid_bounds",
         )
-    pairs = [_bound_pair(gain, given.get(gain, DEFAULT_BOUNDS[gain])) for gain in gains]
+    pairs = [_bound_pair(gain, given.get(gain, DEFAULT_BOUNDS[kind][gain])) for gain in gains]
     repeat = 6 if per_joint else 1
     lower = tuple(pair[0] for pair in pairs for _ in range(repeat))
     upper = tuple(pair[1] for pair in pairs for _ in range(repeat))
@@ -663,7 +669,8 @@ def tune(
     seed : int
         Seed of the GA; the same seed gives the same result.
     bounds : mapping, optional
-        ``{gain: (lower, upper)}`` (``kp`` rad/rad, ``ki`` 1/s, ``kd`` s), default :data:`DEFAULT_BOUNDS`.
+        ``{gain: (lower, upper)}`` (``kp`` rad/rad, ``ki`` 1/s, ``kd`` s), default the kind's
+        :data:`DEFAULT_BOUNDS`.
     per_joint : bool
         One gain set per joint (``filtered-pi`` only: the core's PID shares its gains).
     fixed : mapping, optional

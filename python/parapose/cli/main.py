@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from parapose import __version__
 from parapose.errors import ParaposeError
 
-from . import check_cmd, demo_cmd, kinematics_cmd, robot_cmd, simulate_cmd, workspace_cmd
+from . import check_cmd, demo_cmd, kinematics_cmd, robot_cmd, simulate_cmd, tune_cmd, workspace_cmd
 from .common import Parser, Report, UsageError, to_json
 
 __all__ = ["build_parser", "main"]
@@ -35,6 +35,7 @@ examples:
   parapose workspace --out out/workspace
   parapose check --trajectory thesis-experiment
   parapose simulate thesis-nonlinear --compare open-loop,thesis-ga-pid
+  parapose tune thesis-nonlinear --controller pid --out out/tune
   parapose demo --out out/demo
 
 Run 'parapose COMMAND --help' for a command's options and units.
@@ -46,7 +47,7 @@ def build_parser() -> Parser:
     parser = Parser(prog="parapose", description=_DESCRIPTION, epilog=_EPILOG)
     parser.add_argument("--version", action="version", version=f"parapose {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module in (robot_cmd, kinematics_cmd, workspace_cmd, check_cmd, simulate_cmd, demo_cmd):
+    for module in (robot_cmd, kinematics_cmd, workspace_cmd, check_cmd, simulate_cmd, tune_cmd, demo_cmd):
         module.register(commands)
     return parser
 
