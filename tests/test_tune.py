@@ -28,6 +28,8 @@ from parapose.tune import (
 
 SCENARIO = "thesis-nonlinear"
 DURATION_S = 1.0
+STABLE_BOUNDS = ["--kp", "5", "10", "--ki", "5", "10", "--kd", "1", "3"]
+"""CLI bounds around the thesis's GA gains, where every candidate completes."""
 SMALL: dict[str, Any] = {"population": 8, "generations": 3, "duration": DURATION_S, "progress": False}
 
 
@@ -118,7 +120,7 @@ def test_dask_local_cluster_gives_the_in_process_result(small_run: TuningResult)
 
 def test_unstable_bounds_are_penalised_not_a_crash() -> None:
     """Kd 4.5-5 s with Kp 40-50 diverges at once: every candidate gets a finite penalty."""
-    result = tune(SCENARIO, bounds={"kp": (40, 50), "ki": (250, 300), "kd": (4.5, 5.0)}, seed=1, **SMALL)
+    result = tune(SCENARIO, bounds={"kp": (40, 50), "ki": (500, 600), "kd": (4.5, 5.0)}, seed=1, **SMALL)
     assert not result.stable
     assert result.status != "completed"
     assert PENALTY <= result.objective_value <= 2 * PENALTY
@@ -193,6 +195,7 @@ def test_load_refuses_a_folder_without_a_result(tmp_path: Path) -> None:
         ({"per_joint": True}, "invalid_setting", "one gain set for the six joints"),
         ({"population": 1}, "invalid_setting", "population"),
         ({"mutation": 1.5}, "invalid_setting", "mutation"),
+        ({"seed": -1}, "invalid_setting", "seed"),
     ],
 )
 def test_bad_settings_are_clear_errors(arguments: dict[str, Any], code: str, message: str) -> None:
@@ -216,6 +219,7 @@ def test_unknown_scenario_and_fixed_key_are_refused() -> None:
 def test_cli_tune_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "tuned"
     arguments = ["tune", SCENARIO, "--pop", "6", "--generations", "2", "--duration", "0.5", "--seed", "5"]
+    arguments += STABLE_BOUNDS
     code = main([*arguments, "--no-progress", "--json", "--out", str(out)])
     document = json.loads(capsys.readouterr().out)
     assert code == 0
@@ -228,14 +232,14 @@ def test_cli_tune_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
 
 def test_cli_tune_table_and_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     arguments = ["tune", SCENARIO, "--pop", "4", "--generations", "1", "--duration", "0.5", "--no-progress"]
-    assert main([*arguments, "--out", str(tmp_path)]) == 0
+    assert main([*arguments, *STABLE_BOUNDS, "--out", str(tmp_path)]) == 0
     text = capsys.readouterr().out
     assert "thesis-ga-pid" in text and "steady state" in text and "best gains: kp" in text
     assert main([*arguments, "--objective", "rms"]) == 2
     assert "unknown objective 'rms'" in capsys.readouterr().err
     assert main([*arguments, "--kd", "3", "1"]) == 1
     assert "must be greater than lower" in capsys.readouterr().err
-    unstable = ["--kp", "40", "50", "--ki", "250", "300", "--kd", "4.5", "5", "--out", str(tmp_path / "u")]
+    unstable = ["--kp", "40", "50", "--ki", "500", "600", "--kd", "4.5", "5", "--out", str(tmp_path / "u")]
     assert main([*arguments, *unstable]) == 1
     assert "no candidate within the bounds completed" in capsys.readouterr().err
     assert not (tmp_path / "u" / "controller.toml").exists()

@@ -73,8 +73,10 @@ __all__ = [
     "GainSpace",
     "TuningError",
     "TuningResult",
+    "evaluate_candidates",
     "gain_space",
     "objective_values",
+    "penalised_objective",
     "tune",
 ]
 
@@ -92,7 +94,7 @@ GAIN_UNITS: dict[str, str] = {"kp": "rad/rad", "ki": "1/s", "kd": "s"}
 """Units of the gains."""
 
 DEFAULT_BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
-    "pid": {"kp": (0.0, 50.0), "ki": (0.0, 300.0), "kd": (0.0, 5.0)},
+    "pid": {"kp": (0.0, 50.0), "ki": (0.0, 600.0), "kd": (0.0, 5.0)},
     "filtered-pi": {"kp": (0.0, 10.0), "ki": (0.0, 50.0)},
 }
 """Default search bounds ``(lower, upper)`` per kind and gain (``kp`` rad/rad, ``ki`` 1/s, ``kd`` s).
@@ -270,8 +272,12 @@ def objective_values(result: SimulationResult, objective: str) -> float:
     return float(np.sum(itae))
 
 
-def _penalised(result: SimulationResult, objective: str, samples: int) -> tuple[float, bool]:
-    """``(value, penalised)``: the objective, or the finite penalty of a run that did not complete."""
+def penalised_objective(result: SimulationResult, objective: str, samples: int) -> tuple[float, bool]:
+    """``(value, penalised)``: the objective of a completed run, else the finite penalty.
+
+    ``samples`` is the number of samples of a complete run; the penalty is
+    ``PENALTY · (2 − samples_run / samples)`` (also for a run with undefined metrics).
+    """
     if result.completed:
         value = objective_values(result, objective)
         if math.isfinite(value):
@@ -280,7 +286,7 @@ def _penalised(result: SimulationResult, objective: str, samples: int) -> tuple[
     return PENALTY * (2.0 - fraction_run), True
 
 
-def _evaluate_rows(
+def evaluate_candidates(
     X: NDArray[np.float64],
     *,
     scenario: str | Scenario,
@@ -291,15 +297,16 @@ def _evaluate_rows(
 ) -> NDArray[np.float64]:
     """Columns ``(objective or penalty, 1.0 if penalised else 0.0)`` of the candidates ``X`` (n, d).
 
-    One :func:`simulate_batch` call for all rows. Module-level (and called through
-    :func:`functools.partial` with a scenario reference) so Dask can send it to its workers.
+    The evaluation of one generation: one :func:`simulate_batch` call for all rows (the columns of
+    ``X`` are ``space.names``). Module-level, so that :func:`functools.partial` of it with a scenario
+    reference (preset name or file path) can be sent to Dask workers.
     """
     chosen = load_scenario(scenario)
     results = simulate_batch(chosen, [space.controller(x) for x in X], duration=duration, seed=seed)
     samples = round(results[0].duration_s / chosen.step_s) + 1 if results else 1
-    return np.array([_penalised(result, objective, samples) for result in results], dtype=np.float64).reshape(
-        -1, 2
-    )
+    return np.array(
+        [penalised_objective(result, objective, samples) for result in results], dtype=np.float64
+    ).reshape(-1, 2)
 
 
 def _scenario_reference(scenario: Scenario) -> str:
@@ -562,7 +569,7 @@ def _total(metrics: Mapping[str, Mapping[str, float]], metric: str) -> float:
 
 
 def _check_settings(
-    population: int, generations: int, crossover: float, mutation: float, objective: str
+    population: int, generations: int, crossover: float, mutation: float, objective: str, seed: int
 ) -> None:
     if objective not in OBJECTIVES:
         raise TuningError(
@@ -573,6 +580,8 @@ def _check_settings(
             raise TuningError(
                 f"{name}: expected an integer >= {minimum}, got {value!r}", code="invalid_setting"
             )
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
+        raise TuningError(f"seed: expected an integer in [0, 2**64), got {seed!r}", code="invalid_setting")
     for name, probability in (("crossover", crossover), ("mutation", mutation)):
         if not (isinstance(probability, (int, float)) and 0.0 <= probability <= 1.0):
             raise TuningError(
@@ -702,13 +711,13 @@ def tune(
     """
     from tqdm import tqdm
 
-    _check_settings(population, generations, crossover, mutation, objective)
+    _check_settings(population, generations, crossover, mutation, objective, seed)
     space = gain_space(controller, bounds, per_joint=per_joint, fixed=fixed)
     chosen = load_scenario(scenario)
     baseline_config = load_controller(baseline)
     reference: str | Scenario = chosen if client is None else _scenario_reference(chosen)
     function = functools.partial(
-        _evaluate_rows,
+        evaluate_candidates,
         scenario=reference,
         space=space,
         objective=objective,
@@ -736,8 +745,8 @@ def tune(
         chosen, [space.controller(best_x), baseline_config], duration=duration, seed=noise_seed
     )
     samples = round(tuned.duration_s / chosen.step_s) + 1
-    best_value, penalised = _penalised(tuned, objective, samples)
-    baseline_value, _ = _penalised(reference_run, objective, samples)
+    best_value, penalised = penalised_objective(tuned, objective, samples)
+    baseline_value, _ = penalised_objective(reference_run, objective, samples)
     return TuningResult(
         scenario=chosen.name,
         kind=space.kind,
