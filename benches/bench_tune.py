@@ -4,8 +4,8 @@ Run ``python benches/bench_tune.py [--quick] [--population N] [--json PATH]``. S
 ``thesis-nonlinear`` (10 s at 1 kHz, six nonlinear motors spread 3 %), the PID of ``parapose tune``.
 The population is what the GA evaluates: ``--population`` (default 50, the thesis's) candidates drawn
 the way pymoo's initial sampling draws them (uniform in the default PID bounds, seed 0; some of them
-diverge and stop early, as in a real generation), and a second population of stable candidates near
-the thesis's GA gains (Kp, Ki, Kd × U(0.8, 1.2), all of which run the full 10 s).
+diverge and stop early, as in a real generation), and a second population of candidates near
+the thesis's GA gains (Kp, Ki, Kd × U(0.8, 1.2); most, not all, run the full 10 s).
 
 Per population, side by side in the same process:
 
@@ -40,12 +40,15 @@ THESIS_GA_GAINS = np.array([7.627, 7.692, 2.561])
 
 
 def populations(size: int) -> dict[str, NDArray[np.float64]]:
-    """The two populations: GA-like uniform samples in the default bounds, and stable ones."""
+    """The two populations: GA-like uniform samples in the default bounds, and ones near table 4.4."""
     space = gain_space("pid")
     rng = np.random.default_rng(0)
     uniform = rng.uniform(space.lower, space.upper, size=(size, len(space.names)))
-    stable = THESIS_GA_GAINS * rng.uniform(0.8, 1.2, size=(size, 3))
-    return {"initial (uniform in the default bounds)": uniform, "stable (thesis GA gains ± 20 %)": stable}
+    near = THESIS_GA_GAINS * rng.uniform(0.8, 1.2, size=(size, 3))
+    return {
+        "initial (uniform in the default bounds)": uniform,
+        "near the thesis GA gains (× U(0.8, 1.2))": near,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
