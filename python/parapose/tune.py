@@ -54,7 +54,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core
 from .errors import ParaposeError
 from .parallel import evaluate_population
 from .scenario import Scenario, load_controller, load_scenario
@@ -109,7 +108,6 @@ BASELINE = "thesis-ga-pid"
 PENALTY = 1.0e6
 """Scale of the penalty of a candidate whose run does not complete (see the module docstring)."""
 
-_COMPLETED = _core.STATUS_NAMES.index("completed")
 _POSITION = np.array([True, True, True, False, False, False])
 """Axes whose metrics are in mm (the others are rad, weighed in degrees)."""
 _TO_OBJECTIVE_UNITS = np.where(_POSITION, 1.0, 180.0 / math.pi)
@@ -591,9 +589,9 @@ def _check_settings(
 
 def _problem(space: GainSpace, function: Any, client: Any) -> Any:
     """The pymoo problem: ``_evaluate(X, out)`` evaluates the population in one batch (or on Dask)."""
-    from pymoo.core.problem import Problem
+    from pymoo.core.problem import Problem  # type: ignore[import-untyped]
 
-    class _TuningProblem(Problem):  # type: ignore[misc]
+    class _TuningProblem(Problem):
         def __init__(self) -> None:
             super().__init__(
                 n_var=len(space.names), n_obj=1, xl=np.array(space.lower), xu=np.array(space.upper)
@@ -611,9 +609,9 @@ def _problem(space: GainSpace, function: Any, client: Any) -> Any:
 def _algorithm(population: int, crossover: float, mutation: float) -> Any:
     """pymoo's GA: random initial population, tournament selection, SBX crossover with probability
     ``crossover``, polynomial mutation of each variable with probability ``mutation``, elitist survival."""
-    from pymoo.algorithms.soo.nonconvex.ga import GA
-    from pymoo.operators.crossover.sbx import SBX
-    from pymoo.operators.mutation.pm import PM
+    from pymoo.algorithms.soo.nonconvex.ga import GA  # type: ignore[import-untyped]
+    from pymoo.operators.crossover.sbx import SBX  # type: ignore[import-untyped]
+    from pymoo.operators.mutation.pm import PM  # type: ignore[import-untyped]
 
     return GA(
         pop_size=population,
@@ -709,7 +707,7 @@ def tune(
     UnreachablePoseError
         The scenario's trajectory is not feasible on its robots.
     """
-    from tqdm import tqdm
+    from tqdm import tqdm  # type: ignore[import-untyped]
 
     _check_settings(population, generations, crossover, mutation, objective, seed)
     space = gain_space(controller, bounds, per_joint=per_joint, fixed=fixed)
