@@ -243,3 +243,10 @@ def test_cli_tune_table_and_errors(tmp_path: Path, capsys: pytest.CaptureFixture
     assert main([*arguments, *unstable]) == 1
     assert "no candidate within the bounds completed" in capsys.readouterr().err
     assert not (tmp_path / "u" / "controller.toml").exists()
+
+
+def test_cli_tune_help(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["tune", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "parapose tune" in out and "examples:" in out and "--workers" in out
+    assert "mm" in out and "deg" in out and "thesis-ga-pid" in out
