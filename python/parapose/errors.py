@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 __all__ = [
+    "CalibrationError",
     "ForwardKinematicsError",
     "InvalidInputError",
     "ParaposeError",
@@ -112,3 +113,17 @@ class SingularPoseError(ParaposeError, ValueError):
     """A quantity is undefined at a singular pose (e.g. a leg at a serial singularity)."""
 
     code = "singular_pose"
+
+
+class CalibrationError(ParaposeError, ValueError):
+    """Calibration data or a calibration plan cannot determine the geometry.
+
+    The ``code`` says why: ``too_few_poses`` (fewer measurements than free parameters need),
+    ``degenerate_plan`` (the identification Jacobian is rank-deficient: some parameter combination
+    is unobservable from these poses), ``infeasible_plan`` (not enough feasible poses),
+    ``mismatched_rows`` (angle and pose rows that do not pair up), ``unexplained_data`` (a measured
+    pose the model cannot reach), ``unknown_parameter`` (a parameter name that does not exist) or
+    ``not_converged`` (the solver stopped without converging).
+    """
+
+    code = "calibration"

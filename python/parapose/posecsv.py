@@ -246,13 +246,18 @@ def _write(
     return out
 
 
-def read_pose_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.float64] | None, NDArray[np.float64]]:
+def read_pose_csv(
+    path: str | os.PathLike[str], prefix: str = ""
+) -> tuple[NDArray[np.float64] | None, NDArray[np.float64]]:
     """Read a pose CSV file.
 
     Parameters
     ----------
     path : path-like
         The file (format in the module docstring).
+    prefix : str
+        Read the columns ``<prefix>x_mm`` … instead of ``x_mm`` … (e.g. ``"true_"`` for the true
+        poses a calibration data file may carry beside the measured ones).
 
     Returns
     -------
@@ -266,7 +271,10 @@ def read_pose_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.float64] | N
     InvalidInputError
         With the file, the line and what to fix.
     """
-    return _read(path, _POSE)
+    if not prefix:
+        return _read(path, _POSE)
+    prefixed = _Schema(f"{prefix}pose", tuple((prefix + name, kind) for name, kind in _POSE.quantities))
+    return _read(path, prefixed)
 
 
 def read_angle_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.float64] | None, NDArray[np.float64]]:

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from parapose import __version__
 from parapose.errors import ParaposeError
 
-from . import check_cmd, demo_cmd, kinematics_cmd, robot_cmd, simulate_cmd, workspace_cmd
+from . import calibrate_cmd, check_cmd, demo_cmd, kinematics_cmd, robot_cmd, simulate_cmd, workspace_cmd
 from .common import Parser, Report, UsageError, to_json
 
 __all__ = ["build_parser", "main"]
@@ -36,6 +36,7 @@ examples:
   parapose check --trajectory thesis-experiment
   parapose simulate thesis-nonlinear --compare open-loop,thesis-ga-pid
   parapose demo --out out/demo
+  parapose calibrate plan --robot thesis-ruler --n 60 --out plan.csv
 
 Run 'parapose COMMAND --help' for a command's options and units.
 """
@@ -46,7 +47,15 @@ def build_parser() -> Parser:
     parser = Parser(prog="parapose", description=_DESCRIPTION, epilog=_EPILOG)
     parser.add_argument("--version", action="version", version=f"parapose {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module in (robot_cmd, kinematics_cmd, workspace_cmd, check_cmd, simulate_cmd, demo_cmd):
+    for module in (
+        robot_cmd,
+        kinematics_cmd,
+        workspace_cmd,
+        check_cmd,
+        simulate_cmd,
+        demo_cmd,
+        calibrate_cmd,
+    ):
         module.register(commands)
     return parser
 

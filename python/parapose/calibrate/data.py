@@ -1,0 +1,211 @@
+"""Calibration data: pairs of (actuator angles, measured tracker pose), and where they are read from.
+
+:class:`Measurements` is the one in-memory form every source produces. Sources are looked up by
+file suffix in a small registry (:func:`register_source`): ``.csv`` is built in; the MCAP logs of
+``parapose run`` will plug in as a second source with the runtime.
+
+CSV format (``docs/calibration.md``): :mod:`parapose.posecsv` conventions, one row per measurement,
+the unit in every header cell::
+
+    t_s,theta1_deg,...,theta6_deg,x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg[,true_x_mm,...,true_gamma_deg]
+
+``theta*`` are the measured actuator angles (deg or rad), ``x`` … ``gamma`` the tracker's pose of the
+target in the tracker frame (mm or m, deg or rad); ``t_s`` is optional; ``true_*`` (optional, from
+``parapose calibrate synthesize`` or an emulator) is the noise-free pose, used by validation.
+Angles and poses may also come in two files (:func:`read_measurements` with ``poses_path``); then
+their rows pair up by order and, when both have ``t_s``, must have the same times.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._arrays import as_rows
+from ..errors import CalibrationError, InvalidInputError
+from ..posecsv import read_angle_csv, read_pose_csv, write_pose_csv
+
+__all__ = ["Measurements", "read_measurements", "register_source", "sources", "write_measurements_csv"]
+
+TIME_TOLERANCE_S = 1e-6
+"""Largest difference of two ``t_s`` values that still pair an angle row with a pose row."""
+_ANGLE_HEADER = "theta1_deg..theta6_deg"
+_POSE_HEADER = "x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg"
+_ALL_TRUE_MISSING = "column(s) true_x, true_y, true_z, true_alpha, true_beta, true_gamma;"
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """N calibration measurements, SI.
+
+    Attributes
+    ----------
+    angles : ndarray, shape (N, 6)
+        Measured actuator angles, rad.
+    poses : ndarray, shape (N, 6)
+        Measured tracker poses of the target in the tracker frame, m and rad.
+    times_s : ndarray, shape (N,), or None
+        Sample times, s.
+    true_poses : ndarray, shape (N, 6), or None
+        Noise-free poses (synthetic or emulated data only), m and rad.
+    source : str
+        Where the data came from.
+    """
+
+    angles: NDArray[np.float64]
+    poses: NDArray[np.float64]
+    times_s: NDArray[np.float64] | None = None
+    true_poses: NDArray[np.float64] | None = None
+    source: str = "<arrays>"
+
+    @classmethod
+    def from_arrays(
+        cls,
+        angles: ArrayLike,
+        poses: ArrayLike,
+        times_s: ArrayLike | None = None,
+        true_poses: ArrayLike | None = None,
+        source: str = "<arrays>",
+    ) -> Measurements:
+        """Check shapes and finiteness and build the measurements.
+
+        Raises
+        ------
+        InvalidInputError
+            Not (N, 6), or NaN/inf.
+        CalibrationError
+            ``mismatched_rows``: angles, poses, times or true poses with different row counts.
+        """
+        angle_rows, _ = as_rows(angles, 6, "angles")
+        pose_rows, _ = as_rows(poses, 6, "poses")
+        counts = {"angles": angle_rows.shape[0], "poses": pose_rows.shape[0]}
+        times = None if times_s is None else np.asarray(times_s, dtype=np.float64).reshape(-1)
+        truth = None if true_poses is None else as_rows(true_poses, 6, "true_poses")[0]
+        if times is not None:
+            counts["times"] = times.shape[0]
+        if truth is not None:
+            counts["true poses"] = truth.shape[0]
+        if len(set(counts.values())) > 1:
+            listed = ", ".join(f"{count} {name}" for name, count in counts.items())
+            raise CalibrationError(
+                f"{source}: the measurements do not pair up ({listed}); every row needs its six "
+                "angles and its measured pose",
+                code="mismatched_rows",
+            )
+        for name, array in (("angles", angle_rows), ("poses", pose_rows), ("times", times), ("true", truth)):
+            if array is not None and not np.isfinite(array).all():
+                raise InvalidInputError(f"{source}: {name} contain NaN or infinite values")
+        return cls(angle_rows.copy(), pose_rows.copy(), times, truth, source)
+
+    @property
+    def samples(self) -> int:
+        """Number of measurements N."""
+        return int(self.angles.shape[0])
+
+
+Source = Callable[[Path, "Path | None"], Measurements]
+_SOURCES: dict[str, Source] = {}
+
+
+def register_source(suffix: str, reader: Source) -> None:
+    """Register ``reader(path, poses_path or None) -> Measurements`` for files ending in ``suffix``."""
+    _SOURCES[suffix.lower()] = reader
+
+
+def sources() -> tuple[str, ...]:
+    """The registered file suffixes."""
+    return tuple(_SOURCES)
+
+
+def read_measurements(
+    path: str | os.PathLike[str], poses_path: str | os.PathLike[str] | None = None
+) -> Measurements:
+    """Read calibration data with the source registered for the file's suffix.
+
+    Parameters
+    ----------
+    path : path-like
+        The data file (angles and poses), or the angle file when ``poses_path`` is given.
+    poses_path : path-like, optional
+        A separate pose file whose rows pair with ``path``'s.
+
+    Raises
+    ------
+    InvalidInputError
+        An unsupported suffix, a malformed file, a file without angle or pose columns.
+    CalibrationError
+        ``mismatched_rows``.
+    """
+    file = Path(path)
+    reader = _SOURCES.get(file.suffix.lower())
+    if reader is None:
+        hint = (
+            " (MCAP logs of 'parapose run' come with the runtime)" if file.suffix.lower() == ".mcap" else ""
+        )
+        raise InvalidInputError(
+            f"{file}: no reader for '{file.suffix or '(no suffix)'}' calibration data{hint}; "
+            f"give one of: {', '.join(sources())}"
+        )
+    return reader(file, None if poses_path is None else Path(poses_path))
+
+
+def _with_context(error: InvalidInputError, what: str) -> InvalidInputError:
+    return InvalidInputError(f"{error} (calibration data need {what})")
+
+
+def _read_csv(path: Path, poses_path: Path | None) -> Measurements:
+    """The CSV source: one file with both, or an angle file and a pose file."""
+    try:
+        angle_times, angles = read_angle_csv(path)
+    except InvalidInputError as error:
+        raise _with_context(error, f"the measured actuator angles {_ANGLE_HEADER}") from None
+    pose_file = path if poses_path is None else poses_path
+    try:
+        pose_times, poses = read_pose_csv(pose_file)
+    except InvalidInputError as error:
+        raise _with_context(error, f"the measured tracker poses {_POSE_HEADER}") from None
+    try:
+        truth: NDArray[np.float64] | None = read_pose_csv(pose_file, prefix="true_")[1]
+    except InvalidInputError as error:
+        if _ALL_TRUE_MISSING not in str(error):
+            raise  # some true_* columns but not all six
+        truth = None
+    source = str(path) if poses_path is None else f"{path} + {poses_path}"
+    if poses_path is not None and angle_times is not None and pose_times is not None:
+        if angle_times.shape != pose_times.shape:
+            raise CalibrationError(
+                f"{source}: {angle_times.size} angle rows but {pose_times.size} pose rows; give one pose "
+                "per angle sample",
+                code="mismatched_rows",
+            )
+        off = np.flatnonzero(np.abs(angle_times - pose_times) > TIME_TOLERANCE_S)
+        if off.size:
+            row = int(off[0])
+            raise CalibrationError(
+                f"{source}: row {row}: angle time {angle_times[row]:.6f} s but pose time "
+                f"{pose_times[row]:.6f} s ({off.size} rows differ by more than {TIME_TOLERANCE_S:g} s); "
+                "pair each pose with the angles measured at the same time",
+                code="mismatched_rows",
+            )
+    return Measurements.from_arrays(angles, poses, angle_times, truth, source)
+
+
+register_source(".csv", _read_csv)
+
+
+def write_measurements_csv(path: str | os.PathLike[str], data: Measurements) -> Path:
+    """Write measurements in the CSV format above (mm, deg), with ``true_*`` columns when known."""
+    extra: dict[str, ArrayLike] = {f"theta{leg + 1}_deg": np.degrees(data.angles[:, leg]) for leg in range(6)}
+    if data.true_poses is not None:
+        units = ("mm", "mm", "mm", "deg", "deg", "deg")
+        for index, (axis, unit) in enumerate(
+            zip(("x", "y", "z", "alpha", "beta", "gamma"), units, strict=True)
+        ):
+            column = data.true_poses[:, index]
+            extra[f"true_{axis}_{unit}"] = column * 1e3 if unit == "mm" else np.degrees(column)
+    return write_pose_csv(path, data.poses, data.times_s, extra_columns=extra)

@@ -1,0 +1,168 @@
+"""The measurement model: what the tracker should read for given actuator angles and geometry.
+
+Two forms of the same model:
+
+- **prediction** (:meth:`MeasurementModel.predict`): angles → FK of the candidate geometry → the
+  two frames → the tracker pose. This is how the calibrated model is *used* and how it is validated.
+- **closure residual** (:meth:`MeasurementModel.residuals`), which the solver minimises: for each
+  measured tracker pose ``M`` the platform pose ``P = tracker⁻¹ ∘ M ∘ target⁻¹``, then the
+  closed-form IK of the candidate geometry at ``P``, minus the measured angles. It needs no
+  iterative FK (no convergence, no assembly-mode choice inside the objective, one vectorised IK
+  call per evaluation), and it is exact: zero where the geometry explains the data. The angle
+  residual is mapped to a pose-space residual by a fixed weight ``W = S · (dθ/dpose)⁻¹`` per pose
+  (``S`` scales rotations by the platform radius), so that to first order it *is* the tracker's
+  pose error — the quantity the noise acts on — and the least-squares fit weighs poses as the
+  FK residual would. Residuals are in scaled units (mm equivalents, see
+  :mod:`parapose.calibrate.parameters`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import CalibrationError
+from ..robot import Robot
+from .frames import compose, invert, wrap_angle
+from .parameters import ParameterSpace
+
+__all__ = ["MeasurementModel", "finite_difference_jacobian"]
+
+UNREACHABLE_PENALTY = 1e3
+"""Residual (scaled units: mm equivalents) of a leg that cannot reach its measured pose."""
+_STEP_SCALED = 1e-4
+"""Central-difference step, scaled units (0.1 µm, or the angle that moves a joint 0.1 µm)."""
+
+
+def finite_difference_jacobian(
+    function: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    x: NDArray[np.float64],
+    columns: NDArray[np.intp],
+    step: float = _STEP_SCALED,
+) -> NDArray[np.float64]:
+    """Central differences of ``function`` (a vector of M values) in the coordinates ``columns`` of x.
+
+    Returns shape (M, len(columns)). The residuals are smooth polynomial-trigonometric functions,
+    so the truncation error is ``O(step²)`` (about 1e-8 relative at the default step).
+    """
+    jac = np.empty((function(x).size, columns.size))
+    for k, column in enumerate(columns):
+        up, down = x.copy(), x.copy()
+        up[column] += step
+        down[column] -= step
+        jac[:, k] = (function(up) - function(down)) / (2.0 * step)
+    return jac
+
+
+class MeasurementModel:
+    """The tracker poses that a geometry and two frames predict, and the closure residuals.
+
+    Parameters
+    ----------
+    space : ParameterSpace
+        The parameters (names, scales, mapping to a robot).
+    angles : array_like, shape (N, 6)
+        Measured actuator angles, rad.
+    measured : array_like, shape (N, 6)
+        Measured tracker poses (the target in the tracker frame), m and rad.
+    """
+
+    def __init__(self, space: ParameterSpace, angles: ArrayLike, measured: ArrayLike) -> None:
+        self.space = space
+        self.angles = np.asarray(angles, dtype=np.float64)
+        self.measured = np.asarray(measured, dtype=np.float64)
+        self._weights: NDArray[np.float64] | None = None
+
+    @property
+    def samples(self) -> int:
+        """Number of measurements N."""
+        return int(self.angles.shape[0])
+
+    # --- the model used forwards ------------------------------------------------------------------
+
+    def predict(self, values_si: ArrayLike, angles: ArrayLike | None = None) -> NDArray[np.float64]:
+        """Tracker poses (N, 6) predicted for ``angles`` (default the measured ones); NaN where FK fails.
+
+        FK solves start from the home pose, each independently (the poses of a plan are scattered).
+        """
+        robot = self.space.robot(values_si)
+        tracker, target = self.space.frames(values_si)
+        theta = self.angles if angles is None else np.asarray(angles, dtype=np.float64)
+        platform = predict_platform(robot, theta)
+        return compose(tracker, compose(platform, target))
+
+    def platform_poses(self, values_si: ArrayLike) -> NDArray[np.float64]:
+        """The measured poses expressed as platform poses in the base frame: ``tracker⁻¹ ∘ M ∘ target⁻¹``."""
+        tracker, target = self.space.frames(values_si)
+        return compose(invert(tracker), compose(self.measured, invert(target)))
+
+    # --- the residual the solver minimises --------------------------------------------------------
+
+    def set_weights(self, values_si: ArrayLike) -> None:
+        """Fix the pose-space weights ``W_i = S (dθ/dpose)⁻¹`` at the geometry ``values_si``.
+
+        Raises
+        ------
+        CalibrationError
+            ``unexplained_data``: a measured pose is unreachable by (or singular for) this geometry.
+        """
+        robot = self.space.robot(values_si)
+        poses = self.platform_poses(values_si)
+        scale = np.array([1.0, 1.0, 1.0, *(3 * [robot.platform_radius])]) / 1e-3
+        weights = np.empty((self.samples, 6, 6))
+        for i, pose in enumerate(poses):
+            try:
+                weights[i] = scale[:, None] * np.linalg.inv(robot.jacobian(pose))
+            except (ValueError, np.linalg.LinAlgError) as error:
+                raise CalibrationError(
+                    f"measurement {i}: the measured pose, seen from the base frame, is not a regular "
+                    f"pose of robot '{robot.name}' ({error}); check the units of the data, the nominal "
+                    "robot and the initial frames",
+                    code="unexplained_data",
+                ) from None
+        self._weights = weights
+
+    def angle_residuals(self, values_si: ArrayLike) -> NDArray[np.float64]:
+        """``IK(platform pose) - measured angles`` (N, 6), rad, wrapped; NaN where a leg cannot reach."""
+        robot = self.space.robot(values_si)
+        details = robot.ik_details(self.platform_poses(values_si))
+        reachable = details.status <= 1  # ok, or outside the joint limits (which still has an angle)
+        residual = wrap_angle(details.angles - self.angles)
+        residual[~reachable | ~np.isfinite(details.angles)] = np.nan
+        return residual
+
+    def residuals(self, values_si: ArrayLike) -> NDArray[np.float64]:
+        """Weighted closure residuals, flat (6N,), scaled units (mm equivalents).
+
+        A leg that cannot reach its measured pose contributes :data:`UNREACHABLE_PENALTY`.
+        """
+        if self._weights is None:
+            self.set_weights(values_si)
+        assert self._weights is not None
+        angle = self.angle_residuals(values_si)
+        bad = ~np.isfinite(angle)
+        pose = np.einsum("nij,nj->ni", self._weights, np.where(bad, 0.0, angle))
+        pose[bad.any(axis=1)] = UNREACHABLE_PENALTY
+        return pose.ravel()
+
+    def jacobian(self, values_si: ArrayLike, free: NDArray[np.intp]) -> NDArray[np.float64]:
+        """The identification Jacobian d residuals / d scaled parameters, shape (6N, len(free))."""
+        x0 = np.asarray(values_si, dtype=np.float64)
+        if self._weights is None:
+            self.set_weights(x0)
+        scale = self.space.scale_si
+
+        def scaled(z: NDArray[np.float64]) -> NDArray[np.float64]:
+            return self.residuals(x0 + scale * z)
+
+        return finite_difference_jacobian(scaled, np.zeros(x0.size), free)
+
+
+def predict_platform(robot: Robot, angles: ArrayLike) -> NDArray[np.float64]:
+    """Platform poses (N, 6) of ``robot`` for angles (N, 6) rad; independent FK solves, NaN if they fail."""
+    result = robot.fk_details(np.asarray(angles, dtype=np.float64), chained=False)
+    poses = result.poses.copy()
+    poses[~result.ok] = np.nan
+    return poses
