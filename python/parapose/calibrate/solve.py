@@ -9,8 +9,8 @@
    (IK, no FK inside the objective), over the parameters the structure makes observable
    (:func:`parapose.calibrate.plan.structural_free`; the rest are held at nominal) with
    ``scipy.optimize.least_squares`` (trust-region reflective): first with a linear loss from the
-   nominal geometry, then with the robust loss (default ``soft_l1``) whose scale is 3 robust
-   standard deviations (1.4826 · median |r|) of the first stage's residuals, so that outliers (a
+   nominal geometry, then twice with the robust loss (default ``soft_l1``) whose scale is 3 robust
+   standard deviations (1.4826 · median |r|) of the previous pass's residuals, so that outliers (a
    mis-tracked frame) lose their pull while ordinary noise is fitted by least squares.
 
 Parameter standard deviations come from ``s² (JᵀJ)⁻¹`` at the solution (``s²`` the residual variance).
@@ -45,6 +45,7 @@ LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
 _MAD_TO_SIGMA = 1.4826
 _ROBUST_SCALE_SIGMAS = 3.0
 _MIN_F_SCALE = 1e-9
+_ROBUST_PASSES = 2
 
 Progress = Callable[[str, int, float], None]
 """``progress(stage, evaluations, cost)``: called at every Jacobian evaluation of the solver."""
@@ -254,9 +255,9 @@ def _solve(
         f_scale=f_scale,
         method="trf",
         x_scale=1.0,
-        xtol=1e-12,
-        ftol=1e-12,
-        gtol=1e-12,
+        xtol=1e-10,
+        ftol=1e-10,
+        gtol=1e-10,
         max_nfev=max_evaluations,
     )
 
@@ -342,11 +343,13 @@ def calibrate(
     final, f_scale = first, 1.0
     if loss != "linear":
         model.set_weights(values_of(first.x))
-        f_scale = max(
-            _ROBUST_SCALE_SIGMAS * _MAD_TO_SIGMA * float(np.median(np.abs(fun(first.x)))), _MIN_F_SCALE
-        )
-        final = _solve(fun, jac, first.x, loss, f_scale, max_evaluations, loss, progress)
-        evaluations += int(final.nfev)
+        # The scale comes from the residuals of the previous pass; the second pass takes it from the
+        # robust fit itself, whose residuals an outlier no longer inflates.
+        for _ in range(_ROBUST_PASSES):
+            median = float(np.median(np.abs(fun(final.x))))
+            f_scale = max(_ROBUST_SCALE_SIGMAS * _MAD_TO_SIGMA * median, _MIN_F_SCALE)
+            final = _solve(fun, jac, final.x, loss, f_scale, max_evaluations, loss, progress)
+            evaluations += int(final.nfev)
     values = values_of(final.x)
     residuals_after = fun(final.x)
     robot = Robot(
