@@ -71,8 +71,9 @@ def test_plan_synthesize_fit_with_json(tmp_path: Path, capsys: pytest.CaptureFix
     assert (tmp_path / "figures" / "residuals.png").stat().st_size > 0
     # the same fit as text names the thesis beside the table
     code, out, _ = _run(
-        capsys, "calibrate", "fit", str(data), "--robot", "thesis-ruler", "--out", str(out_toml)
-    )
+        capsys, "calibrate", "fit", str(data), "--robot", "thesis-ruler", "--out", str(out_toml),
+        "--loss", "linear",
+    )  # fmt: skip
     assert code == 0 and "thesis max (table 5.5)" in out and "fixed (unobservable)" in out
 
 
