@@ -35,7 +35,7 @@ from .identifiability import Identifiability
 from .parameters import Parameter, ParameterSpace
 from .plan import CalibrationPlan, PlanLimits, check_plan, plan_poses, read_plan_csv
 from .solve import LOSSES, CalibrationResult, calibrate, register_frames
-from .synthesize import synthesize
+from .synthesize import synthesize, with_zero_offsets
 from .validation import THESIS_TABLE_5_5_MM, PoseErrors, Validation
 
 __all__ = [
@@ -58,5 +58,6 @@ __all__ = [
     "register_frames",
     "register_source",
     "synthesize",
+    "with_zero_offsets",
     "write_measurements_csv",
 ]

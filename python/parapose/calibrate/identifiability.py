@@ -99,7 +99,9 @@ def describe_direction(
 
 
 def select_free(
-    jacobian: NDArray[np.float64], forced_fixed: Sequence[int] = (), tolerance: float = RANK_TOLERANCE
+    jacobian: NDArray[np.float64],
+    forced_fixed: Sequence[int] | NDArray[np.intp] = (),
+    tolerance: float = RANK_TOLERANCE,
 ) -> NDArray[np.bool_]:
     """Greedy rank-revealing selection: True for the columns kept, in column order (Gram–Schmidt).
 
@@ -127,7 +129,7 @@ def select_free(
 def analyse(
     jacobian: NDArray[np.float64],
     names: Sequence[str],
-    forced_fixed: Sequence[int] = (),
+    forced_fixed: Sequence[int] | NDArray[np.intp] = (),
     free: NDArray[np.bool_] | None = None,
 ) -> Identifiability:
     """Singular values, the kept/fixed split and the equivalent combinations of a Jacobian (M, P).
@@ -138,26 +140,29 @@ def analyse(
     keep = select_free(jacobian, forced_fixed) if free is None else np.asarray(free, dtype=bool)
     kept = np.flatnonzero(keep)
     forced = set(int(i) for i in forced_fixed)
-    kept_names = [names[i] for i in kept]
+    kept_names = [names[int(i)] for i in kept]
     equivalents: dict[str, list[tuple[str, float]]] = {}
     dependent = [int(c) for c in np.flatnonzero(~keep) if int(c) not in forced]
     if dependent and kept.size:
         coefficients, *_ = np.linalg.lstsq(jacobian[:, kept], jacobian[:, dependent], rcond=None)
         for k, column in enumerate(dependent):
-            equivalents[names[column]] = describe_direction(coefficients[:, k], kept_names)
+            equivalents[names[column]] = describe_direction(
+                np.asarray(coefficients[:, k], dtype=np.float64), kept_names
+            )
     if kept.size:
         _, values, vt = np.linalg.svd(jacobian[:, kept], full_matrices=False)
-        weakest = describe_direction(vt[-1], kept_names)
+        weakest = describe_direction(np.asarray(vt[-1], dtype=np.float64), kept_names)
     else:
         values, weakest = np.zeros(0), []
+    values = np.asarray(values, dtype=np.float64)
     condition = float(values[0] / values[-1]) if values.size and values[-1] > 0 else float("inf")
     return Identifiability(
         names=tuple(names),
         free=tuple(kept_names),
-        fixed=tuple(names[i] for i in np.flatnonzero(~keep)),
+        fixed=tuple(names[int(i)] for i in np.flatnonzero(~keep)),
         equivalents=equivalents,
         singular_values=values,
-        all_singular_values=np.linalg.svd(jacobian, compute_uv=False),
+        all_singular_values=np.asarray(np.linalg.svd(jacobian, compute_uv=False), dtype=np.float64),
         condition=condition,
         weakest=weakest,
     )

@@ -188,18 +188,22 @@ class CalibrationResult:
         return Validation(before, after, "true" if use_true else "measured", data.samples)
 
     def parameter_rows(self) -> list[dict[str, Any]]:
-        """Per parameter: name, unit, nominal, calibrated, change, one-sigma, estimated or fixed."""
+        """Per parameter: name, unit, start, calibrated, change, one-sigma, estimated or fixed.
+
+        ``start`` is the nominal value for the geometry and the registered value for the frames (the
+        frames have no nominal value); units are ``unit`` (mm or deg).
+        """
         rows = []
         for i, parameter in enumerate(self.space.parameters):
-            nominal = parameter.to_unit(self.start_values[i])
+            start = parameter.to_unit(self.start_values[i])
             value = parameter.to_unit(self.values[i])
             rows.append(
                 {
                     "name": parameter.name,
                     "unit": parameter.unit,
-                    "nominal": nominal,
+                    "start": start,
                     "calibrated": value,
-                    "change": value - nominal,
+                    "change": value - start,
                     "std": parameter.to_unit(self.std_si[i]) if self.free[i] else None,
                     "estimated": bool(self.free[i]),
                 }

@@ -84,7 +84,7 @@ class _FitByDefault(argparse._SubParsersAction):  # type: ignore[type-arg]
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self.choices = _AnyWord(self._name_parser_map)
+        self.choices = _AnyWord(self._name_parser_map)  # type: ignore[assignment]
 
     def __call__(
         self,
