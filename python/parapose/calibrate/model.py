@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import CalibrationError
 from ..robot import Robot
-from .frames import compose, invert, wrap_angle
+from .frames import compose, from_matrices, rotation_matrices, wrap_angle
 from .parameters import ParameterSpace
 
 __all__ = ["MeasurementModel", "finite_difference_jacobian"]
@@ -74,6 +74,9 @@ class MeasurementModel:
         self.angles = np.asarray(angles, dtype=np.float64)
         self.measured = np.asarray(measured, dtype=np.float64)
         self._weights: NDArray[np.float64] | None = None
+        self._measured_rotation = rotation_matrices(self.measured[:, 3:])
+        self._last_frames: bytes = b""
+        self._last_platform = np.empty((0, 6))
 
     @property
     def samples(self) -> int:
@@ -96,20 +99,35 @@ class MeasurementModel:
     def platform_poses(self, values_si: ArrayLike) -> NDArray[np.float64]:
         """The measured poses expressed as platform poses in the base frame: ``tracker⁻¹ ∘ M ∘ target⁻¹``."""
         tracker, target = self.space.frames(values_si)
-        return compose(invert(tracker), compose(self.measured, invert(target)))
+        key = tracker.tobytes() + target.tobytes()
+        if key != self._last_frames:  # most Jacobian columns move the geometry, not the frames
+            tracker_rotation, target_rotation = rotation_matrices(tracker[3:]), rotation_matrices(target[3:])
+            # P = tracker^-1 ∘ M ∘ target^-1: R = Rt^T RM Rg^T, p = Rt^T (pM - RM Rg^T pg - pt)
+            rotation = tracker_rotation.T @ self._measured_rotation @ target_rotation.T
+            offset = self._measured_rotation @ (target_rotation.T @ target[:3])
+            position = (self.measured[:, :3] - offset - tracker[:3]) @ tracker_rotation
+            self._last_platform = from_matrices(position, rotation)
+            self._last_frames = key
+        return self._last_platform.copy()
 
     # --- the residual the solver minimises --------------------------------------------------------
 
     def set_weights(self, values_si: ArrayLike) -> None:
         """Fix the pose-space weights ``W_i = S (dθ/dpose)⁻¹`` at the geometry ``values_si``.
 
+        The Jacobian is taken at the pose this geometry gives the measured angles (FK), which is
+        regular whenever FK succeeds, even if the measured pose itself is out of this geometry's reach;
+        where FK fails, at the measured pose seen from the base frame.
+
         Raises
         ------
         CalibrationError
-            ``unexplained_data``: a measured pose is unreachable by (or singular for) this geometry.
+            ``unexplained_data``: neither pose is a regular pose of this geometry.
         """
         robot = self.space.robot(values_si)
-        poses = self.platform_poses(values_si)
+        poses = predict_platform(robot, self.angles)
+        failed = ~np.isfinite(poses).all(axis=1)
+        poses[failed] = self.platform_poses(values_si)[failed]
         scale = np.array([1.0, 1.0, 1.0, *(3 * [robot.platform_radius])]) / 1e-3
         weights = np.empty((self.samples, 6, 6))
         for i, pose in enumerate(poses):
@@ -117,9 +135,9 @@ class MeasurementModel:
                 weights[i] = scale[:, None] * np.linalg.inv(robot.jacobian(pose))
             except (ValueError, np.linalg.LinAlgError) as error:
                 raise CalibrationError(
-                    f"measurement {i}: the measured pose, seen from the base frame, is not a regular "
-                    f"pose of robot '{robot.name}' ({error}); check the units of the data, the nominal "
-                    "robot and the initial frames",
+                    f"measurement {i}: robot '{robot.name}' has no regular pose for these angles and "
+                    f"cannot reach the measured pose ({error}); check the units of the data, the "
+                    "nominal robot and the initial frames",
                     code="unexplained_data",
                 ) from None
         self._weights = weights

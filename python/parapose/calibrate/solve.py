@@ -9,9 +9,12 @@
    (IK, no FK inside the objective), over the parameters the structure makes observable
    (:func:`parapose.calibrate.plan.structural_free`; the rest are held at nominal) with
    ``scipy.optimize.least_squares`` (trust-region reflective): first with a linear loss from the
-   nominal geometry, then twice with the robust loss (default ``soft_l1``) whose scale is 3 robust
+   nominal geometry, then twice with the robust loss (default ``cauchy``) whose scale is 3 robust
    standard deviations (1.4826 · median |r|) of the previous pass's residuals, so that outliers (a
-   mis-tracked frame) lose their pull while ordinary noise is fitted by least squares.
+   mis-tracked frame) lose their pull while ordinary noise is fitted by least squares. The Cauchy
+   loss redescends (an outlier's influence falls to zero); ``soft_l1`` and ``huber`` only bound it,
+   which on a 40-pose plan leaves about 0.1 mm of a 5 mm outlier in the fit. Starting from the
+   least-squares solution keeps the non-convex loss in the right basin.
 
 Parameter standard deviations come from ``s² (JᵀJ)⁻¹`` at the solution (``s²`` the residual variance).
 """
@@ -272,7 +275,7 @@ def calibrate(
     poses: ArrayLike,
     *,
     fix: Sequence[str] = (),
-    loss: str = "soft_l1",
+    loss: str = "cauchy",
     max_evaluations: int = 100,
     progress: Progress | None = None,
     source: str = "<arrays>",
@@ -291,7 +294,8 @@ def calibrate(
         Parameters to hold at nominal besides the unobservable ones (names as in
         :mod:`parapose.calibrate.parameters`, e.g. ``["a[1].z", "theta0[2]"]``).
     loss : str
-        Robust loss of the second stage, one of :data:`LOSSES` (``"linear"``: plain least squares).
+        Robust loss of the second stage, one of :data:`LOSSES` (default ``"cauchy"``; ``"linear"``:
+        plain least squares).
     max_evaluations : int
         Residual evaluations per stage at most.
     progress : callable(stage, evaluations, cost), optional

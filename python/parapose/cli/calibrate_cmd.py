@@ -284,7 +284,7 @@ def _register_fit(actions: argparse._SubParsersAction[Any]) -> None:
         metavar="NAMES",
         help="comma-separated parameters to hold at nominal, e.g. a[1].z",
     )
-    parser.add_argument("--loss", choices=LOSSES, default="soft_l1", help="robust loss (default soft_l1)")
+    parser.add_argument("--loss", choices=LOSSES, default="cauchy", help="robust loss (default cauchy)")
     parser.add_argument("--figures", metavar="DIR", help="write residuals.png, singular_values.png to DIR")
     parser.set_defaults(run=run_fit)
 
