@@ -285,3 +285,12 @@ def test_calibrated_robot_file_loads_everywhere(exact: CalibrationResult, tmp_pa
     np.testing.assert_allclose(robot.theta0, exact.robot.theta0, rtol=1e-12)
     assert robot.name == "thesis-ruler-calibrated"
     np.testing.assert_allclose(robot.fk(robot.ik(robot.home)), robot.home, atol=1e-12)
+
+
+def test_data_the_nominal_robot_cannot_explain(ruler: parapose.Robot, truth: parapose.Robot, plan) -> None:
+    data = _data(truth, plan.angles, 0.0, 0)
+    with pytest.raises(CalibrationError, match="check the angle units") as caught:
+        calibrate(ruler, np.degrees(data.angles), data.poses)  # degrees given where rad are expected
+    assert caught.value.code == "unexplained_data"
+    with pytest.raises(CalibrationError, match="unknown loss"):
+        calibrate(ruler, data.angles, data.poses, loss="l2")

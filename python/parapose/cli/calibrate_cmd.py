@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +44,12 @@ from .common import (
 )
 
 __all__ = ["register", "run_fit", "run_plan", "run_synthesize"]
+
+
+def _wrap(text: str) -> str:
+    """A help paragraph wrapped at 100 columns (the raw formatter keeps line breaks as written)."""
+    return textwrap.fill(text, 100)
+
 
 _EPILOG = """\
 ACTION is one of:
@@ -141,12 +148,12 @@ def _register_plan(actions: argparse._SubParsersAction[Any]) -> None:
     parser = actions.add_parser(
         "plan",
         help="choose calibration poses",
-        description=(
+        description=_wrap(
             "Choose N feasible, well-conditioned calibration poses: seeded random candidates in a box "
             "around home, filtered by margin, joint limits and conditioning, then greedy D-optimal "
             "selection on the identification Jacobian. Refuses a degenerate (rank-deficient) plan."
         ),
-        epilog=(
+        epilog=_wrap(
             "The CSV has the poses (x_mm ... gamma_deg) and the nominal robot's angles for them "
             "(theta1_deg ... theta6_deg): drive the robot to the angles and record the tracker."
         ),
@@ -200,7 +207,7 @@ def _register_synthesize(actions: argparse._SubParsersAction[Any]) -> None:
     parser = actions.add_parser(
         "synthesize",
         help="measurements of a known truth robot",
-        description=(
+        description=_wrap(
             "Drive a truth robot to a plan's angles (its FK gives the true pose), map it through known "
             "frames and add seeded tracker noise. Writes calibration data with the true poses beside."
         ),
@@ -259,11 +266,11 @@ def _register_fit(actions: argparse._SubParsersAction[Any]) -> None:
     parser = actions.add_parser(
         "fit",
         help="calibrate from DATA (default action)",
-        description=(
+        description=_wrap(
             "Fit the per-leg lengths, theta0, joint positions and the two frames to calibration DATA "
             "(robust nonlinear least squares on IK closure residuals), with an identifiability analysis."
         ),
-        epilog=(
+        epilog=_wrap(
             "DATA: CSV with theta1_deg..theta6_deg and x_mm..gamma_deg (tracker pose) per row, or with "
             "--poses a separate pose file. Writes the calibrated robot file (--out) and the frames beside "
             "it (<out stem>.frames.toml). --validation DATA2: before/after pose errors on held-out "
