@@ -178,6 +178,11 @@ def test_error_bounded_by_the_noise(
     assert (after_mm <= 0.05).all(), after_mm  # issue 6 target: <= 0.05 mm max in x, y, z
     assert (validation.after.rms[:3] * 1e3 <= SIGMA_MM).all()
     assert (validation.before.max_abs[:3] > 10 * validation.after.max_abs[:3]).all()
+    # without true poses: against the measured ones, the calibrated model sits at the noise floor
+    measured = result.validate(_data(truth, held_out.angles, SIGMA_MM, 2), reference="measured")
+    assert measured.noise_rms is not None
+    np.testing.assert_allclose(measured.noise_rms[:3] * 1e3, SIGMA_MM, rtol=0.35)
+    np.testing.assert_allclose(measured.after.rms[:3] * 1e3, SIGMA_MM, rtol=0.35)
     # the one-sigma uncertainties are honest: the estimate is within 5 sigma of the truth
     want = result.space.values(truth.spec, TRACKER, TARGET)
     z = np.abs(result.values - want)[result.free] / result.std_si[result.free]

@@ -188,7 +188,18 @@ class CalibrationResult:
         start = self.space.frames(self.start_values)
         before = pose_errors(self.nominal, *start, data.angles, poses, "before")
         after = pose_errors(self.robot, self.tracker_pose, self.target_pose, data.angles, poses, "after")
-        return Validation(before, after, "true" if use_true else "measured", data.samples)
+        return Validation(before, after, "true" if use_true else "measured", data.samples, self.noise_rms)
+
+    @property
+    def noise_rms(self) -> NDArray[np.float64]:
+        """The tracker noise, RMS per axis (6,), m and rad, estimated from the fit's pose errors.
+
+        The RMS of the calibrated model's errors on the calibration data, corrected for the
+        parameters fitted to them (``sqrt(6N / (6N - P))``).
+        """
+        equations = 6 * self.samples
+        correction = np.sqrt(equations / max(equations - int(self.free.sum()), 1))
+        return np.asarray(self.fit_after.rms * correction, dtype=np.float64)
 
     def parameter_rows(self) -> list[dict[str, Any]]:
         """Per parameter: name, unit, start, calibrated, change, one-sigma, estimated or fixed.

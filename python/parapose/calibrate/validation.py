@@ -81,12 +81,16 @@ class Validation:
         ``"true"`` (noise-free poses known: synthetic or emulated data) or ``"measured"``.
     samples : int
         Number of measurements.
+    noise_rms : ndarray, shape (6,), or None
+        The tracker noise floor, RMS per axis (m, rad), estimated from the calibration fit's residuals:
+        against measured poses the "after" RMS cannot fall below it.
     """
 
     before: PoseErrors
     after: PoseErrors
     reference: str
     samples: int
+    noise_rms: NDArray[np.float64] | None = None
 
     def summary(self) -> dict[str, object]:
         """JSON-ready: before, after and the thesis's table 5.5 (max, mm)."""
@@ -96,6 +100,12 @@ class Validation:
             "before": self.before.summary(),
             "after": self.after.summary(),
             "thesis_table_5_5_max_mm": list(THESIS_TABLE_5_5_MM),
+            "noise_floor_rms": None
+            if self.noise_rms is None
+            else {
+                "rms_mm": (self.noise_rms[:3] * 1e3).tolist(),
+                "rms_deg": np.degrees(self.noise_rms[3:]).tolist(),
+            },
         }
 
     def rows(self) -> list[list[object]]:

@@ -559,10 +559,15 @@ def _fit_text(result: CalibrationResult, validation: Validation | None, out: Pat
         ),
     ]
     if validation is not None:
+        rows = validation.rows()
+        if validation.reference == "measured" and validation.noise_rms is not None:
+            factor = np.array([1e3, 1e3, 1e3, *(3 * [180.0 / np.pi])])
+            for row, noise in zip(rows, validation.noise_rms * factor, strict=True):
+                row.append(round(float(noise), 4))
         parts.append(
             format_table(
-                _ERROR_HEADER,
-                validation.rows(),
+                (*_ERROR_HEADER, "noise floor RMS") if validation.reference == "measured" else _ERROR_HEADER,
+                rows,
                 title=(
                     f"validation on {validation.samples} held-out measurements against their "
                     f"{validation.reference} poses (before: nominal geometry; after: calibrated):"
