@@ -122,8 +122,8 @@ class CalibrationError(ParaposeError, ValueError):
     ``degenerate_plan`` (the identification Jacobian is rank-deficient: some parameter combination
     is unobservable from these poses), ``infeasible_plan`` (not enough feasible poses),
     ``mismatched_rows`` (angle and pose rows that do not pair up), ``unexplained_data`` (a measured
-    pose the model cannot reach), ``unknown_parameter`` (a parameter name that does not exist) or
-    ``not_converged`` (the solver stopped without converging).
+    pose the model cannot reach), ``unknown_parameter`` (a parameter name that does not exist),
+    ``unknown_loss`` or ``no_true_poses`` (validation against true poses the data do not carry).
     """
 
     code = "calibration"

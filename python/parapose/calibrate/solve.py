@@ -182,7 +182,7 @@ class CalibrationResult:
         if use_true and data.true_poses is None:
             raise CalibrationError(
                 f"{data.source}: no true poses (true_x_mm ...) to validate against; use reference='measured'",
-                code="mismatched_rows",
+                code="no_true_poses",
             )
         poses = data.true_poses if use_true and data.true_poses is not None else data.poses
         start = self.space.frames(self.start_values)

@@ -474,6 +474,7 @@ def run_fit(args: argparse.Namespace) -> Report:
     """Calibrate, write the robot file and the frames, and report identifiability and pose errors."""
     nominal = load_robot(args.robot)
     data = read_measurements(args.data, args.poses)
+    held_out = None if args.validation is None else read_measurements(args.validation)  # fail early
     fix = [name.strip() for name in args.fix.split(",") if name.strip()]
     result = calibrate(
         nominal, data.angles, data.poses, fix=fix, loss=args.loss, progress=_fit_progress, source=data.source
@@ -482,9 +483,7 @@ def run_fit(args: argparse.Namespace) -> Report:
     out.write_text(result.to_toml(), encoding="utf-8")
     frames_out = out.with_name(out.stem + ".frames.toml")
     frames_out.write_text(result.frames_toml(), encoding="utf-8")
-    validation = None
-    if args.validation:
-        validation = result.validate(read_measurements(args.validation))
+    validation = None if held_out is None else result.validate(held_out)
     figures = []
     if args.figures:
         folder = output_dir(args.figures)
