@@ -37,6 +37,7 @@ RANK_TOLERANCE = 1e-6
 DEGENERATE_RCOND = 1e-7
 """Smallest singular value / largest below which the kept parameters count as unobservable."""
 _TERMS = 4
+_EQUIVALENT_TERMS = 6
 
 
 @dataclass(frozen=True)
@@ -147,7 +148,7 @@ def analyse(
         coefficients, *_ = np.linalg.lstsq(jacobian[:, kept], jacobian[:, dependent], rcond=None)
         for k, column in enumerate(dependent):
             equivalents[names[column]] = describe_direction(
-                np.asarray(coefficients[:, k], dtype=np.float64), kept_names
+                np.asarray(coefficients[:, k], dtype=np.float64), kept_names, _EQUIVALENT_TERMS
             )
     if kept.size:
         _, values, vt = np.linalg.svd(jacobian[:, kept], full_matrices=False)

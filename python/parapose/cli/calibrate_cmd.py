@@ -358,6 +358,19 @@ def _identifiability_rows(analysis: Any) -> list[tuple[str, Any]]:
     ]
 
 
+def _equivalents_table(analysis: Any) -> str:
+    """Each fixed parameter and the combination of estimated ones with the same effect on the data."""
+    rows = [
+        (name, " ".join(f"{c:+.3f}·{term}" for term, c in terms) or "-")
+        for name, terms in analysis.equivalents.items()
+    ]
+    return format_table(
+        ("fixed parameter", "same effect as (scaled units: mm, or 1 mm / platform radius)"),
+        rows,
+        title="unobservable: each fixed parameter moves the data as this combination does (largest terms):",
+    )
+
+
 def _plan_text(plan: CalibrationPlan, out: Path) -> str:
     max_angle = float(np.degrees(np.abs(plan.angles).max()))
     rows = [
@@ -368,7 +381,8 @@ def _plan_text(plan: CalibrationPlan, out: Path) -> str:
         *_identifiability_rows(plan.identifiability),
         ("written", str(out)),
     ]
-    return format_table(None, rows, title=f"calibration plan for robot '{plan.robot}':")
+    summary = format_table(None, rows, title=f"calibration plan for robot '{plan.robot}':")
+    return summary + "\n\n" + _equivalents_table(plan.identifiability)
 
 
 # --- synthesize ----------------------------------------------------------------------------------------
@@ -546,6 +560,7 @@ def _fit_text(result: CalibrationResult, validation: Validation | None, out: Pat
             ],
             title=f"calibrated robot '{result.robot.name}' from nominal '{result.nominal.name}':",
         ),
+        _equivalents_table(result.identifiability),
         format_table(
             ("leg", "L_AT (mm)", "L_BT (mm)", "L_z (mm)", "Δtheta0 (deg)", "|Δa| (mm)", "|Δb| (mm)"),
             _leg_rows(result),
