@@ -45,6 +45,7 @@ bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches agai
 	$(PY) benches/bench_kinematics.py
 	$(PY) benches/bench_simulation.py
 	$(PY) benches/bench_tune.py
+	$(PY) benches/bench_calibrate.py
 
 clean: ## Remove build products, the venv and demo output
 	rm -rf target $(VENV) out python/parapose/_core*.so
