@@ -24,6 +24,7 @@ from parapose.calibrate import (
     synthesize,
     write_measurements_csv,
 )
+from parapose.calibrate.emulate import DriveSettings, emulate_calibration, experiment_rows
 from parapose.calibrate.figures import pose_error_figure, singular_value_figure
 from parapose.calibrate.synthesize import DEFAULT_MRAD_PER_MM, with_zero_offsets
 from parapose.calibrate.validation import PoseErrors
@@ -33,6 +34,7 @@ from .common import (
     POSE_HELP,
     POSE_METAVAR,
     Report,
+    UsageError,
     add_common_arguments,
     finite_float,
     format_table,
@@ -43,7 +45,7 @@ from .common import (
     pose_text,
 )
 
-__all__ = ["register", "run_fit", "run_plan", "run_synthesize"]
+__all__ = ["register", "run_emulate", "run_fit", "run_plan", "run_synthesize"]
 
 
 def _wrap(text: str) -> str:
@@ -141,6 +143,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     _register_plan(actions)
     _register_synthesize(actions)
     _register_fit(actions)
+    _register_emulate(actions)
 
 
 def _register_plan(actions: argparse._SubParsersAction[Any]) -> None:
@@ -589,3 +592,106 @@ def _fit_text(result: CalibrationResult, validation: Validation | None, out: Pat
             )
         )
     return "\n\n".join(parts)
+
+
+_EMULATE_EPILOG = """\
+The whole loop on the digital twin of SCENARIO (default thesis-experiment: the thesis-as-built plant
+with seeded potentiometer zero offsets, nonlinear motors, the 29 Hz C-Track model with σ 0.03 mm),
+with --robot as the controller's model (default the ruler model thesis-ruler): plan --n poses and
+--validation-n held-out ones on --robot, drive the twin through each (a jerk-limited move from home, a
+dwell, back), record the mean potentiometer angles and tracker pose at the end of each dwell,
+calibrate, validate the calibrated model against the twin's true poses, and run SCENARIO's own
+trajectory with the ruler and with the calibrated model (thesis-pi and parapose-cascade).
+Writes DIR/calibrated.toml (a robot file), DIR/calibrated.frames.toml, DIR/data.csv,
+DIR/validation.csv, DIR/residuals.png, DIR/singular_values.png and DIR/emulate.json.
+
+example:
+  parapose calibrate emulate --out out/cal-emulate
+"""
+
+
+def _register_emulate(actions: argparse._SubParsersAction[Any]) -> None:
+    parser = actions.add_parser(
+        "emulate",
+        help="the whole loop on the digital twin: plan, drive, record, calibrate, validate, compare",
+        description="Calibrate the emulated as-built robot end to end and show the before/after errors.",
+        epilog=_EMULATE_EPILOG,
+    )
+    parser.add_argument(
+        "--scenario", default="thesis-experiment", help="the twin's scenario (thesis-experiment)"
+    )
+    parser.add_argument(
+        "--robot", default="thesis-ruler", metavar="ROBOT", help="the nominal model (default thesis-ruler)"
+    )
+    parser.add_argument("--n", type=_count, default=60, help="calibration poses (60)")
+    parser.add_argument("--validation-n", type=_count, default=30, help="held-out poses (30)")
+    parser.add_argument("--seed", type=_seed, default=1, help="seed of the plans and the tracker noise (1)")
+    parser.add_argument("--dwell", type=finite_float, default=0.8, metavar="S", help="dwell at each pose, s")
+    parser.add_argument("--out", default="out/cal-emulate", metavar="DIR", help="output directory")
+    add_common_arguments(parser, robot=False)
+    parser.set_defaults(run=run_emulate)
+
+
+def run_emulate(args: argparse.Namespace) -> Report:
+    """Plan, drive the twin, calibrate, validate, compare the experiment runs."""
+    if not 0.1 <= args.dwell <= 10:
+        raise UsageError("--dwell must be in [0.1, 10] s (see 'parapose calibrate emulate --help')")
+    out = output_dir(args.out)
+    run = emulate_calibration(
+        args.scenario,
+        load_robot(args.robot),
+        n=args.n,
+        validation_n=args.validation_n,
+        seed=args.seed,
+        drive=DriveSettings(dwell_s=args.dwell, average_s=args.dwell / 2),
+        progress=lambda message: print(f"calibrate emulate: {message}", file=sys.stderr),
+    )
+    result, validation = run.result, run.validation
+    robot_out = out / "calibrated.toml"
+    robot_out.write_text(result.to_toml(), encoding="utf-8")
+    frames_out = out / "calibrated.frames.toml"
+    frames_out.write_text(result.frames_toml(), encoding="utf-8")
+    write_measurements_csv(out / "data.csv", run.data)
+    write_measurements_csv(out / "validation.csv", run.held_out)
+    figures = [
+        save_figure(singular_value_figure(result.identifiability), out / "singular_values.png"),
+        save_figure(
+            pose_error_figure(validation.before, validation.after, "held-out poses of the twin, true pose"),
+            out / "residuals.png",
+        ),
+    ]
+    experiment = experiment_rows(run)
+    data = {
+        "scenario": args.scenario,
+        "nominal": result.nominal.name,
+        "calibration_poses": run.data.samples,
+        "validation_poses": run.held_out.samples,
+        "converged": result.converged,
+        "identifiability": result.identifiability.summary(),
+        "validation": validation.summary(),
+        "thesis_table_5_5_max_mm": list(THESIS_TABLE_5_5_MM),
+        "experiment_steady_state_mm": [
+            {"controller": c, "model": m, "x": x, "y": y, "z": z} for c, m, x, y, z in experiment
+        ],
+        "files": [robot_out, frames_out, out / "data.csv", out / "validation.csv", *figures],
+    }
+    text = "\n\n".join(
+        [
+            format_table(
+                _ERROR_HEADER,
+                validation.rows(),
+                title=(
+                    f"{args.scenario} twin: {validation.samples} held-out poses, model vs the true pose "
+                    f"(before: {result.nominal.name}; after: calibrated from {run.data.samples} poses):"
+                ),
+            ),
+            format_table(
+                ("controller", "model", "x (mm)", "y (mm)", "z (mm)"),
+                [[c, m, round(x, 4), round(y, 4), round(z, 4)] for c, m, x, y, z in experiment],
+                title=f"{args.scenario}, steady-state error (true pose):",
+            ),
+            f"files written to {out}/",
+        ]
+    )
+    failure = None if result.converged else f"the solver did not converge ({result.message})"
+    return Report(data, text, failure)

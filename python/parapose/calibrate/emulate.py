@@ -1,0 +1,216 @@
+"""The whole calibration loop on the digital twin: plan, drive the emulated as-built robot through the
+plan, record, calibrate, validate, and run the experiment with the model before and after.
+
+The robot is the twin of a scenario (default ``thesis-experiment``: plant ``thesis-as-built`` with
+seeded potentiometer zero offsets, nonlinear motors, the 29 Hz C-Track model with its noise) whose
+controller believes the nominal robot (default the ruler model, ``thesis-ruler``). The plan is driven
+with jerk-limited moves and a dwell at each pose; a measurement is the mean, over the end of the
+dwell, of the potentiometer angles and of the tracker's pose — what a calibration routine on the real
+robot records. The twin also knows the true pose, so the calibrated model is validated against it on
+held-out poses (the thesis's table 5.5 measured against the tracker instead).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..robot import Robot
+from ..scenario import Scenario, load_scenario
+from ..simulation import SimulationResult, simulate
+from ..trajectory import Trajectory, jerk_limited_move
+from .data import Measurements
+from .plan import CalibrationPlan, PlanLimits, plan_poses
+from .solve import CalibrationResult, calibrate
+from .validation import Validation
+
+EMULATION_PLAN_LIMITS = PlanLimits(min_margin=0.4, limit_margin_rad=math.radians(20.0))
+"""The plan's feasibility margins when the robot is not its model: IK margin 0.4 and 20° inside the
+joint limits, since a ruler model's millimetres of link error move an angle near its limit by several
+degrees and can put a pose the model reaches out of the robot's reach (with the defaults, 0.1 and 5°,
+the as-built twin cannot reach some poses planned on the ruler model)."""
+
+__all__ = [
+    "EMULATION_PLAN_LIMITS",
+    "DriveSettings",
+    "EmulatedCalibration",
+    "drive_plan",
+    "emulate_calibration",
+]
+
+
+@dataclass(frozen=True)
+class DriveSettings:
+    """How the plan is driven (SI).
+
+    Attributes
+    ----------
+    dwell_s : float
+        Rest at each pose before the next move, s.
+    average_s : float
+        The end of the dwell over which angles and tracker pose are averaged, s (< ``dwell_s``).
+    max_velocity, max_acceleration, max_jerk : tuple of 2 float
+        Limits of the moves: (position in m/s…, angles in rad/s…).
+    controller : str
+        The controller that holds the poses (any preset; the pairs are valid wherever it puts the
+        platform, since the angles are measured, not commanded).
+    """
+
+    dwell_s: float = 0.8
+    average_s: float = 0.4
+    max_velocity: tuple[float, float] = (0.02, 0.2)
+    max_acceleration: tuple[float, float] = (0.1, 1.0)
+    max_jerk: tuple[float, float] = (1.0, 10.0)
+    controller: str = "open-loop"
+
+    def limits(self, index: int) -> NDArray[np.float64]:
+        """Per-axis limit array (6,) of the pair ``index`` (0 velocity, 1 acceleration, 2 jerk)."""
+        position, angle = (self.max_velocity, self.max_acceleration, self.max_jerk)[index]
+        return np.array([position] * 3 + [angle] * 3)
+
+
+def _tour(
+    home: NDArray[np.float64], poses: NDArray[np.float64], rate_hz: float, drive: DriveSettings
+) -> tuple[Trajectory, list[float]]:
+    """The trajectory from ``home`` to each pose and back (the straight line between two plan poses
+    can leave the workspace; the one from home to a feasible pose stays near it), with a dwell at
+    each pose, and the time at which each dwell ends."""
+    dt = 1.0 / rate_hz
+    times: list[NDArray[np.float64]] = [np.zeros(1)]
+    samples: list[NDArray[np.float64]] = [home[None, :]]
+    dwell_ends: list[float] = []
+    t0 = 0.0
+    dwell = max(1, round(drive.dwell_s * rate_hz))
+    limits = drive.limits(0), drive.limits(1), drive.limits(2)
+
+    def move(start: NDArray[np.float64], goal: NDArray[np.float64]) -> None:
+        nonlocal t0
+        path = jerk_limited_move(start, goal, *limits, rate_hz)
+        times.append(t0 + path.times[1:])
+        samples.append(path.poses[1:])
+        t0 += float(path.times[-1])
+
+    for goal in poses:
+        move(home, goal)
+        times.append(t0 + dt * np.arange(1, dwell + 1))
+        samples.append(np.repeat(goal[None, :], dwell, axis=0))
+        t0 += dwell * dt
+        dwell_ends.append(t0)
+        move(goal, home)
+    return Trajectory("calibration-plan", np.concatenate(times), np.concatenate(samples)), dwell_ends
+
+
+def drive_plan(
+    scenario: Scenario,
+    poses: NDArray[np.float64],
+    drive: DriveSettings = DriveSettings(),
+    seed: int | None = None,
+) -> tuple[Measurements, SimulationResult]:
+    """Drive the scenario's twin through ``poses`` (N, 6) and record one measurement per pose.
+
+    Returns the measurements (angles from the potentiometers, poses from the tracker, the twin's true
+    poses) and the run itself.
+    """
+    rate_hz = 1.0 / scenario.step_s
+    trajectory, dwell_ends = _tour(scenario.model.home, np.asarray(poses, dtype=np.float64), rate_hz, drive)
+    tour = dataclasses.replace(
+        scenario, csv_trajectory=trajectory, duration_s=trajectory.duration, disturbances=()
+    )
+    result = simulate(tour, controller=drive.controller, seed=seed)
+    if result.status != "completed":
+        raise RuntimeError(f"driving the calibration plan stopped: {result.message}")
+    assert result.time is not None and result.joint_measured is not None
+    assert result.pose_measured is not None and result.pose_true is not None
+    windows = [(result.time > end - drive.average_s) & (result.time <= end + 1e-9) for end in dwell_ends]
+    mean = lambda signal: np.array([signal[window].mean(axis=0) for window in windows])  # noqa: E731
+    data = Measurements.from_arrays(
+        mean(result.joint_measured),
+        mean(result.pose_measured),
+        np.array(dwell_ends),
+        mean(result.pose_true),
+        source=f"twin of {scenario.name}",
+    )
+    return data, result
+
+
+@dataclass(frozen=True)
+class EmulatedCalibration:
+    """The outcome of :func:`emulate_calibration`.
+
+    Attributes
+    ----------
+    plan, validation_plan : CalibrationPlan
+        The calibration poses and the held-out ones.
+    data, held_out : Measurements
+        What driving them recorded.
+    result : CalibrationResult
+        The fit (``result.robot`` is the calibrated robot).
+    validation : Validation
+        Before/after pose errors on the held-out poses against the twin's true pose.
+    experiment : dict
+        ``{"ruler": SimulationResult, "calibrated": SimulationResult}``: the scenario's trajectory with
+        each model, per controller (``{controller: {...}}``).
+    """
+
+    plan: CalibrationPlan
+    validation_plan: CalibrationPlan
+    data: Measurements
+    held_out: Measurements
+    result: CalibrationResult
+    validation: Validation
+    experiment: dict[str, dict[str, SimulationResult]]
+
+
+def emulate_calibration(
+    scenario: str | Scenario = "thesis-experiment",
+    nominal: str | Robot = "thesis-ruler",
+    *,
+    n: int = 60,
+    validation_n: int = 30,
+    seed: int = 1,
+    drive: DriveSettings = DriveSettings(),
+    limits: PlanLimits = EMULATION_PLAN_LIMITS,
+    controllers: tuple[str, ...] = ("thesis-pi", "parapose-cascade"),
+    progress: Callable[[str], None] | None = None,
+) -> EmulatedCalibration:
+    """Plan on ``nominal``, drive the twin of ``scenario`` (its plant, actuators and tracker, with
+    ``nominal`` as the controller's model), calibrate, validate on held-out poses, and run the
+    scenario's own trajectory with the ruler and the calibrated model for each of ``controllers``."""
+    say = progress or (lambda _: None)
+    base = load_scenario(scenario)
+    ruler = nominal if isinstance(nominal, Robot) else Robot.preset(nominal)
+    twin = dataclasses.replace(base, model=ruler)
+    say(f"planning {n} calibration and {validation_n} held-out poses on {ruler.name}")
+    plan = plan_poses(ruler, n, seed=seed, limits=limits)
+    validation_plan = plan_poses(ruler, validation_n, seed=seed + 1, limits=limits)
+    say(f"driving the twin of {base.name} through the plan")
+    data, _ = drive_plan(twin, plan.poses, drive, seed=seed)
+    held_out, _ = drive_plan(twin, validation_plan.poses, drive, seed=seed + 1)
+    say("calibrating")
+    result = calibrate(ruler, data.angles, data.poses, source=data.source)
+    validation = result.validate(held_out, reference="true")
+    experiment: dict[str, dict[str, SimulationResult]] = {}
+    for controller in controllers:
+        say(f"{base.name} with {controller}: ruler and calibrated model")
+        experiment[controller] = {
+            label: simulate(dataclasses.replace(base, model=robot), controller=controller, record=False)
+            for label, robot in (("ruler", ruler), ("calibrated", result.robot))
+        }
+    return EmulatedCalibration(plan, validation_plan, data, held_out, result, validation, experiment)
+
+
+def experiment_rows(run: EmulatedCalibration) -> list[list[Any]]:
+    """Rows (controller, model, steady state x, y, z mm) of the experiment comparison."""
+    rows = []
+    for controller, results in run.experiment.items():
+        for label, result in results.items():
+            rows.append(
+                [controller, label, *(result.metrics[axis]["steady_state"] for axis in ("x", "y", "z"))]
+            )
+    return rows
