@@ -15,6 +15,8 @@ __all__ = [
     "actuator_defaults",
     "check_motor",
     "check_servo",
+    "motor_error_norms",
+    "motor_responses",
     "motor_servo_response",
     "motor_spread_six",
     "motor_voltage_response",
@@ -148,6 +150,35 @@ def motor_servo_response(
     substeps: int,
     setpoints: _F64,  # (N,) rad
 ) -> tuple[_F64, _F64]: ...  # angles (N,) rad, voltages (N,) V
+
+# Batches of candidate actuators over one experiment (identification populations), all cores:
+#   params (K, 5) linear [K, J, b, L, R] or (K, 8) nonlinear [K1..K8], C-contiguous, unvalidated (a
+#   refused or diverging row gets `penalty`); servos (K, 4) or (1, 4) (kp, kd, voltage_limit, tau) or
+#   None for input_kind "voltage"; input (N,) V or rad ("setpoint"), measured (N,) rad.
+def motor_error_norms(
+    kind: str,
+    params: _F64,
+    sign_epsilon: float,
+    servos: _F64 | None,
+    input_kind: str,
+    initial_angle: float,
+    dt_s: float,
+    substeps: int,
+    input: _F64,
+    measured: _F64,
+    penalty: float,
+) -> _F64: ...  # (K,) rad
+def motor_responses(
+    kind: str,
+    params: _F64,
+    sign_epsilon: float,
+    servos: _F64 | None,
+    input_kind: str,
+    initial_angle: float,
+    dt_s: float,
+    substeps: int,
+    input: _F64,
+) -> tuple[_F64, list[str | None]]: ...  # (K, N) rad (NaN rows where refused), per row None or a code
 
 # --- simulator and metrics (crates/parapose-py/src/sim.rs) -----------------------------------------
 # One closed-loop run per step dt (s): IK_model(setpoint) -> controller -> servo -> motor (RK4) ->

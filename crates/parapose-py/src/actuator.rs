@@ -9,7 +9,8 @@
 //! [`motor_model`], [`servo_params`] and [`actuator_error`] are the one conversion for every
 //! binding that takes actuator models (e.g. the simulator's).
 
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1, ToPyArray};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods, ToPyArray};
+use parapose_core::actuator::batch_response::{self, Candidate, Experiment, InputKind};
 use parapose_core::actuator::{
     self, ActuatorError as CoreActuatorError, LinearMotorParams, MotorModel, MotorState,
     NonlinearMotorParams, ResponseTiming, ServoParams, DEFAULT_DERIVATIVE_FILTER_TAU_S,
@@ -21,7 +22,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::flat_to_array;
+use crate::convert::{flat_to_array, rows};
 
 create_exception!(
     _core,
@@ -230,4 +231,147 @@ pub fn motor_servo_response<'py>(
     })
     .map_err(|e| actuator_error(&e))?;
     Ok((angles.to_pyarray(py), voltages.to_pyarray(py)))
+}
+
+/// The candidates of a batch: `(K, P)` motor parameters (unvalidated: the core validates each
+/// row and penalises a refused one) and servos `(K, 4)` or `(1, 4)` (one for all) or none.
+fn batch_candidates(
+    kind: &str,
+    params: &PyReadonlyArray2<'_, f64>,
+    sign_epsilon: f64,
+    servos: Option<&PyReadonlyArray2<'_, f64>>,
+) -> PyResult<Vec<Candidate>> {
+    let count = match kind {
+        "linear" => 5,
+        "nonlinear" => 8,
+        other => {
+            return Err(refuse(
+                "unknown_kind",
+                "kind",
+                format!("unknown motor kind {other:?}; use \"linear\" or \"nonlinear\""),
+            ))
+        }
+    };
+    let shape = params.shape();
+    if shape[1] != count || !params.is_c_contiguous() {
+        return Err(PyValueError::new_err(format!(
+            "params: expected a C-contiguous array of shape (K, {count}) for {kind} motors, got {shape:?}"
+        )));
+    }
+    let flat = params.as_slice().map_err(|_| PyValueError::new_err("params: array must be C-contiguous"))?;
+    let servo_rows: Option<&[[f64; 4]]> = servos.map(|s| rows::<4>(s, "servos")).transpose()?;
+    if let Some(servo_rows) = servo_rows {
+        if servo_rows.len() != 1 && servo_rows.len() != shape[0] {
+            return Err(PyValueError::new_err(format!(
+                "servos: expected 1 or {} rows (one per candidate), got {}",
+                shape[0],
+                servo_rows.len()
+            )));
+        }
+    }
+    let candidates = flat
+        .chunks_exact(count)
+        .enumerate()
+        .map(|(row, values)| {
+            let model = if count == 5 {
+                MotorModel::Linear(LinearMotorParams::from_array(values.try_into().expect("5 columns")))
+            } else {
+                MotorModel::Nonlinear(NonlinearMotorParams {
+                    k: values.try_into().expect("8 columns"),
+                    sign_epsilon_rad_s: sign_epsilon,
+                })
+            };
+            let servo = servo_rows.map(|servo_rows| {
+                let [kp, kd, limit, tau] = servo_rows[if servo_rows.len() == 1 { 0 } else { row }];
+                ServoParams {
+                    kp_v_per_rad: kp,
+                    kd_v_s_per_rad: kd,
+                    voltage_limit_v: limit,
+                    derivative_filter_tau_s: tau,
+                }
+            });
+            Candidate { model, servo }
+        })
+        .collect();
+    Ok(candidates)
+}
+
+fn input_kind(name: &str) -> PyResult<InputKind> {
+    match name {
+        "voltage" => Ok(InputKind::Voltage),
+        "setpoint" => Ok(InputKind::Setpoint),
+        other => Err(refuse(
+            "unknown_input",
+            "input_kind",
+            format!("unknown input kind {other:?}; use \"voltage\" or \"setpoint\""),
+        )),
+    }
+}
+
+/// Error norms `(K,)` rad: `‖θ_k − measured‖₂` of each candidate `k` over one experiment (see
+/// `parapose_core::actuator::batch_response`); `penalty` for a refused or diverging candidate.
+/// `params` `(K, P)`, `servos` `(K, 4)` / `(1, 4)` `(kp, kd, voltage_limit, tau)` or `None` for a
+/// voltage input; `input` `(N,)` V or rad, `measured` `(N,)` rad. All cores, the GIL released.
+#[pyfunction]
+#[pyo3(signature = (kind, params, sign_epsilon, servos, input_kind, initial_angle, dt_s, substeps, input, measured, penalty))]
+#[allow(clippy::too_many_arguments)]
+pub fn motor_error_norms<'py>(
+    py: Python<'py>,
+    kind: &str,
+    params: PyReadonlyArray2<'py, f64>,
+    sign_epsilon: f64,
+    servos: Option<PyReadonlyArray2<'py, f64>>,
+    input_kind: &str,
+    initial_angle: f64,
+    dt_s: f64,
+    substeps: u32,
+    input: PyReadonlyArray1<'py, f64>,
+    measured: PyReadonlyArray1<'py, f64>,
+    penalty: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let candidates = batch_candidates(kind, &params, sign_epsilon, servos.as_ref())?;
+    let experiment = Experiment {
+        input: contiguous(&input, "input")?,
+        kind: self::input_kind(input_kind)?,
+        initial_angle_rad: initial_angle,
+        timing: timing(dt_s, substeps),
+    };
+    let measured = contiguous(&measured, "measured")?;
+    let mut norms = vec![0.0; candidates.len()];
+    py.detach(|| batch_response::error_norms(&candidates, &experiment, measured, penalty, &mut norms))
+        .map_err(|e| actuator_error(&e))?;
+    Ok(norms.to_pyarray(py))
+}
+
+/// Responses `(K, N)` rad of each candidate over one experiment, and per candidate `None` or the
+/// stable code of why it has none (its row is then NaN). Arguments as `motor_error_norms`.
+#[pyfunction]
+#[pyo3(signature = (kind, params, sign_epsilon, servos, input_kind, initial_angle, dt_s, substeps, input))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub fn motor_responses<'py>(
+    py: Python<'py>,
+    kind: &str,
+    params: PyReadonlyArray2<'py, f64>,
+    sign_epsilon: f64,
+    servos: Option<PyReadonlyArray2<'py, f64>>,
+    input_kind: &str,
+    initial_angle: f64,
+    dt_s: f64,
+    substeps: u32,
+    input: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, Vec<Option<&'static str>>)> {
+    let candidates = batch_candidates(kind, &params, sign_epsilon, servos.as_ref())?;
+    let experiment = Experiment {
+        input: contiguous(&input, "input")?,
+        kind: self::input_kind(input_kind)?,
+        initial_angle_rad: initial_angle,
+        timing: timing(dt_s, substeps),
+    };
+    let samples = experiment.input.len();
+    let mut angles = vec![0.0; candidates.len() * samples];
+    let outcomes = py
+        .detach(|| batch_response::responses(&candidates, &experiment, &mut angles))
+        .map_err(|e| actuator_error(&e))?;
+    let codes = outcomes.iter().map(|outcome| outcome.map(|error| error.code())).collect();
+    Ok((flat_to_array(py, angles, samples.max(1))?, codes))
 }

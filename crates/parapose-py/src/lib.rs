@@ -30,6 +30,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(actuator::motor_spread_six, m)?)?;
     m.add_function(wrap_pyfunction!(actuator::motor_voltage_response, m)?)?;
     m.add_function(wrap_pyfunction!(actuator::motor_servo_response, m)?)?;
+    m.add_function(wrap_pyfunction!(actuator::motor_error_norms, m)?)?;
+    m.add_function(wrap_pyfunction!(actuator::motor_responses, m)?)?;
     sim::register(m)?;
     Ok(())
 }

@@ -11,7 +11,9 @@
 //! - [`AngleSensor`]: quantisation and seeded Gaussian noise ([`SensorParams`]).
 //! - [`Actuator`] = servo + motor + sensor; [`ActuatorSet`]: the six of a robot, each with its own
 //!   parameters and noise stream.
-//! - [`voltage_response`], [`servo_response`]: one actuator over an input sequence.
+//! - [`voltage_response`], [`servo_response`]: one actuator over an input sequence;
+//!   [`batch_response`]: many candidate actuators over one experiment on all cores (the
+//!   population of an identification), error norms or responses.
 //!
 //! Units: rad, rad/s, A, V, s. Every stochastic thing takes a seed ([`stream_rng`]); the hot
 //! paths (`step`, the responses) allocate nothing. Configuration errors are [`ActuatorError`],
@@ -33,6 +35,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod batch_response;
 mod error;
 mod linear;
 mod motor;

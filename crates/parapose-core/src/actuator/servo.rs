@@ -81,6 +81,10 @@ pub struct Servo {
     voltage_v: f64,
     saturated: bool,
     started: bool,
+    /// The filter factor `a = exp(−dt/τ)` of the last update's `dt` (cached: the sample period of
+    /// a run is constant); `dt = 0` (never a valid step) until the first update.
+    filter_dt_s: f64,
+    filter_a: f64,
 }
 
 impl Servo {
@@ -93,6 +97,8 @@ impl Servo {
             voltage_v: 0.0,
             saturated: false,
             started: false,
+            filter_dt_s: 0.0,
+            filter_a: 0.0,
         })
     }
 
@@ -108,6 +114,8 @@ impl Servo {
         self.voltage_v = 0.0;
         self.saturated = false;
         self.started = false;
+        self.filter_dt_s = 0.0;
+        self.filter_a = 0.0;
     }
 
     /// The voltage of the last update (held until the next), V; 0 before the first update.
@@ -139,8 +147,12 @@ impl Servo {
             return Err(ActuatorFault::NonFiniteMeasurement { actuator: None, value_rad: measured_rad });
         }
         let error = setpoint_rad - measured_rad;
+        let a = if dt_s == self.filter_dt_s {
+            self.filter_a
+        } else {
+            (-dt_s / self.params.derivative_filter_tau_s).exp()
+        };
         let rate = if self.started {
-            let a = (-dt_s / self.params.derivative_filter_tau_s).exp();
             a * self.error_rate_rad_s + (1.0 - a) * (error - self.previous_error_rad) / dt_s
         } else {
             0.0
@@ -157,6 +169,8 @@ impl Servo {
         self.voltage_v = voltage;
         self.saturated = raw.abs() > limit;
         self.started = true;
+        self.filter_dt_s = dt_s;
+        self.filter_a = a;
         Ok(voltage)
     }
 }

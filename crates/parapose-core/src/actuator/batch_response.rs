@@ -1,0 +1,376 @@
+//! Many candidate actuators over one recorded experiment, on all cores: the evaluation of a whole
+//! population of an identification (GA, NSGA-II) in one call.
+//!
+//! A [`Candidate`] is a motor model and, for an experiment whose input is an angle setpoint, the
+//! servo that turns it into a voltage. An [`Experiment`] is one input signal (voltages or angle
+//! setpoints) on the sampling of [`voltage_response`] / [`servo_response`] (whose responses these
+//! are, sample for sample). [`error_norms`] gives each candidate's `‖θ_sim − θ_measured‖₂` (rad)
+//! without storing its response; [`responses`] stores the responses.
+//!
+//! A candidate the model refuses (a parameter out of range) or whose simulation diverges gets
+//! `penalty` (a large finite number) as its norm, never NaN or infinity; so does a norm that
+//! overflows or exceeds `penalty`. Each row depends only on its own candidate: the result of a row
+//! is the same whichever other rows share the call (what makes a split population, e.g. over a
+//! Dask cluster, give the same numbers as one call).
+
+use rayon::prelude::*;
+
+use super::error::{check_time_step, ActuatorError};
+use super::motor::{MotorModel, MotorState};
+use super::response::{servo_response, voltage_response, ResponseTiming};
+use super::servo::ServoParams;
+
+/// Below this many candidates the batch runs on the calling thread (rayon's overhead would
+/// dominate a few short responses).
+const PARALLEL_MIN_CANDIDATES: usize = 4;
+
+/// What an experiment's input signal is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputKind {
+    /// Armature voltage, V, applied open loop (no servo, not clipped).
+    Voltage,
+    /// Angle setpoint, rad, through each candidate's servo.
+    Setpoint,
+}
+
+/// One candidate actuator: a motor model and, for setpoint experiments, its servo.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    /// The motor (validated per row: an invalid one gets the penalty).
+    pub model: MotorModel,
+    /// The servo; required for [`InputKind::Setpoint`], ignored for [`InputKind::Voltage`].
+    pub servo: Option<ServoParams>,
+}
+
+/// One recorded experiment's input and sampling.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Experiment<'a> {
+    /// Voltages (V) or setpoints (rad), one per sample, held over the sample.
+    pub input: &'a [f64],
+    /// What `input` is.
+    pub kind: InputKind,
+    /// Angle at sample 0, from rest, rad.
+    pub initial_angle_rad: f64,
+    /// Sample period and RK4 substeps.
+    pub timing: ResponseTiming,
+}
+
+impl Experiment<'_> {
+    fn validate(&self) -> Result<(), ActuatorError> {
+        check_time_step(self.timing.dt_s)?;
+        if self.timing.substeps == 0 {
+            return Err(ActuatorError::NonPositive { parameter: "substeps", value: 0.0 });
+        }
+        if !self.initial_angle_rad.is_finite() {
+            return Err(ActuatorError::NonFinite {
+                parameter: "initial_angle",
+                value: self.initial_angle_rad,
+            });
+        }
+        if let Some((index, &value)) = self.input.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(ActuatorError::NonFiniteInput { buffer: "input", index, value });
+        }
+        Ok(())
+    }
+}
+
+/// The response of one candidate into `angles_rad`; `Err` when the candidate is refused or
+/// diverges (the experiment itself was validated before).
+fn respond(
+    candidate: &Candidate,
+    experiment: &Experiment<'_>,
+    angles_rad: &mut [f64],
+) -> Result<(), ActuatorError> {
+    match experiment.kind {
+        InputKind::Voltage => voltage_response(
+            &candidate.model,
+            &MotorState::at_rest(experiment.initial_angle_rad),
+            experiment.timing,
+            experiment.input,
+            angles_rad,
+        ),
+        InputKind::Setpoint => {
+            let servo =
+                candidate.servo.ok_or(ActuatorError::NonFinite { parameter: "servo", value: f64::NAN })?;
+            servo_response(
+                &candidate.model,
+                &servo,
+                experiment.initial_angle_rad,
+                experiment.timing,
+                experiment.input,
+                angles_rad,
+                None,
+            )
+        }
+    }
+}
+
+/// `‖simulated − measured‖₂`, or `penalty` when it is not finite or larger.
+fn error_norm(simulated: &[f64], measured: &[f64], penalty: f64) -> f64 {
+    let sum: f64 = simulated.iter().zip(measured).map(|(s, m)| (s - m) * (s - m)).sum();
+    let norm = sum.sqrt();
+    if norm.is_finite() && norm <= penalty {
+        norm
+    } else {
+        penalty
+    }
+}
+
+fn check_penalty(penalty: f64) -> Result<(), ActuatorError> {
+    if penalty.is_finite() && penalty > 0.0 {
+        Ok(())
+    } else {
+        Err(ActuatorError::NonPositive { parameter: "penalty", value: penalty })
+    }
+}
+
+fn check_candidates(candidates: &[Candidate], kind: InputKind) -> Result<(), ActuatorError> {
+    // A missing servo is a caller error, not a bad candidate: refuse the call.
+    if kind == InputKind::Setpoint && candidates.iter().any(|c| c.servo.is_none()) {
+        return Err(ActuatorError::NonFinite { parameter: "servo", value: f64::NAN });
+    }
+    Ok(())
+}
+
+/// Each candidate's error norm `‖θ_sim − measured_rad‖₂` (rad) over `experiment` into `norms`
+/// (one per candidate); `penalty` (finite, > 0) for a refused or diverging candidate.
+///
+/// Errors (nothing written): `measured_rad` or `norms` of the wrong length, an invalid
+/// experiment (time step, substeps, non-finite input or initial angle, non-finite measurement),
+/// a setpoint experiment with a candidate without servo, an invalid penalty.
+pub fn error_norms(
+    candidates: &[Candidate],
+    experiment: &Experiment<'_>,
+    measured_rad: &[f64],
+    penalty: f64,
+    norms: &mut [f64],
+) -> Result<(), ActuatorError> {
+    experiment.validate()?;
+    check_penalty(penalty)?;
+    check_candidates(candidates, experiment.kind)?;
+    if measured_rad.len() != experiment.input.len() {
+        return Err(ActuatorError::LengthMismatch {
+            buffer: "measured_rad",
+            expected: experiment.input.len(),
+            found: measured_rad.len(),
+        });
+    }
+    if let Some((index, &value)) = measured_rad.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(ActuatorError::NonFiniteInput { buffer: "measured_rad", index, value });
+    }
+    if norms.len() != candidates.len() {
+        return Err(ActuatorError::LengthMismatch {
+            buffer: "norms",
+            expected: candidates.len(),
+            found: norms.len(),
+        });
+    }
+    let samples = experiment.input.len();
+    let one = |buffer: &mut Vec<f64>, candidate: &Candidate| match respond(candidate, experiment, buffer) {
+        Ok(()) => error_norm(buffer, measured_rad, penalty),
+        Err(_) => penalty,
+    };
+    if candidates.len() < PARALLEL_MIN_CANDIDATES {
+        let mut buffer = vec![0.0; samples];
+        for (norm, candidate) in norms.iter_mut().zip(candidates) {
+            *norm = one(&mut buffer, candidate);
+        }
+    } else {
+        norms
+            .par_iter_mut()
+            .zip(candidates.par_iter())
+            .with_max_len(1)
+            .for_each_init(|| vec![0.0; samples], |buffer, (norm, candidate)| *norm = one(buffer, candidate));
+    }
+    Ok(())
+}
+
+/// Each candidate's response over `experiment` into the rows of `angles_rad` (candidates × samples,
+/// row-major, rad); returns per candidate `None` or why it has no response (its row is then all
+/// NaN: the caller decides, nothing is hidden). Errors as [`error_norms`] for the call itself.
+pub fn responses(
+    candidates: &[Candidate],
+    experiment: &Experiment<'_>,
+    angles_rad: &mut [f64],
+) -> Result<Vec<Option<ActuatorError>>, ActuatorError> {
+    experiment.validate()?;
+    check_candidates(candidates, experiment.kind)?;
+    let samples = experiment.input.len();
+    if angles_rad.len() != candidates.len() * samples {
+        return Err(ActuatorError::LengthMismatch {
+            buffer: "angles_rad",
+            expected: candidates.len() * samples,
+            found: angles_rad.len(),
+        });
+    }
+    if samples == 0 {
+        return Ok(vec![None; candidates.len()]);
+    }
+    let outcomes = angles_rad
+        .par_chunks_mut(samples)
+        .zip(candidates.par_iter())
+        .with_max_len(1)
+        .map(|(row, candidate)| match respond(candidate, experiment, row) {
+            Ok(()) => None,
+            Err(error) => {
+                row.fill(f64::NAN);
+                Some(error)
+            }
+        })
+        .collect();
+    Ok(outcomes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::linear::LinearMotorParams;
+    use super::super::nonlinear::NonlinearMotorParams;
+    use super::*;
+
+    fn pulse(n: usize) -> Vec<f64> {
+        (0..n).map(|k| if (100..700).contains(&k) { 0.4 } else { 0.0 }).collect()
+    }
+
+    fn population() -> Vec<Candidate> {
+        let mut rows = Vec::new();
+        for step in 0..9 {
+            let scale = 0.9 + 0.025 * step as f64;
+            let mut nonlinear = NonlinearMotorParams::NOMINAL;
+            nonlinear.k.iter_mut().for_each(|k| *k *= scale);
+            let servo = ServoParams { kp_v_per_rad: 8.0 * scale, ..ServoParams::NOMINAL };
+            rows.push(Candidate { model: MotorModel::Nonlinear(nonlinear), servo: Some(servo) });
+            let linear = LinearMotorParams { j: 0.00619 * scale, ..LinearMotorParams::NOMINAL };
+            rows.push(Candidate { model: MotorModel::Linear(linear), servo: Some(ServoParams::NOMINAL) });
+        }
+        rows
+    }
+
+    fn experiment(input: &[f64], kind: InputKind) -> Experiment<'_> {
+        Experiment {
+            input,
+            kind,
+            initial_angle_rad: 0.05,
+            timing: ResponseTiming { dt_s: 1e-3, substeps: 2 },
+        }
+    }
+
+    #[test]
+    fn rows_are_the_single_responses_and_their_norms() {
+        let input = pulse(1200);
+        let candidates = population();
+        let mut measured = vec![0.0; input.len()];
+        let truth = MotorModel::nominal_nonlinear();
+        servo_response(
+            &truth,
+            &ServoParams::NOMINAL,
+            0.05,
+            experiment(&input, InputKind::Setpoint).timing,
+            &input,
+            &mut measured,
+            None,
+        )
+        .unwrap();
+        for kind in [InputKind::Setpoint, InputKind::Voltage] {
+            let exp = experiment(&input, kind);
+            let mut angles = vec![0.0; candidates.len() * input.len()];
+            let outcomes = responses(&candidates, &exp, &mut angles).unwrap();
+            let mut norms = vec![0.0; candidates.len()];
+            error_norms(&candidates, &exp, &measured, 1e6, &mut norms).unwrap();
+            for (index, candidate) in candidates.iter().enumerate() {
+                assert!(outcomes[index].is_none());
+                let mut single = vec![0.0; input.len()];
+                respond(candidate, &exp, &mut single).unwrap();
+                let row = &angles[index * input.len()..(index + 1) * input.len()];
+                assert_eq!(row, &single[..], "row {index}");
+                let expected: f64 =
+                    single.iter().zip(&measured).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+                assert_eq!(norms[index], expected, "row {index}");
+            }
+        }
+        // The true model reproduces its own response exactly.
+        let exact = [Candidate { model: truth, servo: Some(ServoParams::NOMINAL) }];
+        let mut norm = [1.0];
+        error_norms(&exact, &experiment(&input, InputKind::Setpoint), &measured, 1e6, &mut norm).unwrap();
+        assert_eq!(norm[0], 0.0);
+    }
+
+    #[test]
+    fn a_row_does_not_depend_on_its_neighbours() {
+        let input = pulse(800);
+        let candidates = population();
+        let exp = experiment(&input, InputKind::Setpoint);
+        let measured = vec![0.1; input.len()];
+        let mut all = vec![0.0; candidates.len()];
+        error_norms(&candidates, &exp, &measured, 1e6, &mut all).unwrap();
+        for split in [1, 3, 7] {
+            let (head, tail) = candidates.split_at(split);
+            let mut a = vec![0.0; head.len()];
+            let mut b = vec![0.0; tail.len()];
+            error_norms(head, &exp, &measured, 1e6, &mut a).unwrap();
+            error_norms(tail, &exp, &measured, 1e6, &mut b).unwrap();
+            a.extend(b);
+            assert_eq!(a, all, "split at {split}");
+        }
+    }
+
+    #[test]
+    fn refused_and_diverging_candidates_get_the_penalty_never_nan() {
+        let input = vec![5.0; 400];
+        let invalid = LinearMotorParams { j: -1.0, ..LinearMotorParams::NOMINAL };
+        // dt · (K2 + K3)/ε far beyond the RK4 limit at 50 ms: the smoothed friction blows up.
+        let mut stiff = NonlinearMotorParams::NOMINAL;
+        stiff.k[1] = 50.0;
+        stiff.k[7] = 5000.0;
+        let candidates = [
+            Candidate { model: MotorModel::Linear(invalid), servo: None },
+            Candidate { model: MotorModel::Nonlinear(stiff), servo: None },
+            Candidate { model: MotorModel::nominal_linear(), servo: None },
+        ];
+        let exp = Experiment {
+            input: &input,
+            kind: InputKind::Voltage,
+            initial_angle_rad: 0.0,
+            timing: ResponseTiming::new(0.05),
+        };
+        let measured = vec![0.0; input.len()];
+        let mut norms = vec![0.0; 3];
+        error_norms(&candidates, &exp, &measured, 1e6, &mut norms).unwrap();
+        assert_eq!(norms[0], 1e6);
+        assert_eq!(norms[1], 1e6, "{norms:?}");
+        assert!(norms[2].is_finite() && norms[2] < 1e6 && norms[2] > 0.0);
+        let mut angles = vec![0.0; 3 * input.len()];
+        let outcomes = responses(&candidates, &exp, &mut angles).unwrap();
+        assert_eq!(outcomes[0].unwrap().parameter(), Some("J"));
+        assert_eq!(outcomes[1].unwrap().code(), "diverged");
+        assert!(outcomes[2].is_none());
+        assert!(angles[..input.len()].iter().all(|a| a.is_nan()));
+    }
+
+    #[test]
+    fn bad_calls_are_refused() {
+        let input = pulse(100);
+        let candidates = [Candidate { model: MotorModel::nominal_linear(), servo: None }];
+        let exp = experiment(&input, InputKind::Setpoint);
+        let mut norms = [0.0];
+        let measured = vec![0.0; input.len()];
+        assert_eq!(
+            error_norms(&candidates, &exp, &measured, 1e6, &mut norms).unwrap_err().parameter(),
+            Some("servo")
+        );
+        let exp = experiment(&input, InputKind::Voltage);
+        let error = error_norms(&candidates, &exp, &measured[..50], 1e6, &mut norms).unwrap_err();
+        assert_eq!(error.code(), "length_mismatch");
+        let error = error_norms(&candidates, &exp, &measured, f64::INFINITY, &mut norms).unwrap_err();
+        assert_eq!(error.parameter(), Some("penalty"));
+        let mut nan_measured = measured.clone();
+        nan_measured[7] = f64::NAN;
+        let error = error_norms(&candidates, &exp, &nan_measured, 1e6, &mut norms).unwrap_err();
+        assert!(matches!(error, ActuatorError::NonFiniteInput { buffer: "measured_rad", index: 7, .. }));
+        let mut bad_input = input.clone();
+        bad_input[3] = f64::INFINITY;
+        let error =
+            error_norms(&candidates, &experiment(&bad_input, InputKind::Voltage), &measured, 1e6, &mut norms)
+                .unwrap_err();
+        assert!(matches!(error, ActuatorError::NonFiniteInput { buffer: "input", index: 3, .. }));
+    }
+}
