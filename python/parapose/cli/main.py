@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from parapose import __version__
 from parapose.errors import ParaposeError
 
-from . import check_cmd, demo_cmd, kinematics_cmd, robot_cmd, simulate_cmd, workspace_cmd
+from . import check_cmd, demo_cmd, identify_cmd, kinematics_cmd, robot_cmd, simulate_cmd, workspace_cmd
 from .common import Parser, Report, UsageError, to_json
 
 __all__ = ["build_parser", "main"]
@@ -36,6 +36,7 @@ examples:
   parapose check --trajectory thesis-experiment
   parapose simulate thesis-nonlinear --compare open-loop,thesis-ga-pid
   parapose demo --out out/demo
+  parapose identify record --synthetic --out out/ident/data
 
 Run 'parapose COMMAND --help' for a command's options and units.
 """
@@ -48,6 +49,7 @@ def build_parser() -> Parser:
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for module in (robot_cmd, kinematics_cmd, workspace_cmd, check_cmd, simulate_cmd, demo_cmd):
         module.register(commands)
+    identify_cmd.register(commands)
     return parser
 
 

@@ -1,0 +1,172 @@
+"""Actuator model files: per-actuator motor (and servo) parameters as TOML, SI units.
+
+Written by ``parapose identify`` (the identified models, ``parameters.toml``) and ``identify record``
+(the hidden truth, ``truth.toml``); read by :func:`load_actuator_models` and by scenario files
+(``[actuators] models = "parameters.toml"``, docs/scenario-file.md)::
+
+    kind = "nonlinear"               # or "linear"
+    sign_epsilon_rad_s = 0.001       # nonlinear only: the smoothing of sgn(ω)
+
+    [[actuator]]
+    label = "1"
+    K1 = 0.986                       # linear: K, J, b, L, R
+    ...
+    [actuator.servo]                 # optional: the actuator's PD servo
+    kp_v_per_rad = 8.46373
+    kd_v_s_per_rad = 0.86471
+
+Parameter names and units are those of :class:`~parapose.actuators.LinearMotor` and
+:class:`~parapose.actuators.NonlinearMotor`; every model is validated when read.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from .actuators import LinearMotor, NonlinearMotor, Servo
+from .errors import InvalidInputError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib  # type: ignore[import-not-found, unused-ignore]
+
+__all__ = ["ActuatorModels", "load_actuator_models", "write_actuator_models"]
+
+Motor = LinearMotor | NonlinearMotor
+
+
+@dataclass(frozen=True)
+class ActuatorModels:
+    """Per-actuator models read from or written to an actuator model file.
+
+    Attributes
+    ----------
+    kind : {"linear", "nonlinear"}
+        The model of every actuator.
+    labels : tuple of str
+        Actuator labels, in file order.
+    motors : tuple of LinearMotor or NonlinearMotor
+        One per label.
+    servos : tuple of (Servo or None)
+        One per label: the actuator's servo if the file gives it.
+    """
+
+    kind: str
+    labels: tuple[str, ...]
+    motors: tuple[Motor, ...]
+    servos: tuple[Servo | None, ...]
+
+
+def _servo_table(servo: Servo) -> dict[str, float]:
+    return {
+        "kp_v_per_rad": servo.kp,
+        "kd_v_s_per_rad": servo.kd,
+        "voltage_limit_v": servo.voltage_limit,
+        "derivative_filter_tau_s": servo.derivative_filter_tau,
+    }
+
+
+def write_actuator_models(
+    path: str | os.PathLike[str],
+    labels: Sequence[str],
+    motors: Sequence[Motor],
+    servos: Sequence[Servo | None] | None = None,
+    comments: Sequence[str] = (),
+    extra: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write an actuator model file; ``extra`` adds top-level keys (e.g. what was fixed)."""
+    if not motors or len(labels) != len(motors):
+        raise InvalidInputError("write_actuator_models: give one label per motor (at least one)")
+    kind = motors[0].kind
+    if any(motor.kind != kind for motor in motors):
+        raise InvalidInputError("write_actuator_models: every actuator must have the same model kind")
+    document: dict[str, Any] = {"kind": kind}
+    if isinstance(motors[0], NonlinearMotor):
+        document["sign_epsilon_rad_s"] = motors[0].sign_epsilon
+    document.update(extra or {})
+    rows = []
+    for index, (label, motor) in enumerate(zip(labels, motors, strict=True)):
+        row: dict[str, Any] = {"label": str(label)}
+        row.update({name: float(value) for name, value in zip(motor.names, motor.to_array(), strict=True)})
+        servo = servos[index] if servos is not None else None
+        if servo is not None:
+            row["servo"] = _servo_table(servo)
+        rows.append(row)
+    document["actuator"] = rows
+    header = "".join(f"# {line}\n" for line in comments)
+    out = Path(path)
+    out.write_text(header + tomli_w.dumps(document), encoding="utf-8")
+    return out
+
+
+def _fail(path: str, message: str, code: str = "actuator_models") -> InvalidInputError:
+    return InvalidInputError(f"{path}: {message}", code=code)
+
+
+def load_actuator_models(path: str | os.PathLike[str]) -> ActuatorModels:
+    """Read and validate an actuator model file (see the module documentation).
+
+    Raises
+    ------
+    InvalidInputError
+        Unreadable file, TOML syntax, unknown kind, a missing, unknown or invalid parameter.
+    """
+    where = os.fspath(path)
+    try:
+        document = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as error:
+        raise _fail(where, f"cannot read the file ({error.strerror})", "unreadable") from None
+    except tomllib.TOMLDecodeError as error:
+        raise _fail(where, f"TOML syntax: {error}", "toml_syntax") from None
+    kind = document.get("kind")
+    if kind not in ("linear", "nonlinear"):
+        raise _fail(where, f'kind is {kind!r}; give kind = "linear" or "nonlinear"')
+    cls: type[LinearMotor] | type[NonlinearMotor] = LinearMotor if kind == "linear" else NonlinearMotor
+    rows = document.get("actuator")
+    if not isinstance(rows, list) or not rows:
+        raise _fail(where, "no [[actuator]] tables; give one per actuator")
+    epsilon = document.get("sign_epsilon_rad_s", NonlinearMotor().sign_epsilon)
+    labels, motors, servos = [], [], []
+    for index, row in enumerate(rows):
+        label = str(row.get("label", index + 1))
+        missing = [name for name in cls.names if name not in row]
+        unknown = sorted(set(row) - {*cls.names, "label", "servo"})
+        if missing or unknown:
+            detail = f"missing {', '.join(missing)}" if missing else f"unknown keys {', '.join(unknown)}"
+            raise _fail(where, f"actuator {label}: {detail} (a {kind} motor has {', '.join(cls.names)})")
+        values = [row[name] for name in cls.names]
+        try:
+            motor: Motor = (
+                LinearMotor.from_array(values)
+                if kind == "linear"
+                else NonlinearMotor.from_array(values, sign_epsilon=epsilon)
+            )
+            servo_row = row.get("servo")
+            servo = (
+                None
+                if servo_row is None
+                else Servo(
+                    kp=servo_row["kp_v_per_rad"],
+                    kd=servo_row["kd_v_s_per_rad"],
+                    voltage_limit=servo_row.get("voltage_limit_v", Servo().voltage_limit),
+                    derivative_filter_tau=servo_row.get(
+                        "derivative_filter_tau_s", Servo().derivative_filter_tau
+                    ),
+                )
+            )
+        except InvalidInputError as error:
+            raise _fail(where, f"actuator {label}: {error}", error.code) from None
+        except KeyError as error:
+            raise _fail(where, f"actuator {label}: servo needs {error.args[0]}") from None
+        labels.append(label)
+        motors.append(motor)
+        servos.append(servo)
+    return ActuatorModels(kind, tuple(labels), tuple(motors), tuple(servos))

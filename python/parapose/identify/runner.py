@@ -1,0 +1,98 @@
+"""Running a pymoo algorithm on a :class:`~.objective.BatchProblem`: generations, seed, progress, and
+the per-experiment error figures of a fitted parameter set (the thesis's tables 3.2, 3.4, 3.5)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from pymoo.core.callback import Callback
+from pymoo.optimize import minimize
+
+from .errors import IdentificationError
+from .objective import PENALTY, BatchProblem, FitData, Track, responses
+
+__all__ = ["TrackFit", "run", "track_fits"]
+
+
+class _Progress(Callback):  # type: ignore[misc]
+    def __init__(self, bar: Any) -> None:
+        super().__init__()
+        self.bar = bar
+
+    def notify(self, algorithm: Any) -> None:
+        if self.bar is not None:
+            self.bar.update(1)
+
+
+def run(problem: BatchProblem, algorithm: Any, generations: int, seed: int, bar: Any = None) -> Any:
+    """``pymoo.optimize.minimize`` for ``generations`` generations with ``seed``; ``bar`` (a tqdm bar or
+    None) advances once per generation. Refuses a run in which no candidate was ever stable."""
+    if generations < 1:
+        raise IdentificationError(f"generations = {generations}: must be >= 1", code="invalid_settings")
+    result = minimize(
+        problem, algorithm, ("n_gen", generations), seed=seed, callback=_Progress(bar), verbose=False
+    )
+    F = np.atleast_2d(result.F)
+    if not np.all(F < PENALTY, axis=1).any():
+        raise IdentificationError(
+            "every candidate the optimiser tried was refused or diverged (no stable model within the "
+            "bounds); "
+            "widen the bounds (--bounds-factor), check the fixed parameters, or check the data's units",
+            code="no_stable_model",
+        )
+    return result
+
+
+@dataclass(frozen=True)
+class TrackFit:
+    """A fitted model over one experiment.
+
+    Attributes
+    ----------
+    name : str
+        The experiment.
+    simulated_rad : ndarray, shape (N,)
+        The model's angle, rad.
+    norm_rad : float
+        ``‖θ_sim − θ_measured‖₂``, rad (the objective).
+    max_abs_deg, rms_deg : float
+        Max absolute and RMS error (eq. 3.27), deg.
+    """
+
+    name: str
+    simulated_rad: NDArray[np.float64]
+    norm_rad: float
+    max_abs_deg: float
+    rms_deg: float
+
+    def summary(self) -> dict[str, float]:
+        return {"norm_rad": self.norm_rad, "max_abs_deg": self.max_abs_deg, "rms_deg": self.rms_deg}
+
+
+def track_fits(
+    data: FitData, values: NDArray[np.float64], tracks: tuple[Track, ...] | None = None
+) -> list[TrackFit]:
+    """The fit of one full parameter row over ``tracks`` (default the fitted ones)."""
+    out = []
+    for track in tracks if tracks is not None else data.tracks:
+        angles, codes = responses(data, values[None, :], track)
+        if codes[0] is not None:
+            raise IdentificationError(
+                f"the fitted model has no response over {track.name!r} ({codes[0]}); it is unstable there",
+                code="unstable_fit",
+            )
+        error = angles[0] - track.measured_rad
+        out.append(
+            TrackFit(
+                track.name,
+                angles[0],
+                float(np.linalg.norm(error)),
+                math.degrees(float(np.max(np.abs(error)))),
+                math.degrees(float(np.sqrt(np.mean(error**2)))),
+            )
+        )
+    return out
