@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
+from .actuator_models import ActuatorModels, load_actuator_models
 from .actuators import MAX_SPREAD
 from .config import preset_names
 from .errors import InvalidInputError, ParaposeError, RobotConfigError
@@ -400,6 +401,9 @@ class Scenario:
         Relative spread (one standard deviation) of the six actuators' parameters.
     actuator_seed : int
         Seed of that spread (and of the zero offsets): the same plant on every run.
+    motor_models : ActuatorModels or None
+        The six actuators' own models (``[actuators] models = "file.toml"``, e.g. identified ones)
+        instead of a spread; None for the spread.
     zero_offset_bound : float
         The potentiometers' zero offsets are drawn uniformly within ±this, rad (0: none).
     feedback : TrackerFeedback or None
@@ -443,6 +447,7 @@ class Scenario:
     seed: int
     references: tuple[Reference, ...]
     csv_trajectory: Trajectory | None = field(default=None, repr=False)
+    motor_models: ActuatorModels | None = field(default=None, repr=False)
 
     # --- construction ------------------------------------------------------------------------
 
@@ -637,6 +642,30 @@ def _finished(table: _Table, value: Any) -> Any:
     return value
 
 
+_ACTUATOR_COUNT = 6
+
+
+def _actuator_models(table: _Table, base_dir: Path) -> ActuatorModels | None:
+    """The six given actuator models of ``[actuators] models = "file.toml"`` (an actuator model file,
+    e.g. an identification's ``parameters.toml``), or None when the table gives a spread instead."""
+    if not table.has("models"):
+        return None
+    if table.has("spread_percent"):
+        raise table.error("models", "conflicting_keys", "give either models or spread_percent, not both")
+    path = base_dir / table.text("models")
+    try:
+        models = load_actuator_models(path)
+    except InvalidInputError as error:
+        raise table.error("models", error.code, str(error)) from None
+    if len(models.motors) != _ACTUATOR_COUNT:
+        raise table.error(
+            "models",
+            "wrong_length",
+            f"{path} has {len(models.motors)} actuators; a robot needs {_ACTUATOR_COUNT}",
+        )
+    return models
+
+
 def _parse(root: _Table, base_dir: Path, default_name: str) -> Scenario:
     """Validate a scenario document and build the :class:`Scenario`."""
     head = root.table("scenario")
@@ -650,13 +679,23 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> Scenario:
     trajectory = root.table("trajectory", required=True)
     trajectory_name, duration_s, csv = _finished(trajectory, _trajectory(trajectory, base_dir, step_s))
     actuators = root.table("actuators", required=True)
-    motor_kind = actuators.text("kind", choices=["linear", "nonlinear"], fix='give "linear" or "nonlinear"')
-    spread = actuators.number(
-        "spread_percent",
-        _PERCENT,
-        minimum=0.0,
-        maximum=MAX_SPREAD * 100,
-        fix="give e.g. 3.0 (the thesis's six differ by a few %)",
+    motor_models = _actuator_models(actuators, base_dir)
+    motor_kind = actuators.text(
+        "kind",
+        _REQUIRED if motor_models is None else motor_models.kind,
+        choices=["linear", "nonlinear"] if motor_models is None else [motor_models.kind],
+        fix='give "linear" or "nonlinear"',
+    )
+    spread = (
+        actuators.number(
+            "spread_percent",
+            _PERCENT,
+            minimum=0.0,
+            maximum=MAX_SPREAD * 100,
+            fix="give e.g. 3.0 (the thesis's six differ by a few %)",
+        )
+        if motor_models is None
+        else 0.0
     )
     zero_offset_bound = actuators.number(
         "zero_offset_max_deg", _DEG, 0.0, minimum=0.0, maximum=5.0, fix="give e.g. 0.5 (the thesis robot's)"
@@ -685,6 +724,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> Scenario:
         duration_s=duration_s,
         motor_kind=motor_kind,
         spread=spread,
+        motor_models=motor_models,
         actuator_seed=actuator_seed,
         zero_offset_bound=zero_offset_bound,
         feedback=feedback,

@@ -300,17 +300,28 @@ class SimulationResult:
 # --- running ------------------------------------------------------------------------------------------
 
 
+def _actuator_arguments(scenario: Scenario) -> dict[str, Any]:
+    """The plant's actuators: the scenario's spread, or its six given models (``[actuators] models``)."""
+    out: dict[str, Any] = {
+        "kind": scenario.motor_kind,
+        "seed": scenario.actuator_seed,
+        "zero_offset_bound": scenario.zero_offset_bound,
+    }
+    models = scenario.motor_models
+    if models is None:
+        out["spread"] = scenario.spread
+    else:
+        out["models"] = [motor.to_array().tolist() for motor in models.motors]
+        out["sign_epsilon"] = getattr(models.motors[0], "sign_epsilon", 1e-3)
+    return out
+
+
 def _core_arguments(scenario: Scenario) -> dict[str, Any]:
     """The keyword arguments of ``_core.simulate`` that the scenario sets (SI)."""
     feedback = scenario.feedback
     return {
         "model": scenario.model._model,
-        "actuators": {
-            "kind": scenario.motor_kind,
-            "spread": scenario.spread,
-            "seed": scenario.actuator_seed,
-            "zero_offset_bound": scenario.zero_offset_bound,
-        },
+        "actuators": _actuator_arguments(scenario),
         "feedback": None
         if feedback is None
         else {
