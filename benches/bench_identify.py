@@ -1,0 +1,168 @@
+"""Side-by-side identification benchmark: NSGA-II over parapose's batched Rust responses against the
+same pymoo run whose evaluation is the same model written in NumPy (vectorised over the population).
+
+Run ``python benches/bench_identify.py [--quick] [--numpy-generations N] [--json PATH]``.
+
+Data: ``parapose identify record --synthetic`` (seed 0), actuator 1: J1 over the pulse (4001 samples)
+and J2 over the sine (4501 samples) at 1 kHz, through the table 3.1 servo.
+
+1. parapose: ``identify_nonlinear`` with the thesis's settings, population 250, 100 generations
+   (``--quick``: 20), crossover 0.8, mutation 0.1, no polish: wall time of the whole run (target
+   <= 60 s) and per generation (one population = one call into Rust per objective, rayon over the
+   candidates).
+2. NumPy: the same pymoo NSGA-II (same problem, bounds, seed, operators) whose ``_evaluate`` runs
+   the model in NumPy, each sample a handful of array operations over the whole population: the
+   PD servo (derivative filter 10 ms, +-10 V, bumpless first update) and one RK4 step of eq.
+   3.21-3.22 with ``sgn(w) ~ tanh(w / 1e-3)``, the voltage held over the sample, from rest at the
+   same initial angle. It runs ``--numpy-generations`` generations (default 3; it is slow); the
+   two are compared per generation (target: parapose >= 20x faster). Its objectives on one
+   population are checked against parapose's (they are the same model: agreement to round-off).
+
+Figures are medians of wall time where repeated; the machine may be shared (its load is printed).
+This is not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.core.problem import Problem
+from pymoo.operators.crossover.sbx import SBX
+from pymoo.operators.mutation.pm import PM
+from pymoo.optimize import minimize
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _benchutil import machine
+from parapose.identify import identify_nonlinear, nonlinear_space, record_synthetic
+from parapose.identify.objective import FitData, fit_data, objective_norms
+
+POPULATION = 250
+GENERATIONS = 100
+
+
+def numpy_norms(data: FitData, X: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The objectives of ``objective_norms`` computed in NumPy, vectorised over the rows of ``X``."""
+    values = data.space.full(X)
+    k1, k2, k3, k4, k5, k6, k7, k8 = (values[:, j] for j in range(8))
+    eps = data.sign_epsilon
+    servo = data.servo
+    columns = []
+    for track in data.tracks:
+        dt = track.dt_s
+        a = np.exp(-dt / servo.derivative_filter_tau)
+        theta = np.full(X.shape[0], track.initial_angle_rad)
+        omega = np.zeros(X.shape[0])
+        current = np.zeros(X.shape[0])
+        previous = np.zeros(X.shape[0])
+        rate = np.zeros(X.shape[0])
+        sum_sq = np.zeros(X.shape[0])
+
+        def derivative(w: NDArray[np.float64], i: NDArray[np.float64], v: NDArray[np.float64]) -> Any:
+            sign = np.tanh(w / eps)
+            dw = -k1 * w - (k2 + k3 * np.exp(-k4 * np.abs(w))) * sign + k5 * i
+            return w, dw, k6 * v - k7 * w - k8 * i
+
+        for index, (setpoint, measured) in enumerate(zip(track.input, track.measured_rad, strict=True)):
+            sum_sq += (theta - measured) ** 2
+            error = setpoint - theta
+            rate = a * rate + (1 - a) * (error - previous) / dt if index else np.zeros_like(theta)
+            previous = error
+            volts = np.clip(servo.kp * error + servo.kd * rate, -servo.voltage_limit, servo.voltage_limit)
+            h = dt
+            a1, b1, c1 = derivative(omega, current, volts)
+            a2, b2, c2 = derivative(omega + 0.5 * h * b1, current + 0.5 * h * c1, volts)
+            a3, b3, c3 = derivative(omega + 0.5 * h * b2, current + 0.5 * h * c2, volts)
+            a4, b4, c4 = derivative(omega + h * b3, current + h * c3, volts)
+            theta = theta + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+            omega = omega + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
+            current = current + h / 6 * (c1 + 2 * c2 + 2 * c3 + c4)
+        norms = np.sqrt(sum_sq)
+        columns.append(np.where(np.isfinite(norms), np.minimum(norms, 1e3), 1e3))
+    return np.column_stack(columns)
+
+
+class NumpyProblem(Problem):  # type: ignore[misc]
+    def __init__(self, data: FitData) -> None:
+        self.fit_data = data
+        super().__init__(n_var=data.space.n_var, n_obj=2, xl=data.space.lower, xu=data.space.upper)
+
+    def _evaluate(self, X: NDArray[np.float64], out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
+        with np.errstate(all="ignore"):
+            out["F"] = numpy_norms(self.fit_data, X)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--quick", action="store_true", help="20 parapose generations instead of 100")
+    parser.add_argument("--numpy-generations", type=int, default=3, help="generations of the NumPy run")
+    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
+    args = parser.parse_args()
+    generations = 20 if args.quick else GENERATIONS
+    experiments = record_synthetic(seed=0).experiments
+    data = fit_data(nonlinear_space(), [experiments["pulse"], experiments["sine"]], "1")
+
+    # Same model: the NumPy objectives agree with parapose's on one random population.
+    X = np.random.default_rng(0).uniform(data.space.lower, data.space.upper, size=(20, data.space.n_var))
+    with np.errstate(all="ignore"):
+        difference = float(np.max(np.abs(numpy_norms(data, X) - objective_norms(data, X))))
+
+    start = time.perf_counter()
+    result = identify_nonlinear(
+        experiments, actuators=["1"], population=POPULATION, generations=generations, seed=0, polish_b=False
+    )
+    parapose_s = time.perf_counter() - start
+    fit = result.actuators[0]
+
+    algorithm = NSGA2(
+        pop_size=POPULATION,
+        crossover=SBX(prob=0.8, eta=15),
+        mutation=PM(prob=1.0, prob_var=0.1, eta=20),
+        eliminate_duplicates=True,
+    )
+    start = time.perf_counter()
+    minimize(NumpyProblem(data), algorithm, ("n_gen", args.numpy_generations), seed=0, verbose=False)
+    numpy_s = time.perf_counter() - start
+
+    per_gen_parapose = parapose_s / generations
+    per_gen_numpy = numpy_s / args.numpy_generations
+    figures = {
+        "population": POPULATION,
+        "generations": generations,
+        "samples_per_candidate": int(sum(track.input.size for track in data.tracks)),
+        "parapose_run_s": parapose_s,
+        "parapose_run_s_projected_100_generations": per_gen_parapose * GENERATIONS,
+        "parapose_per_generation_s": per_gen_parapose,
+        "numpy_generations": args.numpy_generations,
+        "numpy_per_generation_s": per_gen_numpy,
+        "speedup_per_generation": per_gen_numpy / per_gen_parapose,
+        "numpy_vs_parapose_max_objective_difference_rad": difference,
+        "validation_rms_deg": fit.errors["validation"]["rms_deg"],
+        "targets": {"run_s": 60.0, "speedup": 20.0},
+        "machine": machine(),
+    }
+    samples = figures["samples_per_candidate"]
+    print(f"NSGA-II {POPULATION} x {generations} generations, actuator 1, {samples} samples per candidate")
+    print(f"  parapose: {parapose_s:.1f} s ({per_gen_parapose * 1e3:.0f} ms per generation; 100 generations: "
+          f"{per_gen_parapose * GENERATIONS:.1f} s, target <= 60 s)")  # fmt: skip
+    print(f"  NumPy:    {per_gen_numpy * 1e3:.0f} ms per generation ({args.numpy_generations} generations)")
+    print(f"  ratio:    {figures['speedup_per_generation']:.1f}x per generation (target >= 20x)")
+    print(f"  same model: max |J_numpy - J_parapose| = {difference:.2e} rad on 20 random candidates")
+    print(f"  validation RMS (actuator 1, no polish): {figures['validation_rms_deg']:.4f} deg")
+    print(f"  load average: {figures['machine']['load_average_1_5_15']}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
