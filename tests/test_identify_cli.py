@@ -59,6 +59,14 @@ def test_linear_text_report(data_dir: Path, tmp_path: Path, capsys: pytest.Captu
     text = capsys.readouterr().out
     assert "thesis 3.2" in text and "Fixed (not identifiable from an angle record): L = 0.73001" in text
     assert "b0 kp" in text
+    # The nonlinear fit can reuse each actuator's identified servo, as the thesis did.
+    linear = load_actuator_models(tmp_path / "lin" / "parameters.toml")
+    argv = ["identify", "nonlinear", str(data_dir), "--out", str(tmp_path / "nl"), "--actuators", "2"]
+    argv += ["--servo-from", str(tmp_path / "lin"), "--pop", "8", "--generations", "1", "--no-polish"]
+    document = _json(capsys, [*argv, "--no-progress", "--no-figures", "--json"])
+    servo = linear.servos[1]
+    assert servo is not None
+    assert document["settings"]["servos"]["2"]["kp_v_per_rad"] == servo.kp
 
 
 def test_errors_are_one_line_with_exit_code(

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from parapose.actuator_models import load_actuator_models
+from parapose.actuators import Servo
 from parapose.identify import (
     IdentificationResult,
     identifiable_combinations,
@@ -233,6 +234,12 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     nonlinear.add_argument(
         "--no-polish", action="store_true", help="keep B as found (no least-squares refinement)"
     )
+    nonlinear.add_argument(
+        "--servo-from",
+        metavar="DIR",
+        help="use each actuator's servo (kp, kd) of a linear identification's DIR/parameters.toml "
+        "(as the thesis did; default the table 3.1 servo)",
+    )
     nonlinear.set_defaults(run=_run_nonlinear)
 
 
@@ -441,7 +448,22 @@ def _run_linear(args: argparse.Namespace) -> Report:
     return _run(args, identify_linear, {"fit": args.fit, "polish_best": args.polish})
 
 
+def _servos_from(directory: str | None) -> dict[str, Servo] | None:
+    if directory is None:
+        return None
+    path = Path(directory) / PARAMETERS_FILE if Path(directory).is_dir() else Path(directory)
+    models = load_actuator_models(path)
+    servos = {label: servo for label, servo in zip(models.labels, models.servos, strict=True) if servo}
+    if not servos:
+        raise UsageError(f"--servo-from {directory}: {path} gives no servo for any actuator")
+    return servos
+
+
 def _run_nonlinear(args: argparse.Namespace) -> Report:
-    return _run(
-        args, identify_nonlinear, {"pulse": args.pulse, "sine": args.sine, "polish_b": not args.no_polish}
-    )
+    extra = {
+        "pulse": args.pulse,
+        "sine": args.sine,
+        "polish_b": not args.no_polish,
+        "servo": _servos_from(args.servo_from),
+    }
+    return _run(args, identify_nonlinear, extra)

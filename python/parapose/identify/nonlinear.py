@@ -78,7 +78,7 @@ def identify_nonlinear(
     bounds_factor: float = DEFAULT_BOUNDS_FACTOR,
     polish_b: bool = True,
     nominal: NonlinearMotor | None = None,
-    servo: Servo | None = None,
+    servo: Servo | Mapping[str, Servo] | None = None,
     client: Any = None,
     progress: Any = None,
     data_name: str = "",
@@ -86,10 +86,13 @@ def identify_nonlinear(
     """Identify the nonlinear model of each actuator by NSGA-II on J1 (``pulse``) and J2 (``sine``).
 
     ``validate`` names the held-out experiment (required unless None: the point of the check is that
-    it was not fitted); the other arguments as :func:`~.linear.identify_linear`. Actuator ``i``
+    it was not fitted); ``servo`` is one servo for all or one per actuator label (e.g. the linear
+    identification's, as the thesis did; default table 3.1); the other arguments as
+    :func:`~.linear.identify_linear`. Actuator ``i``
     (0-based, in order) runs with seed ``seed + i``.
     """
-    servo = servo or Servo()
+    servos = dict(servo) if isinstance(servo, Mapping) else {}
+    default_servo = servo if isinstance(servo, Servo) else Servo()
     nominal = nominal or NonlinearMotor()
     space = nonlinear_space(nominal, fixed, bounds_factor)
     named = as_experiments(experiments)
@@ -104,7 +107,8 @@ def identify_nonlinear(
     fits = []
     for index, label in enumerate(labels):
         started = time.perf_counter()
-        data = fit_data(space, chosen, label, servo, sign_epsilon=nominal.sign_epsilon)
+        actuator_servo = servos.get(label, default_servo)
+        data = fit_data(space, chosen, label, actuator_servo, sign_epsilon=nominal.sign_epsilon)
         problem = BatchProblem(data, client)
         algorithm = NSGA2(
             pop_size=population,
@@ -141,7 +145,8 @@ def identify_nonlinear(
         tracks = data.tracks
         if held_out is not None:
             tracks = (
-                tracks + fit_data(space, [held_out], label, servo, sign_epsilon=nominal.sign_epsilon).tracks
+                tracks
+                + fit_data(space, [held_out], label, actuator_servo, sign_epsilon=nominal.sign_epsilon).tracks
             )
         errors = track_fits(data, values, tracks)
         by_name = {e.name: e for e in [*chosen, *([held_out] if held_out else [])]}
@@ -185,7 +190,8 @@ def identify_nonlinear(
             "seed": seed,
             "bounds_factor": bounds_factor,
             "polish": polish_b,
-            "servo": servo_dict(servo),
+            "servo": servo_dict(default_servo),
+            "servos": {label: servo_dict(servos[label]) for label in labels if label in servos},
             "sign_epsilon_rad_s": nominal.sign_epsilon,
             "free": list(space.free_names),
         },

@@ -127,9 +127,9 @@ class IdentificationResult:
 
     def servos(self) -> list[Servo]:
         """The servo of each actuator: identified (linear) or the one used (nonlinear)."""
-        base = self.settings["servo"]
         out = []
         for fit in self.actuators:
+            base = self.settings.get("servos", {}).get(fit.actuator, self.settings["servo"])
             kp = fit.parameters.get("kp", base["kp_v_per_rad"])
             kd = fit.parameters.get("kd", base["kd_v_s_per_rad"])
             out.append(Servo(kp, kd, base["voltage_limit_v"], base["derivative_filter_tau_s"]))
