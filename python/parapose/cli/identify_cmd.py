@@ -46,6 +46,8 @@ THESIS_TABLE_3_5 = (
     (0.4997, 0.2426),
     (0.5644, 0.3208),
 )
+#: Thesis table 3.3 point B, K1 … K8 (the nominal nonlinear model).
+THESIS_POINT_B = (0.986, 0.3199, 0.119, 0.613, 18.791, 4.349, 4.965, 11.606)
 #: The target of issue 4: validation RMS on the held-out input, deg, for every actuator.
 VALIDATION_TARGET_DEG = 0.15
 
@@ -390,14 +392,23 @@ def _report(result: IdentificationResult, args: argparse.Namespace, out: Path) -
         )
     else:
         point_names = [name for name in ("A", "B", "C", "B_polished") if name in result.actuators[0].points]
+        k_names = list(result.actuators[0].parameters)
         point_rows = [
-            [fit.actuator, name, *(round(v, 4) for v in fit.points[name]["objectives_rad"])]
+            [
+                fit.actuator,
+                name,
+                *(round(v, 4) for v in fit.points[name]["objectives_rad"]),
+                *(round(fit.points[name]["parameters"][k], 4) for k in k_names),
+            ]
             for fit in result.actuators
             for name in point_names
         ]
         parts.append(
             format_table(
-                ["actuator", "point", "J1 (rad)", "J2 (rad)"], point_rows, title="Pareto points (table 3.3)"
+                ["actuator", "point", "J1 (rad)", "J2 (rad)", *k_names],
+                point_rows,
+                title="Pareto points A (best J2), B (trade-off), C (best J1), as table 3.3; thesis B: "
+                + ", ".join(f"{v:g}" for v in THESIS_POINT_B),
             )
         )
         parts.append(
