@@ -80,6 +80,8 @@ def identify_linear(
     """
     servo = servo or Servo()
     space = linear_space(nominal, servo, fixed, bounds_factor)
+    if not data_name and isinstance(experiments, (str, os.PathLike)):
+        data_name = os.fspath(experiments)
     experiments = as_experiments(experiments)
     fitted = pick(experiments, fit, "the linear fit")
     if fitted.input_kind != "setpoint":

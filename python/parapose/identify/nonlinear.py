@@ -95,6 +95,8 @@ def identify_nonlinear(
     default_servo = servo if isinstance(servo, Servo) else Servo()
     nominal = nominal or NonlinearMotor()
     space = nonlinear_space(nominal, fixed, bounds_factor)
+    if not data_name and isinstance(experiments, (str, os.PathLike)):
+        data_name = os.fspath(experiments)
     named = as_experiments(experiments)
     chosen = [pick(named, pulse, "the pulse response (J1)"), pick(named, sine, "the sine response (J2)")]
     held_out = pick(named, validate, "the held-out validation") if validate else None
