@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from ..plots import save_figure
 
@@ -68,6 +69,7 @@ def pareto_figure(result: IdentificationResult) -> Figure:
                 j1, j2 = fit.points[name]["objectives_rad"]
                 axes.plot([j1], [j2], marker, ms=9, label=name.replace("_", " "))
         axes.set_title(f"actuator {fit.actuator}")
+        axes.xaxis.set_major_locator(MaxNLocator(4))
         axes.set_xlabel("J1 (rad)")
         axes.set_ylabel("J2 (rad)")
         axes.legend(loc="best", fontsize="small")
