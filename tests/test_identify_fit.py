@@ -67,10 +67,13 @@ def test_linear_recovers_the_identifiable_combinations_on_noiseless_data() -> No
     truth = dict(zip(LinearMotor.names, record.truth[0].to_array(), strict=True))
     truth.update(kp=record.servo.kp, kd=record.servo.kd)
     expected = identifiable_combinations("linear", truth)
-    for name in ("a2 = R/L + b/J", "a1 = (b R + K^2)/(J L)", "b0 kp", "b0 kd"):
-        assert fit.combinations[name] == pytest.approx(expected[name], rel=0.02), name
-    assert fit.errors["pulse"]["rms_deg"] < 0.01
-    assert fit.errors["validation"]["rms_deg"] < 0.02
+    # Every combination, b0 too (the servo's saturation at the pulse edges separates it from kp, kd),
+    # closely (the polish stops after 60 evaluations; the fit integrates 1 RK4 step per sample, the
+    # plant 10).
+    for name, value in expected.items():
+        assert fit.combinations[name] == pytest.approx(value, rel=2e-3), name
+    assert fit.errors["pulse"]["rms_deg"] < 2e-3
+    assert fit.errors["validation"]["rms_deg"] < 5e-3
     assert result.fixed == {"L": LinearMotor().L, "R": LinearMotor().R}
     assert "Fixed" in result.notes[0]
 
