@@ -18,6 +18,7 @@ from . import (
     calibrate_cmd,
     check_cmd,
     demo_cmd,
+    identify_cmd,
     kinematics_cmd,
     robot_cmd,
     simulate_cmd,
@@ -47,6 +48,7 @@ examples:
   parapose tune thesis-nonlinear --controller pid --out out/tune
   parapose demo --out out/demo
   parapose calibrate plan --robot thesis-ruler --n 60 --out plan.csv
+  parapose identify record --synthetic --out out/ident/data
 
 Run 'parapose COMMAND --help' for a command's options and units.
 """
@@ -63,6 +65,7 @@ def build_parser() -> Parser:
         workspace_cmd,
         check_cmd,
         simulate_cmd,
+        identify_cmd,
         tune_cmd,
         calibrate_cmd,
         demo_cmd,
