@@ -1,0 +1,239 @@
+//! The runtime's I/O contracts and their in-process implementations.
+//!
+//! - [`TrackerSource`]: the latest tracker sample, read without blocking. A driver's own thread
+//!   (serial or UDP reader) decodes frames and publishes each into a [`LatestSample`] slot; the
+//!   loop reads the slot through a [`SlotTracker`]. The slot is a single-writer seqlock of atomics:
+//!   the writer never waits, the reader retries a bounded number of times and otherwise keeps
+//!   what it had.
+//! - [`ActuatorIo`]: one exchange per tick, command → state, with a timeout well inside the
+//!   period (the UDP driver sends a command datagram and waits for the state datagram).
+//! - [`SimulatedPlant`] (in `sim_plant.rs`): the digital twin's actuators and plant FK behind
+//!   `ActuatorIo`, publishing the twin's tracker model into a slot, so the whole loop runs
+//!   without I/O.
+
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
+use std::sync::atomic::{fence, AtomicU64, Ordering};
+use std::sync::Arc;
+
+use parapose_core::LEG_COUNT;
+
+/// One tracker sample as the loop sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackerSample {
+    /// Platform pose `(x, y, z, α, β, γ)`, m and rad, in the robot's base frame.
+    pub pose: [f64; 6],
+    /// When the driver received it, CLOCK_MONOTONIC ns (its capture was `latency` earlier).
+    pub arrival_ns: u64,
+    /// Increases by one per published sample, from 1.
+    pub sequence: u64,
+}
+
+/// The latest tracker sample, read by the loop once per tick. Never blocks.
+pub trait TrackerSource: Send {
+    /// The latest sample published, `None` before the first. The same sample (same `sequence`)
+    /// is returned until a newer one arrives.
+    fn latest(&mut self) -> Option<TrackerSample>;
+}
+
+/// Reader retries before keeping the previous value (a writer is mid-update only for the
+/// ~10 stores of one sample, so one retry practically always suffices).
+const READ_ATTEMPTS: usize = 8;
+
+/// A single-writer, many-reader latest-value slot of [`TrackerSample`] (a seqlock over atomics,
+/// no `unsafe`, no lock): `publish` never waits; `read` is wait-free bounded.
+#[derive(Debug, Default)]
+pub struct LatestSample {
+    version: AtomicU64,
+    pose_bits: [AtomicU64; 6],
+    arrival_ns: AtomicU64,
+    sequence: AtomicU64,
+}
+
+impl LatestSample {
+    /// An empty slot, shared.
+    pub fn new_shared() -> Arc<LatestSample> {
+        Arc::new(LatestSample::default())
+    }
+
+    /// Publish `pose` (m, rad) received at `arrival_ns`; returns its sequence number. Only one
+    /// thread may publish into a slot.
+    pub fn publish(&self, pose: &[f64; 6], arrival_ns: u64) -> u64 {
+        let version = self.version.load(Ordering::Relaxed);
+        self.version.store(version.wrapping_add(1), Ordering::Relaxed); // odd: writing
+        fence(Ordering::Release);
+        for (slot, value) in self.pose_bits.iter().zip(pose) {
+            slot.store(value.to_bits(), Ordering::Relaxed);
+        }
+        self.arrival_ns.store(arrival_ns, Ordering::Relaxed);
+        let sequence = self.sequence.load(Ordering::Relaxed) + 1;
+        self.sequence.store(sequence, Ordering::Relaxed);
+        self.version.store(version.wrapping_add(2), Ordering::Release); // even: consistent
+        sequence
+    }
+
+    /// The latest consistent sample, `None` before the first or when every attempt raced a
+    /// writer.
+    pub fn read(&self) -> Option<TrackerSample> {
+        for _ in 0..READ_ATTEMPTS {
+            let before = self.version.load(Ordering::Acquire);
+            if before % 2 == 1 {
+                std::hint::spin_loop();
+                continue;
+            }
+            let pose: [f64; 6] =
+                std::array::from_fn(|i| f64::from_bits(self.pose_bits[i].load(Ordering::Relaxed)));
+            let arrival_ns = self.arrival_ns.load(Ordering::Relaxed);
+            let sequence = self.sequence.load(Ordering::Relaxed);
+            fence(Ordering::Acquire);
+            if self.version.load(Ordering::Relaxed) == before {
+                return (sequence > 0).then_some(TrackerSample { pose, arrival_ns, sequence });
+            }
+        }
+        None
+    }
+}
+
+/// The loop's [`TrackerSource`] over a [`LatestSample`] slot that a driver thread (or the
+/// simulated plant) publishes into. Keeps the last consistent sample when a read races a write.
+#[derive(Debug, Clone)]
+pub struct SlotTracker {
+    slot: Arc<LatestSample>,
+    last: Option<TrackerSample>,
+}
+
+impl SlotTracker {
+    /// A reader of `slot`.
+    pub fn new(slot: Arc<LatestSample>) -> Self {
+        Self { slot, last: None }
+    }
+}
+
+impl TrackerSource for SlotTracker {
+    fn latest(&mut self) -> Option<TrackerSample> {
+        if let Some(sample) = self.slot.read() {
+            self.last = Some(sample);
+        }
+        self.last
+    }
+}
+
+/// No tracker: the estimator runs on the actuator angles alone (set the supervisor's tracker
+/// timeouts to infinity, or the run degrades and stops).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoTracker;
+
+impl TrackerSource for NoTracker {
+    fn latest(&mut self) -> Option<TrackerSample> {
+        None
+    }
+}
+
+/// What the six command values mean.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum CommandMode {
+    /// Motor voltages, V: the runtime runs the servo (the core's PD) itself.
+    Voltage = 0,
+    /// Joint angle setpoints, rad: the actuators' own servo tracks them.
+    Setpoint = 1,
+}
+
+impl CommandMode {
+    /// `"voltage"` or `"setpoint"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CommandMode::Voltage => "voltage",
+            CommandMode::Setpoint => "setpoint",
+        }
+    }
+}
+
+/// One command to the six actuators.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActuatorCommand {
+    /// Increases by one per command; the state echoes it.
+    pub sequence: u32,
+    /// What `values` are.
+    pub mode: CommandMode,
+    /// Six voltages (V) or joint setpoints (rad), actuator order 1…6; always finite and within
+    /// the supervisor's limits.
+    pub values: [f64; LEG_COUNT],
+}
+
+/// Bit of [`ActuatorState::flags`]: the actuators report a fault (e.g. an amplifier error).
+pub const STATE_FLAG_FAULT: u16 = 1;
+
+/// The six actuators' state, as replied to a command.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActuatorState {
+    /// The sequence of the command replied to (0 for [`ActuatorIo::read_state`]).
+    pub sequence: u32,
+    /// Measured joint angles, rad.
+    pub angles_rad: [f64; LEG_COUNT],
+    /// Voltages applied over the last period, V (NaN when the actuators do not report them).
+    pub voltages_v: [f64; LEG_COUNT],
+    /// Status bits ([`STATE_FLAG_FAULT`]).
+    pub flags: u16,
+}
+
+/// Why an exchange gave no state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum IoFault {
+    /// No reply within the timeout.
+    #[error("no reply within the timeout")]
+    Timeout,
+    /// The link is gone (socket closed, device unplugged).
+    #[error("the link is disconnected")]
+    Disconnected,
+    /// A reply arrived but is not a valid state (bad CRC, wrong version, wrong sequence).
+    #[error("the reply is malformed")]
+    Malformed,
+    /// The device refused the command or failed (for the simulated plant: its step or FK).
+    #[error("the device reported a fault")]
+    Device,
+}
+
+/// The actuators, one exchange per tick.
+pub trait ActuatorIo: Send {
+    /// The current state without commanding anything (before the first tick), waiting at most
+    /// `timeout_ns`.
+    fn read_state(&mut self, timeout_ns: u64) -> Result<ActuatorState, IoFault>;
+
+    /// Send `command` and wait at most `timeout_ns` for the state that replies to it. Must not
+    /// allocate or block beyond the timeout.
+    fn exchange(&mut self, command: &ActuatorCommand, timeout_ns: u64) -> Result<ActuatorState, IoFault>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_slot_gives_consistent_samples_under_a_concurrent_writer() {
+        let slot = LatestSample::new_shared();
+        let mut reader = SlotTracker::new(slot.clone());
+        assert_eq!(reader.latest(), None);
+        let writer = {
+            let slot = slot.clone();
+            std::thread::spawn(move || {
+                for k in 1..=200_000u64 {
+                    let v = k as f64;
+                    slot.publish(&[v, v, v, v, v, v], k);
+                }
+            })
+        };
+        let mut last_sequence = 0;
+        while !writer.is_finished() {
+            if let Some(sample) = reader.latest() {
+                // All six fields and the arrival time come from the same publish.
+                assert!(sample.pose.iter().all(|&v| v == sample.arrival_ns as f64), "{sample:?}");
+                assert_eq!(sample.sequence, sample.arrival_ns);
+                assert!(sample.sequence >= last_sequence);
+                last_sequence = sample.sequence;
+            }
+        }
+        writer.join().unwrap();
+        assert_eq!(reader.latest().map(|s| s.sequence), Some(200_000));
+    }
+}

@@ -1,0 +1,45 @@
+//! Parapose runtime: the fixed-rate control loop of DESIGN.md §9 and what it needs around it.
+//!
+//! - [`Runtime`] ([`Experiment`], [`RuntimeConfig`]) → [`Runtime::run`] against a
+//!   [`TrackerSource`] and an [`ActuatorIo`] → [`RunReport`]: one thread on absolute deadlines
+//!   ([`clock`], [`schedule`]: `clock_nanosleep(TIMER_ABSTIME)`, SCHED_FIFO and mlockall when the OS
+//!   grants them), the core's estimator-free controller cascade with this crate's [`Estimator`]
+//!   (FK of the measured angles, corrected by the tracker with its latency compensated).
+//! - [`Supervisor`] ([`SafetyLimits`]): every stop has a [`StopCode`] (stable number and name)
+//!   and ends in a [`ControlledStop`]; no NaN or out-of-limit value reaches an actuator.
+//! - [`timing`]: always-on period statistics (fixed histograms, no allocation in the tick).
+//! - [`telemetry`]: fixed-size records through a bounded lock-free SPSC ring; [`logger`]: the
+//!   thread that writes them to one MCAP file per run (Foxglove-readable JSON schemas).
+//! - [`io`]: the driver traits and the tracker's latest-sample slot; [`SimulatedPlant`]: the
+//!   digital twin behind `ActuatorIo`, with the twin's tracker model.
+//!
+//! Units SI (m, rad, s, V); times on the loop's clock are CLOCK_MONOTONIC ns.
+#![warn(missing_docs)]
+
+pub mod clock;
+pub mod estimator;
+pub mod io;
+pub mod logger;
+pub mod runtime;
+pub mod schedule;
+pub mod signal;
+pub mod sim_plant;
+pub mod stop;
+pub mod supervisor;
+pub mod telemetry;
+pub mod timing;
+
+pub use estimator::{Estimator, EstimatorConfig};
+pub use io::{
+    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, LatestSample, NoTracker, SlotTracker,
+    TrackerSample, TrackerSource, STATE_FLAG_FAULT,
+};
+pub use logger::{start_logger, LogError, LogSummary, LoggerOptions, McapLogger};
+pub use runtime::{Experiment, RunOptions, RunReport, Runtime, RuntimeConfig, RuntimeError};
+pub use schedule::{FixedRate, Grant, RealtimeOutcome, RealtimeRequest};
+pub use signal::install_sigint_stop;
+pub use sim_plant::{SimulatedPlant, SimulatedPlantError};
+pub use stop::{StopCode, StopReason};
+pub use supervisor::{ControlledStop, SafetyLimits, Supervisor};
+pub use telemetry::{FeedbackMode, TelemetryItem};
+pub use timing::{TimingStats, TimingSummary};

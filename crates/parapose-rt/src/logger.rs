@@ -1,0 +1,580 @@
+//! The logger thread: drains the telemetry ring into one MCAP file per run, with JSON messages
+//! described by JSON Schemas that Foxglove understands, and finalises the file (summary and
+//! footer, readable to its end) on every stop path — also when the loop thread dies, since the
+//! ring's sender is then dropped.
+//!
+//! Topics (log time = wall clock of the tick, ns since the Unix epoch):
+//!
+//! | topic | schema | content |
+//! |---|---|---|
+//! | `/platform/pose` | `foxglove.FrameTransform` | the pose estimate, `base` → `platform`, m, quaternion |
+//! | `/platform/setpoint` | `foxglove.FrameTransform` | the pose setpoint, `base` → `platform_setpoint` |
+//! | `/control/setpoints` | `parapose.Setpoints` | pose setpoint (m, rad) and joint setpoints (rad) |
+//! | `/actuators/state` | `parapose.ActuatorState` | measured joint angles (rad), voltages (V) |
+//! | `/loop/timing` | `parapose.LoopTiming` | period error, compute time (ns), tracker age (s), feedback, phase |
+//! | `/events` | `foxglove.Log` | events (started, degraded, missed reply, clamped, stop began) |
+//! | `/stop` | `parapose.StopReason` | code, name, message, tick, time, timing summary; always the last message |
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::thread::JoinHandle;
+
+use crate::clock::monotonic_now_ns;
+use crate::stop::{StopCode, StopReason};
+use crate::telemetry::{EventRecord, StopRecord, TelemetryItem, TelemetryReceiver, TickRecord};
+use crate::timing::TimingSummary;
+
+/// Why the log could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum LogError {
+    /// The file could not be created or written.
+    #[error("cannot write the MCAP log {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The MCAP writer failed.
+    #[error("MCAP writer failed on {path}: {source}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// The writer's error.
+        source: mcap::McapError,
+    },
+    /// The logger thread panicked.
+    #[error("the logger thread panicked")]
+    Panicked,
+}
+
+/// Logger settings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LoggerOptions {
+    /// Log every `n`-th tick's samples (`>= 1`); events and the stop are always logged.
+    pub tick_decimation: u32,
+}
+
+impl Default for LoggerOptions {
+    /// Every tick.
+    fn default() -> Self {
+        Self { tick_decimation: 1 }
+    }
+}
+
+/// What the logger wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogSummary {
+    /// The file.
+    pub path: PathBuf,
+    /// Messages written.
+    pub messages: u64,
+    /// Tick records received (logged or decimated).
+    pub ticks_received: u64,
+    /// The stop written last.
+    pub stop: StopReason,
+}
+
+const FRAME_TRANSFORM_SCHEMA: &str = r#"{"title":"foxglove.FrameTransform","description":"A transform between two reference frames in 3D space","type":"object","properties":{"timestamp":{"type":"object","title":"time","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"parent_frame_id":{"type":"string"},"child_frame_id":{"type":"string"},"translation":{"type":"object","title":"foxglove.Vector3","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"rotation":{"type":"object","title":"foxglove.Quaternion","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}}"#;
+const LOG_SCHEMA: &str = r#"{"title":"foxglove.Log","description":"A log message","type":"object","properties":{"timestamp":{"type":"object","title":"time","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"level":{"title":"foxglove.LogLevel","type":"integer","oneOf":[{"title":"UNKNOWN","const":0},{"title":"DEBUG","const":1},{"title":"INFO","const":2},{"title":"WARNING","const":3},{"title":"ERROR","const":4},{"title":"FATAL","const":5}]},"message":{"type":"string"},"name":{"type":"string"},"file":{"type":"string"},"line":{"type":"integer","minimum":0}}}"#;
+const TIME_PROPERTY: &str =
+    r#""timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}}"#;
+const SIX: &str = r#"{"type":"array","items":{"type":["number","null"]},"minItems":6,"maxItems":6}"#;
+
+fn object_schema(title: &str, properties: &[(&str, &str)]) -> String {
+    let mut schema = format!(r#"{{"title":"{title}","type":"object","properties":{{{TIME_PROPERTY}"#);
+    for (name, kind) in properties {
+        let _ = write!(schema, r#","{name}":{kind}"#);
+    }
+    schema.push_str("}}");
+    schema
+}
+
+/// `q = qz(γ) qy(β) qx(α)`, the quaternion of `R = Rz(γ) Ry(β) Rx(α)`, as `(x, y, z, w)`.
+pub fn quaternion_xyzw(alpha_rad: f64, beta_rad: f64, gamma_rad: f64) -> [f64; 4] {
+    let (sr, cr) = (alpha_rad / 2.0).sin_cos();
+    let (sp, cp) = (beta_rad / 2.0).sin_cos();
+    let (sy, cy) = (gamma_rad / 2.0).sin_cos();
+    [
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    ]
+}
+
+/// A JSON number, `null` when not finite (JSON has no NaN).
+fn number(out: &mut String, value: f64) {
+    if value.is_finite() {
+        let _ = write!(out, "{value}");
+    } else {
+        out.push_str("null");
+    }
+}
+
+fn array(out: &mut String, values: &[f64]) {
+    out.push('[');
+    for (i, v) in values.iter().enumerate() {
+        if i > 0 {
+            out.push(',');
+        }
+        number(out, *v);
+    }
+    out.push(']');
+}
+
+fn json_string(out: &mut String, text: &str) {
+    out.push('"');
+    for c in text.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if (c as u32) < 0x20 => {
+                let _ = write!(out, "\\u{:04x}", c as u32);
+            }
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+}
+
+fn timestamp(out: &mut String, log_time_ns: u64) {
+    let _ = write!(
+        out,
+        r#""timestamp":{{"sec":{},"nsec":{}}}"#,
+        log_time_ns / 1_000_000_000,
+        log_time_ns % 1_000_000_000
+    );
+}
+
+fn frame_transform(out: &mut String, log_time_ns: u64, child: &str, pose: &[f64; 6]) {
+    out.push('{');
+    timestamp(out, log_time_ns);
+    let _ = write!(out, r#","parent_frame_id":"base","child_frame_id":"{child}","translation":{{"x":"#);
+    number(out, pose[0]);
+    out.push_str(",\"y\":");
+    number(out, pose[1]);
+    out.push_str(",\"z\":");
+    number(out, pose[2]);
+    let [x, y, z, w] = quaternion_xyzw(pose[3], pose[4], pose[5]);
+    out.push_str("},\"rotation\":{\"x\":");
+    number(out, x);
+    out.push_str(",\"y\":");
+    number(out, y);
+    out.push_str(",\"z\":");
+    number(out, z);
+    out.push_str(",\"w\":");
+    number(out, w);
+    out.push_str("}}");
+}
+
+fn timing_json(out: &mut String, timing: &TimingSummary) {
+    let d = |out: &mut String, name: &str, s: &crate::timing::DurationSummary| {
+        let _ = write!(
+            out,
+            r#""{name}":{{"p50_ns":{},"p99_ns":{},"max_ns":{},"mean_ns":"#,
+            s.p50_ns, s.p99_ns, s.max_ns
+        );
+        number(out, s.mean_ns);
+        out.push('}');
+    };
+    let _ = write!(out, r#"{{"period_ns":{},"ticks":{},"#, timing.period_ns, timing.ticks);
+    d(out, "period_error", &timing.period_error);
+    out.push(',');
+    d(out, "lateness", &timing.lateness);
+    out.push(',');
+    d(out, "compute", &timing.compute);
+    let _ = write!(
+        out,
+        r#","overruns":{},"max_overrun_ns":{},"skipped_deadlines":{}}}"#,
+        timing.overruns, timing.max_overrun_ns, timing.skipped_deadlines
+    );
+}
+
+struct Channels {
+    pose: u16,
+    setpoint_transform: u16,
+    setpoints: u16,
+    actuators: u16,
+    timing: u16,
+    events: u16,
+    stop: u16,
+}
+
+struct LogWriter {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    channels: Channels,
+    sequence: u32,
+    messages: u64,
+    /// Wall-clock ns since the epoch minus CLOCK_MONOTONIC ns, taken at the start.
+    epoch_offset_ns: i128,
+    buffer: String,
+}
+
+impl LogWriter {
+    fn create(path: &Path, metadata: &BTreeMap<String, String>) -> Result<Self, LogError> {
+        let mcap_error = |source| LogError::Mcap { path: path.to_path_buf(), source };
+        let file = File::create(path).map_err(|source| LogError::Io { path: path.to_path_buf(), source })?;
+        let mut writer = mcap::WriteOptions::new()
+            .compression(None)
+            .profile("")
+            .library(concat!("parapose-rt/", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(file))
+            .map_err(mcap_error)?;
+        let json = "jsonschema";
+        let frame = writer
+            .add_schema("foxglove.FrameTransform", json, FRAME_TRANSFORM_SCHEMA.as_bytes())
+            .map_err(mcap_error)?;
+        let log = writer.add_schema("foxglove.Log", json, LOG_SCHEMA.as_bytes()).map_err(mcap_error)?;
+        let setpoints_schema = object_schema(
+            "parapose.Setpoints",
+            &[
+                ("tick", r#"{"type":"integer"}"#),
+                ("time_s", r#"{"type":"number"}"#),
+                ("pose_setpoint", SIX),
+                ("joint_setpoints_rad", SIX),
+            ],
+        );
+        let setpoints =
+            writer.add_schema("parapose.Setpoints", json, setpoints_schema.as_bytes()).map_err(mcap_error)?;
+        let actuator_schema = object_schema(
+            "parapose.ActuatorState",
+            &[("tick", r#"{"type":"integer"}"#), ("joint_angles_rad", SIX), ("voltages_v", SIX)],
+        );
+        let actuators = writer
+            .add_schema("parapose.ActuatorState", json, actuator_schema.as_bytes())
+            .map_err(mcap_error)?;
+        let timing_schema = object_schema(
+            "parapose.LoopTiming",
+            &[
+                ("tick", r#"{"type":"integer"}"#),
+                ("period_error_ns", r#"{"type":"integer"}"#),
+                ("compute_ns", r#"{"type":"integer"}"#),
+                ("tracker_age_s", r#"{"type":["number","null"]}"#),
+                ("feedback", r#"{"type":"string","enum":["fused","angle_only"]}"#),
+                ("phase", r#"{"type":"string","enum":["running","stopping"]}"#),
+            ],
+        );
+        let timing =
+            writer.add_schema("parapose.LoopTiming", json, timing_schema.as_bytes()).map_err(mcap_error)?;
+        let stop_schema = object_schema(
+            "parapose.StopReason",
+            &[
+                ("code", r#"{"type":"integer"}"#),
+                ("name", r#"{"type":"string"}"#),
+                ("message", r#"{"type":"string"}"#),
+                ("tick", r#"{"type":"integer"}"#),
+                ("time_s", r#"{"type":"number"}"#),
+                ("index", r#"{"type":["integer","null"]}"#),
+                ("value", r#"{"type":["number","null"]}"#),
+                ("timing", r#"{"type":"object"}"#),
+                ("telemetry_dropped", r#"{"type":"integer"}"#),
+            ],
+        );
+        let stop =
+            writer.add_schema("parapose.StopReason", json, stop_schema.as_bytes()).map_err(mcap_error)?;
+        let none = BTreeMap::new();
+        let mut channel =
+            |schema, topic: &str| writer.add_channel(schema, topic, "json", &none).map_err(mcap_error);
+        let channels = Channels {
+            pose: channel(frame, "/platform/pose")?,
+            setpoint_transform: channel(frame, "/platform/setpoint")?,
+            setpoints: channel(setpoints, "/control/setpoints")?,
+            actuators: channel(actuators, "/actuators/state")?,
+            timing: channel(timing, "/loop/timing")?,
+            events: channel(log, "/events")?,
+            stop: channel(stop, "/stop")?,
+        };
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "parapose.run".into(),
+                metadata: metadata.clone(),
+            })
+            .map_err(mcap_error)?;
+        let wall_ns = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as i128)
+            .unwrap_or(0);
+        let epoch_offset_ns = wall_ns - i128::from(monotonic_now_ns());
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer,
+            channels,
+            sequence: 0,
+            messages: 0,
+            epoch_offset_ns,
+            buffer: String::with_capacity(1024),
+        })
+    }
+
+    fn log_time(&self, monotonic_ns: u64) -> u64 {
+        (i128::from(monotonic_ns) + self.epoch_offset_ns).max(0) as u64
+    }
+
+    fn emit(&mut self, channel_id: u16, log_time_ns: u64) -> Result<(), LogError> {
+        self.sequence = self.sequence.wrapping_add(1);
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: self.sequence,
+            log_time: log_time_ns,
+            publish_time: log_time_ns,
+        };
+        self.writer
+            .write_to_known_channel(&header, self.buffer.as_bytes())
+            .map_err(|source| LogError::Mcap { path: self.path.clone(), source })?;
+        self.messages += 1;
+        Ok(())
+    }
+
+    fn tick(&mut self, r: &TickRecord) -> Result<(), LogError> {
+        let t = self.log_time(r.monotonic_ns);
+        self.buffer.clear();
+        frame_transform(&mut self.buffer, t, "platform", &r.pose_estimate);
+        self.emit(self.channels.pose, t)?;
+        self.buffer.clear();
+        frame_transform(&mut self.buffer, t, "platform_setpoint", &r.pose_setpoint);
+        self.emit(self.channels.setpoint_transform, t)?;
+
+        let b = &mut self.buffer;
+        b.clear();
+        b.push('{');
+        timestamp(b, t);
+        let _ = write!(b, r#","tick":{},"time_s":"#, r.tick);
+        number(b, r.time_s);
+        b.push_str(",\"pose_setpoint\":");
+        array(b, &r.pose_setpoint);
+        b.push_str(",\"joint_setpoints_rad\":");
+        array(b, &r.joint_setpoints_rad);
+        b.push('}');
+        self.emit(self.channels.setpoints, t)?;
+
+        let b = &mut self.buffer;
+        b.clear();
+        b.push('{');
+        timestamp(b, t);
+        let _ = write!(b, r#","tick":{},"joint_angles_rad":"#, r.tick);
+        array(b, &r.joint_angles_rad);
+        b.push_str(",\"voltages_v\":");
+        array(b, &r.voltages_v);
+        b.push('}');
+        self.emit(self.channels.actuators, t)?;
+
+        let b = &mut self.buffer;
+        b.clear();
+        b.push('{');
+        timestamp(b, t);
+        let _ = write!(
+            b,
+            r#","tick":{},"period_error_ns":{},"compute_ns":{},"tracker_age_s":"#,
+            r.tick, r.period_error_ns, r.compute_ns
+        );
+        number(b, r.tracker_age_s);
+        let _ = write!(b, r#","feedback":"{}","phase":"{}"}}"#, r.feedback.name(), r.phase.name());
+        self.emit(self.channels.timing, t)
+    }
+
+    fn event(&mut self, e: &EventRecord) -> Result<(), LogError> {
+        let t = self.log_time(e.monotonic_ns);
+        let b = &mut self.buffer;
+        b.clear();
+        b.push('{');
+        timestamp(b, t);
+        let level = match e.kind {
+            crate::telemetry::EventKind::Started | crate::telemetry::EventKind::TrackerRecovered => 2,
+            _ => 3,
+        };
+        let mut message = format!("{} at tick {} (t = {:.3} s)", e.kind.name(), e.tick, e.time_s);
+        if let Some(index) = e.index {
+            let _ = write!(message, ", index {index}");
+        }
+        if e.value.is_finite() {
+            let _ = write!(message, ", value {}", e.value);
+        }
+        let _ = write!(b, r#","level":{level},"message":"#);
+        json_string(b, &message);
+        b.push_str(r#","name":"#);
+        json_string(b, e.kind.name());
+        b.push_str(r#","file":"","line":0}"#);
+        self.emit(self.channels.events, t)
+    }
+
+    fn stop(&mut self, s: &StopRecord) -> Result<(), LogError> {
+        let t = self.log_time(s.monotonic_ns);
+        let r = &s.reason;
+        let b = &mut self.buffer;
+        b.clear();
+        b.push('{');
+        timestamp(b, t);
+        let _ = write!(b, r#","code":{},"name":"{}","message":"#, r.code.number(), r.code.name());
+        json_string(b, r.code.message());
+        let _ = write!(b, r#","tick":{},"time_s":"#, r.tick);
+        number(b, r.time_s);
+        b.push_str(",\"index\":");
+        match r.index {
+            Some(i) => {
+                let _ = write!(b, "{i}");
+            }
+            None => b.push_str("null"),
+        }
+        b.push_str(",\"value\":");
+        number(b, r.value);
+        b.push_str(",\"timing\":");
+        timing_json(b, &s.timing);
+        let _ = write!(b, r#","telemetry_dropped":{}}}"#, s.telemetry_dropped);
+        self.emit(self.channels.stop, t)
+    }
+
+    fn finish(mut self) -> Result<u64, LogError> {
+        self.writer.finish().map_err(|source| LogError::Mcap { path: self.path.clone(), source })?;
+        Ok(self.messages)
+    }
+}
+
+/// A running logger thread.
+pub struct McapLogger {
+    handle: JoinHandle<Result<LogSummary, LogError>>,
+}
+
+/// Create the MCAP file at `path` (errors here, before any motion) and start the thread that
+/// drains `receiver` into it. `metadata` is written as the MCAP metadata record `parapose.run`.
+pub fn start_logger(
+    path: &Path,
+    mut receiver: TelemetryReceiver,
+    options: LoggerOptions,
+    metadata: BTreeMap<String, String>,
+) -> Result<McapLogger, LogError> {
+    let mut log = LogWriter::create(path, &metadata)?;
+    let decimation = u64::from(options.tick_decimation.max(1));
+    let handle = std::thread::Builder::new()
+        .name("parapose-logger".into())
+        .spawn(move || {
+            let mut stop: Option<StopRecord> = None;
+            let mut ticks_received = 0u64;
+            let mut first_error: Option<LogError> = None;
+            loop {
+                let Some(item) = receiver.try_recv() else {
+                    if receiver.sender_gone() {
+                        // Drain what arrived between the check and the drop.
+                        match receiver.try_recv() {
+                            Some(item) => {
+                                handle_item(
+                                    &mut log,
+                                    item,
+                                    &mut stop,
+                                    &mut ticks_received,
+                                    decimation,
+                                    &mut first_error,
+                                );
+                                continue;
+                            }
+                            None => break,
+                        }
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(2));
+                    continue;
+                };
+                handle_item(&mut log, item, &mut stop, &mut ticks_received, decimation, &mut first_error);
+            }
+            let stop = match stop {
+                Some(record) => record,
+                None => {
+                    // The loop ended without a stop record: say so, as the last message.
+                    let record = StopRecord {
+                        reason: StopReason::new(StopCode::Aborted, ticks_received, f64::NAN),
+                        monotonic_ns: monotonic_now_ns(),
+                        timing: TimingSummary::default(),
+                        telemetry_dropped: 0,
+                    };
+                    if let Err(e) = log.stop(&record) {
+                        first_error.get_or_insert(e);
+                    }
+                    record
+                }
+            };
+            let path = log.path.clone();
+            let messages = log.finish()?;
+            if let Some(error) = first_error {
+                return Err(error);
+            }
+            Ok(LogSummary { path, messages, ticks_received, stop: stop.reason })
+        })
+        .map_err(|source| LogError::Io { path: path.to_path_buf(), source })?;
+    Ok(McapLogger { handle })
+}
+
+fn handle_item(
+    log: &mut LogWriter,
+    item: TelemetryItem,
+    stop: &mut Option<StopRecord>,
+    ticks_received: &mut u64,
+    decimation: u64,
+    first_error: &mut Option<LogError>,
+) {
+    if stop.is_some() {
+        return; // nothing is logged after the stop
+    }
+    let written = match item {
+        TelemetryItem::Tick(record) => {
+            *ticks_received += 1;
+            if record.tick % decimation == 0 {
+                log.tick(&record)
+            } else {
+                Ok(())
+            }
+        }
+        TelemetryItem::Event(record) => log.event(&record),
+        TelemetryItem::Stop(record) => {
+            *stop = Some(record);
+            log.stop(&record)
+        }
+    };
+    if let Err(error) = written {
+        first_error.get_or_insert(error);
+    }
+}
+
+impl McapLogger {
+    /// Wait for the thread to write the stop and finalise the file (the ring's sender must have
+    /// been dropped, or the stop record sent).
+    pub fn finish(self) -> Result<LogSummary, LogError> {
+        self.handle.join().map_err(|_| LogError::Panicked)?
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quaternion_matches_the_rotation_matrix() {
+        let (a, b, g) = (0.3, -0.2, 1.1);
+        let [x, y, z, w] = quaternion_xyzw(a, b, g);
+        assert!(((x * x + y * y + z * z + w * w) - 1.0).abs() < 1e-12);
+        let r = parapose_core::Pose::from_array([0.0, 0.0, 0.0, a, b, g]).rotation();
+        // R from the quaternion.
+        let q = [
+            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+        ];
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((q[i][j] - r[(i, j)]).abs() < 1e-12, "{i}{j}");
+            }
+        }
+    }
+
+    #[test]
+    fn json_has_no_nan_and_escapes_strings() {
+        let mut out = String::new();
+        array(&mut out, &[1.5, f64::NAN, f64::INFINITY]);
+        assert_eq!(out, "[1.5,null,null]");
+        out.clear();
+        json_string(&mut out, "a\"b\\c\n");
+        assert_eq!(out, r#""a\"b\\c\u000a""#);
+    }
+}

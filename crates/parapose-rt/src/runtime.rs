@@ -1,0 +1,645 @@
+//! The fixed-rate control loop (DESIGN.md §9): one thread on absolute deadlines that, every tick,
+//! reads the latest tracker sample and the actuator angles, estimates the pose, runs the core's
+//! controller, supervises, commands the actuators and sends telemetry — without allocating,
+//! blocking beyond the exchange timeout, or panicking.
+//!
+//! **Tick `k`** (due at `start + k · T`; `t_k = k · T` indexes the trajectory, so a skipped
+//! deadline advances the trajectory and the controller's `dt` is the time since the previous
+//! tick):
+//!
+//! 1. wake on the deadline; timing statistics; stop flag → `stop_requested`;
+//! 2. the measured angles `θ_k` (the reply to the previous command) are checked (finite, within
+//!    limits + margin) → the [`Estimator`]: `FK_model(θ_k)`;
+//! 3. the latest tracker sample, if new: checked (finite) → the estimator's correction; the
+//!    tracker's age → fused or angle-only feedback, or `tracker_stale`;
+//! 4. the estimate `p̂_k` is checked against the setpoint `s_k` (tracking error);
+//! 5. controller (the core's [`Controller`], the same code as the simulator): `θ_ff = IK(s_k)`
+//!    (computed for the whole trajectory before motion), `θ_m = IK(p̂_k)`, `C = update(dt, θ_ff,
+//!    θ_m)` (`reset` at tick 0, bumpless), `θ_set = θ_ff + C`, guarded (finite, within limits +
+//!    margin, clamped into the limits);
+//! 6. command: setpoint mode `θ_set`; voltage mode the core's PD [`Servo`] on `θ_set − θ_k`;
+//!    output guard; one [`ActuatorIo::exchange`] with the timeout; the reply checked (missed
+//!    replies, faults);
+//! 7. telemetry record into the ring (never blocking).
+//!
+//! Any stop runs the [`ControlledStop`] on the same schedule (hold the last valid angles, in
+//! voltage mode then ramp to zero volts), then the stop record goes to the logger, always last.
+
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use parapose_core::actuator::{ActuatorError, Servo, ServoParams};
+use parapose_core::control::{Controller, ControllerSpec, ControllerSpecError, JointController};
+use parapose_core::kinematics::{inverse_kinematics, LegStatus};
+use parapose_core::{Pose, RobotModel, LEG_COUNT};
+
+use crate::clock::{monotonic_now_ns, seconds_to_ns};
+use crate::estimator::{Estimator, EstimatorConfig};
+use crate::io::{ActuatorCommand, ActuatorIo, CommandMode, IoFault, TrackerSource};
+use crate::logger::{start_logger, LogError, LogSummary, LoggerOptions};
+use crate::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutcome, RealtimeRequest, Wake};
+use crate::stop::{StopCode, StopReason};
+use crate::supervisor::{ControlledStop, FeedbackChange, SafetyLimits, SafetyLimitsError, Supervisor};
+use crate::telemetry::{
+    telemetry_channel, EventKind, EventRecord, FeedbackMode, LoopPhase, StopRecord, TelemetryItem,
+    TelemetrySender, TickRecord,
+};
+use crate::timing::{TimingStats, TimingSummary};
+
+/// The loop's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RuntimeConfig {
+    /// Loop period `T`, s (finite, `> 0`; 1 kHz default). The trajectory has one setpoint per
+    /// period.
+    pub period_s: f64,
+    /// What the commands are.
+    pub mode: CommandMode,
+    /// Voltage mode: the PD servo the runtime runs (the core's, nominal table 3.1 gains).
+    pub servo: ServoParams,
+    /// How long an exchange may wait for the reply, s (`> 0` and `< period_s`).
+    pub exchange_timeout_s: f64,
+    /// The supervisor's limits and the controlled stop.
+    pub limits: SafetyLimits,
+    /// The estimator.
+    pub estimator: EstimatorConfig,
+    /// SCHED_FIFO and mlockall for the loop thread.
+    pub realtime: RealtimeRequest,
+    /// Telemetry ring capacity, items (`>= 16`).
+    pub telemetry_capacity: usize,
+}
+
+impl Default for RuntimeConfig {
+    /// 1 kHz, setpoint mode, nominal servo, 0.5 ms exchange timeout, default limits and
+    /// estimator, SCHED_FIFO 80 and mlockall requested, a ring of 8192 items (~1.6 s of ticks
+    /// with their events).
+    fn default() -> Self {
+        Self {
+            period_s: 1e-3,
+            mode: CommandMode::Setpoint,
+            servo: ServoParams::NOMINAL,
+            exchange_timeout_s: 5e-4,
+            limits: SafetyLimits::default(),
+            estimator: EstimatorConfig::default(),
+            realtime: RealtimeRequest::default(),
+            telemetry_capacity: 8192,
+        }
+    }
+}
+
+/// What to run: the model robot, the trajectory and the controller.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Experiment {
+    /// The controller's robot (IK, the estimator's FK, the joint limits).
+    pub model: RobotModel,
+    /// Setpoint pose at every tick `k = 0 … N` (`t_k = k · T`), m and rad.
+    pub setpoints: Vec<[f64; 6]>,
+    /// The joint-space controller `C`.
+    pub controller: ControllerSpec,
+}
+
+/// Why a run was refused before any motion.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    /// A setting is out of range.
+    #[error("runtime setting `{field}` = {value} must be {expected}")]
+    InvalidSetting {
+        /// The setting.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        expected: &'static str,
+    },
+    /// A safety limit is out of range.
+    #[error(transparent)]
+    Limits(#[from] SafetyLimitsError),
+    /// The trajectory has fewer than two samples.
+    #[error("the trajectory has {samples} samples; it needs at least 2")]
+    TrajectoryTooShort {
+        /// Samples given.
+        samples: usize,
+    },
+    /// A setpoint the model robot cannot reach within its joint limits.
+    #[error("setpoint {sample} (t = {time_s:.3} s) is not feasible: leg {} is {status:?}; change the trajectory", leg + 1)]
+    InfeasibleSetpoint {
+        /// The sample.
+        sample: usize,
+        /// Its time, s.
+        time_s: f64,
+        /// The leg, 0-based.
+        leg: usize,
+        /// Its IK status.
+        status: LegStatus,
+    },
+    /// The controller configuration is invalid.
+    #[error("invalid controller: {0}")]
+    Controller(#[from] ControllerSpecError),
+    /// The voltage-mode servo is invalid.
+    #[error("invalid servo: {0}")]
+    Servo(#[from] ActuatorError),
+    /// The actuators did not give their initial state.
+    #[error("the actuators did not report their initial state ({0}); check that the robot (or its emulator) is running")]
+    NoInitialState(IoFault),
+    /// The log could not be created or finished.
+    #[error(transparent)]
+    Log(#[from] LogError),
+    /// The loop thread could not be started or died.
+    #[error("the loop thread failed: {0}")]
+    LoopThread(String),
+}
+
+/// Per-run options that are not the configuration.
+#[derive(Debug, Default)]
+pub struct RunOptions<'a> {
+    /// Write the MCAP log here.
+    pub log_path: Option<&'a Path>,
+    /// The logger's settings.
+    pub logger: LoggerOptions,
+    /// Set to stop in a controlled way (e.g. [`install_sigint_stop`](crate::install_sigint_stop)).
+    pub stop_flag: Option<&'a AtomicBool>,
+    /// Extra metadata for the log (`parapose.run` record).
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// The outcome of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunReport {
+    /// Why it stopped.
+    pub stop: StopReason,
+    /// The loop's timing (running and stopping ticks).
+    pub timing: TimingSummary,
+    /// What SCHED_FIFO and mlockall gave.
+    pub realtime: RealtimeOutcome,
+    /// Ticks run before the stop began.
+    pub ticks_run: u64,
+    /// Ticks run in angle-only feedback.
+    pub angle_only_ticks: u64,
+    /// Tracker samples the estimator used.
+    pub tracker_samples_used: u64,
+    /// Commands sent to the actuators (running and stopping).
+    pub commands_sent: u64,
+    /// Missed replies over the run.
+    pub missed_replies: u64,
+    /// Telemetry items dropped (ring full).
+    pub telemetry_dropped: u64,
+    /// The pose estimate at the last running tick, m and rad.
+    pub final_estimate: [f64; 6],
+    /// The log, when one was written.
+    pub log: Option<LogSummary>,
+}
+
+/// A validated experiment, ready to run: the feedforward `θ_ff = IK_model(setpoint)` of every
+/// tick computed, the controller and servo configurations checked.
+#[derive(Clone, Debug)]
+pub struct Runtime {
+    experiment: Experiment,
+    config: RuntimeConfig,
+    feedforward: Vec<[f64; LEG_COUNT]>,
+}
+
+fn invalid(field: &'static str, value: f64, expected: &'static str) -> RuntimeError {
+    RuntimeError::InvalidSetting { field, value, expected }
+}
+
+impl Runtime {
+    /// Validate `experiment` and `config`: every setpoint reachable within the joint limits, the
+    /// controller and servo valid, the settings in range. Nothing moves.
+    pub fn new(experiment: Experiment, config: RuntimeConfig) -> Result<Self, RuntimeError> {
+        let period = config.period_s;
+        if !(period.is_finite() && period > 0.0) {
+            return Err(invalid("period_s", period, "finite and > 0"));
+        }
+        let timeout = config.exchange_timeout_s;
+        if !(timeout > 0.0 && timeout < period) {
+            return Err(invalid("exchange_timeout_s", timeout, "> 0 and < period_s"));
+        }
+        let gain = config.estimator.correction_gain;
+        if !(gain > 0.0 && gain <= 1.0) {
+            return Err(invalid("estimator.correction_gain", gain, "in (0, 1]"));
+        }
+        let latency = config.estimator.tracker_latency_s;
+        if !(latency.is_finite() && latency >= 0.0) {
+            return Err(invalid("estimator.tracker_latency_s", latency, "finite and >= 0"));
+        }
+        if config.telemetry_capacity < 16 {
+            return Err(invalid("telemetry_capacity", config.telemetry_capacity as f64, ">= 16"));
+        }
+        config.limits.validate()?;
+        Servo::new(config.servo)?;
+        Controller::new(&experiment.controller)?;
+        let samples = experiment.setpoints.len();
+        if samples < 2 {
+            return Err(RuntimeError::TrajectoryTooShort { samples });
+        }
+        let mut feedforward = Vec::with_capacity(samples);
+        for (sample, setpoint) in experiment.setpoints.iter().enumerate() {
+            let ik = inverse_kinematics(&experiment.model, &Pose::from_array(*setpoint));
+            if let Some(leg) = ik.status.iter().position(|s| *s != LegStatus::Ok) {
+                let time_s = sample as f64 * period;
+                return Err(RuntimeError::InfeasibleSetpoint { sample, time_s, leg, status: ik.status[leg] });
+            }
+            feedforward.push(ik.angles_rad);
+        }
+        Ok(Self { experiment, config, feedforward })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &RuntimeConfig {
+        &self.config
+    }
+
+    /// The experiment.
+    pub fn experiment(&self) -> &Experiment {
+        &self.experiment
+    }
+
+    /// `θ_ff` of every tick, rad.
+    pub fn feedforward(&self) -> &[[f64; LEG_COUNT]] {
+        &self.feedforward
+    }
+
+    /// Run the experiment against `tracker` and `io` on a dedicated loop thread (SCHED_FIFO when
+    /// granted), logging to `options.log_path`. Returns after the controlled stop and the log's
+    /// finalisation; an `Err` only for what prevents a run (before motion) or a failed log.
+    pub fn run<T: TrackerSource, A: ActuatorIo>(
+        &self,
+        tracker: &mut T,
+        io: &mut A,
+        options: RunOptions<'_>,
+    ) -> Result<RunReport, RuntimeError> {
+        let timeout_ns = seconds_to_ns(self.config.exchange_timeout_s);
+        let initial = io.read_state(timeout_ns).map_err(RuntimeError::NoInitialState)?;
+        let (sender, receiver) = telemetry_channel(self.config.telemetry_capacity);
+        let logger = match options.log_path {
+            Some(path) => {
+                let mut metadata = options.metadata.clone();
+                metadata.insert("period_s".into(), self.config.period_s.to_string());
+                metadata.insert("mode".into(), self.config.mode.name().into());
+                metadata.insert("samples".into(), self.experiment.setpoints.len().to_string());
+                metadata.insert("controller".into(), format!("{:?}", self.experiment.controller));
+                Some(start_logger(path, receiver, options.logger, metadata)?)
+            }
+            None => {
+                drop(receiver);
+                None
+            }
+        };
+        let mut state = LoopState::new(self, initial.angles_rad, sender, options.stop_flag)?;
+        let outcome = std::thread::scope(|scope| {
+            std::thread::Builder::new()
+                .name("parapose-loop".into())
+                .spawn_scoped(scope, || {
+                    let realtime = apply_realtime(&self.config.realtime);
+                    let report = state.run(tracker, io, realtime);
+                    release_realtime(&realtime);
+                    report
+                })
+                .map_err(|e| RuntimeError::LoopThread(e.to_string()))?
+                .join()
+                .map_err(|_| RuntimeError::LoopThread("the loop thread panicked".into()))
+        });
+        // The sender is dropped with `state`; the logger then finalises even if the loop died.
+        drop(state);
+        let log = match logger {
+            Some(logger) => Some(logger.finish()?),
+            None => None,
+        };
+        let mut report = outcome?;
+        report.log = log;
+        Ok(report)
+    }
+}
+
+/// Everything the loop thread owns: preallocated before the first tick.
+struct LoopState<'r> {
+    runtime: &'r Runtime,
+    controller: Controller,
+    servos: [Servo; LEG_COUNT],
+    supervisor: Supervisor,
+    estimator: Estimator,
+    telemetry: Option<TelemetrySender>,
+    stop_flag: Option<&'r AtomicBool>,
+    timing: TimingStats,
+    period_ns: u64,
+    timeout_ns: u64,
+    /// The latest measured angles (reply to the last command), rad.
+    angles: [f64; LEG_COUNT],
+    /// The latest angles that passed the supervisor's check, rad.
+    valid_angles: [f64; LEG_COUNT],
+    voltages: [f64; LEG_COUNT],
+    joint_setpoints: [f64; LEG_COUNT],
+    estimate: [f64; 6],
+    sequence: u32,
+    last_tracker_sequence: u64,
+    last_tracker_arrival_ns: Option<u64>,
+    start_ns: u64,
+    previous_tick: Option<u64>,
+    clamping: bool,
+    angle_only_ticks: u64,
+    commands_sent: u64,
+    missed_replies: u64,
+}
+
+impl<'r> LoopState<'r> {
+    fn new(
+        runtime: &'r Runtime,
+        initial_angles: [f64; LEG_COUNT],
+        telemetry: TelemetrySender,
+        stop_flag: Option<&'r AtomicBool>,
+    ) -> Result<Self, RuntimeError> {
+        let config = &runtime.config;
+        let model = &runtime.experiment.model;
+        let servo = Servo::new(config.servo)?;
+        let start_guess = Pose::from_array(runtime.experiment.setpoints.first().copied().unwrap_or([0.0; 6]));
+        let period_ns = seconds_to_ns(config.period_s).max(1);
+        Ok(Self {
+            runtime,
+            controller: Controller::new(&runtime.experiment.controller)?,
+            servos: [servo; LEG_COUNT],
+            supervisor: Supervisor::new(config.limits, model),
+            estimator: Estimator::new(model.clone(), config.estimator, &start_guess),
+            telemetry: Some(telemetry),
+            stop_flag,
+            timing: TimingStats::new(period_ns),
+            period_ns,
+            timeout_ns: seconds_to_ns(config.exchange_timeout_s),
+            angles: initial_angles,
+            valid_angles: initial_angles,
+            voltages: [f64::NAN; LEG_COUNT],
+            joint_setpoints: initial_angles,
+            estimate: [f64::NAN; 6],
+            sequence: 0,
+            last_tracker_sequence: 0,
+            last_tracker_arrival_ns: None,
+            start_ns: 0,
+            previous_tick: None,
+            clamping: false,
+            angle_only_ticks: 0,
+            commands_sent: 0,
+            missed_replies: 0,
+        })
+    }
+
+    fn send(&mut self, item: TelemetryItem) {
+        if let Some(telemetry) = &mut self.telemetry {
+            telemetry.send(item);
+        }
+    }
+
+    fn event(&mut self, kind: EventKind, tick: u64, index: Option<u8>, value: f64) {
+        let time_s = tick as f64 * self.runtime.config.period_s;
+        let record = EventRecord { kind, tick, time_s, monotonic_ns: monotonic_now_ns(), index, value };
+        self.send(TelemetryItem::Event(record));
+    }
+
+    fn run<T: TrackerSource, A: ActuatorIo>(
+        &mut self,
+        tracker: &mut T,
+        io: &mut A,
+        realtime: RealtimeOutcome,
+    ) -> RunReport {
+        let mut schedule = FixedRate::start_now(self.period_ns);
+        self.start_ns = schedule.next_deadline_ns();
+        self.event(EventKind::Started, 0, None, self.runtime.config.period_s);
+        let last = (self.runtime.experiment.setpoints.len() as u64).saturating_sub(1);
+        let mut ticks_run = 0;
+        let stop = loop {
+            let wake = schedule.wait();
+            let tick = (wake.deadline_ns - self.start_ns) / self.period_ns;
+            match self.tick(tick.min(last), &wake, tracker, io) {
+                Ok(()) => ticks_run += 1,
+                Err(stop) => break stop,
+            }
+            if tick >= last {
+                let time_s = last as f64 * self.runtime.config.period_s;
+                break StopReason::new(StopCode::Finished, last, time_s);
+            }
+        };
+        self.controlled_stop(&stop, &mut schedule, io);
+        let timing = self.timing.summary();
+        let dropped = self.telemetry.as_ref().map_or(0, |t| t.dropped());
+        let record =
+            StopRecord { reason: stop, monotonic_ns: monotonic_now_ns(), timing, telemetry_dropped: dropped };
+        if let Some(telemetry) = &mut self.telemetry {
+            // After the last tick: may wait (1 s at most) for the logger to make room.
+            telemetry.send_waiting(TelemetryItem::Stop(record), 1_000_000_000);
+        }
+        RunReport {
+            stop,
+            timing,
+            realtime,
+            ticks_run,
+            angle_only_ticks: self.angle_only_ticks,
+            tracker_samples_used: self.estimator.samples_used(),
+            commands_sent: self.commands_sent,
+            missed_replies: self.missed_replies,
+            telemetry_dropped: self.telemetry.as_ref().map_or(0, |t| t.dropped()),
+            final_estimate: self.estimate,
+            log: None,
+        }
+    }
+
+    /// One tick; `Err` is the stop.
+    fn tick<T: TrackerSource, A: ActuatorIo>(
+        &mut self,
+        tick: u64,
+        wake: &Wake,
+        tracker: &mut T,
+        io: &mut A,
+    ) -> Result<(), StopReason> {
+        let period_error_ns = self.timing.record_wake(wake.deadline_ns, wake.woke_ns, wake.skipped);
+        let config = &self.runtime.config;
+        let period_s = config.period_s;
+        let time_s = tick as f64 * period_s;
+        let here = StopReason::new(StopCode::Finished, tick, time_s);
+        let dt_s = match self.previous_tick {
+            Some(previous) => (tick.saturating_sub(previous).max(1)) as f64 * period_s,
+            None => period_s,
+        };
+        self.previous_tick = Some(tick);
+
+        // 1. Stop request.
+        if self.stop_flag.is_some_and(|flag| flag.load(Ordering::Relaxed)) {
+            return Err(StopReason { code: StopCode::StopRequested, ..here });
+        }
+        // 2. Angles → FK.
+        self.supervisor.check_angles(&self.angles, here)?;
+        self.valid_angles = self.angles;
+        self.estimator
+            .update_angles(&self.angles, wake.woke_ns)
+            .map_err(|f| StopReason { code: StopCode::FkFailed, ..here }.with_value(f.status as u8 as f64))?;
+        // 3. Tracker.
+        if let Some(sample) = tracker.latest() {
+            if sample.sequence != self.last_tracker_sequence {
+                self.supervisor.check_tracker_pose(&sample.pose, here)?;
+                self.last_tracker_sequence = sample.sequence;
+                self.last_tracker_arrival_ns = Some(sample.arrival_ns);
+                self.estimator.update_tracker(&sample);
+            }
+        }
+        let since_ns = self.last_tracker_arrival_ns.unwrap_or(self.start_ns);
+        let tracker_age_s = wake.woke_ns.saturating_sub(since_ns) as f64 * 1e-9;
+        match self.supervisor.check_tracker_age(tracker_age_s, here)? {
+            FeedbackChange::None => {}
+            FeedbackChange::Degraded => self.event(EventKind::DegradedToAngleOnly, tick, None, tracker_age_s),
+            FeedbackChange::Recovered => self.event(EventKind::TrackerRecovered, tick, None, tracker_age_s),
+        }
+        let feedback = self.supervisor.feedback();
+        if feedback == FeedbackMode::AngleOnly {
+            self.angle_only_ticks += 1;
+        }
+        // 4. Estimate and tracking error.
+        let index = tick as usize;
+        let (Some(setpoint), Some(feedforward)) =
+            (self.runtime.experiment.setpoints.get(index), self.runtime.feedforward.get(index))
+        else {
+            return Err(StopReason::new(StopCode::Finished, tick, time_s));
+        };
+        self.estimate = self.estimator.estimate();
+        self.supervisor.check_tracking(setpoint, &self.estimate, here)?;
+        // 5. Controller.
+        let ik = inverse_kinematics(&self.runtime.experiment.model, &Pose::from_array(self.estimate));
+        if let Some(leg) =
+            ik.status.iter().position(|s| !matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
+        {
+            return Err(StopReason { code: StopCode::EstimateUnreachable, ..here }.at(leg, f64::NAN));
+        }
+        let controller_fault = |_| StopReason { code: StopCode::ControllerFault, ..here };
+        let correction = if tick == 0 || self.sequence == 0 {
+            self.controller
+                .reset(feedforward, &ik.angles_rad, &[0.0; LEG_COUNT])
+                .map_err(controller_fault)?;
+            self.controller.output()
+        } else {
+            self.controller.update(dt_s, feedforward, &ik.angles_rad).map_err(controller_fault)?
+        };
+        let wanted: [f64; LEG_COUNT] = std::array::from_fn(|j| feedforward[j] + correction[j]);
+        let (joint_setpoints, clamped) = self.supervisor.guard_setpoints(&wanted, here)?;
+        match (clamped, self.clamping) {
+            (Some((joint, value)), false) => {
+                self.clamping = true;
+                self.event(EventKind::SetpointClamped, tick, u8::try_from(joint).ok(), value);
+            }
+            (None, true) => self.clamping = false,
+            _ => {}
+        }
+        self.joint_setpoints = joint_setpoints;
+        // 6. Command and exchange.
+        let mode = self.runtime.config.mode;
+        let mut values = joint_setpoints;
+        if mode == CommandMode::Voltage {
+            for (j, value) in values.iter_mut().enumerate() {
+                *value = self.servos[j]
+                    .update(dt_s, joint_setpoints[j], self.angles[j])
+                    .map_err(|_| StopReason { code: StopCode::NonFinite, ..here }.at(j, self.angles[j]))?;
+            }
+        }
+        self.sequence = self.sequence.wrapping_add(1);
+        let command = ActuatorCommand { sequence: self.sequence, mode, values };
+        let Some(command) = self.supervisor.guard_output(&command) else {
+            return Err(StopReason { code: StopCode::NonFinite, ..here });
+        };
+        let reply = io.exchange(&command, self.timeout_ns);
+        self.commands_sent += 1;
+        let checked = self.supervisor.check_reply(reply, here);
+        if matches!(reply, Err(IoFault::Timeout)) {
+            self.missed_replies += 1;
+        }
+        match checked? {
+            Some(state) => {
+                self.angles = state.angles_rad;
+                self.voltages = if mode == CommandMode::Voltage { command.values } else { state.voltages_v };
+            }
+            None => {
+                let missed = self.supervisor.missed_replies();
+                self.event(EventKind::MissedReply, tick, None, f64::from(missed));
+            }
+        }
+        // 7. Telemetry.
+        let end_ns = monotonic_now_ns();
+        let compute_ns = self.timing.record_end(wake.deadline_ns, wake.woke_ns, end_ns);
+        let record = TickRecord {
+            tick,
+            time_s,
+            monotonic_ns: wake.woke_ns,
+            phase: LoopPhase::Running,
+            feedback,
+            pose_setpoint: *setpoint,
+            pose_estimate: self.estimate,
+            joint_setpoints_rad: self.joint_setpoints,
+            joint_angles_rad: self.valid_angles,
+            voltages_v: self.voltages,
+            tracker_age_s,
+            period_error_ns,
+            compute_ns,
+        };
+        self.send(TelemetryItem::Tick(record));
+        Ok(())
+    }
+
+    /// The controlled stop, on the same schedule: hold the last valid angles; in voltage mode
+    /// then ramp to zero volts. Replies are used for the hold servo but never stop the stop.
+    fn controlled_stop<A: ActuatorIo>(&mut self, stop: &StopReason, schedule: &mut FixedRate, io: &mut A) {
+        self.event(EventKind::StopBegan, stop.tick, stop.index, f64::from(stop.code.number()));
+        let config = &self.runtime.config;
+        let hold = self.supervisor.clamp_to_limits(&self.valid_angles);
+        let plan = ControlledStop::new(&config.limits, config.period_s, hold);
+        let mode = config.mode;
+        let mut held_voltages = [0.0; LEG_COUNT];
+        let mut measured = self.valid_angles;
+        let total = plan.total_ticks();
+        for i in 0..total {
+            let wake = schedule.wait();
+            let period_error_ns = self.timing.record_wake(wake.deadline_ns, wake.woke_ns, wake.skipped);
+            let values = match mode {
+                CommandMode::Setpoint => hold,
+                CommandMode::Voltage if i + 1 == total => [0.0; LEG_COUNT],
+                CommandMode::Voltage if i < plan.hold_ticks => {
+                    for (j, v) in held_voltages.iter_mut().enumerate() {
+                        *v = self.servos[j].update(config.period_s, hold[j], measured[j]).unwrap_or(0.0);
+                    }
+                    held_voltages
+                }
+                CommandMode::Voltage => {
+                    let factor = plan.ramp_factor(i);
+                    held_voltages.map(|v| v * factor)
+                }
+            };
+            self.sequence = self.sequence.wrapping_add(1);
+            let command = ActuatorCommand { sequence: self.sequence, mode, values };
+            if let Some(command) = self.supervisor.guard_output(&command) {
+                if let Ok(state) = io.exchange(&command, self.timeout_ns) {
+                    if state.angles_rad.iter().all(|a| a.is_finite()) {
+                        measured = state.angles_rad;
+                    }
+                }
+                self.commands_sent += 1;
+                if mode == CommandMode::Voltage {
+                    self.voltages = command.values;
+                }
+            }
+            let end_ns = monotonic_now_ns();
+            let compute_ns = self.timing.record_end(wake.deadline_ns, wake.woke_ns, end_ns);
+            let tick = stop.tick + 1 + i;
+            let record = TickRecord {
+                tick,
+                time_s: tick as f64 * config.period_s,
+                monotonic_ns: wake.woke_ns,
+                phase: LoopPhase::Stopping,
+                feedback: self.supervisor.feedback(),
+                pose_setpoint: [f64::NAN; 6],
+                pose_estimate: self.estimate,
+                joint_setpoints_rad: hold,
+                joint_angles_rad: measured,
+                voltages_v: self.voltages,
+                tracker_age_s: f64::NAN,
+                period_error_ns,
+                compute_ns,
+            };
+            self.send(TelemetryItem::Tick(record));
+        }
+    }
+}

@@ -1,0 +1,216 @@
+//! The fixed-rate schedule (absolute deadlines) and the real-time requests of the loop thread
+//! (SCHED_FIFO, locked memory), each reported as granted or refused with its errno.
+
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
+use crate::clock::{monotonic_now_ns, sleep_until_ns};
+
+/// What the loop thread asks of the OS. Refusals are reported, never fatal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RealtimeRequest {
+    /// Run the loop thread under `SCHED_FIFO` at this priority (1…99), `None` = leave the
+    /// scheduler alone.
+    pub fifo_priority: Option<i32>,
+    /// `mlockall(MCL_CURRENT | MCL_FUTURE)`: no page fault on the loop's memory (released when the
+    /// run ends).
+    pub lock_memory: bool,
+}
+
+impl Default for RealtimeRequest {
+    /// Ask for both: SCHED_FIFO at priority 80 and locked memory.
+    fn default() -> Self {
+        Self { fifo_priority: Some(80), lock_memory: true }
+    }
+}
+
+impl RealtimeRequest {
+    /// Ask for nothing (e.g. tests on a shared machine).
+    pub const NONE: RealtimeRequest = RealtimeRequest { fifo_priority: None, lock_memory: false };
+}
+
+/// The outcome of one request.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Grant {
+    /// Not asked for.
+    NotRequested,
+    /// Granted.
+    Granted,
+    /// Refused by the OS with this errno (e.g. `EPERM` = 1 without `CAP_SYS_NICE` or an
+    /// `RLIMIT_RTPRIO`; `ENOMEM` = 12 over `RLIMIT_MEMLOCK`).
+    Refused {
+        /// The errno.
+        errno: i32,
+    },
+}
+
+impl Grant {
+    /// `"not_requested"`, `"granted"` or `"refused"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Grant::NotRequested => "not_requested",
+            Grant::Granted => "granted",
+            Grant::Refused { .. } => "refused",
+        }
+    }
+}
+
+impl std::fmt::Display for Grant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Grant::Refused { errno } => {
+                write!(f, "refused (errno {errno}: {})", std::io::Error::from_raw_os_error(*errno))
+            }
+            other => f.write_str(other.name()),
+        }
+    }
+}
+
+/// What the OS gave the loop thread.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RealtimeOutcome {
+    /// SCHED_FIFO.
+    pub fifo: Grant,
+    /// The priority asked for, when asked.
+    pub fifo_priority: Option<i32>,
+    /// mlockall.
+    pub memory_lock: Grant,
+}
+
+fn last_errno() -> i32 {
+    std::io::Error::last_os_error().raw_os_error().unwrap_or(0)
+}
+
+/// Apply `request` to the calling thread (SCHED_FIFO is per thread; mlockall is per process).
+pub fn apply_realtime(request: &RealtimeRequest) -> RealtimeOutcome {
+    let fifo = match request.fifo_priority {
+        None => Grant::NotRequested,
+        Some(priority) => {
+            let param = libc::sched_param { sched_priority: priority };
+            // SAFETY: pthread_self() is the calling thread; `param` is a valid sched_param.
+            let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
+            // pthread functions return the error number instead of setting errno.
+            if rc == 0 {
+                Grant::Granted
+            } else {
+                Grant::Refused { errno: rc }
+            }
+        }
+    };
+    let memory_lock = if request.lock_memory {
+        // SAFETY: plain system call with constant flags.
+        if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+            Grant::Granted
+        } else {
+            Grant::Refused { errno: last_errno() }
+        }
+    } else {
+        Grant::NotRequested
+    };
+    RealtimeOutcome { fifo, fifo_priority: request.fifo_priority, memory_lock }
+}
+
+/// Undo what [`apply_realtime`] was granted: back to `SCHED_OTHER`, memory unlocked.
+pub fn release_realtime(outcome: &RealtimeOutcome) {
+    if outcome.fifo == Grant::Granted {
+        let param = libc::sched_param { sched_priority: 0 };
+        // SAFETY: as in apply_realtime.
+        unsafe {
+            libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_OTHER, &param);
+        }
+    }
+    if outcome.memory_lock == Grant::Granted {
+        // SAFETY: plain system call.
+        unsafe {
+            libc::munlockall();
+        }
+    }
+}
+
+/// One wake-up of the schedule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Wake {
+    /// The deadline this tick was due at, ns (CLOCK_MONOTONIC).
+    pub deadline_ns: u64,
+    /// When the thread actually woke, ns (`>= deadline_ns`).
+    pub woke_ns: u64,
+    /// Deadlines skipped because the previous tick ended after them (0 normally).
+    pub skipped: u64,
+}
+
+/// A fixed-rate schedule on absolute deadlines: tick `k` is due at `start + k · period`, so
+/// lateness never accumulates. A tick that ends after the next deadline is an overrun: the next
+/// tick then runs at once, and deadlines that have wholly passed are skipped (counted) rather
+/// than run back to back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FixedRate {
+    period_ns: u64,
+    next_deadline_ns: u64,
+}
+
+impl FixedRate {
+    /// A schedule of `period_ns` (> 0) whose first tick is due now.
+    pub fn start_now(period_ns: u64) -> Self {
+        Self { period_ns: period_ns.max(1), next_deadline_ns: monotonic_now_ns() }
+    }
+
+    /// The period, ns.
+    pub fn period_ns(&self) -> u64 {
+        self.period_ns
+    }
+
+    /// The deadline of the next tick, ns.
+    pub fn next_deadline_ns(&self) -> u64 {
+        self.next_deadline_ns
+    }
+
+    /// Sleep until the next deadline (at once if it has passed) and advance the schedule.
+    pub fn wait(&mut self) -> Wake {
+        let mut deadline = self.next_deadline_ns;
+        let now = monotonic_now_ns();
+        let mut skipped = 0;
+        if now >= deadline + self.period_ns {
+            // Whole periods have passed: run now, on the latest passed deadline.
+            skipped = (now - deadline) / self.period_ns;
+            deadline += skipped * self.period_ns;
+        }
+        if now < deadline {
+            sleep_until_ns(deadline);
+        }
+        let woke_ns = monotonic_now_ns().max(deadline);
+        self.next_deadline_ns = deadline + self.period_ns;
+        Wake { deadline_ns: deadline, woke_ns, skipped }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deadlines_are_absolute_and_late_ticks_skip_whole_periods() {
+        let period = 1_000_000;
+        let mut schedule = FixedRate::start_now(period);
+        let first = schedule.wait();
+        let second = schedule.wait();
+        assert_eq!(second.deadline_ns, first.deadline_ns + period);
+        assert!(second.woke_ns >= second.deadline_ns);
+        // Busy for 3.5 periods: the next wait runs at once on the latest passed deadline.
+        sleep_until_ns(second.deadline_ns + 3 * period + period / 2);
+        let late = schedule.wait();
+        assert!(late.skipped >= 2, "{late:?}");
+        assert_eq!((late.deadline_ns - first.deadline_ns) % period, 0);
+        assert!(late.woke_ns >= late.deadline_ns);
+    }
+
+    #[test]
+    fn refusals_carry_the_errno_and_are_not_fatal() {
+        let outcome = apply_realtime(&RealtimeRequest::NONE);
+        assert_eq!(outcome.fifo, Grant::NotRequested);
+        assert_eq!(outcome.memory_lock, Grant::NotRequested);
+        // An invalid priority is refused by every kernel (EINVAL), whatever the privileges.
+        let outcome = apply_realtime(&RealtimeRequest { fifo_priority: Some(1000), lock_memory: false });
+        assert_eq!(outcome.fifo, Grant::Refused { errno: libc::EINVAL });
+        assert!(outcome.fifo.to_string().contains("errno 22"), "{}", outcome.fifo);
+        release_realtime(&outcome);
+    }
+}

@@ -1,0 +1,187 @@
+//! Why a run stopped: a stable numeric code, a stable snake-case name and a message.
+
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
+/// How a run ended. The numbers are stable (logs, the FFI, exit statuses): never renumber, only
+/// add. `0` is the one normal end; everything else is a controlled stop after a fault or request.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u16)]
+pub enum StopCode {
+    /// The trajectory ran to its last sample.
+    Finished = 0,
+    /// A stop was requested (the stop flag, e.g. Ctrl-C).
+    StopRequested = 1,
+    /// A non-finite value in a loop signal (estimate, controller output, joint setpoint, actuator
+    /// state).
+    NonFinite = 10,
+    /// The tracker delivered a sample with a non-finite field.
+    TrackerNonFinite = 11,
+    /// A joint setpoint or a measured joint angle beyond the joint limits plus the margin.
+    JointLimit = 12,
+    /// The tracking error `|pose_setpoint − pose_estimate|` above its bound.
+    TrackingError = 13,
+    /// No fresh tracker sample for longer than the stop timeout (after degrading to angle-only
+    /// feedback).
+    TrackerStale = 14,
+    /// The actuators did not reply within the exchange timeout.
+    ActuatorMissedReply = 15,
+    /// The actuator driver reported a fault other than a timeout (disconnected, malformed reply,
+    /// a flag set by the actuators).
+    ActuatorFault = 16,
+    /// The controller refused its update.
+    ControllerFault = 17,
+    /// The estimator's forward kinematics found no verified pose for the measured angles.
+    FkFailed = 18,
+    /// The estimate is outside the model robot's reach (its IK fails).
+    EstimateUnreachable = 19,
+    /// The run ended without a stop reason reaching the logger (the loop thread died).
+    Aborted = 99,
+}
+
+impl StopCode {
+    /// Every code, in numeric order.
+    pub const ALL: [StopCode; 13] = [
+        StopCode::Finished,
+        StopCode::StopRequested,
+        StopCode::NonFinite,
+        StopCode::TrackerNonFinite,
+        StopCode::JointLimit,
+        StopCode::TrackingError,
+        StopCode::TrackerStale,
+        StopCode::ActuatorMissedReply,
+        StopCode::ActuatorFault,
+        StopCode::ControllerFault,
+        StopCode::FkFailed,
+        StopCode::EstimateUnreachable,
+        StopCode::Aborted,
+    ];
+
+    /// The stable number.
+    pub fn number(self) -> u16 {
+        self as u16
+    }
+
+    /// Stable snake-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            StopCode::Finished => "finished",
+            StopCode::StopRequested => "stop_requested",
+            StopCode::NonFinite => "non_finite",
+            StopCode::TrackerNonFinite => "tracker_non_finite",
+            StopCode::JointLimit => "joint_limit",
+            StopCode::TrackingError => "tracking_error",
+            StopCode::TrackerStale => "tracker_stale",
+            StopCode::ActuatorMissedReply => "actuator_missed_reply",
+            StopCode::ActuatorFault => "actuator_fault",
+            StopCode::ControllerFault => "controller_fault",
+            StopCode::FkFailed => "fk_failed",
+            StopCode::EstimateUnreachable => "estimate_unreachable",
+            StopCode::Aborted => "aborted",
+        }
+    }
+
+    /// What happened and what to check, one sentence.
+    pub fn message(self) -> &'static str {
+        match self {
+            StopCode::Finished => "the trajectory ran to its end",
+            StopCode::StopRequested => "a stop was requested (stop flag or Ctrl-C); the robot was stopped in a controlled way",
+            StopCode::NonFinite => "a loop signal became NaN or infinite; check the controller gains and the actuator driver",
+            StopCode::TrackerNonFinite => "the tracker delivered a NaN or infinite field; check the tracker driver and its decoder",
+            StopCode::JointLimit => "a joint setpoint or measured angle went beyond the joint limits plus the margin; check the trajectory, the controller and the robot file's limits",
+            StopCode::TrackingError => "the tracking error exceeded its bound; check the controller, the estimator and the tracker's frame",
+            StopCode::TrackerStale => "no fresh tracker sample within the stop timeout; check that the tracker is running and connected",
+            StopCode::ActuatorMissedReply => "the actuators did not reply within the exchange timeout; check the robot (or its emulator) and the link",
+            StopCode::ActuatorFault => "the actuator driver reported a fault; see the detail",
+            StopCode::ControllerFault => "the controller refused its update; check its configuration",
+            StopCode::FkFailed => "forward kinematics found no pose for the measured angles; check the actuator readings and the robot file",
+            StopCode::EstimateUnreachable => "the pose estimate is outside the robot's reach; check the tracker's frame and calibration",
+            StopCode::Aborted => "the runtime ended without a stop reason (the loop thread died); the log ends here",
+        }
+    }
+
+    /// The code of a stable number, `None` when unknown.
+    pub fn from_number(number: u16) -> Option<StopCode> {
+        StopCode::ALL.iter().copied().find(|code| code.number() == number)
+    }
+}
+
+impl std::fmt::Display for StopCode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A stop with its circumstances. Fixed size and `Copy`: it is made inside the tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StopReason {
+    /// Why.
+    pub code: StopCode,
+    /// The tick at which it was detected (0-based).
+    pub tick: u64,
+    /// Trajectory time of that tick, s.
+    pub time_s: f64,
+    /// The joint (0-based) or pose axis (0 = x … 5 = gamma) concerned, when there is one.
+    pub index: Option<u8>,
+    /// The offending value (rad, m, s, …, as the code says), NaN when there is none.
+    pub value: f64,
+}
+
+impl StopReason {
+    /// A stop with no index and no value.
+    pub fn new(code: StopCode, tick: u64, time_s: f64) -> Self {
+        Self { code, tick, time_s, index: None, value: f64::NAN }
+    }
+
+    /// The same stop naming the joint or axis `index` and the offending `value`.
+    pub fn at(self, index: usize, value: f64) -> Self {
+        Self { index: u8::try_from(index).ok(), value, ..self }
+    }
+
+    /// The same stop with the offending `value` and no index.
+    pub fn with_value(self, value: f64) -> Self {
+        Self { value, ..self }
+    }
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} ({}) at tick {} (t = {:.3} s)",
+            self.code.name(),
+            self.code.number(),
+            self.tick,
+            self.time_s
+        )?;
+        if let Some(index) = self.index {
+            write!(f, ", index {index}")?;
+        }
+        if !self.value.is_nan() {
+            write!(f, ", value {}", self.value)?;
+        }
+        write!(f, ": {}", self.code.message())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_and_names_are_unique_and_round_trip() {
+        let mut numbers: Vec<u16> = StopCode::ALL.iter().map(|c| c.number()).collect();
+        numbers.sort_unstable();
+        numbers.dedup();
+        assert_eq!(numbers.len(), 13);
+        for code in StopCode::ALL {
+            assert_eq!(StopCode::from_number(code.number()), Some(code));
+            assert!(!code.message().is_empty());
+        }
+        let mut names: Vec<&str> = StopCode::ALL.iter().map(|c| c.name()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), 13);
+        assert_eq!(StopCode::from_number(2), None);
+        assert_eq!(StopCode::ActuatorMissedReply.number(), 15);
+    }
+}

@@ -1,0 +1,287 @@
+//! Telemetry: fixed-size records passed from the loop to the logger through a bounded lock-free
+//! single-producer single-consumer ring ([`rtrb`]). The loop never blocks on it: a record that
+//! does not fit is dropped and counted.
+
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
+use crate::stop::StopReason;
+use crate::timing::TimingSummary;
+
+/// Which pose feedback the estimator used at a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum FeedbackMode {
+    /// Forward kinematics of the measured angles, corrected by a fresh tracker.
+    Fused = 0,
+    /// Forward kinematics of the measured angles with the last correction held (tracker stale).
+    AngleOnly = 1,
+}
+
+impl FeedbackMode {
+    /// Stable snake-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            FeedbackMode::Fused => "fused",
+            FeedbackMode::AngleOnly => "angle_only",
+        }
+    }
+}
+
+/// Whether the loop was following the trajectory or stopping.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum LoopPhase {
+    /// Following the trajectory.
+    Running = 0,
+    /// In the controlled stop (hold, then ramp).
+    Stopping = 1,
+}
+
+impl LoopPhase {
+    /// Stable snake-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            LoopPhase::Running => "running",
+            LoopPhase::Stopping => "stopping",
+        }
+    }
+}
+
+/// One tick of the loop (SI units; pose `(x, y, z, α, β, γ)` in m and rad, joints 1…6).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickRecord {
+    /// Tick number, from 0.
+    pub tick: u64,
+    /// Trajectory time `tick · period`, s.
+    pub time_s: f64,
+    /// Wake-up time, CLOCK_MONOTONIC ns.
+    pub monotonic_ns: u64,
+    /// Running or stopping.
+    pub phase: LoopPhase,
+    /// The estimator's feedback.
+    pub feedback: FeedbackMode,
+    /// The pose setpoint, m and rad.
+    pub pose_setpoint: [f64; 6],
+    /// The pose estimate, m and rad.
+    pub pose_estimate: [f64; 6],
+    /// The joint setpoints `θ_ff + C` (clamped), rad.
+    pub joint_setpoints_rad: [f64; 6],
+    /// The measured joint angles the tick used, rad.
+    pub joint_angles_rad: [f64; 6],
+    /// The voltages commanded (voltage mode) or reported by the actuators (setpoint mode), V.
+    pub voltages_v: [f64; 6],
+    /// Age of the latest tracker sample at this tick, s (infinite before the first).
+    pub tracker_age_s: f64,
+    /// `|period − nominal|` of this tick, ns.
+    pub period_error_ns: u64,
+    /// Work of this tick up to the telemetry push, ns.
+    pub compute_ns: u64,
+}
+
+/// Something that happened once, at a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum EventKind {
+    /// The loop started (value: period, s).
+    Started = 0,
+    /// The tracker went stale: degraded to angle-only feedback (value: tracker age, s).
+    DegradedToAngleOnly = 1,
+    /// Fresh tracker samples again: back to fused feedback (value: tracker age, s).
+    TrackerRecovered = 2,
+    /// The actuators missed a reply (value: consecutive misses).
+    MissedReply = 3,
+    /// A joint setpoint was clamped to its limit (value: the setpoint before clamping, rad).
+    SetpointClamped = 4,
+    /// The controlled stop began (value: stop code number).
+    StopBegan = 5,
+}
+
+impl EventKind {
+    /// Stable snake-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            EventKind::Started => "started",
+            EventKind::DegradedToAngleOnly => "degraded_to_angle_only",
+            EventKind::TrackerRecovered => "tracker_recovered",
+            EventKind::MissedReply => "missed_reply",
+            EventKind::SetpointClamped => "setpoint_clamped",
+            EventKind::StopBegan => "stop_began",
+        }
+    }
+}
+
+/// An event record.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EventRecord {
+    /// What.
+    pub kind: EventKind,
+    /// At which tick.
+    pub tick: u64,
+    /// Trajectory time of that tick, s.
+    pub time_s: f64,
+    /// When, CLOCK_MONOTONIC ns.
+    pub monotonic_ns: u64,
+    /// The joint or axis concerned, if any.
+    pub index: Option<u8>,
+    /// A value, unit as the kind says.
+    pub value: f64,
+}
+
+/// The end of a run: always the last item the loop sends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StopRecord {
+    /// Why the run stopped.
+    pub reason: StopReason,
+    /// When the controlled stop ended, CLOCK_MONOTONIC ns.
+    pub monotonic_ns: u64,
+    /// The loop's timing over the run.
+    pub timing: TimingSummary,
+    /// Telemetry items dropped because the ring was full.
+    pub telemetry_dropped: u64,
+}
+
+/// What goes through the ring.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)] // fixed-size records by design: no allocation per item
+pub enum TelemetryItem {
+    /// A tick.
+    Tick(TickRecord),
+    /// An event.
+    Event(EventRecord),
+    /// The stop (last).
+    Stop(StopRecord),
+}
+
+/// The loop's end of the ring.
+pub struct TelemetrySender {
+    producer: rtrb::Producer<TelemetryItem>,
+    dropped: u64,
+}
+
+/// The logger's end of the ring.
+pub struct TelemetryReceiver {
+    consumer: rtrb::Consumer<TelemetryItem>,
+}
+
+/// A ring of `capacity` items (allocated here, once).
+pub fn telemetry_channel(capacity: usize) -> (TelemetrySender, TelemetryReceiver) {
+    let (producer, consumer) = rtrb::RingBuffer::new(capacity.max(1));
+    (TelemetrySender { producer, dropped: 0 }, TelemetryReceiver { consumer })
+}
+
+impl TelemetrySender {
+    /// Send without blocking; `false` (and counted) when the ring is full.
+    #[inline]
+    pub fn send(&mut self, item: TelemetryItem) -> bool {
+        match self.producer.push(item) {
+            Ok(()) => true,
+            Err(_) => {
+                self.dropped += 1;
+                false
+            }
+        }
+    }
+
+    /// Items dropped so far.
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+
+    /// Send, waiting (sleeping 1 ms at a time) up to `timeout_ns` for room: for the stop record,
+    /// after the loop's last tick, never inside a tick. `false` when it still did not fit, or when
+    /// the receiver is gone.
+    pub fn send_waiting(&mut self, item: TelemetryItem, timeout_ns: u64) -> bool {
+        let start = crate::clock::monotonic_now_ns();
+        let mut item = item;
+        loop {
+            match self.producer.push(item) {
+                Ok(()) => return true,
+                Err(rtrb::PushError::Full(back)) => {
+                    if self.producer.is_abandoned()
+                        || crate::clock::monotonic_now_ns().saturating_sub(start) > timeout_ns
+                    {
+                        self.dropped += 1;
+                        return false;
+                    }
+                    item = back;
+                    std::thread::sleep(std::time::Duration::from_millis(1));
+                }
+            }
+        }
+    }
+}
+
+impl TelemetryReceiver {
+    /// The next item, if one is waiting.
+    #[inline]
+    pub fn try_recv(&mut self) -> Option<TelemetryItem> {
+        self.consumer.pop().ok()
+    }
+
+    /// True when the sender is gone (the loop ended or died).
+    pub fn sender_gone(&self) -> bool {
+        self.consumer.is_abandoned()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stop::StopCode;
+
+    fn event(tick: u64) -> TelemetryItem {
+        TelemetryItem::Event(EventRecord {
+            kind: EventKind::MissedReply,
+            tick,
+            time_s: 0.0,
+            monotonic_ns: 0,
+            index: None,
+            value: 1.0,
+        })
+    }
+
+    #[test]
+    fn overflow_is_counted_and_order_kept() {
+        let (mut sender, mut receiver) = telemetry_channel(3);
+        assert!((0..5).map(|k| sender.send(event(k))).filter(|ok| !ok).count() == 2);
+        assert_eq!(sender.dropped(), 2);
+        let ticks: Vec<u64> = std::iter::from_fn(|| receiver.try_recv())
+            .map(|item| match item {
+                TelemetryItem::Event(e) => e.tick,
+                _ => u64::MAX,
+            })
+            .collect();
+        assert_eq!(ticks, [0, 1, 2]);
+        // The stop waits for room (the receiver drains on another thread).
+        for k in 0..3 {
+            assert!(sender.send(event(k)));
+        }
+        let drain = std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+            let mut last = None;
+            while !receiver.sender_gone() || last.is_none() {
+                if let Some(item) = receiver.try_recv() {
+                    last = Some(item);
+                }
+            }
+            while let Some(item) = receiver.try_recv() {
+                last = Some(item);
+            }
+            last
+        });
+        let stop = TelemetryItem::Stop(StopRecord {
+            reason: StopReason::new(StopCode::Finished, 3, 0.003),
+            monotonic_ns: 0,
+            timing: TimingSummary::default(),
+            telemetry_dropped: 2,
+        });
+        assert!(sender.send_waiting(stop, 1_000_000_000));
+        drop(sender);
+        match drain.join().unwrap() {
+            Some(TelemetryItem::Stop(record)) => {
+                assert_eq!((record.reason.tick, record.telemetry_dropped), (3, 2))
+            }
+            other => panic!("the stop must arrive last, got {other:?}"),
+        }
+    }
+}

@@ -1,0 +1,291 @@
+//! The loop against the simulated plant, with faults injected through test doubles of the driver
+//! traits. After every run: the stop code is the documented one, the MCAP log reads back to its
+//! end with the `mcap` crate and its last message is the stop reason, and no command that reached
+//! `ActuatorIo` was non-finite or out of its limits (the double records every one).
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use parapose_core::actuator::MotorModel;
+use parapose_core::control::controller_preset;
+use parapose_core::presets::thesis_spec;
+use parapose_core::sim::{PlantActuators, TrackerParams};
+use parapose_core::trajectory::ThesisTrajectory;
+use parapose_core::{RobotModel, LEG_COUNT};
+use parapose_rt::clock::monotonic_now_ns;
+use parapose_rt::{
+    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Experiment, IoFault, RealtimeRequest,
+    RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant, SlotTracker, StopCode,
+    TrackerSample, TrackerSource,
+};
+
+/// Records every command and checks it; from exchange `miss_from` on, replies time out.
+struct RecordingIo<A> {
+    inner: A,
+    joint_limits_rad: [[f64; 2]; LEG_COUNT],
+    voltage_limit_v: f64,
+    commands: Vec<ActuatorCommand>,
+    miss_from: Option<usize>,
+}
+
+impl<A: ActuatorIo> RecordingIo<A> {
+    fn new(inner: A, model: &RobotModel) -> Self {
+        Self {
+            inner,
+            joint_limits_rad: std::array::from_fn(|i| model.legs()[i].joint_limits_rad),
+            voltage_limit_v: SafetyLimits::default().voltage_limit_v,
+            commands: Vec::with_capacity(100_000),
+            miss_from: None,
+        }
+    }
+
+    /// Every recorded command finite and within its mode's limits.
+    fn assert_all_commands_safe(&self) {
+        assert!(!self.commands.is_empty());
+        for command in &self.commands {
+            for (j, v) in command.values.iter().enumerate() {
+                assert!(v.is_finite(), "non-finite command {command:?}");
+                match command.mode {
+                    CommandMode::Setpoint => {
+                        let [min, max] = self.joint_limits_rad[j];
+                        assert!(*v >= min && *v <= max, "joint {j} out of limits: {command:?}");
+                    }
+                    CommandMode::Voltage => assert!(v.abs() <= self.voltage_limit_v, "{command:?}"),
+                }
+            }
+        }
+    }
+}
+
+impl<A: ActuatorIo> ActuatorIo for RecordingIo<A> {
+    fn read_state(&mut self, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
+        self.inner.read_state(timeout_ns)
+    }
+
+    fn exchange(&mut self, command: &ActuatorCommand, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
+        self.commands.push(*command);
+        if self.miss_from.is_some_and(|n| self.commands.len() > n) {
+            return Err(IoFault::Timeout);
+        }
+        self.inner.exchange(command, timeout_ns)
+    }
+}
+
+/// What the tracker double does after `after_s` of the run.
+#[derive(Clone, Copy)]
+enum TrackerFault {
+    None,
+    /// One sample with a NaN in y.
+    Nan,
+    /// No new samples.
+    Silent,
+    /// Every sample offset by 50 mm in x.
+    Offset,
+}
+
+struct FaultyTracker {
+    inner: SlotTracker,
+    fault: TrackerFault,
+    after_ns: u64,
+    start_ns: Option<u64>,
+    last: Option<TrackerSample>,
+}
+
+impl TrackerSource for FaultyTracker {
+    fn latest(&mut self) -> Option<TrackerSample> {
+        let now = monotonic_now_ns();
+        let start = *self.start_ns.get_or_insert(now);
+        let faulty = now - start >= self.after_ns;
+        let sample = self.inner.latest();
+        let out = match (self.fault, faulty, sample) {
+            (_, false, s) | (TrackerFault::None, _, s) => s,
+            (TrackerFault::Silent, true, _) => self.last,
+            (TrackerFault::Nan, true, Some(mut s)) => {
+                s.pose[1] = f64::NAN;
+                s.sequence += 1_000_000;
+                Some(s)
+            }
+            (TrackerFault::Offset, true, Some(mut s)) => {
+                s.pose[0] += 0.05;
+                Some(s)
+            }
+            (_, true, None) => None,
+        };
+        self.last = out;
+        out
+    }
+}
+
+struct Setup {
+    runtime: Runtime,
+    io: RecordingIo<SimulatedPlant>,
+    tracker: FaultyTracker,
+}
+
+fn setup(
+    duration_s: f64,
+    mode: CommandMode,
+    limits: SafetyLimits,
+    fault: TrackerFault,
+    after_s: f64,
+) -> Setup {
+    let model = RobotModel::new(&thesis_spec()).unwrap();
+    let period_s = 1e-3;
+    let samples = (duration_s / period_s).round() as usize + 1;
+    let setpoints =
+        (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * period_s).to_array()).collect();
+    let experiment =
+        Experiment { model: model.clone(), setpoints, controller: controller_preset("thesis-pi").unwrap() };
+    let config = RuntimeConfig { mode, limits, realtime: RealtimeRequest::NONE, ..RuntimeConfig::default() };
+    let runtime = Runtime::new(experiment, config).unwrap();
+    let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
+    let start = parapose_core::Pose::from_array(runtime.experiment().setpoints[0]);
+    let plant =
+        SimulatedPlant::new(model.clone(), &actuators, &runtime.feedforward()[0], &start, period_s).unwrap();
+    let (plant, slot) = plant.with_tracker(TrackerParams::THESIS, 3).unwrap();
+    let tracker =
+        FaultyTracker { inner: slot, fault, after_ns: (after_s * 1e9) as u64, start_ns: None, last: None };
+    Setup { runtime, io: RecordingIo::new(plant, &model), tracker }
+}
+
+/// The log's messages in order: (topic, JSON).
+fn read_log(path: &std::path::Path) -> Vec<(String, serde_json::Value)> {
+    let bytes = std::fs::read(path).unwrap();
+    // Finalised: the summary section and footer are there.
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
+    assert!(summary.stats.is_some());
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            (m.channel.topic.clone(), serde_json::from_slice(&m.data).unwrap())
+        })
+        .collect()
+}
+
+fn run(mut s: Setup, stop_flag: Option<&AtomicBool>) -> (RunReport, Vec<(String, serde_json::Value)>, Setup) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let options = RunOptions { log_path: Some(&path), stop_flag, ..RunOptions::default() };
+    let report = s.runtime.run(&mut s.tracker, &mut s.io, options).unwrap();
+    let messages = read_log(&path);
+    let (topic, last) = messages.last().unwrap();
+    assert_eq!(topic, "/stop");
+    assert_eq!(last["name"], report.stop.code.name());
+    assert_eq!(last["code"], u64::from(report.stop.code.number()));
+    assert_eq!(report.log.as_ref().unwrap().messages as usize, messages.len());
+    s.io.assert_all_commands_safe();
+    (report, messages, s)
+}
+
+fn events<'a>(messages: &'a [(String, serde_json::Value)], name: &str) -> Vec<&'a serde_json::Value> {
+    messages.iter().filter(|(t, m)| t == "/events" && m["name"] == name).map(|(_, m)| m).collect()
+}
+
+#[test]
+fn a_short_run_finishes_and_logs_every_tick() {
+    let (report, messages, s) =
+        run(setup(0.3, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0), None);
+    assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);
+    assert_eq!(report.stop.tick, 300);
+    assert!(report.tracker_samples_used >= 5, "{report:?}");
+    assert_eq!(report.angle_only_ticks, 0);
+    // Every running tick and stopping tick is on /loop/timing (nothing dropped on this ring).
+    let timing = messages.iter().filter(|(t, _)| t == "/loop/timing").count() as u64;
+    assert_eq!(report.telemetry_dropped, 0);
+    assert_eq!(timing, report.timing.ticks);
+    assert_eq!(messages.iter().filter(|(t, _)| t == "/platform/pose").count() as u64, report.timing.ticks);
+    let pose = &messages.iter().find(|(t, _)| t == "/platform/pose").unwrap().1;
+    assert_eq!(pose["parent_frame_id"], "base");
+    // The estimate follows the plant: the true pose at the end is within 1 mm of the estimate.
+    let truth = s.io.inner.true_pose().to_array();
+    for axis in 0..3 {
+        assert!(
+            (truth[axis] - report.final_estimate[axis]).abs() < 1e-3,
+            "{truth:?} {:?}",
+            report.final_estimate
+        );
+    }
+    assert!(!events(&messages, "started").is_empty());
+}
+
+#[test]
+fn voltage_mode_finishes_and_ramps_to_zero_volts() {
+    let (report, _, s) =
+        run(setup(0.2, CommandMode::Voltage, SafetyLimits::default(), TrackerFault::None, 0.0), None);
+    assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);
+    let last = s.io.commands.last().unwrap();
+    assert_eq!((last.mode, last.values), (CommandMode::Voltage, [0.0; LEG_COUNT]));
+}
+
+#[test]
+fn nan_from_the_tracker_stops() {
+    let (report, _, _) =
+        run(setup(1.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::Nan, 0.1), None);
+    assert_eq!(report.stop.code, StopCode::TrackerNonFinite, "{}", report.stop);
+    assert_eq!(report.stop.index, Some(1));
+    assert!(report.stop.time_s >= 0.09 && report.stop.time_s < 0.5, "{}", report.stop);
+}
+
+#[test]
+fn a_stale_tracker_degrades_to_angle_only_then_stops() {
+    let limits =
+        SafetyLimits { tracker_degrade_after_s: 0.08, tracker_stop_after_s: 0.2, ..SafetyLimits::default() };
+    let (report, messages, _) =
+        run(setup(2.0, CommandMode::Setpoint, limits, TrackerFault::Silent, 0.1), None);
+    assert_eq!(report.stop.code, StopCode::TrackerStale, "{}", report.stop);
+    let degraded = events(&messages, "degraded_to_angle_only");
+    assert_eq!(degraded.len(), 1);
+    assert!(report.angle_only_ticks > 50, "{report:?}");
+    // Degraded at an age of 80 ms, stopped at 200 ms: the last sample arrived before 0.1 s.
+    assert!(report.stop.value > 0.2 && report.stop.value < 0.25, "{}", report.stop);
+    assert!(report.stop.time_s < 0.35, "{}", report.stop);
+}
+
+#[test]
+fn missed_actuator_replies_stop_within_two_ticks() {
+    let mut s = setup(1.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0);
+    s.io.miss_from = Some(200);
+    let (report, messages, _) = run(s, None);
+    assert_eq!(report.stop.code, StopCode::ActuatorMissedReply, "{}", report.stop);
+    let missed = events(&messages, "missed_reply");
+    assert_eq!(missed.len(), 1, "one tolerated miss, the second stops");
+    let first_miss_tick =
+        missed[0]["message"].as_str().unwrap().split_whitespace().nth(3).unwrap().parse::<u64>().unwrap();
+    assert!(
+        report.stop.tick - first_miss_tick <= 1,
+        "miss at {first_miss_tick}, stop at {}",
+        report.stop.tick
+    );
+}
+
+#[test]
+fn the_stop_flag_stops_in_a_controlled_way() {
+    let flag = Arc::new(AtomicBool::new(false));
+    let setter = {
+        let flag = flag.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_millis(150));
+            flag.store(true, std::sync::atomic::Ordering::Relaxed);
+        })
+    };
+    let (report, messages, s) =
+        run(setup(2.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0), Some(&flag));
+    setter.join().unwrap();
+    assert_eq!(report.stop.code, StopCode::StopRequested, "{}", report.stop);
+    // The controlled stop: after the stop, every command holds the same angles.
+    let began = events(&messages, "stop_began");
+    assert_eq!(began.len(), 1);
+    let stop_commands = 100 + 100 + 1; // hold 0.1 s and ramp 0.1 s at 1 kHz, and the final command
+    let tail = &s.io.commands[s.io.commands.len() - stop_commands..];
+    assert!(tail.windows(2).all(|w| w[0].values == w[1].values), "the stop holds one set of angles");
+}
+
+#[test]
+fn an_excessive_tracking_error_stops() {
+    let (report, _, _) =
+        run(setup(2.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::Offset, 0.1), None);
+    assert_eq!(report.stop.code, StopCode::TrackingError, "{}", report.stop);
+    assert_eq!(report.stop.index, Some(0), "x");
+    assert!(report.stop.value.abs() > 0.02);
+}
