@@ -1,0 +1,168 @@
+//! Run the `thesis-experiment` trajectory at 1 kHz against the in-process simulated plant (the
+//! digital twin's nonlinear actuators with a 3 % spread, and its 29 Hz tracker model) for N
+//! seconds, write an MCAP log and print the loop timing, what SCHED_FIFO/mlockall gave, and the
+//! stop reason. Ctrl-C stops in a controlled way.
+//!
+//! ```text
+//! cargo run --release -p parapose-rt --example rt_sim -- --seconds 60 --log /tmp/rt_sim.mcap
+//! options: --seconds S (20)  --controller NAME (thesis-pi; open-loop, thesis-pid, parapose-ff …)
+//!          --mode setpoint|voltage (setpoint)  --log PATH (rt_sim.mcap)  --decimate N (1: every tick)
+//!          --no-realtime (do not ask for SCHED_FIFO and mlockall)
+//! ```
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use parapose_core::actuator::MotorModel;
+use parapose_core::control::{controller_preset, model_based_preset};
+use parapose_core::presets::thesis_spec;
+use parapose_core::sim::{PlantActuators, TrackerParams};
+use parapose_core::trajectory::ThesisTrajectory;
+use parapose_core::{Pose, RobotModel};
+use parapose_rt::{
+    install_sigint_stop, CommandMode, Experiment, LoggerOptions, RealtimeRequest, RunOptions, Runtime,
+    RuntimeConfig, SimulatedPlant, StopCode,
+};
+
+struct Args {
+    seconds: f64,
+    controller: String,
+    mode: CommandMode,
+    log: PathBuf,
+    decimate: u32,
+    realtime: bool,
+}
+
+fn parse() -> Result<Args, String> {
+    let mut args = Args {
+        seconds: 20.0,
+        controller: "thesis-pi".into(),
+        mode: CommandMode::Setpoint,
+        log: PathBuf::from("rt_sim.mcap"),
+        decimate: 1,
+        realtime: true,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        let mut value = || it.next().ok_or(format!("{flag} needs a value"));
+        match flag.as_str() {
+            "--seconds" => {
+                args.seconds = value()?.parse().map_err(|e| format!("--seconds: {e}"))?;
+                if !(args.seconds > 0.0 && args.seconds.is_finite()) {
+                    return Err("--seconds must be > 0".into());
+                }
+            }
+            "--controller" => args.controller = value()?,
+            "--mode" => {
+                args.mode = match value()?.as_str() {
+                    "setpoint" => CommandMode::Setpoint,
+                    "voltage" => CommandMode::Voltage,
+                    other => return Err(format!("--mode must be setpoint or voltage, got {other}")),
+                }
+            }
+            "--log" => args.log = PathBuf::from(value()?),
+            "--decimate" => args.decimate = value()?.parse().map_err(|e| format!("--decimate: {e}"))?,
+            "--no-realtime" => args.realtime = false,
+            "--help" | "-h" => {
+                return Err("usage: rt_sim [--seconds S] [--controller NAME] [--mode setpoint|voltage] \
+                            [--log PATH] [--decimate N] [--no-realtime]"
+                    .into())
+            }
+            other => return Err(format!("unknown option {other}; see --help")),
+        }
+    }
+    Ok(args)
+}
+
+fn main() -> ExitCode {
+    let args = match parse() {
+        Ok(args) => args,
+        Err(message) => {
+            eprintln!("{message}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(&args) {
+        Ok(StopCode::Finished) => ExitCode::SUCCESS,
+        Ok(_) => ExitCode::from(1),
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<StopCode, String> {
+    let model = RobotModel::new(&thesis_spec()).map_err(|e| e.to_string())?;
+    let period_s = 1e-3;
+    let samples = (args.seconds / period_s).round() as usize + 1;
+    let setpoints =
+        (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * period_s).to_array()).collect();
+    let nominal = MotorModel::nominal_nonlinear();
+    let controller = controller_preset(&args.controller)
+        .or_else(|| model_based_preset(&args.controller, [nominal; 6]))
+        .ok_or(format!("unknown controller {:?}", args.controller))?;
+    let experiment = Experiment { model: model.clone(), setpoints, controller };
+    let realtime = if args.realtime { RealtimeRequest::default() } else { RealtimeRequest::NONE };
+    let config = RuntimeConfig { period_s, mode: args.mode, realtime, ..RuntimeConfig::default() };
+    let runtime = Runtime::new(experiment, config).map_err(|e| e.to_string())?;
+
+    let actuators = PlantActuators::spread(nominal, 0.03, 1);
+    let start = Pose::from_array(runtime.experiment().setpoints[0]);
+    let plant = SimulatedPlant::new(model, &actuators, &runtime.feedforward()[0], &start, period_s)
+        .map_err(|e| e.to_string())?;
+    let (mut plant, mut tracker) = plant.with_tracker(TrackerParams::THESIS, 2).map_err(|e| e.to_string())?;
+
+    println!(
+        "running thesis-experiment for {} s at 1 kHz, controller {}, {} mode, log {}",
+        args.seconds,
+        args.controller,
+        args.mode.name(),
+        args.log.display()
+    );
+    let options = RunOptions {
+        log_path: Some(&args.log),
+        logger: LoggerOptions { tick_decimation: args.decimate.max(1) },
+        stop_flag: Some(install_sigint_stop()),
+        metadata: [("example".to_string(), "rt_sim".to_string())].into(),
+    };
+    let report = runtime.run(&mut tracker, &mut plant, options).map_err(|e| e.to_string())?;
+    let t = &report.timing;
+    let us = |ns: u64| ns as f64 / 1e3;
+    println!("SCHED_FIFO (priority {:?}): {}", report.realtime.fifo_priority, report.realtime.fifo);
+    println!("mlockall: {}", report.realtime.memory_lock);
+    println!(
+        "period error: p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs over {} ticks",
+        us(t.period_error.p50_ns),
+        us(t.period_error.p99_ns),
+        us(t.period_error.max_ns),
+        t.ticks
+    );
+    println!(
+        "wake-up lateness: p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+        us(t.lateness.p50_ns),
+        us(t.lateness.p99_ns),
+        us(t.lateness.max_ns)
+    );
+    println!(
+        "compute per tick: p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+        us(t.compute.p50_ns),
+        us(t.compute.p99_ns),
+        us(t.compute.max_ns)
+    );
+    println!(
+        "overruns: {} (max {:.1} µs), deadlines skipped: {}",
+        t.overruns,
+        us(t.max_overrun_ns),
+        t.skipped_deadlines
+    );
+    println!(
+        "tracker samples used: {}, angle-only ticks: {}, telemetry dropped: {}",
+        report.tracker_samples_used, report.angle_only_ticks, report.telemetry_dropped
+    );
+    if let Some(log) = &report.log {
+        println!("log: {} ({} messages)", log.path.display(), log.messages);
+    }
+    println!("stop: {}", report.stop);
+    Ok(report.stop.code)
+}

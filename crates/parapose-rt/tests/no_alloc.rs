@@ -1,0 +1,68 @@
+//! The tick allocates nothing: a run's allocation count does not grow with its number of ticks.
+//! (A counting global allocator; its own test binary with one test, so nothing else allocates
+//! meanwhile. Without a log there is no logger thread: only the loop thread runs.)
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use parapose_core::actuator::MotorModel;
+use parapose_core::control::controller_preset;
+use parapose_core::presets::thesis_spec;
+use parapose_core::sim::{PlantActuators, TrackerParams};
+use parapose_core::trajectory::ThesisTrajectory;
+use parapose_core::{Pose, RobotModel};
+use parapose_rt::{
+    CommandMode, Experiment, RealtimeRequest, RunOptions, Runtime, RuntimeConfig, SimulatedPlant, StopCode,
+};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `Runtime::run` for a run of `duration_s` in `mode`.
+fn allocations_of_a_run(duration_s: f64, mode: CommandMode) -> u64 {
+    let model = RobotModel::new(&thesis_spec()).unwrap();
+    let samples = (duration_s * 1e3).round() as usize + 1;
+    let setpoints =
+        (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * 1e-3).to_array()).collect();
+    let experiment =
+        Experiment { model: model.clone(), setpoints, controller: controller_preset("thesis-pi").unwrap() };
+    let config = RuntimeConfig { mode, realtime: RealtimeRequest::NONE, ..RuntimeConfig::default() };
+    let runtime = Runtime::new(experiment, config).unwrap();
+    let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
+    let start = Pose::from_array(runtime.experiment().setpoints[0]);
+    let plant = SimulatedPlant::new(model, &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
+    let (mut plant, mut tracker) = plant.with_tracker(TrackerParams::THESIS, 3).unwrap();
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let report = runtime.run(&mut tracker, &mut plant, RunOptions::default()).unwrap();
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);
+    after - before
+}
+
+#[test]
+fn a_run_allocates_the_same_whatever_its_length() {
+    for mode in [CommandMode::Setpoint, CommandMode::Voltage] {
+        let short = allocations_of_a_run(0.1, mode);
+        let long = allocations_of_a_run(0.4, mode);
+        assert!(short > 0, "the counter counts (the loop thread itself allocates)");
+        assert_eq!(long, short, "{mode:?}: 300 more ticks allocated {} times", long as i64 - short as i64);
+    }
+}
