@@ -59,6 +59,8 @@ fn allocations_of_a_run(duration_s: f64, mode: CommandMode) -> u64 {
 
 #[test]
 fn a_run_allocates_the_same_whatever_its_length() {
+    // A first run pays for the process's one-time initialisations (the first thread spawn's).
+    allocations_of_a_run(0.05, CommandMode::Setpoint);
     for mode in [CommandMode::Setpoint, CommandMode::Voltage] {
         let short = allocations_of_a_run(0.1, mode);
         let long = allocations_of_a_run(0.4, mode);
