@@ -21,7 +21,7 @@ use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
 use parapose_rt::{
     install_sigint_stop, CommandMode, Experiment, LoggerOptions, RealtimeRequest, RunOptions, Runtime,
-    RuntimeConfig, SimulatedPlant, StopCode,
+    RuntimeConfig, SimulatedPlant, StopCode, TrajectoryClock,
 };
 
 struct Args {
@@ -104,7 +104,10 @@ fn run(args: &Args) -> Result<StopCode, String> {
         .ok_or(format!("unknown controller {:?}", args.controller))?;
     let experiment = Experiment { model: model.clone(), setpoints, controller };
     let realtime = if args.realtime { RealtimeRequest::default() } else { RealtimeRequest::NONE };
-    let config = RuntimeConfig { period_s, mode: args.mode, realtime, ..RuntimeConfig::default() };
+    // The simulated plant advances one period per exchange: the trajectory follows the ticks.
+    let trajectory_clock = TrajectoryClock::Ticks;
+    let config =
+        RuntimeConfig { period_s, mode: args.mode, realtime, trajectory_clock, ..RuntimeConfig::default() };
     let runtime = Runtime::new(experiment, config).map_err(|e| e.to_string())?;
 
     let actuators = PlantActuators::spread(nominal, 0.03, 1);

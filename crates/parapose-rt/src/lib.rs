@@ -35,7 +35,7 @@ pub use io::{
     TrackerSample, TrackerSource, STATE_FLAG_FAULT,
 };
 pub use logger::{start_logger, LogError, LogSummary, LoggerOptions, McapLogger};
-pub use runtime::{Experiment, RunOptions, RunReport, Runtime, RuntimeConfig, RuntimeError};
+pub use runtime::{Experiment, RunOptions, RunReport, Runtime, RuntimeConfig, RuntimeError, TrajectoryClock};
 pub use schedule::{FixedRate, Grant, RealtimeOutcome, RealtimeRequest};
 pub use signal::install_sigint_stop;
 pub use sim_plant::{SimulatedPlant, SimulatedPlantError};

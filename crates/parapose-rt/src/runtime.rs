@@ -5,7 +5,7 @@
 //!
 //! **Tick `k`** (due at `start + k · T`; `t_k = k · T` indexes the trajectory, so a skipped
 //! deadline advances the trajectory and the controller's `dt` is the time since the previous
-//! tick):
+//! tick — or, with [`TrajectoryClock::Ticks`], `k` counts the ticks run and `dt = T`):
 //!
 //! 1. wake on the deadline; timing statistics; stop flag → `stop_requested`;
 //! 2. the measured angles `θ_k` (the reply to the previous command) are checked (finite, within
@@ -49,6 +49,18 @@ use crate::telemetry::{
 };
 use crate::timing::{TimingStats, TimingSummary};
 
+/// What advances the trajectory (and the controller's `dt`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrajectoryClock {
+    /// Tick `k` is the deadline's index: a deadline skipped after an overrun advances the
+    /// trajectory with real time, and the controller's `dt` covers it. For real actuators.
+    Deadlines,
+    /// Tick `k` is the count of ticks run: one period per tick however late. For plants whose
+    /// time advances one period per exchange (the [`SimulatedPlant`](crate::SimulatedPlant)),
+    /// which then see exactly the simulator's sequence of commands.
+    Ticks,
+}
+
 /// The loop's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RuntimeConfig {
@@ -69,12 +81,14 @@ pub struct RuntimeConfig {
     pub realtime: RealtimeRequest,
     /// Telemetry ring capacity, items (`>= 16`).
     pub telemetry_capacity: usize,
+    /// What advances the trajectory.
+    pub trajectory_clock: TrajectoryClock,
 }
 
 impl Default for RuntimeConfig {
     /// 1 kHz, setpoint mode, nominal servo, 0.5 ms exchange timeout, default limits and
     /// estimator, SCHED_FIFO 80 and mlockall requested, a ring of 8192 items (~1.6 s of ticks
-    /// with their events).
+    /// with their events), the trajectory on deadlines.
     fn default() -> Self {
         Self {
             period_s: 1e-3,
@@ -85,6 +99,7 @@ impl Default for RuntimeConfig {
             estimator: EstimatorConfig::default(),
             realtime: RealtimeRequest::default(),
             telemetry_capacity: 8192,
+            trajectory_clock: TrajectoryClock::Deadlines,
         }
     }
 }
@@ -408,7 +423,10 @@ impl<'r> LoopState<'r> {
         let mut ticks_run = 0;
         let stop = loop {
             let wake = schedule.wait();
-            let tick = (wake.deadline_ns - self.start_ns) / self.period_ns;
+            let tick = match self.runtime.config.trajectory_clock {
+                TrajectoryClock::Deadlines => (wake.deadline_ns - self.start_ns) / self.period_ns,
+                TrajectoryClock::Ticks => ticks_run,
+            };
             match self.tick(tick.min(last), &wake, tracker, io) {
                 Ok(()) => ticks_run += 1,
                 Err(stop) => break stop,
