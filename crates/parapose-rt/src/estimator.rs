@@ -79,13 +79,17 @@ impl Estimator {
         }
     }
 
-    /// FK of the measured angles at `now_ns`; records it in the history. On failure the state is
-    /// unchanged.
-    pub fn update_angles(&mut self, angles_rad: &[f64; LEG_COUNT], now_ns: u64) -> Result<(), FkFailure> {
+    /// FK of the angles measured at `measured_ns` (CLOCK_MONOTONIC); records it in the history.
+    /// On failure the state is unchanged.
+    pub fn update_angles(
+        &mut self,
+        angles_rad: &[f64; LEG_COUNT],
+        measured_ns: u64,
+    ) -> Result<(), FkFailure> {
         let solution = forward_kinematics(&self.model, angles_rad, &self.pose_fk, &self.config.fk)?;
         self.pose_fk = solution.pose;
         self.history_head = (self.history_head + 1) % HISTORY_LEN;
-        self.history_ns[self.history_head] = now_ns;
+        self.history_ns[self.history_head] = measured_ns;
         self.history_pose[self.history_head] = solution.pose.to_array();
         self.history_len = (self.history_len + 1).min(HISTORY_LEN);
         Ok(())

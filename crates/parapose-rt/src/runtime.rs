@@ -9,7 +9,8 @@
 //!
 //! 1. wake on the deadline; timing statistics; stop flag → `stop_requested`;
 //! 2. the measured angles `θ_k` (the reply to the previous command) are checked (finite, within
-//!    limits + margin) → the [`Estimator`]: `FK_model(θ_k)`;
+//!    limits + margin) → the [`Estimator`]: `FK_model(θ_k)`, kept in its history at the time the
+//!    reply was received (the instant the angles describe, to within the exchange's latency);
 //! 3. the latest tracker sample, if new: checked (finite) → the estimator's correction; the
 //!    tracker's age → fused or angle-only feedback, or `tracker_stale`;
 //! 4. the estimate `p̂_k` is checked against the setpoint `s_k` (tracking error);
@@ -342,6 +343,8 @@ struct LoopState<'r> {
     timeout_ns: u64,
     /// The latest measured angles (reply to the last command), rad.
     angles: [f64; LEG_COUNT],
+    /// When `angles` were received, CLOCK_MONOTONIC ns (the estimator's history is on it).
+    angles_received_ns: u64,
     /// The latest angles that passed the supervisor's check, rad.
     valid_angles: [f64; LEG_COUNT],
     voltages: [f64; LEG_COUNT],
@@ -382,6 +385,7 @@ impl<'r> LoopState<'r> {
             period_ns,
             timeout_ns: seconds_to_ns(config.exchange_timeout_s),
             angles: initial_angles,
+            angles_received_ns: monotonic_now_ns(),
             valid_angles: initial_angles,
             voltages: [f64::NAN; LEG_COUNT],
             joint_setpoints: initial_angles,
@@ -487,7 +491,7 @@ impl<'r> LoopState<'r> {
         self.supervisor.check_angles(&self.angles, here)?;
         self.valid_angles = self.angles;
         self.estimator
-            .update_angles(&self.angles, wake.woke_ns)
+            .update_angles(&self.angles, self.angles_received_ns)
             .map_err(|f| StopReason { code: StopCode::FkFailed, ..here }.with_value(f.status as u8 as f64))?;
         // 3. Tracker.
         if let Some(sample) = tracker.latest() {
@@ -569,6 +573,7 @@ impl<'r> LoopState<'r> {
         match checked? {
             Some(state) => {
                 self.angles = state.angles_rad;
+                self.angles_received_ns = monotonic_now_ns();
                 self.voltages = if mode == CommandMode::Voltage { command.values } else { state.voltages_v };
             }
             None => {

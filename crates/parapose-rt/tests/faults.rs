@@ -26,6 +26,7 @@ struct RecordingIo<A> {
     voltage_limit_v: f64,
     commands: Vec<ActuatorCommand>,
     miss_from: Option<usize>,
+    nan_from: Option<usize>,
 }
 
 impl<A: ActuatorIo> RecordingIo<A> {
@@ -36,6 +37,7 @@ impl<A: ActuatorIo> RecordingIo<A> {
             voltage_limit_v: SafetyLimits::default().voltage_limit_v,
             commands: Vec::with_capacity(100_000),
             miss_from: None,
+            nan_from: None,
         }
     }
 
@@ -67,7 +69,11 @@ impl<A: ActuatorIo> ActuatorIo for RecordingIo<A> {
         if self.miss_from.is_some_and(|n| self.commands.len() > n) {
             return Err(IoFault::Timeout);
         }
-        self.inner.exchange(command, timeout_ns)
+        let mut state = self.inner.exchange(command, timeout_ns)?;
+        if self.nan_from.is_some_and(|n| self.commands.len() > n) {
+            state.angles_rad[4] = f64::NAN;
+        }
+        Ok(state)
     }
 }
 
@@ -288,4 +294,16 @@ fn an_excessive_tracking_error_stops() {
     assert_eq!(report.stop.code, StopCode::TrackingError, "{}", report.stop);
     assert_eq!(report.stop.index, Some(0), "x");
     assert!(report.stop.value.abs() > 0.02);
+}
+
+#[test]
+fn nan_from_the_actuators_stops_and_holds_the_last_valid_angles() {
+    let mut s = setup(1.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0);
+    s.io.nan_from = Some(150);
+    let (report, _, s) = run(s, None);
+    assert_eq!(report.stop.code, StopCode::NonFinite, "{}", report.stop);
+    assert_eq!(report.stop.index, Some(4));
+    // The hold is the angles of the last valid reply (clamped), not the NaN one.
+    let hold = s.io.commands.last().unwrap().values;
+    assert!(hold.iter().all(|v| v.is_finite()));
 }
