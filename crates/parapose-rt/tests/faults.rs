@@ -16,7 +16,7 @@ use parapose_rt::clock::monotonic_now_ns;
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Experiment, IoFault, RealtimeRequest,
     RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant, SlotTracker, StopCode,
-    TrackerSample, TrackerSource,
+    TrackerSample, TrackerSource, TrajectoryClock,
 };
 
 /// Records every command and checks it; from exchange `miss_from` on, replies time out.
@@ -128,6 +128,9 @@ struct Setup {
     tracker: FaultyTracker,
 }
 
+/// The thesis-experiment trajectory for `duration_s` with thesis-pi on the simulated plant and
+/// tracker. The trajectory follows the ticks (the simulated plant's time), except under a tracker
+/// fault, which is timed on the wall clock: then it follows the deadlines, so that `t` is wall time.
 fn setup(
     duration_s: f64,
     mode: CommandMode,
@@ -142,7 +145,15 @@ fn setup(
         (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * period_s).to_array()).collect();
     let experiment =
         Experiment { model: model.clone(), setpoints, controller: controller_preset("thesis-pi").unwrap() };
-    let config = RuntimeConfig { mode, limits, realtime: RealtimeRequest::NONE, ..RuntimeConfig::default() };
+    let trajectory_clock =
+        if matches!(fault, TrackerFault::None) { TrajectoryClock::Ticks } else { TrajectoryClock::Deadlines };
+    let config = RuntimeConfig {
+        mode,
+        limits,
+        realtime: RealtimeRequest::NONE,
+        trajectory_clock,
+        ..RuntimeConfig::default()
+    };
     let runtime = Runtime::new(experiment, config).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
     let start = parapose_core::Pose::from_array(runtime.experiment().setpoints[0]);
