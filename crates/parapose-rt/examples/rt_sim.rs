@@ -9,6 +9,10 @@
 //!          --mode setpoint|voltage (setpoint)  --log PATH (rt_sim.mcap)  --decimate N (1: every tick)
 //!          --no-realtime (do not ask for SCHED_FIFO and mlockall)
 //! ```
+//!
+//! The logger writes ~5 MB/s of JSON at full rate; on a virtual machine whose disk is virtio, the
+//! writeback can delay the loop's wake-ups by milliseconds even under SCHED_FIFO: for timing
+//! measurements log to a tmpfs (`--log /dev/shm/run.mcap`) or decimate (`--decimate 10`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -303,6 +303,8 @@ impl Runtime {
                 None
             }
         };
+        // Without a logger, no telemetry at all (rather than a ring that fills and counts drops).
+        let sender = logger.is_some().then_some(sender);
         let mut state = LoopState::new(self, initial.angles_rad, sender, options.stop_flag)?;
         let outcome = std::thread::scope(|scope| {
             std::thread::Builder::new()
@@ -365,7 +367,7 @@ impl<'r> LoopState<'r> {
     fn new(
         runtime: &'r Runtime,
         initial_angles: [f64; LEG_COUNT],
-        telemetry: TelemetrySender,
+        telemetry: Option<TelemetrySender>,
         stop_flag: Option<&'r AtomicBool>,
     ) -> Result<Self, RuntimeError> {
         let config = &runtime.config;
@@ -379,7 +381,7 @@ impl<'r> LoopState<'r> {
             servos: [servo; LEG_COUNT],
             supervisor: Supervisor::new(config.limits, model),
             estimator: Estimator::new(model.clone(), config.estimator, &start_guess),
-            telemetry: Some(telemetry),
+            telemetry,
             stop_flag,
             timing: TimingStats::new(period_ns),
             period_ns,
