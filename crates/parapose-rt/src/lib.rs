@@ -3,7 +3,7 @@
 //! - [`Runtime`] ([`Experiment`], [`RuntimeConfig`]) → [`Runtime::run`] against a
 //!   [`TrackerSource`] and an [`ActuatorIo`] → [`RunReport`]: one thread on absolute deadlines
 //!   ([`clock`], [`schedule`]: `clock_nanosleep(TIMER_ABSTIME)`, SCHED_FIFO and mlockall when the OS
-//!   grants them), the core's estimator-free controller cascade with this crate's [`Estimator`]
+//!   grants them), the core's controller cascade with this crate's [`Estimator`]
 //!   (FK of the measured angles, corrected by the tracker with its latency compensated).
 //! - [`Supervisor`] ([`SafetyLimits`]): every stop has a [`StopCode`] (stable number and name)
 //!   and ends in a [`ControlledStop`]; no NaN or out-of-limit value reaches an actuator.
