@@ -41,7 +41,7 @@ lint: $(BUILT) ## rustfmt, clippy -D warnings, ruff (check and format), and the 
 	$(PY) -m mypy.stubtest parapose._core
 
 bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches against NumPy/SciPy
-	cargo bench -p parapose-core --bench kinematics --bench simulation
+	cargo bench -p parapose-core --bench kinematics --bench simulation --bench protocol
 	$(PY) benches/bench_kinematics.py
 	$(PY) benches/bench_simulation.py
 

@@ -10,6 +10,8 @@
 //!   actuators of the digital twin.
 //! - [`trajectory`]: the thesis trajectories.
 //! - [`control`]: the joint-space controllers of the cascade (open loop, PID, filtered PI).
+//! - [`protocol`]: wire-format codecs: the thesis ASCII tracker frame, the binary pose and actuator
+//!   datagrams.
 //! - [`presets`]: built-in robots.
 #![warn(missing_docs)]
 
@@ -20,6 +22,7 @@ pub mod metrics;
 pub mod model;
 pub mod pose;
 pub mod presets;
+pub mod protocol;
 pub mod sim;
 pub mod trajectory;
 
