@@ -11,6 +11,8 @@ The public API, in SI units (m, rad, s):
 - :func:`simulate` / :func:`simulate_batch` — the closed-loop digital twin on a :class:`Scenario`
   (presets: :func:`list_scenarios`; controllers: :func:`list_controllers`), giving a
   :class:`SimulationResult` with the signals, the status and the metrics.
+- :mod:`parapose.protocol` — the wire formats: the thesis ASCII tracker frame, the pose and
+  actuator datagrams (``docs/wire-formats.md``).
 - Typed errors, all subclasses of :class:`ParaposeError`.
 """
 
@@ -21,6 +23,7 @@ from .errors import (
     ForwardKinematicsError,
     InvalidInputError,
     ParaposeError,
+    ProtocolError,
     RobotConfigError,
     SingularPoseError,
     UnreachablePoseError,
@@ -39,6 +42,7 @@ __all__ = [
     "IkResult",
     "InvalidInputError",
     "ParaposeError",
+    "ProtocolError",
     "Robot",
     "RobotConfigError",
     "RobotSpec",

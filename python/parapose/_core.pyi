@@ -1,6 +1,7 @@
 # Hand-written stub of the Rust extension `parapose._core`; `make lint` checks it with mypy stubtest.
 # SI units throughout (m, rad, s). Shapes in comments. Use the `parapose` API, not this module.
 
+from collections.abc import Sequence
 from typing import Any, final
 
 import numpy as np
@@ -260,3 +261,64 @@ def pose_metrics(
     max_lag_s: float = 1.5,
 ) -> _F64:  # (6, 6): AXIS_NAMES x METRIC_NAMES
     """The metrics of recorded signals (lag needs uniform times)."""
+
+# ---- wire-format codecs (crates/parapose-py/src/protocol.rs; docs/wire-formats.md) ----
+# Values in SI (m, rad, V); status bytes 0 ok / 1 degraded / 2 lost; mode bytes 0 voltage /
+# 1 setpoint; state flags bits 1 fault, 2 at_limit, 4 stopped. bounds =
+# (position_min_m (3,), position_max_m (3,), max_abs_angle_rad); None = the defaults.
+
+__all__ += [
+    "CtrackDecoder",
+    "CtrackEncoder",
+    "ProtocolError",
+    "decode_actuator_command",
+    "decode_actuator_state",
+    "decode_pose_datagram",
+    "encode_actuator_command",
+    "encode_actuator_state",
+    "encode_pose_datagram",
+    "protocol_constants",
+]
+
+_Six = Sequence[float]
+_Bounds = tuple[Sequence[float], Sequence[float], float]
+
+class ProtocolError(ValueError):
+    """A value, frame or datagram was refused. args: (code, component index or None, message)."""
+
+@final
+class CtrackEncoder:
+    """Writes poses (m, rad) as 77-byte ASCII frames; angle_unit "rad" or "deg"."""
+
+    def __new__(cls, angle_unit: str = "rad") -> CtrackEncoder: ...
+    @property
+    def angle_unit(self) -> str: ...
+    def encode(self, pose: _Six) -> bytes: ...
+
+@final
+class CtrackDecoder:
+    """Streaming decoder of ASCII frames with resynchronisation and counts."""
+
+    def __new__(cls, angle_unit: str = "rad", bounds: _Bounds | None = None) -> CtrackDecoder: ...
+    @property
+    def angle_unit(self) -> str: ...
+    @property
+    def bounds(self) -> tuple[list[float], list[float], float]: ...
+    def feed(self, data: bytes) -> _F64: ...  # (N, 6) m, rad
+    @property
+    def stats(self) -> tuple[int, int, int, int]: ...  # frames, dropped_bytes, rejected_frames, resyncs
+    @property
+    def buffered(self) -> int: ...
+    @property
+    def last_error(self) -> tuple[str, int | None, str] | None: ...
+    def clear(self) -> None: ...
+
+def encode_pose_datagram(sequence: int, capture_time_ns: int, status: int, pose: _Six) -> bytes: ...
+def decode_pose_datagram(
+    data: bytes, bounds: _Bounds | None = None
+) -> tuple[int, int, int, list[float]]: ...  # sequence, capture_time_ns, status, pose
+def encode_actuator_command(sequence: int, mode: int, values: _Six) -> bytes: ...
+def decode_actuator_command(data: bytes) -> tuple[int, int, list[float]]: ...  # sequence, mode, values
+def encode_actuator_state(sequence: int, joint_angles: _Six, flags: int) -> bytes: ...
+def decode_actuator_state(data: bytes) -> tuple[int, list[float], int]: ...  # sequence, angles, flags
+def protocol_constants() -> dict[str, Any]: ...

@@ -13,6 +13,7 @@ __all__ = [
     "ForwardKinematicsError",
     "InvalidInputError",
     "ParaposeError",
+    "ProtocolError",
     "RobotConfigError",
     "SingularPoseError",
     "UnreachablePoseError",
@@ -112,3 +113,22 @@ class SingularPoseError(ParaposeError, ValueError):
     """A quantity is undefined at a singular pose (e.g. a leg at a serial singularity)."""
 
     code = "singular_pose"
+
+
+class ProtocolError(ParaposeError, ValueError):
+    """A wire-format codec refused a value, a frame or a datagram (``docs/wire-formats.md``).
+
+    ``code`` is one of the codes listed there (``malformed_field``, ``crc_mismatch``, ...).
+
+    Attributes
+    ----------
+    index : int or None
+        The 0-based component the error is about (x, y, z, alpha, beta, gamma of a pose; actuator
+        1-6 as 0-5), when it is about one.
+    """
+
+    code = "protocol"
+
+    def __init__(self, message: str, *, code: str, index: int | None = None) -> None:
+        super().__init__(message, code=code)
+        self.index = index

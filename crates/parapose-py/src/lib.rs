@@ -6,6 +6,7 @@
 mod actuator;
 mod convert;
 mod errors;
+mod protocol;
 mod robot;
 mod sim;
 mod trajectory;
@@ -31,5 +32,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(actuator::motor_voltage_response, m)?)?;
     m.add_function(wrap_pyfunction!(actuator::motor_servo_response, m)?)?;
     sim::register(m)?;
+    protocol::register(m)?;
     Ok(())
 }
