@@ -1,0 +1,99 @@
+//! The codecs allocate nothing: encoding and decoding frames (accepted, refused and resynchronised
+//! ones) and datagrams (valid and corrupted) make no heap allocation, so the real-time loop and
+//! its reader threads can call them.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use parapose_core::protocol::{
+    ActuatorCommand, ActuatorState, CommandMode, CtrackDecoder, CtrackEncoder, PoseBounds, PoseDatagram,
+    StateFlags, TrackerStatus, ACTUATOR_COMMAND_LEN, ACTUATOR_STATE_LEN, CTRACK_FRAME_LEN, POSE_DATAGRAM_LEN,
+};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+// SAFETY: forwards to the system allocator; the counter is a const-initialised thread-local Cell
+// without a destructor, so counting neither allocates nor re-enters the allocator.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> u64 {
+    let before = ALLOCATIONS.with(|c| c.get());
+    f();
+    ALLOCATIONS.with(|c| c.get()) - before
+}
+
+#[test]
+fn frames_encode_and_decode_without_allocating() {
+    let pose = [0.0087, -0.0049, 0.2072, 0.0151, -0.0088, 0.0151];
+    let encoder = CtrackEncoder::default();
+    let mut frame = [0u8; CTRACK_FRAME_LEN];
+    encoder.encode(&pose, &mut frame).unwrap();
+    // Garbage, a truncated frame, a frame with a NaN field, then good frames.
+    let mut stream = b"\x00junk000".to_vec();
+    stream.extend_from_slice(&frame[..40]);
+    let mut nan = frame;
+    nan[11..21].copy_from_slice(b"       nan");
+    stream.extend_from_slice(&nan);
+    for _ in 0..50 {
+        stream.extend_from_slice(&frame);
+    }
+    let mut decoder = CtrackDecoder::new(Default::default(), PoseBounds::DEFAULT).unwrap();
+    let mut accepted = 0;
+    let count = allocations_during(|| {
+        for _ in 0..20 {
+            let mut out = [0u8; CTRACK_FRAME_LEN];
+            encoder.encode(&pose, &mut out).unwrap();
+            assert!(encoder.encode(&[f64::NAN; 6], &mut out).is_err());
+        }
+        for chunk in stream.chunks(13) {
+            decoder.feed(chunk, |_| accepted += 1);
+        }
+    });
+    assert_eq!(accepted, 50);
+    assert_eq!(decoder.stats().rejected_frames, 2);
+    assert_eq!(count, 0, "{count} allocations");
+}
+
+#[test]
+fn datagrams_encode_and_decode_without_allocating() {
+    let datagram =
+        PoseDatagram { sequence: 3, capture_time_ns: 10, status: TrackerStatus::Ok, pose: [0.01; 6] };
+    let command = ActuatorCommand { sequence: 4, mode: CommandMode::Setpoint, values: [0.2; 6] };
+    let state = ActuatorState { sequence: 4, joint_angles_rad: [0.3; 6], flags: StateFlags::AT_LIMIT };
+    let count = allocations_during(|| {
+        for flip in 0..100usize {
+            let mut pose_bytes = [0u8; POSE_DATAGRAM_LEN];
+            datagram.encode(&mut pose_bytes).unwrap();
+            assert!(PoseDatagram::decode(&pose_bytes, &PoseBounds::DEFAULT).is_ok());
+            pose_bytes[flip % POSE_DATAGRAM_LEN] ^= 1;
+            assert!(PoseDatagram::decode(&pose_bytes, &PoseBounds::DEFAULT).is_err());
+            let mut command_bytes = [0u8; ACTUATOR_COMMAND_LEN];
+            command.encode(&mut command_bytes).unwrap();
+            assert!(ActuatorCommand::decode(&command_bytes).is_ok());
+            assert!(ActuatorCommand::decode(&command_bytes[..flip % ACTUATOR_COMMAND_LEN]).is_err());
+            let mut state_bytes = [0u8; ACTUATOR_STATE_LEN];
+            state.encode(&mut state_bytes).unwrap();
+            assert!(ActuatorState::decode(&state_bytes).is_ok());
+        }
+    });
+    assert_eq!(count, 0, "{count} allocations");
+}
