@@ -426,6 +426,16 @@ mod tests {
     }
 
     #[test]
+    fn the_simulated_tracker_quantises_as_the_wire_does() {
+        use crate::sim::{WIRE_ANGLE_STEP_RAD, WIRE_POSITION_STEP_M};
+        let format = CtrackFormat::default();
+        for index in 0..6 {
+            let step = if index < 3 { WIRE_POSITION_STEP_M } else { WIRE_ANGLE_STEP_RAD };
+            assert!((format.step_si(index) - step).abs() <= 1e-12 * step, "component {index}");
+        }
+    }
+
+    #[test]
     fn clearing_counts_the_buffered_bytes() {
         let mut decoder = CtrackDecoder::default();
         decoder.feed(&KNOWN_FRAME[..30], |_| {});
