@@ -271,3 +271,15 @@ def test_bad_arguments_are_invalid_input():
     with pytest.raises(ProtocolError) as info:
         PoseDatagram.decode(PoseDatagram(0, 0, np.full(6, 50.0)).encode())
     assert info.value.code == "implausible_field"
+
+
+def test_decoder_takes_any_bytes_like_and_clear_drops_the_partial_frame():
+    decoder = CtrackDecoder()
+    assert decoder.feed(bytearray(KNOWN_FRAME[:30])) == []
+    assert decoder.buffered == 30
+    decoder.clear()
+    assert (decoder.buffered, decoder.stats.dropped_bytes) == (0, 30)
+    assert len(decoder.feed(memoryview(KNOWN_FRAME))) == 1
+    assert decoder.last_error is None
+    with pytest.raises(InvalidInputError):
+        decoder.feed("0000000000\n")  # type: ignore[arg-type]

@@ -176,15 +176,20 @@ pub struct CtrackDecoder {
 impl CtrackDecoder {
     /// A decoder of `format` that refuses poses outside `bounds` (refused when not valid).
     pub fn new(format: CtrackFormat, bounds: PoseBounds) -> Result<Self, ProtocolError> {
-        Ok(Self {
+        Ok(Self::with_valid_bounds(format, bounds.validate()?))
+    }
+
+    /// A decoder with bounds already validated.
+    const fn with_valid_bounds(format: CtrackFormat, bounds: PoseBounds) -> Self {
+        Self {
             format,
-            bounds: bounds.validate()?,
+            bounds,
             buffer: [0; CTRACK_FRAME_LEN],
             len: 0,
             out_of_sync: false,
-            stats: CtrackStats::default(),
+            stats: CtrackStats { frames: 0, dropped_bytes: 0, rejected_frames: 0, resyncs: 0 },
             last_error: None,
-        })
+        }
     }
 
     /// The wire units.
@@ -311,15 +316,7 @@ impl CtrackDecoder {
 impl Default for CtrackDecoder {
     /// Radians, default bounds.
     fn default() -> Self {
-        Self {
-            format: CtrackFormat::default(),
-            bounds: PoseBounds::DEFAULT,
-            buffer: [0; CTRACK_FRAME_LEN],
-            len: 0,
-            out_of_sync: false,
-            stats: CtrackStats::default(),
-            last_error: None,
-        }
+        Self::with_valid_bounds(CtrackFormat { angle_unit: AngleUnit::Rad }, PoseBounds::DEFAULT)
     }
 }
 
