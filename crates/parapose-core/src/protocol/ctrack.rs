@@ -220,7 +220,7 @@ impl CtrackDecoder {
     /// Forgets the buffered bytes (counted as dropped), e.g. after a port was reopened.
     pub fn clear(&mut self) {
         self.stats.dropped_bytes += self.len as u64;
-        self.out_of_sync = self.len > 0;
+        self.out_of_sync |= self.len > 0;
         self.len = 0;
     }
 
@@ -440,5 +440,10 @@ mod tests {
         assert_eq!(decoder.stats().dropped_bytes, 30);
         assert_eq!(decode_all(&mut decoder, KNOWN_FRAME).len(), 1);
         assert_eq!(decoder.stats().resyncs, 1);
+        // Garbage, then a clear with nothing buffered: the next header is still a resync.
+        decoder.feed(b"xyz", |_| {});
+        decoder.clear();
+        assert_eq!(decode_all(&mut decoder, KNOWN_FRAME).len(), 1);
+        assert_eq!(decoder.stats().resyncs, 2);
     }
 }
