@@ -161,8 +161,8 @@ pub type CtrackEvent = Result<[f64; 6], ProtocolError>;
 /// and the plausibility bounds. A refused frame is counted and its bytes after the first are
 /// searched again for a header, so a frame that starts inside a truncated or garbled one is
 /// still found: no intact frame is ever lost, and decoding resumes with the first intact frame
-/// after any garbage. No allocation, no panic, bounded work per byte (a header search is at
-/// most 11 byte comparisons; a refused frame costs one pass over its 76 bytes).
+/// after any garbage. No allocation, no panic, bounded work per byte (the header search shifts
+/// an 11-byte prefix at most 11 times; a refused frame costs one pass over its 76 bytes).
 #[derive(Clone, Debug)]
 pub struct CtrackDecoder {
     format: CtrackFormat,
