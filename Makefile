@@ -44,6 +44,7 @@ bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches agai
 	cargo bench -p parapose-core --bench kinematics --bench simulation --bench protocol
 	$(PY) benches/bench_kinematics.py
 	$(PY) benches/bench_simulation.py
+	$(PY) benches/bench_protocol.py
 
 clean: ## Remove build products, the venv and demo output
 	rm -rf target $(VENV) out python/parapose/_core*.so

@@ -338,7 +338,7 @@ class PoseDatagram:
             ``crc_mismatch``, ``unknown_status``, ``non_finite``, or ``implausible_field``
             (outside ``bounds``, default :class:`PoseBounds`).
         """
-        core_bounds = (bounds if bounds is not None else PoseBounds())._to_core()
+        core_bounds = bounds._to_core() if bounds is not None else None  # None: the core's defaults
         try:
             sequence, capture_time_ns, status, pose = _core.decode_pose_datagram(_bytes(data), core_bounds)
         except _core.ProtocolError as error:
