@@ -16,7 +16,7 @@ use std::sync::LazyLock;
 use nalgebra::{Matrix6, Vector3, Vector6};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
-use proptest::test_runner::{Config, RngAlgorithm, RngSeed, TestRng, TestRunner};
+use proptest::test_runner::{RngAlgorithm, TestRng, TestRunner};
 
 use parapose_core::kinematics::{
     assess_batch, assess_pose, check_trajectory, condition_number, conditioning, forward_kinematics,
@@ -82,16 +82,11 @@ fn model() -> &'static RobotModel {
     &MODEL
 }
 
-/// Proptest configuration: `cases` successful cases from a fixed seed, no persistence files.
-fn config(cases: u32, seed: u64) -> Config {
-    Config {
-        cases,
-        rng_algorithm: RngAlgorithm::ChaCha,
-        rng_seed: RngSeed::Fixed(seed),
-        failure_persistence: None,
-        ..Config::default()
-    }
-}
+// Proptest configuration: `cases` successful cases from a fixed seed, no persistence files.
+#[path = "support/proptest_config.rs"]
+mod proptest_config;
+
+use proptest_config::config;
 
 // ---------------------------------------------------------------------------------------------
 // Strategies.

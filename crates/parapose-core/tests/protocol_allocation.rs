@@ -2,44 +2,15 @@
 //! ones) and datagrams (valid and corrupted) make no heap allocation, so the real-time loop and
 //! its reader threads can call them.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use parapose_core::protocol::{
     ActuatorCommand, ActuatorState, CommandMode, CtrackDecoder, CtrackEncoder, PoseBounds, PoseDatagram,
     StateFlags, TrackerStatus, ACTUATOR_COMMAND_LEN, ACTUATOR_STATE_LEN, CTRACK_FRAME_LEN, POSE_DATAGRAM_LEN,
 };
 
-struct Counting;
+#[path = "support/counting_allocator.rs"]
+mod counting_allocator;
 
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; the counter is a const-initialised thread-local Cell
-// without a destructor, so counting neither allocates nor re-enters the allocator.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_during(f: impl FnOnce()) -> u64 {
-    let before = ALLOCATIONS.with(|c| c.get());
-    f();
-    ALLOCATIONS.with(|c| c.get()) - before
-}
+use counting_allocator::allocations_during;
 
 #[test]
 fn frames_encode_and_decode_without_allocating() {

@@ -25,7 +25,6 @@
 //! failure-persistence files (a failure found here becomes an explicit regression test).
 
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, RngSeed};
 
 use parapose_core::protocol::{
     ActuatorCommand, ActuatorState, AngleUnit, CommandMode, CtrackDecoder, CtrackEncoder, CtrackFormat,
@@ -33,15 +32,10 @@ use parapose_core::protocol::{
     ACTUATOR_STATE_LEN, CTRACK_FRAME_LEN, CTRACK_HEADER, POSE_DATAGRAM_LEN,
 };
 
-fn config(cases: u32, seed: u64) -> Config {
-    Config {
-        cases,
-        rng_algorithm: RngAlgorithm::ChaCha,
-        rng_seed: RngSeed::Fixed(seed),
-        failure_persistence: None,
-        ..Config::default()
-    }
-}
+#[path = "support/proptest_config.rs"]
+mod proptest_config;
+
+use proptest_config::config;
 
 // ---------------------------------------------------------------------------------------------
 // The oracle: the format's rules, written independently of the decoder (string methods, no

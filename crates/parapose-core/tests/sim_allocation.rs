@@ -1,9 +1,6 @@
 //! The simulator's per-step path allocates nothing: a run's allocation count does not depend on
 //! its length (it allocates only at its start, and for the lags after it).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use parapose_core::actuator::{MotorModel, SensorParams};
 use parapose_core::control::controller_preset;
 use parapose_core::presets::thesis_spec;
@@ -14,36 +11,10 @@ use parapose_core::sim::{
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::RobotModel;
 
-struct Counting;
+#[path = "support/counting_allocator.rs"]
+mod counting_allocator;
 
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; the counter is a const-initialised thread-local Cell
-// without a destructor, so counting neither allocates nor re-enters the allocator.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_during(f: impl FnOnce()) -> u64 {
-    let before = ALLOCATIONS.with(|c| c.get());
-    f();
-    ALLOCATIONS.with(|c| c.get()) - before
-}
+use counting_allocator::allocations_during;
 
 fn simulation(samples: usize) -> Simulation {
     let robot = RobotModel::new(&thesis_spec()).unwrap();
