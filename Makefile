@@ -41,12 +41,13 @@ lint: $(BUILT) ## rustfmt, clippy -D warnings, ruff (check and format), and the 
 	$(PY) -m mypy.stubtest parapose._core
 
 bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches against NumPy/SciPy
-	cargo bench -p parapose-core --bench kinematics --bench simulation
+	cargo bench -p parapose-core --bench kinematics --bench simulation --bench protocol
 	$(PY) benches/bench_kinematics.py
 	$(PY) benches/bench_simulation.py
 	$(PY) benches/bench_tune.py
 	$(PY) benches/bench_calibrate.py
 	$(PY) benches/bench_identify.py
+	$(PY) benches/bench_protocol.py
 
 clean: ## Remove build products, the venv and demo output
 	rm -rf target $(VENV) out python/parapose/_core*.so

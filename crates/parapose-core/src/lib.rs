@@ -12,6 +12,8 @@
 //! - [`control`]: the joint-space controllers of the cascade (open loop, PID, filtered PI).
 //! - [`estimator`]: the pose estimator of the cascade (actuator angles corrected by the tracker).
 //! - [`sim`]: the closed-loop digital twin; [`metrics`]: tracking metrics.
+//! - [`protocol`]: wire-format codecs: the thesis ASCII tracker frame, the binary pose and actuator
+//!   datagrams.
 //! - [`presets`]: built-in robots.
 #![warn(missing_docs)]
 
@@ -23,6 +25,7 @@ pub mod metrics;
 pub mod model;
 pub mod pose;
 pub mod presets;
+pub mod protocol;
 pub mod sim;
 pub mod trajectory;
 

@@ -6,6 +6,7 @@
 mod actuator;
 mod convert;
 mod errors;
+mod protocol;
 mod robot;
 mod sim;
 mod trajectory;
@@ -33,5 +34,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(actuator::motor_error_norms, m)?)?;
     m.add_function(wrap_pyfunction!(actuator::motor_responses, m)?)?;
     sim::register(m)?;
+    protocol::register(m)?;
     Ok(())
 }
