@@ -18,6 +18,7 @@ from . import (
     calibrate_cmd,
     check_cmd,
     demo_cmd,
+    emulate_cmd,
     identify_cmd,
     kinematics_cmd,
     robot_cmd,
@@ -68,6 +69,7 @@ def build_parser() -> Parser:
         identify_cmd,
         tune_cmd,
         calibrate_cmd,
+        emulate_cmd,
         demo_cmd,
     ):
         module.register(commands)

@@ -1,0 +1,117 @@
+"""``parapose emulate tracker``: an emulated pose tracker in its own process (real I/O)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import signal
+import sys
+from typing import Any
+
+from parapose.emulate import TrackerEmulator, TrackerEmulatorConfig
+
+from .common import Report, UsageError, add_common_arguments, finite_float
+
+__all__ = ["register", "run_tracker"]
+
+_TRACKER_EPILOG = """\
+The true pose arrives as pose datagrams (docs/wire-formats.md) on UDP --source-port, one per tick of
+the robot emulator. The tracker samples it at --rate, adds Gaussian noise, drops samples at --dropout,
+and emits each one --latency-ms after its capture: as a 77-byte ASCII frame (thesis §5.2.2) on a new
+pseudo-terminal (--pty, the default), or as a pose datagram to --udp HOST:PORT. The first line on
+stdout says where: 'pty /dev/pts/N' or 'udp HOST:PORT', then 'source HOST:PORT'. It runs until
+--duration, SIGINT or SIGTERM, then prints what it did.
+
+examples:
+  parapose emulate tracker --source-port 9001
+  parapose emulate tracker --source-port 9001 --udp 127.0.0.1:9002 --noise-mm 0.03 --dropout 0.01
+"""
+
+
+def _host_port(text: str) -> tuple[str, int]:
+    host, _, port = text.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected HOST:PORT, e.g. 127.0.0.1:9002")
+    return host, int(port)
+
+
+def register(commands: argparse._SubParsersAction[Any]) -> None:
+    """Add ``emulate tracker`` to the top-level sub-commands."""
+    emulate = commands.add_parser("emulate", help="emulated hardware in its own process (tracker)")
+    actions = emulate.add_subparsers(dest="emulate_command", metavar="DEVICE", required=True)
+    tracker = actions.add_parser(
+        "tracker",
+        help="a pose tracker: ASCII frames on a pseudo-terminal or pose datagrams over UDP",
+        description="Emulate the C-Track: sample the robot emulator's true pose at the tracker's rate, with "
+        "its latency, noise and dropouts, and emit it on a serial pseudo-terminal or over UDP.",
+        epilog=_TRACKER_EPILOG,
+    )
+    tracker.add_argument(
+        "--source-port", type=int, default=0, metavar="PORT", help="UDP port of the true pose"
+    )
+    output = tracker.add_mutually_exclusive_group()
+    output.add_argument("--pty", action="store_true", help="ASCII frames on a new pseudo-terminal (default)")
+    output.add_argument("--udp", type=_host_port, metavar="HOST:PORT", help="pose datagrams to HOST:PORT")
+    tracker.add_argument("--rate", type=finite_float, default=29.0, metavar="HZ", help="samples/s (29)")
+    tracker.add_argument("--latency-ms", type=finite_float, default=35.0, metavar="MS", help="latency (35)")
+    tracker.add_argument(
+        "--noise-mm", type=finite_float, default=0.03, metavar="MM", help="σ on x, y, z (0.03)"
+    )
+    tracker.add_argument(
+        "--noise-mrad", type=finite_float, default=0.05, metavar="MRAD", help="σ on the angles (0.05)"
+    )
+    tracker.add_argument(
+        "--dropout", type=finite_float, default=0.0, metavar="P", help="loss probability (0)"
+    )
+    tracker.add_argument("--seed", type=int, default=0, help="seed of the noise and dropouts (0)")
+    tracker.add_argument(
+        "--angle-unit", choices=("rad", "deg"), default="rad", help="angle unit of the ASCII fields (rad)"
+    )
+    tracker.add_argument("--duration", type=finite_float, metavar="S", help="stop after S seconds")
+    add_common_arguments(tracker, robot=False)
+    tracker.set_defaults(run=run_tracker)
+
+
+def run_tracker(args: argparse.Namespace) -> Report:
+    """Run the emulated tracker until the duration, SIGINT or SIGTERM."""
+    if args.duration is not None and args.duration <= 0:
+        raise UsageError("--duration must be > 0 (see 'parapose emulate tracker --help')")
+    config = TrackerEmulatorConfig(
+        source_port=args.source_port,
+        output="udp" if args.udp else "pty",
+        udp_target=args.udp,
+        rate_hz=args.rate,
+        latency_s=args.latency_ms * 1e-3,
+        position_sigma_m=args.noise_mm * 1e-3,
+        angle_sigma_rad=args.noise_mrad * 1e-3,
+        dropout=args.dropout,
+        seed=args.seed,
+        angle_unit=args.angle_unit,
+    )
+    stopping = False
+
+    def stop(*_: object) -> None:
+        nonlocal stopping
+        stopping = True
+
+    previous = signal.signal(signal.SIGTERM, stop), signal.signal(signal.SIGINT, stop)
+    try:
+        with TrackerEmulator(config) as emulator:
+            where = f"pty {emulator.device}" if emulator.device else f"udp {args.udp[0]}:{args.udp[1]}"
+            host, port = emulator.source_address
+            print(
+                where,
+                f"source {host}:{port}",
+                sep="\n",
+                file=sys.stderr if args.json else sys.stdout,
+                flush=True,
+            )
+            emulator.run(args.duration, should_stop=lambda: stopping)
+            stats = dataclasses.asdict(emulator.stats)
+    finally:
+        signal.signal(signal.SIGTERM, previous[0])
+        signal.signal(signal.SIGINT, previous[1])
+    text = "tracker emulator stopped: " + ", ".join(
+        f"{key.replace('_', ' ')} {value}" for key, value in stats.items()
+    )
+    return Report({"output": config.output, "device": emulator.device, "stats": stats}, text)
