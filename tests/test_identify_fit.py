@@ -3,7 +3,6 @@ truth on noiseless data, seeds, the Pareto points, Dask == in process, saved res
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -148,4 +147,7 @@ def test_unknown_names_are_refused(noisy: dict) -> None:
         identify_nonlinear(noisy, sine="chirp")
     with pytest.raises(IdentificationError, match="actuator '7'"):
         identify_nonlinear(noisy, actuators=["7"])
-    assert math.isfinite(PENALTY)
+    with pytest.raises(IdentificationError, match="chosen more than once"):
+        identify_nonlinear(noisy, actuators=["1", "1"])
+    with pytest.raises(IdentificationError, match="same experiment"):
+        identify_nonlinear(noisy, pulse="sine", sine="sine")

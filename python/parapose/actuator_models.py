@@ -121,9 +121,12 @@ def load_actuator_models(path: str | os.PathLike[str]) -> ActuatorModels:
     """
     where = os.fspath(path)
     try:
-        document = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        document = tomllib.loads(Path(path).read_text(encoding="utf-8-sig"))
     except OSError as error:
         raise _fail(where, f"cannot read the file ({error.strerror})", "unreadable") from None
+    except UnicodeDecodeError:
+        message = "not a UTF-8 text file; give the TOML file identification wrote"
+        raise _fail(where, message, "unreadable") from None
     except tomllib.TOMLDecodeError as error:
         raise _fail(where, f"TOML syntax: {error}", "toml_syntax") from None
     kind = document.get("kind")
@@ -136,7 +139,11 @@ def load_actuator_models(path: str | os.PathLike[str]) -> ActuatorModels:
     epsilon = document.get("sign_epsilon_rad_s", NonlinearMotor().sign_epsilon)
     labels, motors, servos = [], [], []
     for index, row in enumerate(rows):
+        if not isinstance(row, dict):
+            raise _fail(where, f"actuator {index + 1}: expected a table ([[actuator]]), got {row!r}")
         label = str(row.get("label", index + 1))
+        if label in labels:
+            raise _fail(where, f"actuator {label} is given twice; give each actuator one [[actuator]] table")
         missing = [name for name in cls.names if name not in row]
         unknown = sorted(set(row) - {*cls.names, "label", "servo"})
         if missing or unknown:
@@ -150,6 +157,9 @@ def load_actuator_models(path: str | os.PathLike[str]) -> ActuatorModels:
                 else NonlinearMotor.from_array(values, sign_epsilon=epsilon)
             )
             servo_row = row.get("servo")
+            if servo_row is not None and not isinstance(servo_row, dict):
+                problem = f"servo must be a table ([actuator.servo]), got {servo_row!r}"
+                raise _fail(where, f"actuator {label}: {problem}")
             servo = (
                 None
                 if servo_row is None

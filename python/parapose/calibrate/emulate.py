@@ -21,12 +21,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import CalibrationError
 from ..robot import Robot
 from ..scenario import Scenario, load_scenario
 from ..simulation import SimulationResult, simulate
 from ..trajectory import Trajectory, jerk_limited_move
 from .data import Measurements
-from .plan import CalibrationPlan, PlanLimits, plan_poses
+from .plan import CalibrationPlan, PlanLimits, plan_poses, sample_candidates
 from .solve import CalibrationResult, calibrate
 from .validation import Validation
 
@@ -145,8 +146,11 @@ class EmulatedCalibration:
 
     Attributes
     ----------
-    plan, validation_plan : CalibrationPlan
-        The calibration poses and the held-out ones.
+    plan : CalibrationPlan
+        The calibration poses.
+    validation_poses : ndarray, shape (M, 6)
+        The held-out poses (feasible random poses of the same box: they are not fitted, so they need
+        no conditioning), m and rad.
     data, held_out : Measurements
         What driving them recorded.
     result : CalibrationResult
@@ -159,7 +163,7 @@ class EmulatedCalibration:
     """
 
     plan: CalibrationPlan
-    validation_plan: CalibrationPlan
+    validation_poses: NDArray[np.float64]
     data: Measurements
     held_out: Measurements
     result: CalibrationResult
@@ -188,10 +192,16 @@ def emulate_calibration(
     twin = dataclasses.replace(base, model=ruler)
     say(f"planning {n} calibration and {validation_n} held-out poses on {ruler.name}")
     plan = plan_poses(ruler, n, seed=seed, limits=limits)
-    validation_plan = plan_poses(ruler, validation_n, seed=seed + 1, limits=limits)
+    validation_poses = sample_candidates(ruler, 50 * validation_n, seed + 1, limits)[0][:validation_n]
+    if validation_poses.shape[0] < validation_n:
+        raise CalibrationError(
+            f"only {validation_poses.shape[0]} feasible held-out poses found for the {validation_n} asked; "
+            "ask for fewer (--validation-n)",
+            code="infeasible_plan",
+        )
     say(f"driving the twin of {base.name} through the plan")
     data, _ = drive_plan(twin, plan.poses, drive, seed=seed)
-    held_out, _ = drive_plan(twin, validation_plan.poses, drive, seed=seed + 1)
+    held_out, _ = drive_plan(twin, validation_poses, drive, seed=seed + 1)
     say("calibrating")
     result = calibrate(ruler, data.angles, data.poses, source=data.source)
     validation = result.validate(held_out, reference="true")
@@ -202,7 +212,7 @@ def emulate_calibration(
             label: simulate(dataclasses.replace(base, model=robot), controller=controller, record=False)
             for label, robot in (("ruler", ruler), ("calibrated", result.robot))
         }
-    return EmulatedCalibration(plan, validation_plan, data, held_out, result, validation, experiment)
+    return EmulatedCalibration(plan, validation_poses, data, held_out, result, validation, experiment)
 
 
 def experiment_rows(run: EmulatedCalibration) -> list[list[Any]]:

@@ -213,10 +213,6 @@ class ParameterSpace:
         x[self._slices["target"]] = target
         return x
 
-    def frame_indices(self) -> NDArray[np.intp]:
-        """Positions of the 12 frame parameters (tracker, then target)."""
-        return np.concatenate([self._slices["tracker"], self._slices["target"]])
-
     def robot(self, values: ArrayLike) -> Robot:
         """The validated :class:`Robot` of a parameter vector.
 

@@ -36,6 +36,7 @@ from .common import (
     Report,
     UsageError,
     add_common_arguments,
+    count,
     finite_float,
     format_table,
     load_robot,
@@ -43,6 +44,7 @@ from .common import (
     pose_from_cli,
     pose_json,
     pose_text,
+    seed,
 )
 
 __all__ = ["register", "run_emulate", "run_fit", "run_plan", "run_synthesize"]
@@ -107,28 +109,6 @@ class _FitByDefault(argparse._SubParsersAction):  # type: ignore[type-arg]
         super().__call__(parser, namespace, values, option_string)
 
 
-def _seed(text: str) -> int:
-    """``argparse`` type: an integer seed >= 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text} is negative; give a seed >= 0")
-    return value
-
-
-def _count(text: str) -> int:
-    """``argparse`` type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text} must be >= 1")
-    return value
-
-
 def register(commands: argparse._SubParsersAction[Any]) -> None:
     """Add ``calibrate`` (with ``plan``, ``synthesize`` and ``fit``) to the top-level sub-commands."""
     parser = commands.add_parser(
@@ -162,11 +142,11 @@ def _register_plan(actions: argparse._SubParsersAction[Any]) -> None:
         ),
     )
     add_common_arguments(parser)
-    parser.add_argument("--n", type=_count, required=True, metavar="N", help="number of poses")
+    parser.add_argument("--n", type=count, required=True, metavar="N", help="number of poses")
     parser.add_argument("--out", required=True, metavar="CSV", help="plan file to write")
-    parser.add_argument("--seed", type=_seed, default=0, metavar="S", help="candidate seed (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, metavar="S", help="candidate seed (default 0)")
     parser.add_argument(
-        "--candidates", type=_count, default=2000, metavar="C", help="random candidates drawn (default 2000)"
+        "--candidates", type=count, default=2000, metavar="C", help="random candidates drawn (default 2000)"
     )
     parser.add_argument(
         "--xy-mm", type=finite_float, default=defaults.xy_m * 1e3, metavar="MM", help="box half-width in x, y"
@@ -254,10 +234,10 @@ def _register_synthesize(actions: argparse._SubParsersAction[Any]) -> None:
         metavar=POSE_METAVAR,
         help="true pose of the tracked target in the platform frame, same units (default identity)",
     )
-    parser.add_argument("--seed", type=_seed, default=0, metavar="S", help="noise seed (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, metavar="S", help="noise seed (default 0)")
     parser.add_argument(
         "--offset-seed",
-        type=_seed,
+        type=seed,
         default=0,
         metavar="S",
         help="zero-offset seed (default 0): keep it to synthesize validation data of the same truth",
@@ -432,9 +412,8 @@ def run_synthesize(args: argparse.Namespace) -> Report:
         ("measurements", data.samples),
         (
             "tracker noise σ",
-            f"{args.noise_mm:g} mm, "
-            + ("default" if args.noise_mrad is None else f"{args.noise_mrad:g}")
-            + " mrad",
+            f"{args.noise_mm:g} mm, {noise_mrad:g} mrad"
+            + (" (the C-Track ratio)" if args.noise_mrad is None else ""),
         ),
         ("zero offsets (deg)", tuple(np.round(np.degrees(offsets), 4))),
         ("tracker frame", pose_text(np.zeros(6) if tracker is None else tracker)),
@@ -623,9 +602,9 @@ def _register_emulate(actions: argparse._SubParsersAction[Any]) -> None:
     parser.add_argument(
         "--robot", default="thesis-ruler", metavar="ROBOT", help="the nominal model (default thesis-ruler)"
     )
-    parser.add_argument("--n", type=_count, default=60, help="calibration poses (60)")
-    parser.add_argument("--validation-n", type=_count, default=30, help="held-out poses (30)")
-    parser.add_argument("--seed", type=_seed, default=1, help="seed of the plans and the tracker noise (1)")
+    parser.add_argument("--n", type=count, default=60, help="calibration poses (60)")
+    parser.add_argument("--validation-n", type=count, default=30, help="held-out poses (30)")
+    parser.add_argument("--seed", type=seed, default=1, help="seed of the plans and the tracker noise (1)")
     parser.add_argument("--dwell", type=finite_float, default=0.8, metavar="S", help="dwell at each pose, s")
     parser.add_argument("--out", default="out/cal-emulate", metavar="DIR", help="output directory")
     add_common_arguments(parser, robot=False)

@@ -99,6 +99,36 @@ def finite_float(text: str) -> float:
     return value
 
 
+def count(text: str) -> int:
+    """``argparse`` type: a whole number >= 1 (a population, a number of poses)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be >= 1")
+    return value
+
+
+def seed(text: str) -> int:
+    """``argparse`` type: a seed in ``[0, 2**32)`` (what NumPy's and the core's generators all take)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= value < 2**32:
+        raise argparse.ArgumentTypeError(f"{text} is outside [0, 2**32); give a seed >= 0")
+    return value
+
+
+def probability(text: str) -> float:
+    """``argparse`` type: a finite number in [0, 1] (a crossover or mutation rate)."""
+    value = finite_float(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text} is not a probability in [0, 1]")
+    return value
+
+
 def add_common_arguments(parser: argparse.ArgumentParser, *, robot: bool = True) -> None:
     """Add ``--robot ROBOT`` (when ``robot``) and ``--json`` to a command's parser."""
     if robot:

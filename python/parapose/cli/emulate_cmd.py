@@ -18,9 +18,10 @@ _TRACKER_EPILOG = """\
 The true pose arrives as pose datagrams (docs/wire-formats.md) on UDP --source-port, one per tick of
 the robot emulator. The tracker samples it at --rate, adds Gaussian noise, drops samples at --dropout,
 and emits each one --latency-ms after its capture: as a 77-byte ASCII frame (thesis §5.2.2) on a new
-pseudo-terminal (--pty, the default), or as a pose datagram to --udp HOST:PORT. The first line on
-stdout says where: 'pty /dev/pts/N' or 'udp HOST:PORT', then 'source HOST:PORT'. It runs until
---duration, SIGINT or SIGTERM, then prints what it did.
+pseudo-terminal (--pty, the default), or as a pose datagram to --udp HOST:PORT. The first two lines
+say where, on stdout (on stderr with --json, so that stdout stays one JSON document): 'pty /dev/pts/N'
+or 'udp HOST:PORT', then 'source HOST:PORT'. It runs until --duration, SIGINT or SIGTERM, then prints
+what it did (with --json: the output, the device, the source address and the counts).
 
 examples:
   parapose emulate tracker --source-port 9001
@@ -114,4 +115,5 @@ def run_tracker(args: argparse.Namespace) -> Report:
     text = "tracker emulator stopped: " + ", ".join(
         f"{key.replace('_', ' ')} {value}" for key, value in stats.items()
     )
-    return Report({"output": config.output, "device": emulator.device, "stats": stats}, text)
+    data = {"output": config.output, "device": emulator.device, "source": f"{host}:{port}", "stats": stats}
+    return Report(data, text)

@@ -22,7 +22,17 @@ from parapose.identify import (
 from parapose.identify.results import PARAMETERS_FILE
 from parapose.parallel import cluster
 
-from .common import Report, UsageError, add_common_arguments, finite_float, format_table, output_dir
+from .common import (
+    Report,
+    UsageError,
+    add_common_arguments,
+    count,
+    finite_float,
+    format_table,
+    output_dir,
+    probability,
+    seed,
+)
 
 __all__ = ["register"]
 
@@ -72,33 +82,6 @@ examples:
 """
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 0 <= value < 2**32:
-        raise argparse.ArgumentTypeError(f"{text} is outside [0, 2**32)")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text} must be >= 1")
-    return value
-
-
-def _probability(text: str) -> float:
-    value = finite_float(text)
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"{text} is not a probability in [0, 1]")
-    return value
-
-
 def _fixed(text: str) -> dict[str, float | None]:
     if text.strip().lower() == "none":
         return {}
@@ -119,30 +102,30 @@ def _add_run_arguments(
     parser.add_argument("--actuators", metavar="A,B", help="actuator labels to identify (default all)")
     parser.add_argument(
         "--pop",
-        type=_positive_int,
+        type=count,
         default=population,
         metavar="N",
         help=f"population (default {population})",
     )
     parser.add_argument(
-        "--generations", type=_positive_int, default=100, metavar="N", help="generations (default 100)"
+        "--generations", type=count, default=100, metavar="N", help="generations (default 100)"
     )
     parser.add_argument(
         "--crossover",
-        type=_probability,
+        type=probability,
         default=crossover,
         metavar="P",
         help=f"SBX crossover probability (default {crossover})",
     )
     parser.add_argument(
         "--mutation",
-        type=_probability,
+        type=probability,
         default=mutation,
         metavar="P",
         help=f"mutation probability per variable (default {mutation})",
     )
     parser.add_argument(
-        "--seed", type=_seed, default=0, metavar="N", help="seed; actuator i runs with seed + i (default 0)"
+        "--seed", type=seed, default=0, metavar="N", help="seed; actuator i runs with seed + i (default 0)"
     )
     parser.add_argument("--fix", type=_fixed, metavar="SPEC", help="parameters held fixed (see below)")
     parser.add_argument(
@@ -159,9 +142,7 @@ def _add_run_arguments(
     where.add_argument(
         "--dask", metavar="ADDRESS", help="evaluate populations on this Dask scheduler (tcp://host:8786)"
     )
-    where.add_argument(
-        "--workers", type=_positive_int, metavar="N", help="start a local Dask cluster of N workers"
-    )
+    where.add_argument("--workers", type=count, metavar="N", help="start a local Dask cluster of N workers")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     parser.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
     add_common_arguments(parser, robot=False)
@@ -206,7 +187,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         help="potentiometer noise sigma, deg (default 0.05)",
     )
     record.add_argument(
-        "--seed", type=_seed, default=0, metavar="N", help="seed of the spread and the noise (default 0)"
+        "--seed", type=seed, default=0, metavar="N", help="seed of the spread and the noise (default 0)"
     )
     add_common_arguments(record, robot=False)
     record.set_defaults(run=_run_record)

@@ -11,7 +11,17 @@ from parapose.parallel import cluster
 from parapose.simulation import AXES, UNITS
 from parapose.tune import BASELINE, DEFAULT_BOUNDS, GAIN_UNITS, KINDS, OBJECTIVES, TuningResult, tune
 
-from .common import Report, UsageError, add_common_arguments, finite_float, format_table, output_dir
+from .common import (
+    Report,
+    UsageError,
+    add_common_arguments,
+    count,
+    finite_float,
+    format_table,
+    output_dir,
+    probability,
+    seed,
+)
 
 __all__ = ["register", "run_tune", "tuning_report"]
 
@@ -47,28 +57,6 @@ examples:
 """
 
 
-def _count(text: str) -> int:
-    """``argparse`` type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} must be at least 1")
-    return value
-
-
-def _seed(text: str) -> int:
-    """``argparse`` type: an integer seed in ``[0, 2**64)``."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 0 <= value < 2**64:
-        raise argparse.ArgumentTypeError(f"{text} is outside [0, 2**64)")
-    return value
-
-
 def register(commands: argparse._SubParsersAction[Any]) -> None:
     """Add ``tune`` to the top-level sub-commands."""
     parser = commands.add_parser(
@@ -89,21 +77,21 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     parser.add_argument(
         "--objective", default="l2", metavar="NAME", help=f"{' | '.join(OBJECTIVES)} (default l2)"
     )
-    parser.add_argument("--pop", type=_count, default=50, metavar="N", help="population size (default 50)")
+    parser.add_argument("--pop", type=count, default=50, metavar="N", help="population size (default 50)")
     parser.add_argument(
-        "--generations", type=_count, default=150, metavar="N", help="generations (default 150)"
+        "--generations", type=count, default=150, metavar="N", help="generations (default 150)"
     )
     parser.add_argument(
-        "--crossover", type=finite_float, default=0.8, metavar="P", help="crossover probability (default 0.8)"
+        "--crossover", type=probability, default=0.8, metavar="P", help="crossover probability (default 0.8)"
     )
     parser.add_argument(
         "--mutation",
-        type=finite_float,
+        type=probability,
         default=0.1,
         metavar="P",
         help="mutation probability per variable (default 0.1)",
     )
-    parser.add_argument("--seed", type=_seed, default=0, metavar="N", help="GA seed (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, metavar="N", help="GA seed (default 0)")
     for gain, unit in GAIN_UNITS.items():
         parser.add_argument(
             f"--{gain}",
@@ -127,7 +115,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     where.add_argument(
         "--dask", metavar="ADDRESS", help="evaluate on the Dask scheduler at ADDRESS (tcp://host:8786)"
     )
-    where.add_argument("--workers", type=_count, metavar="N", help="start a local Dask cluster of N workers")
+    where.add_argument("--workers", type=count, metavar="N", help="start a local Dask cluster of N workers")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.set_defaults(run=run_tune)
 
@@ -199,6 +187,10 @@ def tuning_report(result: TuningResult, files: list[Path]) -> Report:
 
 def run_tune(args: argparse.Namespace) -> Report:
     """Run the GA and write the result folder."""
+    if args.pop < 2:
+        raise UsageError(
+            f"--pop {args.pop}: a GA needs a population of at least 2 (see 'parapose tune --help')"
+        )
     if args.objective not in OBJECTIVES:
         raise UsageError(
             f"--objective: unknown objective {args.objective!r}; use one of {', '.join(OBJECTIVES)}"

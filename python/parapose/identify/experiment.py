@@ -223,10 +223,14 @@ def load_experiment(path: str | os.PathLike[str], name: str | None = None) -> Ex
     """
     where = os.fspath(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = Path(path).read_text(encoding="utf-8-sig")
     except OSError as error:
         raise ExperimentFileError(
             where, None, f"cannot read the file ({error.strerror})", code="unreadable"
+        ) from None
+    except UnicodeDecodeError:
+        raise ExperimentFileError(
+            where, None, "not a UTF-8 text file; give a CSV file (docs/experiment-file.md)", code="unreadable"
         ) from None
     header: list[str] | None = None
     header_line = 0
@@ -372,6 +376,12 @@ def common_actuators(experiments: list[Experiment], chosen: list[str] | None) ->
                 code="unknown_actuator",
             )
         return shared
+    repeated = sorted({label for label in chosen if chosen.count(label) > 1})
+    if repeated:
+        raise IdentificationError(
+            f"actuator(s) {', '.join(repeated)} chosen more than once; name each actuator once",
+            code="duplicate_actuator",
+        )
     for label in chosen:
         if label not in shared:
             raise IdentificationError(

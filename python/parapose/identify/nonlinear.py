@@ -100,12 +100,25 @@ def identify_nonlinear(
     named = as_experiments(experiments)
     chosen = [pick(named, pulse, "the pulse response (J1)"), pick(named, sine, "the sine response (J2)")]
     held_out = pick(named, validate, "the held-out validation") if validate else None
+    if pulse == sine:
+        raise IdentificationError(
+            f"J1 (pulse) and J2 (sine) are the same experiment {pulse!r}; the two objectives need two "
+            "different responses",
+            code="same_experiment",
+        )
     if held_out is not None and held_out.name in (pulse, sine):
         raise IdentificationError(
             f"the validation experiment {held_out.name!r} is also fitted; hold out another one",
             code="validation_fitted",
         )
     labels = common_actuators(chosen + ([held_out] if held_out else []), actuators)
+    missing_servos = [label for label in labels if servos and label not in servos]
+    if missing_servos:
+        raise IdentificationError(
+            f"no servo given for actuator(s) {', '.join(missing_servos)} (the servo mapping has "
+            f"{', '.join(servos)}); give one for each actuator identified, or one servo for all",
+            code="missing_servo",
+        )
     fits = []
     for index, label in enumerate(labels):
         started = time.perf_counter()
