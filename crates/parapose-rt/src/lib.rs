@@ -17,6 +17,7 @@
 #![warn(missing_docs)]
 
 pub mod clock;
+pub mod emulator;
 pub mod estimator;
 pub mod io;
 pub mod logger;

@@ -165,20 +165,30 @@ impl FixedRate {
 
     /// Sleep until the next deadline (at once if it has passed) and advance the schedule.
     pub fn wait(&mut self) -> Wake {
+        loop {
+            if let Some(wake) = self.poll(monotonic_now_ns()) {
+                return wake;
+            }
+            sleep_until_ns(self.next_deadline_ns);
+        }
+    }
+
+    /// Without sleeping: when the next deadline has passed at `now_ns` (CLOCK_MONOTONIC), advance
+    /// the schedule and return the tick's wake-up (for a loop that waits on something else, e.g.
+    /// `ppoll` on a socket, until [`next_deadline_ns`](Self::next_deadline_ns)); else `None`.
+    pub fn poll(&mut self, now_ns: u64) -> Option<Wake> {
         let mut deadline = self.next_deadline_ns;
-        let now = monotonic_now_ns();
+        if now_ns < deadline {
+            return None;
+        }
         let mut skipped = 0;
-        if now >= deadline + self.period_ns {
+        if now_ns >= deadline + self.period_ns {
             // Whole periods have passed: run now, on the latest passed deadline.
-            skipped = (now - deadline) / self.period_ns;
+            skipped = (now_ns - deadline) / self.period_ns;
             deadline += skipped * self.period_ns;
         }
-        if now < deadline {
-            sleep_until_ns(deadline);
-        }
-        let woke_ns = monotonic_now_ns().max(deadline);
         self.next_deadline_ns = deadline + self.period_ns;
-        Wake { deadline_ns: deadline, woke_ns, skipped }
+        Some(Wake { deadline_ns: deadline, woke_ns: now_ns, skipped })
     }
 }
 
