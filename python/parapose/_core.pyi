@@ -355,3 +355,41 @@ def decode_actuator_command(data: bytes) -> tuple[int, int, list[float]]: ...  #
 def encode_actuator_state(sequence: int, joint_angles: _Six, flags: int) -> bytes: ...
 def decode_actuator_state(data: bytes) -> tuple[int, list[float], int]: ...  # sequence, angles, flags
 def protocol_constants() -> dict[str, Any]: ...
+
+# --- robot emulator (emulator.rs) ----------------------------------------------------------------
+# RobotEmulator(plant, actuators, bind, rate_hz, pose_to, seed, watchdog_s): the plant robot with its
+# actuators (the dict of simulate's "actuators"; seed, if given, replaces its "seed") at rest at its
+# home pose, stepped at rate_hz on absolute deadlines behind the actuator UDP protocol on `bind`
+# ("HOST:PORT", port 0 = any free one). Every valid command datagram is answered at once with the
+# state of the latest tick (sequence echoed); others are counted in "bad_datagrams". pose_to
+# ("HOST:PORT") receives the true pose as a pose datagram each tick. The watchdog (s, inf = none)
+# holds the robot at 0 V (flag STOPPED) when commands stop coming. run() releases the GIL and
+# returns the stats dict: ticks, commands, replies, bad_datagrams, reply_errors, pose_datagrams,
+# pose_errors, watchdog_stops, clamped_commands, faulted, overruns, max_overrun_s,
+# skipped_deadlines, period_s, and period_error / lateness / compute as {p50_s, p99_s, max_s, mean_s}.
+
+__all__ += ["EmulatorError", "RobotEmulator"]
+
+class EmulatorError(ValueError):
+    """The robot emulator was refused its settings. args: (code, message)."""
+
+@final
+class RobotEmulator:
+    """The plant in real time behind the actuator UDP protocol (see the comment above)."""
+
+    def __new__(
+        cls,
+        plant: RobotModel,
+        actuators: dict[str, Any] | None = None,
+        bind: str = "127.0.0.1:9100",
+        rate_hz: float = 1000.0,
+        pose_to: str | None = None,
+        seed: int | None = None,
+        watchdog_s: float = 0.1,
+    ) -> RobotEmulator: ...
+    @property
+    def address(self) -> str: ...
+    @property
+    def rate_hz(self) -> float: ...
+    def run(self, duration_s: float | None = None) -> dict[str, Any]: ...
+    def stop(self) -> None: ...

@@ -5,6 +5,7 @@
 
 mod actuator;
 mod convert;
+mod emulator;
 mod errors;
 mod protocol;
 mod robot;
@@ -35,5 +36,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(actuator::motor_responses, m)?)?;
     sim::register(m)?;
     protocol::register(m)?;
+    emulator::register(m)?;
     Ok(())
 }

@@ -183,7 +183,7 @@ fn type_name(object: &Bound<'_, PyAny>) -> String {
 // Conversions of the inputs
 
 /// The core model of a `_core.RobotModel` (a copy: the simulation owns its robots).
-fn core_model(robot: &Bound<'_, PyRobotModel>) -> PyResult<RobotModel> {
+pub(crate) fn core_model(robot: &Bound<'_, PyRobotModel>) -> PyResult<RobotModel> {
     Ok(robot.get().core().clone())
 }
 
@@ -374,7 +374,7 @@ fn nominal_params(kind: &str) -> Vec<f64> {
 /// `{"kind", "params", "sign_epsilon", "spread", "models", "seed", "servo", "sensor",
 /// "zero_offset_bound"}`, all optional (default: six nominal linear motors, nominal servo, ideal
 /// sensor without zero offsets, seed 0).
-fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<PlantActuators> {
+pub(crate) fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<PlantActuators> {
     let empty = object.map(|o| o.py()).map(PyDict::new);
     let object = match (object.filter(|o| !o.is_none()), &empty) {
         (Some(o), _) => o.clone(),

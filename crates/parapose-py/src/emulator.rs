@@ -1,0 +1,174 @@
+//! `_core.RobotEmulator`: the runtime's robot emulator (`parapose_rt::emulator`) for Python — the
+//! plant robot with its actuators (the same dict as `simulate`'s `actuators`) in real time behind
+//! the actuator UDP protocol. `run` releases the GIL; `stop` may be called from any thread (e.g.
+//! a signal handler's) and ends a run within one tick. Refusals raise `EmulatorError` (args
+//! `(code, message)`).
+
+use std::net::{SocketAddr, ToSocketAddrs};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+use parapose_rt::clock::seconds_to_ns;
+use parapose_rt::emulator::{
+    EmulatorConfig, EmulatorError as CoreEmulatorError, EmulatorStats, RobotEmulator,
+};
+use parapose_rt::timing::DurationSummary;
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::robot::PyRobotModel;
+use crate::sim::{core_model, plant_actuators};
+
+create_exception!(
+    _core,
+    EmulatorError,
+    PyValueError,
+    "The robot emulator was refused its settings. args: (code, message)."
+);
+
+fn refused(code: &str, message: String) -> PyErr {
+    EmulatorError::new_err((code.to_string(), message))
+}
+
+fn emulator_error(error: &CoreEmulatorError) -> PyErr {
+    let code = match error {
+        CoreEmulatorError::Rate(_) => "invalid_rate",
+        CoreEmulatorError::Watchdog(_) => "invalid_watchdog",
+        CoreEmulatorError::Bind { .. } => "bind_failed",
+        CoreEmulatorError::PoseChannel { .. } => "pose_channel_failed",
+        CoreEmulatorError::Home(_) => "home_unreachable",
+        CoreEmulatorError::Plant(_) => "invalid_plant",
+    };
+    refused(code, error.to_string())
+}
+
+/// `HOST:PORT` resolved to its first address.
+fn socket_address(text: &str, what: &str) -> PyResult<SocketAddr> {
+    let invalid =
+        || refused("invalid_address", format!("{what}: {text:?} is not HOST:PORT (e.g. 127.0.0.1:9100)"));
+    text.to_socket_addrs().map_err(|_| invalid())?.next().ok_or_else(invalid)
+}
+
+/// The emulated robot: binds its UDP socket at construction (port 0 = any free port).
+#[pyclass(module = "parapose._core", name = "RobotEmulator", frozen)]
+pub struct PyRobotEmulator {
+    emulator: Mutex<RobotEmulator>,
+    stop: Arc<AtomicBool>,
+    address: SocketAddr,
+    rate_hz: f64,
+}
+
+#[pymethods]
+impl PyRobotEmulator {
+    #[new]
+    #[pyo3(signature = (plant, actuators = None, bind = "127.0.0.1:9100", rate_hz = 1000.0, pose_to = None, seed = None, watchdog_s = 0.1))]
+    fn new(
+        plant: &Bound<'_, PyRobotModel>,
+        actuators: Option<&Bound<'_, PyAny>>,
+        bind: &str,
+        rate_hz: f64,
+        pose_to: Option<&str>,
+        seed: Option<u64>,
+        watchdog_s: f64,
+    ) -> PyResult<Self> {
+        let mut plant_actuators = plant_actuators(actuators)?;
+        if let Some(seed) = seed {
+            plant_actuators.seed = seed;
+        }
+        let bind = socket_address(bind, "bind")?;
+        let pose_to = pose_to.map(|text| socket_address(text, "pose_to")).transpose()?;
+        let config = EmulatorConfig { rate_hz, pose_to, watchdog_s };
+        let emulator = RobotEmulator::new(core_model(plant)?, &plant_actuators, bind, &config)
+            .map_err(|e| emulator_error(&e))?;
+        let address = emulator.address().map_err(|e| refused("bind_failed", e.to_string()))?;
+        Ok(Self { emulator: Mutex::new(emulator), stop: Arc::new(AtomicBool::new(false)), address, rate_hz })
+    }
+
+    /// `HOST:PORT` the actuator socket is bound to.
+    #[getter]
+    fn address(&self) -> String {
+        self.address.to_string()
+    }
+
+    /// Plant steps per second, Hz.
+    #[getter]
+    fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    /// Run (GIL released) until `stop()` or `duration_s` (s, None = until stopped); returns the
+    /// stats (cumulative over runs) as a dict. A `stop()` before the run makes it return at once;
+    /// the flag is cleared when the run returns.
+    #[pyo3(signature = (duration_s = None))]
+    fn run<'py>(&self, py: Python<'py>, duration_s: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
+        if let Some(d) = duration_s {
+            if !(d.is_finite() && d >= 0.0) {
+                return Err(refused(
+                    "invalid_duration",
+                    format!("duration_s must be finite and >= 0 s, got {d}"),
+                ));
+            }
+        }
+        let duration_ns = duration_s.map(seconds_to_ns);
+        let stop = self.stop.clone();
+        let stats = py.detach(|| {
+            let mut emulator = self.emulator.lock().map_err(|_| "a previous run panicked")?;
+            let stats = emulator.run(&stop, duration_ns);
+            stop.store(false, Ordering::Relaxed);
+            Ok::<_, &str>(stats)
+        });
+        let stats = stats.map_err(|m| refused("poisoned", m.to_string()))?;
+        stats_dict(py, &stats)
+    }
+
+    /// Ask a run to end (within one tick). Safe from any thread and from a signal handler.
+    fn stop(&self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+
+    fn __repr__(&self) -> String {
+        format!("RobotEmulator(address={:?}, rate_hz={})", self.address.to_string(), self.rate_hz)
+    }
+}
+
+fn durations<'py>(py: Python<'py>, summary: &DurationSummary) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("p50_s", summary.p50_ns as f64 * 1e-9)?;
+    out.set_item("p99_s", summary.p99_ns as f64 * 1e-9)?;
+    out.set_item("max_s", summary.max_ns as f64 * 1e-9)?;
+    out.set_item("mean_s", summary.mean_ns * 1e-9)?;
+    Ok(out)
+}
+
+fn stats_dict<'py>(py: Python<'py>, stats: &EmulatorStats) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let timing = &stats.timing;
+    out.set_item("ticks", timing.ticks)?;
+    out.set_item("commands", stats.commands)?;
+    out.set_item("replies", stats.replies)?;
+    out.set_item("bad_datagrams", stats.bad_datagrams)?;
+    out.set_item("reply_errors", stats.reply_errors)?;
+    out.set_item("pose_datagrams", stats.pose_datagrams)?;
+    out.set_item("pose_errors", stats.pose_errors)?;
+    out.set_item("watchdog_stops", stats.watchdog_stops)?;
+    out.set_item("clamped_commands", stats.clamped_commands)?;
+    out.set_item("faulted", stats.faulted)?;
+    out.set_item("overruns", timing.overruns)?;
+    out.set_item("max_overrun_s", timing.max_overrun_ns as f64 * 1e-9)?;
+    out.set_item("skipped_deadlines", timing.skipped_deadlines)?;
+    out.set_item("period_s", timing.period_ns as f64 * 1e-9)?;
+    out.set_item("period_error", durations(py, &timing.period_error)?)?;
+    out.set_item("lateness", durations(py, &timing.lateness)?)?;
+    out.set_item("compute", durations(py, &timing.compute)?)?;
+    Ok(out)
+}
+
+/// Register the class and its exception on the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("EmulatorError", py.get_type::<EmulatorError>())?;
+    m.add_class::<PyRobotEmulator>()?;
+    Ok(())
+}
