@@ -5,7 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import socket
+import subprocess
+import sys
 import time
 from collections.abc import Iterator
 
@@ -131,3 +134,38 @@ def test_the_cli_action_prints_its_address_then_the_stats(capsys: pytest.Capture
     assert report.data["ticks"] > 10
     json.dumps(report.data)
     assert "period error" in report.text
+
+
+_CLI = """
+import argparse, sys
+from parapose.cli.common import to_json
+from parapose.cli.emulate_robot_cmd import add_robot_parser
+parser = argparse.ArgumentParser()
+add_robot_parser(parser.add_subparsers().add_parser("emulate").add_subparsers())
+args = parser.parse_args(sys.argv[1:])
+print(to_json(args.run(args).data))
+"""
+
+
+def test_as_a_process_it_prints_its_address_first_and_stops_on_sigint(client: socket.socket) -> None:
+    process = subprocess.Popen(
+        [sys.executable, "-c", _CLI, "emulate", "robot", "--bind", "127.0.0.1:0", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert process.stderr is not None
+        first = process.stderr.readline().strip()  # with --json the address line goes to stderr
+        assert first.startswith("robot udp 127.0.0.1:"), first
+        to = parse_address(first.removeprefix("robot udp "))
+        for k in range(20):
+            assert _exchange(client, to, ActuatorCommand(k, np.zeros(6), "voltage")).sequence == k
+        process.send_signal(signal.SIGINT)
+        out, _ = process.communicate(timeout=10)
+    finally:
+        process.kill()
+    assert process.returncode == 0
+    data = json.loads(out)
+    assert data["commands"] == data["replies"] == 20
+    assert data["address"] == f"127.0.0.1:{to[1]}"
