@@ -85,6 +85,14 @@ def test_run_returns_after_its_duration_with_tick_timing() -> None:
     assert 30 <= stats["ticks"] <= 60, stats["ticks"]
     assert stats["period_s"] == pytest.approx(2e-3)
     assert 0 <= stats["period_error"]["p50_s"] <= stats["period_error"]["max_s"]
+    assert stats["sched_fifo"] == stats["memory_lock"] == "not_requested"
+
+
+def test_a_realtime_request_is_granted_or_refused_with_its_errno_never_fatal() -> None:
+    stats = RobotEmulator(bind="127.0.0.1:0", realtime=True).run(0.01)
+    for outcome in (stats["sched_fifo"], stats["memory_lock"]):
+        assert outcome == "granted" or outcome.startswith("refused (errno "), outcome
+    assert stats["ticks"] > 0
 
 
 @pytest.mark.parametrize(

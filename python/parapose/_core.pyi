@@ -366,7 +366,9 @@ def protocol_constants() -> dict[str, Any]: ...
 # holds the robot at 0 V (flag STOPPED) when commands stop coming. run() releases the GIL and
 # returns the stats dict: ticks, commands, replies, bad_datagrams, reply_errors, pose_datagrams,
 # pose_errors, watchdog_stops, clamped_commands, faulted, overruns, max_overrun_s,
-# skipped_deadlines, period_s, and period_error / lateness / compute as {p50_s, p99_s, max_s, mean_s}.
+# skipped_deadlines, period_s, period_error / lateness / compute as {p50_s, p99_s, max_s, mean_s}, and
+# sched_fifo / memory_lock: what the OS gave the run's thread when realtime=True (SCHED_FIFO 80,
+# mlockall): "granted", "refused (errno N: ...)" or "not_requested".
 
 __all__ += ["EmulatorError", "RobotEmulator"]
 
@@ -386,6 +388,7 @@ class RobotEmulator:
         pose_to: str | None = None,
         seed: int | None = None,
         watchdog_s: float = 0.1,
+        realtime: bool = False,
     ) -> RobotEmulator: ...
     @property
     def address(self) -> str: ...

@@ -13,6 +13,7 @@ use parapose_rt::emulator::{
     EmulatorConfig, EmulatorError as CoreEmulatorError, EmulatorStats, RobotEmulator,
 };
 use parapose_rt::timing::DurationSummary;
+use parapose_rt::RealtimeRequest;
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -63,7 +64,8 @@ pub struct PyRobotEmulator {
 #[pymethods]
 impl PyRobotEmulator {
     #[new]
-    #[pyo3(signature = (plant, actuators = None, bind = "127.0.0.1:9100", rate_hz = 1000.0, pose_to = None, seed = None, watchdog_s = 0.1))]
+    #[allow(clippy::too_many_arguments)] // the Python signature's keyword arguments
+    #[pyo3(signature = (plant, actuators = None, bind = "127.0.0.1:9100", rate_hz = 1000.0, pose_to = None, seed = None, watchdog_s = 0.1, realtime = false))]
     fn new(
         plant: &Bound<'_, PyRobotModel>,
         actuators: Option<&Bound<'_, PyAny>>,
@@ -72,6 +74,7 @@ impl PyRobotEmulator {
         pose_to: Option<&str>,
         seed: Option<u64>,
         watchdog_s: f64,
+        realtime: bool,
     ) -> PyResult<Self> {
         let mut plant_actuators = plant_actuators(actuators)?;
         if let Some(seed) = seed {
@@ -79,7 +82,8 @@ impl PyRobotEmulator {
         }
         let bind = socket_address(bind, "bind")?;
         let pose_to = pose_to.map(|text| socket_address(text, "pose_to")).transpose()?;
-        let config = EmulatorConfig { rate_hz, pose_to, watchdog_s };
+        let realtime = if realtime { RealtimeRequest::default() } else { RealtimeRequest::NONE };
+        let config = EmulatorConfig { rate_hz, pose_to, watchdog_s, realtime };
         let emulator = RobotEmulator::new(core_model(plant)?, &plant_actuators, bind, &config)
             .map_err(|e| emulator_error(&e))?;
         let address = emulator.address().map_err(|e| refused("bind_failed", e.to_string()))?;
@@ -162,6 +166,12 @@ fn stats_dict<'py>(py: Python<'py>, stats: &EmulatorStats) -> PyResult<Bound<'py
     out.set_item("period_error", durations(py, &timing.period_error)?)?;
     out.set_item("lateness", durations(py, &timing.lateness)?)?;
     out.set_item("compute", durations(py, &timing.compute)?)?;
+    let (fifo, memory_lock) = match &stats.realtime {
+        Some(outcome) => (outcome.fifo.to_string(), outcome.memory_lock.to_string()),
+        None => ("not_run".to_string(), "not_run".to_string()),
+    };
+    out.set_item("sched_fifo", fifo)?;
+    out.set_item("memory_lock", memory_lock)?;
     Ok(out)
 }
 

@@ -40,7 +40,7 @@ use parapose_core::{RobotModel, LEG_COUNT};
 
 use crate::clock::{monotonic_now_ns, seconds_to_ns};
 use crate::io::{ActuatorCommand, ActuatorIo, CommandMode};
-use crate::schedule::FixedRate;
+use crate::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutcome, RealtimeRequest};
 use crate::sim_plant::{SimulatedPlant, SimulatedPlantError};
 use crate::timing::{TimingStats, TimingSummary};
 
@@ -60,12 +60,15 @@ pub struct EmulatorConfig {
     /// Command watchdog, s: after the first command, no command for this long holds the robot at
     /// 0 V with `STOPPED` set until the next command; `f64::INFINITY` = no watchdog (> 0).
     pub watchdog_s: f64,
+    /// What [`RobotEmulator::run`] asks of the OS for its thread (SCHED_FIFO, locked memory);
+    /// refusals are reported in [`EmulatorStats::realtime`], never fatal.
+    pub realtime: RealtimeRequest,
 }
 
 impl Default for EmulatorConfig {
-    /// 1 kHz, no side channel, a 0.1 s watchdog.
+    /// 1 kHz, no side channel, a 0.1 s watchdog, no real-time request.
     fn default() -> Self {
-        Self { rate_hz: 1000.0, pose_to: None, watchdog_s: 0.1 }
+        Self { rate_hz: 1000.0, pose_to: None, watchdog_s: 0.1, realtime: RealtimeRequest::NONE }
     }
 }
 
@@ -125,6 +128,8 @@ pub struct EmulatorStats {
     pub faulted: bool,
     /// Tick timing: ticks, period error, lateness, compute time, overruns, skipped deadlines.
     pub timing: TimingSummary,
+    /// What the OS gave the last run's thread (`None` before the first run).
+    pub realtime: Option<RealtimeOutcome>,
 }
 
 /// The emulated robot (see the module documentation).
@@ -134,6 +139,7 @@ pub struct RobotEmulator {
     plant: SimulatedPlant,
     joint_limits_rad: [[f64; 2]; LEG_COUNT],
     period_ns: u64,
+    realtime: RealtimeRequest,
     watchdog_ns: Option<u64>,
     held: Option<ActuatorCommand>,
     last_command_ns: u64,
@@ -191,6 +197,7 @@ impl RobotEmulator {
             plant,
             joint_limits_rad,
             period_ns,
+            realtime: config.realtime,
             watchdog_ns: config.watchdog_s.is_finite().then(|| seconds_to_ns(config.watchdog_s).max(1)),
             held: None,
             last_command_ns: 0,
@@ -221,6 +228,14 @@ impl RobotEmulator {
     /// Run until `stop` is set (checked at least once per tick) or, if given, `duration_ns` has
     /// passed; returns [`stats`](Self::stats). May be called again to continue.
     pub fn run(&mut self, stop: &AtomicBool, duration_ns: Option<u64>) -> EmulatorStats {
+        let outcome = apply_realtime(&self.realtime);
+        self.stats.realtime = Some(outcome);
+        self.run_loop(stop, duration_ns);
+        release_realtime(&outcome);
+        self.stats()
+    }
+
+    fn run_loop(&mut self, stop: &AtomicBool, duration_ns: Option<u64>) {
         let mut schedule = FixedRate::start_now(self.period_ns);
         let end_ns = duration_ns.map(|d| monotonic_now_ns().saturating_add(d));
         loop {
@@ -242,7 +257,6 @@ impl RobotEmulator {
             self.wait_readable(until.saturating_sub(now));
             self.answer_pending();
         }
-        self.stats()
     }
 
     /// Wait at most `timeout_ns` for a datagram on the actuator socket.

@@ -135,6 +135,8 @@ fn corrupt_datagrams_are_refused_and_counted_and_voltages_move_the_joints() {
         assert!(a > b + 1e-4, "+1 V turns every joint forwards: {b} → {a}");
     }
     let (stats, _) = running.finish();
+    let realtime = stats.realtime.expect("a run reports what the OS gave");
+    assert_eq!(realtime.fifo.name(), "not_requested");
     assert_eq!(stats.bad_datagrams, 4);
     assert_eq!(stats.commands, 2);
 }

@@ -88,6 +88,11 @@ def add_robot_parser(actions: argparse._SubParsersAction[Any]) -> argparse.Argum
         metavar="S",
         help="hold at 0 V when no command came for S seconds (default 0.1; inf = never)",
     )
+    parser.add_argument(
+        "--realtime",
+        action="store_true",
+        help="ask for SCHED_FIFO (priority 80) and locked memory; a refusal is reported, not fatal",
+    )
     parser.set_defaults(run=run_robot)
     return parser
 
@@ -103,6 +108,7 @@ def run_robot(args: argparse.Namespace) -> Report:
         pose_to=args.pose_to,
         seed=args.seed,
         watchdog_s=args.watchdog,
+        realtime=args.realtime,
     )
     print(f"robot udp {emulator.address}", file=sys.stderr if args.json else sys.stdout, flush=True)
 
@@ -153,6 +159,7 @@ def _report(emulator: RobotEmulator, ran_s: float) -> Report:
         f"max {_us(period['max_s'])} us; lateness p99 {_us(lateness['p99_s'])} us; compute p50 "
         f"{_us(compute['p50_s'])} us, p99 {_us(compute['p99_s'])} us; overruns {stats['overruns']} "
         f"(max {_us(stats['max_overrun_s'])} us), skipped deadlines {stats['skipped_deadlines']}",
+        f"  SCHED_FIFO {stats['sched_fifo']}, locked memory {stats['memory_lock']}",
     ]
     if emulator.pose_to is not None:
         lines.append(

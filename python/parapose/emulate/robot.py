@@ -97,6 +97,10 @@ class RobotEmulator:
     watchdog_s : float
         After the first command, no command for this long holds the robot at 0 V (``stopped``)
         until the next one, s; ``math.inf`` = no watchdog.
+    realtime : bool
+        Ask the OS for SCHED_FIFO (priority 80) and locked memory for the run's thread; a refusal
+        (no ``CAP_SYS_NICE``, an ``RLIMIT_MEMLOCK``) is reported in the stats (``sched_fifo``,
+        ``memory_lock``), never fatal.
 
     Raises
     ------
@@ -115,6 +119,7 @@ class RobotEmulator:
         pose_to: str | None = None,
         seed: int | None = None,
         watchdog_s: float = 0.1,
+        realtime: bool = False,
     ) -> None:
         parse_address(bind, "bind")
         if pose_to is not None:
@@ -136,6 +141,7 @@ class RobotEmulator:
                 pose_to=pose_to,
                 seed=seed,
                 watchdog_s=float(watchdog_s),
+                realtime=bool(realtime),
             )
         except _core.EmulatorError as error:
             raise _refused(error) from None
@@ -163,8 +169,9 @@ class RobotEmulator:
 
         Returns the stats (cumulative over runs): ``ticks``, ``commands``, ``replies``,
         ``bad_datagrams``, ``overruns``, ``skipped_deadlines``, ``watchdog_stops``, ``faulted``,
-        ``pose_datagrams``, ``pose_errors``, and ``period_error`` / ``lateness`` / ``compute``
-        (``{"p50_s", "p99_s", "max_s", "mean_s"}``) of the ticks.
+        ``pose_datagrams``, ``pose_errors``, ``sched_fifo`` and ``memory_lock`` (what the OS gave
+        the thread: ``granted``, ``refused (errno …)``, ``not_requested``), and ``period_error`` /
+        ``lateness`` / ``compute`` (``{"p50_s", "p99_s", "max_s", "mean_s"}``) of the ticks.
         """
         if duration_s is not None and not (math.isfinite(duration_s) and duration_s >= 0):
             raise RobotEmulatorError(
