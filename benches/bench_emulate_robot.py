@@ -1,6 +1,6 @@
 """Reply latency of the robot emulator over loopback UDP, and its tick timing.
 
-Run ``python benches/bench_emulate_robot.py [--exchanges N] [--rate HZ] [--json PATH]``. Starts
+Run ``python benches/bench_emulate_robot.py [--exchanges N] [--rate HZ] [--realtime] [--json PATH]``. Starts
 :class:`parapose.emulate.robot.RobotEmulator` (scenario ``thesis-experiment``, 1 kHz) in a
 background thread of this process, then sends N setpoint commands from a Python UDP socket, one at
 a time, paced at the emulator's rate, and times each send → reply (``time.perf_counter_ns``; the
@@ -25,9 +25,9 @@ from parapose.emulate.robot import RobotEmulator
 from parapose.protocol import ActuatorCommand, ActuatorState
 
 
-def measure(exchanges: int, rate_hz: float) -> dict[str, Any]:
+def measure(exchanges: int, rate_hz: float, realtime: bool = False) -> dict[str, Any]:
     """Round trips of ``exchanges`` commands, s, and the emulator's stats."""
-    emulator = RobotEmulator(bind="127.0.0.1:0", rate_hz=rate_hz)
+    emulator = RobotEmulator(bind="127.0.0.1:0", rate_hz=rate_hz, realtime=realtime)
     rest = emulator.scenario.plant.ik(emulator.scenario.plant.home)
     to = emulator.host_port
     client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -65,9 +65,10 @@ def main() -> None:
     )
     parser.add_argument("--exchanges", type=int, default=5000)
     parser.add_argument("--rate", type=float, default=1000.0)
+    parser.add_argument("--realtime", action="store_true", help="SCHED_FIFO + mlockall for the emulator")
     parser.add_argument("--json", type=Path, metavar="PATH", help="also write the figures as JSON")
     args = parser.parse_args()
-    result = measure(args.exchanges, args.rate)
+    result = measure(args.exchanges, args.rate, args.realtime)
     rt, stats = result["round_trip_s"], result["emulator"]
     us = 1e6
     print(
@@ -80,7 +81,8 @@ def main() -> None:
         f"max {stats['period_error']['max_s'] * us:.1f} us; "
         f"compute p50 {stats['compute']['p50_s'] * us:.1f} us, p99 {stats['compute']['p99_s'] * us:.1f} us; "
         f"overruns {stats['overruns']} (max {stats['max_overrun_s'] * us:.1f} us), "
-        f"skipped {stats['skipped_deadlines']}"
+        f"skipped {stats['skipped_deadlines']}; "
+        f"SCHED_FIFO {stats['sched_fifo']}, mlock {stats['memory_lock']}"
     )
     if args.json:
         args.json.write_text(json.dumps({"machine": machine(), **result}, indent=2))
