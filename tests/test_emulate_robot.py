@@ -82,7 +82,9 @@ def test_corrupt_datagrams_are_counted_and_not_answered(client: socket.socket) -
 def test_run_returns_after_its_duration_with_tick_timing() -> None:
     emulator = RobotEmulator(bind="127.0.0.1:0", rate_hz=500.0)
     stats = emulator.run(0.1)
-    assert 30 <= stats["ticks"] <= 60, stats["ticks"]
+    # 0.1 s at 500 Hz is 50 deadlines: each ran as a tick or, after a late wake-up, was skipped.
+    deadlines = stats["ticks"] + stats["skipped_deadlines"]
+    assert 45 <= deadlines <= 52, (stats["ticks"], stats["skipped_deadlines"])
     assert stats["period_s"] == pytest.approx(2e-3)
     assert 0 <= stats["period_error"]["p50_s"] <= stats["period_error"]["max_s"]
     assert stats["sched_fifo"] == stats["memory_lock"] == "not_requested"

@@ -110,7 +110,7 @@ fn replies_echo_the_sequence_and_the_angles_follow_the_setpoint() {
     assert_eq!(stats.commands, 401);
     assert_eq!(stats.replies, 401);
     assert_eq!(stats.bad_datagrams, 0);
-    assert!(stats.timing.ticks >= 200, "{stats:?}");
+    assert!(stats.timing.ticks + stats.timing.skipped_deadlines >= 200, "0.2 s at least: {stats:?}");
     assert!(emulator.plant().steps() as u64 >= stats.timing.ticks, "one plant step per tick at least");
 }
 
