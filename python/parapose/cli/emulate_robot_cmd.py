@@ -119,9 +119,8 @@ def run_robot(args: argparse.Namespace) -> Report:
     started = time.monotonic()
     try:
         emulator.start(args.duration)
-        thread = emulator._thread
-        while thread is not None and thread.is_alive():
-            thread.join(_JOIN_POLL_S)
+        while emulator.running:
+            emulator.join(_JOIN_POLL_S)
     finally:
         emulator.stop()
         emulator.join()

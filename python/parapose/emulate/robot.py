@@ -183,7 +183,7 @@ class RobotEmulator:
 
     def start(self, duration_s: float | None = None) -> None:
         """Run in a background thread (see :meth:`run`); :meth:`join` waits for it."""
-        if self._thread is not None and self._thread.is_alive():
+        if self.running:
             raise RobotEmulatorError("the emulator is already running", code="already_running")
         self._thread = threading.Thread(
             target=self.run, args=(duration_s,), name="robot-emulator", daemon=True
@@ -193,6 +193,11 @@ class RobotEmulator:
     def stop(self) -> None:
         """Ask the run to end within one tick; safe from any thread and from a signal handler."""
         self._core.stop()
+
+    @property
+    def running(self) -> bool:
+        """Whether a background run (:meth:`start`) is still going."""
+        return self._thread is not None and self._thread.is_alive()
 
     def join(self, timeout_s: float | None = None) -> dict[str, Any]:
         """Wait for the background run to end; returns its stats."""
