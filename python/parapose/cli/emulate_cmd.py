@@ -1,4 +1,5 @@
-"""``parapose emulate tracker``: an emulated pose tracker in its own process (real I/O)."""
+"""``parapose emulate tracker`` and ``parapose emulate robot``: the hardware around the runtime, each
+in its own process (real I/O)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from typing import Any
 from parapose.emulate import TrackerEmulator, TrackerEmulatorConfig
 
 from .common import Report, UsageError, add_common_arguments, finite_float
+from .emulate_robot_cmd import add_robot_parser
 
 __all__ = ["register", "run_tracker"]
 
@@ -37,8 +39,8 @@ def _host_port(text: str) -> tuple[str, int]:
 
 
 def register(commands: argparse._SubParsersAction[Any]) -> None:
-    """Add ``emulate tracker`` to the top-level sub-commands."""
-    emulate = commands.add_parser("emulate", help="emulated hardware in its own process (tracker)")
+    """Add ``emulate tracker`` and ``emulate robot`` to the top-level sub-commands."""
+    emulate = commands.add_parser("emulate", help="emulated hardware in its own process (tracker, robot)")
     actions = emulate.add_subparsers(dest="emulate_command", metavar="DEVICE", required=True)
     tracker = actions.add_parser(
         "tracker",
@@ -71,6 +73,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     tracker.add_argument("--duration", type=finite_float, metavar="S", help="stop after S seconds")
     add_common_arguments(tracker, robot=False)
     tracker.set_defaults(run=run_tracker)
+    add_robot_parser(actions)
 
 
 def run_tracker(args: argparse.Namespace) -> Report:
