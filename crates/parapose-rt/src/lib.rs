@@ -28,6 +28,7 @@ pub mod stop;
 pub mod supervisor;
 pub mod telemetry;
 pub mod timing;
+pub mod udp_actuators;
 
 pub use estimator::{Estimator, EstimatorConfig};
 pub use io::{
