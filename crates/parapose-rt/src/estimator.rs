@@ -178,7 +178,7 @@ mod tests {
         }
         let mut captured = pose_at(0.099 - 0.035);
         captured[1] += 1e-3;
-        let sample = TrackerSample { pose: captured, arrival_ns: 99 * ms, sequence: 1 };
+        let sample = TrackerSample { pose: captured, arrival_ns: 99 * ms, sequence: 1, capture_ns: None };
         assert!(estimator.update_tracker(&sample));
         assert!(!estimator.update_tracker(&sample), "the same sample is used once");
         let c = estimator.correction();

@@ -27,6 +27,10 @@ pub struct TrackerSample {
     pub arrival_ns: u64,
     /// Increases by one per published sample, from 1.
     pub sequence: u64,
+    /// When the tracker captured it, ns on the *tracker's* monotonic clock, when its wire format
+    /// says (the pose datagram does, the thesis ASCII frame does not). Across machines only
+    /// differences of it are meaningful (e.g. the capture interval between two samples).
+    pub capture_ns: Option<u64>,
 }
 
 /// The latest tracker sample, read by the loop once per tick. Never blocks.
@@ -47,8 +51,13 @@ pub struct LatestSample {
     version: AtomicU64,
     pose_bits: [AtomicU64; 6],
     arrival_ns: AtomicU64,
+    /// [`NO_CAPTURE`] when the sample has no capture time.
+    capture_ns: AtomicU64,
     sequence: AtomicU64,
 }
+
+/// The slot's encoding of "no capture time".
+const NO_CAPTURE: u64 = u64::MAX;
 
 impl LatestSample {
     /// An empty slot, shared.
@@ -59,6 +68,16 @@ impl LatestSample {
     /// Publish `pose` (m, rad) received at `arrival_ns`; returns its sequence number. Only one
     /// thread may publish into a slot.
     pub fn publish(&self, pose: &[f64; 6], arrival_ns: u64) -> u64 {
+        self.publish_raw(pose, arrival_ns, NO_CAPTURE)
+    }
+
+    /// [`publish`](Self::publish) with the tracker's capture time (ns on its clock).
+    pub fn publish_captured(&self, pose: &[f64; 6], arrival_ns: u64, capture_ns: u64) -> u64 {
+        // u64::MAX ns is 584 years of uptime: never a real capture time.
+        self.publish_raw(pose, arrival_ns, capture_ns.min(NO_CAPTURE - 1))
+    }
+
+    fn publish_raw(&self, pose: &[f64; 6], arrival_ns: u64, capture_ns: u64) -> u64 {
         let version = self.version.load(Ordering::Relaxed);
         self.version.store(version.wrapping_add(1), Ordering::Relaxed); // odd: writing
         fence(Ordering::Release);
@@ -66,6 +85,7 @@ impl LatestSample {
             slot.store(value.to_bits(), Ordering::Relaxed);
         }
         self.arrival_ns.store(arrival_ns, Ordering::Relaxed);
+        self.capture_ns.store(capture_ns, Ordering::Relaxed);
         let sequence = self.sequence.load(Ordering::Relaxed) + 1;
         self.sequence.store(sequence, Ordering::Relaxed);
         self.version.store(version.wrapping_add(2), Ordering::Release); // even: consistent
@@ -84,10 +104,12 @@ impl LatestSample {
             let pose: [f64; 6] =
                 std::array::from_fn(|i| f64::from_bits(self.pose_bits[i].load(Ordering::Relaxed)));
             let arrival_ns = self.arrival_ns.load(Ordering::Relaxed);
+            let capture = self.capture_ns.load(Ordering::Relaxed);
             let sequence = self.sequence.load(Ordering::Relaxed);
             fence(Ordering::Acquire);
             if self.version.load(Ordering::Relaxed) == before {
-                return (sequence > 0).then_some(TrackerSample { pose, arrival_ns, sequence });
+                let capture_ns = (capture != NO_CAPTURE).then_some(capture);
+                return (sequence > 0).then_some(TrackerSample { pose, arrival_ns, sequence, capture_ns });
             }
         }
         None
@@ -219,7 +241,11 @@ mod tests {
             std::thread::spawn(move || {
                 for k in 1..=200_000u64 {
                     let v = k as f64;
-                    slot.publish(&[v, v, v, v, v, v], k);
+                    if k % 2 == 0 {
+                        slot.publish_captured(&[v, v, v, v, v, v], k, k);
+                    } else {
+                        slot.publish(&[v, v, v, v, v, v], k);
+                    }
                 }
             })
         };
@@ -229,6 +255,8 @@ mod tests {
                 // All six fields and the arrival time come from the same publish.
                 assert!(sample.pose.iter().all(|&v| v == sample.arrival_ns as f64), "{sample:?}");
                 assert_eq!(sample.sequence, sample.arrival_ns);
+                let expected_capture = (sample.sequence % 2 == 0).then_some(sample.sequence);
+                assert_eq!(sample.capture_ns, expected_capture);
                 assert!(sample.sequence >= last_sequence);
                 last_sequence = sample.sequence;
             }

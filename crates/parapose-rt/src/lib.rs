@@ -20,8 +20,10 @@ pub mod clock;
 pub mod estimator;
 pub mod io;
 pub mod logger;
+pub mod reader_thread;
 pub mod runtime;
 pub mod schedule;
+pub mod serial_tracker;
 pub mod signal;
 pub mod sim_plant;
 pub mod stop;
@@ -29,6 +31,7 @@ pub mod supervisor;
 pub mod telemetry;
 pub mod timing;
 pub mod udp_actuators;
+pub mod udp_tracker;
 
 pub use estimator::{Estimator, EstimatorConfig};
 pub use io::{
