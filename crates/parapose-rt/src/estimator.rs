@@ -1,149 +1,157 @@
-//! The runtime's pose estimator: forward kinematics of the measured actuator angles at the loop
-//! rate, corrected by the slow, delayed tracker (latency-compensated).
+//! The runtime's side of the core's [`PoseEstimator`] (the one the simulator runs, so the twin
+//! and the robot run one estimator): this maps the loop's ticks and CLOCK_MONOTONIC times onto
+//! the estimator's sample index and seconds since the run's start.
 //!
-//! **Model.** `p̂_k = FK_model(θ_k) + c`, with `θ_k` the measured angles of tick `k` and `c` a
-//! six-axis correction. FK runs on the controller's model robot, warm-started from the previous
-//! FK pose (one or two Newton steps at 1 kHz). The correction absorbs what the angles cannot see:
-//! the as-built geometry's difference from the model, potentiometer offsets, a drifting base.
+//! - **Angles.** At tick `k` the estimator takes the angles of the last reply as its sample `k`:
+//!   `a_k = FK_model(θ)`, warm-started, verified by IK.
+//! - **Tracker.** A new sample arrived at `a` (ns) was captured at `a − latency` (the configured
+//!   latency: a tracker's own capture clock is not the loop's). The angles of tick `k` were
+//!   received at the end of tick `k − 1`, about `(k − 1)·T` after the run's start, so the capture
+//!   instant `c` is the estimator's time `c − start + T` s (sample `round((c − start)/T) + 1`).
+//!   The residual against the angle pose of that sample feeds the per-axis running mean with
+//!   step detection; samples captured before the run or older than the history are ignored
+//!   (counted by the core as stale).
+//! - **Estimate.** Every tick the offset `b̂` advances (rate-limited, smoothed) and the estimate
+//!   is `a_k + b̂` (`a_k` alone before the first tracker sample). With the tracker stale, `b̂`
+//!   holds, so the estimate stays continuous and follows the angles.
 //!
-//! **Tracker update** (fused feedback). When a new sample `z` arrives at `a` (CLOCK_MONOTONIC),
-//! it was captured at `a − latency`; the FK pose of that instant `FK(θ(a − latency))` is taken
-//! from a history of the last [`HISTORY_LEN`] ticks (the newest entry not after the capture, or
-//! the oldest), and `c ← c + g · ((z − FK(θ(a − latency))) − c)` with gain `g` in `(0, 1]`
-//! (`g = 1`: the latest innovation; smaller: averages the tracker's noise over `~1/g` samples).
-//! Comparing the sample with the FK of the same instant, rather than of now, is the latency
-//! compensation: the tracker corrects the slowly varying offset, the angles carry the motion.
+//! - **Supervised pose.** The supervisor checks the tracking error on `a_k` plus the *raw*
+//!   offset (the running means, before rate limiting and smoothing): the pose where the
+//!   latency-compensated tracker puts the platform. The rate limits that keep the control smooth
+//!   must not hide a tracker that jumps (a bumped camera): the controller would follow the ramp
+//!   and walk the platform away from the setpoint without the error ever looking large.
 //!
-//! **Angle-only feedback** (tracker stale). No new samples: `c` is held, so the estimate stays
-//! continuous (no step when the tracker drops out) and follows the angles.
+//! With skipped deadlines under [`TrajectoryClock::Ticks`](crate::TrajectoryClock::Ticks), tick
+//! and wall time drift apart by the skipped periods; the capture's sample is off by as many.
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
-use parapose_core::kinematics::{forward_kinematics, FkFailure, FkOptions};
+use parapose_core::estimator::{EstimatorSpec, PoseEstimator, HISTORY_SAMPLES};
+use parapose_core::kinematics::{FkFailure, FkOptions};
+use parapose_core::sim::SimError;
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
 
 use crate::io::TrackerSample;
-
-/// Ticks of FK history kept for the latency compensation (0.5 s at 1 kHz).
-pub const HISTORY_LEN: usize = 512;
 
 /// Settings of the estimator.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EstimatorConfig {
     /// The tracker's latency from capture to arrival, s (`>= 0`; the thesis's C-Track: 35 ms).
     pub tracker_latency_s: f64,
-    /// Gain `g` of the correction update, in `(0, 1]`.
-    pub correction_gain: f64,
+    /// The tracker's sample interval, s (`> 0`; sets the offset's window in samples).
+    pub tracker_interval_s: f64,
+    /// The core estimator's settings (window, step detection, rate limits, smoothing).
+    pub spec: EstimatorSpec,
     /// The FK solver.
     pub fk: FkOptions,
 }
 
 impl Default for EstimatorConfig {
-    /// 35 ms latency, gain 0.2 (the tracker's noise averaged over ~5 samples, ~170 ms at 29 Hz).
+    /// 35 ms latency, 29 Hz, the core's default estimator.
     fn default() -> Self {
-        Self { tracker_latency_s: 0.035, correction_gain: 0.2, fk: FkOptions::default() }
+        Self {
+            tracker_latency_s: 0.035,
+            tracker_interval_s: 1.0 / 29.0,
+            spec: EstimatorSpec::default(),
+            fk: FkOptions::default(),
+        }
     }
 }
 
-/// The estimator's state (preallocated; no allocation per tick).
+/// The core's estimator on the loop's clock (preallocated; no allocation per tick).
 #[derive(Clone, Debug)]
 pub struct Estimator {
     model: RobotModel,
-    config: EstimatorConfig,
+    inner: PoseEstimator,
+    fk: FkOptions,
+    period_s: f64,
     latency_ns: u64,
-    pose_fk: Pose,
-    correction: [f64; 6],
-    history_ns: [u64; HISTORY_LEN],
-    history_pose: [[f64; 6]; HISTORY_LEN],
-    history_len: usize,
-    history_head: usize,
+    start_ns: u64,
     last_sequence: u64,
-    samples_used: u64,
+    angle_pose: [f64; 6],
+    last_tick: Option<u64>,
 }
 
 impl Estimator {
-    /// An estimator on `model` whose FK starts from `start_guess`.
-    pub fn new(model: RobotModel, config: EstimatorConfig, start_guess: &Pose) -> Self {
-        Self {
+    /// An estimator on `model` for a loop of period `period_s` whose FK starts from
+    /// `start_guess`; refused when the settings are out of range.
+    pub fn new(
+        model: RobotModel,
+        config: EstimatorConfig,
+        period_s: f64,
+        start_guess: &Pose,
+    ) -> Result<Self, SimError> {
+        let inner = PoseEstimator::new(config.spec, period_s, config.tracker_interval_s, start_guess)?;
+        Ok(Self {
             model,
+            inner,
+            fk: config.fk,
+            period_s,
             latency_ns: crate::clock::seconds_to_ns(config.tracker_latency_s),
-            config,
-            pose_fk: *start_guess,
-            correction: [0.0; 6],
-            history_ns: [0; HISTORY_LEN],
-            history_pose: [[0.0; 6]; HISTORY_LEN],
-            history_len: 0,
-            history_head: 0,
+            start_ns: 0,
             last_sequence: 0,
-            samples_used: 0,
-        }
+            angle_pose: start_guess.to_array(),
+            last_tick: None,
+        })
     }
 
-    /// FK of the angles measured at `measured_ns` (CLOCK_MONOTONIC); records it in the history.
-    /// On failure the state is unchanged.
-    pub fn update_angles(
-        &mut self,
-        angles_rad: &[f64; LEG_COUNT],
-        measured_ns: u64,
-    ) -> Result<(), FkFailure> {
-        let solution = forward_kinematics(&self.model, angles_rad, &self.pose_fk, &self.config.fk)?;
-        self.pose_fk = solution.pose;
-        self.history_head = (self.history_head + 1) % HISTORY_LEN;
-        self.history_ns[self.history_head] = measured_ns;
-        self.history_pose[self.history_head] = solution.pose.to_array();
-        self.history_len = (self.history_len + 1).min(HISTORY_LEN);
+    /// The run's start (its first deadline), CLOCK_MONOTONIC ns: the estimator's time 0.
+    pub fn set_start(&mut self, start_ns: u64) {
+        self.start_ns = start_ns;
+    }
+
+    /// FK of the angles the loop holds at `tick`. Ticks skipped since the last call (passed
+    /// deadlines) held the same angles and get the same pose, so that a tracker sample captured
+    /// then finds it (a warm-started FK of unchanged angles converges at once; at most one
+    /// history's worth). On failure nothing more is stored.
+    pub fn update_angles(&mut self, tick: u64, angles_rad: &[f64; LEG_COUNT]) -> Result<(), FkFailure> {
+        let first = match self.last_tick {
+            Some(last) if tick > last => (last + 1).max(tick.saturating_sub(HISTORY_SAMPLES as u64 - 1)),
+            _ => tick,
+        };
+        for k in first..=tick {
+            self.angle_pose = self.inner.update_angles(&self.model, k as usize, angles_rad, &self.fk)?;
+        }
+        self.last_tick = Some(tick);
         Ok(())
     }
 
-    /// Use `sample` if it is new (a sequence not seen yet, and finite — the supervisor checks
-    /// that first); returns `true` when it updated the correction.
+    /// Use `sample` if it is new (a sequence not seen yet; finite — the supervisor checks that
+    /// first); returns whether the estimator took it.
     pub fn update_tracker(&mut self, sample: &TrackerSample) -> bool {
-        if sample.sequence == self.last_sequence || self.history_len == 0 {
+        if sample.sequence == self.last_sequence {
             return false;
         }
         self.last_sequence = sample.sequence;
-        let capture_ns = sample.arrival_ns.saturating_sub(self.latency_ns);
-        let at_capture = self.fk_at(capture_ns);
-        let gain = self.config.correction_gain;
-        for ((c, z), fk) in self.correction.iter_mut().zip(&sample.pose).zip(&at_capture) {
-            *c += gain * ((z - fk) - *c);
+        let capture_ns = sample.arrival_ns.saturating_sub(self.latency_ns) as i128;
+        let capture_s = (capture_ns - i128::from(self.start_ns)) as f64 * 1e-9 + self.period_s;
+        self.inner.measure(capture_s, &sample.pose)
+    }
+
+    /// Advance the offset by one tick and return the estimate, m and rad.
+    pub fn advance(&mut self) -> [f64; 6] {
+        self.inner.step_offset();
+        self.inner.pose()
+    }
+
+    /// The pose the supervisor checks: the angle pose plus the raw offset (the angle pose alone
+    /// before the first tracker sample), m and rad.
+    pub fn supervised_pose(&self) -> [f64; 6] {
+        if self.samples_used() == 0 {
+            return self.angle_pose;
         }
-        self.samples_used += 1;
-        true
+        let raw = self.raw_offset();
+        std::array::from_fn(|axis| self.angle_pose[axis] + raw[axis])
     }
 
-    /// The newest FK pose recorded at or before `time_ns`, or the oldest kept.
-    fn fk_at(&self, time_ns: u64) -> [f64; 6] {
-        let mut index = self.history_head;
-        for _ in 0..self.history_len {
-            if self.history_ns[index] <= time_ns {
-                return self.history_pose[index];
-            }
-            index = (index + HISTORY_LEN - 1) % HISTORY_LEN;
-        }
-        let oldest = (self.history_head + HISTORY_LEN + 1 - self.history_len) % HISTORY_LEN;
-        self.history_pose[oldest]
+    /// The offset's running means before rate limiting and smoothing, m and rad.
+    pub fn raw_offset(&self) -> [f64; 6] {
+        self.inner.raw_offset()
     }
 
-    /// The estimate `FK(θ) + c`, m and rad.
-    pub fn estimate(&self) -> [f64; 6] {
-        let fk = self.pose_fk.to_array();
-        std::array::from_fn(|axis| fk[axis] + self.correction[axis])
-    }
-
-    /// The FK pose of the latest angles, m and rad.
-    pub fn pose_fk(&self) -> [f64; 6] {
-        self.pose_fk.to_array()
-    }
-
-    /// The correction `c`, m and rad.
-    pub fn correction(&self) -> [f64; 6] {
-        self.correction
-    }
-
-    /// Tracker samples that updated the correction.
+    /// Tracker samples the estimator used.
     pub fn samples_used(&self) -> u64 {
-        self.samples_used
+        self.inner.stats().measurements
     }
 
     /// The model robot.
@@ -159,34 +167,42 @@ mod tests {
     use parapose_core::presets::thesis_spec;
 
     #[test]
-    fn the_correction_compares_the_sample_with_the_fk_of_its_capture_instant() {
+    fn a_sample_is_compared_with_the_angle_pose_of_its_capture_tick() {
         let model = RobotModel::new(&thesis_spec()).unwrap();
         let home = model.home();
-        let config = EstimatorConfig { tracker_latency_s: 0.035, correction_gain: 1.0, ..Default::default() };
-        let mut estimator = Estimator::new(model.clone(), config, &home);
-        // The platform moves in x at 10 mm/s; the tracker sees the truth plus a 1 mm offset in y,
-        // 35 ms late.
+        let config = EstimatorConfig::default();
+        let mut estimator = Estimator::new(model.clone(), config, 1e-3, &home).unwrap();
+        let start_ns = 5_000_000_000u64;
+        estimator.set_start(start_ns);
+        // The platform moves in x at 10 mm/s; the tracker sees the truth plus a 1 mm offset in
+        // y, 35 ms late. Tick k holds the angles received at the end of tick k − 1.
         let pose_at = |t: f64| {
             let mut p = home.to_array();
             p[0] += 0.01 * t;
             p
         };
-        let ms = 1_000_000u64;
         for k in 0..100u64 {
-            let angles = inverse_kinematics(&model, &Pose::from_array(pose_at(k as f64 * 1e-3))).angles_rad;
-            estimator.update_angles(&angles, k * ms).unwrap();
+            let held_from_s = (k as f64 - 1.0).max(0.0) * 1e-3;
+            let angles = inverse_kinematics(&model, &Pose::from_array(pose_at(held_from_s))).angles_rad;
+            estimator.update_angles(k, &angles).unwrap();
         }
+        let ms = 1_000_000u64;
         let mut captured = pose_at(0.099 - 0.035);
         captured[1] += 1e-3;
-        let sample = TrackerSample { pose: captured, arrival_ns: 99 * ms, sequence: 1, capture_ns: None };
+        let sample =
+            TrackerSample { pose: captured, arrival_ns: start_ns + 99 * ms, sequence: 1, capture_ns: None };
         assert!(estimator.update_tracker(&sample));
         assert!(!estimator.update_tracker(&sample), "the same sample is used once");
-        let c = estimator.correction();
         // The delay is compensated: no x error from the motion, the y offset found.
-        assert!(c[0].abs() < 1e-9, "{c:?}");
-        assert!((c[1] - 1e-3).abs() < 1e-9, "{c:?}");
-        let estimate = estimator.estimate();
-        let truth = pose_at(0.099);
-        assert!((estimate[0] - truth[0]).abs() < 1e-9 && (estimate[1] - truth[1] - 1e-3).abs() < 1e-9);
+        let offset = estimator.raw_offset();
+        assert!(offset[0].abs() < 1e-9, "{offset:?}");
+        assert!((offset[1] - 1e-3).abs() < 1e-9, "{offset:?}");
+        assert_eq!(estimator.samples_used(), 1);
+        let supervised = estimator.supervised_pose();
+        let truth = pose_at(0.098);
+        assert!((supervised[0] - truth[0]).abs() < 1e-9 && (supervised[1] - truth[1] - 1e-3).abs() < 1e-9);
+        // A sample captured before the run is not used.
+        let early = TrackerSample { arrival_ns: start_ns, sequence: 2, ..sample };
+        assert!(!estimator.update_tracker(&early));
     }
 }

@@ -9,11 +9,13 @@
 //!
 //! 1. wake on the deadline; timing statistics; stop flag → `stop_requested`;
 //! 2. the measured angles `θ_k` (the reply to the previous command) are checked (finite, within
-//!    limits + margin) → the [`Estimator`]: `FK_model(θ_k)`, kept in its history at the time the
-//!    reply was received (the instant the angles describe, to within the exchange's latency);
-//! 3. the latest tracker sample, if new: checked (finite) → the estimator's correction; the
+//!    limits + margin) → the [`Estimator`] (the core's `PoseEstimator`): `FK_model(θ_k)`, kept
+//!    as its sample `k`;
+//! 3. the latest tracker sample, if new: checked (finite) → the estimator's offset (compared
+//!    with the angle pose of its capture instant, arrival − latency); the
 //!    tracker's age → fused or angle-only feedback, or `tracker_stale`;
-//! 4. the estimate `p̂_k` is checked against the setpoint `s_k` (tracking error);
+//! 4. the estimate `p̂_k`, and the pose of the estimator's unsmoothed offset, are checked against
+//!    the setpoint `s_k` (tracking error);
 //! 5. controller (the core's [`Controller`], the same code as the simulator): `θ_ff = IK(s_k)`
 //!    (computed for the whole trajectory before motion), `θ_m = IK(p̂_k)`, `C = update(dt, θ_ff,
 //!    θ_m)` (`reset` at tick 0, bumpless), `θ_set = θ_ff + C`, guarded (finite, within limits +
@@ -156,6 +158,9 @@ pub enum RuntimeError {
     /// The voltage-mode servo is invalid.
     #[error("invalid servo: {0}")]
     Servo(#[from] ActuatorError),
+    /// The estimator's settings are out of range.
+    #[error("invalid estimator: {0}")]
+    Estimator(parapose_core::sim::SimError),
     /// The actuators did not give their initial state.
     #[error("the actuators did not report their initial state ({0}); check that the robot (or its emulator) is running")]
     NoInitialState(IoFault),
@@ -232,9 +237,10 @@ impl Runtime {
         if !(timeout > 0.0 && timeout < period) {
             return Err(invalid("exchange_timeout_s", timeout, "> 0 and < period_s"));
         }
-        let gain = config.estimator.correction_gain;
-        if !(gain > 0.0 && gain <= 1.0) {
-            return Err(invalid("estimator.correction_gain", gain, "in (0, 1]"));
+        config.estimator.spec.validate().map_err(RuntimeError::Estimator)?;
+        let interval = config.estimator.tracker_interval_s;
+        if !(interval.is_finite() && interval > 0.0) {
+            return Err(invalid("estimator.tracker_interval_s", interval, "finite and > 0"));
         }
         let latency = config.estimator.tracker_latency_s;
         if !(latency.is_finite() && latency >= 0.0) {
@@ -345,8 +351,6 @@ struct LoopState<'r> {
     timeout_ns: u64,
     /// The latest measured angles (reply to the last command), rad.
     angles: [f64; LEG_COUNT],
-    /// When `angles` were received, CLOCK_MONOTONIC ns (the estimator's history is on it).
-    angles_received_ns: u64,
     /// The latest angles that passed the supervisor's check, rad.
     valid_angles: [f64; LEG_COUNT],
     voltages: [f64; LEG_COUNT],
@@ -380,14 +384,14 @@ impl<'r> LoopState<'r> {
             controller: Controller::new(&runtime.experiment.controller)?,
             servos: [servo; LEG_COUNT],
             supervisor: Supervisor::new(config.limits, model),
-            estimator: Estimator::new(model.clone(), config.estimator, &start_guess),
+            estimator: Estimator::new(model.clone(), config.estimator, config.period_s, &start_guess)
+                .map_err(RuntimeError::Estimator)?,
             telemetry,
             stop_flag,
             timing: TimingStats::new(period_ns),
             period_ns,
             timeout_ns: seconds_to_ns(config.exchange_timeout_s),
             angles: initial_angles,
-            angles_received_ns: monotonic_now_ns(),
             valid_angles: initial_angles,
             voltages: [f64::NAN; LEG_COUNT],
             joint_setpoints: initial_angles,
@@ -424,6 +428,7 @@ impl<'r> LoopState<'r> {
     ) -> RunReport {
         let mut schedule = FixedRate::start_now(self.period_ns);
         self.start_ns = schedule.next_deadline_ns();
+        self.estimator.set_start(self.start_ns);
         self.event(EventKind::Started, 0, None, self.runtime.config.period_s);
         let last = (self.runtime.experiment.setpoints.len() as u64).saturating_sub(1);
         let mut ticks_run = 0;
@@ -493,7 +498,7 @@ impl<'r> LoopState<'r> {
         self.supervisor.check_angles(&self.angles, here)?;
         self.valid_angles = self.angles;
         self.estimator
-            .update_angles(&self.angles, self.angles_received_ns)
+            .update_angles(tick, &self.angles)
             .map_err(|f| StopReason { code: StopCode::FkFailed, ..here }.with_value(f.status as u8 as f64))?;
         // 3. Tracker.
         if let Some(sample) = tracker.latest() {
@@ -522,8 +527,9 @@ impl<'r> LoopState<'r> {
         else {
             return Err(StopReason::new(StopCode::Finished, tick, time_s));
         };
-        self.estimate = self.estimator.estimate();
+        self.estimate = self.estimator.advance();
         self.supervisor.check_tracking(setpoint, &self.estimate, here)?;
+        self.supervisor.check_tracking(setpoint, &self.estimator.supervised_pose(), here)?;
         // 5. Controller.
         let ik = inverse_kinematics(&self.runtime.experiment.model, &Pose::from_array(self.estimate));
         if let Some(leg) =
@@ -575,7 +581,6 @@ impl<'r> LoopState<'r> {
         match checked? {
             Some(state) => {
                 self.angles = state.angles_rad;
-                self.angles_received_ns = monotonic_now_ns();
                 self.voltages = if mode == CommandMode::Voltage { command.values } else { state.voltages_v };
             }
             None => {
