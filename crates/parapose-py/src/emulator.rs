@@ -151,6 +151,7 @@ fn stats_dict<'py>(py: Python<'py>, stats: &EmulatorStats) -> PyResult<Bound<'py
     let timing = &stats.timing;
     out.set_item("ticks", timing.ticks)?;
     out.set_item("commands", stats.commands)?;
+    out.set_item("queries", stats.queries)?;
     out.set_item("replies", stats.replies)?;
     out.set_item("bad_datagrams", stats.bad_datagrams)?;
     out.set_item("reply_errors", stats.reply_errors)?;

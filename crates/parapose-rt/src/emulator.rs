@@ -110,6 +110,8 @@ pub enum EmulatorError {
 pub struct EmulatorStats {
     /// Valid command datagrams received (each was answered unless its reply failed to send).
     pub commands: u64,
+    /// State queries (sequence 0) answered without applying them.
+    pub queries: u64,
     /// State datagrams sent.
     pub replies: u64,
     /// Datagrams refused (not a valid actuator command), never answered.
@@ -291,8 +293,15 @@ impl RobotEmulator {
         }
     }
 
-    /// Hold `command` from the next tick on and reply to `sender` at once.
+    /// Hold `command` from the next tick on and reply to `sender` at once. A command with
+    /// sequence 0 is a state query (docs/wire-formats.md): answered, not applied.
     fn accept(&mut self, command: &WireCommand, sender: SocketAddr) {
+        if command.sequence == 0 {
+            self.stats.queries += 1;
+            let state = WireState { sequence: 0, joint_angles_rad: self.measured_rad, flags: self.flags() };
+            self.reply(&state, sender);
+            return;
+        }
         self.stats.commands += 1;
         let mut values = command.values;
         let mode = match command.mode {
@@ -320,6 +329,11 @@ impl RobotEmulator {
         };
         self.last_command_ns = monotonic_now_ns();
         self.watchdog_tripped = false;
+        self.reply(&state, sender);
+    }
+
+    /// Send `state` to `sender`, counting the reply or its failure.
+    fn reply(&mut self, state: &WireState, sender: SocketAddr) {
         let mut out = [0u8; ACTUATOR_STATE_LEN];
         // The measured angles are always finite (the plant refuses non-finite steps), so encoding
         // cannot fail; if it did, the command is left unanswered and counted.

@@ -216,3 +216,23 @@ fn bad_settings_are_refused() {
             .unwrap();
     assert!(error.to_string().contains("cannot bind"), "{error}");
 }
+
+#[test]
+fn a_state_query_is_answered_and_not_applied() {
+    let running = Running::start(EmulatorConfig { watchdog_s: f64::INFINITY, ..EmulatorConfig::default() });
+    let socket = client(running.address);
+    let model = plant();
+    let rest = inverse_kinematics(&model, &model.home()).angles_rad;
+    // A query carrying absurd voltages: answered with sequence 0, nothing applied.
+    for _ in 0..50 {
+        let state =
+            exchange(&socket, &ActuatorCommand { sequence: 0, mode: CommandMode::Voltage, values: [9.0; 6] });
+        assert_eq!(state.sequence, 0);
+        thread::sleep(Duration::from_millis(1));
+    }
+    let (stats, emulator) = running.finish();
+    assert_eq!((stats.queries, stats.commands), (50, 0));
+    for (angle, expected) in emulator.plant().true_angles().iter().zip(rest) {
+        assert!((angle - expected).abs() < 1e-9, "still at rest: {angle} vs {expected}");
+    }
+}
