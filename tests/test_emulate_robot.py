@@ -169,7 +169,7 @@ def test_as_a_process_it_prints_its_address_first_and_stops_on_sigint(client: so
         first = process.stderr.readline().strip()  # with --json the address line goes to stderr
         assert first.startswith("robot udp 127.0.0.1:"), first
         to = parse_address(first.removeprefix("robot udp "))
-        for k in range(20):
+        for k in range(1, 21):  # sequence 0 would be a state query
             assert _exchange(client, to, ActuatorCommand(k, np.zeros(6), "voltage")).sequence == k
         process.send_signal(signal.SIGINT)
         out, _ = process.communicate(timeout=10)
