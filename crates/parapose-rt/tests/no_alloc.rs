@@ -2,9 +2,6 @@
 //! (A counting global allocator; its own test binary with one test, so nothing else allocates
 //! meanwhile. Without a log there is no logger thread: only the loop thread runs.)
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
-
 use parapose_core::actuator::MotorModel;
 use parapose_core::control::controller_preset;
 use parapose_core::presets::thesis_spec;
@@ -15,26 +12,8 @@ use parapose_rt::{
     CommandMode, Experiment, RealtimeRequest, RunOptions, Runtime, RuntimeConfig, SimulatedPlant, StopCode,
 };
 
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_allocator.rs"]
+mod counting_allocator;
 
 /// Allocations made by `Runtime::run` for a run of `duration_s` in `mode`.
 fn allocations_of_a_run(duration_s: f64, mode: CommandMode) -> u64 {
@@ -50,9 +29,9 @@ fn allocations_of_a_run(duration_s: f64, mode: CommandMode) -> u64 {
     let start = Pose::from_array(runtime.experiment().setpoints[0]);
     let plant = SimulatedPlant::new(model, &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
     let (mut plant, mut tracker) = plant.with_tracker(TrackerParams::THESIS, 3).unwrap();
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = counting_allocator::allocations();
     let report = runtime.run(&mut tracker, &mut plant, RunOptions::default()).unwrap();
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = counting_allocator::allocations();
     assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);
     after - before
 }

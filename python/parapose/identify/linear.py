@@ -16,15 +16,13 @@ from typing import Any
 
 import numpy as np
 from pymoo.algorithms.soo.nonconvex.ga import GA
-from pymoo.operators.crossover.sbx import SBX
-from pymoo.operators.mutation.pm import PM
 
 from ..actuators import LinearMotor, Servo
 from .errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import BatchProblem, fit_data, polish
 from .results import ActuatorFit, IdentificationResult, Trace, servo_dict
-from .runner import run, track_fits
+from .runner import evolve, track_fits
 from .space import DEFAULT_BOUNDS_FACTOR, identifiable_combinations, linear_space
 
 __all__ = ["identify_linear"]
@@ -97,18 +95,17 @@ def identify_linear(
         started = time.perf_counter()
         data = fit_data(space, [fitted], label, servo)
         problem = BatchProblem(data, client)
-        algorithm = GA(
-            pop_size=population,
-            crossover=SBX(prob=crossover, eta=15),
-            mutation=PM(prob=1.0, prob_var=mutation, eta=20),
-            eliminate_duplicates=True,
+        result = evolve(
+            problem,
+            GA,
+            population=population,
+            crossover=crossover,
+            mutation=mutation,
+            generations=generations,
+            seed=seed + index,
+            progress=progress,
+            description=f"linear GA, actuator {label}",
         )
-        bar = progress(total=generations, desc=f"linear GA, actuator {label}") if progress else None
-        try:
-            result = run(problem, algorithm, generations, seed + index, bar)
-        finally:
-            if bar is not None:
-                bar.close()
         x = np.atleast_1d(result.X)
         evaluations = problem.evaluations
         if polish_best:

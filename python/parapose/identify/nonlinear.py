@@ -25,15 +25,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from pymoo.algorithms.moo.nsga2 import NSGA2
-from pymoo.operators.crossover.sbx import SBX
-from pymoo.operators.mutation.pm import PM
 
 from ..actuators import NonlinearMotor, Servo
 from .errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import PENALTY, BatchProblem, fit_data, objective_norms, polish
 from .results import ActuatorFit, IdentificationResult, Trace, servo_dict
-from .runner import run, track_fits
+from .runner import evolve, track_fits
 from .space import DEFAULT_BOUNDS_FACTOR, identifiable_combinations, nonlinear_space
 
 __all__ = ["identify_nonlinear", "trade_off_index"]
@@ -125,18 +123,17 @@ def identify_nonlinear(
         actuator_servo = servos.get(label, default_servo)
         data = fit_data(space, chosen, label, actuator_servo, sign_epsilon=nominal.sign_epsilon)
         problem = BatchProblem(data, client)
-        algorithm = NSGA2(
-            pop_size=population,
-            crossover=SBX(prob=crossover, eta=15),
-            mutation=PM(prob=1.0, prob_var=mutation, eta=20),
-            eliminate_duplicates=True,
+        result = evolve(
+            problem,
+            NSGA2,
+            population=population,
+            crossover=crossover,
+            mutation=mutation,
+            generations=generations,
+            seed=seed + index,
+            progress=progress,
+            description=f"NSGA-II, actuator {label}",
         )
-        bar = progress(total=generations, desc=f"NSGA-II, actuator {label}") if progress else None
-        try:
-            result = run(problem, algorithm, generations, seed + index, bar)
-        finally:
-            if bar is not None:
-                bar.close()
         X = np.atleast_2d(result.X)
         F = np.atleast_2d(result.F)
         stable = np.all(F < PENALTY, axis=1)  # a penalised row can be non-dominated in the other objective

@@ -10,12 +10,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from pymoo.core.callback import Callback
+from pymoo.operators.crossover.sbx import SBX
+from pymoo.operators.mutation.pm import PM
 from pymoo.optimize import minimize
 
 from .errors import IdentificationError
 from .objective import PENALTY, BatchProblem, FitData, Track, responses
 
-__all__ = ["TrackFit", "run", "track_fits"]
+__all__ = ["TrackFit", "evolve", "run", "track_fits"]
 
 
 class _Progress(Callback):  # type: ignore[misc]
@@ -45,6 +47,36 @@ def run(problem: BatchProblem, algorithm: Any, generations: int, seed: int, bar:
             code="no_stable_model",
         )
     return result
+
+
+def evolve(
+    problem: BatchProblem,
+    algorithm_class: Any,
+    *,
+    population: int,
+    crossover: float,
+    mutation: float,
+    generations: int,
+    seed: int,
+    progress: Any = None,
+    description: str = "",
+) -> Any:
+    """Run ``algorithm_class`` (pymoo's GA or NSGA2) with the identification's variation operators —
+    SBX crossover of probability ``crossover`` (η 15) and polynomial mutation of each variable with
+    probability ``mutation`` (η 20), duplicates eliminated — through :func:`run`, with a ``progress``
+    bar (a tqdm-like factory, or None) labelled ``description``."""
+    algorithm = algorithm_class(
+        pop_size=population,
+        crossover=SBX(prob=crossover, eta=15),
+        mutation=PM(prob=1.0, prob_var=mutation, eta=20),
+        eliminate_duplicates=True,
+    )
+    bar = progress(total=generations, desc=description) if progress else None
+    try:
+        return run(problem, algorithm, generations, seed, bar)
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 @dataclass(frozen=True)
