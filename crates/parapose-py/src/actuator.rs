@@ -308,6 +308,23 @@ fn input_kind(name: &str) -> PyResult<InputKind> {
     }
 }
 
+/// One experiment over `input` (`(N,)`, C-contiguous) of kind `input_kind`, from rest at
+/// `initial_angle` rad, sampled every `dt_s` s with `substeps` RK4 steps a sample.
+fn experiment<'a>(
+    input: &'a PyReadonlyArray1<'_, f64>,
+    input_kind: &str,
+    initial_angle: f64,
+    dt_s: f64,
+    substeps: u32,
+) -> PyResult<Experiment<'a>> {
+    Ok(Experiment {
+        input: contiguous(input, "input")?,
+        kind: self::input_kind(input_kind)?,
+        initial_angle_rad: initial_angle,
+        timing: timing(dt_s, substeps),
+    })
+}
+
 /// Error norms `(K,)` rad: `‖θ_k − measured‖₂` of each candidate `k` over one experiment (see
 /// `parapose_core::actuator::batch_response`); `penalty` for a refused or diverging candidate.
 /// `params` `(K, P)`, `servos` `(K, 4)` / `(1, 4)` `(kp, kd, voltage_limit, tau)` or `None` for a
@@ -330,12 +347,7 @@ pub fn motor_error_norms<'py>(
     penalty: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let candidates = batch_candidates(kind, &params, sign_epsilon, servos.as_ref())?;
-    let experiment = Experiment {
-        input: contiguous(&input, "input")?,
-        kind: self::input_kind(input_kind)?,
-        initial_angle_rad: initial_angle,
-        timing: timing(dt_s, substeps),
-    };
+    let experiment = experiment(&input, input_kind, initial_angle, dt_s, substeps)?;
     let measured = contiguous(&measured, "measured")?;
     let mut norms = vec![0.0; candidates.len()];
     py.detach(|| batch_response::error_norms(&candidates, &experiment, measured, penalty, &mut norms))
@@ -361,12 +373,7 @@ pub fn motor_responses<'py>(
     input: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<(Bound<'py, PyArray2<f64>>, Vec<Option<&'static str>>)> {
     let candidates = batch_candidates(kind, &params, sign_epsilon, servos.as_ref())?;
-    let experiment = Experiment {
-        input: contiguous(&input, "input")?,
-        kind: self::input_kind(input_kind)?,
-        initial_angle_rad: initial_angle,
-        timing: timing(dt_s, substeps),
-    };
+    let experiment = experiment(&input, input_kind, initial_angle, dt_s, substeps)?;
     let samples = experiment.input.len();
     let mut angles = vec![0.0; candidates.len() * samples];
     let outcomes = py
