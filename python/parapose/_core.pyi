@@ -396,3 +396,61 @@ class RobotEmulator:
     def rate_hz(self) -> float: ...
     def run(self, duration_s: float | None = None) -> dict[str, Any]: ...
     def stop(self) -> None: ...
+
+# --- runtime (runtime.rs) ------------------------------------------------------------------------
+# start_run(...) validates the experiment (every setpoint reachable, the controller, the limits), opens
+# the tracker driver (None; {"kind": "serial", "device", "baud", "angle_unit"}; {"kind": "udp", "bind"})
+# and the actuators ({"kind": "udp", "robot", "bind"} or a Python object with read_state(timeout_s) and
+# exchange(sequence, mode, values, timeout_s), each returning (angles_rad, voltages_v | None, flags) or
+# None for no reply), reads the robot's state, and starts the loop on its own thread. With an estimator
+# (the controller preset's, e.g. parapose-cascade, or `estimator`) the loop runs the cascade structure,
+# otherwise the thesis's (IK of the tracker pose). limits: the supervisor's keys (SI). wait() returns
+# the report dict: stop {code, name, message, tick, time_s, index, value, finished}, timing {ticks,
+# overruns, max_overrun_s, skipped_deadlines, period_s, period_error / lateness / compute as {p50_s,
+# p99_s, max_s, mean_s}}, sched_fifo, memory_lock, ticks_run, angle_only_ticks, tracker_samples_used,
+# commands_sent, missed_replies, telemetry_dropped, final_estimate (6), log {path, messages,
+# ticks_received} | None, tracker {kind, counts}, actuators {kind, counts, driver_error}.
+# STOP_CODES: (number, name, message) of every stop code.
+
+__all__ += ["STOP_CODES", "RunError", "RuntimeRun", "read_actuator_state", "start_run"]
+
+STOP_CODES: list[tuple[int, str, str]]
+
+class RunError(ValueError):
+    """A run was refused before any motion. args: (code, message)."""
+
+@final
+class RuntimeRun:
+    """A run in progress (see the comment above)."""
+
+    def stop(self) -> None: ...
+    @property
+    def running(self) -> bool: ...
+    @property
+    def tracker_address(self) -> str | None: ...
+    def status(self) -> dict[str, Any]: ...
+    def wait(self, timeout_s: float | None = None) -> dict[str, Any] | None: ...
+
+def read_actuator_state(
+    actuators: Any, timeout_s: float = 0.2
+) -> tuple[list[float], list[float] | None, int]: ...
+def start_run(
+    model: RobotModel,
+    setpoints: _F64,  # (N, 6) m, rad: one per period
+    dt: float = 1e-3,
+    *,
+    actuators: Any,
+    tracker: dict[str, Any] | None = None,
+    controller: str | dict[str, Any] | None = None,
+    actuators_model: dict[str, Any] | None = None,
+    estimator: dict[str, Any] | bool | None = None,
+    mode: str = "setpoint",
+    limits: dict[str, Any] | None = None,
+    tracker_latency_s: float = 0.035,
+    tracker_interval_s: float = ...,
+    exchange_timeout_s: float = 5e-4,
+    realtime: bool = True,
+    log_path: str | Any | None = None,
+    log_decimation: int = 1,
+    metadata: dict[str, Any] | None = None,
+) -> RuntimeRun: ...

@@ -183,6 +183,13 @@ class _Table:
             )
         return value
 
+    def boolean(self, key: str, default: bool) -> bool:
+        """``true`` or ``false``."""
+        present, value = self._get(key, default, "")
+        if present and not isinstance(value, bool):
+            raise self.error(key, "wrong_type", f"expected true or false, got {_kind(value)}")
+        return bool(value)
+
     def integer(self, key: str, default: int) -> int:
         """An integer in ``[0, 2**64)`` (a seed)."""
         present, value = self._get(key, default, "")

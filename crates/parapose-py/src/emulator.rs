@@ -12,7 +12,6 @@ use parapose_rt::clock::seconds_to_ns;
 use parapose_rt::emulator::{
     EmulatorConfig, EmulatorError as CoreEmulatorError, EmulatorStats, RobotEmulator,
 };
-use parapose_rt::timing::DurationSummary;
 use parapose_rt::RealtimeRequest;
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -20,6 +19,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::robot::PyRobotModel;
+use crate::runtime::timing_items;
 use crate::sim::{core_model, plant_actuators};
 
 create_exception!(
@@ -137,19 +137,9 @@ impl PyRobotEmulator {
     }
 }
 
-fn durations<'py>(py: Python<'py>, summary: &DurationSummary) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    out.set_item("p50_s", summary.p50_ns as f64 * 1e-9)?;
-    out.set_item("p99_s", summary.p99_ns as f64 * 1e-9)?;
-    out.set_item("max_s", summary.max_ns as f64 * 1e-9)?;
-    out.set_item("mean_s", summary.mean_ns * 1e-9)?;
-    Ok(out)
-}
-
 fn stats_dict<'py>(py: Python<'py>, stats: &EmulatorStats) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     let timing = &stats.timing;
-    out.set_item("ticks", timing.ticks)?;
     out.set_item("commands", stats.commands)?;
     out.set_item("queries", stats.queries)?;
     out.set_item("replies", stats.replies)?;
@@ -160,13 +150,7 @@ fn stats_dict<'py>(py: Python<'py>, stats: &EmulatorStats) -> PyResult<Bound<'py
     out.set_item("watchdog_stops", stats.watchdog_stops)?;
     out.set_item("clamped_commands", stats.clamped_commands)?;
     out.set_item("faulted", stats.faulted)?;
-    out.set_item("overruns", timing.overruns)?;
-    out.set_item("max_overrun_s", timing.max_overrun_ns as f64 * 1e-9)?;
-    out.set_item("skipped_deadlines", timing.skipped_deadlines)?;
-    out.set_item("period_s", timing.period_ns as f64 * 1e-9)?;
-    out.set_item("period_error", durations(py, &timing.period_error)?)?;
-    out.set_item("lateness", durations(py, &timing.lateness)?)?;
-    out.set_item("compute", durations(py, &timing.compute)?)?;
+    timing_items(&out, timing)?;
     let (fifo, memory_lock) = match &stats.realtime {
         Some(outcome) => (outcome.fifo.to_string(), outcome.memory_lock.to_string()),
         None => ("not_run".to_string(), "not_run".to_string()),

@@ -7,8 +7,10 @@ mod actuator;
 mod convert;
 mod emulator;
 mod errors;
+mod fields;
 mod protocol;
 mod robot;
+mod runtime;
 mod sim;
 mod trajectory;
 
@@ -37,5 +39,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sim::register(m)?;
     protocol::register(m)?;
     emulator::register(m)?;
+    runtime::register(m)?;
     Ok(())
 }

@@ -33,6 +33,7 @@ use pyo3::types::{PyDict, PyList, PyString};
 
 use crate::actuator::actuator_error;
 use crate::convert::{rows, rows_to_array, vector};
+use crate::fields::Fields;
 use crate::robot::PyRobotModel;
 
 create_exception!(
@@ -83,101 +84,6 @@ fn controller_error(error: &ControllerSpecError) -> PyErr {
 
 // ---------------------------------------------------------------------------------------------
 // Dicts with checked keys
-
-/// A dict whose keys are read one by one; [`Fields::finish`] refuses the keys nobody read.
-struct Fields<'py> {
-    dict: Bound<'py, PyDict>,
-    context: &'static str,
-    known: Vec<&'static str>,
-}
-
-impl<'py> Fields<'py> {
-    fn new(object: &Bound<'py, PyAny>, context: &'static str) -> PyResult<Self> {
-        let dict = object
-            .cast::<PyDict>()
-            .map_err(|_| invalid(format!("{context}: expected a dict, got {}", type_name(object))))?
-            .clone();
-        Ok(Self { dict, context, known: Vec::new() })
-    }
-
-    fn item(&mut self, key: &'static str) -> PyResult<Option<Bound<'py, PyAny>>> {
-        self.known.push(key);
-        Ok(self.dict.get_item(key)?.filter(|value| !value.is_none()))
-    }
-
-    fn float(&mut self, key: &'static str) -> PyResult<Option<f64>> {
-        let context = self.context;
-        self.item(key)?
-            .map(|v| v.extract::<f64>().map_err(|_| invalid(format!("{context}.{key}: expected a number"))))
-            .transpose()
-    }
-
-    fn float_or(&mut self, key: &'static str, default: f64) -> PyResult<f64> {
-        Ok(self.float(key)?.unwrap_or(default))
-    }
-
-    fn seed(&mut self, key: &'static str) -> PyResult<Option<u64>> {
-        let context = self.context;
-        self.item(key)?
-            .map(|v| {
-                v.extract::<u64>().map_err(|_| invalid(format!("{context}.{key}: expected an integer >= 0")))
-            })
-            .transpose()
-    }
-
-    fn string(&mut self, key: &'static str) -> PyResult<Option<String>> {
-        let context = self.context;
-        self.item(key)?
-            .map(|v| {
-                v.extract::<String>().map_err(|_| invalid(format!("{context}.{key}: expected a string")))
-            })
-            .transpose()
-    }
-
-    fn floats(&mut self, key: &'static str) -> PyResult<Option<Vec<f64>>> {
-        let context = self.context;
-        self.item(key)?
-            .map(|v| {
-                v.extract::<Vec<f64>>()
-                    .map_err(|_| invalid(format!("{context}.{key}: expected a sequence of numbers")))
-            })
-            .transpose()
-    }
-
-    /// A number for all six joints, or six numbers.
-    fn per_joint(&mut self, key: &'static str, default: f64) -> PyResult<[f64; LEG_COUNT]> {
-        let context = self.context;
-        match self.item(key)? {
-            None => Ok([default; LEG_COUNT]),
-            Some(v) => {
-                if let Ok(value) = v.extract::<f64>() {
-                    return Ok([value; LEG_COUNT]);
-                }
-                v.extract::<[f64; LEG_COUNT]>().map_err(|_| {
-                    invalid(format!("{context}.{key}: expected a number or 6 numbers (one per joint)"))
-                })
-            }
-        }
-    }
-
-    fn finish(self) -> PyResult<()> {
-        for key in self.dict.keys() {
-            let name = key.str()?.to_string();
-            if !self.known.contains(&name.as_str()) {
-                return Err(invalid(format!(
-                    "{}: unknown key {name:?}; known keys: {}",
-                    self.context,
-                    self.known.join(", ")
-                )));
-            }
-        }
-        Ok(())
-    }
-}
-
-fn type_name(object: &Bound<'_, PyAny>) -> String {
-    object.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".to_string())
-}
 
 // ---------------------------------------------------------------------------------------------
 // Conversions of the inputs
@@ -242,7 +148,7 @@ fn controller_models(actuators: &PlantActuators) -> [MotorModel; LEG_COUNT] {
 
 /// A preset name, or `{"kind": "open-loop" | "pid" | "filtered-pi", ...}`; a model-based preset
 /// (`parapose-ff`) is built on `actuators`' nominal models and servo.
-fn controller_spec(
+pub(crate) fn controller_spec(
     object: Option<&Bound<'_, PyAny>>,
     actuators: &PlantActuators,
 ) -> PyResult<ControllerSpec> {
@@ -263,7 +169,7 @@ fn controller_spec(
             ))
         });
     }
-    let mut f = Fields::new(object, "controller")?;
+    let mut f = Fields::new(object, "controller", invalid)?;
     let kind = f.string("kind")?.ok_or_else(|| {
         invalid(
             "controller: a dict needs \"kind\": \"open-loop\", \"pid\", \"filtered-pi\" or \"feedforward\""
@@ -381,7 +287,7 @@ pub(crate) fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<Pla
         (None, Some(e)) => e.clone().into_any(),
         (None, None) => return Ok(PlantActuators::spread(MotorModel::nominal_linear(), 0.0, 0)),
     };
-    let mut f = Fields::new(&object, "actuators")?;
+    let mut f = Fields::new(&object, "actuators", invalid)?;
     let kind = f.string("kind")?.unwrap_or_else(|| "linear".to_string());
     let sign_epsilon = f.float_or("sign_epsilon", DEFAULT_SIGN_EPSILON_RAD_S)?;
     let params = f.floats("params")?.unwrap_or_else(|| nominal_params(&kind));
@@ -460,7 +366,7 @@ fn feedback(object: Option<&Bound<'_, PyAny>>) -> PyResult<PoseFeedback> {
             other => Err(invalid(format!("feedback: {other:?}; use \"ideal\", \"tracker\" or a dict"))),
         };
     }
-    let mut f = Fields::new(object, "feedback")?;
+    let mut f = Fields::new(object, "feedback", invalid)?;
     let t = TrackerParams::THESIS;
     let params = TrackerParams {
         rate_hz: f.float_or("rate_hz", t.rate_hz)?,
@@ -478,7 +384,7 @@ fn feedback(object: Option<&Bound<'_, PyAny>>) -> PyResult<PoseFeedback> {
 
 /// `None`: the controller preset's estimator (`parapose-cascade` runs with one); `False`: none;
 /// `True`: the default; a dict of [`EstimatorSpec`] fields over the default.
-fn estimator_spec(
+pub(crate) fn estimator_spec(
     object: Option<&Bound<'_, PyAny>>,
     controller: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Option<EstimatorSpec>> {
@@ -489,7 +395,7 @@ fn estimator_spec(
     if let Ok(flag) = object.extract::<bool>() {
         return Ok(flag.then(EstimatorSpec::default));
     }
-    let mut f = Fields::new(object, "estimator")?;
+    let mut f = Fields::new(object, "estimator", invalid)?;
     let d = EstimatorSpec::default();
     let spec = EstimatorSpec {
         window_s: f.float_or("window_s", d.window_s)?,
@@ -517,7 +423,7 @@ fn measurement_noise(object: Option<&Bound<'_, PyAny>>) -> PyResult<MeasurementN
             other => Err(invalid(format!("measurement_noise: {other:?}; use \"thesis\" or a dict"))),
         };
     }
-    let mut f = Fields::new(object, "measurement_noise")?;
+    let mut f = Fields::new(object, "measurement_noise", invalid)?;
     let sigma = (f.float("position_sigma_m")?, f.float("angle_sigma_rad")?);
     let variance = (f.float("position_variance_m2")?, f.float("angle_variance_rad2")?);
     f.finish()?;
@@ -563,7 +469,7 @@ fn stop_limits(object: Option<&Bound<'_, PyAny>>) -> PyResult<StopLimits> {
     let Some(object) = object.filter(|o| !o.is_none()) else {
         return Ok(d);
     };
-    let mut f = Fields::new(object, "stop")?;
+    let mut f = Fields::new(object, "stop", invalid)?;
     let limits = StopLimits {
         joint_limit_margin_rad: f.float_or("joint_limit_margin_rad", d.joint_limit_margin_rad)?,
         max_joint_setpoint_rad: f.float_or("max_joint_setpoint_rad", d.max_joint_setpoint_rad)?,
@@ -579,7 +485,7 @@ fn metrics_options(object: Option<&Bound<'_, PyAny>>) -> PyResult<MetricsOptions
     let Some(object) = object.filter(|o| !o.is_none()) else {
         return Ok(d);
     };
-    let mut f = Fields::new(object, "metrics")?;
+    let mut f = Fields::new(object, "metrics", invalid)?;
     let options = MetricsOptions {
         steady_state_fraction: f.float_or("steady_state_fraction", d.steady_state_fraction)?,
         max_lag_s: f.float_or("max_lag_s", d.max_lag_s)?,
@@ -770,7 +676,7 @@ fn variant(
             .unwrap_or_else(|_| e.value(py).to_string());
         invalid(format!("variants[{index}]: {message}"))
     };
-    let mut f = Fields::new(object, "variant").map_err(context_error)?;
+    let mut f = Fields::new(object, "variant", invalid).map_err(context_error)?;
     let controller_item = f.item("controller")?;
     let actuators = match f.item("actuators")? {
         None => None,

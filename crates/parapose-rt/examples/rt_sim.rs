@@ -132,6 +132,7 @@ fn run(args: &Args) -> Result<StopCode, String> {
         logger: LoggerOptions { tick_decimation: args.decimate.max(1) },
         stop_flag: Some(install_sigint_stop()),
         metadata: [("example".to_string(), "rt_sim".to_string())].into(),
+        status: None,
     };
     let report = runtime.run(&mut tracker, &mut plant, options).map_err(|e| e.to_string())?;
     let t = &report.timing;

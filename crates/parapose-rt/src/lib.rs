@@ -27,6 +27,7 @@ pub mod schedule;
 pub mod serial_tracker;
 pub mod signal;
 pub mod sim_plant;
+pub mod status;
 pub mod stop;
 pub mod supervisor;
 pub mod telemetry;
@@ -44,6 +45,7 @@ pub use runtime::{Experiment, RunOptions, RunReport, Runtime, RuntimeConfig, Run
 pub use schedule::{FixedRate, Grant, RealtimeOutcome, RealtimeRequest};
 pub use signal::install_sigint_stop;
 pub use sim_plant::{SimulatedPlant, SimulatedPlantError};
+pub use status::{RunStatus, StatusSnapshot};
 pub use stop::{StopCode, StopReason};
 pub use supervisor::{ControlledStop, SafetyLimits, Supervisor};
 pub use telemetry::{FeedbackMode, TelemetryItem};

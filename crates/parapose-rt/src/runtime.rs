@@ -44,6 +44,7 @@ use crate::estimator::{Estimator, EstimatorConfig};
 use crate::io::{ActuatorCommand, ActuatorIo, CommandMode, IoFault, TrackerSource};
 use crate::logger::{start_logger, LogError, LogSummary, LoggerOptions};
 use crate::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutcome, RealtimeRequest, Wake};
+use crate::status::{RunStatus, TIMING_REFRESH_TICKS};
 use crate::stop::{StopCode, StopReason};
 use crate::supervisor::{ControlledStop, FeedbackChange, SafetyLimits, SafetyLimitsError, Supervisor};
 use crate::telemetry::{
@@ -183,6 +184,8 @@ pub struct RunOptions<'a> {
     pub stop_flag: Option<&'a AtomicBool>,
     /// Extra metadata for the log (`parapose.run` record).
     pub metadata: BTreeMap<String, String>,
+    /// The live status board the loop stores into at the end of every tick.
+    pub status: Option<&'a RunStatus>,
 }
 
 /// The outcome of a run.
@@ -311,7 +314,7 @@ impl Runtime {
         };
         // Without a logger, no telemetry at all (rather than a ring that fills and counts drops).
         let sender = logger.is_some().then_some(sender);
-        let mut state = LoopState::new(self, initial.angles_rad, sender, options.stop_flag)?;
+        let mut state = LoopState::new(self, initial.angles_rad, sender, options.stop_flag, options.status)?;
         let outcome = std::thread::scope(|scope| {
             std::thread::Builder::new()
                 .name("parapose-loop".into())
@@ -346,6 +349,7 @@ struct LoopState<'r> {
     estimator: Estimator,
     telemetry: Option<TelemetrySender>,
     stop_flag: Option<&'r AtomicBool>,
+    status: Option<&'r RunStatus>,
     timing: TimingStats,
     period_ns: u64,
     timeout_ns: u64,
@@ -373,6 +377,7 @@ impl<'r> LoopState<'r> {
         initial_angles: [f64; LEG_COUNT],
         telemetry: Option<TelemetrySender>,
         stop_flag: Option<&'r AtomicBool>,
+        status: Option<&'r RunStatus>,
     ) -> Result<Self, RuntimeError> {
         let config = &runtime.config;
         let model = &runtime.experiment.model;
@@ -388,6 +393,7 @@ impl<'r> LoopState<'r> {
                 .map_err(RuntimeError::Estimator)?,
             telemetry,
             stop_flag,
+            status,
             timing: TimingStats::new(period_ns),
             period_ns,
             timeout_ns: seconds_to_ns(config.exchange_timeout_s),
@@ -607,6 +613,16 @@ impl<'r> LoopState<'r> {
             compute_ns,
         };
         self.send(TelemetryItem::Tick(record));
+        if let Some(status) = self.status {
+            let samples = self.estimator.samples_used();
+            let angle_only = feedback == FeedbackMode::AngleOnly;
+            status.store_tick(tick, time_s, setpoint, &self.estimate, tracker_age_s, samples, angle_only);
+            if tick.is_multiple_of(TIMING_REFRESH_TICKS) {
+                let timing = self.timing.summary();
+                let (p99, max) = (timing.period_error.p99_ns, timing.period_error.max_ns);
+                status.store_timing(p99 as f64 * 1e-9, max as f64 * 1e-9, timing.overruns);
+            }
+        }
         Ok(())
     }
 

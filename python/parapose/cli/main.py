@@ -22,6 +22,7 @@ from . import (
     identify_cmd,
     kinematics_cmd,
     robot_cmd,
+    run_cmd,
     simulate_cmd,
     tune_cmd,
     workspace_cmd,
@@ -70,6 +71,7 @@ def build_parser() -> Parser:
         tune_cmd,
         calibrate_cmd,
         emulate_cmd,
+        run_cmd,
         demo_cmd,
     ):
         module.register(commands)

@@ -1,0 +1,20 @@
+"""Real-time runs on the robot: the run file, the checks and the move to the start, the runtime's loop,
+the results (``parapose run``; ``docs/run-file.md``)."""
+
+from .file import DriverSpec, MoveLimits, RunFile, load_run_file, load_run_string
+from .runner import RunError, RunResult, StartPlan, load_driver, plan_start, print_status, run_experiment
+
+__all__ = [
+    "DriverSpec",
+    "MoveLimits",
+    "RunError",
+    "RunFile",
+    "RunResult",
+    "StartPlan",
+    "load_driver",
+    "load_run_file",
+    "load_run_string",
+    "plan_start",
+    "print_status",
+    "run_experiment",
+]

@@ -1,0 +1,347 @@
+"""The run file of ``parapose run`` (``docs/run-file.md``): one experiment on a real (or emulated) robot.
+
+It names the controller's model robot, the controller, the trajectory, the loop, the tracker source,
+the actuator I/O, the safety limits, the move to the start and the log, in file units (``_ms``, ``_mm``,
+``_deg`` in the key). :func:`load_run_file` validates the whole file — every key, every value, the
+robot and controller files it names, the trajectory — before anything is opened or moved, and gives a
+:class:`RunFile` in SI units. It reads TOML with the scenario file's reader, so a refusal is a
+:class:`~parapose.ScenarioError` with the same stable codes, the ``field`` as written in the file
+(``"tracker.device"``) and a message that says what to change.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..robot import Robot
+from ..scenario import (
+    _DEG,
+    _HZ,
+    _MM,
+    _MS,
+    _ONE,
+    _S,
+    ControllerConfig,
+    Reference,
+    ScenarioError,
+    _actuator_models,
+    _finished,
+    _parse_toml,
+    _read_text,
+    _reference,
+    _robot,
+    _Table,
+    _trajectory,
+    _Unit,
+    load_controller,
+)
+from ..trajectory import Trajectory, thesis_trajectory
+
+__all__ = ["DriverSpec", "MoveLimits", "RunFile", "load_run_file", "load_run_string"]
+
+_V = _Unit("V", float)
+_MM_S = _Unit("mm/s", lambda value: value / 1e3)
+_MM_S2 = _Unit("mm/s²", lambda value: value / 1e3)
+_MM_S3 = _Unit("mm/s³", lambda value: value / 1e3)
+_DEG_S = _Unit("deg/s", math.radians)
+_DEG_S2 = _Unit("deg/s²", math.radians)
+_DEG_S3 = _Unit("deg/s³", math.radians)
+
+
+@dataclass(frozen=True)
+class DriverSpec:
+    """A driver as the runtime takes it.
+
+    Attributes
+    ----------
+    kind : str
+        Tracker: ``"serial"``, ``"udp"`` or ``"none"``; actuators: ``"udp"`` or ``"python"``.
+    settings : dict
+        The core's keys (SI; ``device``, ``baud``, ``angle_unit``, ``bind``, ``robot``), or for a
+        Python actuator driver ``{"driver": "path.py:Class" or "module:Class", "options": {...}}``.
+    """
+
+    kind: str
+    settings: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class MoveLimits:
+    """The jerk-limited move to the trajectory's start: per-axis limits (x, y, z in m, angles in rad).
+
+    Attributes
+    ----------
+    velocity, acceleration, jerk : tuple of 6 float
+        m/s, m/s², m/s³ on x, y, z and rad/s, rad/s², rad/s³ on α, β, γ.
+    tolerance_m, tolerance_rad : float
+        A robot closer than this to the start pose (position, angle) needs no move.
+    """
+
+    velocity: tuple[float, ...]
+    acceleration: tuple[float, ...]
+    jerk: tuple[float, ...]
+    tolerance_m: float
+    tolerance_rad: float
+
+
+@dataclass(frozen=True, eq=False)
+class RunFile:
+    """A validated run file, SI units (see ``docs/run-file.md`` for every key).
+
+    Attributes
+    ----------
+    name, description, source : str
+        The experiment's name (default the file's stem), its description and the file.
+    model_name : str
+        The model robot as named in the file.
+    model : Robot
+        The controller's robot (IK, the estimator's FK, the joint limits).
+    controller : ControllerConfig
+        The controller (and its pose estimator, if it has one).
+    actuator_models : dict
+        The nominal actuators a model-based controller inverts (the core's ``actuators`` dict).
+    trajectory : Trajectory
+        The trajectory at the loop rate.
+    rate_hz, exchange_timeout_s : float
+        The loop's rate and how long an exchange may wait for the actuators' reply.
+    mode : {"setpoint", "voltage"}
+        What the runtime sends: joint setpoints (the actuators' own servo) or motor voltages.
+    realtime : bool
+        Ask for SCHED_FIFO and locked memory.
+    tracker : DriverSpec
+        The pose tracker.
+    tracker_latency_s, tracker_rate_hz : float
+        The tracker's capture-to-arrival latency and its rate (the estimator compensates them).
+    actuators : DriverSpec
+        The actuator I/O.
+    limits : dict
+        The supervisor's limits (the core's keys, SI).
+    max_joint_speed_rad_s : float
+        The trajectory (and the move to the start) is refused before motion above this.
+    move : MoveLimits
+        The move to the start.
+    log_decimation : int
+        Log every n-th tick (events and the stop always).
+    steady_state_fraction : float
+        The last fraction of the trajectory whose mean error is the steady-state error.
+    references : tuple of Reference
+        Published figures to print beside the run (as in a scenario file).
+    """
+
+    name: str
+    description: str
+    source: str
+    model_name: str
+    model: Robot
+    controller: ControllerConfig
+    actuator_models: dict[str, Any]
+    trajectory: Trajectory
+    rate_hz: float
+    exchange_timeout_s: float
+    mode: str
+    realtime: bool
+    tracker: DriverSpec
+    tracker_latency_s: float
+    tracker_rate_hz: float
+    actuators: DriverSpec
+    limits: dict[str, Any]
+    max_joint_speed_rad_s: float
+    move: MoveLimits
+    log_decimation: int
+    steady_state_fraction: float
+    references: tuple[Reference, ...]
+
+
+def _controller(table: _Table, base_dir: Path) -> tuple[ControllerConfig, dict[str, Any]]:
+    """``[controller]``: ``use`` (a preset or a controller file) and the nominal actuator models."""
+    name = table.text("use", fix='give a preset such as "thesis-pi" or a controller .toml file')
+    target = name if not name.endswith(".toml") else os.fspath(base_dir / name)
+    try:
+        config = load_controller(target)
+    except ScenarioError as error:
+        raise table.error("use", error.code, str(error)) from None
+    models = _actuator_models(table, base_dir)
+    if models is None:
+        kind = table.text("actuators", "nonlinear", choices=["linear", "nonlinear"])
+        nominal: dict[str, Any] = {"kind": kind, "spread": 0.0}
+    else:
+        nominal = {
+            "kind": models.kind,
+            "models": [motor.to_array().tolist() for motor in models.motors],
+            "sign_epsilon": getattr(models.motors[0], "sign_epsilon", 1e-3),
+        }
+    return _finished(table, config), nominal
+
+
+def _tracker(table: _Table) -> tuple[DriverSpec, float, float]:
+    kind = table.text("kind", fix='give "serial", "udp" or "none"', choices=["serial", "udp", "none"])
+    latency = table.number("latency_ms", _MS, 35.0e-3, minimum=0.0, maximum=1000.0)
+    rate = table.number("rate_hz", _HZ, 29.0, positive=True, maximum=10000.0)
+    settings: dict[str, Any] = {}
+    if kind == "serial":
+        settings["device"] = table.text("device", fix='give the port, e.g. device = "/dev/ttyUSB0"')
+        settings["baud"] = table.integer("baud", 115200)
+        settings["angle_unit"] = table.text("angle_unit", "rad", choices=["rad", "deg"])
+    elif kind == "udp":
+        settings["bind"] = table.text("bind", "0.0.0.0:47100")
+    table.finish(None if kind != "none" else 'a tracker of kind "none" has no other key')
+    return DriverSpec(kind, {"kind": kind, **settings} if kind != "none" else {}), latency, rate
+
+
+def _actuators(table: _Table, base_dir: Path) -> DriverSpec:
+    kind = table.text("kind", "udp", choices=["udp", "python"])
+    if kind == "udp":
+        settings = {
+            "kind": "udp",
+            "robot": table.text("robot", "127.0.0.1:9100"),
+            "bind": table.text("bind", "0.0.0.0:0"),
+        }
+        return _finished(table, DriverSpec("udp", settings))
+    driver = table.text("driver", fix='give "path/to/driver.py:ClassName" or "package.module:ClassName"')
+    if ":" not in driver:
+        raise table.error("driver", "wrong_type", f"{driver!r}: write it as FILE.py:Class or module:Class")
+    where, _, cls = driver.rpartition(":")
+    if where.endswith(".py"):
+        where = os.fspath(base_dir / where)
+    options = table.table("options").raw()
+    return _finished(table, DriverSpec("python", {"driver": f"{where}:{cls}", "options": options}))
+
+
+def _safety(table: _Table) -> tuple[dict[str, Any], float]:
+    limits = {
+        "joint_limit_margin_rad": table.number(
+            "joint_limit_margin_deg", _DEG, math.radians(2.0), minimum=0.0
+        ),
+        "max_position_error_m": table.number("max_position_error_mm", _MM, 0.02, positive=True),
+        "max_angle_error_rad": table.number("max_angle_error_deg", _DEG, 0.2, positive=True),
+        "tracker_degrade_after_s": table.number("tracker_degrade_after_s", _S, 0.2, positive=True),
+        "tracker_stop_after_s": table.number("tracker_stop_after_s", _S, 1.0, positive=True),
+        "max_missed_replies": table.integer("max_missed_replies", 2),
+        "voltage_limit_v": table.number("voltage_limit_v", _V, 10.0, positive=True, maximum=10.0),
+        "hold_s": table.number("hold_s", _S, 0.1, minimum=0.0),
+        "ramp_s": table.number("ramp_s", _S, 0.1, minimum=0.0),
+    }
+    if limits["tracker_stop_after_s"] < limits["tracker_degrade_after_s"]:
+        raise table.error(
+            "tracker_stop_after_s",
+            "out_of_range",
+            "must be >= tracker_degrade_after_s (degrade first, then stop)",
+        )
+    if limits["max_missed_replies"] < 1:
+        raise table.error("max_missed_replies", "out_of_range", "must be >= 1")
+    speed = table.number("max_joint_speed_deg_s", _DEG_S, math.radians(120.0), positive=True)
+    return _finished(table, limits), speed
+
+
+def _move(table: _Table) -> MoveLimits:
+    def six(linear: float, angular: float) -> tuple[float, ...]:
+        return (linear,) * 3 + (angular,) * 3
+
+    return _finished(
+        table,
+        MoveLimits(
+            velocity=six(
+                table.number("max_speed_mm_s", _MM_S, 0.02, positive=True),
+                table.number("max_angular_speed_deg_s", _DEG_S, math.radians(5.0), positive=True),
+            ),
+            acceleration=six(
+                table.number("max_acceleration_mm_s2", _MM_S2, 0.1, positive=True),
+                table.number("max_angular_acceleration_deg_s2", _DEG_S2, math.radians(25.0), positive=True),
+            ),
+            jerk=six(
+                table.number("max_jerk_mm_s3", _MM_S3, 1.0, positive=True),
+                table.number("max_angular_jerk_deg_s3", _DEG_S3, math.radians(250.0), positive=True),
+            ),
+            tolerance_m=table.number("tolerance_mm", _MM, 0.05e-3, positive=True),
+            tolerance_rad=table.number("tolerance_deg", _DEG, math.radians(0.005), positive=True),
+        ),
+    )
+
+
+def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
+    head = root.table("experiment")
+    name, description = head.text("name", default_name), head.text("description", "")
+    head.finish()
+    robot = root.table("robot", required=True)
+    model_name, model = _finished(robot, _robot(robot, "model", base_dir))
+    controller, nominal = _controller(root.table("controller", required=True), base_dir)
+    loop = root.table("loop")
+    rate_hz = loop.number("rate_hz", _HZ, 1000.0, minimum=10.0, maximum=10000.0)
+    step_s = 1.0 / rate_hz
+    exchange_timeout_s = loop.number("exchange_timeout_ms", _MS, 0.8e-3, positive=True)
+    if exchange_timeout_s >= step_s:
+        raise loop.error(
+            "exchange_timeout_ms",
+            "out_of_range",
+            f"{exchange_timeout_s * 1e3:g} ms is not shorter than the period ({step_s * 1e3:g} ms)",
+        )
+    mode = loop.text("mode", "setpoint", choices=["setpoint", "voltage"])
+    realtime = _finished(loop, loop.boolean("realtime", True))
+    table = root.table("trajectory", required=True)
+    trajectory_name, duration_s, csv = _finished(table, _trajectory(table, base_dir, step_s))
+    if csv is None:
+        trajectory = thesis_trajectory(trajectory_name, duration_s, rate_hz=rate_hz)
+    else:
+        count = round(duration_s * rate_hz) + 1
+        trajectory = Trajectory(csv.name, csv.times[:count], csv.poses[:count])
+    tracker, latency_s, tracker_rate = _tracker(root.table("tracker", required=True))
+    actuators = _actuators(root.table("actuators"), base_dir)
+    limits, max_joint_speed = _safety(root.table("safety"))
+    move = _move(root.table("move_to_start"))
+    log = root.table("log")
+    decimation = log.integer("decimation", 1)
+    if decimation < 1:
+        raise log.error("decimation", "out_of_range", "must be >= 1 (1: every tick)")
+    log.finish()
+    metrics = root.table("metrics")
+    fraction = metrics.number("steady_state_percent", _ONE, 25.0, positive=True, maximum=100.0) / 100.0
+    metrics.finish()
+    references = tuple(_finished(t, _reference(t)) for t in root.tables("reference"))
+    root.finish()
+    return RunFile(
+        name=name,
+        description=description,
+        source=root.source,
+        model_name=model_name,
+        model=model,
+        controller=controller,
+        actuator_models=nominal,
+        trajectory=trajectory,
+        rate_hz=rate_hz,
+        exchange_timeout_s=exchange_timeout_s,
+        mode=mode,
+        realtime=realtime,
+        tracker=tracker,
+        tracker_latency_s=latency_s,
+        tracker_rate_hz=tracker_rate,
+        actuators=actuators,
+        limits=limits,
+        max_joint_speed_rad_s=max_joint_speed,
+        move=move,
+        log_decimation=decimation,
+        steady_state_fraction=fraction,
+        references=references,
+    )
+
+
+def load_run_file(path: str | os.PathLike[str]) -> RunFile:
+    """Read and validate a run file (paths in it are relative to its folder).
+
+    Raises
+    ------
+    ScenarioError
+        Any refusal: a syntax error, an unknown or missing key, a value out of range, an unknown robot
+        or controller, a bad trajectory — with the ``field`` and what to change.
+    """
+    source = os.fspath(path)
+    root = _parse_toml(_read_text(path, "run"), source)
+    return _parse(root, Path(path).parent, Path(path).stem)
+
+
+def load_run_string(text: str, base_dir: str | os.PathLike[str] = ".", name: str = "run") -> RunFile:
+    """:func:`load_run_file` of a TOML text (paths relative to ``base_dir``)."""
+    return _parse(_parse_toml(text, "<string>"), Path(base_dir), name)

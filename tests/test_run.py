@@ -1,0 +1,113 @@
+"""``parapose run``: the run file's validation, the move to the start, and a short run through real I/O
+(a serial pseudo-terminal and loopback UDP) against the emulator processes."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from parapose import ScenarioError, UnreachablePoseError
+from parapose.cli.main import main
+from parapose.emulate.session import EmulatorSession, SessionSettings
+from parapose.run import RunError, load_run_file, load_run_string, plan_start, run_experiment
+
+BASE = """
+[experiment]
+name = "t"
+[robot]
+model = "thesis"
+[controller]
+use = "thesis-pi"
+[trajectory]
+thesis = "thesis-experiment"
+duration_s = 1.0
+[tracker]
+kind = "serial"
+device = "/dev/null"
+"""
+
+
+def test_a_valid_file_is_read_in_si_units() -> None:
+    run = load_run_string(BASE + "[safety]\nmax_position_error_mm = 5\n[loop]\nexchange_timeout_ms = 0.6\n")
+    assert run.rate_hz == 1000.0 and run.exchange_timeout_s == pytest.approx(0.6e-3)
+    assert run.limits["max_position_error_m"] == pytest.approx(5e-3)
+    assert len(run.trajectory) == 1001 and run.tracker.settings["device"] == "/dev/null"
+    assert run.actuators.settings == {"kind": "udp", "robot": "127.0.0.1:9100", "bind": "0.0.0.0:0"}
+
+
+@pytest.mark.parametrize(
+    ("extra", "field", "code"),
+    [
+        ("[loop]\nrate_hz = 1000\nexchange_timeout_ms = 1.0\n", "loop.exchange_timeout_ms", "out_of_range"),
+        ("[safety]\nmax_speed = 3\n", "safety.max_speed", "unknown_key"),
+        ("[safety]\ntracker_stop_after_s = 0.1\n", "safety.tracker_stop_after_s", "out_of_range"),
+        ('[actuators]\nkind = "python"\ndriver = "nocolon"\n', "actuators.driver", "wrong_type"),
+    ],
+)
+def test_a_bad_file_names_the_field(extra: str, field: str, code: str) -> None:
+    with pytest.raises(ScenarioError) as caught:
+        load_run_string(BASE + extra)
+    assert (caught.value.field, caught.value.code) == (field, code)
+
+
+def test_an_unknown_controller_and_a_serial_tracker_without_device_are_refused() -> None:
+    with pytest.raises(ScenarioError, match="unknown controller"):
+        load_run_string(BASE.replace('"thesis-pi"', '"thesis-p"'))
+    with pytest.raises(ScenarioError) as caught:
+        load_run_string(BASE.replace('device = "/dev/null"\n', ""))
+    assert caught.value.field == "tracker.device"
+
+
+def test_check_validates_without_opening_anything(tmp_path, capsys) -> None:
+    path = tmp_path / "r.toml"
+    path.write_text(BASE, encoding="utf-8")
+    assert main(["run", str(path), "--check", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["feasible"] and data["samples"] == 1001
+
+
+def test_the_move_to_the_start_is_jerk_limited_and_ends_at_the_start() -> None:
+    run = load_run_string(BASE)
+    home = run.model.ik(run.model.home)
+    plan = plan_start(run, home)
+    assert plan.move is not None and plan.trajectory_start == len(plan.move) - 1
+    np.testing.assert_allclose(plan.setpoints[plan.trajectory_start], run.trajectory.poses[0])
+    speed = np.abs(np.diff(plan.move.poses[:, :3], axis=0)).max() * run.rate_hz
+    assert speed <= run.move.velocity[0] * (1 + 1e-9)
+    at_start = plan_start(run, run.model.ik(run.trajectory.poses[0]))
+    assert at_start.move is None and at_start.trajectory_start == 0
+
+
+def test_a_too_fast_trajectory_is_refused_before_motion() -> None:
+    run = load_run_string(BASE + "[safety]\nmax_joint_speed_deg_s = 0.5\n")
+    with pytest.raises(UnreachablePoseError, match="trajectory thesis-experiment"):
+        plan_start(run, run.model.ik(run.trajectory.poses[0]))
+
+
+def test_a_robot_that_does_not_answer_is_refused(tmp_path) -> None:
+    run = load_run_string(BASE + '[actuators]\nrobot = "127.0.0.1:9"\n')
+    with pytest.raises(RunError) as caught:
+        run_experiment(run, tmp_path)
+    assert caught.value.code == "no_initial_state"
+    assert not (tmp_path / "run.mcap").exists()
+
+
+def test_a_short_run_through_a_pty_and_udp_finishes_and_logs(tmp_path) -> None:
+    with EmulatorSession(SessionSettings(realtime=False)) as session:
+        path = tmp_path / "run.toml"
+        text = BASE.replace("/dev/null", session.tracker_device or "")
+        path.write_text(text + f'[actuators]\nrobot = "{session.robot_address}"\n[loop]\nrealtime = false\n')
+        run = load_run_file(path)
+        result = run_experiment(run, tmp_path / "out", figures=False)
+    report = result.report
+    assert result.finished, report["stop"]
+    assert result.log_path.is_file() and report["log"]["path"] == str(result.log_path)
+    # A 29 Hz tracker over the move and the 1 s trajectory: every frame decoded, none dropped.
+    duration_s = report["timing"]["ticks"] * 1e-3
+    assert report["tracker"]["frames"] >= math.floor(duration_s * 29) - 3
+    assert report["tracker"]["rejected_frames"] == 0
+    assert report["commands_sent"] >= len(result.plan.setpoints)
+    assert (tmp_path / "out" / "report.json").is_file()
