@@ -16,6 +16,7 @@ __all__ = [
     "ParaposeError",
     "ProtocolError",
     "RobotConfigError",
+    "RunLogError",
     "SingularPoseError",
     "UnreachablePoseError",
 ]
@@ -122,9 +123,12 @@ class CalibrationError(ParaposeError, ValueError):
     The ``code`` says why: ``too_few_poses`` (fewer measurements than free parameters need),
     ``degenerate_plan`` (the identification Jacobian is rank-deficient: some parameter combination
     is unobservable from these poses), ``infeasible_plan`` (not enough feasible poses),
-    ``mismatched_rows`` (angle and pose rows that do not pair up), ``unexplained_data`` (a measured
-    pose the model cannot reach), ``unknown_parameter`` (a parameter name that does not exist),
-    ``unknown_loss`` or ``no_true_poses`` (validation against true poses the data do not carry).
+    ``mismatched_rows`` (angle and pose rows that do not pair up), ``no_poses``, ``no_angles``,
+    ``mismatched_timestamps`` and ``no_still_samples`` (an MCAP log without tracker samples, without
+    actuator angles, whose samples fall outside its ticks, or taken only while moving),
+    ``unexplained_data`` (a measured pose the model cannot reach), ``unknown_parameter`` (a
+    parameter name that does not exist), ``unknown_loss`` or ``no_true_poses`` (validation against
+    true poses the data do not carry).
     """
 
     code = "calibration"
@@ -147,3 +151,25 @@ class ProtocolError(ParaposeError, ValueError):
     def __init__(self, message: str, *, code: str, index: int | None = None) -> None:
         super().__init__(message, code=code)
         self.index = index
+
+
+class RunLogError(ParaposeError):
+    """The MCAP log of a run cannot be read, or not completely (``parapose.runlog``).
+
+    ``code`` is one of ``missing_file``, ``not_mcap`` (no MCAP magic: another kind of file),
+    ``truncated_log`` (the file ends before its footer: the run was cut), ``corrupt_log`` (a record
+    that does not decode, a CRC mismatch), ``no_stop`` (no ``/stop`` message: the run was cut before
+    the runtime could finalise the log), ``bad_message`` (a message without the fields of its
+    schema), ``no_clock`` (the log carries no way to put its ticks on ``CLOCK_MONOTONIC``).
+
+    Attributes
+    ----------
+    log : RunLog or None
+        What was readable (``truncated_log``, ``corrupt_log``, ``no_stop``), else None.
+    """
+
+    code = "run_log"
+
+    def __init__(self, message: str, *, code: str, log: object | None = None) -> None:
+        super().__init__(message, code=code)
+        self.log = log
