@@ -25,9 +25,14 @@ say where, on stdout (on stderr with --json, so that stdout stays one JSON docum
 or 'udp HOST:PORT', then 'source HOST:PORT'. It runs until --duration, SIGINT or SIGTERM, then prints
 what it did (with --json: the output, the device, the source address and the counts).
 
+--record-truth PATH writes every true pose received to a CSV (capture_ns = CLOCK_MONOTONIC of the
+robot emulator, x y z in m, alpha beta gamma in rad; written in chunks and at exit, also on SIGTERM
+and SIGINT), to score a run against the truth: parapose.runmetrics.run_metrics(log, truth=read_truth(PATH)).
+
 examples:
   parapose emulate tracker --source-port 9001
   parapose emulate tracker --source-port 9001 --udp 127.0.0.1:9002 --noise-mm 0.03 --dropout 0.01
+  parapose emulate tracker --source-port 9001 --record-truth truth.csv
 """
 
 
@@ -71,6 +76,9 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         "--angle-unit", choices=("rad", "deg"), default="rad", help="angle unit of the ASCII fields (rad)"
     )
     tracker.add_argument("--duration", type=finite_float, metavar="S", help="stop after S seconds")
+    tracker.add_argument(
+        "--record-truth", metavar="PATH", help="write every true pose received to this CSV (m, rad)"
+    )
     add_common_arguments(tracker, robot=False)
     tracker.set_defaults(run=run_tracker)
     add_robot_parser(actions)
@@ -98,9 +106,11 @@ def run_tracker(args: argparse.Namespace) -> Report:
         nonlocal stopping
         stopping = True
 
+    # SIGTERM and SIGINT end the loop, so the `with` below closes the emulator and the truth
+    # recording is written to its end.
     previous = signal.signal(signal.SIGTERM, stop), signal.signal(signal.SIGINT, stop)
     try:
-        with TrackerEmulator(config) as emulator:
+        with TrackerEmulator(config, record_truth=args.record_truth) as emulator:
             where = f"pty {emulator.device}" if emulator.device else f"udp {args.udp[0]}:{args.udp[1]}"
             host, port = emulator.source_address
             print(
@@ -118,5 +128,14 @@ def run_tracker(args: argparse.Namespace) -> Report:
     text = "tracker emulator stopped: " + ", ".join(
         f"{key.replace('_', ' ')} {value}" for key, value in stats.items()
     )
-    data = {"output": config.output, "device": emulator.device, "source": f"{host}:{port}", "stats": stats}
+    data = {
+        "output": config.output,
+        "device": emulator.device,
+        "source": f"{host}:{port}",
+        "stats": stats,
+        "truth": None if emulator.truth is None else str(emulator.truth.path),
+        "truth_rows": None if emulator.truth is None else emulator.truth.rows,
+    }
+    if emulator.truth is not None:
+        text += f"\ntrue poses recorded: {emulator.truth.rows} in {emulator.truth.path}"
     return Report(data, text)

@@ -7,6 +7,9 @@ on a serial pseudo-terminal it creates (the runtime opens the device path it pri
 the real tracker's port), or as a pose datagram over UDP. A separate process, so the runtime is tested
 through real I/O.
 
+With ``record_truth`` it also writes every true pose it receives to a CSV
+(:mod:`~parapose.emulate.truth`), to score a run of the runtime against the truth.
+
 Clock: capture times are ``time.monotonic_ns()`` (Linux ``CLOCK_MONOTONIC``), the clock the runtime
 reads on the same machine, so a pose datagram's ``capture_time_ns`` needs no conversion there.
 """
@@ -27,6 +30,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..protocol import CtrackEncoder, PoseDatagram, ProtocolError
+from .truth import TruthRecorder
 
 __all__ = ["TrackerEmulator", "TrackerEmulatorConfig", "TrackerEmulatorStats"]
 
@@ -127,10 +131,24 @@ class TrackerEmulator:
 
     Opens its side-channel socket and its output (a pseudo-terminal in raw mode, or a UDP socket)
     when made; :meth:`close` releases them (also on ``with``).
+
+    Parameters
+    ----------
+    config : TrackerEmulatorConfig
+        What the tracker does.
+    clock_ns : callable
+        The clock of the capture times, ns (``CLOCK_MONOTONIC``).
+    record_truth : path-like, optional
+        Write every true pose received (its ``capture_time_ns`` and the pose, m and rad) to this
+        CSV (:class:`~parapose.emulate.truth.TruthRecorder`); the rows are buffered and written in
+        chunks and by :meth:`close`.
     """
 
     def __init__(
-        self, config: TrackerEmulatorConfig, clock_ns: Callable[[], int] = time.monotonic_ns
+        self,
+        config: TrackerEmulatorConfig,
+        clock_ns: Callable[[], int] = time.monotonic_ns,
+        record_truth: str | os.PathLike[str] | None = None,
     ) -> None:
         self.config = config
         self.stats = TrackerEmulatorStats()
@@ -143,11 +161,15 @@ class TrackerEmulator:
         self._true_pose: np.ndarray | None = None
         self._sequence = 0
         self._encoder = CtrackEncoder(config.angle_unit)
+        self.truth: TruthRecorder | None = None if record_truth is None else TruthRecorder(record_truth)
+        """The truth recording (``record_truth``), or None."""
         self._source = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._source.bind((config.host, config.source_port))
         except OSError as error:
             self._source.close()
+            if self.truth is not None:
+                self.truth.close()
             raise InvalidInputError(
                 f"tracker emulator: cannot listen on {config.host}:{config.source_port} ({error.strerror}); "
                 "choose another --source-port"
@@ -181,7 +203,9 @@ class TrackerEmulator:
         self.close()
 
     def close(self) -> None:
-        """Release the sockets and the pseudo-terminal."""
+        """Write the rest of the truth recording; release the sockets and the pseudo-terminal."""
+        if self.truth is not None:
+            self.truth.close()
         self._source.close()
         if self._udp is not None:
             self._udp.close()
@@ -197,10 +221,14 @@ class TrackerEmulator:
             except BlockingIOError:
                 return
             try:
-                self._true_pose = PoseDatagram.decode(data).pose
-                self.stats.true_poses += 1
+                datagram = PoseDatagram.decode(data)
             except ProtocolError:
                 self.stats.bad_datagrams += 1
+                continue
+            self._true_pose = datagram.pose
+            self.stats.true_poses += 1
+            if self.truth is not None:
+                self.truth.add(datagram.capture_time_ns, datagram.pose)
 
     def _capture(self, now_ns: int) -> None:
         while self._next_capture_ns <= now_ns:
