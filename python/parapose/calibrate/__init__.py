@@ -10,7 +10,8 @@ fitted to (actuator angles, tracker pose) pairs. One concept per module:
   residual the solver minimises;
 - :mod:`~parapose.calibrate.identifiability` — singular values, unobservable combinations, what is fixed;
 - :mod:`~parapose.calibrate.plan` — feasible, well-conditioned calibration poses (greedy D-optimal);
-- :mod:`~parapose.calibrate.data` — measurements and their sources (CSV; MCAP with the runtime);
+- :mod:`~parapose.calibrate.data` — measurements and their sources (CSV; the runtime's MCAP log);
+- :mod:`~parapose.calibrate.logdata` — measurements from a run's MCAP log (still samples only);
 - :mod:`~parapose.calibrate.synthesize` — measurements of a known truth robot, with tracker noise;
 - :mod:`~parapose.calibrate.solve` — the robust least-squares fit (:func:`calibrate`);
 - :mod:`~parapose.calibrate.validation` — before/after pose errors (the thesis's table 5.5);

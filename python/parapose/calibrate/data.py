@@ -1,8 +1,9 @@
 """Calibration data: pairs of (actuator angles, measured tracker pose), and where they are read from.
 
 :class:`Measurements` is the one in-memory form every source produces. Sources are looked up by
-file suffix in a small registry (:func:`register_source`): ``.csv`` is built in; the MCAP logs of
-``parapose run`` will plug in as a second source with the runtime.
+file suffix in a small registry (:func:`register_source`): ``.csv`` and ``.mcap`` (the runtime's log
+of a run, :mod:`parapose.calibrate.logdata`: one measurement per accepted tracker sample taken while
+the robot holds still) are built in.
 
 CSV format (``docs/calibration.md``): :mod:`parapose.posecsv` conventions, one row per measurement,
 the unit in every header cell::
@@ -139,16 +140,16 @@ def read_measurements(
     InvalidInputError
         An unsupported suffix, a malformed file, a file without angle or pose columns.
     CalibrationError
-        ``mismatched_rows``.
+        ``mismatched_rows``; for an MCAP log ``no_poses``, ``no_angles``, ``mismatched_timestamps``,
+        ``no_still_samples`` (:func:`parapose.calibrate.logdata.measurements_from_log`).
+    RunLogError
+        An MCAP file that is missing or not MCAP (:func:`parapose.runlog.read_run_log`).
     """
     file = Path(path)
     reader = _SOURCES.get(file.suffix.lower())
     if reader is None:
-        hint = (
-            " (MCAP logs of 'parapose run' come with the runtime)" if file.suffix.lower() == ".mcap" else ""
-        )
         raise InvalidInputError(
-            f"{file}: no reader for '{file.suffix or '(no suffix)'}' calibration data{hint}; "
+            f"{file}: no reader for '{file.suffix or '(no suffix)'}' calibration data; "
             f"give one of: {', '.join(sources())}"
         )
     return reader(file, None if poses_path is None else Path(poses_path))
@@ -196,6 +197,22 @@ def _read_csv(path: Path, poses_path: Path | None) -> Measurements:
 
 
 register_source(".csv", _read_csv)
+
+
+def _read_mcap(path: Path, poses_path: Path | None) -> Measurements:
+    """The MCAP source: a run's log carries both the angles and the tracker poses."""
+    if poses_path is not None:
+        raise InvalidInputError(
+            f"{path}: an MCAP log carries both the angles and the poses; give no separate pose file"
+        )
+    from ..runlog import read_run_log
+    from .logdata import measurements_from_log
+
+    # A log cut short still pairs its samples correctly: read what is readable.
+    return measurements_from_log(read_run_log(path, strict=False))
+
+
+register_source(".mcap", _read_mcap)
 
 
 def write_measurements_csv(path: str | os.PathLike[str], data: Measurements) -> Path:

@@ -261,7 +261,7 @@ def _register_fit(actions: argparse._SubParsersAction[Any]) -> None:
             "when the solver does not converge (results still written)."
         ),
     )
-    parser.add_argument("data", metavar="DATA", help="calibration data (CSV; MCAP comes with the runtime)")
+    parser.add_argument("data", metavar="DATA", help="calibration data (CSV, or the .mcap log of a run)")
     add_common_arguments(parser)
     parser.add_argument("--out", required=True, metavar="TOML", help="calibrated robot file to write")
     parser.add_argument(
