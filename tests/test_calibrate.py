@@ -261,8 +261,8 @@ def test_csv_round_trip_and_missing_columns(tmp_path: Path, truth: parapose.Robo
         (tmp_path / f"{name}.csv").write_text(text + "\n")
         with pytest.raises(InvalidInputError, match=what):
             read_measurements(tmp_path / f"{name}.csv")
-    with pytest.raises(InvalidInputError, match="MCAP"):
-        read_measurements(tmp_path / "run.mcap")
+    with pytest.raises(InvalidInputError, match=r"no reader for '\.bag'.*\.csv, \.mcap"):
+        read_measurements(tmp_path / "run.bag")
 
 
 def test_two_files_must_pair_by_time(tmp_path: Path) -> None:
