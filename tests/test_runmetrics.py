@@ -3,12 +3,14 @@ tracker on a linear setpoint (so every interpolation is exact)."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from parapose.emulate.truth import TruthRecording
+from parapose.cli.main import main
+from parapose.emulate.truth import TruthRecorder, TruthRecording
 from parapose.errors import InvalidInputError, RunLogError
 from parapose.runlog import read_run_log
 from parapose.runmetrics import run_metrics
@@ -124,3 +126,26 @@ def test_a_null_estimate_is_an_error_not_a_nan(tmp_path: Path) -> None:
     with pytest.raises(RunLogError, match="first tick 300") as caught:
         run_metrics(read_run_log(tmp_path / "run.mcap"))
     assert caught.value.code == "non_finite"
+
+
+def test_cli_reports_the_metrics_of_a_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = _run()
+    write_log(tmp_path / "run.mcap", run)
+    truth_ns = START_NS - PERIOD_NS + np.arange(run.ticks + 2) * PERIOD_NS
+    recorder = TruthRecorder(tmp_path / "truth.csv")
+    for ns, pose in zip(truth_ns, _setpoint((truth_ns - START_NS) * 1e-9) + D_TRUE, strict=True):
+        recorder.add(int(ns), pose)
+    recorder.close()
+    assert main(["runlog", str(tmp_path / "run.mcap"), "--truth", str(tmp_path / "truth.csv"), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["stop"]["name"] == "finished" and report["running_ticks"] == run.ticks - 50
+    assert report["metrics"]["z"]["max_abs"] == pytest.approx(D_TRUE[2] * 1e3)
+    assert report["metrics_tracker"]["y"]["rms"] == pytest.approx(D_TRACKER[1] * 1e3)
+    assert report["units"]["x"] == "mm" and report["problems"] == []
+    # A cut log: read as far as it goes, with the problem said; --strict refuses it.
+    write_log(tmp_path / "cut.mcap", run, stop=False)
+    assert main(["runlog", str(tmp_path / "cut.mcap")]) == 0
+    text = capsys.readouterr().out
+    assert "none (the run was cut)" in text and "problem: the log has no /stop" in text
+    assert main(["runlog", str(tmp_path / "cut.mcap"), "--strict"]) == 1
+    assert "no /stop" in capsys.readouterr().err

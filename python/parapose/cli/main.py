@@ -22,6 +22,7 @@ from . import (
     identify_cmd,
     kinematics_cmd,
     robot_cmd,
+    runlog_cmd,
     simulate_cmd,
     tune_cmd,
     workspace_cmd,
@@ -50,6 +51,7 @@ examples:
   parapose demo --out out/demo
   parapose calibrate plan --robot thesis-ruler --n 60 --out plan.csv
   parapose identify record --synthetic --out out/ident/data
+  parapose runlog run.mcap --truth truth.csv
 
 Run 'parapose COMMAND --help' for a command's options and units.
 """
@@ -70,6 +72,7 @@ def build_parser() -> Parser:
         tune_cmd,
         calibrate_cmd,
         emulate_cmd,
+        runlog_cmd,
         demo_cmd,
     ):
         module.register(commands)
