@@ -200,8 +200,11 @@ class RunLog:
 
     def select(self, mask: NDArray[np.bool_]) -> RunLog:
         """The ticks where ``mask`` (N,) is true; the tracker samples, events and stop are kept."""
-        changes = {name: getattr(self, name) for name in self._PER_TICK}
-        return replace(self, **{k: (v if v is None else v[mask]) for k, v in changes.items()})
+        changes: dict[str, Any] = {}
+        for name in self._PER_TICK:
+            value = getattr(self, name)
+            changes[name] = None if value is None else value[mask]
+        return replace(self, **changes)
 
     def running(self) -> RunLog:
         """The ticks of the running phase (the stopping ramp left out)."""

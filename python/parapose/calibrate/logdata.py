@@ -95,7 +95,7 @@ def measurements_from_log(
             code="no_poses",
         )
     running = log.running()
-    finite = np.isfinite(running.joint_angles_rad).all(axis=1)
+    finite = np.asarray(np.isfinite(running.joint_angles_rad).all(axis=1), dtype=bool)
     if not finite.any():
         raise CalibrationError(
             f"{where}: data without angles (no finite /actuators/state joint angles in the running phase)",
