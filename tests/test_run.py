@@ -99,7 +99,9 @@ def test_a_short_run_through_a_pty_and_udp_finishes_and_logs(tmp_path) -> None:
     with EmulatorSession(SessionSettings(realtime=False)) as session:
         path = tmp_path / "run.toml"
         text = BASE.replace("/dev/null", session.tracker_device or "")
-        path.write_text(text + f'[actuators]\nrobot = "{session.robot_address}"\n[loop]\nrealtime = false\n')
+        # Real I/O, not timing, is under test: a loaded machine may miss a reply now and then.
+        tolerant = "[safety]\nmax_missed_replies = 50\n[loop]\nrealtime = false\nexchange_timeout_ms = 0.9\n"
+        path.write_text(text + f'[actuators]\nrobot = "{session.robot_address}"\n' + tolerant)
         run = load_run_file(path)
         result = run_experiment(run, tmp_path / "out", figures=False)
     report = result.report

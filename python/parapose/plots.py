@@ -34,6 +34,8 @@ __all__ = [
     "comparison_figure",
     "robot_figure",
     "roundtrip_figure",
+    "run_error_figure",
+    "run_tracking_figure",
     "save_figure",
     "tracking_error_figure",
     "tracking_figure",
@@ -415,4 +417,86 @@ def comparison_figure(results: Sequence[SimulationResult]) -> Figure:
         f"{results[0].scenario.name}: tracking error of the true pose (setpoint − pose); "
         "shaded: steady-state window"
     )
+    return figure
+
+
+def _wrapped(error: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``error`` (n, 6) with the angle columns wrapped to ``(−π, π]``."""
+    out = np.array(error, dtype=np.float64)
+    out[:, 3:] = -np.remainder(np.pi - out[:, 3:], 2 * np.pi) + np.pi
+    return out
+
+
+def run_tracking_figure(
+    time_s: ArrayLike,
+    setpoint: ArrayLike,
+    responses: Sequence[tuple[str, ArrayLike, ArrayLike]],
+    title: str,
+) -> Figure:
+    """Setpoint and recorded poses per axis of a run on the robot (mm, deg).
+
+    Parameters
+    ----------
+    time_s : array_like, shape (n,)
+        The ticks' trajectory times, s.
+    setpoint : array_like, shape (n, 6)
+        The pose setpoint, m and rad.
+    responses : sequence of (label, times (m,), poses (m, 6))
+        The poses to draw (the estimate, the tracker samples, the emulator's true pose), m and rad.
+    title : str
+        The figure's title.
+    """
+    t = np.asarray(time_s, dtype=np.float64)
+    target = np.asarray(setpoint, dtype=np.float64) * _SI_TO_PLOT
+    figure = Figure(figsize=(14, 9.5), layout="constrained")
+    for axis, axes in enumerate(_axis_panels(figure)):
+        for index, (label, times, poses) in enumerate(responses):
+            values = np.asarray(poses, dtype=np.float64) * _SI_TO_PLOT
+            style = {"marker": ".", "linestyle": "none", "markersize": 2} if len(values) < len(t) / 10 else {}
+            axes.plot(
+                np.asarray(times),
+                values[:, axis],
+                color=_RUN_COLOURS[index],
+                linewidth=1.0,
+                label=label,
+                **style,
+            )
+        axes.plot(t, target[:, axis], color="black", linestyle="--", linewidth=1.0, label="setpoint")
+        axes.set(ylabel=_AXIS_LABELS[axis])
+        axes.ticklabel_format(axis="y", useOffset=False)
+    figure.legend(*figure.axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=4)
+    figure.suptitle(title)
+    return figure
+
+
+def run_error_figure(
+    errors: Sequence[tuple[str, ArrayLike, ArrayLike]],
+    window_start_s: float,
+    title: str,
+) -> Figure:
+    """Tracking errors ``setpoint − pose`` per axis of a run on the robot, with the steady-state window
+    shaded (mm, deg).
+
+    Parameters
+    ----------
+    errors : sequence of (label, times (m,), errors (m, 6))
+        The errors to draw, m and rad (angles are wrapped to ``(−π, π]``).
+    window_start_s : float
+        Where the steady-state window begins, s (it ends at the last time).
+    title : str
+        The figure's title.
+    """
+    figure = Figure(figsize=(14, 9.5), layout="constrained")
+    end = max(float(np.max(times)) for _, times, _ in errors)
+    for axis, axes in enumerate(_axis_panels(figure)):
+        for index, (label, times, error) in enumerate(errors):
+            values = _wrapped(np.asarray(error, dtype=np.float64)) * _SI_TO_PLOT
+            axes.plot(
+                np.asarray(times), values[:, axis], color=_RUN_COLOURS[index], linewidth=0.9, label=label
+            )
+        axes.axvspan(window_start_s, end, color="0.5", alpha=0.12)
+        axes.axhline(0.0, color="black", linewidth=0.6)
+        axes.set(ylabel=f"error {_AXIS_LABELS[axis]}")
+    figure.legend(*figure.axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=len(errors))
+    figure.suptitle(title + "; shaded: steady-state window")
     return figure

@@ -371,6 +371,8 @@ class Reference:
         Whether the figures are errors of the true pose or of the measured (tracker) pose.
     steady_state, nitae : tuple of 6 float
         Steady-state error and normalised ITAE per axis, m and rad; NaN where not published.
+    itae : tuple of 6 float
+        ITAE per axis, m·s² and rad·s²; NaN where not published.
     """
 
     label: str
@@ -378,6 +380,7 @@ class Reference:
     against: str
     steady_state: tuple[float, ...]
     nitae: tuple[float, ...]
+    itae: tuple[float, ...] = (math.nan,) * 6
 
 
 _NOT_GIVEN = (math.nan,) * 3
@@ -640,6 +643,8 @@ def _reference(table: _Table) -> Reference:
         steady_state=table.numbers("steady_state_mm", 3, _MM, _NOT_GIVEN)
         + table.numbers("steady_state_deg", 3, _DEG, _NOT_GIVEN),
         nitae=table.numbers("nitae_mm", 3, _MM, _NOT_GIVEN) + table.numbers("nitae_deg", 3, _DEG, _NOT_GIVEN),
+        itae=table.numbers("itae_mm_s2", 3, _MM, _NOT_GIVEN)
+        + table.numbers("itae_deg_s2", 3, _DEG, _NOT_GIVEN),
     )
 
 

@@ -1,5 +1,13 @@
-"""``parapose demo``: the kinematics tour over the thesis trajectories, with figures and timing, and a
-simulated comparison of the controllers on ``thesis-nonlinear`` beside the thesis's table 4.5."""
+"""``parapose demo``: the main job, in two parts.
+
+- *twin*: the kinematics tour over the thesis trajectories (feasibility, IK → FK round trip, timing,
+  figures) and a simulated comparison of the controllers on ``thesis-nonlinear`` beside the thesis's
+  table 4.5;
+- *robot*: the thesis's experiment (chapter 5) in real time on the emulators — the robot emulator and
+  the tracker emulator as separate processes, connected to the runtime over loopback UDP and a serial
+  pseudo-terminal (the thesis's two-PC setup on one machine) — without a controller, with
+  ``thesis-pi`` and with ``parapose-cascade``, beside the thesis's tables 5.7, 5.8 and 5.10.
+"""
 
 from __future__ import annotations
 
@@ -15,15 +23,24 @@ from typing import Any, TypeVar
 import numpy as np
 
 from parapose.robot import Robot
+from parapose.run import RunResult
+from parapose.run.compare import DEMO_CONTROLLERS, compare_on_emulators, run_summary
 from parapose.scenario import Scenario, controller_preset_names
 from parapose.trajectory import Trajectory, thesis_names, thesis_trajectory
 
 from .check_cmd import feasibility
-from .common import Report, add_common_arguments, format_table, output_dir, to_json
-from .simulate_cmd import run_comparison
+from .common import Report, add_common_arguments, finite_float, format_table, output_dir, to_json
+from .simulate_cmd import MetricRow, _reference_json, comparison_table, run_comparison
 from .workspace_cmd import summary_table, write_workspace
 
-__all__ = ["ANGLE_TOLERANCE_RAD", "POSITION_TOLERANCE_M", "register", "run_demo"]
+__all__ = [
+    "ANGLE_TOLERANCE_RAD",
+    "BEST_BOUND_M",
+    "POSITION_TOLERANCE_M",
+    "THESIS_PI_BOUND_M",
+    "register",
+    "run_demo",
+]
 
 POSITION_TOLERANCE_M = 1e-9
 """Largest acceptable IK → FK position error, m."""
@@ -37,6 +54,13 @@ _Result = TypeVar("_Result")
 _SIMULATED = "thesis-nonlinear"
 """The scenario of the simulated comparison (thesis §4.2, table 4.5)."""
 _BASELINE, _TUNED = "open-loop", "thesis-ga-pid"
+_EXPERIMENT = "thesis-experiment"
+"""The scenario whose published rows (tables 5.7, 5.8, 5.10) the robot part is compared with."""
+_THESIS_PI, _BEST = "thesis-pi", "parapose-cascade"
+THESIS_PI_BOUND_M = 2.2e-3
+"""thesis-pi's steady-state error bound on x, y, z of the tracker's pose, m: twice the thesis's worst."""
+BEST_BOUND_M = 0.1e-3
+"""The best controller's steady-state error bound on x, y, z of the true pose."""
 
 _EPILOG = f"""\
 For every thesis trajectory ({", ".join(thesis_names())}) at 1 kHz over the thesis's duration, on the
@@ -46,14 +70,25 @@ and per chained FK solve (microseconds, {_TIMING_NOTE}: the best of {_TIMING_REP
 Then the closed-loop digital twin on scenario {_SIMULATED} (nonlinear motors, six spread actuators) with
 {_BASELINE}, {_TUNED} and every other controller preset: steady-state error and normalised ITAE per axis
 (x, y, z in mm, angles in deg) beside the thesis's table 4.5.
+Then (the robot part) the thesis's experiment in real time: for each of {_BASELINE}, {_THESIS_PI} and
+{_BEST}, fresh robot and tracker emulator processes (plant thesis-as-built, C-Track 29 Hz, 35 ms,
+0.03 mm) wired to the runtime over loopback UDP and a serial pty, the thesis-experiment trajectory
+(--duration, 20 s) after a jerk-limited move to its start, the model the nominal thesis robot:
+steady-state error, ITAE and nITAE of the true pose (the emulator's) and of the tracker's pose beside
+the thesis's tables 5.7, 5.8 and 5.10, and the loop's timing (period error, overruns, tracker frame to
+command latency, SCHED_FIFO). Each run's folder DIR/experiment/<controller>/ holds run.mcap
+(Foxglove), report.json, metrics.json, truth.csv and the figures.
 Writes roundtrip_<name>.png, robot.png, the workspace figures and summary.json to DIR, and the
 comparison (compare.json, compare.png, <controller>/metrics.json, and {_TUNED}/tracking.png and
 error.png: the thesis's figs 4.30-4.35) to DIR/simulation/. Exit code 1 when a trajectory is
 infeasible, a round trip errs by more than {POSITION_TOLERANCE_M:g} m or {ANGLE_TOLERANCE_RAD:g} rad,
-or {_TUNED} does not reduce the x and y steady-state errors of {_BASELINE}.
+{_TUNED} does not reduce the x and y steady-state errors of {_BASELINE}, a real-time run does not
+finish, {_THESIS_PI}'s tracker steady-state error exceeds {THESIS_PI_BOUND_M * 1e3:g} mm on x, y or z, or
+{_BEST}'s true steady-state error exceeds {BEST_BOUND_M * 1e3:g} mm on x, y or z.
 
 example:
   parapose demo --out out/demo
+  parapose demo --only robot --duration 10 --json
 """
 
 
@@ -69,6 +104,16 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     add_common_arguments(parser, robot=False)
     parser.add_argument(
         "--out", default="out/demo", metavar="DIR", help="output directory (default out/demo)"
+    )
+    parser.add_argument(
+        "--only", choices=("twin", "robot"), help="run one part only (default both: twin, then robot)"
+    )
+    parser.add_argument(
+        "--duration",
+        type=finite_float,
+        default=20.0,
+        metavar="S",
+        help="length of each real-time run of the thesis-experiment trajectory, s (default 20)",
     )
     parser.set_defaults(run=run_demo)
 
@@ -203,12 +248,10 @@ def _simulated_comparison(out: Path) -> tuple[dict[str, Any], str, bool]:
     return data, text, reduced
 
 
-def run_demo(args: argparse.Namespace) -> Report:
-    """Run the tour and the comparison; exit 1 on an infeasible trajectory, a round trip beyond the
-    tolerances, or a tuned PID that does not beat open loop on x and y."""
+def _twin(out: Path) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
+    """The kinematics tour and the simulated comparison: JSON, text blocks, files, failure."""
     from parapose import plots  # matplotlib only when a figure is asked for
 
-    out = output_dir(args.out)
     robot = Robot.preset("thesis")
     results = {name: _tour(robot, name, out) for name in thesis_names()}
     files = [r["figure"] for r in results.values()]
@@ -216,8 +259,6 @@ def run_demo(args: argparse.Namespace) -> Report:
     workspace, workspace_files = write_workspace(robot, out)
     files.extend(workspace_files)
     simulation, simulation_text, reduced = _simulated_comparison(out / "simulation")
-    summary_path = out / "summary.json"
-    files.append(summary_path)
     failed = [name for name, r in results.items() if not r["passed"]]
     data = {
         "robot": robot.name,
@@ -226,25 +267,159 @@ def run_demo(args: argparse.Namespace) -> Report:
         "trajectories": results,
         "workspace": workspace.summary(),
         "simulation": simulation,
-        "passed": not failed and reduced,
-        "files": files,
     }
-    summary_path.write_text(to_json(data) + "\n", encoding="utf-8")
-    text = "\n\n".join(
-        [
-            f"Parapose kinematics tour, robot '{robot.name}'",
-            _tables(results),
-            "workspace at orientation (0, 0, 0) deg, grid 2 mm:\n" + summary_table(workspace),
-            f"closed-loop simulation, {simulation_text}\n\nits figures and JSON: {out / 'simulation'}",
-            "files written:\n" + "\n".join(f"  {path}" for path in files),
-        ]
-    )
+    text = [
+        f"Parapose kinematics tour, robot '{robot.name}'",
+        _tables(results),
+        "workspace at orientation (0, 0, 0) deg, grid 2 mm:\n" + summary_table(workspace),
+        f"closed-loop simulation, {simulation_text}\n\nits figures and JSON: {out / 'simulation'}",
+    ]
     failure = None
     if failed:
         failure = (
             f"trajectory(ies) {', '.join(failed)} failed: infeasible, or IK -> FK error above "
-            f"{POSITION_TOLERANCE_M:g} m / {ANGLE_TOLERANCE_RAD:g} rad (see {summary_path})"
+            f"{POSITION_TOLERANCE_M:g} m / {ANGLE_TOLERANCE_RAD:g} rad"
         )
     elif not reduced:
         failure = f"on {_SIMULATED}, {_TUNED} did not reduce the x and y steady-state errors of {_BASELINE}"
-    return Report(data, text, failure)
+    return data, text, files, failure
+
+
+def _metrics_of(result: RunResult, against: str) -> dict[str, dict[str, float]] | None:
+    metrics = result.metrics or {}
+    value = metrics.get(against)
+    return value if isinstance(value, dict) else None
+
+
+def _rows(results: list[RunResult], against: str) -> list[MetricRow]:
+    rows: list[MetricRow] = []
+    for result in results:
+        stop = result.report["stop"]
+        status = "finished" if stop["finished"] else f"{stop['name']} at {stop['time_s']:.2f} s"
+        rows.append((result.run.controller.name, _metrics_of(result, against), status))
+    return rows
+
+
+def _us(value: float | None) -> str:
+    return "-" if value is None else f"{value * 1e6:.0f}"
+
+
+def _timing_table(summaries: list[dict[str, Any]]) -> str:
+    rows = []
+    for summary in summaries:
+        timing, latency = summary["timing"], summary["tracker_to_command"]
+        period = timing["period_error"]
+        rows.append(
+            (
+                summary["controller"],
+                timing["ticks"],
+                f"{_us(period['p50_s'])} / {_us(period['p99_s'])} / {_us(period['max_s'])}",
+                f"{timing['overruns']} ({timing['max_overrun_s'] * 1e3:.2f} ms)",
+                f"{_us(timing['compute']['p50_s'])} / {_us(timing['compute']['p99_s'])}",
+                f"{_us(latency['median_s'])} / {_us(latency['p99_s'])}",
+                summary["missed_replies"],
+                summary["tracker"].get("frames", "-"),
+                summary["sched_fifo"],
+            )
+        )
+    header = (
+        "controller",
+        "ticks",
+        "period err p50/p99/max (us)",
+        "overruns (max)",
+        "compute p50/p99 (us)",
+        "tracker->command med/p99 (us)",
+        "missed",
+        "frames",
+        "SCHED_FIFO",
+    )
+    return format_table(header, rows, title="loop timing (1 kHz):")
+
+
+def _axis_values(metrics: dict[str, dict[str, float]] | None, metric: str) -> list[float]:
+    if metrics is None:
+        return [math.inf] * 3
+    return [metrics[axis][metric] for axis in ("x", "y", "z")]
+
+
+def _robot(out: Path, duration_s: float) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
+    """The thesis's experiment on the emulators: JSON, text blocks, files, failure."""
+    import sys
+
+    results = compare_on_emulators(
+        out, DEMO_CONTROLLERS, duration_s=duration_s, progress=lambda line: print(line, file=sys.stderr)
+    )
+    scenario = Scenario.preset(_EXPERIMENT)
+    measured = [r for r in scenario.references if r.against == "measured"]
+    tables = [
+        comparison_table(_rows(results, "metrics"), [], "steady_state", "true pose (the emulator's)"),
+        comparison_table(
+            _rows(results, "metrics_tracker"), measured, "steady_state", "tracker pose (table 5.7)"
+        ),
+        comparison_table(_rows(results, "metrics_tracker"), measured, "itae", "tracker pose (table 5.8)"),
+        comparison_table(_rows(results, "metrics_tracker"), measured, "nitae", "tracker pose (table 5.10)"),
+        comparison_table(_rows(results, "metrics"), [], "nitae", "true pose"),
+    ]
+    summaries = [run_summary(result) for result in results]
+    tables.append(_timing_table(summaries))
+    by_name = {result.run.controller.name: result for result in results}
+    problems = [
+        f"{result.run.controller.name} stopped: {result.report['stop']['name']}"
+        for result in results
+        if not result.finished
+    ]
+    pi = _axis_values(_metrics_of(by_name[_THESIS_PI], "metrics_tracker"), "steady_state")
+    if max(pi) > THESIS_PI_BOUND_M * 1e3:
+        problems.append(
+            f"{_THESIS_PI}'s tracker steady-state error {[round(v, 3) for v in pi]} mm exceeds "
+            f"{THESIS_PI_BOUND_M * 1e3:g} mm"
+        )
+    best = _axis_values(_metrics_of(by_name[_BEST], "metrics"), "steady_state")
+    if max(best) > BEST_BOUND_M * 1e3:
+        problems.append(
+            f"{_BEST}'s true steady-state error {[round(v, 4) for v in best]} mm exceeds "
+            f"{BEST_BOUND_M * 1e3:g} mm"
+        )
+    head = (
+        f"real-time experiment on the emulators (thesis ch. 5): {_EXPERIMENT} trajectory, {duration_s:g} s "
+        "after a jerk-limited move to its start; plant thesis-as-built (robot emulator process, UDP), "
+        "C-Track 29 Hz / 35 ms / 0.03 mm (tracker emulator process, serial pty), model thesis; "
+        "x, y, z in mm, angles in deg"
+    )
+    data = {
+        "duration_s": duration_s,
+        "runs": summaries,
+        "reference": [_reference_json(reference) for reference in measured],
+        "bounds": {"thesis_pi_tracker_m": THESIS_PI_BOUND_M, "best_true_m": BEST_BOUND_M},
+        "passed": not problems,
+    }
+    files = [path for result in results for path in result.files]
+    return data, [head, *tables], files, "; ".join(problems) or None
+
+
+def run_demo(args: argparse.Namespace) -> Report:
+    """Run the twin part and the robot part (or one, ``--only``); exit 1 when a part failed."""
+    out = output_dir(args.out)
+    data: dict[str, Any] = {}
+    text: list[str] = []
+    files: list[Path] = []
+    failures: list[str] = []
+    if args.only in (None, "twin"):
+        twin, twin_text, twin_files, failure = _twin(out)
+        data.update(twin)
+        text += twin_text
+        files += twin_files
+        failures += [failure] if failure else []
+    if args.only in (None, "robot"):
+        robot, robot_text, robot_files, failure = _robot(out / "experiment", args.duration)
+        data["experiment"] = robot
+        text += robot_text
+        files += robot_files
+        failures += [failure] if failure else []
+    summary_path = out / "summary.json"
+    files.append(summary_path)
+    data["passed"] = not failures
+    data["files"] = files
+    summary_path.write_text(to_json(data) + "\n", encoding="utf-8")
+    text.append("files written:\n" + "\n".join(f"  {path}" for path in files))
+    return Report(data, "\n\n".join(text), "; ".join(failures) or None)

@@ -14,7 +14,7 @@ from parapose.simulation import AXES, UNITS, SimulationResult, compare, save_com
 
 from .common import Report, UsageError, add_common_arguments, finite_float, format_table, output_dir, to_json
 
-__all__ = ["comparison_report", "register", "run_comparison", "run_simulate"]
+__all__ = ["MetricRow", "comparison_report", "comparison_table", "register", "run_comparison", "run_simulate"]
 
 _DEFAULT_CONTROLLER = "thesis-ga-pid"
 _AXIS_HEADERS = ("x (mm)", "y (mm)", "z (mm)", "alpha (deg)", "beta (deg)", "gamma (deg)")
@@ -126,30 +126,38 @@ def _reference_json(reference: Reference) -> dict[str, Any]:
         "against": reference.against,
         "steady_state": per_axis(reference.steady_state),
         "nitae": per_axis(reference.nitae),
+        "itae": per_axis(reference.itae),
     }
 
 
-def _comparison_table(
-    results: Sequence[SimulationResult], references: Sequence[Reference], metric: str, measured: bool
+MetricRow = tuple[str, dict[str, dict[str, float]] | None, str]
+"""One controller's row of a comparison table: its label, its metrics (None: none) and its status."""
+
+_METRIC_TITLES = {
+    "steady_state": "steady-state error (max |e| over the final window)",
+    "nitae": "normalised ITAE",
+    "itae": "ITAE (mm·s² | deg·s²)",
+}
+
+
+def comparison_table(
+    entries: Sequence[MetricRow], references: Sequence[Reference], metric: str, pose: str
 ) -> str:
-    """One thesis-style table: a row per controller, then the published rows; a column per axis."""
+    """One thesis-style table: a row per entry, then the published rows; a column per axis (mm, deg)."""
     rows: list[tuple[Any, ...]] = []
-    for result in results:
-        metrics = result.metrics_measured if measured else result.metrics
-        cells = (_cell(_cli_value(metrics[name][metric], axis)) for axis, name in enumerate(AXES))
-        rows.append((result.controller, *cells, _status_cell(result)))
+    for label, metrics, status in entries:
+        if metrics is None:
+            cells = ["-"] * len(AXES)
+        else:
+            cells = [_cell(_cli_value(metrics[name][metric], axis)) for axis, name in enumerate(AXES)]
+        rows.append((label, *cells, status))
     for reference in references:
         published = _reference_json(reference)[metric]
         if any(value is not None for value in published.values()):
-            cells = (_cell(_cli_value(published[name], axis)) for axis, name in enumerate(AXES))
+            cells = [_cell(_cli_value(published[name], axis)) for axis, name in enumerate(AXES)]
             rows.append((reference.label, *cells, "published"))
-    what = (
-        "steady-state error (max |e| over the final window)"
-        if metric == "steady_state"
-        else "normalised ITAE"
-    )
-    pose = "measured pose" if measured else "true pose"
-    return format_table(("controller", *_AXIS_HEADERS, "status"), rows, title=f"{what}, {pose}:")
+    title = f"{_METRIC_TITLES[metric]}, {pose}:"
+    return format_table(("controller", *_AXIS_HEADERS, "status"), rows, title=title)
 
 
 def comparison_report(
@@ -178,11 +186,11 @@ def comparison_report(
     }
     views = [False, True] if scenario.measurement_differs else [False]
     tables = [
-        _comparison_table(
-            results,
+        comparison_table(
+            [(r.controller, r.metrics_measured if measured else r.metrics, _status_cell(r)) for r in results],
             [r for r in scenario.references if (r.against == "measured") == measured],
             metric,
-            measured,
+            "measured pose" if measured else "true pose",
         )
         for measured in views
         for metric in ("steady_state", "nitae")

@@ -19,7 +19,6 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import IO, Any, Literal
 
 from ..errors import ParaposeError
@@ -53,7 +52,7 @@ class SessionSettings:
         The tracker emulator's settings (thesis: 29 Hz, 35 ms, 0.03 mm, 0.05 mrad, 0).
     watchdog_s : float
         The robot emulator's command watchdog, s.
-    record_truth : Path or None
+    record_truth : path-like or None
         Where the tracker emulator writes the true poses it receives (CSV, ``parapose.runlog``).
     realtime : bool
         Ask for SCHED_FIFO and locked memory for the robot emulator's loop (a refusal is not fatal).
@@ -69,7 +68,7 @@ class SessionSettings:
     dropout: float = 0.0
     tracker_seed: int = 0
     watchdog_s: float = 0.1
-    record_truth: Path | None = None
+    record_truth: str | os.PathLike[str] | None = None
     realtime: bool = True
 
 

@@ -337,6 +337,7 @@ def run_experiment(
     actuators: Any = None,
     figures: bool = True,
     truth: Any = None,
+    write: bool = True,
 ) -> RunResult:
     """Check, move to the start, run and stop; write the results into ``out_dir``.
 
@@ -352,9 +353,12 @@ def run_experiment(
         A Python actuator driver instance to use in place of the run file's ``[actuators]``.
     figures : bool
         Write the figures.
-    truth : optional
-        The true pose of an emulated robot (``parapose.runlog`` truth recording), for the metrics
-        against the true pose.
+    truth : TruthRecording, optional
+        The true pose of an emulated robot (:func:`parapose.emulate.truth.read_truth`), for the
+        metrics against the true pose.
+    write : bool
+        Write ``report.json``, ``metrics.json`` and the figures (else only the log; call
+        :func:`parapose.run.outputs.write_results` later, e.g. once a truth recording is complete).
 
     Raises
     ------
@@ -386,9 +390,10 @@ def run_experiment(
         if report.get("log"):
             report["log"]["path"] = os.fspath(out / LOG_NAME)
     result = RunResult(run=run, out_dir=out, plan=plan, report=report, interrupted=interrupted)
-    from . import outputs  # numpy/matplotlib work after the loop has ended
+    if write:
+        from . import outputs  # reading the log and plotting: after the loop has ended
 
-    outputs.write_results(result, figures=figures, truth=truth)
+        outputs.write_results(result, figures=figures, truth=truth)
     return result
 
 

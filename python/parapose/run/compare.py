@@ -1,0 +1,130 @@
+"""The thesis's experiment (chapter 5) on the emulators, once per controller: the ``thesis-experiment``
+trajectory on the as-built robot, the controller's model the nominal ``thesis`` robot, the C-Track over
+a serial link — each run on fresh emulator processes (:func:`~parapose.run.emulated.run_on_emulators`),
+with the metrics of the true pose, the estimate and the tracker, and the loop's timing."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..runlog import read_run_log
+from .emulated import run_on_emulators
+from .file import RunFile, load_run_string
+from .runner import RunResult
+
+__all__ = [
+    "DEMO_CONTROLLERS",
+    "compare_on_emulators",
+    "experiment_run_file",
+    "run_summary",
+    "tracker_to_command_latency",
+]
+
+DEMO_CONTROLLERS = ("open-loop", "thesis-pi", "parapose-cascade")
+"""Without a controller, the thesis's PI (table 5.6), and Parapose's cascade."""
+
+_TEMPLATE = """
+[experiment]
+name = "{name}"
+description = "thesis ch. 5 experiment on the emulators, controller {controller}"
+[robot]
+model = "{model}"
+[controller]
+use = "{controller}"
+[trajectory]
+thesis = "thesis-experiment"
+duration_s = {duration_s!r}
+[loop]
+realtime = {realtime}
+[tracker]
+kind = "serial"
+device = "(the tracker emulator's pty)"
+latency_ms = 35.0
+rate_hz = 29.0
+"""
+
+
+def experiment_run_file(
+    controller: str, duration_s: float = 20.0, *, model: str = "thesis", realtime: bool = True
+) -> RunFile:
+    """The run file of the thesis's experiment with ``controller`` (tracker and actuators are the
+    emulators', filled in by :func:`~parapose.run.emulated.run_on_emulators`)."""
+    text = _TEMPLATE.format(
+        name=controller,
+        controller=controller,
+        model=model,
+        duration_s=float(duration_s),
+        realtime="true" if realtime else "false",
+    )
+    return load_run_string(text, name=controller)
+
+
+def tracker_to_command_latency(result: RunResult) -> dict[str, float | int | None]:
+    """From a tracker sample's arrival to the end of the tick that used it (its command sent and
+    answered), s: median, p99, max and the count, over the run's accepted samples (None without a
+    clock for the log's ticks)."""
+    log = read_run_log(result.log_path, strict=False)
+    samples = log.tracker.select(log.tracker.accepted)
+    if log.monotonic_ns is None or len(samples) == 0:
+        return {"median_s": None, "p99_s": None, "max_s": None, "samples": 0}
+    index = np.searchsorted(log.tick, samples.tick)
+    known = (index < len(log)) & (log.tick[np.minimum(index, len(log) - 1)] == samples.tick)
+    ticks = index[known]
+    done_ns = log.monotonic_ns[ticks] + log.compute_ns[ticks]
+    latency_s = (done_ns - samples.arrival_ns[known]) * 1e-9
+    if latency_s.size == 0:
+        return {"median_s": None, "p99_s": None, "max_s": None, "samples": 0}
+    return {
+        "median_s": float(np.median(latency_s)),
+        "p99_s": float(np.percentile(latency_s, 99)),
+        "max_s": float(latency_s.max()),
+        "samples": int(latency_s.size),
+    }
+
+
+def compare_on_emulators(
+    out_dir: str | os.PathLike[str],
+    controllers: Sequence[str] = DEMO_CONTROLLERS,
+    *,
+    duration_s: float = 20.0,
+    model: str = "thesis",
+    realtime: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> list[RunResult]:
+    """One run per controller on fresh emulators, results in ``out_dir/<controller>/``."""
+    results = []
+    for index, controller in enumerate(controllers, start=1):
+        run = experiment_run_file(controller, duration_s, model=model, realtime=realtime)
+        if progress is not None:
+            progress(f"[{index}/{len(controllers)}] {controller}: starting the emulators and the run")
+        result = run_on_emulators(run, Path(out_dir) / controller)
+        if progress is not None:
+            stop = result.report["stop"]
+            progress(
+                f"[{index}/{len(controllers)}] {controller}: {stop['name']} at t = {stop['time_s']:.2f} s"
+            )
+        results.append(result)
+    return results
+
+
+def run_summary(result: RunResult) -> dict[str, Any]:
+    """The JSON of one run of a comparison: what it did, its metrics and its loop timing."""
+    report = result.report
+    return {
+        "controller": result.run.controller.name,
+        "stop": report["stop"],
+        "metrics": result.metrics,
+        "timing": report["timing"],
+        "sched_fifo": report["sched_fifo"],
+        "memory_lock": report["memory_lock"],
+        "tracker": report["tracker"],
+        "actuators": report["actuators"],
+        "missed_replies": report["missed_replies"],
+        "tracker_to_command": tracker_to_command_latency(result),
+        "out_dir": os.fspath(result.out_dir),
+    }
