@@ -7,6 +7,8 @@
 //! cargo run --release -p parapose-rt --example rt_sim -- --seconds 60 --log /tmp/rt_sim.mcap
 //! options: --seconds S (20)  --controller NAME (thesis-pi; open-loop, thesis-pid, parapose-ff …)
 //!          --mode setpoint|voltage (setpoint)  --log PATH (rt_sim.mcap)  --decimate N (1: every tick)
+//!          --structure cascade|tracker_pose (cascade: the joint loop on the angles towards
+//!          IK(setpoint − offset); tracker_pose: the thesis's, on IK(tracker pose))
 //!          --no-realtime (do not ask for SCHED_FIFO and mlockall)
 //! ```
 //!
@@ -24,8 +26,8 @@ use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
 use parapose_rt::{
-    install_sigint_stop, CommandMode, Experiment, LoggerOptions, RealtimeRequest, RunOptions, Runtime,
-    RuntimeConfig, SimulatedPlant, StopCode, TrajectoryClock,
+    install_sigint_stop, CommandMode, ControlStructure, Experiment, LoggerOptions, RealtimeRequest,
+    RunOptions, Runtime, RuntimeConfig, SimulatedPlant, StopCode, TrajectoryClock,
 };
 
 struct Args {
@@ -34,6 +36,7 @@ struct Args {
     mode: CommandMode,
     log: PathBuf,
     decimate: u32,
+    structure: ControlStructure,
     realtime: bool,
 }
 
@@ -44,6 +47,7 @@ fn parse() -> Result<Args, String> {
         mode: CommandMode::Setpoint,
         log: PathBuf::from("rt_sim.mcap"),
         decimate: 1,
+        structure: ControlStructure::Cascade,
         realtime: true,
     };
     let mut it = std::env::args().skip(1);
@@ -66,10 +70,17 @@ fn parse() -> Result<Args, String> {
             }
             "--log" => args.log = PathBuf::from(value()?),
             "--decimate" => args.decimate = value()?.parse().map_err(|e| format!("--decimate: {e}"))?,
+            "--structure" => {
+                args.structure = match value()?.as_str() {
+                    "cascade" => ControlStructure::Cascade,
+                    "tracker_pose" => ControlStructure::TrackerPose,
+                    other => return Err(format!("--structure must be cascade or tracker_pose, got {other}")),
+                }
+            }
             "--no-realtime" => args.realtime = false,
             "--help" | "-h" => {
                 return Err("usage: rt_sim [--seconds S] [--controller NAME] [--mode setpoint|voltage] \
-                            [--log PATH] [--decimate N] [--no-realtime]"
+                            [--log PATH] [--decimate N] [--structure cascade|tracker_pose] [--no-realtime]"
                     .into())
             }
             other => return Err(format!("unknown option {other}; see --help")),
@@ -110,8 +121,14 @@ fn run(args: &Args) -> Result<StopCode, String> {
     let realtime = if args.realtime { RealtimeRequest::default() } else { RealtimeRequest::NONE };
     // The simulated plant advances one period per exchange: the trajectory follows the ticks.
     let trajectory_clock = TrajectoryClock::Ticks;
-    let config =
-        RuntimeConfig { period_s, mode: args.mode, realtime, trajectory_clock, ..RuntimeConfig::default() };
+    let config = RuntimeConfig {
+        period_s,
+        mode: args.mode,
+        realtime,
+        trajectory_clock,
+        structure: args.structure,
+        ..RuntimeConfig::default()
+    };
     let runtime = Runtime::new(experiment, config).map_err(|e| e.to_string())?;
 
     let actuators = PlantActuators::spread(nominal, 0.03, 1);
@@ -121,10 +138,11 @@ fn run(args: &Args) -> Result<StopCode, String> {
     let (mut plant, mut tracker) = plant.with_tracker(TrackerParams::THESIS, 2).map_err(|e| e.to_string())?;
 
     println!(
-        "running thesis-experiment for {} s at 1 kHz, controller {}, {} mode, log {}",
+        "running thesis-experiment for {} s at 1 kHz, controller {}, {} mode, {} structure, log {}",
         args.seconds,
         args.controller,
         args.mode.name(),
+        args.structure.name(),
         args.log.display()
     );
     let options = RunOptions {
@@ -132,6 +150,7 @@ fn run(args: &Args) -> Result<StopCode, String> {
         logger: LoggerOptions { tick_decimation: args.decimate.max(1) },
         stop_flag: Some(install_sigint_stop()),
         metadata: [("example".to_string(), "rt_sim".to_string())].into(),
+        ..RunOptions::default()
     };
     let report = runtime.run(&mut tracker, &mut plant, options).map_err(|e| e.to_string())?;
     let t = &report.timing;

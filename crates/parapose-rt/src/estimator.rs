@@ -11,9 +11,10 @@
 //!   The residual against the angle pose of that sample feeds the per-axis running mean with
 //!   step detection; samples captured before the run or older than the history are ignored
 //!   (counted by the core as stale).
-//! - **Estimate.** Every tick the offset `b̂` advances (rate-limited, smoothed) and the estimate
-//!   is `a_k + b̂` (`a_k` alone before the first tracker sample). With the tracker stale, `b̂`
-//!   holds, so the estimate stays continuous and follows the angles.
+//! - **Offset and estimate.** Every tick the offset `b̂` advances (rate-limited, smoothed; the
+//!   core's `step_offset`, as in the simulator) and the estimate is `a_k + b̂` (`a_k` alone
+//!   before the first tracker sample). With the tracker stale, `b̂` holds, so the estimate stays
+//!   continuous and follows the angles.
 //!
 //! - **Supervised pose.** The supervisor checks the tracking error on `a_k` plus the *raw*
 //!   offset (the running means, before rate limiting and smoothing): the pose where the
@@ -21,8 +22,11 @@
 //!   must not hide a tracker that jumps (a bumped camera): the controller would follow the ramp
 //!   and walk the platform away from the setpoint without the error ever looking large.
 //!
-//! With skipped deadlines under [`TrajectoryClock::Ticks`](crate::TrajectoryClock::Ticks), tick
-//! and wall time drift apart by the skipped periods; the capture's sample is off by as many.
+//! Under [`TrajectoryClock::Ticks`](crate::TrajectoryClock::Ticks) the plant's time is the tick
+//! count (the [`SimulatedPlant`](crate::SimulatedPlant)), and wall time drifts from it by every
+//! deadline the loop skips: a new sample first read at tick `k` is then taken as arrived at the
+//! plant's time `k · T` (during tick `k − 1`'s exchange) and captured `latency` before
+//! ([`Estimator::update_tracker_read_at`]), whatever the wall clock says.
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
@@ -117,20 +121,41 @@ impl Estimator {
     }
 
     /// Use `sample` if it is new (a sequence not seen yet; finite — the supervisor checks that
-    /// first); returns whether the estimator took it.
+    /// first), placed in time by its arrival on the loop's clock; returns whether the estimator
+    /// took it.
     pub fn update_tracker(&mut self, sample: &TrackerSample) -> bool {
+        let capture_ns = sample.arrival_ns.saturating_sub(self.latency_ns) as i128;
+        let capture_s = (capture_ns - i128::from(self.start_ns)) as f64 * 1e-9 + self.period_s;
+        self.measure(sample, capture_s)
+    }
+
+    /// [`update_tracker`](Self::update_tracker) for a plant whose time is the tick count
+    /// ([`TrajectoryClock::Ticks`](crate::TrajectoryClock::Ticks)): `sample`, first read at
+    /// `read_tick`, arrived during the previous tick's exchange, at the plant's time
+    /// `read_tick · T`, and was captured `latency` before.
+    pub fn update_tracker_read_at(&mut self, sample: &TrackerSample, read_tick: u64) -> bool {
+        let capture_s = read_tick as f64 * self.period_s - self.latency_ns as f64 * 1e-9;
+        self.measure(sample, capture_s)
+    }
+
+    fn measure(&mut self, sample: &TrackerSample, capture_s: f64) -> bool {
         if sample.sequence == self.last_sequence {
             return false;
         }
         self.last_sequence = sample.sequence;
-        let capture_ns = sample.arrival_ns.saturating_sub(self.latency_ns) as i128;
-        let capture_s = (capture_ns - i128::from(self.start_ns)) as f64 * 1e-9 + self.period_s;
         self.inner.measure(capture_s, &sample.pose)
     }
 
-    /// Advance the offset by one tick and return the estimate, m and rad.
-    pub fn advance(&mut self) -> [f64; 6] {
-        self.inner.step_offset();
+    /// Advance the offset by one tick (the core's `step_offset`, the call the simulator makes
+    /// every sample) and return it: `b̂`, m and rad (zero before the first tracker sample). The
+    /// cascade steers the joints to `IK_model(s_k − b̂)`.
+    pub fn step_offset(&mut self) -> [f64; 6] {
+        self.inner.step_offset()
+    }
+
+    /// The estimate `a_k + b̂` after the last [`step_offset`](Self::step_offset) (`a_k` alone
+    /// before the first tracker sample), m and rad.
+    pub fn estimate(&self) -> [f64; 6] {
         self.inner.pose()
     }
 
@@ -191,8 +216,13 @@ mod tests {
         captured[1] += 1e-3;
         let sample =
             TrackerSample { pose: captured, arrival_ns: start_ns + 99 * ms, sequence: 1, capture_ns: None };
+        // On ticks: read at tick 100, it arrived during tick 99's exchange — the same instant.
+        let mut on_ticks = estimator.clone();
+        assert!(on_ticks.update_tracker_read_at(&sample, 100));
+        assert!(!on_ticks.update_tracker_read_at(&sample, 101), "the same sample is used once");
         assert!(estimator.update_tracker(&sample));
         assert!(!estimator.update_tracker(&sample), "the same sample is used once");
+        assert_eq!(on_ticks.raw_offset(), estimator.raw_offset());
         // The delay is compensated: no x error from the motion, the y offset found.
         let offset = estimator.raw_offset();
         assert!(offset[0].abs() < 1e-9, "{offset:?}");

@@ -3,8 +3,10 @@
 //! - [`Runtime`] ([`Experiment`], [`RuntimeConfig`]) → [`Runtime::run`] against a
 //!   [`TrackerSource`] and an [`ActuatorIo`] → [`RunReport`]: one thread on absolute deadlines
 //!   ([`clock`], [`schedule`]: `clock_nanosleep(TIMER_ABSTIME)`, SCHED_FIFO and mlockall when the OS
-//!   grants them), the core's controller cascade with this crate's [`Estimator`]
-//!   (FK of the measured angles, corrected by the tracker with its latency compensated).
+//!   grants them), the core's controller in the simulator's two structures
+//!   ([`ControlStructure`]: on the angles towards `IK(setpoint − offset)`, or the thesis's on
+//!   `IK(tracker pose)`) with this crate's [`Estimator`] (FK of the measured angles, the
+//!   tracker's offset with its latency compensated).
 //! - [`Supervisor`] ([`SafetyLimits`]): every stop has a [`StopCode`] (stable number and name)
 //!   and ends in a [`ControlledStop`]; no NaN or out-of-limit value reaches an actuator.
 //! - [`timing`]: always-on period statistics (fixed histograms, no allocation in the tick).
@@ -40,11 +42,14 @@ pub use io::{
     TrackerSample, TrackerSource, STATE_FLAG_FAULT,
 };
 pub use logger::{start_logger, LogError, LogSummary, LoggerOptions, McapLogger};
-pub use runtime::{Experiment, RunOptions, RunReport, Runtime, RuntimeConfig, RuntimeError, TrajectoryClock};
+pub use runtime::{
+    ControlStructure, Experiment, RunOptions, RunReport, Runtime, RuntimeConfig, RuntimeError,
+    TrajectoryClock,
+};
 pub use schedule::{FixedRate, Grant, RealtimeOutcome, RealtimeRequest};
 pub use signal::install_sigint_stop;
 pub use sim_plant::{SimulatedPlant, SimulatedPlantError};
 pub use stop::{StopCode, StopReason};
 pub use supervisor::{ControlledStop, SafetyLimits, Supervisor};
-pub use telemetry::{FeedbackMode, TelemetryItem};
+pub use telemetry::{FeedbackMode, TelemetryItem, TrackerRecord};
 pub use timing::{TimingStats, TimingSummary};

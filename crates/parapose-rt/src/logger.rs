@@ -12,8 +12,13 @@
 //! | `/control/setpoints` | `parapose.Setpoints` | pose setpoint (m, rad) and joint setpoints (rad) |
 //! | `/actuators/state` | `parapose.ActuatorState` | measured joint angles (rad), voltages (V) |
 //! | `/loop/timing` | `parapose.LoopTiming` | period error, compute time (ns), tracker age (s), feedback, phase |
+//! | `/tracker/pose` | `parapose.TrackerSample` | every new tracker sample the loop read, once: `{"tick", "sequence", "arrival_ns", "capture_ns" (or null), "accepted", "pose" (m, rad)}`; log time = its arrival |
 //! | `/events` | `foxglove.Log` | events (started, degraded, missed reply, clamped, stop began) |
 //! | `/stop` | `parapose.StopReason` | code, name, message, tick, time, timing summary; always the last message |
+//!
+//! The metadata record `parapose.run` (strings) holds the caller's entries and the runtime's:
+//! `period_s`, `mode`, `samples`, `controller`, `structure` (`cascade` or `tracker_pose`) and the
+//! estimator's `tracker_latency_s` (what `/tracker/pose`'s arrival times are corrected by).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -24,7 +29,9 @@ use std::thread::JoinHandle;
 
 use crate::clock::monotonic_now_ns;
 use crate::stop::{StopCode, StopReason};
-use crate::telemetry::{EventRecord, StopRecord, TelemetryItem, TelemetryReceiver, TickRecord};
+use crate::telemetry::{
+    EventRecord, StopRecord, TelemetryItem, TelemetryReceiver, TickRecord, TrackerRecord,
+};
 use crate::timing::TimingSummary;
 
 /// Why the log could not be written.
@@ -83,6 +90,13 @@ const LOG_SCHEMA: &str = r#"{"title":"foxglove.Log","description":"A log message
 const TIME_PROPERTY: &str =
     r#""timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}}"#;
 const SIX: &str = r#"{"type":"array","items":{"type":["number","null"]},"minItems":6,"maxItems":6}"#;
+/// `parapose.TrackerSample`: no `timestamp` (the arrival is the log time and a field).
+const TRACKER_SAMPLE_SCHEMA: &str = concat!(
+    r#"{"title":"parapose.TrackerSample","type":"object","properties":{"#,
+    r#""tick":{"type":"integer"},"sequence":{"type":"integer"},"arrival_ns":{"type":"integer"},"#,
+    r#""capture_ns":{"type":["integer","null"]},"accepted":{"type":"boolean"},"#,
+    r#""pose":{"type":"array","items":{"type":["number","null"]},"minItems":6,"maxItems":6}}}"#
+);
 
 fn object_schema(title: &str, properties: &[(&str, &str)]) -> String {
     let mut schema = format!(r#"{{"title":"{title}","type":"object","properties":{{{TIME_PROPERTY}"#);
@@ -200,6 +214,7 @@ struct Channels {
     setpoints: u16,
     actuators: u16,
     timing: u16,
+    tracker: u16,
     events: u16,
     stop: u16,
 }
@@ -277,6 +292,9 @@ impl LogWriter {
         );
         let stop =
             writer.add_schema("parapose.StopReason", json, stop_schema.as_bytes()).map_err(mcap_error)?;
+        let tracker = writer
+            .add_schema("parapose.TrackerSample", json, TRACKER_SAMPLE_SCHEMA.as_bytes())
+            .map_err(mcap_error)?;
         let none = BTreeMap::new();
         let mut channel =
             |schema, topic: &str| writer.add_channel(schema, topic, "json", &none).map_err(mcap_error);
@@ -286,6 +304,7 @@ impl LogWriter {
             setpoints: channel(setpoints, "/control/setpoints")?,
             actuators: channel(actuators, "/actuators/state")?,
             timing: channel(timing, "/loop/timing")?,
+            tracker: channel(tracker, "/tracker/pose")?,
             events: channel(log, "/events")?,
             stop: channel(stop, "/stop")?,
         };
@@ -375,6 +394,27 @@ impl LogWriter {
         number(b, r.tracker_age_s);
         let _ = write!(b, r#","feedback":"{}","phase":"{}"}}"#, r.feedback.name(), r.phase.name());
         self.emit(self.channels.timing, t)
+    }
+
+    fn tracker(&mut self, r: &TrackerRecord) -> Result<(), LogError> {
+        let t = self.log_time(r.sample.arrival_ns);
+        let b = &mut self.buffer;
+        b.clear();
+        let _ = write!(
+            b,
+            r#"{{"tick":{},"sequence":{},"arrival_ns":{},"capture_ns":"#,
+            r.tick, r.sample.sequence, r.sample.arrival_ns
+        );
+        match r.sample.capture_ns {
+            Some(capture_ns) => {
+                let _ = write!(b, "{capture_ns}");
+            }
+            None => b.push_str("null"),
+        }
+        let _ = write!(b, r#","accepted":{},"pose":"#, r.accepted);
+        array(b, &r.sample.pose);
+        b.push('}');
+        self.emit(self.channels.tracker, t)
     }
 
     fn event(&mut self, e: &EventRecord) -> Result<(), LogError> {
@@ -527,6 +567,7 @@ fn handle_item(
             }
         }
         TelemetryItem::Event(record) => log.event(&record),
+        TelemetryItem::Tracker(record) => log.tracker(&record),
         TelemetryItem::Stop(record) => {
             *stop = Some(record);
             log.stop(&record)

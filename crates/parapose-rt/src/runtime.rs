@@ -11,15 +11,29 @@
 //! 2. the measured angles `θ_k` (the reply to the previous command) are checked (finite, within
 //!    limits + margin) → the [`Estimator`] (the core's `PoseEstimator`): `FK_model(θ_k)`, kept
 //!    as its sample `k`;
-//! 3. the latest tracker sample, if new: checked (finite) → the estimator's offset (compared
-//!    with the angle pose of its capture instant, arrival − latency); the
-//!    tracker's age → fused or angle-only feedback, or `tracker_stale`;
-//! 4. the estimate `p̂_k`, and the pose of the estimator's unsmoothed offset, are checked against
-//!    the setpoint `s_k` (tracking error);
-//! 5. controller (the core's [`Controller`], the same code as the simulator): `θ_ff = IK(s_k)`
-//!    (computed for the whole trajectory before motion), `θ_m = IK(p̂_k)`, `C = update(dt, θ_ff,
-//!    θ_m)` (`reset` at tick 0, bumpless), `θ_set = θ_ff + C`, guarded (finite, within limits +
-//!    margin, clamped into the limits);
+//! 3. the latest tracker sample, if new: checked (finite), sent to the log (`/tracker/pose`,
+//!    with whether the check passed) → the estimator's offset (compared with the angle pose of
+//!    its capture instant, arrival − latency; with [`TrajectoryClock::Ticks`], arrival = the
+//!    tick that read it) and held as the tracker pose; the tracker's age →
+//!    fused or angle-only feedback, or `tracker_stale`;
+//! 4. the offset `b̂_k` advances one tick (the core's `step_offset`, as in the simulator); the
+//!    estimate `p̂_k = a_k + b̂_k`, and the pose of the estimator's unsmoothed offset, are checked
+//!    against the setpoint `s_k` (tracking error);
+//! 5. controller (the core's [`Controller`], the same code as the simulator), in one of the
+//!    simulator's two structures ([`ControlStructure`]), so a controller tuned on the twin acts
+//!    the same on the robot:
+//!    - [`Cascade`](ControlStructure::Cascade) (the simulator with `SimConfig::estimator`, the
+//!      `parapose-cascade` preset): reference `θ_ref = IK_model(s_k − b̂_k)` (its IK failing
+//!      stops: `target_unreachable`), measurement the measured angles `θ_k`. In angle-only
+//!      feedback `b̂` holds, so nothing changes;
+//!    - [`TrackerPose`](ControlStructure::TrackerPose) (the thesis; the simulator without
+//!      estimator): reference `θ_ff = IK_model(s_k)` (computed for the whole trajectory before
+//!      motion), measurement `θ_m = IK_model(latest tracker pose)` (the last sample, held between
+//!      samples); before the first sample and in angle-only feedback `θ_m = IK_model(p̂_k)`, so
+//!      it degrades gracefully (its IK failing stops: `estimate_unreachable`);
+//!
+//!    `C = update(dt, reference, measurement)` (`reset` at tick 0, bumpless), `θ_set = reference
+//!    + C`, guarded (finite, within limits + margin, clamped into the limits);
 //! 6. command: setpoint mode `θ_set`; voltage mode the core's PD [`Servo`] on `θ_set − θ_k`;
 //!    output guard; one [`ActuatorIo::exchange`] with the timeout; the reply checked (missed
 //!    replies, faults);
@@ -41,14 +55,14 @@ use parapose_core::{Pose, RobotModel, LEG_COUNT};
 
 use crate::clock::{monotonic_now_ns, seconds_to_ns};
 use crate::estimator::{Estimator, EstimatorConfig};
-use crate::io::{ActuatorCommand, ActuatorIo, CommandMode, IoFault, TrackerSource};
+use crate::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, TrackerSource};
 use crate::logger::{start_logger, LogError, LogSummary, LoggerOptions};
 use crate::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutcome, RealtimeRequest, Wake};
 use crate::stop::{StopCode, StopReason};
 use crate::supervisor::{ControlledStop, FeedbackChange, SafetyLimits, SafetyLimitsError, Supervisor};
 use crate::telemetry::{
     telemetry_channel, EventKind, EventRecord, FeedbackMode, LoopPhase, StopRecord, TelemetryItem,
-    TelemetrySender, TickRecord,
+    TelemetrySender, TickRecord, TrackerRecord,
 };
 use crate::timing::{TimingStats, TimingSummary};
 
@@ -62,6 +76,30 @@ pub enum TrajectoryClock {
     /// time advances one period per exchange (the [`SimulatedPlant`](crate::SimulatedPlant)),
     /// which then see exactly the simulator's sequence of commands.
     Ticks,
+}
+
+/// What the joint controller closes on: the simulator's two structures (its loop without and
+/// with `SimConfig::estimator`), run the same way here.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlStructure {
+    /// Parapose's cascade (the `parapose-cascade` preset's): the joint loop closes on the measured
+    /// actuator angles `θ_k` towards `IK_model(s_k − b̂_k)`; the tracker only sets the offset
+    /// `b̂` (so its noise, latency and rate stay out of the joint loop).
+    Cascade,
+    /// The thesis's cascade: the joint loop closes on `IK_model(latest tracker pose)` towards
+    /// `IK_model(s_k)`; on `IK_model(a_k + b̂_k)` before the first tracker sample and while the
+    /// tracker is stale.
+    TrackerPose,
+}
+
+impl ControlStructure {
+    /// Stable snake-case name (the log's metadata).
+    pub fn name(self) -> &'static str {
+        match self {
+            ControlStructure::Cascade => "cascade",
+            ControlStructure::TrackerPose => "tracker_pose",
+        }
+    }
 }
 
 /// The loop's settings.
@@ -86,12 +124,14 @@ pub struct RuntimeConfig {
     pub telemetry_capacity: usize,
     /// What advances the trajectory.
     pub trajectory_clock: TrajectoryClock,
+    /// What the joint controller closes on.
+    pub structure: ControlStructure,
 }
 
 impl Default for RuntimeConfig {
     /// 1 kHz, setpoint mode, nominal servo, 0.5 ms exchange timeout, default limits and
     /// estimator, SCHED_FIFO 80 and mlockall requested, a ring of 8192 items (~1.6 s of ticks
-    /// with their events), the trajectory on deadlines.
+    /// with their events), the trajectory on deadlines, the [`ControlStructure::Cascade`].
     fn default() -> Self {
         Self {
             period_s: 1e-3,
@@ -103,6 +143,7 @@ impl Default for RuntimeConfig {
             realtime: RealtimeRequest::default(),
             telemetry_capacity: 8192,
             trajectory_clock: TrajectoryClock::Deadlines,
+            structure: ControlStructure::Cascade,
         }
     }
 }
@@ -161,8 +202,8 @@ pub enum RuntimeError {
     /// The estimator's settings are out of range.
     #[error("invalid estimator: {0}")]
     Estimator(parapose_core::sim::SimError),
-    /// The actuators did not give their initial state.
-    #[error("the actuators did not report their initial state ({0}); check that the robot (or its emulator) is running")]
+    /// The actuators did not give their initial state within `RunOptions::initial_state_wait_s`.
+    #[error("the actuators did not report their initial state ({0}); check that the robot (or its emulator) is running, or wait longer (initial_state_wait_s)")]
     NoInitialState(IoFault),
     /// The log could not be created or finished.
     #[error(transparent)]
@@ -173,7 +214,7 @@ pub enum RuntimeError {
 }
 
 /// Per-run options that are not the configuration.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct RunOptions<'a> {
     /// Write the MCAP log here.
     pub log_path: Option<&'a Path>,
@@ -183,6 +224,48 @@ pub struct RunOptions<'a> {
     pub stop_flag: Option<&'a AtomicBool>,
     /// Extra metadata for the log (`parapose.run` record).
     pub metadata: BTreeMap<String, String>,
+    /// How long to keep asking the actuators for their initial state before the run is refused
+    /// with [`RuntimeError::NoInitialState`], s (finite, `>= 0`; 0 = one attempt): a robot or
+    /// emulator started just before the run may not answer at once.
+    pub initial_state_wait_s: f64,
+}
+
+impl Default for RunOptions<'_> {
+    /// No log, default logger, no stop flag, no metadata, 1 s for the initial state.
+    fn default() -> Self {
+        Self {
+            log_path: None,
+            logger: LoggerOptions::default(),
+            stop_flag: None,
+            metadata: BTreeMap::new(),
+            initial_state_wait_s: 1.0,
+        }
+    }
+}
+
+/// Pause between two attempts at the initial state, ns.
+const INITIAL_STATE_RETRY_NS: u64 = 10_000_000;
+
+/// The actuators' state, asked again (every [`INITIAL_STATE_RETRY_NS`]) until `wait_ns` has
+/// passed since the first attempt; the last fault when they never answered.
+fn wait_for_initial_state<A: ActuatorIo>(
+    io: &mut A,
+    timeout_ns: u64,
+    wait_ns: u64,
+) -> Result<ActuatorState, IoFault> {
+    let first_ns = monotonic_now_ns();
+    loop {
+        let fault = match io.read_state(timeout_ns) {
+            Ok(state) => return Ok(state),
+            Err(fault) => fault,
+        };
+        let elapsed_ns = monotonic_now_ns().saturating_sub(first_ns);
+        if elapsed_ns >= wait_ns {
+            return Err(fault);
+        }
+        let pause_ns = INITIAL_STATE_RETRY_NS.min(wait_ns - elapsed_ns);
+        std::thread::sleep(std::time::Duration::from_nanos(pause_ns));
+    }
 }
 
 /// The outcome of a run.
@@ -292,8 +375,13 @@ impl Runtime {
         io: &mut A,
         options: RunOptions<'_>,
     ) -> Result<RunReport, RuntimeError> {
+        let wait_s = options.initial_state_wait_s;
+        if !(wait_s.is_finite() && wait_s >= 0.0) {
+            return Err(invalid("initial_state_wait_s", wait_s, "finite and >= 0"));
+        }
         let timeout_ns = seconds_to_ns(self.config.exchange_timeout_s);
-        let initial = io.read_state(timeout_ns).map_err(RuntimeError::NoInitialState)?;
+        let initial = wait_for_initial_state(io, timeout_ns, seconds_to_ns(wait_s))
+            .map_err(RuntimeError::NoInitialState)?;
         let (sender, receiver) = telemetry_channel(self.config.telemetry_capacity);
         let logger = match options.log_path {
             Some(path) => {
@@ -302,6 +390,9 @@ impl Runtime {
                 metadata.insert("mode".into(), self.config.mode.name().into());
                 metadata.insert("samples".into(), self.experiment.setpoints.len().to_string());
                 metadata.insert("controller".into(), format!("{:?}", self.experiment.controller));
+                metadata.insert("structure".into(), self.config.structure.name().into());
+                metadata
+                    .insert("tracker_latency_s".into(), self.config.estimator.tracker_latency_s.to_string());
                 Some(start_logger(path, receiver, options.logger, metadata)?)
             }
             None => {
@@ -337,6 +428,12 @@ impl Runtime {
     }
 }
 
+/// The first leg whose IK fails (outside the joint limits is not a failure here: the setpoint
+/// guard clamps), as the simulator decides it.
+fn first_failing_leg(status: &[LegStatus; LEG_COUNT]) -> Option<usize> {
+    status.iter().position(|s| !matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
+}
+
 /// Everything the loop thread owns: preallocated before the first tick.
 struct LoopState<'r> {
     runtime: &'r Runtime,
@@ -356,6 +453,8 @@ struct LoopState<'r> {
     voltages: [f64; LEG_COUNT],
     joint_setpoints: [f64; LEG_COUNT],
     estimate: [f64; 6],
+    /// The latest tracker pose that passed the supervisor (held between samples), m and rad.
+    tracker_pose: Option<[f64; 6]>,
     sequence: u32,
     last_tracker_sequence: u64,
     last_tracker_arrival_ns: Option<u64>,
@@ -396,6 +495,7 @@ impl<'r> LoopState<'r> {
             voltages: [f64::NAN; LEG_COUNT],
             joint_setpoints: initial_angles,
             estimate: [f64::NAN; 6],
+            tracker_pose: None,
             sequence: 0,
             last_tracker_sequence: 0,
             last_tracker_arrival_ns: None,
@@ -500,13 +600,19 @@ impl<'r> LoopState<'r> {
         self.estimator
             .update_angles(tick, &self.angles)
             .map_err(|f| StopReason { code: StopCode::FkFailed, ..here }.with_value(f.status as u8 as f64))?;
-        // 3. Tracker.
+        // 3. Tracker: every new sample goes to the log, the rejected one too (then the stop).
         if let Some(sample) = tracker.latest() {
             if sample.sequence != self.last_tracker_sequence {
-                self.supervisor.check_tracker_pose(&sample.pose, here)?;
+                let checked = self.supervisor.check_tracker_pose(&sample.pose, here);
+                self.send(TelemetryItem::Tracker(TrackerRecord { tick, sample, accepted: checked.is_ok() }));
+                checked?;
                 self.last_tracker_sequence = sample.sequence;
                 self.last_tracker_arrival_ns = Some(sample.arrival_ns);
-                self.estimator.update_tracker(&sample);
+                self.tracker_pose = Some(sample.pose);
+                match self.runtime.config.trajectory_clock {
+                    TrajectoryClock::Deadlines => self.estimator.update_tracker(&sample),
+                    TrajectoryClock::Ticks => self.estimator.update_tracker_read_at(&sample, tick),
+                };
             }
         }
         let since_ns = self.last_tracker_arrival_ns.unwrap_or(self.start_ns);
@@ -527,26 +633,41 @@ impl<'r> LoopState<'r> {
         else {
             return Err(StopReason::new(StopCode::Finished, tick, time_s));
         };
-        self.estimate = self.estimator.advance();
+        let offset = self.estimator.step_offset();
+        self.estimate = self.estimator.estimate();
         self.supervisor.check_tracking(setpoint, &self.estimate, here)?;
         self.supervisor.check_tracking(setpoint, &self.estimator.supervised_pose(), here)?;
-        // 5. Controller.
-        let ik = inverse_kinematics(&self.runtime.experiment.model, &Pose::from_array(self.estimate));
-        if let Some(leg) =
-            ik.status.iter().position(|s| !matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
-        {
-            return Err(StopReason { code: StopCode::EstimateUnreachable, ..here }.at(leg, f64::NAN));
-        }
+        // 5. Controller: reference and measurement of the structure.
+        let model = &self.runtime.experiment.model;
+        let (reference, measurement) = match config.structure {
+            ControlStructure::Cascade => {
+                let target: [f64; 6] = std::array::from_fn(|i| setpoint[i] - offset[i]);
+                let ik = inverse_kinematics(model, &Pose::from_array(target));
+                if let Some(leg) = first_failing_leg(&ik.status) {
+                    return Err(StopReason { code: StopCode::TargetUnreachable, ..here }.at(leg, f64::NAN));
+                }
+                (ik.angles_rad, self.valid_angles)
+            }
+            ControlStructure::TrackerPose => {
+                let pose = match (feedback, self.tracker_pose) {
+                    (FeedbackMode::Fused, Some(tracker_pose)) => tracker_pose,
+                    _ => self.estimate,
+                };
+                let ik = inverse_kinematics(model, &Pose::from_array(pose));
+                if let Some(leg) = first_failing_leg(&ik.status) {
+                    return Err(StopReason { code: StopCode::EstimateUnreachable, ..here }.at(leg, f64::NAN));
+                }
+                (*feedforward, ik.angles_rad)
+            }
+        };
         let controller_fault = |_| StopReason { code: StopCode::ControllerFault, ..here };
         let correction = if tick == 0 || self.sequence == 0 {
-            self.controller
-                .reset(feedforward, &ik.angles_rad, &[0.0; LEG_COUNT])
-                .map_err(controller_fault)?;
+            self.controller.reset(&reference, &measurement, &[0.0; LEG_COUNT]).map_err(controller_fault)?;
             self.controller.output()
         } else {
-            self.controller.update(dt_s, feedforward, &ik.angles_rad).map_err(controller_fault)?
+            self.controller.update(dt_s, &reference, &measurement).map_err(controller_fault)?
         };
-        let wanted: [f64; LEG_COUNT] = std::array::from_fn(|j| feedforward[j] + correction[j]);
+        let wanted: [f64; LEG_COUNT] = std::array::from_fn(|j| reference[j] + correction[j]);
         let (joint_setpoints, clamped) = self.supervisor.guard_setpoints(&wanted, here)?;
         match (clamped, self.clamping) {
             (Some((joint, value)), false) => {

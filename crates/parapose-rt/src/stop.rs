@@ -34,13 +34,15 @@ pub enum StopCode {
     FkFailed = 18,
     /// The estimate is outside the model robot's reach (its IK fails).
     EstimateUnreachable = 19,
+    /// The cascade's target `setpoint − b̂` is outside the model robot's reach (its IK fails).
+    TargetUnreachable = 20,
     /// The run ended without a stop reason reaching the logger (the loop thread died).
     Aborted = 99,
 }
 
 impl StopCode {
     /// Every code, in numeric order.
-    pub const ALL: [StopCode; 13] = [
+    pub const ALL: [StopCode; 14] = [
         StopCode::Finished,
         StopCode::StopRequested,
         StopCode::NonFinite,
@@ -53,6 +55,7 @@ impl StopCode {
         StopCode::ControllerFault,
         StopCode::FkFailed,
         StopCode::EstimateUnreachable,
+        StopCode::TargetUnreachable,
         StopCode::Aborted,
     ];
 
@@ -76,6 +79,7 @@ impl StopCode {
             StopCode::ControllerFault => "controller_fault",
             StopCode::FkFailed => "fk_failed",
             StopCode::EstimateUnreachable => "estimate_unreachable",
+            StopCode::TargetUnreachable => "target_unreachable",
             StopCode::Aborted => "aborted",
         }
     }
@@ -95,6 +99,7 @@ impl StopCode {
             StopCode::ControllerFault => "the controller refused its update; check its configuration",
             StopCode::FkFailed => "forward kinematics found no pose for the measured angles; check the actuator readings and the robot file",
             StopCode::EstimateUnreachable => "the pose estimate is outside the robot's reach; check the tracker's frame and calibration",
+            StopCode::TargetUnreachable => "the setpoint corrected by the tracker's offset is outside the robot's reach; check the trajectory's margin to the workspace edge and the tracker's frame",
             StopCode::Aborted => "the runtime ended without a stop reason (the loop thread died); the log ends here",
         }
     }
@@ -172,7 +177,7 @@ mod tests {
         let mut numbers: Vec<u16> = StopCode::ALL.iter().map(|c| c.number()).collect();
         numbers.sort_unstable();
         numbers.dedup();
-        assert_eq!(numbers.len(), 13);
+        assert_eq!(numbers.len(), StopCode::ALL.len());
         for code in StopCode::ALL {
             assert_eq!(StopCode::from_number(code.number()), Some(code));
             assert!(!code.message().is_empty());
@@ -180,8 +185,9 @@ mod tests {
         let mut names: Vec<&str> = StopCode::ALL.iter().map(|c| c.name()).collect();
         names.sort_unstable();
         names.dedup();
-        assert_eq!(names.len(), 13);
+        assert_eq!(names.len(), StopCode::ALL.len());
         assert_eq!(StopCode::from_number(2), None);
         assert_eq!(StopCode::ActuatorMissedReply.number(), 15);
+        assert_eq!(StopCode::TargetUnreachable.number(), 20);
     }
 }

@@ -4,6 +4,7 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
+use crate::io::TrackerSample;
 use crate::stop::StopReason;
 use crate::timing::TimingSummary;
 
@@ -11,9 +12,11 @@ use crate::timing::TimingSummary;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
 pub enum FeedbackMode {
-    /// Forward kinematics of the measured angles, corrected by a fresh tracker.
+    /// A fresh tracker: its offset corrects the angles' pose (and, in the
+    /// [`TrackerPose`](crate::ControlStructure::TrackerPose) structure, its pose is the
+    /// controller's measurement).
     Fused = 0,
-    /// Forward kinematics of the measured angles with the last correction held (tracker stale).
+    /// Forward kinematics of the measured angles with the last offset held (tracker stale).
     AngleOnly = 1,
 }
 
@@ -62,9 +65,9 @@ pub struct TickRecord {
     pub feedback: FeedbackMode,
     /// The pose setpoint, m and rad.
     pub pose_setpoint: [f64; 6],
-    /// The pose estimate, m and rad.
+    /// The pose estimate `a_k + b̂_k` (FK of the angles plus the tracker's offset), m and rad.
     pub pose_estimate: [f64; 6],
-    /// The joint setpoints `θ_ff + C` (clamped), rad.
+    /// The joint setpoints `reference + C` (clamped), rad.
     pub joint_setpoints_rad: [f64; 6],
     /// The measured joint angles the tick used, rad.
     pub joint_angles_rad: [f64; 6],
@@ -127,6 +130,21 @@ pub struct EventRecord {
     pub value: f64,
 }
 
+/// A new tracker sample, as the loop read it (once per sample: the tick where its sequence first
+/// appeared). Calibration pairs it with the angles of the log's ticks; the metrics take the
+/// measured pose from it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackerRecord {
+    /// The tick that read it.
+    pub tick: u64,
+    /// The sample: pose (m, rad), arrival (CLOCK_MONOTONIC ns), sequence, the tracker's capture
+    /// time if its wire format has one (ns on the tracker's clock).
+    pub sample: TrackerSample,
+    /// Whether the supervisor accepted it (a rejected sample — a non-finite field — stops the
+    /// run at this tick).
+    pub accepted: bool,
+}
+
 /// The end of a run: always the last item the loop sends.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StopRecord {
@@ -148,6 +166,8 @@ pub enum TelemetryItem {
     Tick(TickRecord),
     /// An event.
     Event(EventRecord),
+    /// A new tracker sample.
+    Tracker(TrackerRecord),
     /// The stop (last).
     Stop(StopRecord),
 }

@@ -9,21 +9,23 @@ use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
 use parapose_rt::{
-    CommandMode, Experiment, RealtimeRequest, RunOptions, Runtime, RuntimeConfig, SimulatedPlant, StopCode,
+    CommandMode, ControlStructure, Experiment, RealtimeRequest, RunOptions, Runtime, RuntimeConfig,
+    SimulatedPlant, StopCode,
 };
 
 #[path = "support/counting_allocator.rs"]
 mod counting_allocator;
 
-/// Allocations made by `Runtime::run` for a run of `duration_s` in `mode`.
-fn allocations_of_a_run(duration_s: f64, mode: CommandMode) -> u64 {
+/// Allocations made by `Runtime::run` for a run of `duration_s` in `mode` and `structure`.
+fn allocations_of_a_run(duration_s: f64, mode: CommandMode, structure: ControlStructure) -> u64 {
     let model = RobotModel::new(&thesis_spec()).unwrap();
     let samples = (duration_s * 1e3).round() as usize + 1;
     let setpoints =
         (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * 1e-3).to_array()).collect();
     let experiment =
         Experiment { model: model.clone(), setpoints, controller: controller_preset("thesis-pi").unwrap() };
-    let config = RuntimeConfig { mode, realtime: RealtimeRequest::NONE, ..RuntimeConfig::default() };
+    let config =
+        RuntimeConfig { mode, structure, realtime: RealtimeRequest::NONE, ..RuntimeConfig::default() };
     let runtime = Runtime::new(experiment, config).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
     let start = Pose::from_array(runtime.experiment().setpoints[0]);
@@ -39,11 +41,17 @@ fn allocations_of_a_run(duration_s: f64, mode: CommandMode) -> u64 {
 #[test]
 fn a_run_allocates_the_same_whatever_its_length() {
     // A first run pays for the process's one-time initialisations (the first thread spawn's).
-    allocations_of_a_run(0.05, CommandMode::Setpoint);
-    for mode in [CommandMode::Setpoint, CommandMode::Voltage] {
-        let short = allocations_of_a_run(0.1, mode);
-        let long = allocations_of_a_run(0.4, mode);
+    allocations_of_a_run(0.05, CommandMode::Setpoint, ControlStructure::Cascade);
+    let cases = [
+        (CommandMode::Setpoint, ControlStructure::Cascade),
+        (CommandMode::Voltage, ControlStructure::Cascade),
+        (CommandMode::Setpoint, ControlStructure::TrackerPose),
+    ];
+    for (mode, structure) in cases {
+        let short = allocations_of_a_run(0.1, mode, structure);
+        let long = allocations_of_a_run(0.4, mode, structure);
         assert!(short > 0, "the counter counts (the loop thread itself allocates)");
-        assert_eq!(long, short, "{mode:?}: 300 more ticks allocated {} times", long as i64 - short as i64);
+        let more = long as i64 - short as i64;
+        assert_eq!(long, short, "{mode:?} {structure:?}: 300 more ticks allocated {more} times");
     }
 }

@@ -6,6 +6,7 @@ use parapose_core::presets::thesis_spec;
 use parapose_core::sim::PlantActuators;
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
+use parapose_rt::clock::monotonic_now_ns;
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, Experiment, IoFault, NoTracker, RealtimeRequest, RunOptions,
     Runtime, RuntimeConfig, RuntimeError, SafetyLimits, SimulatedPlant,
@@ -56,17 +57,20 @@ fn settings_are_checked_naming_the_field() {
     }
 }
 
-/// A driver that never answers, and one that panics at its 50th exchange.
+/// A driver that answers from its `answer_from`-th state query on (`None`: never), and one that
+/// panics at its 50th exchange.
 struct Broken {
     inner: SimulatedPlant,
     exchanges: usize,
     panic_at: Option<usize>,
-    answer: bool,
+    answer_from: Option<usize>,
+    state_queries: usize,
 }
 
 impl ActuatorIo for Broken {
     fn read_state(&mut self, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
-        if self.answer {
+        self.state_queries += 1;
+        if self.answer_from.is_some_and(|n| self.state_queries >= n) {
             self.inner.read_state(timeout_ns)
         } else {
             Err(IoFault::Timeout)
@@ -81,25 +85,47 @@ impl ActuatorIo for Broken {
     }
 }
 
-fn broken(answer: bool, panic_at: Option<usize>, runtime: &Runtime) -> Broken {
+fn broken(answer_from: Option<usize>, panic_at: Option<usize>, runtime: &Runtime) -> Broken {
     let model = runtime.experiment().model.clone();
     let start = Pose::from_array(runtime.experiment().setpoints[0]);
     let actuators = PlantActuators::spread(MotorModel::nominal_linear(), 0.0, 1);
     let inner = SimulatedPlant::new(model, &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
-    Broken { inner, exchanges: 0, panic_at, answer }
+    Broken { inner, exchanges: 0, panic_at, answer_from, state_queries: 0 }
 }
 
 #[test]
 fn silent_actuators_are_refused_before_the_log_is_created() {
     let runtime = Runtime::new(experiment(100), config()).unwrap();
-    let mut io = broken(false, None, &runtime);
+    let mut io = broken(None, None, &runtime);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("never.mcap");
-    let options = RunOptions { log_path: Some(&path), ..RunOptions::default() };
+    let options = RunOptions { log_path: Some(&path), initial_state_wait_s: 0.05, ..RunOptions::default() };
+    let asked_ns = monotonic_now_ns();
     let error = runtime.run(&mut NoTracker, &mut io, options).unwrap_err();
+    let waited_s = monotonic_now_ns().saturating_sub(asked_ns) as f64 * 1e-9;
     assert!(matches!(error, RuntimeError::NoInitialState(IoFault::Timeout)), "{error}");
+    assert!(error.to_string().contains("initial_state_wait_s"), "{error}");
+    assert!(waited_s >= 0.05, "asked again for the wait ({waited_s} s)");
+    assert!(io.state_queries >= 2, "{}", io.state_queries);
     assert!(!path.exists());
     assert_eq!(io.exchanges, 0, "nothing was commanded");
+    // Without a wait: one query.
+    let mut io = broken(None, None, &runtime);
+    let options = RunOptions { initial_state_wait_s: 0.0, ..RunOptions::default() };
+    assert!(runtime.run(&mut NoTracker, &mut io, options).is_err());
+    assert_eq!(io.state_queries, 1);
+    let options = RunOptions { initial_state_wait_s: f64::NAN, ..RunOptions::default() };
+    let message = runtime.run(&mut NoTracker, &mut io, options).unwrap_err().to_string();
+    assert!(message.contains("initial_state_wait_s"), "{message}");
+}
+
+#[test]
+fn a_robot_that_answers_on_the_third_query_is_waited_for() {
+    let runtime = Runtime::new(experiment(50), config()).unwrap();
+    let mut io = broken(Some(3), None, &runtime);
+    let report = runtime.run(&mut NoTracker, &mut io, RunOptions::default()).unwrap();
+    assert_eq!(io.state_queries, 3);
+    assert_eq!(report.stop.code, parapose_rt::StopCode::Finished, "{}", report.stop);
 }
 
 #[test]
@@ -110,7 +136,7 @@ fn a_dying_loop_thread_still_leaves_a_readable_log_ending_in_aborted() {
         ..SafetyLimits::default()
     };
     let runtime = Runtime::new(experiment(1000), RuntimeConfig { limits, ..config() }).unwrap();
-    let mut io = broken(true, Some(50), &runtime);
+    let mut io = broken(Some(1), Some(50), &runtime);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("aborted.mcap");
     let options = RunOptions { log_path: Some(&path), ..RunOptions::default() };
