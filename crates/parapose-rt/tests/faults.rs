@@ -14,9 +14,9 @@ use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{RobotModel, LEG_COUNT};
 use parapose_rt::clock::monotonic_now_ns;
 use parapose_rt::{
-    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Experiment, IoFault, RealtimeRequest,
-    RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant, SlotTracker, StopCode,
-    TrackerSample, TrackerSource, TrajectoryClock,
+    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, Experiment, IoFault,
+    RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant,
+    SlotTracker, StopCode, TrackerSample, TrackerSource, TrajectoryClock,
 };
 
 /// Records every command and checks it; from exchange `miss_from` on, replies time out.
@@ -242,6 +242,30 @@ fn nan_from_the_tracker_stops() {
     assert_eq!(report.stop.code, StopCode::TrackerNonFinite, "{}", report.stop);
     assert_eq!(report.stop.index, Some(1));
     assert!(report.stop.time_s >= 0.09 && report.stop.time_s < 0.5, "{}", report.stop);
+}
+
+#[test]
+fn both_structures_keep_running_on_the_angles_while_the_tracker_is_silent() {
+    let limits = SafetyLimits {
+        tracker_degrade_after_s: 0.08,
+        tracker_stop_after_s: f64::INFINITY,
+        ..SafetyLimits::default()
+    };
+    for structure in [ControlStructure::Cascade, ControlStructure::TrackerPose] {
+        let mut s = setup(0.5, CommandMode::Setpoint, limits, TrackerFault::Silent, 0.1);
+        let config = RuntimeConfig { structure, ..*s.runtime.config() };
+        s.runtime = Runtime::new(s.runtime.experiment().clone(), config).unwrap();
+        let (report, messages, s) = run(s, None);
+        assert_eq!(report.stop.code, StopCode::Finished, "{structure:?}: {}", report.stop);
+        assert_eq!(events(&messages, "degraded_to_angle_only").len(), 1, "{structure:?}");
+        assert!(report.angle_only_ticks > 200, "{structure:?}: {report:?}");
+        // On the angles (TrackerPose: IK(a_k + b̂) instead of the held tracker pose) the
+        // platform still follows: the true pose ends within 1 mm of the last setpoint.
+        let truth = s.io.inner.true_pose().to_array();
+        let last = s.runtime.experiment().setpoints.last().unwrap();
+        let error = (0..3).map(|a| (truth[a] - last[a]).powi(2)).sum::<f64>().sqrt();
+        assert!(error < 1e-3, "{structure:?}: {error:e} m");
+    }
 }
 
 #[test]
