@@ -87,6 +87,8 @@ enum TrackerFault {
     Silent,
     /// Every sample offset by 50 mm in x.
     Offset,
+    /// Every sample 200 mm higher (a tracker frame that is off).
+    Lifted,
 }
 
 struct FaultyTracker {
@@ -113,6 +115,10 @@ impl TrackerSource for FaultyTracker {
             }
             (TrackerFault::Offset, true, Some(mut s)) => {
                 s.pose[0] += 0.05;
+                Some(s)
+            }
+            (TrackerFault::Lifted, true, Some(mut s)) => {
+                s.pose[2] += 0.2;
                 Some(s)
             }
             (_, true, None) => None,
@@ -329,6 +335,20 @@ fn an_excessive_tracking_error_stops() {
     assert_eq!(report.stop.code, StopCode::TrackingError, "{}", report.stop);
     assert_eq!(report.stop.index, Some(0), "x");
     assert!(report.stop.value.abs() > 0.02);
+}
+
+#[test]
+fn a_cascade_target_out_of_reach_stops() {
+    // With a tracking bound that lets it through, the offset of a tracker 200 mm off (taken at
+    // once from its first sample) puts the target `setpoint − b̂` below the robot's reach.
+    let limits = SafetyLimits { max_position_error_m: 1.0, ..SafetyLimits::default() };
+    let (report, _, _) = run(setup(1.0, CommandMode::Setpoint, limits, TrackerFault::Lifted, 0.0), None);
+    assert_eq!(report.stop.code, StopCode::TargetUnreachable, "{}", report.stop);
+    assert_eq!(report.stop.code.number(), 20);
+    assert!(report.stop.index.is_some(), "names the leg");
+    // At the first sample captured after the start (35 ms latency, 29 Hz: 35–70 ms; the
+    // trajectory is on the deadlines here, so a loaded machine's skipped ones add to it).
+    assert!(report.stop.time_s > 0.03 && report.stop.time_s < 0.3, "{}", report.stop);
 }
 
 #[test]
