@@ -264,7 +264,9 @@ fn both_structures_keep_running_on_the_angles_while_the_tracker_is_silent() {
         let (report, messages, s) = run(s, None);
         assert_eq!(report.stop.code, StopCode::Finished, "{structure:?}: {}", report.stop);
         assert_eq!(events(&messages, "degraded_to_angle_only").len(), 1, "{structure:?}");
-        assert!(report.angle_only_ticks > 200, "{structure:?}: {report:?}");
+        // Silent from 0.1 s, degraded from 0.18 s of 0.5 s (wall time: the ticks a loaded
+        // machine skips are missing from both counts).
+        assert!(2 * report.angle_only_ticks > report.ticks_run, "{structure:?}: {report:?}");
         // On the angles (TrackerPose: IK(a_k + b̂) instead of the held tracker pose) the
         // platform still follows: the true pose ends within 1 mm of the last setpoint.
         let truth = s.io.inner.true_pose().to_array();
