@@ -61,7 +61,8 @@ pub enum LogError {
 /// Logger settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LoggerOptions {
-    /// Log every `n`-th tick's samples (`>= 1`); events and the stop are always logged.
+    /// Log every `n`-th tick's samples (`>= 1`); tracker samples, events and the stop are always
+    /// logged.
     pub tick_decimation: u32,
 }
 
