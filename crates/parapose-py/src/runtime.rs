@@ -29,7 +29,7 @@ use parapose_rt::timing::{DurationSummary, TimingSummary};
 use parapose_rt::udp_actuators::{UdpActuatorStats, UdpActuators};
 use parapose_rt::udp_tracker::{UdpTracker, UdpTrackerStats};
 use parapose_rt::{
-    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, EstimatorConfig, Experiment, IoFault,
+    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, EstimatorConfig, Experiment, IoFault,
     LatestSample, LoggerOptions, RealtimeRequest, RunOptions, RunReport, RunStatus, Runtime, RuntimeConfig,
     RuntimeError, SafetyLimits, StopCode,
 };
@@ -495,12 +495,19 @@ pub fn start_run(
     let model = core_model(model)?;
     let setpoints = rows::<6>(&setpoints, "setpoints")?;
     let nominal = plant_actuators(actuators_model)?;
-    let controller = controller_spec(controller, &nominal)?;
+    let controller_config = controller;
+    let controller = controller_spec(controller_config, &nominal)?;
     let mut estimator_config =
         EstimatorConfig { tracker_latency_s, tracker_interval_s, ..Default::default() };
-    if let Some(spec) = estimator_spec(estimator, None)? {
-        estimator_config.spec = spec;
-    }
+    // As in the simulator: a controller with an estimator (its preset's, or given) closes on the
+    // actuator angles (the cascade), one without on the tracker's pose (the thesis).
+    let structure = match estimator_spec(estimator, controller_config)? {
+        Some(spec) => {
+            estimator_config.spec = spec;
+            ControlStructure::Cascade
+        }
+        None => ControlStructure::TrackerPose,
+    };
     if log_decimation == 0 {
         return Err(invalid("log_decimation must be >= 1 (1: every tick)".into()));
     }
@@ -511,6 +518,7 @@ pub fn start_run(
         exchange_timeout_s,
         limits: safety_limits(limits)?,
         estimator: estimator_config,
+        structure,
         realtime: if realtime { RealtimeRequest::default() } else { RealtimeRequest::NONE },
         ..RuntimeConfig::default()
     };
@@ -538,6 +546,7 @@ pub fn start_run(
                     stop_flag: Some(&stop),
                     metadata,
                     status: Some(&status),
+                    ..RunOptions::default()
                 };
                 let outcome = runtime.run(&mut source, &mut io, options);
                 Finished { outcome, tracker: tracker_driver.finish(), actuators: io }

@@ -14,9 +14,9 @@ use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{RobotModel, LEG_COUNT};
 use parapose_rt::clock::monotonic_now_ns;
 use parapose_rt::{
-    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Experiment, IoFault, RealtimeRequest,
-    RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant, SlotTracker, StopCode,
-    TrackerSample, TrackerSource, TrajectoryClock,
+    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, Experiment, IoFault,
+    RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant,
+    SlotTracker, StopCode, TrackerSample, TrackerSource, TrajectoryClock,
 };
 
 /// Records every command and checks it; from exchange `miss_from` on, replies time out.
@@ -87,6 +87,8 @@ enum TrackerFault {
     Silent,
     /// Every sample offset by 50 mm in x.
     Offset,
+    /// Every sample 200 mm higher (a tracker frame that is off).
+    Lifted,
 }
 
 struct FaultyTracker {
@@ -113,6 +115,10 @@ impl TrackerSource for FaultyTracker {
             }
             (TrackerFault::Offset, true, Some(mut s)) => {
                 s.pose[0] += 0.05;
+                Some(s)
+            }
+            (TrackerFault::Lifted, true, Some(mut s)) => {
+                s.pose[2] += 0.2;
                 Some(s)
             }
             (_, true, None) => None,
@@ -245,6 +251,32 @@ fn nan_from_the_tracker_stops() {
 }
 
 #[test]
+fn both_structures_keep_running_on_the_angles_while_the_tracker_is_silent() {
+    let limits = SafetyLimits {
+        tracker_degrade_after_s: 0.08,
+        tracker_stop_after_s: f64::INFINITY,
+        ..SafetyLimits::default()
+    };
+    for structure in [ControlStructure::Cascade, ControlStructure::TrackerPose] {
+        let mut s = setup(0.5, CommandMode::Setpoint, limits, TrackerFault::Silent, 0.1);
+        let config = RuntimeConfig { structure, ..*s.runtime.config() };
+        s.runtime = Runtime::new(s.runtime.experiment().clone(), config).unwrap();
+        let (report, messages, s) = run(s, None);
+        assert_eq!(report.stop.code, StopCode::Finished, "{structure:?}: {}", report.stop);
+        assert_eq!(events(&messages, "degraded_to_angle_only").len(), 1, "{structure:?}");
+        // Silent from 0.1 s, degraded from 0.18 s of 0.5 s (wall time: the ticks a loaded
+        // machine skips are missing from both counts).
+        assert!(2 * report.angle_only_ticks > report.ticks_run, "{structure:?}: {report:?}");
+        // On the angles (TrackerPose: IK(a_k + b̂) instead of the held tracker pose) the
+        // platform still follows: the true pose ends within 1 mm of the last setpoint.
+        let truth = s.io.inner.true_pose().to_array();
+        let last = s.runtime.experiment().setpoints.last().unwrap();
+        let error = (0..3).map(|a| (truth[a] - last[a]).powi(2)).sum::<f64>().sqrt();
+        assert!(error < 1e-3, "{structure:?}: {error:e} m");
+    }
+}
+
+#[test]
 fn a_stale_tracker_degrades_to_angle_only_then_stops() {
     let limits =
         SafetyLimits { tracker_degrade_after_s: 0.08, tracker_stop_after_s: 0.2, ..SafetyLimits::default() };
@@ -305,6 +337,20 @@ fn an_excessive_tracking_error_stops() {
     assert_eq!(report.stop.code, StopCode::TrackingError, "{}", report.stop);
     assert_eq!(report.stop.index, Some(0), "x");
     assert!(report.stop.value.abs() > 0.02);
+}
+
+#[test]
+fn a_cascade_target_out_of_reach_stops() {
+    // With a tracking bound that lets it through, the offset of a tracker 200 mm off (taken at
+    // once from its first sample) puts the target `setpoint − b̂` below the robot's reach.
+    let limits = SafetyLimits { max_position_error_m: 1.0, ..SafetyLimits::default() };
+    let (report, _, _) = run(setup(1.0, CommandMode::Setpoint, limits, TrackerFault::Lifted, 0.0), None);
+    assert_eq!(report.stop.code, StopCode::TargetUnreachable, "{}", report.stop);
+    assert_eq!(report.stop.code.number(), 20);
+    assert!(report.stop.index.is_some(), "names the leg");
+    // At the first sample captured after the start (35 ms latency, 29 Hz: 35–70 ms; the
+    // trajectory is on the deadlines here, so a loaded machine's skipped ones add to it).
+    assert!(report.stop.time_s > 0.03 && report.stop.time_s < 0.3, "{}", report.stop);
 }
 
 #[test]
