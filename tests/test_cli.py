@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -411,7 +412,7 @@ def test_check_refuses_unknown_trajectories_and_untimed_files(
 
 
 def test_demo(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    code, out, err = run(capsys, "demo", "--out", tmp_path)
+    code, out, err = run(capsys, "demo", "--only", "twin", "--out", tmp_path)
     assert code == 0 and err == ""
     summary = json.loads((tmp_path / "summary.json").read_text())
     names = ["thesis-fk", "thesis-linear", "thesis-nonlinear", "thesis-experiment"]
@@ -439,6 +440,33 @@ def test_demo(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     )
     assert "measured now on this machine" in out
     assert out.rstrip().endswith(str(tmp_path / "summary.json"))
+
+
+def test_demo_robot_part_runs_the_experiment_on_the_emulator_processes(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    code, out, _ = run(capsys, "demo", "--only", "robot", "--duration", "2", "--json", "--out", tmp_path)
+    data = json.loads(out)
+    experiment = data["experiment"]
+    # Two seconds are too short for the bounds (the steady-state window is the last 0.5 s of a
+    # transient): the exit code says so, and says only that.
+    assert code == (0 if data["passed"] else 1)
+    assert [run["controller"] for run in experiment["runs"]] == ["open-loop", "thesis-pi", "parapose-cascade"]
+    for run_data in experiment["runs"]:
+        # A run ends at its end, or (a host that takes the vCPUs away for 20 ms: steal) in a
+        # controlled stop on missed replies; never otherwise.
+        assert run_data["stop"]["name"] in ("finished", "actuator_missed_reply"), run_data["stop"]
+        assert run_data["tracker"]["kind"] == "serial" and run_data["tracker"]["rejected_frames"] == 0
+        if not run_data["stop"]["finished"]:
+            continue
+        assert run_data["tracker"]["frames"] > 40 and run_data["tracker_to_command"]["samples"] > 40
+        metrics = run_data["metrics"]
+        for against in ("metrics", "metrics_measured", "metrics_tracker"):
+            assert all(math.isfinite(metrics[against][axis]["nitae"]) for axis in ("x", "y", "z"))
+        folder = Path(run_data["out_dir"])
+        for name in ("run.mcap", "report.json", "metrics.json", "truth.csv", "tracking.png", "error.png"):
+            assert (folder / name).is_file(), name
+    assert [ref["controller"] for ref in experiment["reference"]] == ["open-loop", "thesis-pi"]
 
 
 # --- the installed script -------------------------------------------------------------------------

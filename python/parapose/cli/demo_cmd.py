@@ -320,6 +320,7 @@ def _timing_table(summaries: list[dict[str, Any]]) -> str:
                 summary["missed_replies"],
                 summary["tracker"].get("frames", "-"),
                 summary["sched_fifo"],
+                "-" if summary["cpu_steal_percent"] is None else f"{summary['cpu_steal_percent']:.1f}",
             )
         )
     header = (
@@ -332,8 +333,14 @@ def _timing_table(summaries: list[dict[str, Any]]) -> str:
         "missed",
         "frames",
         "SCHED_FIFO",
+        "steal %",
     )
-    return format_table(header, rows, title="loop timing (1 kHz):")
+    return format_table(
+        header,
+        rows,
+        title="loop timing (1 kHz; steal: the share of CPU time the virtual machine's host took, which "
+        "no priority inside the machine can prevent):",
+    )
 
 
 def _axis_values(metrics: dict[str, dict[str, float]] | None, metric: str) -> list[float]:

@@ -19,9 +19,12 @@ from .runner import RunResult
 
 __all__ = [
     "DEMO_CONTROLLERS",
+    "EMULATED_MAX_MISSED_REPLIES",
     "compare_on_emulators",
+    "cpu_times",
     "experiment_run_file",
     "run_summary",
+    "steal_percent",
     "tracker_to_command_latency",
 ]
 
@@ -46,7 +49,15 @@ kind = "serial"
 device = "(the tracker emulator's pty)"
 latency_ms = 35.0
 rate_hz = 29.0
+[safety]
+max_missed_replies = {max_missed_replies}
 """
+
+EMULATED_MAX_MISSED_REPLIES = 20
+"""The emulated runs' ``[safety] max_missed_replies`` (20 ms without a reply), not the default 2: the robot
+emulator is a process on the same CPUs as the runtime, and on a virtual machine a vCPU is taken away by
+the host for milliseconds at a time (steal time); a robot's own controller is not. The fault tests run
+with the default and check that a stopped robot stops the run within 2 ticks."""
 
 
 def experiment_run_file(
@@ -60,6 +71,7 @@ def experiment_run_file(
         model=model,
         duration_s=float(duration_s),
         realtime="true" if realtime else "false",
+        max_missed_replies=EMULATED_MAX_MISSED_REPLIES,
     )
     return load_run_string(text, name=controller)
 
@@ -87,6 +99,27 @@ def tracker_to_command_latency(result: RunResult) -> dict[str, float | int | Non
     }
 
 
+def cpu_times() -> tuple[int, ...] | None:
+    """The machine's cumulative CPU times (Linux ``/proc/stat``: user, nice, system, idle, iowait, irq,
+    softirq, steal, in clock ticks), or None elsewhere."""
+    try:
+        with open("/proc/stat", encoding="ascii") as stat:
+            fields = stat.readline().split()
+    except OSError:
+        return None
+    return tuple(int(value) for value in fields[1:9]) if fields[:1] == ["cpu"] and len(fields) >= 9 else None
+
+
+def steal_percent(before: tuple[int, ...] | None, after: tuple[int, ...] | None) -> float | None:
+    """The share of the CPU time the hypervisor gave to other machines between two :func:`cpu_times`, %
+    (a virtual machine's *steal*: its vCPUs stopped; no priority inside the machine helps)."""
+    if before is None or after is None:
+        return None
+    delta = [b - a for a, b in zip(before, after, strict=True)]
+    total = sum(delta)
+    return 100.0 * delta[7] / total if total > 0 else None
+
+
 def compare_on_emulators(
     out_dir: str | os.PathLike[str],
     controllers: Sequence[str] = DEMO_CONTROLLERS,
@@ -102,7 +135,9 @@ def compare_on_emulators(
         run = experiment_run_file(controller, duration_s, model=model, realtime=realtime)
         if progress is not None:
             progress(f"[{index}/{len(controllers)}] {controller}: starting the emulators and the run")
+        before = cpu_times()
         result = run_on_emulators(run, Path(out_dir) / controller)
+        result.report["cpu_steal_percent"] = steal_percent(before, cpu_times())
         if progress is not None:
             stop = result.report["stop"]
             progress(
@@ -126,5 +161,6 @@ def run_summary(result: RunResult) -> dict[str, Any]:
         "actuators": report["actuators"],
         "missed_replies": report["missed_replies"],
         "tracker_to_command": tracker_to_command_latency(result),
+        "cpu_steal_percent": report.get("cpu_steal_percent"),
         "out_dir": os.fspath(result.out_dir),
     }
