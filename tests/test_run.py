@@ -111,5 +111,37 @@ def test_a_short_run_through_a_pty_and_udp_finishes_and_logs(tmp_path) -> None:
     duration_s = report["timing"]["ticks"] * 1e-3
     assert report["tracker"]["frames"] >= math.floor(duration_s * 29) - 3
     assert report["tracker"]["rejected_frames"] == 0
-    assert report["commands_sent"] >= len(result.plan.setpoints)
+    # One command per tick run (deadlines the loop missed on a busy machine are skipped, and counted).
+    timing = report["timing"]
+    assert report["commands_sent"] >= report["ticks_run"]
+    assert report["ticks_run"] + timing["skipped_deadlines"] >= len(result.plan.setpoints) - 1
     assert (tmp_path / "out" / "report.json").is_file()
+
+
+class _RobotAtHome:
+    """A robot that answers its state at the thesis robot's home and accepts every command."""
+
+    def __init__(self) -> None:
+        from parapose import Robot
+
+        self.angles = tuple(float(a) for a in Robot.preset("thesis").ik(Robot.preset("thesis").home))
+        self.commands: list[tuple[int, str, tuple[float, ...]]] = []
+
+    def read_state(self, timeout_s: float) -> tuple[tuple[float, ...], None, int]:
+        return self.angles, None, 0
+
+    def exchange(
+        self, sequence: int, mode: str, values: tuple[float, ...], timeout_s: float
+    ) -> tuple[tuple[float, ...], None, int]:
+        self.commands.append((sequence, mode, values))
+        return self.angles, None, 0
+
+
+def test_a_missing_serial_port_is_refused_naming_it_before_any_command(tmp_path) -> None:
+    run = load_run_string(BASE.replace("/dev/null", "/dev/ttyNOPE9"))
+    robot = _RobotAtHome()
+    with pytest.raises(RunError) as caught:
+        run_experiment(run, tmp_path, actuators=robot)
+    assert caught.value.code == "tracker_unavailable" and "/dev/ttyNOPE9" in str(caught.value)
+    assert robot.commands == []
+

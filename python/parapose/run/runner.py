@@ -397,13 +397,20 @@ def run_experiment(
     return result
 
 
-def print_status(duration_s: float, stream: Any = sys.stderr) -> StatusCallback:
-    """A status callback that rewrites one line on a terminal (and prints nothing elsewhere)."""
+def print_status(duration_s: float, stream: Any = sys.stderr, every_s: float = 5.0) -> StatusCallback:
+    """A status callback: on a terminal it rewrites one line at each call; elsewhere (a log file, CI) it
+    prints a line every ``every_s`` seconds."""
     interactive = bool(getattr(stream, "isatty", lambda: False)())
+    last = -math.inf
 
     def show(status: dict[str, Any], tracker_rate_hz: float) -> None:
+        nonlocal last
+        line = status_line(status, tracker_rate_hz, duration_s)
         if interactive:
-            stream.write("\r" + status_line(status, tracker_rate_hz, duration_s) + "\x1b[K")
+            stream.write("\r" + line + "\x1b[K")
             stream.flush()
+        elif time.monotonic() - last >= every_s:
+            last = time.monotonic()
+            print(line, file=stream, flush=True)
 
     return show
