@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import signal
 import sys
 from typing import Any
@@ -79,9 +80,28 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     tracker.add_argument(
         "--record-truth", metavar="PATH", help="write every true pose received to this CSV (m, rad)"
     )
+    tracker.add_argument(
+        "--realtime",
+        action="store_true",
+        help=f"run under SCHED_FIFO (priority {_REALTIME_PRIORITY}) so that other work on the machine does "
+        "not delay the frames beyond --latency-ms; a refusal is reported, not fatal",
+    )
     add_common_arguments(tracker, robot=False)
     tracker.set_defaults(run=run_tracker)
     add_robot_parser(actions)
+
+
+_REALTIME_PRIORITY = 70
+"""The tracker emulator's SCHED_FIFO priority: below the runtime's loop and the robot emulator (80)."""
+
+
+def _realtime() -> str:
+    """SCHED_FIFO for this process: ``"granted"`` or ``"refused (...)"``."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(_REALTIME_PRIORITY))
+    except (OSError, AttributeError) as error:
+        return f"refused ({error})"
+    return "granted"
 
 
 def run_tracker(args: argparse.Namespace) -> Report:
@@ -100,6 +120,7 @@ def run_tracker(args: argparse.Namespace) -> Report:
         seed=args.seed,
         angle_unit=args.angle_unit,
     )
+    sched_fifo = _realtime() if args.realtime else "not_requested"
     stopping = False
 
     def stop(*_: object) -> None:
@@ -128,11 +149,13 @@ def run_tracker(args: argparse.Namespace) -> Report:
     text = "tracker emulator stopped: " + ", ".join(
         f"{key.replace('_', ' ')} {value}" for key, value in stats.items()
     )
+    text += f"; SCHED_FIFO {sched_fifo}"
     data = {
         "output": config.output,
         "device": emulator.device,
         "source": f"{host}:{port}",
         "stats": stats,
+        "sched_fifo": sched_fifo,
         "truth": None if emulator.truth is None else str(emulator.truth.path),
         "truth_rows": None if emulator.truth is None else emulator.truth.rows,
     }

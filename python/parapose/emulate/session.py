@@ -55,7 +55,8 @@ class SessionSettings:
     record_truth : path-like or None
         Where the tracker emulator writes the true poses it receives (CSV, ``parapose.runlog``).
     realtime : bool
-        Ask for SCHED_FIFO and locked memory for the robot emulator's loop (a refusal is not fatal).
+        Ask for SCHED_FIFO for both emulators (and locked memory for the robot emulator's loop); a
+        refusal is not fatal.
     """
 
     scenario: str = "thesis-experiment"
@@ -188,6 +189,8 @@ class EmulatorSession:
             tracker_args += ["--udp", f"127.0.0.1:{self.tracker_port}"]
         if s.record_truth is not None:
             tracker_args += ["--record-truth", os.fspath(s.record_truth)]
+        if s.realtime:
+            tracker_args.append("--realtime")
         self._tracker = _Process("tracker", tracker_args, ["source", s.tracker])
         source = self._tracker.values["source"]
         self.tracker_device = self._tracker.values.get("pty")
