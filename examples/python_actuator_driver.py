@@ -27,7 +27,7 @@ Run as a script, it starts the two emulator processes (``EmulatorSession``), run
 trajectory through ``run_experiment(..., actuators=UdpActuatorDriver(...))`` and prints how the run
 ended and the loop timing::
 
-    python examples/python_actuator_driver.py --out out/driver [--duration 2] [--tracker udp|none]
+    python examples/python_actuator_driver.py --out out/driver [--duration 1] [--tracker udp|none]
 """
 
 from __future__ import annotations
@@ -232,7 +232,7 @@ def main() -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True, help="output folder of the run (created)")
-    parser.add_argument("--duration", type=float, default=2.0, help="trajectory duration, s (default 2)")
+    parser.add_argument("--duration", type=float, default=1.0, help="trajectory duration, s (default 1)")
     parser.add_argument(
         "--tracker", choices=["udp", "none"], default="udp", help="emulated UDP tracker, or angle-only"
     )

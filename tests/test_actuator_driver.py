@@ -198,6 +198,21 @@ def test_a_driver_missing_a_method_is_refused_before_motion(tmp_path) -> None:
     assert not (tmp_path / "run.mcap").exists()
 
 
+class _BrokenCard(_NoExchange):
+    def read_state(self, timeout_s: float) -> Any:
+        raise OSError("DAQ card not found")
+
+    def exchange(self, sequence: int, mode: str, values: list[float], timeout_s: float) -> Any:
+        raise AssertionError("nothing may be commanded")
+
+
+def test_a_driver_whose_first_state_fails_is_refused_before_motion(tmp_path) -> None:
+    with pytest.raises(RunError) as caught:
+        run_experiment(load_run_string(RUN), tmp_path, actuators=_BrokenCard(), figures=False)
+    assert caught.value.code == "no_initial_state"
+    assert not (tmp_path / "run.mcap").exists()
+
+
 def test_a_driver_that_cannot_be_loaded_or_built_is_refused(tmp_path) -> None:
     missing = DriverSpec("python", {"driver": f"{tmp_path / 'nowhere.py'}:Driver", "options": {}})
     with pytest.raises(RunError) as caught:
