@@ -48,6 +48,7 @@ bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches agai
 	$(PY) benches/bench_calibrate.py
 	$(PY) benches/bench_identify.py
 	$(PY) benches/bench_protocol.py
+	$(PY) benches/bench_actuator_driver.py
 
 clean: ## Remove build products, the venv and demo output
 	rm -rf target $(VENV) out python/parapose/_core*.so
