@@ -16,9 +16,10 @@ deadlines and missed replies (``safety.max_missed_replies`` is raised to ``--max
 that on a loaded machine both drivers still run the whole experiment). Printed: the median of each
 over the repeats per driver, and the ratio Python / built-in of the medians; and, in this process,
 what one command encode and one state decode cost through :mod:`parapose.protocol` (the example
-driver's codecs) and through the bare ``_core`` functions under them. The machine may be shared with
-other work (the load average is in the JSON): the ratios are the figures to read, not the absolute
-times. This is not a test.
+driver's codecs) and through the bare ``_core`` functions under them, and the example driver's
+``exchange`` round trip called from the main thread (no loop thread, no GIL hand-over). The machine
+may be shared with other work (the load average is in the JSON): the ratios are the figures to read,
+not the absolute times. This is not a test.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import argparse
 import json
 import statistics
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +38,7 @@ from _benchutil import machine, median_seconds
 from parapose import _core
 from parapose.emulate.session import EmulatorSession, SessionSettings
 from parapose.protocol import ActuatorCommand, ActuatorState
-from parapose.run import RunError, load_run_string, run_experiment
+from parapose.run import DriverSpec, RunError, load_driver, load_run_string, run_experiment
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "python_actuator_driver.py"
 
@@ -145,10 +147,33 @@ def codec_cost_s(repeats: int = 5, calls: int = 2000) -> dict[str, float]:
     }
 
 
+def direct_exchange_s(session: EmulatorSession, calls: int = 2000) -> float:
+    """Median round trip of the example driver's ``exchange`` called from this (the main) thread against
+    the emulator, s: the driver's own cost and the emulator's reply, without the loop thread's taking of
+    the GIL. The robot is held where it is (setpoint mode, its own angles)."""
+    options = {"robot": session.robot_address, "bind": "127.0.0.1:0"}
+    driver = load_driver(DriverSpec("python", {"driver": f"{EXAMPLE}:UdpActuatorDriver", "options": options}))
+    try:
+        state = driver.read_state(1.0)
+        if state is None:
+            raise RuntimeError("the robot emulator does not answer")
+        hold = [float(angle) for angle in state[0]]
+        times = np.empty(calls)
+        for k in range(calls):
+            start = time.perf_counter()
+            driver.exchange(k + 1, "setpoint", hold, 0.1)
+            times[k] = time.perf_counter() - start
+            time.sleep(0.0005)  # about the loop's pace
+    finally:
+        driver.close()
+    return float(np.median(times))
+
+
 def measure(duration_s: float, repeats: int, max_missed: int, progress: bool = True) -> dict[str, Any]:
     """Alternating runs of the two drivers against one emulator session; medians and ratios."""
     runs: dict[str, list[dict[str, Any]]] = {driver: [] for driver in DRIVERS}
     with EmulatorSession(SessionSettings(tracker="udp")) as session, tempfile.TemporaryDirectory() as tmp:
+        direct_s = direct_exchange_s(session)
         for repeat in range(repeats):
             order = DRIVERS if repeat % 2 == 0 else DRIVERS[::-1]  # neither always first
             for driver in order:
@@ -174,6 +199,7 @@ def measure(duration_s: float, repeats: int, max_missed: int, progress: bool = T
         "medians": medians,
         "ratio_python_to_builtin": ratios,
         "codec_per_exchange": codec_cost_s(),
+        "direct_exchange_s": direct_s,
     }
 
 
@@ -197,7 +223,9 @@ def table(result: dict[str, Any]) -> str:
     lines.append(
         "one command encode + one state decode: parapose.protocol "
         f"{codec['parapose_protocol_s'] * 1e6:.1f} us, "
-        f"the bare _core functions {codec['core_functions_s'] * 1e6:.1f} us"
+        f"the bare _core functions {codec['core_functions_s'] * 1e6:.1f} us; the example driver's exchange "
+        "called from the main thread (round trip to the emulator): "
+        f"{result['direct_exchange_s'] * 1e6:.1f} us"
     )
     return "\n".join(lines)
 
