@@ -158,14 +158,12 @@ class UdpActuatorDriver:
             self.timeouts += 1
             return None
         while True:
-            remaining_s = deadline_s - time.monotonic()
-            if remaining_s <= 0.0:
-                self.timeouts += 1
-                return None
-            self._socket.settimeout(remaining_s)
+            # Past the deadline, still look once without waiting (timeout 0: non-blocking): send() gave
+            # the GIL away, and taking it back may have taken longer than the reply did.
+            self._socket.settimeout(max(deadline_s - time.monotonic(), 0.0))
             try:
                 data = self._socket.recv(2 * ACTUATOR_STATE_LEN)
-            except (TimeoutError, ConnectionRefusedError):
+            except (TimeoutError, BlockingIOError, ConnectionRefusedError):
                 self.timeouts += 1
                 return None
             try:

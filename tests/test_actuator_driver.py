@@ -2,10 +2,11 @@
 loopback robot socket, and through the runtime against the robot emulator — as an instance and named
 in a run file; a driver that raises, one that returns a wrong shape, one that lacks a method.
 
-The runs assert stop codes and counts, never timing. The machine may be loaded, so the run file gives
-the robot more time than the defaults: 500 Hz with a 1.8 ms exchange timeout (the runtime's own first
-state query waits only that long and is not retried), and 25 missed replies in a row before a stop (a
-missed reply is not what is tested here).
+The runs assert stop codes and counts, never timing. The machine may be loaded (on the shared 2-core
+development machine the emulator, not realtime here, went 50 ms without answering), so the run file
+gives the robot more time than the defaults: 200 Hz with a 4.5 ms exchange timeout (the runtime's own
+first state query waits only that long and is not retried), and 1000 missed replies in a row before a
+stop (a missed reply is not what is tested here).
 """
 
 from __future__ import annotations
@@ -41,10 +42,10 @@ duration_s = 0.3
 kind = "none"
 [loop]
 realtime = false
-rate_hz = 500
-exchange_timeout_ms = 1.8
+rate_hz = 200
+exchange_timeout_ms = 4.5
 [safety]
-max_missed_replies = 25
+max_missed_replies = 1000
 """
 
 
@@ -176,7 +177,7 @@ def test_a_failing_driver_stops_the_run_with_actuator_fault(
     example, session, tmp_path, fault: str, message: str
 ) -> None:
     run = load_run_string(RUN)
-    with _faulty(example, session.robot_address, 50, fault) as driver:
+    with _faulty(example, session.robot_address, 5, fault) as driver:
         result = run_experiment(run, tmp_path, actuators=driver, figures=False)
     report = result.report
     assert report["stop"]["name"] == "actuator_fault" and not result.finished
