@@ -161,6 +161,8 @@ def _faulty(example: ModuleType, robot: str, after: int, fault: str) -> Any:
             if fault == "raise":
                 raise OSError("DAQ card: amplifier 3 over temperature")
             angles, voltages, flags = reply
+            if fault == "flag":
+                return angles, voltages, flags | 0x01  # the state's fault bit
             return angles[:5], voltages, flags
 
     return Faulty(robot=robot, bind="127.0.0.1:0")
@@ -171,17 +173,21 @@ def _faulty(example: ModuleType, robot: str, after: int, fault: str) -> Any:
     [
         ("raise", "amplifier 3 over temperature"),
         ("shape", "return (angles_rad: 6 floats, voltages_v: 6 floats or None, flags: int)"),
+        ("flag", None),
     ],
 )
 def test_a_failing_driver_stops_the_run_with_actuator_fault(
-    example, session, tmp_path, fault: str, message: str
+    example, session, tmp_path, fault: str, message: str | None
 ) -> None:
     run = load_run_string(RUN)
     with _faulty(example, session.robot_address, 5, fault) as driver:
         result = run_experiment(run, tmp_path, actuators=driver, figures=False)
     report = result.report
     assert report["stop"]["name"] == "actuator_fault" and not result.finished
-    assert message in report["actuators"]["driver_error"]
+    if message is None:  # the fault flag is the actuators' report, not the driver's failure
+        assert report["actuators"]["driver_error"] is None and int(report["stop"]["value"]) & 0x01
+    else:
+        assert message in report["actuators"]["driver_error"]
     assert report["stop"]["tick"] < len(result.plan.setpoints) - 1  # at the fault, before the end
     assert result.log_path.is_file()
 
