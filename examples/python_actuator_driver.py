@@ -27,7 +27,7 @@ Run as a script, it starts the two emulator processes (``EmulatorSession``), run
 trajectory through ``run_experiment(..., actuators=UdpActuatorDriver(...))`` and prints how the run
 ended and the loop timing::
 
-    python examples/python_actuator_driver.py --out out/driver [--duration 1] [--tracker udp|none]
+    python examples/python_actuator_driver.py --out out/driver [--duration 1] [--rate 1000] [--tracker none]
 """
 
 from __future__ import annotations
@@ -213,14 +213,22 @@ kind = "{tracker}"
 {tracker_keys}
 [loop]
 realtime = {realtime}
+rate_hz = {rate_hz}
+exchange_timeout_ms = {exchange_timeout_ms}
 """
 
 
-def run_file_text(duration_s: float, tracker: str, tracker_bind: str | None, realtime: bool) -> str:
-    """The run file of the script (and of the test and the bench): ``thesis-experiment`` on ``thesis``."""
+def run_file_text(duration_s: float, tracker: str, tracker_bind: str, realtime: bool, rate_hz: float) -> str:
+    """The script's run file: ``thesis-experiment`` on ``thesis``, the exchange timeout 80 % of the period
+    (the run file's default at 1 kHz, 0.8 ms)."""
     keys = f'bind = "{tracker_bind}"' if tracker == "udp" else ""
     return RUN_FILE.format(
-        duration_s=duration_s, tracker=tracker, tracker_keys=keys, realtime=str(realtime).lower()
+        duration_s=duration_s,
+        tracker=tracker,
+        tracker_keys=keys,
+        realtime=str(realtime).lower(),
+        rate_hz=rate_hz,
+        exchange_timeout_ms=0.8e3 / rate_hz,
     )
 
 
@@ -234,6 +242,7 @@ def main() -> None:
     parser.add_argument(
         "--tracker", choices=["udp", "none"], default="udp", help="emulated UDP tracker, or angle-only"
     )
+    parser.add_argument("--rate", type=float, default=1000.0, help="loop rate, Hz (default 1000)")
     parser.add_argument(
         "--realtime", action="store_true", help="ask for SCHED_FIFO and locked memory (refusal not fatal)"
     )
@@ -242,7 +251,7 @@ def main() -> None:
     settings = SessionSettings(tracker="udp", realtime=args.realtime)
     with EmulatorSession(settings) as session:
         bind = session.tracker_driver()["bind"]
-        run = load_run_string(run_file_text(args.duration, args.tracker, bind, args.realtime))
+        run = load_run_string(run_file_text(args.duration, args.tracker, bind, args.realtime, args.rate))
         with UdpActuatorDriver(robot=session.robot_address, bind="127.0.0.1:0") as driver:
             result = run_experiment(run, args.out, actuators=driver, figures=False)
             counts = driver.stats
@@ -259,6 +268,8 @@ def main() -> None:
         f"{timing['overruns']} overruns; missed replies {report['missed_replies']}"
     )
     print(f"driver: {counts}")
+    if stop["name"] == "actuator_missed_reply":
+        print("(a loaded machine delays the emulator and the driver: try --rate 500 or --realtime)")
     (args.out / "driver.json").write_text(json.dumps(counts, indent=2) + "\n", encoding="utf-8")
     print(f"results in {args.out}")
 
