@@ -270,6 +270,15 @@ impl ActuatorIo for Actuators {
     }
 }
 
+/// `no_initial_state`, with a Python driver's exception text when it raised.
+fn no_initial_state(fault: IoFault, io: &Actuators) -> PyErr {
+    let error = RuntimeError::NoInitialState(fault);
+    match io.python_error() {
+        Some(text) => refused("no_initial_state", format!("{error}; the driver raised: {text}")),
+        None => runtime_error(&error),
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Settings
 
@@ -458,9 +467,7 @@ pub fn read_actuator_state(
     }
     let mut io = Actuators::open(actuators)?;
     let timeout_ns = parapose_rt::clock::seconds_to_ns(timeout_s);
-    let state = py
-        .detach(|| io.read_state(timeout_ns))
-        .map_err(|e| runtime_error(&RuntimeError::NoInitialState(e)))?;
+    let state = py.detach(|| io.read_state(timeout_ns)).map_err(|e| no_initial_state(e, &io))?;
     let voltages = state.voltages_v.iter().all(|v| v.is_finite()).then_some(state.voltages_v);
     Ok((state.angles_rad, voltages, state.flags))
 }
@@ -533,8 +540,7 @@ pub fn start_run(
     // The initial state is read here (GIL released: a Python driver takes it back), so that a
     // robot that does not answer is refused before the handle exists.
     let timeout_ns = parapose_rt::clock::seconds_to_ns(exchange_timeout_s.max(0.0)).max(1);
-    py.detach(|| io.read_state(timeout_ns.max(200_000_000)))
-        .map_err(|e| runtime_error(&RuntimeError::NoInitialState(e)))?;
+    py.detach(|| io.read_state(timeout_ns.max(200_000_000))).map_err(|e| no_initial_state(e, &io))?;
     let thread = {
         let (stop, status) = (stop.clone(), status.clone());
         std::thread::Builder::new()

@@ -383,12 +383,20 @@ def run_experiment(
         )
     plan = plan_start(run, np.asarray(angles, dtype=np.float64))
     staging = _staging_path(out)
-    handle = _start(run, plan, driver, staging)
-    report, interrupted = _watch(handle, on_status)
-    if staging != out / LOG_NAME:
-        shutil.move(staging, out / LOG_NAME)
-        if report.get("log"):
-            report["log"]["path"] = os.fspath(out / LOG_NAME)
+    try:
+        handle = _start(run, plan, driver, staging)
+        report, interrupted = _watch(handle, on_status)
+    except _core.RunError as error:  # a log that could not be written, a loop thread that died
+        raise _refused(error) from None
+    finally:
+        # Whatever the run wrote (its whole log, or what a failed run left) goes to the output folder.
+        if staging != out / LOG_NAME and staging.exists():
+            if staging.stat().st_size > 0:
+                shutil.move(staging, out / LOG_NAME)
+            else:
+                staging.unlink()
+    if report.get("log"):
+        report["log"]["path"] = os.fspath(out / LOG_NAME)
     result = RunResult(run=run, out_dir=out, plan=plan, report=report, interrupted=interrupted)
     if write:
         from . import outputs  # reading the log and plotting: after the loop has ended
