@@ -23,6 +23,7 @@ from . import (
     kinematics_cmd,
     robot_cmd,
     run_cmd,
+    runlog_cmd,
     simulate_cmd,
     tune_cmd,
     workspace_cmd,
@@ -51,6 +52,7 @@ examples:
   parapose demo --out out/demo
   parapose calibrate plan --robot thesis-ruler --n 60 --out plan.csv
   parapose identify record --synthetic --out out/ident/data
+  parapose runlog run.mcap --truth truth.csv
 
 Run 'parapose COMMAND --help' for a command's options and units.
 """
@@ -72,6 +74,7 @@ def build_parser() -> Parser:
         calibrate_cmd,
         emulate_cmd,
         run_cmd,
+        runlog_cmd,
         demo_cmd,
     ):
         module.register(commands)
