@@ -84,6 +84,8 @@ def _check_report(run: RunFile) -> Report:
 
 
 _AXES = ("x", "y", "z", "alpha", "beta", "gamma")
+_AGAINST = ("metrics", "metrics_measured", "metrics_tracker")
+"""The per-axis metrics of ``RunMetrics.to_dict()``: against the truth, the estimate, the tracker."""
 
 
 def run_report(result: RunResult) -> Report:
@@ -108,7 +110,8 @@ def run_report(result: RunResult) -> Report:
         lines.append(f"move to the start: {result.plan.move.duration:.2f} s")
     if result.metrics:
         rows = []
-        for against, metrics in result.metrics.items():
+        for against in _AGAINST:  # the document also holds counts, notes and a units dict
+            metrics = result.metrics.get(against)
             if not isinstance(metrics, dict):
                 continue
             for name in ("steady_state", "nitae"):
