@@ -368,10 +368,11 @@ def test_nan_and_absurd_frames_are_refused_and_never_used(tmp_path) -> None:
     assert 0 < result.report["tracker_samples_used"] <= feed.valid_frames
     log = _check_log(result.log_path, model, "finished")
     _check_tracker_samples(log, feed.valid_frames)
-    # Nothing absurd steered the estimate: it stayed by the pose the valid frames gave (the first
-    # estimates, before any frame, are the FK of the emulated robot's offset potentiometers: ~13 mrad).
-    assert np.abs(log.pose_estimate[:, :3] - HOME_POSE[:3]).max() < 5e-3
-    assert np.abs(log.pose_estimate[:, 3:] - HOME_POSE[3:]).max() < 0.05
+    # Nothing absurd steered the estimate: at the end it is the pose the valid frames gave (the first
+    # estimates, before any frame, are the FK of the emulated robot's offset potentiometers, mm and
+    # ~10 mrad away; the frames' offset corrects that).
+    final = log.running().pose_estimate[-1]
+    assert np.abs(final[:3] - HOME_POSE[:3]).max() < 1e-3 and np.abs(final[3:] - HOME_POSE[3:]).max() < 5e-3
 
 
 # --- 5: Ctrl-C on the command -------------------------------------------------------------------------
@@ -417,7 +418,7 @@ def test_ctrl_c_stops_the_run_under_control_and_exits_1(tmp_path, session) -> No
     report = json.loads((out / "report.json").read_text(encoding="utf-8"))
     assert report["interrupted"] and report["report"]["stop"]["name"] == "stop_requested"
     assert report["report"]["stop"]["code"] == 1
-    assert b"stop_requested" in stdout
+    assert b"stop_requested" in stdout, printed.decode(errors="replace")[-3000:]
     log = _check_log(out / "run.mcap", load_run_file(path).model, "stop_requested")
     assert (log.phase == "stopping").sum() > 0
 
