@@ -286,9 +286,10 @@ def _corrupt(rng: random.Random, frame: bytes) -> tuple[bytes, int]:
 
 
 def _hold_run(
-    tmp_path: Path, feed: _SerialFeed, robot: RobotEmulator, duration_s: float = 2.5
+    tmp_path: Path, feed: _SerialFeed, robot: RobotEmulator, duration_s: float = 3.0
 ) -> tuple[RunResult, Robot]:
-    # The feed stops after its frames (~1.5 s): the stale stop is put beyond the run so that it finishes.
+    # The feed stops after its frames (~1 s, well before the run ends, so that the runtime reads every byte
+    # written): the stale stop is put beyond the run so that it finishes.
     path = _run_file(
         tmp_path,
         device=feed.device,
@@ -321,7 +322,7 @@ def _oracle(feed: _SerialFeed) -> CtrackDecoder:
 
 def test_garbled_and_truncated_bytes_are_dropped_and_every_valid_frame_is_read(tmp_path) -> None:
     frame = CtrackEncoder().encode(HOME_POSE)
-    feed = _SerialFeed(40, HOME_POSE, lambda rng: _corrupt(rng, frame))
+    feed = _SerialFeed(30, HOME_POSE, lambda rng: _corrupt(rng, frame))
     with RobotEmulator(bind="127.0.0.1:0") as robot:
         result, model = _hold_run(tmp_path, feed, robot)
     assert result.finished, result.report["stop"]
@@ -357,7 +358,7 @@ def _absurd(frame: bytes, rng: random.Random) -> tuple[bytes, int]:
 
 def test_nan_and_absurd_frames_are_refused_and_never_used(tmp_path) -> None:
     frame = CtrackEncoder().encode(HOME_POSE)
-    feed = _SerialFeed(40, HOME_POSE, lambda rng: _absurd(frame, rng))
+    feed = _SerialFeed(30, HOME_POSE, lambda rng: _absurd(frame, rng))
     with RobotEmulator(bind="127.0.0.1:0") as robot:
         result, model = _hold_run(tmp_path, feed, robot)
     assert result.finished, result.report["stop"]
