@@ -115,7 +115,7 @@ def run_report(result: RunResult) -> Report:
             if not isinstance(metrics, dict):
                 continue
             for name in ("steady_state", "nitae"):
-                row = [f"{against} {name}"]
+                row: list[Any] = [f"{against} {name}"]
                 for axis in _AXES:
                     value = metrics[axis][name]
                     row.append(value if axis in ("x", "y", "z") else math.degrees(value))
