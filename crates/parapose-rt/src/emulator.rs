@@ -44,9 +44,14 @@ use crate::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutco
 use crate::sim_plant::{SimulatedPlant, SimulatedPlantError};
 use crate::timing::{TimingStats, TimingSummary};
 
-/// Plant steps taken at most in one tick after an overrun (skipped deadlines are caught up to
-/// this many, the rest are lost and counted as skipped).
-const MAX_CATCH_UP_STEPS: u64 = 10;
+/// Plant steps taken at most in one tick after an overrun: skipped deadlines are caught up to this
+/// many (1 s), the rest are lost and counted as skipped. A real plant's physics does not pause when
+/// its emulator is not scheduled, so the emulator steps through every missed period with the held
+/// command; with fewer (this was 10), each stall of a busy machine (a virtual machine's steal time
+/// takes tens of ms) set the plant's time back for good, and a run's platform lagged its setpoint
+/// by the sum of them — millimetres after a few seconds. One step costs ~20 µs, so even a 1 s
+/// catch-up is a single 20 ms tick.
+const MAX_CATCH_UP_STEPS: u64 = 1000;
 /// Receive buffer, bytes: larger than any valid command, so an oversized datagram is seen as such.
 const RECEIVE_BUFFER_LEN: usize = 256;
 
