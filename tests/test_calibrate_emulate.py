@@ -1,4 +1,4 @@
-"""Calibration end to end on the digital twin (issue 6's emulated loop, in process)."""
+"""Calibration end to end on the digital twin (issue 6's emulated loop, in process; `--twin`)."""
 
 from __future__ import annotations
 
@@ -46,7 +46,9 @@ def test_the_measurements_come_from_the_loop_not_the_plan(run) -> None:  # type:
 
 def test_cli_emulate_writes_a_robot_file_and_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "cal"
-    code = main(["calibrate", "emulate", "--n", "40", "--validation-n", "10", "--out", str(out), "--json"])
+    code = main(
+        ["calibrate", "emulate", "--twin", "--n", "40", "--validation-n", "10", "--out", str(out), "--json"]
+    )
     assert code == 0, capsys.readouterr().err
     report = json.loads(capsys.readouterr().out)
     assert report["validation"]["samples"] == 10

@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,6 +33,10 @@ from .plan import CalibrationPlan, PlanLimits, plan_poses, sample_candidates
 from .solve import CalibrationResult, calibrate
 from .validation import Validation
 
+if TYPE_CHECKING:
+    from ..runmetrics import RunMetrics
+    from .emulators import RuntimeSettings
+
 EMULATION_PLAN_LIMITS = PlanLimits(min_margin=0.4, limit_margin_rad=math.radians(20.0))
 """The plan's feasibility margins when the robot is not its model: IK margin 0.4 and 20° inside the
 joint limits, since a ruler model's millimetres of link error move an angle near its limit by several
@@ -39,6 +45,7 @@ the as-built twin cannot reach some poses planned on the ruler model)."""
 
 __all__ = [
     "EMULATION_PLAN_LIMITS",
+    "EMULATOR_DRIVE",
     "DriveSettings",
     "EmulatedCalibration",
     "drive_plan",
@@ -74,6 +81,24 @@ class DriveSettings:
         """Per-axis limit array (6,) of the pair ``index`` (0 velocity, 1 acceleration, 2 jerk)."""
         position, angle = (self.max_velocity, self.max_acceleration, self.max_jerk)[index]
         return np.array([position] * 3 + [angle] * 3)
+
+
+EMULATOR_DRIVE = DriveSettings(
+    dwell_s=2.0,
+    average_s=1.0,
+    max_velocity=(0.03, 0.2),
+    max_acceleration=(0.3, 2.0),
+    max_jerk=(3.0, 20.0),
+    controller="open-loop",
+)
+"""The drive on the emulators. A sample counts only when the joints held still over the 0.4 s
+around it (:mod:`parapose.calibrate.logdata`), and the actuators' PD servo with the motors' friction
+takes about 0.7 s to bring a joint to rest after a move (it creeps at ~0.01 rad/s before): a 2 s
+dwell leaves about 1.1 s of still samples (some 30 at 29 Hz; 0.8 s left almost none). The moves are
+faster than the twin's default (the runtime refuses a tour whose joints would exceed 120 deg/s, so
+the angular speed stays at 0.2 rad/s). ``average_s`` is not used there (every still sample of the
+dwell is averaged) nor ``controller`` (the runtime's is
+:class:`~parapose.calibrate.emulators.RuntimeSettings`'s)."""
 
 
 def _tour(
@@ -158,8 +183,10 @@ class EmulatedCalibration:
     validation : Validation
         Before/after pose errors on the held-out poses against the twin's true pose.
     experiment : dict
-        ``{"ruler": SimulationResult, "calibrated": SimulationResult}``: the scenario's trajectory with
-        each model, per controller (``{controller: {...}}``).
+        ``{"ruler": result, "calibrated": result}``: the scenario's trajectory with each model, per
+        controller (``{controller: {...}}``); a :class:`~parapose.simulation.SimulationResult` on the
+        twin, a :class:`~parapose.runmetrics.RunMetrics` (against the true pose) on the emulators. Both
+        have ``metrics[axis]["steady_state"]``.
     """
 
     plan: CalibrationPlan
@@ -168,28 +195,13 @@ class EmulatedCalibration:
     held_out: Measurements
     result: CalibrationResult
     validation: Validation
-    experiment: dict[str, dict[str, SimulationResult]]
+    experiment: dict[str, dict[str, SimulationResult | RunMetrics]]
 
 
-def emulate_calibration(
-    scenario: str | Scenario = "thesis-experiment",
-    nominal: str | Robot = "thesis-ruler",
-    *,
-    n: int = 60,
-    validation_n: int = 30,
-    seed: int = 1,
-    drive: DriveSettings = DriveSettings(),
-    limits: PlanLimits = EMULATION_PLAN_LIMITS,
-    controllers: tuple[str, ...] = ("thesis-pi", "parapose-cascade"),
-    progress: Callable[[str], None] | None = None,
-) -> EmulatedCalibration:
-    """Plan on ``nominal``, drive the twin of ``scenario`` (its plant, actuators and tracker, with
-    ``nominal`` as the controller's model), calibrate, validate on held-out poses, and run the
-    scenario's own trajectory with the ruler and the calibrated model for each of ``controllers``."""
-    say = progress or (lambda _: None)
-    base = load_scenario(scenario)
-    ruler = nominal if isinstance(nominal, Robot) else Robot.preset(nominal)
-    twin = dataclasses.replace(base, model=ruler)
+def _plan_poses(
+    ruler: Robot, n: int, validation_n: int, seed: int, limits: PlanLimits, say: Callable[[str], None]
+) -> tuple[CalibrationPlan, NDArray[np.float64]]:
+    """The calibration plan and the held-out poses (feasible random poses of the plan's box)."""
     say(f"planning {n} calibration and {validation_n} held-out poses on {ruler.name}")
     plan = plan_poses(ruler, n, seed=seed, limits=limits)
     validation_poses = sample_candidates(ruler, 50 * validation_n, seed + 1, limits)[0][:validation_n]
@@ -199,9 +211,78 @@ def emulate_calibration(
             "ask for fewer (--validation-n)",
             code="infeasible_plan",
         )
+    return plan, validation_poses
+
+
+def emulate_calibration(
+    scenario: str | Scenario = "thesis-experiment",
+    nominal: str | Robot = "thesis-ruler",
+    *,
+    n: int = 60,
+    validation_n: int = 30,
+    seed: int = 1,
+    drive: DriveSettings | None = None,
+    limits: PlanLimits = EMULATION_PLAN_LIMITS,
+    controllers: tuple[str, ...] = ("thesis-pi", "parapose-cascade"),
+    progress: Callable[[str], None] | None = None,
+    emulators: bool = False,
+    out_dir: str | os.PathLike[str] | None = None,
+    runtime: RuntimeSettings | None = None,
+    experiment_s: float = 15.0,
+) -> EmulatedCalibration:
+    """Plan on ``nominal``, drive the twin of ``scenario`` (its plant, actuators and tracker, with
+    ``nominal`` as the controller's model), calibrate, validate on held-out poses, and run the
+    scenario's own trajectory with the ruler and the calibrated model for each of ``controllers``.
+
+    With ``emulators``, the robot and tracker emulator processes with the runtime take the twin's
+    place (:func:`parapose.calibrate.emulators.calibrate_on_emulators`: the runs go into ``out_dir``,
+    with ``runtime``'s settings; the experiment runs ``experiment_s`` of the trajectory, none for 0).
+    ``drive`` defaults to :class:`DriveSettings` on the twin and to :data:`EMULATOR_DRIVE` on the
+    emulators.
+    """
+    say = progress or (lambda _: None)
+    base = load_scenario(scenario)
+    ruler = nominal if isinstance(nominal, Robot) else Robot.preset(nominal)
+    plan, validation_poses = _plan_poses(ruler, n, validation_n, seed, limits, say)
+    if emulators:
+        from .emulators import RuntimeSettings, calibrate_on_emulators
+
+        if out_dir is None:
+            raise ValueError("emulate_calibration(emulators=True) needs out_dir (where the runs go)")
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        if isinstance(nominal, str):
+            model_name = nominal
+        else:  # the runtime reads its model from a robot file
+            model_name = os.fspath(out / "nominal.toml")
+            Path(model_name).write_text(ruler.to_toml(), encoding="utf-8")
+        return calibrate_on_emulators(
+            ruler,
+            model_name,
+            plan,
+            validation_poses,
+            out,
+            scenario=scenario if isinstance(scenario, str) else base.name,
+            seed=seed,
+            drive=drive or EMULATOR_DRIVE,
+            runtime=runtime or RuntimeSettings(),
+            controllers=controllers,
+            trajectory=base.trajectory_name,
+            experiment_s=experiment_s,
+            say=say,
+        )
+    twin = dataclasses.replace(base, model=ruler)
+    plan = plan_poses(ruler, n, seed=seed, limits=limits)
+    validation_poses = sample_candidates(ruler, 50 * validation_n, seed + 1, limits)[0][:validation_n]
+    if validation_poses.shape[0] < validation_n:
+        raise CalibrationError(
+            f"only {validation_poses.shape[0]} feasible held-out poses found for the {validation_n} asked; "
+            "ask for fewer (--validation-n)",
+            code="infeasible_plan",
+        )
     say(f"driving the twin of {base.name} through the plan")
-    data, _ = drive_plan(twin, plan.poses, drive, seed=seed)
-    held_out, _ = drive_plan(twin, validation_poses, drive, seed=seed + 1)
+    data, _ = drive_plan(twin, plan.poses, drive or DriveSettings(), seed=seed)
+    held_out, _ = drive_plan(twin, validation_poses, drive or DriveSettings(), seed=seed + 1)
     say("calibrating")
     result = calibrate(ruler, data.angles, data.poses, source=data.source)
     validation = result.validate(held_out, reference="true")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import textwrap
 from pathlib import Path
@@ -24,10 +25,12 @@ from parapose.calibrate import (
     synthesize,
     write_measurements_csv,
 )
-from parapose.calibrate.emulate import DriveSettings, emulate_calibration, experiment_rows
+from parapose.calibrate.emulate import EMULATOR_DRIVE, DriveSettings, emulate_calibration, experiment_rows
+from parapose.calibrate.emulators import RuntimeSettings
 from parapose.calibrate.figures import pose_error_figure, singular_value_figure
 from parapose.calibrate.synthesize import DEFAULT_MRAD_PER_MM, with_zero_offsets
 from parapose.calibrate.validation import PoseErrors
+from parapose.config import preset_names
 from parapose.plots import save_figure
 
 from .common import (
@@ -574,58 +577,120 @@ def _fit_text(result: CalibrationResult, validation: Validation | None, out: Pat
 
 
 _EMULATE_EPILOG = """\
-The whole loop on the digital twin of SCENARIO (default thesis-experiment: the thesis-as-built plant
-with seeded potentiometer zero offsets, nonlinear motors, the 29 Hz C-Track model with σ 0.03 mm),
-with --robot as the controller's model (default the ruler model thesis-ruler): plan --n poses and
---validation-n held-out ones on --robot, drive the twin through each (a jerk-limited move from home, a
-dwell, back), record the mean potentiometer angles and tracker pose at the end of each dwell,
-calibrate, validate the calibrated model against the twin's true poses, and run SCENARIO's own
-trajectory with the ruler and with the calibrated model (thesis-pi and parapose-cascade).
-Writes DIR/calibrated.toml (a robot file), DIR/calibrated.frames.toml, DIR/data.csv,
-DIR/validation.csv, DIR/residuals.png, DIR/singular_values.png and DIR/emulate.json.
+The whole loop, by default on the emulators through the real runtime (what a user sees before touching
+hardware): plan --n poses and --validation-n held-out ones on --robot (the controller's model, default
+the ruler model thesis-ruler), start the robot emulator (SCENARIO's plant, default thesis-experiment:
+the thesis-as-built robot with seeded potentiometer zero offsets, nonlinear motors) and the tracker
+emulator (29 Hz, 35 ms, σ 0.03 mm, serial frames on a pseudo-terminal), write the tour (a jerk-limited
+move from home to each pose, a --dwell, back) as a CSV trajectory and a run file, run it with the
+runtime (open-loop: the ruler's IK of each pose, held by the actuators' servo; actuators over UDP),
+read the measurements from its run.mcap (the tracker samples taken while the joints held still,
+averaged per pose), calibrate, run SCENARIO's trajectory for --experiment-s with the ruler and with
+the calibrated robot file (each --controller, default thesis-pi), and
+when the emulators have stopped validate the calibrated model against the true pose (the tracker
+emulator's truth recording) on the held-out poses and score the experiment runs against it.
+Progress lines go to stderr. The runs are in DIR/tour/ and DIR/experiment-CONTROLLER-MODEL/ (run.toml,
+run.mcap, report.json); DIR/truth.csv is the true pose.
 
-example:
+With --twin the same loop runs on the digital twin in process (fast; no emulator processes): the
+twin's mean potentiometer angles and tracker pose at the end of each dwell are the measurements, and
+the experiment is simulated with thesis-pi and parapose-cascade (or each --controller).
+
+Both write DIR/calibrated.toml (a robot file), DIR/calibrated.frames.toml, DIR/data.csv,
+DIR/validation.csv, DIR/residuals.png, DIR/singular_values.png, and with --json the figures:
+validation max/RMS before/after beside the thesis's table 5.5 (0.6/0.6/0.4 mm), the experiment's
+steady-state error (mm, true pose) per controller and model.
+
+examples:
   parapose calibrate emulate --out out/cal-emulate
+  parapose calibrate emulate --n 20 --validation-n 8 --experiment-s 10 --out out/cal-quick
+  parapose calibrate emulate --twin --out out/cal-twin
 """
 
 
 def _register_emulate(actions: argparse._SubParsersAction[Any]) -> None:
     parser = actions.add_parser(
         "emulate",
-        help="the whole loop on the digital twin: plan, drive, record, calibrate, validate, compare",
+        help="the whole loop on the emulators through the runtime (or --twin): plan, drive, record, "
+        "calibrate, validate, compare",
         description="Calibrate the emulated as-built robot end to end and show the before/after errors.",
         epilog=_EMULATE_EPILOG,
     )
     parser.add_argument(
-        "--scenario", default="thesis-experiment", help="the twin's scenario (thesis-experiment)"
+        "--scenario", default="thesis-experiment", help="the plant's scenario (thesis-experiment)"
     )
     parser.add_argument(
         "--robot", default="thesis-ruler", metavar="ROBOT", help="the nominal model (default thesis-ruler)"
     )
-    parser.add_argument("--n", type=count, default=60, help="calibration poses (60)")
-    parser.add_argument("--validation-n", type=count, default=30, help="held-out poses (30)")
+    parser.add_argument(
+        "--n", type=count, metavar="N", help="calibration poses (30 on the emulators, 60 on the twin)"
+    )
+    parser.add_argument(
+        "--validation-n", type=count, metavar="N", help="held-out poses (10 on the emulators, 30 on the twin)"
+    )
     parser.add_argument("--seed", type=seed, default=1, help="seed of the plans and the tracker noise (1)")
-    parser.add_argument("--dwell", type=finite_float, default=0.8, metavar="S", help="dwell at each pose, s")
+    parser.add_argument(
+        "--dwell",
+        type=finite_float,
+        metavar="S",
+        help="dwell at each pose, s (default 2.0 on the emulators, 0.8 on the twin)",
+    )
+    parser.add_argument(
+        "--controller",
+        action="append",
+        metavar="NAME",
+        help="controller of the experiment runs, repeatable (default thesis-pi on the emulators; "
+        "thesis-pi and parapose-cascade on the twin); the tour is driven open-loop",
+    )
+    parser.add_argument(
+        "--experiment-s",
+        type=finite_float,
+        default=15.0,
+        metavar="S",
+        help="length of the experiment runs on the emulators, s (15; 0: no experiment runs)",
+    )
+    parser.add_argument("--twin", action="store_true", help="run on the digital twin in process (fast)")
     parser.add_argument("--out", default="out/cal-emulate", metavar="DIR", help="output directory")
     add_common_arguments(parser, robot=False)
     parser.set_defaults(run=run_emulate)
 
 
+def _say(message: str) -> None:
+    print(f"calibrate emulate: {message}", file=sys.stderr, flush=True)
+
+
 def run_emulate(args: argparse.Namespace) -> Report:
-    """Plan, drive the twin, calibrate, validate, compare the experiment runs."""
-    if not 0.1 <= args.dwell <= 10:
+    """Plan, drive the emulators (or the twin), calibrate, validate, compare the experiment runs."""
+    dwell = args.dwell if args.dwell is not None else (0.8 if args.twin else EMULATOR_DRIVE.dwell_s)
+    if not 0.1 <= dwell <= 10:
         raise UsageError("--dwell must be in [0.1, 10] s (see 'parapose calibrate emulate --help')")
+    if not 0 <= args.experiment_s <= 120:
+        raise UsageError("--experiment-s must be in [0, 120] s (0: no experiment runs)")
     out = output_dir(args.out)
+    drive = dataclasses.replace(
+        DriveSettings() if args.twin else EMULATOR_DRIVE, dwell_s=dwell, average_s=dwell / 2
+    )
+    default_controllers = ["thesis-pi", "parapose-cascade"] if args.twin else ["thesis-pi"]
+    controllers = tuple(args.controller or default_controllers)
+    nominal = args.robot if args.robot in preset_names() else load_robot(args.robot)
+    n = args.n if args.n is not None else (60 if args.twin else 30)
+    validation_n = args.validation_n if args.validation_n is not None else (30 if args.twin else 10)
     run = emulate_calibration(
         args.scenario,
-        load_robot(args.robot),
-        n=args.n,
-        validation_n=args.validation_n,
+        nominal,
+        n=n,
+        validation_n=validation_n,
         seed=args.seed,
-        drive=DriveSettings(dwell_s=args.dwell, average_s=args.dwell / 2),
-        progress=lambda message: print(f"calibrate emulate: {message}", file=sys.stderr),
+        drive=drive,
+        controllers=controllers,
+        progress=_say,
+        emulators=not args.twin,
+        out_dir=out,
+        runtime=RuntimeSettings(),
+        experiment_s=args.experiment_s,
     )
     result, validation = run.result, run.validation
+    where = "twin" if args.twin else "emulators"
     robot_out = out / "calibrated.toml"
     robot_out.write_text(result.to_toml(), encoding="utf-8")
     frames_out = out / "calibrated.frames.toml"
@@ -635,13 +700,16 @@ def run_emulate(args: argparse.Namespace) -> Report:
     figures = [
         save_figure(singular_value_figure(result.identifiability), out / "singular_values.png"),
         save_figure(
-            pose_error_figure(validation.before, validation.after, "held-out poses of the twin, true pose"),
+            pose_error_figure(
+                validation.before, validation.after, f"held-out poses on the {where}, true pose"
+            ),
             out / "residuals.png",
         ),
     ]
     experiment = experiment_rows(run)
     data = {
         "scenario": args.scenario,
+        "on": where,
         "nominal": result.nominal.name,
         "calibration_poses": run.data.samples,
         "validation_poses": run.held_out.samples,
@@ -660,14 +728,14 @@ def run_emulate(args: argparse.Namespace) -> Report:
                 _ERROR_HEADER,
                 validation.rows(),
                 title=(
-                    f"{args.scenario} twin: {validation.samples} held-out poses, model vs the true pose "
+                    f"{args.scenario} {where}: {validation.samples} held-out poses, model vs the true pose "
                     f"(before: {result.nominal.name}; after: calibrated from {run.data.samples} poses):"
                 ),
             ),
             format_table(
                 ("controller", "model", "x (mm)", "y (mm)", "z (mm)"),
                 [[c, m, round(x, 4), round(y, 4), round(z, 4)] for c, m, x, y, z in experiment],
-                title=f"{args.scenario}, steady-state error (true pose):",
+                title=f"{args.scenario} on the {where}, steady-state error (true pose):",
             ),
             f"files written to {out}/",
         ]
