@@ -346,7 +346,7 @@ def calibrate_on_emulators(
     seed: int = 1,
     drive: DriveSettings = EMULATOR_DRIVE,
     runtime: RuntimeSettings = RuntimeSettings(),
-    controllers: Sequence[str] = ("thesis-pi",),
+    controllers: Sequence[str] = ("thesis-pi", "parapose-cascade"),
     trajectory: str = "thesis-experiment",
     experiment_s: float = 15.0,
     say: Callable[[str], None] = lambda _: None,

@@ -586,7 +586,7 @@ move from home to each pose, a --dwell, back) as a CSV trajectory and a run file
 runtime (open-loop: the ruler's IK of each pose, held by the actuators' servo; actuators over UDP),
 read the measurements from its run.mcap (the tracker samples taken while the joints held still,
 averaged per pose), calibrate, run SCENARIO's trajectory for --experiment-s with the ruler and with
-the calibrated robot file (each --controller, default thesis-pi), and
+the calibrated robot file (each --controller, default thesis-pi and parapose-cascade), and
 when the emulators have stopped validate the calibrated model against the true pose (the tracker
 emulator's truth recording) on the held-out poses and score the experiment runs against it.
 Progress lines go to stderr. The runs are in DIR/tour/ and DIR/experiment-CONTROLLER-MODEL/ (run.toml,
@@ -594,7 +594,7 @@ run.mcap, report.json); DIR/truth.csv is the true pose.
 
 With --twin the same loop runs on the digital twin in process (fast; no emulator processes): the
 twin's mean potentiometer angles and tracker pose at the end of each dwell are the measurements, and
-the experiment is simulated with thesis-pi and parapose-cascade (or each --controller).
+the experiment is simulated.
 
 Both write DIR/calibrated.toml (a robot file), DIR/calibrated.frames.toml, DIR/data.csv,
 DIR/validation.csv, DIR/residuals.png, DIR/singular_values.png, and with --json the figures:
@@ -639,8 +639,8 @@ def _register_emulate(actions: argparse._SubParsersAction[Any]) -> None:
         "--controller",
         action="append",
         metavar="NAME",
-        help="controller of the experiment runs, repeatable (default thesis-pi on the emulators; "
-        "thesis-pi and parapose-cascade on the twin); the tour is driven open-loop",
+        help="controller of the experiment runs, repeatable (default thesis-pi and parapose-cascade); "
+        "on the emulators the tour is driven open-loop",
     )
     parser.add_argument(
         "--experiment-s",
@@ -670,8 +670,7 @@ def run_emulate(args: argparse.Namespace) -> Report:
     drive = dataclasses.replace(
         DriveSettings() if args.twin else EMULATOR_DRIVE, dwell_s=dwell, average_s=dwell / 2
     )
-    default_controllers = ["thesis-pi", "parapose-cascade"] if args.twin else ["thesis-pi"]
-    controllers = tuple(args.controller or default_controllers)
+    controllers = tuple(args.controller or ["thesis-pi", "parapose-cascade"])
     nominal = args.robot if args.robot in preset_names() else load_robot(args.robot)
     n = args.n if args.n is not None else (60 if args.twin else 30)
     validation_n = args.validation_n if args.validation_n is not None else (30 if args.twin else 10)
