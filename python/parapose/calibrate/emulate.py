@@ -124,7 +124,7 @@ def _tour(
 
     for goal in poses:
         move(home, goal)
-        times.append(t0 + dt * np.arange(1, dwell + 1))
+        times.append(t0 + dt * np.arange(1, dwell + 1, dtype=np.float64))
         samples.append(np.repeat(goal[None, :], dwell, axis=0))
         t0 += dwell * dt
         dwell_ends.append(t0)
@@ -286,7 +286,7 @@ def emulate_calibration(
     say("calibrating")
     result = calibrate(ruler, data.angles, data.poses, source=data.source)
     validation = result.validate(held_out, reference="true")
-    experiment: dict[str, dict[str, SimulationResult]] = {}
+    experiment: dict[str, dict[str, SimulationResult | RunMetrics]] = {}
     for controller in controllers:
         say(f"{base.name} with {controller}: ruler and calibrated model")
         experiment[controller] = {
@@ -301,7 +301,8 @@ def experiment_rows(run: EmulatedCalibration) -> list[list[Any]]:
     rows = []
     for controller, results in run.experiment.items():
         for label, result in results.items():
-            rows.append(
-                [controller, label, *(result.metrics[axis]["steady_state"] for axis in ("x", "y", "z"))]
-            )
+            metrics = result.metrics
+            if metrics is None:  # a RunMetrics without a truth recording; never built here
+                raise ValueError(f"the {controller} run with the {label} model has no true-pose metrics")
+            rows.append([controller, label, *(metrics[axis]["steady_state"] for axis in ("x", "y", "z"))])
     return rows

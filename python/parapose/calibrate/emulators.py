@@ -37,6 +37,7 @@ from ..robot import Robot
 from ..run import RunError, RunResult, load_run_file, print_status, run_experiment
 from ..runlog import RunLog, read_run_log
 from ..runmetrics import RunMetrics, run_metrics
+from ..simulation import SimulationResult
 from ..trajectory import Trajectory
 from .data import Measurements
 from .emulate import EMULATOR_DRIVE, DriveSettings, EmulatedCalibration, _tour
@@ -403,7 +404,7 @@ def calibrate_on_emulators(
     truth = read_truth(truth_path)
     data, held_out, _ = _split(measurements_per_dwell(plan_run, truth), n)
     validation = result.validate(held_out, reference="true")
-    experiment = {
+    experiment: dict[str, dict[str, SimulationResult | RunMetrics]] = {
         controller: {label: score(run, truth) for label, run in by_model.items()}
         for controller, by_model in runs.items()
     }
