@@ -12,6 +12,7 @@ import pytest
 from parapose import Robot
 from parapose.calibrate.emulate import EMULATOR_DRIVE, EmulatedCalibration, emulate_calibration
 from parapose.calibrate.emulators import RUN_FILE, RuntimeSettings
+from parapose.cli.main import main
 from parapose.run import load_run_file
 
 N_PLAN, N_HELD_OUT = 12, 3
@@ -73,3 +74,10 @@ def test_the_tour_is_a_run_file_of_the_session(
     assert tour.tracker.kind == "serial" and tour.actuators.kind == "udp"
     assert tour.log_decimation == RuntimeSettings().tour_log_decimation
     assert (folder / "run.mcap").is_file() and (folder.parent / "truth.csv").is_file()
+
+
+def test_cli_refuses_a_bad_experiment_length_before_starting_anything(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["calibrate", "emulate", "--experiment-s", "500"]) == 2
+    assert "--experiment-s" in capsys.readouterr().err
