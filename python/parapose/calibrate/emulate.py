@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import CalibrationError
+from ..errors import CalibrationError, InvalidInputError
 from ..robot import Robot
 from ..scenario import Scenario, load_scenario
 from ..simulation import SimulationResult, simulate
@@ -240,6 +240,11 @@ def emulate_calibration(
     ``drive`` defaults to :class:`DriveSettings` on the twin and to :data:`EMULATOR_DRIVE` on the
     emulators.
     """
+    if emulators and out_dir is None:
+        raise InvalidInputError(
+            "emulate_calibration(emulators=True) needs out_dir: the folder the runs and the truth "
+            "recording are written to"
+        )
     say = progress or (lambda _: None)
     base = load_scenario(scenario)
     ruler = nominal if isinstance(nominal, Robot) else Robot.preset(nominal)
@@ -247,8 +252,7 @@ def emulate_calibration(
     if emulators:
         from .emulators import RuntimeSettings, calibrate_on_emulators
 
-        if out_dir is None:
-            raise ValueError("emulate_calibration(emulators=True) needs out_dir (where the runs go)")
+        assert out_dir is not None
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         if isinstance(nominal, str):
@@ -303,6 +307,9 @@ def experiment_rows(run: EmulatedCalibration) -> list[list[Any]]:
         for label, result in results.items():
             metrics = result.metrics
             if metrics is None:  # a RunMetrics without a truth recording; never built here
-                raise ValueError(f"the {controller} run with the {label} model has no true-pose metrics")
+                raise InvalidInputError(
+                    f"the {controller} run with the {label} model has no true-pose metrics (score it with "
+                    "the truth recording)"
+                )
             rows.append([controller, label, *(metrics[axis]["steady_state"] for axis in ("x", "y", "z"))])
     return rows
