@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from parapose import Robot
+from parapose import InvalidInputError, Robot
 from parapose.calibrate.emulate import EMULATOR_DRIVE, EmulatedCalibration, emulate_calibration
 from parapose.calibrate.emulators import RUN_FILE, RuntimeSettings
 from parapose.cli.main import main
@@ -81,3 +81,8 @@ def test_cli_refuses_a_bad_experiment_length_before_starting_anything(
 ) -> None:
     assert main(["calibrate", "emulate", "--experiment-s", "500"]) == 2
     assert "--experiment-s" in capsys.readouterr().err
+
+
+def test_the_emulators_need_a_folder_for_the_runs() -> None:
+    with pytest.raises(InvalidInputError, match="out_dir"):
+        emulate_calibration(n=N_PLAN, validation_n=N_HELD_OUT, emulators=True)
