@@ -721,6 +721,8 @@ def run_emulate(args: argparse.Namespace) -> Report:
         ],
         "files": [robot_out, frames_out, out / "data.csv", out / "validation.csv", *figures],
     }
+    if not args.twin:  # the runs (run file, MCAP log, report) and the true pose
+        data["files"] += [out / "truth.csv", *sorted(out.glob("*/run.toml")), *sorted(out.glob("*/run.mcap"))]
     text = "\n\n".join(
         [
             format_table(
