@@ -5,9 +5,10 @@ before touching hardware.
 jerk-limited move from home to each pose, a dwell, back) as a CSV trajectory and a run file, and runs it
 with :func:`parapose.run.run_experiment` against an :class:`~parapose.emulate.session.EmulatorSession`
 (the robot emulator's plant, the tracker emulator's serial frames, actuators over UDP). The
-measurements are read back from the run's ``run.mcap`` with
-:func:`parapose.calibrate.data.read_measurements` (one per accepted tracker sample taken while the
-robot holds still, :mod:`parapose.calibrate.logdata`), and grouped by dwell: a pose's measurement is
+measurements are read back from the run's ``run.mcap`` as
+:func:`parapose.calibrate.data.read_measurements` reads them (one per accepted tracker sample taken
+while the robot holds still, :func:`parapose.calibrate.logdata.measurements_from_log`, on the log read
+once), and grouped by dwell: a pose's measurement is
 the mean of its still samples' angles and tracker poses (as the twin loop averages the end of each
 dwell), so the potentiometer and tracker noise of one sample do not limit the fit. The true pose (the
 tracker emulator's truth recording, read when the session has ended) is attached at each sample's
