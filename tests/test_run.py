@@ -144,4 +144,3 @@ def test_a_missing_serial_port_is_refused_naming_it_before_any_command(tmp_path)
         run_experiment(run, tmp_path, actuators=robot)
     assert caught.value.code == "tracker_unavailable" and "/dev/ttyNOPE9" in str(caught.value)
     assert robot.commands == []
-

@@ -29,9 +29,9 @@ use parapose_rt::timing::{DurationSummary, TimingSummary};
 use parapose_rt::udp_actuators::{UdpActuatorStats, UdpActuators};
 use parapose_rt::udp_tracker::{UdpTracker, UdpTrackerStats};
 use parapose_rt::{
-    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, EstimatorConfig, Experiment, IoFault,
-    LatestSample, LoggerOptions, RealtimeRequest, RunOptions, RunReport, RunStatus, Runtime, RuntimeConfig,
-    RuntimeError, SafetyLimits, StopCode,
+    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, EstimatorConfig, Experiment,
+    IoFault, LatestSample, LoggerOptions, RealtimeRequest, RunOptions, RunReport, RunStatus, Runtime,
+    RuntimeConfig, RuntimeError, SafetyLimits, StopCode,
 };
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
