@@ -25,6 +25,13 @@ const WARM_UP_SAMPLES: u32 = 10;
 /// is clipped before it updates the noise estimate, so a step does not inflate it.
 const DIFFERENCE_CLIP: f64 = 4.0;
 
+/// A sample's CUSUM increment is clipped to this many standard deviations, so that a single outlier
+/// (a tracker frame delivered late, whose capture time is then wrong by tens of ms: at 10 mm/s a
+/// residual of 0.4 mm, 13 σ) cannot restart the mean on its own: with the default drift 1 σ and
+/// threshold 8 σ, a step needs three samples in a row (~0.1 s at 29 Hz) to be taken. Without the
+/// clip one late frame moved the offset by tenths of a millimetre in one step, and the cascade's
+/// feedforward turned that into a joint setpoint jump of degrees (the demo's 2 mm burst).
+const CUSUM_CLIP_SIGMA: f64 = 4.0;
 /// One side of the CUSUM: its statistic and the sum and count of the samples since it last left
 /// zero (the change's estimated onset).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -53,7 +60,7 @@ impl CusumSide {
 /// (O(1), no allocation).
 ///
 /// Steady: the mean of the samples (at most the last `window`, exponentially). At a step: the
-/// CUSUM on `(sample − mean) / σ̂` crosses its threshold a few samples after the step, and the mean
+/// CUSUM on `(sample − mean) / σ̂`, each increment clipped to ±4 σ̂ (one outlier is not a step), crosses its threshold a few samples after the step, and the mean
 /// restarts as the mean of the samples since the estimated onset. The best unbiased estimate of a
 /// constant from `n` samples of white noise `σ` has the standard deviation `σ / √n` (Cramér–Rao),
 /// which this reaches `n` samples after the onset. The noise `σ̂` is estimated from the first
@@ -118,7 +125,7 @@ impl OffsetEstimator {
         self.samples = self.samples.saturating_add(1);
         if self.samples > WARM_UP_SAMPLES {
             let sigma = self.sigma();
-            let z = (value - self.mean) / sigma;
+            let z = ((value - self.mean) / sigma).clamp(-CUSUM_CLIP_SIGMA, CUSUM_CLIP_SIGMA);
             let drift = self.settings.drift_sigma;
             self.up.push(z - drift, value);
             self.down.push(-z - drift, value);
@@ -199,6 +206,30 @@ mod tests {
         assert_eq!(estimator.steps_detected(), 1);
         // 2000 samples after the step, the mean of about 2000 samples.
         assert!((estimator.mean() - 2.0).abs() < 0.06, "{}", estimator.mean());
+    }
+
+    #[test]
+    fn one_outlier_is_not_a_step_three_in_a_row_are() {
+        let mut rng = stream_rng(3, 0);
+        let mut estimator = OffsetEstimator::new(settings());
+        let noisy = |rng: &mut crate::actuator::ActuatorRng| -> f64 {
+            let z: f64 = StandardNormal.sample(rng);
+            0.1 * z
+        };
+        for _ in 0..200 {
+            estimator.push(noisy(&mut rng));
+        }
+        estimator.push(2.0); // one sample 20 σ off: a late frame
+        for _ in 0..200 {
+            estimator.push(noisy(&mut rng));
+        }
+        assert_eq!(estimator.steps_detected(), 0);
+        assert!(estimator.mean().abs() < 0.05, "{}", estimator.mean());
+        for _ in 0..3 {
+            estimator.push(2.0 + noisy(&mut rng));
+        }
+        assert_eq!(estimator.steps_detected(), 1);
+        assert!((estimator.mean() - 2.0).abs() < 0.2, "{}", estimator.mean());
     }
 
     #[test]
