@@ -12,7 +12,14 @@ import pytest
 from parapose import ScenarioError, UnreachablePoseError
 from parapose.cli.main import main
 from parapose.emulate.session import EmulatorSession, SessionSettings
-from parapose.run import RunError, load_run_file, load_run_string, plan_start, run_experiment
+from parapose.run import (
+    RunError,
+    check_trajectory,
+    load_run_file,
+    load_run_string,
+    plan_start,
+    run_experiment,
+)
 
 BASE = """
 [experiment]
@@ -84,7 +91,7 @@ def test_the_move_to_the_start_is_jerk_limited_and_ends_at_the_start() -> None:
 def test_a_too_fast_trajectory_is_refused_before_motion() -> None:
     run = load_run_string(BASE + "[safety]\nmax_joint_speed_deg_s = 0.5\n")
     with pytest.raises(UnreachablePoseError, match="trajectory thesis-experiment"):
-        plan_start(run, run.model.ik(run.trajectory.poses[0]))
+        check_trajectory(run)
 
 
 def test_a_robot_that_does_not_answer_is_refused(tmp_path) -> None:

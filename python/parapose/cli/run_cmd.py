@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from parapose.run import RunFile, RunResult, load_run_file, print_status, run_experiment
+from parapose.run import RunFile, RunResult, load_run_file, print_status, run_experiment, trajectory_report
 
 from .common import Report, add_common_arguments, format_table, output_dir
 
@@ -56,7 +56,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
 
 def _check_report(run: RunFile) -> Report:
     trajectory = run.trajectory
-    report = trajectory.check(run.model, max_joint_speed=run.max_joint_speed_rad_s)
+    report = trajectory_report(run)
     ok = report.feasible
     data = {
         "experiment": run.name,

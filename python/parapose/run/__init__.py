@@ -2,7 +2,17 @@
 the results (``parapose run``; ``docs/run-file.md``)."""
 
 from .file import DriverSpec, MoveLimits, RunFile, load_run_file, load_run_string
-from .runner import RunError, RunResult, StartPlan, load_driver, plan_start, print_status, run_experiment
+from .runner import (
+    RunError,
+    RunResult,
+    StartPlan,
+    check_trajectory,
+    load_driver,
+    plan_start,
+    print_status,
+    run_experiment,
+    trajectory_report,
+)
 
 __all__ = [
     "DriverSpec",
@@ -11,10 +21,12 @@ __all__ = [
     "RunFile",
     "RunResult",
     "StartPlan",
+    "check_trajectory",
     "load_driver",
     "load_run_file",
     "load_run_string",
     "plan_start",
     "print_status",
     "run_experiment",
+    "trajectory_report",
 ]

@@ -35,11 +35,21 @@ from numpy.typing import NDArray
 
 from .. import _core
 from ..errors import ParaposeError, UnreachablePoseError
+from ..feasibility import TrajectoryReport
 from ..simulation import _null_nan
 from ..trajectory import Trajectory, jerk_limited_move
 from .file import DriverSpec, RunFile
 
-__all__ = ["RunError", "RunResult", "StartPlan", "load_driver", "plan_start", "run_experiment"]
+__all__ = [
+    "RunError",
+    "RunResult",
+    "StartPlan",
+    "check_trajectory",
+    "load_driver",
+    "plan_start",
+    "run_experiment",
+    "trajectory_report",
+]
 
 LOG_NAME = "run.mcap"
 """The log's file name in the output folder."""
@@ -125,9 +135,26 @@ class StartPlan:
     trajectory_start: int
 
 
-def _check(run: RunFile, trajectory: Trajectory, what: str) -> None:
-    report = trajectory.check(run.model, max_joint_speed=run.max_joint_speed_rad_s)
+def trajectory_report(run: RunFile, trajectory: Trajectory | None = None) -> TrajectoryReport:
+    """Feasibility of ``trajectory`` (default the run's) on the model robot, with the run file's joint
+    speed limit."""
+    chosen = run.trajectory if trajectory is None else trajectory
+    return chosen.check(run.model, max_joint_speed=run.max_joint_speed_rad_s)
+
+
+def check_trajectory(run: RunFile, trajectory: Trajectory | None = None, what: str | None = None) -> None:
+    """Refuse ``trajectory`` (default the run's) when the model robot cannot follow it.
+
+    Raises
+    ------
+    UnreachablePoseError
+        Naming ``what`` (default the trajectory) and the first failing sample and leg: unreachable,
+        beyond the joint limits, or faster than ``max_joint_speed_deg_s``.
+    """
+    chosen = run.trajectory if trajectory is None else trajectory
+    report = trajectory_report(run, chosen)
     if not report.feasible:
+        what = what or f"trajectory {chosen.name}"
         try:
             report.raise_if_infeasible()
         except UnreachablePoseError as error:
@@ -135,18 +162,18 @@ def _check(run: RunFile, trajectory: Trajectory, what: str) -> None:
 
 
 def plan_start(run: RunFile, angles_rad: NDArray[np.float64]) -> StartPlan:
-    """The setpoints from the robot's ``angles_rad`` on: a move to the start (when needed) and the
-    trajectory, both checked on the model robot.
+    """The setpoints from the robot's ``angles_rad`` on: a move to the start (when needed), checked on
+    the model robot, and the trajectory (which :func:`check_trajectory` has checked before any driver
+    was opened).
 
     Raises
     ------
     UnreachablePoseError
-        The trajectory or the move is not feasible, or too fast for ``max_joint_speed_deg_s``.
+        The move is not feasible, or too fast for ``max_joint_speed_deg_s``.
     RunError
         ``unknown_start_pose``: the measured angles assemble no pose of the model robot.
     """
     trajectory = run.trajectory
-    _check(run, trajectory, f"trajectory {trajectory.name}")
     first = trajectory.poses[0]
     try:
         pose = np.asarray(run.model.fk(angles_rad, guess=first), dtype=np.float64)
@@ -170,7 +197,7 @@ def plan_start(run: RunFile, angles_rad: NDArray[np.float64]) -> StartPlan:
         rate_hz=run.rate_hz,
         name="move to start",
     )
-    _check(run, move, "the move to the start")
+    check_trajectory(run, move, "the move to the start")
     setpoints = np.vstack([move.poses[:-1], trajectory.poses])
     return StartPlan(np.array(angles_rad), pose, move, setpoints, len(move) - 1)
 
@@ -371,7 +398,7 @@ def run_experiment(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     driver = load_driver(run.actuators) if actuators is None else actuators
-    _check(run, run.trajectory, f"trajectory {run.trajectory.name}")
+    check_trajectory(run)
     try:
         angles, _, flags = _core.read_actuator_state(driver, timeout_s=1.0)
     except _core.RunError as error:
