@@ -1,6 +1,7 @@
 //! The tick allocates nothing: a run's allocation count does not grow with its number of ticks.
 //! (A counting global allocator; its own test binary with one test, so nothing else allocates
-//! meanwhile. Without a log there is no logger thread: only the loop thread runs.)
+//! meanwhile. Without a log there is no logger thread: only the loop thread runs. The live status
+//! board is on, as `parapose run` has it.)
 
 use parapose_core::actuator::MotorModel;
 use parapose_core::control::controller_preset;
@@ -9,8 +10,8 @@ use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
 use parapose_rt::{
-    CommandMode, ControlStructure, Experiment, RealtimeRequest, RunOptions, Runtime, RuntimeConfig,
-    SimulatedPlant, StopCode,
+    CommandMode, ControlStructure, Experiment, RealtimeRequest, RunOptions, RunStatus, Runtime,
+    RuntimeConfig, SimulatedPlant, StopCode,
 };
 
 #[path = "support/counting_allocator.rs"]
@@ -31,10 +32,13 @@ fn allocations_of_a_run(duration_s: f64, mode: CommandMode, structure: ControlSt
     let start = Pose::from_array(runtime.experiment().setpoints[0]);
     let plant = SimulatedPlant::new(model, &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
     let (mut plant, mut tracker) = plant.with_tracker(TrackerParams::THESIS, 3).unwrap();
+    let status = RunStatus::default();
+    let options = RunOptions { status: Some(&status), ..RunOptions::default() };
     let before = counting_allocator::allocations();
-    let report = runtime.run(&mut tracker, &mut plant, RunOptions::default()).unwrap();
+    let report = runtime.run(&mut tracker, &mut plant, options).unwrap();
     let after = counting_allocator::allocations();
     assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);
+    assert_eq!(status.snapshot().tick, samples as u64 - 1, "the board saw the last tick");
     after - before
 }
 
