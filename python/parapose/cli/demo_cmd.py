@@ -29,7 +29,15 @@ from parapose.scenario import Scenario, controller_preset_names
 from parapose.trajectory import Trajectory, thesis_names, thesis_trajectory
 
 from .check_cmd import feasibility
-from .common import Report, add_common_arguments, finite_float, format_table, output_dir, to_json
+from .common import (
+    Report,
+    UsageError,
+    add_common_arguments,
+    finite_float,
+    format_table,
+    output_dir,
+    to_json,
+)
 from .simulate_cmd import MetricRow, _reference_json, comparison_table, run_comparison
 from .workspace_cmd import summary_table, write_workspace
 
@@ -406,6 +414,8 @@ def _robot(out: Path, duration_s: float) -> tuple[dict[str, Any], list[str], lis
 
 def run_demo(args: argparse.Namespace) -> Report:
     """Run the twin part and the robot part (or one, ``--only``); exit 1 when a part failed."""
+    if args.duration <= 0:
+        raise UsageError("--duration must be > 0 s (see 'parapose demo --help')")
     out = output_dir(args.out)
     data: dict[str, Any] = {}
     text: list[str] = []
