@@ -38,8 +38,11 @@ device = "/dev/null"
 
 
 def test_a_valid_file_is_read_in_si_units() -> None:
-    run = load_run_string(BASE + "[safety]\nmax_position_error_mm = 5\n[loop]\nexchange_timeout_ms = 0.6\n")
+    run = load_run_string(
+        BASE + "[safety]\nmax_position_error_mm = 5\n[loop]\nexchange_timeout_ms = 0.6\nwake_spin_us = 150\n"
+    )
     assert run.rate_hz == 1000.0 and run.exchange_timeout_s == pytest.approx(0.6e-3)
+    assert run.wake_spin_s == pytest.approx(150e-6)
     assert run.limits["max_position_error_m"] == pytest.approx(5e-3)
     assert len(run.trajectory) == 1001 and run.tracker.settings["device"] == "/dev/null"
     assert run.actuators.settings == {"kind": "udp", "robot": "127.0.0.1:9100", "bind": "0.0.0.0:0"}
@@ -49,6 +52,8 @@ def test_a_valid_file_is_read_in_si_units() -> None:
     ("extra", "field", "code"),
     [
         ("[loop]\nrate_hz = 1000\nexchange_timeout_ms = 1.0\n", "loop.exchange_timeout_ms", "out_of_range"),
+        ("[loop]\nrate_hz = 1000\nwake_spin_us = 1000\n", "loop.wake_spin_us", "out_of_range"),
+        ("[loop]\nwake_spin_us = -1\n", "loop.wake_spin_us", "out_of_range"),
         ("[safety]\nmax_speed = 3\n", "safety.max_speed", "unknown_key"),
         ("[safety]\ntracker_stop_after_s = 0.1\n", "safety.tracker_stop_after_s", "out_of_range"),
         ('[actuators]\nkind = "python"\ndriver = "nocolon"\n', "actuators.driver", "wrong_type"),

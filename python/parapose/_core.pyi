@@ -450,6 +450,7 @@ def start_run(
     tracker_interval_s: float = ...,
     exchange_timeout_s: float = 5e-4,
     realtime: bool = True,
+    wake_spin_s: float = 0.0,  # s, >= 0 and < dt: wake this early and spin to each deadline
     log_path: str | Any | None = None,
     log_decimation: int = 1,
     metadata: dict[str, Any] | None = None,

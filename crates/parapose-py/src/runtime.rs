@@ -30,7 +30,7 @@ use parapose_rt::udp_actuators::{UdpActuatorStats, UdpActuators};
 use parapose_rt::udp_tracker::{UdpTracker, UdpTrackerStats};
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, EstimatorConfig, Experiment,
-    IoFault, LatestSample, LoggerOptions, RealtimeRequest, RunOptions, RunReport, RunStatus, Runtime,
+    Grant, IoFault, LatestSample, LoggerOptions, RealtimeRequest, RunOptions, RunReport, RunStatus, Runtime,
     RuntimeConfig, RuntimeError, SafetyLimits, StopCode,
 };
 use pyo3::create_exception;
@@ -129,6 +129,15 @@ impl TrackerDriver {
             TrackerDriver::Udp(t) => t.source(),
         };
         Ok((driver, source))
+    }
+
+    /// Run the reader thread under `SCHED_FIFO` at `priority` (no reader: not requested).
+    fn set_reader_fifo_priority(&self, priority: i32) -> Grant {
+        match self {
+            TrackerDriver::None => Grant::NotRequested,
+            TrackerDriver::Serial(t) => t.set_reader_fifo_priority(priority),
+            TrackerDriver::Udp(t) => t.set_reader_fifo_priority(priority),
+        }
     }
 
     /// Where a UDP tracker listens (`None` for the others).
@@ -331,6 +340,8 @@ fn metadata_map(object: Option<&Bound<'_, PyDict>>) -> PyResult<std::collections
 struct Finished {
     outcome: Result<RunReport, RuntimeError>,
     tracker: TrackerStats,
+    /// What SCHED_FIFO request the tracker's reader thread got.
+    tracker_reader_fifo: Grant,
     actuators: Actuators,
 }
 
@@ -433,7 +444,9 @@ impl PyRuntimeRun {
         };
         let report = finished.outcome.as_ref().map_err(runtime_error)?;
         let out = report_dict(py, report)?;
-        out.set_item("tracker", tracker_stats_dict(py, &finished.tracker)?)?;
+        let tracker = tracker_stats_dict(py, &finished.tracker)?;
+        tracker.set_item("reader_sched_fifo", finished.tracker_reader_fifo.to_string())?;
+        out.set_item("tracker", tracker)?;
         let actuators = PyDict::new(py);
         match &finished.actuators {
             Actuators::Udp(udp) => {
@@ -476,7 +489,7 @@ pub fn read_actuator_state(
 #[pyfunction]
 #[pyo3(signature = (model, setpoints, dt = 1e-3, *, actuators, tracker = None, controller = None,
     actuators_model = None, estimator = None, mode = "setpoint", limits = None, tracker_latency_s = 0.035,
-    tracker_interval_s = 1.0 / 29.0, exchange_timeout_s = 5e-4, realtime = true, log_path = None,
+    tracker_interval_s = 1.0 / 29.0, exchange_timeout_s = 5e-4, realtime = true, wake_spin_s = 0.0, log_path = None,
     log_decimation = 1, metadata = None))]
 #[allow(clippy::too_many_arguments)] // the Python signature's keyword arguments
 pub fn start_run(
@@ -495,6 +508,7 @@ pub fn start_run(
     tracker_interval_s: f64,
     exchange_timeout_s: f64,
     realtime: bool,
+    wake_spin_s: f64,
     log_path: Option<std::path::PathBuf>,
     log_decimation: u32,
     metadata: Option<&Bound<'_, PyDict>>,
@@ -518,6 +532,7 @@ pub fn start_run(
     if log_decimation == 0 {
         return Err(invalid("log_decimation must be >= 1 (1: every tick)".into()));
     }
+    let realtime_request = if realtime { RealtimeRequest::default() } else { RealtimeRequest::NONE };
     let config = RuntimeConfig {
         period_s: dt,
         mode: command_mode(mode)?,
@@ -526,13 +541,20 @@ pub fn start_run(
         limits: safety_limits(limits)?,
         estimator: estimator_config,
         structure,
-        realtime: if realtime { RealtimeRequest::default() } else { RealtimeRequest::NONE },
+        realtime: realtime_request,
+        wake_spin_s,
         ..RuntimeConfig::default()
     };
     let experiment = Experiment { model, setpoints: setpoints.to_vec(), controller };
     let runtime = Runtime::new(experiment, config).map_err(|e| runtime_error(&e))?;
     let (tracker_driver, mut source) = TrackerDriver::open(tracker)?;
     let tracker_address = tracker_driver.address();
+    // The reader outranks the loop: a sample read while the loop spins or computes on its CPU
+    // would otherwise wait for the loop to sleep, i.e. miss the tick that should use it.
+    let tracker_reader_fifo = match realtime_request.fifo_priority {
+        Some(priority) => tracker_driver.set_reader_fifo_priority((priority + 1).min(99)),
+        None => Grant::NotRequested,
+    };
     let mut io = Actuators::open(actuators)?;
     let metadata = metadata_map(metadata)?;
     let stop = Arc::new(AtomicBool::new(false));
@@ -555,7 +577,7 @@ pub fn start_run(
                     ..RunOptions::default()
                 };
                 let outcome = runtime.run(&mut source, &mut io, options);
-                Finished { outcome, tracker: tracker_driver.finish(), actuators: io }
+                Finished { outcome, tracker: tracker_driver.finish(), tracker_reader_fifo, actuators: io }
             })
             .map_err(|e| refused("loop_thread_failed", e.to_string()))?
     };

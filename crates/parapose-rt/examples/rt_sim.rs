@@ -10,6 +10,7 @@
 //!          --structure cascade|tracker_pose (cascade: the joint loop on the angles towards
 //!          IK(setpoint − offset); tracker_pose: the thesis's, on IK(tracker pose))
 //!          --no-realtime (do not ask for SCHED_FIFO and mlockall)
+//!          --spin-us US (0: wake this long before each deadline and spin to it)
 //! ```
 //!
 //! The logger writes ~5 MB/s of JSON at full rate; on a virtual machine whose disk is virtio, the
@@ -38,6 +39,7 @@ struct Args {
     decimate: u32,
     structure: ControlStructure,
     realtime: bool,
+    spin_us: f64,
 }
 
 fn parse() -> Result<Args, String> {
@@ -49,6 +51,7 @@ fn parse() -> Result<Args, String> {
         decimate: 1,
         structure: ControlStructure::Cascade,
         realtime: true,
+        spin_us: 0.0,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -78,9 +81,11 @@ fn parse() -> Result<Args, String> {
                 }
             }
             "--no-realtime" => args.realtime = false,
+            "--spin-us" => args.spin_us = value()?.parse().map_err(|e| format!("--spin-us: {e}"))?,
             "--help" | "-h" => {
                 return Err("usage: rt_sim [--seconds S] [--controller NAME] [--mode setpoint|voltage] \
-                            [--log PATH] [--decimate N] [--structure cascade|tracker_pose] [--no-realtime]"
+                            [--log PATH] [--decimate N] [--structure cascade|tracker_pose] [--no-realtime] \
+                            [--spin-us US]"
                     .into())
             }
             other => return Err(format!("unknown option {other}; see --help")),
@@ -127,6 +132,7 @@ fn run(args: &Args) -> Result<StopCode, String> {
         realtime,
         trajectory_clock,
         structure: args.structure,
+        wake_spin_s: args.spin_us * 1e-6,
         ..RuntimeConfig::default()
     };
     let runtime = Runtime::new(experiment, config).map_err(|e| e.to_string())?;

@@ -2,9 +2,12 @@
 //! driver's loop checks the stop flag at least once per read timeout; [`ReaderThread::stop`]
 //! (or dropping it) sets the flag and joins.
 
+use std::os::unix::thread::JoinHandleExt;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
+
+use crate::schedule::{set_thread_fifo, Grant};
 
 /// A named thread running a reader loop until asked to stop.
 #[derive(Debug)]
@@ -24,6 +27,21 @@ impl ReaderThread {
         let flag = stop.clone();
         let handle = std::thread::Builder::new().name(name.into()).spawn(move || body(&flag))?;
         Ok(ReaderThread { stop, handle: Some(handle) })
+    }
+
+    /// Put the reader under `SCHED_FIFO` at `priority` (1…99). A driver's reader should outrank
+    /// the loop it feeds: it holds the CPU for microseconds per read, while a loop that spins to
+    /// its deadlines (or computes) on the reader's CPU would otherwise hold each sample back until
+    /// it sleeps, i.e. until after the tick that should have used it.
+    pub fn set_fifo_priority(&self, priority: i32) -> Grant {
+        match &self.handle {
+            // SAFETY: the handle is not joined, so its thread (or at least its pthread_t, until
+            // joined) is live.
+            Some(handle) if !handle.is_finished() => unsafe {
+                set_thread_fifo(handle.as_pthread_t(), priority)
+            },
+            _ => Grant::Refused { errno: libc::ESRCH },
+        }
     }
 
     /// Whether the loop has ended (stopped, or its device gone).

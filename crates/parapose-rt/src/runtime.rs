@@ -121,6 +121,10 @@ pub struct RuntimeConfig {
     pub estimator: EstimatorConfig,
     /// SCHED_FIFO and mlockall for the loop thread.
     pub realtime: RealtimeRequest,
+    /// Wake this long before each deadline and spin to it, s (`>= 0` and `< period_s`; 0 = sleep
+    /// to the deadline). Absorbs the OS timer's wake-up latency at the cost of up to
+    /// `wake_spin_s / period_s` of one CPU ([`FixedRate::with_spin_ns`]).
+    pub wake_spin_s: f64,
     /// Telemetry ring capacity, items (`>= 16`).
     pub telemetry_capacity: usize,
     /// What advances the trajectory.
@@ -131,7 +135,7 @@ pub struct RuntimeConfig {
 
 impl Default for RuntimeConfig {
     /// 1 kHz, setpoint mode, nominal servo, 0.5 ms exchange timeout, default limits and
-    /// estimator, SCHED_FIFO 80 and mlockall requested, a ring of 8192 items (~1.6 s of ticks
+    /// estimator, SCHED_FIFO 80 and mlockall requested, no wake-up spin, a ring of 8192 items (~1.6 s of ticks
     /// with their events), the trajectory on deadlines, the [`ControlStructure::Cascade`].
     fn default() -> Self {
         Self {
@@ -142,6 +146,7 @@ impl Default for RuntimeConfig {
             limits: SafetyLimits::default(),
             estimator: EstimatorConfig::default(),
             realtime: RealtimeRequest::default(),
+            wake_spin_s: 0.0,
             telemetry_capacity: 8192,
             trajectory_clock: TrajectoryClock::Deadlines,
             structure: ControlStructure::Cascade,
@@ -324,6 +329,10 @@ impl Runtime {
         let timeout = config.exchange_timeout_s;
         if !(timeout > 0.0 && timeout < period) {
             return Err(invalid("exchange_timeout_s", timeout, "> 0 and < period_s"));
+        }
+        let spin = config.wake_spin_s;
+        if !(spin >= 0.0 && spin < period) {
+            return Err(invalid("wake_spin_s", spin, ">= 0 and < period_s"));
         }
         config.estimator.spec.validate().map_err(RuntimeError::Estimator)?;
         let interval = config.estimator.tracker_interval_s;
@@ -534,7 +543,8 @@ impl<'r> LoopState<'r> {
         io: &mut A,
         realtime: RealtimeOutcome,
     ) -> RunReport {
-        let mut schedule = FixedRate::start_now(self.period_ns);
+        let spin_ns = seconds_to_ns(self.runtime.config.wake_spin_s);
+        let mut schedule = FixedRate::start_now(self.period_ns).with_spin_ns(spin_ns);
         self.start_ns = schedule.next_deadline_ns();
         self.estimator.set_start(self.start_ns);
         self.event(EventKind::Started, 0, None, self.runtime.config.period_s);

@@ -84,17 +84,8 @@ fn last_errno() -> i32 {
 pub fn apply_realtime(request: &RealtimeRequest) -> RealtimeOutcome {
     let fifo = match request.fifo_priority {
         None => Grant::NotRequested,
-        Some(priority) => {
-            let param = libc::sched_param { sched_priority: priority };
-            // SAFETY: pthread_self() is the calling thread; `param` is a valid sched_param.
-            let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
-            // pthread functions return the error number instead of setting errno.
-            if rc == 0 {
-                Grant::Granted
-            } else {
-                Grant::Refused { errno: rc }
-            }
-        }
+        // SAFETY: pthread_self() is the calling thread, alive for the call.
+        Some(priority) => unsafe { set_thread_fifo(libc::pthread_self(), priority) },
     };
     let memory_lock = if request.lock_memory {
         // SAFETY: plain system call with constant flags.
@@ -107,6 +98,22 @@ pub fn apply_realtime(request: &RealtimeRequest) -> RealtimeOutcome {
         Grant::NotRequested
     };
     RealtimeOutcome { fifo, fifo_priority: request.fifo_priority, memory_lock }
+}
+
+/// Put `thread` under `SCHED_FIFO` at `priority` (1…99).
+///
+/// # Safety
+/// `thread` must be a live thread of this process for the call's duration.
+pub unsafe fn set_thread_fifo(thread: libc::pthread_t, priority: i32) -> Grant {
+    let param = libc::sched_param { sched_priority: priority };
+    // SAFETY: `thread` is live (the caller's promise); `param` is a valid sched_param.
+    let rc = unsafe { libc::pthread_setschedparam(thread, libc::SCHED_FIFO, &param) };
+    // pthread functions return the error number instead of setting errno.
+    if rc == 0 {
+        Grant::Granted
+    } else {
+        Grant::Refused { errno: rc }
+    }
 }
 
 /// Undo what [`apply_realtime`] was granted: back to `SCHED_OTHER`, memory unlocked.
@@ -141,16 +148,33 @@ pub struct Wake {
 /// lateness never accumulates. A tick that ends after the next deadline is an overrun: the next
 /// tick then runs at once, and deadlines that have wholly passed are skipped (counted) rather
 /// than run back to back.
+///
+/// With a spin margin (`with_spin_ns`), [`wait`](Self::wait) sleeps until `margin` before the
+/// deadline and busy-waits on the clock for the rest: the OS timer's wake-up latency (on a
+/// virtual machine, the halted vCPU's wake-up: hundreds of µs) is absorbed by the margin, at the
+/// cost of up to `margin / period` of one CPU.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct FixedRate {
     period_ns: u64,
     next_deadline_ns: u64,
+    spin_ns: u64,
 }
 
 impl FixedRate {
-    /// A schedule of `period_ns` (> 0) whose first tick is due now.
+    /// A schedule of `period_ns` (> 0) whose first tick is due now; no spin margin.
     pub fn start_now(period_ns: u64) -> Self {
-        Self { period_ns: period_ns.max(1), next_deadline_ns: monotonic_now_ns() }
+        Self { period_ns: period_ns.max(1), next_deadline_ns: monotonic_now_ns(), spin_ns: 0 }
+    }
+
+    /// The same schedule waking `spin_ns` before each deadline and spinning to it (clamped below
+    /// the period).
+    pub fn with_spin_ns(self, spin_ns: u64) -> Self {
+        Self { spin_ns: spin_ns.min(self.period_ns - 1), ..self }
+    }
+
+    /// The spin margin, ns.
+    pub fn spin_ns(&self) -> u64 {
+        self.spin_ns
     }
 
     /// The period, ns.
@@ -166,10 +190,16 @@ impl FixedRate {
     /// Sleep until the next deadline (at once if it has passed) and advance the schedule.
     pub fn wait(&mut self) -> Wake {
         loop {
-            if let Some(wake) = self.poll(monotonic_now_ns()) {
+            let now_ns = monotonic_now_ns();
+            if let Some(wake) = self.poll(now_ns) {
                 return wake;
             }
-            sleep_until_ns(self.next_deadline_ns);
+            let wake_ns = self.next_deadline_ns - self.spin_ns;
+            if now_ns < wake_ns {
+                sleep_until_ns(wake_ns);
+            } else {
+                std::hint::spin_loop();
+            }
         }
     }
 
@@ -210,6 +240,20 @@ mod tests {
         assert!(late.skipped >= 2, "{late:?}");
         assert_eq!((late.deadline_ns - first.deadline_ns) % period, 0);
         assert!(late.woke_ns >= late.deadline_ns);
+    }
+
+    #[test]
+    fn a_spin_margin_keeps_the_deadlines_and_is_clamped_below_the_period() {
+        let period = 1_000_000;
+        let mut schedule = FixedRate::start_now(period).with_spin_ns(300_000);
+        assert_eq!(schedule.spin_ns(), 300_000);
+        let first = schedule.wait();
+        for k in 1..=20 {
+            let wake = schedule.wait();
+            assert_eq!(wake.deadline_ns, first.deadline_ns + k * period);
+            assert!(wake.woke_ns >= wake.deadline_ns, "{wake:?}");
+        }
+        assert_eq!(FixedRate::start_now(period).with_spin_ns(5 * period).spin_ns(), period - 1);
     }
 
     #[test]

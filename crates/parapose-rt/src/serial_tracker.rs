@@ -19,6 +19,7 @@ use parapose_core::protocol::{CtrackDecoder, CtrackFormat, CtrackStats, PoseBoun
 use crate::clock::monotonic_now_ns;
 use crate::io::{LatestSample, SlotTracker};
 use crate::reader_thread::ReaderThread;
+use crate::schedule::Grant;
 
 /// The read timeout, and so how often the reader checks its stop flag while no byte arrives.
 const READ_TIMEOUT: Duration = Duration::from_millis(20);
@@ -161,6 +162,11 @@ impl SerialTracker {
     /// The device path.
     pub fn device(&self) -> &str {
         &self.device
+    }
+
+    /// Run the reader thread under `SCHED_FIFO` at `priority` ([`ReaderThread::set_fifo_priority`]).
+    pub fn set_reader_fifo_priority(&self, priority: i32) -> Grant {
+        self.thread.set_fifo_priority(priority)
     }
 
     /// A reader of the slot for the loop.

@@ -18,6 +18,7 @@ use parapose_core::protocol::{PoseBounds, PoseDatagram, TrackerStatus};
 use crate::clock::monotonic_now_ns;
 use crate::io::{LatestSample, SlotTracker};
 use crate::reader_thread::ReaderThread;
+use crate::schedule::Grant;
 
 /// How often the reader checks its stop flag while no datagram arrives.
 const STOP_POLL: Duration = Duration::from_millis(20);
@@ -115,6 +116,11 @@ impl UdpTracker {
     /// Where it listens.
     pub fn local_addr(&self) -> SocketAddr {
         self.local_addr
+    }
+
+    /// Run the reader thread under `SCHED_FIFO` at `priority` ([`ReaderThread::set_fifo_priority`]).
+    pub fn set_reader_fifo_priority(&self, priority: i32) -> Grant {
+        self.thread.set_fifo_priority(priority)
     }
 
     /// A reader of the slot for the loop.

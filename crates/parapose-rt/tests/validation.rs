@@ -39,10 +39,13 @@ fn an_infeasible_trajectory_is_refused_naming_the_sample() {
 
 #[test]
 fn settings_are_checked_naming_the_field() {
-    let cases: [(RuntimeConfig, &str); 4] = [
+    let cases: [(RuntimeConfig, &str); 7] = [
         (RuntimeConfig { period_s: 0.0, ..config() }, "period_s"),
         (RuntimeConfig { exchange_timeout_s: 2e-3, ..config() }, "exchange_timeout_s"),
         (RuntimeConfig { telemetry_capacity: 1, ..config() }, "telemetry_capacity"),
+        (RuntimeConfig { wake_spin_s: 1e-3, ..config() }, "wake_spin_s"),
+        (RuntimeConfig { wake_spin_s: -1e-6, ..config() }, "wake_spin_s"),
+        (RuntimeConfig { wake_spin_s: f64::NAN, ..config() }, "wake_spin_s"),
         (
             RuntimeConfig {
                 limits: SafetyLimits { hold_s: f64::NAN, ..SafetyLimits::default() },

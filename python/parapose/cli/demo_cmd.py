@@ -328,6 +328,7 @@ def _timing_table(summaries: list[dict[str, Any]]) -> str:
                 summary["missed_replies"],
                 summary["tracker"].get("frames", "-"),
                 summary["sched_fifo"],
+                f"{summary['wake_spin_s'] * 1e6:g}",
                 "-" if summary["cpu_steal_percent"] is None else f"{summary['cpu_steal_percent']:.1f}",
             )
         )
@@ -341,6 +342,7 @@ def _timing_table(summaries: list[dict[str, Any]]) -> str:
         "missed",
         "frames",
         "SCHED_FIFO",
+        "spin (us)",
         "steal %",
     )
     return format_table(

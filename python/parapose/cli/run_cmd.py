@@ -101,7 +101,7 @@ def run_report(result: RunResult) -> Report:
         f"{period['p50_s'] * 1e6:.0f} us, p99 {period['p99_s'] * 1e6:.0f} us, "
         f"max {period['max_s'] * 1e6:.0f} us; {timing['overruns']} overruns (max "
         f"{timing['max_overrun_s'] * 1e3:.2f} ms); SCHED_FIFO {report['sched_fifo']}, mlockall "
-        f"{report['memory_lock']}",
+        f"{report['memory_lock']}, wake-up spin {result.run.wake_spin_s * 1e6:g} us",
         f"tracker: {report['tracker_samples_used']} samples used, "
         f"{report['angle_only_ticks']} ticks angle-only; "
         f"actuators: {report['commands_sent']} commands, {report['missed_replies']} missed replies",

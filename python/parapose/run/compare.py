@@ -44,7 +44,7 @@ thesis = "thesis-experiment"
 duration_s = {duration_s!r}
 [loop]
 realtime = {realtime}
-[tracker]
+{wake_spin}[tracker]
 kind = "serial"
 device = "(the tracker emulator's pty)"
 latency_ms = 35.0
@@ -53,24 +53,33 @@ rate_hz = 29.0
 max_missed_replies = {max_missed_replies}
 """
 
-EMULATED_MAX_MISSED_REPLIES = 20
-"""The emulated runs' ``[safety] max_missed_replies`` (20 ms without a reply), not the default 2: the robot
+EMULATED_MAX_MISSED_REPLIES = 50
+"""The emulated runs' ``[safety] max_missed_replies`` (50 ms without a reply), not the default 2: the robot
 emulator is a process on the same CPUs as the runtime, and on a virtual machine a vCPU is taken away by
-the host for milliseconds at a time (steal time); a robot's own controller is not. The fault tests run
-with the default and check that a stopped robot stops the run within 2 ticks."""
+the host for milliseconds at a time (steal time); a robot's own controller is not. On the reference VM
+the robot emulator's own tick timing showed a 15.5 ms stall while the runtime's longest was 5 ms (a 60 s
+run, 0.2 % steal, 28 missed replies); with 20, 3 of 10 runs of 30 s in one sweep stopped. The fault
+tests run with the default and check that a stopped robot stops the run within 2 ticks."""
 
 
 def experiment_run_file(
-    controller: str, duration_s: float = 20.0, *, model: str = "thesis", realtime: bool = True
+    controller: str,
+    duration_s: float = 20.0,
+    *,
+    model: str = "thesis",
+    realtime: bool = True,
+    wake_spin_us: float | None = None,
 ) -> RunFile:
     """The run file of the thesis's experiment with ``controller`` (tracker and actuators are the
-    emulators', filled in by :func:`~parapose.run.emulated.run_on_emulators`)."""
+    emulators', filled in by :func:`~parapose.run.emulated.run_on_emulators`); ``wake_spin_us`` None
+    leaves ``[loop] wake_spin_us`` at the run file's default."""
     text = _TEMPLATE.format(
         name=controller,
         controller=controller,
         model=model,
         duration_s=float(duration_s),
         realtime="true" if realtime else "false",
+        wake_spin="" if wake_spin_us is None else f"wake_spin_us = {float(wake_spin_us)!r}\n",
         max_missed_replies=EMULATED_MAX_MISSED_REPLIES,
     )
     return load_run_string(text, name=controller)
@@ -157,6 +166,7 @@ def run_summary(result: RunResult) -> dict[str, Any]:
         "timing": report["timing"],
         "sched_fifo": report["sched_fifo"],
         "memory_lock": report["memory_lock"],
+        "wake_spin_s": result.run.wake_spin_s,
         "tracker": report["tracker"],
         "actuators": report["actuators"],
         "missed_replies": report["missed_replies"],

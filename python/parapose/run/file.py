@@ -44,12 +44,19 @@ from ..trajectory import Trajectory, thesis_trajectory
 __all__ = ["DriverSpec", "MoveLimits", "RunFile", "load_run_file", "load_run_string"]
 
 _V = _Unit("V", float)
+_US = _Unit("µs", lambda value: value / 1e6)
 _MM_S = _Unit("mm/s", lambda value: value / 1e3)
 _MM_S2 = _Unit("mm/s²", lambda value: value / 1e3)
 _MM_S3 = _Unit("mm/s³", lambda value: value / 1e3)
 _DEG_S = _Unit("deg/s", math.radians)
 _DEG_S2 = _Unit("deg/s²", math.radians)
 _DEG_S3 = _Unit("deg/s³", math.radians)
+
+WAKE_SPIN_US_DEFAULT = 200.0
+"""``[loop] wake_spin_us`` when the file does not give it, µs: the loop wakes this long before each
+deadline and spins to it. On the reference VM the timer's wake-up lateness had a p99 of ~230 µs (a
+halted vCPU's wake-up); 200 µs took the period error's p99 from 44–280 µs to ~5 µs for ~14 % of one
+CPU (``benches/bench_run_emulated.py --wake-spin-us``; ``docs/run-file.md``)."""
 
 
 @dataclass(frozen=True)
@@ -112,6 +119,8 @@ class RunFile:
         What the runtime sends: joint setpoints (the actuators' own servo) or motor voltages.
     realtime : bool
         Ask for SCHED_FIFO and locked memory.
+    wake_spin_s : float
+        How long before each deadline the loop wakes and spins to it, s (0: it sleeps to the deadline).
     tracker : DriverSpec
         The pose tracker.
     tracker_latency_s, tracker_rate_hz : float
@@ -144,6 +153,7 @@ class RunFile:
     exchange_timeout_s: float
     mode: str
     realtime: bool
+    wake_spin_s: float
     tracker: DriverSpec
     tracker_latency_s: float
     tracker_rate_hz: float
@@ -280,7 +290,15 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
             f"{exchange_timeout_s * 1e3:g} ms is not shorter than the period ({step_s * 1e3:g} ms)",
         )
     mode = loop.text("mode", "setpoint", choices=["setpoint", "voltage"])
-    realtime = _finished(loop, loop.boolean("realtime", True))
+    realtime = loop.boolean("realtime", True)
+    wake_spin_s = loop.number("wake_spin_us", _US, WAKE_SPIN_US_DEFAULT * 1e-6, minimum=0.0)
+    if wake_spin_s >= step_s:
+        raise loop.error(
+            "wake_spin_us",
+            "out_of_range",
+            f"{wake_spin_s * 1e6:g} µs is not shorter than the period ({step_s * 1e6:g} µs)",
+        )
+    loop.finish()
     table = root.table("trajectory", required=True)
     trajectory_name, duration_s, csv = _finished(table, _trajectory(table, base_dir, step_s))
     if csv is None:
@@ -315,6 +333,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
         exchange_timeout_s=exchange_timeout_s,
         mode=mode,
         realtime=realtime,
+        wake_spin_s=wake_spin_s,
         tracker=tracker,
         tracker_latency_s=latency_s,
         tracker_rate_hz=tracker_rate,
