@@ -194,7 +194,7 @@ impl FixedRate {
             if let Some(wake) = self.poll(now_ns) {
                 return wake;
             }
-            let wake_ns = self.next_deadline_ns - self.spin_ns;
+            let wake_ns = self.next_deadline_ns.saturating_sub(self.spin_ns);
             if now_ns < wake_ns {
                 sleep_until_ns(wake_ns);
             } else {
