@@ -55,6 +55,8 @@ class SyntheticRun:
     joint_angles_rad: NDArray[np.float64]
     voltages_v: NDArray[np.float64]
     tracker_age_s: NDArray[np.float64]
+    actuator_flags: NDArray[np.int64] | None = None
+    """The replies' status bits per tick; None: a log without them (as before the runtime logged them)."""
     feedback: list[str] = field(default_factory=list)
     tracker_tick: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     tracker_arrival_ns: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
@@ -97,6 +99,7 @@ def moving_run(n: int = 400, period_s: float = 1e-3, stopping: int = 20, seed: i
         joint_angles_rad=rng.uniform(-0.5, 0.5, (n, 6)),
         voltages_v=rng.uniform(-5, 5, (n, 6)),
         tracker_age_s=np.where(k < 3, np.nan, 0.01),
+        actuator_flags=np.where((k >= 50) & (k < 60), 2, 0) | np.where(k >= n - stopping, 4, 0),
         feedback=["fused"] * (n // 2) + ["angle_only"] * (n - n // 2),
     )
 
@@ -191,6 +194,7 @@ def write_log(
                     "tick": tick,
                     "joint_angles_rad": _six(run.joint_angles_rad[tick]),
                     "voltages_v": _six(run.voltages_v[tick]),
+                    **({} if run.actuator_flags is None else {"flags": int(run.actuator_flags[tick])}),
                 },
             )
             emit(

@@ -43,6 +43,8 @@ def test_read_back_equals_written(tmp_path: Path) -> None:
     np.testing.assert_array_equal(log.period_error_ns, 1000 + np.arange(run.ticks))
     np.testing.assert_array_equal(log.compute_ns, 20_000 + np.arange(run.ticks))
     np.testing.assert_array_equal(np.isnan(log.tracker_age_s), np.isnan(run.tracker_age_s))
+    assert log.actuator_flags is not None and run.actuator_flags is not None
+    np.testing.assert_array_equal(log.actuator_flags, run.actuator_flags)
     assert log.stop is not None and {k: v for k, v in log.stop.items() if k != "timestamp"} == stop
     assert [e["name"] for e in log.events] == ["started"]
     assert log.metadata == run.metadata
@@ -56,6 +58,16 @@ def test_read_back_equals_written(tmp_path: Path) -> None:
     assert log.clock_offset_source == "tracker" and log.clock_offset_ns == EPOCH_OFFSET_NS
     assert log.monotonic_ns is not None
     np.testing.assert_array_equal(log.monotonic_ns, run.monotonic_ns)
+
+
+def test_a_log_without_actuator_flags_reads_as_none(tmp_path: Path) -> None:
+    run = moving_run()
+    run.actuator_flags = None
+    path = tmp_path / "run.mcap"
+    write_log(path, run)
+    log = read_run_log(path)
+    assert log.complete and log.actuator_flags is None
+    assert log.running().actuator_flags is None
 
 
 def test_running_is_the_running_phase(tmp_path: Path) -> None:

@@ -130,6 +130,7 @@ def test_a_null_estimate_is_an_error_not_a_nan(tmp_path: Path) -> None:
 
 def test_cli_reports_the_metrics_of_a_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     run = _run()
+    run.actuator_flags = np.where(np.arange(run.ticks) < 7, 2, 0)
     write_log(tmp_path / "run.mcap", run)
     truth_ns = START_NS - PERIOD_NS + np.arange(run.ticks + 2) * PERIOD_NS
     recorder = TruthRecorder(tmp_path / "truth.csv")
@@ -142,10 +143,12 @@ def test_cli_reports_the_metrics_of_a_log(tmp_path: Path, capsys: pytest.Capture
     assert report["metrics"]["z"]["max_abs"] == pytest.approx(D_TRUE[2] * 1e3)
     assert report["metrics_tracker"]["y"]["rms"] == pytest.approx(D_TRACKER[1] * 1e3)
     assert report["units"]["x"] == "mm" and report["problems"] == []
+    assert report["actuator_flag_ticks"] == {"fault": 0, "at_limit": 7, "stopped": 0}
     # A cut log: read as far as it goes, with the problem said; --strict refuses it.
     write_log(tmp_path / "cut.mcap", run, stop=False)
     assert main(["runlog", str(tmp_path / "cut.mcap")]) == 0
     text = capsys.readouterr().out
     assert "none (the run was cut)" in text and "problem: the log has no /stop" in text
+    assert "fault 0, at_limit 7, stopped 0" in text
     assert main(["runlog", str(tmp_path / "cut.mcap"), "--strict"]) == 1
     assert "no /stop" in capsys.readouterr().err

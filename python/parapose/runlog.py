@@ -6,7 +6,7 @@ topics, log time = the tick's wall clock (ns since the Unix epoch):
 - ``/platform/pose`` (``foxglove.FrameTransform``): :attr:`RunLog.pose_estimate` (quaternion → rad);
 - ``/control/setpoints`` (``parapose.Setpoints``): ``tick``, ``time_s``, ``pose_setpoint``,
   ``joint_setpoints_rad``;
-- ``/actuators/state`` (``parapose.ActuatorState``): ``joint_angles_rad``, ``voltages_v``;
+- ``/actuators/state`` (``parapose.ActuatorState``): ``joint_angles_rad``, ``voltages_v``, ``flags``;
 - ``/loop/timing`` (``parapose.LoopTiming``): ``period_error_ns``, ``compute_ns``, ``tracker_age_s``,
   ``feedback``, ``phase``;
 - ``/tracker/pose`` (``parapose.TrackerSample``): :attr:`RunLog.tracker`, one per new tracker sample;
@@ -129,6 +129,9 @@ class RunLog:
         Wake-up error against the schedule and compute time of the tick, ns.
     tracker_age_s : ndarray, shape (N,)
         Age of the newest tracker sample, s; NaN before the first one.
+    actuator_flags : ndarray of int64, shape (N,), or None
+        The status bits of the actuators' latest reply (1 fault, 2 a joint at its limit, 4 stopped);
+        None for a log written before the runtime logged them.
     tracker : TrackerSamples
         The tracker samples (empty when the log has no ``/tracker/pose``).
     events : list of dict
@@ -164,6 +167,7 @@ class RunLog:
     period_error_ns: NDArray[np.int64]
     compute_ns: NDArray[np.int64]
     tracker_age_s: NDArray[np.float64]
+    actuator_flags: NDArray[np.int64] | None = None
     tracker: TrackerSamples = field(default_factory=TrackerSamples.empty)
     events: list[dict[str, Any]] = field(default_factory=list)
     stop: dict[str, Any] | None = None
@@ -188,6 +192,7 @@ class RunLog:
         "period_error_ns",
         "compute_ns",
         "tracker_age_s",
+        "actuator_flags",
     )
 
     def __len__(self) -> int:
@@ -461,6 +466,7 @@ def read_run_log(path: str | os.PathLike[str], *, strict: bool = True) -> RunLog
         period_error_ns=_ints(t_col("period_error_ns")),
         compute_ns=_ints(t_col("compute_ns")),
         tracker_age_s=_floats(file, "/loop/timing", t_col("tracker_age_s")),
+        actuator_flags=_ints(a_col("flags")) if any("flags" in row for row in a_rows) else None,
         tracker=tracker,
         events=_decode(file, "/events", raw.messages.get("/events", [])),
         stop=stop,

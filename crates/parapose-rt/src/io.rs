@@ -185,6 +185,11 @@ pub struct ActuatorCommand {
 
 /// Bit of [`ActuatorState::flags`]: the actuators report a fault (e.g. an amplifier error).
 pub const STATE_FLAG_FAULT: u16 = 1;
+/// Bit of [`ActuatorState::flags`]: a joint is at its limit, the command was clamped.
+pub const STATE_FLAG_AT_LIMIT: u16 = 2;
+/// Bit of [`ActuatorState::flags`]: the actuators are stopped (emergency stop, their own
+/// watchdog) and hold.
+pub const STATE_FLAG_STOPPED: u16 = 4;
 
 /// The six actuators' state, as replied to a command.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -195,7 +200,7 @@ pub struct ActuatorState {
     pub angles_rad: [f64; LEG_COUNT],
     /// Voltages applied over the last period, V (NaN when the actuators do not report them).
     pub voltages_v: [f64; LEG_COUNT],
-    /// Status bits ([`STATE_FLAG_FAULT`]).
+    /// Status bits ([`STATE_FLAG_FAULT`], [`STATE_FLAG_AT_LIMIT`], [`STATE_FLAG_STOPPED`]).
     pub flags: u16,
 }
 

@@ -40,7 +40,7 @@ pub mod udp_tracker;
 pub use estimator::{Estimator, EstimatorConfig};
 pub use io::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, LatestSample, NoTracker, SlotTracker,
-    TrackerSample, TrackerSource, STATE_FLAG_FAULT,
+    TrackerSample, TrackerSource, STATE_FLAG_AT_LIMIT, STATE_FLAG_FAULT, STATE_FLAG_STOPPED,
 };
 pub use logger::{start_logger, LogError, LogSummary, LoggerOptions, McapLogger};
 pub use runtime::{

@@ -10,7 +10,7 @@
 //! | `/platform/pose` | `foxglove.FrameTransform` | the pose estimate, `base` → `platform`, m, quaternion |
 //! | `/platform/setpoint` | `foxglove.FrameTransform` | the pose setpoint, `base` → `platform_setpoint` |
 //! | `/control/setpoints` | `parapose.Setpoints` | pose setpoint (m, rad) and joint setpoints (rad) |
-//! | `/actuators/state` | `parapose.ActuatorState` | measured joint angles (rad), voltages (V) |
+//! | `/actuators/state` | `parapose.ActuatorState` | measured joint angles (rad), voltages (V), the status bits of the reply (`flags`: 1 fault, 2 at a limit, 4 stopped) |
 //! | `/loop/timing` | `parapose.LoopTiming` | period error, compute time (ns), tracker age (s), feedback, phase |
 //! | `/tracker/pose` | `parapose.TrackerSample` | every new tracker sample the loop read, once: `{"tick", "sequence", "arrival_ns", "capture_ns" (or null), "accepted", "pose" (m, rad)}`; log time = its arrival |
 //! | `/events` | `foxglove.Log` | events (started, degraded, missed reply, clamped, stop began) |
@@ -260,7 +260,12 @@ impl LogWriter {
             writer.add_schema("parapose.Setpoints", json, setpoints_schema.as_bytes()).map_err(mcap_error)?;
         let actuator_schema = object_schema(
             "parapose.ActuatorState",
-            &[("tick", r#"{"type":"integer"}"#), ("joint_angles_rad", SIX), ("voltages_v", SIX)],
+            &[
+                ("tick", r#"{"type":"integer"}"#),
+                ("joint_angles_rad", SIX),
+                ("voltages_v", SIX),
+                ("flags", r#"{"type":"integer"}"#),
+            ],
         );
         let actuators = writer
             .add_schema("parapose.ActuatorState", json, actuator_schema.as_bytes())
@@ -382,7 +387,7 @@ impl LogWriter {
         array(b, &r.joint_angles_rad);
         b.push_str(",\"voltages_v\":");
         array(b, &r.voltages_v);
-        b.push('}');
+        let _ = write!(b, r#","flags":{}}}"#, r.actuator_flags);
         self.emit(self.channels.actuators, t)?;
 
         let b = &mut self.buffer;

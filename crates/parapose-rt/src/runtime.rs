@@ -416,7 +416,7 @@ impl Runtime {
         };
         // Without a logger, no telemetry at all (rather than a ring that fills and counts drops).
         let sender = logger.is_some().then_some(sender);
-        let mut state = LoopState::new(self, initial.angles_rad, sender, options.stop_flag, options.status)?;
+        let mut state = LoopState::new(self, &initial, sender, options.stop_flag, options.status)?;
         let outcome = std::thread::scope(|scope| {
             std::thread::Builder::new()
                 .name("parapose-loop".into())
@@ -466,6 +466,8 @@ struct LoopState<'r> {
     /// The latest angles that passed the supervisor's check, rad.
     valid_angles: [f64; LEG_COUNT],
     voltages: [f64; LEG_COUNT],
+    /// The status bits of the latest reply.
+    actuator_flags: u16,
     joint_setpoints: [f64; LEG_COUNT],
     estimate: [f64; 6],
     /// The latest tracker pose that passed the supervisor (held between samples), m and rad.
@@ -484,7 +486,7 @@ struct LoopState<'r> {
 impl<'r> LoopState<'r> {
     fn new(
         runtime: &'r Runtime,
-        initial_angles: [f64; LEG_COUNT],
+        initial: &ActuatorState,
         telemetry: Option<TelemetrySender>,
         stop_flag: Option<&'r AtomicBool>,
         status: Option<&'r RunStatus>,
@@ -494,6 +496,7 @@ impl<'r> LoopState<'r> {
         let servo = Servo::new(config.servo)?;
         let start_guess = Pose::from_array(runtime.experiment.setpoints.first().copied().unwrap_or([0.0; 6]));
         let period_ns = seconds_to_ns(config.period_s).max(1);
+        let initial_angles = initial.angles_rad;
         Ok(Self {
             runtime,
             controller: Controller::new(&runtime.experiment.controller)?,
@@ -510,6 +513,7 @@ impl<'r> LoopState<'r> {
             angles: initial_angles,
             valid_angles: initial_angles,
             voltages: [f64::NAN; LEG_COUNT],
+            actuator_flags: initial.flags,
             joint_setpoints: initial_angles,
             estimate: [f64::NAN; 6],
             tracker_pose: None,
@@ -721,6 +725,10 @@ impl<'r> LoopState<'r> {
             Some(state) => {
                 self.angles = state.angles_rad;
                 self.voltages = if mode == CommandMode::Voltage { command.values } else { state.voltages_v };
+                if state.flags != self.actuator_flags {
+                    self.actuator_flags = state.flags;
+                    self.event(EventKind::ActuatorFlagsChanged, tick, None, f64::from(state.flags));
+                }
             }
             None => {
                 let missed = self.supervisor.missed_replies();
@@ -741,6 +749,7 @@ impl<'r> LoopState<'r> {
             joint_setpoints_rad: self.joint_setpoints,
             joint_angles_rad: self.valid_angles,
             voltages_v: self.voltages,
+            actuator_flags: self.actuator_flags,
             tracker_age_s,
             period_error_ns,
             compute_ns,
@@ -794,6 +803,7 @@ impl<'r> LoopState<'r> {
                     if state.angles_rad.iter().all(|a| a.is_finite()) {
                         measured = state.angles_rad;
                     }
+                    self.actuator_flags = state.flags;
                 }
                 self.commands_sent += 1;
                 if mode == CommandMode::Voltage {
@@ -814,6 +824,7 @@ impl<'r> LoopState<'r> {
                 joint_setpoints_rad: hold,
                 joint_angles_rad: measured,
                 voltages_v: self.voltages,
+                actuator_flags: self.actuator_flags,
                 tracker_age_s: f64::NAN,
                 period_error_ns,
                 compute_ns,

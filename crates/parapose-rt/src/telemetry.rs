@@ -73,6 +73,8 @@ pub struct TickRecord {
     pub joint_angles_rad: [f64; 6],
     /// The voltages commanded (voltage mode) or reported by the actuators (setpoint mode), V.
     pub voltages_v: [f64; 6],
+    /// The status bits of the actuators' latest reply ([`crate::io::STATE_FLAG_AT_LIMIT`] …).
+    pub actuator_flags: u16,
     /// Age of the latest tracker sample at this tick, s (infinite before the first).
     pub tracker_age_s: f64,
     /// `|period − nominal|` of this tick, ns.
@@ -97,6 +99,8 @@ pub enum EventKind {
     SetpointClamped = 4,
     /// The controlled stop began (value: stop code number).
     StopBegan = 5,
+    /// The actuators' status bits changed (value: the new bits, e.g. 2 = at a limit).
+    ActuatorFlagsChanged = 6,
 }
 
 impl EventKind {
@@ -109,6 +113,7 @@ impl EventKind {
             EventKind::MissedReply => "missed_reply",
             EventKind::SetpointClamped => "setpoint_clamped",
             EventKind::StopBegan => "stop_began",
+            EventKind::ActuatorFlagsChanged => "actuator_flags_changed",
         }
     }
 }

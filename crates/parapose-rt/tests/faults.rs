@@ -16,10 +16,12 @@ use parapose_rt::clock::monotonic_now_ns;
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, Experiment, IoFault,
     RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant,
-    SlotTracker, StopCode, TrackerSample, TrackerSource, TrajectoryClock,
+    SlotTracker, StopCode, TrackerSample, TrackerSource, TrajectoryClock, STATE_FLAG_AT_LIMIT,
+    STATE_FLAG_STOPPED,
 };
 
-/// Records every command and checks it; from exchange `miss_from` on, replies time out.
+/// Records every command and checks it; from exchange `miss_from` on, replies time out; replies
+/// to the exchanges in `flags_at.0` carry the status bits `flags_at.1`.
 struct RecordingIo<A> {
     inner: A,
     joint_limits_rad: [[f64; 2]; LEG_COUNT],
@@ -27,6 +29,7 @@ struct RecordingIo<A> {
     commands: Vec<ActuatorCommand>,
     miss_from: Option<usize>,
     nan_from: Option<usize>,
+    flags_at: (std::ops::Range<usize>, u16),
 }
 
 impl<A: ActuatorIo> RecordingIo<A> {
@@ -38,6 +41,7 @@ impl<A: ActuatorIo> RecordingIo<A> {
             commands: Vec::with_capacity(100_000),
             miss_from: None,
             nan_from: None,
+            flags_at: (0..0, 0),
         }
     }
 
@@ -72,6 +76,9 @@ impl<A: ActuatorIo> ActuatorIo for RecordingIo<A> {
         let mut state = self.inner.exchange(command, timeout_ns)?;
         if self.nan_from.is_some_and(|n| self.commands.len() > n) {
             state.angles_rad[4] = f64::NAN;
+        }
+        if self.flags_at.0.contains(&self.commands.len()) {
+            state.flags = self.flags_at.1;
         }
         Ok(state)
     }
@@ -230,6 +237,29 @@ fn a_short_run_finishes_and_logs_every_tick() {
         );
     }
     assert!(!events(&messages, "started").is_empty());
+}
+
+#[test]
+fn the_actuators_status_bits_are_logged_per_tick_with_an_event_at_each_change() {
+    let mut s = setup(0.1, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0);
+    s.io.flags_at = (31..41, STATE_FLAG_AT_LIMIT | STATE_FLAG_STOPPED);
+    let (report, messages, _) = run(s, None);
+    assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);
+    let flagged: Vec<u64> = messages
+        .iter()
+        .filter(|(t, m)| t == "/actuators/state" && m["flags"] != 0)
+        .map(|(_, m)| {
+            assert_eq!(m["flags"], 6, "{m}");
+            m["tick"].as_u64().unwrap()
+        })
+        .collect();
+    // Exchange n (from 1) is tick n - 1's.
+    assert_eq!(flagged, (30..40).collect::<Vec<u64>>());
+    let changes: Vec<&str> =
+        events(&messages, "actuator_flags_changed").iter().map(|e| e["message"].as_str().unwrap()).collect();
+    assert_eq!(changes.len(), 2, "{changes:?}");
+    assert!(changes[0].contains("at tick 30 ") && changes[0].contains("value 6"), "{changes:?}");
+    assert!(changes[1].contains("at tick 40 ") && changes[1].contains("value 0"), "{changes:?}");
 }
 
 #[test]

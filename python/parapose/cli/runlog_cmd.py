@@ -6,8 +6,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+import numpy as np
+
 from parapose.emulate.truth import read_truth
-from parapose.runlog import read_run_log
+from parapose.runlog import RunLog, read_run_log
 from parapose.runmetrics import RunMetrics, run_metrics
 from parapose.simulation import AXES
 
@@ -59,6 +61,23 @@ def _table(title: str, metrics: dict[str, dict[str, float]]) -> str:
     return format_table(["axis (mm | rad)", *_SHOWN], rows, title=title)
 
 
+_FLAGS = {"fault": 1, "at_limit": 2, "stopped": 4}
+"""The actuator state's status bits (docs/wire-formats.md)."""
+
+
+def _flag_ticks(log: RunLog) -> dict[str, int] | None:
+    """How many logged ticks had each actuator status bit set (None: the log has no flags)."""
+    if log.actuator_flags is None:
+        return None
+    return {name: int(np.count_nonzero(log.actuator_flags & bit)) for name, bit in _FLAGS.items()}
+
+
+def _flags_text(counts: dict[str, int] | None) -> str:
+    if counts is None:
+        return "not logged (an older log)"
+    return ", ".join(f"{name} {count}" for name, count in counts.items())
+
+
 def run_runlog(args: argparse.Namespace) -> Report:
     """Read the log (and the truth) and report."""
     if not 0 < args.steady_state_fraction <= 1:
@@ -78,6 +97,7 @@ def run_runlog(args: argparse.Namespace) -> Report:
         "clock_offset_source": log.clock_offset_source,
         "problems": list(log.problems),
         "metadata": log.metadata,
+        "actuator_flag_ticks": _flag_ticks(log),
     }
     stop_text = "none (the run was cut)" if stop is None else f"{stop.get('name')}: {stop.get('message')}"
     lines = [
@@ -89,6 +109,7 @@ def run_runlog(args: argparse.Namespace) -> Report:
                 ["ticks logged (running)", f"{len(log)} ({metrics.ticks})"],
                 ["running time, s", round(metrics.duration_s, 6)],
                 ["tracker samples (accepted)", f"{len(log.tracker)} ({summary['tracker_accepted']})"],
+                ["ticks with actuator flags", _flags_text(summary["actuator_flag_ticks"])],
             ],
         )
     ]
