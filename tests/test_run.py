@@ -93,6 +93,28 @@ def test_the_move_to_the_start_is_jerk_limited_and_ends_at_the_start() -> None:
     assert at_start.move is None and at_start.trajectory_start == 0
 
 
+def test_the_move_hands_over_to_the_moving_trajectory_without_a_velocity_jump() -> None:
+    # thesis-experiment starts at 10 mm/s in x and z: the move arrives with that speed.
+    run = load_run_string(BASE)
+    plan = plan_start(run, run.model.ik(run.model.home))
+    k = plan.trajectory_start
+    velocity = np.diff(plan.setpoints, axis=0) * run.rate_hz  # (N - 1, 6): interval k is k..k+1
+    start_velocity, _ = run.trajectory.start_rates()
+    assert abs(start_velocity[0]) > 5e-3
+    # Across the hand-over the sampled velocity changes by what the acceleration limit allows in a
+    # few samples, not by the trajectory's 10 mm/s.
+    jump = np.abs(velocity[k] - velocity[k - 1])
+    assert (jump[:3] <= 3 * run.move.acceleration[0] / run.rate_hz).all(), jump
+    np.testing.assert_allclose(velocity[k - 1], start_velocity, atol=2e-4)
+
+
+def test_a_trajectory_starting_faster_than_the_move_may_arrive_is_refused_naming_the_key() -> None:
+    with pytest.raises(ScenarioError) as caught:
+        load_run_string(BASE + "[move_to_start]\nmax_speed_mm_s = 5\n")
+    assert (caught.value.field, caught.value.code) == ("move_to_start.max_speed_mm_s", "out_of_range")
+    assert "starts at 10 mm/s on x" in str(caught.value)
+
+
 def test_a_too_fast_trajectory_is_refused_before_motion() -> None:
     run = load_run_string(BASE + "[safety]\nmax_joint_speed_deg_s = 0.5\n")
     with pytest.raises(UnreachablePoseError, match="trajectory thesis-experiment"):

@@ -215,6 +215,39 @@ def test_jerk_limited_move_respects_its_limits_and_reaches_the_goal_exactly(rate
     assert peak > 0.9
 
 
+def test_jerk_limited_move_arrives_with_the_goal_velocity_and_acceleration() -> None:
+    goal_v = np.array([0.01, -0.005, 0.0, 0.02, 0.0, -0.01])
+    goal_a = np.array([0.0, 0.02, -0.01, 0.0, 0.05, 0.0])
+    move = jerk_limited_move(START, GOAL, V_MAX, A_MAX, J_MAX, goal_velocity=goal_v, goal_acceleration=goal_a)
+    np.testing.assert_array_equal(move.poses[-1], GOAL)
+    # The last samples' differences: the goal's velocity (one-sided, so within h·a + h²·j) and
+    # acceleration; a rest-to-rest move ends at zero.
+    h = move.times[1] - move.times[0]
+    v_end = (move.poses[-1] - move.poses[-2]) / h
+    np.testing.assert_allclose(v_end, goal_v, atol=h * A_MAX.max())
+    a_end = (move.poses[-1] - 2 * move.poses[-2] + move.poses[-3]) / h**2
+    np.testing.assert_allclose(a_end, goal_a, atol=3 * h * J_MAX.max())
+    velocity, acceleration, _ = finite_differences(move)
+    assert (np.abs(velocity[:-3]) <= V_MAX * LIMIT_SLACK).all()
+    assert (np.abs(acceleration[:-3]) <= A_MAX * LIMIT_SLACK).all()
+    rest = jerk_limited_move(START, GOAL, V_MAX, A_MAX, J_MAX)
+    np.testing.assert_allclose((rest.poses[-1] - rest.poses[-2]) / h, 0.0, atol=h * A_MAX.max())
+
+
+def test_a_goal_velocity_beyond_the_limit_is_refused_naming_the_axis() -> None:
+    with pytest.raises(InvalidInputError, match=r"goal_velocity\[1\] \(y\)"):
+        jerk_limited_move(START, GOAL, V_MAX, A_MAX, J_MAX, goal_velocity=[0, 2 * V_MAX[1], 0, 0, 0, 0])
+
+
+def test_start_rates_are_exact_on_a_parabola_with_unequal_steps() -> None:
+    t = np.array([0.0, 1e-3, 3e-3, 4e-3])
+    poses = np.outer(1.0 + 2.0 * t + 3.0 * t**2, np.arange(1.0, 7.0))
+    velocity, acceleration = Trajectory("parabola", t, poses).start_rates()
+    np.testing.assert_allclose(velocity, 2.0 * np.arange(1.0, 7.0), rtol=1e-9)
+    np.testing.assert_allclose(acceleration, 6.0 * np.arange(1.0, 7.0), rtol=1e-6)
+    assert all((r == 0).all() for r in Trajectory("one", t[:1], poses[:1]).start_rates())
+
+
 def test_jerk_limited_move_is_time_synchronised() -> None:
     move = jerk_limited_move(START, GOAL, V_MAX, A_MAX, J_MAX)
     delta = GOAL - START

@@ -84,6 +84,25 @@ class Trajectory:
     def __len__(self) -> int:
         return int(self.times.size)
 
+    def start_rates(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Velocity and acceleration at the first sample, each (6,): m/s, rad/s and m/s², rad/s².
+
+        The parabola through the first three samples (for equal steps ``h``: velocity
+        ``(-3 p0 + 4 p1 - p2) / (2 h)``, acceleration ``(p0 - 2 p1 + p2) / h²``); the first two
+        samples' slope and zero acceleration for a trajectory of two; zeros for one. What a move to
+        the start should arrive with, so that the trajectory continues it without a velocity jump.
+        """
+        p, t = self.poses, self.times
+        if len(self) < 2:
+            return np.zeros(6), np.zeros(6)
+        h1 = float(t[1] - t[0])
+        v1 = (p[1] - p[0]) / h1  # the slope at t0 + h1/2
+        if len(self) < 3:
+            return v1, np.zeros(6)
+        h2 = float(t[2] - t[1])
+        acceleration = 2.0 * ((p[2] - p[1]) / h2 - v1) / (h1 + h2)
+        return v1 - acceleration * h1 / 2.0, acceleration
+
     def resample(self, rate_hz: float) -> Trajectory:
         """The trajectory on the fixed grid ``t0 + k / rate_hz``, by linear interpolation.
 
@@ -216,6 +235,9 @@ def load_trajectory_csv(
     return trajectory if rate_hz is None else trajectory.resample(rate_hz)
 
 
+_POSE_AXES = ("x", "y", "z", "alpha", "beta", "gamma")
+
+
 def _limit_vector(values: ArrayLike, name: str) -> NDArray[np.float64]:
     try:
         array = np.broadcast_to(np.asarray(values, dtype=np.float64), (6,)).copy()
@@ -227,11 +249,29 @@ def _limit_vector(values: ArrayLike, name: str) -> NDArray[np.float64]:
         ) from None
     bad = np.flatnonzero(~(np.isfinite(array) & (array > 0)))
     if bad.size:
-        axis = ("x", "y", "z", "alpha", "beta", "gamma")[bad[0]]
+        axis = _POSE_AXES[bad[0]]
         raise InvalidInputError(
             f"{name}[{bad[0]}] ({axis}) is {array[bad[0]]}, must be finite and > 0", code="invalid_limit"
         )
     return array
+
+
+def _goal_state(
+    values: ArrayLike | None, limits: NDArray[np.float64], name: str, limit_name: str
+) -> NDArray[np.float64]:
+    """A move's goal velocity or acceleration (6,): finite, within ``limits``; None → zeros."""
+    if values is None:
+        return np.zeros(6)
+    state = as_vector(values, 6, name)
+    over = np.flatnonzero(np.abs(state) > limits)
+    if over.size:
+        axis = _POSE_AXES[over[0]]
+        raise InvalidInputError(
+            f"{name}[{over[0]}] ({axis}) is {state[over[0]]:g}, beyond {limit_name} {limits[over[0]]:g}; "
+            f"raise {limit_name} or arrive slower",
+            code="invalid_limit",
+        )
+    return state
 
 
 def jerk_limited_move(
@@ -242,17 +282,20 @@ def jerk_limited_move(
     max_jerk: ArrayLike,
     rate_hz: float = 1000.0,
     *,
+    goal_velocity: ArrayLike | None = None,
+    goal_acceleration: ArrayLike | None = None,
     name: str = "jerk-limited-move",
 ) -> Trajectory:
-    """A jerk-limited point-to-point move from rest at ``start_pose`` to rest at ``goal_pose``.
+    """A jerk-limited point-to-point move from rest at ``start_pose`` to ``goal_pose``, arriving at
+    rest or with ``goal_velocity`` and ``goal_acceleration`` (to hand over to a moving trajectory).
 
     The move is time-optimal under the per-axis limits with all six pose axes time-synchronised
     (they start and finish together; axes with a shorter own optimum move more slowly), computed by
     ruckig (``Synchronization.Time``) with the duration rounded up to a whole number of sample
     periods (``DurationDiscretization.Discrete``). Each axis is a 7-segment S-curve: velocity,
-    acceleration and jerk never exceed their limits, and the move starts and ends with zero
-    velocity and acceleration. The pose axes are treated as independent coordinates (the Euler
-    angles α, β, γ are interpolated as numbers).
+    acceleration and jerk never exceed their limits, and the move starts with zero velocity and
+    acceleration and ends with the goal's (zero by default). The pose axes are treated as
+    independent coordinates (the Euler angles α, β, γ are interpolated as numbers).
 
     Parameters
     ----------
@@ -266,6 +309,9 @@ def jerk_limited_move(
         m/s³, rad/s³ (> 0).
     rate_hz : float
         Sample rate, Hz.
+    goal_velocity, goal_acceleration : array_like, shape (6,), optional
+        The state to arrive with, m/s, rad/s and m/s², rad/s² (within the limits; None: zero), e.g.
+        :meth:`Trajectory.start_rates` of the trajectory that follows.
     name : str
         Name of the trajectory.
 
@@ -279,17 +325,19 @@ def jerk_limited_move(
     Raises
     ------
     InvalidInputError
-        A bad pose, limit or rate; ``ruckig`` not installed.
+        A bad pose, limit, goal state or rate; ``ruckig`` not installed.
     """
     start = as_vector(start_pose, 6, "start_pose")
     goal = as_vector(goal_pose, 6, "goal_pose")
     velocity = _limit_vector(max_velocity, "max_velocity")
     acceleration = _limit_vector(max_acceleration, "max_acceleration")
     jerk = _limit_vector(max_jerk, "max_jerk")
+    goal_v = _goal_state(goal_velocity, velocity, "goal_velocity", "max_velocity")
+    goal_a = _goal_state(goal_acceleration, acceleration, "goal_acceleration", "max_acceleration")
     rate = float(rate_hz)
     if not (math.isfinite(rate) and rate > 0):
         raise InvalidInputError(f"rate_hz: {rate_hz!r}, must be finite and > 0", code="invalid_rate")
-    if np.array_equal(start, goal):
+    if np.array_equal(start, goal) and not (goal_v.any() or goal_a.any()):
         return Trajectory(name, np.zeros(1), goal.reshape(1, 6).copy())
     try:
         import ruckig  # type: ignore[import-not-found]
@@ -302,7 +350,8 @@ def jerk_limited_move(
     request.current_position = start.tolist()
     request.target_position = goal.tolist()
     request.current_velocity = request.current_acceleration = [0.0] * 6
-    request.target_velocity = request.target_acceleration = [0.0] * 6
+    request.target_velocity = goal_v.tolist()
+    request.target_acceleration = goal_a.tolist()
     request.max_velocity = velocity.tolist()
     request.max_acceleration = acceleration.tolist()
     request.max_jerk = jerk.tolist()

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..robot import Robot
 from ..scenario import (
     _DEG,
@@ -39,6 +41,7 @@ from ..scenario import (
     _Unit,
     load_controller,
 )
+from ..simulation import AXES
 from ..trajectory import Trajectory, thesis_trajectory
 
 __all__ = ["DriverSpec", "MoveLimits", "RunFile", "load_run_file", "load_run_string"]
@@ -247,11 +250,46 @@ def _safety(table: _Table) -> tuple[dict[str, Any], float]:
     return _finished(table, limits), speed
 
 
-def _move(table: _Table) -> MoveLimits:
+def _check_handover(table: _Table, limits: MoveLimits, trajectory: Trajectory) -> None:
+    """The move arrives with the trajectory's initial velocity and acceleration (no jump at the
+    hand-over): refused, naming the key, when they are beyond the move's limits."""
+    velocity, acceleration = trajectory.start_rates()
+    deg = math.degrees(1.0)
+    checks = (
+        (
+            velocity,
+            limits.velocity,
+            ("max_speed_mm_s", "mm/s", 1e3),
+            ("max_angular_speed_deg_s", "deg/s", deg),
+        ),
+        (
+            acceleration,
+            limits.acceleration,
+            ("max_acceleration_mm_s2", "mm/s²", 1e3),
+            ("max_angular_acceleration_deg_s2", "deg/s²", deg),
+        ),
+    )
+    for rates, bounds, linear, angular in checks:
+        over = np.flatnonzero(np.abs(rates) > np.asarray(bounds))
+        if over.size:
+            axis = int(over[0])
+            key, unit, scale = linear if axis < 3 else angular
+            raise table.error(
+                key,
+                "out_of_range",
+                f"the trajectory starts at {abs(rates[axis]) * scale:.4g} {unit} on {AXES[axis]}, above "
+                f"this limit ({bounds[axis] * scale:.4g} {unit}); the move to the start arrives with the "
+                "trajectory's rates, so raise it",
+            )
+
+
+def _move(table: _Table, trajectory: Trajectory) -> MoveLimits:
+    """The move's limits, refused when the trajectory starts faster than the move may arrive."""
+
     def six(linear: float, angular: float) -> tuple[float, ...]:
         return (linear,) * 3 + (angular,) * 3
 
-    return _finished(
+    limits = _finished(
         table,
         MoveLimits(
             velocity=six(
@@ -270,6 +308,8 @@ def _move(table: _Table) -> MoveLimits:
             tolerance_rad=table.number("tolerance_deg", _DEG, math.radians(0.005), positive=True),
         ),
     )
+    _check_handover(table, limits, trajectory)
+    return limits
 
 
 def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
@@ -309,7 +349,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
     tracker, latency_s, tracker_rate = _tracker(root.table("tracker", required=True))
     actuators = _actuators(root.table("actuators"), base_dir)
     limits, max_joint_speed = _safety(root.table("safety"))
-    move = _move(root.table("move_to_start"))
+    move = _move(root.table("move_to_start"), trajectory)
     log = root.table("log")
     decimation = log.integer("decimation", 1)
     if decimation < 1:

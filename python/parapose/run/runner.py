@@ -188,6 +188,9 @@ def plan_start(run: RunFile, angles_rad: NDArray[np.float64]) -> StartPlan:
     distance_rad = float(np.max(np.abs(pose[3:] - first[3:])))
     if distance_m <= move_limits.tolerance_m and distance_rad <= move_limits.tolerance_rad:
         return StartPlan(np.array(angles_rad), pose, None, trajectory.poses.copy(), 0)
+    # Arriving with the trajectory's initial rates, so that it continues the move without a jump
+    # of velocity (the run file's reader has checked them against the limits).
+    velocity, acceleration = trajectory.start_rates()
     move = jerk_limited_move(
         pose,
         first,
@@ -195,6 +198,8 @@ def plan_start(run: RunFile, angles_rad: NDArray[np.float64]) -> StartPlan:
         move_limits.acceleration,
         move_limits.jerk,
         rate_hz=run.rate_hz,
+        goal_velocity=velocity,
+        goal_acceleration=acceleration,
         name="move to start",
     )
     check_trajectory(run, move, "the move to the start")
