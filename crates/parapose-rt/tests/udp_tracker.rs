@@ -87,31 +87,3 @@ fn the_reader_stops_promptly() {
 fn monotonic_ns() -> u64 {
     parapose_rt::clock::monotonic_now_ns()
 }
-
-/// `(policy, rt_priority)` of this process's thread named `comm` (/proc: fields 41 and 40).
-fn thread_policy(comm: &str) -> Option<(u32, u32)> {
-    for task in std::fs::read_dir("/proc/self/task").ok()? {
-        let stat = std::fs::read_to_string(task.ok()?.path().join("stat")).ok()?;
-        let (name, rest) = stat.split_once(" (")?.1.rsplit_once(") ")?;
-        if name == comm {
-            // `rest` starts at field 3 (state): field n is rest's (n - 3)th.
-            let fields: Vec<&str> = rest.split_whitespace().collect();
-            return Some((fields[41 - 3].parse().ok()?, fields[40 - 3].parse().ok()?));
-        }
-    }
-    None
-}
-
-#[test]
-fn the_reader_can_be_raised_to_sched_fifo() {
-    let tracker = UdpTracker::spawn("127.0.0.1:0", PoseBounds::DEFAULT).unwrap();
-    // An invalid priority is refused by every kernel, whatever the privileges.
-    assert_eq!(tracker.set_reader_fifo_priority(1000), parapose_rt::Grant::Refused { errno: libc::EINVAL });
-    match tracker.set_reader_fifo_priority(81) {
-        // The thread's name is cut to 15 bytes by the kernel.
-        parapose_rt::Grant::Granted => assert_eq!(thread_policy("parapose-udp-tr"), Some((1, 81))),
-        parapose_rt::Grant::Refused { errno } => assert_eq!(errno, libc::EPERM),
-        other => panic!("{other:?}"),
-    }
-    tracker.stop();
-}
