@@ -276,14 +276,6 @@ def emulate_calibration(
             say=say,
         )
     twin = dataclasses.replace(base, model=ruler)
-    plan = plan_poses(ruler, n, seed=seed, limits=limits)
-    validation_poses = sample_candidates(ruler, 50 * validation_n, seed + 1, limits)[0][:validation_n]
-    if validation_poses.shape[0] < validation_n:
-        raise CalibrationError(
-            f"only {validation_poses.shape[0]} feasible held-out poses found for the {validation_n} asked; "
-            "ask for fewer (--validation-n)",
-            code="infeasible_plan",
-        )
     say(f"driving the twin of {base.name} through the plan")
     data, _ = drive_plan(twin, plan.poses, drive or DriveSettings(), seed=seed)
     held_out, _ = drive_plan(twin, validation_poses, drive or DriveSettings(), seed=seed + 1)
