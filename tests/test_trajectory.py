@@ -246,6 +246,8 @@ def test_start_rates_are_exact_on_a_parabola_with_unequal_steps() -> None:
     np.testing.assert_allclose(velocity, 2.0 * np.arange(1.0, 7.0), rtol=1e-9)
     np.testing.assert_allclose(acceleration, 6.0 * np.arange(1.0, 7.0), rtol=1e-6)
     assert all((r == 0).all() for r in Trajectory("one", t[:1], poses[:1]).start_rates())
+    with pytest.raises(InvalidInputError, match="do not increase"):
+        Trajectory("stuck", np.array([0.0, 0.0, 1e-3]), poses[:3]).start_rates()
 
 
 def test_jerk_limited_move_is_time_synchronised() -> None:

@@ -91,10 +91,18 @@ class Trajectory:
         ``(-3 p0 + 4 p1 - p2) / (2 h)``, acceleration ``(p0 - 2 p1 + p2) / h²``); the first two
         samples' slope and zero acceleration for a trajectory of two; zeros for one. What a move to
         the start should arrive with, so that the trajectory continues it without a velocity jump.
+        Raises :class:`~parapose.InvalidInputError` when the first sample times do not increase.
         """
         p, t = self.poses, self.times
         if len(self) < 2:
             return np.zeros(6), np.zeros(6)
+        steps = np.diff(t[:3])
+        if not (np.isfinite(steps).all() and (steps > 0).all()):
+            raise InvalidInputError(
+                f"Trajectory {self.name!r}: the first sample times {t[:3].tolist()} do not increase; "
+                "sample times must be finite and strictly increasing",
+                code="time_not_increasing",
+            )
         h1 = float(t[1] - t[0])
         v1 = (p[1] - p[0]) / h1  # the slope at t0 + h1/2
         if len(self) < 3:
