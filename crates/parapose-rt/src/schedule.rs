@@ -232,7 +232,8 @@ mod tests {
         let mut schedule = FixedRate::start_now(period);
         let first = schedule.wait();
         let second = schedule.wait();
-        assert_eq!(second.deadline_ns, first.deadline_ns + period);
+        // A loaded machine may wake us a whole period late: then that period is skipped.
+        assert_eq!(second.deadline_ns, first.deadline_ns + (1 + second.skipped) * period);
         assert!(second.woke_ns >= second.deadline_ns);
         // Busy for 3.5 periods: the next wait runs at once on the latest passed deadline.
         sleep_until_ns(second.deadline_ns + 3 * period + period / 2);
@@ -247,11 +248,14 @@ mod tests {
         let period = 1_000_000;
         let mut schedule = FixedRate::start_now(period).with_spin_ns(300_000);
         assert_eq!(schedule.spin_ns(), 300_000);
-        let first = schedule.wait();
-        for k in 1..=20 {
+        let mut previous = schedule.wait();
+        for _ in 0..20 {
             let wake = schedule.wait();
-            assert_eq!(wake.deadline_ns, first.deadline_ns + k * period);
+            // Never early, and on the grid: one period on, plus whole periods skipped when a
+            // loaded machine woke us more than a period late.
+            assert_eq!(wake.deadline_ns, previous.deadline_ns + (1 + wake.skipped) * period);
             assert!(wake.woke_ns >= wake.deadline_ns, "{wake:?}");
+            previous = wake;
         }
         assert_eq!(FixedRate::start_now(period).with_spin_ns(5 * period).spin_ns(), period - 1);
     }
