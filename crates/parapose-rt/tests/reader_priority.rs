@@ -24,11 +24,24 @@ fn thread_policy(comm: &str) -> Option<(u32, u32)> {
     None
 }
 
+/// [`thread_policy`] once the thread has named itself (a new thread sets its own name when it
+/// starts, which may be after `spawn` returned), waiting up to 2 s.
+fn named_thread_policy(comm: &str) -> Option<(u32, u32)> {
+    let start = std::time::Instant::now();
+    loop {
+        let policy = thread_policy(comm);
+        if policy.is_some() || start.elapsed() > std::time::Duration::from_secs(2) {
+            return policy;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+}
+
 #[test]
 fn the_reader_can_be_raised_to_sched_fifo() {
     let tracker = UdpTracker::spawn("127.0.0.1:0", PoseBounds::DEFAULT).unwrap();
     // The kernel cuts thread names to 15 bytes.
-    assert_eq!(thread_policy("parapose-udp-tr"), Some((0, 0)), "SCHED_OTHER before");
+    assert_eq!(named_thread_policy("parapose-udp-tr"), Some((0, 0)), "SCHED_OTHER before");
     // An invalid priority is refused by every kernel, whatever the privileges.
     assert_eq!(tracker.set_reader_fifo_priority(1000), Grant::Refused { errno: libc::EINVAL });
     match tracker.set_reader_fifo_priority(81) {
