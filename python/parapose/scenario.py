@@ -795,7 +795,8 @@ _CONTROLLER_DESCRIPTIONS = {
     "parapose-ff": "Parapose's own: feedforward inverting the nominal servo and motor model (flatness), "
     "an on-line correction of it, and PI feedback",
     "parapose-cascade": "parapose-ff closed on the actuator angles, steered to IK(setpoint - offset) by "
-    "Parapose's pose estimator (tracker offset: latency-compensated, step-detecting mean)",
+    "Parapose's pose estimator (tracker offset: latency-compensated, step-detecting mean, its change "
+    "with the pose regressed)",
 }
 """One line per controller preset; the names are the core's (``_core.CONTROLLER_PRESET_NAMES``)."""
 

@@ -399,6 +399,7 @@ pub(crate) fn estimator_spec(
     let d = EstimatorSpec::default();
     let spec = EstimatorSpec {
         window_s: f.float_or("window_s", d.window_s)?,
+        slope_memory_s: f.float_or("slope_memory_s", d.slope_memory_s)?,
         drift_sigma: f.float_or("drift_sigma", d.drift_sigma)?,
         threshold_sigma: f.float_or("threshold_sigma", d.threshold_sigma)?,
         position_rate_m_s: f.float_or("position_rate_m_s", d.position_rate_m_s)?,

@@ -1,8 +1,9 @@
 //! The pose estimator of Parapose's cascade: the pose from the actuator angles (FK of the
 //! controller's model, every sample), corrected by the tracker's offset against it (latency
-//! compensated, steps detected, noise averaged out).
+//! compensated, its change with the pose regressed, steps detected, noise averaged out).
 
 use super::offset::{OffsetEstimator, OffsetSettings};
+use super::offset_slopes::OffsetSlopes;
 use super::smoother::ThirdOrderSmoother;
 use crate::kinematics::{forward_kinematics, FkFailure, FkOptions};
 use crate::model::{RobotModel, LEG_COUNT};
@@ -20,6 +21,10 @@ pub struct EstimatorSpec {
     /// (the model's geometric error along the trajectory) is followed, against how much tracker
     /// noise is averaged out.
     pub window_s: f64,
+    /// Memory of the regression of the offset on the angle pose ([`OffsetSlopes`]), s (`>= 0`;
+    /// infinite = never forget; 0 = no regression: the offset is taken as constant along the
+    /// trajectory, and a running mean of `window_s` follows its changes late).
+    pub slope_memory_s: f64,
     /// CUSUM drift of the step detector, tracker noise σ (`> 0`).
     pub drift_sigma: f64,
     /// CUSUM threshold of the step detector, tracker noise σ (`> 0`).
@@ -40,12 +45,14 @@ pub struct EstimatorSpec {
 }
 
 impl Default for EstimatorSpec {
-    /// Window 1 s; CUSUM κ = 1 σ, h = 8 σ (a false detection about once in 10⁷ samples of white
-    /// noise per axis and side, a 2.8 σ step detected after about 5 samples); smoothing 10 ms
-    /// (99 % of a step in 84 ms); noise floors 1 µm and 1 µrad.
+    /// Window 1 s; slope memory 20 s (the geometric error does not change, so the memory only
+    /// has to outlast the trajectory's period); CUSUM κ = 1 σ, h = 8 σ (a false detection about
+    /// once in 10⁷ samples of white noise per axis and side, a 2.8 σ step detected after about 5
+    /// samples); smoothing 10 ms (99 % of a step in 84 ms); noise floors 1 µm and 1 µrad.
     fn default() -> Self {
         Self {
             window_s: 1.0,
+            slope_memory_s: 20.0,
             drift_sigma: 1.0,
             threshold_sigma: 8.0,
             position_rate_m_s: 0.02,
@@ -64,6 +71,13 @@ impl EstimatorSpec {
         check("estimator.drift_sigma", self.drift_sigma, "finite and > 0", |v| v > 0.0)?;
         check("estimator.threshold_sigma", self.threshold_sigma, "finite and > 0", |v| v > 0.0)?;
         let positive = |v: f64| !v.is_nan() && v > 0.0;
+        if self.slope_memory_s.is_nan() || self.slope_memory_s < 0.0 {
+            return Err(SimError::InvalidParameter {
+                name: "estimator.slope_memory_s",
+                value: self.slope_memory_s,
+                expected: ">= 0 (0: no regression, inf: never forget)",
+            });
+        }
         if !positive(self.position_rate_m_s) {
             return Err(SimError::InvalidParameter {
                 name: "estimator.position_rate_m_s",
@@ -106,10 +120,13 @@ pub struct EstimatorStats {
 ///   [`HISTORY_SAMPLES`] samples;
 /// - at every new tracker sample `y`, captured at `c` (s, on the same clock as `k dt`), the
 ///   residual `r = y − a_j`, `j = round(c / dt)`: the angle pose when the tracker looked, so the
-///   tracker's latency does not enter; per axis, `r` feeds an [`OffsetEstimator`] (a running mean
-///   over `window_s` that restarts at detected steps);
-/// - the offset `b̂` is that mean, rate-limited (`position_rate_m_s`, `angle_rate_rad_s`), through
-///   a [`ThirdOrderSmoother`] of `smoothing_s`.
+///   tracker's latency does not enter; `r` feeds an [`OffsetSlopes`] regression on `a_j` (memory
+///   `slope_memory_s`), and per axis `r − G (a_j − a_ref)`, the residual less the slopes' part,
+///   feeds an [`OffsetEstimator`] (a running mean over `window_s` that restarts at detected
+///   steps; at a step the regression's intercept restarts too, its slopes are kept);
+/// - the offset `b̂` is that mean plus `G (a_k − a_ref)` at the latest angle pose, rate-limited
+///   (`position_rate_m_s`, `angle_rate_rad_s`), through a [`ThirdOrderSmoother`] of
+///   `smoothing_s`.
 ///
 /// `r` is what the angles do not tell: disturbances on the platform, the model's geometric error,
 /// potentiometer offsets (each as a pose offset at the current pose), plus the tracker's noise,
@@ -127,6 +144,7 @@ pub struct PoseEstimator {
     sample: Option<usize>,
     angle_pose: Pose,
     offsets: [OffsetEstimator; 6],
+    slopes: Option<OffsetSlopes>,
     rate_limits: [f64; 6],
     limited: [f64; 6],
     smoother: ThirdOrderSmoother<6>,
@@ -148,7 +166,8 @@ impl PoseEstimator {
         let spec = spec.validate()?;
         check("dt_s", dt_s, "finite and > 0", |v| v > 0.0)?;
         check("estimator measurement interval", measurement_interval_s, "finite and > 0", |v| v > 0.0)?;
-        let window = (spec.window_s / measurement_interval_s.max(dt_s)).max(1.0);
+        let samples_in = |seconds: f64| (seconds / measurement_interval_s.max(dt_s)).max(1.0);
+        let window = samples_in(spec.window_s);
         let settings = |floor| OffsetSettings {
             window,
             drift_sigma: spec.drift_sigma,
@@ -168,6 +187,7 @@ impl PoseEstimator {
             sample: None,
             angle_pose: *guess,
             offsets,
+            slopes: (spec.slope_memory_s > 0.0).then(|| OffsetSlopes::new(samples_in(spec.slope_memory_s))),
             rate_limits: std::array::from_fn(|axis| {
                 if axis < 3 {
                     spec.position_rate_m_s
@@ -222,11 +242,22 @@ impl PoseEstimator {
             return false;
         }
         self.last_capture_s = capture_s;
-        let angle_pose = &self.history[index as usize % HISTORY_SAMPLES];
-        for ((offset, measured), angle) in self.offsets.iter_mut().zip(pose).zip(angle_pose) {
-            let before = offset.steps_detected();
-            offset.push(measured - angle);
-            self.stats.steps_detected += u64::from(offset.steps_detected() - before);
+        let angle_pose = self.history[index as usize % HISTORY_SAMPLES];
+        let residual: [f64; 6] = std::array::from_fn(|axis| pose[axis] - angle_pose[axis]);
+        let slope_term = self.slope_term(&angle_pose);
+        for (axis, offset) in self.offsets.iter_mut().enumerate() {
+            let steps_before = offset.steps_detected();
+            offset.push(residual[axis] - slope_term[axis]);
+            let steps = offset.steps_detected() - steps_before;
+            if steps > 0 {
+                if let Some(slopes) = self.slopes.as_mut() {
+                    slopes.restart_intercept(axis);
+                }
+            }
+            self.stats.steps_detected += u64::from(steps);
+        }
+        if let Some(slopes) = self.slopes.as_mut() {
+            slopes.push(&angle_pose, &residual);
         }
         if !self.measured {
             self.limited = self.raw_offset();
@@ -251,9 +282,18 @@ impl PoseEstimator {
         self.smoother.step(self.dt_s, &self.limited)
     }
 
-    /// The running means of the residuals, before smoothing (m, rad).
+    /// The offset at the latest angle pose before rate limit and smoothing (m, rad): the running
+    /// means plus the slopes' part.
     pub fn raw_offset(&self) -> [f64; 6] {
-        std::array::from_fn(|axis| self.offsets[axis].mean())
+        let slope_term = self.slope_term(&self.angle_pose.to_array());
+        std::array::from_fn(|axis| self.offsets[axis].mean() + slope_term[axis])
+    }
+
+    /// The slopes' part of the offset at `angle_pose`, shrunk against the residuals' estimated
+    /// noise (zero without the regression).
+    fn slope_term(&self, angle_pose: &[f64; 6]) -> [f64; 6] {
+        let noise_sigma = std::array::from_fn(|axis| self.offsets[axis].sigma());
+        self.slopes.as_ref().map_or([0.0; 6], |slopes| slopes.slope_term(angle_pose, &noise_sigma))
     }
 
     /// The estimate `p̂ = a_k + b̂` of the latest sample (m, rad).
@@ -317,6 +357,54 @@ mod tests {
         let truth = pose_at(2999).to_array();
         assert!((0..6).all(|i| (pose[i] - truth[i] - offset[i]).abs() < 1e-9));
         assert_eq!(estimator.stats().stale, 0);
+    }
+
+    /// The largest `|raw offset − field(a_k)|` on x, y, z over the last 5 s of 20 s of
+    /// `thesis-experiment`, seen at 29 Hz, 35 ms late, with σ 30 µm noise, through an offset that
+    /// changes with the pose as a geometric error does (0.8 mm on z over the trajectory).
+    fn largest_offset_error_m(slope_memory_s: f64) -> f64 {
+        use rand_distr::{Distribution, Normal};
+        let model = RobotModel::new(&thesis_spec()).unwrap();
+        let dt = 1e-3;
+        let pose_at = |k: usize| ThesisTrajectory::Experiment.pose_at(k as f64 * dt).to_array();
+        let start = pose_at(0);
+        let field = |p: &[f64; 6]| -> [f64; 6] {
+            let (dx, dz, dtilt) = (p[0] - start[0], p[2] - start[2], p[3] - start[3]);
+            [1e-4 + 0.004 * dz, 1.5e-3 - 0.003 * dx, 3e-4 + 0.02 * dx + 2e-4 * dtilt / 0.0175, 0.0, 0.0, 0.0]
+        };
+        let spec = EstimatorSpec { slope_memory_s, smoothing_s: 0.0, ..EstimatorSpec::default() };
+        let mut estimator = PoseEstimator::new(spec, dt, 1.0 / 29.0, &Pose::from_array(start)).unwrap();
+        let mut rng = crate::actuator::stream_rng(11, 0);
+        let noise = Normal::new(0.0, 3e-5).unwrap();
+        let (latency, mut largest) = (35, 0.0_f64);
+        for k in 0..20_000 {
+            let angles = inverse_kinematics(&model, &Pose::from_array(pose_at(k))).angles_rad;
+            let now = estimator.update_angles(&model, k, &angles, &FkOptions::default()).unwrap();
+            if k >= latency && ((k - latency) as f64 * dt * 29.0).fract() < 29.0 * dt {
+                let captured = pose_at(k - latency);
+                let offset = field(&captured);
+                let seen: [f64; 6] =
+                    std::array::from_fn(|i| captured[i] + offset[i] + noise.sample(&mut rng));
+                estimator.measure((k - latency) as f64 * dt, &seen);
+            }
+            estimator.step_offset();
+            if k >= 15_000 {
+                let (raw, truth) = (estimator.raw_offset(), field(&now));
+                largest = (0..3).fold(largest, |m, axis| m.max((raw[axis] - truth[axis]).abs()));
+            }
+        }
+        largest
+    }
+
+    /// With the slopes the offset follows the pose at once; a running mean alone follows it late
+    /// (127 µm measured).
+    #[test]
+    fn an_offset_that_changes_with_the_pose_is_followed_without_lag() {
+        let with_slopes = largest_offset_error_m(EstimatorSpec::default().slope_memory_s);
+        let mean_only = largest_offset_error_m(0.0);
+        // 14 µm measured: the mean of 29 samples of σ 30 µm (5.6 µm) at its largest in 5 s.
+        assert!(with_slopes < 25e-6, "with the slopes: {with_slopes:e} m");
+        assert!(mean_only > 3.0 * with_slopes, "mean only: {mean_only:e} m, with slopes {with_slopes:e} m");
     }
 
     #[test]
