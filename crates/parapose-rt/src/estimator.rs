@@ -159,6 +159,11 @@ impl Estimator {
         self.inner.pose()
     }
 
+    /// The angle pose `a_k` of the last angles, m and rad.
+    pub fn angle_pose(&self) -> [f64; 6] {
+        self.angle_pose
+    }
+
     /// The pose the supervisor checks: the angle pose plus the raw offset (the angle pose alone
     /// before the first tracker sample), m and rad.
     pub fn supervised_pose(&self) -> [f64; 6] {

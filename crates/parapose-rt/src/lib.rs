@@ -21,6 +21,7 @@
 pub mod clock;
 pub mod emulator;
 pub mod estimator;
+pub mod frozen_tracker;
 pub mod io;
 pub mod logger;
 pub mod reader_thread;

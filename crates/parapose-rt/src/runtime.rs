@@ -55,6 +55,7 @@ use parapose_core::{Pose, RobotModel, LEG_COUNT};
 
 use crate::clock::{monotonic_now_ns, seconds_to_ns};
 use crate::estimator::{Estimator, EstimatorConfig};
+use crate::frozen_tracker::{Freshness, FrozenTrackerDetector};
 use crate::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, TrackerSource};
 use crate::logger::{start_logger, LogError, LogSummary, LoggerOptions};
 use crate::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutcome, RealtimeRequest, Wake};
@@ -475,6 +476,7 @@ struct LoopState<'r> {
     sequence: u32,
     last_tracker_sequence: u64,
     last_tracker_arrival_ns: Option<u64>,
+    frozen_tracker: FrozenTrackerDetector,
     start_ns: u64,
     previous_tick: Option<u64>,
     clamping: bool,
@@ -520,6 +522,7 @@ impl<'r> LoopState<'r> {
             sequence: 0,
             last_tracker_sequence: 0,
             last_tracker_arrival_ns: None,
+            frozen_tracker: FrozenTrackerDetector::default(),
             start_ns: 0,
             previous_tick: None,
             clamping: false,
@@ -622,19 +625,31 @@ impl<'r> LoopState<'r> {
         self.estimator
             .update_angles(tick, &self.angles)
             .map_err(|f| StopReason { code: StopCode::FkFailed, ..here }.with_value(f.status as u8 as f64))?;
-        // 3. Tracker: every new sample goes to the log, the rejected one too (then the stop).
+        // 3. Tracker: every new sample goes to the log, the rejected one too (then the stop), and
+        //    a frozen tracker's (not taken: the tracker goes stale).
         if let Some(sample) = tracker.latest() {
             if sample.sequence != self.last_tracker_sequence {
                 let checked = self.supervisor.check_tracker_pose(&sample.pose, here);
-                self.send(TelemetryItem::Tracker(TrackerRecord { tick, sample, accepted: checked.is_ok() }));
+                let freshness = match checked {
+                    Ok(()) => self.frozen_tracker.observe(&sample.pose, &self.estimator.angle_pose()),
+                    Err(_) => Freshness::Fresh,
+                };
+                let taken = checked.is_ok() && freshness == Freshness::Fresh;
+                self.send(TelemetryItem::Tracker(TrackerRecord { tick, sample, accepted: taken }));
                 checked?;
                 self.last_tracker_sequence = sample.sequence;
-                self.last_tracker_arrival_ns = Some(sample.arrival_ns);
-                self.tracker_pose = Some(sample.pose);
-                match self.runtime.config.trajectory_clock {
-                    TrajectoryClock::Deadlines => self.estimator.update_tracker(&sample),
-                    TrajectoryClock::Ticks => self.estimator.update_tracker_read_at(&sample, tick),
-                };
+                if freshness == (Freshness::Frozen { entered: true }) {
+                    let repeats = f64::from(self.frozen_tracker.repeats());
+                    self.event(EventKind::TrackerFrozen, tick, None, repeats);
+                }
+                if taken {
+                    self.last_tracker_arrival_ns = Some(sample.arrival_ns);
+                    self.tracker_pose = Some(sample.pose);
+                    match self.runtime.config.trajectory_clock {
+                        TrajectoryClock::Deadlines => self.estimator.update_tracker(&sample),
+                        TrajectoryClock::Ticks => self.estimator.update_tracker_read_at(&sample, tick),
+                    };
+                }
             }
         }
         let since_ns = self.last_tracker_arrival_ns.unwrap_or(self.start_ns);

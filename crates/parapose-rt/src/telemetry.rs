@@ -101,6 +101,9 @@ pub enum EventKind {
     StopBegan = 5,
     /// The actuators' status bits changed (value: the new bits, e.g. 2 = at a limit).
     ActuatorFlagsChanged = 6,
+    /// The tracker repeats one pose while the platform moves: its samples are no longer taken
+    /// (value: identical samples in a row; see `frozen_tracker`).
+    TrackerFrozen = 7,
 }
 
 impl EventKind {
@@ -114,6 +117,7 @@ impl EventKind {
             EventKind::SetpointClamped => "setpoint_clamped",
             EventKind::StopBegan => "stop_began",
             EventKind::ActuatorFlagsChanged => "actuator_flags_changed",
+            EventKind::TrackerFrozen => "tracker_frozen",
         }
     }
 }

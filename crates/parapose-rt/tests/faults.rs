@@ -92,6 +92,9 @@ enum TrackerFault {
     Nan,
     /// No new samples.
     Silent,
+    /// New samples, all with the pose of the last one before the fault (a hung tracker program
+    /// resending its last pose).
+    Frozen,
     /// Every sample offset by 50 mm in x.
     Offset,
     /// Every sample 200 mm higher (a tracker frame that is off).
@@ -104,6 +107,7 @@ struct FaultyTracker {
     after_ns: u64,
     start_ns: Option<u64>,
     last: Option<TrackerSample>,
+    held_pose: Option<[f64; 6]>,
 }
 
 impl TrackerSource for FaultyTracker {
@@ -115,6 +119,11 @@ impl TrackerSource for FaultyTracker {
         let out = match (self.fault, faulty, sample) {
             (_, false, s) | (TrackerFault::None, _, s) => s,
             (TrackerFault::Silent, true, _) => self.last,
+            (TrackerFault::Frozen, true, Some(mut s)) => {
+                let last = self.last;
+                s.pose = *self.held_pose.get_or_insert_with(|| last.map_or(s.pose, |l| l.pose));
+                Some(s)
+            }
             (TrackerFault::Nan, true, Some(mut s)) => {
                 s.pose[1] = f64::NAN;
                 s.sequence += 1_000_000;
@@ -173,8 +182,14 @@ fn setup(
     let plant =
         SimulatedPlant::new(model.clone(), &actuators, &runtime.feedforward()[0], &start, period_s).unwrap();
     let (plant, slot) = plant.with_tracker(TrackerParams::THESIS, 3).unwrap();
-    let tracker =
-        FaultyTracker { inner: slot, fault, after_ns: (after_s * 1e9) as u64, start_ns: None, last: None };
+    let tracker = FaultyTracker {
+        inner: slot,
+        fault,
+        after_ns: (after_s * 1e9) as u64,
+        start_ns: None,
+        last: None,
+        held_pose: None,
+    };
     Setup { runtime, io: RecordingIo::new(plant, &model), tracker }
 }
 
@@ -319,6 +334,29 @@ fn a_stale_tracker_degrades_to_angle_only_then_stops() {
     // Degraded at an age of 80 ms, stopped at 200 ms: the last sample arrived before 0.1 s.
     assert!(report.stop.value > 0.2 && report.stop.value < 0.25, "{}", report.stop);
     assert!(report.stop.time_s < 0.35, "{}", report.stop);
+}
+
+#[test]
+fn a_frozen_tracker_is_not_taken_and_goes_stale() {
+    let limits =
+        SafetyLimits { tracker_degrade_after_s: 0.08, tracker_stop_after_s: 0.2, ..SafetyLimits::default() };
+    let (report, messages, _) =
+        run(setup(2.0, CommandMode::Setpoint, limits, TrackerFault::Frozen, 0.3), None);
+    assert_eq!(report.stop.code, StopCode::TrackerStale, "{}", report.stop);
+    let frozen = events(&messages, "tracker_frozen");
+    assert_eq!(frozen.len(), 1, "{frozen:?}");
+    let degraded = events(&messages, "degraded_to_angle_only");
+    assert_eq!(degraded.len(), 1);
+    let tick_of = |event: &serde_json::Value| {
+        event["message"].as_str().unwrap().split_whitespace().nth(3).unwrap().parse::<u64>().unwrap()
+    };
+    assert!(tick_of(frozen[0]) < tick_of(degraded[0]));
+    // Frozen at 0.3 s; five repeats at 29 Hz (0.17 s) are still taken, then 0.2 s to the stop.
+    assert!(report.stop.time_s > 0.5 && report.stop.time_s < 1.0, "{}", report.stop);
+    // The frozen samples are logged as not accepted.
+    let tracker: Vec<&serde_json::Value> =
+        messages.iter().filter(|(t, _)| t == "/tracker/pose").map(|(_, m)| m).collect();
+    assert!(tracker.iter().any(|m| m["accepted"] == false), "no refused sample logged");
 }
 
 #[test]
