@@ -227,6 +227,16 @@ fn events<'a>(messages: &'a [(String, serde_json::Value)], name: &str) -> Vec<&'
     messages.iter().filter(|(t, m)| t == "/events" && m["name"] == name).map(|(_, m)| m).collect()
 }
 
+/// The tick of an event ("name at tick N (t = …)").
+fn event_tick(event: &serde_json::Value) -> u64 {
+    event["message"].as_str().unwrap().split_whitespace().nth(3).unwrap().parse().unwrap()
+}
+
+/// Angle-only after 80 ms without a fresh tracker sample, the stop after 200 ms.
+fn quick_stale_limits() -> SafetyLimits {
+    SafetyLimits { tracker_degrade_after_s: 0.08, tracker_stop_after_s: 0.2, ..SafetyLimits::default() }
+}
+
 #[test]
 fn a_short_run_finishes_and_logs_every_tick() {
     let (report, messages, s) =
@@ -323,10 +333,8 @@ fn both_structures_keep_running_on_the_angles_while_the_tracker_is_silent() {
 
 #[test]
 fn a_stale_tracker_degrades_to_angle_only_then_stops() {
-    let limits =
-        SafetyLimits { tracker_degrade_after_s: 0.08, tracker_stop_after_s: 0.2, ..SafetyLimits::default() };
     let (report, messages, _) =
-        run(setup(2.0, CommandMode::Setpoint, limits, TrackerFault::Silent, 0.1), None);
+        run(setup(2.0, CommandMode::Setpoint, quick_stale_limits(), TrackerFault::Silent, 0.1), None);
     assert_eq!(report.stop.code, StopCode::TrackerStale, "{}", report.stop);
     let degraded = events(&messages, "degraded_to_angle_only");
     assert_eq!(degraded.len(), 1);
@@ -338,19 +346,14 @@ fn a_stale_tracker_degrades_to_angle_only_then_stops() {
 
 #[test]
 fn a_frozen_tracker_is_not_taken_and_goes_stale() {
-    let limits =
-        SafetyLimits { tracker_degrade_after_s: 0.08, tracker_stop_after_s: 0.2, ..SafetyLimits::default() };
     let (report, messages, _) =
-        run(setup(2.0, CommandMode::Setpoint, limits, TrackerFault::Frozen, 0.3), None);
+        run(setup(2.0, CommandMode::Setpoint, quick_stale_limits(), TrackerFault::Frozen, 0.3), None);
     assert_eq!(report.stop.code, StopCode::TrackerStale, "{}", report.stop);
     let frozen = events(&messages, "tracker_frozen");
     assert_eq!(frozen.len(), 1, "{frozen:?}");
     let degraded = events(&messages, "degraded_to_angle_only");
     assert_eq!(degraded.len(), 1);
-    let tick_of = |event: &serde_json::Value| {
-        event["message"].as_str().unwrap().split_whitespace().nth(3).unwrap().parse::<u64>().unwrap()
-    };
-    assert!(tick_of(frozen[0]) < tick_of(degraded[0]));
+    assert!(event_tick(frozen[0]) < event_tick(degraded[0]));
     // Frozen at 0.3 s; five repeats at 29 Hz (0.17 s) are still taken, then 0.2 s to the stop.
     assert!(report.stop.time_s > 0.5 && report.stop.time_s < 1.0, "{}", report.stop);
     // The frozen samples are logged as not accepted.
@@ -367,8 +370,7 @@ fn missed_actuator_replies_stop_within_two_ticks() {
     assert_eq!(report.stop.code, StopCode::ActuatorMissedReply, "{}", report.stop);
     let missed = events(&messages, "missed_reply");
     assert_eq!(missed.len(), 1, "one tolerated miss, the second stops");
-    let first_miss_tick =
-        missed[0]["message"].as_str().unwrap().split_whitespace().nth(3).unwrap().parse::<u64>().unwrap();
+    let first_miss_tick = event_tick(missed[0]);
     assert!(
         report.stop.tick - first_miss_tick <= 1,
         "miss at {first_miss_tick}, stop at {}",
