@@ -3,7 +3,8 @@
 //! the estimator would read the platform's motion as a change of the offset, steer the joints
 //! after it and close a loop with no sense of position (the cascade swung the joints by ±0.2 rad at
 //! 100 Hz on such a feed). The loop takes no sample from a frozen tracker: it goes stale, and the
-//! supervisor degrades to angle-only feedback and stops as for a silent one.
+//! supervisor degrades to angle-only feedback and stops as for a silent one, with the stop code
+//! `tracker_frozen`.
 //!
 //! A real tracker's noise makes two bit-identical poses all but impossible (σ 0.03 mm against the
 //! thesis frame's 0.1 µm resolution); a noise-free simulated tracker repeats its pose while the
@@ -66,6 +67,11 @@ impl FrozenTrackerDetector {
         Freshness::Fresh
     }
 
+    /// Whether the tracker is frozen (until a new pose arrives).
+    pub fn is_frozen(&self) -> bool {
+        self.frozen
+    }
+
     /// Identical samples in a row after the first of them.
     pub fn repeats(&self) -> u32 {
         self.repeats
@@ -92,12 +98,15 @@ mod tests {
         for k in 1..FROZEN_REPEATS {
             assert_eq!(detector.observe(&HOME, &moved(1e-4 * k as f64)), Freshness::Fresh, "repeat {k}");
         }
+        assert!(!detector.is_frozen());
         assert_eq!(detector.observe(&HOME, &moved(3e-4)), Freshness::Frozen { entered: true });
+        assert!(detector.is_frozen());
         assert_eq!(detector.observe(&HOME, &HOME), Freshness::Frozen { entered: false });
         assert_eq!(detector.repeats(), FROZEN_REPEATS + 1);
         // A new pose: fresh again.
         assert_eq!(detector.observe(&moved(1e-7), &HOME), Freshness::Fresh);
         assert_eq!(detector.repeats(), 0);
+        assert!(!detector.is_frozen());
     }
 
     #[test]

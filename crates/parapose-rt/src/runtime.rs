@@ -654,7 +654,13 @@ impl<'r> LoopState<'r> {
         }
         let since_ns = self.last_tracker_arrival_ns.unwrap_or(self.start_ns);
         let tracker_age_s = wake.woke_ns.saturating_sub(since_ns) as f64 * 1e-9;
-        match self.supervisor.check_tracker_age(tracker_age_s, here)? {
+        let frozen = self.frozen_tracker.is_frozen();
+        let change =
+            self.supervisor.check_tracker_age(tracker_age_s, here).map_err(|stop| match stop.code {
+                StopCode::TrackerStale if frozen => StopReason { code: StopCode::TrackerFrozen, ..stop },
+                _ => stop,
+            })?;
+        match change {
             FeedbackChange::None => {}
             FeedbackChange::Degraded => self.event(EventKind::DegradedToAngleOnly, tick, None, tracker_age_s),
             FeedbackChange::Recovered => self.event(EventKind::TrackerRecovered, tick, None, tracker_age_s),

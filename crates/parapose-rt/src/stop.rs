@@ -36,13 +36,16 @@ pub enum StopCode {
     EstimateUnreachable = 19,
     /// The cascade's target `setpoint − b̂` is outside the model robot's reach (its IK fails).
     TargetUnreachable = 20,
+    /// The tracker repeated one pose while the platform moved (frozen), and no fresh sample came
+    /// within the stop timeout (after angle-only feedback).
+    TrackerFrozen = 21,
     /// The run ended without a stop reason reaching the logger (the loop thread died).
     Aborted = 99,
 }
 
 impl StopCode {
     /// Every code, in numeric order.
-    pub const ALL: [StopCode; 14] = [
+    pub const ALL: [StopCode; 15] = [
         StopCode::Finished,
         StopCode::StopRequested,
         StopCode::NonFinite,
@@ -56,6 +59,7 @@ impl StopCode {
         StopCode::FkFailed,
         StopCode::EstimateUnreachable,
         StopCode::TargetUnreachable,
+        StopCode::TrackerFrozen,
         StopCode::Aborted,
     ];
 
@@ -80,6 +84,7 @@ impl StopCode {
             StopCode::FkFailed => "fk_failed",
             StopCode::EstimateUnreachable => "estimate_unreachable",
             StopCode::TargetUnreachable => "target_unreachable",
+            StopCode::TrackerFrozen => "tracker_frozen",
             StopCode::Aborted => "aborted",
         }
     }
@@ -100,6 +105,7 @@ impl StopCode {
             StopCode::FkFailed => "forward kinematics found no pose for the measured angles; check the actuator readings and the robot file",
             StopCode::EstimateUnreachable => "the pose estimate is outside the robot's reach; check the tracker's frame and calibration",
             StopCode::TargetUnreachable => "the setpoint corrected by the tracker's offset is outside the robot's reach; check the trajectory's margin to the workspace edge and the tracker's frame",
+            StopCode::TrackerFrozen => "the tracker repeated one pose while the platform moved, and no fresh sample came within the stop timeout; check the tracker program and any bridge between it and this computer",
             StopCode::Aborted => "the runtime ended without a stop reason (the loop thread died); the log ends here",
         }
     }
@@ -189,5 +195,6 @@ mod tests {
         assert_eq!(StopCode::from_number(2), None);
         assert_eq!(StopCode::ActuatorMissedReply.number(), 15);
         assert_eq!(StopCode::TargetUnreachable.number(), 20);
+        assert_eq!(StopCode::TrackerFrozen.number(), 21);
     }
 }

@@ -348,7 +348,7 @@ fn a_stale_tracker_degrades_to_angle_only_then_stops() {
 fn a_frozen_tracker_is_not_taken_and_goes_stale() {
     let (report, messages, _) =
         run(setup(2.0, CommandMode::Setpoint, quick_stale_limits(), TrackerFault::Frozen, 0.3), None);
-    assert_eq!(report.stop.code, StopCode::TrackerStale, "{}", report.stop);
+    assert_eq!(report.stop.code, StopCode::TrackerFrozen, "{}", report.stop);
     let frozen = events(&messages, "tracker_frozen");
     assert_eq!(frozen.len(), 1, "{frozen:?}");
     let degraded = events(&messages, "degraded_to_angle_only");
