@@ -11,11 +11,12 @@
 //! 2. the measured angles `θ_k` (the reply to the previous command) are checked (finite, within
 //!    limits + margin) → the [`Estimator`] (the core's `PoseEstimator`): `FK_model(θ_k)`, kept
 //!    as its sample `k`;
-//! 3. the latest tracker sample, if new: checked (finite), sent to the log (`/tracker/pose`,
-//!    with whether the check passed) → the estimator's offset (compared with the angle pose of
-//!    its capture instant, arrival − latency; with [`TrajectoryClock::Ticks`], arrival = the
-//!    tick that read it) and held as the tracker pose; the tracker's age →
-//!    fused or angle-only feedback, or `tracker_stale`;
+//! 3. the latest tracker sample, if new: checked (finite) and judged (not from a frozen tracker,
+//!    [`FrozenTrackerDetector`]), sent to the log (`/tracker/pose`, with whether it was taken) →
+//!    the estimator's offset (compared with the angle pose of its capture instant, arrival −
+//!    latency; with [`TrajectoryClock::Ticks`], arrival = the tick that read it) and held as the
+//!    tracker pose; the tracker's age → fused or angle-only feedback, or `tracker_stale`
+//!    (`tracker_frozen` when the tracker froze);
 //! 4. the offset `b̂_k` advances one tick (the core's `step_offset`, as in the simulator); the
 //!    estimate `p̂_k = a_k + b̂_k`, and the pose of the estimator's unsmoothed offset, are checked
 //!    against the setpoint `s_k` (tracking error);
