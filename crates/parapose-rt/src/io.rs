@@ -7,9 +7,9 @@
 //!   what it had.
 //! - [`ActuatorIo`]: one exchange per tick, command → state, with a timeout well inside the
 //!   period (the UDP driver sends a command datagram and waits for the state datagram).
-//! - [`SimulatedPlant`] (in `sim_plant.rs`): the digital twin's actuators and plant FK behind
-//!   `ActuatorIo`, publishing the twin's tracker model into a slot, so the whole loop runs
-//!   without I/O.
+//! - [`SimulatedPlant`](crate::sim_plant::SimulatedPlant) (in `sim_plant.rs`): the digital
+//!   twin's actuators and plant FK behind `ActuatorIo`, publishing the twin's tracker model into
+//!   a slot, so the whole loop runs without I/O.
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
