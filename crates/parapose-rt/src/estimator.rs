@@ -146,10 +146,17 @@ impl Estimator {
         self.inner.measure(capture_s, &sample.pose)
     }
 
-    /// Advance the offset by one tick (the core's `step_offset`, the call the simulator makes
-    /// every sample) and return it: `b̂`, m and rad (zero before the first tracker sample). The
-    /// cascade steers the joints to `IK_model(s_k − b̂)`.
-    pub fn step_offset(&mut self) -> [f64; 6] {
+    /// Advance the offset by `ticks` ticks (the core's `step_offset`, the call the simulator makes
+    /// every sample, `ticks` times; at least once, at most a history's worth) and return it: `b̂`,
+    /// m and rad (zero before the first tracker sample). The cascade steers the joints to
+    /// `IK_model(s_k − b̂)`. The ticks a late wake skipped advance it too, so that `b̂` keeps the
+    /// trajectory's clock: stepped once over two ticks, the target kinked by `ḃ · T`, which the
+    /// feedforward's jerk estimate amplified by `1/T³` into a servo setpoint swinging by a tenth of
+    /// a radian for four ticks (the demo's true error then went to 0.18 mm for 0.2 s).
+    pub fn step_offset(&mut self, ticks: u64) -> [f64; 6] {
+        for _ in 1..ticks.min(HISTORY_SAMPLES as u64) {
+            self.inner.step_offset();
+        }
         self.inner.step_offset()
     }
 
@@ -239,5 +246,27 @@ mod tests {
         // A sample captured before the run is not used.
         let early = TrackerSample { arrival_ns: start_ns, sequence: 2, ..sample };
         assert!(!estimator.update_tracker(&early));
+        // A second sample 3 mm further in y: the offset moves towards the new mean (rate limit,
+        // smoothing) one tick at a time; ticks skipped by a late wake advance it as the ticks
+        // would have.
+        estimator.step_offset(1);
+        for k in 100..110u64 {
+            let angles =
+                inverse_kinematics(&model, &Pose::from_array(pose_at((k - 1) as f64 * 1e-3))).angles_rad;
+            estimator.update_angles(k, &angles).unwrap();
+        }
+        let mut shifted = pose_at(0.108 - 0.035);
+        shifted[1] += 4e-3;
+        let later =
+            TrackerSample { pose: shifted, arrival_ns: start_ns + 108 * ms, sequence: 3, capture_ns: None };
+        assert!(estimator.update_tracker(&later));
+        let mut per_tick = estimator.clone();
+        let first = per_tick.step_offset(1);
+        let second = per_tick.step_offset(1);
+        let third = per_tick.step_offset(1);
+        assert!(first[1] > 0.0 && second[1] > first[1] && third[1] > second[1], "{first:?} {third:?}");
+        let mut skipping = estimator.clone();
+        assert_eq!(skipping.step_offset(0), first, "at least one step");
+        assert_eq!(skipping.step_offset(2), third);
     }
 }

@@ -17,7 +17,8 @@
 //!    latency; with [`TrajectoryClock::Ticks`], arrival = the tick that read it) and held as the
 //!    tracker pose; the tracker's age → fused or angle-only feedback, or `tracker_stale`
 //!    (`tracker_frozen` when the tracker froze);
-//! 4. the offset `b̂_k` advances one tick (the core's `step_offset`, as in the simulator); the
+//! 4. the offset `b̂_k` advances one tick, or the ticks since the last (the core's
+//!    `step_offset`, as in the simulator); the
 //!    estimate `p̂_k = a_k + b̂_k`, and the pose of the estimator's unsmoothed offset, are checked
 //!    against the setpoint `s_k` (tracking error);
 //! 5. controller (the core's [`Controller`], the same code as the simulator), in one of the
@@ -610,10 +611,8 @@ impl<'r> LoopState<'r> {
         let period_s = config.period_s;
         let time_s = tick as f64 * period_s;
         let here = StopReason::new(StopCode::Finished, tick, time_s);
-        let dt_s = match self.previous_tick {
-            Some(previous) => (tick.saturating_sub(previous).max(1)) as f64 * period_s,
-            None => period_s,
-        };
+        let ticks_elapsed = self.previous_tick.map_or(1, |previous| tick.saturating_sub(previous).max(1));
+        let dt_s = ticks_elapsed as f64 * period_s;
         self.previous_tick = Some(tick);
 
         // 1. Stop request.
@@ -677,7 +676,7 @@ impl<'r> LoopState<'r> {
         else {
             return Err(StopReason::new(StopCode::Finished, tick, time_s));
         };
-        let offset = self.estimator.step_offset();
+        let offset = self.estimator.step_offset(ticks_elapsed);
         self.estimate = self.estimator.estimate();
         self.supervisor.check_tracking(setpoint, &self.estimate, here)?;
         self.supervisor.check_tracking(setpoint, &self.estimator.supervised_pose(), here)?;
