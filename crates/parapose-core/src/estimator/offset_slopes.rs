@@ -57,6 +57,8 @@ pub struct OffsetSlopes {
     coefficients: [[f64; REGRESSORS]; 6],
     /// Per axis, the slopes' evidence `Gᵀ S G` (m² · samples; see [`slope_term`](Self::slope_term)).
     evidence: [f64; 6],
+    /// [`gain`](Self::gain) of the coefficients, kept with them (the tick reads it every sample).
+    gain: f64,
 }
 
 impl OffsetSlopes {
@@ -70,6 +72,7 @@ impl OffsetSlopes {
             moments: [[0.0; REGRESSORS]; 6],
             coefficients: [[0.0; REGRESSORS]; 6],
             evidence: [0.0; 6],
+            gain: 0.0,
         }
     }
 
@@ -101,6 +104,13 @@ impl OffsetSlopes {
         for axis in 0..6 {
             self.solve(axis);
         }
+        self.gain = self
+            .coefficients
+            .iter()
+            .zip(POSE_SCALE)
+            .flat_map(|(row, scale)| row[1..].iter().map(move |g| (g / scale).powi(2)))
+            .sum::<f64>()
+            .sqrt();
     }
 
     /// The offset on `axis` stepped (detected by the running mean): its intercept becomes a new
@@ -156,12 +166,7 @@ impl OffsetSlopes {
     /// The Frobenius norm of the slopes' matrix `G` in units of [`POSE_SCALE`] (a bound of its
     /// gain; see [`MAX_SLOPE`]).
     pub fn gain(&self) -> f64 {
-        self.coefficients
-            .iter()
-            .zip(POSE_SCALE)
-            .flat_map(|(row, scale)| row[1..].iter().map(move |g| (g / scale).powi(2)))
-            .sum::<f64>()
-            .sqrt()
+        self.gain
     }
 
     /// The coefficients of each axis: `[0]` the intercept (m, rad), `[1..7]` the slopes (m or rad

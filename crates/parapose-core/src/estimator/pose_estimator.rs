@@ -292,8 +292,9 @@ impl PoseEstimator {
     /// The slopes' part of the offset at `angle_pose`, shrunk against the residuals' estimated
     /// noise (zero without the regression).
     fn slope_term(&self, angle_pose: &[f64; 6]) -> [f64; 6] {
-        let noise_sigma = std::array::from_fn(|axis| self.offsets[axis].sigma());
-        self.slopes.as_ref().map_or([0.0; 6], |slopes| slopes.slope_term(angle_pose, &noise_sigma))
+        self.slopes.as_ref().map_or([0.0; 6], |slopes| {
+            slopes.slope_term(angle_pose, &std::array::from_fn(|axis| self.offsets[axis].sigma()))
+        })
     }
 
     /// The estimate `p̂ = a_k + b̂` of the latest sample (m, rad).
