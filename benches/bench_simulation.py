@@ -32,6 +32,11 @@ process:
    ``parapose._core.simulate_batch`` on rayon's pool (all cores) against the same batch on one
    thread (a child process with ``RAYON_NUM_THREADS=1``): the speed-up (the target: the batch uses
    both cores of a 2-core machine). 64 ``simulate`` calls one after the other are printed beside it.
+4. The cascade's pose estimator: ``parapose.simulate`` of ``parapose-cascade`` with its offset's
+   slopes (the default) against the constant offset (``slope_memory_s = 0``), on
+   ``thesis-experiment`` (a 29 Hz tracker: one regression update per 34 samples) and on
+   ``thesis-linear-noise-disturbance`` (pose samples at 1 kHz: one update, six 7 x 7 Cholesky solves,
+   every sample, the estimator's worst case): the ratio of the times per run.
 
 Figures are medians over repeats of wall time; machine noise applies (the machine may be shared).
 This is not a test.
@@ -60,7 +65,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import reference_closure as ref
 from _benchutil import machine, median_seconds
-from parapose import _core
+from parapose import _core, simulate
+from parapose.scenario import ControllerConfig
 
 # Targets of issue 3, printed beside the measurements, never adjusted.
 TARGET_REAL_TIME_FACTOR = 500.0
@@ -244,6 +250,32 @@ def batch_in_child(repeats: int, threads: int) -> dict[str, Any]:
     return dict(json.loads(output.strip().splitlines()[-1]))
 
 
+ESTIMATOR_SCENARIOS = ("thesis-experiment", "thesis-linear-noise-disturbance")
+
+
+def estimator_cost(repeats: int) -> list[dict[str, Any]]:
+    """Per scenario: median seconds per run of the cascade with and without the offset's slopes."""
+    rows = []
+    for scenario in ESTIMATOR_SCENARIOS:
+        seconds = {}
+        for label, estimator in (("slopes", {}), ("constant", {"slope_memory_s": 0.0})):
+            cascade = ControllerConfig("parapose-cascade", "parapose-cascade", "preset", estimator)
+
+            def run(scenario: str = scenario, cascade: ControllerConfig = cascade) -> None:
+                simulate(scenario, cascade, record=False)
+
+            seconds[label] = median_seconds(run, repeats)[0]
+        rows.append(
+            {
+                "scenario": scenario,
+                "slopes_s": seconds["slopes"],
+                "constant_offset_s": seconds["constant"],
+                "ratio": seconds["slopes"] / seconds["constant"],
+            }
+        )
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter NumPy runs and fewer repeats")
@@ -363,6 +395,15 @@ def main(argv: list[str] | None = None) -> int:
         f"{BATCH_RUNS} simulate calls one after the other {t_sequential[0] * 1e3:.0f} ms "
         f"({t_sequential[0] / batch['seconds']:.2f}x the batch)"
     )
+
+    # 4. The cascade's estimator: the offset's slopes against the constant offset.
+    estimator_rows = estimator_cost(repeats)
+    print("parapose-cascade per run, offset with slopes / constant offset (slope_memory_s = 0):")
+    for row in estimator_rows:
+        print(
+            f"  {row['scenario']:<32} {row['slopes_s'] * 1e3:7.1f} ms / "
+            f"{row['constant_offset_s'] * 1e3:7.1f} ms = {row['ratio']:.2f}x"
+        )
     if args.json:
         args.json.write_text(
             json.dumps(
@@ -389,6 +430,7 @@ def main(argv: list[str] | None = None) -> int:
                         "speedup": speedup,
                         "sequential_calls_s": t_sequential[0],
                     },
+                    "estimator": estimator_rows,
                 },
                 indent=2,
             )
