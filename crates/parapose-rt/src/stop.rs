@@ -39,13 +39,23 @@ pub enum StopCode {
     /// The tracker repeated one pose while the platform moved (frozen), and no fresh sample came
     /// within the stop timeout (after angle-only feedback).
     TrackerFrozen = 21,
+    /// A termination signal (SIGTERM, SIGHUP) asked for the stop: `kill PID`, systemd, a closed
+    /// terminal or a dropped SSH session.
+    TerminationSignal = 22,
+    /// Writing the run log failed (disk full, quota, I/O error); the message names the OS error.
+    LogWriteFailed = 23,
+    /// A joint setpoint moved faster than the joint setpoint rate limit.
+    JointSetpointRate = 24,
+    /// The joint setpoints oscillated: the energy of their high-frequency content over a short
+    /// window exceeded its bound.
+    JointOscillation = 25,
     /// The run ended without a stop reason reaching the logger (the loop thread died).
     Aborted = 99,
 }
 
 impl StopCode {
     /// Every code, in numeric order.
-    pub const ALL: [StopCode; 15] = [
+    pub const ALL: [StopCode; 19] = [
         StopCode::Finished,
         StopCode::StopRequested,
         StopCode::NonFinite,
@@ -60,6 +70,10 @@ impl StopCode {
         StopCode::EstimateUnreachable,
         StopCode::TargetUnreachable,
         StopCode::TrackerFrozen,
+        StopCode::TerminationSignal,
+        StopCode::LogWriteFailed,
+        StopCode::JointSetpointRate,
+        StopCode::JointOscillation,
         StopCode::Aborted,
     ];
 
@@ -85,6 +99,10 @@ impl StopCode {
             StopCode::EstimateUnreachable => "estimate_unreachable",
             StopCode::TargetUnreachable => "target_unreachable",
             StopCode::TrackerFrozen => "tracker_frozen",
+            StopCode::TerminationSignal => "termination_signal",
+            StopCode::LogWriteFailed => "log_write_failed",
+            StopCode::JointSetpointRate => "joint_setpoint_rate",
+            StopCode::JointOscillation => "joint_oscillation",
             StopCode::Aborted => "aborted",
         }
     }
@@ -106,6 +124,10 @@ impl StopCode {
             StopCode::EstimateUnreachable => "the pose estimate is outside the robot's reach; check the tracker's frame and calibration",
             StopCode::TargetUnreachable => "the setpoint corrected by the tracker's offset is outside the robot's reach; check the trajectory's margin to the workspace edge and the tracker's frame",
             StopCode::TrackerFrozen => "the tracker repeated one pose while the platform moved, and no fresh sample came within the stop timeout; check the tracker program and any bridge between it and this computer",
+            StopCode::TerminationSignal => "a termination signal (SIGTERM or SIGHUP: kill, systemd, a closed terminal or SSH session) asked for a stop; the robot was stopped in a controlled way",
+            StopCode::LogWriteFailed => "writing the run log failed (see the OS error in the detail); free disk space or choose another output folder, the robot was stopped in a controlled way",
+            StopCode::JointSetpointRate => "a joint setpoint moved faster than the setpoint rate limit; check the controller gains and the tracker, or raise [safety] max_setpoint_rate_deg_s",
+            StopCode::JointOscillation => "the joint setpoints oscillated (high-frequency energy over its bound); check the controller gains and the tracker, or raise [safety] oscillation_limit_deg",
             StopCode::Aborted => "the runtime ended without a stop reason (the loop thread died); the log ends here",
         }
     }
@@ -196,5 +218,7 @@ mod tests {
         assert_eq!(StopCode::ActuatorMissedReply.number(), 15);
         assert_eq!(StopCode::TargetUnreachable.number(), 20);
         assert_eq!(StopCode::TrackerFrozen.number(), 21);
+        assert_eq!(StopCode::TerminationSignal.number(), 22);
+        assert_eq!(StopCode::JointOscillation.number(), 25);
     }
 }
