@@ -9,8 +9,9 @@ BUILT := $(VENV)/.parapose-built
 RUST_SOURCES := Cargo.toml Cargo.lock $(shell find crates -name '*.rs' -o -name Cargo.toml)
 PY_SOURCES := pyproject.toml $(shell find python/parapose -name '*.toml')
 OUT ?= out/demo
+DIST ?= dist
 
-.PHONY: help demo test lint bench install clean
+.PHONY: help demo test lint bench install wheel clean
 
 help: ## List the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  make %-8s %s\n", $$1, $$2}'
@@ -25,6 +26,11 @@ $(BUILT): $(PY) $(RUST_SOURCES) $(PY_SOURCES)
 	@touch $@
 
 install: $(BUILT) ## Create .venv and build/install parapose with its test, lint and bench extras
+
+wheel: $(PY) ## Build the wheel (abi3: one wheel for every CPython >= 3.10) and the sdist into dist/ (DIST=folder to change)
+	$(PY) -m pip install --quiet 'maturin>=1.7,<2'
+	$(VENV)/bin/maturin build --release --out $(DIST)
+	$(VENV)/bin/maturin sdist --out $(DIST)
 
 demo: $(BUILT) ## Run the main job on the built-in robot (writes $(OUT)/)
 	$(VENV)/bin/parapose demo --out $(OUT)
@@ -52,4 +58,4 @@ bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches agai
 	$(PY) benches/bench_actuator_driver.py
 
 clean: ## Remove build products, the venv and demo output
-	rm -rf target $(VENV) out python/parapose/_core*.so
+	rm -rf target $(VENV) out dist python/parapose/_core*.so
