@@ -4,11 +4,12 @@
 //! The ASCII frame has no checksum, so what "never accepts a frame that was not encoded" can
 //! mean is stated precisely here and in `docs/wire-formats.md`:
 //!
-//! - The decoder is checked against an independent oracle written from the format's rules: a
-//!   greedy scan that accepts the leftmost well-formed, plausible 77-byte window and continues
-//!   after it (and otherwise moves on by one byte). On any stream — uniform random bytes, bytes
-//!   of the frame's own alphabet, real frames with garbage between them — and under any chunking,
-//!   the decoder returns exactly the oracle's frames. So it never accepts a malformed window,
+//! - The decoder is checked against an independent oracle written from the format's rules
+//!   (`support/ctrack_oracle.rs`): a greedy scan that accepts the leftmost well-formed, plausible
+//!   77-byte window and continues after it (and otherwise moves on by one byte). On any stream —
+//!   uniform random bytes, bytes of the frame's own alphabet, real frames with garbage between
+//!   them — and under any chunking, the decoder returns exactly the oracle's frames, and ends
+//!   with its counts, its buffered bytes and its last refusal. So it never accepts a malformed window,
 //!   never misses a well-formed one, and after garbage it takes the first intact frame: it
 //!   resynchronises within one frame.
 //! - Corruptions that the frame's syntax can always detect — a byte replaced by anything but a
@@ -28,69 +29,17 @@ use proptest::prelude::*;
 
 use parapose_core::protocol::{
     ActuatorCommand, ActuatorState, AngleUnit, CommandMode, CtrackDecoder, CtrackEncoder, CtrackFormat,
-    PoseBounds, PoseDatagram, ProtocolError, StateFlags, TrackerStatus, ACTUATOR_COMMAND_LEN,
+    CtrackStats, PoseBounds, PoseDatagram, ProtocolError, StateFlags, TrackerStatus, ACTUATOR_COMMAND_LEN,
     ACTUATOR_STATE_LEN, CTRACK_FRAME_LEN, CTRACK_HEADER, POSE_DATAGRAM_LEN,
 };
 
+#[path = "support/ctrack_oracle.rs"]
+#[allow(dead_code)] // the windows' offsets are for the fuzz harness
+mod ctrack_oracle;
 #[path = "support/proptest_config.rs"]
 mod proptest_config;
 
 use proptest_config::config;
-
-// ---------------------------------------------------------------------------------------------
-// The oracle: the format's rules, written independently of the decoder (string methods, no
-// state machine).
-
-/// The wire value of a 10-character field, or `None` when it is not fixed-point text.
-fn oracle_field(text: &[u8]) -> Option<f64> {
-    let text = std::str::from_utf8(text).ok()?;
-    let number = text.trim_start_matches(' ');
-    let unsigned = number.strip_prefix(['+', '-']).unwrap_or(number);
-    let well_formed = unsigned.matches('.').count() == 1
-        && unsigned.chars().any(|c| c.is_ascii_digit())
-        && unsigned.chars().all(|c| c.is_ascii_digit() || c == '.');
-    if !well_formed {
-        return None;
-    }
-    number.parse().ok()
-}
-
-/// The SI pose of a 77-byte window, or `None` when it is not a well-formed, plausible frame.
-fn oracle_frame(window: &[u8], format: CtrackFormat, bounds: &PoseBounds) -> Option<[f64; 6]> {
-    if window.len() != CTRACK_FRAME_LEN || window[..11] != CTRACK_HEADER {
-        return None;
-    }
-    let mut pose = [0.0; 6];
-    for (index, line) in window[11..].chunks(11).enumerate() {
-        if line[10] != b'\n' {
-            return None;
-        }
-        let wire = oracle_field(&line[..10])?;
-        pose[index] = match (index, format.angle_unit) {
-            (0..=2, _) => wire / 1000.0,
-            (_, AngleUnit::Rad) => wire,
-            (_, AngleUnit::Deg) => wire.to_radians(),
-        };
-    }
-    bounds.check(&pose).ok()?;
-    Some(pose)
-}
-
-/// The frames of a stream by the greedy leftmost scan.
-fn oracle_decode(stream: &[u8], format: CtrackFormat, bounds: &PoseBounds) -> Vec<[f64; 6]> {
-    let mut frames = Vec::new();
-    let mut start = 0;
-    while start + CTRACK_FRAME_LEN <= stream.len() {
-        match oracle_frame(&stream[start..start + CTRACK_FRAME_LEN], format, bounds) {
-            Some(pose) => {
-                frames.push(pose);
-                start += CTRACK_FRAME_LEN;
-            }
-            None => start += 1,
-        }
-    }
-    frames
-}
 
 // ---------------------------------------------------------------------------------------------
 // Helpers.
@@ -118,6 +67,28 @@ fn decode_chunked(decoder: &mut CtrackDecoder, stream: &[u8], chunk_sizes: &[usi
         assert!(decoder.buffered() < CTRACK_FRAME_LEN);
     }
     frames
+}
+
+/// Checks the poses, the counts, the buffered bytes and the last refusal of a decoder fed all of
+/// `stream` against the oracle's scan.
+fn assert_as_the_oracle_says(
+    decoder: &CtrackDecoder,
+    decoded: &[[f64; 6]],
+    stream: &[u8],
+    format: CtrackFormat,
+) -> Result<(), TestCaseError> {
+    let scan = ctrack_oracle::scan(stream, format, &PoseBounds::DEFAULT);
+    prop_assert_eq!(decoded, &scan.poses()[..]);
+    let expected = CtrackStats {
+        frames: scan.frames(),
+        dropped_bytes: scan.dropped_bytes(stream.len()),
+        rejected_frames: scan.rejected_frames(),
+        resyncs: scan.resyncs,
+    };
+    prop_assert_eq!(decoder.stats(), expected);
+    prop_assert_eq!(decoder.buffered(), scan.buffered);
+    prop_assert_eq!(decoder.last_error(), scan.windows.iter().rev().find_map(|window| window.verdict.err()));
+    Ok(())
 }
 
 /// The index of the original frame each decoded pose re-encodes to (bytes equal), in order.
@@ -269,7 +240,7 @@ proptest! {
         let stream = pieces.concat();
         let mut decoder = CtrackDecoder::new(format, PoseBounds::DEFAULT).unwrap();
         let decoded = decode_chunked(&mut decoder, &stream, &sizes);
-        prop_assert_eq!(&decoded, &oracle_decode(&stream, format, &PoseBounds::DEFAULT));
+        assert_as_the_oracle_says(&decoder, &decoded, &stream, format)?;
         let stats = decoder.stats();
         prop_assert_eq!(stats.frames as usize, decoded.len());
         prop_assert!(stats.resyncs <= stats.dropped_bytes);
@@ -292,7 +263,7 @@ proptest! {
         }
         let mut decoder = CtrackDecoder::default();
         let decoded = decode_chunked(&mut decoder, &stream, &sizes);
-        prop_assert_eq!(&decoded, &oracle_decode(&stream, format, &PoseBounds::DEFAULT));
+        assert_as_the_oracle_says(&decoder, &decoded, &stream, format)?;
         // Every original frame appears, in order (garbage may add frames of its own between).
         let mut remaining = decoded.iter().map(|pose| encode(pose, format));
         for (index, original) in originals.iter().enumerate() {
@@ -324,7 +295,7 @@ proptest! {
         }
         let mut decoder = CtrackDecoder::new(format, PoseBounds::DEFAULT).unwrap();
         let decoded = decode_chunked(&mut decoder, &stream, &sizes);
-        prop_assert_eq!(&decoded, &oracle_decode(&stream, format, &PoseBounds::DEFAULT));
+        assert_as_the_oracle_says(&decoder, &decoded, &stream, format)?;
         let indices = original_indices(&decoded, &originals, format);
         for index in untouched {
             prop_assert!(indices.contains(&index), "untouched frame {} was lost; decoded {:?}", index, indices);

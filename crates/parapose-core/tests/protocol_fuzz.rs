@@ -1,0 +1,80 @@
+//! The fuzz harness of the wire-format decoders (`tests/support/fuzz/`), bounded for CI: each
+//! decoder gets a few seconds of seeded, structure-aware inputs (the 10⁶-input run is
+//! `make fuzz`). Every input is checked against the decoder's oracle and properties; on top,
+//! each test checks the inputs reached deep: every refusal reason the decoder can give was
+//! seen, and some inputs were accepted.
+
+#[path = "support/fuzz/mod.rs"]
+mod fuzz;
+
+use std::time::Duration;
+
+use fuzz::{run, targets, Budget, Report};
+
+/// Inputs per decoder at most, and the time they may take.
+const INPUTS: u64 = 200_000;
+const TIME: Duration = Duration::from_secs(3);
+/// Inputs a decoder must have run within the time for the test to mean something.
+const MIN_INPUTS: u64 = 2_000;
+
+fn fuzz(name: &str) -> Report {
+    let mut target = targets().into_iter().find(|t| t.name() == name).expect("a target of that name");
+    let report =
+        run(target.as_mut(), Budget { inputs: INPUTS, time: TIME, seed: 0x5050_465a, first_input: 0 });
+    let reasons: Vec<String> =
+        report.tally.reasons().map(|(code, count)| format!("{code} {count}")).collect();
+    eprintln!(
+        "{name}: {} inputs, {} accepted, refused: {}",
+        report.tally.inputs,
+        report.tally.accepted,
+        reasons.join(", ")
+    );
+    assert!(report.clean(), "{report:#?}");
+    assert!(report.tally.inputs >= MIN_INPUTS, "only {} inputs in {TIME:?}", report.tally.inputs);
+    report
+}
+
+/// Asserts that every reason in `reasons` was seen and that something was accepted.
+fn assert_reached(report: &Report, reasons: &[&str]) {
+    assert!(report.tally.accepted > 0, "nothing accepted: {report:#?}");
+    for reason in reasons {
+        assert!(report.tally.refused_with(reason) > 0, "no input refused with {reason}: {report:#?}");
+    }
+}
+
+/// The envelope's refusals, which every datagram decoder gives.
+const ENVELOPE_REASONS: [&str; 5] =
+    ["wrong_length", "bad_magic", "unsupported_version", "declared_length", "crc_mismatch"];
+
+#[test]
+fn ctrack_stream_decoder_agrees_with_the_oracle_on_fuzzed_streams() {
+    let report = fuzz("ctrack_stream");
+    assert_reached(&report, &["missing_newline", "malformed_field", "implausible_field"]);
+}
+
+#[test]
+fn pose_datagram_decoder_agrees_with_the_byte_table_on_fuzzed_datagrams() {
+    let report = fuzz("pose_datagram");
+    assert_reached(&report, &ENVELOPE_REASONS);
+    assert_reached(&report, &["unknown_status", "non_finite", "implausible_field"]);
+}
+
+#[test]
+fn actuator_command_decoder_agrees_with_the_byte_table_on_fuzzed_datagrams() {
+    let report = fuzz("actuator_command");
+    assert_reached(&report, &ENVELOPE_REASONS);
+    assert_reached(&report, &["unknown_mode", "non_finite"]);
+}
+
+#[test]
+fn actuator_state_decoder_agrees_with_the_byte_table_on_fuzzed_datagrams() {
+    let report = fuzz("actuator_state");
+    assert_reached(&report, &ENVELOPE_REASONS);
+    assert_reached(&report, &["reserved_flags", "non_finite"]);
+}
+
+#[test]
+fn every_datagram_decoder_refuses_the_others_datagrams() {
+    let report = fuzz("envelope");
+    assert_reached(&report, &ENVELOPE_REASONS);
+}
