@@ -10,7 +10,7 @@ RUST_SOURCES := Cargo.toml Cargo.lock $(shell find crates -name '*.rs' -o -name 
 PY_SOURCES := pyproject.toml $(shell find python/parapose -name '*.toml')
 OUT ?= out/demo
 
-.PHONY: help demo test lint bench install clean
+.PHONY: help demo test lint bench fuzz install clean
 
 help: ## List the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  make %-8s %s\n", $$1, $$2}'
@@ -50,6 +50,11 @@ bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches agai
 	$(PY) benches/bench_protocol.py
 	$(PY) benches/bench_run_emulated.py
 	$(PY) benches/bench_actuator_driver.py
+
+FUZZ_INPUTS ?= 1000000
+FUZZ_SEED ?= 1
+fuzz: ## Fuzz every wire-format decoder: FUZZ_INPUTS (10^6) seeded inputs each, counts by reason
+	cargo bench -p parapose-core --bench protocol_fuzz -- --inputs $(FUZZ_INPUTS) --seed $(FUZZ_SEED)
 
 clean: ## Remove build products, the venv and demo output
 	rm -rf target $(VENV) out python/parapose/_core*.so

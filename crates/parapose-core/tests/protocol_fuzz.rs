@@ -24,12 +24,21 @@ fn fuzz(name: &str) -> Report {
     let reasons: Vec<String> =
         report.tally.reasons().map(|(code, count)| format!("{code} {count}")).collect();
     eprintln!(
-        "{name}: {} inputs, {} accepted, refused: {}",
+        "{}: {} inputs ({:.0}/s), {} accepted, refused: {}",
+        report.name,
         report.tally.inputs,
+        report.inputs_per_s(),
         report.tally.accepted,
         reasons.join(", ")
     );
-    assert!(report.clean(), "{report:#?}");
+    assert!(
+        report.clean(),
+        "{} panics, {} violations, {} allocations; the first:\n{}",
+        report.panics,
+        report.violations,
+        report.tally.allocations,
+        report.first_violations.join("\n")
+    );
     assert!(report.tally.inputs >= MIN_INPUTS, "only {} inputs in {TIME:?}", report.tally.inputs);
     report
 }
@@ -38,7 +47,8 @@ fn fuzz(name: &str) -> Report {
 fn assert_reached(report: &Report, reasons: &[&str]) {
     assert!(report.tally.accepted > 0, "nothing accepted: {report:#?}");
     for reason in reasons {
-        assert!(report.tally.refused_with(reason) > 0, "no input refused with {reason}: {report:#?}");
+        let seen = report.tally.reasons().any(|(code, _)| code == *reason);
+        assert!(seen, "no input refused with {reason}: {report:#?}");
     }
 }
 

@@ -14,9 +14,6 @@
 //! Include it with `#[path = ".../support/fuzz/mod.rs"] mod fuzz;`: it installs the counting
 //! allocator as the binary's global allocator.
 
-// Each includer (the test, the bench) uses its own part of the driver's API.
-#![allow(dead_code)]
-
 #[path = "../counting_allocator.rs"]
 pub mod counting_allocator;
 #[path = "../ctrack_oracle.rs"]
@@ -62,11 +59,6 @@ impl Tally {
         // Every code is in the table (a unit test of the crate checks it): an unknown one is a
         // harness bug, which the count of the last slot would hide, so it panics.
         self.refused[index.expect("every ProtocolError code is in PROTOCOL_ERROR_CODES")] += 1;
-    }
-
-    /// The count of refusals with `code`.
-    pub fn refused_with(&self, code: &str) -> u64 {
-        PROTOCOL_ERROR_CODES.iter().position(|known| *known == code).map_or(0, |index| self.refused[index])
     }
 
     /// `(code, count)` of every reason seen, in the table's order.
