@@ -18,7 +18,7 @@
 use arbitrary::{Result, Unstructured};
 use parapose_core::protocol::{
     AngleUnit, CtrackDecoder, CtrackEncoder, CtrackEvent, CtrackFormat, CtrackStats, PoseBounds,
-    CTRACK_FRAME_LEN, CTRACK_HEADER,
+    ProtocolError, CTRACK_FRAME_LEN, CTRACK_HEADER,
 };
 
 use super::ctrack_oracle::{self, Scan};
@@ -81,7 +81,7 @@ struct Snapshot {
     poses: usize,
     stats: CtrackStats,
     buffered: usize,
-    last_error: Option<parapose_core::protocol::ProtocolError>,
+    last_error: Option<ProtocolError>,
 }
 
 impl Default for CtrackStreamTarget {

@@ -3,7 +3,7 @@
 //!
 //! An input is a valid encoding of a random message (edge values among its fields) or garbage,
 //! then up to four mutations: byte-level ones, a header field (magic, version, message byte,
-//! length) set to an edge value, a value set to a NaN, an infinity or a huge number; then, half
+//! length) or the CRC-32 set to an edge value, a value set to a NaN, an infinity or a huge number; then, half
 //! of the time, the CRC recomputed so that the checks behind it are reached. The decoder's
 //! answer must be the [`expected`] one, written from the byte tables of `docs/wire-formats.md`
 //! (the same error, fields included); an accepted datagram must re-encode to the same bytes and
@@ -244,12 +244,19 @@ const MAGICS: [[u8; 4]; 6] =
 /// The values a length field is set to.
 const DECLARED_LENGTHS: [u16; 8] = [0, 7, 8, 67, 68, 69, 76, u16::MAX];
 
-/// Sets one header field of `bytes` (when it is long enough) to an edge value.
+/// Sets one header field of `bytes` (when it is long enough), or the CRC-32 trailer, to an edge
+/// value.
 fn set_header_field(u: &mut Unstructured<'_>, bytes: &mut [u8]) -> Result<()> {
     if bytes.len() < DATAGRAM_HEADER_LEN {
         return Ok(());
     }
-    match u.int_in_range(0u8..=3)? {
+    match u.int_in_range(0u8..=4)? {
+        4 => {
+            let crc_at = bytes.len() - DATAGRAM_CRC_LEN;
+            let sealed = crc32fast::hash(&bytes[..crc_at]);
+            let crc = *u.choose(&[0, u32::MAX, sealed ^ 1, sealed ^ 0x8000_0000, sealed.swap_bytes()])?;
+            bytes[crc_at..].copy_from_slice(&crc.to_le_bytes());
+        }
         0 => bytes[..4].copy_from_slice(u.choose(&MAGICS)?),
         1 => bytes[4] = *u.choose(&[0, DATAGRAM_VERSION, 2, 0x80, u8::MAX])?,
         2 => bytes[5] = *u.choose(&[0, 1, 2, 3, 7, 8, 0x80, u8::MAX])?,
