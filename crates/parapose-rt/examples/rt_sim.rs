@@ -27,7 +27,7 @@ use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
 use parapose_rt::{
-    install_sigint_stop, CommandMode, ControlStructure, Experiment, LoggerOptions, RealtimeRequest,
+    install_stop_signals, CommandMode, ControlStructure, Experiment, LoggerOptions, RealtimeRequest,
     RunOptions, Runtime, RuntimeConfig, SimulatedPlant, StopCode, TrajectoryClock,
 };
 
@@ -154,7 +154,7 @@ fn run(args: &Args) -> Result<StopCode, String> {
     let options = RunOptions {
         log_path: Some(&args.log),
         logger: LoggerOptions { tick_decimation: args.decimate.max(1) },
-        stop_flag: Some(install_sigint_stop()),
+        stop_request: Some(install_stop_signals()),
         metadata: [("example".to_string(), "rt_sim".to_string())].into(),
         ..RunOptions::default()
     };

@@ -12,6 +12,8 @@
 //! - [`timing`]: always-on period statistics (fixed histograms, no allocation in the tick).
 //! - [`telemetry`]: fixed-size records through a bounded lock-free SPSC ring; [`logger`]: the
 //!   thread that writes them to one MCAP file per run (Foxglove-readable JSON schemas).
+//! - [`signal`]: stop requests ([`StopRequest`]: Ctrl-C, SIGTERM, SIGHUP, a caller's stop) that
+//!   the tick reads, one atomic.
 //! - [`io`]: the driver traits and the tracker's latest-sample slot; [`SimulatedPlant`]: the
 //!   digital twin behind `ActuatorIo`, with the twin's tracker model.
 //!
@@ -49,7 +51,7 @@ pub use runtime::{
     TrajectoryClock,
 };
 pub use schedule::{FixedRate, Grant, RealtimeOutcome, RealtimeRequest};
-pub use signal::install_sigint_stop;
+pub use signal::{install_stop_signals, stop_code_of_signal, StopRequest};
 pub use sim_plant::{SimulatedPlant, SimulatedPlantError};
 pub use status::{RunStatus, StatusSnapshot};
 pub use stop::{StopCode, StopReason};

@@ -3,6 +3,18 @@
 //! footer, readable to its end) on every stop path — also when the loop thread dies, since the
 //! ring's sender is then dropped.
 //!
+//! **A hard kill loses at most [`LoggerOptions::flush_interval_ms`]**: the messages go into MCAP
+//! chunks (CRC-checked), and the thread closes the chunk and hands it to the OS (`write`, no
+//! `fsync`) at least that often, so the file on disk is a readable MCAP prefix up to the last
+//! closed chunk whatever kills the process (a reader of a cut file stops at its last whole
+//! chunk). The header, schemas and metadata are written before the loop starts, so a path that
+//! cannot be written is refused before any motion.
+//!
+//! **A write that fails** (disk full, quota, I/O error, file too large) is reported to the loop
+//! through the ring's flag ([`TelemetryReceiver::report_log_failure`]): the loop stops with
+//! `log_write_failed`, and [`LogSummary::error`] carries the OS error. Nothing more is written
+//! after it; the thread keeps draining the ring so that the loop never waits for it.
+//!
 //! Topics (log time = wall clock of the tick, ns since the Unix epoch):
 //!
 //! | topic | schema | content |
@@ -46,8 +58,9 @@ pub enum LogError {
         /// The OS error.
         source: std::io::Error,
     },
-    /// The MCAP writer failed.
-    #[error("MCAP writer failed on {path}: {source}")]
+    /// The MCAP writer failed (the message ends with the OS error, e.g. "No space left on device
+    /// (os error 28)").
+    #[error("MCAP writer failed on {path}: {}", with_cause(source))]
     Mcap {
         /// The file.
         path: PathBuf,
@@ -59,20 +72,38 @@ pub enum LogError {
     Panicked,
 }
 
+/// An error's text followed by its causes' (the MCAP writer's I/O error wraps the OS error).
+fn with_cause(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut cause = error.source();
+    while let Some(inner) = cause {
+        let _ = write!(text, ": {inner}");
+        cause = inner.source();
+    }
+    text
+}
+
 /// Logger settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LoggerOptions {
     /// Log every `n`-th tick's samples (`>= 1`); tracker samples, events and the stop are always
     /// logged.
     pub tick_decimation: u32,
+    /// Close the current MCAP chunk and write it to the file at least this often, ms (`>= 1`):
+    /// what a hard kill of the process can lose.
+    pub flush_interval_ms: u32,
 }
 
 impl Default for LoggerOptions {
-    /// Every tick.
+    /// Every tick, written out every [`DEFAULT_FLUSH_INTERVAL_MS`].
     fn default() -> Self {
-        Self { tick_decimation: 1 }
+        Self { tick_decimation: 1, flush_interval_ms: DEFAULT_FLUSH_INTERVAL_MS }
     }
 }
+
+/// The default [`LoggerOptions::flush_interval_ms`]: a quarter of the 1 s a killed run may lose
+/// (issue 12), so that a logger thread that is late by a few hundred ms still meets it.
+pub const DEFAULT_FLUSH_INTERVAL_MS: u32 = 250;
 
 /// What the logger wrote.
 #[derive(Clone, Debug, PartialEq)]
@@ -85,6 +116,10 @@ pub struct LogSummary {
     pub ticks_received: u64,
     /// The stop written last.
     pub stop: StopReason,
+    /// The first write that failed, with the OS error (`None`: the log is complete). After it
+    /// nothing more was written: the file holds what was written before (a reader finds its
+    /// readable prefix).
+    pub error: Option<String>,
 }
 
 const FRAME_TRANSFORM_SCHEMA: &str = r#"{"title":"foxglove.FrameTransform","description":"A transform between two reference frames in 3D space","type":"object","properties":{"timestamp":{"type":"object","title":"time","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"parent_frame_id":{"type":"string"},"child_frame_id":{"type":"string"},"translation":{"type":"object","title":"foxglove.Vector3","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"rotation":{"type":"object","title":"foxglove.Quaternion","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}}"#;
@@ -327,6 +362,8 @@ impl LogWriter {
         writer
             .write_metadata(&mcap::records::Metadata { name: "parapose.run".into(), metadata })
             .map_err(mcap_error)?;
+        // On disk before the loop starts: a file that cannot be written is refused before motion.
+        writer.flush().map_err(mcap_error)?;
         Ok(Self {
             path: path.to_path_buf(),
             writer,
@@ -476,6 +513,11 @@ impl LogWriter {
         self.emit(self.channels.stop, t)
     }
 
+    /// Close the current chunk and write it to the file (the readable prefix after a kill).
+    fn flush(&mut self) -> Result<(), LogError> {
+        self.writer.flush().map_err(|source| LogError::Mcap { path: self.path.clone(), source })
+    }
+
     fn finish(mut self) -> Result<u64, LogError> {
         self.writer.finish().map_err(|source| LogError::Mcap { path: self.path.clone(), source })?;
         Ok(self.messages)
@@ -484,7 +526,7 @@ impl LogWriter {
 
 /// A running logger thread.
 pub struct McapLogger {
-    handle: JoinHandle<Result<LogSummary, LogError>>,
+    handle: JoinHandle<LogSummary>,
 }
 
 /// Create the MCAP file at `path` (errors here, before any motion) and start the thread that
@@ -496,101 +538,131 @@ pub fn start_logger(
     metadata: BTreeMap<String, String>,
 ) -> Result<McapLogger, LogError> {
     let mut log = LogWriter::create(path, &metadata)?;
-    let decimation = u64::from(options.tick_decimation.max(1));
+    let mut state = Drain {
+        decimation: u64::from(options.tick_decimation.max(1)),
+        flush_interval_ns: u64::from(options.flush_interval_ms.max(1)) * 1_000_000,
+        last_flush_ns: monotonic_now_ns(),
+        unflushed: false,
+        stop: None,
+        ticks_received: 0,
+        error: None,
+    };
     let handle = std::thread::Builder::new()
         .name("parapose-logger".into())
         .spawn(move || {
-            let mut stop: Option<StopRecord> = None;
-            let mut ticks_received = 0u64;
-            let mut first_error: Option<LogError> = None;
             loop {
-                let Some(item) = receiver.try_recv() else {
-                    if receiver.sender_gone() {
-                        // Drain what arrived between the check and the drop.
-                        match receiver.try_recv() {
-                            Some(item) => {
-                                handle_item(
-                                    &mut log,
-                                    item,
-                                    &mut stop,
-                                    &mut ticks_received,
-                                    decimation,
-                                    &mut first_error,
-                                );
-                                continue;
-                            }
-                            None => break,
-                        }
+                match receiver.try_recv() {
+                    Some(item) => state.handle(&mut log, &receiver, item),
+                    // Drain what arrived between the check and the drop, then end.
+                    None if receiver.sender_gone() => match receiver.try_recv() {
+                        Some(item) => state.handle(&mut log, &receiver, item),
+                        None => break,
+                    },
+                    None => {
+                        state.flush_if_due(&mut log, &receiver);
+                        std::thread::sleep(std::time::Duration::from_millis(2));
                     }
-                    std::thread::sleep(std::time::Duration::from_millis(2));
-                    continue;
-                };
-                handle_item(&mut log, item, &mut stop, &mut ticks_received, decimation, &mut first_error);
+                }
             }
-            let stop = match stop {
+            let stop = match state.stop {
                 Some(record) => record,
                 None => {
                     // The loop ended without a stop record: say so, as the last message.
                     let record = StopRecord {
-                        reason: StopReason::new(StopCode::Aborted, ticks_received, f64::NAN),
+                        reason: StopReason::new(StopCode::Aborted, state.ticks_received, f64::NAN),
                         monotonic_ns: monotonic_now_ns(),
                         timing: TimingSummary::default(),
                         telemetry_dropped: 0,
                     };
-                    if let Err(e) = log.stop(&record) {
-                        first_error.get_or_insert(e);
+                    if state.error.is_none() {
+                        state.written(&receiver, log.stop(&record));
                     }
                     record
                 }
             };
             let path = log.path.clone();
-            let messages = log.finish()?;
-            if let Some(error) = first_error {
-                return Err(error);
+            let messages = log.messages;
+            if state.error.is_none() {
+                state.written(&receiver, log.finish().map(|_| ()));
             }
-            Ok(LogSummary { path, messages, ticks_received, stop: stop.reason })
+            LogSummary {
+                path,
+                messages,
+                ticks_received: state.ticks_received,
+                stop: stop.reason,
+                error: state.error.map(|e| e.to_string()),
+            }
         })
         .map_err(|source| LogError::Io { path: path.to_path_buf(), source })?;
     Ok(McapLogger { handle })
 }
 
-fn handle_item(
-    log: &mut LogWriter,
-    item: TelemetryItem,
-    stop: &mut Option<StopRecord>,
-    ticks_received: &mut u64,
+/// The logger thread's bookkeeping.
+struct Drain {
     decimation: u64,
-    first_error: &mut Option<LogError>,
-) {
-    if stop.is_some() {
-        return; // nothing is logged after the stop
+    flush_interval_ns: u64,
+    last_flush_ns: u64,
+    /// Messages written since the last flush.
+    unflushed: bool,
+    stop: Option<StopRecord>,
+    ticks_received: u64,
+    /// The first failed write; nothing is written after it.
+    error: Option<LogError>,
+}
+
+impl Drain {
+    fn handle(&mut self, log: &mut LogWriter, receiver: &TelemetryReceiver, item: TelemetryItem) {
+        if let TelemetryItem::Tick(_) = item {
+            self.ticks_received += 1;
+        }
+        if self.stop.is_some() || self.error.is_some() {
+            return; // nothing is logged after the stop, or after a failed write
+        }
+        let written = match item {
+            TelemetryItem::Tick(record) if record.tick % self.decimation == 0 => log.tick(&record),
+            TelemetryItem::Tick(_) => Ok(()),
+            TelemetryItem::Event(record) => log.event(&record),
+            TelemetryItem::Tracker(record) => log.tracker(&record),
+            TelemetryItem::Stop(record) => {
+                self.stop = Some(record);
+                log.stop(&record)
+            }
+        };
+        self.unflushed = true;
+        self.written(receiver, written);
+        self.flush_if_due(log, receiver);
     }
-    let written = match item {
-        TelemetryItem::Tick(record) => {
-            *ticks_received += 1;
-            if record.tick % decimation == 0 {
-                log.tick(&record)
-            } else {
-                Ok(())
+
+    /// Close the chunk when the interval has passed since the last flush.
+    fn flush_if_due(&mut self, log: &mut LogWriter, receiver: &TelemetryReceiver) {
+        if !self.unflushed || self.error.is_some() {
+            return;
+        }
+        let now_ns = monotonic_now_ns();
+        if now_ns.saturating_sub(self.last_flush_ns) >= self.flush_interval_ns {
+            self.last_flush_ns = now_ns;
+            self.unflushed = false;
+            self.written(receiver, log.flush());
+        }
+    }
+
+    /// Keep the first error and tell the loop.
+    fn written(&mut self, receiver: &TelemetryReceiver, result: Result<(), LogError>) {
+        if let Err(error) = result {
+            if self.error.is_none() {
+                receiver.report_log_failure();
+                self.error = Some(error);
             }
         }
-        TelemetryItem::Event(record) => log.event(&record),
-        TelemetryItem::Tracker(record) => log.tracker(&record),
-        TelemetryItem::Stop(record) => {
-            *stop = Some(record);
-            log.stop(&record)
-        }
-    };
-    if let Err(error) = written {
-        first_error.get_or_insert(error);
     }
 }
 
 impl McapLogger {
     /// Wait for the thread to write the stop and finalise the file (the ring's sender must have
-    /// been dropped, or the stop record sent).
+    /// been dropped, or the stop record sent). A failed write is in [`LogSummary::error`]; `Err`
+    /// only when the thread panicked.
     pub fn finish(self) -> Result<LogSummary, LogError> {
-        self.handle.join().map_err(|_| LogError::Panicked)?
+        self.handle.join().map_err(|_| LogError::Panicked)
     }
 }
 

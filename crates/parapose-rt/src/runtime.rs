@@ -7,7 +7,8 @@
 //! deadline advances the trajectory and the controller's `dt` is the time since the previous
 //! tick — or, with [`TrajectoryClock::Ticks`], `k` counts the ticks run and `dt = T`):
 //!
-//! 1. wake on the deadline; timing statistics; stop flag → `stop_requested`;
+//! 1. wake on the deadline; timing statistics; a stop request → its code (`stop_requested`,
+//!    `termination_signal`); a failed log write (the logger's flag) → `log_write_failed`;
 //! 2. the measured angles `θ_k` (the reply to the previous command) are checked (finite, within
 //!    limits + margin) → the [`Estimator`] (the core's `PoseEstimator`): `FK_model(θ_k)`, kept
 //!    as its sample `k`;
@@ -48,7 +49,6 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use parapose_core::actuator::{ActuatorError, Servo, ServoParams};
 use parapose_core::control::{Controller, ControllerSpec, ControllerSpecError, JointController};
@@ -61,6 +61,7 @@ use crate::frozen_tracker::{Freshness, FrozenTrackerDetector};
 use crate::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, TrackerSource};
 use crate::logger::{start_logger, LogError, LogSummary, LoggerOptions};
 use crate::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutcome, RealtimeRequest, Wake};
+use crate::signal::StopRequest;
 use crate::status::{RunStatus, TIMING_REFRESH_TICKS};
 use crate::stop::{StopCode, StopReason};
 use crate::supervisor::{ControlledStop, FeedbackChange, SafetyLimits, SafetyLimitsError, Supervisor};
@@ -229,8 +230,9 @@ pub struct RunOptions<'a> {
     pub log_path: Option<&'a Path>,
     /// The logger's settings.
     pub logger: LoggerOptions,
-    /// Set to stop in a controlled way (e.g. [`install_sigint_stop`](crate::install_sigint_stop)).
-    pub stop_flag: Option<&'a AtomicBool>,
+    /// Set to stop in a controlled way, with the request's code (e.g.
+    /// [`install_stop_signals`](crate::install_stop_signals)).
+    pub stop_request: Option<&'a StopRequest>,
     /// Extra metadata for the log (`parapose.run` record).
     pub metadata: BTreeMap<String, String>,
     /// The live status board the loop stores into at the end of every tick.
@@ -248,7 +250,7 @@ impl Default for RunOptions<'_> {
         Self {
             log_path: None,
             logger: LoggerOptions::default(),
-            stop_flag: None,
+            stop_request: None,
             metadata: BTreeMap::new(),
             status: None,
             initial_state_wait_s: 1.0,
@@ -419,7 +421,7 @@ impl Runtime {
         };
         // Without a logger, no telemetry at all (rather than a ring that fills and counts drops).
         let sender = logger.is_some().then_some(sender);
-        let mut state = LoopState::new(self, &initial, sender, options.stop_flag, options.status)?;
+        let mut state = LoopState::new(self, &initial, sender, options.stop_request, options.status)?;
         let outcome = std::thread::scope(|scope| {
             std::thread::Builder::new()
                 .name("parapose-loop".into())
@@ -459,7 +461,7 @@ struct LoopState<'r> {
     supervisor: Supervisor,
     estimator: Estimator,
     telemetry: Option<TelemetrySender>,
-    stop_flag: Option<&'r AtomicBool>,
+    stop_request: Option<&'r StopRequest>,
     status: Option<&'r RunStatus>,
     timing: TimingStats,
     period_ns: u64,
@@ -492,7 +494,7 @@ impl<'r> LoopState<'r> {
         runtime: &'r Runtime,
         initial: &ActuatorState,
         telemetry: Option<TelemetrySender>,
-        stop_flag: Option<&'r AtomicBool>,
+        stop_request: Option<&'r StopRequest>,
         status: Option<&'r RunStatus>,
     ) -> Result<Self, RuntimeError> {
         let config = &runtime.config;
@@ -509,7 +511,7 @@ impl<'r> LoopState<'r> {
             estimator: Estimator::new(model.clone(), config.estimator, config.period_s, &start_guess)
                 .map_err(RuntimeError::Estimator)?,
             telemetry,
-            stop_flag,
+            stop_request,
             status,
             timing: TimingStats::new(period_ns),
             period_ns,
@@ -615,9 +617,13 @@ impl<'r> LoopState<'r> {
         let dt_s = ticks_elapsed as f64 * period_s;
         self.previous_tick = Some(tick);
 
-        // 1. Stop request.
-        if self.stop_flag.is_some_and(|flag| flag.load(Ordering::Relaxed)) {
-            return Err(StopReason { code: StopCode::StopRequested, ..here });
+        // 1. Stop request (its code: Ctrl-C, a termination signal), and a log the logger could not
+        //    write (one atomic each).
+        if let Some(code) = self.stop_request.and_then(StopRequest::requested) {
+            return Err(StopReason { code, ..here });
+        }
+        if self.telemetry.as_ref().is_some_and(TelemetrySender::log_failed) {
+            return Err(StopReason { code: StopCode::LogWriteFailed, ..here });
         }
         // 2. Angles → FK.
         self.supervisor.check_angles(&self.angles, here)?;

@@ -1,8 +1,13 @@
 //! Telemetry: fixed-size records passed from the loop to the logger through a bounded lock-free
 //! single-producer single-consumer ring ([`rtrb`]). The loop never blocks on it: a record that
-//! does not fit is dropped and counted.
+//! does not fit is dropped and counted. The other way, one flag: the logger's "the log could not be
+//! written" ([`TelemetryReceiver::report_log_failure`]), which the tick reads with one atomic load
+//! ([`TelemetrySender::log_failed`]) and turns into the stop `log_write_failed`.
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use crate::io::TrackerSample;
 use crate::stop::StopReason;
@@ -185,17 +190,23 @@ pub enum TelemetryItem {
 pub struct TelemetrySender {
     producer: rtrb::Producer<TelemetryItem>,
     dropped: u64,
+    log_failed: Arc<AtomicBool>,
 }
 
 /// The logger's end of the ring.
 pub struct TelemetryReceiver {
     consumer: rtrb::Consumer<TelemetryItem>,
+    log_failed: Arc<AtomicBool>,
 }
 
 /// A ring of `capacity` items (allocated here, once).
 pub fn telemetry_channel(capacity: usize) -> (TelemetrySender, TelemetryReceiver) {
     let (producer, consumer) = rtrb::RingBuffer::new(capacity.max(1));
-    (TelemetrySender { producer, dropped: 0 }, TelemetryReceiver { consumer })
+    let log_failed = Arc::new(AtomicBool::new(false));
+    (
+        TelemetrySender { producer, dropped: 0, log_failed: log_failed.clone() },
+        TelemetryReceiver { consumer, log_failed },
+    )
 }
 
 impl TelemetrySender {
@@ -214,6 +225,12 @@ impl TelemetrySender {
     /// Items dropped so far.
     pub fn dropped(&self) -> u64 {
         self.dropped
+    }
+
+    /// Whether the logger could not write the log (one atomic load, for the tick).
+    #[inline]
+    pub fn log_failed(&self) -> bool {
+        self.log_failed.load(Ordering::Relaxed)
     }
 
     /// Send, waiting (sleeping 1 ms at a time) up to `timeout_ns` for room: for the stop record,
@@ -250,6 +267,11 @@ impl TelemetryReceiver {
     /// True when the sender is gone (the loop ended or died).
     pub fn sender_gone(&self) -> bool {
         self.consumer.is_abandoned()
+    }
+
+    /// Tell the loop that the log could not be written (it stops with `log_write_failed`).
+    pub fn report_log_failure(&self) {
+        self.log_failed.store(true, Ordering::Relaxed);
     }
 }
 
@@ -312,5 +334,13 @@ mod tests {
             }
             other => panic!("the stop must arrive last, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn a_log_failure_reaches_the_sender() {
+        let (sender, receiver) = telemetry_channel(16);
+        assert!(!sender.log_failed());
+        std::thread::spawn(move || receiver.report_log_failure()).join().unwrap();
+        assert!(sender.log_failed());
     }
 }

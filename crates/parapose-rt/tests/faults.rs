@@ -3,7 +3,6 @@
 //! end with the `mcap` crate and its last message is the stop reason, and no command that reached
 //! `ActuatorIo` was non-finite or out of its limits (the double records every one).
 
-use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use parapose_core::actuator::MotorModel;
@@ -16,7 +15,7 @@ use parapose_rt::clock::monotonic_now_ns;
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, Experiment, IoFault,
     RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant,
-    SlotTracker, StopCode, TrackerSample, TrackerSource, TrajectoryClock, STATE_FLAG_AT_LIMIT,
+    SlotTracker, StopCode, StopRequest, TrackerSample, TrackerSource, TrajectoryClock, STATE_FLAG_AT_LIMIT,
     STATE_FLAG_STOPPED,
 };
 
@@ -208,10 +207,10 @@ fn read_log(path: &std::path::Path) -> Vec<(String, serde_json::Value)> {
         .collect()
 }
 
-fn run(mut s: Setup, stop_flag: Option<&AtomicBool>) -> (RunReport, Vec<(String, serde_json::Value)>, Setup) {
+fn run(mut s: Setup, stop_request: Option<&StopRequest>) -> (RunReport, Vec<(String, serde_json::Value)>, Setup) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
-    let options = RunOptions { log_path: Some(&path), stop_flag, ..RunOptions::default() };
+    let options = RunOptions { log_path: Some(&path), stop_request, ..RunOptions::default() };
     let report = s.runtime.run(&mut s.tracker, &mut s.io, options).unwrap();
     let messages = read_log(&path);
     let (topic, last) = messages.last().unwrap();
@@ -379,19 +378,28 @@ fn missed_actuator_replies_stop_within_two_ticks() {
 }
 
 #[test]
-fn the_stop_flag_stops_in_a_controlled_way() {
-    let flag = Arc::new(AtomicBool::new(false));
+fn a_stop_request_stops_in_a_controlled_way_with_its_code() {
+    for code in [StopCode::StopRequested, StopCode::TerminationSignal] {
+        stop_request_stops_with(code);
+    }
+}
+
+fn stop_request_stops_with(code: StopCode) {
+    let request = Arc::new(StopRequest::new());
     let setter = {
-        let flag = flag.clone();
+        let request = request.clone();
         std::thread::spawn(move || {
             std::thread::sleep(std::time::Duration::from_millis(150));
-            flag.store(true, std::sync::atomic::Ordering::Relaxed);
+            request.request(code);
+            // A second request (a second signal) during the stop changes nothing.
+            std::thread::sleep(std::time::Duration::from_millis(20));
+            request.request(StopCode::StopRequested);
         })
     };
     let (report, messages, s) =
-        run(setup(2.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0), Some(&flag));
+        run(setup(2.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0), Some(&request));
     setter.join().unwrap();
-    assert_eq!(report.stop.code, StopCode::StopRequested, "{}", report.stop);
+    assert_eq!(report.stop.code, code, "{}", report.stop);
     // The controlled stop: after the stop, every command holds the same angles.
     let began = events(&messages, "stop_began");
     assert_eq!(began.len(), 1);
