@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from .errors import RunLogError
 
-__all__ = ["MCAP_MAGIC", "RunLog", "TrackerSamples", "read_run_log"]
+__all__ = ["MCAP_MAGIC", "RunLog", "TrackerSamples", "log_is_finalised", "read_run_log"]
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 """The 8 bytes every MCAP file starts (and ends) with."""
@@ -233,15 +233,69 @@ class _Raw:
 
     messages: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict)
     metadata: dict[str, str] = field(default_factory=dict)
-    problem: str | None = None
+    problems: list[str] = field(default_factory=list)
     problem_code: str | None = None
 
 
+class _Clamped:
+    """A binary file whose ``read(n)`` never asks for more than what is left of it: a record length
+    damaged into terabytes reads the rest of the file (and fails to decode) instead of allocating."""
+
+    def __init__(self, stream: Any, size: int) -> None:
+        self._stream, self._size = stream, size
+
+    def read(self, length: int = -1) -> bytes:
+        left = self._size - self._stream.tell()
+        return bytes(self._stream.read(left if length < 0 else max(0, min(length, left))))
+
+    def tell(self) -> int:
+        return int(self._stream.tell())
+
+
+def log_is_finalised(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` ends with the MCAP magic, i.e. the runtime finalised it (summary and footer): a
+    log the run's process could not finish (``kill -9``, power loss) does not. Reads 8 bytes."""
+    try:
+        with open(path, "rb") as stream:
+            size = stream.seek(0, os.SEEK_END)
+            if size < 2 * len(MCAP_MAGIC):
+                return False
+            stream.seek(size - len(MCAP_MAGIC))
+            return stream.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+    except OSError:
+        return False
+
+
+_FOOTER_BYTES = 1 + 8 + 8 + 8 + 4
+"""The footer record: opcode, length, summary start, summary offset start, summary CRC."""
+
+
+def _summary_problem(data: bytes) -> str | None:
+    """The footer's summary CRC against the summary section's bytes (the Python reader does not check
+    it); None when it matches or the writer wrote none."""
+    import struct
+    import zlib
+
+    end = len(data) - len(MCAP_MAGIC)
+    footer = data[end - _FOOTER_BYTES : end]
+    if len(footer) != _FOOTER_BYTES or footer[0] != 0x02:
+        return "the footer does not decode; the summary was not checked"
+    summary_start, _, crc = struct.unpack("<QQI", footer[9:])
+    if summary_start == 0 or crc == 0:
+        return None
+    if summary_start > end - _FOOTER_BYTES:
+        return f"the footer points to a summary at byte {summary_start}, beyond the file"
+    if zlib.crc32(data[summary_start : end - 4]) != crc:
+        return "the summary section (indexes, statistics) is damaged: its CRC does not match; the messages were read without it"
+    return None
+
+
 def _read_records(path: Path) -> _Raw:
-    """Every message (by topic: log time, data) and the metadata, up to the first unreadable byte."""
-    from mcap.exceptions import EndOfFile, McapError
-    from mcap.records import Channel, Message, Metadata
-    from mcap.stream_reader import CRCValidationError, StreamReader
+    """Every message (by topic: log time, data) and the metadata, up to the first record that is cut or
+    does not decode (a chunk's CRC, the data section's CRC), with what was wrong in ``problems``."""
+    from mcap.exceptions import EndOfFile
+    from mcap.records import Channel, DataEnd, Footer, Message, Metadata
+    from mcap.stream_reader import StreamReader
 
     try:
         stream = path.open("rb")
@@ -260,135 +314,212 @@ def _read_records(path: Path) -> _Raw:
                 f"{path}: not an MCAP file ({what}); give the .mcap log written by the runtime",
                 code="not_mcap",
             )
+        size = stream.seek(0, os.SEEK_END)
         stream.seek(0)
+        clamped = _Clamped(stream, size)
         topics: dict[int, str] = {}
-        records: Iterator[Any] = StreamReader(stream, validate_crcs=True).records
+        records: Iterator[Any] = StreamReader(clamped, validate_crcs=True).records
+        footer = data_end = False
         try:
             for record in records:
                 if isinstance(record, Message):
                     topic = topics.get(record.channel_id)
                     if topic is None:
-                        raise McapError(f"message on unknown channel {record.channel_id}")
+                        raise ValueError(f"a message on channel {record.channel_id}, which no record declared")
                     raw.messages.setdefault(topic, []).append((record.log_time, record.data))
                 elif isinstance(record, Channel):
                     topics[record.id] = record.topic
                 elif isinstance(record, Metadata) and record.name == METADATA_NAME:
-                    raw.metadata = dict(record.metadata)
-        except EndOfFile:
-            raw.problem = "the file ends before its footer (truncated: the run or the copy was cut)"
+                    raw.metadata = {str(k): str(v) for k, v in record.metadata.items()}
+                elif isinstance(record, DataEnd):
+                    data_end = True
+                elif isinstance(record, Footer):
+                    footer = True
+        except Exception as error:  # the mcap package's parser on damaged bytes: struct.error, EndOfFile, ...
+            at = clamped.tell()
+            if data_end:
+                what = "ends inside" if at >= size else f"does not decode at byte {at} of {size} in"
+                raw.problems.append(
+                    f"the file {what} its summary section (indexes and statistics, after the last message); "
+                    "every message was read"
+                )
+            elif isinstance(error, EndOfFile) or at >= size:
+                raw.problems.append(
+                    f"the file ends inside a record at byte {size} (truncated: the run or the copy was cut); "
+                    "read up to the last whole record"
+                )
+                raw.problem_code = "truncated_log"
+            else:
+                raw.problems.append(
+                    f"a record before byte {at} of {size} does not decode ({type(error).__name__}: {error}); "
+                    "read up to it"
+                )
+                raw.problem_code = "corrupt_log"
+        if not footer and not raw.problems:
+            raw.problems.append("the file ends before its footer (truncated: the run or the copy was cut)")
             raw.problem_code = "truncated_log"
-        except (McapError, CRCValidationError, ValueError, UnicodeDecodeError) as error:
-            raw.problem = f"a record does not decode ({error}); read up to it"
-            raw.problem_code = "corrupt_log"
+        if footer:
+            stream.seek(0)
+            summary = _summary_problem(stream.read())
+            if summary is not None:
+                raw.problems.append(summary)
     return raw
 
 
-def _decode(path: Path, topic: str, messages: list[tuple[int, bytes]]) -> list[dict[str, Any]]:
+_SIX = "six"
+_NUMBER = "number"
+_NUMBER_OR_NULL = "number or null"
+_INT = "integer"
+_INT_OR_NULL = "integer or null"
+_STR = "string"
+_BOOL = "boolean"
+_XYZ = "x, y, z"
+_XYZW = "x, y, z, w"
+_FIELDS: dict[str, dict[str, str]] = {
+    "/control/setpoints": {
+        "tick": _INT,
+        "time_s": _NUMBER_OR_NULL,
+        "pose_setpoint": _SIX,
+        "joint_setpoints_rad": _SIX,
+    },
+    "/actuators/state": {"tick": _INT, "joint_angles_rad": _SIX, "voltages_v": _SIX},
+    "/loop/timing": {
+        "tick": _INT,
+        "period_error_ns": _INT,
+        "compute_ns": _INT,
+        "tracker_age_s": _NUMBER_OR_NULL,
+        "feedback": _STR,
+        "phase": _STR,
+    },
+    _POSE_TOPIC: {"translation": _XYZ, "rotation": _XYZW},
+    _TRACKER_TOPIC: {
+        "tick": _INT,
+        "sequence": _INT,
+        "arrival_ns": _INT,
+        "capture_ns": _INT_OR_NULL,
+        "accepted": _BOOL,
+        "pose": _SIX,
+    },
+    "/events": {"name": _STR, "message": _STR},
+    "/stop": {"code": _INT, "name": _STR, "message": _STR, "tick": _INT},
+}
+"""The fields the reader uses, per topic, and their JSON kinds (docs/run-log.md)."""
+_OPTIONAL: dict[str, dict[str, str]] = {"/actuators/state": {"flags": _INT}}
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_kind(value: Any, kind: str) -> bool:
+    if kind == _SIX:
+        return isinstance(value, list) and len(value) == 6 and all(v is None or _is_number(v) for v in value)
+    if kind in (_XYZ, _XYZW):
+        keys = kind.split(", ")
+        return isinstance(value, dict) and all(value.get(k) is None or _is_number(value.get(k)) for k in keys) and all(
+            k in value for k in keys
+        )
+    if kind in (_INT, _INT_OR_NULL):
+        return (value is None and kind == _INT_OR_NULL) or (isinstance(value, int) and not isinstance(value, bool))
+    if kind in (_NUMBER, _NUMBER_OR_NULL):
+        return (value is None and kind == _NUMBER_OR_NULL) or _is_number(value)
+    if kind == _STR:
+        return isinstance(value, str)
+    return isinstance(value, bool)
+
+
+def _decode(topic: str, messages: list[tuple[int, bytes]], problems: list[str]) -> list[tuple[int, dict[str, Any]]]:
+    """The messages of ``topic`` that are JSON objects with the fields the reader uses, as (log time,
+    row); the others are left out and counted in ``problems``."""
+    required = _FIELDS.get(topic, {})
+    optional = _OPTIONAL.get(topic, {})
     out = []
-    for index, (_, data) in enumerate(messages):
+    bad: list[str] = []
+    for index, (log_time, data) in enumerate(messages):
         try:
             value = json.loads(data)
-        except (json.JSONDecodeError, UnicodeDecodeError) as error:
-            raise RunLogError(
-                f"{path}: {topic} message {index} is not JSON ({error})", code="bad_message"
-            ) from None
+        except (ValueError, UnicodeDecodeError, RecursionError):
+            bad.append(f"message {index} is not JSON")
+            continue
         if not isinstance(value, dict):
-            raise RunLogError(f"{path}: {topic} message {index} is not a JSON object", code="bad_message")
-        out.append(value)
+            bad.append(f"message {index} is not a JSON object")
+            continue
+        wrong = [
+            f"'{name}' ({kind})"
+            for name, kind in required.items()
+            if name not in value or not _is_kind(value[name], kind)
+        ] + [f"'{name}' ({kind})" for name, kind in optional.items() if name in value and not _is_kind(value[name], kind)]
+        if wrong:
+            bad.append(f"message {index} lacks or mistypes {', '.join(wrong)}")
+            continue
+        out.append((log_time, value))
+    if bad:
+        problems.append(f"{topic}: {len(bad)} message(s) left out ({bad[0]}{', ...' if len(bad) > 1 else ''})")
     return out
 
 
-def _column(path: Path, topic: str, rows: list[dict[str, Any]], name: str) -> list[Any]:
-    try:
-        return [row[name] for row in rows]
-    except KeyError:
-        index = next(i for i, row in enumerate(rows) if name not in row)
-        raise RunLogError(
-            f"{path}: {topic} message {index} has no field '{name}' (fields: {', '.join(rows[index])})",
-            code="bad_message",
-        ) from None
+def _column(rows: list[dict[str, Any]], name: str) -> list[Any]:
+    return [row[name] for row in rows]
 
 
-def _floats(path: Path, topic: str, values: list[Any], width: int | None = None) -> NDArray[np.float64]:
-    """JSON numbers (``null`` → NaN) as a float array, (n,) or (n, width)."""
+def _floats(values: list[Any], width: int | None = None) -> NDArray[np.float64]:
+    """JSON numbers (``null`` → NaN, checked by :func:`_decode`) as a float array, (n,) or (n, width)."""
     expected = (len(values),) if width is None else (len(values), width)
     if not values:
         return np.zeros(expected)
-    try:
-        array = np.array(values, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise RunLogError(
-            f"{path}: {topic}: a field is not a number or an array of numbers", code="bad_message"
-        ) from None
-    if array.shape != expected:
-        raise RunLogError(
-            f"{path}: {topic}: a field has shape {array.shape[1:]}, expected {expected[1:]}",
-            code="bad_message",
-        )
-    return array
+    return np.array(values, dtype=np.float64).reshape(expected)
 
 
 def _ints(values: list[Any]) -> NDArray[np.int64]:
-    return np.array([-1 if v is None else int(v) for v in values], dtype=np.int64)
+    """JSON integers (``null`` → -1) as int64; beyond int64 (a foreign writer) clipped."""
+    bound = np.iinfo(np.int64)
+    return np.array(
+        [-1 if v is None else min(max(int(v), bound.min), bound.max) for v in values], dtype=np.int64
+    )
 
 
-def _euler_from_transforms(path: Path, rows: list[dict[str, Any]]) -> NDArray[np.float64]:
+def _euler_from_transforms(rows: list[dict[str, Any]]) -> NDArray[np.float64]:
     """``foxglove.FrameTransform`` rows as poses (n, 6): translation m, ``R = Rz(γ) Ry(β) Rx(α)`` rad."""
     from scipy.spatial.transform import Rotation
 
-    translation = _column(path, _POSE_TOPIC, rows, "translation")
-    rotation = _column(path, _POSE_TOPIC, rows, "rotation")
-    try:
-        xyz = [[t["x"], t["y"], t["z"]] for t in translation]
-        quaternion = [[q["x"], q["y"], q["z"], q["w"]] for q in rotation]
-    except (KeyError, TypeError):
-        raise RunLogError(
-            f"{path}: {_POSE_TOPIC}: a translation without x, y, z or a rotation without x, y, z, w",
-            code="bad_message",
-        ) from None
     poses = _nan_rows(len(rows))
     if not rows:
         return poses
-    poses[:, :3] = _floats(path, _POSE_TOPIC, xyz, 3)
-    q = _floats(path, _POSE_TOPIC, quaternion, 4)
-    valid = np.isfinite(q).all(axis=1) & (np.linalg.norm(q, axis=1) > 0.5)
+    nan = float("nan")
+    xyz = [[nan if row["translation"][k] is None else row["translation"][k] for k in "xyz"] for row in rows]
+    quaternion = [[nan if row["rotation"][k] is None else row["rotation"][k] for k in "xyzw"] for row in rows]
+    poses[:, :3] = _floats(xyz, 3)
+    q = _floats(quaternion, 4)
+    with np.errstate(invalid="ignore", over="ignore"):
+        valid = np.isfinite(q).all(axis=1) & (np.linalg.norm(q, axis=1) > 0.5)
     if valid.any():
         # Extrinsic x-y-z = Rz(γ) Ry(β) Rx(α), the runtime's quaternion_xyzw.
         poses[valid, 3:] = Rotation.from_quat(q[valid]).as_euler("xyz")
     return poses
 
 
-def _by_tick(path: Path, topic: str, rows: list[dict[str, Any]]) -> dict[int, int]:
-    ticks = _column(path, topic, rows, "tick")
-    return {int(tick): index for index, tick in enumerate(ticks)}
-
-
-def _tracker(path: Path, raw: _Raw) -> TrackerSamples:
-    messages = raw.messages.get(_TRACKER_TOPIC, [])
-    if not messages:
+def _tracker(rows: list[tuple[int, dict[str, Any]]]) -> TrackerSamples:
+    if not rows:
         return TrackerSamples.empty()
-    rows = _decode(path, _TRACKER_TOPIC, messages)
-    column = lambda name: _column(path, _TRACKER_TOPIC, rows, name)  # noqa: E731
+    values = [row for _, row in rows]
     return TrackerSamples(
-        tick=_ints(column("tick")),
-        sequence=_ints(column("sequence")),
-        arrival_ns=_ints(column("arrival_ns")),
-        capture_ns=_ints(column("capture_ns")),
-        accepted=np.array([bool(v) for v in column("accepted")], dtype=bool),
-        pose=_floats(path, _TRACKER_TOPIC, column("pose"), 6),
-        log_time_ns=np.array([t for t, _ in messages], dtype=np.int64),
+        tick=_ints(_column(values, "tick")),
+        sequence=_ints(_column(values, "sequence")),
+        arrival_ns=_ints(_column(values, "arrival_ns")),
+        capture_ns=_ints(_column(values, "capture_ns")),
+        accepted=np.array(_column(values, "accepted"), dtype=bool),
+        pose=_floats(_column(values, "pose"), 6),
+        log_time_ns=_ints([t for t, _ in rows]),
     )
 
 
-def _clock_offset(path: Path, raw: _Raw, tracker: TrackerSamples) -> tuple[int | None, str | None]:
+def _clock_offset(raw: _Raw, tracker: TrackerSamples, problems: list[str]) -> tuple[int | None, str | None]:
     text = raw.metadata.get("epoch_offset_ns")
     if text is not None:
         try:
             return int(text), "metadata"
         except ValueError:
-            raise RunLogError(
-                f"{path}: metadata epoch_offset_ns {text!r} is not an integer", code="bad_message"
-            ) from None
+            problems.append(f"metadata epoch_offset_ns {text[:40]!r} is not an integer; not used")
     if len(tracker):
         return int(np.min(tracker.log_time_ns - tracker.arrival_ns)), "tracker"
     return None, None
@@ -405,24 +536,24 @@ def read_run_log(path: str | os.PathLike[str], *, strict: bool = True) -> RunLog
         Raise when the log is incomplete (truncated, or without ``/stop``); with False, return what
         was readable with :attr:`RunLog.problems` saying what is missing.
 
+    Any file that starts with the MCAP magic is read, however damaged: cut at any byte, a chunk whose
+    CRC does not match, a record that does not decode, a garbled summary or footer. What is read is
+    the file's intact prefix (up to the first damaged record), messages without the fields their
+    topic needs are left out, and every such thing is one sentence in :attr:`RunLog.problems`.
+
     Raises
     ------
     RunLogError
-        ``missing_file``, ``not_mcap``, ``bad_message``, ``no_stop``; ``truncated_log`` and
-        ``corrupt_log`` (the error's ``log`` is what was readable) with ``strict``.
+        ``missing_file``, ``not_mcap`` (always); with ``strict``, for an incomplete log (the error's
+        ``log`` is what was readable): ``truncated_log``, ``corrupt_log``, ``no_stop``, ``bad_message``.
     """
     file = Path(path)
     raw = _read_records(file)
-    problems = [] if raw.problem is None else [raw.problem]
-    decoded = {topic: _decode(file, topic, raw.messages.get(topic, [])) for topic in _TICK_TOPICS}
-    index = {topic: _by_tick(file, topic, decoded[topic]) for topic in _TICK_TOPICS}
-    setpoints, actuators, timing = (decoded[topic] for topic in _TICK_TOPICS)
-    pose_messages = raw.messages.get(_POSE_TOPIC, [])
-    pose_rows = _decode(file, _POSE_TOPIC, pose_messages)
-    pose_by_time = {t: i for i, (t, _) in enumerate(pose_messages)}
-    setpoint_times = {
-        tick: raw.messages["/control/setpoints"][i][0] for tick, i in index[_TICK_TOPICS[0]].items()
-    }
+    problems = list(raw.problems)
+    decoded = {topic: _decode(topic, raw.messages.get(topic, []), problems) for topic in _FIELDS}
+    index = {topic: {int(row["tick"]): i for i, (_, row) in enumerate(decoded[topic])} for topic in _TICK_TOPICS}
+    pose_by_time = {t: i for i, (t, _) in enumerate(decoded[_POSE_TOPIC])}
+    setpoint_times = {tick: decoded["/control/setpoints"][i][0] for tick, i in index[_TICK_TOPICS[0]].items()}
     all_ticks = set().union(*(set(i) for i in index.values()))
     ticks = sorted(
         tick
@@ -434,46 +565,41 @@ def read_run_log(path: str | os.PathLike[str], *, strict: bool = True) -> RunLog
             f"{len(all_ticks) - len(ticks)} tick(s) lack one of {', '.join(_TICK_TOPICS)}, {_POSE_TOPIC} "
             "and were left out"
         )
-    pick = lambda topic, rows: [rows[index[topic][tick]] for tick in ticks]  # noqa: E731
-    s_rows = pick("/control/setpoints", setpoints)
-    a_rows = pick("/actuators/state", actuators)
-    t_rows = pick("/loop/timing", timing)
-    s_col = lambda name: _column(file, "/control/setpoints", s_rows, name)  # noqa: E731
-    a_col = lambda name: _column(file, "/actuators/state", a_rows, name)  # noqa: E731
-    t_col = lambda name: _column(file, "/loop/timing", t_rows, name)  # noqa: E731
-    log_time_ns = np.array([setpoint_times[tick] for tick in ticks], dtype=np.int64)
-    all_poses = _euler_from_transforms(file, pose_rows)
+    pick = lambda topic: [decoded[topic][index[topic][tick]][1] for tick in ticks]  # noqa: E731
+    s_rows, a_rows, t_rows = (pick(topic) for topic in _TICK_TOPICS)
+    log_time_ns = _ints([setpoint_times[tick] for tick in ticks])
+    all_poses = _euler_from_transforms([row for _, row in decoded[_POSE_TOPIC]])
     pose_estimate = all_poses[np.array([pose_by_time[int(t)] for t in log_time_ns], dtype=np.int64)]
-    tracker = _tracker(file, raw)
-    offset, offset_source = _clock_offset(file, raw, tracker)
-    stops = _decode(file, "/stop", raw.messages.get("/stop", []))
+    tracker = _tracker(decoded[_TRACKER_TOPIC])
+    offset, offset_source = _clock_offset(raw, tracker, problems)
+    stops = [row for _, row in decoded["/stop"]]
     stop = stops[-1] if stops else None
     if stop is None:
         problems.append("the log has no /stop message (the run was cut before the runtime finalised the log)")
     log = RunLog(
         path=str(file),
         tick=np.array(ticks, dtype=np.int64),
-        time_s=_floats(file, "/control/setpoints", s_col("time_s")),
+        time_s=_floats([np.nan if v is None else v for v in _column(s_rows, "time_s")]),
         log_time_ns=log_time_ns,
         monotonic_ns=None if offset is None else log_time_ns - offset,
-        phase=np.array(t_col("phase"), dtype=str),
-        feedback=np.array(t_col("feedback"), dtype=str),
-        pose_setpoint=_floats(file, "/control/setpoints", s_col("pose_setpoint"), 6),
+        phase=np.array(_column(t_rows, "phase"), dtype=str),
+        feedback=np.array(_column(t_rows, "feedback"), dtype=str),
+        pose_setpoint=_floats(_column(s_rows, "pose_setpoint"), 6),
         pose_estimate=pose_estimate,
-        joint_setpoints_rad=_floats(file, "/control/setpoints", s_col("joint_setpoints_rad"), 6),
-        joint_angles_rad=_floats(file, "/actuators/state", a_col("joint_angles_rad"), 6),
-        voltages_v=_floats(file, "/actuators/state", a_col("voltages_v"), 6),
-        period_error_ns=_ints(t_col("period_error_ns")),
-        compute_ns=_ints(t_col("compute_ns")),
-        tracker_age_s=_floats(file, "/loop/timing", t_col("tracker_age_s")),
-        actuator_flags=_ints(a_col("flags")) if any("flags" in row for row in a_rows) else None,
+        joint_setpoints_rad=_floats(_column(s_rows, "joint_setpoints_rad"), 6),
+        joint_angles_rad=_floats(_column(a_rows, "joint_angles_rad"), 6),
+        voltages_v=_floats(_column(a_rows, "voltages_v"), 6),
+        period_error_ns=_ints(_column(t_rows, "period_error_ns")),
+        compute_ns=_ints(_column(t_rows, "compute_ns")),
+        tracker_age_s=_floats([np.nan if v is None else v for v in _column(t_rows, "tracker_age_s")]),
+        actuator_flags=_ints([row.get("flags", 0) for row in a_rows]) if any("flags" in row for row in a_rows) else None,
         tracker=tracker,
-        events=_decode(file, "/events", raw.messages.get("/events", [])),
+        events=[row for _, row in decoded["/events"]],
         stop=stop,
         metadata=raw.metadata,
         clock_offset_ns=offset,
         clock_offset_source=offset_source,
-        truncated=raw.problem is not None,
+        truncated=raw.problem_code is not None,
         problems=tuple(problems),
     )
     if strict and problems:

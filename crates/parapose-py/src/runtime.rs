@@ -2,8 +2,11 @@
 //! validated, the tracker driver and the actuator driver opened, and the robot's initial state
 //! read before anything moves (a refusal raises `RunError`, args `(code, message)`); the loop then
 //! runs on its own thread and `start_run` returns a [`PyRuntimeRun`] handle at once: `status()`
-//! while it runs, `stop()` for a controlled stop (from any thread), `wait(timeout_s)` for the
-//! report. The GIL is never held by the loop, except inside a Python actuator driver's calls.
+//! while it runs, `stop(code)` for a controlled stop (from any thread or a signal handler; the
+//! code `stop_requested` or `termination_signal`, the first request wins), `wait(timeout_s)` for
+//! the report. The GIL is never held by the loop, except inside a Python actuator driver's calls;
+//! `wait` takes it every 5 ms to run Python's signal handlers (so a handler that stops the run acts
+//! within milliseconds while the main thread waits).
 //!
 //! Drivers (plain dicts, every key checked):
 //! - tracker: `None` (angle-only), `{"kind": "serial", "device", "baud" (115200), "angle_unit"
@@ -16,7 +19,6 @@
 //!   counts in every tick (see docs/actuator-driver.md).
 
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
@@ -31,7 +33,7 @@ use parapose_rt::udp_tracker::{UdpTracker, UdpTrackerStats};
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, EstimatorConfig, Experiment,
     Grant, IoFault, LatestSample, LoggerOptions, RealtimeRequest, RunOptions, RunReport, RunStatus, Runtime,
-    RuntimeConfig, RuntimeError, SafetyLimits, StopCode,
+    RuntimeConfig, RuntimeError, SafetyLimits, StopCode, StopRequest,
 };
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -348,7 +350,7 @@ struct Finished {
 /// A run in progress: its loop thread, the stop flag, and the report once it has ended.
 #[pyclass(module = "parapose._core", name = "RuntimeRun", frozen)]
 pub struct PyRuntimeRun {
-    stop: Arc<AtomicBool>,
+    stop: Arc<StopRequest>,
     status: Arc<RunStatus>,
     thread: Mutex<Option<JoinHandle<Finished>>>,
     finished: Mutex<Option<Finished>>,
@@ -375,9 +377,22 @@ impl PyRuntimeRun {
 
 #[pymethods]
 impl PyRuntimeRun {
-    /// Ask for a controlled stop (code `stop_requested`); safe from any thread.
-    fn stop(&self) {
-        self.stop.store(true, Ordering::Relaxed);
+    /// Ask for a controlled stop with `code`: `"stop_requested"` (a user's stop, Ctrl-C) or
+    /// `"termination_signal"` (SIGTERM, SIGHUP); safe from any thread and from a signal handler. The
+    /// first request wins: a later one (a second signal) changes nothing. Returns whether this was
+    /// the first.
+    #[pyo3(signature = (code = "stop_requested"))]
+    fn stop(&self, code: &str) -> PyResult<bool> {
+        let code = match code {
+            "stop_requested" => StopCode::StopRequested,
+            "termination_signal" => StopCode::TerminationSignal,
+            other => {
+                return Err(invalid(format!(
+                    "stop: code {other:?}; use \"stop_requested\" or \"termination_signal\""
+                )))
+            }
+        };
+        Ok(self.stop.request(code))
     }
 
     /// The live status: `{"tick", "time_s", "position_error_m", "angle_error_rad" (of the
@@ -434,6 +449,9 @@ impl PyRuntimeRun {
                 return Ok(false);
             }
             std::thread::sleep(std::time::Duration::from_millis(5));
+            // Python runs its signal handlers only when the main thread runs Python: here, so that a
+            // SIGTERM handler's stop() reaches the loop within milliseconds, not at the next return.
+            Python::attach(|py| py.check_signals())?;
         })?;
         if !ended {
             return Ok(None);
@@ -557,7 +575,7 @@ pub fn start_run(
     };
     let mut io = Actuators::open(actuators)?;
     let metadata = metadata_map(metadata)?;
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = Arc::new(StopRequest::new());
     let status = Arc::new(RunStatus::default());
     // The initial state is read here (GIL released: a Python driver takes it back), so that a
     // robot that does not answer is refused before the handle exists.
@@ -570,8 +588,8 @@ pub fn start_run(
             .spawn(move || {
                 let options = RunOptions {
                     log_path: log_path.as_deref(),
-                    logger: LoggerOptions { tick_decimation: log_decimation },
-                    stop_flag: Some(&stop),
+                    logger: LoggerOptions { tick_decimation: log_decimation, ..LoggerOptions::default() },
+                    stop_request: Some(&stop),
                     metadata,
                     status: Some(&status),
                     ..RunOptions::default()
@@ -620,9 +638,18 @@ fn report_dict<'py>(py: Python<'py>, report: &RunReport) -> PyResult<Bound<'py, 
     let out = PyDict::new(py);
     let stop = PyDict::new(py);
     let code = report.stop.code;
+    // A failed log write: the OS error, which the stop's message names.
+    let detail = match (code, &report.log) {
+        (StopCode::LogWriteFailed, Some(log)) => log.error.clone(),
+        _ => None,
+    };
     stop.set_item("code", code.number())?;
     stop.set_item("name", code.name())?;
-    stop.set_item("message", code.message())?;
+    match &detail {
+        Some(detail) => stop.set_item("message", format!("{}: {detail}", code.message()))?,
+        None => stop.set_item("message", code.message())?,
+    }
+    stop.set_item("detail", detail)?;
     stop.set_item("tick", report.stop.tick)?;
     stop.set_item("time_s", report.stop.time_s)?;
     stop.set_item("index", report.stop.index)?;
@@ -648,6 +675,7 @@ fn report_dict<'py>(py: Python<'py>, report: &RunReport) -> PyResult<Bound<'py, 
             d.set_item("path", summary.path.display().to_string())?;
             d.set_item("messages", summary.messages)?;
             d.set_item("ticks_received", summary.ticks_received)?;
+            d.set_item("error", summary.error.clone())?;
             Some(d)
         }
     };
