@@ -153,7 +153,7 @@ fn run(args: &Args) -> Result<StopCode, String> {
     );
     let options = RunOptions {
         log_path: Some(&args.log),
-        logger: LoggerOptions { tick_decimation: args.decimate.max(1) },
+        logger: LoggerOptions { tick_decimation: args.decimate.max(1), ..LoggerOptions::default() },
         stop_request: Some(install_stop_signals()),
         metadata: [("example".to_string(), "rt_sim".to_string())].into(),
         ..RunOptions::default()

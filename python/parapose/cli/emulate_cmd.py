@@ -23,7 +23,7 @@ the robot emulator. The tracker samples it at --rate, adds Gaussian noise, drops
 and emits each one --latency-ms after its capture: as a 77-byte ASCII frame (thesis §5.2.2) on a new
 pseudo-terminal (--pty, the default), or as a pose datagram to --udp HOST:PORT. The first two lines
 say where, on stdout (on stderr with --json, so that stdout stays one JSON document): 'pty /dev/pts/N'
-or 'udp HOST:PORT', then 'source HOST:PORT'. It runs until --duration, SIGINT or SIGTERM, then prints
+or 'udp HOST:PORT', then 'source HOST:PORT'. It runs until --duration, SIGINT, SIGTERM or SIGHUP, then prints
 what it did (with --json: the output, the device, the source address and the counts).
 
 --record-truth PATH writes every true pose received to a CSV (capture_ns = CLOCK_MONOTONIC of the
@@ -127,9 +127,9 @@ def run_tracker(args: argparse.Namespace) -> Report:
         nonlocal stopping
         stopping = True
 
-    # SIGTERM and SIGINT end the loop, so the `with` below closes the emulator and the truth
-    # recording is written to its end.
-    previous = signal.signal(signal.SIGTERM, stop), signal.signal(signal.SIGINT, stop)
+    # SIGTERM, SIGINT and SIGHUP (a closed terminal) end the loop, so the `with` below closes the
+    # emulator and the truth recording is written to its end.
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)}
     try:
         with TrackerEmulator(config, record_truth=args.record_truth) as emulator:
             where = f"pty {emulator.device}" if emulator.device else f"udp {args.udp[0]}:{args.udp[1]}"
@@ -144,8 +144,8 @@ def run_tracker(args: argparse.Namespace) -> Report:
             emulator.run(args.duration, should_stop=lambda: stopping)
             stats = dataclasses.asdict(emulator.stats)
     finally:
-        signal.signal(signal.SIGTERM, previous[0])
-        signal.signal(signal.SIGINT, previous[1])
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     text = "tracker emulator stopped: " + ", ".join(
         f"{key.replace('_', ' ')} {value}" for key, value in stats.items()
     )

@@ -33,7 +33,7 @@ commands are counted, never answered. With --pose-to the true platform pose is s
 datagram (the side channel of `parapose emulate tracker`).
 
 The first line on stdout is `robot udp HOST:PORT` (the bound address; with --json it goes to stderr,
-so that stdout carries the JSON document only). Runs until Ctrl-C, SIGTERM or --duration, then prints
+so that stdout carries the JSON document only). Runs until Ctrl-C, SIGTERM, SIGHUP or --duration, then prints
 the counts and the tick timing (period error, lateness, compute time, overruns).
 
 examples:
@@ -98,7 +98,7 @@ def add_robot_parser(actions: argparse._SubParsersAction[Any]) -> argparse.Argum
 
 
 def run_robot(args: argparse.Namespace) -> Report:
-    """Run the emulator until SIGINT, SIGTERM or ``args.duration``; report its counts and timing."""
+    """Run the emulator until SIGINT, SIGTERM, SIGHUP or ``args.duration``; report its counts and timing."""
     if args.duration is not None and args.duration < 0:
         raise UsageError(f"--duration {args.duration}: must be >= 0 s")
     emulator = RobotEmulator(
@@ -115,7 +115,8 @@ def run_robot(args: argparse.Namespace) -> Report:
     def on_signal(signum: int, frame: FrameType | None) -> None:
         emulator.stop()
 
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    # A closed terminal (SIGHUP) ends it as SIGTERM does: the report is printed, the socket closed.
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     started = time.monotonic()
     try:
         emulator.start(args.duration)

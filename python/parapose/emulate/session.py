@@ -232,6 +232,11 @@ class EmulatorSession:
         self._tracker.signal(signal.SIGKILL)
         self._tracker.process.wait(_STOP_TIMEOUT_S)
 
+    def kill_robot(self) -> None:
+        """Kill the robot emulator at once (SIGKILL): a robot controller that dies mid-run."""
+        self._robot.signal(signal.SIGKILL)
+        self._robot.process.wait(_STOP_TIMEOUT_S)
+
     def stop_robot(self) -> None:
         """Stop the robot emulator (SIGTERM): a robot that stops answering mid-run."""
         self._robot.stop()

@@ -28,8 +28,21 @@ def trajectory_part(log: RunLog, trajectory_start: int, period_s: float) -> RunL
 
 
 def _write_json(result: RunResult, name: str, document: dict[str, Any]) -> None:
+    """Write ``name``; an output folder that cannot be written (full, read-only) is a ``RunError``
+    ``output_not_written`` that says how the run ended, since the report is not on disk."""
+    from .runner import RunError
+
     path = result.out_dir / name
-    path.write_text(json.dumps(document, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    try:
+        path.write_text(json.dumps(document, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    except OSError as error:
+        stop = result.report["stop"]
+        raise RunError(
+            f"cannot write {path} ({error.strerror or error}): the results of this run are not on disk. "
+            f"The run ended: {stop['name']} ({stop['code']}) at t = {stop['time_s']:.3f} s: {stop['message']}. "
+            "Free space in the output folder or give another one (--out)",
+            code="output_not_written",
+        ) from None
     result.files.append(path)
 
 

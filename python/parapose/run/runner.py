@@ -10,20 +10,29 @@ checks have passed:
    the pose of the measured angles is found by the model's FK, and when it is not the trajectory's
    first pose a jerk-limited move (ruckig, :func:`~parapose.jerk_limited_move`) from there to the
    start is put in front of the trajectory and checked the same way;
-3. the runtime runs the move and the trajectory as one run (one log; the metrics cover the
-   trajectory only), with a live status line; Ctrl-C asks for a controlled stop;
-4. the report, the MCAP log, ``metrics.json`` and the figures are written into the output folder.
+3. the runtime runs the move and the trajectory as one run (one log, written into the output folder
+   from the first tick: a killed run leaves it readable to within 0.25 s of the kill; the metrics
+   cover the trajectory only), with a live status line; Ctrl-C (``stop_requested``), SIGTERM and
+   SIGHUP (``termination_signal``: ``kill``, systemd, a closed terminal or SSH session) ask for a
+   controlled stop, and a second signal changes nothing;
+4. the report, ``metrics.json`` and the figures are written into the output folder (the signals still
+   held off until they are).
+
+Before the run, a log that a killed run left in the output folder (it has no footer: the runtime never
+finalised it) is set aside as ``run-killed-<time>.mcap`` rather than overwritten, and it and any other
+unfinished log nearby are named on the ``parapose.run`` logger (stderr by default) and in the report.
 """
 
 from __future__ import annotations
 
 import importlib
 import importlib.util
+import logging
 import math
 import os
-import shutil
+import signal
 import sys
-import tempfile
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -36,6 +45,7 @@ from numpy.typing import NDArray
 from .. import _core
 from ..errors import ParaposeError, UnreachablePoseError
 from ..feasibility import TrajectoryReport
+from ..runlog import log_is_finalised
 from ..simulation import _null_nan
 from ..trajectory import Trajectory, jerk_limited_move
 from .file import DriverSpec, RunFile
@@ -45,6 +55,7 @@ __all__ = [
     "RunResult",
     "StartPlan",
     "check_trajectory",
+    "find_unfinished_logs",
     "load_driver",
     "plan_start",
     "run_experiment",
@@ -53,10 +64,17 @@ __all__ = [
 
 LOG_NAME = "run.mcap"
 """The log's file name in the output folder."""
-_STAGING_DIR = Path("/dev/shm")
-"""Where the log is written during the run (RAM, tmpfs) before it is moved into the output folder: on a
-disk-backed file system the logger's writes stalled the loop thread by up to 20 ms on the reference
-machine (see ARCHITECTURE.md, "Logging to RAM")."""
+KILLED_LOG_PATTERN = "run-killed-*.mcap"
+"""The names a killed run's log is set aside under, in its output folder."""
+LEGACY_STAGING_PATTERN = "/dev/shm/parapose-run-*.mcap"
+"""Where earlier versions staged the log during a run (tmpfs): a killed run of theirs left it there."""
+STOP_SIGNALS = {
+    signal.SIGINT: "stop_requested",
+    signal.SIGTERM: "termination_signal",
+    signal.SIGHUP: "termination_signal",
+}
+"""The signals that stop a run under control, and the runtime's stop code of each."""
+_LOG = logging.getLogger("parapose.run")
 _FLAG_FAULT = 1
 """Bit of the actuator state's flags: a fault (docs/wire-formats.md)."""
 _POLL_S = 0.2
@@ -224,7 +242,11 @@ class RunResult:
         (period error, lateness and compute p50/p99/max in s, overruns), ``sched_fifo``,
         ``memory_lock``, counts, ``tracker`` and ``actuators`` driver statistics, ``log``.
     interrupted : bool
-        Whether Ctrl-C asked for the stop.
+        Whether a signal (Ctrl-C, SIGTERM, SIGHUP) asked for the stop.
+    signal : str or None
+        Which: ``"SIGINT"``, ``"SIGTERM"``, ``"SIGHUP"``.
+    unfinished_logs : list of Path
+        Logs of killed runs found before this one (see :func:`find_unfinished_logs`).
     files : list of Path
         What was written.
     metrics : dict or None
@@ -236,6 +258,8 @@ class RunResult:
     plan: StartPlan
     report: dict[str, Any]
     interrupted: bool = False
+    signal: str | None = None
+    unfinished_logs: list[Path] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
     metrics: dict[str, Any] | None = None
 
@@ -266,6 +290,8 @@ class RunResult:
                 "move_to_start_s": 0.0 if plan.move is None else plan.move.duration,
                 "trajectory_start_tick": plan.trajectory_start,
                 "interrupted": self.interrupted,
+                "signal": self.signal,
+                "unfinished_logs": [os.fspath(path) for path in self.unfinished_logs],
                 "report": self.report,
                 "metrics": self.metrics,
             }
@@ -334,33 +360,86 @@ def _start(run: RunFile, plan: StartPlan, actuators: Any, log_path: Path) -> Any
         raise _refused(error) from None
 
 
-def _staging_path(out: Path) -> Path:
-    """A fresh file in RAM (tmpfs) for the log when the machine has one, else the log's final path."""
-    if _STAGING_DIR.is_dir() and os.access(_STAGING_DIR, os.W_OK):
-        handle, name = tempfile.mkstemp(prefix="parapose-run-", suffix=".mcap", dir=_STAGING_DIR)
-        os.close(handle)
-        return Path(name)
-    return out / LOG_NAME
+def find_unfinished_logs(out: Path) -> list[Path]:
+    """Logs that killed runs left, before a run into ``out``: a log the runtime never finalised (no MCAP
+    footer) as ``out/run.mcap`` (set aside here as ``out/run-killed-<time>.mcap``, so that the new run
+    does not overwrite it), in the sibling output folders (``out/../*/run.mcap``), and the staging files
+    of earlier versions under ``/dev/shm``. Each is named on the ``parapose.run`` logger."""
+    found: list[Path] = []
+    current = out / LOG_NAME
+    if current.is_file() and not current.is_symlink() and not log_is_finalised(current):
+        stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(current.stat().st_mtime))
+        kept = out / KILLED_LOG_PATTERN.replace("*", stamp)
+        os.replace(current, kept)
+        _LOG.warning("%s: a log left by a killed run (never finalised); kept as %s", current, kept)
+        found.append(kept)
+    siblings = sorted(out.parent.glob(f"*/{LOG_NAME}")) if out.parent != out else []
+    legacy = sorted(Path(LEGACY_STAGING_PATTERN).parent.glob(Path(LEGACY_STAGING_PATTERN).name))
+    for path in [*siblings, *legacy]:
+        if path.parent != out and path.is_file() and not log_is_finalised(path):
+            _LOG.warning("%s: a log left by a killed run (never finalised); read it with parapose runlog", path)
+            found.append(path)
+    return found
 
 
-def _watch(handle: Any, on_status: StatusCallback | None) -> tuple[dict[str, Any], bool]:
-    """Wait for the run's end, calling ``on_status``; Ctrl-C asks for the controlled stop."""
-    interrupted = False
+class _StopSignals:
+    """While a run goes on (and its results are written), :data:`STOP_SIGNALS` ask for its controlled
+    stop instead of ending the process; the first one's code wins and later ones change nothing, so a
+    second Ctrl-C or SIGTERM cannot skip the safe state. Python runs the handler in the main thread
+    (``RuntimeRun.wait`` lets it run every 5 ms); elsewhere the process's handlers are left alone."""
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self._handle: Any = None
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> _StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            for number in STOP_SIGNALS:
+                self._previous[number] = signal.signal(number, self._on_signal)
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        for number, previous in self._previous.items():
+            signal.signal(number, signal.SIG_DFL if previous is None else previous)
+
+    @property
+    def name(self) -> str | None:
+        """The first signal's name, e.g. ``"SIGTERM"``."""
+        return None if self.received is None else signal.Signals(self.received).name
+
+    def _on_signal(self, number: int, _frame: Any) -> None:
+        if self.received is None:
+            self.received = number
+        if self._handle is not None:
+            self._handle.stop(STOP_SIGNALS[self.received])
+
+    def attach(self, handle: Any) -> None:
+        """Stop ``handle`` at the next signal (at once when one came while it started)."""
+        self._handle = handle
+        if self.received is not None:
+            handle.stop(STOP_SIGNALS[self.received])
+
+
+def _watch(handle: Any, on_status: StatusCallback | None) -> dict[str, Any]:
+    """Wait for the run's end, calling ``on_status``. Whatever goes wrong here (the callback raises),
+    the run is stopped and its controlled stop waited for before the error goes on."""
     last_samples, last_time = 0, time.monotonic()
-    while True:
-        try:
+    try:
+        while True:
             report = handle.wait(_POLL_S)
             if report is not None:
-                return report, interrupted
+                return dict(report)
             if on_status is not None:
                 status = handle.status()
                 now = time.monotonic()
                 rate = (int(status["tracker_samples"]) - last_samples) / max(now - last_time, 1e-9)
                 last_samples, last_time = int(status["tracker_samples"]), now
                 on_status(status, rate)
-        except KeyboardInterrupt:
-            interrupted = True
-            handle.stop()
+    except BaseException:
+        handle.stop()
+        handle.wait()
+        raise
 
 
 def run_experiment(
@@ -416,26 +495,27 @@ def run_experiment(
             code="actuator_fault",
         )
     plan = plan_start(run, np.asarray(angles, dtype=np.float64))
-    staging = _staging_path(out)
-    try:
-        handle = _start(run, plan, driver, staging)
-        report, interrupted = _watch(handle, on_status)
-    except _core.RunError as error:  # a log that could not be written, a loop thread that died
-        raise _refused(error) from None
-    finally:
-        # Whatever the run wrote (its whole log, or what a failed run left) goes to the output folder.
-        if staging != out / LOG_NAME and staging.exists():
-            if staging.stat().st_size > 0:
-                shutil.move(staging, out / LOG_NAME)
-            else:
-                staging.unlink()
-    if report.get("log"):
-        report["log"]["path"] = os.fspath(out / LOG_NAME)
-    result = RunResult(run=run, out_dir=out, plan=plan, report=report, interrupted=interrupted)
-    if write:
-        from . import outputs  # reading the log and plotting: after the loop has ended
+    unfinished = find_unfinished_logs(out)
+    with _StopSignals() as signals:
+        try:
+            handle = _start(run, plan, driver, out / LOG_NAME)
+            signals.attach(handle)
+            report = _watch(handle, on_status)
+        except _core.RunError as error:  # a log that could not be written, a loop thread that died
+            raise _refused(error) from None
+        result = RunResult(
+            run=run,
+            out_dir=out,
+            plan=plan,
+            report=report,
+            interrupted=signals.received is not None,
+            signal=signals.name,
+            unfinished_logs=unfinished,
+        )
+        if write:
+            from . import outputs  # reading the log and plotting: after the loop has ended
 
-        outputs.write_results(result, figures=figures, truth=truth)
+            outputs.write_results(result, figures=figures, truth=truth)
     return result
 
 
@@ -446,13 +526,16 @@ def print_status(duration_s: float, stream: Any = sys.stderr, every_s: float = 5
     last = -math.inf
 
     def show(status: dict[str, Any], tracker_rate_hz: float) -> None:
-        nonlocal last
+        nonlocal last, interactive, every_s
         line = status_line(status, tracker_rate_hz, duration_s)
-        if interactive:
-            stream.write("\r" + line + "\x1b[K")
-            stream.flush()
-        elif time.monotonic() - last >= every_s:
-            last = time.monotonic()
-            print(line, file=stream, flush=True)
+        try:
+            if interactive:
+                stream.write("\r" + line + "\x1b[K")
+                stream.flush()
+            elif time.monotonic() - last >= every_s:
+                last = time.monotonic()
+                print(line, file=stream, flush=True)
+        except (OSError, ValueError):  # the terminal is gone (SIGHUP, a dropped SSH session): stop showing
+            interactive, every_s = False, math.inf
 
     return show
