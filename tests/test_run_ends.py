@@ -161,7 +161,9 @@ def _stopping_ticks(log: RunLog) -> int:
     ],
     ids=["sigterm", "sighup-terminal-gone", "sigterm-twice"],
 )
-def test_a_termination_signal_is_a_controlled_stop_with_its_report(tmp_path, session, sent, second, hang_up) -> None:
+def test_a_termination_signal_is_a_controlled_stop_with_its_report(
+    tmp_path, session, sent, second, hang_up
+) -> None:
     path = _run_file(
         tmp_path,
         device=session.tracker_device or "",
@@ -199,7 +201,9 @@ def test_a_termination_signal_is_a_controlled_stop_with_its_report(tmp_path, ses
 
 
 @pytest.mark.parametrize("rate_hz", [100.0, 1000.0])
-def test_a_kill_9_leaves_a_log_readable_to_within_1_s_which_the_next_run_finds(tmp_path, rate_hz, caplog) -> None:
+def test_a_kill_9_leaves_a_log_readable_to_within_1_s_which_the_next_run_finds(
+    tmp_path, rate_hz, caplog
+) -> None:
     path = _driver_run_file(tmp_path, rate_hz)
     out = tmp_path / "out"
     command = _Command(path, out)
@@ -259,8 +263,12 @@ def test_a_log_path_that_cannot_be_written_is_refused_before_motion(tmp_path, ca
     out.mkdir()
     (out / "run.mcap").symlink_to("/dev/full")  # every write: ENOSPC, as a full disk
     with RobotEmulator(bind="127.0.0.1:0") as robot:
-        path = _run_file(tmp_path, device="/dev/null", robot=robot.address, trajectory='thesis = "thesis-experiment"')
-        text = path.read_text(encoding="utf-8").replace('kind = "serial"\ndevice = "/dev/null"', 'kind = "none"')
+        path = _run_file(
+            tmp_path, device="/dev/null", robot=robot.address, trajectory='thesis = "thesis-experiment"'
+        )
+        text = path.read_text(encoding="utf-8").replace(
+            'kind = "serial"\ndevice = "/dev/null"', 'kind = "none"'
+        )
         path.write_text(text, encoding="utf-8")
         code = main(["run", str(path), "--out", str(out), "--no-figures"])
     error = capsys.readouterr().err

@@ -29,7 +29,9 @@ class _RobotAtHome:
     def read_state(self, _timeout_s: float) -> tuple[tuple[float, ...], None, int]:
         return self.angles, None, 0
 
-    def exchange(self, _sequence: int, _mode: str, _values: object, _timeout_s: float) -> tuple[tuple[float, ...], None, int]:
+    def exchange(
+        self, _sequence: int, _mode: str, _values: object, _timeout_s: float
+    ) -> tuple[tuple[float, ...], None, int]:
         return self.angles, None, 0
 
 
@@ -173,7 +175,7 @@ def test_a_garbled_summary_or_footer_is_listed_and_every_message_read(chunked_lo
 
 
 def test_the_runlog_command_lists_the_problems_of_a_cut_log(chunked_log, tmp_path, capsys) -> None:
-    data, original = chunked_log
+    data, _ = chunked_log
     for fraction in (0.02, 0.4, 0.7, 0.999):
         path = tmp_path / "cut.mcap"
         path.write_bytes(data[: int(len(data) * fraction)])

@@ -286,7 +286,10 @@ def _summary_problem(data: bytes) -> str | None:
     if summary_start > end - _FOOTER_BYTES:
         return f"the footer points to a summary at byte {summary_start}, beyond the file"
     if zlib.crc32(data[summary_start : end - 4]) != crc:
-        return "the summary section (indexes, statistics) is damaged: its CRC does not match; the messages were read without it"
+        return (
+            "the summary section (indexes, statistics) is damaged: its CRC does not match; "
+            "the messages were read without it"
+        )
     return None
 
 
@@ -325,7 +328,9 @@ def _read_records(path: Path) -> _Raw:
                 if isinstance(record, Message):
                     topic = topics.get(record.channel_id)
                     if topic is None:
-                        raise ValueError(f"a message on channel {record.channel_id}, which no record declared")
+                        raise ValueError(
+                            f"a message on channel {record.channel_id}, which no record declared"
+                        )
                     raw.messages.setdefault(topic, []).append((record.log_time, record.data))
                 elif isinstance(record, Channel):
                     topics[record.id] = record.topic
@@ -416,11 +421,15 @@ def _is_kind(value: Any, kind: str) -> bool:
         return isinstance(value, list) and len(value) == 6 and all(v is None or _is_number(v) for v in value)
     if kind in (_XYZ, _XYZW):
         keys = kind.split(", ")
-        return isinstance(value, dict) and all(value.get(k) is None or _is_number(value.get(k)) for k in keys) and all(
-            k in value for k in keys
+        return (
+            isinstance(value, dict)
+            and all(value.get(k) is None or _is_number(value.get(k)) for k in keys)
+            and all(k in value for k in keys)
         )
     if kind in (_INT, _INT_OR_NULL):
-        return (value is None and kind == _INT_OR_NULL) or (isinstance(value, int) and not isinstance(value, bool))
+        return (value is None and kind == _INT_OR_NULL) or (
+            isinstance(value, int) and not isinstance(value, bool)
+        )
     if kind in (_NUMBER, _NUMBER_OR_NULL):
         return (value is None and kind == _NUMBER_OR_NULL) or _is_number(value)
     if kind == _STR:
@@ -428,7 +437,9 @@ def _is_kind(value: Any, kind: str) -> bool:
     return isinstance(value, bool)
 
 
-def _decode(topic: str, messages: list[tuple[int, bytes]], problems: list[str]) -> list[tuple[int, dict[str, Any]]]:
+def _decode(
+    topic: str, messages: list[tuple[int, bytes]], problems: list[str]
+) -> list[tuple[int, dict[str, Any]]]:
     """The messages of ``topic`` that are JSON objects with the fields the reader uses, as (log time,
     row); the others are left out and counted in ``problems``."""
     required = _FIELDS.get(topic, {})
@@ -448,13 +459,19 @@ def _decode(topic: str, messages: list[tuple[int, bytes]], problems: list[str]) 
             f"'{name}' ({kind})"
             for name, kind in required.items()
             if name not in value or not _is_kind(value[name], kind)
-        ] + [f"'{name}' ({kind})" for name, kind in optional.items() if name in value and not _is_kind(value[name], kind)]
+        ] + [
+            f"'{name}' ({kind})"
+            for name, kind in optional.items()
+            if name in value and not _is_kind(value[name], kind)
+        ]
         if wrong:
             bad.append(f"message {index} lacks or mistypes {', '.join(wrong)}")
             continue
         out.append((log_time, value))
     if bad:
-        problems.append(f"{topic}: {len(bad)} message(s) left out ({bad[0]}{', ...' if len(bad) > 1 else ''})")
+        problems.append(
+            f"{topic}: {len(bad)} message(s) left out ({bad[0]}{', ...' if len(bad) > 1 else ''})"
+        )
     return out
 
 
@@ -551,7 +568,9 @@ def read_run_log(path: str | os.PathLike[str], *, strict: bool = True) -> RunLog
     raw = _read_records(file)
     problems = list(raw.problems)
     decoded = {topic: _decode(topic, raw.messages.get(topic, []), problems) for topic in _FIELDS}
-    index = {topic: {int(row["tick"]): i for i, (_, row) in enumerate(decoded[topic])} for topic in _TICK_TOPICS}
+    index = {
+        topic: {int(row["tick"]): i for i, (_, row) in enumerate(decoded[topic])} for topic in _TICK_TOPICS
+    }
     pose_by_time = {t: i for i, (t, _) in enumerate(decoded[_POSE_TOPIC])}
     setpoint_times = {tick: decoded["/control/setpoints"][i][0] for tick, i in index[_TICK_TOPICS[0]].items()}
     all_ticks = set().union(*(set(i) for i in index.values()))
@@ -592,7 +611,9 @@ def read_run_log(path: str | os.PathLike[str], *, strict: bool = True) -> RunLog
         period_error_ns=_ints(_column(t_rows, "period_error_ns")),
         compute_ns=_ints(_column(t_rows, "compute_ns")),
         tracker_age_s=_floats([np.nan if v is None else v for v in _column(t_rows, "tracker_age_s")]),
-        actuator_flags=_ints([row.get("flags", 0) for row in a_rows]) if any("flags" in row for row in a_rows) else None,
+        actuator_flags=_ints([row.get("flags", 0) for row in a_rows])
+        if any("flags" in row for row in a_rows)
+        else None,
         tracker=tracker,
         events=[row for _, row in decoded["/events"]],
         stop=stop,

@@ -207,7 +207,10 @@ fn read_log(path: &std::path::Path) -> Vec<(String, serde_json::Value)> {
         .collect()
 }
 
-fn run(mut s: Setup, stop_request: Option<&StopRequest>) -> (RunReport, Vec<(String, serde_json::Value)>, Setup) {
+fn run(
+    mut s: Setup,
+    stop_request: Option<&StopRequest>,
+) -> (RunReport, Vec<(String, serde_json::Value)>, Setup) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
     let options = RunOptions { log_path: Some(&path), stop_request, ..RunOptions::default() };
@@ -396,8 +399,10 @@ fn stop_request_stops_with(code: StopCode) {
             request.request(StopCode::StopRequested);
         })
     };
-    let (report, messages, s) =
-        run(setup(2.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0), Some(&request));
+    let (report, messages, s) = run(
+        setup(2.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0),
+        Some(&request),
+    );
     setter.join().unwrap();
     assert_eq!(report.stop.code, code, "{}", report.stop);
     // The controlled stop: after the stop, every command holds the same angles.

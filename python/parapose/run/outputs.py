@@ -39,7 +39,8 @@ def _write_json(result: RunResult, name: str, document: dict[str, Any]) -> None:
         stop = result.report["stop"]
         raise RunError(
             f"cannot write {path} ({error.strerror or error}): the results of this run are not on disk. "
-            f"The run ended: {stop['name']} ({stop['code']}) at t = {stop['time_s']:.3f} s: {stop['message']}. "
+            f"The run ended: {stop['name']} ({stop['code']}) at t = {stop['time_s']:.3f} s: "
+            f"{stop['message']}. "
             "Free space in the output folder or give another one (--out)",
             code="output_not_written",
         ) from None

@@ -377,7 +377,9 @@ def find_unfinished_logs(out: Path) -> list[Path]:
     legacy = sorted(Path(LEGACY_STAGING_PATTERN).parent.glob(Path(LEGACY_STAGING_PATTERN).name))
     for path in [*siblings, *legacy]:
         if path.parent != out and path.is_file() and not log_is_finalised(path):
-            _LOG.warning("%s: a log left by a killed run (never finalised); read it with parapose runlog", path)
+            _LOG.warning(
+                "%s: a log left by a killed run (never finalised); read it with parapose runlog", path
+            )
             found.append(path)
     return found
 
