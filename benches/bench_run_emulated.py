@@ -2,7 +2,8 @@
 
 One run of ``--seconds`` (default 60) of the ``thesis-experiment`` trajectory with ``--controller``
 (default parapose-cascade) on fresh robot and tracker emulator processes (loopback UDP and a serial
-pty), SCHED_FIFO and mlockall requested, the log staged in RAM as ``parapose run`` does. Prints the
+pty), SCHED_FIFO and mlockall requested, the log written into the output folder (a temporary
+folder: ``TMPDIR=/dev/shm`` puts it in RAM) as ``parapose run`` does. Prints the
 period error p50/p99/max, the overruns and the largest, the compute time, the tracker-frame-arrival to
 command latency (median, p99), what SCHED_FIFO and mlockall gave, and the share of CPU time the
 virtual machine's host took meanwhile (steal: no priority inside the machine helps against it), and

@@ -222,7 +222,11 @@ def test_a_kill_9_leaves_a_log_readable_to_within_1_s_which_the_next_run_finds(
     assert len(log) > 0 and behind_s <= 1.0, behind_s
     assert np.isfinite(log.joint_setpoints_rad).all()
     np.testing.assert_array_equal(log.tick, np.sort(log.tick))
-    # The next run into the folder keeps it (renamed, not overwritten) and says where it is.
+    # The next run into the folder keeps it (renamed, not overwritten) and says where it is (a log
+    # written to in the last 5 s may be another run's in progress: left alone).
+    assert find_unfinished_logs(out) == [] and log_path.is_file()
+    past = time.time() - 60.0
+    os.utime(log_path, (past, past))
     with caplog.at_level(logging.WARNING, logger="parapose.run"):
         found = find_unfinished_logs(out)
     assert len(found) == 1 and found[0].name.startswith("run-killed-") and found[0].is_file()

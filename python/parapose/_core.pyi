@@ -405,11 +405,14 @@ class RobotEmulator:
 # None for no reply), reads the robot's state, and starts the loop on its own thread. With an estimator
 # (the controller preset's, e.g. parapose-cascade, or `estimator`) the loop runs the cascade structure,
 # otherwise the thesis's (IK of the tracker pose). limits: the supervisor's keys (SI). wait() returns
-# the report dict: stop {code, name, message, tick, time_s, index, value, finished}, timing {ticks,
+# the report dict: stop {code, name, message, detail (a failed log write's OS error, else None), tick,
+# time_s, index, value, finished}, timing {ticks,
 # overruns, max_overrun_s, skipped_deadlines, period_s, period_error / lateness / compute as {p50_s,
 # p99_s, max_s, mean_s}}, sched_fifo, memory_lock, ticks_run, angle_only_ticks, tracker_samples_used,
 # commands_sent, missed_replies, telemetry_dropped, final_estimate (6), log {path, messages,
-# ticks_received} | None, tracker {kind, counts}, actuators {kind, counts, driver_error}.
+# ticks_received, error} | None, tracker {kind, counts}, actuators {kind, counts, driver_error}.
+# stop(code) asks for the controlled stop with "stop_requested" (default) or "termination_signal" (the
+# first request wins; True when this one was first); wait() runs Python's signal handlers every 5 ms.
 # STOP_CODES: (number, name, message) of every stop code.
 
 __all__ += ["STOP_CODES", "RunError", "RuntimeRun", "read_actuator_state", "start_run"]

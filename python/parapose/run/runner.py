@@ -75,6 +75,9 @@ STOP_SIGNALS = {
 }
 """The signals that stop a run under control, and the runtime's stop code of each."""
 _LOG = logging.getLogger("parapose.run")
+_IN_PROGRESS_S = 5.0
+"""A log modified this recently may be another run's in progress (the logger writes every 0.25 s): not
+taken for a killed run's."""
 _FLAG_FAULT = 1
 """Bit of the actuator state's flags: a fault (docs/wire-formats.md)."""
 _POLL_S = 0.2
@@ -364,10 +367,19 @@ def find_unfinished_logs(out: Path) -> list[Path]:
     """Logs that killed runs left, before a run into ``out``: a log the runtime never finalised (no MCAP
     footer) as ``out/run.mcap`` (set aside here as ``out/run-killed-<time>.mcap``, so that the new run
     does not overwrite it), in the sibling output folders (``out/../*/run.mcap``), and the staging files
-    of earlier versions under ``/dev/shm``. Each is named on the ``parapose.run`` logger."""
+    of earlier versions under ``/dev/shm``. Each is named on the ``parapose.run`` logger. A log written
+    to in the last 5 s is left alone (another run may be writing it)."""
+
+    def unfinished(path: Path) -> bool:
+        return (
+            path.is_file()
+            and time.time() - path.stat().st_mtime > _IN_PROGRESS_S
+            and not log_is_finalised(path)
+        )
+
     found: list[Path] = []
     current = out / LOG_NAME
-    if current.is_file() and not current.is_symlink() and not log_is_finalised(current):
+    if not current.is_symlink() and unfinished(current):
         stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(current.stat().st_mtime))
         kept = out / KILLED_LOG_PATTERN.replace("*", stamp)
         os.replace(current, kept)
@@ -376,7 +388,7 @@ def find_unfinished_logs(out: Path) -> list[Path]:
     siblings = sorted(out.parent.glob(f"*/{LOG_NAME}")) if out.parent != out else []
     legacy = sorted(Path(LEGACY_STAGING_PATTERN).parent.glob(Path(LEGACY_STAGING_PATTERN).name))
     for path in [*siblings, *legacy]:
-        if path.parent != out and path.is_file() and not log_is_finalised(path):
+        if path.parent != out and unfinished(path):
             _LOG.warning(
                 "%s: a log left by a killed run (never finalised); read it with parapose runlog", path
             )
