@@ -146,8 +146,8 @@ class RunLog:
     clock_offset_source : {"metadata", "tracker"} or None
         Where :attr:`clock_offset_ns` came from.
     truncated : bool
-        The file ends before its footer (or has a record that does not decode): what is here is
-        what was readable.
+        The file ends before its footer, or has a record (summary and footer included) that does not
+        decode: what is here is what was readable.
     problems : tuple of str
         What is incomplete about this log, one sentence each (empty for a complete log).
     """
@@ -348,6 +348,7 @@ def _read_records(path: Path) -> _Raw:
                     f"the file {what} its summary section (indexes and statistics, after the last message); "
                     "every message was read"
                 )
+                raw.problem_code = "truncated_log" if at >= size else "corrupt_log"
             elif isinstance(error, EndOfFile) or at >= size:
                 raw.problems.append(
                     f"the file ends inside a record at byte {size} (truncated: the run or the copy was cut); "
@@ -368,6 +369,7 @@ def _read_records(path: Path) -> _Raw:
             summary = _summary_problem(stream.read())
             if summary is not None:
                 raw.problems.append(summary)
+                raw.problem_code = raw.problem_code or "corrupt_log"
     return raw
 
 

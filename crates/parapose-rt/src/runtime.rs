@@ -387,7 +387,9 @@ impl Runtime {
 
     /// Run the experiment against `tracker` and `io` on a dedicated loop thread (SCHED_FIFO when
     /// granted), logging to `options.log_path`. Returns after the controlled stop and the log's
-    /// finalisation; an `Err` only for what prevents a run (before motion) or a failed log.
+    /// finalisation; an `Err` only for what prevents a run (before motion: a log path that cannot
+    /// be written among them) or a logger thread that panicked. A log write that fails during the
+    /// run is the stop `log_write_failed`, its OS error in the report's [`LogSummary::error`].
     pub fn run<T: TrackerSource, A: ActuatorIo>(
         &self,
         tracker: &mut T,
