@@ -19,7 +19,10 @@ use parapose_rt::{
 };
 use support::udp_robot::{spawn, Behaviour, Echo};
 
-const TIMEOUT_NS: u64 = 20_000_000;
+/// The exchange timeout of the tests that expect a reply, ns. Not what they test: long enough that
+/// a loaded machine (a CI run, other builds) scheduling the robot thread late is not a missed reply
+/// (20 ms failed once under a load of 7 on two cores).
+const TIMEOUT_NS: u64 = 500_000_000;
 
 fn command(sequence: u32) -> ActuatorCommand {
     let v = f64::from(sequence) * 1e-3;
