@@ -24,6 +24,7 @@ pub mod estimator;
 pub mod frozen_tracker;
 pub mod io;
 pub mod logger;
+pub mod motion;
 pub mod reader_thread;
 pub mod runtime;
 pub mod schedule;
@@ -44,6 +45,7 @@ pub use io::{
     TrackerSample, TrackerSource, STATE_FLAG_AT_LIMIT, STATE_FLAG_FAULT, STATE_FLAG_STOPPED,
 };
 pub use logger::{start_logger, LogError, LogSummary, LoggerOptions, McapLogger};
+pub use motion::{MotionLimit, MotionLimits, MotionPeak};
 pub use runtime::{
     ControlStructure, Experiment, RunOptions, RunReport, Runtime, RuntimeConfig, RuntimeError,
     TrajectoryClock,

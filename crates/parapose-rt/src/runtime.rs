@@ -35,7 +35,9 @@
 //!      it degrades gracefully (its IK failing stops: `estimate_unreachable`);
 //!
 //!    `C = update(dt, reference, measurement)` (`reset` at tick 0, bumpless), `θ_set = reference
-//!    + C`, guarded (finite, within limits + margin, clamped into the limits);
+//!    + C`, guarded (finite, within limits + margin, clamped into the limits), its motion checked
+//!    (rate over `dt` and oscillation, [`MotionLimits`]: `joint_setpoint_rate`,
+//!    `joint_oscillation`);
 //! 6. command: setpoint mode `θ_set`; voltage mode the core's PD [`Servo`] on `θ_set − θ_k`;
 //!    output guard; one [`ActuatorIo::exchange`] with the timeout; the reply checked (missed
 //!    replies, faults);
@@ -60,6 +62,7 @@ use crate::estimator::{Estimator, EstimatorConfig};
 use crate::frozen_tracker::{Freshness, FrozenTrackerDetector};
 use crate::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, TrackerSource};
 use crate::logger::{start_logger, LogError, LogSummary, LoggerOptions};
+use crate::motion::{MotionLimits, MotionPeak};
 use crate::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutcome, RealtimeRequest, Wake};
 use crate::status::{RunStatus, TIMING_REFRESH_TICKS};
 use crate::stop::{StopCode, StopReason};
@@ -304,6 +307,12 @@ pub struct RunReport {
     pub telemetry_dropped: u64,
     /// The pose estimate at the last running tick, m and rad.
     pub final_estimate: [f64; 6],
+    /// The joint setpoints' motion limits in force.
+    pub motion_limits: MotionLimits,
+    /// The largest joint setpoint rate the supervisor saw, rad/s, and its joint.
+    pub peak_setpoint_rate: MotionPeak,
+    /// The largest joint setpoint oscillation the supervisor saw, rad RMS, and its joint.
+    pub peak_oscillation: MotionPeak,
     /// The log, when one was written.
     pub log: Option<LogSummary>,
 }
@@ -315,6 +324,7 @@ pub struct Runtime {
     experiment: Experiment,
     config: RuntimeConfig,
     feedforward: Vec<[f64; LEG_COUNT]>,
+    motion_limits: MotionLimits,
 }
 
 fn invalid(field: &'static str, value: f64, expected: &'static str) -> RuntimeError {
@@ -365,7 +375,16 @@ impl Runtime {
             }
             feedforward.push(ik.angles_rad);
         }
-        Ok(Self { experiment, config, feedforward })
+        let limits = &config.limits;
+        let motion_limits = MotionLimits::derive(
+            limits.max_setpoint_rate_rad_s,
+            limits.max_oscillation_rad,
+            limits.oscillation_cutoff_hz,
+            limits.oscillation_window_s,
+            &feedforward,
+            period,
+        );
+        Ok(Self { experiment, config, feedforward, motion_limits })
     }
 
     /// The configuration.
@@ -381,6 +400,12 @@ impl Runtime {
     /// `θ_ff` of every tick, rad.
     pub fn feedforward(&self) -> &[[f64; LEG_COUNT]] {
         &self.feedforward
+    }
+
+    /// The joint setpoints' motion limits in force (the configured ones, or those derived from
+    /// `θ_ff`).
+    pub fn motion_limits(&self) -> &MotionLimits {
+        &self.motion_limits
     }
 
     /// Run the experiment against `tracker` and `io` on a dedicated loop thread (SCHED_FIFO when
@@ -505,7 +530,7 @@ impl<'r> LoopState<'r> {
             runtime,
             controller: Controller::new(&runtime.experiment.controller)?,
             servos: [servo; LEG_COUNT],
-            supervisor: Supervisor::new(config.limits, model),
+            supervisor: Supervisor::new(config.limits, runtime.motion_limits, model, &initial.angles_rad),
             estimator: Estimator::new(model.clone(), config.estimator, config.period_s, &start_guess)
                 .map_err(RuntimeError::Estimator)?,
             telemetry,
@@ -594,6 +619,9 @@ impl<'r> LoopState<'r> {
             missed_replies: self.missed_replies,
             telemetry_dropped: self.telemetry.as_ref().map_or(0, |t| t.dropped()),
             final_estimate: self.estimate,
+            motion_limits: *self.supervisor.motion_limits(),
+            peak_setpoint_rate: self.supervisor.motion().peak_rate(),
+            peak_oscillation: self.supervisor.motion().peak_oscillation(),
             log: None,
         }
     }
@@ -712,6 +740,7 @@ impl<'r> LoopState<'r> {
         };
         let wanted: [f64; LEG_COUNT] = std::array::from_fn(|j| reference[j] + correction[j]);
         let (joint_setpoints, clamped) = self.supervisor.guard_setpoints(&wanted, here)?;
+        self.supervisor.check_motion(&joint_setpoints, dt_s, here)?;
         match (clamped, self.clamping) {
             (Some((joint, value)), false) => {
                 self.clamping = true;

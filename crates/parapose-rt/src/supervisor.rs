@@ -11,9 +11,13 @@
 //!    `tracking_error`;
 //! 6. joint setpoints non-finite → `non_finite`, beyond the limits + margin → `joint_limit`,
 //!    else clamped into the limits;
-//! 7. output guard: voltages clamped to `±voltage_limit_v`, setpoints to the limits; a command
+//! 7. the motion of the guarded joint setpoints ([`SetpointMotion`], from the angles measured
+//!    before the first tick): any joint's rate over the time since the previous tick above
+//!    [`MotionLimits::setpoint_rate_rad_s`] → `joint_setpoint_rate`, its high-frequency content
+//!    (RMS over a short window) above [`MotionLimits::oscillation_rad`] → `joint_oscillation`;
+//! 8. output guard: voltages clamped to `±voltage_limit_v`, setpoints to the limits; a command
 //!    with any non-finite value is never sent;
-//! 8. after the exchange: `max_missed_replies` consecutive timeouts → `actuator_missed_reply`,
+//! 9. after the exchange: `max_missed_replies` consecutive timeouts → `actuator_missed_reply`,
 //!    another fault or the state's fault flag → `actuator_fault`.
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
@@ -21,6 +25,7 @@
 use parapose_core::{RobotModel, LEG_COUNT};
 
 use crate::io::{ActuatorCommand, ActuatorState, CommandMode, IoFault, STATE_FLAG_FAULT};
+use crate::motion::{MotionLimit, MotionLimits, SetpointMotion};
 use crate::stop::{StopCode, StopReason};
 use crate::telemetry::FeedbackMode;
 
@@ -48,11 +53,23 @@ pub struct SafetyLimits {
     /// Controlled stop, voltage mode: then ramp the voltages linearly to zero over this, s
     /// (`>= 0`).
     pub ramp_s: f64,
+    /// Largest rate of any joint setpoint, rad/s, tick to tick over the time elapsed (a given
+    /// value finite and `> 0`; derived: [`MotionLimits::derive`]).
+    pub max_setpoint_rate_rad_s: MotionLimit,
+    /// Largest oscillation of any joint setpoint, rad RMS of its content above
+    /// `oscillation_cutoff_hz` over `oscillation_window_s` (a given value finite and `> 0`;
+    /// derived: [`MotionLimits::derive`]).
+    pub max_oscillation_rad: MotionLimit,
+    /// The oscillation's high-pass cut-off, Hz (finite, `> 0`).
+    pub oscillation_cutoff_hz: f64,
+    /// The oscillation's mean-square window (time constant), s (finite, `> 0`).
+    pub oscillation_window_s: f64,
 }
 
 impl Default for SafetyLimits {
     /// 0.05 rad margin, 20 mm and 0.2 rad error, tracker degrade after 0.2 s and stop after 1 s,
-    /// stop on the second missed reply, ±10 V, hold 0.1 s, ramp 0.1 s.
+    /// stop on the second missed reply, ±10 V, hold 0.1 s, ramp 0.1 s; setpoint rate and
+    /// oscillation limits derived from the trajectory, the oscillation above 10 Hz over 0.5 s.
     fn default() -> Self {
         Self {
             joint_limit_margin_rad: 0.05,
@@ -64,6 +81,10 @@ impl Default for SafetyLimits {
             voltage_limit_v: 10.0,
             hold_s: 0.1,
             ramp_s: 0.1,
+            max_setpoint_rate_rad_s: MotionLimit::Derived,
+            max_oscillation_rad: MotionLimit::Derived,
+            oscillation_cutoff_hz: 10.0,
+            oscillation_window_s: 0.5,
         }
     }
 }
@@ -131,6 +152,28 @@ impl SafetyLimits {
         check("voltage_limit_v", self.voltage_limit_v, "finite and > 0", finite_gt0(self.voltage_limit_v))?;
         check("hold_s", self.hold_s, "finite and >= 0", finite_ge0(self.hold_s))?;
         check("ramp_s", self.ramp_s, "finite and >= 0", finite_ge0(self.ramp_s))?;
+        for (field, limit) in [
+            ("max_setpoint_rate_rad_s", self.max_setpoint_rate_rad_s),
+            ("max_oscillation_rad", self.max_oscillation_rad),
+        ] {
+            let value = match limit {
+                MotionLimit::Limit(value) => value,
+                MotionLimit::Derived | MotionLimit::Off => 1.0,
+            };
+            check(field, value, "finite and > 0 (or derived, or off)", limit.is_valid())?;
+        }
+        check(
+            "oscillation_cutoff_hz",
+            self.oscillation_cutoff_hz,
+            "finite and > 0",
+            finite_gt0(self.oscillation_cutoff_hz),
+        )?;
+        check(
+            "oscillation_window_s",
+            self.oscillation_window_s,
+            "finite and > 0",
+            finite_gt0(self.oscillation_window_s),
+        )?;
         Ok(self)
     }
 }
@@ -154,16 +197,28 @@ pub enum FeedbackChange {
 #[derive(Clone, Debug)]
 pub struct Supervisor {
     limits: SafetyLimits,
+    motion_limits: MotionLimits,
+    motion: SetpointMotion,
     joint_limits_rad: [[f64; 2]; LEG_COUNT],
     missed_replies: u32,
     feedback: FeedbackMode,
 }
 
 impl Supervisor {
-    /// A supervisor of validated `limits` for `model`'s joint limits, starting in fused feedback.
-    pub fn new(limits: SafetyLimits, model: &RobotModel) -> Self {
+    /// A supervisor of validated `limits` for `model`'s joint limits, with the motion limits in
+    /// force `motion_limits`, starting in fused feedback with the joints at rest at `angles_rad`.
+    pub fn new(
+        limits: SafetyLimits,
+        motion_limits: MotionLimits,
+        model: &RobotModel,
+        angles_rad: &[f64; LEG_COUNT],
+    ) -> Self {
+        let mut motion = SetpointMotion::new(limits.oscillation_cutoff_hz, limits.oscillation_window_s);
+        motion.start(angles_rad);
         Self {
             limits,
+            motion_limits,
+            motion,
             joint_limits_rad: std::array::from_fn(|i| model.legs()[i].joint_limits_rad),
             missed_replies: 0,
             feedback: FeedbackMode::Fused,
@@ -173,6 +228,16 @@ impl Supervisor {
     /// The limits.
     pub fn limits(&self) -> &SafetyLimits {
         &self.limits
+    }
+
+    /// The motion limits in force.
+    pub fn motion_limits(&self) -> &MotionLimits {
+        &self.motion_limits
+    }
+
+    /// The joint setpoints' motion so far (rates, oscillation, their peaks).
+    pub fn motion(&self) -> &SetpointMotion {
+        &self.motion
     }
 
     /// The joint limits `[min, max]`, rad.
@@ -266,12 +331,37 @@ impl Supervisor {
         Ok((clamped, first))
     }
 
+    /// Check 7: the guarded joint setpoints `dt_s` (`> 0`) after the previous ones (the first
+    /// after the angles the supervisor started from): the first joint whose rate exceeds the
+    /// limit stops with `joint_setpoint_rate` (value: its rate, rad/s), then the first whose
+    /// oscillation exceeds the limit with `joint_oscillation` (value: its RMS, rad).
+    pub fn check_motion(
+        &mut self,
+        setpoints: &[f64; LEG_COUNT],
+        dt_s: f64,
+        stop: StopReason,
+    ) -> Result<(), StopReason> {
+        self.motion.update(setpoints, dt_s);
+        let limits = self.motion_limits;
+        if let Some(joint) = self.motion.rate_rad_s().iter().position(|r| *r > limits.setpoint_rate_rad_s) {
+            let rate = self.motion.rate_rad_s()[joint];
+            return Err(StopReason { code: StopCode::JointSetpointRate, ..stop }.at(joint, rate));
+        }
+        match (0..LEG_COUNT).find(|&j| self.motion.oscillation_rad(j) > limits.oscillation_rad) {
+            None => Ok(()),
+            Some(joint) => {
+                let rms = self.motion.oscillation_rad(joint);
+                Err(StopReason { code: StopCode::JointOscillation, ..stop }.at(joint, rms))
+            }
+        }
+    }
+
     /// `angles` clamped into the joint limits (finite inputs).
     pub fn clamp_to_limits(&self, angles: &[f64; LEG_COUNT]) -> [f64; LEG_COUNT] {
         std::array::from_fn(|j| angles[j].clamp(self.joint_limits_rad[j][0], self.joint_limits_rad[j][1]))
     }
 
-    /// Check 7, the output guard: the command's values clamped into the mode's range; `None`
+    /// Check 8, the output guard: the command's values clamped into the mode's range; `None`
     /// (send nothing) when any value is not finite.
     pub fn guard_output(&self, command: &ActuatorCommand) -> Option<ActuatorCommand> {
         if !command.values.iter().all(|v| v.is_finite()) {
@@ -287,7 +377,7 @@ impl Supervisor {
         Some(ActuatorCommand { values, ..*command })
     }
 
-    /// Check 8: the outcome of an exchange. `Ok(Some(state))` for a good reply, `Ok(None)` for a
+    /// Check 9: the outcome of an exchange. `Ok(Some(state))` for a good reply, `Ok(None)` for a
     /// tolerated miss (fewer than `max_missed_replies` in a row), `Err` to stop.
     pub fn check_reply(
         &mut self,
@@ -368,9 +458,13 @@ mod tests {
     use super::*;
     use parapose_core::presets::thesis_spec;
 
-    fn supervisor() -> Supervisor {
+    fn supervisor_with(motion: MotionLimits) -> Supervisor {
         let model = RobotModel::new(&thesis_spec()).unwrap();
-        Supervisor::new(SafetyLimits::default().validate().unwrap(), &model)
+        Supervisor::new(SafetyLimits::default().validate().unwrap(), motion, &model, &[0.0; LEG_COUNT])
+    }
+
+    fn supervisor() -> Supervisor {
+        supervisor_with(MotionLimits { setpoint_rate_rad_s: 2.0, oscillation_rad: 0.01 })
     }
 
     fn here() -> StopReason {
@@ -444,6 +538,39 @@ mod tests {
         assert_eq!(limits.validate().unwrap_err().field, "tracker_stop_after_s");
         let limits = SafetyLimits { max_missed_replies: 0, ..SafetyLimits::default() };
         assert_eq!(limits.validate().unwrap_err().field, "max_missed_replies");
+    }
+
+    #[test]
+    fn a_jump_stops_on_the_rate_and_a_swing_on_the_oscillation_naming_the_joint() {
+        let mut s = supervisor();
+        // 1 mrad a tick = 1 rad/s: within 2 rad/s; then a 3 mrad jump on joint 4.
+        let mut sp = [0.0; LEG_COUNT];
+        sp[4] = 1e-3;
+        s.check_motion(&sp, 1e-3, here()).unwrap();
+        // The same jump over a late wake's 2 ms is 1.5 rad/s: within the limit.
+        sp[4] = 4e-3;
+        s.check_motion(&sp, 2e-3, here()).unwrap();
+        sp[4] = 7e-3;
+        let stop = s.check_motion(&sp, 1e-3, here()).unwrap_err();
+        assert_eq!((stop.code, stop.index), (StopCode::JointSetpointRate, Some(4)));
+        assert!((stop.value - 3.0).abs() < 1e-9, "{stop}");
+        // A swing at 100 Hz on joint 2 growing from 1.5 mrad: stopped once its RMS crosses
+        // 0.01 rad, before its peak rate (2π · 100 Hz · amplitude) reaches the 20 rad/s limit.
+        let mut s = supervisor_with(MotionLimits { setpoint_rate_rad_s: 20.0, oscillation_rad: 0.01 });
+        let stop = (1..2000)
+            .find_map(|k| {
+                let t = k as f64 * 1e-3;
+                sp = [0.0; LEG_COUNT];
+                sp[2] = 1.5e-3 * (1.0 + 12.0 * t) * (std::f64::consts::TAU * 100.0 * t).sin();
+                s.check_motion(&sp, 1e-3, here()).err()
+            })
+            .expect("the swing stops");
+        assert_eq!((stop.code, stop.index), (StopCode::JointOscillation, Some(2)));
+        assert!(stop.value > 0.01 && stop.value < 0.0101, "{stop}");
+        let bad = SafetyLimits { max_oscillation_rad: MotionLimit::Limit(-1.0), ..SafetyLimits::default() };
+        assert_eq!(bad.validate().unwrap_err().field, "max_oscillation_rad");
+        let bad = SafetyLimits { oscillation_window_s: 0.0, ..SafetyLimits::default() };
+        assert_eq!(bad.validate().unwrap_err().field, "oscillation_window_s");
     }
 
     #[test]

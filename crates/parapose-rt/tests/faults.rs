@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use parapose_core::actuator::MotorModel;
-use parapose_core::control::controller_preset;
+use parapose_core::control::{controller_preset, ControllerSpec, PidGains, PidSpec};
 use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
@@ -15,13 +15,14 @@ use parapose_core::{RobotModel, LEG_COUNT};
 use parapose_rt::clock::monotonic_now_ns;
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, Experiment, IoFault,
-    RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant,
-    SlotTracker, StopCode, TrackerSample, TrackerSource, TrajectoryClock, STATE_FLAG_AT_LIMIT,
-    STATE_FLAG_STOPPED,
+    MotionLimit, RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits,
+    SimulatedPlant, SlotTracker, StopCode, TrackerSample, TrackerSource, TrajectoryClock,
+    STATE_FLAG_AT_LIMIT, STATE_FLAG_STOPPED,
 };
 
 /// Records every command and checks it; from exchange `miss_from` on, replies time out; replies
-/// to the exchanges in `flags_at.0` carry the status bits `flags_at.1`.
+/// to the exchanges in `flags_at.0` carry the status bits `flags_at.1`; from exchange
+/// `glitch.0` on, joint `glitch.1`'s reading is off by `glitch.2` rad (a sensor that jumped).
 struct RecordingIo<A> {
     inner: A,
     joint_limits_rad: [[f64; 2]; LEG_COUNT],
@@ -30,6 +31,7 @@ struct RecordingIo<A> {
     miss_from: Option<usize>,
     nan_from: Option<usize>,
     flags_at: (std::ops::Range<usize>, u16),
+    glitch: Option<(usize, usize, f64)>,
 }
 
 impl<A: ActuatorIo> RecordingIo<A> {
@@ -42,6 +44,7 @@ impl<A: ActuatorIo> RecordingIo<A> {
             miss_from: None,
             nan_from: None,
             flags_at: (0..0, 0),
+            glitch: None,
         }
     }
 
@@ -76,6 +79,9 @@ impl<A: ActuatorIo> ActuatorIo for RecordingIo<A> {
         let mut state = self.inner.exchange(command, timeout_ns)?;
         if self.nan_from.is_some_and(|n| self.commands.len() > n) {
             state.angles_rad[4] = f64::NAN;
+        }
+        if let Some((_, joint, offset_rad)) = self.glitch.filter(|g| self.commands.len() > g.0) {
+            state.angles_rad[joint] += offset_rad;
         }
         if self.flags_at.0.contains(&self.commands.len()) {
             state.flags = self.flags_at.1;
@@ -151,9 +157,21 @@ struct Setup {
 }
 
 /// The thesis-experiment trajectory for `duration_s` with thesis-pi on the simulated plant and
-/// tracker. The trajectory follows the ticks (the simulated plant's time), except under a tracker
+/// tracker (see [`setup_with`]). The trajectory follows the ticks (the simulated plant's time), except under a tracker
 /// fault, which is timed on the wall clock: then it follows the deadlines, so that `t` is wall time.
 fn setup(
+    duration_s: f64,
+    mode: CommandMode,
+    limits: SafetyLimits,
+    fault: TrackerFault,
+    after_s: f64,
+) -> Setup {
+    setup_with(controller_preset("thesis-pi").unwrap(), duration_s, mode, limits, fault, after_s)
+}
+
+/// [`setup`] with the controller `controller`.
+fn setup_with(
+    controller: ControllerSpec,
     duration_s: f64,
     mode: CommandMode,
     limits: SafetyLimits,
@@ -165,8 +183,7 @@ fn setup(
     let samples = (duration_s / period_s).round() as usize + 1;
     let setpoints =
         (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * period_s).to_array()).collect();
-    let experiment =
-        Experiment { model: model.clone(), setpoints, controller: controller_preset("thesis-pi").unwrap() };
+    let experiment = Experiment { model: model.clone(), setpoints, controller };
     let trajectory_clock =
         if matches!(fault, TrackerFault::None) { TrajectoryClock::Ticks } else { TrajectoryClock::Deadlines };
     let config = RuntimeConfig {
@@ -433,4 +450,75 @@ fn nan_from_the_actuators_stops_and_holds_the_last_valid_angles() {
     // The hold is the angles of the last valid reply (clamped), not the NaN one.
     let hold = s.io.commands.last().unwrap().values;
     assert!(hold.iter().all(|v| v.is_finite()));
+}
+
+/// thesis-pid closing on the angles (the cascade): it chatters (32 mrad RMS above 10 Hz) but
+/// follows; `kp_factor` times its proportional gain.
+fn thesis_pid_times(kp_factor: f64) -> ControllerSpec {
+    let mut spec = match controller_preset("thesis-pid") {
+        Some(ControllerSpec::Pid(spec)) => spec,
+        other => panic!("thesis-pid is a PID: {other:?}"),
+    };
+    spec.gains = PidGains { kp: spec.gains.kp * kp_factor, ..spec.gains };
+    ControllerSpec::Pid(PidSpec { ..spec })
+}
+
+#[test]
+fn an_oscillating_controller_is_stopped_by_the_oscillation_naming_the_joint() {
+    // Twice thesis-pid's proportional gain on the angles: the joints swing.
+    let bad = thesis_pid_times(2.0);
+    let (report, _, _) = run(
+        setup_with(bad.clone(), 2.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0),
+        None,
+    );
+    assert_eq!(report.stop.code, StopCode::JointOscillation, "{}", report.stop);
+    assert_eq!(report.stop.code.number(), 25);
+    assert!(report.stop.index.is_some_and(|j| usize::from(j) < LEG_COUNT), "names the joint");
+    assert!(report.stop.value > report.motion_limits.oscillation_rad, "{}", report.stop);
+    // Without the motion limits it swings on to a later stop, or to the end, well above the limit.
+    let off = SafetyLimits {
+        max_setpoint_rate_rad_s: MotionLimit::Off,
+        max_oscillation_rad: MotionLimit::Off,
+        ..SafetyLimits::default()
+    };
+    let (unchecked, _, _) =
+        run(setup_with(bad, 2.0, CommandMode::Setpoint, off, TrackerFault::None, 0.0), None);
+    eprintln!("{} | {} {:?}", report.stop, unchecked.stop, unchecked.peak_oscillation);
+    assert!(unchecked.stop.tick > report.stop.tick, "{} | {}", unchecked.stop, report.stop);
+    assert!(unchecked.peak_oscillation.value > report.motion_limits.oscillation_rad, "{unchecked:?}");
+    // thesis-pid itself, chattering, is let through.
+    let (report, _, _) = run(
+        setup_with(
+            thesis_pid_times(1.0),
+            2.0,
+            CommandMode::Setpoint,
+            SafetyLimits::default(),
+            TrackerFault::None,
+            0.0,
+        ),
+        None,
+    );
+    assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);
+}
+
+#[test]
+fn a_jumping_sensor_makes_the_setpoint_jump_and_a_given_rate_limit_stops_it() {
+    // thesis-pid's proportional gain (12) on the angles: a reading 0.04 rad off on joint 3 from
+    // exchange 100 on steps that joint's setpoint by about 0.5 rad in one tick; the limit given,
+    // 100 rad/s, is four times this controller's own peak (26 rad/s).
+    let limits =
+        SafetyLimits { max_setpoint_rate_rad_s: MotionLimit::Limit(100.0), ..SafetyLimits::default() };
+    let mut s =
+        setup_with(thesis_pid_times(1.0), 0.5, CommandMode::Setpoint, limits, TrackerFault::None, 0.0);
+    s.io.glitch = Some((100, 2, 0.04));
+    let (report, _, _) = run(s, None);
+    assert_eq!(report.stop.code, StopCode::JointSetpointRate, "{}", report.stop);
+    assert_eq!((report.stop.index, report.stop.code.number()), (Some(2), 24));
+    assert!(report.stop.tick >= 99 && report.stop.tick <= 101, "{}", report.stop);
+    assert!(report.stop.value > 100.0, "{}", report.stop);
+    assert_eq!(report.motion_limits.setpoint_rate_rad_s, 100.0);
+    // Without the glitch the same run finishes.
+    let s = setup_with(thesis_pid_times(1.0), 0.5, CommandMode::Setpoint, limits, TrackerFault::None, 0.0);
+    let (report, _, _) = run(s, None);
+    assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);
 }
