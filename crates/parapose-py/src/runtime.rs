@@ -30,8 +30,8 @@ use parapose_rt::udp_actuators::{UdpActuatorStats, UdpActuators};
 use parapose_rt::udp_tracker::{UdpTracker, UdpTrackerStats};
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, EstimatorConfig, Experiment,
-    Grant, IoFault, LatestSample, LoggerOptions, RealtimeRequest, RunOptions, RunReport, RunStatus, Runtime,
-    RuntimeConfig, RuntimeError, SafetyLimits, StopCode,
+    Grant, IoFault, LatestSample, LoggerOptions, MotionLimit, RealtimeRequest, RunOptions, RunReport,
+    RunStatus, Runtime, RuntimeConfig, RuntimeError, SafetyLimits, StopCode,
 };
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -299,7 +299,18 @@ fn command_mode(name: &str) -> PyResult<CommandMode> {
     }
 }
 
-/// `None` or a dict of [`SafetyLimits`] fields over the defaults.
+/// A motion limit: absent or `None` → derived from the trajectory, `inf` → off, else the value
+/// (checked by the runtime: finite and `> 0`).
+fn motion_limit(f: &mut Fields<'_>, key: &'static str) -> PyResult<MotionLimit> {
+    Ok(match f.float(key)? {
+        None => MotionLimit::Derived,
+        Some(value) if value == f64::INFINITY => MotionLimit::Off,
+        Some(value) => MotionLimit::Limit(value),
+    })
+}
+
+/// `None` or a dict of [`SafetyLimits`] fields over the defaults (the motion limits: see
+/// [`motion_limit`]).
 fn safety_limits(object: Option<&Bound<'_, PyAny>>) -> PyResult<SafetyLimits> {
     let d = SafetyLimits::default();
     let Some(object) = object.filter(|o| !o.is_none()) else {
@@ -318,6 +329,10 @@ fn safety_limits(object: Option<&Bound<'_, PyAny>>) -> PyResult<SafetyLimits> {
         voltage_limit_v: f.float_or("voltage_limit_v", d.voltage_limit_v)?,
         hold_s: f.float_or("hold_s", d.hold_s)?,
         ramp_s: f.float_or("ramp_s", d.ramp_s)?,
+        max_setpoint_rate_rad_s: motion_limit(&mut f, "max_setpoint_rate_rad_s")?,
+        max_oscillation_rad: motion_limit(&mut f, "max_oscillation_rad")?,
+        oscillation_cutoff_hz: f.float_or("oscillation_cutoff_hz", d.oscillation_cutoff_hz)?,
+        oscillation_window_s: f.float_or("oscillation_window_s", d.oscillation_window_s)?,
     };
     f.finish()?;
     Ok(limits)
@@ -641,6 +656,15 @@ fn report_dict<'py>(py: Python<'py>, report: &RunReport) -> PyResult<Bound<'py, 
     out.set_item("missed_replies", report.missed_replies)?;
     out.set_item("telemetry_dropped", report.telemetry_dropped)?;
     out.set_item("final_estimate", PyList::new(py, report.final_estimate)?)?;
+    let motion = PyDict::new(py);
+    let limit = |value: f64| value.is_finite().then_some(value);
+    motion.set_item("max_setpoint_rate_rad_s", limit(report.motion_limits.setpoint_rate_rad_s))?;
+    motion.set_item("max_oscillation_rad", limit(report.motion_limits.oscillation_rad))?;
+    motion.set_item("peak_setpoint_rate_rad_s", report.peak_setpoint_rate.value)?;
+    motion.set_item("peak_setpoint_rate_joint", report.peak_setpoint_rate.joint)?;
+    motion.set_item("peak_oscillation_rad", report.peak_oscillation.value)?;
+    motion.set_item("peak_oscillation_joint", report.peak_oscillation.joint)?;
+    out.set_item("motion", motion)?;
     let log = match &report.log {
         None => None,
         Some(summary) => {

@@ -126,8 +126,8 @@ impl StopCode {
             StopCode::TrackerFrozen => "the tracker repeated one pose while the platform moved, and no fresh sample came within the stop timeout; check the tracker program and any bridge between it and this computer",
             StopCode::TerminationSignal => "a termination signal (SIGTERM or SIGHUP: kill, systemd, a closed terminal or SSH session) asked for a stop; the robot was stopped in a controlled way",
             StopCode::LogWriteFailed => "writing the run log failed (see the OS error in the detail); free disk space or choose another output folder, the robot was stopped in a controlled way",
-            StopCode::JointSetpointRate => "a joint setpoint moved faster than the setpoint rate limit; check the controller gains and the tracker, or raise [safety] max_setpoint_rate_deg_s",
-            StopCode::JointOscillation => "the joint setpoints oscillated (high-frequency energy over its bound); check the controller gains and the tracker, or raise [safety] oscillation_limit_deg",
+            StopCode::JointSetpointRate => "a joint setpoint moved faster than the setpoint rate limit; check the controller gains, the sensors and the tracker, or set [safety] max_setpoint_rate_deg_s (check_setpoint_rate = false: off)",
+            StopCode::JointOscillation => "the joint setpoints oscillated (high-frequency energy over its bound); check the controller gains and the tracker, or set [safety] max_setpoint_oscillation_deg (check_setpoint_oscillation = false: off)",
             StopCode::Aborted => "the runtime ended without a stop reason (the loop thread died); the log ends here",
         }
     }

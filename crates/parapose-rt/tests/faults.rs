@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use parapose_core::actuator::MotorModel;
-use parapose_core::control::{controller_preset, ControllerSpec, PidGains, PidSpec};
+use parapose_core::control::{controller_preset, ControllerSpec, PidGains};
 use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
@@ -460,7 +460,7 @@ fn thesis_pid_times(kp_factor: f64) -> ControllerSpec {
         other => panic!("thesis-pid is a PID: {other:?}"),
     };
     spec.gains = PidGains { kp: spec.gains.kp * kp_factor, ..spec.gains };
-    ControllerSpec::Pid(PidSpec { ..spec })
+    ControllerSpec::Pid(spec)
 }
 
 #[test]
@@ -468,7 +468,7 @@ fn an_oscillating_controller_is_stopped_by_the_oscillation_naming_the_joint() {
     // Twice thesis-pid's proportional gain on the angles: the joints swing.
     let bad = thesis_pid_times(2.0);
     let (report, _, _) = run(
-        setup_with(bad.clone(), 2.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0),
+        setup_with(bad, 2.0, CommandMode::Setpoint, SafetyLimits::default(), TrackerFault::None, 0.0),
         None,
     );
     assert_eq!(report.stop.code, StopCode::JointOscillation, "{}", report.stop);

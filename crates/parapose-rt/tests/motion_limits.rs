@@ -20,6 +20,7 @@ use parapose_rt::{
 };
 
 #[path = "support/sim_plants.rs"]
+#[allow(dead_code)] // only the plants, not the recorder
 mod sim_plants;
 use sim_plants::model_and_as_built;
 

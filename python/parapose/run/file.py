@@ -246,8 +246,29 @@ def _safety(table: _Table) -> tuple[dict[str, Any], float]:
         )
     if limits["max_missed_replies"] < 1:
         raise table.error("max_missed_replies", "out_of_range", "must be >= 1")
+    limits.update(_motion_limits(table))
     speed = table.number("max_joint_speed_deg_s", _DEG_S, math.radians(120.0), positive=True)
     return _finished(table, limits), speed
+
+
+def _motion_limits(table: _Table) -> dict[str, Any]:
+    """The joint setpoints' rate and oscillation limits: a number, derived from the trajectory when
+    absent (None for the core), off (inf) when its ``check_`` key is false."""
+
+    def limit(key: str, unit: _Unit, check: str) -> float | None:
+        value = table.number(key, unit, math.nan, positive=True)
+        if not table.boolean(check, True):
+            return math.inf
+        return None if math.isnan(value) else value
+
+    return {
+        "max_setpoint_rate_rad_s": limit("max_setpoint_rate_deg_s", _DEG_S, "check_setpoint_rate"),
+        "max_oscillation_rad": limit("max_setpoint_oscillation_deg", _DEG, "check_setpoint_oscillation"),
+        "oscillation_cutoff_hz": table.number(
+            "oscillation_cutoff_hz", _HZ, 10.0, positive=True, maximum=1000.0
+        ),
+        "oscillation_window_s": table.number("oscillation_window_s", _S, 0.5, positive=True, maximum=10.0),
+    }
 
 
 def _check_handover(table: _Table, limits: MoveLimits, trajectory: Trajectory) -> None:
