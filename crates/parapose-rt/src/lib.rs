@@ -22,9 +22,11 @@ pub mod clock;
 pub mod emulator;
 pub mod estimator;
 pub mod frozen_tracker;
+pub mod host_counters;
 pub mod io;
 pub mod logger;
 pub mod motion;
+pub mod overruns;
 pub mod reader_thread;
 pub mod runtime;
 pub mod schedule;
@@ -46,6 +48,7 @@ pub use io::{
 };
 pub use logger::{start_logger, LogError, LogSummary, LoggerOptions, McapLogger};
 pub use motion::{MotionLimit, MotionLimits, MotionPeak};
+pub use overruns::{OverrunCause, OverrunRecord, OverrunSummary};
 pub use runtime::{
     ControlStructure, Experiment, RunOptions, RunReport, Runtime, RuntimeConfig, RuntimeError,
     TrajectoryClock,

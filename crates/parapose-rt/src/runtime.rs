@@ -41,7 +41,9 @@
 //! 6. command: setpoint mode `θ_set`; voltage mode the core's PD [`Servo`] on `θ_set − θ_k`;
 //!    output guard; one [`ActuatorIo::exchange`] with the timeout; the reply checked (missed
 //!    replies, faults);
-//! 7. telemetry record into the ring (never blocking).
+//! 7. telemetry record into the ring (never blocking); an overrun above 2 ms is explained from
+//!    what the loop saw over it ([`OverrunLog`]: the thread's counters, read once a tick, the
+//!    machine's steal time, read by a side thread, the exchange's time, the logger's backlog).
 //!
 //! Any stop runs the [`ControlledStop`] on the same schedule (hold the last valid angles, in
 //! voltage mode then ramp to zero volts), then the stop record goes to the logger, always last.
@@ -60,9 +62,11 @@ use parapose_core::{Pose, RobotModel, LEG_COUNT};
 use crate::clock::{monotonic_now_ns, seconds_to_ns};
 use crate::estimator::{Estimator, EstimatorConfig};
 use crate::frozen_tracker::{Freshness, FrozenTrackerDetector};
+use crate::host_counters::{StealClock, StealSampler, ThreadCounterReader, ThreadCounters};
 use crate::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, TrackerSource};
 use crate::logger::{start_logger, LogError, LogSummary, LoggerOptions};
 use crate::motion::{MotionLimits, MotionPeak};
+use crate::overruns::{OverrunLog, OverrunSummary, TickWindow};
 use crate::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutcome, RealtimeRequest, Wake};
 use crate::status::{RunStatus, TIMING_REFRESH_TICKS};
 use crate::stop::{StopCode, StopReason};
@@ -313,6 +317,8 @@ pub struct RunReport {
     pub peak_setpoint_rate: MotionPeak,
     /// The largest joint setpoint oscillation the supervisor saw, rad RMS, and its joint.
     pub peak_oscillation: MotionPeak,
+    /// The overruns above 2 ms, explained (running and stopping ticks).
+    pub overruns: OverrunSummary,
     /// The log, when one was written.
     pub log: Option<LogSummary>,
 }
@@ -444,7 +450,10 @@ impl Runtime {
         };
         // Without a logger, no telemetry at all (rather than a ring that fills and counts drops).
         let sender = logger.is_some().then_some(sender);
-        let mut state = LoopState::new(self, &initial, sender, options.stop_flag, options.status)?;
+        // The machine's steal time, sampled off the loop thread for the overruns' accounting.
+        let steal_sampler = StealSampler::spawn();
+        let steal = steal_sampler.as_ref().map(StealSampler::clock).unwrap_or_default();
+        let mut state = LoopState::new(self, &initial, sender, options.stop_flag, options.status, steal)?;
         let outcome = std::thread::scope(|scope| {
             std::thread::Builder::new()
                 .name("parapose-loop".into())
@@ -460,6 +469,7 @@ impl Runtime {
         });
         // The sender is dropped with `state`; the logger then finalises even if the loop died.
         drop(state);
+        drop(steal_sampler);
         let log = match logger {
             Some(logger) => Some(logger.finish()?),
             None => None,
@@ -510,6 +520,16 @@ struct LoopState<'r> {
     angle_only_ticks: u64,
     commands_sent: u64,
     missed_replies: u64,
+    /// The loop thread's counters (opened on it, at the start of `run`).
+    counter_reader: Option<ThreadCounterReader>,
+    /// The counters, the machine's steal, ns, and the time, ns, at the end of the previous tick.
+    previous_counters: ThreadCounters,
+    previous_steal_ns: u64,
+    previous_end_ns: u64,
+    steal: StealClock,
+    /// Wall time of this tick's exchange, ns.
+    exchange_ns: u64,
+    overruns: OverrunLog,
 }
 
 impl<'r> LoopState<'r> {
@@ -519,6 +539,7 @@ impl<'r> LoopState<'r> {
         telemetry: Option<TelemetrySender>,
         stop_flag: Option<&'r AtomicBool>,
         status: Option<&'r RunStatus>,
+        steal: StealClock,
     ) -> Result<Self, RuntimeError> {
         let config = &runtime.config;
         let model = &runtime.experiment.model;
@@ -556,6 +577,13 @@ impl<'r> LoopState<'r> {
             angle_only_ticks: 0,
             commands_sent: 0,
             missed_replies: 0,
+            counter_reader: None,
+            previous_counters: ThreadCounters::default(),
+            previous_steal_ns: 0,
+            previous_end_ns: 0,
+            steal,
+            exchange_ns: 0,
+            overruns: OverrunLog::new(period_ns, false),
         })
     }
 
@@ -578,7 +606,13 @@ impl<'r> LoopState<'r> {
         realtime: RealtimeOutcome,
     ) -> RunReport {
         let spin_ns = seconds_to_ns(self.runtime.config.wake_spin_s);
+        let reader = ThreadCounterReader::for_this_thread();
+        self.overruns = OverrunLog::new(self.period_ns, reader.has_run_delay());
+        self.previous_counters = reader.read();
+        self.counter_reader = Some(reader);
+        self.previous_steal_ns = self.steal.steal_ns();
         let mut schedule = FixedRate::start_now(self.period_ns).with_spin_ns(spin_ns);
+        self.previous_end_ns = schedule.next_deadline_ns();
         self.start_ns = schedule.next_deadline_ns();
         self.estimator.set_start(self.start_ns);
         self.event(EventKind::Started, 0, None, self.runtime.config.period_s);
@@ -601,6 +635,7 @@ impl<'r> LoopState<'r> {
         };
         self.controlled_stop(&stop, &mut schedule, io);
         let timing = self.timing.summary();
+        let overruns = self.overruns.summary();
         let dropped = self.telemetry.as_ref().map_or(0, |t| t.dropped());
         let record =
             StopRecord { reason: stop, monotonic_ns: monotonic_now_ns(), timing, telemetry_dropped: dropped };
@@ -622,6 +657,7 @@ impl<'r> LoopState<'r> {
             motion_limits: *self.supervisor.motion_limits(),
             peak_setpoint_rate: self.supervisor.motion().peak_rate(),
             peak_oscillation: self.supervisor.motion().peak_oscillation(),
+            overruns,
             log: None,
         }
     }
@@ -765,7 +801,9 @@ impl<'r> LoopState<'r> {
         let Some(command) = self.supervisor.guard_output(&command) else {
             return Err(StopReason { code: StopCode::NonFinite, ..here });
         };
+        let exchange_start_ns = monotonic_now_ns();
         let reply = io.exchange(&command, self.timeout_ns);
+        self.exchange_ns = monotonic_now_ns().saturating_sub(exchange_start_ns);
         self.commands_sent += 1;
         let checked = self.supervisor.check_reply(reply, here);
         if matches!(reply, Err(IoFault::Timeout)) {
@@ -786,8 +824,7 @@ impl<'r> LoopState<'r> {
             }
         }
         // 7. Telemetry.
-        let end_ns = monotonic_now_ns();
-        let compute_ns = self.timing.record_end(wake.deadline_ns, wake.woke_ns, end_ns);
+        let compute_ns = self.end_tick(tick, wake);
         let record = TickRecord {
             tick,
             time_s,
@@ -816,6 +853,34 @@ impl<'r> LoopState<'r> {
             }
         }
         Ok(())
+    }
+
+    /// The end of a tick's work: its timing, and an overrun's explanation from the counters read
+    /// now (once a tick) against the previous tick's end. Returns the compute time, ns.
+    fn end_tick(&mut self, tick: u64, wake: &Wake) -> u64 {
+        let end_ns = monotonic_now_ns();
+        let compute_ns = self.timing.record_end(wake.deadline_ns, wake.woke_ns, end_ns);
+        let counters = self.counter_reader.as_ref().map_or(ThreadCounters::default(), |r| r.read());
+        let steal_ns = self.steal.steal_ns();
+        let (logger_backlog, logger_capacity) = self.telemetry.as_ref().map_or((0, 0), |t| t.backlog());
+        self.overruns.account(&TickWindow {
+            tick,
+            deadline_ns: wake.deadline_ns,
+            woke_ns: wake.woke_ns,
+            end_ns,
+            previous_end_ns: self.previous_end_ns,
+            spin_ns: seconds_to_ns(self.runtime.config.wake_spin_s),
+            exchange_ns: self.exchange_ns,
+            counters: counters.since(&self.previous_counters),
+            vm_steal_ns: steal_ns.saturating_sub(self.previous_steal_ns),
+            logger_backlog,
+            logger_capacity,
+        });
+        self.previous_counters = counters;
+        self.previous_steal_ns = steal_ns;
+        self.previous_end_ns = end_ns;
+        self.exchange_ns = 0;
+        compute_ns
     }
 
     /// The controlled stop, on the same schedule: hold the last valid angles; in voltage mode
@@ -848,8 +913,12 @@ impl<'r> LoopState<'r> {
             };
             self.sequence = self.sequence.wrapping_add(1);
             let command = ActuatorCommand { sequence: self.sequence, mode, values };
+            self.exchange_ns = 0;
             if let Some(command) = self.supervisor.guard_output(&command) {
-                if let Ok(state) = io.exchange(&command, self.timeout_ns) {
+                let exchange_start_ns = monotonic_now_ns();
+                let reply = io.exchange(&command, self.timeout_ns);
+                self.exchange_ns = monotonic_now_ns().saturating_sub(exchange_start_ns);
+                if let Ok(state) = reply {
                     if state.angles_rad.iter().all(|a| a.is_finite()) {
                         measured = state.angles_rad;
                     }
@@ -860,9 +929,8 @@ impl<'r> LoopState<'r> {
                     self.voltages = command.values;
                 }
             }
-            let end_ns = monotonic_now_ns();
-            let compute_ns = self.timing.record_end(wake.deadline_ns, wake.woke_ns, end_ns);
             let tick = stop.tick + 1 + i;
+            let compute_ns = self.end_tick(tick, &wake);
             let record = TickRecord {
                 tick,
                 time_s: tick as f64 * config.period_s,

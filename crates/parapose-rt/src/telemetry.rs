@@ -216,6 +216,12 @@ impl TelemetrySender {
         self.dropped
     }
 
+    /// Items waiting for the logger, and the ring's capacity.
+    pub fn backlog(&self) -> (u64, u64) {
+        let capacity = self.producer.buffer().capacity();
+        ((capacity - self.producer.slots()) as u64, capacity as u64)
+    }
+
     /// Send, waiting (sleeping 1 ms at a time) up to `timeout_ns` for room: for the stop record,
     /// after the loop's last tick, never inside a tick. `false` when it still did not fit, or when
     /// the receiver is gone.
