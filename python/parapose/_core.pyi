@@ -398,21 +398,25 @@ class RobotEmulator:
     def stop(self) -> None: ...
 
 # --- runtime (runtime.rs) ------------------------------------------------------------------------
-# start_run(...) validates the experiment (every setpoint reachable, the controller, the limits), opens
-# the tracker driver (None; {"kind": "serial", "device", "baud", "angle_unit"}; {"kind": "udp", "bind"})
-# and the actuators ({"kind": "udp", "robot", "bind"} or a Python object with read_state(timeout_s) and
-# exchange(sequence, mode, values, timeout_s), each returning (angles_rad, voltages_v | None, flags) or
-# None for no reply), reads the robot's state, and starts the loop on its own thread. With an estimator
-# (the controller preset's, e.g. parapose-cascade, or `estimator`) the loop runs the cascade structure,
-# otherwise the thesis's (IK of the tracker pose). limits: the supervisor's keys (SI; the motion limits
-# max_setpoint_rate_rad_s, max_oscillation_rad: absent/None derived from the trajectory, inf off). wait() returns
-# the report dict: stop {code, name, message, tick, time_s, index, value, finished}, timing {ticks,
-# overruns, max_overrun_s, skipped_deadlines, period_s, period_error / lateness / compute as {p50_s,
-# p99_s, max_s, mean_s}}, sched_fifo, memory_lock, ticks_run, angle_only_ticks, tracker_samples_used,
+# start_run(...) validates the experiment (every setpoint reachable, the controller, the limits), opens the
+# tracker driver (None; {"kind": "serial", "device", "baud", "angle_unit"}; {"kind": "udp", "bind"}) and the
+# actuators ({"kind": "udp", "robot", "bind"} or a Python object with read_state(timeout_s) and
+# exchange(sequence, mode, values, timeout_s), each returning (angles_rad, voltages_v | None, flags) or None
+# for no reply), reads the robot's state, and starts the loop on its own thread. With an estimator (the
+# controller preset's, e.g. parapose-cascade, or `estimator`) the loop runs the cascade structure, otherwise
+# the thesis's (IK of the tracker pose). limits: the supervisor's keys (SI; the motion limits
+# max_setpoint_rate_rad_s, max_oscillation_rad: absent/None derived from the trajectory, inf off). wait()
+# returns the report dict: stop {code, name, message, tick, time_s, index, value, finished}, timing {ticks,
+# overruns, max_overrun_s, skipped_deadlines, period_s, period_error / lateness / compute as {p50_s, p99_s,
+# max_s, mean_s}}, sched_fifo, memory_lock, ticks_run, angle_only_ticks, tracker_samples_used,
 # commands_sent, missed_replies, telemetry_dropped, final_estimate (6), motion {max_setpoint_rate_rad_s,
 # max_oscillation_rad (None: off), peak_setpoint_rate_rad_s, peak_setpoint_rate_joint, peak_oscillation_rad,
-# peak_oscillation_joint (0-based)}, log {path, messages,
-# ticks_received} | None, tracker {kind, counts}, actuators {kind, counts, driver_error}.
+# peak_oscillation_joint (0-based)}, overruns_explained {threshold_s, count, by_cause {steal, page_fault,
+# preempted, compute, logger_backlog, unknown}, run_delay_available, histogram_edges_s, histogram (every
+# overrun by size), largest [{tick, overrun_s, lateness_s, compute_s, cpu_s, exchange_s, run_delay_s, host_s,
+# vm_steal_s, minor_faults, major_faults, voluntary_switches, involuntary_switches, logger_backlog,
+# cause}]}, log {path, messages, ticks_received} | None, tracker {kind, counts}, actuators {kind, counts,
+# driver_error}.
 # STOP_CODES: (number, name, message) of every stop code.
 
 __all__ += ["STOP_CODES", "RunError", "RuntimeRun", "read_actuator_state", "start_run"]

@@ -24,14 +24,15 @@ use numpy::PyReadonlyArray2;
 use parapose_core::model::LEG_COUNT;
 use parapose_core::protocol::{AngleUnit, CtrackFormat, CtrackStats, PoseBounds};
 use parapose_rt::io::SlotTracker;
+use parapose_rt::overruns::OVERRUN_HISTOGRAM_EDGES_NS;
 use parapose_rt::serial_tracker::{SerialTracker, SerialTrackerStats};
 use parapose_rt::timing::{DurationSummary, TimingSummary};
 use parapose_rt::udp_actuators::{UdpActuatorStats, UdpActuators};
 use parapose_rt::udp_tracker::{UdpTracker, UdpTrackerStats};
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, EstimatorConfig, Experiment,
-    Grant, IoFault, LatestSample, LoggerOptions, MotionLimit, RealtimeRequest, RunOptions, RunReport,
-    RunStatus, Runtime, RuntimeConfig, RuntimeError, SafetyLimits, StopCode,
+    Grant, IoFault, LatestSample, LoggerOptions, MotionLimit, OverrunCause, OverrunSummary, RealtimeRequest,
+    RunOptions, RunReport, RunStatus, Runtime, RuntimeConfig, RuntimeError, SafetyLimits, StopCode,
 };
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -665,6 +666,7 @@ fn report_dict<'py>(py: Python<'py>, report: &RunReport) -> PyResult<Bound<'py, 
     motion.set_item("peak_oscillation_rad", report.peak_oscillation.value)?;
     motion.set_item("peak_oscillation_joint", report.peak_oscillation.joint)?;
     out.set_item("motion", motion)?;
+    out.set_item("overruns_explained", overruns_dict(py, &report.overruns)?)?;
     let log = match &report.log {
         None => None,
         Some(summary) => {
@@ -676,6 +678,46 @@ fn report_dict<'py>(py: Python<'py>, report: &RunReport) -> PyResult<Bound<'py, 
         }
     };
     out.set_item("log", log)?;
+    Ok(out)
+}
+
+/// The explained overruns (SI seconds): counts by cause and the largest, each with its window's
+/// figures (see `parapose_rt::overruns`).
+fn overruns_dict<'py>(py: Python<'py>, summary: &OverrunSummary) -> PyResult<Bound<'py, PyDict>> {
+    let s = |ns: u64| ns as f64 * 1e-9;
+    let out = PyDict::new(py);
+    out.set_item("threshold_s", s(summary.threshold_ns))?;
+    out.set_item("count", summary.count)?;
+    let by_cause = PyDict::new(py);
+    for (cause, count) in OverrunCause::ALL.iter().zip(summary.by_cause) {
+        by_cause.set_item(cause.name(), count)?;
+    }
+    out.set_item("by_cause", by_cause)?;
+    out.set_item("run_delay_available", summary.run_delay_available)?;
+    let edges: Vec<f64> = OVERRUN_HISTOGRAM_EDGES_NS.iter().map(|ns| s(*ns)).collect();
+    out.set_item("histogram_edges_s", edges)?;
+    out.set_item("histogram", summary.histogram.to_vec())?;
+    let largest = PyList::empty(py);
+    for r in summary.largest.iter().flatten() {
+        let d = PyDict::new(py);
+        d.set_item("tick", r.tick)?;
+        d.set_item("overrun_s", s(r.overrun_ns))?;
+        d.set_item("lateness_s", s(r.lateness_ns))?;
+        d.set_item("compute_s", s(r.compute_ns))?;
+        d.set_item("cpu_s", s(r.cpu_ns))?;
+        d.set_item("exchange_s", s(r.exchange_ns))?;
+        d.set_item("run_delay_s", s(r.run_delay_ns))?;
+        d.set_item("host_s", s(r.host_ns))?;
+        d.set_item("vm_steal_s", s(r.vm_steal_ns))?;
+        d.set_item("minor_faults", r.minor_faults)?;
+        d.set_item("major_faults", r.major_faults)?;
+        d.set_item("voluntary_switches", r.voluntary_switches)?;
+        d.set_item("involuntary_switches", r.involuntary_switches)?;
+        d.set_item("logger_backlog", r.logger_backlog)?;
+        d.set_item("cause", r.cause.name())?;
+        largest.append(d)?;
+    }
+    out.set_item("largest", largest)?;
     Ok(out)
 }
 

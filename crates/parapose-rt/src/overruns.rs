@@ -8,7 +8,9 @@
 //! loop planned to sleep `s = max(0, (deadline − spin) − e_prev)`. With the counters' deltas over
 //! it ([`ThreadCounters`]: CPU `c`, run delay `r`) and the exchange's wall time `x`, the time the
 //! tick waited for the actuators is at least `w = max(0, x − c − r)`:
-//! - *compute* `= max(0, c − spin) + w`: the tick's own work, the actuators' reply included;
+//! - *compute* `= max(0, c − spin) + w`: the tick's own work, the actuators' reply included (and
+//!   with it a late wake-up from the exchange's wait: the counters cannot tell a reply that came
+//!   late from a kernel that woke the loop late; `exchange_ns` shows how long it took);
 //! - *preempted* `= r`: runnable, waiting for a CPU another thread had;
 //! - *host* `= window − s − c − r − w` (at least 0): neither running, nor waiting in this kernel's
 //!   run queue, nor sleeping or waiting by its own choice — the time the hypervisor did not run the
@@ -29,6 +31,10 @@ use crate::host_counters::ThreadCounters;
 pub const OVERRUN_EXPLAIN_THRESHOLD_NS: u64 = 2_000_000;
 /// The largest this many explained overruns are kept.
 pub const OVERRUN_TABLE_LEN: usize = 16;
+/// Upper edges of the overrun histogram's buckets, ns (every overrun, explained or not; the last
+/// bucket holds what is above the last edge).
+pub const OVERRUN_HISTOGRAM_EDGES_NS: [u64; 6] =
+    [500_000, 1_000_000, 2_000_000, 5_000_000, 10_000_000, 20_000_000];
 
 /// Why a tick overran.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -88,6 +94,8 @@ pub struct OverrunRecord {
     pub compute_ns: u64,
     /// The thread's CPU time.
     pub cpu_ns: u64,
+    /// Wall time of the actuator exchange (a late wake-up from its wait included).
+    pub exchange_ns: u64,
     /// Waiting runnable for a CPU.
     pub run_delay_ns: u64,
     /// Neither running, nor queued, nor waiting by choice: the host's.
@@ -148,6 +156,9 @@ pub struct OverrunSummary {
     pub largest: [Option<OverrunRecord>; OVERRUN_TABLE_LEN],
     /// Whether the thread's run delay was available (without it, preemption reads as host time).
     pub run_delay_available: bool,
+    /// Every overrun by size: bucket `i` counts those up to [`OVERRUN_HISTOGRAM_EDGES_NS`]`[i]`
+    /// (above the previous edge), the last those above the last edge.
+    pub histogram: [u64; 7],
 }
 
 /// The accounting, fixed size.
@@ -186,6 +197,7 @@ impl OverrunLog {
             by_cause: [0; 6],
             largest: [None; OVERRUN_TABLE_LEN],
             run_delay_available,
+            histogram: [0; 7],
         };
         Self { period_ns, summary }
     }
@@ -193,7 +205,9 @@ impl OverrunLog {
     /// Judge one tick; an overrun above the threshold is counted and, when among the largest,
     /// kept. Returns its record.
     pub fn account(&mut self, w: &TickWindow) -> Option<OverrunRecord> {
-        let overrun_ns = w.end_ns.checked_sub(w.deadline_ns + self.period_ns)?;
+        let overrun_ns = w.end_ns.checked_sub(w.deadline_ns + self.period_ns).filter(|ns| *ns > 0)?;
+        let bucket = OVERRUN_HISTOGRAM_EDGES_NS.iter().position(|edge| overrun_ns <= *edge);
+        self.summary.histogram[bucket.unwrap_or(OVERRUN_HISTOGRAM_EDGES_NS.len())] += 1;
         if overrun_ns <= self.summary.threshold_ns {
             return None;
         }
@@ -212,6 +226,7 @@ impl OverrunLog {
             lateness_ns: w.woke_ns.saturating_sub(w.deadline_ns),
             compute_ns: c.cpu_ns.saturating_sub(w.spin_ns) + exchange_wait_ns,
             cpu_ns: c.cpu_ns,
+            exchange_ns: w.exchange_ns,
             run_delay_ns: c.run_delay_ns,
             host_ns,
             vm_steal_ns: w.vm_steal_ns,
@@ -309,6 +324,8 @@ mod tests {
         assert_eq!(summary.count, 6);
         assert_eq!(summary.by_cause.iter().sum::<u64>(), summary.count);
         assert_eq!(summary.by_cause, [1; 6]);
+        // Every overrun by size: 1.5 ms, 3.3, 4.0 (twice), 4.3, 5.3 and 5.3 ms.
+        assert_eq!(summary.histogram, [0, 0, 1, 4, 2, 0, 0]);
         // The table: largest first.
         let overruns: Vec<u64> = summary.largest.iter().flatten().map(|r| r.overrun_ns).collect();
         assert_eq!(overruns.len(), 6);

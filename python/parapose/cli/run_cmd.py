@@ -106,6 +106,15 @@ def run_report(result: RunResult) -> Report:
         f"{report['angle_only_ticks']} ticks angle-only; "
         f"actuators: {report['commands_sent']} commands, {report['missed_replies']} missed replies",
     ]
+    explained = report.get("overruns_explained")
+    if explained and explained["count"]:
+        causes = ", ".join(f"{name} {n}" for name, n in explained["by_cause"].items() if n)
+        worst = explained["largest"][0]
+        lines.append(
+            f"overruns > {explained['threshold_s'] * 1e3:g} ms: {explained['count']} ({causes}); the largest "
+            f"{worst['overrun_s'] * 1e3:.2f} ms at tick {worst['tick']}: {worst['cause']} "
+            "(docs/run-file.md, Overruns)"
+        )
     if result.plan.move is not None:
         lines.append(f"move to the start: {result.plan.move.duration:.2f} s")
     if result.metrics:

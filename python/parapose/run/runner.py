@@ -221,7 +221,8 @@ class RunResult:
         The setpoints that were run.
     report : dict
         The runtime's report: ``stop`` (code, name, message, tick, time_s, finished), ``timing``
-        (period error, lateness and compute p50/p99/max in s, overruns), ``sched_fifo``,
+        (period error, lateness and compute p50/p99/max in s, overruns), ``overruns_explained`` (the
+        overruns above 2 ms by cause and the largest, docs/run-file.md "Overruns"), ``sched_fifo``,
         ``memory_lock``, counts, ``tracker`` and ``actuators`` driver statistics, ``log``.
     interrupted : bool
         Whether Ctrl-C asked for the stop.
