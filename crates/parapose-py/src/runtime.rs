@@ -26,14 +26,15 @@ use numpy::PyReadonlyArray2;
 use parapose_core::model::LEG_COUNT;
 use parapose_core::protocol::{AngleUnit, CtrackFormat, CtrackStats, PoseBounds};
 use parapose_rt::io::SlotTracker;
+use parapose_rt::overruns::OVERRUN_HISTOGRAM_EDGES_NS;
 use parapose_rt::serial_tracker::{SerialTracker, SerialTrackerStats};
 use parapose_rt::timing::{DurationSummary, TimingSummary};
 use parapose_rt::udp_actuators::{UdpActuatorStats, UdpActuators};
 use parapose_rt::udp_tracker::{UdpTracker, UdpTrackerStats};
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, EstimatorConfig, Experiment,
-    Grant, IoFault, LatestSample, LoggerOptions, RealtimeRequest, RunOptions, RunReport, RunStatus, Runtime,
-    RuntimeConfig, RuntimeError, SafetyLimits, StopCode, StopRequest,
+    Grant, IoFault, LatestSample, LoggerOptions, MotionLimit, OverrunCause, OverrunSummary, RealtimeRequest,
+    RunOptions, RunReport, RunStatus, Runtime, RuntimeConfig, RuntimeError, SafetyLimits, StopCode, StopRequest,
 };
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -301,7 +302,18 @@ fn command_mode(name: &str) -> PyResult<CommandMode> {
     }
 }
 
-/// `None` or a dict of [`SafetyLimits`] fields over the defaults.
+/// A motion limit: absent or `None` → derived from the trajectory, `inf` → off, else the value
+/// (checked by the runtime: finite and `> 0`).
+fn motion_limit(f: &mut Fields<'_>, key: &'static str) -> PyResult<MotionLimit> {
+    Ok(match f.float(key)? {
+        None => MotionLimit::Derived,
+        Some(value) if value == f64::INFINITY => MotionLimit::Off,
+        Some(value) => MotionLimit::Limit(value),
+    })
+}
+
+/// `None` or a dict of [`SafetyLimits`] fields over the defaults (the motion limits: see
+/// [`motion_limit`]).
 fn safety_limits(object: Option<&Bound<'_, PyAny>>) -> PyResult<SafetyLimits> {
     let d = SafetyLimits::default();
     let Some(object) = object.filter(|o| !o.is_none()) else {
@@ -320,6 +332,10 @@ fn safety_limits(object: Option<&Bound<'_, PyAny>>) -> PyResult<SafetyLimits> {
         voltage_limit_v: f.float_or("voltage_limit_v", d.voltage_limit_v)?,
         hold_s: f.float_or("hold_s", d.hold_s)?,
         ramp_s: f.float_or("ramp_s", d.ramp_s)?,
+        max_setpoint_rate_rad_s: motion_limit(&mut f, "max_setpoint_rate_rad_s")?,
+        max_oscillation_rad: motion_limit(&mut f, "max_oscillation_rad")?,
+        oscillation_cutoff_hz: f.float_or("oscillation_cutoff_hz", d.oscillation_cutoff_hz)?,
+        oscillation_window_s: f.float_or("oscillation_window_s", d.oscillation_window_s)?,
     };
     f.finish()?;
     Ok(limits)
@@ -668,6 +684,16 @@ fn report_dict<'py>(py: Python<'py>, report: &RunReport) -> PyResult<Bound<'py, 
     out.set_item("missed_replies", report.missed_replies)?;
     out.set_item("telemetry_dropped", report.telemetry_dropped)?;
     out.set_item("final_estimate", PyList::new(py, report.final_estimate)?)?;
+    let motion = PyDict::new(py);
+    let limit = |value: f64| value.is_finite().then_some(value);
+    motion.set_item("max_setpoint_rate_rad_s", limit(report.motion_limits.setpoint_rate_rad_s))?;
+    motion.set_item("max_oscillation_rad", limit(report.motion_limits.oscillation_rad))?;
+    motion.set_item("peak_setpoint_rate_rad_s", report.peak_setpoint_rate.value)?;
+    motion.set_item("peak_setpoint_rate_joint", report.peak_setpoint_rate.joint)?;
+    motion.set_item("peak_oscillation_rad", report.peak_oscillation.value)?;
+    motion.set_item("peak_oscillation_joint", report.peak_oscillation.joint)?;
+    out.set_item("motion", motion)?;
+    out.set_item("overruns_explained", overruns_dict(py, &report.overruns)?)?;
     let log = match &report.log {
         None => None,
         Some(summary) => {
@@ -680,6 +706,46 @@ fn report_dict<'py>(py: Python<'py>, report: &RunReport) -> PyResult<Bound<'py, 
         }
     };
     out.set_item("log", log)?;
+    Ok(out)
+}
+
+/// The explained overruns (SI seconds): counts by cause and the largest, each with its window's
+/// figures (see `parapose_rt::overruns`).
+fn overruns_dict<'py>(py: Python<'py>, summary: &OverrunSummary) -> PyResult<Bound<'py, PyDict>> {
+    let s = |ns: u64| ns as f64 * 1e-9;
+    let out = PyDict::new(py);
+    out.set_item("threshold_s", s(summary.threshold_ns))?;
+    out.set_item("count", summary.count)?;
+    let by_cause = PyDict::new(py);
+    for (cause, count) in OverrunCause::ALL.iter().zip(summary.by_cause) {
+        by_cause.set_item(cause.name(), count)?;
+    }
+    out.set_item("by_cause", by_cause)?;
+    out.set_item("run_delay_available", summary.run_delay_available)?;
+    let edges: Vec<f64> = OVERRUN_HISTOGRAM_EDGES_NS.iter().map(|ns| s(*ns)).collect();
+    out.set_item("histogram_edges_s", edges)?;
+    out.set_item("histogram", summary.histogram.to_vec())?;
+    let largest = PyList::empty(py);
+    for r in summary.largest.iter().flatten() {
+        let d = PyDict::new(py);
+        d.set_item("tick", r.tick)?;
+        d.set_item("overrun_s", s(r.overrun_ns))?;
+        d.set_item("lateness_s", s(r.lateness_ns))?;
+        d.set_item("compute_s", s(r.compute_ns))?;
+        d.set_item("cpu_s", s(r.cpu_ns))?;
+        d.set_item("exchange_s", s(r.exchange_ns))?;
+        d.set_item("run_delay_s", s(r.run_delay_ns))?;
+        d.set_item("host_s", s(r.host_ns))?;
+        d.set_item("vm_steal_s", s(r.vm_steal_ns))?;
+        d.set_item("minor_faults", r.minor_faults)?;
+        d.set_item("major_faults", r.major_faults)?;
+        d.set_item("voluntary_switches", r.voluntary_switches)?;
+        d.set_item("involuntary_switches", r.involuntary_switches)?;
+        d.set_item("logger_backlog", r.logger_backlog)?;
+        d.set_item("cause", r.cause.name())?;
+        largest.append(d)?;
+    }
+    out.set_item("largest", largest)?;
     Ok(out)
 }
 

@@ -24,8 +24,11 @@ pub mod clock;
 pub mod emulator;
 pub mod estimator;
 pub mod frozen_tracker;
+pub mod host_counters;
 pub mod io;
 pub mod logger;
+pub mod motion;
+pub mod overruns;
 pub mod reader_thread;
 pub mod runtime;
 pub mod schedule;
@@ -46,6 +49,8 @@ pub use io::{
     TrackerSample, TrackerSource, STATE_FLAG_AT_LIMIT, STATE_FLAG_FAULT, STATE_FLAG_STOPPED,
 };
 pub use logger::{start_logger, LogError, LogSummary, LoggerOptions, McapLogger};
+pub use motion::{MotionLimit, MotionLimits, MotionPeak};
+pub use overruns::{OverrunCause, OverrunRecord, OverrunSummary};
 pub use runtime::{
     ControlStructure, Experiment, RunOptions, RunReport, Runtime, RuntimeConfig, RuntimeError,
     TrajectoryClock,
