@@ -205,7 +205,7 @@ REFUSALS = [
     ),
     (MINIMAL + "[feedback]\nrate_hz = 29.0\n", "unknown_key", "feedback.rate_hz", 'kind = "tracker"'),
     (MINIMAL + "[feedback]\nkind = 'traker'\n", "unknown_choice", "feedback.kind", "did you mean 'tracker'"),
-    (MINIMAL + TRACKER.replace("29.0", "0.0"), "out_of_range", "feedback.rate_hz", "> 0"),
+    (MINIMAL + TRACKER.replace("29.0", "0.0"), "out_of_range", "feedback.rate_hz", "in [1, 10000] Hz"),
     (
         MINIMAL + TRACKER + "dropout_probability = 1.5\n",
         "out_of_range",
@@ -312,7 +312,7 @@ REFUSALS = [
     ("disturbances = 3\n" + MINIMAL, "wrong_type", "disturbances", "array of tables"),
     ("[scenario]\nseed = -1\n" + MINIMAL, "wrong_type", "scenario.seed", "integer"),
     ("[scenario]\nseed = 1.5\n" + MINIMAL, "wrong_type", "scenario.seed", "integer"),
-    ("[simulation]\nstep_ms = 0\n" + MINIMAL, "out_of_range", "simulation.step_ms", "> 0"),
+    ("[simulation]\nstep_ms = 0\n" + MINIMAL, "out_of_range", "simulation.step_ms", "in [0.05, 1000] ms"),
     (
         "[metrics]\nsteady_state_percent = 120\n" + MINIMAL,
         "out_of_range",

@@ -39,6 +39,15 @@ from .actuator_models import ActuatorModels, load_actuator_models
 from .actuators import MAX_SPREAD
 from .config import preset_names
 from .errors import InvalidInputError, ParaposeError, RobotConfigError
+from .ranges import (
+    LATENCY_S,
+    MAX_SIMULATION_SAMPLES,
+    RUN_DURATION_S,
+    SIMULATION_STEP_S,
+    TRACKER_RATE_HZ,
+    Range,
+    too_many_samples,
+)
 from .robot import Robot
 from .trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
 
@@ -190,11 +199,15 @@ class _Table:
             raise self.error(key, "wrong_type", f"expected true or false, got {_kind(value)}")
         return bool(value)
 
-    def integer(self, key: str, default: int) -> int:
-        """An integer in ``[0, 2**64)`` (a seed)."""
+    def integer(self, key: str, default: int, *, within: Range | None = None) -> int:
+        """An integer in ``[0, 2**64)`` (a seed), or in ``within`` (a count)."""
         present, value = self._get(key, default, "")
         if present and (isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < 2**64):
             raise self.error(key, "wrong_type", f"expected an integer in [0, 2**64), got {_kind(value)}")
+        if present and within is not None and not within.contains(value):
+            raise self.error(
+                key, "out_of_range", f"{value} is out of range; give an integer {within.describe()}"
+            )
         return int(value)
 
     def _number(self, key: str, value: object, unit: _Unit, what: str) -> float:
@@ -215,13 +228,21 @@ class _Table:
         minimum: float | None = None,
         maximum: float | None = None,
         positive: bool = False,
+        within: Range | None = None,
         fix: str = "",
     ) -> float:
-        """A finite number, range-checked in file units, returned in SI."""
+        """A finite number, range-checked in file units (``minimum``, ``maximum``, ``positive``) or
+        against a sizing range of :mod:`parapose.ranges` (SI, ``within``), returned in SI."""
         present, value = self._get(key, default, fix)
         if not present:
             return float(value)
         number = self._number(key, value, unit, "value")
+        if within is not None and not within.contains(unit.to_si(number)):
+            with_unit = f" {unit.name}" if unit.name else ""
+            limits = within.describe(1.0 / unit.to_si(1.0), unit.name)
+            raise self.error(
+                key, "out_of_range", f"{number:g}{with_unit} is out of range; give a value {limits}"
+            )
         if (
             (positive and number <= 0)
             or (minimum is not None and number < minimum)
@@ -521,13 +542,18 @@ class Scenario:
         Raises
         ------
         InvalidInputError
-            A duration that is not finite and > 0, or longer than the CSV file.
+            ``invalid_duration``: a duration that is not in (0, 24 h], or longer than the CSV file;
+            ``too_many_samples``: more than :data:`~parapose.ranges.MAX_SIMULATION_SAMPLES` steps.
         """
         duration = self.duration_s if duration_s is None else float(duration_s)
-        if not (math.isfinite(duration) and duration > 0):
+        if not RUN_DURATION_S.contains(duration):
             raise InvalidInputError(
-                f"duration: {duration_s!r} s, must be finite and > 0", code="invalid_duration"
+                f"duration: {duration_s!r} s, must be {RUN_DURATION_S.describe(unit='s')}",
+                code="invalid_duration",
             )
+        problem = too_many_samples(duration, 1.0 / self.step_s, MAX_SIMULATION_SAMPLES)
+        if problem is not None:
+            raise InvalidInputError(f"duration: {problem}", code="too_many_samples")
         if self.csv_trajectory is None:
             return thesis_trajectory(self.trajectory_name, duration, 1.0 / self.step_s)
         return _first_part(self.csv_trajectory, duration, self.step_s)
@@ -576,8 +602,12 @@ def _robot(table: _Table, key: str, base_dir: Path, default: Any = _REQUIRED) ->
     )
 
 
-def _trajectory(table: _Table, base_dir: Path, step_s: float) -> tuple[str, float, Trajectory | None]:
-    """``[trajectory]``: exactly one of ``thesis`` and ``csv``, and ``duration_s``."""
+def _trajectory(
+    table: _Table, base_dir: Path, step_s: float, max_samples: int = MAX_SIMULATION_SAMPLES
+) -> tuple[str, float, Trajectory | None]:
+    """``[trajectory]``: exactly one of ``thesis`` and ``csv``, and ``duration_s``: at most 24 h and
+    ``max_samples`` samples at the step ``step_s`` (a CSV file's own span too, before it is
+    resampled on the step grid)."""
     if table.has("thesis") == table.has("csv"):
         problem = "give one" if not table.has("thesis") else "give only one"
         raise table.error(
@@ -592,11 +622,21 @@ def _trajectory(table: _Table, base_dir: Path, step_s: float) -> tuple[str, floa
     else:
         name = table.text("csv")
         try:
-            csv = load_trajectory_csv(base_dir / name, rate_hz=1.0 / step_s, name=name)
+            csv = load_trajectory_csv(base_dir / name, name=name)
+        except InvalidInputError as error:
+            raise table.error("csv", "bad_trajectory", str(error)) from None
+        span = too_many_samples(csv.duration, 1.0 / step_s, max_samples)
+        if span is not None:
+            raise table.error("csv", "too_many_samples", f"the file spans {span}")
+        try:
+            csv = csv.resample(1.0 / step_s)
         except InvalidInputError as error:
             raise table.error("csv", "bad_trajectory", str(error)) from None
         default = csv.duration
-    duration = table.number("duration_s", _S, default, positive=True)
+    duration = table.number("duration_s", _S, default, within=RUN_DURATION_S)
+    problem = too_many_samples(duration, 1.0 / step_s, max_samples)
+    if problem is not None:
+        raise table.error("duration_s", "too_many_samples", problem)
     if csv is not None:
         try:
             _first_part(csv, duration, step_s)
@@ -616,8 +656,8 @@ def _feedback(table: _Table) -> TrackerFeedback | None:
         table.finish('only a tracker has this key; set kind = "tracker" or remove it')
         return None
     return TrackerFeedback(
-        rate_hz=table.number("rate_hz", _HZ, positive=True, fix=_TRACKER_FIX),
-        latency_s=table.number("latency_ms", _MS, minimum=0.0, fix=_TRACKER_FIX),
+        rate_hz=table.number("rate_hz", _HZ, within=TRACKER_RATE_HZ, fix=_TRACKER_FIX),
+        latency_s=table.number("latency_ms", _MS, within=LATENCY_S, fix=_TRACKER_FIX),
         position_sigma_m=table.number("noise_sigma_mm", _MM, minimum=0.0, fix=_TRACKER_FIX),
         angle_sigma_rad=table.number("noise_sigma_mrad", _MRAD, minimum=0.0, fix=_TRACKER_FIX),
         dropout_probability=table.number("dropout_probability", _ONE, 0.0, minimum=0.0, maximum=1.0),
@@ -684,7 +724,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> Scenario:
     name, description = head.text("name", default_name), head.text("description", "")
     seed = _finished(head, head.integer("seed", 0))
     simulation = root.table("simulation")
-    step_s = _finished(simulation, simulation.number("step_ms", _MS, 1e-3, positive=True))
+    step_s = _finished(simulation, simulation.number("step_ms", _MS, 1e-3, within=SIMULATION_STEP_S))
     robots = root.table("robots", required=True)
     plant_name, plant = _robot(robots, "plant", base_dir)
     model = _finished(robots, _robot(robots, "model", base_dir, default=plant_name)[1])

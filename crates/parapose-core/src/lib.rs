@@ -15,6 +15,7 @@
 //! - [`protocol`]: wire-format codecs: the thesis ASCII tracker frame, the binary pose and actuator
 //!   datagrams.
 //! - [`presets`]: built-in robots.
+//! - [`ranges`]: the ranges of the settings that size a buffer or a loop.
 #![warn(missing_docs)]
 
 pub mod actuator;
@@ -26,6 +27,7 @@ pub mod model;
 pub mod pose;
 pub mod presets;
 pub mod protocol;
+pub mod ranges;
 pub mod sim;
 pub mod trajectory;
 

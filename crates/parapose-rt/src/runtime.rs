@@ -53,6 +53,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use parapose_core::actuator::{ActuatorError, Servo, ServoParams};
 use parapose_core::control::{Controller, ControllerSpec, ControllerSpecError, JointController};
 use parapose_core::kinematics::{inverse_kinematics, LegStatus};
+use parapose_core::ranges::{
+    LOOP_PERIOD_S, MAX_RUN_SAMPLES, MAX_TELEMETRY_CAPACITY, STOP_PHASE_S, TRACKER_INTERVAL_S, TRACKER_LATENCY_S,
+};
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
 
 use crate::clock::{monotonic_now_ns, seconds_to_ns};
@@ -109,7 +112,7 @@ impl ControlStructure {
 /// The loop's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RuntimeConfig {
-    /// Loop period `T`, s (finite, `> 0`; 1 kHz default). The trajectory has one setpoint per
+    /// Loop period `T`, s (the core's `LOOP_PERIOD_S`: 0.05 ms to 1 s; 1 kHz default). The trajectory has one setpoint per
     /// period.
     pub period_s: f64,
     /// What the commands are.
@@ -128,7 +131,7 @@ pub struct RuntimeConfig {
     /// to the deadline). Absorbs the OS timer's wake-up latency at the cost of up to
     /// `wake_spin_s / period_s` of one CPU ([`FixedRate::with_spin_ns`]).
     pub wake_spin_s: f64,
-    /// Telemetry ring capacity, items (`>= 16`).
+    /// Telemetry ring capacity, items (16 to 2²⁰).
     pub telemetry_capacity: usize,
     /// What advances the trajectory.
     pub trajectory_clock: TrajectoryClock,
@@ -326,8 +329,8 @@ impl Runtime {
     /// controller and servo valid, the settings in range. Nothing moves.
     pub fn new(experiment: Experiment, config: RuntimeConfig) -> Result<Self, RuntimeError> {
         let period = config.period_s;
-        if !(period.is_finite() && period > 0.0) {
-            return Err(invalid("period_s", period, "finite and > 0"));
+        if !LOOP_PERIOD_S.contains(period) {
+            return Err(invalid("period_s", period, LOOP_PERIOD_S.expected));
         }
         let timeout = config.exchange_timeout_s;
         if !(timeout > 0.0 && timeout < period) {
@@ -339,15 +342,21 @@ impl Runtime {
         }
         config.estimator.spec.validate().map_err(RuntimeError::Estimator)?;
         let interval = config.estimator.tracker_interval_s;
-        if !(interval.is_finite() && interval > 0.0) {
-            return Err(invalid("estimator.tracker_interval_s", interval, "finite and > 0"));
+        if !TRACKER_INTERVAL_S.contains(interval) {
+            return Err(invalid("estimator.tracker_interval_s", interval, TRACKER_INTERVAL_S.expected));
         }
         let latency = config.estimator.tracker_latency_s;
-        if !(latency.is_finite() && latency >= 0.0) {
-            return Err(invalid("estimator.tracker_latency_s", latency, "finite and >= 0"));
+        if !TRACKER_LATENCY_S.contains(latency) {
+            return Err(invalid("estimator.tracker_latency_s", latency, TRACKER_LATENCY_S.expected));
         }
-        if config.telemetry_capacity < 16 {
-            return Err(invalid("telemetry_capacity", config.telemetry_capacity as f64, ">= 16"));
+        let capacity = config.telemetry_capacity;
+        if !(16..=MAX_TELEMETRY_CAPACITY).contains(&capacity) {
+            return Err(invalid("telemetry_capacity", capacity as f64, "in [16, 1048576] items"));
+        }
+        for (field, value) in [("limits.hold_s", config.limits.hold_s), ("limits.ramp_s", config.limits.ramp_s)] {
+            if !STOP_PHASE_S.contains(value) {
+                return Err(invalid(field, value, STOP_PHASE_S.expected));
+            }
         }
         config.limits.validate()?;
         Servo::new(config.servo)?;
@@ -355,6 +364,10 @@ impl Runtime {
         let samples = experiment.setpoints.len();
         if samples < 2 {
             return Err(RuntimeError::TrajectoryTooShort { samples });
+        }
+        if samples > MAX_RUN_SAMPLES {
+            let expected = "at most 100000000 setpoints (27.8 h at 1 kHz); shorten the trajectory or lower the rate";
+            return Err(invalid("setpoints", samples as f64, expected));
         }
         let mut feedforward = Vec::with_capacity(samples);
         for (sample, setpoint) in experiment.setpoints.iter().enumerate() {

@@ -8,27 +8,13 @@ line ``parapose: error: <message>`` on stderr. With ``--json`` stdout carries on
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-from parapose import __version__
-from parapose.errors import ParaposeError
-
-from . import (
-    calibrate_cmd,
-    check_cmd,
-    demo_cmd,
-    emulate_cmd,
-    identify_cmd,
-    kinematics_cmd,
-    robot_cmd,
-    run_cmd,
-    runlog_cmd,
-    simulate_cmd,
-    tune_cmd,
-    workspace_cmd,
-)
-from .common import Parser, Report, UsageError, to_json
+if TYPE_CHECKING:
+    from .common import Parser, Report
 
 __all__ = ["build_parser", "main"]
 
@@ -60,6 +46,25 @@ Run 'parapose COMMAND --help' for a command's options and units.
 
 def build_parser() -> Parser:
     """The parser of the whole command line, every sub-command registered."""
+    # Imported here, not at the top: `main` catches a Ctrl-C during these (slow) imports.
+    from parapose import __version__
+
+    from . import (
+        calibrate_cmd,
+        check_cmd,
+        demo_cmd,
+        emulate_cmd,
+        identify_cmd,
+        kinematics_cmd,
+        robot_cmd,
+        run_cmd,
+        runlog_cmd,
+        simulate_cmd,
+        tune_cmd,
+        workspace_cmd,
+    )
+    from .common import Parser
+
     parser = Parser(prog="parapose", description=_DESCRIPTION, epilog=_EPILOG)
     parser.add_argument("--version", action="version", version=f"parapose {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -88,6 +93,8 @@ def _fail(message: str, code: int) -> int:
 
 
 def _emit(report: Report, as_json: bool) -> None:
+    from .common import to_json
+
     print(to_json(report.data) if as_json else report.text)
 
 
@@ -102,8 +109,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        The exit code: 0 success, 1 Parapose error, 2 usage error.
+        The exit code: 0 success, 1 Parapose error, 2 usage error, 130 interrupted (Ctrl-C, at any
+        moment from the imports on: one line on stderr, no traceback).
     """
+    try:
+        return _run(argv)
+    except KeyboardInterrupt:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C does not cut the message
+        return _fail("interrupted", 130)
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    """:func:`main` without the Ctrl-C handling: imports, parses, dispatches, prints."""
+    from parapose.errors import ParaposeError
+
+    from .common import UsageError
+
     try:
         args = build_parser().parse_args(argv)
         report: Report = args.run(args)
@@ -117,10 +138,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(str(error), 2)
     except ParaposeError as error:
         return _fail(str(error), 1)
+    except MemoryError:
+        return _fail("out of memory; shorten the run (duration_s) or lower its rate", 1)
     except OSError as error:
         return _fail(f"{error.filename or ''}: {error.strerror or error}".lstrip(": "), 1)
-    except KeyboardInterrupt:
-        return _fail("interrupted", 130)
     except Exception as error:  # a bug: still one line, but say so
         return _fail(f"internal error ({type(error).__name__}: {error}); this is a bug, please report it", 1)
     return 0 if report.failure is None else _fail(report.failure, 1)

@@ -19,6 +19,22 @@ from typing import Any
 
 import numpy as np
 
+from ..ranges import (
+    LATENCY_S,
+    LOG_DECIMATION,
+    LOOP_RATE_HZ,
+    MAX_RUN_SAMPLES,
+    MISSED_REPLIES,
+    MOVE_ANGULAR_ACCELERATION,
+    MOVE_ANGULAR_JERK,
+    MOVE_ANGULAR_SPEED,
+    MOVE_LINEAR_ACCELERATION,
+    MOVE_LINEAR_JERK,
+    MOVE_LINEAR_SPEED,
+    STOP_PHASE_S,
+    TRACKER_RATE_HZ,
+    TRACKER_TIMEOUT_S,
+)
 from ..robot import Robot
 from ..scenario import (
     _DEG,
@@ -192,8 +208,8 @@ def _controller(table: _Table, base_dir: Path) -> tuple[ControllerConfig, dict[s
 
 def _tracker(table: _Table) -> tuple[DriverSpec, float, float]:
     kind = table.text("kind", fix='give "serial", "udp" or "none"', choices=["serial", "udp", "none"])
-    latency = table.number("latency_ms", _MS, 35.0e-3, minimum=0.0, maximum=1000.0)
-    rate = table.number("rate_hz", _HZ, 29.0, positive=True, maximum=10000.0)
+    latency = table.number("latency_ms", _MS, 35.0e-3, within=LATENCY_S)
+    rate = table.number("rate_hz", _HZ, 29.0, within=TRACKER_RATE_HZ)
     settings: dict[str, Any] = {}
     if kind == "serial":
         settings["device"] = table.text("device", fix='give the port, e.g. device = "/dev/ttyUSB0"')
@@ -231,12 +247,12 @@ def _safety(table: _Table) -> tuple[dict[str, Any], float]:
         ),
         "max_position_error_m": table.number("max_position_error_mm", _MM, 0.02, positive=True),
         "max_angle_error_rad": table.number("max_angle_error_deg", _DEG, 0.2, positive=True),
-        "tracker_degrade_after_s": table.number("tracker_degrade_after_s", _S, 0.2, positive=True),
-        "tracker_stop_after_s": table.number("tracker_stop_after_s", _S, 1.0, positive=True),
-        "max_missed_replies": table.integer("max_missed_replies", 2),
+        "tracker_degrade_after_s": table.number("tracker_degrade_after_s", _S, 0.2, within=TRACKER_TIMEOUT_S),
+        "tracker_stop_after_s": table.number("tracker_stop_after_s", _S, 1.0, within=TRACKER_TIMEOUT_S),
+        "max_missed_replies": table.integer("max_missed_replies", 2, within=MISSED_REPLIES),
         "voltage_limit_v": table.number("voltage_limit_v", _V, 10.0, positive=True, maximum=10.0),
-        "hold_s": table.number("hold_s", _S, 0.1, minimum=0.0),
-        "ramp_s": table.number("ramp_s", _S, 0.1, minimum=0.0),
+        "hold_s": table.number("hold_s", _S, 0.1, within=STOP_PHASE_S),
+        "ramp_s": table.number("ramp_s", _S, 0.1, within=STOP_PHASE_S),
     }
     if limits["tracker_stop_after_s"] < limits["tracker_degrade_after_s"]:
         raise table.error(
@@ -244,8 +260,6 @@ def _safety(table: _Table) -> tuple[dict[str, Any], float]:
             "out_of_range",
             "must be >= tracker_degrade_after_s (degrade first, then stop)",
         )
-    if limits["max_missed_replies"] < 1:
-        raise table.error("max_missed_replies", "out_of_range", "must be >= 1")
     speed = table.number("max_joint_speed_deg_s", _DEG_S, math.radians(120.0), positive=True)
     return _finished(table, limits), speed
 
@@ -293,16 +307,23 @@ def _move(table: _Table, trajectory: Trajectory) -> MoveLimits:
         table,
         MoveLimits(
             velocity=six(
-                table.number("max_speed_mm_s", _MM_S, 0.02, positive=True),
-                table.number("max_angular_speed_deg_s", _DEG_S, math.radians(5.0), positive=True),
+                table.number("max_speed_mm_s", _MM_S, 0.02, within=MOVE_LINEAR_SPEED),
+                table.number("max_angular_speed_deg_s", _DEG_S, math.radians(5.0), within=MOVE_ANGULAR_SPEED),
             ),
             acceleration=six(
-                table.number("max_acceleration_mm_s2", _MM_S2, 0.1, positive=True),
-                table.number("max_angular_acceleration_deg_s2", _DEG_S2, math.radians(25.0), positive=True),
+                table.number("max_acceleration_mm_s2", _MM_S2, 0.1, within=MOVE_LINEAR_ACCELERATION),
+                table.number(
+                    "max_angular_acceleration_deg_s2",
+                    _DEG_S2,
+                    math.radians(25.0),
+                    within=MOVE_ANGULAR_ACCELERATION,
+                ),
             ),
             jerk=six(
-                table.number("max_jerk_mm_s3", _MM_S3, 1.0, positive=True),
-                table.number("max_angular_jerk_deg_s3", _DEG_S3, math.radians(250.0), positive=True),
+                table.number("max_jerk_mm_s3", _MM_S3, 1.0, within=MOVE_LINEAR_JERK),
+                table.number(
+                    "max_angular_jerk_deg_s3", _DEG_S3, math.radians(250.0), within=MOVE_ANGULAR_JERK
+                ),
             ),
             tolerance_m=table.number("tolerance_mm", _MM, 0.05e-3, positive=True),
             tolerance_rad=table.number("tolerance_deg", _DEG, math.radians(0.005), positive=True),
@@ -320,7 +341,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
     model_name, model = _finished(robot, _robot(robot, "model", base_dir))
     controller, nominal = _controller(root.table("controller", required=True), base_dir)
     loop = root.table("loop")
-    rate_hz = loop.number("rate_hz", _HZ, 1000.0, minimum=10.0, maximum=10000.0)
+    rate_hz = loop.number("rate_hz", _HZ, 1000.0, within=LOOP_RATE_HZ)
     step_s = 1.0 / rate_hz
     exchange_timeout_s = loop.number("exchange_timeout_ms", _MS, 0.8e-3, positive=True)
     if exchange_timeout_s >= step_s:
@@ -340,7 +361,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
         )
     loop.finish()
     table = root.table("trajectory", required=True)
-    trajectory_name, duration_s, csv = _finished(table, _trajectory(table, base_dir, step_s))
+    trajectory_name, duration_s, csv = _finished(table, _trajectory(table, base_dir, step_s, MAX_RUN_SAMPLES))
     if csv is None:
         trajectory = thesis_trajectory(trajectory_name, duration_s, rate_hz=rate_hz)
     else:
@@ -351,9 +372,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
     limits, max_joint_speed = _safety(root.table("safety"))
     move = _move(root.table("move_to_start"), trajectory)
     log = root.table("log")
-    decimation = log.integer("decimation", 1)
-    if decimation < 1:
-        raise log.error("decimation", "out_of_range", "must be >= 1 (1: every tick)")
+    decimation = log.integer("decimation", 1, within=LOG_DECIMATION)
     log.finish()
     metrics = root.table("metrics")
     fraction = metrics.number("steady_state_percent", _ONE, 25.0, positive=True, maximum=100.0) / 100.0

@@ -2,12 +2,13 @@
 //! actuators: time step, pose feedback, noise, disturbances, seeds, stop limits, metrics.
 
 use super::disturbance::PoseStep;
-use super::error::{check, SimError};
+use super::error::{check, check_range, SimError};
 use super::noise::MeasurementNoise;
 use super::tracker::TrackerParams;
 use crate::estimator::EstimatorSpec;
 use crate::kinematics::FkOptions;
 use crate::metrics::MetricsOptions;
+use crate::ranges::{FK_ITERATIONS, LOOP_PERIOD_S};
 
 /// Default simulation step, s (1 kHz).
 pub const DEFAULT_DT_S: f64 = 1e-3;
@@ -67,7 +68,8 @@ impl StopLimits {
 /// The settings of a run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimConfig {
-    /// Fixed step, s (finite, `> 0`); the trajectory has one setpoint per step.
+    /// Fixed step, s ([`LOOP_PERIOD_S`]: 0.05 ms to 1 s); the trajectory has one setpoint per
+    /// step.
     pub dt_s: f64,
     /// The pose estimate the controller sees.
     pub feedback: PoseFeedback,
@@ -115,7 +117,7 @@ impl Default for SimConfig {
 impl SimConfig {
     /// `Ok(())` when every setting is in range.
     pub fn validate(&self) -> Result<(), SimError> {
-        check("dt_s", self.dt_s, "finite and > 0", |v| v > 0.0)?;
+        check_range("dt_s", self.dt_s, &LOOP_PERIOD_S)?;
         if let PoseFeedback::Tracker(params) = self.feedback {
             params.validate()?;
         }
@@ -142,13 +144,7 @@ impl SimConfig {
         let fk = &self.fk;
         check("fk.tolerance_m", fk.tolerance_m, "finite and > 0", |v| v > 0.0)?;
         check("fk.verify_tolerance_rad", fk.verify_tolerance_rad, "finite and > 0", |v| v > 0.0)?;
-        if fk.max_iterations == 0 {
-            return Err(SimError::InvalidParameter {
-                name: "fk.max_iterations",
-                value: 0.0,
-                expected: ">= 1",
-            });
-        }
+        check_range("fk.max_iterations", f64::from(fk.max_iterations), &FK_ITERATIONS)?;
         if let Some(angles) = self.initial_joint_angles_rad {
             for value in angles {
                 check("initial_joint_angles_rad", value, "finite", |_| true)?;

@@ -3,6 +3,7 @@
 use crate::actuator::ActuatorError;
 use crate::control::ControllerSpecError;
 use crate::kinematics::LegStatus;
+use crate::ranges::Range;
 
 /// Why a simulation (or one variant of a batch) was refused before its first step. Every
 /// variant names what to change; [`SimError::code`] is a stable machine-readable code. Faults
@@ -18,6 +19,18 @@ pub enum SimError {
         value: f64,
         /// The range accepted.
         expected: &'static str,
+    },
+    /// The trajectory has more samples than a simulation may record
+    /// ([`MAX_SIMULATION_SAMPLES`](crate::ranges::MAX_SIMULATION_SAMPLES)).
+    #[error(
+        "the trajectory has {samples} samples, more than the {max} a simulation may have; shorten the \
+         duration or lengthen the step"
+    )]
+    TooManySamples {
+        /// Samples found.
+        samples: usize,
+        /// The most accepted.
+        max: usize,
     },
     /// The trajectory has fewer than two samples.
     #[error(
@@ -87,6 +100,7 @@ impl SimError {
     pub fn code(&self) -> &'static str {
         match self {
             SimError::InvalidParameter { .. } => "invalid_parameter",
+            SimError::TooManySamples { .. } => "too_many_samples",
             SimError::TrajectoryTooShort { .. } => "trajectory_too_short",
             SimError::NonFiniteSetpoint { .. } => "non_finite_setpoint",
             SimError::InfeasibleSetpoint { .. } => "infeasible_setpoint",
@@ -127,4 +141,10 @@ pub(crate) fn check(
     } else {
         Err(SimError::InvalidParameter { name, value, expected })
     }
+}
+
+/// `Ok(value)` when `value` is within `range` ([`crate::ranges`]); otherwise `InvalidParameter`
+/// naming `name` and the range.
+pub(crate) fn check_range(name: &'static str, value: f64, range: &Range) -> Result<f64, SimError> {
+    check(name, value, range.expected, |v| range.contains(v))
 }

@@ -17,6 +17,7 @@ use crate::kinematics::{inverse_kinematics, LegStatus};
 use crate::metrics::{pose_error, MetricsAccumulator, AXIS_COUNT};
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
+use crate::ranges::MAX_SIMULATION_SAMPLES;
 
 /// Random stream of the simulation seed used by the measurement noise (0 and 1 are the
 /// tracker's).
@@ -107,6 +108,9 @@ impl Simulation {
         let samples = setup.setpoints.len();
         if samples < 2 {
             return Err(SimError::TrajectoryTooShort { samples });
+        }
+        if samples > MAX_SIMULATION_SAMPLES {
+            return Err(SimError::TooManySamples { samples, max: MAX_SIMULATION_SAMPLES });
         }
         let dt_s = config.dt_s;
         let mut feedforward = Vec::with_capacity(samples);

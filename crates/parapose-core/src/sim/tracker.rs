@@ -7,7 +7,8 @@ use std::collections::VecDeque;
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::error::{check, SimError};
+use super::error::{check, check_range, SimError};
+use crate::ranges::{TRACKER_LATENCY_S, TRACKER_RATE_HZ};
 use crate::actuator::{stream_rng, ActuatorRng};
 
 /// Position resolution of the thesis's ASCII wire format: mm with 4 decimals, m.
@@ -22,9 +23,9 @@ const GRID_TOLERANCE: f64 = 1e-9;
 /// Parameters of the tracker model.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrackerParams {
-    /// Sample rate, Hz (finite, `> 0`).
+    /// Sample rate, Hz ([`TRACKER_RATE_HZ`]: 1 Hz to 10 kHz).
     pub rate_hz: f64,
-    /// Delay from capture to delivery, s (finite, `>= 0`).
+    /// Delay from capture to delivery, s ([`TRACKER_LATENCY_S`]: 0 to 10 s).
     pub latency_s: f64,
     /// Capture instant of sample 0, s (finite, in `[0, 1/rate)`).
     pub phase_s: f64,
@@ -56,8 +57,8 @@ impl TrackerParams {
 
     /// `Ok(self)` when every field is in range.
     pub fn validate(self) -> Result<Self, SimError> {
-        check("tracker.rate_hz", self.rate_hz, "finite and > 0", |v| v > 0.0)?;
-        check("tracker.latency_s", self.latency_s, "finite and >= 0", |v| v >= 0.0)?;
+        check_range("tracker.rate_hz", self.rate_hz, &TRACKER_RATE_HZ)?;
+        check_range("tracker.latency_s", self.latency_s, &TRACKER_LATENCY_S)?;
         let period = 1.0 / self.rate_hz;
         check("tracker.phase_s", self.phase_s, "in [0, 1/rate_hz)", |v| v >= 0.0 && v < period)?;
         check("tracker.position_sigma_m", self.position_sigma_m, "finite and >= 0", |v| v >= 0.0)?;
@@ -131,7 +132,7 @@ impl Tracker {
     /// streams 0 (noise) and 1 (dropouts) of `seed`. Call [`Tracker::reset`] before stepping.
     pub fn new(params: TrackerParams, dt_s: f64, seed: u64) -> Result<Self, SimError> {
         let params = params.validate()?;
-        check("dt_s", dt_s, "finite and > 0", |v| v > 0.0)?;
+        check_range("dt_s", dt_s, &crate::ranges::LOOP_PERIOD_S)?;
         let capacity = ((params.latency_s + dt_s) * params.rate_hz).ceil() as usize + 2;
         Ok(Self {
             params,
