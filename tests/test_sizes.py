@@ -151,7 +151,9 @@ OUT_OF_RANGE = st.one_of(
 
 @settings(max_examples=150, deadline=None)
 @given(field=st.sampled_from(SIZING_FIELDS), value=OUT_OF_RANGE)
-def test_random_out_of_range_scenario_sizes_only_give_the_typed_error(field: tuple[str, str], value: float) -> None:
+def test_random_out_of_range_scenario_sizes_only_give_the_typed_error(
+    field: tuple[str, str], value: float
+) -> None:
     table, key = field
     with pytest.raises(ScenarioError) as caught:
         Scenario.from_toml_string(_with(SCENARIO, table, key, value))

@@ -8,7 +8,6 @@ line ``parapose: error: <message>`` on stderr. With ``--json`` stdout carries on
 from __future__ import annotations
 
 import os
-import signal
 import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
@@ -115,7 +114,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _run(argv)
     except KeyboardInterrupt:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C does not cut the message
         return _fail("interrupted", 130)
 
 
