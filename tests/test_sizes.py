@@ -19,8 +19,11 @@ from hypothesis import strategies as st
 import parapose
 from parapose import _core
 from parapose.errors import InvalidInputError
+from parapose.identify.errors import ExperimentFileError
+from parapose.identify.experiment import load_experiment
 from parapose.run import load_run_string
 from parapose.scenario import Scenario, ScenarioError, TrackerFeedback
+from parapose.tune import TuningError, tune
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -253,3 +256,25 @@ def test_parapose_run_check_refuses_absurd_sizes_in_one_line(
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("parapose: error: ") and f"{table}.{key}" in lines[0]
     assert "Traceback" not in done.stderr and "internal error" not in done.stderr
+
+
+# --- experiment files and the tuner ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("dt_s", "code"), [(1e-9, "out_of_range"), (2.0, "out_of_range")])
+def test_an_experiment_file_at_an_absurd_rate_is_refused_naming_the_time_column(
+    tmp_path: Path, dt_s: float, code: str
+) -> None:
+    rows = "\n".join(f"{k * dt_s!r},{1.0 if k > 5 else 0.0},0.0" for k in range(30))
+    path = tmp_path / "e.csv"
+    path.write_text("t_s,setpoint_deg,angle_deg_1\n" + rows + "\n", encoding="utf-8")
+    with pytest.raises(ExperimentFileError) as caught:
+        load_experiment(path)
+    assert caught.value.code == code and "t_s:" in str(caught.value) and caught.value.line == 3
+
+
+@pytest.mark.parametrize(("setting", "value"), [("population", 10**9), ("generations", 10**9)])
+def test_the_tuner_refuses_absurd_population_sizes(setting: str, value: int) -> None:
+    with pytest.raises(TuningError) as caught:
+        tune("thesis-linear", **{setting: value})  # type: ignore[arg-type]
+    assert caught.value.code == "invalid_setting" and setting in str(caught.value)

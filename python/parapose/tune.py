@@ -56,6 +56,7 @@ from numpy.typing import NDArray
 
 from .errors import ParaposeError
 from .parallel import evaluate_population
+from .ranges import TUNING_GENERATIONS, TUNING_POPULATION
 from .scenario import Scenario, load_controller, load_scenario
 from .simulation import AXES, SimulationResult, simulate_batch
 
@@ -573,10 +574,13 @@ def _check_settings(
         raise TuningError(
             f"unknown objective {objective!r}; use one of {', '.join(OBJECTIVES)}", code="unknown_objective"
         )
-    for name, value, minimum in (("population", population, 2), ("generations", generations, 1)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+    for name, value, within in (
+        ("population", population, TUNING_POPULATION),
+        ("generations", generations, TUNING_GENERATIONS),
+    ):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not within.contains(value):
             raise TuningError(
-                f"{name}: expected an integer >= {minimum}, got {value!r}", code="invalid_setting"
+                f"{name}: expected an integer {within.describe()}, got {value!r}", code="invalid_setting"
             )
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
         raise TuningError(f"seed: expected an integer in [0, 2**64), got {seed!r}", code="invalid_setting")
@@ -670,7 +674,8 @@ def tune(
     objective : {"l2", "itae"}
         What to minimise (:data:`OBJECTIVES`).
     population, generations : int
-        GA population size (>= 2) and number of generations (>= 1); thesis: 50 and 150.
+        GA population size (2 to 10 000) and number of generations (1 to 100 000); thesis: 50 and
+        150.
     crossover, mutation : float
         Crossover probability per mating and mutation probability per variable; thesis 0.8 and 0.1.
     seed : int

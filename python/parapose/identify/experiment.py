@@ -33,6 +33,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ..ranges import EXPERIMENT_RATE_HZ, EXPERIMENT_SAMPLES
 from .errors import ExperimentFileError, IdentificationError
 
 __all__ = [
@@ -218,8 +219,9 @@ def load_experiment(path: str | os.PathLike[str], name: str | None = None) -> Ex
     ------
     ExperimentFileError
         With the line number: a missing or unknown column or unit, a row of the wrong length, a
-        cell that is not a finite number, a time that repeats, decreases or is unequally spaced, or
-        fewer than :data:`MIN_SAMPLES` samples.
+        cell that is not a finite number, a time that repeats, decreases or is unequally spaced
+        (``unequal_spacing``), a sample rate outside 1 Hz – 100 kHz (``out_of_range``), fewer than
+        :data:`MIN_SAMPLES` samples (``too_short``) or more than 10⁷ (``too_long``).
     """
     where = os.fspath(path)
     try:
@@ -288,10 +290,26 @@ def load_experiment(path: str | os.PathLike[str], name: str | None = None) -> Ex
             f"{len(rows)} samples, an experiment needs at least {MIN_SAMPLES}",
             code="too_short",
         )
+    if not EXPERIMENT_SAMPLES.contains(len(rows)):
+        raise ExperimentFileError(
+            where,
+            header_line,
+            f"{len(rows)} samples, more than the {EXPERIMENT_SAMPLES.maximum:.0e} an experiment may have; "
+            "record a shorter experiment or at a lower rate",
+            code="too_long",
+        )
     data = np.array(rows, dtype=np.float64)
     time = data[:, 0]
     steps = np.diff(time)
     dt = (time[-1] - time[0]) / (time.size - 1)
+    if not EXPERIMENT_RATE_HZ.contains(1.0 / dt):
+        raise ExperimentFileError(
+            where,
+            lines[1],
+            f"t_s: a time step of {dt:g} s is a sample rate of {1.0 / dt:g} Hz; give samples at a rate "
+            f"{EXPERIMENT_RATE_HZ.describe(unit='Hz')}",
+            code="out_of_range",
+        )
     worst = int(np.argmax(np.abs(steps - dt)))
     if abs(steps[worst] - dt) > _SPACING_RTOL * dt:
         raise ExperimentFileError(
