@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from parapose.run import RunFile, RunResult, load_run_file, print_status, run_experiment, trajectory_report
+from parapose.run.file import check_drivers
 
 from .common import Report, add_common_arguments, format_table, output_dir
 
@@ -28,7 +29,9 @@ period error p99/max, overruns); any fault ends in a controlled stop with a stab
 one. DIR (default out/run/NAME) then holds run.mcap (open it in Foxglove), report.json, metrics.json and
 the figures. Exit code 1 when the run was refused or did not finish (its results are still written).
 
---check validates the file and checks the trajectory, and opens nothing.
+--check validates the file, checks the trajectory and, without opening a driver, that the addresses
+resolve, the serial device exists (a character device) and a Python driver imports with its
+read_state and exchange methods; nothing moves.
 
 examples:
   parapose run examples/run-emulated.toml
@@ -132,6 +135,7 @@ def run_run(args: argparse.Namespace) -> Report:
     """``parapose run RUN.toml``."""
     run = load_run_file(args.run_file)
     if args.check:
+        check_drivers(run)
         return _check_report(run)
     out = output_dir(args.out or Path("out") / "run" / run.name)
     show = print_status(run.trajectory.duration, sys.stderr)

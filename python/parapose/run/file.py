@@ -11,8 +11,12 @@ robot and controller files it names, the trajectory — before anything is opene
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import math
 import os
+import socket
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -60,7 +64,16 @@ from ..scenario import (
 from ..simulation import AXES
 from ..trajectory import Trajectory, thesis_trajectory
 
-__all__ = ["DriverSpec", "MoveLimits", "RunFile", "load_run_file", "load_run_string"]
+__all__ = [
+    "BAUD_RATES",
+    "DriverSpec",
+    "MoveLimits",
+    "RunFile",
+    "check_drivers",
+    "load_run_file",
+    "load_run_string",
+    "split_address",
+]
 
 _V = _Unit("V", float)
 _US = _Unit("µs", lambda value: value / 1e6)
@@ -213,12 +226,60 @@ def _tracker(table: _Table) -> tuple[DriverSpec, float, float]:
     settings: dict[str, Any] = {}
     if kind == "serial":
         settings["device"] = table.text("device", fix='give the port, e.g. device = "/dev/ttyUSB0"')
+        if not settings["device"].strip():
+            raise table.error("device", "wrong_type", 'empty; give the port, e.g. device = "/dev/ttyUSB0"')
         settings["baud"] = table.integer("baud", 115200)
+        if settings["baud"] not in BAUD_RATES:
+            rates = ", ".join(map(str, BAUD_RATES))
+            raise table.error(
+                "baud", "out_of_range", f"{settings['baud']} is not a baud rate; use one of {rates}"
+            )
         settings["angle_unit"] = table.text("angle_unit", "rad", choices=["rad", "deg"])
     elif kind == "udp":
-        settings["bind"] = table.text("bind", "0.0.0.0:47100")
+        settings["bind"] = _address(table, "bind", "0.0.0.0:47100", any_port=True)
     table.finish(None if kind != "none" else 'a tracker of kind "none" has no other key')
     return DriverSpec(kind, {"kind": kind, **settings} if kind != "none" else {}), latency, rate
+
+
+BAUD_RATES = (
+    38400,
+    57600,
+    115200,
+    230400,
+    460800,
+    500000,
+    576000,
+    921600,
+    1000000,
+    1500000,
+    2000000,
+    3000000,
+)
+"""The serial tracker's baud rates (the standard ones from 38400 on: the 77-byte frames need that)."""
+
+
+def split_address(text: str) -> tuple[str, int] | None:
+    """``"host:port"`` or ``"[v6 address]:port"`` as ``(host, port)``; None when it is not one."""
+    host, colon, port = text.rpartition(":")
+    if host.startswith("[") and host.endswith("]"):
+        host = host[1:-1]
+    elif ":" in host:  # an IPv6 address needs its brackets
+        return None
+    if not colon or not host.strip() or not port.isdigit():
+        return None
+    return host, int(port)
+
+
+def _address(table: _Table, key: str, default: str, *, any_port: bool) -> str:
+    """A ``host:port`` address; port 1-65535 (0 too, where it means any free port: a ``bind``)."""
+    text = table.text(key, default)
+    parsed = split_address(text)
+    if parsed is None:
+        raise table.error(key, "bad_address", f'{text!r} is not HOST:PORT; write e.g. "{default}"')
+    low = 0 if any_port else 1
+    if not low <= parsed[1] <= 65535:
+        raise table.error(key, "bad_address", f"port {parsed[1]} of {text!r} is not in {low}-65535")
+    return text
 
 
 def _actuators(table: _Table, base_dir: Path) -> DriverSpec:
@@ -226,14 +287,16 @@ def _actuators(table: _Table, base_dir: Path) -> DriverSpec:
     if kind == "udp":
         settings = {
             "kind": "udp",
-            "robot": table.text("robot", "127.0.0.1:9100"),
-            "bind": table.text("bind", "0.0.0.0:0"),
+            "robot": _address(table, "robot", "127.0.0.1:9100", any_port=False),
+            "bind": _address(table, "bind", "0.0.0.0:0", any_port=True),
         }
         return _finished(table, DriverSpec("udp", settings))
     driver = table.text("driver", fix='give "path/to/driver.py:ClassName" or "package.module:ClassName"')
     if ":" not in driver:
         raise table.error("driver", "wrong_type", f"{driver!r}: write it as FILE.py:Class or module:Class")
     where, _, cls = driver.rpartition(":")
+    if not cls.isidentifier() or not where:
+        raise table.error("driver", "wrong_type", f"{driver!r}: write it as FILE.py:Class or module:Class")
     if where.endswith(".py"):
         where = os.fspath(base_dir / where)
     options = table.table("options").raw()
@@ -423,3 +486,99 @@ def load_run_file(path: str | os.PathLike[str]) -> RunFile:
 def load_run_string(text: str, base_dir: str | os.PathLike[str] = ".", name: str = "run") -> RunFile:
     """:func:`load_run_file` of a TOML text (paths relative to ``base_dir``)."""
     return _parse(_parse_toml(text, "<string>"), Path(base_dir), name)
+
+
+# --- what `parapose run --check` checks beyond the file, without opening a driver ------------------
+
+DRIVER_METHODS = ("read_state", "exchange")
+"""The methods a Python actuator driver must have (``docs/actuator-driver.md``)."""
+
+
+def _refusal(run: RunFile, field: str, code: str, problem: str) -> ScenarioError:
+    return ScenarioError(f"{field}: {problem}", field=field, source=run.source, code=code)
+
+
+def _check_address(run: RunFile, field: str, text: str) -> None:
+    """The address's host resolves (numeric addresses and names from the hosts file or DNS)."""
+    parsed = split_address(text)
+    if parsed is None:  # the reader refused it already; a RunFile built in code may still have one
+        raise _refusal(run, field, "bad_address", f"{text!r} is not HOST:PORT")
+    host, port = parsed
+    try:
+        socket.getaddrinfo(host, port, type=socket.SOCK_DGRAM)
+    except (socket.gaierror, UnicodeError) as error:
+        raise _refusal(
+            run, field, "bad_address", f"host {host!r} of {text!r} does not resolve ({error})"
+        ) from None
+
+
+def _check_device(run: RunFile, device: str) -> None:
+    """The serial device exists and is a character device (a tty, a pty's slave)."""
+    try:
+        mode = os.stat(device).st_mode
+    except OSError as error:
+        raise _refusal(
+            run, "tracker.device", "tracker_unavailable", f"{device}: {error.strerror}; check the port's name"
+        ) from None
+    if not stat.S_ISCHR(mode):
+        raise _refusal(
+            run,
+            "tracker.device",
+            "tracker_unavailable",
+            f"{device} is not a character device (a serial port)",
+        )
+
+
+def _check_driver(run: RunFile, driver: str) -> None:
+    """The Python driver's file exists, its module imports and its class has the driver's methods."""
+    where, _, name = driver.rpartition(":")
+    field = "actuators.driver"
+    if where.endswith(".py") and not Path(where).is_file():
+        raise _refusal(run, field, "driver_unavailable", f"{where}: no such file")
+    try:
+        if where.endswith(".py"):
+            spec = importlib.util.spec_from_file_location(Path(where).stem, where)
+            if spec is None or spec.loader is None:
+                raise ImportError(f"cannot load {where}")
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+        else:
+            module = importlib.import_module(where)
+    except Exception as error:  # the user's module: any failure while importing it is a refusal
+        raise _refusal(
+            run, field, "driver_unavailable", f"{where} does not import ({type(error).__name__}: {error})"
+        ) from None
+    driver_class = getattr(module, name, None)
+    if not isinstance(driver_class, type):
+        raise _refusal(run, field, "driver_unavailable", f"{where} has no class {name}")
+    missing = [method for method in DRIVER_METHODS if not callable(getattr(driver_class, method, None))]
+    if missing:
+        raise _refusal(
+            run,
+            field,
+            "driver_unavailable",
+            f"class {name} has no method {', '.join(missing)}(); a driver needs read_state(timeout_s) and "
+            "exchange(sequence, mode, values, timeout_s) (docs/actuator-driver.md)",
+        )
+
+
+def check_drivers(run: RunFile) -> None:
+    """What ``parapose run --check`` checks of the drivers without opening them or moving anything:
+    the addresses resolve, the serial device exists and is a character device, a Python driver's file
+    exists, imports, and its class has ``read_state`` and ``exchange``.
+
+    Raises
+    ------
+    ScenarioError
+        ``bad_address`` (``tracker.bind``, ``actuators.robot``, ``actuators.bind``),
+        ``tracker_unavailable`` (``tracker.device``), ``driver_unavailable`` (``actuators.driver``).
+    """
+    if run.tracker.kind == "serial":
+        _check_device(run, run.tracker.settings["device"])
+    elif run.tracker.kind == "udp":
+        _check_address(run, "tracker.bind", run.tracker.settings["bind"])
+    if run.actuators.kind == "udp":
+        _check_address(run, "actuators.robot", run.actuators.settings["robot"])
+        _check_address(run, "actuators.bind", run.actuators.settings["bind"])
+    else:
+        _check_driver(run, run.actuators.settings["driver"])
