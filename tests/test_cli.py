@@ -293,10 +293,26 @@ def test_ik_and_fk_of_csv_files(capsys: pytest.CaptureFixture[str], thesis: Robo
 
 
 def test_fk_failure_exits_1(capsys: pytest.CaptureFixture[str]) -> None:
-    code, doc, err = run_json(capsys, "fk", "--angles", *["170"] * 6)
+    code, doc, err = run_json(capsys, "fk", "--angles", *["89"] * 6)
     assert code == 1
     assert doc["samples"][0]["status"] != "converged" and doc["samples"][0]["position_mm"] == [None] * 3
     assert_one_line_error(err, "forward kinematics failed for the angle set", "--guess")
+
+
+@pytest.mark.parametrize(("angle", "shown"), [("370", "370 deg"), ("170", "170 deg"), ("-90.5", "-90.5 deg")])
+def test_fk_refuses_angles_outside_the_joint_limits(
+    capsys: pytest.CaptureFixture[str], angle: str, shown: str
+) -> None:
+    code, out, err = run(capsys, "fk", "--angles", "10", "-5", "0", angle, "5", "-10")
+    assert code == 1 and out == ""
+    assert_one_line_error(err, f"theta: leg 4: {shown} is outside its joint limits [-90, 90] deg")
+
+
+def test_huge_finite_values_are_out_of_range_not_nan(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, "ik", "--pose", "0", "0", "1e300", "0", "0", "0")
+    assert code == 1
+    assert_one_line_error(err, "component 2 (0-based) is 1e+297, out of range")
+    assert "NaN" not in err and "non finite" not in err
 
 
 def test_bad_csv_names_the_line(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:

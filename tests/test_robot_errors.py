@@ -636,3 +636,45 @@ def test_public_api_never_panics_on_arbitrary_floats(thesis: Robot, values: np.n
 def test_overflowing_finite_pose_raises_a_typed_error(thesis: Robot, method: str) -> None:
     with pytest.raises(ParaposeError):
         getattr(thesis, method)(np.full(6, 1e160))
+
+
+# --- kinematic inputs: joint limits and magnitudes (issue 12) --------------------------------------
+
+
+@pytest.mark.parametrize("angle_deg", [370.0, 100.0, -90.001])
+def test_fk_refuses_angles_outside_the_joint_limits(angle_deg: float) -> None:
+    robot = Robot.preset("thesis")
+    theta = np.radians([10.0, -5.0, 0.0, 0.0, 5.0, -10.0])
+    theta[2] = np.radians(angle_deg)
+    with pytest.raises(InvalidInputError) as caught:
+        robot.fk(theta)
+    assert caught.value.code == "outside_joint_limits"
+    assert "leg 3" in str(caught.value) and "outside its joint limits [-90, 90] deg" in str(caught.value)
+    poses, ok = robot.fk(np.vstack([np.zeros(6), theta]), strict=False)
+    assert ok.tolist() == [True, False] and np.isnan(poses[1]).all()
+    with pytest.raises(InvalidInputError, match="sample 1, leg 3"):
+        robot.check_joint_limits(np.vstack([np.zeros(6), theta]))
+
+
+def test_fk_within_the_limits_still_converges_where_370_deg_used_to() -> None:
+    robot = Robot.preset("thesis")
+    ten = np.radians([10.0, -5.0, 0.0, 0.0, 5.0, -10.0])
+    assert np.isfinite(robot.fk(ten)).all()
+
+
+@pytest.mark.parametrize(
+    ("call", "argument"),
+    [
+        ("ik", [0.0, 0.0, 1e300, 0.0, 0.0, 0.0]),
+        ("ik", [[0.0, 0.0, 0.1185, 0.0, 0.0, 0.0], [-1e300, 0.0, 0.1185, 0.0, 0.0, 0.0]]),
+        ("fk", [1e300, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        ("jacobian", [0.0, 0.0, 0.1185, 1e300, 0.0, 0.0]),
+        ("condition_number", [0.0, 0.0, 1e300, 0.0, 0.0, 0.0]),
+    ],
+)
+def test_huge_finite_values_are_out_of_range(call: str, argument: list[float]) -> None:
+    robot = Robot.preset("thesis")
+    with pytest.raises(InvalidInputError) as caught:
+        getattr(robot, call)(argument)
+    assert caught.value.code == "out_of_range" and "out of range" in str(caught.value)
+    assert "NaN" not in str(caught.value)

@@ -10,7 +10,12 @@ from numpy.typing import NDArray
 
 from .errors import InvalidInputError
 
-__all__ = ["as_rows", "as_vector", "nonfinite_rows"]
+__all__ = ["MAX_ABS_VALUE", "as_rows", "as_vector", "nonfinite_rows"]
+
+MAX_ABS_VALUE = 1e6
+"""Largest magnitude of a pose or angle component (m, rad) or of a rate (m/s, rad/s): a finite value
+beyond it is out of range (no robot's pose is 1000 km away), refused as such rather than overflowing
+to infinity inside the kinematics and reported as NaN."""
 
 
 def as_rows(values: Any, columns: int, name: str) -> tuple[NDArray[np.float64], bool]:
@@ -36,14 +41,15 @@ def as_rows(values: Any, columns: int, name: str) -> tuple[NDArray[np.float64], 
     ------
     InvalidInputError
         When the values are not real numbers or the shape is neither ``(columns,)`` nor
-        ``(N, columns)`` with ``N >= 1``.
+        ``(N, columns)`` with ``N >= 1``; ``out_of_range`` for a finite value beyond
+        :data:`MAX_ABS_VALUE` in magnitude.
     """
     if type(values) is np.ndarray and values.dtype == np.float64 and values.flags.c_contiguous:
         # Fast path for what the API itself passes around: no copy, no conversion.
         if values.ndim == 2 and values.shape[1] == columns and values.shape[0] > 0:
-            return values, False
+            return _in_range(values, name), False
         if values.shape == (columns,):
-            return values.reshape(1, columns), True
+            return _in_range(values.reshape(1, columns), name), True
     try:
         array = np.asarray(values)
     except (ValueError, TypeError) as error:
@@ -63,7 +69,23 @@ def as_rows(values: Any, columns: int, name: str) -> tuple[NDArray[np.float64], 
         raise InvalidInputError(
             f"{name}: expected shape ({columns},) or (N, {columns}) with N >= 1, got {np.shape(values)}"
         )
-    return np.ascontiguousarray(array, dtype=np.float64), single
+    return _in_range(np.ascontiguousarray(array, dtype=np.float64), name), single
+
+
+def _in_range(rows: NDArray[np.float64], name: str) -> NDArray[np.float64]:
+    """``rows``, once no finite value's magnitude exceeds :data:`MAX_ABS_VALUE` (NaN and infinities
+    pass: the callers report them as such, per sample)."""
+    huge = np.abs(rows) > MAX_ABS_VALUE
+    huge &= np.isfinite(rows)
+    if huge.any():
+        sample, column = (int(index[0]) for index in np.nonzero(huge))
+        where = f"sample {sample}, " if rows.shape[0] > 1 else ""
+        raise InvalidInputError(
+            f"{name}: {where}component {column} (0-based) is {rows[sample, column]:g}, out of range: "
+            f"values are m and rad (m/s, rad/s for rates), at most {MAX_ABS_VALUE:g} in magnitude",
+            code="out_of_range",
+        )
+    return rows
 
 
 def as_vector(values: Any, length: int, name: str) -> NDArray[np.float64]:
@@ -72,7 +94,7 @@ def as_vector(values: Any, length: int, name: str) -> NDArray[np.float64]:
     Raises
     ------
     InvalidInputError
-        On a wrong shape or dtype, or a NaN/infinite entry.
+        On a wrong shape or dtype, a NaN/infinite entry, or ``out_of_range`` (see :func:`as_rows`).
     """
     rows, single = as_rows(values, length, name)
     if not single:

@@ -433,6 +433,40 @@ class Robot:
         )
         return FkResult(poses, iterations, status)
 
+    def _outside_limits(self, rows: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Per sample and leg, shape (N, 6): a finite angle outside the joint limits (NaN and
+        infinities are reported as such)."""
+        limits = self.joint_limits
+        return ((rows < limits[:, 0]) | (rows > limits[:, 1])) & np.isfinite(rows)
+
+    def _limits_error(self, rows: NDArray[np.float64], outside: NDArray[np.bool_]) -> InvalidInputError:
+        samples = np.flatnonzero(outside.any(axis=1))
+        sample = int(samples[0])
+        leg = int(np.flatnonzero(outside[sample])[0])
+        low, high = np.degrees(self.joint_limits[leg])
+        where = f"sample {sample}, " if rows.shape[0] > 1 else ""
+        count = f" ({samples.size} of {rows.shape[0]} samples are)" if rows.shape[0] > 1 else ""
+        return InvalidInputError(
+            f"theta: {where}leg {leg + 1}: {np.degrees(rows[sample, leg]):.6g} deg is outside its joint "
+            f"limits [{low:g}, {high:g}] deg{count}; forward kinematics is defined within them only (an angle "
+            "is not taken modulo 360 deg): give angles within the limits, or widen joint_limits_deg "
+            "in the robot file",
+            code="outside_joint_limits",
+        )
+
+    def check_joint_limits(self, theta: ArrayLike) -> None:
+        """Refuse actuator angles (6,) or (N, 6), rad, outside the joint limits.
+
+        Raises
+        ------
+        InvalidInputError
+            ``outside_joint_limits``, naming the first sample and leg, the angle and the limits.
+        """
+        rows, _ = as_rows(theta, 6, "theta")
+        outside = self._outside_limits(rows)
+        if outside.any():
+            raise self._limits_error(rows, outside)
+
     def fk(self, theta: ArrayLike, guess: ArrayLike | None = None, strict: bool = True) -> Any:
         """Platform poses for actuator angles, by Newton–Raphson verified with IK.
 
@@ -456,13 +490,21 @@ class Robot:
         Raises
         ------
         InvalidInputError
-            Wrong shape or dtype; with ``strict=True`` also NaN/inf angles; a non-finite guess.
+            Wrong shape or dtype; with ``strict=True`` also NaN/inf angles and angles outside the
+            joint limits (``outside_joint_limits``; with ``strict=False`` such samples are NaN and
+            not ok); a non-finite guess; ``out_of_range`` for a value beyond 1e6.
         ForwardKinematicsError
             With ``strict=True``: the status of the first failing sample and all failing indices.
         """
         rows, single = as_rows(theta, 6, "theta")
         start = self._model.home if guess is None else as_vector(guess, 6, "guess")
+        outside = self._outside_limits(rows)
+        if strict and outside.any():
+            raise self._limits_error(rows, outside)
         poses, iterations, status = self._model.fk(rows, start)
+        if not strict and outside.any():
+            poses[outside.any(axis=1)] = np.nan
+            status = np.where(outside.any(axis=1), np.maximum(status, 1), status)
         if strict and status.any():
             failed = np.flatnonzero(status)
             if (status[failed] == 1).any():

@@ -211,6 +211,7 @@ def run_fk(args: argparse.Namespace) -> Report:
     robot = load_robot(args.robot)
     times, theta, source = _rows(args.angles, args.angles_csv, np.radians, read_angle_csv)
     guess = None if args.guess is None else pose_from_cli(args.guess)
+    robot.check_joint_limits(theta)
     result = robot.fk_details(theta, guess, chained=True)
     status = [FK_STATUS_NAMES[code] for code in result.status]
     samples = [
