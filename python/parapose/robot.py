@@ -448,8 +448,8 @@ class Robot:
         count = f" ({samples.size} of {rows.shape[0]} samples are)" if rows.shape[0] > 1 else ""
         return InvalidInputError(
             f"theta: {where}leg {leg + 1}: {np.degrees(rows[sample, leg]):.6g} deg is outside its joint "
-            f"limits [{low:g}, {high:g}] deg{count}; forward kinematics is defined within them only (an angle "
-            "is not taken modulo 360 deg): give angles within the limits, or widen joint_limits_deg "
+            f"limits [{low:g}, {high:g}] deg{count}; forward kinematics is defined within them only (an "
+            "angle is not taken modulo 360 deg): give angles within the limits, or widen joint_limits_deg "
             "in the robot file",
             code="outside_joint_limits",
         )
