@@ -500,3 +500,28 @@ def test_installed_console_script_exit_codes_without_traceback() -> None:
     )
     assert usage.returncode == 2
     assert_one_line_error(usage.stderr, "expected 6 arguments")
+
+
+@pytest.mark.parametrize(
+    ("args", "suggested"),
+    [
+        (["simulat"], "simulate"),
+        (["runlogg", "x"], "runlog"),
+        (["robot", "shw", "thesis"], "show"),
+        (["simulate", "thesis-linear", "--duraton", "3"], "--duration"),
+        (["simulate", "thesis-linar"], "thesis-linear"),
+        (["simulate", "thesis-linear", "--controller", "thesis-gapid"], "thesis-ga-pid"),
+        (["ik", "--robot", "thesys", "--pose", "0", "0", "118.5", "0", "0", "0"], "thesis"),
+    ],
+)
+def test_a_typo_gets_the_nearest_command_option_or_preset(
+    capsys: pytest.CaptureFixture[str], args: list[str], suggested: str
+) -> None:
+    code, _, err = run(capsys, *args)
+    assert code in (1, 2)
+    assert_one_line_error(err, f"did you mean '{suggested}'?")
+
+
+def test_no_suggestion_when_nothing_is_close(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, "xyzzy")
+    assert code == 2 and "did you mean" not in err

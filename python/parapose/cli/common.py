@@ -13,6 +13,7 @@ import difflib
 import json
 import math
 import os
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -61,8 +62,32 @@ class Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
-        """Raise :class:`UsageError` naming the command whose help explains the usage."""
-        raise UsageError(f"{message} (see '{self.prog} --help')")
+        """Raise :class:`UsageError` naming the command whose help explains the usage, with the
+        nearest sub-command, choice or option for a typo (``simulat`` -> did you mean 'simulate'?)."""
+        raise UsageError(f"{message}{self._suggestion(message)} (see '{self.prog} --help')")
+
+    def _suggestion(self, message: str) -> str:
+        """``"; did you mean 'x'?"`` for the word ``message`` refuses, among what exists, or ``""``."""
+        choice = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if choice is not None:
+            word, allowed = choice.group(1), re.findall(r"'([^']*)'", choice.group(2))
+        else:
+            unknown = re.search(r"unrecognized arguments: (\S+)", message)
+            if unknown is None or not unknown.group(1).startswith("-"):
+                return ""
+            word, allowed = unknown.group(1).split("=")[0], sorted(self._options())
+        close = difflib.get_close_matches(word, allowed, n=1, cutoff=0.6)
+        return f"; did you mean '{close[0]}'?" if close else ""
+
+    def _options(self) -> set[str]:
+        """The option strings of this parser and of its sub-commands' (argparse reports an unknown
+        option of a sub-command from the top-level parser)."""
+        options = set(self._option_string_actions)
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for parser in action._name_parser_map.values():
+                    options |= parser._options() if isinstance(parser, Parser) else set()
+        return options
 
 
 @dataclasses.dataclass(frozen=True)
