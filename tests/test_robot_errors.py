@@ -678,3 +678,49 @@ def test_huge_finite_values_are_out_of_range(call: str, argument: list[float]) -
         getattr(robot, call)(argument)
     assert caught.value.code == "out_of_range" and "out of range" in str(caught.value)
     assert "NaN" not in str(caught.value)
+
+
+def _thesis_with_legs(change: Callable[[list[Any]], None]) -> str:
+    from dataclasses import replace
+
+    from parapose.config import load_preset, spec_to_toml
+
+    spec = load_preset("thesis")
+    legs = list(spec.legs)
+    change(legs)
+    return spec_to_toml(replace(spec, legs=tuple(legs)))
+
+
+def test_a_leg_that_repeats_another_is_refused_at_load_time() -> None:
+    def repeat(legs: list[Any]) -> None:
+        legs[4] = legs[1]
+
+    with pytest.raises(RobotConfigError) as caught:
+        Robot.from_toml_string(_thesis_with_legs(repeat), "dup.toml")
+    assert (caught.value.code, caught.value.field) == ("duplicate_leg", "legs[4].platform_joint_mm")
+    assert "leg 5 has the same base joint and platform joint as leg 2" in str(caught.value)
+
+
+def test_legs_sharing_one_joint_are_not_duplicates() -> None:
+    def share(legs: list[Any]) -> None:
+        from dataclasses import replace
+
+        legs[1] = replace(legs[1], platform_joint_m=legs[0].platform_joint_m)
+
+    try:
+        Robot.from_toml_string(_thesis_with_legs(share), "shared.toml")
+    except RobotConfigError as error:
+        assert error.code != "duplicate_leg", str(error)
+
+
+def test_a_singular_home_is_refused_at_load_time() -> None:
+    def collapse(legs: list[Any]) -> None:
+        from dataclasses import replace
+
+        for index, leg in enumerate(legs):
+            legs[index] = replace(leg, platform_joint_m=(0.0, 0.0, 0.0), joint_limits_rad=(-math.pi, math.pi))
+
+    with pytest.raises(RobotConfigError) as caught:
+        Robot.from_toml_string(_thesis_with_legs(collapse), "singular.toml")
+    assert (caught.value.code, caught.value.field) == ("singular_home", "home")
+    assert "the home pose is singular" in str(caught.value)

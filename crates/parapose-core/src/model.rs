@@ -12,6 +12,7 @@
 use nalgebra::Vector3;
 
 use crate::kinematics::ik::solve_leg;
+use crate::kinematics::{conditioning, jacobians, KinematicsError, SingularityTolerances};
 use crate::pose::Pose;
 
 /// Number of legs of a 6-DOF parallel robot.
@@ -19,6 +20,9 @@ pub const LEG_COUNT: usize = 6;
 
 /// Tolerance on `|u| = 1`, `|e1| = 1` and `u · e1 = 0` for the crank frame of a leg.
 pub const AXIS_TOLERANCE: f64 = 1e-9;
+
+/// Two joints closer than this on every axis are the same joint, m (for [`ModelError::DuplicateLeg`]).
+pub const JOINT_TOLERANCE_M: f64 = 1e-9;
 
 /// Which of the two sphere-circle intersections the inverse kinematics of a leg returns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -231,6 +235,22 @@ pub enum ModelError {
         /// Leg index (0-based).
         leg: usize,
     },
+    /// A leg repeats another: the same base joint and the same platform joint (two legs that share
+    /// only one joint, as in a 3-6 Stewart platform, are legitimate).
+    #[error("{}: leg {} has the same base joint and platform joint as leg {} (within {JOINT_TOLERANCE_M:e} m): it repeats it and adds no constraint; give each leg its own pair of joints", field_path(Some(*.leg), ModelField::PlatformJoint), .leg + 1, .other + 1)]
+    DuplicateLeg {
+        /// Leg index (0-based), the later of the two.
+        leg: usize,
+        /// The leg it repeats (0-based).
+        other: usize,
+    },
+    /// The home pose is at (or next to) a singularity: a leg's crank and coupler aligned, or the
+    /// platform Jacobian ill-conditioned.
+    #[error("home: the home pose is singular ({}); the platform is not controllable there: move the home pose or change the geometry", .reason)]
+    SingularHome {
+        /// Why, e.g. "platform Jacobian condition number 3.2e7 >= 1e6".
+        reason: String,
+    },
     /// The home pose puts a leg outside its joint limits.
     #[error("{}: the home pose needs an actuator angle of {:.3} deg, outside the joint limits [{:.3}, {:.3}] deg; check theta0, ik_branch and joint_limits", field_path(Some(*.leg), ModelField::Home), .angle_rad.to_degrees(), .limits_rad[0].to_degrees(), .limits_rad[1].to_degrees())]
     HomeOutsideLimits {
@@ -261,6 +281,8 @@ impl ModelError {
             ModelError::InvalidLimits { .. } => "invalid_limits",
             ModelError::HomeUnreachable { .. } => "home_unreachable",
             ModelError::HomeOutsideLimits { .. } => "home_outside_limits",
+            ModelError::DuplicateLeg { .. } => "duplicate_leg",
+            ModelError::SingularHome { .. } => "singular_home",
         }
     }
 
@@ -273,7 +295,9 @@ impl ModelError {
             | ModelError::NonPositiveLength { leg, .. }
             | ModelError::InvalidLimits { leg, .. }
             | ModelError::HomeUnreachable { leg }
-            | ModelError::HomeOutsideLimits { leg, .. } => Some(*leg),
+            | ModelError::HomeOutsideLimits { leg, .. }
+            | ModelError::DuplicateLeg { leg, .. } => Some(*leg),
+            ModelError::SingularHome { .. } => None,
         }
     }
 
@@ -285,7 +309,10 @@ impl ModelError {
             | ModelError::NonPositiveLength { field, .. } => *field,
             ModelError::NotOrthogonal { .. } => ModelField::CrankReference,
             ModelError::InvalidLimits { .. } => ModelField::JointLimits,
-            ModelError::HomeUnreachable { .. } | ModelError::HomeOutsideLimits { .. } => ModelField::Home,
+            ModelError::DuplicateLeg { .. } => ModelField::PlatformJoint,
+            ModelError::HomeUnreachable { .. }
+            | ModelError::HomeOutsideLimits { .. }
+            | ModelError::SingularHome { .. } => ModelField::Home,
         }
     }
 }
@@ -405,9 +432,42 @@ impl RobotModel {
             }
             legs[index] = leg;
         }
+        for leg in 1..LEG_COUNT {
+            let same = |a: &Vector3<f64>, b: &Vector3<f64>| (a - b).amax() <= JOINT_TOLERANCE_M;
+            if let Some(other) = (0..leg).find(|&other| {
+                same(&legs[leg].base_joint_m, &legs[other].base_joint_m)
+                    && same(&legs[leg].platform_joint_m, &legs[other].platform_joint_m)
+            }) {
+                return Err(ModelError::DuplicateLeg { leg, other });
+            }
+        }
         let platform_radius_m =
             legs.iter().map(|leg| leg.platform_joint_m.norm()).sum::<f64>() / LEG_COUNT as f64;
-        Ok(Self { legs, home, tool: spec.tool.map(Pose::from_array), platform_radius_m })
+        let model = Self { legs, home, tool: spec.tool.map(Pose::from_array), platform_radius_m };
+        model.check_home_conditioning()?;
+        Ok(model)
+    }
+
+    /// Refuse a home pose at a serial singularity or with a platform Jacobian whose (normalised)
+    /// condition number reaches [`SingularityTolerances::parallel_condition`] (1e6).
+    fn check_home_conditioning(&self) -> Result<(), ModelError> {
+        let limit = SingularityTolerances::default().parallel_condition;
+        match jacobians(self, &self.home) {
+            Err(KinematicsError::SerialSingularity { leg }) => Err(ModelError::SingularHome {
+                reason: format!("leg {}: crank and coupler aligned", leg + 1),
+            }),
+            Err(other) => Err(ModelError::SingularHome { reason: other.to_string() }),
+            Ok(found) => {
+                let condition = conditioning(self, &found).platform;
+                if condition < limit {
+                    Ok(())
+                } else {
+                    Err(ModelError::SingularHome {
+                        reason: format!("platform Jacobian condition number {condition:.3e} >= {limit:e}"),
+                    })
+                }
+            }
+        }
     }
 
     /// The six validated legs.
@@ -441,6 +501,61 @@ pub(crate) mod tests {
     fn thesis_preset_validates_and_picks_branches() {
         let model = RobotModel::new(&thesis_spec()).expect("thesis preset is valid");
         assert!((model.platform_radius_m() - 0.220435965).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_leg_that_repeats_another_is_refused() {
+        let mut spec = thesis_spec();
+        spec.legs[4] = spec.legs[1];
+        let error = RobotModel::new(&spec).unwrap_err();
+        assert_eq!(error, ModelError::DuplicateLeg { leg: 4, other: 1 });
+        assert_eq!(
+            (error.code(), error.leg(), error.field()),
+            ("duplicate_leg", Some(4), ModelField::PlatformJoint)
+        );
+        assert!(
+            error.to_string().contains("leg 5 has the same base joint and platform joint as leg 2"),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn legs_sharing_only_a_joint_are_legitimate() {
+        // A 3-6 arrangement: legs 1 and 2 meet at one platform joint, from their own base joints.
+        let mut spec = thesis_spec();
+        spec.legs[1].platform_joint_m = spec.legs[0].platform_joint_m;
+        match RobotModel::new(&spec) {
+            Ok(_) => {}
+            Err(error) => assert_ne!(error.code(), "duplicate_leg", "{error}"),
+        }
+        let mut shared_base = thesis_spec();
+        shared_base.legs[1].base_joint_m = shared_base.legs[0].base_joint_m;
+        if let Err(error) = RobotModel::new(&shared_base) {
+            assert_ne!(error.code(), "duplicate_leg", "{error}");
+        }
+    }
+
+    #[test]
+    fn a_singular_home_is_refused() {
+        // All six platform joints on one point: the platform can turn about it freely.
+        let mut spec = thesis_spec();
+        let centre = [0.0, 0.0, 0.0];
+        for leg in &mut spec.legs {
+            leg.platform_joint_m = centre;
+            leg.joint_limits_rad = [-std::f64::consts::PI, std::f64::consts::PI];
+        }
+        // The base joints differ, so no leg repeats another; the home pose must stay reachable.
+        match RobotModel::new(&spec) {
+            Err(error @ ModelError::SingularHome { .. }) => {
+                assert_eq!(
+                    (error.code(), error.leg(), error.field()),
+                    ("singular_home", None, ModelField::Home)
+                );
+                assert!(error.to_string().starts_with("home: the home pose is singular"), "{error}");
+            }
+            other => panic!("expected a singular home, got {other:?}"),
+        }
+        assert!(RobotModel::new(&thesis_spec()).is_ok());
     }
 
     #[test]

@@ -63,9 +63,14 @@ mod tests {
 
     #[test]
     fn every_range_says_its_bounds() {
-        for range in
-            [LOOP_PERIOD_S, TRACKER_RATE_HZ, TRACKER_INTERVAL_S, TRACKER_LATENCY_S, STOP_PHASE_S, FK_ITERATIONS]
-        {
+        for range in [
+            LOOP_PERIOD_S,
+            TRACKER_RATE_HZ,
+            TRACKER_INTERVAL_S,
+            TRACKER_LATENCY_S,
+            STOP_PHASE_S,
+            FK_ITERATIONS,
+        ] {
             let bounds = format!("[{}, {}]", range.min, range.max);
             assert!(range.expected.contains(&bounds), "{:?} does not say {bounds}", range.expected);
             assert!(range.contains(range.min) && range.contains(range.max));

@@ -54,7 +54,8 @@ use parapose_core::actuator::{ActuatorError, Servo, ServoParams};
 use parapose_core::control::{Controller, ControllerSpec, ControllerSpecError, JointController};
 use parapose_core::kinematics::{inverse_kinematics, LegStatus};
 use parapose_core::ranges::{
-    LOOP_PERIOD_S, MAX_RUN_SAMPLES, MAX_TELEMETRY_CAPACITY, STOP_PHASE_S, TRACKER_INTERVAL_S, TRACKER_LATENCY_S,
+    LOOP_PERIOD_S, MAX_RUN_SAMPLES, MAX_TELEMETRY_CAPACITY, STOP_PHASE_S, TRACKER_INTERVAL_S,
+    TRACKER_LATENCY_S,
 };
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
 
@@ -353,7 +354,9 @@ impl Runtime {
         if !(16..=MAX_TELEMETRY_CAPACITY).contains(&capacity) {
             return Err(invalid("telemetry_capacity", capacity as f64, "in [16, 1048576] items"));
         }
-        for (field, value) in [("limits.hold_s", config.limits.hold_s), ("limits.ramp_s", config.limits.ramp_s)] {
+        for (field, value) in
+            [("limits.hold_s", config.limits.hold_s), ("limits.ramp_s", config.limits.ramp_s)]
+        {
             if !STOP_PHASE_S.contains(value) {
                 return Err(invalid(field, value, STOP_PHASE_S.expected));
             }
@@ -366,7 +369,8 @@ impl Runtime {
             return Err(RuntimeError::TrajectoryTooShort { samples });
         }
         if samples > MAX_RUN_SAMPLES {
-            let expected = "at most 100000000 setpoints (27.8 h at 1 kHz); shorten the trajectory or lower the rate";
+            let expected =
+                "at most 100000000 setpoints (27.8 h at 1 kHz); shorten the trajectory or lower the rate";
             return Err(invalid("setpoints", samples as f64, expected));
         }
         let mut feedforward = Vec::with_capacity(samples);

@@ -165,6 +165,10 @@ fn scaled_condition(mut matrix: Matrix6<f64>, rotation_scale: f64) -> f64 {
         let mut column = matrix.column_mut(k);
         column *= rotation_scale;
     }
+    // nalgebra's SVD does not terminate on a NaN (e.g. a zero platform radius's scale of 1/0).
+    if !matrix.iter().all(|v| v.is_finite()) {
+        return f64::INFINITY;
+    }
     let singular = matrix.singular_values();
     let (max, min) = (singular.max(), singular.min());
     if min > 0.0 && max.is_finite() {

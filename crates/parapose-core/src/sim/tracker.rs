@@ -8,8 +8,8 @@ use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::error::{check, check_range, SimError};
-use crate::ranges::{TRACKER_LATENCY_S, TRACKER_RATE_HZ};
 use crate::actuator::{stream_rng, ActuatorRng};
+use crate::ranges::{TRACKER_LATENCY_S, TRACKER_RATE_HZ};
 
 /// Position resolution of the thesis's ASCII wire format: mm with 4 decimals, m.
 pub const WIRE_POSITION_STEP_M: f64 = 1e-7;
