@@ -636,3 +636,91 @@ def test_public_api_never_panics_on_arbitrary_floats(thesis: Robot, values: np.n
 def test_overflowing_finite_pose_raises_a_typed_error(thesis: Robot, method: str) -> None:
     with pytest.raises(ParaposeError):
         getattr(thesis, method)(np.full(6, 1e160))
+
+
+# --- kinematic inputs: joint limits and magnitudes (issue 12) --------------------------------------
+
+
+@pytest.mark.parametrize("angle_deg", [370.0, 100.0, -90.001])
+def test_fk_refuses_angles_outside_the_joint_limits(angle_deg: float) -> None:
+    robot = Robot.preset("thesis")
+    theta = np.radians([10.0, -5.0, 0.0, 0.0, 5.0, -10.0])
+    theta[2] = np.radians(angle_deg)
+    with pytest.raises(InvalidInputError) as caught:
+        robot.fk(theta)
+    assert caught.value.code == "outside_joint_limits"
+    assert "leg 3" in str(caught.value) and "outside its joint limits [-90, 90] deg" in str(caught.value)
+    poses, ok = robot.fk(np.vstack([np.zeros(6), theta]), strict=False)
+    assert ok.tolist() == [True, False] and np.isnan(poses[1]).all()
+    with pytest.raises(InvalidInputError, match="sample 1, leg 3"):
+        robot.check_joint_limits(np.vstack([np.zeros(6), theta]))
+
+
+def test_fk_within_the_limits_still_converges_where_370_deg_used_to() -> None:
+    robot = Robot.preset("thesis")
+    ten = np.radians([10.0, -5.0, 0.0, 0.0, 5.0, -10.0])
+    assert np.isfinite(robot.fk(ten)).all()
+
+
+@pytest.mark.parametrize(
+    ("call", "argument"),
+    [
+        ("ik", [0.0, 0.0, 1e300, 0.0, 0.0, 0.0]),
+        ("ik", [[0.0, 0.0, 0.1185, 0.0, 0.0, 0.0], [-1e300, 0.0, 0.1185, 0.0, 0.0, 0.0]]),
+        ("fk", [1e300, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        ("jacobian", [0.0, 0.0, 0.1185, 1e300, 0.0, 0.0]),
+        ("condition_number", [0.0, 0.0, 1e300, 0.0, 0.0, 0.0]),
+    ],
+)
+def test_huge_finite_values_are_out_of_range(call: str, argument: list[float]) -> None:
+    robot = Robot.preset("thesis")
+    with pytest.raises(InvalidInputError) as caught:
+        getattr(robot, call)(argument)
+    assert caught.value.code == "out_of_range" and "out of range" in str(caught.value)
+    assert "NaN" not in str(caught.value)
+
+
+def _thesis_with_legs(change: Callable[[list[Any]], None]) -> str:
+    from dataclasses import replace
+
+    from parapose.config import load_preset, spec_to_toml
+
+    spec = load_preset("thesis")
+    legs = list(spec.legs)
+    change(legs)
+    return spec_to_toml(replace(spec, legs=tuple(legs)))
+
+
+def test_a_leg_that_repeats_another_is_refused_at_load_time() -> None:
+    def repeat(legs: list[Any]) -> None:
+        legs[4] = legs[1]
+
+    with pytest.raises(RobotConfigError) as caught:
+        Robot.from_toml_string(_thesis_with_legs(repeat), "dup.toml")
+    assert (caught.value.code, caught.value.field) == ("duplicate_leg", "legs[4].platform_joint_mm")
+    assert "leg 5 has the same base joint and platform joint as leg 2" in str(caught.value)
+
+
+def test_legs_sharing_one_joint_are_not_duplicates() -> None:
+    def share(legs: list[Any]) -> None:
+        from dataclasses import replace
+
+        legs[1] = replace(legs[1], platform_joint_m=legs[0].platform_joint_m)
+
+    try:
+        Robot.from_toml_string(_thesis_with_legs(share), "shared.toml")
+    except RobotConfigError as error:
+        assert error.code != "duplicate_leg", str(error)
+
+
+def test_a_singular_home_is_refused_at_load_time() -> None:
+    def collapse(legs: list[Any]) -> None:
+        from dataclasses import replace
+
+        for index, leg in enumerate(legs):
+            legs[index] = replace(leg, platform_joint_m=(0.0, 0.0, 0.0), joint_limits_rad=(-math.pi, math.pi))
+
+    with pytest.raises(RobotConfigError) as caught:
+        Robot.from_toml_string(_thesis_with_legs(collapse), "singular.toml")
+    assert (caught.value.code, caught.value.field) == ("singular_home", "home")
+    assert "the home pose is singular" in str(caught.value)

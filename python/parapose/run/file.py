@@ -11,14 +11,34 @@ robot and controller files it names, the trajectory — before anything is opene
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import math
 import os
+import socket
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..ranges import (
+    LATENCY_S,
+    LOG_DECIMATION,
+    LOOP_RATE_HZ,
+    MAX_RUN_SAMPLES,
+    MISSED_REPLIES,
+    MOVE_ANGULAR_ACCELERATION,
+    MOVE_ANGULAR_JERK,
+    MOVE_ANGULAR_SPEED,
+    MOVE_LINEAR_ACCELERATION,
+    MOVE_LINEAR_JERK,
+    MOVE_LINEAR_SPEED,
+    STOP_PHASE_S,
+    TRACKER_RATE_HZ,
+    TRACKER_TIMEOUT_S,
+)
 from ..robot import Robot
 from ..scenario import (
     _DEG,
@@ -44,7 +64,16 @@ from ..scenario import (
 from ..simulation import AXES
 from ..trajectory import Trajectory, thesis_trajectory
 
-__all__ = ["DriverSpec", "MoveLimits", "RunFile", "load_run_file", "load_run_string"]
+__all__ = [
+    "BAUD_RATES",
+    "DriverSpec",
+    "MoveLimits",
+    "RunFile",
+    "check_drivers",
+    "load_run_file",
+    "load_run_string",
+    "split_address",
+]
 
 _V = _Unit("V", float)
 _US = _Unit("µs", lambda value: value / 1e6)
@@ -192,17 +221,65 @@ def _controller(table: _Table, base_dir: Path) -> tuple[ControllerConfig, dict[s
 
 def _tracker(table: _Table) -> tuple[DriverSpec, float, float]:
     kind = table.text("kind", fix='give "serial", "udp" or "none"', choices=["serial", "udp", "none"])
-    latency = table.number("latency_ms", _MS, 35.0e-3, minimum=0.0, maximum=1000.0)
-    rate = table.number("rate_hz", _HZ, 29.0, positive=True, maximum=10000.0)
+    latency = table.number("latency_ms", _MS, 35.0e-3, within=LATENCY_S)
+    rate = table.number("rate_hz", _HZ, 29.0, within=TRACKER_RATE_HZ)
     settings: dict[str, Any] = {}
     if kind == "serial":
         settings["device"] = table.text("device", fix='give the port, e.g. device = "/dev/ttyUSB0"')
+        if not settings["device"].strip():
+            raise table.error("device", "wrong_type", 'empty; give the port, e.g. device = "/dev/ttyUSB0"')
         settings["baud"] = table.integer("baud", 115200)
+        if settings["baud"] not in BAUD_RATES:
+            rates = ", ".join(map(str, BAUD_RATES))
+            raise table.error(
+                "baud", "out_of_range", f"{settings['baud']} is not a baud rate; use one of {rates}"
+            )
         settings["angle_unit"] = table.text("angle_unit", "rad", choices=["rad", "deg"])
     elif kind == "udp":
-        settings["bind"] = table.text("bind", "0.0.0.0:47100")
+        settings["bind"] = _address(table, "bind", "0.0.0.0:47100", any_port=True)
     table.finish(None if kind != "none" else 'a tracker of kind "none" has no other key')
     return DriverSpec(kind, {"kind": kind, **settings} if kind != "none" else {}), latency, rate
+
+
+BAUD_RATES = (
+    38400,
+    57600,
+    115200,
+    230400,
+    460800,
+    500000,
+    576000,
+    921600,
+    1000000,
+    1500000,
+    2000000,
+    3000000,
+)
+"""The serial tracker's baud rates (the standard ones from 38400 on: the 77-byte frames need that)."""
+
+
+def split_address(text: str) -> tuple[str, int] | None:
+    """``"host:port"`` or ``"[v6 address]:port"`` as ``(host, port)``; None when it is not one."""
+    host, colon, port = text.rpartition(":")
+    if host.startswith("[") and host.endswith("]"):
+        host = host[1:-1]
+    elif ":" in host:  # an IPv6 address needs its brackets
+        return None
+    if not colon or not host.strip() or not port.isdigit():
+        return None
+    return host, int(port)
+
+
+def _address(table: _Table, key: str, default: str, *, any_port: bool) -> str:
+    """A ``host:port`` address; port 1-65535 (0 too, where it means any free port: a ``bind``)."""
+    text = table.text(key, default)
+    parsed = split_address(text)
+    if parsed is None:
+        raise table.error(key, "bad_address", f'{text!r} is not HOST:PORT; write e.g. "{default}"')
+    low = 0 if any_port else 1
+    if not low <= parsed[1] <= 65535:
+        raise table.error(key, "bad_address", f"port {parsed[1]} of {text!r} is not in {low}-65535")
+    return text
 
 
 def _actuators(table: _Table, base_dir: Path) -> DriverSpec:
@@ -210,14 +287,16 @@ def _actuators(table: _Table, base_dir: Path) -> DriverSpec:
     if kind == "udp":
         settings = {
             "kind": "udp",
-            "robot": table.text("robot", "127.0.0.1:9100"),
-            "bind": table.text("bind", "0.0.0.0:0"),
+            "robot": _address(table, "robot", "127.0.0.1:9100", any_port=False),
+            "bind": _address(table, "bind", "0.0.0.0:0", any_port=True),
         }
         return _finished(table, DriverSpec("udp", settings))
     driver = table.text("driver", fix='give "path/to/driver.py:ClassName" or "package.module:ClassName"')
     if ":" not in driver:
         raise table.error("driver", "wrong_type", f"{driver!r}: write it as FILE.py:Class or module:Class")
     where, _, cls = driver.rpartition(":")
+    if not cls.isidentifier() or not where:
+        raise table.error("driver", "wrong_type", f"{driver!r}: write it as FILE.py:Class or module:Class")
     if where.endswith(".py"):
         where = os.fspath(base_dir / where)
     options = table.table("options").raw()
@@ -231,12 +310,12 @@ def _safety(table: _Table) -> tuple[dict[str, Any], float]:
         ),
         "max_position_error_m": table.number("max_position_error_mm", _MM, 0.02, positive=True),
         "max_angle_error_rad": table.number("max_angle_error_deg", _DEG, 0.2, positive=True),
-        "tracker_degrade_after_s": table.number("tracker_degrade_after_s", _S, 0.2, positive=True),
-        "tracker_stop_after_s": table.number("tracker_stop_after_s", _S, 1.0, positive=True),
-        "max_missed_replies": table.integer("max_missed_replies", 2),
+        "tracker_degrade_after_s": table.number("tracker_degrade_after_s", _S, 0.2, within=TRACKER_TIMEOUT_S),
+        "tracker_stop_after_s": table.number("tracker_stop_after_s", _S, 1.0, within=TRACKER_TIMEOUT_S),
+        "max_missed_replies": table.integer("max_missed_replies", 2, within=MISSED_REPLIES),
         "voltage_limit_v": table.number("voltage_limit_v", _V, 10.0, positive=True, maximum=10.0),
-        "hold_s": table.number("hold_s", _S, 0.1, minimum=0.0),
-        "ramp_s": table.number("ramp_s", _S, 0.1, minimum=0.0),
+        "hold_s": table.number("hold_s", _S, 0.1, within=STOP_PHASE_S),
+        "ramp_s": table.number("ramp_s", _S, 0.1, within=STOP_PHASE_S),
     }
     if limits["tracker_stop_after_s"] < limits["tracker_degrade_after_s"]:
         raise table.error(
@@ -244,8 +323,6 @@ def _safety(table: _Table) -> tuple[dict[str, Any], float]:
             "out_of_range",
             "must be >= tracker_degrade_after_s (degrade first, then stop)",
         )
-    if limits["max_missed_replies"] < 1:
-        raise table.error("max_missed_replies", "out_of_range", "must be >= 1")
     limits.update(_motion_limits(table))
     speed = table.number("max_joint_speed_deg_s", _DEG_S, math.radians(120.0), positive=True)
     return _finished(table, limits), speed
@@ -314,16 +391,23 @@ def _move(table: _Table, trajectory: Trajectory) -> MoveLimits:
         table,
         MoveLimits(
             velocity=six(
-                table.number("max_speed_mm_s", _MM_S, 0.02, positive=True),
-                table.number("max_angular_speed_deg_s", _DEG_S, math.radians(5.0), positive=True),
+                table.number("max_speed_mm_s", _MM_S, 0.02, within=MOVE_LINEAR_SPEED),
+                table.number("max_angular_speed_deg_s", _DEG_S, math.radians(5.0), within=MOVE_ANGULAR_SPEED),
             ),
             acceleration=six(
-                table.number("max_acceleration_mm_s2", _MM_S2, 0.1, positive=True),
-                table.number("max_angular_acceleration_deg_s2", _DEG_S2, math.radians(25.0), positive=True),
+                table.number("max_acceleration_mm_s2", _MM_S2, 0.1, within=MOVE_LINEAR_ACCELERATION),
+                table.number(
+                    "max_angular_acceleration_deg_s2",
+                    _DEG_S2,
+                    math.radians(25.0),
+                    within=MOVE_ANGULAR_ACCELERATION,
+                ),
             ),
             jerk=six(
-                table.number("max_jerk_mm_s3", _MM_S3, 1.0, positive=True),
-                table.number("max_angular_jerk_deg_s3", _DEG_S3, math.radians(250.0), positive=True),
+                table.number("max_jerk_mm_s3", _MM_S3, 1.0, within=MOVE_LINEAR_JERK),
+                table.number(
+                    "max_angular_jerk_deg_s3", _DEG_S3, math.radians(250.0), within=MOVE_ANGULAR_JERK
+                ),
             ),
             tolerance_m=table.number("tolerance_mm", _MM, 0.05e-3, positive=True),
             tolerance_rad=table.number("tolerance_deg", _DEG, math.radians(0.005), positive=True),
@@ -341,7 +425,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
     model_name, model = _finished(robot, _robot(robot, "model", base_dir))
     controller, nominal = _controller(root.table("controller", required=True), base_dir)
     loop = root.table("loop")
-    rate_hz = loop.number("rate_hz", _HZ, 1000.0, minimum=10.0, maximum=10000.0)
+    rate_hz = loop.number("rate_hz", _HZ, 1000.0, within=LOOP_RATE_HZ)
     step_s = 1.0 / rate_hz
     exchange_timeout_s = loop.number("exchange_timeout_ms", _MS, 0.8e-3, positive=True)
     if exchange_timeout_s >= step_s:
@@ -361,7 +445,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
         )
     loop.finish()
     table = root.table("trajectory", required=True)
-    trajectory_name, duration_s, csv = _finished(table, _trajectory(table, base_dir, step_s))
+    trajectory_name, duration_s, csv = _finished(table, _trajectory(table, base_dir, step_s, MAX_RUN_SAMPLES))
     if csv is None:
         trajectory = thesis_trajectory(trajectory_name, duration_s, rate_hz=rate_hz)
     else:
@@ -372,9 +456,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
     limits, max_joint_speed = _safety(root.table("safety"))
     move = _move(root.table("move_to_start"), trajectory)
     log = root.table("log")
-    decimation = log.integer("decimation", 1)
-    if decimation < 1:
-        raise log.error("decimation", "out_of_range", "must be >= 1 (1: every tick)")
+    decimation = log.integer("decimation", 1, within=LOG_DECIMATION)
     log.finish()
     metrics = root.table("metrics")
     fraction = metrics.number("steady_state_percent", _ONE, 25.0, positive=True, maximum=100.0) / 100.0
@@ -425,3 +507,99 @@ def load_run_file(path: str | os.PathLike[str]) -> RunFile:
 def load_run_string(text: str, base_dir: str | os.PathLike[str] = ".", name: str = "run") -> RunFile:
     """:func:`load_run_file` of a TOML text (paths relative to ``base_dir``)."""
     return _parse(_parse_toml(text, "<string>"), Path(base_dir), name)
+
+
+# --- what `parapose run --check` checks beyond the file, without opening a driver ------------------
+
+DRIVER_METHODS = ("read_state", "exchange")
+"""The methods a Python actuator driver must have (``docs/actuator-driver.md``)."""
+
+
+def _refusal(run: RunFile, field: str, code: str, problem: str) -> ScenarioError:
+    return ScenarioError(f"{field}: {problem}", field=field, source=run.source, code=code)
+
+
+def _check_address(run: RunFile, field: str, text: str) -> None:
+    """The address's host resolves (numeric addresses and names from the hosts file or DNS)."""
+    parsed = split_address(text)
+    if parsed is None:  # the reader refused it already; a RunFile built in code may still have one
+        raise _refusal(run, field, "bad_address", f"{text!r} is not HOST:PORT")
+    host, port = parsed
+    try:
+        socket.getaddrinfo(host, port, type=socket.SOCK_DGRAM)
+    except (socket.gaierror, UnicodeError) as error:
+        raise _refusal(
+            run, field, "bad_address", f"host {host!r} of {text!r} does not resolve ({error})"
+        ) from None
+
+
+def _check_device(run: RunFile, device: str) -> None:
+    """The serial device exists and is a character device (a tty, a pty's slave)."""
+    try:
+        mode = os.stat(device).st_mode
+    except OSError as error:
+        raise _refusal(
+            run, "tracker.device", "tracker_unavailable", f"{device}: {error.strerror}; check the port's name"
+        ) from None
+    if not stat.S_ISCHR(mode):
+        raise _refusal(
+            run,
+            "tracker.device",
+            "tracker_unavailable",
+            f"{device} is not a character device (a serial port)",
+        )
+
+
+def _check_driver(run: RunFile, driver: str) -> None:
+    """The Python driver's file exists, its module imports and its class has the driver's methods."""
+    where, _, name = driver.rpartition(":")
+    field = "actuators.driver"
+    if where.endswith(".py") and not Path(where).is_file():
+        raise _refusal(run, field, "driver_unavailable", f"{where}: no such file")
+    try:
+        if where.endswith(".py"):
+            spec = importlib.util.spec_from_file_location(Path(where).stem, where)
+            if spec is None or spec.loader is None:
+                raise ImportError(f"cannot load {where}")
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+        else:
+            module = importlib.import_module(where)
+    except Exception as error:  # the user's module: any failure while importing it is a refusal
+        raise _refusal(
+            run, field, "driver_unavailable", f"{where} does not import ({type(error).__name__}: {error})"
+        ) from None
+    driver_class = getattr(module, name, None)
+    if not isinstance(driver_class, type):
+        raise _refusal(run, field, "driver_unavailable", f"{where} has no class {name}")
+    missing = [method for method in DRIVER_METHODS if not callable(getattr(driver_class, method, None))]
+    if missing:
+        raise _refusal(
+            run,
+            field,
+            "driver_unavailable",
+            f"class {name} has no method {', '.join(missing)}(); a driver needs read_state(timeout_s) and "
+            "exchange(sequence, mode, values, timeout_s) (docs/actuator-driver.md)",
+        )
+
+
+def check_drivers(run: RunFile) -> None:
+    """What ``parapose run --check`` checks of the drivers without opening them or moving anything:
+    the addresses resolve, the serial device exists and is a character device, a Python driver's file
+    exists, imports, and its class has ``read_state`` and ``exchange``.
+
+    Raises
+    ------
+    ScenarioError
+        ``bad_address`` (``tracker.bind``, ``actuators.robot``, ``actuators.bind``),
+        ``tracker_unavailable`` (``tracker.device``), ``driver_unavailable`` (``actuators.driver``).
+    """
+    if run.tracker.kind == "serial":
+        _check_device(run, run.tracker.settings["device"])
+    elif run.tracker.kind == "udp":
+        _check_address(run, "tracker.bind", run.tracker.settings["bind"])
+    if run.actuators.kind == "udp":
+        _check_address(run, "actuators.robot", run.actuators.settings["robot"])
+        _check_address(run, "actuators.bind", run.actuators.settings["bind"])
+    else:
+        _check_driver(run, run.actuators.settings["driver"])
