@@ -183,7 +183,9 @@ def test_a_termination_signal_is_a_controlled_stop_with_its_report(
         code, stdout = command.finish()
     finally:
         command.kill()
-    assert code == 1, command.text()
+    # The exit code says which signal stopped the run (128 + its number, as a shell reports it): the
+    # first one, a second SIGTERM notwithstanding.
+    assert code == 128 + sent, command.text()
     report = json.loads((out / "report.json").read_text(encoding="utf-8"))
     stop = report["report"]["stop"]
     assert (stop["name"], stop["code"]) == ("termination_signal", 22), stop

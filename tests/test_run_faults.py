@@ -415,7 +415,7 @@ def test_ctrl_c_stops_the_run_under_control_and_exits_1(tmp_path, session) -> No
             process.kill()
             process.wait()
     assert sent, printed.decode(errors="replace")[-2000:]
-    assert process.returncode == 1, printed.decode(errors="replace")[-2000:]
+    assert process.returncode == 130, printed.decode(errors="replace")[-2000:]  # 128 + SIGINT
     report = json.loads((out / "report.json").read_text(encoding="utf-8"))
     assert report["interrupted"] and report["report"]["stop"]["name"] == "stop_requested"
     assert report["report"]["stop"]["code"] == 1

@@ -101,13 +101,17 @@ class Report:
     text : str
         The same for people.
     failure : str or None
-        Why the command exits with code 1 although it produced a result (an unreachable row, an
-        infeasible trajectory); None on success.
+        Why the command exits with a non-zero code although it produced a result (an unreachable
+        row, an infeasible trajectory, a run that stopped); None on success.
+    exit_code : int
+        The code it exits with when ``failure`` is set: 1, or 128 + the signal's number for a run a
+        signal stopped (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP, as a shell reports a signal).
     """
 
     data: dict[str, Any]
     text: str
     failure: str | None = None
+    exit_code: int = 1
 
 
 # --- arguments -----------------------------------------------------------------------------------

@@ -7,6 +7,7 @@ line ``parapose: error: <message>`` on stderr. With ``--json`` stdout carries on
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from collections.abc import Sequence
@@ -87,7 +88,9 @@ def build_parser() -> Parser:
 
 def _fail(message: str, code: int) -> int:
     one_line = "; ".join(part.strip() for part in message.splitlines() if part.strip())
-    print(f"parapose: error: {one_line}", file=sys.stderr)
+    # The terminal may be gone (SIGHUP, a dropped SSH session): the exit code still says it.
+    with contextlib.suppress(OSError):
+        print(f"parapose: error: {one_line}", file=sys.stderr)
     return code
 
 
@@ -109,7 +112,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     -------
     int
         The exit code: 0 success, 1 Parapose error, 2 usage error, 130 interrupted (Ctrl-C, at any
-        moment from the imports on: one line on stderr, no traceback).
+        moment from the imports on: one line on stderr, no traceback); a run that a signal stopped
+        exits with 128 + the signal's number (130 SIGINT, 143 SIGTERM, 129 SIGHUP) after its controlled
+        stop and its results.
     """
     try:
         return _run(argv)
@@ -142,4 +147,4 @@ def _run(argv: Sequence[str] | None) -> int:
         return _fail(f"{error.filename or ''}: {error.strerror or error}".lstrip(": "), 1)
     except Exception as error:  # a bug: still one line, but say so
         return _fail(f"internal error ({type(error).__name__}: {error}); this is a bug, please report it", 1)
-    return 0 if report.failure is None else _fail(report.failure, 1)
+    return 0 if report.failure is None else _fail(report.failure, report.exit_code)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -137,7 +138,9 @@ def run_report(result: RunResult) -> Report:
             lines.append(format_table(headers, rows))
     lines.append(f"results in {result.out_dir}")
     failure = None if result.finished else f"the run stopped: {stop['name']}: {stop['message']}"
-    return Report(result.to_dict(), "\n".join(lines), failure)
+    # A signal's stop exits as a shell reports the signal, so a script or systemd can tell it from a fault.
+    exit_code = 1 if result.signal is None else 128 + signal.Signals[result.signal].value
+    return Report(result.to_dict(), "\n".join(lines), failure, exit_code)
 
 
 def run_run(args: argparse.Namespace) -> Report:
