@@ -1,9 +1,10 @@
 """Ctrl-C while a command starts (importing its modules, reading its files) or runs: exit code 130 and
 one line on stderr, never a Python traceback. Real processes, real SIGINT.
 
-The first ~0.5 s of a start, ``import parapose`` itself (the package's ``__init__``) and the few
-milliseconds until ``main`` is entered, run before any command-line code and are not covered: the
-signal is sent from 50 ms after the end of that import on."""
+``import parapose`` itself loads nothing heavy (its names load on first use), so it ends a few
+milliseconds into the start, and the command line's own module follows in about 2 ms; the signal is
+sent from 50 ms after the package import on (the whole of a command's heavy start-up). What comes
+before, the interpreter's own start-up and those 2 ms, is not covered."""
 
 from __future__ import annotations
 
@@ -63,11 +64,14 @@ def _interrupted(args: list[str], delay_s: float) -> tuple[int, list[str]]:
     return code, lines
 
 
-@pytest.mark.parametrize("delay_s", [0.05, 0.1, 0.3, 0.6, 1.0, 1.5])
-def test_ctrl_c_while_starting_exits_quietly(delay_s: float) -> None:
-    code, lines = _interrupted(["simulate", "thesis-linear", "--duration", "5"], delay_s)
-    if code == 0:  # pragma: no cover - the machine was fast enough to finish first
-        pytest.skip("the command finished before the signal")
+# The short delays land in NumPy's import (an interrupted extension module reports an ImportError,
+# "PyCapsule_Import could not import module", unless the Ctrl-C is held until the imports are done):
+# 5 of 30 starts at 50 ms failed so before `main` held it, so they are tried several times.
+@pytest.mark.parametrize("delay_s", [0.05] * 4 + [0.1] * 4 + [0.3, 0.6, 1.0, 1.5])
+def test_ctrl_c_while_starting_exits_quietly(delay_s: float, tmp_path: Path) -> None:
+    # The twin demo takes tens of seconds: every delay lands before its end.
+    code, lines = _interrupted(["demo", "--only", "twin", "--out", str(tmp_path)], delay_s)
+    assert code != 0, "the command finished before the signal"
     # 130 from `main`; or, when the interrupt landed in an extension module's initialisation,
     # CPython's own flag for an interrupt makes it end by re-raising SIGINT after `main`'s exit
     # (what a shell shows as 130 too). Either way: the one line, no traceback.

@@ -14,26 +14,70 @@ The public API, in SI units (m, rad, s):
 - :mod:`parapose.protocol` — the wire formats: the thesis ASCII tracker frame, the pose and
   actuator datagrams (``docs/wire-formats.md``).
 - Typed errors, all subclasses of :class:`ParaposeError`.
+
+The names load on first use (PEP 562): ``import parapose`` itself imports nothing heavy, so the
+``parapose`` command starts at once and a Ctrl-C while it starts lands in its own handling (one line,
+exit 130) rather than in NumPy's import.
 """
 
-from . import actuators
-from ._core import __version__
-from .config import RobotSpec, preset_names
-from .errors import (
-    ForwardKinematicsError,
-    InvalidInputError,
-    ParaposeError,
-    ProtocolError,
-    RobotConfigError,
-    SingularPoseError,
-    UnreachablePoseError,
-)
-from .feasibility import TrajectoryFailure, TrajectoryReport
-from .robot import Assessment, FkResult, IkResult, Robot, SingularityReport
-from .scenario import Scenario, ScenarioError, list_controllers, list_scenarios
-from .simulation import SimulationResult, simulate, simulate_batch
-from .trajectory import Trajectory, jerk_limited_move, load_trajectory_csv, thesis_names, thesis_trajectory
-from .workspace import Workspace, WorkspaceSlice
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from . import actuators
+    from ._core import __version__
+    from .config import RobotSpec, preset_names
+    from .errors import (
+        ForwardKinematicsError,
+        InvalidInputError,
+        ParaposeError,
+        ProtocolError,
+        RobotConfigError,
+        SingularPoseError,
+        UnreachablePoseError,
+    )
+    from .feasibility import TrajectoryFailure, TrajectoryReport
+    from .robot import Assessment, FkResult, IkResult, Robot, SingularityReport
+    from .scenario import Scenario, ScenarioError, list_controllers, list_scenarios
+    from .simulation import SimulationResult, simulate, simulate_batch
+    from .trajectory import (
+        Trajectory,
+        jerk_limited_move,
+        load_trajectory_csv,
+        thesis_names,
+        thesis_trajectory,
+    )
+    from .workspace import Workspace, WorkspaceSlice
+
+_WHERE = {
+    "actuators": "",
+    "__version__": "_core",
+    **dict.fromkeys(("RobotSpec", "preset_names"), "config"),
+    **dict.fromkeys(
+        (
+            "ForwardKinematicsError",
+            "InvalidInputError",
+            "ParaposeError",
+            "ProtocolError",
+            "RobotConfigError",
+            "SingularPoseError",
+            "UnreachablePoseError",
+        ),
+        "errors",
+    ),
+    **dict.fromkeys(("TrajectoryFailure", "TrajectoryReport"), "feasibility"),
+    **dict.fromkeys(("Assessment", "FkResult", "IkResult", "Robot", "SingularityReport"), "robot"),
+    **dict.fromkeys(("Scenario", "ScenarioError", "list_controllers", "list_scenarios"), "scenario"),
+    **dict.fromkeys(("SimulationResult", "simulate", "simulate_batch"), "simulation"),
+    **dict.fromkeys(
+        ("Trajectory", "jerk_limited_move", "load_trajectory_csv", "thesis_names", "thesis_trajectory"),
+        "trajectory",
+    ),
+    **dict.fromkeys(("Workspace", "WorkspaceSlice"), "workspace"),
+}
+"""Public name → the submodule that defines it (``""``: the name is the submodule)."""
 
 __all__ = [
     "Assessment",
@@ -69,3 +113,19 @@ __all__ = [
     "thesis_names",
     "thesis_trajectory",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Import the submodule of a public name on first use and keep the name in the package."""
+    where = _WHERE.get(name)
+    if where is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = importlib.import_module(f".{where or name}", __name__)
+    if where:
+        value = getattr(value, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

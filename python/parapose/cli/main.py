@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -122,14 +123,39 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail("interrupted", 130)
 
 
+@contextlib.contextmanager
+def _ctrl_c_held() -> Iterator[None]:
+    """Hold a Ctrl-C that comes while the commands' modules import, and raise it once they have.
+
+    An extension module interrupted in its initialisation reports the interrupt as an ``ImportError``
+    (NumPy: "PyCapsule_Import could not import module"), which would read as a broken install; the
+    imports take about a second, so the interrupt waits that long at most. Outside the main thread
+    (where no handler can be set) nothing is held.
+    """
+    received: list[int] = []
+    try:
+        previous = signal.signal(signal.SIGINT, lambda number, _frame: received.append(number))
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if received:
+        raise KeyboardInterrupt
+
+
 def _run(argv: Sequence[str] | None) -> int:
     """:func:`main` without the Ctrl-C handling: imports, parses, dispatches, prints."""
-    from parapose.errors import ParaposeError
+    with _ctrl_c_held():
+        from parapose.errors import ParaposeError
 
-    from .common import UsageError
+        from .common import UsageError
 
+        parser = build_parser()
     try:
-        args = build_parser().parse_args(argv)
+        args = parser.parse_args(argv)
         report: Report = args.run(args)
         _emit(report, args.json)
     except BrokenPipeError:  # the reader of stdout went away (`parapose ... | head`): stop quietly
