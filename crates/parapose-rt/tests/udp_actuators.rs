@@ -134,7 +134,9 @@ fn a_run_through_udp_finishes() {
 fn a_robot_that_stops_answering_stops_the_run_within_two_ticks() {
     let (report, stats) = run_through_udp(1.0, Behaviour::StopAfter(100));
     assert_eq!(report.stop.code, StopCode::ActuatorMissedReply, "{}", report.stop);
-    assert_eq!(stats.replies, 102, "two queries and 100 commands");
+    // The robot answered two queries and 100 commands; a reply later than the exchange timeout (a
+    // loaded machine: 101 timely replies in one run in three there) is read as stale.
+    assert_eq!(stats.replies + stats.stale, 102, "two queries and 100 commands: {stats:?}");
     // The first unanswered command is the 101st (tick 100); the second miss in a row stops.
     assert!(report.stop.tick <= 101, "stopped at tick {}", report.stop.tick);
 }
