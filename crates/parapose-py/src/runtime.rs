@@ -34,7 +34,8 @@ use parapose_rt::udp_tracker::{UdpTracker, UdpTrackerStats};
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, EstimatorConfig, Experiment,
     Grant, IoFault, LatestSample, LoggerOptions, MotionLimit, OverrunCause, OverrunSummary, RealtimeRequest,
-    RunOptions, RunReport, RunStatus, Runtime, RuntimeConfig, RuntimeError, SafetyLimits, StopCode, StopRequest,
+    RunOptions, RunReport, RunStatus, Runtime, RuntimeConfig, RuntimeError, SafetyLimits, StopCode,
+    StopRequest,
 };
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
