@@ -28,9 +28,10 @@ a run), else None (no tracker samples: nothing ties the two clocks).
 
 from __future__ import annotations
 
+import io
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -237,21 +238,6 @@ class _Raw:
     problem_code: str | None = None
 
 
-class _Clamped:
-    """A binary file whose ``read(n)`` never asks for more than what is left of it: a record length
-    damaged into terabytes reads the rest of the file (and fails to decode) instead of allocating."""
-
-    def __init__(self, stream: Any, size: int) -> None:
-        self._stream, self._size = stream, size
-
-    def read(self, length: int = -1) -> bytes:
-        left = self._size - self._stream.tell()
-        return bytes(self._stream.read(left if length < 0 else max(0, min(length, left))))
-
-    def tell(self) -> int:
-        return int(self._stream.tell())
-
-
 def log_is_finalised(path: str | os.PathLike[str]) -> bool:
     """Whether ``path`` ends with the MCAP magic, i.e. the runtime finalised it (summary and footer): a
     log the run's process could not finish (``kill -9``, power loss) does not. Reads 8 bytes."""
@@ -295,13 +281,18 @@ def _summary_problem(data: bytes) -> str | None:
 
 def _read_records(path: Path) -> _Raw:
     """Every message (by topic: log time, data) and the metadata, up to the first record that is cut or
-    does not decode (a chunk's CRC, the data section's CRC), with what was wrong in ``problems``."""
+    does not decode (a chunk's CRC, the data section's CRC), with what was wrong in ``problems``.
+
+    The file is read once into memory and the ``mcap`` package's reader parses it from there: a
+    :class:`io.BytesIO` never returns more than what is left of it, so a record length damaged into
+    terabytes reads the rest of the file (and fails to decode) instead of allocating."""
     from mcap.exceptions import EndOfFile
     from mcap.records import Channel, DataEnd, Footer, Message, Metadata
     from mcap.stream_reader import StreamReader
 
     try:
-        stream = path.open("rb")
+        with path.open("rb") as file:
+            data = file.read()
     except FileNotFoundError:
         raise RunLogError(
             f"{path}: no such file; give the MCAP log the run wrote", code="missing_file"
@@ -309,67 +300,62 @@ def _read_records(path: Path) -> _Raw:
     except OSError as error:
         raise RunLogError(f"{path}: cannot open ({error.strerror})", code="missing_file") from None
     raw = _Raw()
-    with stream:
-        magic = stream.read(len(MCAP_MAGIC))
-        if magic != MCAP_MAGIC:
-            what = "an empty file" if not magic else f"starts with {magic[:8]!r}"
-            raise RunLogError(
-                f"{path}: not an MCAP file ({what}); give the .mcap log written by the runtime",
-                code="not_mcap",
+    magic = data[: len(MCAP_MAGIC)]
+    if magic != MCAP_MAGIC:
+        what = "an empty file" if not magic else f"starts with {magic[:8]!r}"
+        raise RunLogError(
+            f"{path}: not an MCAP file ({what}); give the .mcap log written by the runtime",
+            code="not_mcap",
+        )
+    size = len(data)
+    stream = io.BytesIO(data)
+    topics: dict[int, str] = {}
+    records: Iterator[Any] = StreamReader(stream, validate_crcs=True).records
+    footer = data_end = False
+    try:
+        for record in records:
+            if isinstance(record, Message):
+                topic = topics.get(record.channel_id)
+                if topic is None:
+                    raise ValueError(f"a message on channel {record.channel_id}, which no record declared")
+                raw.messages.setdefault(topic, []).append((record.log_time, record.data))
+            elif isinstance(record, Channel):
+                topics[record.id] = record.topic
+            elif isinstance(record, Metadata) and record.name == METADATA_NAME:
+                raw.metadata = {str(k): str(v) for k, v in record.metadata.items()}
+            elif isinstance(record, DataEnd):
+                data_end = True
+            elif isinstance(record, Footer):
+                footer = True
+    except Exception as error:  # the mcap package's parser on damaged bytes: struct.error, EndOfFile, ...
+        at = stream.tell()
+        if data_end:
+            what = "ends inside" if at >= size else f"does not decode at byte {at} of {size} in"
+            raw.problems.append(
+                f"the file {what} its summary section (indexes and statistics, after the last message); "
+                "every message was read"
             )
-        size = stream.seek(0, os.SEEK_END)
-        stream.seek(0)
-        clamped = _Clamped(stream, size)
-        topics: dict[int, str] = {}
-        records: Iterator[Any] = StreamReader(clamped, validate_crcs=True).records
-        footer = data_end = False
-        try:
-            for record in records:
-                if isinstance(record, Message):
-                    topic = topics.get(record.channel_id)
-                    if topic is None:
-                        raise ValueError(
-                            f"a message on channel {record.channel_id}, which no record declared"
-                        )
-                    raw.messages.setdefault(topic, []).append((record.log_time, record.data))
-                elif isinstance(record, Channel):
-                    topics[record.id] = record.topic
-                elif isinstance(record, Metadata) and record.name == METADATA_NAME:
-                    raw.metadata = {str(k): str(v) for k, v in record.metadata.items()}
-                elif isinstance(record, DataEnd):
-                    data_end = True
-                elif isinstance(record, Footer):
-                    footer = True
-        except Exception as error:  # the mcap package's parser on damaged bytes: struct.error, EndOfFile, ...
-            at = clamped.tell()
-            if data_end:
-                what = "ends inside" if at >= size else f"does not decode at byte {at} of {size} in"
-                raw.problems.append(
-                    f"the file {what} its summary section (indexes and statistics, after the last message); "
-                    "every message was read"
-                )
-                raw.problem_code = "truncated_log" if at >= size else "corrupt_log"
-            elif isinstance(error, EndOfFile) or at >= size:
-                raw.problems.append(
-                    f"the file ends inside a record at byte {size} (truncated: the run or the copy was cut); "
-                    "read up to the last whole record"
-                )
-                raw.problem_code = "truncated_log"
-            else:
-                raw.problems.append(
-                    f"a record before byte {at} of {size} does not decode ({type(error).__name__}: {error}); "
-                    "read up to it"
-                )
-                raw.problem_code = "corrupt_log"
-        if not footer and not raw.problems:
-            raw.problems.append("the file ends before its footer (truncated: the run or the copy was cut)")
+            raw.problem_code = "truncated_log" if at >= size else "corrupt_log"
+        elif isinstance(error, EndOfFile) or at >= size:
+            raw.problems.append(
+                f"the file ends inside a record at byte {size} (truncated: the run or the copy was cut); "
+                "read up to the last whole record"
+            )
             raw.problem_code = "truncated_log"
-        if footer:
-            stream.seek(0)
-            summary = _summary_problem(stream.read())
-            if summary is not None:
-                raw.problems.append(summary)
-                raw.problem_code = raw.problem_code or "corrupt_log"
+        else:
+            raw.problems.append(
+                f"a record before byte {at} of {size} does not decode ({type(error).__name__}: {error}); "
+                "read up to it"
+            )
+            raw.problem_code = "corrupt_log"
+    if not footer and not raw.problems:
+        raw.problems.append("the file ends before its footer (truncated: the run or the copy was cut)")
+        raw.problem_code = "truncated_log"
+    if footer:
+        summary = _summary_problem(data)
+        if summary is not None:
+            raw.problems.append(summary)
+            raw.problem_code = raw.problem_code or "corrupt_log"
     return raw
 
 
@@ -414,29 +400,44 @@ _FIELDS: dict[str, dict[str, str]] = {
 _OPTIONAL: dict[str, dict[str, str]] = {"/actuators/state": {"flags": _INT}}
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+_NUMBER_TYPES = frozenset({int, float})
+_NUMBER_OR_NULL_TYPES = frozenset({int, float, type(None)})
+# ``json.loads`` makes only the exact built-in types (no subclasses), so ``type(v) in`` is the test.
 
 
-def _is_kind(value: Any, kind: str) -> bool:
-    if kind == _SIX:
-        return isinstance(value, list) and len(value) == 6 and all(v is None or _is_number(v) for v in value)
-    if kind in (_XYZ, _XYZW):
-        keys = kind.split(", ")
+def _is_six(value: Any) -> bool:
+    return (
+        type(value) is list
+        and len(value) == 6
+        and all(map(_NUMBER_OR_NULL_TYPES.__contains__, map(type, value)))
+    )
+
+
+def _has_numbers(keys: str) -> Callable[[Any], bool]:
+    """A check of a JSON object with every key of ``keys`` (one character each), numbers or null."""
+
+    def check(value: Any) -> bool:
         return (
-            isinstance(value, dict)
-            and all(value.get(k) is None or _is_number(value.get(k)) for k in keys)
-            and all(k in value for k in keys)
+            type(value) is dict
+            and all(map(value.__contains__, keys))
+            and all(map(_NUMBER_OR_NULL_TYPES.__contains__, map(type, map(value.__getitem__, keys))))
         )
-    if kind in (_INT, _INT_OR_NULL):
-        return (value is None and kind == _INT_OR_NULL) or (
-            isinstance(value, int) and not isinstance(value, bool)
-        )
-    if kind in (_NUMBER, _NUMBER_OR_NULL):
-        return (value is None and kind == _NUMBER_OR_NULL) or _is_number(value)
-    if kind == _STR:
-        return isinstance(value, str)
-    return isinstance(value, bool)
+
+    return check
+
+
+_IS_KIND: dict[str, Callable[[Any], bool]] = {
+    _SIX: _is_six,
+    _XYZ: _has_numbers("xyz"),
+    _XYZW: _has_numbers("xyzw"),
+    _INT: lambda value: type(value) is int,
+    _INT_OR_NULL: lambda value: value is None or type(value) is int,
+    _NUMBER: lambda value: type(value) in _NUMBER_TYPES,
+    _NUMBER_OR_NULL: lambda value: type(value) in _NUMBER_OR_NULL_TYPES,
+    _STR: lambda value: type(value) is str,
+    _BOOL: lambda value: type(value) is bool,
+}
+"""Whether a decoded JSON value is of a kind of :data:`_FIELDS`."""
 
 
 def _decode(
@@ -444,32 +445,40 @@ def _decode(
 ) -> list[tuple[int, dict[str, Any]]]:
     """The messages of ``topic`` that are JSON objects with the fields the reader uses, as (log time,
     row); the others are left out and counted in ``problems``."""
-    required = _FIELDS.get(topic, {})
-    optional = _OPTIONAL.get(topic, {})
+    required = [(name, kind, _IS_KIND[kind]) for name, kind in _FIELDS.get(topic, {}).items()]
+    optional = [(name, kind, _IS_KIND[kind]) for name, kind in _OPTIONAL.get(topic, {}).items()]
     out = []
     bad: list[str] = []
+    loads = json.loads
     for index, (log_time, data) in enumerate(messages):
         try:
-            value = json.loads(data)
+            value = loads(data)
         except (ValueError, UnicodeDecodeError, RecursionError):
             bad.append(f"message {index} is not JSON")
             continue
-        if not isinstance(value, dict):
+        if type(value) is not dict:
             bad.append(f"message {index} is not a JSON object")
             continue
+        for name, _, is_kind in required:
+            if name not in value or not is_kind(value[name]):
+                break
+        else:
+            for name, _, is_kind in optional:
+                if name in value and not is_kind(value[name]):
+                    break
+            else:
+                out.append((log_time, value))
+                continue
         wrong = [
             f"'{name}' ({kind})"
-            for name, kind in required.items()
-            if name not in value or not _is_kind(value[name], kind)
+            for name, kind, is_kind in required
+            if name not in value or not is_kind(value[name])
         ] + [
             f"'{name}' ({kind})"
-            for name, kind in optional.items()
-            if name in value and not _is_kind(value[name], kind)
+            for name, kind, is_kind in optional
+            if name in value and not is_kind(value[name])
         ]
-        if wrong:
-            bad.append(f"message {index} lacks or mistypes {', '.join(wrong)}")
-            continue
-        out.append((log_time, value))
+        bad.append(f"message {index} lacks or mistypes {', '.join(wrong)}")
     if bad:
         problems.append(
             f"{topic}: {len(bad)} message(s) left out ({bad[0]}{', ...' if len(bad) > 1 else ''})"
@@ -491,6 +500,10 @@ def _floats(values: list[Any], width: int | None = None) -> NDArray[np.float64]:
 
 def _ints(values: list[Any]) -> NDArray[np.int64]:
     """JSON integers (``null`` → -1) as int64; beyond int64 (a foreign writer) clipped."""
+    try:
+        return np.array(values, dtype=np.int64)
+    except (OverflowError, TypeError):
+        pass
     bound = np.iinfo(np.int64)
     return np.array(
         [-1 if v is None else min(max(int(v), bound.min), bound.max) for v in values], dtype=np.int64
