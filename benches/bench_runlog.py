@@ -7,8 +7,11 @@ topics and fields), or reads ``--log`` (e.g. the rt_sim example's), and times by
 - ``mcap``: iterating every record with ``mcap.stream_reader.StreamReader`` (CRC checked), the floor;
 - ``read_run_log``: that plus JSON decoding, the per-tick join and the quaternion → angles.
 
-Prints both medians, the ratio and the time per tick. Machine noise applies (the machine may be
-shared). This is not a test.
+Prints both medians, the ratio, the time per tick and what that makes for a long run's log (10 min
+at 1 kHz: 600 000 ticks, ~0.85 GB as the runtime writes it). ``--log`` with a runtime log (e.g. one
+minute at 1 kHz written by ``tests/test_runlog_damage.py``'s ``runtime_log``) measures the runtime's
+own message sizes (its JSON numbers are longer than the synthetic ones). Machine noise applies (the
+machine may be shared). This is not a test.
 """
 
 from __future__ import annotations
@@ -61,6 +64,9 @@ def measure(path: Path, repeats: int) -> dict[str, Any]:
         "read_run_log_s": full,
         "ratio": full / floor,
         "read_run_log_us_per_tick": full / ticks * 1e6,
+        "log_bytes": path.stat().st_size,
+        "read_run_log_mb_per_s": path.stat().st_size / full / 1e6,
+        "ten_minutes_at_1khz_s": full / ticks * 600_000,
         "machine": machine(),
     }
 
@@ -84,7 +90,8 @@ def main() -> None:
         f"{result['ticks']} ticks, {result['records']} records: "
         f"mcap iterate {result['mcap_iterate_s']:.3f} s, "
         f"read_run_log {result['read_run_log_s']:.3f} s (x{result['ratio']:.2f}), "
-        f"{result['read_run_log_us_per_tick']:.0f} us/tick"
+        f"{result['read_run_log_us_per_tick']:.0f} us/tick, {result['read_run_log_mb_per_s']:.1f} MB/s; "
+        f"a 10 min log at 1 kHz: {result['ten_minutes_at_1khz_s']:.0f} s"
     )
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n")

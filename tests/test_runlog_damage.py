@@ -76,14 +76,20 @@ def chunked_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[bytes, RunLog
     return path.read_bytes(), read_run_log(path)
 
 
-def check_damaged(path: Path, original: RunLog) -> RunLog | None:
-    """The reader's contract on a damaged copy of ``original`` (None: the magic was damaged)."""
+def damaged_outcome(path: Path, original: RunLog) -> tuple[RunLog | None, str]:
+    """The reader's contract on a damaged copy of ``original``, with one strict read (its error's ``log``
+    is what ``strict=False`` returns), and the outcome: ``not_mcap`` (the magic was damaged; no log),
+    ``harmless`` (no problem listed: the original, whole) or the code strict reading raised
+    (``truncated_log``, ``corrupt_log``, ``no_stop``, ``bad_message``)."""
     try:
-        log = read_run_log(path, strict=False)
+        log, outcome = read_run_log(path), "harmless"
     except RunLogError as error:
-        assert error.code == "not_mcap", error
-        assert path.read_bytes()[: len(MCAP_MAGIC)] != MCAP_MAGIC
-        return None
+        if error.code == "not_mcap":
+            assert path.read_bytes()[: len(MCAP_MAGIC)] != MCAP_MAGIC
+            return None, "not_mcap"
+        assert error.code in {"truncated_log", "corrupt_log", "no_stop", "bad_message"}, error
+        log, outcome = error.log, error.code  # type: ignore[attr-defined]
+        assert isinstance(log, RunLog) and log.problems, error
     rows = {int(tick): i for i, tick in enumerate(original.tick)}
     assert set(log.tick.tolist()) <= set(rows), "only ticks the runtime wrote"
     kept = np.array([rows[int(t)] for t in log.tick], dtype=np.int64)
@@ -92,10 +98,17 @@ def check_damaged(path: Path, original: RunLog) -> RunLog | None:
     np.testing.assert_array_equal(log.phase, original.phase[kept])
     if not log.problems:  # nothing said: then it is the original, whole
         assert len(log) == len(original) and log.stop == original.stop and log.metadata == original.metadata
-    try:
-        read_run_log(path)
-    except RunLogError as error:
-        assert log.problems and error.code in {"truncated_log", "corrupt_log", "no_stop", "bad_message"}
+    return log, outcome
+
+
+def check_damaged(path: Path, original: RunLog) -> RunLog | None:
+    """:func:`damaged_outcome`, and ``strict=False`` returning what the strict error carried (None: the
+    magic was damaged)."""
+    log = damaged_outcome(path, original)[0]
+    if log is not None:
+        lenient = read_run_log(path, strict=False)
+        assert lenient.problems == log.problems and lenient.truncated == log.truncated
+        np.testing.assert_array_equal(lenient.tick, log.tick)
     return log
 
 
