@@ -125,7 +125,7 @@ def test_a_log_cut_at_any_byte_reads_its_whole_records_and_says_it_was_cut(small
     sizes = sorted({*range(edge), *range(edge, len(data) - edge, 5), *range(len(data) - edge, len(data) + 1)})
     for size in reversed(sizes):
         os.truncate(path, size)
-        log = check_damaged(path, original)
+        log = damaged_outcome(path, original)[0]  # one strict read (the other tests read both ways)
         if log is None:
             assert size < len(MCAP_MAGIC)
             continue
