@@ -200,3 +200,19 @@ def test_the_runlog_command_lists_the_problems_of_a_cut_log(chunked_log, tmp_pat
             assert "problem: the file ends inside" in captured.out, captured.out
         else:
             assert "error" in captured.err
+
+
+def test_a_length_damaged_beyond_2_to_63_reads_as_a_cut_file(chunked_log, tmp_path) -> None:
+    """A chunk's records length set to 2**64 - 1 reads the rest of the file, as a cut there would."""
+    data, original = chunked_log
+    at = len(MCAP_MAGIC)
+    while data[at] != 0x06:  # the first chunk: opcode, length, then its fields
+        at += 9 + int.from_bytes(data[at + 1 : at + 9], "little")
+    compression = int.from_bytes(data[at + 9 + 28 : at + 9 + 32], "little")
+    records_length_at = at + 9 + 32 + compression
+    damaged = bytearray(data)
+    damaged[records_length_at : records_length_at + 8] = b"\xff" * 8
+    path = tmp_path / "huge.mcap"
+    path.write_bytes(bytes(damaged))
+    log, outcome = damaged_outcome(path, original)
+    assert outcome == "truncated_log" and log is not None and len(log) == 0, log and log.problems

@@ -328,7 +328,9 @@ def _read_records(path: Path) -> _Raw:
             elif isinstance(record, Footer):
                 footer = True
     except Exception as error:  # the mcap package's parser on damaged bytes: struct.error, EndOfFile, ...
-        at = stream.tell()
+        # A length of 2**63 or more: BytesIO.read refuses it (OverflowError) where a read of the rest of
+        # the file would leave the reader at its end, which is where the decoding then fails.
+        at = size if isinstance(error, OverflowError) else stream.tell()
         if data_end:
             what = "ends inside" if at >= size else f"does not decode at byte {at} of {size} in"
             raw.problems.append(
