@@ -76,14 +76,20 @@ def chunked_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[bytes, RunLog
     return path.read_bytes(), read_run_log(path)
 
 
-def check_damaged(path: Path, original: RunLog) -> RunLog | None:
-    """The reader's contract on a damaged copy of ``original`` (None: the magic was damaged)."""
+def damaged_outcome(path: Path, original: RunLog) -> tuple[RunLog | None, str]:
+    """The reader's contract on a damaged copy of ``original``, with one strict read (its error's ``log``
+    is what ``strict=False`` returns), and the outcome: ``not_mcap`` (the magic was damaged; no log),
+    ``harmless`` (no problem listed: the original, whole) or the code strict reading raised
+    (``truncated_log``, ``corrupt_log``, ``no_stop``, ``bad_message``)."""
     try:
-        log = read_run_log(path, strict=False)
+        log, outcome = read_run_log(path), "harmless"
     except RunLogError as error:
-        assert error.code == "not_mcap", error
-        assert path.read_bytes()[: len(MCAP_MAGIC)] != MCAP_MAGIC
-        return None
+        if error.code == "not_mcap":
+            assert path.read_bytes()[: len(MCAP_MAGIC)] != MCAP_MAGIC
+            return None, "not_mcap"
+        assert error.code in {"truncated_log", "corrupt_log", "no_stop", "bad_message"}, error
+        log, outcome = error.log, error.code  # type: ignore[attr-defined]
+        assert isinstance(log, RunLog) and log.problems, error
     rows = {int(tick): i for i, tick in enumerate(original.tick)}
     assert set(log.tick.tolist()) <= set(rows), "only ticks the runtime wrote"
     kept = np.array([rows[int(t)] for t in log.tick], dtype=np.int64)
@@ -92,10 +98,17 @@ def check_damaged(path: Path, original: RunLog) -> RunLog | None:
     np.testing.assert_array_equal(log.phase, original.phase[kept])
     if not log.problems:  # nothing said: then it is the original, whole
         assert len(log) == len(original) and log.stop == original.stop and log.metadata == original.metadata
-    try:
-        read_run_log(path)
-    except RunLogError as error:
-        assert log.problems and error.code in {"truncated_log", "corrupt_log", "no_stop", "bad_message"}
+    return log, outcome
+
+
+def check_damaged(path: Path, original: RunLog) -> RunLog | None:
+    """:func:`damaged_outcome`, and ``strict=False`` returning what the strict error carried (None: the
+    magic was damaged)."""
+    log = damaged_outcome(path, original)[0]
+    if log is not None:
+        lenient = read_run_log(path, strict=False)
+        assert lenient.problems == log.problems and lenient.truncated == log.truncated
+        np.testing.assert_array_equal(lenient.tick, log.tick)
     return log
 
 
@@ -112,7 +125,7 @@ def test_a_log_cut_at_any_byte_reads_its_whole_records_and_says_it_was_cut(small
     sizes = sorted({*range(edge), *range(edge, len(data) - edge, 5), *range(len(data) - edge, len(data) + 1)})
     for size in reversed(sizes):
         os.truncate(path, size)
-        log = check_damaged(path, original)
+        log = damaged_outcome(path, original)[0]  # one strict read (the other tests read both ways)
         if log is None:
             assert size < len(MCAP_MAGIC)
             continue
@@ -187,3 +200,19 @@ def test_the_runlog_command_lists_the_problems_of_a_cut_log(chunked_log, tmp_pat
             assert "problem: the file ends inside" in captured.out, captured.out
         else:
             assert "error" in captured.err
+
+
+def test_a_length_damaged_beyond_2_to_63_reads_as_a_cut_file(chunked_log, tmp_path) -> None:
+    """A chunk's records length set to 2**64 - 1 reads the rest of the file, as a cut there would."""
+    data, original = chunked_log
+    at = len(MCAP_MAGIC)
+    while data[at] != 0x06:  # the first chunk: opcode, length, then its fields
+        at += 9 + int.from_bytes(data[at + 1 : at + 9], "little")
+    compression = int.from_bytes(data[at + 9 + 28 : at + 9 + 32], "little")
+    records_length_at = at + 9 + 32 + compression
+    damaged = bytearray(data)
+    damaged[records_length_at : records_length_at + 8] = b"\xff" * 8
+    path = tmp_path / "huge.mcap"
+    path.write_bytes(bytes(damaged))
+    log, outcome = damaged_outcome(path, original)
+    assert outcome == "truncated_log" and log is not None and len(log) == 0, log and log.problems
