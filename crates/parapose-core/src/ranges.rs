@@ -57,6 +57,16 @@ pub const FK_ITERATIONS: Range = Range { min: 1.0, max: 1000.0, expected: "in [1
 /// Most items the runtime's telemetry ring may hold (17 min of ticks at 1 kHz).
 pub const MAX_TELEMETRY_CAPACITY: usize = 1 << 20;
 
+/// RK4 steps per sample of an actuator response (the nonlinear motor at 1 kHz needs about 10).
+pub const RESPONSE_SUBSTEPS: Range = Range { min: 1.0, max: 10000.0, expected: "in [1, 10000]" };
+
+/// Most RK4 steps (samples × substeps) of one actuator response: seconds to a minute of compute,
+/// where 10¹² would run for days.
+pub const MAX_RESPONSE_STEPS: u64 = 1_000_000_000;
+
+/// Most variants one batch of simulations may have (the tuner's largest population is 10⁴).
+pub const MAX_BATCH_VARIANTS: usize = 100_000;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -70,6 +80,7 @@ mod tests {
             TRACKER_LATENCY_S,
             STOP_PHASE_S,
             FK_ITERATIONS,
+            RESPONSE_SUBSTEPS,
         ] {
             let bounds = format!("[{}, {}]", range.min, range.max);
             assert!(range.expected.contains(&bounds), "{:?} does not say {bounds}", range.expected);

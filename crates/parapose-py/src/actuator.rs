@@ -45,6 +45,7 @@ pub fn actuator_error(error: &CoreActuatorError) -> PyErr {
         | CoreActuatorError::LengthMismatch { buffer, .. } => Some(*buffer),
         CoreActuatorError::InvalidTimeStep { .. } => Some("dt"),
         CoreActuatorError::InvalidSpread { .. } => Some("spread"),
+        CoreActuatorError::TooManySteps { .. } => Some("substeps"),
         _ => error.parameter(),
     };
     ActuatorError::new_err((error.code(), parameter, index, error.to_string()))

@@ -22,6 +22,7 @@ use parapose_core::control::{
 use parapose_core::estimator::EstimatorSpec;
 use parapose_core::metrics::{self, MetricsOptions, PoseMetrics, AXIS_NAMES, METRIC_NAMES};
 use parapose_core::model::{RobotModel, LEG_COUNT};
+use parapose_core::ranges::MAX_BATCH_VARIANTS;
 use parapose_core::sim::{
     self, thesis_disturbance, MeasurementNoise, MotorSource, PlantActuators, PoseFeedback, PoseStep,
     RunSummary, SimConfig, SimError, SimSetup, Simulation, StatusCode, StopLimits, TrackerParams, Variant,
@@ -739,10 +740,20 @@ pub fn simulate_batch<'py>(
     if variants.is_instance_of::<PyString>() || variants.is_instance_of::<PyDict>() {
         return Err(invalid("variants: expected a list of dicts".to_string()));
     }
+    // At most one past the bound is read, so a huge (or endless) iterable allocates nothing.
     let list: Vec<Bound<'py, PyAny>> = variants
         .try_iter()?
+        .take(MAX_BATCH_VARIANTS + 1)
         .collect::<PyResult<_>>()
         .map_err(|_| invalid("variants: expected a list of dicts".to_string()))?;
+    if list.len() > MAX_BATCH_VARIANTS {
+        return Err(SimulationError::new_err((
+            "out_of_range",
+            None::<usize>,
+            None::<usize>,
+            format!("variants: more than {MAX_BATCH_VARIANTS} variants; run them in batches of at most that"),
+        )));
+    }
     let parsed: Vec<Variant> =
         list.iter().enumerate().map(|(i, v)| variant(v, actuators, i)).collect::<PyResult<_>>()?;
     let common = Common {

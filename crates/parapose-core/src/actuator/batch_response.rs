@@ -15,7 +15,7 @@
 
 use rayon::prelude::*;
 
-use super::error::{check_time_step, ActuatorError};
+use super::error::ActuatorError;
 use super::motor::{MotorModel, MotorState};
 use super::response::{servo_response, voltage_response, ResponseTiming};
 use super::servo::ServoParams;
@@ -57,10 +57,7 @@ pub struct Experiment<'a> {
 
 impl Experiment<'_> {
     fn validate(&self) -> Result<(), ActuatorError> {
-        check_time_step(self.timing.dt_s)?;
-        if self.timing.substeps == 0 {
-            return Err(ActuatorError::NonPositive { parameter: "substeps", value: 0.0 });
-        }
+        self.timing.validate(self.input.len())?;
         if !self.initial_angle_rad.is_finite() {
             return Err(ActuatorError::NonFinite {
                 parameter: "initial_angle",

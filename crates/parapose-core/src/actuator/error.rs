@@ -67,6 +67,30 @@ pub enum ActuatorError {
         /// The value found.
         value: f64,
     },
+    /// A setting is outside its range (e.g. `substeps` above 10 000).
+    #[error("{parameter}: {value} is out of range; give a value {expected}")]
+    OutOfRange {
+        /// Stable name of the setting.
+        parameter: &'static str,
+        /// The value found.
+        value: f64,
+        /// The range, as [`Range::expected`](crate::ranges::Range) says it.
+        expected: &'static str,
+    },
+    /// A response of more RK4 steps (samples × substeps) than
+    /// [`MAX_RESPONSE_STEPS`](crate::ranges::MAX_RESPONSE_STEPS), refused before any is taken.
+    #[error(
+        "{samples} samples x {substeps} substeps is {} RK4 steps, more than the {max} allowed; use \
+         fewer substeps or fewer samples", *.samples as u64 * u64::from(*.substeps)
+    )]
+    TooManySteps {
+        /// Samples of the response.
+        samples: usize,
+        /// RK4 steps per sample.
+        substeps: u32,
+        /// The most RK4 steps allowed.
+        max: u64,
+    },
     /// The simulated state became NaN or infinite (an unstable parameter set or too large a time
     /// step for it).
     #[error("the simulation diverged (non-finite state) at sample {index}; reduce the time step or check the parameters")]
@@ -87,6 +111,8 @@ impl ActuatorError {
             ActuatorError::InvalidTimeStep { .. } => "invalid_time_step",
             ActuatorError::LengthMismatch { .. } => "length_mismatch",
             ActuatorError::NonFiniteInput { .. } => "non_finite_input",
+            ActuatorError::OutOfRange { .. } => "out_of_range",
+            ActuatorError::TooManySteps { .. } => "too_many_samples",
             ActuatorError::Diverged { .. } => "diverged",
         }
     }
@@ -96,7 +122,8 @@ impl ActuatorError {
         match self {
             ActuatorError::NonFinite { parameter, .. }
             | ActuatorError::NonPositive { parameter, .. }
-            | ActuatorError::Negative { parameter, .. } => Some(parameter),
+            | ActuatorError::Negative { parameter, .. }
+            | ActuatorError::OutOfRange { parameter, .. } => Some(parameter),
             _ => None,
         }
     }

@@ -11,6 +11,7 @@
 use super::error::{check_time_step, ActuatorError};
 use super::motor::{MotorModel, MotorState};
 use super::servo::{Servo, ServoParams};
+use crate::ranges::{MAX_RESPONSE_STEPS, RESPONSE_SUBSTEPS};
 
 /// The sampling of a response: sample period and integration substeps per sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -27,10 +28,28 @@ impl ResponseTiming {
         Self { dt_s, substeps: 1 }
     }
 
-    fn validate(&self) -> Result<(), ActuatorError> {
+    /// `Ok(())` for a finite, positive `dt_s`, `substeps` in
+    /// [`RESPONSE_SUBSTEPS`](crate::ranges::RESPONSE_SUBSTEPS) and at most
+    /// [`MAX_RESPONSE_STEPS`](crate::ranges::MAX_RESPONSE_STEPS) RK4 steps over `samples`, so that
+    /// no request can run for days.
+    pub(crate) fn validate(&self, samples: usize) -> Result<(), ActuatorError> {
         check_time_step(self.dt_s)?;
         if self.substeps == 0 {
             return Err(ActuatorError::NonPositive { parameter: "substeps", value: 0.0 });
+        }
+        if !RESPONSE_SUBSTEPS.contains(f64::from(self.substeps)) {
+            return Err(ActuatorError::OutOfRange {
+                parameter: "substeps",
+                value: f64::from(self.substeps),
+                expected: RESPONSE_SUBSTEPS.expected,
+            });
+        }
+        if (samples as u64).saturating_mul(u64::from(self.substeps)) > MAX_RESPONSE_STEPS {
+            return Err(ActuatorError::TooManySteps {
+                samples,
+                substeps: self.substeps,
+                max: MAX_RESPONSE_STEPS,
+            });
         }
         Ok(())
     }
@@ -62,7 +81,7 @@ pub fn voltage_response(
     angles_rad: &mut [f64],
 ) -> Result<(), ActuatorError> {
     let model = model.validate()?;
-    timing.validate()?;
+    timing.validate(voltages_v.len())?;
     check_length("angles_rad", voltages_v.len(), angles_rad.len())?;
     if !initial.is_finite() {
         return Err(ActuatorError::NonFinite { parameter: "initial_state", value: f64::NAN });
@@ -96,7 +115,7 @@ pub fn servo_response(
 ) -> Result<(), ActuatorError> {
     let model = model.validate()?;
     let mut servo = Servo::new(*servo)?;
-    timing.validate()?;
+    timing.validate(setpoints_rad.len())?;
     check_length("angles_rad", setpoints_rad.len(), angles_rad.len())?;
     if let Some(voltages) = voltages_v.as_deref() {
         check_length("voltages_v", setpoints_rad.len(), voltages.len())?;
@@ -176,6 +195,32 @@ mod tests {
             assert!(peak > 0.45, "{peak}");
             assert!(angles.last().unwrap().abs() < 0.01);
         }
+    }
+
+    #[test]
+    fn absurd_substeps_are_refused_before_any_step() {
+        let model = MotorModel::nominal_linear();
+        let rest = MotorState::at_rest(0.0);
+        let mut out = vec![0.0; 4];
+        let timing = ResponseTiming { dt_s: 1e-3, substeps: u32::MAX };
+        let error = voltage_response(&model, &rest, timing, &[0.0; 4], &mut out).unwrap_err();
+        assert_eq!(error.code(), "out_of_range");
+        assert_eq!(error.parameter(), Some("substeps"));
+        assert!(error.to_string().contains("[1, 10000]"), "{error}");
+        // 200 000 samples x 10 000 substeps = 2e9 RK4 steps (hours): refused at once.
+        let input = vec![0.0; 200_000];
+        let mut angles = vec![0.0; input.len()];
+        let timing = ResponseTiming { dt_s: 1e-3, substeps: 10_000 };
+        let started = std::time::Instant::now();
+        let error = servo_response(&model, &ServoParams::NOMINAL, 0.0, timing, &input, &mut angles, None)
+            .unwrap_err();
+        assert_eq!(
+            error,
+            ActuatorError::TooManySteps { samples: 200_000, substeps: 10_000, max: MAX_RESPONSE_STEPS }
+        );
+        assert_eq!(error.code(), "too_many_samples");
+        assert!(error.to_string().contains("2000000000 RK4 steps"), "{error}");
+        assert!(started.elapsed().as_secs_f64() < 1.0);
     }
 
     #[test]
