@@ -57,6 +57,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from .errors import InvalidInputError
+from .ranges import EXPERIMENT_SAMPLES, MAX_RESPONSE_STEPS, RESPONSE_SUBSTEPS, require, require_samples
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -516,14 +517,22 @@ def _signal(values: ArrayLike, size: int, name: str) -> NDArray[np.float64]:
     return np.ascontiguousarray(array)
 
 
-def _substeps(model: LinearMotor | NonlinearMotor, dt: float, substeps: Any) -> int:
-    if (
-        isinstance(substeps, bool)
-        or not isinstance(substeps, numbers.Integral)
-        or not 1 <= int(substeps) < 2**32
-    ):
+def _substeps(model: LinearMotor | NonlinearMotor, dt: float, substeps: Any, samples: int) -> int:
+    """``substeps`` checked: an integer in :data:`~parapose.ranges.RESPONSE_SUBSTEPS`
+    (``invalid_substeps`` below 1, ``out_of_range`` above), at most
+    :data:`~parapose.ranges.MAX_RESPONSE_STEPS` RK4 steps over ``samples`` (``too_many_samples``),
+    and stable for a nonlinear motor (``unstable_time_step``)."""
+    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or int(substeps) < 1:
         raise InvalidInputError(
             f"substeps: expected an integer >= 1, got {substeps!r}", code="invalid_substeps"
+        )
+    require(int(substeps), RESPONSE_SUBSTEPS, "substeps")
+    if samples * int(substeps) > MAX_RESPONSE_STEPS:
+        raise InvalidInputError(
+            f"substeps: {samples} samples x {int(substeps)} substeps is {samples * int(substeps):.4g} RK4 "
+            f"steps, more than the {MAX_RESPONSE_STEPS:.0e} allowed; use at most "
+            f"{max(1, MAX_RESPONSE_STEPS // samples)} substeps or fewer samples",
+            code="too_many_samples",
         )
     if isinstance(model, NonlinearMotor):
         limit = model.max_stable_time_step
@@ -559,8 +568,9 @@ def voltage_response(
     initial_state : sequence of 3 floats
         ``(θ rad, ω rad/s, i A)`` at ``t[0]``; default at rest at 0.
     substeps : int
-        RK4 steps per sample (for the nonlinear model ``dt / substeps`` must not exceed
-        :attr:`NonlinearMotor.max_stable_time_step`).
+        RK4 steps per sample, 1 to 10 000 (for the nonlinear model ``dt / substeps`` must not
+        exceed :attr:`NonlinearMotor.max_stable_time_step`); ``N · substeps`` at most
+        :data:`~parapose.ranges.MAX_RESPONSE_STEPS`.
 
     Returns
     -------
@@ -570,12 +580,14 @@ def voltage_response(
     Raises
     ------
     InvalidInputError
-        On a bad grid, shape, NaN, parameter, or a diverging simulation (``code == "diverged"``).
+        On a bad grid, shape, NaN, parameter, or a diverging simulation (``code == "diverged"``);
+        ``out_of_range`` for more than 10 000 substeps, ``too_many_samples`` for more than
+        :data:`~parapose.ranges.MAX_RESPONSE_STEPS` RK4 steps (both refused before any compute).
     """
     motor = _as_motor(model)
     time, dt = _time_grid(t)
     volts = _signal(voltage, time.size, "voltage")
-    steps = _substeps(motor, dt, substeps)
+    steps = _substeps(motor, dt, substeps, time.size)
     if np.ndim(initial_state) != 1:
         raise InvalidInputError(
             f"initial_state: expected (θ rad, ω rad/s, i A), got {initial_state!r}", code="wrong_shape"
@@ -617,7 +629,8 @@ def servo_response(
     initial_angle : float
         Angle at ``t[0]``, rad, from rest.
     substeps : int
-        RK4 steps per sample; the servo still updates once per sample.
+        RK4 steps per sample, 1 to 10 000, ``N · substeps`` at most
+        :data:`~parapose.ranges.MAX_RESPONSE_STEPS`; the servo still updates once per sample.
 
     Returns
     -------
@@ -629,7 +642,7 @@ def servo_response(
         raise InvalidInputError(f"servo: expected a Servo, got {servo!r}", code="wrong_type")
     time, dt = _time_grid(t)
     target = _signal(setpoint, time.size, "setpoint")
-    steps = _substeps(motor, dt, substeps)
+    steps = _substeps(motor, dt, substeps, time.size)
     start = _real("servo_response", "initial_angle", initial_angle)
     if not math.isfinite(start):
         raise InvalidInputError(f"initial_angle: {start} is not finite", code="non_finite")
@@ -644,6 +657,8 @@ def servo_response(
 
 
 def _grid(duration: float, rate_hz: float) -> NDArray[np.float64]:
+    """``k / rate_hz`` for ``k = 0 … round(duration · rate_hz)``: at least 2 samples and at most
+    :data:`~parapose.ranges.EXPERIMENT_SAMPLES` (``too_many_samples``, before allocating)."""
     length = _real("response", "duration", duration)
     rate = _real("response", "rate_hz", rate_hz)
     if not (math.isfinite(length) and length > 0 and math.isfinite(rate) and rate > 0):
@@ -651,7 +666,7 @@ def _grid(duration: float, rate_hz: float) -> NDArray[np.float64]:
             f"duration ({length} s) and rate_hz ({rate} Hz) must be finite and > 0; e.g. 2 s at 1000 Hz",
             code="invalid_grid",
         )
-    count = round(length * rate) + 1
+    count = require_samples("duration", length, rate, int(EXPERIMENT_SAMPLES.maximum))
     if count < 2:
         raise InvalidInputError(
             f"duration {length} s at {rate} Hz gives fewer than 2 samples; lengthen it", code="invalid_grid"
@@ -700,7 +715,9 @@ def step_response(
 
     ``amplitude`` is a voltage (V) in open loop (``servo=None``) or an angle setpoint (rad, relative
     to 0, not to ``initial_angle``) through ``servo``. Times ``k / rate_hz`` for
-    ``k = 0 … round(duration · rate_hz)``; see :func:`voltage_response` for the other arguments.
+    ``k = 0 … round(duration · rate_hz)``, at most 10⁷ samples
+    (:data:`~parapose.ranges.EXPERIMENT_SAMPLES`; more is ``too_many_samples``, refused before
+    anything is allocated); see :func:`voltage_response` for the other arguments.
     """
     values = _finite("step_response", amplitude=amplitude, start=start)
     time = _grid(duration, rate_hz)

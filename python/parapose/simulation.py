@@ -24,6 +24,7 @@ Examples
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -39,6 +40,7 @@ from numpy.typing import NDArray
 
 from . import _core
 from .errors import InvalidInputError, UnreachablePoseError
+from .ranges import MAX_BATCH_VARIANTS
 from .scenario import ControllerConfig, Scenario, ScenarioError, load_controller, load_scenario
 from .trajectory import Trajectory
 
@@ -500,7 +502,8 @@ def simulate_batch(
         Each a controller (as :func:`simulate` takes), or a variant dict with any of
         ``"controller"`` (default ``controller``), ``"actuators"`` (the core's actuator keys, SI,
         merged over the scenario's: ``"params"``, ``"models"`` (6, P), ``"spread"`` (fraction),
-        ``"seed"``, ``"servo"``, ``"sensor"``) and ``"seed"`` (the noise seed).
+        ``"seed"``, ``"servo"``, ``"sensor"``) and ``"seed"`` (the noise seed). At most
+        :data:`~parapose.ranges.MAX_BATCH_VARIANTS` (100 000) of them.
     controller : optional
         The controller of variants that give none; its pose estimator (if any) is every
         variant's.
@@ -514,11 +517,24 @@ def simulate_batch(
         ``record=False``. A variant whose values the core refuses (a negative gain, a spread out
         of range) has status ``refused`` (metrics NaN, the message says why) and the others run;
         a malformed one (an unknown key) raises :class:`ScenarioError` before any run.
+
+    Raises
+    ------
+    InvalidInputError
+        ``out_of_range``: more than :data:`~parapose.ranges.MAX_BATCH_VARIANTS` variants (before any
+        is read); a bad duration or seed, as :func:`simulate`.
     """
     chosen = load_scenario(scenario)
     default = load_controller(controller)
     run_seed = _seed(seed, chosen)
-    items = [_variant(item, default, index) for index, item in enumerate(controllers_or_variants)]
+    given = list(itertools.islice(controllers_or_variants, MAX_BATCH_VARIANTS + 1))
+    if len(given) > MAX_BATCH_VARIANTS:
+        raise InvalidInputError(
+            f"controllers_or_variants: more than the {MAX_BATCH_VARIANTS} variants a batch may have; "
+            "run them in batches of at most that",
+            code="out_of_range",
+        )
+    items = [_variant(item, default, index) for index, item in enumerate(given)]
     trajectory = _checked_trajectory(chosen, duration)
     raw = _run_core(
         chosen,

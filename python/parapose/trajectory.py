@@ -29,6 +29,15 @@ from . import _core
 from ._arrays import as_vector
 from .errors import InvalidInputError
 from .posecsv import read_pose_csv, write_pose_csv
+from .ranges import (
+    MAX_RUN_SAMPLES,
+    MOVE_DURATION_S,
+    RUN_DURATION_S,
+    TRAJECTORY_RATE_HZ,
+    require,
+    require_samples,
+    too_many_samples,
+)
 
 if TYPE_CHECKING:
     from .feasibility import TrajectoryReport
@@ -124,16 +133,17 @@ class Trajectory:
         Parameters
         ----------
         rate_hz : float
-            Sample rate, Hz (> 0).
+            Sample rate, Hz, > 0 and at most 100 kHz (:data:`~parapose.ranges.TRAJECTORY_RATE_HZ`).
 
         Raises
         ------
         InvalidInputError
-            A bad rate, or sample times that are not finite and strictly increasing.
+            ``invalid_rate``: a rate that is not finite and > 0; ``out_of_range``: above 100 kHz;
+            ``too_many_samples``: a grid of more than :data:`~parapose.ranges.MAX_RUN_SAMPLES`
+            samples (refused before it is allocated);
+            ``time_not_increasing``: sample times that are not finite and strictly increasing.
         """
-        rate = float(rate_hz)
-        if not (math.isfinite(rate) and rate > 0):
-            raise InvalidInputError(f"rate_hz: {rate_hz!r}, must be finite and > 0", code="invalid_rate")
+        rate = _rate(rate_hz)
         times = self.times
         steps = np.diff(times)
         bad = np.flatnonzero(~np.isfinite(times[1:]) | ~(steps > 0)) + 1
@@ -144,6 +154,7 @@ class Trajectory:
                 "increase; sample times must be finite and strictly increasing",
                 code="time_not_increasing",
             )
+        require_samples("rate_hz", self.duration, rate, MAX_RUN_SAMPLES)
         count = math.floor(self.duration * rate + _GRID_TOLERANCE) + 1
         grid = times[0] + np.arange(count, dtype=np.float64) / rate
         grid[-1] = min(grid[-1], times[-1])
@@ -165,6 +176,15 @@ class Trajectory:
         return write_pose_csv(path, self.poses, self.times, angle_unit=angle_unit, length_unit=length_unit)
 
 
+def _rate(rate_hz: float) -> float:
+    """A trajectory's sample rate, Hz: ``invalid_rate`` unless finite and > 0, ``out_of_range``
+    above :data:`~parapose.ranges.TRAJECTORY_RATE_HZ`."""
+    rate = float(rate_hz)
+    if not (math.isfinite(rate) and rate > 0):
+        raise InvalidInputError(f"rate_hz: {rate_hz!r}, must be finite and > 0", code="invalid_rate")
+    return require(rate, TRAJECTORY_RATE_HZ, "rate_hz", "Hz")
+
+
 def thesis_names() -> list[str]:
     """Names of the thesis trajectories (DESIGN.md §6)."""
     return list(_core.thesis_trajectory_names())
@@ -178,14 +198,23 @@ def thesis_trajectory(name: str, duration: float | None = None, rate_hz: float =
     name : str
         ``thesis-fk``, ``thesis-linear``, ``thesis-nonlinear`` or ``thesis-experiment``.
     duration : float, optional
-        Length, s; default the thesis's (10 s, 20 s for the experiment).
+        Length, s, > 0 and at most 24 h (:data:`~parapose.ranges.RUN_DURATION_S`); default the
+        thesis's (10 s, 20 s for the experiment).
     rate_hz : float
-        Sample rate, Hz.
+        Sample rate, Hz, > 0 and at most 100 kHz (:data:`~parapose.ranges.TRAJECTORY_RATE_HZ`).
+
+    Returns
+    -------
+    Trajectory
+        ``round(duration · rate_hz) + 1`` samples at ``k / rate_hz``.
 
     Raises
     ------
     InvalidInputError
-        Unknown name, or a non-positive duration or rate.
+        An unknown name, a duration or rate that is not finite and > 0; ``out_of_range``: a
+        duration above 24 h or a rate above 100 kHz;
+        ``too_many_samples``: more than :data:`~parapose.ranges.MAX_RUN_SAMPLES` samples (refused
+        before anything is allocated).
     """
     if name not in thesis_names():
         raise InvalidInputError(
@@ -196,7 +225,9 @@ def thesis_trajectory(name: str, duration: float | None = None, rate_hz: float =
         raise InvalidInputError(
             f"duration ({length}) and rate_hz ({rate_hz}) must be finite and > 0; give e.g. 10 s at 1000 Hz"
         )
-    times = np.arange(round(length * rate_hz) + 1, dtype=np.float64) / rate_hz
+    require(length, RUN_DURATION_S, "duration", "s")
+    rate = require(rate_hz, TRAJECTORY_RATE_HZ, "rate_hz", "Hz")
+    times = np.arange(require_samples("duration", length, rate, MAX_RUN_SAMPLES), dtype=np.float64) / rate
     return Trajectory(name, times, _core.thesis_trajectory(name, times))
 
 
@@ -282,6 +313,31 @@ def _goal_state(
     return state
 
 
+_MOVE_LIMITS = "max_velocity, max_acceleration, max_jerk"
+
+
+def _too_long(duration: str) -> InvalidInputError:
+    """``out_of_range``: a move that would last ``duration`` (a phrase), beyond
+    :data:`~parapose.ranges.MOVE_DURATION_S`."""
+    return InvalidInputError(
+        f"{_MOVE_LIMITS}: the move would last {duration}; ruckig plans moves of at most "
+        f"{MOVE_DURATION_S.maximum:g} s: raise the limits (its duration grows as distance / speed)",
+        code="out_of_range",
+    )
+
+
+def _require_move_samples(duration_s: float, rate_hz: float) -> None:
+    """Refuse a move of ``duration_s`` (s) at ``rate_hz`` of more than
+    :data:`~parapose.ranges.MAX_RUN_SAMPLES` samples (``too_many_samples``, naming the limits)."""
+    problem = too_many_samples(duration_s, rate_hz, MAX_RUN_SAMPLES)
+    if problem is not None:
+        raise InvalidInputError(
+            f"{_MOVE_LIMITS}: the move lasts {duration_s:g} s under these limits; {problem}, or raise "
+            "the limits",
+            code="too_many_samples",
+        )
+
+
 def jerk_limited_move(
     start_pose: ArrayLike,
     goal_pose: ArrayLike,
@@ -316,7 +372,7 @@ def jerk_limited_move(
     max_jerk : float or array_like, shape (6,)
         m/s³, rad/s³ (> 0).
     rate_hz : float
-        Sample rate, Hz.
+        Sample rate, Hz, > 0 and at most 100 kHz (:data:`~parapose.ranges.TRAJECTORY_RATE_HZ`).
     goal_velocity, goal_acceleration : array_like, shape (6,), optional
         The state to arrive with, m/s, rad/s and m/s², rad/s² (within the limits; None: zero), e.g.
         :meth:`Trajectory.start_rates` of the trajectory that follows.
@@ -333,7 +389,11 @@ def jerk_limited_move(
     Raises
     ------
     InvalidInputError
-        A bad pose, limit, goal state or rate; ``ruckig`` not installed.
+        A bad pose, limit, goal state or rate (``invalid_rate``; ``out_of_range`` above 100 kHz);
+        ``out_of_range`` also for limits so small that the move would last longer than
+        :data:`~parapose.ranges.MOVE_DURATION_S` (its duration grows as distance / speed);
+        ``too_many_samples``: a move of more than :data:`~parapose.ranges.MAX_RUN_SAMPLES` samples
+        (both refused before any sample is allocated); ``ruckig`` not installed.
     """
     start = as_vector(start_pose, 6, "start_pose")
     goal = as_vector(goal_pose, 6, "goal_pose")
@@ -342,11 +402,13 @@ def jerk_limited_move(
     jerk = _limit_vector(max_jerk, "max_jerk")
     goal_v = _goal_state(goal_velocity, velocity, "goal_velocity", "max_velocity")
     goal_a = _goal_state(goal_acceleration, acceleration, "goal_acceleration", "max_acceleration")
-    rate = float(rate_hz)
-    if not (math.isfinite(rate) and rate > 0):
-        raise InvalidInputError(f"rate_hz: {rate_hz!r}, must be finite and > 0", code="invalid_rate")
+    rate = _rate(rate_hz)
     if np.array_equal(start, goal) and not (goal_v.any() or goal_a.any()):
         return Trajectory(name, np.zeros(1), goal.reshape(1, 6).copy())
+    shortest_s = float(np.max(np.abs(goal - start) / velocity))
+    if not MOVE_DURATION_S.contains(shortest_s):
+        raise _too_long(f"at least {shortest_s:g} s")
+    _require_move_samples(shortest_s, rate)
     try:
         import ruckig  # type: ignore[import-not-found]
     except ImportError:  # pragma: no cover - ruckig is a dependency of parapose
@@ -368,10 +430,13 @@ def jerk_limited_move(
     profile = ruckig.Trajectory(6)
     try:
         result = generator.calculate(request, profile)
+    except ValueError:  # its Result enum lacks -101, ErrorTrajectoryDuration: too long a move
+        raise _too_long("longer") from None
     except ruckig.RuckigError as error:
         raise InvalidInputError(f"jerk_limited_move: ruckig refused the move ({error})") from None
     if result != ruckig.Result.Working:
         raise InvalidInputError(f"jerk_limited_move: ruckig could not plan the move ({result})")
+    _require_move_samples(profile.duration, rate)
     count = round(profile.duration * rate)
     times = np.arange(count + 1, dtype=np.float64) / rate
     poses = np.empty((count + 1, 6))

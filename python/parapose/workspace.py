@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._arrays import as_vector
 from .errors import InvalidInputError
+from .ranges import WORKSPACE_AXIS_POINTS, WORKSPACE_SLICES
 
 if TYPE_CHECKING:
     from .robot import Robot
@@ -113,10 +114,12 @@ def _axis(bounds: Sequence[float], resolution_m: float, name: str) -> NDArray[np
     if not (np.isfinite(low) and np.isfinite(high) and low < high):
         raise InvalidInputError(f"{name}: expected (min, max) with min < max, in m; got {(low, high)}")
     count = int(np.floor((high - low) / resolution_m + 1e-9)) + 1
-    if count < 2 or count > 2001:
+    if not WORKSPACE_AXIS_POINTS.contains(count):
         raise InvalidInputError(
             f"{name}: {count} grid points at resolution {resolution_m} m; "
-            f"choose a resolution that gives 2 to 2001"
+            f"choose a resolution that gives {WORKSPACE_AXIS_POINTS.minimum:g} to "
+            f"{WORKSPACE_AXIS_POINTS.maximum:g}",
+            code="out_of_range",
         )
     return low + resolution_m * np.arange(count, dtype=np.float64)
 
@@ -139,9 +142,11 @@ def sample_workspace(
     robot : Robot
         The robot.
     x_range, y_range : (float, float)
-        Grid bounds, m.
+        Grid bounds, m; with ``resolution`` each gives 2 to 2001 grid points
+        (:data:`~parapose.ranges.WORKSPACE_AXIS_POINTS`).
     z_values : array_like, optional
-        Slice heights, m; default the home height and ±10, ±20 mm around it.
+        Slice heights, m, 1 to 1000 of them (:data:`~parapose.ranges.WORKSPACE_SLICES`); default the
+        home height and ±10, ±20 mm around it.
     orientation : array_like, shape (3,)
         ``(alpha, beta, gamma)``, rad, of every sample.
     resolution : float
@@ -149,6 +154,12 @@ def sample_workspace(
     min_margin, max_condition : float
         A sample is feasible when reachable within the limits, every leg margin >= ``min_margin``
         and the condition number <= ``max_condition``.
+
+    Raises
+    ------
+    InvalidInputError
+        A bad number; ``out_of_range``: an axis of more than 2001 (or fewer than 2) grid points, or
+        more than 1000 heights (refused before any pose is assessed).
     """
     for name, value in (("resolution", resolution), ("min_margin", min_margin)):
         if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value)):
@@ -171,6 +182,12 @@ def sample_workspace(
         raise InvalidInputError(f"z_values: expected heights in m, got {z_values!r}") from None
     if heights.ndim != 1 or heights.size == 0 or not np.all(np.isfinite(heights)):
         raise InvalidInputError(f"z_values: expected finite heights in m, got {heights.tolist()}")
+    if not WORKSPACE_SLICES.contains(heights.size):
+        raise InvalidInputError(
+            f"z_values: {heights.size} heights; give {WORKSPACE_SLICES.minimum:g} to "
+            f"{WORKSPACE_SLICES.maximum:g} (each is a slice of up to 2001 x 2001 poses)",
+            code="out_of_range",
+        )
     rpy = as_vector(orientation, 3, "orientation")
     gx, gy = np.meshgrid(x, y)
     slices = []

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..config import RobotSpec
 from ..errors import CalibrationError, InvalidInputError
 from ..posecsv import read_angle_csv, read_pose_csv, write_pose_csv
+from ..ranges import CALIBRATION_CANDIDATES, CALIBRATION_POSES, require
 from ..robot import Robot
 from .identifiability import Identifiability, analyse, require_full_rank
 from .model import MeasurementModel
@@ -256,11 +257,12 @@ def plan_poses(
     robot : Robot
         The nominal robot (the one the controller uses while the plan is driven).
     n : int
-        Number of poses.
+        Number of poses, 1 to 10 000 (:data:`~parapose.ranges.CALIBRATION_POSES`).
     seed : int
         Seed of the candidate set; the same seed gives the same plan.
     candidates : int
-        Random poses drawn before the feasibility filter.
+        Random poses drawn before the feasibility filter, 1 to 100 000
+        (:data:`~parapose.ranges.CALIBRATION_CANDIDATES`).
     limits : PlanLimits
         Candidate box and feasibility thresholds.
     fixed : sequence of str
@@ -270,6 +272,9 @@ def plan_poses(
 
     Raises
     ------
+    InvalidInputError
+        ``out_of_range``: ``n`` or ``candidates`` above its range (refused before any candidate is
+        drawn).
     CalibrationError
         ``too_few_poses``, ``infeasible_plan`` (fewer than ``n`` feasible candidates: widen the box
         or relax the thresholds), ``degenerate_plan`` (the candidates cannot determine the geometry,
@@ -277,6 +282,8 @@ def plan_poses(
     """
     if n < 1 or candidates < 1:
         raise InvalidInputError(f"n and candidates must be >= 1, got n = {n}, candidates = {candidates}")
+    require(n, CALIBRATION_POSES, "n")
+    require(candidates, CALIBRATION_CANDIDATES, "candidates")
     space = ParameterSpace(robot)
     free = structural_free(space, fixed)
     require_enough_poses(n, int(free.sum()), f"a plan of {n} poses")

@@ -22,7 +22,7 @@ from .errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import BatchProblem, fit_data, polish
 from .results import ActuatorFit, IdentificationResult, Trace, servo_dict
-from .runner import evolve, track_fits
+from .runner import check_ga_settings, evolve, track_fits
 from .space import DEFAULT_BOUNDS_FACTOR, identifiable_combinations, linear_space
 
 __all__ = ["identify_linear"]
@@ -61,7 +61,8 @@ def identify_linear(
     actuators : list of str, optional
         Which actuators (default: every one in the data).
     population, generations, crossover, mutation, seed
-        The GA's settings (defaults: the thesis's; generations not stated there).
+        The GA's settings (defaults: the thesis's; generations not stated there); population 2 to
+        10 000, generations 1 to 100 000 (``out_of_range`` otherwise, before any data is read).
     fixed : mapping, optional
         Parameters held fixed (name → value, None for the nominal); default ``L`` and ``R``.
     bounds_factor : float
@@ -77,6 +78,7 @@ def identify_linear(
         A tqdm-like bar factory ``progress(total=..., desc=...)`` or None.
     """
     servo = servo or Servo()
+    check_ga_settings(population, generations)
     space = linear_space(nominal, servo, fixed, bounds_factor)
     if not data_name and isinstance(experiments, (str, os.PathLike)):
         data_name = os.fspath(experiments)

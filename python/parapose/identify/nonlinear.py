@@ -31,7 +31,7 @@ from .errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import PENALTY, BatchProblem, fit_data, objective_norms, polish
 from .results import ActuatorFit, IdentificationResult, Trace, servo_dict
-from .runner import evolve, track_fits
+from .runner import check_ga_settings, evolve, track_fits
 from .space import DEFAULT_BOUNDS_FACTOR, identifiable_combinations, nonlinear_space
 
 __all__ = ["identify_nonlinear", "trade_off_index"]
@@ -87,8 +87,11 @@ def identify_nonlinear(
     it was not fitted); ``servo`` is one servo for all or one per actuator label (e.g. the linear
     identification's, as the thesis did; default table 3.1); the other arguments as
     :func:`~.linear.identify_linear`. Actuator ``i``
-    (0-based, in order) runs with seed ``seed + i``.
+    (0-based, in order) runs with seed ``seed + i``. ``population`` (2 to 10 000) and
+    ``generations`` (1 to 100 000) out of range raise :class:`~.errors.IdentificationError` with
+    ``code == "out_of_range"`` before any data is read.
     """
+    check_ga_settings(population, generations)
     servos = dict(servo) if isinstance(servo, Mapping) else {}
     default_servo = servo if isinstance(servo, Servo) else Servo()
     nominal = nominal or NonlinearMotor()

@@ -14,10 +14,11 @@ from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 from pymoo.optimize import minimize
 
+from ..ranges import TUNING_GENERATIONS, TUNING_POPULATION, Range
 from .errors import IdentificationError
 from .objective import PENALTY, BatchProblem, FitData, Track, responses
 
-__all__ = ["TrackFit", "evolve", "run", "track_fits"]
+__all__ = ["TrackFit", "check_ga_settings", "evolve", "run", "track_fits"]
 
 
 class _Progress(Callback):  # type: ignore[misc]
@@ -32,9 +33,10 @@ class _Progress(Callback):  # type: ignore[misc]
 
 def run(problem: BatchProblem, algorithm: Any, generations: int, seed: int, bar: Any = None) -> Any:
     """``pymoo.optimize.minimize`` for ``generations`` generations with ``seed``; ``bar`` (a tqdm bar or
-    None) advances once per generation. Refuses a run in which no candidate was ever stable."""
-    if generations < 1:
-        raise IdentificationError(f"generations = {generations}: must be >= 1", code="invalid_settings")
+    None) advances once per generation. Refuses ``generations`` outside
+    :data:`~parapose.ranges.TUNING_GENERATIONS` (``out_of_range``, before anything runs) and a run in
+    which no candidate was ever stable."""
+    _check_count("generations", generations, TUNING_GENERATIONS)
     result = minimize(
         problem, algorithm, ("n_gen", generations), seed=seed, callback=_Progress(bar), verbose=False
     )
@@ -47,6 +49,23 @@ def run(problem: BatchProblem, algorithm: Any, generations: int, seed: int, bar:
             code="no_stable_model",
         )
     return result
+
+
+def _check_count(name: str, value: Any, within: Range) -> None:
+    """Refuse a GA setting that is not an integer in ``within`` (``out_of_range``), naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not within.contains(value):
+        raise IdentificationError(
+            f"{name}: expected an integer {within.describe()}, got {value!r}", code="out_of_range"
+        )
+
+
+def check_ga_settings(population: Any, generations: Any) -> None:
+    """Refuse a GA ``population`` outside :data:`~parapose.ranges.TUNING_POPULATION` (2 to 10 000) or
+    ``generations`` outside :data:`~parapose.ranges.TUNING_GENERATIONS` (1 to 100 000):
+    :class:`~.errors.IdentificationError` with ``code == "out_of_range"`` naming the argument, raised
+    before any data is read or any population allocated."""
+    _check_count("population", population, TUNING_POPULATION)
+    _check_count("generations", generations, TUNING_GENERATIONS)
 
 
 def evolve(
@@ -64,7 +83,10 @@ def evolve(
     """Run ``algorithm_class`` (pymoo's GA or NSGA2) with the identification's variation operators —
     SBX crossover of probability ``crossover`` (η 15) and polynomial mutation of each variable with
     probability ``mutation`` (η 20), duplicates eliminated — through :func:`run`, with a ``progress``
-    bar (a tqdm-like factory, or None) labelled ``description``."""
+    bar (a tqdm-like factory, or None) labelled ``description``. ``population`` must be an integer
+    in :data:`~parapose.ranges.TUNING_POPULATION` (2 to 10 000; ``out_of_range``, refused before the
+    algorithm is built)."""
+    check_ga_settings(population, generations)
     algorithm = algorithm_class(
         pop_size=population,
         crossover=SBX(prob=crossover, eta=15),
