@@ -80,8 +80,10 @@ pub enum ActuatorError {
     /// A response of more RK4 steps (samples × substeps) than
     /// [`MAX_RESPONSE_STEPS`](crate::ranges::MAX_RESPONSE_STEPS), refused before any is taken.
     #[error(
-        "{samples} samples x {substeps} substeps is {} RK4 steps, more than the {max} allowed; use \
-         fewer substeps or fewer samples", *.samples as u64 * u64::from(*.substeps)
+        "{samples} samples x {substeps} substeps is {} RK4 steps, more than the {max} allowed; use at \
+         most {} substeps or fewer samples",
+        (*.samples as u64).saturating_mul(u64::from(*.substeps)),
+        (*.max / (*.samples as u64).max(1)).max(1)
     )]
     TooManySteps {
         /// Samples of the response.

@@ -220,6 +220,7 @@ mod tests {
         );
         assert_eq!(error.code(), "too_many_samples");
         assert!(error.to_string().contains("2000000000 RK4 steps"), "{error}");
+        assert!(error.to_string().contains("at most 5000 substeps"), "{error}");
         assert!(started.elapsed().as_secs_f64() < 1.0);
     }
 
