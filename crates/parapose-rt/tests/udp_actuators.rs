@@ -15,7 +15,7 @@ use parapose_core::{Pose, RobotModel};
 use parapose_rt::udp_actuators::{UdpActuatorStats, UdpActuators};
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, CommandMode, Experiment, IoFault, RealtimeRequest, RunOptions, RunReport,
-    Runtime, RuntimeConfig, SimulatedPlant, StopCode, TrajectoryClock,
+    Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant, StopCode, TrajectoryClock,
 };
 use support::udp_robot::{spawn, Behaviour, Echo};
 
@@ -90,8 +90,13 @@ fn an_unresolvable_robot_address_is_a_clear_error() {
 }
 
 /// thesis-pi on thesis-experiment for `duration_s` at 500 Hz, the simulated plant (and its
-/// tracker) behind a loopback robot that behaves as `behaviour`.
-fn run_through_udp(duration_s: f64, behaviour: Behaviour) -> (RunReport, UdpActuatorStats) {
+/// tracker) behind a loopback robot that behaves as `behaviour`, stopping on `max_missed_replies`
+/// missed replies in a row.
+fn run_through_udp(
+    duration_s: f64,
+    behaviour: Behaviour,
+    max_missed_replies: u32,
+) -> (RunReport, UdpActuatorStats) {
     let model = RobotModel::new(&thesis_spec()).unwrap();
     let period_s = 2e-3;
     let samples = (duration_s / period_s).round() as usize + 1;
@@ -105,6 +110,7 @@ fn run_through_udp(duration_s: f64, behaviour: Behaviour) -> (RunReport, UdpActu
         exchange_timeout_s: 1.5e-3,
         realtime: RealtimeRequest::NONE,
         trajectory_clock: TrajectoryClock::Ticks,
+        limits: SafetyLimits { max_missed_replies, ..SafetyLimits::default() },
         ..RuntimeConfig::default()
     };
     let runtime = Runtime::new(experiment, config).unwrap();
@@ -122,7 +128,9 @@ fn run_through_udp(duration_s: f64, behaviour: Behaviour) -> (RunReport, UdpActu
 
 #[test]
 fn a_run_through_udp_finishes() {
-    let (report, stats) = run_through_udp(0.3, Behaviour::Normal);
+    // A robot thread late twice in a row on a loaded machine (two misses at tick 56 in a clean-clone
+    // run beside other builds) is not what this checks: tolerate up to 50, as emulated runs do.
+    let (report, stats) = run_through_udp(0.3, Behaviour::Normal, 50);
     assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);
     // Two state queries, every command of the run and of the controlled stop.
     assert_eq!(stats.exchanges, report.commands_sent + 2);
@@ -132,7 +140,7 @@ fn a_run_through_udp_finishes() {
 
 #[test]
 fn a_robot_that_stops_answering_stops_the_run_within_two_ticks() {
-    let (report, stats) = run_through_udp(1.0, Behaviour::StopAfter(100));
+    let (report, stats) = run_through_udp(1.0, Behaviour::StopAfter(100), 2);
     assert_eq!(report.stop.code, StopCode::ActuatorMissedReply, "{}", report.stop);
     // The robot answered two queries and 100 commands; a reply later than the exchange timeout (a
     // loaded machine: 101 timely replies in one run in three there) is read as stale.
