@@ -19,6 +19,7 @@ import socket
 import stat
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -70,6 +71,7 @@ __all__ = [
     "MoveLimits",
     "RunFile",
     "check_drivers",
+    "import_driver_module",
     "load_run_file",
     "load_run_string",
     "split_address",
@@ -550,6 +552,19 @@ def _check_device(run: RunFile, device: str) -> None:
         )
 
 
+def import_driver_module(where: str) -> ModuleType:
+    """The module of a Python actuator driver: ``where`` is a file (``path/to/file.py``) or a module
+    (``package.module``) name. Whatever the user's module raises while it imports propagates."""
+    if not where.endswith(".py"):
+        return importlib.import_module(where)
+    spec = importlib.util.spec_from_file_location(Path(where).stem, where)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"cannot load {where}")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def _check_driver(run: RunFile, driver: str) -> None:
     """The Python driver's file exists, its module imports and its class has the driver's methods."""
     where, _, name = driver.rpartition(":")
@@ -557,14 +572,7 @@ def _check_driver(run: RunFile, driver: str) -> None:
     if where.endswith(".py") and not Path(where).is_file():
         raise _refusal(run, field, "driver_unavailable", f"{where}: no such file")
     try:
-        if where.endswith(".py"):
-            spec = importlib.util.spec_from_file_location(Path(where).stem, where)
-            if spec is None or spec.loader is None:
-                raise ImportError(f"cannot load {where}")
-            module = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(module)
-        else:
-            module = importlib.import_module(where)
+        module = import_driver_module(where)
     except Exception as error:  # the user's module: any failure while importing it is a refusal
         raise _refusal(
             run, field, "driver_unavailable", f"{where} does not import ({type(error).__name__}: {error})"

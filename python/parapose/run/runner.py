@@ -25,8 +25,6 @@ unfinished log nearby are named on the ``parapose.run`` logger (stderr by defaul
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import logging
 import math
 import os
@@ -48,7 +46,7 @@ from ..feasibility import TrajectoryReport
 from ..runlog import log_is_finalised
 from ..simulation import _null_nan
 from ..trajectory import Trajectory, jerk_limited_move
-from .file import DriverSpec, RunFile
+from .file import DriverSpec, RunFile, import_driver_module
 
 __all__ = [
     "RunError",
@@ -108,15 +106,7 @@ def load_driver(spec: DriverSpec) -> Any:
         return spec.settings
     where, _, name = str(spec.settings["driver"]).rpartition(":")
     try:
-        if where.endswith(".py"):
-            module_spec = importlib.util.spec_from_file_location(Path(where).stem, where)
-            if module_spec is None or module_spec.loader is None:
-                raise ImportError(f"cannot load {where}")
-            module = importlib.util.module_from_spec(module_spec)
-            module_spec.loader.exec_module(module)
-        else:
-            module = importlib.import_module(where)
-        driver_class = getattr(module, name)
+        driver_class = getattr(import_driver_module(where), name)
     except (ImportError, AttributeError, OSError) as error:
         raise RunError(
             f"actuators.driver: cannot load {spec.settings['driver']!r} ({error}); "
