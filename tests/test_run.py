@@ -57,6 +57,15 @@ def test_a_valid_file_is_read_in_si_units() -> None:
         ("[safety]\nmax_speed = 3\n", "safety.max_speed", "unknown_key"),
         ("[safety]\ntracker_stop_after_s = 0.1\n", "safety.tracker_stop_after_s", "out_of_range"),
         ('[actuators]\nkind = "python"\ndriver = "nocolon"\n', "actuators.driver", "wrong_type"),
+        ("[safety]\nmax_setpoint_rate_deg_s = 0\n", "safety.max_setpoint_rate_deg_s", "out_of_range"),
+        (
+            "[safety]\nmax_setpoint_oscillation_deg = -1\n",
+            "safety.max_setpoint_oscillation_deg",
+            "out_of_range",
+        ),
+        ("[safety]\noscillation_window_s = 0\n", "safety.oscillation_window_s", "out_of_range"),
+        ('[safety]\ncheck_setpoint_rate = "no"\n', "safety.check_setpoint_rate", "wrong_type"),
+        ("[safety]\nmax_setpoint_oscilation_deg = 1\n", "safety.max_setpoint_oscilation_deg", "unknown_key"),
     ],
 )
 def test_a_bad_file_names_the_field(extra: str, field: str, code: str) -> None:

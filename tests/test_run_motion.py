@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from parapose import Robot, ScenarioError
+from parapose import Robot
 from parapose.run import load_run_string, run_experiment
 
 BASE = """
@@ -64,22 +64,6 @@ def test_the_keys_are_derived_given_or_off() -> None:
     assert given["oscillation_cutoff_hz"] == 20.0
     off = load_run_string(BASE + "check_setpoint_rate = false\ncheck_setpoint_oscillation = false\n").limits
     assert off["max_setpoint_rate_rad_s"] == math.inf and off["max_oscillation_rad"] == math.inf
-
-
-@pytest.mark.parametrize(
-    ("extra", "field", "code"),
-    [
-        ("max_setpoint_rate_deg_s = 0\n", "safety.max_setpoint_rate_deg_s", "out_of_range"),
-        ("max_setpoint_oscillation_deg = -1\n", "safety.max_setpoint_oscillation_deg", "out_of_range"),
-        ("oscillation_window_s = 0\n", "safety.oscillation_window_s", "out_of_range"),
-        ('check_setpoint_rate = "no"\n', "safety.check_setpoint_rate", "wrong_type"),
-        ("max_setpoint_oscilation_deg = 1\n", "safety.max_setpoint_oscilation_deg", "unknown_key"),
-    ],
-)
-def test_a_bad_motion_key_is_refused_naming_it(extra: str, field: str, code: str) -> None:
-    with pytest.raises(ScenarioError) as caught:
-        load_run_string(BASE + extra)
-    assert (caught.value.field, caught.value.code) == (field, code)
 
 
 def test_a_run_reports_the_derived_limits_and_its_peaks(tmp_path) -> None:
