@@ -8,6 +8,7 @@ mod convert;
 mod emulator;
 mod errors;
 mod fields;
+mod names;
 mod protocol;
 mod robot;
 mod runtime;
@@ -36,6 +37,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(actuator::motor_servo_response, m)?)?;
     m.add_function(wrap_pyfunction!(actuator::motor_error_norms, m)?)?;
     m.add_function(wrap_pyfunction!(actuator::motor_responses, m)?)?;
+    names::register(m)?;
     sim::register(m)?;
     protocol::register(m)?;
     emulator::register(m)?;

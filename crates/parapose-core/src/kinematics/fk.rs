@@ -54,6 +54,16 @@ pub enum FkStatus {
 }
 
 impl FkStatus {
+    /// All statuses, in numeric order.
+    pub const ALL: [FkStatus; 6] = [
+        FkStatus::Converged,
+        FkStatus::NonFiniteInput,
+        FkStatus::NotConverged,
+        FkStatus::Singular,
+        FkStatus::VerificationFailed,
+        FkStatus::Stalled,
+    ];
+
     /// Stable snake-case name.
     pub fn name(self) -> &'static str {
         match self {

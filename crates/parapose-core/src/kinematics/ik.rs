@@ -30,6 +30,28 @@ pub enum LegStatus {
     OtherAssembly = 4,
 }
 
+impl LegStatus {
+    /// All statuses, in numeric order.
+    pub const ALL: [LegStatus; 5] = [
+        LegStatus::Ok,
+        LegStatus::OutsideLimits,
+        LegStatus::Unreachable,
+        LegStatus::NonFinite,
+        LegStatus::OtherAssembly,
+    ];
+
+    /// Stable snake-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            LegStatus::Ok => "ok",
+            LegStatus::OutsideLimits => "outside_limits",
+            LegStatus::Unreachable => "unreachable",
+            LegStatus::NonFinite => "non_finite",
+            LegStatus::OtherAssembly => "other_assembly",
+        }
+    }
+}
+
 /// Inverse kinematics of one leg.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LegSolution {

@@ -243,6 +243,22 @@ pub enum SingularityKind {
     Both = 3,
 }
 
+impl SingularityKind {
+    /// All kinds, in numeric order.
+    pub const ALL: [SingularityKind; 4] =
+        [SingularityKind::None, SingularityKind::Serial, SingularityKind::Parallel, SingularityKind::Both];
+
+    /// Stable snake-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            SingularityKind::None => "none",
+            SingularityKind::Serial => "serial",
+            SingularityKind::Parallel => "parallel",
+            SingularityKind::Both => "both",
+        }
+    }
+}
+
 /// Singularity classification of one pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SingularityReport {
