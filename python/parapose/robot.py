@@ -31,18 +31,11 @@ from .workspace import Workspace, sample_workspace
 __all__ = ["Assessment", "FkResult", "IkResult", "Robot", "SingularityReport"]
 
 #: Per-leg IK status codes of the core (``LegStatus``).
-LEG_STATUS_NAMES = ("ok", "outside_limits", "unreachable", "non_finite", "other_assembly")
+LEG_STATUS_NAMES = tuple(_core.LEG_STATUS_NAMES)
 #: FK status codes of the core (``FkStatus``).
-FK_STATUS_NAMES = (
-    "converged",
-    "non_finite_input",
-    "not_converged",
-    "singular",
-    "verification_failed",
-    "stalled",
-)
+FK_STATUS_NAMES = tuple(_core.FK_STATUS_NAMES)
 #: Singularity kinds of the core (``SingularityKind``).
-SINGULARITY_NAMES = ("none", "serial", "parallel", "both")
+SINGULARITY_NAMES = tuple(_core.SINGULARITY_NAMES)
 
 _LISTED_SAMPLES = 5
 
