@@ -1,11 +1,18 @@
 # Hand-written stub of the Rust extension `parapose._core`; `make lint` checks it with mypy stubtest.
 # SI units throughout (m, rad, s). Shapes in comments. Use the `parapose` API, not this module.
+#
+# Every dict that crosses the boundary is a TypedDict here, each key with its unit. They exist for
+# the type checker only (`@type_check_only`: not in the extension); Python modules import them
+# under `if TYPE_CHECKING:`. Name lists exported from the Rust enums are typed as Literals
+# (`tests/test_core_types.py` checks that the Literals, the exports and `parapose.robot` agree).
 
 from collections.abc import Sequence
-from typing import Any, final
+from os import PathLike
+from typing import Literal, Protocol, TypedDict, final, type_check_only
 
 import numpy as np
 from numpy.typing import NDArray
+from typing_extensions import Required
 
 __all__ = [
     "ActuatorError",
@@ -80,7 +87,7 @@ class RobotModel:
         min_margin: float = 0.0,
         max_condition: float = ...,
         max_joint_speed: float = ...,
-    ) -> dict[str, Any]: ...
+    ) -> TrajectoryCheck: ...
     def platform_points(self, pose: _F64) -> _F64: ...
     def crank_tips(self, theta: _F64) -> _F64: ...
     @property
@@ -110,6 +117,43 @@ class RobotModel:
     @property
     def platform_radius(self) -> float: ...
 
+# --- kinematic status names (crates/parapose-py/src/names.rs): index = the code ik / fk /
+# singularity return; from the core enums LegStatus, FkStatus, SingularityKind.
+
+__all__ += ["FK_STATUS_NAMES", "LEG_STATUS_NAMES", "SINGULARITY_NAMES"]
+
+_LegStatusName = Literal["ok", "outside_limits", "unreachable", "non_finite", "other_assembly"]
+_FkStatusName = Literal[
+    "converged", "non_finite_input", "not_converged", "singular", "verification_failed", "stalled"
+]
+_SingularityName = Literal["none", "serial", "parallel", "both"]
+_TrajectoryFailureReason = Literal[
+    "non_finite",
+    "unreachable",
+    "outside_limits",
+    "near_serial_singularity",
+    "ill_conditioned",
+    "joint_speed",
+    "time_not_increasing",
+    "other_assembly",
+]
+
+LEG_STATUS_NAMES: list[_LegStatusName]
+FK_STATUS_NAMES: list[_FkStatusName]
+SINGULARITY_NAMES: list[_SingularityName]
+
+@type_check_only
+class TrajectoryCheck(TypedDict):
+    """`RobotModel.check_trajectory`: the feasibility of a whole trajectory."""
+
+    # (sample 0-based, leg 0-based or None, reason, value: angle rad | margin | condition number |
+    # speed rad/s | time s), None when every sample passes
+    first_failure: tuple[int, int | None, _TrajectoryFailureReason, float] | None
+    failing_samples: int  # samples that fail any check
+    worst_margin: tuple[float, int]  # (smallest leg margin (1) over the reachable samples, its sample)
+    worst_condition: tuple[float, int]  # (largest platform-Jacobian condition number (1), its sample)
+    max_joint_speed: tuple[float, int]  # (largest actuator speed rad/s, its sample); (0, 0) without times
+
 def thesis_trajectory_names() -> list[str]: ...
 def thesis_trajectory_duration(name: str) -> float: ...
 def thesis_trajectory(name: str, times: _F64) -> _F64: ...
@@ -125,7 +169,24 @@ class ActuatorError(ValueError):
     args: (code, parameter or None, sample index or None, message).
     """
 
-def actuator_defaults() -> dict[str, Any]: ...
+@type_check_only
+class ActuatorDefaults(TypedDict):
+    """`actuator_defaults()`: the core models' nominal parameters and numerical constants."""
+
+    linear: list[float]  # [K N m/A (= V s/rad), J kg m^2, b N m s/rad, L H, R ohm]
+    linear_names: list[str]  # the 5 names of `linear`
+    # [K1 1/s, K2 rad/s^2, K3 rad/s^2, K4 s/rad, K5 rad/(s^2 A), K6 A/(V s), K7 A/rad, K8 1/s]
+    nonlinear: list[float]
+    nonlinear_names: list[str]  # the 8 names of `nonlinear`
+    sign_epsilon: float  # rad/s, the smoothing of sign(omega) in the nonlinear friction
+    servo: tuple[float, float, float, float]  # (kp V/rad, kd V s/rad, voltage_limit V, tau s)
+    voltage_limit: float  # V
+    derivative_filter_tau: float  # s
+    max_spread_fraction: float  # largest relative spread of a parameter (1)
+    spread_clip_sigma: float  # a spread draw is clipped at this many sigma (1)
+    rk4_stability_limit: float  # the largest |lambda| dt (1) of a stable RK4 substep
+
+def actuator_defaults() -> ActuatorDefaults: ...
 def check_motor(kind: str, params: list[float], sign_epsilon: float) -> None: ...
 def check_servo(servo: tuple[float, float, float, float]) -> None: ...
 def nonlinear_motor_limits(params: list[float], sign_epsilon: float, kp: float) -> tuple[float, float]: ...
@@ -229,10 +290,168 @@ __all__ += [
     "simulate_batch",
 ]
 
-AXIS_NAMES: list[str]  # ["x", "y", "z", "alpha", "beta", "gamma"]
+_AxisName = Literal["x", "y", "z", "alpha", "beta", "gamma"]
+_MetricName = Literal["itae", "nitae", "rms", "max_abs", "steady_state", "lag_s"]
+# index = status code (StatusCode::ALL)
+_SimStatusName = Literal[
+    "completed", "diverged", "fk_failed", "actuator_fault", "controller_fault", "refused"
+]
+
+AXIS_NAMES: list[_AxisName]
 CONTROLLER_PRESET_NAMES: list[str]  # the core's controller presets: open-loop, thesis-pid, ...
-METRIC_NAMES: list[str]  # ["itae", "nitae", "rms", "max_abs", "steady_state", "lag_s"]
-STATUS_NAMES: list[str]  # index = status code: completed, diverged, fk_failed, actuator_fault, ...
+METRIC_NAMES: list[_MetricName]
+STATUS_NAMES: list[_SimStatusName]
+
+# Configuration dicts (inputs): every key optional unless marked Required; an unknown key is refused.
+
+@type_check_only
+class ControllerSpec(TypedDict, total=False):
+    """`controller=` as a dict (else a preset name); the keys each kind reads."""
+
+    kind: Required[Literal["open-loop", "pid", "filtered-pi", "feedforward"]]
+    kp: float | Sequence[float]  # 1 (rad/rad); filtered-pi and feedforward: one number or 6
+    ki: float | Sequence[float]  # 1/s; filtered-pi and feedforward: one number or 6
+    kd: float  # s (pid)
+    derivative_filter_s: float  # s (pid)
+    filter_time_constant_s: float | Sequence[float]  # s (filtered-pi): one number or 6
+    filter_target: Literal["measurement", "error"]  # filtered-pi
+    feedback_filter_s: float  # s (feedforward)
+    sign_epsilon: float  # rad/s (feedforward: the model's sign smoothing)
+    adaptation_time_constant_s: float  # s (feedforward)
+    adaptation_bound: float  # relative (1) (feedforward)
+    adaptation_error_limit_v: float  # V (feedforward)
+    output_limits: tuple[float, float]  # (min, max) rad, every kind but open-loop
+    max_rate: float  # rad/s
+    anti_windup: Literal["clamping", "none"] | float  # or a back-calculation tracking time, s
+    start: Literal["bumpless", "cold"]
+
+@type_check_only
+class ActuatorsConfig(TypedDict, total=False):
+    """`actuators=`: the plant's six actuators (default six nominal linear motors)."""
+
+    kind: Literal["linear", "nonlinear"]
+    params: Sequence[float]  # [K, J, b, L, R] or [K1..K8] (ActuatorDefaults), default nominal
+    sign_epsilon: float  # rad/s
+    spread: float  # relative standard deviation of every parameter (1), default 0
+    models: Sequence[Sequence[float]]  # (6, P): one parameter row per actuator, instead of a spread
+    seed: int  # the spread and zero offsets
+    servo: tuple[float, float, float, float]  # (kp V/rad, kd V s/rad, voltage_limit V, tau s)
+    sensor: tuple[float, float]  # (quantisation_step rad, noise_sigma rad)
+    zero_offset_bound: float  # rad: potentiometer zero offsets drawn uniformly in +-bound
+
+@type_check_only
+class FeedbackConfig(TypedDict, total=False):
+    """`feedback=` as a dict: the tracker over the thesis's (29 Hz, 35 ms, ...)."""
+
+    rate_hz: float  # Hz
+    latency_s: float  # s
+    phase_s: float  # s, first capture time
+    position_sigma_m: float  # m
+    angle_sigma_rad: float  # rad
+    dropout: float  # probability (1) that a sample is lost
+    position_step_m: float  # m, quantisation
+    angle_step_rad: float  # rad, quantisation
+
+@type_check_only
+class MeasurementNoiseConfig(TypedDict, total=False):
+    """`measurement_noise=` as a dict: sigmas or variances (not both)."""
+
+    position_sigma_m: float  # m
+    angle_sigma_rad: float  # rad
+    position_variance_m2: float  # m^2
+    angle_variance_rad2: float  # rad^2
+
+@type_check_only
+class StopConfig(TypedDict, total=False):
+    """`stop=`: when a simulated run counts as diverged."""
+
+    joint_limit_margin_rad: float  # rad beyond the plant's joint limits (0.1)
+    max_joint_setpoint_rad: float  # rad (pi)
+    max_position_error_m: float  # m (0.05)
+    max_angle_error_rad: float  # rad (0.5)
+
+@type_check_only
+class MetricsConfig(TypedDict, total=False):
+    """`metrics=`: the metrics' options."""
+
+    steady_state_fraction: float  # the last fraction (1) of the run that is steady state (0.25)
+    max_lag_s: float  # s, the largest lag searched (1.5)
+
+@type_check_only
+class EstimatorConfig(TypedDict, total=False):
+    """`estimator=` as a dict: the cascade's pose estimator over its defaults (True = defaults)."""
+
+    window_s: float  # s, memory of the offset's running mean
+    slope_memory_s: float  # s, memory of the offset's regression on the pose (inf = never forget)
+    drift_sigma: float  # CUSUM drift of the step detector, in tracker noise sigmas
+    threshold_sigma: float  # CUSUM threshold, in tracker noise sigmas
+    position_rate_m_s: float  # m/s, largest rate of the applied offset on x, y, z
+    angle_rate_rad_s: float  # rad/s, on the angles
+    smoothing_s: float  # s, time constant of each of the 3 low-pass stages of the offset
+    position_sigma_floor_m: float  # m, floor of the estimated tracker noise
+    angle_sigma_floor_rad: float  # rad
+
+@type_check_only
+class BatchVariant(TypedDict, total=False):
+    """One variant of `simulate_batch`: overrides of the common arguments."""
+
+    controller: str | ControllerSpec  # replaces the common controller
+    actuators: ActuatorsConfig  # merged over the common actuators
+    seed: int  # replaces the common seed (tracker and measurement noise)
+
+_Disturbances = Sequence[tuple[float, Sequence[float]]]  # (time_s, (dx, dy, dz m, da, db, dg rad))
+
+# Results.
+
+@type_check_only
+class TrackerCounts(TypedDict):
+    """The simulated tracker's samples."""
+
+    captured: int
+    dropped: int
+    delivered: int
+
+@type_check_only
+class SimulationSignals(TypedDict):
+    """The recorded signals, n = samples_run."""
+
+    time: _F64  # (n,) s
+    pose_setpoint: _F64  # (n, 6) m, rad
+    pose_true: _F64  # (n, 6) m, rad
+    pose_estimate: _F64  # (n, 6) m, rad
+    joint_setpoints: _F64  # (n, 6) rad
+    joint_angles: _F64  # (n, 6) rad
+    joint_measured: _F64  # (n, 6) rad
+    voltages: _F64  # (n, 6) V
+
+@type_check_only
+class SimulationSummary(TypedDict):
+    """`simulate`: one run."""
+
+    status: _SimStatusName
+    status_code: int  # index into STATUS_NAMES
+    detail: str  # what stopped the run ("" when completed)
+    stop_sample: int | None  # 0-based: the first sample not run; None when completed
+    message: str  # one line
+    samples_run: int
+    duration: float  # s, simulated
+    metrics: _F64  # (6, 6) AXIS_NAMES x METRIC_NAMES against the true pose
+    metrics_measured: _F64  # (6, 6) against the estimate
+    tracker: TrackerCounts | None  # None without a tracker
+    max_fk_iterations: int  # the plant's largest FK solve
+    signals: SimulationSignals | None  # None unless record
+
+@type_check_only
+class BatchSummary(TypedDict):
+    """`simulate_batch`: K runs, no signals."""
+
+    metrics: _F64  # (K, 6, 6) against the true pose (lag NaN)
+    metrics_measured: _F64  # (K, 6, 6) against the estimate
+    status_code: NDArray[np.uint8]  # (K,) index into STATUS_NAMES (5 = refused, metrics NaN)
+    stop_sample: NDArray[np.int64]  # (K,) 0-based, -1 = none
+    samples_run: NDArray[np.int64]  # (K,)
+    messages: list[str]  # K one-line messages
+    details: list[str]  # K details ("" when completed)
 
 class SimulationError(ValueError):
     """A simulation was refused before it ran.
@@ -246,45 +465,40 @@ def simulate(
     dt: float = 1e-3,
     *,
     model: RobotModel | None = None,
-    controller: str | dict[str, Any] | None = None,
-    actuators: dict[str, Any] | None = None,
-    feedback: str | dict[str, Any] | None = None,
-    measurement_noise: str | dict[str, Any] | None = None,
-    disturbances: str | list[tuple[float, Any]] | None = None,
+    controller: str | ControllerSpec | None = None,
+    actuators: ActuatorsConfig | None = None,
+    feedback: Literal["ideal", "tracker"] | FeedbackConfig | None = None,
+    measurement_noise: Literal["thesis"] | MeasurementNoiseConfig | None = None,
+    disturbances: Literal["thesis"] | _Disturbances | None = None,
     seed: int = 0,
-    stop: dict[str, Any] | None = None,
-    metrics: dict[str, Any] | None = None,
-    initial_joint_angles: _F64 | None = None,
-    estimator: bool | dict[str, Any] | None = None,
+    stop: StopConfig | None = None,
+    metrics: MetricsConfig | None = None,
+    initial_joint_angles: _F64 | None = None,  # (6,) rad
+    estimator: bool | EstimatorConfig | None = None,
     record: bool = True,
-) -> dict[str, Any]:
-    """One run. Keys: status (str), status_code (int), detail (str), stop_sample (int | None),
-    message, samples_run, duration (s), metrics (6, 6), metrics_measured (6, 6), tracker
-    ({captured, dropped, delivered} | None), max_fk_iterations, signals (None unless record: time
-    (n,), pose_setpoint, pose_true, pose_estimate (n, 6), joint_setpoints, joint_angles,
-    joint_measured (n, 6) rad, voltages (n, 6) V; n = samples_run)."""
+) -> SimulationSummary:
+    """One run (see SimulationSummary)."""
 
 def simulate_batch(
     plant: RobotModel,
     setpoints: _F64,  # (N + 1, 6)
-    variants: list[dict[str, Any]],  # each {"controller", "actuators" (merged over actuators), "seed"}
+    variants: Sequence[BatchVariant],
     dt: float = 1e-3,
     *,
     model: RobotModel | None = None,
-    controller: str | dict[str, Any] | None = None,
-    actuators: dict[str, Any] | None = None,
-    feedback: str | dict[str, Any] | None = None,
-    measurement_noise: str | dict[str, Any] | None = None,
-    disturbances: str | list[tuple[float, Any]] | None = None,
+    controller: str | ControllerSpec | None = None,
+    actuators: ActuatorsConfig | None = None,
+    feedback: Literal["ideal", "tracker"] | FeedbackConfig | None = None,
+    measurement_noise: Literal["thesis"] | MeasurementNoiseConfig | None = None,
+    disturbances: Literal["thesis"] | _Disturbances | None = None,
     seed: int = 0,
-    stop: dict[str, Any] | None = None,
-    metrics: dict[str, Any] | None = None,
-    initial_joint_angles: _F64 | None = None,
-    estimator: bool | dict[str, Any] | None = None,
-) -> dict[str, Any]:
-    """K runs on all cores, no signals (lag NaN). Keys: metrics, metrics_measured (K, 6, 6),
-    status_code (K,) uint8 (5 = refused: the variant's configuration was invalid, metrics NaN),
-    stop_sample (K,) int64 (-1 = none), samples_run (K,) int64, messages, details (K strings)."""
+    stop: StopConfig | None = None,
+    metrics: MetricsConfig | None = None,
+    initial_joint_angles: _F64 | None = None,  # (6,) rad
+    estimator: bool | EstimatorConfig | None = None,
+) -> BatchSummary:
+    """K runs on all cores, no signals (lag NaN); a variant whose configuration was invalid is
+    "refused" (status code 5, metrics NaN) and the others run (see BatchSummary)."""
 
 def pose_metrics(
     times: _F64,  # (N,) s
@@ -354,7 +568,30 @@ def encode_actuator_command(sequence: int, mode: int, values: _Six) -> bytes: ..
 def decode_actuator_command(data: bytes) -> tuple[int, int, list[float]]: ...  # sequence, mode, values
 def encode_actuator_state(sequence: int, joint_angles: _Six, flags: int) -> bytes: ...
 def decode_actuator_state(data: bytes) -> tuple[int, list[float], int]: ...  # sequence, angles, flags
-def protocol_constants() -> dict[str, Any]: ...
+
+@type_check_only
+class ProtocolConstants(TypedDict):
+    """`protocol_constants()`: the formats' sizes (bytes), magics, version, bounds, steps, flags."""
+
+    ctrack_frame_len: int  # bytes
+    ctrack_header: bytes
+    ctrack_field_width: int  # characters
+    ctrack_step_si_rad: list[float]  # (6,) m, rad: the quantisation of a frame with angles in rad
+    ctrack_step_si_deg: list[float]  # (6,) m, rad: with angles in deg
+    datagram_version: int
+    pose_datagram_len: int  # bytes
+    pose_datagram_magic: bytes
+    actuator_command_len: int  # bytes
+    actuator_command_magic: bytes
+    actuator_state_len: int  # bytes
+    actuator_state_magic: bytes
+    default_bounds: tuple[list[float], list[float], float]  # (position_min_m (3,), max_m (3,), angle rad)
+    flag_fault: int  # state flag bit
+    flag_at_limit: int
+    flag_stopped: int
+    error_codes: list[str]  # every ProtocolError code
+
+def protocol_constants() -> ProtocolConstants: ...
 
 # --- robot emulator (emulator.rs) ----------------------------------------------------------------
 # RobotEmulator(plant, actuators, bind, rate_hz, pose_to, seed, watchdog_s): the plant robot with its
@@ -364,13 +601,48 @@ def protocol_constants() -> dict[str, Any]: ...
 # state of the latest tick (sequence echoed); others are counted in "bad_datagrams". pose_to
 # ("HOST:PORT") receives the true pose as a pose datagram each tick. The watchdog (s, inf = none)
 # holds the robot at 0 V (flag STOPPED) when commands stop coming. run() releases the GIL and
-# returns the stats dict: ticks, commands, replies, bad_datagrams, reply_errors, pose_datagrams,
-# pose_errors, watchdog_stops, clamped_commands, faulted, overruns, max_overrun_s,
-# skipped_deadlines, period_s, period_error / lateness / compute as {p50_s, p99_s, max_s, mean_s}, and
-# sched_fifo / memory_lock: what the OS gave the run's thread when realtime=True (SCHED_FIFO 80,
-# mlockall): "granted", "refused (errno N: ...)" or "not_requested".
+# returns the EmulatorStats; with realtime=True the run's thread asks for SCHED_FIFO 80 and mlockall.
 
 __all__ += ["EmulatorError", "RobotEmulator"]
+
+@type_check_only
+class DurationSummary(TypedDict):
+    """Quantiles of a per-tick duration, s."""
+
+    p50_s: float
+    p99_s: float
+    max_s: float
+    mean_s: float
+
+@type_check_only
+class TimingSummary(TypedDict):
+    """Tick timing of a real-time loop (the emulator's, the runtime's)."""
+
+    ticks: int
+    overruns: int  # ticks whose work ended after the next deadline
+    max_overrun_s: float  # s
+    skipped_deadlines: int
+    period_s: float  # s, the nominal period
+    period_error: DurationSummary  # s, |tick start - previous tick start - period|
+    lateness: DurationSummary  # s, tick start - its deadline
+    compute: DurationSummary  # s, the tick's work
+
+@type_check_only
+class EmulatorStats(TimingSummary):
+    """`RobotEmulator.run()` (see the comment above); counts since construction."""
+
+    commands: int  # valid command datagrams
+    queries: int  # valid state queries
+    replies: int
+    bad_datagrams: int
+    reply_errors: int
+    pose_datagrams: int
+    pose_errors: int
+    watchdog_stops: int
+    clamped_commands: int
+    faulted: bool
+    sched_fifo: str  # "granted", "refused (errno N: ...)", "not_requested" or "not_run"
+    memory_lock: str  # as sched_fifo
 
 class EmulatorError(ValueError):
     """The robot emulator was refused its settings. args: (code, message)."""
@@ -382,7 +654,7 @@ class RobotEmulator:
     def __new__(
         cls,
         plant: RobotModel,
-        actuators: dict[str, Any] | None = None,
+        actuators: ActuatorsConfig | None = None,
         bind: str = "127.0.0.1:9100",
         rate_hz: float = 1000.0,
         pose_to: str | None = None,
@@ -394,7 +666,7 @@ class RobotEmulator:
     def address(self) -> str: ...
     @property
     def rate_hz(self) -> float: ...
-    def run(self, duration_s: float | None = None) -> dict[str, Any]: ...
+    def run(self, duration_s: float | None = None) -> EmulatorStats: ...
     def stop(self) -> None: ...
 
 # --- runtime (runtime.rs) ------------------------------------------------------------------------
@@ -406,25 +678,223 @@ class RobotEmulator:
 # controller preset's, e.g. parapose-cascade, or `estimator`) the loop runs the cascade structure, otherwise
 # the thesis's (IK of the tracker pose). limits: the supervisor's keys (SI; the motion limits
 # max_setpoint_rate_rad_s, max_oscillation_rad: absent/None derived from the trajectory, inf off). wait()
-# returns the report dict: stop {code, name, message, detail (a failed log write's OS error, else None),
-# tick, time_s, index, value, finished}, timing {ticks, overruns, max_overrun_s, skipped_deadlines,
-# period_s, period_error / lateness / compute as {p50_s, p99_s, max_s, mean_s}}, sched_fifo, memory_lock,
-# ticks_run, angle_only_ticks, tracker_samples_used, commands_sent, missed_replies, telemetry_dropped,
-# final_estimate (6), motion {max_setpoint_rate_rad_s, max_oscillation_rad (None: off),
-# peak_setpoint_rate_rad_s, peak_setpoint_rate_joint, peak_oscillation_rad, peak_oscillation_joint
-# (0-based)}, overruns_explained {threshold_s, count, by_cause {steal, page_fault, preempted, compute,
-# logger_backlog, unknown}, run_delay_available, histogram_edges_s, histogram (every overrun by size),
-# largest [{tick, overrun_s, lateness_s, compute_s, cpu_s, exchange_s, run_delay_s, host_s, vm_steal_s,
-# minor_faults, major_faults, voluntary_switches, involuntary_switches, logger_backlog, cause}]}, log
-# {path, messages, ticks_received, error} | None, tracker {kind, counts}, actuators {kind, counts,
-# driver_error}. stop(code) asks for the controlled stop with "stop_requested" (default) or
+# returns the RunReport (below). stop(code) asks for the controlled stop with "stop_requested" (default) or
 # "termination_signal" (the first request wins; True when this one was first); wait() runs Python's
 # signal handlers every 5 ms.
 # STOP_CODES: (number, name, message) of every stop code.
 
 __all__ += ["STOP_CODES", "RunError", "RuntimeRun", "read_actuator_state", "start_run"]
 
-STOP_CODES: list[tuple[int, str, str]]
+_StopCodeName = Literal[
+    "finished",
+    "stop_requested",
+    "non_finite",
+    "tracker_non_finite",
+    "joint_limit",
+    "tracking_error",
+    "tracker_stale",
+    "actuator_missed_reply",
+    "actuator_fault",
+    "controller_fault",
+    "fk_failed",
+    "estimate_unreachable",
+    "target_unreachable",
+    "tracker_frozen",
+    "termination_signal",
+    "log_write_failed",
+    "joint_setpoint_rate",
+    "joint_oscillation",
+    "aborted",
+]
+_OverrunCause = Literal["steal", "page_fault", "preempted", "compute", "logger_backlog", "unknown"]
+
+STOP_CODES: list[tuple[int, _StopCodeName, str]]  # (number, name, message), StopCode::ALL
+
+# Configuration (inputs).
+
+@type_check_only
+class TrackerConfig(TypedDict, total=False):
+    """`tracker=`: the pose tracker's driver (None = angle-only)."""
+
+    kind: Required[Literal["serial", "udp"]]
+    device: str  # serial (required): the device path
+    baud: int  # serial: bit/s (115200)
+    angle_unit: Literal["rad", "deg"]  # serial: the frames' angle unit ("rad")
+    bind: str  # udp: "HOST:PORT" ("0.0.0.0:47100")
+
+@type_check_only
+class UdpActuatorsConfig(TypedDict, total=False):
+    """`actuators=` as a dict: the actuators behind the actuator UDP protocol."""
+
+    kind: Required[Literal["udp"]]
+    robot: str  # "HOST:PORT" of the robot ("127.0.0.1:9100")
+    bind: str  # "HOST:PORT" of this end ("0.0.0.0:0")
+
+# (angles rad (6), voltages V (6) or None, state flags) or None for no reply
+_DriverReply = tuple[Sequence[float], Sequence[float] | None, int] | None
+
+@type_check_only
+class ActuatorDriver(Protocol):
+    """`actuators=` as a Python object (docs/actuator-driver.md); called from the loop's thread."""
+
+    def read_state(self, timeout_s: float, /) -> _DriverReply: ...
+    # mode "setpoint" (values rad) or "voltage" (values V)
+    def exchange(
+        self, sequence: int, mode: str, values: Sequence[float], timeout_s: float, /
+    ) -> _DriverReply: ...
+
+@type_check_only
+class LimitsConfig(TypedDict, total=False):
+    """`limits=`: the supervisor's limits over its defaults."""
+
+    joint_limit_margin_rad: float  # rad beyond the model's joint limits
+    max_position_error_m: float  # m, |setpoint - estimate| on x, y, z
+    max_angle_error_rad: float  # rad
+    tracker_degrade_after_s: float  # s without a tracker sample before angle-only (inf = never)
+    tracker_stop_after_s: float  # s without a tracker sample before the stop (inf = never)
+    max_missed_replies: int  # consecutive actuator replies missed before the stop
+    voltage_limit_v: float  # V
+    hold_s: float  # s, the controlled stop's hold
+    ramp_s: float  # s, the controlled stop's ramp
+    max_setpoint_rate_rad_s: float | None  # rad/s; absent/None = derived from the trajectory, inf = off
+    max_oscillation_rad: float | None  # rad RMS; as max_setpoint_rate_rad_s
+    oscillation_cutoff_hz: float  # Hz, the oscillation detector's high-pass
+    oscillation_window_s: float  # s, its RMS window
+
+# Results.
+
+@type_check_only
+class RunStatus(TypedDict):
+    """`RuntimeRun.status()`: the loop's latest tick."""
+
+    tick: int
+    time_s: float  # s, trajectory time of that tick
+    position_error_m: float  # m, |p_setpoint - p_estimate| on x, y, z
+    angle_error_rad: float  # rad, the largest angle error
+    tracker_age_s: float  # s, age of the latest tracker sample
+    tracker_samples: int  # tracker samples used so far
+    angle_only: bool  # the feedback is angle-only (tracker stale)
+    period_error_p99_s: float  # s (refreshed every 256 ticks)
+    period_error_max_s: float  # s
+    overruns: int
+
+@type_check_only
+class StopReport(TypedDict):
+    """How the run stopped."""
+
+    code: int  # the stop code's number (STOP_CODES)
+    name: _StopCodeName
+    message: str  # one sentence (with a failed log write's OS error)
+    detail: str | None  # a failed log write's OS error, else None
+    tick: int  # 0-based, where it was detected
+    time_s: float  # s, trajectory time of that tick
+    index: int | None  # the joint (0-based) or pose axis (0 = x ... 5 = gamma) concerned
+    value: float | None  # the offending value (rad, m, s, ... as the code says)
+    finished: bool  # code == finished
+
+@type_check_only
+class MotionReport(TypedDict):
+    """The motion limits and what the supervisor saw."""
+
+    max_setpoint_rate_rad_s: float | None  # rad/s (None: off)
+    max_oscillation_rad: float | None  # rad RMS (None: off)
+    peak_setpoint_rate_rad_s: float  # rad/s
+    peak_setpoint_rate_joint: int  # 0-based
+    peak_oscillation_rad: float  # rad RMS
+    peak_oscillation_joint: int  # 0-based
+
+@type_check_only
+class OverrunRecord(TypedDict):
+    """One of the largest overruns, with the tick's accounting (s)."""
+
+    tick: int
+    overrun_s: float  # s after the next deadline that the work ended
+    lateness_s: float  # s, wake-up after the deadline
+    compute_s: float  # s, the tick's own work
+    cpu_s: float  # s, the thread's CPU time
+    exchange_s: float  # s, wall time of the actuator exchange
+    run_delay_s: float  # s, runnable waiting for a CPU
+    host_s: float  # s, neither running, queued nor waiting by choice
+    vm_steal_s: float  # s, the machine's steal time (all CPUs, 10 ms resolution)
+    minor_faults: int
+    major_faults: int
+    voluntary_switches: int
+    involuntary_switches: int
+    logger_backlog: int  # telemetry items waiting for the logger at the tick's end
+    cause: _OverrunCause
+
+@type_check_only
+class OverrunsReport(TypedDict):
+    """Why the loop overran."""
+
+    threshold_s: float  # s: overruns longer than this were explained
+    count: int
+    by_cause: dict[_OverrunCause, int]  # they sum to count
+    run_delay_available: bool  # without it, preemption reads as host time
+    histogram_edges_s: list[float]  # s, bucket upper edges
+    histogram: list[int]  # every overrun by size: len(edges) + 1 buckets, the last above the last edge
+    largest: list[OverrunRecord]  # largest first
+
+@type_check_only
+class LogSummary(TypedDict):
+    """The run log's writer."""
+
+    path: str
+    messages: int  # MCAP messages written
+    ticks_received: int
+    error: str | None  # the OS error of a failed write
+
+@type_check_only
+class TrackerReport(TypedDict, total=False):
+    """The tracker driver's counts (the keys of its kind)."""
+
+    kind: Required[Literal["none", "serial", "udp"]]
+    reader_sched_fifo: Required[str]  # what SCHED_FIFO request the reader thread got
+    bytes: int  # serial
+    published: int  # serial, udp: samples handed to the loop
+    frames: int  # serial: the decoder's counts
+    dropped_bytes: int
+    rejected_frames: int
+    resyncs: int
+    disconnected: bool  # serial
+    datagrams: int  # udp
+    lost_status: int  # udp: datagrams with status "lost"
+    refused: int  # udp: datagrams refused by the decoder
+    sequence_gaps: int  # udp
+
+@type_check_only
+class ActuatorsReport(TypedDict, total=False):
+    """The actuator driver's counts (udp) and a Python driver's first exception."""
+
+    kind: Required[Literal["udp", "python"]]
+    driver_error: Required[str | None]
+    exchanges: int  # udp
+    replies: int
+    stale: int
+    corrupt: int
+    timeouts: int
+    refused: int
+
+@type_check_only
+class RunReport(TypedDict):
+    """`RuntimeRun.wait()`: the run's report (see the comment above)."""
+
+    stop: StopReport
+    timing: TimingSummary
+    sched_fifo: str  # "granted", "refused (errno N: ...)" or "not_requested"
+    memory_lock: str  # as sched_fifo
+    ticks_run: int
+    angle_only_ticks: int
+    tracker_samples_used: int
+    commands_sent: int
+    missed_replies: int
+    telemetry_dropped: int
+    final_estimate: list[float]  # (6,) m, rad
+    motion: MotionReport
+    overruns_explained: OverrunsReport
+    log: LogSummary | None  # None without a log
+    tracker: TrackerReport
+    actuators: ActuatorsReport
 
 class RunError(ValueError):
     """A run was refused before any motion. args: (code, message)."""
@@ -438,30 +908,30 @@ class RuntimeRun:
     def running(self) -> bool: ...
     @property
     def tracker_address(self) -> str | None: ...
-    def status(self) -> dict[str, Any]: ...
-    def wait(self, timeout_s: float | None = None) -> dict[str, Any] | None: ...
+    def status(self) -> RunStatus: ...
+    def wait(self, timeout_s: float | None = None) -> RunReport | None: ...
 
 def read_actuator_state(
-    actuators: Any, timeout_s: float = 0.2
+    actuators: UdpActuatorsConfig | ActuatorDriver, timeout_s: float = 0.2
 ) -> tuple[list[float], list[float] | None, int]: ...
 def start_run(
     model: RobotModel,
     setpoints: _F64,  # (N, 6) m, rad: one per period
     dt: float = 1e-3,
     *,
-    actuators: Any,
-    tracker: dict[str, Any] | None = None,
-    controller: str | dict[str, Any] | None = None,
-    actuators_model: dict[str, Any] | None = None,
-    estimator: dict[str, Any] | bool | None = None,
-    mode: str = "setpoint",
-    limits: dict[str, Any] | None = None,
+    actuators: UdpActuatorsConfig | ActuatorDriver,
+    tracker: TrackerConfig | None = None,
+    controller: str | ControllerSpec | None = None,
+    actuators_model: ActuatorsConfig | None = None,
+    estimator: EstimatorConfig | bool | None = None,
+    mode: Literal["setpoint", "voltage"] = "setpoint",
+    limits: LimitsConfig | None = None,
     tracker_latency_s: float = 0.035,
     tracker_interval_s: float = ...,
     exchange_timeout_s: float = 5e-4,
     realtime: bool = True,
     wake_spin_s: float = 0.0,  # s, >= 0 and < dt: wake this early and spin to each deadline
-    log_path: str | Any | None = None,
+    log_path: str | PathLike[str] | None = None,
     log_decimation: int = 1,
-    metadata: dict[str, Any] | None = None,
+    metadata: dict[str, object] | None = None,  # values written as str()
 ) -> RuntimeRun: ...
