@@ -77,7 +77,7 @@ __all__ = [
     "voltage_response",
 ]
 
-_DEFAULTS: dict[str, Any] = _core.actuator_defaults()
+_DEFAULTS = _core.actuator_defaults()
 _LINEAR = tuple(float(v) for v in _DEFAULTS["linear"])
 _NONLINEAR = tuple(float(v) for v in _DEFAULTS["nonlinear"])
 _SERVO = tuple(float(v) for v in _DEFAULTS["servo"])

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .errors import UnreachablePoseError
+
+if TYPE_CHECKING:
+    from ._core import TrajectoryCheck
 
 __all__ = ["TrajectoryFailure", "TrajectoryReport"]
 
@@ -105,7 +108,7 @@ class TrajectoryReport:
 
     @classmethod
     def from_core(
-        cls, raw: dict[str, Any], samples: int, times: NDArray[np.float64] | None
+        cls, raw: TrajectoryCheck, samples: int, times: NDArray[np.float64] | None
     ) -> TrajectoryReport:
         """Build the report from the dict that ``_core.RobotModel.check_trajectory`` returns."""
         failure = None

@@ -452,7 +452,9 @@ def run_tracking_figure(
     for axis, axes in enumerate(_axis_panels(figure)):
         for index, (label, times, poses) in enumerate(responses):
             values = np.asarray(poses, dtype=np.float64) * _SI_TO_PLOT
-            style = {"marker": ".", "linestyle": "none", "markersize": 2} if len(values) < len(t) / 10 else {}
+            style: dict[str, Any] = (
+                {"marker": ".", "linestyle": "none", "markersize": 2} if len(values) < len(t) / 10 else {}
+            )
             axes.plot(
                 np.asarray(times),
                 values[:, axis],

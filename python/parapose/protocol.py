@@ -57,7 +57,7 @@ __all__ = [
     "PoseDatagram",
 ]
 
-_CONSTANTS: dict[str, Any] = _core.protocol_constants()
+_CONSTANTS = _core.protocol_constants()
 
 CTRACK_FRAME_LEN: int = _CONSTANTS["ctrack_frame_len"]
 """Bytes of an ASCII frame (77)."""

@@ -30,7 +30,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal, cast
 
 import numpy as np
 
@@ -50,6 +50,9 @@ from .ranges import (
 )
 from .robot import Robot
 from .trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
+
+if TYPE_CHECKING:
+    from ._core import ControllerSpec, EstimatorConfig
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -464,7 +467,7 @@ class Scenario:
     model: Robot
     trajectory_name: str
     duration_s: float
-    motor_kind: str
+    motor_kind: Literal["linear", "nonlinear"]
     spread: float
     actuator_seed: int
     zero_offset_bound: float
@@ -609,7 +612,7 @@ def _trajectory(
     ``max_samples`` samples at the step ``step_s`` (a CSV file's own span too, before it is
     resampled on the step grid)."""
     if table.has("thesis") == table.has("csv"):
-        problem = "give one" if not table.has("thesis") else "give only one"
+        problem: str | None = "give one" if not table.has("thesis") else "give only one"
         raise table.error(
             "",
             "missing_key" if not table.has("thesis") else "bad_trajectory",
@@ -774,7 +777,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> Scenario:
         model=model,
         trajectory_name=trajectory_name,
         duration_s=duration_s,
-        motor_kind=motor_kind,
+        motor_kind=cast('Literal["linear", "nonlinear"]', motor_kind),  # one of `choices`
         spread=spread,
         motor_models=motor_models,
         actuator_seed=actuator_seed,
@@ -874,9 +877,9 @@ class ControllerConfig:
     """
 
     name: str
-    spec: str | dict[str, Any]
+    spec: str | ControllerSpec
     source: str
-    estimator: dict[str, Any] | bool | None = None
+    estimator: EstimatorConfig | bool | None = None
 
 
 def _check_with_core(config: ControllerConfig) -> ControllerConfig:
@@ -913,9 +916,9 @@ def _controller_file(path: str | os.PathLike[str]) -> ControllerConfig:
     root.text("description", "")
     table = root.table("controller", required=True)
     table.text("kind", fix='give e.g. kind = "pid" with kp, ki (1/s), kd (s)')
-    estimator = root.table("estimator").raw() if root.has("estimator") else None
+    estimator = cast("EstimatorConfig", root.table("estimator").raw()) if root.has("estimator") else None
     root.finish()
-    return _check_with_core(ControllerConfig(name, table.raw(), source, estimator))
+    return _check_with_core(ControllerConfig(name, cast("ControllerSpec", table.raw()), source, estimator))
 
 
 def load_controller(
@@ -936,7 +939,7 @@ def load_controller(
     if isinstance(controller, ControllerConfig):
         return controller
     if isinstance(controller, Mapping):
-        spec = dict(controller)
+        spec = cast("ControllerSpec", dict(controller))  # the core validates it
         config = ControllerConfig(_dict_name(spec), spec, "<dict>")
         return _check_with_core(config) if validate else config
     text = os.fspath(controller)

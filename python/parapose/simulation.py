@@ -33,7 +33,7 @@ import time
 from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,6 +46,10 @@ from .trajectory import Trajectory
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
+
+    from ._core import ActuatorsConfig, BatchSummary, BatchVariant, SimulationSummary, TrackerCounts
+
+_Summary = TypeVar("_Summary", "SimulationSummary", "BatchSummary")
 
 __all__ = [
     "AXES",
@@ -169,7 +173,7 @@ class SimulationResult:
     samples_run: int
     metrics: dict[str, dict[str, float]]
     metrics_measured: dict[str, dict[str, float]]
-    tracker: dict[str, int] | None = None
+    tracker: TrackerCounts | None = None
     time: NDArray[np.float64] | None = None
     pose_setpoint: NDArray[np.float64] | None = None
     pose_true: NDArray[np.float64] | None = None
@@ -302,9 +306,9 @@ class SimulationResult:
 # --- running ------------------------------------------------------------------------------------------
 
 
-def _actuator_arguments(scenario: Scenario) -> dict[str, Any]:
+def _actuator_arguments(scenario: Scenario) -> ActuatorsConfig:
     """The plant's actuators: the scenario's spread, or its six given models (``[actuators] models``)."""
-    out: dict[str, Any] = {
+    out: ActuatorsConfig = {
         "kind": scenario.motor_kind,
         "seed": scenario.actuator_seed,
         "zero_offset_bound": scenario.zero_offset_bound,
@@ -370,7 +374,7 @@ def _checked_trajectory(scenario: Scenario, duration: float | None) -> Trajector
     return trajectory
 
 
-def _run_core(scenario: Scenario, call: Callable[[], dict[str, Any]]) -> dict[str, Any]:
+def _run_core(scenario: Scenario, call: Callable[[], _Summary]) -> _Summary:
     """``call()``, with the core's refusals as :class:`ScenarioError` (stable code, one line)."""
     try:
         return call()
@@ -441,7 +445,7 @@ def simulate(
             **_core_arguments(chosen),
         ),
     )
-    signals = raw["signals"] or {}
+    signals: Mapping[str, Any] = raw["signals"] or {}
     return SimulationResult(
         scenario=chosen,
         controller=config.name,
@@ -462,7 +466,7 @@ def simulate(
 _VARIANT_KEYS = ("controller", "actuators", "seed")
 
 
-def _variant(item: Any, default: ControllerConfig, index: int) -> tuple[str, int | None, dict[str, Any]]:
+def _variant(item: Any, default: ControllerConfig, index: int) -> tuple[str, int | None, BatchVariant]:
     """``(controller name, seed or None, core variant)`` of one item of :func:`simulate_batch`."""
     if isinstance(item, Mapping) and "kind" not in item:
         unknown = [key for key in item if key not in _VARIANT_KEYS]
@@ -473,9 +477,9 @@ def _variant(item: Any, default: ControllerConfig, index: int) -> tuple[str, int
                 code="unknown_key",
             )
         config = load_controller(item["controller"], validate=False) if "controller" in item else default
-        variant: dict[str, Any] = {"controller": config.spec}
+        variant: BatchVariant = {"controller": config.spec}
         if "actuators" in item:
-            variant["actuators"] = dict(item["actuators"])
+            variant["actuators"] = cast("ActuatorsConfig", dict(item["actuators"]))  # the core validates it
         seed = item.get("seed")
         if seed is not None:
             variant["seed"] = seed

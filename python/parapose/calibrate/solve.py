@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -269,7 +269,7 @@ def _solve(
         fun,
         z0,
         jac=counted_jac,
-        loss=loss,
+        loss=cast(Literal["linear", "soft_l1", "huber", "cauchy", "arctan"], loss),  # one of LOSSES
         f_scale=f_scale,
         method="trf",
         x_scale=1.0,

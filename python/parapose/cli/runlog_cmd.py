@@ -86,7 +86,7 @@ def run_runlog(args: argparse.Namespace) -> Report:
     truth = None if args.truth is None else read_truth(args.truth)
     metrics: RunMetrics = run_metrics(log, truth, steady_state_fraction=args.steady_state_fraction)
     stop = log.stop
-    summary = {
+    summary: dict[str, Any] = {
         "log": log.path,
         "ticks": len(log),
         "running_ticks": metrics.ticks,

@@ -178,7 +178,7 @@ class RobotEmulator:
                 f"duration_s = {duration_s}: must be finite and >= 0 s (or None: until stopped)",
                 code="invalid_duration",
             )
-        self.stats = self._core.run(duration_s)
+        self.stats = dict(self._core.run(duration_s))
         return self.stats
 
     def start(self, duration_s: float | None = None) -> None:

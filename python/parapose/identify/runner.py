@@ -53,7 +53,7 @@ def run(problem: BatchProblem, algorithm: Any, generations: int, seed: int, bar:
 
 def _check_count(name: str, value: Any, within: Range) -> None:
     """Refuse a GA setting that is not an integer in ``within`` (``out_of_range``), naming it."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not within.contains(value):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not within.contains(int(value)):
         raise IdentificationError(
             f"{name}: expected an integer {within.describe()}, got {value!r}", code="out_of_range"
         )

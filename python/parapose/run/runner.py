@@ -35,7 +35,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,6 +47,9 @@ from ..runlog import log_is_finalised
 from ..simulation import _null_nan
 from ..trajectory import Trajectory, jerk_limited_move
 from .file import DriverSpec, RunFile, import_driver_module
+
+if TYPE_CHECKING:
+    from .._core import ActuatorsConfig, LimitsConfig, TrackerConfig
 
 __all__ = [
     "RunError",
@@ -315,8 +318,9 @@ def status_line(status: dict[str, Any], tracker_rate_hz: float, duration_s: floa
 
 
 def _start(run: RunFile, plan: StartPlan, actuators: Any, log_path: Path) -> Any:
-    tracker = None if run.tracker.kind == "none" else run.tracker.settings
-    limits = dict(run.limits)
+    # The run file's reader checked the settings (keys, types, ranges, choices) for the core.
+    tracker = None if run.tracker.kind == "none" else cast("TrackerConfig", run.tracker.settings)
+    limits = cast("LimitsConfig", dict(run.limits))
     if tracker is None:  # angle-only by design: no degrade, no stop for a tracker that never comes
         limits["tracker_degrade_after_s"] = math.inf
         limits["tracker_stop_after_s"] = math.inf
@@ -337,9 +341,9 @@ def _start(run: RunFile, plan: StartPlan, actuators: Any, log_path: Path) -> Any
             actuators=actuators,
             tracker=tracker,
             controller=run.controller.spec,
-            actuators_model=run.actuator_models,
+            actuators_model=cast("ActuatorsConfig", run.actuator_models),
             estimator=run.controller.estimator,
-            mode=run.mode,
+            mode=cast('Literal["setpoint", "voltage"]', run.mode),
             limits=limits,
             tracker_latency_s=run.tracker_latency_s,
             tracker_interval_s=1.0 / run.tracker_rate_hz,
@@ -417,13 +421,13 @@ class _StopSignals:
         if self.received is None:
             self.received = number
         if self._handle is not None:
-            self._handle.stop(STOP_SIGNALS[self.received])
+            self._handle.stop(STOP_SIGNALS[signal.Signals(self.received)])
 
     def attach(self, handle: Any) -> None:
         """Stop ``handle`` at the next signal (at once when one came while it started)."""
         self._handle = handle
         if self.received is not None:
-            handle.stop(STOP_SIGNALS[self.received])
+            handle.stop(STOP_SIGNALS[signal.Signals(self.received)])
 
 
 def _watch(handle: Any, on_status: StatusCallback | None) -> dict[str, Any]:
