@@ -18,7 +18,7 @@ import pytest
 from parapose.cli.emulate_robot_cmd import add_robot_parser
 from parapose.emulate.robot import RobotEmulator, RobotEmulatorError, parse_address
 from parapose.protocol import ActuatorCommand, ActuatorState
-from parapose.scenario import ScenarioError
+from parapose.errors import ScenarioError
 
 
 @pytest.fixture

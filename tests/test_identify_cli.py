@@ -88,7 +88,8 @@ def test_errors_are_one_line_with_exit_code(
 def test_a_scenario_simulates_an_actuator_model_file(data_dir: Path, tmp_path: Path) -> None:
     # truth.toml of seed 2 holds the core's own spread of seed 2: both plants are the same six.
     from parapose import simulate
-    from parapose.scenario import Scenario, ScenarioError
+    from parapose.errors import ScenarioError
+    from parapose.scenario import Scenario
 
     base = '[robots]\nplant = "thesis"\n[trajectory]\nthesis = "thesis-nonlinear"\nduration_s = 0.3\n'
     given = Scenario.from_toml_string(

@@ -10,16 +10,9 @@ import numpy as np
 import pytest
 
 import parapose
-from parapose.scenario import (
-    Scenario,
-    ScenarioError,
-    TrackerFeedback,
-    controller_preset_names,
-    list_controllers,
-    list_scenarios,
-    load_controller,
-    load_scenario,
-)
+from parapose.controller_file import controller_preset_names, list_controllers, load_controller
+from parapose.errors import ScenarioError
+from parapose.scenario import Scenario, TrackerFeedback, list_scenarios, load_scenario
 
 PRESETS = [
     "thesis-experiment",

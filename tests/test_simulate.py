@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 import parapose
 from parapose import Scenario, ScenarioError, SimulationResult, simulate, simulate_batch
 from parapose.cli.main import main
-from parapose.scenario import ControllerConfig
+from parapose.controller_file import ControllerConfig
 from parapose.simulation import AXES, METRICS, UNITS, compare
 
 SHORT_S = 2.0

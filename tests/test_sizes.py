@@ -19,10 +19,11 @@ from hypothesis import strategies as st
 import parapose
 from parapose import _core
 from parapose.errors import InvalidInputError
-from parapose.identify.errors import ExperimentFileError
+from parapose.errors import ExperimentFileError
 from parapose.identify.experiment import load_experiment
 from parapose.run import load_run_string
-from parapose.scenario import Scenario, ScenarioError, TrackerFeedback
+from parapose.errors import ScenarioError
+from parapose.scenario import Scenario, TrackerFeedback
 from parapose.tune import TuningError, tune
 
 if sys.version_info >= (3, 11):

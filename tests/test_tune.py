@@ -15,7 +15,8 @@ import pytest
 
 from parapose.cli.main import main
 from parapose.parallel import cluster
-from parapose.scenario import ScenarioError, load_controller
+from parapose.controller_file import load_controller
+from parapose.errors import ScenarioError
 from parapose.simulation import AXES, simulate, simulate_batch
 from parapose.tune import (
     PENALTY,

@@ -29,18 +29,20 @@ if TYPE_CHECKING:
     from . import actuators
     from ._core import __version__
     from .config import RobotSpec, preset_names
+    from .controller_file import list_controllers
     from .errors import (
         ForwardKinematicsError,
         InvalidInputError,
         ParaposeError,
         ProtocolError,
         RobotConfigError,
+        ScenarioError,
         SingularPoseError,
         UnreachablePoseError,
     )
     from .feasibility import TrajectoryFailure, TrajectoryReport
     from .robot import Assessment, FkResult, IkResult, Robot, SingularityReport
-    from .scenario import Scenario, ScenarioError, list_controllers, list_scenarios
+    from .scenario import Scenario, list_scenarios
     from .simulation import SimulationResult, simulate, simulate_batch
     from .trajectory import (
         Trajectory,
@@ -62,6 +64,7 @@ _WHERE = {
             "ParaposeError",
             "ProtocolError",
             "RobotConfigError",
+            "ScenarioError",
             "SingularPoseError",
             "UnreachablePoseError",
         ),
@@ -69,7 +72,8 @@ _WHERE = {
     ),
     **dict.fromkeys(("TrajectoryFailure", "TrajectoryReport"), "feasibility"),
     **dict.fromkeys(("Assessment", "FkResult", "IkResult", "Robot", "SingularityReport"), "robot"),
-    **dict.fromkeys(("Scenario", "ScenarioError", "list_controllers", "list_scenarios"), "scenario"),
+    "list_controllers": "controller_file",
+    **dict.fromkeys(("Scenario", "list_scenarios"), "scenario"),
     **dict.fromkeys(("SimulationResult", "simulate", "simulate_batch"), "simulation"),
     **dict.fromkeys(
         ("Trajectory", "jerk_limited_move", "load_trajectory_csv", "thesis_names", "thesis_trajectory"),

@@ -11,12 +11,16 @@ from collections.abc import Sequence
 
 __all__ = [
     "CalibrationError",
+    "ExperimentFileError",
+    "FileError",
     "ForwardKinematicsError",
+    "IdentificationError",
     "InvalidInputError",
     "ParaposeError",
     "ProtocolError",
     "RobotConfigError",
     "RunLogError",
+    "ScenarioError",
     "SingularPoseError",
     "UnreachablePoseError",
 ]
@@ -45,18 +49,20 @@ class InvalidInputError(ParaposeError, ValueError):
     code = "invalid_input"
 
 
-class RobotConfigError(ParaposeError, ValueError):
-    """A robot description (TOML file or preset) is malformed or inconsistent.
+class FileError(ParaposeError, ValueError):
+    """A TOML file (or preset, or string) is malformed: the base of the errors of the file readers.
+
+    The message starts with ``"<source>: "`` when the source is known.
 
     Attributes
     ----------
     field : str or None
-        The offending key as written in the robot file, e.g. ``"legs[2].crank_axis"``.
+        The offending key as written in the file, e.g. ``"legs[2].crank_axis"``.
     source : str or None
-        The file (or preset) the description came from.
+        The file (or preset) the content came from.
     """
 
-    code = "robot_config"
+    code = "file"
 
     def __init__(
         self,
@@ -70,6 +76,52 @@ class RobotConfigError(ParaposeError, ValueError):
         super().__init__(prefix + message, code=code)
         self.field = field
         self.source = source
+
+
+class RobotConfigError(FileError):
+    """A robot description (TOML file or preset) is malformed or inconsistent.
+
+    ``field`` is the key as written in the robot file, e.g. ``"legs[2].crank_axis"``.
+    """
+
+    code = "robot_config"
+
+
+class ScenarioError(FileError):
+    """A scenario, run or controller file (or preset, or dict) is malformed or refers to something
+    unknown.
+
+    ``field`` is the key as written in the file, e.g. ``"feedback.latency_ms"``.
+    """
+
+    code = "scenario"
+
+
+class ExperimentFileError(ParaposeError, ValueError):
+    """An experiment CSV file (docs/experiment-file.md) is malformed.
+
+    Attributes
+    ----------
+    path : str
+        The file.
+    line : int or None
+        1-based line number of the problem (None when it concerns the whole file).
+    """
+
+    code = "experiment_file"
+
+    def __init__(self, path: str, line: int | None, message: str, *, code: str | None = None) -> None:
+        where = f"{path}:{line}" if line is not None else path
+        super().__init__(f"{where}: {message}", code=code)
+        self.path = path
+        self.line = line
+
+
+class IdentificationError(ParaposeError, ValueError):
+    """An identification cannot give a meaningful fit: data without excitation, bounds that admit no
+    stable model, an experiment missing, an unknown parameter to fix."""
+
+    code = "identification"
 
 
 class UnreachablePoseError(ParaposeError, ValueError):

@@ -39,9 +39,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from .errors import InvalidInputError, UnreachablePoseError
+from .controller_file import ControllerConfig, load_controller
+from .errors import InvalidInputError, ScenarioError, UnreachablePoseError
 from .ranges import MAX_BATCH_VARIANTS
-from .scenario import ControllerConfig, Scenario, ScenarioError, load_controller, load_scenario
+from .scenario import Scenario, load_scenario
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:

@@ -54,10 +54,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .controller_file import load_controller
 from .errors import ParaposeError
 from .parallel import evaluate_population
 from .ranges import TUNING_GENERATIONS, TUNING_POPULATION
-from .scenario import Scenario, load_controller, load_scenario
+from .scenario import Scenario, load_scenario
 from .simulation import AXES, SimulationResult, simulate_batch
 
 if TYPE_CHECKING:

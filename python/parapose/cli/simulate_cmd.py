@@ -9,7 +9,8 @@ from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
 
-from parapose.scenario import Reference, Scenario, list_controllers, list_scenarios, load_scenario
+from parapose.controller_file import list_controllers
+from parapose.scenario import Reference, Scenario, list_scenarios, load_scenario
 from parapose.simulation import AXES, UNITS, SimulationResult, compare, save_comparison, simulate
 
 from .common import Report, UsageError, add_common_arguments, finite_float, format_table, output_dir, to_json

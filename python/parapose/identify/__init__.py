@@ -12,7 +12,7 @@
   (``result.json``, ``parameters.toml``, figures) and reloads with :func:`load_identification`.
 """
 
-from .errors import ExperimentFileError, IdentificationError
+from ..errors import ExperimentFileError, IdentificationError
 from .experiment import Experiment, load_experiment, load_experiments, write_experiment
 from .linear import identify_linear
 from .nonlinear import TRADE_OFF_RULE, identify_nonlinear, trade_off_index

@@ -33,8 +33,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import ExperimentFileError, IdentificationError
 from ..ranges import EXPERIMENT_RATE_HZ, EXPERIMENT_SAMPLES
-from .errors import ExperimentFileError, IdentificationError
 
 __all__ = [
     "MIN_SAMPLES",

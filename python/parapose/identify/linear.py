@@ -18,7 +18,7 @@ import numpy as np
 from pymoo.algorithms.soo.nonconvex.ga import GA
 
 from ..actuators import LinearMotor, Servo
-from .errors import IdentificationError
+from ..errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import BatchProblem, fit_data, polish
 from .results import ActuatorFit, IdentificationResult, Trace, servo_dict

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from pymoo.algorithms.moo.nsga2 import NSGA2
 
 from ..actuators import NonlinearMotor, Servo
-from .errors import IdentificationError
+from ..errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import PENALTY, BatchProblem, fit_data, objective_norms, polish
 from .results import ActuatorFit, IdentificationResult, Trace, servo_dict

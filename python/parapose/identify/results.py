@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from ..actuator_models import write_actuator_models
 from ..actuators import LinearMotor, NonlinearMotor, Servo
-from .errors import IdentificationError
+from ..errors import IdentificationError
 
 __all__ = ["ActuatorFit", "IdentificationResult", "Trace", "load_identification", "servo_dict"]
 

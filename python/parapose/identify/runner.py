@@ -14,8 +14,8 @@ from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 from pymoo.optimize import minimize
 
+from ..errors import IdentificationError
 from ..ranges import TUNING_GENERATIONS, TUNING_POPULATION, Range
-from .errors import IdentificationError
 from .objective import PENALTY, BatchProblem, FitData, Track, responses
 
 __all__ = ["TrackFit", "check_ga_settings", "evolve", "run", "track_fits"]

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..actuators import LinearMotor, NonlinearMotor, Servo
-from .errors import IdentificationError
+from ..errors import IdentificationError
 
 __all__ = [
     "DEFAULT_BOUNDS_FACTOR",

@@ -4,9 +4,11 @@ It names the controller's model robot, the controller, the trajectory, the loop,
 the actuator I/O, the safety limits, the move to the start and the log, in file units (``_ms``, ``_mm``,
 ``_deg`` in the key). :func:`load_run_file` validates the whole file — every key, every value, the
 robot and controller files it names, the trajectory — before anything is opened or moved, and gives a
-:class:`RunFile` in SI units. It reads TOML with the scenario file's reader, so a refusal is a
-:class:`~parapose.ScenarioError` with the same stable codes, the ``field`` as written in the file
-(``"tracker.device"``) and a message that says what to change.
+:class:`RunFile` in SI units. It reads TOML with :class:`parapose.files.tables.Table`, and the
+sections it shares with a scenario file ([robot], [trajectory], the actuator models, [metrics],
+[[reference]]) with the scenario's own readers, so a refusal is a
+:class:`~parapose.errors.ScenarioError` with the same stable codes, the ``field`` as written in the
+file (``"tracker.device"``) and a message that says what to change.
 """
 
 from __future__ import annotations
@@ -24,6 +26,10 @@ from typing import Any
 
 import numpy as np
 
+from ..controller_file import ControllerConfig, load_controller
+from ..errors import ScenarioError
+from ..files.tables import Table, read_text
+from ..files.units import DEG, DEG_S, DEG_S2, DEG_S3, HZ, MM, MM_S, MM_S2, MM_S3, MS, US, S, Unit, V
 from ..ranges import (
     LATENCY_S,
     LOG_DECIMATION,
@@ -42,25 +48,12 @@ from ..ranges import (
 )
 from ..robot import Robot
 from ..scenario import (
-    _DEG,
-    _HZ,
-    _MM,
-    _MS,
-    _ONE,
-    _S,
-    ControllerConfig,
     Reference,
-    ScenarioError,
-    _actuator_models,
-    _finished,
-    _parse_toml,
-    _read_text,
-    _reference,
-    _robot,
-    _Table,
-    _trajectory,
-    _Unit,
-    load_controller,
+    read_actuator_models,
+    read_reference,
+    read_robot,
+    read_steady_state_fraction,
+    read_trajectory,
 )
 from ..simulation import AXES
 from ..trajectory import Trajectory, thesis_trajectory
@@ -76,15 +69,6 @@ __all__ = [
     "load_run_string",
     "split_address",
 ]
-
-_V = _Unit("V", float)
-_US = _Unit("µs", lambda value: value / 1e6)
-_MM_S = _Unit("mm/s", lambda value: value / 1e3)
-_MM_S2 = _Unit("mm/s²", lambda value: value / 1e3)
-_MM_S3 = _Unit("mm/s³", lambda value: value / 1e3)
-_DEG_S = _Unit("deg/s", math.radians)
-_DEG_S2 = _Unit("deg/s²", math.radians)
-_DEG_S3 = _Unit("deg/s³", math.radians)
 
 WAKE_SPIN_US_DEFAULT = 200.0
 """``[loop] wake_spin_us`` when the file does not give it, µs: the loop wakes this long before each
@@ -200,7 +184,7 @@ class RunFile:
     references: tuple[Reference, ...]
 
 
-def _controller(table: _Table, base_dir: Path) -> tuple[ControllerConfig, dict[str, Any]]:
+def _controller(table: Table, base_dir: Path) -> tuple[ControllerConfig, dict[str, Any]]:
     """``[controller]``: ``use`` (a preset or a controller file) and the nominal actuator models."""
     name = table.text("use", fix='give a preset such as "thesis-pi" or a controller .toml file')
     target = name if not name.endswith(".toml") else os.fspath(base_dir / name)
@@ -208,7 +192,7 @@ def _controller(table: _Table, base_dir: Path) -> tuple[ControllerConfig, dict[s
         config = load_controller(target)
     except ScenarioError as error:
         raise table.error("use", error.code, str(error)) from None
-    models = _actuator_models(table, base_dir)
+    models = read_actuator_models(table, base_dir)
     if models is None:
         kind = table.text("actuators", "nonlinear", choices=["linear", "nonlinear"])
         nominal: dict[str, Any] = {"kind": kind, "spread": 0.0}
@@ -218,13 +202,13 @@ def _controller(table: _Table, base_dir: Path) -> tuple[ControllerConfig, dict[s
             "models": [motor.to_array().tolist() for motor in models.motors],
             "sign_epsilon": getattr(models.motors[0], "sign_epsilon", 1e-3),
         }
-    return _finished(table, config), nominal
+    return table.finished(config), nominal
 
 
-def _tracker(table: _Table) -> tuple[DriverSpec, float, float]:
+def _tracker(table: Table) -> tuple[DriverSpec, float, float]:
     kind = table.text("kind", fix='give "serial", "udp" or "none"', choices=["serial", "udp", "none"])
-    latency = table.number("latency_ms", _MS, 35.0e-3, within=LATENCY_S)
-    rate = table.number("rate_hz", _HZ, 29.0, within=TRACKER_RATE_HZ)
+    latency = table.number("latency_ms", MS, 35.0e-3, within=LATENCY_S)
+    rate = table.number("rate_hz", HZ, 29.0, within=TRACKER_RATE_HZ)
     settings: dict[str, Any] = {}
     if kind == "serial":
         settings["device"] = table.text("device", fix='give the port, e.g. device = "/dev/ttyUSB0"')
@@ -272,7 +256,7 @@ def split_address(text: str) -> tuple[str, int] | None:
     return host, int(port)
 
 
-def _address(table: _Table, key: str, default: str, *, any_port: bool) -> str:
+def _address(table: Table, key: str, default: str, *, any_port: bool) -> str:
     """A ``host:port`` address; port 1-65535 (0 too, where it means any free port: a ``bind``)."""
     text = table.text(key, default)
     parsed = split_address(text)
@@ -284,7 +268,7 @@ def _address(table: _Table, key: str, default: str, *, any_port: bool) -> str:
     return text
 
 
-def _actuators(table: _Table, base_dir: Path) -> DriverSpec:
+def _actuators(table: Table, base_dir: Path) -> DriverSpec:
     kind = table.text("kind", "udp", choices=["udp", "python"])
     if kind == "udp":
         settings = {
@@ -292,7 +276,7 @@ def _actuators(table: _Table, base_dir: Path) -> DriverSpec:
             "robot": _address(table, "robot", "127.0.0.1:9100", any_port=False),
             "bind": _address(table, "bind", "0.0.0.0:0", any_port=True),
         }
-        return _finished(table, DriverSpec("udp", settings))
+        return table.finished(DriverSpec("udp", settings))
     driver = table.text("driver", fix='give "path/to/driver.py:ClassName" or "package.module:ClassName"')
     if ":" not in driver:
         raise table.error("driver", "wrong_type", f"{driver!r}: write it as FILE.py:Class or module:Class")
@@ -302,22 +286,20 @@ def _actuators(table: _Table, base_dir: Path) -> DriverSpec:
     if where.endswith(".py"):
         where = os.fspath(base_dir / where)
     options = table.table("options").raw()
-    return _finished(table, DriverSpec("python", {"driver": f"{where}:{cls}", "options": options}))
+    return table.finished(DriverSpec("python", {"driver": f"{where}:{cls}", "options": options}))
 
 
-def _safety(table: _Table) -> tuple[dict[str, Any], float]:
+def _safety(table: Table) -> tuple[dict[str, Any], float]:
     limits = {
-        "joint_limit_margin_rad": table.number(
-            "joint_limit_margin_deg", _DEG, math.radians(2.0), minimum=0.0
-        ),
-        "max_position_error_m": table.number("max_position_error_mm", _MM, 0.02, positive=True),
-        "max_angle_error_rad": table.number("max_angle_error_deg", _DEG, 0.2, positive=True),
-        "tracker_degrade_after_s": table.number("tracker_degrade_after_s", _S, 0.2, within=TRACKER_TIMEOUT_S),
-        "tracker_stop_after_s": table.number("tracker_stop_after_s", _S, 1.0, within=TRACKER_TIMEOUT_S),
+        "joint_limit_margin_rad": table.number("joint_limit_margin_deg", DEG, math.radians(2.0), minimum=0.0),
+        "max_position_error_m": table.number("max_position_error_mm", MM, 0.02, positive=True),
+        "max_angle_error_rad": table.number("max_angle_error_deg", DEG, 0.2, positive=True),
+        "tracker_degrade_after_s": table.number("tracker_degrade_after_s", S, 0.2, within=TRACKER_TIMEOUT_S),
+        "tracker_stop_after_s": table.number("tracker_stop_after_s", S, 1.0, within=TRACKER_TIMEOUT_S),
         "max_missed_replies": table.integer("max_missed_replies", 2, within=MISSED_REPLIES),
-        "voltage_limit_v": table.number("voltage_limit_v", _V, 10.0, positive=True, maximum=10.0),
-        "hold_s": table.number("hold_s", _S, 0.1, within=STOP_PHASE_S),
-        "ramp_s": table.number("ramp_s", _S, 0.1, within=STOP_PHASE_S),
+        "voltage_limit_v": table.number("voltage_limit_v", V, 10.0, positive=True, maximum=10.0),
+        "hold_s": table.number("hold_s", S, 0.1, within=STOP_PHASE_S),
+        "ramp_s": table.number("ramp_s", S, 0.1, within=STOP_PHASE_S),
     }
     if limits["tracker_stop_after_s"] < limits["tracker_degrade_after_s"]:
         raise table.error(
@@ -326,31 +308,31 @@ def _safety(table: _Table) -> tuple[dict[str, Any], float]:
             "must be >= tracker_degrade_after_s (degrade first, then stop)",
         )
     limits.update(_motion_limits(table))
-    speed = table.number("max_joint_speed_deg_s", _DEG_S, math.radians(120.0), positive=True)
-    return _finished(table, limits), speed
+    speed = table.number("max_joint_speed_deg_s", DEG_S, math.radians(120.0), positive=True)
+    return table.finished(limits), speed
 
 
-def _motion_limits(table: _Table) -> dict[str, Any]:
+def _motion_limits(table: Table) -> dict[str, Any]:
     """The joint setpoints' rate and oscillation limits: a number, derived from the trajectory when
     absent (None for the core), off (inf) when its ``check_`` key is false."""
 
-    def limit(key: str, unit: _Unit, check: str) -> float | None:
+    def limit(key: str, unit: Unit, check: str) -> float | None:
         value = table.number(key, unit, math.nan, positive=True)
         if not table.boolean(check, True):
             return math.inf
         return None if math.isnan(value) else value
 
     return {
-        "max_setpoint_rate_rad_s": limit("max_setpoint_rate_deg_s", _DEG_S, "check_setpoint_rate"),
-        "max_oscillation_rad": limit("max_setpoint_oscillation_deg", _DEG, "check_setpoint_oscillation"),
+        "max_setpoint_rate_rad_s": limit("max_setpoint_rate_deg_s", DEG_S, "check_setpoint_rate"),
+        "max_oscillation_rad": limit("max_setpoint_oscillation_deg", DEG, "check_setpoint_oscillation"),
         "oscillation_cutoff_hz": table.number(
-            "oscillation_cutoff_hz", _HZ, 10.0, positive=True, maximum=1000.0
+            "oscillation_cutoff_hz", HZ, 10.0, positive=True, maximum=1000.0
         ),
-        "oscillation_window_s": table.number("oscillation_window_s", _S, 0.5, positive=True, maximum=10.0),
+        "oscillation_window_s": table.number("oscillation_window_s", S, 0.5, positive=True, maximum=10.0),
     }
 
 
-def _check_handover(table: _Table, limits: MoveLimits, trajectory: Trajectory) -> None:
+def _check_handover(table: Table, limits: MoveLimits, trajectory: Trajectory) -> None:
     """The move arrives with the trajectory's initial velocity and acceleration (no jump at the
     hand-over): refused, naming the key, when they are beyond the move's limits."""
     velocity, acceleration = trajectory.start_rates()
@@ -383,53 +365,52 @@ def _check_handover(table: _Table, limits: MoveLimits, trajectory: Trajectory) -
             )
 
 
-def _move(table: _Table, trajectory: Trajectory) -> MoveLimits:
+def _move(table: Table, trajectory: Trajectory) -> MoveLimits:
     """The move's limits, refused when the trajectory starts faster than the move may arrive."""
 
     def six(linear: float, angular: float) -> tuple[float, ...]:
         return (linear,) * 3 + (angular,) * 3
 
-    limits = _finished(
-        table,
+    limits = table.finished(
         MoveLimits(
             velocity=six(
-                table.number("max_speed_mm_s", _MM_S, 0.02, within=MOVE_LINEAR_SPEED),
-                table.number("max_angular_speed_deg_s", _DEG_S, math.radians(5.0), within=MOVE_ANGULAR_SPEED),
+                table.number("max_speed_mm_s", MM_S, 0.02, within=MOVE_LINEAR_SPEED),
+                table.number("max_angular_speed_deg_s", DEG_S, math.radians(5.0), within=MOVE_ANGULAR_SPEED),
             ),
             acceleration=six(
-                table.number("max_acceleration_mm_s2", _MM_S2, 0.1, within=MOVE_LINEAR_ACCELERATION),
+                table.number("max_acceleration_mm_s2", MM_S2, 0.1, within=MOVE_LINEAR_ACCELERATION),
                 table.number(
                     "max_angular_acceleration_deg_s2",
-                    _DEG_S2,
+                    DEG_S2,
                     math.radians(25.0),
                     within=MOVE_ANGULAR_ACCELERATION,
                 ),
             ),
             jerk=six(
-                table.number("max_jerk_mm_s3", _MM_S3, 1.0, within=MOVE_LINEAR_JERK),
+                table.number("max_jerk_mm_s3", MM_S3, 1.0, within=MOVE_LINEAR_JERK),
                 table.number(
-                    "max_angular_jerk_deg_s3", _DEG_S3, math.radians(250.0), within=MOVE_ANGULAR_JERK
+                    "max_angular_jerk_deg_s3", DEG_S3, math.radians(250.0), within=MOVE_ANGULAR_JERK
                 ),
             ),
-            tolerance_m=table.number("tolerance_mm", _MM, 0.05e-3, positive=True),
-            tolerance_rad=table.number("tolerance_deg", _DEG, math.radians(0.005), positive=True),
+            tolerance_m=table.number("tolerance_mm", MM, 0.05e-3, positive=True),
+            tolerance_rad=table.number("tolerance_deg", DEG, math.radians(0.005), positive=True),
         ),
     )
     _check_handover(table, limits, trajectory)
     return limits
 
 
-def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
+def _parse(root: Table, base_dir: Path, default_name: str) -> RunFile:
     head = root.table("experiment")
     name, description = head.text("name", default_name), head.text("description", "")
     head.finish()
     robot = root.table("robot", required=True)
-    model_name, model = _finished(robot, _robot(robot, "model", base_dir))
+    model_name, model = robot.finished(read_robot(robot, "model", base_dir))
     controller, nominal = _controller(root.table("controller", required=True), base_dir)
     loop = root.table("loop")
-    rate_hz = loop.number("rate_hz", _HZ, 1000.0, within=LOOP_RATE_HZ)
+    rate_hz = loop.number("rate_hz", HZ, 1000.0, within=LOOP_RATE_HZ)
     step_s = 1.0 / rate_hz
-    exchange_timeout_s = loop.number("exchange_timeout_ms", _MS, 0.8e-3, positive=True)
+    exchange_timeout_s = loop.number("exchange_timeout_ms", MS, 0.8e-3, positive=True)
     if exchange_timeout_s >= step_s:
         raise loop.error(
             "exchange_timeout_ms",
@@ -438,7 +419,7 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
         )
     mode = loop.text("mode", "setpoint", choices=["setpoint", "voltage"])
     realtime = loop.boolean("realtime", True)
-    wake_spin_s = loop.number("wake_spin_us", _US, WAKE_SPIN_US_DEFAULT * 1e-6, minimum=0.0)
+    wake_spin_s = loop.number("wake_spin_us", US, WAKE_SPIN_US_DEFAULT * 1e-6, minimum=0.0)
     if wake_spin_s >= step_s:
         raise loop.error(
             "wake_spin_us",
@@ -447,7 +428,9 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
         )
     loop.finish()
     table = root.table("trajectory", required=True)
-    trajectory_name, duration_s, csv = _finished(table, _trajectory(table, base_dir, step_s, MAX_RUN_SAMPLES))
+    trajectory_name, duration_s, csv = table.finished(
+        read_trajectory(table, base_dir, step_s, MAX_RUN_SAMPLES)
+    )
     if csv is None:
         trajectory = thesis_trajectory(trajectory_name, duration_s, rate_hz=rate_hz)
     else:
@@ -461,9 +444,8 @@ def _parse(root: _Table, base_dir: Path, default_name: str) -> RunFile:
     decimation = log.integer("decimation", 1, within=LOG_DECIMATION)
     log.finish()
     metrics = root.table("metrics")
-    fraction = metrics.number("steady_state_percent", _ONE, 25.0, positive=True, maximum=100.0) / 100.0
-    metrics.finish()
-    references = tuple(_finished(t, _reference(t)) for t in root.tables("reference"))
+    fraction = metrics.finished(read_steady_state_fraction(metrics))
+    references = tuple(t.finished(read_reference(t)) for t in root.tables("reference"))
     root.finish()
     return RunFile(
         name=name,
@@ -502,13 +484,13 @@ def load_run_file(path: str | os.PathLike[str]) -> RunFile:
         or controller, a bad trajectory — with the ``field`` and what to change.
     """
     source = os.fspath(path)
-    root = _parse_toml(_read_text(path, "run"), source)
-    return _parse(root, Path(path).parent, Path(path).stem)
+    text = read_text(path, "run", lambda code, message: ScenarioError(message, source=source, code=code))
+    return _parse(Table.document(text, source, ScenarioError), Path(path).parent, Path(path).stem)
 
 
 def load_run_string(text: str, base_dir: str | os.PathLike[str] = ".", name: str = "run") -> RunFile:
     """:func:`load_run_file` of a TOML text (paths relative to ``base_dir``)."""
-    return _parse(_parse_toml(text, "<string>"), Path(base_dir), name)
+    return _parse(Table.document(text, "<string>", ScenarioError), Path(base_dir), name)
 
 
 # --- what `parapose run --check` checks beyond the file, without opening a driver ------------------
