@@ -17,24 +17,28 @@ written in the file (``"legs[2].l_at_mm"``, legs counted from 0) and a message t
 
 from __future__ import annotations
 
-import difflib
-import math
 import os
 import sys
-from collections.abc import Callable, Collection, Iterable, Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from importlib import resources
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 import tomli_w
 
-from parapose.errors import RobotConfigError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on Python 3.10 only
-    import tomli as tomllib  # type: ignore[import-not-found, unused-ignore]
+from .errors import RobotConfigError
+from .files.tables import (
+    Fail,
+    describe,
+    did_you_mean,
+    parse_toml,
+    read_number,
+    read_numbers,
+    read_text,
+    suggest_key,
+    unit_of_key,
+)
+from .files.units import DEG, MM, ONE, Unit, stem
 
 if TYPE_CHECKING:
     if sys.version_info >= (3, 11):
@@ -156,48 +160,12 @@ class _Where:
             f"{self.label()}: {problem}", field=field or self.path or None, source=self.source, code=code
         )
 
-
-def _count(number: int, noun: str) -> str:
-    """Write ``number`` with ``noun`` in the singular or plural ("1 value", "2 values")."""
-    return f"{number} {noun}" if number == 1 else f"{number} {noun}s"
-
-
-def _describe(value: object) -> str:
-    """Describe a TOML value's type for messages ("a boolean (true)")."""
-    if isinstance(value, bool):
-        return f"a boolean ({str(value).lower()})"
-    if isinstance(value, str):
-        return f"a string ({value!r})"
-    if isinstance(value, list):
-        return f"an array of {_count(len(value), 'value')}"
-    if isinstance(value, dict):
-        return "a table"
-    if isinstance(value, (int, float)):
-        return f"a number ({value!r})"
-    return f"a value of type {type(value).__name__} ({value!r})"
+    def fail(self) -> Fail:
+        """:meth:`error` as ``fail(code, problem)``, for the number readers of :mod:`parapose.files`."""
+        return lambda code, problem: self.error(code, problem)
 
 
 # --- values: reading from the file (to SI) and writing back ---------------------------------------
-
-
-@dataclass(frozen=True)
-class _Unit:
-    """The unit of a file value and its exact conversions to and from SI."""
-
-    to_si: Callable[[float], float]
-    from_si: Callable[[float], float]
-    phrase: str
-    """How messages name the unit, e.g. "lengths are given in mm"."""
-
-
-# mm divide by 1000 (118.5 mm -> 0.1185 m exactly rounded); degrees as Rust's `to_radians`.
-_MM = _Unit(lambda mm: mm / 1000.0, lambda m: m * 1000.0, "lengths are given in mm")
-_DEG = _Unit(math.radians, math.degrees, "angles are given in degrees")
-_ONE = _Unit(float, float, "this value is dimensionless")
-
-_UNIT_OF_SUFFIX = {"_mm": _MM, "_deg": _DEG}
-_UNIT_SUFFIXES = ("_mm", "_cm", "_m", "_deg", "_rad")
-"""Suffixes recognised when suggesting a key: the file's own and the ones people try instead."""
 
 
 class _Codec(Protocol):
@@ -214,45 +182,14 @@ class _Codec(Protocol):
 class _Numbers:
     """A number (``length=None``) or an array of ``length`` numbers in one unit."""
 
-    unit: _Unit
+    unit: Unit
     length: int | None = None
 
     def read(self, value: object, where: _Where) -> float | tuple[float, ...]:
         """Check a finite number (or array of them) and convert it to SI."""
         if self.length is None:
-            return self._number(value, where, "value")
-        if not isinstance(value, list):
-            raise where.error(
-                "wrong_type",
-                f"expected an array of {self.length} numbers, got {_describe(value)}; "
-                f"write e.g. [{', '.join(['0.0'] * self.length)}] ({self.unit.phrase})",
-            )
-        if len(value) != self.length:
-            raise where.error(
-                "wrong_length",
-                f"has {_count(len(value), 'value')}, needs exactly {self.length}; "
-                f"give {self.length} numbers ({self.unit.phrase})",
-            )
-        return tuple(self._number(item, where, f"element {i}") for i, item in enumerate(value))
-
-    def _number(self, value: object, where: _Where, what: str) -> float:
-        """Check one finite number (not a boolean) and convert it to SI."""
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise where.error(
-                "wrong_type",
-                f"{what} must be a number, got {_describe(value)}; write a plain number such as 1.5 "
-                f"({self.unit.phrase})",
-            )
-        try:
-            number = float(value)
-        except OverflowError:
-            number = math.inf
-        if not math.isfinite(number):
-            raise where.error(
-                "non_finite",
-                f"{what} is {number}, which is not finite; give a finite number ({self.unit.phrase})",
-            )
-        return self.unit.to_si(number)
+            return read_number(value, self.unit, where.fail())
+        return read_numbers(value, self.length, self.unit, where.fail())
 
     def write(self, value: float | tuple[float, ...]) -> float | list[float]:
         """Convert an SI number (or tuple) back to file units."""
@@ -269,7 +206,7 @@ class _Text:
         """Check that ``value`` is a string."""
         if not isinstance(value, str):
             raise where.error(
-                "wrong_type", f'expected a string, got {_describe(value)}; write it in quotes, e.g. "text"'
+                "wrong_type", f'expected a string, got {describe(value)}; write it in quotes, e.g. "text"'
             )
         return value
 
@@ -290,11 +227,12 @@ class _Branch:
         choices = ", ".join(f'"{name}"' for name in _BRANCHES)
         if not isinstance(value, str):
             raise where.error(
-                "wrong_type", f"expected a string, got {_describe(value)}; write one of {choices}"
+                "wrong_type", f"expected a string, got {describe(value)}; write one of {choices}"
             )
         if value not in _BRANCHES:
             raise where.error(
-                "bad_branch", f"unknown IK branch {value!r}; use one of {choices}{_closest(value, _BRANCHES)}"
+                "bad_branch",
+                f"unknown IK branch {value!r}; use one of {choices}" + did_you_mean(value, _BRANCHES),
             )
         return _BRANCHES[value]
 
@@ -317,48 +255,21 @@ class _LegKey:
 
 
 _LEG_KEYS: dict[str, _LegKey] = {
-    "base_joint_mm": _LegKey("base_joint_m", _Numbers(_MM, 3)),
-    "platform_joint_mm": _LegKey("platform_joint_m", _Numbers(_MM, 3)),
-    "theta0_deg": _LegKey("theta0_rad", _Numbers(_DEG)),
-    "crank_axis": _LegKey("crank_axis", _Numbers(_ONE, 3), (0.0, 0.0, 1.0)),
-    "crank_reference": _LegKey("crank_reference", _Numbers(_ONE, 3), (1.0, 0.0, 0.0)),
-    "l_z_mm": _LegKey("l_z_m", _Numbers(_MM)),
-    "l_bt_mm": _LegKey("l_bt_m", _Numbers(_MM)),
-    "l_at_mm": _LegKey("l_at_m", _Numbers(_MM)),
-    "joint_limits_deg": _LegKey("joint_limits_rad", _Numbers(_DEG, 2), (_DEG.to_si(-90.0), _DEG.to_si(90.0))),
+    "base_joint_mm": _LegKey("base_joint_m", _Numbers(MM, 3)),
+    "platform_joint_mm": _LegKey("platform_joint_m", _Numbers(MM, 3)),
+    "theta0_deg": _LegKey("theta0_rad", _Numbers(DEG)),
+    "crank_axis": _LegKey("crank_axis", _Numbers(ONE, 3), (0.0, 0.0, 1.0)),
+    "crank_reference": _LegKey("crank_reference", _Numbers(ONE, 3), (1.0, 0.0, 0.0)),
+    "l_z_mm": _LegKey("l_z_m", _Numbers(MM)),
+    "l_bt_mm": _LegKey("l_bt_m", _Numbers(MM)),
+    "l_at_mm": _LegKey("l_at_m", _Numbers(MM)),
+    "joint_limits_deg": _LegKey("joint_limits_rad", _Numbers(DEG, 2), (DEG.to_si(-90.0), DEG.to_si(90.0))),
     "ik_branch": _LegKey("ik_branch", _Branch(), 0),
 }
 _LEG_CODECS: dict[str, _Codec] = {key: leg_key.codec for key, leg_key in _LEG_KEYS.items()}
-_POSE_CODECS: dict[str, _Codec] = {"position_mm": _Numbers(_MM, 3), "orientation_deg": _Numbers(_DEG, 3)}
+_POSE_CODECS: dict[str, _Codec] = {"position_mm": _Numbers(MM, 3), "orientation_deg": _Numbers(DEG, 3)}
 _ROBOT_CODECS: dict[str, _Codec] = {"name": _Text(), "description": _Text()}
 _TOP_KEYS = ("robot", "home", "tool", "defaults", "legs")
-
-
-def _stem(key: str) -> str:
-    """Strip the unit suffix of ``key`` (``"l_at_mm"`` -> ``"l_at"``)."""
-    for suffix in _UNIT_SUFFIXES:
-        if key.endswith(suffix):
-            return key[: -len(suffix)]
-    return key
-
-
-def _unit_of_key(key: str) -> _Unit:
-    """Return the unit a file key's suffix announces (``_mm``, ``_deg``; none: dimensionless)."""
-    return _UNIT_OF_SUFFIX.get(key[len(_stem(key)) :], _ONE)
-
-
-def _closest(word: str, allowed: Iterable[str]) -> str:
-    """Return ``"; did you mean 'x'?"`` for the allowed word closest to ``word`` (difflib), or ``""``."""
-    close = difflib.get_close_matches(word, list(allowed), n=1)
-    return f"; did you mean '{close[0]}'?" if close else ""
-
-
-def _key_suggestion(key: str, allowed: Iterable[str]) -> str:
-    """Suggest as :func:`_closest` does, but name the unit when ``key`` differs only by its unit suffix."""
-    same_stem = [name for name in allowed if _stem(name) == _stem(key)]
-    if same_stem:
-        return f"; did you mean '{same_stem[0]}'? ({_unit_of_key(same_stem[0]).phrase})"
-    return _closest(key, allowed)
 
 
 # --- tables ----------------------------------------------------------------------------------------
@@ -369,7 +280,7 @@ def _expect_table(value: object, where: _Where) -> dict[str, Any]:
     if not isinstance(value, dict):
         header = "[[legs]]" if where.leg is not None else f"[{where.path}]"
         raise where.error(
-            "wrong_type", f"expected a table, got {_describe(value)}; write it as a {header} table"
+            "wrong_type", f"expected a table, got {describe(value)}; write it as a {header} table"
         )
     return value
 
@@ -378,7 +289,7 @@ def _reject_unknown(table: Mapping[str, object], where: _Where, allowed: Collect
     """Raise ``unknown_key`` for the first key of ``table`` that is not in ``allowed``."""
     for key in table:
         if key not in allowed:
-            hint = _key_suggestion(key, allowed) or f"; remove it, or use one of: {', '.join(allowed)}"
+            hint = suggest_key(key, allowed) or f"; remove it, or use one of: {', '.join(allowed)}"
             raise where.error("unknown_key", f"unknown key '{key}'{hint}", field=where.key(key).path)
 
 
@@ -418,7 +329,7 @@ def _read_leg(value: object, where: _Where, defaults: Mapping[str, Any]) -> LegS
     for key, leg_key in _LEG_KEYS.items():
         resolved[leg_key.attr] = own.get(key, defaults.get(key, leg_key.fallback))
         if resolved[leg_key.attr] is None:
-            unit = _unit_of_key(key).phrase
+            unit = unit_of_key(key).phrase
             raise _missing(
                 where, key, f"set it in this [[legs]] table, or once for all legs in [defaults] ({unit})"
             )
@@ -430,7 +341,7 @@ def _read_legs(value: object, where: _Where, defaults: Mapping[str, Any]) -> tup
     if not isinstance(value, list):
         raise where.error(
             "wrong_type",
-            f"expected an array of tables, got {_describe(value)}; write each leg as a [[legs]] table "
+            f"expected an array of tables, got {describe(value)}; write each leg as a [[legs]] table "
             "(double brackets)",
         )
     if len(value) != LEG_COUNT:
@@ -442,17 +353,9 @@ def _read_legs(value: object, where: _Where, defaults: Mapping[str, Any]) -> tup
     return tuple(_read_leg(item, where.leg_item(index), defaults) for index, item in enumerate(value))
 
 
-def _parse_toml(text: str, source: str) -> dict[str, Any]:
-    """Parse TOML text; a syntax error becomes ``toml_syntax`` with tomllib's line and column."""
-    try:
-        doc: dict[str, Any] = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise RobotConfigError(
-            f"invalid TOML: {exc}; fix the syntax there (see https://toml.io)",
-            source=source,
-            code="toml_syntax",
-        ) from None
-    return doc
+def _refusal(source: str) -> Fail:
+    """The refusal of the whole robot file ``source`` (it cannot be read, its TOML does not parse)."""
+    return lambda code, message: RobotConfigError(message, source=source, code=code)
 
 
 # --- public API ------------------------------------------------------------------------------------
@@ -479,7 +382,7 @@ def parse_robot_toml(text: str, source: str = "<string>") -> RobotSpec:
         With ``code`` one of ``toml_syntax``, ``unknown_key``, ``missing_key``, ``wrong_type``,
         ``wrong_length``, ``non_finite``, ``leg_count``, ``bad_branch``.
     """
-    doc = _parse_toml(text, source)
+    doc = parse_toml(text, _refusal(source))
     root = _Where(source)
     _reject_unknown(doc, root, _TOP_KEYS)
     robot_at = root.key("robot")
@@ -522,20 +425,8 @@ def load_robot_file(path: str | os.PathLike[str]) -> RobotSpec:
         :func:`parse_robot_toml`.
     """
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise RobotConfigError(
-            f"robot file not found; check the path, or use a built-in preset ({', '.join(preset_names())})",
-            source=source,
-            code="file_not_found",
-        ) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RobotConfigError(
-            f"cannot read the robot file ({exc}); give a readable UTF-8 TOML file",
-            source=source,
-            code="unreadable",
-        ) from None
+    hint = f", or use a built-in preset ({', '.join(preset_names())})"
+    text = read_text(path, "robot", _refusal(source), hint=hint)
     return parse_robot_toml(text, source)
 
 
@@ -575,7 +466,7 @@ def load_preset(name: str) -> RobotSpec:
     if name not in presets:
         raise RobotConfigError(
             f"unknown robot preset {name!r}; available presets: {', '.join(sorted(presets))} "
-            f"(or load your own file with load_robot_file){_closest(str(name), presets)}",
+            f"(or load your own file with load_robot_file){did_you_mean(str(name), presets)}",
             code="unknown_preset",
         )
     return parse_robot_toml(presets[name].read_text(encoding="utf-8"), source=f"preset '{name}'")
@@ -617,7 +508,7 @@ def spec_to_toml(spec: RobotSpec) -> str:
     return "# Robot description for parapose: lengths in mm, angles in degrees.\n\n" + tomli_w.dumps(doc)
 
 
-_CORE_FIELD_KEYS = {_stem(key): key for key in _LEG_KEYS} | {"home": "home", "tool": "tool"}
+_CORE_FIELD_KEYS = {stem(key): key for key in _LEG_KEYS} | {"home": "home", "tool": "tool"}
 
 
 def toml_key(core_field: str) -> str:

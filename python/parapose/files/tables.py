@@ -22,7 +22,7 @@ from typing import Any
 
 from ..errors import FileError
 from ..ranges import Range
-from .units import Unit
+from .units import ONE, UNITS_OF, Unit, stem
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -33,12 +33,17 @@ __all__ = [
     "REQUIRED",
     "Fail",
     "Table",
+    "check_number",
     "count",
     "describe",
     "did_you_mean",
     "looks_like_path",
     "parse_toml",
+    "read_number",
+    "read_numbers",
     "read_text",
+    "suggest_key",
+    "unit_of_key",
 ]
 
 REQUIRED: Any = object()
@@ -74,6 +79,65 @@ def did_you_mean(word: str, allowed: Iterable[str], cutoff: float = 0.6) -> str:
     """``"; did you mean 'x'?"`` for the allowed word closest to ``word`` (difflib), else ``""``."""
     close = difflib.get_close_matches(word, list(allowed), n=1, cutoff=cutoff)
     return f"; did you mean '{close[0]}'?" if close else ""
+
+
+def suggest_key(key: str, allowed: Iterable[str], cutoff: float = 0.6) -> str:
+    """Suggest as :func:`did_you_mean` does, but when ``key`` differs from an allowed key only by its
+    unit suffix (``l_at_m`` for ``l_at_mm``), name that key and its unit."""
+    allowed = list(allowed)
+    same_stem = [name for name in allowed if stem(name) == stem(key)]
+    if same_stem:
+        return f"; did you mean '{same_stem[0]}'? ({unit_of_key(same_stem[0]).phrase})"
+    return did_you_mean(key, allowed, cutoff)
+
+
+def unit_of_key(key: str) -> Unit:
+    """The unit a key's suffix announces (``_mm``, ``_deg`` …; none: dimensionless)."""
+    suffix = key[len(stem(key)) + 1 :]
+    return next((units[suffix] for units in UNITS_OF.values() if suffix in units), ONE)
+
+
+def check_number(value: object, unit: Unit, fail: Fail, what: str = "value") -> float:
+    """The finite number ``value`` (not a boolean) as a float in its file ``unit``; else
+    ``fail(code, problem)`` (``wrong_type``, ``non_finite``) naming ``what`` ("value", "element 2")."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise fail(
+            "wrong_type",
+            f"{what} must be a number, got {describe(value)}; write a plain number such as 1.5 "
+            f"({unit.phrase})",
+        )
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond the doubles
+        number = math.inf
+    if not math.isfinite(number):
+        raise fail(
+            "non_finite", f"{what} is {number}, which is not finite; give a finite number ({unit.phrase})"
+        )
+    return number
+
+
+def read_number(value: object, unit: Unit, fail: Fail, what: str = "value") -> float:
+    """:func:`check_number` converted to SI."""
+    return unit.to_si(check_number(value, unit, fail, what))
+
+
+def read_numbers(value: object, length: int, unit: Unit, fail: Fail) -> tuple[float, ...]:
+    """The array ``value`` of exactly ``length`` finite numbers in ``unit``, converted to SI;
+    ``fail(code, problem)`` (``wrong_type``, ``wrong_length``, ``non_finite``)."""
+    if not isinstance(value, list):
+        raise fail(
+            "wrong_type",
+            f"expected an array of {length} numbers, got {describe(value)}; "
+            f"write e.g. [{', '.join(['0.0'] * length)}] ({unit.phrase})",
+        )
+    if len(value) != length:
+        raise fail(
+            "wrong_length",
+            f"has {count(len(value), 'value')}, needs exactly {length}; "
+            f"give {length} numbers ({unit.phrase})",
+        )
+    return tuple(read_number(item, unit, fail, f"element {i}") for i, item in enumerate(value))
 
 
 def read_text(
@@ -215,14 +279,9 @@ class Table:
             )
         return int(value)
 
-    def _number(self, key: str, value: object, unit: Unit, what: str) -> float:
-        """A finite number (not a boolean) in file units."""
-        phrase = f" ({unit.symbol})" if unit.symbol else ""
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(key, "wrong_type", f"{what} must be a number{phrase}, got {describe(value)}")
-        if not math.isfinite(value):
-            raise self.error(key, "non_finite", f"{what} is {value}; give a finite number{phrase}")
-        return float(value)
+    def _fail(self, key: str) -> Fail:
+        """The refusal of ``key`` as ``fail(code, problem)``, for :func:`read_number` and its kin."""
+        return lambda code, problem: self.error(key, code, problem)
 
     def number(
         self,
@@ -241,7 +300,7 @@ class Table:
         present, value = self._get(key, default, fix)
         if not present:
             return float(value)
-        number = self._number(key, value, unit, "value")
+        number = check_number(value, unit, self._fail(key))
         with_unit = f" {unit.symbol}" if unit.symbol else ""
         if within is not None and not within.contains(unit.to_si(number)):
             limits = within.describe(1.0 / unit.to_si(1.0), unit.symbol)
@@ -264,21 +323,7 @@ class Table:
     def numbers(self, key: str, length: int, unit: Unit, default: Any = REQUIRED) -> tuple[float, ...]:
         """An array of exactly ``length`` finite numbers in file units, returned in SI."""
         present, value = self._get(key, default, "")
-        if not present:
-            return tuple(value)
-        if not isinstance(value, list):
-            raise self.error(
-                key,
-                "wrong_type",
-                f"expected an array of {length} numbers ({unit.symbol}), got {describe(value)}",
-            )
-        if len(value) != length:
-            raise self.error(
-                key, "wrong_length", f"has {len(value)} values, needs exactly {length} ({unit.symbol})"
-            )
-        return tuple(
-            unit.to_si(self._number(key, item, unit, f"element {i}")) for i, item in enumerate(value)
-        )
+        return read_numbers(value, length, unit, self._fail(key)) if present else tuple(default)
 
     def table(self, key: str, required: bool = False) -> Table:
         """The sub-table ``[path.key]`` (an empty one when absent and not ``required``)."""
@@ -308,7 +353,7 @@ class Table:
         """Refuse the first key no getter read (``unknown_key``: ``problem``, or the closest known key)."""
         for key in self._values:
             if key not in self._read:
-                hint = did_you_mean(key, self._read, 0.5) or f"; known keys: {', '.join(self._read)}"
+                hint = suggest_key(key, self._read, 0.5) or f"; known keys: {', '.join(self._read)}"
                 raise self.error(key, "unknown_key", problem or f"unknown key{hint}")
 
     def finished(self, value: Any) -> Any:

@@ -65,12 +65,15 @@ class Unit:
         How many of this unit make one SI unit (``1000`` for mm); unused for degrees.
     degrees : bool
         Whether the unit is the degree (of an angle or an angular rate).
+    wording : str
+        How a message names the unit when that is not "in <symbol>" (``"lengths are given in mm"``).
     """
 
     symbol: str
     quantity: str = ""
     per_si: float = 1.0
     degrees: bool = False
+    wording: str = ""
 
     def to_si(self, value: Value) -> Value:
         """The SI value of ``value`` in this unit (a float or an ndarray)."""
@@ -86,10 +89,11 @@ class Unit:
 
     @property
     def phrase(self) -> str:
-        """How a message names the unit: ``"lengths are given in mm"``, ``"this value is dimensionless"``."""
-        if not self.symbol:
-            return "this value is dimensionless"
-        return f"{self.quantity}s are given in {self.symbol}"
+        """How a message names the unit: ``"lengths are given in mm"``, ``"in ms"``,
+        ``"this value is dimensionless"``."""
+        if self.wording:
+            return self.wording
+        return f"in {self.symbol}" if self.symbol else "this value is dimensionless"
 
 
 ONE = Unit("")
@@ -98,12 +102,12 @@ MS = Unit("ms", "time", 1e3)
 US = Unit("µs", "time", 1e6)
 HZ = Unit("Hz", "frequency")
 M = Unit("m", "length")
-MM = Unit("mm", "length", 1e3)
+MM = Unit("mm", "length", 1e3, wording="lengths are given in mm")
 MM2 = Unit("mm²", "variance", 1e6)
 RAD = Unit("rad", "angle")
 MRAD = Unit("mrad", "angle", 1e3)
 MRAD2 = Unit("mrad²", "variance", 1e6)
-DEG = Unit("deg", "angle", degrees=True)
+DEG = Unit("deg", "angle", degrees=True, wording="angles are given in degrees")
 PERCENT = Unit("%", "fraction", 100.0)
 V = Unit("V", "voltage")
 MM_S = Unit("mm/s", "speed", 1e3)
