@@ -26,10 +26,8 @@ Examples
 
 from __future__ import annotations
 
-import csv
-import math
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,30 +35,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InvalidInputError
+from .files.csv import Fail, Row, check_time_step, check_width, number_cell, read_rows
+from .files.units import UNITS_OF, Unit
 
 __all__ = ["read_angle_csv", "read_pose_csv", "write_angle_csv", "write_pose_csv"]
 
 
-@dataclass(frozen=True)
-class _Unit:
-    """Conversions of a column's values (ndarray) to SI and back."""
-
-    to_si: Callable[[NDArray[np.float64]], NDArray[np.float64]]
-    from_si: Callable[[NDArray[np.float64]], NDArray[np.float64]]
-
-
-def _per_si(count: float) -> _Unit:
-    """A unit of which ``count`` make one SI unit (dividing keeps 118.5 mm == 0.1185 m exactly)."""
-    return _Unit(lambda values: values / count, lambda values: values * count)
-
-
-_SI = _per_si(1.0)
-_UNITS: dict[str, dict[str, _Unit]] = {
-    "length": {"mm": _per_si(1e3), "m": _SI},
-    "angle": {"deg": _Unit(np.radians, np.degrees), "rad": _SI},
-    "time": {"s": _SI},
-}
-"""The units each quantity kind accepts; the CLI converts mm and deg the same way."""
 _TIME = "t"
 _NUMBER_FORMAT = "{:.15g}"
 """15 significant digits: exact for every decimal a person writes, within 1e-15 relative otherwise."""
@@ -106,7 +86,7 @@ class _Column:
 
     name: str
     index: int
-    unit: _Unit
+    unit: Unit
 
 
 def _error(path: str | os.PathLike[str], line: int | None, problem: str) -> InvalidInputError:
@@ -114,20 +94,9 @@ def _error(path: str | os.PathLike[str], line: int | None, problem: str) -> Inva
     return InvalidInputError(f"{where}: {problem}")
 
 
-def _content_lines(path: str | os.PathLike[str]) -> list[tuple[int, list[str]]]:
-    """The non-comment, non-blank lines of the file as (1-based line number, stripped cells)."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise _error(path, None, "file not found; check the path") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise _error(path, None, f"cannot read the file ({error})") from None
-    rows = []
-    for number, line in enumerate(text.splitlines(), start=1):
-        stripped = line.strip()
-        if stripped and not stripped.startswith("#"):
-            rows.append((number, [cell.strip() for cell in next(csv.reader([stripped]))]))
-    return rows
+def _fail(path: str | os.PathLike[str]) -> Fail:
+    """:func:`_error` for the readers of :mod:`parapose.files.csv` (their codes: ``invalid_input``)."""
+    return lambda _code, line, problem: _error(path, line, problem)
 
 
 def _parse_header(
@@ -139,11 +108,11 @@ def _parse_header(
     for index, cell in enumerate(cells):
         name, _, unit = cell.rpartition("_")
         if cell in wanted:
-            choices = " or ".join(f"{cell}_{u}" for u in _UNITS[schema.kind(cell)])
+            choices = " or ".join(f"{cell}_{u}" for u in UNITS_OF[schema.kind(cell)])
             raise _error(path, line, f"column {cell!r} has no unit; name it {choices}")
         if name not in wanted:
             continue
-        units = _UNITS[schema.kind(name)]
+        units = UNITS_OF[schema.kind(name)]
         if unit not in units:
             raise _error(
                 path,
@@ -164,47 +133,35 @@ def _parse_header(
     return [found[name] for name in schema.names], found.get(_TIME)
 
 
-def _parse_cell(path: str | os.PathLike[str], line: int, cells: Sequence[str], column: _Column) -> float:
+def _parse_cell(path: str | os.PathLike[str], row: Row, column: _Column) -> float:
     """The finite number in ``column`` of a row, in the file's unit."""
-    text = cells[column.index]
-    try:
-        value = float(text)
-    except ValueError:
-        raise _error(path, line, f"column {column.name}: {text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise _error(path, line, f"column {column.name}: {text!r} is not finite; give a finite number")
-    return value
+    text = row.cells[column.index]
+    return number_cell(text, f"column {column.name}: {text!r}", row.line, _fail(path))
 
 
 def _read(
     path: str | os.PathLike[str], schema: _Schema
 ) -> tuple[NDArray[np.float64] | None, NDArray[np.float64]]:
-    rows = _content_lines(path)
+    rows = read_rows(path, _fail(path))
     if not rows:
         raise _error(
             path,
             None,
             f"the file is empty; it needs a header such as {schema.example_header()} and data rows",
         )
-    (header_line, header), data = rows[0], rows[1:]
-    columns, time_column = _parse_header(path, header_line, header, schema)
+    header, data = rows[0], rows[1:]
+    columns, time_column = _parse_header(path, header.line, header.cells, schema)
     if not data:
-        raise _error(path, header_line, "the header is not followed by any data row; add one row per sample")
+        raise _error(path, header.line, "the header is not followed by any data row; add one row per sample")
     values = np.empty((len(data), len(columns)), dtype=np.float64)
-    times = []
-    for row, (line, cells) in enumerate(data):
-        if len(cells) != len(header):
-            raise _error(path, line, f"{len(cells)} values but the header names {len(header)} columns")
-        values[row] = [_parse_cell(path, line, cells, column) for column in columns]
+    times: list[float] = []
+    for index, row in enumerate(data):
+        check_width(row, len(header.cells), _fail(path))
+        values[index] = [_parse_cell(path, row, column) for column in columns]
         if time_column is not None:
-            times.append(_parse_cell(path, line, cells, time_column))
-            if row and times[row] <= times[row - 1]:
-                raise _error(
-                    path,
-                    line,
-                    f"t_s = {times[row]:g} does not increase (previous row {times[row - 1]:g}); "
-                    "sample times must strictly increase",
-                )
+            times.append(_parse_cell(path, row, time_column))
+            if index:
+                check_time_step(times[index - 1], times[index], row.line, _fail(path))
     for index, column in enumerate(columns):
         values[:, index] = column.unit.to_si(values[:, index])
     return (None if time_column is None else np.array(times, dtype=np.float64)), values
@@ -225,9 +182,9 @@ def _write(
     header = [] if times_s is None else ["t_s"]
     for index, (name, kind) in enumerate(schema.quantities):
         unit = units[kind]
-        if unit not in _UNITS[kind]:
-            raise InvalidInputError(f"{kind} unit {unit!r} unknown; use {' or '.join(_UNITS[kind])}")
-        converted.append(_UNITS[kind][unit].from_si(values[:, index]))
+        if unit not in UNITS_OF[kind]:
+            raise InvalidInputError(f"{kind} unit {unit!r} unknown; use {' or '.join(UNITS_OF[kind])}")
+        converted.append(UNITS_OF[kind][unit].from_si(values[:, index]))
         header.append(f"{name}_{unit}")
     table = [np.column_stack(converted)]
     if times_s is not None:

@@ -21,7 +21,6 @@ number and what to change.
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 import re
@@ -34,6 +33,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ExperimentFileError, IdentificationError
+from ..files.csv import Fail, check_time_step, check_width, number_cell, read_rows
+from ..files.units import DEG, RAD, UNITS_OF, Unit, V
 from ..ranges import EXPERIMENT_RATE_HZ, EXPERIMENT_SAMPLES
 
 __all__ = [
@@ -55,9 +56,9 @@ InputKind = Literal["setpoint", "voltage"]
 #: Equal spacing tolerance of the time column, relative to the mean step.
 _SPACING_RTOL = 1e-4
 
-_INPUT_COLUMNS: dict[str, tuple[InputKind, float]] = {
-    "setpoint_deg": ("setpoint", math.pi / 180.0),
-    "setpoint_rad": ("setpoint", 1.0),
+_INPUT_COLUMNS: dict[str, tuple[InputKind, Unit]] = {
+    "setpoint_deg": ("setpoint", DEG),
+    "setpoint_rad": ("setpoint", RAD),
 }
 _VOLTAGE = re.compile(r"^voltage_v$", re.IGNORECASE)
 _ANGLE = re.compile(r"^angle_(deg|rad)_(.+)$")
@@ -151,9 +152,13 @@ class Experiment:
             )
 
 
-def _header(path: str, line: int, row: list[str]) -> tuple[InputKind, float, list[tuple[str, float]]]:
-    """Input kind and scale, and ``(actuator, scale)`` per angle column, from the header row."""
-    names = [cell.strip() for cell in row]
+def _fail(path: str) -> Fail:
+    """The :class:`ExperimentFileError` of the readers of :mod:`parapose.files.csv`."""
+    return lambda code, line, problem: ExperimentFileError(path, line, problem, code=code)
+
+
+def _header(path: str, line: int, names: tuple[str, ...]) -> tuple[InputKind, Unit, list[tuple[str, Unit]]]:
+    """Input kind and unit, and ``(actuator, unit)`` per angle column, from the header row."""
     if len(names) < 3:
         raise ExperimentFileError(
             path,
@@ -169,9 +174,9 @@ def _header(path: str, line: int, row: list[str]) -> tuple[InputKind, float, lis
         )
     first = names[1]
     if first in _INPUT_COLUMNS:
-        kind, scale = _INPUT_COLUMNS[first]
+        kind, unit = _INPUT_COLUMNS[first]
     elif _VOLTAGE.match(first):
-        kind, scale = "voltage", 1.0
+        kind, unit = "voltage", V
     elif first.startswith(("setpoint_", "voltage_")):
         raise ExperimentFileError(
             path,
@@ -186,7 +191,7 @@ def _header(path: str, line: int, row: list[str]) -> tuple[InputKind, float, lis
             f"the second column is {first!r}, expected the input: setpoint_deg, setpoint_rad or voltage_V",
             code="missing_columns",
         )
-    angles: list[tuple[str, float]] = []
+    angles: list[tuple[str, Unit]] = []
     for name in names[2:]:
         match = _ANGLE.match(name)
         if match is None:
@@ -208,8 +213,8 @@ def _header(path: str, line: int, row: list[str]) -> tuple[InputKind, float, lis
                 f"actuator {label!r} has two angle columns; give each one once",
                 code="duplicate_column",
             )
-        angles.append((label, math.pi / 180.0 if match.group(1) == "deg" else 1.0))
-    return kind, scale, angles
+        angles.append((label, UNITS_OF["angle"][match.group(1)]))
+    return kind, unit, angles
 
 
 def load_experiment(path: str | os.PathLike[str], name: str | None = None) -> Experiment:
@@ -224,82 +229,42 @@ def load_experiment(path: str | os.PathLike[str], name: str | None = None) -> Ex
         :data:`MIN_SAMPLES` samples (``too_short``) or more than 10⁷ (``too_long``).
     """
     where = os.fspath(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except OSError as error:
-        raise ExperimentFileError(
-            where, None, f"cannot read the file ({error.strerror})", code="unreadable"
-        ) from None
-    except UnicodeDecodeError:
-        raise ExperimentFileError(
-            where, None, "not a UTF-8 text file; give a CSV file (docs/experiment-file.md)", code="unreadable"
-        ) from None
-    header: list[str] | None = None
-    header_line = 0
-    rows: list[list[float]] = []
-    lines: list[int] = []
-    for number, row in enumerate(csv.reader(text.splitlines()), start=1):
-        if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
-            continue
-        if header is None:
-            header, header_line = row, number
-            kind, scale, angles = _header(where, number, row)
-            continue
-        if len(row) != len(header):
-            raise ExperimentFileError(
-                where, number, f"{len(row)} values, the header has {len(header)} columns", code="wrong_length"
-            )
-        values = []
-        for cell, column in zip(row, header, strict=True):
-            try:
-                value = float(cell)
-            except ValueError:
-                raise ExperimentFileError(
-                    where, number, f"{column.strip()} = {cell.strip()!r} is not a number", code="not_a_number"
-                ) from None
-            if not math.isfinite(value):
-                raise ExperimentFileError(
-                    where,
-                    number,
-                    f"{column.strip()} is {cell.strip()}; every value must be finite "
-                    "(drop or repair the sample)",
-                    code="non_finite",
-                )
-            values.append(value)
-        if rows:
-            step = values[0] - rows[-1][0]
-            if step == 0.0:
-                raise ExperimentFileError(
-                    where, number, f"time {values[0]:g} s repeats the previous line's", code="duplicated_time"
-                )
-            if step < 0.0:
-                raise ExperimentFileError(
-                    where,
-                    number,
-                    f"time {values[0]:g} s is before the previous line's {rows[-1][0]:g} s; sort by time",
-                    code="non_monotonic_time",
-                )
-        rows.append(values)
-        lines.append(number)
-    if header is None:
+    fail = _fail(where)
+    rows = read_rows(path, fail, missing_code="unreadable")
+    if not rows:
         raise ExperimentFileError(where, None, "no header: the file is empty", code="missing_columns")
-    if len(rows) < MIN_SAMPLES:
+    header, data = rows[0], rows[1:]
+    kind, unit, angles = _header(where, header.line, header.cells)
+    values: list[list[float]] = []
+    for row in data:
+        check_width(row, len(header.cells), fail)
+        values.append(
+            [
+                number_cell(cell, f"{column} = {cell!r}", row.line, fail)
+                for cell, column in zip(row.cells, header.cells, strict=True)
+            ]
+        )
+        if len(values) > 1:
+            check_time_step(values[-2][0], values[-1][0], row.line, fail)
+    lines = [row.line for row in data]
+    header_line = header.line
+    if len(values) < MIN_SAMPLES:
         raise ExperimentFileError(
             where,
             header_line,
-            f"{len(rows)} samples, an experiment needs at least {MIN_SAMPLES}",
+            f"{len(values)} samples, an experiment needs at least {MIN_SAMPLES}",
             code="too_short",
         )
-    if not EXPERIMENT_SAMPLES.contains(len(rows)):
+    if not EXPERIMENT_SAMPLES.contains(len(values)):
         raise ExperimentFileError(
             where,
             header_line,
-            f"{len(rows)} samples, more than the {EXPERIMENT_SAMPLES.maximum:.0e} an experiment may have; "
+            f"{len(values)} samples, more than the {EXPERIMENT_SAMPLES.maximum:.0e} an experiment may have; "
             "record a shorter experiment or at a lower rate",
             code="too_long",
         )
-    data = np.array(rows, dtype=np.float64)
-    time = data[:, 0]
+    table = np.array(values, dtype=np.float64)
+    time = table[:, 0]
     steps = np.diff(time)
     dt = (time[-1] - time[0]) / (time.size - 1)
     if not EXPERIMENT_RATE_HZ.contains(1.0 / dt):
@@ -323,9 +288,11 @@ def load_experiment(path: str | os.PathLike[str], name: str | None = None) -> Ex
         name=name or Path(path).stem,
         time_s=np.ascontiguousarray(time),
         input_kind=kind,
-        input=np.ascontiguousarray(data[:, 1] * scale),
+        input=np.ascontiguousarray(unit.to_si(table[:, 1])),
         actuators=tuple(label for label, _ in angles),
-        angles_rad=data[:, 2:] * np.array([s for _, s in angles]),
+        angles_rad=np.column_stack(
+            [angle_unit.to_si(table[:, 2 + i]) for i, (_, angle_unit) in enumerate(angles)]
+        ),
         source=where,
     )
 
