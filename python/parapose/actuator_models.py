@@ -22,7 +22,6 @@ Parameter names and units are those of :class:`~parapose.actuators.LinearMotor` 
 from __future__ import annotations
 
 import os
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,11 +31,7 @@ import tomli_w
 
 from .actuators import LinearMotor, NonlinearMotor, Servo
 from .errors import InvalidInputError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib  # type: ignore[import-not-found, unused-ignore]
+from .files.tables import parse_toml, read_text
 
 __all__ = ["ActuatorModels", "load_actuator_models", "write_actuator_models"]
 
@@ -120,15 +115,13 @@ def load_actuator_models(path: str | os.PathLike[str]) -> ActuatorModels:
         Unreadable file, TOML syntax, unknown kind, a missing, unknown or invalid parameter.
     """
     where = os.fspath(path)
-    try:
-        document = tomllib.loads(Path(path).read_text(encoding="utf-8-sig"))
-    except OSError as error:
-        raise _fail(where, f"cannot read the file ({error.strerror})", "unreadable") from None
-    except UnicodeDecodeError:
-        message = "not a UTF-8 text file; give the TOML file identification wrote"
-        raise _fail(where, message, "unreadable") from None
-    except tomllib.TOMLDecodeError as error:
-        raise _fail(where, f"TOML syntax: {error}", "toml_syntax") from None
+
+    def refusal(code: str, message: str) -> InvalidInputError:
+        return _fail(where, message, code)
+
+    # A missing file keeps its code ``unreadable`` (scenarios pass it on as the models key's code).
+    text = read_text(path, "actuator model", refusal, encoding="utf-8-sig", missing_code="unreadable")
+    document = parse_toml(text, refusal)
     kind = document.get("kind")
     if kind not in ("linear", "nonlinear"):
         raise _fail(where, f'kind is {kind!r}; give kind = "linear" or "nonlinear"')

@@ -93,13 +93,13 @@ def check_time_step(previous_s: float, time_s: float, line: int, fail: Fail) -> 
         raise fail(
             "duplicated_time",
             line,
-            f"t_s = {time_s:g} does not increase: it repeats the previous row's; sample times must "
-            "strictly increase",
+            f"time {time_s:g} s repeats the previous row's (t_s = {time_s:g} does not increase); sample "
+            "times must strictly increase",
         )
     if time_s < previous_s:
         raise fail(
             "non_monotonic_time",
             line,
-            f"t_s = {time_s:g} does not increase (previous row {previous_s:g}); sample times must strictly "
-            "increase: sort by time",
+            f"time {time_s:g} s is before the previous row's {previous_s:g} s (t_s = {time_s:g} does not "
+            "increase); sample times must strictly increase: sort by time",
         )
