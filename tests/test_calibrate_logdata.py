@@ -11,8 +11,8 @@ import pytest
 
 import parapose
 from parapose.calibrate import read_measurements, synthesize
-from parapose.calibrate.data import Measurements
 from parapose.calibrate.logdata import MAX_JOINT_SPEED_RAD_S, STILL_WINDOW_S
+from parapose.calibrate.measurements import Measurements
 from parapose.errors import CalibrationError
 from runlog_synth import EPOCH_OFFSET_NS, START_NS, SyntheticRun, write_log
 

@@ -31,8 +31,9 @@ Examples
 
 from __future__ import annotations
 
-from .data import Measurements, read_measurements, register_source, write_measurements_csv
+from .data import read_measurements, register_source, write_measurements_csv
 from .identifiability import Identifiability
+from .measurements import Measurements
 from .parameters import Parameter, ParameterSpace
 from .plan import CalibrationPlan, PlanLimits, check_plan, plan_poses, read_plan_csv
 from .solve import LOSSES, CalibrationResult, calibrate, register_frames

@@ -1,9 +1,9 @@
 """Calibration data: pairs of (actuator angles, measured tracker pose), and where they are read from.
 
-:class:`Measurements` is the one in-memory form every source produces. Sources are looked up by
-file suffix in a small registry (:func:`register_source`): ``.csv`` and ``.mcap`` (the runtime's log
-of a run, :mod:`parapose.calibrate.logdata`: one measurement per accepted tracker sample taken while
-the robot holds still) are built in.
+:class:`~parapose.calibrate.measurements.Measurements` is the one in-memory form every source
+produces. Sources are looked up by file suffix in a small registry (:func:`register_source`):
+``.csv`` and ``.mcap`` (the runtime's log of a run, :mod:`parapose.calibrate.logdata`: one
+measurement per accepted tracker sample taken while the robot holds still) are built in.
 
 CSV format (``docs/calibration.md``): :mod:`parapose.posecsv` conventions, one row per measurement,
 the unit in every header cell::
@@ -21,92 +21,24 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._arrays import as_rows
 from ..errors import CalibrationError, InvalidInputError
 from ..posecsv import read_angle_csv, read_pose_csv, write_pose_csv
+from ..runlog import read_run_log
+from .logdata import measurements_from_log
+from .measurements import Measurements
 
-__all__ = ["Measurements", "read_measurements", "register_source", "sources", "write_measurements_csv"]
+__all__ = ["read_measurements", "register_source", "sources", "write_measurements_csv"]
 
 TIME_TOLERANCE_S = 1e-6
 """Largest difference of two ``t_s`` values that still pair an angle row with a pose row."""
 _ANGLE_HEADER = "theta1_deg..theta6_deg"
 _POSE_HEADER = "x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg"
 _ALL_TRUE_MISSING = "column(s) true_x, true_y, true_z, true_alpha, true_beta, true_gamma;"
-
-
-@dataclass(frozen=True)
-class Measurements:
-    """N calibration measurements, SI.
-
-    Attributes
-    ----------
-    angles : ndarray, shape (N, 6)
-        Measured actuator angles, rad.
-    poses : ndarray, shape (N, 6)
-        Measured tracker poses of the target in the tracker frame, m and rad.
-    times_s : ndarray, shape (N,), or None
-        Sample times, s.
-    true_poses : ndarray, shape (N, 6), or None
-        Noise-free poses (synthetic or emulated data only), m and rad.
-    source : str
-        Where the data came from.
-    """
-
-    angles: NDArray[np.float64]
-    poses: NDArray[np.float64]
-    times_s: NDArray[np.float64] | None = None
-    true_poses: NDArray[np.float64] | None = None
-    source: str = "<arrays>"
-
-    @classmethod
-    def from_arrays(
-        cls,
-        angles: ArrayLike,
-        poses: ArrayLike,
-        times_s: ArrayLike | None = None,
-        true_poses: ArrayLike | None = None,
-        source: str = "<arrays>",
-    ) -> Measurements:
-        """Check shapes and finiteness and build the measurements.
-
-        Raises
-        ------
-        InvalidInputError
-            Not (N, 6), or NaN/inf.
-        CalibrationError
-            ``mismatched_rows``: angles, poses, times or true poses with different row counts.
-        """
-        angle_rows, _ = as_rows(angles, 6, "angles")
-        pose_rows, _ = as_rows(poses, 6, "poses")
-        counts = {"angles": angle_rows.shape[0], "poses": pose_rows.shape[0]}
-        times = None if times_s is None else np.asarray(times_s, dtype=np.float64).reshape(-1)
-        truth = None if true_poses is None else as_rows(true_poses, 6, "true_poses")[0]
-        if times is not None:
-            counts["times"] = times.shape[0]
-        if truth is not None:
-            counts["true poses"] = truth.shape[0]
-        if len(set(counts.values())) > 1:
-            listed = ", ".join(f"{count} {name}" for name, count in counts.items())
-            raise CalibrationError(
-                f"{source}: the measurements do not pair up ({listed}); every row needs its six "
-                "angles and its measured pose",
-                code="mismatched_rows",
-            )
-        for name, array in (("angles", angle_rows), ("poses", pose_rows), ("times", times), ("true", truth)):
-            if array is not None and not np.isfinite(array).all():
-                raise InvalidInputError(f"{source}: {name} contain NaN or infinite values")
-        return cls(angle_rows.copy(), pose_rows.copy(), times, truth, source)
-
-    @property
-    def samples(self) -> int:
-        """Number of measurements N."""
-        return int(self.angles.shape[0])
 
 
 Source = Callable[[Path, "Path | None"], Measurements]
@@ -205,9 +137,6 @@ def _read_mcap(path: Path, poses_path: Path | None) -> Measurements:
         raise InvalidInputError(
             f"{path}: an MCAP log carries both the angles and the poses; give no separate pose file"
         )
-    from ..runlog import read_run_log
-    from .logdata import measurements_from_log
-
     # A log cut short still pairs its samples correctly: read what is readable.
     return measurements_from_log(read_run_log(path, strict=False))
 

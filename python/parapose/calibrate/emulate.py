@@ -28,7 +28,7 @@ from ..robot import Robot
 from ..scenario import Scenario, load_scenario
 from ..simulation import SimulationResult, simulate
 from ..trajectory import Trajectory, jerk_limited_move
-from .data import Measurements
+from .measurements import Measurements
 from .plan import CalibrationPlan, PlanLimits, plan_poses, sample_candidates
 from .solve import CalibrationResult, calibrate
 from .validation import Validation

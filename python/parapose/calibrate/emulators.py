@@ -40,9 +40,9 @@ from ..runlog import RunLog, read_run_log
 from ..runmetrics import RunMetrics, run_metrics
 from ..simulation import SimulationResult
 from ..trajectory import Trajectory
-from .data import Measurements
 from .emulate import EMULATOR_DRIVE, DriveSettings, EmulatedCalibration, _tour
 from .logdata import measurements_from_log
+from .measurements import Measurements
 from .plan import CalibrationPlan
 from .solve import calibrate
 

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from ..errors import CalibrationError
 from ..runlog import RunLog
-from .data import Measurements
+from .measurements import Measurements
 
 __all__ = ["MAX_JOINT_SPEED_RAD_S", "STILL_WINDOW_S", "measurements_from_log", "still_samples"]
 

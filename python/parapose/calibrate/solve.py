@@ -33,9 +33,9 @@ from scipy.spatial.transform import Rotation
 from ..config import spec_to_toml
 from ..errors import CalibrationError
 from ..robot import Robot
-from .data import Measurements
 from .frames import compose, pose_error
 from .identifiability import Identifiability, analyse, require_full_rank
+from .measurements import Measurements
 from .model import MeasurementModel, predict_platform
 from .parameters import ParameterSpace
 from .plan import require_enough_poses, structural_free

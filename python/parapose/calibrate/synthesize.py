@@ -15,8 +15,8 @@ from numpy.typing import ArrayLike
 
 from ..errors import CalibrationError, InvalidInputError
 from ..robot import Robot
-from .data import Measurements
 from .frames import compose
+from .measurements import Measurements
 from .model import predict_platform
 
 __all__ = ["DEFAULT_MRAD_PER_MM", "synthesize", "with_zero_offsets"]
