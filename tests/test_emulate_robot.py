@@ -17,8 +17,8 @@ import pytest
 
 from parapose.cli.emulate_robot_cmd import add_robot_parser
 from parapose.emulate.robot import RobotEmulator, RobotEmulatorError, parse_address
-from parapose.protocol import ActuatorCommand, ActuatorState
 from parapose.errors import ScenarioError
+from parapose.protocol import ActuatorCommand, ActuatorState
 
 
 @pytest.fixture

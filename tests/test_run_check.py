@@ -15,9 +15,9 @@ import pytest
 import tomli_w
 
 from parapose.cli.main import main
+from parapose.errors import ScenarioError
 from parapose.run import load_run_file, load_run_string
 from parapose.run.file import check_drivers, split_address
-from parapose.errors import ScenarioError
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -18,11 +18,9 @@ from hypothesis import strategies as st
 
 import parapose
 from parapose import _core
-from parapose.errors import InvalidInputError
-from parapose.errors import ExperimentFileError
+from parapose.errors import ExperimentFileError, InvalidInputError, ScenarioError
 from parapose.identify.experiment import load_experiment
 from parapose.run import load_run_string
-from parapose.errors import ScenarioError
 from parapose.scenario import Scenario, TrackerFeedback
 from parapose.tune import TuningError, tune
 

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from parapose.cli.main import main
-from parapose.parallel import cluster
 from parapose.controller_file import load_controller
 from parapose.errors import ScenarioError
+from parapose.parallel import cluster
 from parapose.simulation import AXES, simulate, simulate_batch
 from parapose.tune import (
     PENALTY,
