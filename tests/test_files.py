@@ -10,19 +10,9 @@ import numpy as np
 import pytest
 
 from parapose.errors import FileError, ScenarioError
+from parapose.files import tables
 from parapose.files.csv import Row, check_time_step, check_width, number_cell, read_rows
-from parapose.files.tables import (
-    Table,
-    describe,
-    did_you_mean,
-    looks_like_path,
-    parse_toml,
-    read_number,
-    read_numbers,
-    read_text,
-    suggest_key,
-    unit_of_key,
-)
+from parapose.files.tables import Table
 from parapose.files.units import DEG, DEG_S, MM, MS, ONE, PERCENT, UNITS_OF, US, stem
 
 
@@ -68,7 +58,11 @@ def test_unit_phrases_and_suffixes() -> None:
     assert MM.phrase == "lengths are given in mm" and DEG.phrase == "angles are given in degrees"
     assert MS.phrase == "in ms" and ONE.phrase == "this value is dimensionless"
     assert stem("l_at_mm") == "l_at" and stem("theta0_deg") == "theta0" and stem("crank_axis") == "crank_axis"
-    assert unit_of_key("offset_mm") is MM and unit_of_key("offset_deg") is DEG and unit_of_key("seed") is ONE
+    assert (
+        tables.unit_of_key("offset_mm") is MM
+        and tables.unit_of_key("offset_deg") is DEG
+        and tables.unit_of_key("seed") is ONE
+    )
     assert set(UNITS_OF) == {"length", "angle", "time"} and UNITS_OF["length"]["mm"] is MM
 
 
@@ -76,33 +70,38 @@ def test_unit_phrases_and_suffixes() -> None:
 
 
 def test_describe_spells_values_as_toml_does() -> None:
-    assert describe(True) == "a boolean (true)"
-    assert describe("x") == "a string ('x')"
-    assert describe([1, 2]) == "an array of 2 values" and describe([1]) == "an array of 1 value"
-    assert describe({}) == "a table"
-    assert describe(3) == "an integer (3)" and describe(1.5) == "a number (1.5)"
+    assert tables.describe(True) == "a boolean (true)"
+    assert tables.describe("x") == "a string ('x')"
+    assert tables.describe([1, 2]) == "an array of 2 values" and tables.describe([1]) == "an array of 1 value"
+    assert tables.describe({}) == "a table"
+    assert tables.describe(3) == "an integer (3)" and tables.describe(1.5) == "a number (1.5)"
 
 
 def test_did_you_mean_and_the_unit_aware_key_suggestion() -> None:
-    assert did_you_mean("thesi", ["thesis", "other"]) == "; did you mean 'thesis'?"
-    assert did_you_mean("zzz", ["thesis"]) == ""
+    assert tables.did_you_mean("thesi", ["thesis", "other"]) == "; did you mean 'thesis'?"
+    assert tables.did_you_mean("zzz", ["thesis"]) == ""
     # A key that differs only by its unit suffix: the file's key and its unit.
     assert (
-        suggest_key("l_at_m", ["l_at_mm", "l_bt_mm"]) == "; did you mean 'l_at_mm'? (lengths are given in mm)"
+        tables.suggest_key("l_at_m", ["l_at_mm", "l_bt_mm"])
+        == "; did you mean 'l_at_mm'? (lengths are given in mm)"
     )
-    assert suggest_key("offset_mn", ["offset_mm", "time_s"]) == "; did you mean 'offset_mm'?"
+    assert tables.suggest_key("offset_mn", ["offset_mm", "time_s"]) == "; did you mean 'offset_mm'?"
 
 
 def test_numbers_are_finite_non_boolean_and_counted() -> None:
-    assert read_number(118.5, MM, fail) == 0.1185
-    assert read_numbers([1.0, 2, 3.0], 3, DEG, fail) == tuple(math.radians(v) for v in (1.0, 2.0, 3.0))
+    assert tables.read_number(118.5, MM, fail) == 0.1185
+    assert tables.read_numbers([1.0, 2, 3.0], 3, DEG, fail) == tuple(math.radians(v) for v in (1.0, 2.0, 3.0))
     cases = [
-        (lambda: read_number(True, MM, fail), "wrong_type", "value must be a number, got a boolean (true)"),
-        (lambda: read_number(math.nan, MM, fail), "non_finite", "value is nan, which is not finite"),
-        (lambda: read_number(10**400, MM, fail), "non_finite", "value is inf"),
-        (lambda: read_numbers("z", 3, MM, fail), "wrong_type", "write e.g. [0.0, 0.0, 0.0]"),
-        (lambda: read_numbers([1.0], 2, DEG, fail), "wrong_length", "has 1 value, needs exactly 2"),
-        (lambda: read_numbers([1.0, "a"], 2, DEG, fail), "wrong_type", "element 1 must be a number"),
+        (
+            lambda: tables.read_number(True, MM, fail),
+            "wrong_type",
+            "value must be a number, got a boolean (true)",
+        ),
+        (lambda: tables.read_number(math.nan, MM, fail), "non_finite", "value is nan, which is not finite"),
+        (lambda: tables.read_number(10**400, MM, fail), "non_finite", "value is inf"),
+        (lambda: tables.read_numbers("z", 3, MM, fail), "wrong_type", "write e.g. [0.0, 0.0, 0.0]"),
+        (lambda: tables.read_numbers([1.0], 2, DEG, fail), "wrong_length", "has 1 value, needs exactly 2"),
+        (lambda: tables.read_numbers([1.0, "a"], 2, DEG, fail), "wrong_type", "element 1 must be a number"),
     ]
     for call, code, fragment in cases:
         with pytest.raises(RefusedError) as caught:
@@ -115,18 +114,18 @@ def test_numbers_are_finite_non_boolean_and_counted() -> None:
 
 def test_toml_syntax_names_line_and_column_and_files_their_code(tmp_path: Path) -> None:
     with pytest.raises(RefusedError) as caught:
-        parse_toml("a = 1\nb = = 2\n", fail)
+        tables.parse_toml("a = 1\nb = = 2\n", fail)
     assert caught.value.code == "toml_syntax" and "line 2" in caught.value.problem
     assert "column" in caught.value.problem and "toml.io" in caught.value.problem
     with pytest.raises(RefusedError) as caught:
-        read_text(tmp_path / "absent.toml", "scenario", fail, hint=", or use a preset")
+        tables.read_text(tmp_path / "absent.toml", "scenario", fail, hint=", or use a preset")
     assert caught.value.code == "file_not_found"
     assert caught.value.problem == "scenario file not found; check the path, or use a preset"
     with pytest.raises(RefusedError) as caught:
-        read_text(tmp_path / "absent.toml", "actuator model", fail, missing_code="unreadable")
+        tables.read_text(tmp_path / "absent.toml", "actuator model", fail, missing_code="unreadable")
     assert caught.value.code == "unreadable"
     with pytest.raises(RefusedError) as caught:
-        read_text(tmp_path, "run", fail)
+        tables.read_text(tmp_path, "run", fail)
     assert caught.value.code == "unreadable" and "readable UTF-8 TOML file" in caught.value.problem
 
 
@@ -176,7 +175,11 @@ def test_table_refuses_unknown_and_missing_keys_with_their_location() -> None:
 
 
 def test_names_that_are_paths() -> None:
-    assert looks_like_path("robot.toml") and looks_like_path("dir/robot") and not looks_like_path("thesis")
+    assert (
+        tables.looks_like_path("robot.toml")
+        and tables.looks_like_path("dir/robot")
+        and not tables.looks_like_path("thesis")
+    )
 
 
 # --- CSV -------------------------------------------------------------------------------------------

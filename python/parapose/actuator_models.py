@@ -33,7 +33,7 @@ from .actuators import LinearMotor, NonlinearMotor, Servo
 from .errors import InvalidInputError
 from .files.tables import parse_toml, read_text
 
-__all__ = ["ActuatorModels", "load_actuator_models", "write_actuator_models"]
+__all__ = ["ActuatorModels", "load_actuator_models", "servo_dict", "write_actuator_models"]
 
 Motor = LinearMotor | NonlinearMotor
 
@@ -60,7 +60,9 @@ class ActuatorModels:
     servos: tuple[Servo | None, ...]
 
 
-def _servo_table(servo: Servo) -> dict[str, float]:
+def servo_dict(servo: Servo) -> dict[str, float]:
+    """A servo as its ``[actuator.servo]`` table of an actuator model file, and as the servo settings
+    of an identification result: SI, the unit in the key."""
     return {
         "kp_v_per_rad": servo.kp,
         "kd_v_s_per_rad": servo.kd,
@@ -93,7 +95,7 @@ def write_actuator_models(
         row.update({name: float(value) for name, value in zip(motor.names, motor.to_array(), strict=True)})
         servo = servos[index] if servos is not None else None
         if servo is not None:
-            row["servo"] = _servo_table(servo)
+            row["servo"] = servo_dict(servo)
         rows.append(row)
     document["actuator"] = rows
     header = "".join(f"# {line}\n" for line in comments)

@@ -17,11 +17,12 @@ from typing import Any
 import numpy as np
 from pymoo.algorithms.soo.nonconvex.ga import GA
 
+from ..actuator_models import servo_dict
 from ..actuators import LinearMotor, Servo
 from ..errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import BatchProblem, fit_data, polish
-from .results import ActuatorFit, IdentificationResult, Trace, servo_dict
+from .results import ActuatorFit, IdentificationResult, Trace
 from .runner import check_ga_settings, evolve, track_fits
 from .space import DEFAULT_BOUNDS_FACTOR, identifiable_combinations, linear_space
 

@@ -26,11 +26,12 @@ import numpy as np
 from numpy.typing import NDArray
 from pymoo.algorithms.moo.nsga2 import NSGA2
 
+from ..actuator_models import servo_dict
 from ..actuators import NonlinearMotor, Servo
 from ..errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import PENALTY, BatchProblem, fit_data, objective_norms, polish
-from .results import ActuatorFit, IdentificationResult, Trace, servo_dict
+from .results import ActuatorFit, IdentificationResult, Trace
 from .runner import check_ga_settings, evolve, track_fits
 from .space import DEFAULT_BOUNDS_FACTOR, identifiable_combinations, nonlinear_space
 

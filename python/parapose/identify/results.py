@@ -17,20 +17,10 @@ from ..actuator_models import write_actuator_models
 from ..actuators import LinearMotor, NonlinearMotor, Servo
 from ..errors import IdentificationError
 
-__all__ = ["ActuatorFit", "IdentificationResult", "Trace", "load_identification", "servo_dict"]
+__all__ = ["ActuatorFit", "IdentificationResult", "Trace", "load_identification"]
 
 RESULT_FILE = "result.json"
 PARAMETERS_FILE = "parameters.toml"
-
-
-def servo_dict(servo: Servo) -> dict[str, float]:
-    """A servo as the ``settings["servo"]`` of a result (SI, unit in the key)."""
-    return {
-        "kp_v_per_rad": servo.kp,
-        "kd_v_s_per_rad": servo.kd,
-        "voltage_limit_v": servo.voltage_limit,
-        "derivative_filter_tau_s": servo.derivative_filter_tau,
-    }
 
 
 @dataclass(frozen=True)
