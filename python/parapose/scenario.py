@@ -345,11 +345,11 @@ def read_trajectory(
     ``max_samples`` samples at the step ``step_s`` (a CSV file's own span too, before it is
     resampled on the step grid)."""
     if table.has("thesis") == table.has("csv"):
-        problem = "give one" if not table.has("thesis") else "give only one"
+        how_many = "give one" if not table.has("thesis") else "give only one"
         raise table.error(
             "",
             "missing_key" if not table.has("thesis") else "bad_trajectory",
-            f'{problem} of thesis = "<name>" ({", ".join(thesis_names())}) and csv = "<pose CSV path>"',
+            f'{how_many} of thesis = "<name>" ({", ".join(thesis_names())}) and csv = "<pose CSV path>"',
         )
     csv = None
     if table.has("thesis"):

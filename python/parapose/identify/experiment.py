@@ -196,14 +196,14 @@ def _header(path: str, line: int, names: tuple[str, ...]) -> tuple[InputKind, Un
         match = _ANGLE.match(name)
         if match is None:
             parts = name.split("_")
-            unit = parts[1] if name.startswith("angle_") and len(parts) >= 3 else None
-            problem = f"unknown unit {unit!r} in" if unit else "unknown"
+            written = parts[1] if name.startswith("angle_") and len(parts) >= 3 else None
+            problem = f"unknown unit {written!r} in" if written else "unknown"
             raise ExperimentFileError(
                 path,
                 line,
                 f"{problem} column {name!r}; measured angles are angle_deg_<actuator> or "
                 "angle_rad_<actuator>",
-                code="unknown_unit" if unit else "unknown_column",
+                code="unknown_unit" if written else "unknown_column",
             )
         label = match.group(2)
         if any(label == other for other, _ in angles):
