@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from parapose.cli.main import main
+from parapose.controller_file import load_controller
+from parapose.errors import ScenarioError
 from parapose.parallel import cluster
-from parapose.scenario import ScenarioError, load_controller
 from parapose.simulation import AXES, simulate, simulate_batch
 from parapose.tune import (
     PENALTY,

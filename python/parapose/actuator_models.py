@@ -22,7 +22,6 @@ Parameter names and units are those of :class:`~parapose.actuators.LinearMotor` 
 from __future__ import annotations
 
 import os
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,13 +31,9 @@ import tomli_w
 
 from .actuators import LinearMotor, NonlinearMotor, Servo
 from .errors import InvalidInputError
+from .files.tables import parse_toml, read_text
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib  # type: ignore[import-not-found, unused-ignore]
-
-__all__ = ["ActuatorModels", "load_actuator_models", "write_actuator_models"]
+__all__ = ["ActuatorModels", "load_actuator_models", "servo_dict", "write_actuator_models"]
 
 Motor = LinearMotor | NonlinearMotor
 
@@ -65,7 +60,9 @@ class ActuatorModels:
     servos: tuple[Servo | None, ...]
 
 
-def _servo_table(servo: Servo) -> dict[str, float]:
+def servo_dict(servo: Servo) -> dict[str, float]:
+    """A servo as its ``[actuator.servo]`` table of an actuator model file, and as the servo settings
+    of an identification result: SI, the unit in the key."""
     return {
         "kp_v_per_rad": servo.kp,
         "kd_v_s_per_rad": servo.kd,
@@ -98,7 +95,7 @@ def write_actuator_models(
         row.update({name: float(value) for name, value in zip(motor.names, motor.to_array(), strict=True)})
         servo = servos[index] if servos is not None else None
         if servo is not None:
-            row["servo"] = _servo_table(servo)
+            row["servo"] = servo_dict(servo)
         rows.append(row)
     document["actuator"] = rows
     header = "".join(f"# {line}\n" for line in comments)
@@ -120,15 +117,13 @@ def load_actuator_models(path: str | os.PathLike[str]) -> ActuatorModels:
         Unreadable file, TOML syntax, unknown kind, a missing, unknown or invalid parameter.
     """
     where = os.fspath(path)
-    try:
-        document = tomllib.loads(Path(path).read_text(encoding="utf-8-sig"))
-    except OSError as error:
-        raise _fail(where, f"cannot read the file ({error.strerror})", "unreadable") from None
-    except UnicodeDecodeError:
-        message = "not a UTF-8 text file; give the TOML file identification wrote"
-        raise _fail(where, message, "unreadable") from None
-    except tomllib.TOMLDecodeError as error:
-        raise _fail(where, f"TOML syntax: {error}", "toml_syntax") from None
+
+    def refusal(code: str, message: str) -> InvalidInputError:
+        return _fail(where, message, code)
+
+    # A missing file keeps its code ``unreadable`` (scenarios pass it on as the models key's code).
+    text = read_text(path, "actuator model", refusal, encoding="utf-8-sig", missing_code="unreadable")
+    document = parse_toml(text, refusal)
     kind = document.get("kind")
     if kind not in ("linear", "nonlinear"):
         raise _fail(where, f'kind is {kind!r}; give kind = "linear" or "nonlinear"')
