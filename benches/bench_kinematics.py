@@ -210,7 +210,8 @@ def bench_fk_cold(
     correct = converged & (np.abs(result.poses - targets).max(axis=1) <= 1e-9)
     iterations = result.iterations[converged]
     statuses = {
-        name: int((result.status == code).sum()) for code, name in enumerate(parapose.robot.FK_STATUS_NAMES)
+        name: int((result.status == code).sum())
+        for code, name in enumerate(parapose.robot.results.FK_STATUS_NAMES)
     }
 
     scipy_ok = 0

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from _benchutil import machine, median_seconds
-from parapose.runlog import read_run_log
+from parapose.run.log import read_run_log
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from runlog_synth import moving_run, write_log

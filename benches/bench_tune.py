@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from _benchutil import machine, median_seconds
 from parapose.scenario import load_scenario
-from parapose.simulation import simulate
+from parapose.sim.simulation import simulate
 from parapose.tune import evaluate_candidates, gain_space, penalised_objective
 
 SCENARIO = "thesis-nonlinear"

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from _benchutil import machine
-from parapose.runlog import RunLog, read_run_log
+from parapose.run.log import RunLog, read_run_log
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from test_runlog_damage import damaged_outcome, runtime_log

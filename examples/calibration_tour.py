@@ -20,7 +20,7 @@ import numpy as np
 import parapose
 from parapose import calibrate as cal
 from parapose.calibrate.figures import pose_error_figure
-from parapose.plots import save_figure
+from parapose.sim.plots import save_figure
 
 
 def main() -> None:

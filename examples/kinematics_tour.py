@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 import parapose
-from parapose.plots import robot_figure, save_figure
 from parapose.posecsv import read_pose_csv, write_pose_csv
+from parapose.sim.plots import robot_figure, save_figure
 
 
 def main() -> None:

@@ -1,7 +1,7 @@
 """Synthetic MCAP logs of known content, written as the runtime writes them (``logger.rs``: the same
 topics, schema names, JSON field names, ``null`` for non-finite numbers, log time = wall clock =
 CLOCK_MONOTONIC + a fixed offset), with the ``mcap`` package's writer: what the tests of
-``parapose.runlog`` read back."""
+``parapose.run.log`` read back."""
 
 from __future__ import annotations
 

@@ -24,8 +24,8 @@ from parapose.calibrate.plan import plan_poses
 from parapose.errors import ParaposeError
 from parapose.identify import identify_linear, identify_nonlinear
 from parapose.scenario import load_scenario
-from parapose.simulation import simulate, simulate_batch
-from parapose.trajectory import Trajectory, jerk_limited_move, thesis_trajectory
+from parapose.sim.simulation import simulate, simulate_batch
+from parapose.sim.trajectory import Trajectory, jerk_limited_move, thesis_trajectory
 
 HOME = parapose.Robot.preset("thesis").home
 MOVE_GOAL = HOME + np.array([0.01, 0.0, 0.0, 0.0, 0.0, 0.0])

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from parapose import InvalidInputError, Robot
-from parapose.calibrate.emulate import EMULATOR_DRIVE, EmulatedCalibration, emulate_calibration
+from parapose.calibrate.drive import EMULATOR_DRIVE, EmulatedCalibration
+from parapose.calibrate.emulate import emulate_calibration
 from parapose.calibrate.emulators import RUN_FILE, RuntimeSettings
 from parapose.cli.main import main
 from parapose.run import load_run_file

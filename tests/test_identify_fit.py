@@ -22,7 +22,7 @@ from parapose.identify import (
     trade_off_index,
 )
 from parapose.identify.objective import PENALTY, fit_data, objective_norms
-from parapose.parallel import cluster
+from parapose.optimize.parallel import cluster
 
 
 @pytest.fixture(scope="module")

@@ -77,7 +77,7 @@ def test_fk_of_ik_is_identity_from_home(thesis: parapose.Robot, pose: np.ndarray
     assume(ok)
     # FK starts from the home pose by default.
     result = thesis.fk_details(theta)
-    assert result.ok[0], parapose.robot.FK_STATUS_NAMES[int(result.status[0])]
+    assert result.ok[0], parapose.robot.results.FK_STATUS_NAMES[int(result.status[0])]
     assert result.iterations[0] <= 10
     assert_pose_close(result.poses[0], pose, POSE_TOL_M, POSE_TOL_RAD)
     assert_pose_close(thesis.fk(theta), pose, POSE_TOL_M, POSE_TOL_RAD)

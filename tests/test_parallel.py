@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from parapose.parallel import ClusterError, cluster, evaluate_population
+from parapose.optimize.parallel import ClusterError, cluster, evaluate_population
 
 
 def _row_norms(X: np.ndarray) -> np.ndarray:

@@ -86,7 +86,7 @@ def test_fk_max_iterations_bounds_the_work(thesis: Robot) -> None:
     theta = thesis.ik(GOOD_POSES[2])
     result = thesis.fk_details(theta, max_iterations=1)
     assert result.iterations[0] <= 1
-    assert parapose.robot.FK_STATUS_NAMES[int(result.status[0])] == "not_converged"
+    assert parapose.robot.results.FK_STATUS_NAMES[int(result.status[0])] == "not_converged"
     assert np.isnan(result.poses[0]).all()  # a failed solve returns no pose
 
 
@@ -304,6 +304,6 @@ def test_core_refuses_or_reads_fortran_arrays_correctly() -> None:
 def test_fk_with_a_loose_tolerance_still_converges(thesis: Robot) -> None:
     theta = thesis.ik(GOOD_POSES)
     loose = thesis.fk_details(theta, chained=False, tolerance_m=1e-6)
-    statuses = [parapose.robot.FK_STATUS_NAMES[int(code)] for code in loose.status]
+    statuses = [parapose.robot.results.FK_STATUS_NAMES[int(code)] for code in loose.status]
     assert statuses == ["converged"] * 4
     np.testing.assert_allclose(loose.poses, GOOD_POSES, rtol=0, atol=1e-5)

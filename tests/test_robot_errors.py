@@ -268,7 +268,10 @@ def test_non_finite_inputs_raise_invalid_input(thesis: Robot, bad: float) -> Non
     poses, ok = thesis.fk(np.array([np.zeros(6), pose - HOME]), strict=False)
     np.testing.assert_array_equal(ok, [True, False])
     assert np.isnan(poses[1]).all()
-    assert parapose.robot.FK_STATUS_NAMES[int(thesis.fk_details(pose - HOME).status[0])] == "non_finite_input"
+    assert (
+        parapose.robot.results.FK_STATUS_NAMES[int(thesis.fk_details(pose - HOME).status[0])]
+        == "non_finite_input"
+    )
     assert thesis.condition_number(pose) == np.inf
     report = thesis.check_trajectory(rows)
     assert report.first_failure is not None

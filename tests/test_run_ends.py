@@ -31,8 +31,8 @@ from parapose.cli.main import main
 from parapose.emulate.robot import RobotEmulator
 from parapose.emulate.session import EmulatorSession, SessionSettings
 from parapose.run import load_run_file
+from parapose.run.log import RunLog, log_is_finalised, read_run_log
 from parapose.run.runner import find_unfinished_logs
-from parapose.runlog import RunLog, log_is_finalised, read_run_log
 from test_run_faults import _AtTime, _check_log, _run, _run_file
 
 _DRIVER = '''

@@ -34,9 +34,9 @@ from parapose.emulate.robot import RobotEmulator
 from parapose.emulate.session import EmulatorSession, SessionSettings
 from parapose.posecsv import write_pose_csv
 from parapose.protocol import CtrackDecoder, CtrackEncoder
-from parapose.robot import Robot
+from parapose.robot.robot import Robot
 from parapose.run import RunResult, load_run_file, run_experiment
-from parapose.runlog import RunLog, read_run_log
+from parapose.run.log import RunLog, read_run_log
 
 HOME_POSE = np.array([0.0, 0.0, 0.1185, 0.0, 0.0, 0.0])
 """The home pose of the thesis robot (m, rad): where the emulated robot rests before a command."""

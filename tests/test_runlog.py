@@ -1,4 +1,4 @@
-"""parapose.runlog: the runtime's MCAP log read back from synthetic logs of known content."""
+"""parapose.run.log: the runtime's MCAP log read back from synthetic logs of known content."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from parapose.errors import RunLogError
-from parapose.runlog import read_run_log
+from parapose.run.log import read_run_log
 from runlog_synth import EPOCH_OFFSET_NS, moving_run, write_log
 
 

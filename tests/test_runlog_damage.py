@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from parapose import Robot, _core
 from parapose.cli.main import main
 from parapose.errors import RunLogError
-from parapose.runlog import MCAP_MAGIC, RunLog, log_is_finalised, read_run_log
+from parapose.run.log import MCAP_MAGIC, RunLog, log_is_finalised, read_run_log
 
 
 class _RobotAtHome:

@@ -12,9 +12,9 @@ import pytest
 from parapose.cli.main import main
 from parapose.emulate.truth import TruthRecorder, TruthRecording
 from parapose.errors import InvalidInputError, RunLogError
-from parapose.runlog import read_run_log
-from parapose.runmetrics import run_metrics
-from parapose.simulation import METRICS
+from parapose.run.log import read_run_log
+from parapose.run.metrics import run_metrics
+from parapose.sim.metrics import METRICS
 from runlog_synth import EPOCH_OFFSET_NS, START_NS, SyntheticRun, write_log
 
 PERIOD_NS = 1_000_000

@@ -16,7 +16,8 @@ import parapose
 from parapose import Scenario, ScenarioError, SimulationResult, simulate, simulate_batch
 from parapose.cli.main import main
 from parapose.scenario import ControllerConfig
-from parapose.simulation import AXES, METRICS, UNITS, compare
+from parapose.sim.metrics import AXES, METRICS, UNITS
+from parapose.sim.simulation import compare
 
 SHORT_S = 2.0
 SAMPLES = 2001

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from parapose.runlog import read_run_log
+from parapose.run.log import read_run_log
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benches"))
 from bench_soak import figures, soak

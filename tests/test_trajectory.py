@@ -1,4 +1,4 @@
-"""Tests of `parapose.trajectory`: the Trajectory object, CSV import, resampling, jerk-limited moves,
+"""Tests of `parapose.sim.trajectory`: the Trajectory object, CSV import, resampling, jerk-limited moves,
 feasibility checks, and the `thesis-as-built` preset robot with the thesis trajectories."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 import parapose
 from parapose import InvalidInputError, Robot, Trajectory, UnreachablePoseError
 from parapose.posecsv import write_pose_csv
-from parapose.trajectory import jerk_limited_move, load_trajectory_csv, thesis_names, thesis_trajectory
+from parapose.sim.trajectory import jerk_limited_move, load_trajectory_csv, thesis_names, thesis_trajectory
 
 HOME = np.array([0.0, 0.0, 0.1185, 0.0, 0.0, 0.0])
 LIMIT_SLACK = 1 + 1e-6

@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from parapose.cli.main import main
-from parapose.parallel import cluster
+from parapose.optimize.parallel import cluster
 from parapose.scenario import ScenarioError, load_controller
-from parapose.simulation import AXES, simulate, simulate_batch
+from parapose.sim.metrics import AXES
+from parapose.sim.simulation import simulate, simulate_batch
 from parapose.tune import (
     PENALTY,
     TuningError,

@@ -5,7 +5,7 @@ The public API, in SI units (m, rad, s):
 - :class:`Robot` — a validated robot (``Robot.preset("thesis")``, ``Robot.from_toml(path)``) with
   its kinematics: ``ik``, ``fk``, ``jacobian``, ``condition_number``, ``singularity``,
   ``check_trajectory``, ``workspace``.
-- :mod:`parapose.trajectory` — trajectories: the thesis's, CSV files, jerk-limited moves.
+- :mod:`parapose.sim.trajectory` — trajectories: the thesis's, CSV files, jerk-limited moves.
 - :mod:`parapose.actuators` — the linear and nonlinear BLDC models behind the PD servo, and
   their responses.
 - :func:`simulate` / :func:`simulate_batch` — the closed-loop digital twin on a :class:`Scenario`
@@ -38,18 +38,20 @@ if TYPE_CHECKING:
         SingularPoseError,
         UnreachablePoseError,
     )
-    from .feasibility import TrajectoryFailure, TrajectoryReport
-    from .robot import Assessment, FkResult, IkResult, Robot, SingularityReport
+    from .robot.feasibility import TrajectoryFailure, TrajectoryReport
+    from .robot.results import Assessment, FkResult, IkResult, SingularityReport
+    from .robot.robot import Robot
+    from .robot.workspace import Workspace, WorkspaceSlice
     from .scenario import Scenario, ScenarioError, list_controllers, list_scenarios
-    from .simulation import SimulationResult, simulate, simulate_batch
-    from .trajectory import (
+    from .sim.result import SimulationResult
+    from .sim.simulation import simulate, simulate_batch
+    from .sim.trajectory import (
         Trajectory,
         jerk_limited_move,
         load_trajectory_csv,
         thesis_names,
         thesis_trajectory,
     )
-    from .workspace import Workspace, WorkspaceSlice
 
 _WHERE = {
     "actuators": "",
@@ -67,15 +69,17 @@ _WHERE = {
         ),
         "errors",
     ),
-    **dict.fromkeys(("TrajectoryFailure", "TrajectoryReport"), "feasibility"),
-    **dict.fromkeys(("Assessment", "FkResult", "IkResult", "Robot", "SingularityReport"), "robot"),
+    **dict.fromkeys(("TrajectoryFailure", "TrajectoryReport"), "robot.feasibility"),
+    **dict.fromkeys(("Assessment", "FkResult", "IkResult", "SingularityReport"), "robot.results"),
+    "Robot": "robot.robot",
     **dict.fromkeys(("Scenario", "ScenarioError", "list_controllers", "list_scenarios"), "scenario"),
-    **dict.fromkeys(("SimulationResult", "simulate", "simulate_batch"), "simulation"),
+    "SimulationResult": "sim.result",
+    **dict.fromkeys(("simulate", "simulate_batch"), "sim.simulation"),
     **dict.fromkeys(
         ("Trajectory", "jerk_limited_move", "load_trajectory_csv", "thesis_names", "thesis_trajectory"),
-        "trajectory",
+        "sim.trajectory",
     ),
-    **dict.fromkeys(("Workspace", "WorkspaceSlice"), "workspace"),
+    **dict.fromkeys(("Workspace", "WorkspaceSlice"), "robot.workspace"),
 }
 """Public name → the submodule that defines it (``""``: the name is the submodule)."""
 

@@ -154,7 +154,7 @@ class ProtocolError(ParaposeError, ValueError):
 
 
 class RunLogError(ParaposeError):
-    """The MCAP log of a run cannot be read, or not completely (``parapose.runlog``).
+    """The MCAP log of a run cannot be read, or not completely (``parapose.run.log``).
 
     ``code`` is one of ``missing_file``, ``not_mcap`` (no MCAP magic: another kind of file),
     ``truncated_log`` (the file ends before its footer: the run was cut), ``corrupt_log`` (a record
@@ -173,3 +173,11 @@ class RunLogError(ParaposeError):
     def __init__(self, message: str, *, code: str, log: object | None = None) -> None:
         super().__init__(message, code=code)
         self.log = log
+
+
+class RunError(ParaposeError, ValueError):
+    """A run refused before any motion (a driver that cannot be opened, a robot that does not answer,
+    a setting the runtime refused); ``code`` is the runtime's (``tracker_unavailable``,
+    ``actuators_unavailable``, ``no_initial_state``, ``infeasible_setpoint``, ...)."""
+
+    code = "run_refused"

@@ -48,8 +48,8 @@ from .ranges import (
     Range,
     too_many_samples,
 )
-from .robot import Robot
-from .trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
+from .robot.robot import Robot
+from .sim.trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
 
 if sys.version_info >= (3, 11):
     import tomllib

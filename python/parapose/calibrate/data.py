@@ -143,7 +143,7 @@ def read_measurements(
         ``mismatched_rows``; for an MCAP log ``no_poses``, ``no_angles``, ``mismatched_timestamps``,
         ``no_still_samples`` (:func:`parapose.calibrate.logdata.measurements_from_log`).
     RunLogError
-        An MCAP file that is missing or not MCAP (:func:`parapose.runlog.read_run_log`).
+        An MCAP file that is missing or not MCAP (:func:`parapose.run.log.read_run_log`).
     """
     file = Path(path)
     reader = _SOURCES.get(file.suffix.lower())
@@ -205,7 +205,7 @@ def _read_mcap(path: Path, poses_path: Path | None) -> Measurements:
         raise InvalidInputError(
             f"{path}: an MCAP log carries both the angles and the poses; give no separate pose file"
         )
-    from ..runlog import read_run_log
+    from ..run.log import read_run_log
     from .logdata import measurements_from_log
 
     # A log cut short still pairs its samples correctly: read what is readable.

@@ -16,7 +16,6 @@ import dataclasses
 import math
 import os
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -24,18 +23,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import CalibrationError, InvalidInputError
-from ..robot import Robot
+from ..robot.robot import Robot
 from ..scenario import Scenario, load_scenario
-from ..simulation import SimulationResult, simulate
-from ..trajectory import Trajectory, jerk_limited_move
+from ..sim.result import SimulationResult
+from ..sim.simulation import simulate
 from .data import Measurements
+from .drive import EMULATOR_DRIVE, TWIN_DRIVE, DriveSettings, EmulatedCalibration, plan_tour
+from .emulators import RuntimeSettings, calibrate_on_emulators
 from .plan import CalibrationPlan, PlanLimits, plan_poses, sample_candidates
-from .solve import CalibrationResult, calibrate
-from .validation import Validation
+from .solve import calibrate
 
 if TYPE_CHECKING:
-    from ..runmetrics import RunMetrics
-    from .emulators import RuntimeSettings
+    from ..run.metrics import RunMetrics
 
 EMULATION_PLAN_LIMITS = PlanLimits(min_margin=0.4, limit_margin_rad=math.radians(20.0))
 """The plan's feasibility margins when the robot is not its model: IK margin 0.4 and 20° inside the
@@ -45,97 +44,15 @@ the as-built twin cannot reach some poses planned on the ruler model)."""
 
 __all__ = [
     "EMULATION_PLAN_LIMITS",
-    "EMULATOR_DRIVE",
-    "DriveSettings",
-    "EmulatedCalibration",
     "drive_plan",
     "emulate_calibration",
 ]
 
 
-@dataclass(frozen=True)
-class DriveSettings:
-    """How the plan is driven (SI).
-
-    Attributes
-    ----------
-    dwell_s : float
-        Rest at each pose before the next move, s.
-    average_s : float
-        The end of the dwell over which angles and tracker pose are averaged, s (< ``dwell_s``).
-    max_velocity, max_acceleration, max_jerk : tuple of 2 float
-        Limits of the moves: (position in m/s…, angles in rad/s…).
-    controller : str
-        The controller that holds the poses (any preset; the pairs are valid wherever it puts the
-        platform, since the angles are measured, not commanded).
-    """
-
-    dwell_s: float = 0.8
-    average_s: float = 0.4
-    max_velocity: tuple[float, float] = (0.02, 0.2)
-    max_acceleration: tuple[float, float] = (0.1, 1.0)
-    max_jerk: tuple[float, float] = (1.0, 10.0)
-    controller: str = "open-loop"
-
-    def limits(self, index: int) -> NDArray[np.float64]:
-        """Per-axis limit array (6,) of the pair ``index`` (0 velocity, 1 acceleration, 2 jerk)."""
-        position, angle = (self.max_velocity, self.max_acceleration, self.max_jerk)[index]
-        return np.array([position] * 3 + [angle] * 3)
-
-
-EMULATOR_DRIVE = DriveSettings(
-    dwell_s=2.0,
-    average_s=1.0,
-    max_velocity=(0.03, 0.2),
-    max_acceleration=(0.3, 2.0),
-    max_jerk=(3.0, 20.0),
-    controller="open-loop",
-)
-"""The drive on the emulators. A sample counts only when the joints held still over the 0.4 s
-around it (:mod:`parapose.calibrate.logdata`), and the actuators' PD servo with the motors' friction
-takes about 0.7 s to bring a joint to rest after a move (it creeps at ~0.01 rad/s before): a 2 s
-dwell leaves about 1.1 s of still samples (some 30 at 29 Hz; 0.8 s left almost none). The moves are
-faster than the twin's default (the runtime refuses a tour whose joints would exceed 120 deg/s, so
-the angular speed stays at 0.2 rad/s). ``average_s`` is not used there (every still sample of the
-dwell is averaged) nor ``controller`` (the runtime's is
-:class:`~parapose.calibrate.emulators.RuntimeSettings`'s)."""
-
-
-def _tour(
-    home: NDArray[np.float64], poses: NDArray[np.float64], rate_hz: float, drive: DriveSettings
-) -> tuple[Trajectory, list[float]]:
-    """The trajectory from ``home`` to each pose and back (the straight line between two plan poses
-    can leave the workspace; the one from home to a feasible pose stays near it), with a dwell at
-    each pose, and the time at which each dwell ends."""
-    dt = 1.0 / rate_hz
-    times: list[NDArray[np.float64]] = [np.zeros(1)]
-    samples: list[NDArray[np.float64]] = [home[None, :]]
-    dwell_ends: list[float] = []
-    t0 = 0.0
-    dwell = max(1, round(drive.dwell_s * rate_hz))
-    limits = drive.limits(0), drive.limits(1), drive.limits(2)
-
-    def move(start: NDArray[np.float64], goal: NDArray[np.float64]) -> None:
-        nonlocal t0
-        path = jerk_limited_move(start, goal, *limits, rate_hz)
-        times.append(t0 + path.times[1:])
-        samples.append(path.poses[1:])
-        t0 += float(path.times[-1])
-
-    for goal in poses:
-        move(home, goal)
-        times.append(t0 + dt * np.arange(1, dwell + 1, dtype=np.float64))
-        samples.append(np.repeat(goal[None, :], dwell, axis=0))
-        t0 += dwell * dt
-        dwell_ends.append(t0)
-        move(goal, home)
-    return Trajectory("calibration-plan", np.concatenate(times), np.concatenate(samples)), dwell_ends
-
-
 def drive_plan(
     scenario: Scenario,
     poses: NDArray[np.float64],
-    drive: DriveSettings = DriveSettings(),
+    drive: DriveSettings = TWIN_DRIVE,
     seed: int | None = None,
 ) -> tuple[Measurements, SimulationResult]:
     """Drive the scenario's twin through ``poses`` (N, 6) and record one measurement per pose.
@@ -144,7 +61,9 @@ def drive_plan(
     poses) and the run itself.
     """
     rate_hz = 1.0 / scenario.step_s
-    trajectory, dwell_ends = _tour(scenario.model.home, np.asarray(poses, dtype=np.float64), rate_hz, drive)
+    trajectory, dwell_ends = plan_tour(
+        scenario.model.home, np.asarray(poses, dtype=np.float64), rate_hz, drive
+    )
     tour = dataclasses.replace(
         scenario, csv_trajectory=trajectory, duration_s=trajectory.duration, disturbances=()
     )
@@ -163,39 +82,6 @@ def drive_plan(
         source=f"twin of {scenario.name}",
     )
     return data, result
-
-
-@dataclass(frozen=True)
-class EmulatedCalibration:
-    """The outcome of :func:`emulate_calibration`.
-
-    Attributes
-    ----------
-    plan : CalibrationPlan
-        The calibration poses.
-    validation_poses : ndarray, shape (M, 6)
-        The held-out poses (feasible random poses of the same box: they are not fitted, so they need
-        no conditioning), m and rad.
-    data, held_out : Measurements
-        What driving them recorded.
-    result : CalibrationResult
-        The fit (``result.robot`` is the calibrated robot).
-    validation : Validation
-        Before/after pose errors on the held-out poses against the twin's true pose.
-    experiment : dict
-        ``{"ruler": result, "calibrated": result}``: the scenario's trajectory with each model, per
-        controller (``{controller: {...}}``); a :class:`~parapose.simulation.SimulationResult` on the
-        twin, a :class:`~parapose.runmetrics.RunMetrics` (against the true pose) on the emulators. Both
-        have ``metrics[axis]["steady_state"]``.
-    """
-
-    plan: CalibrationPlan
-    validation_poses: NDArray[np.float64]
-    data: Measurements
-    held_out: Measurements
-    result: CalibrationResult
-    validation: Validation
-    experiment: dict[str, dict[str, SimulationResult | RunMetrics]]
 
 
 def _plan_poses(
@@ -250,8 +136,6 @@ def emulate_calibration(
     ruler = nominal if isinstance(nominal, Robot) else Robot.preset(nominal)
     plan, validation_poses = _plan_poses(ruler, n, validation_n, seed, limits, say)
     if emulators:
-        from .emulators import RuntimeSettings, calibrate_on_emulators
-
         assert out_dir is not None
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,7 @@
 """The calibration loop through the real runtime and the emulator processes (issue 6): what a user runs
 before touching hardware.
 
-:func:`drive_plan_through_run` writes the plan's tour (:func:`parapose.calibrate.emulate._tour`: a
+:func:`drive_plan_through_run` writes the plan's tour (:func:`parapose.calibrate.drive.plan_tour`: a
 jerk-limited move from home to each pose, a dwell, back) as a CSV trajectory and a run file, and runs it
 with :func:`parapose.run.run_experiment` against an :class:`~parapose.emulate.session.EmulatorSession`
 (the robot emulator's plant, the tracker emulator's serial frames, actuators over UDP). The
@@ -15,7 +15,7 @@ tracker emulator's truth recording, read when the session has ended) is attached
 capture instant and averaged the same way, for validation.
 
 :func:`experiment_through_run` runs a thesis trajectory through the runtime with a model robot and
-scores it against the true pose (:func:`parapose.runmetrics.run_metrics`).
+scores it against the true pose (:func:`parapose.run.metrics.run_metrics`).
 """
 
 from __future__ import annotations
@@ -34,14 +34,14 @@ from numpy.typing import NDArray
 from ..emulate.session import EmulatorSession, SessionSettings
 from ..emulate.truth import TruthRecording, read_truth
 from ..errors import CalibrationError
-from ..robot import Robot
+from ..robot.robot import Robot
 from ..run import RunError, RunResult, load_run_file, print_status, run_experiment
-from ..runlog import RunLog, read_run_log
-from ..runmetrics import RunMetrics, run_metrics
-from ..simulation import SimulationResult
-from ..trajectory import Trajectory
+from ..run.log import RunLog, read_run_log
+from ..run.metrics import RunMetrics, run_metrics
+from ..sim.result import SimulationResult
+from ..sim.trajectory import Trajectory
 from .data import Measurements
-from .emulate import EMULATOR_DRIVE, DriveSettings, EmulatedCalibration, _tour
+from .drive import EMULATOR_DRIVE, DriveSettings, EmulatedCalibration, plan_tour
 from .logdata import measurements_from_log
 from .plan import CalibrationPlan
 from .solve import calibrate
@@ -374,7 +374,7 @@ def calibrate_on_emulators(
     truth_path = out / "truth.csv"
     n = plan.poses.shape[0]
     poses = np.vstack([plan.poses, validation_poses])
-    tour, dwell_ends = _tour(ruler.home, poses, RATE_HZ, drive)
+    tour, dwell_ends = plan_tour(ruler.home, poses, RATE_HZ, drive)
     session_settings = SessionSettings(
         scenario=scenario, tracker_seed=seed, record_truth=truth_path, realtime=runtime.realtime
     )

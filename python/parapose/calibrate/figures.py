@@ -1,7 +1,7 @@
 """Calibration figures (matplotlib, no pyplot): residuals before/after and the singular values.
 
-Like :mod:`parapose.plots`, every function returns a :class:`matplotlib.figure.Figure`; write it with
-:func:`parapose.plots.save_figure`.
+Like :mod:`parapose.sim.plots`, every function returns a :class:`matplotlib.figure.Figure`; write it with
+:func:`parapose.sim.plots.save_figure`.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ while the robot holds still (the ``.mcap`` source of :func:`parapose.calibrate.r
 Pairing: a tracker sample was captured ``tracker_latency_s`` (the log's metadata) before it arrived,
 so its angles are the measured actuator angles (``/actuators/state``) linearly interpolated at
 ``arrival_ns − tracker_latency_s`` on the ticks' ``CLOCK_MONOTONIC`` instants
-(:attr:`parapose.runlog.RunLog.monotonic_ns`).
+(:attr:`parapose.run.log.RunLog.monotonic_ns`).
 
 Stillness rule: a calibration plan holds each pose (``parapose.calibrate.emulate`` dwells 0.8 s and
 averages 0.4 s of it, what a calibration routine on the real robot records). A sample counts when,
@@ -24,14 +24,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import CalibrationError
-from ..runlog import RunLog
+from ..run.log import RunLog
 from .data import Measurements
 
 __all__ = ["MAX_JOINT_SPEED_RAD_S", "STILL_WINDOW_S", "measurements_from_log", "still_samples"]
 
 STILL_WINDOW_S = 0.4
 """How long around its capture instant (centred) a sample's joints must hold still, s (the
-averaging window of :class:`parapose.calibrate.emulate.DriveSettings`)."""
+averaging window of :class:`parapose.calibrate.drive.DriveSettings`)."""
 MAX_JOINT_SPEED_RAD_S = 0.005
 """Largest fitted joint speed over the window for a still robot, rad/s (0.29 deg/s)."""
 _MIN_WINDOW_TICKS = 3

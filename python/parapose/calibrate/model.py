@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import CalibrationError
-from ..robot import Robot
+from ..robot.robot import Robot
 from .frames import compose, from_matrices, rotation_matrices, wrap_angle
 from .parameters import ParameterSpace
 

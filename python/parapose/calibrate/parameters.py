@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..config import RobotSpec
 from ..errors import CalibrationError
-from ..robot import Robot
+from ..robot.robot import Robot
 
 __all__ = ["FRAME_AXES", "Parameter", "ParameterSpace"]
 

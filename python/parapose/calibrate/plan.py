@@ -26,7 +26,7 @@ from ..config import RobotSpec
 from ..errors import CalibrationError, InvalidInputError
 from ..posecsv import read_angle_csv, read_pose_csv, write_pose_csv
 from ..ranges import CALIBRATION_CANDIDATES, CALIBRATION_POSES, require
-from ..robot import Robot
+from ..robot.robot import Robot
 from .identifiability import Identifiability, analyse, require_full_rank
 from .model import MeasurementModel
 from .parameters import ParameterSpace

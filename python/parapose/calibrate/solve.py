@@ -32,7 +32,7 @@ from scipy.spatial.transform import Rotation
 
 from ..config import spec_to_toml
 from ..errors import CalibrationError
-from ..robot import Robot
+from ..robot.robot import Robot
 from .data import Measurements
 from .frames import compose, pose_error
 from .identifiability import Identifiability, analyse, require_full_rank

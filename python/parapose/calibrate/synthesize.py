@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import CalibrationError, InvalidInputError
-from ..robot import Robot
+from ..robot.robot import Robot
 from .data import Measurements
 from .frames import compose
 from .model import predict_platform

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..robot import Robot
+from ..robot.robot import Robot
 from .frames import compose, invert, pose_error
 from .model import predict_platform
 

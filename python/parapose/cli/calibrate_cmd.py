@@ -25,13 +25,14 @@ from parapose.calibrate import (
     synthesize,
     write_measurements_csv,
 )
-from parapose.calibrate.emulate import EMULATOR_DRIVE, DriveSettings, emulate_calibration, experiment_rows
+from parapose.calibrate.drive import EMULATOR_DRIVE, DriveSettings
+from parapose.calibrate.emulate import emulate_calibration, experiment_rows
 from parapose.calibrate.emulators import RuntimeSettings
 from parapose.calibrate.figures import pose_error_figure, singular_value_figure
 from parapose.calibrate.synthesize import DEFAULT_MRAD_PER_MM, with_zero_offsets
 from parapose.calibrate.validation import PoseErrors
 from parapose.config import preset_names
-from parapose.plots import save_figure
+from parapose.sim.plots import save_figure
 
 from .common import (
     POSE_HELP,

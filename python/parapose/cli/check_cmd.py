@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 
 from parapose.errors import InvalidInputError
-from parapose.feasibility import TrajectoryFailure, TrajectoryReport
-from parapose.robot import Robot
-from parapose.trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
+from parapose.robot.feasibility import TrajectoryFailure, TrajectoryReport
+from parapose.robot.robot import Robot
+from parapose.sim.trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
 
 from .common import (
     Report,

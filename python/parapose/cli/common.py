@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from parapose.config import preset_names
 from parapose.errors import RobotConfigError
-from parapose.robot import Robot
+from parapose.robot.robot import Robot
 
 __all__ = [
     "POSE_HELP",

@@ -22,11 +22,11 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from parapose.robot import Robot
+from parapose.robot.robot import Robot
 from parapose.run import RunResult
 from parapose.run.compare import DEMO_CONTROLLERS, compare_on_emulators, run_summary
 from parapose.scenario import Scenario, controller_preset_names
-from parapose.trajectory import Trajectory, thesis_names, thesis_trajectory
+from parapose.sim.trajectory import Trajectory, thesis_names, thesis_trajectory
 
 from .check_cmd import feasibility
 from .common import (
@@ -38,7 +38,7 @@ from .common import (
     output_dir,
     to_json,
 )
-from .simulate_cmd import MetricRow, _reference_json, comparison_table, run_comparison
+from .simulate_cmd import MetricRow, reference_json, comparison_table, run_comparison
 from .workspace_cmd import summary_table, write_workspace
 
 __all__ = [
@@ -406,7 +406,7 @@ def _robot(out: Path, duration_s: float) -> tuple[dict[str, Any], list[str], lis
     data = {
         "duration_s": duration_s,
         "runs": summaries,
-        "reference": [_reference_json(reference) for reference in measured],
+        "reference": [reference_json(reference) for reference in measured],
         "bounds": {"thesis_pi_tracker_m": THESIS_PI_BOUND_M, "best_true_m": BEST_BOUND_M},
         "passed": not problems,
     }

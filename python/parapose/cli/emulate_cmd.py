@@ -28,7 +28,7 @@ what it did (with --json: the output, the device, the source address and the cou
 
 --record-truth PATH writes every true pose received to a CSV (capture_ns = CLOCK_MONOTONIC of the
 robot emulator, x y z in m, alpha beta gamma in rad; written in chunks and at exit, also on SIGTERM
-and SIGINT), to score a run against the truth: parapose.runmetrics.run_metrics(log, truth=read_truth(PATH)).
+and SIGINT), to score a run against the truth: parapose.run.metrics.run_metrics(log, truth=read_truth(PATH)).
 
 examples:
   parapose emulate tracker --source-port 9001

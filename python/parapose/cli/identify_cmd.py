@@ -20,7 +20,7 @@ from parapose.identify import (
     record_synthetic,
 )
 from parapose.identify.results import PARAMETERS_FILE
-from parapose.parallel import cluster
+from parapose.optimize.parallel import cluster
 
 from .common import (
     Report,

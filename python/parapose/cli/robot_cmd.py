@@ -11,7 +11,8 @@ from numpy.typing import NDArray
 
 from parapose.config import preset_names
 from parapose.errors import UnreachablePoseError
-from parapose.robot import LEG_STATUS_NAMES, Robot
+from parapose.robot.results import LEG_STATUS_NAMES
+from parapose.robot.robot import Robot
 
 from .common import (
     POSE_HELP,

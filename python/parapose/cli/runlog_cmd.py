@@ -9,9 +9,9 @@ from typing import Any
 import numpy as np
 
 from parapose.emulate.truth import read_truth
-from parapose.runlog import RunLog, read_run_log
-from parapose.runmetrics import RunMetrics, run_metrics
-from parapose.simulation import AXES
+from parapose.run.log import RunLog, read_run_log
+from parapose.run.metrics import RunMetrics, run_metrics
+from parapose.sim.metrics import AXES
 
 from .common import Report, UsageError, add_common_arguments, finite_float, format_table
 

@@ -10,7 +10,9 @@ from pathlib import Path
 from typing import Any
 
 from parapose.scenario import Reference, Scenario, list_controllers, list_scenarios, load_scenario
-from parapose.simulation import AXES, UNITS, SimulationResult, compare, save_comparison, simulate
+from parapose.sim.metrics import AXES, UNITS
+from parapose.sim.result import SimulationResult
+from parapose.sim.simulation import compare, save_comparison, simulate
 
 from .common import Report, UsageError, add_common_arguments, finite_float, format_table, output_dir, to_json
 
@@ -113,7 +115,7 @@ def _status_cell(result: SimulationResult) -> str:
     return "completed" if result.completed else f"{result.status} at {result.stop_time_s:.3f} s"
 
 
-def _reference_json(reference: Reference) -> dict[str, Any]:
+def reference_json(reference: Reference) -> dict[str, Any]:
     """A published row in the metric units (mm, rad), values not published as None."""
 
     def per_axis(values: tuple[float, ...]) -> dict[str, float | None]:
@@ -152,7 +154,7 @@ def comparison_table(
             cells = [_cell(_cli_value(metrics[name][metric], axis)) for axis, name in enumerate(AXES)]
         rows.append((label, *cells, status))
     for reference in references:
-        published = _reference_json(reference)[metric]
+        published = reference_json(reference)[metric]
         if any(value is not None for value in published.values()):
             cells = [_cell(_cli_value(published[name], axis)) for axis, name in enumerate(AXES)]
             rows.append((reference.label, *cells, "published"))
@@ -180,7 +182,7 @@ def comparison_report(
         "duration_s": results[0].duration_s,
         "seed": results[0].seed,
         "runs": [result.to_dict() for result in results],
-        "reference": [_reference_json(reference) for reference in scenario.references],
+        "reference": [reference_json(reference) for reference in scenario.references],
         "units": UNITS,
         "files": list(files),
     }
@@ -226,7 +228,7 @@ def run_comparison(
     """Run and tabulate a comparison; write ``compare.json`` into ``out``.
 
     With ``figures`` also ``compare.png`` and ``<controller>/metrics.json`` (and the figures of
-    the controllers in ``figures_of``, default all; :func:`parapose.simulation.save_comparison`).
+    the controllers in ``figures_of``, default all; :func:`parapose.sim.simulation.save_comparison`).
     ``progress`` prints one line per finished run on stderr.
     """
     results = compare(

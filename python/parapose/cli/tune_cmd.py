@@ -7,8 +7,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from parapose.parallel import cluster
-from parapose.simulation import AXES, UNITS
+from parapose.optimize.parallel import cluster
+from parapose.sim.metrics import AXES, UNITS
 from parapose.tune import BASELINE, DEFAULT_BOUNDS, GAIN_UNITS, KINDS, OBJECTIVES, TuningResult, tune
 
 from .common import (

@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from parapose.robot import Robot
-from parapose.workspace import Workspace, WorkspaceSlice
+from parapose.robot.robot import Robot
+from parapose.robot.workspace import Workspace, WorkspaceSlice
 
 from .common import (
     Report,

@@ -32,7 +32,7 @@ from typing import Any
 from .. import _core
 from ..errors import ParaposeError
 from ..scenario import Scenario, load_scenario
-from ..simulation import _actuator_arguments
+from ..sim.simulation import actuator_arguments
 
 __all__ = ["DEFAULT_BIND", "DEFAULT_SCENARIO", "RobotEmulator", "RobotEmulatorError", "parse_address"]
 
@@ -135,7 +135,7 @@ class RobotEmulator:
         try:
             self._core = _core.RobotEmulator(
                 self.scenario.plant._model,
-                _actuator_arguments(self.scenario),
+                actuator_arguments(self.scenario),
                 bind=bind,
                 rate_hz=float(rate_hz),
                 pose_to=pose_to,

@@ -53,7 +53,7 @@ class SessionSettings:
     watchdog_s : float
         The robot emulator's command watchdog, s.
     record_truth : path-like or None
-        Where the tracker emulator writes the true poses it receives (CSV, ``parapose.runlog``).
+        Where the tracker emulator writes the true poses it receives (CSV, ``parapose.run.log``).
     realtime : bool
         Ask for SCHED_FIFO for both emulators (and locked memory for the robot emulator's loop); a
         refusal is not fatal.

@@ -11,7 +11,7 @@ conventions, ``#`` comment lines, the unit in every header cell)::
     123456789012,0.0,0.01,0.1185,0.0,0.0,0.0
 
 :func:`read_truth` reads it back; :func:`truth_at` interpolates it at other instants of the same
-clock (the ticks of a run on the same machine: :attr:`parapose.runlog.RunLog.monotonic_ns`).
+clock (the ticks of a run on the same machine: :attr:`parapose.run.log.RunLog.monotonic_ns`).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@
 norms ``‖θ_sim − θ_measured‖₂`` (rad) ``(K, E)``, one column per experiment, through
 ``_core.motor_error_norms`` (rayon over the candidates, GIL released). A refused or diverging
 candidate gets :data:`PENALTY` (finite), never NaN. :class:`BatchProblem` is the pymoo problem whose
-``_evaluate(X, out)`` does that through :func:`parapose.parallel.evaluate_population` (in process or
+``_evaluate(X, out)`` does that through :func:`parapose.optimize.parallel.evaluate_population` (in process or
 on a Dask cluster; a row's result depends only on that row). :func:`polish` refines a point with
 SciPy's ``least_squares`` on the stacked residuals, its Jacobian from one batched call of
 forward-difference neighbours.
@@ -24,7 +24,7 @@ from scipy.optimize import least_squares
 
 from .. import _core
 from ..actuators import NonlinearMotor, Servo
-from ..parallel import evaluate_population
+from ..optimize.parallel import evaluate_population
 from .experiment import Experiment
 from .space import ParameterSpace
 

@@ -1,7 +1,7 @@
 """Figures of an identification: fitted vs measured responses and their errors per experiment
 (thesis fig. 3.6–3.11, 3.13–3.24), and the Pareto fronts with points A, B, C (fig. 3.12).
 
-Built with matplotlib's object API (no pyplot), saved as PNG by :func:`parapose.plots.save_figure`.
+Built with matplotlib's object API (no pyplot), saved as PNG by :func:`parapose.sim.plots.save_figure`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from ..plots import save_figure
+from ..sim.plots import save_figure
 
 if TYPE_CHECKING:
     from .results import IdentificationResult

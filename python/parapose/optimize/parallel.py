@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ParaposeError
+from ..errors import ParaposeError
 
 __all__ = ["ClusterError", "cluster", "evaluate_population"]
 

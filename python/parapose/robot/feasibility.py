@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import UnreachablePoseError
+from ..errors import UnreachablePoseError
 
 __all__ = ["TrajectoryFailure", "TrajectoryReport"]
 

@@ -9,16 +9,15 @@ returns the same leading shape.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _core
-from ._arrays import as_rows, as_vector
-from .config import RobotSpec, load_preset, load_robot_file, parse_robot_toml, spec_to_toml, toml_key
-from .errors import (
+from .. import _core
+from .._arrays import as_rows, as_vector
+from ..config import RobotSpec, load_preset, load_robot_file, parse_robot_toml, spec_to_toml, toml_key
+from ..errors import (
     ForwardKinematicsError,
     InvalidInputError,
     RobotConfigError,
@@ -26,113 +25,19 @@ from .errors import (
     UnreachablePoseError,
 )
 from .feasibility import TrajectoryReport
+from .results import (
+    FK_STATUS_NAMES,
+    SINGULARITY_NAMES,
+    Assessment,
+    FkResult,
+    IkResult,
+    SingularityReport,
+)
 from .workspace import Workspace, sample_workspace
 
-__all__ = ["Assessment", "FkResult", "IkResult", "Robot", "SingularityReport"]
-
-#: Per-leg IK status codes of the core (``LegStatus``).
-LEG_STATUS_NAMES = ("ok", "outside_limits", "unreachable", "non_finite", "other_assembly")
-#: FK status codes of the core (``FkStatus``).
-FK_STATUS_NAMES = (
-    "converged",
-    "non_finite_input",
-    "not_converged",
-    "singular",
-    "verification_failed",
-    "stalled",
-)
-#: Singularity kinds of the core (``SingularityKind``).
-SINGULARITY_NAMES = ("none", "serial", "parallel", "both")
+__all__ = ["Robot"]
 
 _LISTED_SAMPLES = 5
-
-
-@dataclass(frozen=True)
-class IkResult:
-    """Inverse kinematics of N poses with per-leg detail.
-
-    Attributes
-    ----------
-    angles : ndarray, shape (N, 6)
-        Actuator angles, rad; NaN for legs that cannot reach the pose.
-    margins : ndarray, shape (N, 6)
-        ``1 - |K|/rho`` per leg: 0 at the serial singularity, negative when unreachable.
-    status : ndarray of uint8, shape (N, 6)
-        Per-leg code, see :data:`LEG_STATUS_NAMES`.
-    """
-
-    angles: NDArray[np.float64]
-    margins: NDArray[np.float64]
-    status: NDArray[np.uint8]
-
-    @property
-    def ok(self) -> NDArray[np.bool_]:
-        """Per sample: every leg reachable and within its limits, shape (N,)."""
-        return np.asarray((self.status == 0).all(axis=1))
-
-
-@dataclass(frozen=True)
-class Assessment(IkResult):
-    """IK of N poses plus their conditioning (see :meth:`Robot.assess`).
-
-    Attributes
-    ----------
-    condition : ndarray, shape (N,)
-        Condition number of ``dtheta/dpose``, rotations scaled by the platform radius; ``inf``
-        where unreachable or at a serial singularity.
-    parallel_condition : ndarray, shape (N,)
-        Condition number of the normalised platform Jacobian (large near a parallel singularity).
-    """
-
-    condition: NDArray[np.float64]
-    parallel_condition: NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class FkResult:
-    """Forward kinematics of N angle sets.
-
-    Attributes
-    ----------
-    poses : ndarray, shape (N, 6)
-        Verified poses, m and rad; NaN rows where the solve failed.
-    iterations : ndarray of uint32, shape (N,)
-        Newton steps per solve.
-    status : ndarray of uint8, shape (N,)
-        Solver code per sample, see :data:`FK_STATUS_NAMES`.
-    """
-
-    poses: NDArray[np.float64]
-    iterations: NDArray[np.uint32]
-    status: NDArray[np.uint8]
-
-    @property
-    def ok(self) -> NDArray[np.bool_]:
-        """Per sample: converged and verified, shape (N,)."""
-        return np.asarray(self.status == 0)
-
-
-@dataclass(frozen=True)
-class SingularityReport:
-    """Singularity classification of one pose.
-
-    Attributes
-    ----------
-    kind : str
-        ``"none"``, ``"serial"`` (a crank and its coupler aligned), ``"parallel"`` (the platform
-        Jacobian singular) or ``"both"``.
-    serial_legs : tuple of int
-        1-based legs at a serial singularity.
-    min_margin : float
-        Smallest IK margin over the legs.
-    parallel_condition : float
-        Condition number of the normalised platform Jacobian (infinite at a parallel singularity).
-    """
-
-    kind: str
-    serial_legs: tuple[int, ...]
-    min_margin: float
-    parallel_condition: float
 
 
 def _config_error(error: _core.ModelError, source: str) -> RobotConfigError:
@@ -636,5 +541,5 @@ class Robot:
         return TrajectoryReport.from_core(raw, rows.shape[0], time_array)
 
     def workspace(self, **options: Any) -> Workspace:
-        """Constant-orientation workspace slices; see :func:`parapose.workspace.sample_workspace`."""
+        """Constant-orientation workspace slices; see :func:`parapose.robot.workspace.sample_workspace`."""
         return sample_workspace(self, **options)

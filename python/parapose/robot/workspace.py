@@ -9,9 +9,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._arrays import as_vector
-from .errors import InvalidInputError
-from .ranges import WORKSPACE_AXIS_POINTS, WORKSPACE_SLICES
+from .._arrays import as_vector
+from ..errors import InvalidInputError
+from ..ranges import WORKSPACE_AXIS_POINTS, WORKSPACE_SLICES
 
 if TYPE_CHECKING:
     from .robot import Robot

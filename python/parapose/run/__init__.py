@@ -1,9 +1,9 @@
 """Real-time runs on the robot: the run file, the checks and the move to the start, the runtime's loop,
 the results (``parapose run``; ``docs/run-file.md``)."""
 
+from ..errors import RunError
 from .file import DriverSpec, MoveLimits, RunFile, load_run_file, load_run_string
 from .runner import (
-    RunError,
     RunResult,
     StartPlan,
     check_trajectory,

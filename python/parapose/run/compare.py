@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from ..runlog import read_run_log
 from .emulated import run_on_emulators
 from .file import RunFile, load_run_string
+from .log import read_run_log
 from .runner import RunResult
 
 __all__ = [

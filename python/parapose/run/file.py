@@ -40,7 +40,7 @@ from ..ranges import (
     TRACKER_RATE_HZ,
     TRACKER_TIMEOUT_S,
 )
-from ..robot import Robot
+from ..robot.robot import Robot
 from ..scenario import (
     _DEG,
     _HZ,
@@ -62,8 +62,8 @@ from ..scenario import (
     _Unit,
     load_controller,
 )
-from ..simulation import AXES
-from ..trajectory import Trajectory, thesis_trajectory
+from ..sim.metrics import AXES
+from ..sim.trajectory import Trajectory, thesis_trajectory
 
 __all__ = [
     "BAUD_RATES",

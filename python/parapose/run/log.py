@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import RunLogError
+from ..errors import RunLogError
 
 __all__ = ["MCAP_MAGIC", "RunLog", "TrackerSamples", "log_is_finalised", "read_run_log"]
 

@@ -1,6 +1,6 @@
 """The metrics of a run of the runtime (DESIGN.md §7), from its MCAP log: :func:`run_metrics`.
 
-The same metrics, units and formatting as :class:`parapose.simulation.SimulationResult` (the core's
+The same metrics, units and formatting as :class:`parapose.sim.result.SimulationResult` (the core's
 ``pose_metrics``: ``x, y, z`` in mm, angles in rad, ``lag_s`` in s), of the running phase (the
 stopping ramp left out), with the pose setpoint as the reference, against three responses:
 
@@ -25,11 +25,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core
-from .emulate.truth import TruthRecording
-from .errors import InvalidInputError, RunLogError
-from .runlog import RunLog
-from .simulation import UNITS, _metrics_dict, _null_nan
+from .. import _core
+from ..emulate.truth import TruthRecording
+from ..errors import InvalidInputError, RunLogError
+from ..sim.metrics import UNITS, json_nulls, metrics_dict
+from .log import RunLog
 
 __all__ = ["MIN_TRACKER_SAMPLES", "RunMetrics", "run_metrics"]
 
@@ -70,7 +70,7 @@ class RunMetrics:
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON document (NaN as None), with the units."""
-        return _null_nan(
+        return json_nulls(
             {
                 "metrics": self.metrics,
                 "metrics_measured": self.metrics_measured,
@@ -98,7 +98,7 @@ def _metrics(
         )
     except _core.SimulationError as error:
         raise InvalidInputError(f"metrics of the run: {error.args[-1]}") from None
-    return _metrics_dict(raw)
+    return metrics_dict(raw)
 
 
 def _finite(log: RunLog, name: str, values: NDArray[np.float64]) -> None:
@@ -150,7 +150,7 @@ def run_metrics(
     Parameters
     ----------
     log : RunLog
-        :func:`parapose.runlog.read_run_log`'s result.
+        :func:`parapose.run.log.read_run_log`'s result.
     truth : TruthRecording, optional
         The robot emulator's true pose (``parapose emulate tracker --record-truth``).
     steady_state_fraction : float

@@ -11,9 +11,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..emulate.truth import TruthRecording
-from ..errors import InvalidInputError, RunLogError
-from ..runlog import RunLog, read_run_log
-from ..runmetrics import run_metrics
+from ..errors import InvalidInputError, RunError, RunLogError
+from .log import RunLog, read_run_log
+from .metrics import run_metrics
 
 if TYPE_CHECKING:
     from .runner import RunResult
@@ -30,8 +30,6 @@ def trajectory_part(log: RunLog, trajectory_start: int, period_s: float) -> RunL
 def _write_json(result: RunResult, name: str, document: dict[str, Any]) -> None:
     """Write ``name``; an output folder that cannot be written (full, read-only) is a ``RunError``
     ``output_not_written`` that says how the run ended, since the report is not on disk."""
-    from .runner import RunError
-
     path = result.out_dir / name
     try:
         path.write_text(json.dumps(document, indent=2, allow_nan=False) + "\n", encoding="utf-8")
@@ -48,7 +46,7 @@ def _write_json(result: RunResult, name: str, document: dict[str, Any]) -> None:
 
 
 def _figures(result: RunResult, part: RunLog, truth: TruthRecording | None) -> None:
-    from .. import plots  # matplotlib only when figures are asked for
+    from ..sim import plots  # matplotlib only when figures are asked for
 
     running = part.running()
     if len(running) < 2:

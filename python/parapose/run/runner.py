@@ -41,12 +41,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
-from ..errors import ParaposeError, UnreachablePoseError
-from ..feasibility import TrajectoryReport
-from ..runlog import log_is_finalised
-from ..simulation import _null_nan
-from ..trajectory import Trajectory, jerk_limited_move
+from ..errors import ParaposeError, RunError, UnreachablePoseError
+from ..robot.feasibility import TrajectoryReport
+from ..sim.metrics import json_nulls
+from ..sim.trajectory import Trajectory, jerk_limited_move
 from .file import DriverSpec, RunFile, import_driver_module
+from .log import log_is_finalised
 
 __all__ = [
     "RunError",
@@ -80,14 +80,6 @@ _FLAG_FAULT = 1
 """Bit of the actuator state's flags: a fault (docs/wire-formats.md)."""
 _POLL_S = 0.2
 """The status line's refresh interval, s."""
-
-
-class RunError(ParaposeError, ValueError):
-    """A run refused before any motion (a driver that cannot be opened, a robot that does not answer,
-    a setting the runtime refused); ``code`` is the runtime's (``tracker_unavailable``,
-    ``actuators_unavailable``, ``no_initial_state``, ``infeasible_setpoint``, ...)."""
-
-    code = "run_refused"
 
 
 def _refused(error: Exception) -> RunError:
@@ -244,7 +236,7 @@ class RunResult:
     files : list of Path
         What was written.
     metrics : dict or None
-        The metrics of the trajectory part (see :mod:`parapose.runlog`).
+        The metrics of the trajectory part (see :mod:`parapose.run.log`).
     """
 
     run: RunFile
@@ -270,7 +262,7 @@ class RunResult:
     def to_dict(self) -> dict[str, Any]:
         """The JSON document of the run (NaN as None)."""
         plan = self.plan
-        return _null_nan(
+        return json_nulls(
             {
                 "experiment": self.run.name,
                 "source": self.run.source,

@@ -21,14 +21,14 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import FormatStrFormatter, MaxNLocator, NullFormatter
 from numpy.typing import ArrayLike, NDArray
 
-from .simulation import AXES
+from .metrics import AXES
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-    from .robot import Robot
-    from .simulation import SimulationResult
-    from .workspace import Workspace, WorkspaceSlice
+    from ..robot.robot import Robot
+    from ..robot.workspace import Workspace, WorkspaceSlice
+    from .result import SimulationResult
 
 __all__ = [
     "comparison_figure",
@@ -395,7 +395,7 @@ def comparison_figure(results: Sequence[SimulationResult]) -> Figure:
     Parameters
     ----------
     results : sequence of SimulationResult
-        Recorded runs of the same scenario (e.g. :func:`parapose.simulation.compare`'s).
+        Recorded runs of the same scenario (e.g. :func:`parapose.sim.simulation.compare`'s).
     """
     figure = Figure(figsize=(14, 9.5), layout="constrained")
     panels = _axis_panels(figure)

@@ -25,11 +25,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _core
-from ._arrays import as_vector
-from .errors import InvalidInputError
-from .posecsv import read_pose_csv, write_pose_csv
-from .ranges import (
+from .. import _core
+from .._arrays import as_vector
+from ..errors import InvalidInputError
+from ..posecsv import read_pose_csv, write_pose_csv
+from ..ranges import (
     MAX_RUN_SAMPLES,
     MOVE_DURATION_S,
     RUN_DURATION_S,
@@ -40,8 +40,8 @@ from .ranges import (
 )
 
 if TYPE_CHECKING:
-    from .feasibility import TrajectoryReport
-    from .robot import Robot
+    from ..robot.feasibility import TrajectoryReport
+    from ..robot.robot import Robot
 
 __all__ = [
     "Trajectory",
