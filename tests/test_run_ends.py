@@ -31,7 +31,8 @@ from parapose.cli.main import main
 from parapose.emulate.robot import RobotEmulator
 from parapose.emulate.session import EmulatorSession, SessionSettings
 from parapose.run import load_run_file
-from parapose.run.log import RunLog, log_is_finalised, read_run_log
+from parapose.run.log import RunLog, read_run_log
+from parapose.run.mcap_records import log_is_finalised
 from parapose.run.runner import find_unfinished_logs
 from test_run_faults import _AtTime, _check_log, _run, _run_file
 

@@ -17,7 +17,8 @@ from hypothesis import strategies as st
 from parapose import Robot, _core
 from parapose.cli.main import main
 from parapose.errors import RunLogError
-from parapose.run.log import MCAP_MAGIC, RunLog, log_is_finalised, read_run_log
+from parapose.run.log import RunLog, read_run_log
+from parapose.run.mcap_records import MCAP_MAGIC, log_is_finalised
 
 
 class _RobotAtHome:

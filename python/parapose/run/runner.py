@@ -46,7 +46,7 @@ from ..robot.feasibility import TrajectoryReport
 from ..sim.metrics import json_nulls
 from ..sim.trajectory import Trajectory, jerk_limited_move
 from .file import DriverSpec, RunFile, import_driver_module
-from .log import log_is_finalised
+from .mcap_records import log_is_finalised
 
 __all__ = [
     "RunError",
