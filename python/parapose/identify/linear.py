@@ -22,7 +22,7 @@ from .errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import BatchProblem, fit_data, polish
 from .results import ActuatorFit, IdentificationResult, Trace, servo_dict
-from .runner import check_ga_settings, evolve, track_fits
+from .runner import check_ga_settings, identify_by_ga, track_fits
 from .space import DEFAULT_BOUNDS_FACTOR, identifiable_combinations, linear_space
 
 __all__ = ["identify_linear"]
@@ -97,7 +97,7 @@ def identify_linear(
         started = time.perf_counter()
         data = fit_data(space, [fitted], label, servo)
         problem = BatchProblem(data, client)
-        result = evolve(
+        result = identify_by_ga(
             problem,
             GA,
             population=population,

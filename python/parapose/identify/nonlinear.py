@@ -31,7 +31,7 @@ from .errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import PENALTY, BatchProblem, fit_data, objective_norms, polish
 from .results import ActuatorFit, IdentificationResult, Trace, servo_dict
-from .runner import check_ga_settings, evolve, track_fits
+from .runner import check_ga_settings, identify_by_ga, track_fits
 from .space import DEFAULT_BOUNDS_FACTOR, identifiable_combinations, nonlinear_space
 
 __all__ = ["identify_nonlinear", "trade_off_index"]
@@ -126,7 +126,7 @@ def identify_nonlinear(
         actuator_servo = servos.get(label, default_servo)
         data = fit_data(space, chosen, label, actuator_servo, sign_epsilon=nominal.sign_epsilon)
         problem = BatchProblem(data, client)
-        result = evolve(
+        result = identify_by_ga(
             problem,
             NSGA2,
             population=population,

@@ -1,5 +1,6 @@
-"""Running a pymoo algorithm on a :class:`~.objective.BatchProblem`: generations, seed, progress, and
-the per-experiment error figures of a fitted parameter set (the thesis's tables 3.2, 3.4, 3.5)."""
+"""Running the searches' genetic algorithm on a :class:`~.objective.BatchProblem` (progress, the
+refusal of a run without a stable model), and the per-experiment error figures of a fitted parameter
+set (the thesis's tables 3.2, 3.4, 3.5)."""
 
 from __future__ import annotations
 
@@ -9,54 +10,12 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from pymoo.core.callback import Callback
-from pymoo.operators.crossover.sbx import SBX
-from pymoo.operators.mutation.pm import PM
-from pymoo.optimize import minimize
 
-from ..ranges import TUNING_GENERATIONS, TUNING_POPULATION, Range
+from ..optimize.genetic import check_counts, evolve, variation_algorithm
 from .errors import IdentificationError
 from .objective import PENALTY, BatchProblem, FitData, Track, responses
 
-__all__ = ["TrackFit", "check_ga_settings", "evolve", "run", "track_fits"]
-
-
-class _Progress(Callback):  # type: ignore[misc]
-    def __init__(self, bar: Any) -> None:
-        super().__init__()
-        self.bar = bar
-
-    def notify(self, algorithm: Any) -> None:
-        if self.bar is not None:
-            self.bar.update(1)
-
-
-def run(problem: BatchProblem, algorithm: Any, generations: int, seed: int, bar: Any = None) -> Any:
-    """``pymoo.optimize.minimize`` for ``generations`` generations with ``seed``; ``bar`` (a tqdm bar or
-    None) advances once per generation. Refuses ``generations`` outside
-    :data:`~parapose.ranges.TUNING_GENERATIONS` (``out_of_range``, before anything runs) and a run in
-    which no candidate was ever stable."""
-    _check_count("generations", generations, TUNING_GENERATIONS)
-    result = minimize(
-        problem, algorithm, ("n_gen", generations), seed=seed, callback=_Progress(bar), verbose=False
-    )
-    F = np.atleast_2d(result.F)
-    if not np.all(F < PENALTY, axis=1).any():
-        raise IdentificationError(
-            "every candidate the optimiser tried was refused or diverged (no stable model within the "
-            "bounds); "
-            "widen the bounds (--bounds-factor), check the fixed parameters, or check the data's units",
-            code="no_stable_model",
-        )
-    return result
-
-
-def _check_count(name: str, value: Any, within: Range) -> None:
-    """Refuse a GA setting that is not an integer in ``within`` (``out_of_range``), naming it."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not within.contains(value):
-        raise IdentificationError(
-            f"{name}: expected an integer {within.describe()}, got {value!r}", code="out_of_range"
-        )
+__all__ = ["TrackFit", "check_ga_settings", "identify_by_ga", "track_fits"]
 
 
 def check_ga_settings(population: Any, generations: Any) -> None:
@@ -64,11 +23,10 @@ def check_ga_settings(population: Any, generations: Any) -> None:
     ``generations`` outside :data:`~parapose.ranges.TUNING_GENERATIONS` (1 to 100 000):
     :class:`~.errors.IdentificationError` with ``code == "out_of_range"`` naming the argument, raised
     before any data is read or any population allocated."""
-    _check_count("population", population, TUNING_POPULATION)
-    _check_count("generations", generations, TUNING_GENERATIONS)
+    check_counts(population, generations, lambda message: IdentificationError(message, code="out_of_range"))
 
 
-def evolve(
+def identify_by_ga(
     problem: BatchProblem,
     algorithm_class: Any,
     *,
@@ -80,25 +38,37 @@ def evolve(
     progress: Any = None,
     description: str = "",
 ) -> Any:
-    """Run ``algorithm_class`` (pymoo's GA or NSGA2) with the identification's variation operators —
-    SBX crossover of probability ``crossover`` (η 15) and polynomial mutation of each variable with
-    probability ``mutation`` (η 20), duplicates eliminated — through :func:`run`, with a ``progress``
-    bar (a tqdm-like factory, or None) labelled ``description``. ``population`` must be an integer
-    in :data:`~parapose.ranges.TUNING_POPULATION` (2 to 10 000; ``out_of_range``, refused before the
-    algorithm is built)."""
+    """Run ``algorithm_class`` (pymoo's GA or NSGA2) with the searches' variation operators
+    (:func:`parapose.optimize.genetic.variation_algorithm`) for ``generations`` generations from
+    ``seed``, with a ``progress`` bar (a tqdm-like factory ``progress(total=..., desc=...)``, or None)
+    labelled ``description`` that advances once per generation. Refuses settings out of range
+    (:func:`check_ga_settings`, before the algorithm is built) and a run in which no candidate was
+    ever stable (``no_stable_model``)."""
     check_ga_settings(population, generations)
-    algorithm = algorithm_class(
-        pop_size=population,
-        crossover=SBX(prob=crossover, eta=15),
-        mutation=PM(prob=1.0, prob_var=mutation, eta=20),
-        eliminate_duplicates=True,
+    algorithm = variation_algorithm(
+        algorithm_class, population=population, crossover=crossover, mutation=mutation
     )
     bar = progress(total=generations, desc=description) if progress else None
     try:
-        return run(problem, algorithm, generations, seed, bar)
+        result = evolve(
+            problem,
+            algorithm,
+            generations=generations,
+            seed=seed,
+            after_generation=None if bar is None else lambda _: bar.update(1),
+        )
     finally:
         if bar is not None:
             bar.close()
+    F = np.atleast_2d(result.F)
+    if not np.all(F < PENALTY, axis=1).any():
+        raise IdentificationError(
+            "every candidate the optimiser tried was refused or diverged (no stable model within the "
+            "bounds); "
+            "widen the bounds (--bounds-factor), check the fixed parameters, or check the data's units",
+            code="no_stable_model",
+        )
+    return result
 
 
 @dataclass(frozen=True)

@@ -52,8 +52,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..optimize.genetic import check_counts, evolve, variation_algorithm
 from ..optimize.parallel import evaluate_population
-from ..ranges import TUNING_GENERATIONS, TUNING_POPULATION
 from ..scenario import Scenario, load_controller, load_scenario
 from ..sim.metrics import AXES
 from ..sim.result import SimulationResult
@@ -151,14 +151,7 @@ def _check_settings(
         raise TuningError(
             f"unknown objective {objective!r}; use one of {', '.join(OBJECTIVES)}", code="unknown_objective"
         )
-    for name, value, within in (
-        ("population", population, TUNING_POPULATION),
-        ("generations", generations, TUNING_GENERATIONS),
-    ):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not within.contains(value):
-            raise TuningError(
-                f"{name}: expected an integer {within.describe()}, got {value!r}", code="invalid_setting"
-            )
+    check_counts(population, generations, lambda message: TuningError(message, code="invalid_setting"))
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
         raise TuningError(f"seed: expected an integer in [0, 2**64), got {seed!r}", code="invalid_setting")
     for name, probability in (("crossover", crossover), ("mutation", mutation)):
@@ -185,21 +178,6 @@ def _problem(space: GainSpace, function: Any, client: Any) -> Any:
             out["F"] = values[:, 0]
 
     return _TuningProblem()
-
-
-def _algorithm(population: int, crossover: float, mutation: float) -> Any:
-    """pymoo's GA: random initial population, tournament selection, SBX crossover with probability
-    ``crossover``, polynomial mutation of each variable with probability ``mutation``, elitist survival."""
-    from pymoo.algorithms.soo.nonconvex.ga import GA  # type: ignore[import-untyped]
-    from pymoo.operators.crossover.sbx import SBX  # type: ignore[import-untyped]
-    from pymoo.operators.mutation.pm import PM  # type: ignore[import-untyped]
-
-    return GA(
-        pop_size=population,
-        crossover=SBX(prob=crossover),
-        mutation=PM(prob=1.0, prob_var=mutation),
-        eliminate_duplicates=True,
-    )
 
 
 def _history_row(
@@ -308,18 +286,21 @@ def tune(
     # The fixed keys, checked by the core once before the GA (a bad key is an error, not a penalty).
     load_controller(space.controller(space.lower))
     problem = _problem(space, function, client)
-    algorithm = _algorithm(population, crossover, mutation)
-    algorithm.setup(problem, termination=("n_gen", generations), seed=seed, verbose=False)
+    from pymoo.algorithms.soo.nonconvex.ga import GA  # type: ignore[import-untyped]
+
+    algorithm = variation_algorithm(GA, population=population, crossover=crossover, mutation=mutation)
     history: list[dict[str, Any]] = []
     started = time.perf_counter()
     with tqdm(
         total=generations, desc=f"tune {chosen.name}", unit="gen", file=sys.stderr, disable=not progress
     ) as bar:
-        while algorithm.has_next():
-            algorithm.next()
+
+        def after_generation(algorithm: Any) -> None:
             history.append(_history_row(len(history) + 1, algorithm, problem, space, started))
             bar.set_postfix(best=f"{history[-1]['best']:.5g}", refresh=False)
             bar.update(1)
+
+        evolve(problem, algorithm, generations=generations, seed=seed, after_generation=after_generation)
     wall_time = time.perf_counter() - started
     best_x = algorithm.opt[0].X
     tuned, reference_run = simulate_batch(
