@@ -9,7 +9,8 @@ the thesis's GA gains (Kp, Ki, Kd × U(0.8, 1.2); most, not all, run the full 10
 
 Per population, side by side in the same process:
 
-1. batch: the evaluation ``parapose tune`` runs per generation (``parapose.tune.evaluate_candidates``: one
+1. batch: the evaluation ``parapose tune`` runs per generation
+   (``parapose.tune.tuning.evaluate_candidates``: one
    ``simulate_batch`` call for the whole population on all cores, the objective and penalties);
 2. loop: the same candidates as a loop of single ``parapose.simulate(..., record=False)`` calls (what
    a user would write around the public API), the objective computed from each result.
@@ -33,7 +34,8 @@ from numpy.typing import NDArray
 from _benchutil import machine, median_seconds
 from parapose.scenario import load_scenario
 from parapose.sim.simulation import simulate
-from parapose.tune import evaluate_candidates, gain_space, penalised_objective
+from parapose.tune.space import gain_space
+from parapose.tune.tuning import evaluate_candidates, penalised_objective
 
 SCENARIO = "thesis-nonlinear"
 THESIS_GA_GAINS = np.array([7.627, 7.692, 2.561])

@@ -23,7 +23,8 @@ from parapose.identify.errors import ExperimentFileError
 from parapose.identify.experiment import load_experiment
 from parapose.run import load_run_string
 from parapose.scenario import Scenario, ScenarioError, TrackerFeedback
-from parapose.tune import TuningError, tune
+from parapose.tune.space import TuningError
+from parapose.tune.tuning import tune
 
 if sys.version_info >= (3, 11):
     import tomllib

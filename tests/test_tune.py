@@ -18,14 +18,9 @@ from parapose.optimize.parallel import cluster
 from parapose.scenario import ScenarioError, load_controller
 from parapose.sim.metrics import AXES
 from parapose.sim.simulation import simulate, simulate_batch
-from parapose.tune import (
-    PENALTY,
-    TuningError,
-    TuningResult,
-    gain_space,
-    objective_values,
-    tune,
-)
+from parapose.tune.result import TuningResult
+from parapose.tune.space import PENALTY, TuningError, gain_space
+from parapose.tune.tuning import objective_values, tune
 
 SCENARIO = "thesis-nonlinear"
 DURATION_S = 1.0

@@ -18,7 +18,7 @@ from ..robot.robot import Robot
 from .frames import compose, invert, pose_error
 from .model import predict_platform
 
-__all__ = ["AXES", "THESIS_TABLE_5_5_MM", "PoseErrors", "Validation", "pose_errors"]
+__all__ = ["AXES", "ROWS_HEADER", "THESIS_TABLE_5_5_MM", "PoseErrors", "Validation", "pose_errors"]
 
 AXES = ("x", "y", "z", "alpha", "beta", "gamma")
 THESIS_TABLE_5_5_MM = (0.6, 0.6, 0.4)
@@ -67,6 +67,10 @@ class PoseErrors:
             "rms_deg": (self.rms * scale)[3:].tolist(),
             "failed_fk": self.failed,
         }
+
+
+ROWS_HEADER = ("axis", "before max", "before RMS", "after max", "after RMS", "thesis max (table 5.5)")
+"""The header of :meth:`Validation.rows`."""
 
 
 @dataclass(frozen=True)

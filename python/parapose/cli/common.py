@@ -186,6 +186,55 @@ def add_feasibility_limits(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_ga_arguments(
+    parser: argparse.ArgumentParser,
+    *,
+    population: int,
+    generations: int,
+    crossover: float,
+    mutation: float,
+    seed_help: str,
+) -> None:
+    """Add the genetic algorithm's settings (``parapose.optimize.genetic``) with these defaults:
+    ``--pop``, ``--generations``, ``--crossover`` (SBX, per mating), ``--mutation`` (per variable),
+    ``--seed`` (its help ``seed_help``)."""
+    parser.add_argument(
+        "--pop", type=count, default=population, metavar="N", help=f"population size (default {population})"
+    )
+    parser.add_argument(
+        "--generations",
+        type=count,
+        default=generations,
+        metavar="N",
+        help=f"generations (default {generations})",
+    )
+    parser.add_argument(
+        "--crossover",
+        type=probability,
+        default=crossover,
+        metavar="P",
+        help=f"SBX crossover probability (default {crossover})",
+    )
+    parser.add_argument(
+        "--mutation",
+        type=probability,
+        default=mutation,
+        metavar="P",
+        help=f"mutation probability per variable (default {mutation})",
+    )
+    parser.add_argument("--seed", type=seed, default=0, metavar="N", help=seed_help)
+
+
+def add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add where populations are evaluated (``parapose.optimize.parallel.cluster``): ``--dask
+    ADDRESS`` or ``--workers N`` (a local cluster), at most one; default in process."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--dask", metavar="ADDRESS", help="evaluate populations on this Dask scheduler (tcp://host:8786)"
+    )
+    where.add_argument("--workers", type=count, metavar="N", help="start a local Dask cluster of N workers")
+
+
 def load_robot(name_or_path: str) -> Robot:
     """The robot named by a CLI argument: a preset name, else a path to a ``.toml`` robot file.
 

@@ -38,7 +38,7 @@ from .common import (
     output_dir,
     to_json,
 )
-from .simulate_cmd import MetricRow, reference_json, comparison_table, run_comparison
+from .simulate_cmd import MetricRow, comparison_table, reference_json, run_comparison
 from .workspace_cmd import summary_table, write_workspace
 
 __all__ = [
@@ -138,7 +138,7 @@ def _timed(call: Callable[[], _Result]) -> tuple[_Result, float]:
 
 def _round_trip(robot: Robot, trajectory: Trajectory, figure_path: Path) -> dict[str, Any]:
     """IK then chained FK of the whole trajectory, each timed as one batch; writes the round-trip figure."""
-    from parapose import plots  # matplotlib only when a figure is asked for
+    from parapose.sim import plots  # matplotlib only when a figure is asked for
 
     poses = trajectory.poses
     (theta, _), ik_seconds = _timed(lambda: robot.ik(poses, strict=False))
@@ -258,7 +258,7 @@ def _simulated_comparison(out: Path) -> tuple[dict[str, Any], str, bool]:
 
 def _twin(out: Path) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
     """The kinematics tour and the simulated comparison: JSON, text blocks, files, failure."""
-    from parapose import plots  # matplotlib only when a figure is asked for
+    from parapose.sim import plots  # matplotlib only when a figure is asked for
 
     robot = Robot.preset("thesis")
     results = {name: _tour(robot, name, out) for name in thesis_names()}

@@ -25,12 +25,12 @@ from parapose.optimize.parallel import cluster
 from .common import (
     Report,
     UsageError,
+    add_cluster_arguments,
     add_common_arguments,
-    count,
+    add_ga_arguments,
     finite_float,
     format_table,
     output_dir,
-    probability,
     seed,
 )
 
@@ -100,32 +100,13 @@ def _add_run_arguments(
         "--out", metavar="DIR", required=True, help="write result.json, parameters.toml, figures"
     )
     parser.add_argument("--actuators", metavar="A,B", help="actuator labels to identify (default all)")
-    parser.add_argument(
-        "--pop",
-        type=count,
-        default=population,
-        metavar="N",
-        help=f"population (default {population})",
-    )
-    parser.add_argument(
-        "--generations", type=count, default=100, metavar="N", help="generations (default 100)"
-    )
-    parser.add_argument(
-        "--crossover",
-        type=probability,
-        default=crossover,
-        metavar="P",
-        help=f"SBX crossover probability (default {crossover})",
-    )
-    parser.add_argument(
-        "--mutation",
-        type=probability,
-        default=mutation,
-        metavar="P",
-        help=f"mutation probability per variable (default {mutation})",
-    )
-    parser.add_argument(
-        "--seed", type=seed, default=0, metavar="N", help="seed; actuator i runs with seed + i (default 0)"
+    add_ga_arguments(
+        parser,
+        population=population,
+        generations=100,
+        crossover=crossover,
+        mutation=mutation,
+        seed_help="seed; actuator i runs with seed + i (default 0)",
     )
     parser.add_argument("--fix", type=_fixed, metavar="SPEC", help="parameters held fixed (see below)")
     parser.add_argument(
@@ -138,11 +119,7 @@ def _add_run_arguments(
     parser.add_argument(
         "--validate", default="validation", metavar="NAME", help="held-out experiment (default validation)"
     )
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument(
-        "--dask", metavar="ADDRESS", help="evaluate populations on this Dask scheduler (tcp://host:8786)"
-    )
-    where.add_argument("--workers", type=count, metavar="N", help="start a local Dask cluster of N workers")
+    add_cluster_arguments(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     parser.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
     add_common_arguments(parser, robot=False)

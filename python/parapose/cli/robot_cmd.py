@@ -198,7 +198,7 @@ def run_show(args: argparse.Namespace) -> Report:
     state, failure = _state(robot, pose)
     files = []
     if args.out is not None and failure is None:
-        from parapose import plots  # matplotlib only when a figure is asked for
+        from parapose.sim import plots  # matplotlib only when a figure is asked for
 
         files.append(plots.save_figure(plots.robot_figure(robot, pose), output_dir(args.out) / "robot.png"))
     data = {

@@ -9,18 +9,19 @@ from typing import Any
 
 from parapose.optimize.parallel import cluster
 from parapose.sim.metrics import AXES, UNITS
-from parapose.tune import BASELINE, DEFAULT_BOUNDS, GAIN_UNITS, KINDS, OBJECTIVES, TuningResult, tune
+from parapose.tune.result import TuningResult
+from parapose.tune.space import BASELINE, DEFAULT_BOUNDS, GAIN_UNITS, KINDS, OBJECTIVES
+from parapose.tune.tuning import tune
 
 from .common import (
     Report,
     UsageError,
+    add_cluster_arguments,
     add_common_arguments,
-    count,
+    add_ga_arguments,
     finite_float,
     format_table,
     output_dir,
-    probability,
-    seed,
 )
 
 __all__ = ["register", "run_tune", "tuning_report"]
@@ -77,21 +78,9 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     parser.add_argument(
         "--objective", default="l2", metavar="NAME", help=f"{' | '.join(OBJECTIVES)} (default l2)"
     )
-    parser.add_argument("--pop", type=count, default=50, metavar="N", help="population size (default 50)")
-    parser.add_argument(
-        "--generations", type=count, default=150, metavar="N", help="generations (default 150)"
+    add_ga_arguments(
+        parser, population=50, generations=150, crossover=0.8, mutation=0.1, seed_help="GA seed (default 0)"
     )
-    parser.add_argument(
-        "--crossover", type=probability, default=0.8, metavar="P", help="crossover probability (default 0.8)"
-    )
-    parser.add_argument(
-        "--mutation",
-        type=probability,
-        default=0.1,
-        metavar="P",
-        help="mutation probability per variable (default 0.1)",
-    )
-    parser.add_argument("--seed", type=seed, default=0, metavar="N", help="GA seed (default 0)")
     for gain, unit in GAIN_UNITS.items():
         parser.add_argument(
             f"--{gain}",
@@ -111,11 +100,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         help=f"controller to compare with (default {BASELINE})",
     )
     parser.add_argument("--out", metavar="DIR", help="output folder (default out/tune/SCENARIO)")
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument(
-        "--dask", metavar="ADDRESS", help="evaluate on the Dask scheduler at ADDRESS (tcp://host:8786)"
-    )
-    where.add_argument("--workers", type=count, metavar="N", help="start a local Dask cluster of N workers")
+    add_cluster_arguments(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.set_defaults(run=run_tune)
 

@@ -107,7 +107,7 @@ def write_workspace(robot: Robot, out: Path, **options: Any) -> tuple[Workspace,
     files : list of Path
         ``workspace_slices.png``, ``workspace_conditioning.png``, ``workspace.json``.
     """
-    from parapose import plots  # matplotlib only when a figure is asked for
+    from parapose.sim import plots  # matplotlib only when a figure is asked for
 
     workspace = robot.workspace(**options)
     home = _home_slice(robot, workspace, options)

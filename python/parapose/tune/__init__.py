@@ -1,45 +1,9 @@
-"""Controller tuning by a genetic algorithm on the closed-loop digital twin (``parapose.tune``):
-the search space and objectives (:mod:`.space`), the search (:mod:`.tuning`), its result
-(:mod:`.result`); ``docs/tuning.md``."""
+"""Controller tuning by a genetic algorithm on the closed-loop digital twin (``parapose.tune``,
+``docs/tuning.md``): :func:`tune` (:mod:`.tuning`, the search) gives a :class:`TuningResult`
+(:mod:`.result`); the search space, objectives and penalty are in :mod:`.space`."""
 
-from .result import (
-    TuningResult,
-)
-from .space import (
-    BASELINE,
-    DEFAULT_BOUNDS,
-    GAIN_UNITS,
-    KINDS,
-    OBJECTIVES,
-    PENALTY,
-    TO_OBJECTIVE_UNITS,
-    GainSpace,
-    TuningError,
-    gain_space,
-    metric_total,
-)
-from .tuning import (
-    evaluate_candidates,
-    objective_values,
-    penalised_objective,
-    tune,
-)
+from .result import TuningResult
+from .space import TuningError
+from .tuning import tune
 
-__all__ = [
-    "BASELINE",
-    "DEFAULT_BOUNDS",
-    "GAIN_UNITS",
-    "KINDS",
-    "OBJECTIVES",
-    "PENALTY",
-    "TO_OBJECTIVE_UNITS",
-    "GainSpace",
-    "TuningError",
-    "TuningResult",
-    "evaluate_candidates",
-    "gain_space",
-    "metric_total",
-    "objective_values",
-    "penalised_objective",
-    "tune",
-]
+__all__ = ["TuningError", "TuningResult", "tune"]
