@@ -21,9 +21,9 @@ from ..actuators import LinearMotor, Servo
 from .errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import BatchProblem, fit_data, polish
-from .results import ActuatorFit, IdentificationResult, Trace, servo_dict
-from .runner import check_ga_settings, identify_by_ga, track_fits
-from .space import DEFAULT_BOUNDS_FACTOR, identifiable_combinations, linear_space
+from .results import IdentificationResult, servo_dict
+from .runner import SearchSettings, fitted_actuator, identify_by_ga
+from .space import DEFAULT_BOUNDS_FACTOR, linear_space
 
 __all__ = ["identify_linear"]
 
@@ -78,7 +78,8 @@ def identify_linear(
         A tqdm-like bar factory ``progress(total=..., desc=...)`` or None.
     """
     servo = servo or Servo()
-    check_ga_settings(population, generations)
+    search = SearchSettings(population, generations, crossover, mutation, seed)
+    search.check()
     space = linear_space(nominal, servo, fixed, bounds_factor)
     if not data_name and isinstance(experiments, (str, os.PathLike)):
         data_name = os.fspath(experiments)
@@ -98,15 +99,7 @@ def identify_linear(
         data = fit_data(space, [fitted], label, servo)
         problem = BatchProblem(data, client)
         result = identify_by_ga(
-            problem,
-            GA,
-            population=population,
-            crossover=crossover,
-            mutation=mutation,
-            generations=generations,
-            seed=seed + index,
-            progress=progress,
-            description=f"linear GA, actuator {label}",
+            problem, GA, search, index=index, progress=progress, description=f"linear GA, actuator {label}"
         )
         x = np.atleast_1d(result.X)
         evaluations = problem.evaluations
@@ -117,27 +110,21 @@ def identify_linear(
         tracks = data.tracks
         if held_out is not None:
             tracks = tracks + fit_data(space, [held_out], label, servo).tracks
-        errors = track_fits(data, values, tracks)
-        experiments_by_name = {fitted.name: fitted, **({held_out.name: held_out} if held_out else {})}
-        parameters = space.as_dict(values)
+        fitted_experiments = [fitted, *([held_out] if held_out else [])]
         fits.append(
-            ActuatorFit(
-                actuator=label,
-                parameters=parameters,
-                combinations=identifiable_combinations("linear", parameters),
-                errors={e.name: e.summary() for e in errors},
+            fitted_actuator(
+                "linear",
+                label,
+                data,
+                values,
+                tracks,
+                fitted_experiments,
                 evaluations=evaluations,
-                seconds=time.perf_counter() - started,
-                traces={
-                    e.name: Trace(experiments_by_name[e.name].time_s, t.measured_rad, e.simulated_rad)
-                    for e, t in zip(errors, tracks, strict=True)
-                },
+                started=started,
             )
         )
-    fixed_values = {name: float(space.values[space.names.index(name)]) for name in space.fixed_names}
-    fixed_text = ", ".join(f"{k} = {v:g}" for k, v in fixed_values.items()) or "nothing"
     notes = [
-        f"Fixed (not identifiable from an angle record): {fixed_text}.",
+        f"Fixed (not identifiable from an angle record): {space.fixed_text()}.",
         "The angle response determines only b0 = K/(J L), a2 = R/L + b/J, a1 = (b R + K^2)/(J L); "
         "through the servo b0 and kp, kd enter as b0 kp and b0 kd, separated only by the voltage "
         "saturation: compare those "
@@ -148,14 +135,9 @@ def identify_linear(
         data=data_name,
         fitted=[fitted.name],
         validation=held_out.name if held_out else None,
-        fixed=fixed_values,
+        fixed=space.fixed_values,
         settings={
-            "algorithm": "GA (pymoo)",
-            "population": population,
-            "generations": generations,
-            "crossover": crossover,
-            "mutation": mutation,
-            "seed": seed,
+            **search.as_dict("GA (pymoo)"),
             "bounds_factor": bounds_factor,
             "polish": polish_best,
             "servo": servo_dict(servo),

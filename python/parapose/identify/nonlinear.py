@@ -30,9 +30,9 @@ from ..actuators import NonlinearMotor, Servo
 from .errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import PENALTY, BatchProblem, fit_data, objective_norms, polish
-from .results import ActuatorFit, IdentificationResult, Trace, servo_dict
-from .runner import check_ga_settings, identify_by_ga, track_fits
-from .space import DEFAULT_BOUNDS_FACTOR, identifiable_combinations, nonlinear_space
+from .results import IdentificationResult, servo_dict
+from .runner import SearchSettings, fitted_actuator, identify_by_ga
+from .space import DEFAULT_BOUNDS_FACTOR, nonlinear_space
 
 __all__ = ["identify_nonlinear", "trade_off_index"]
 
@@ -91,7 +91,8 @@ def identify_nonlinear(
     ``generations`` (1 to 100 000) out of range raise :class:`~.errors.IdentificationError` with
     ``code == "out_of_range"`` before any data is read.
     """
-    check_ga_settings(population, generations)
+    search = SearchSettings(population, generations, crossover, mutation, seed)
+    search.check()
     servos = dict(servo) if isinstance(servo, Mapping) else {}
     default_servo = servo if isinstance(servo, Servo) else Servo()
     nominal = nominal or NonlinearMotor()
@@ -127,15 +128,7 @@ def identify_nonlinear(
         data = fit_data(space, chosen, label, actuator_servo, sign_epsilon=nominal.sign_epsilon)
         problem = BatchProblem(data, client)
         result = identify_by_ga(
-            problem,
-            NSGA2,
-            population=population,
-            crossover=crossover,
-            mutation=mutation,
-            generations=generations,
-            seed=seed + index,
-            progress=progress,
-            description=f"NSGA-II, actuator {label}",
+            problem, NSGA2, search, index=index, progress=progress, description=f"NSGA-II, actuator {label}"
         )
         X = np.atleast_2d(result.X)
         F = np.atleast_2d(result.F)
@@ -163,29 +156,22 @@ def identify_nonlinear(
                 tracks
                 + fit_data(space, [held_out], label, actuator_servo, sign_epsilon=nominal.sign_epsilon).tracks
             )
-        errors = track_fits(data, values, tracks)
-        by_name = {e.name: e for e in [*chosen, *([held_out] if held_out else [])]}
-        parameters = space.as_dict(values)
         fits.append(
-            ActuatorFit(
-                actuator=label,
-                parameters=parameters,
-                combinations=identifiable_combinations("nonlinear", parameters),
-                errors={e.name: e.summary() for e in errors},
+            fitted_actuator(
+                "nonlinear",
+                label,
+                data,
+                values,
+                tracks,
+                [*chosen, *([held_out] if held_out else [])],
+                evaluations=evaluations,
+                started=started,
                 points=points,
                 front_rad=[[float(a), float(b)] for a, b in F],
-                evaluations=evaluations,
-                seconds=time.perf_counter() - started,
-                traces={
-                    e.name: Trace(by_name[e.name].time_s, t.measured_rad, e.simulated_rad)
-                    for e, t in zip(errors, tracks, strict=True)
-                },
             )
         )
-    fixed_values = {name: float(space.values[space.names.index(name)]) for name in space.fixed_names}
-    fixed_text = ", ".join(f"{k} = {v:g}" for k, v in fixed_values.items()) or "nothing"
     notes = [
-        f"Fixed: {fixed_text}; the angle determines K5 K6 and "
+        f"Fixed: {space.fixed_text()}; the angle determines K5 K6 and "
         "K5 K7, not K5, K6, K7 apart (the current is not measured).",
         f"Trade-off point: {TRADE_OFF_RULE}"
         + ("; refined by least squares on both responses (B_polished)." if polish_b else "."),
@@ -195,14 +181,9 @@ def identify_nonlinear(
         data=data_name,
         fitted=[pulse, sine],
         validation=held_out.name if held_out else None,
-        fixed=fixed_values,
+        fixed=space.fixed_values,
         settings={
-            "algorithm": "NSGA-II (pymoo)",
-            "population": population,
-            "generations": generations,
-            "crossover": crossover,
-            "mutation": mutation,
-            "seed": seed,
+            **search.as_dict("NSGA-II (pymoo)"),
             "bounds_factor": bounds_factor,
             "polish": polish_b,
             "servo": servo_dict(default_servo),

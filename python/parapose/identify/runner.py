@@ -5,6 +5,7 @@ set (the thesis's tables 3.2, 3.4, 3.5)."""
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -13,9 +14,19 @@ from numpy.typing import NDArray
 
 from ..optimize.genetic import check_counts, evolve, variation_algorithm
 from .errors import IdentificationError
+from .experiment import Experiment
 from .objective import PENALTY, BatchProblem, FitData, Track, responses
+from .results import ActuatorFit, Trace
+from .space import identifiable_combinations
 
-__all__ = ["TrackFit", "check_ga_settings", "identify_by_ga", "track_fits"]
+__all__ = [
+    "SearchSettings",
+    "TrackFit",
+    "check_ga_settings",
+    "fitted_actuator",
+    "identify_by_ga",
+    "track_fits",
+]
 
 
 def check_ga_settings(population: Any, generations: Any) -> None:
@@ -26,35 +37,59 @@ def check_ga_settings(population: Any, generations: Any) -> None:
     check_counts(population, generations, lambda message: IdentificationError(message, code="out_of_range"))
 
 
+@dataclass(frozen=True)
+class SearchSettings:
+    """The genetic algorithm's settings of an identification: ``population`` (2 to 10 000),
+    ``generations`` (1 to 100 000), ``crossover`` (SBX, per mating) and ``mutation`` (per variable)
+    probabilities, and ``seed`` (actuator ``i``, 0-based in order, runs with ``seed + i``)."""
+
+    population: int
+    generations: int
+    crossover: float
+    mutation: float
+    seed: int
+
+    def check(self) -> None:
+        """:func:`check_ga_settings` of the population and the generations."""
+        check_ga_settings(self.population, self.generations)
+
+    def as_dict(self, algorithm: str) -> dict[str, Any]:
+        """The settings as the result's ``settings`` start: the algorithm's name, then each."""
+        return {
+            "algorithm": algorithm,
+            "population": self.population,
+            "generations": self.generations,
+            "crossover": self.crossover,
+            "mutation": self.mutation,
+            "seed": self.seed,
+        }
+
+
 def identify_by_ga(
     problem: BatchProblem,
     algorithm_class: Any,
+    search: SearchSettings,
     *,
-    population: int,
-    crossover: float,
-    mutation: float,
-    generations: int,
-    seed: int,
+    index: int,
     progress: Any = None,
     description: str = "",
 ) -> Any:
     """Run ``algorithm_class`` (pymoo's GA or NSGA2) with the searches' variation operators
-    (:func:`parapose.optimize.genetic.variation_algorithm`) for ``generations`` generations from
-    ``seed``, with a ``progress`` bar (a tqdm-like factory ``progress(total=..., desc=...)``, or None)
-    labelled ``description`` that advances once per generation. Refuses settings out of range
-    (:func:`check_ga_settings`, before the algorithm is built) and a run in which no candidate was
-    ever stable (``no_stable_model``)."""
-    check_ga_settings(population, generations)
+    (:func:`parapose.optimize.genetic.variation_algorithm`) and the settings of ``search`` on actuator
+    ``index`` (seed ``search.seed + index``), with a ``progress`` bar (a tqdm-like factory
+    ``progress(total=..., desc=...)``, or None) labelled ``description`` that advances once per
+    generation (``search`` checked by the caller before any data is read: :meth:`SearchSettings.check`).
+    Refuses a run in which no candidate was ever stable (``no_stable_model``)."""
     algorithm = variation_algorithm(
-        algorithm_class, population=population, crossover=crossover, mutation=mutation
+        algorithm_class, population=search.population, crossover=search.crossover, mutation=search.mutation
     )
-    bar = progress(total=generations, desc=description) if progress else None
+    bar = progress(total=search.generations, desc=description) if progress else None
     try:
         result = evolve(
             problem,
             algorithm,
-            generations=generations,
-            seed=seed,
+            generations=search.generations,
+            seed=search.seed + index,
             after_generation=None if bar is None else lambda _: bar.update(1),
         )
     finally:
@@ -120,3 +155,37 @@ def track_fits(
             )
         )
     return out
+
+
+def fitted_actuator(
+    kind: str,
+    label: str,
+    data: FitData,
+    values: NDArray[np.float64],
+    tracks: tuple[Track, ...],
+    experiments: list[Experiment],
+    *,
+    evaluations: int,
+    started: float,
+    **nonlinear: Any,
+) -> ActuatorFit:
+    """The identification of actuator ``label``: the full parameter row ``values`` of the ``kind``
+    model, its errors over ``tracks`` (the fitted and the held-out ones, of ``experiments``) and the
+    traces for the figures; ``evaluations`` of the model, wall time since ``started``
+    (``time.perf_counter``); ``nonlinear``: the front's ``points`` and ``front_rad``."""
+    errors = track_fits(data, values, tracks)
+    by_name = {experiment.name: experiment for experiment in experiments}
+    parameters = data.space.as_dict(values)
+    return ActuatorFit(
+        actuator=label,
+        parameters=parameters,
+        combinations=identifiable_combinations(kind, parameters),
+        errors={e.name: e.summary() for e in errors},
+        **nonlinear,
+        evaluations=evaluations,
+        seconds=time.perf_counter() - started,
+        traces={
+            e.name: Trace(by_name[e.name].time_s, t.measured_rad, e.simulated_rad)
+            for e, t in zip(errors, tracks, strict=True)
+        },
+    )

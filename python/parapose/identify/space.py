@@ -87,6 +87,15 @@ class ParameterSpace:
         return tuple(name for name, free in zip(self.names, self.free, strict=True) if not free)
 
     @property
+    def fixed_values(self) -> dict[str, float]:
+        """The fixed parameters' values by name, SI."""
+        return {name: float(self.values[self.names.index(name)]) for name in self.fixed_names}
+
+    def fixed_text(self) -> str:
+        """The fixed parameters as ``name = value, …`` (``nothing`` when none is fixed)."""
+        return ", ".join(f"{name} = {value:g}" for name, value in self.fixed_values.items()) or "nothing"
+
+    @property
     def n_var(self) -> int:
         return int(self.free.sum())
 
