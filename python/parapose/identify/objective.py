@@ -118,25 +118,31 @@ def _core_arguments(
     return motor, servos
 
 
+def _over_track(
+    data: FitData, motor: NDArray[np.float64], servos: NDArray[np.float64], track: Track
+) -> tuple[Any, ...]:
+    """The core's arguments for the models ``motor`` (with ``servos``) over ``track``: kind, motor
+    rows, the sign's ε, the servo rows (None for a voltage input), the input's kind, the initial
+    angle (rad), the sample period (s), the RK4 substeps and the input."""
+    return (
+        data.space.kind,
+        motor,
+        data.sign_epsilon,
+        servos if track.input_kind == "setpoint" else None,
+        track.input_kind,
+        track.initial_angle_rad,
+        track.dt_s,
+        track.substeps,
+        track.input,
+    )
+
+
 def _norms_of_values(data: FitData, values: NDArray[np.float64]) -> NDArray[np.float64]:
     motor, servos = _core_arguments(data, values)
-    columns = []
-    for track in data.tracks:
-        columns.append(
-            _core.motor_error_norms(
-                data.space.kind,
-                motor,
-                data.sign_epsilon,
-                servos if track.input_kind == "setpoint" else None,
-                track.input_kind,
-                track.initial_angle_rad,
-                track.dt_s,
-                track.substeps,
-                track.input,
-                track.measured_rad,
-                PENALTY,
-            )
-        )
+    columns = [
+        _core.motor_error_norms(*_over_track(data, motor, servos, track), track.measured_rad, PENALTY)
+        for track in data.tracks
+    ]
     return np.column_stack(columns)
 
 
@@ -152,17 +158,7 @@ def responses(
     """Simulated angles ``(K, N)`` rad of full parameter rows ``values`` over ``track``, and per row
     None or the core's code of why it has no response (its row is then NaN)."""
     motor, servos = _core_arguments(data, np.atleast_2d(values))
-    return _core.motor_responses(
-        data.space.kind,
-        motor,
-        data.sign_epsilon,
-        servos if track.input_kind == "setpoint" else None,
-        track.input_kind,
-        track.initial_angle_rad,
-        track.dt_s,
-        track.substeps,
-        track.input,
-    )
+    return _core.motor_responses(*_over_track(data, motor, servos, track))
 
 
 class BatchProblem(Problem):  # type: ignore[misc]
