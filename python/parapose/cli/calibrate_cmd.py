@@ -32,9 +32,9 @@ from parapose.sim.plots import save_figure
 from .calibrate_emulate_cmd import register_emulate
 from .common import (
     POSE_HELP,
-    POSE_METAVAR,
     Report,
     add_common_arguments,
+    add_pose_option,
     count,
     finite_float,
     format_table,
@@ -219,19 +219,15 @@ def _register_synthesize(actions: argparse._SubParsersAction[Any]) -> None:
         metavar="D",
         help="add seeded potentiometer zero offsets U(-D, D) deg to the truth's theta0",
     )
-    parser.add_argument(
+    add_pose_option(
+        parser,
         "--tracker-pose",
-        nargs=6,
-        type=finite_float,
-        metavar=POSE_METAVAR,
-        help=f"true pose of the base frame in the tracker frame: {POSE_HELP} (default identity)",
+        f"true pose of the base frame in the tracker frame: {POSE_HELP} (default identity)",
     )
-    parser.add_argument(
+    add_pose_option(
+        parser,
         "--target-pose",
-        nargs=6,
-        type=finite_float,
-        metavar=POSE_METAVAR,
-        help="true pose of the tracked target in the platform frame, same units (default identity)",
+        "true pose of the tracked target in the platform frame, same units (default identity)",
     )
     parser.add_argument("--seed", type=seed, default=0, metavar="S", help="noise seed (default 0)")
     parser.add_argument(

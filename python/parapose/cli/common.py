@@ -31,7 +31,10 @@ __all__ = [
     "Parser",
     "Report",
     "UsageError",
+    "add_cluster_arguments",
     "add_common_arguments",
+    "add_ga_arguments",
+    "add_pose_option",
     "finite_float",
     "format_table",
     "load_robot",
@@ -184,6 +187,12 @@ def add_feasibility_limits(parser: argparse.ArgumentParser) -> None:
         metavar="C",
         help="largest condition number (default: no limit)",
     )
+
+
+def add_pose_option(parser: Any, flag: str, help_text: str = POSE_HELP) -> None:
+    """Add ``flag X Y Z A B G`` to ``parser`` (or to a group of it): a pose in the CLI's units (mm,
+    deg; :data:`POSE_HELP`), read by :func:`pose_from_cli`; ``help_text`` says which pose."""
+    parser.add_argument(flag, nargs=6, type=finite_float, metavar=POSE_METAVAR, help=help_text)
 
 
 def add_ga_arguments(

@@ -15,9 +15,9 @@ from parapose.robot.robot import Robot
 
 from .common import (
     POSE_HELP,
-    POSE_METAVAR,
     Report,
     add_common_arguments,
+    add_pose_option,
     finite_float,
     format_table,
     load_robot,
@@ -65,7 +65,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     )
     add_common_arguments(ik)
     given = ik.add_mutually_exclusive_group(required=True)
-    given.add_argument("--pose", nargs=6, type=finite_float, metavar=POSE_METAVAR, help=POSE_HELP)
+    add_pose_option(given, "--pose")
     given.add_argument("--poses-csv", metavar="FILE", help="pose CSV file, one pose per row")
     ik.add_argument(
         "--out", metavar="FILE.csv", help="write the angles (deg) to this CSV, with a reachable column"
@@ -88,9 +88,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         help="theta1..6 in deg",
     )
     given.add_argument("--angles-csv", metavar="FILE", help="joint-angle CSV file, solved as a trajectory")
-    fk.add_argument(
-        "--guess", nargs=6, type=finite_float, metavar=POSE_METAVAR, help=f"start pose, {POSE_HELP}"
-    )
+    add_pose_option(fk, "--guess", f"start pose, {POSE_HELP}")
     fk.add_argument(
         "--out", metavar="FILE.csv", help="write the poses (mm, deg) to this CSV, with iterations and status"
     )

@@ -16,10 +16,9 @@ from parapose.robot.robot import Robot
 
 from .common import (
     POSE_HELP,
-    POSE_METAVAR,
     Report,
     add_common_arguments,
-    finite_float,
+    add_pose_option,
     format_table,
     load_robot,
     output_dir,
@@ -62,9 +61,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     show.add_argument(
         "robot", metavar="ROBOT", help=f"preset name ({', '.join(preset_names())}) or .toml robot file"
     )
-    show.add_argument(
-        "--pose", nargs=6, type=finite_float, metavar=POSE_METAVAR, help=f"{POSE_HELP}; default home"
-    )
+    add_pose_option(show, "--pose", f"{POSE_HELP}; default home")
     show.add_argument("--out", metavar="DIR", help="also write DIR/robot.png: the robot drawn at the pose")
     add_common_arguments(show, robot=False)
     show.set_defaults(run=run_show)
