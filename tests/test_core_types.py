@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 import parapose.robot
-import parapose.simulation
+import parapose.sim.metrics
 from parapose import _core
 
 STUB = Path(_core.__file__).with_name("_core.pyi")
@@ -176,8 +176,8 @@ def test_python_constants_are_the_core_exports() -> None:
     assert tuple(_core.LEG_STATUS_NAMES) == parapose.robot.LEG_STATUS_NAMES
     assert tuple(_core.FK_STATUS_NAMES) == parapose.robot.FK_STATUS_NAMES
     assert tuple(_core.SINGULARITY_NAMES) == parapose.robot.SINGULARITY_NAMES
-    assert tuple(_core.AXIS_NAMES) == parapose.simulation.AXES
-    assert tuple(_core.METRIC_NAMES) == parapose.simulation.METRICS
+    assert tuple(_core.AXIS_NAMES) == parapose.sim.metrics.AXES
+    assert tuple(_core.METRIC_NAMES) == parapose.sim.metrics.METRICS
 
 
 def test_codes_index_the_names() -> None:

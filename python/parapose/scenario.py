@@ -44,8 +44,8 @@ from .ranges import (
     TRACKER_RATE_HZ,
     too_many_samples,
 )
-from .robot import Robot
-from .trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
+from .robot.robot import Robot
+from .sim.trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
 
 __all__ = [
     "Disturbance",

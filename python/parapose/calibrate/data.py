@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import CalibrationError, InvalidInputError
 from ..posecsv import read_angle_csv, read_pose_csv, write_pose_csv
-from ..runlog import read_run_log
+from ..run.log import read_run_log
 from .logdata import measurements_from_log
 from .measurements import Measurements
 
@@ -75,7 +75,7 @@ def read_measurements(
         ``mismatched_rows``; for an MCAP log ``no_poses``, ``no_angles``, ``mismatched_timestamps``,
         ``no_still_samples`` (:func:`parapose.calibrate.logdata.measurements_from_log`).
     RunLogError
-        An MCAP file that is missing or not MCAP (:func:`parapose.runlog.read_run_log`).
+        An MCAP file that is missing or not MCAP (:func:`parapose.run.log.read_run_log`).
     """
     file = Path(path)
     reader = _SOURCES.get(file.suffix.lower())

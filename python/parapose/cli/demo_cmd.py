@@ -23,11 +23,11 @@ from typing import Any, TypeVar
 import numpy as np
 
 from parapose.controller_file import controller_preset_names
-from parapose.robot import Robot
+from parapose.robot.robot import Robot
 from parapose.run import RunResult
 from parapose.run.compare import DEMO_CONTROLLERS, compare_on_emulators, run_summary
 from parapose.scenario import Scenario
-from parapose.trajectory import Trajectory, thesis_names, thesis_trajectory
+from parapose.sim.trajectory import Trajectory, thesis_names, thesis_trajectory
 
 from .check_cmd import feasibility
 from .common import (
@@ -39,7 +39,7 @@ from .common import (
     output_dir,
     to_json,
 )
-from .simulate_cmd import MetricRow, _reference_json, comparison_table, run_comparison
+from .simulate_cmd import MetricRow, comparison_table, reference_json, run_comparison
 from .workspace_cmd import summary_table, write_workspace
 
 __all__ = [
@@ -139,7 +139,7 @@ def _timed(call: Callable[[], _Result]) -> tuple[_Result, float]:
 
 def _round_trip(robot: Robot, trajectory: Trajectory, figure_path: Path) -> dict[str, Any]:
     """IK then chained FK of the whole trajectory, each timed as one batch; writes the round-trip figure."""
-    from parapose import plots  # matplotlib only when a figure is asked for
+    from parapose.sim import plots  # matplotlib only when a figure is asked for
 
     poses = trajectory.poses
     (theta, _), ik_seconds = _timed(lambda: robot.ik(poses, strict=False))
@@ -259,7 +259,7 @@ def _simulated_comparison(out: Path) -> tuple[dict[str, Any], str, bool]:
 
 def _twin(out: Path) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
     """The kinematics tour and the simulated comparison: JSON, text blocks, files, failure."""
-    from parapose import plots  # matplotlib only when a figure is asked for
+    from parapose.sim import plots  # matplotlib only when a figure is asked for
 
     robot = Robot.preset("thesis")
     results = {name: _tour(robot, name, out) for name in thesis_names()}
@@ -407,7 +407,7 @@ def _robot(out: Path, duration_s: float) -> tuple[dict[str, Any], list[str], lis
     data = {
         "duration_s": duration_s,
         "runs": summaries,
-        "reference": [_reference_json(reference) for reference in measured],
+        "reference": [reference_json(reference) for reference in measured],
         "bounds": {"thesis_pi_tracker_m": THESIS_PI_BOUND_M, "best_true_m": BEST_BOUND_M},
         "passed": not problems,
     }

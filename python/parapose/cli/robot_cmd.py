@@ -11,14 +11,14 @@ from numpy.typing import NDArray
 
 from parapose.config import preset_names
 from parapose.errors import UnreachablePoseError
-from parapose.robot import LEG_STATUS_NAMES, Robot
+from parapose.robot.results import LEG_STATUS_NAMES
+from parapose.robot.robot import Robot
 
 from .common import (
     POSE_HELP,
-    POSE_METAVAR,
     Report,
     add_common_arguments,
-    finite_float,
+    add_pose_option,
     format_table,
     load_robot,
     output_dir,
@@ -61,9 +61,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     show.add_argument(
         "robot", metavar="ROBOT", help=f"preset name ({', '.join(preset_names())}) or .toml robot file"
     )
-    show.add_argument(
-        "--pose", nargs=6, type=finite_float, metavar=POSE_METAVAR, help=f"{POSE_HELP}; default home"
-    )
+    add_pose_option(show, "--pose", f"{POSE_HELP}; default home")
     show.add_argument("--out", metavar="DIR", help="also write DIR/robot.png: the robot drawn at the pose")
     add_common_arguments(show, robot=False)
     show.set_defaults(run=run_show)
@@ -197,7 +195,7 @@ def run_show(args: argparse.Namespace) -> Report:
     state, failure = _state(robot, pose)
     files = []
     if args.out is not None and failure is None:
-        from parapose import plots  # matplotlib only when a figure is asked for
+        from parapose.sim import plots  # matplotlib only when a figure is asked for
 
         files.append(plots.save_figure(plots.robot_figure(robot, pose), output_dir(args.out) / "robot.png"))
     data = {

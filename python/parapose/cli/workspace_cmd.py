@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from parapose.robot import Robot
-from parapose.workspace import Workspace, WorkspaceSlice
+from parapose.robot.robot import Robot
+from parapose.robot.workspace import Workspace, WorkspaceSlice
 
 from .common import (
     Report,
@@ -107,7 +107,7 @@ def write_workspace(robot: Robot, out: Path, **options: Any) -> tuple[Workspace,
     files : list of Path
         ``workspace_slices.png``, ``workspace_conditioning.png``, ``workspace.json``.
     """
-    from parapose import plots  # matplotlib only when a figure is asked for
+    from parapose.sim import plots  # matplotlib only when a figure is asked for
 
     workspace = robot.workspace(**options)
     home = _home_slice(robot, workspace, options)

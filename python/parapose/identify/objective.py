@@ -5,7 +5,7 @@
 norms ``‖θ_sim − θ_measured‖₂`` (rad) ``(K, E)``, one column per experiment, through
 ``_core.motor_error_norms`` (rayon over the candidates, GIL released). A refused or diverging
 candidate gets :data:`PENALTY` (finite), never NaN. :class:`BatchProblem` is the pymoo problem whose
-``_evaluate(X, out)`` does that through :func:`parapose.parallel.evaluate_population` (in process or
+``_evaluate(X, out)`` does that through :func:`parapose.optimize.parallel.evaluate_population` (in process or
 on a Dask cluster; a row's result depends only on that row). :func:`polish` refines a point with
 SciPy's ``least_squares`` on the stacked residuals, its Jacobian from one batched call of
 forward-difference neighbours.
@@ -24,7 +24,7 @@ from scipy.optimize import least_squares
 
 from .. import _core
 from ..actuators import NonlinearMotor, Servo
-from ..parallel import evaluate_population
+from ..optimize.parallel import evaluate_population
 from .experiment import Experiment
 from .space import ParameterSpace
 
@@ -118,25 +118,33 @@ def _core_arguments(
     return motor, servos
 
 
+def _over_track(
+    data: FitData, motor: NDArray[np.float64], servos: NDArray[np.float64], track: Track
+) -> tuple[
+    str, NDArray[np.float64], float, NDArray[np.float64] | None, str, float, float, int, NDArray[np.float64]
+]:
+    """The core's arguments for the models ``motor`` (with ``servos``) over ``track``: kind, motor
+    rows, the sign's ε, the servo rows (None for a voltage input), the input's kind, the initial
+    angle (rad), the sample period (s), the RK4 substeps and the input."""
+    return (
+        data.space.kind,
+        motor,
+        data.sign_epsilon,
+        servos if track.input_kind == "setpoint" else None,
+        track.input_kind,
+        track.initial_angle_rad,
+        track.dt_s,
+        track.substeps,
+        track.input,
+    )
+
+
 def _norms_of_values(data: FitData, values: NDArray[np.float64]) -> NDArray[np.float64]:
     motor, servos = _core_arguments(data, values)
-    columns = []
-    for track in data.tracks:
-        columns.append(
-            _core.motor_error_norms(
-                data.space.kind,
-                motor,
-                data.sign_epsilon,
-                servos if track.input_kind == "setpoint" else None,
-                track.input_kind,
-                track.initial_angle_rad,
-                track.dt_s,
-                track.substeps,
-                track.input,
-                track.measured_rad,
-                PENALTY,
-            )
-        )
+    columns = [
+        _core.motor_error_norms(*_over_track(data, motor, servos, track), track.measured_rad, PENALTY)
+        for track in data.tracks
+    ]
     return np.column_stack(columns)
 
 
@@ -152,17 +160,7 @@ def responses(
     """Simulated angles ``(K, N)`` rad of full parameter rows ``values`` over ``track``, and per row
     None or the core's code of why it has no response (its row is then NaN)."""
     motor, servos = _core_arguments(data, np.atleast_2d(values))
-    return _core.motor_responses(
-        data.space.kind,
-        motor,
-        data.sign_epsilon,
-        servos if track.input_kind == "setpoint" else None,
-        track.input_kind,
-        track.initial_angle_rad,
-        track.dt_s,
-        track.substeps,
-        track.input,
-    )
+    return _core.motor_responses(*_over_track(data, motor, servos, track))
 
 
 class BatchProblem(Problem):  # type: ignore[misc]

@@ -1,45 +1,100 @@
-"""Running a pymoo algorithm on a :class:`~.objective.BatchProblem`: generations, seed, progress, and
-the per-experiment error figures of a fitted parameter set (the thesis's tables 3.2, 3.4, 3.5)."""
+"""Running the searches' genetic algorithm on a :class:`~.objective.BatchProblem` (progress, the
+refusal of a run without a stable model), and the per-experiment error figures of a fitted parameter
+set (the thesis's tables 3.2, 3.4, 3.5)."""
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from pymoo.core.callback import Callback
-from pymoo.operators.crossover.sbx import SBX
-from pymoo.operators.mutation.pm import PM
-from pymoo.optimize import minimize
 
 from ..errors import IdentificationError
-from ..ranges import TUNING_GENERATIONS, TUNING_POPULATION, Range
+from ..optimize.genetic import check_counts, evolve, variation_algorithm
+from .experiment import Experiment
 from .objective import PENALTY, BatchProblem, FitData, Track, responses
+from .results import ActuatorFit, Trace
+from .space import identifiable_combinations
 
-__all__ = ["TrackFit", "check_ga_settings", "evolve", "run", "track_fits"]
+__all__ = [
+    "SearchSettings",
+    "TrackFit",
+    "check_ga_settings",
+    "fitted_actuator",
+    "identify_by_ga",
+    "track_fits",
+]
 
 
-class _Progress(Callback):  # type: ignore[misc]
-    def __init__(self, bar: Any) -> None:
-        super().__init__()
-        self.bar = bar
-
-    def notify(self, algorithm: Any) -> None:
-        if self.bar is not None:
-            self.bar.update(1)
+def check_ga_settings(population: Any, generations: Any) -> None:
+    """Refuse a GA ``population`` outside :data:`~parapose.ranges.TUNING_POPULATION` (2 to 10 000) or
+    ``generations`` outside :data:`~parapose.ranges.TUNING_GENERATIONS` (1 to 100 000):
+    :class:`~.errors.IdentificationError` with ``code == "out_of_range"`` naming the argument, raised
+    before any data is read or any population allocated."""
+    check_counts(population, generations, lambda message: IdentificationError(message, code="out_of_range"))
 
 
-def run(problem: BatchProblem, algorithm: Any, generations: int, seed: int, bar: Any = None) -> Any:
-    """``pymoo.optimize.minimize`` for ``generations`` generations with ``seed``; ``bar`` (a tqdm bar or
-    None) advances once per generation. Refuses ``generations`` outside
-    :data:`~parapose.ranges.TUNING_GENERATIONS` (``out_of_range``, before anything runs) and a run in
-    which no candidate was ever stable."""
-    _check_count("generations", generations, TUNING_GENERATIONS)
-    result = minimize(
-        problem, algorithm, ("n_gen", generations), seed=seed, callback=_Progress(bar), verbose=False
+@dataclass(frozen=True)
+class SearchSettings:
+    """The genetic algorithm's settings of an identification: ``population`` (2 to 10 000),
+    ``generations`` (1 to 100 000), ``crossover`` (SBX, per mating) and ``mutation`` (per variable)
+    probabilities, and ``seed`` (actuator ``i``, 0-based in order, runs with ``seed + i``)."""
+
+    population: int
+    generations: int
+    crossover: float
+    mutation: float
+    seed: int
+
+    def check(self) -> None:
+        """:func:`check_ga_settings` of the population and the generations."""
+        check_ga_settings(self.population, self.generations)
+
+    def as_dict(self, algorithm: str) -> dict[str, Any]:
+        """The settings as the result's ``settings`` start: the algorithm's name, then each."""
+        return {
+            "algorithm": algorithm,
+            "population": self.population,
+            "generations": self.generations,
+            "crossover": self.crossover,
+            "mutation": self.mutation,
+            "seed": self.seed,
+        }
+
+
+def identify_by_ga(
+    problem: BatchProblem,
+    algorithm_class: Any,
+    search: SearchSettings,
+    *,
+    index: int,
+    progress: Any = None,
+    description: str = "",
+) -> Any:
+    """Run ``algorithm_class`` (pymoo's GA or NSGA2) with the searches' variation operators
+    (:func:`parapose.optimize.genetic.variation_algorithm`) and the settings of ``search`` on actuator
+    ``index`` (seed ``search.seed + index``), with a ``progress`` bar (a tqdm-like factory
+    ``progress(total=..., desc=...)``, or None) labelled ``description`` that advances once per
+    generation (``search`` checked by the caller before any data is read: :meth:`SearchSettings.check`).
+    Refuses a run in which no candidate was ever stable (``no_stable_model``)."""
+    algorithm = variation_algorithm(
+        algorithm_class, population=search.population, crossover=search.crossover, mutation=search.mutation
     )
+    bar = progress(total=search.generations, desc=description) if progress else None
+    try:
+        result = evolve(
+            problem,
+            algorithm,
+            generations=search.generations,
+            seed=search.seed + index,
+            after_generation=None if bar is None else lambda _: bar.update(1),
+        )
+    finally:
+        if bar is not None:
+            bar.close()
     F = np.atleast_2d(result.F)
     if not np.all(F < PENALTY, axis=1).any():
         raise IdentificationError(
@@ -49,56 +104,6 @@ def run(problem: BatchProblem, algorithm: Any, generations: int, seed: int, bar:
             code="no_stable_model",
         )
     return result
-
-
-def _check_count(name: str, value: Any, within: Range) -> None:
-    """Refuse a GA setting that is not an integer in ``within`` (``out_of_range``), naming it."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not within.contains(int(value)):
-        raise IdentificationError(
-            f"{name}: expected an integer {within.describe()}, got {value!r}", code="out_of_range"
-        )
-
-
-def check_ga_settings(population: Any, generations: Any) -> None:
-    """Refuse a GA ``population`` outside :data:`~parapose.ranges.TUNING_POPULATION` (2 to 10 000) or
-    ``generations`` outside :data:`~parapose.ranges.TUNING_GENERATIONS` (1 to 100 000):
-    :class:`~.errors.IdentificationError` with ``code == "out_of_range"`` naming the argument, raised
-    before any data is read or any population allocated."""
-    _check_count("population", population, TUNING_POPULATION)
-    _check_count("generations", generations, TUNING_GENERATIONS)
-
-
-def evolve(
-    problem: BatchProblem,
-    algorithm_class: Any,
-    *,
-    population: int,
-    crossover: float,
-    mutation: float,
-    generations: int,
-    seed: int,
-    progress: Any = None,
-    description: str = "",
-) -> Any:
-    """Run ``algorithm_class`` (pymoo's GA or NSGA2) with the identification's variation operators —
-    SBX crossover of probability ``crossover`` (η 15) and polynomial mutation of each variable with
-    probability ``mutation`` (η 20), duplicates eliminated — through :func:`run`, with a ``progress``
-    bar (a tqdm-like factory, or None) labelled ``description``. ``population`` must be an integer
-    in :data:`~parapose.ranges.TUNING_POPULATION` (2 to 10 000; ``out_of_range``, refused before the
-    algorithm is built)."""
-    check_ga_settings(population, generations)
-    algorithm = algorithm_class(
-        pop_size=population,
-        crossover=SBX(prob=crossover, eta=15),
-        mutation=PM(prob=1.0, prob_var=mutation, eta=20),
-        eliminate_duplicates=True,
-    )
-    bar = progress(total=generations, desc=description) if progress else None
-    try:
-        return run(problem, algorithm, generations, seed, bar)
-    finally:
-        if bar is not None:
-            bar.close()
 
 
 @dataclass(frozen=True)
@@ -150,3 +155,37 @@ def track_fits(
             )
         )
     return out
+
+
+def fitted_actuator(
+    kind: str,
+    label: str,
+    data: FitData,
+    values: NDArray[np.float64],
+    tracks: tuple[Track, ...],
+    experiments: list[Experiment],
+    *,
+    evaluations: int,
+    started: float,
+    **nonlinear: Any,
+) -> ActuatorFit:
+    """The identification of actuator ``label``: the full parameter row ``values`` of the ``kind``
+    model, its errors over ``tracks`` (the fitted and the held-out ones, of ``experiments``) and the
+    traces for the figures; ``evaluations`` of the model, wall time since ``started``
+    (``time.perf_counter``); ``nonlinear``: the front's ``points`` and ``front_rad``."""
+    errors = track_fits(data, values, tracks)
+    by_name = {experiment.name: experiment for experiment in experiments}
+    parameters = data.space.as_dict(values)
+    return ActuatorFit(
+        actuator=label,
+        parameters=parameters,
+        combinations=identifiable_combinations(kind, parameters),
+        errors={e.name: e.summary() for e in errors},
+        **nonlinear,
+        evaluations=evaluations,
+        seconds=time.perf_counter() - started,
+        traces={
+            e.name: Trace(by_name[e.name].time_s, t.measured_rad, e.simulated_rad)
+            for e, t in zip(errors, tracks, strict=True)
+        },
+    )

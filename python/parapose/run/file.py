@@ -46,7 +46,7 @@ from ..ranges import (
     TRACKER_RATE_HZ,
     TRACKER_TIMEOUT_S,
 )
-from ..robot import Robot
+from ..robot.robot import Robot
 from ..scenario import (
     Reference,
     read_actuator_models,
@@ -55,8 +55,8 @@ from ..scenario import (
     read_steady_state_fraction,
     read_trajectory,
 )
-from ..simulation import AXES
-from ..trajectory import Trajectory, thesis_trajectory
+from ..sim.metrics import AXES
+from ..sim.trajectory import Trajectory, thesis_trajectory
 
 __all__ = [
     "BAUD_RATES",

@@ -8,10 +8,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import UnreachablePoseError
+from ..errors import UnreachablePoseError
 
 if TYPE_CHECKING:
-    from ._core import TrajectoryCheck
+    from .._core import TrajectoryCheck
 
 __all__ = ["TrajectoryFailure", "TrajectoryReport"]
 
