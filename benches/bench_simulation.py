@@ -66,7 +66,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import reference_closure as ref
 from _benchutil import machine, median_seconds
 from parapose import _core, simulate
-from parapose.controller_file import ControllerConfig
+from parapose.sim.controller_file import ControllerConfig
 
 # Targets of issue 3, printed beside the measurements, never adjusted.
 TARGET_REAL_TIME_FACTOR = 500.0

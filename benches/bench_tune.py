@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from _benchutil import machine, median_seconds
-from parapose.scenario import load_scenario
+from parapose.sim.scenario import load_scenario
 from parapose.sim.simulation import simulate
 from parapose.tune.space import gain_space
 from parapose.tune.tuning import evaluate_candidates, penalised_objective

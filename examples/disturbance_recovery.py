@@ -26,7 +26,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from parapose import simulate
-from parapose.scenario import load_scenario
+from parapose.sim.scenario import load_scenario
 
 SCENARIO = "thesis-linear-noise-disturbance"
 BAND_MM = 0.05

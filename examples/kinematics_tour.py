@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import parapose
-from parapose.posecsv import read_pose_csv, write_pose_csv
+from parapose.files.posecsv import read_pose_csv, write_pose_csv
 from parapose.sim.plots import robot_figure, save_figure
 
 

@@ -23,7 +23,7 @@ from parapose.actuators import LinearMotor, Servo, servo_response, step_response
 from parapose.calibrate.plan import plan_poses
 from parapose.errors import ParaposeError
 from parapose.identify import identify_linear, identify_nonlinear
-from parapose.scenario import load_scenario
+from parapose.sim.scenario import load_scenario
 from parapose.sim.simulation import simulate, simulate_batch
 from parapose.sim.trajectory import Trajectory, jerk_limited_move, thesis_trajectory
 

@@ -32,8 +32,8 @@ from parapose.calibrate.frames import compose, invert, rotation_matrices
 from parapose.calibrate.model import MeasurementModel
 from parapose.calibrate.plan import structural_free
 from parapose.calibrate.synthesize import with_zero_offsets
-from parapose.config import load_preset
 from parapose.errors import CalibrationError, InvalidInputError
+from parapose.robot.robot_file import load_preset
 
 TRACKER = np.array([0.45, -0.3, 0.2, np.radians(1.0), np.radians(-2.0), np.radians(30.0)])
 """True pose of the base frame in the tracker frame (m, rad)."""
@@ -266,7 +266,7 @@ def test_csv_round_trip_and_missing_columns(tmp_path: Path, truth: parapose.Robo
 
 
 def test_two_files_must_pair_by_time(tmp_path: Path) -> None:
-    from parapose.posecsv import write_angle_csv, write_pose_csv
+    from parapose.files.posecsv import write_angle_csv, write_pose_csv
 
     angles = np.zeros((4, 6))
     poses = np.tile([0.0, 0.0, 0.1185, 0.0, 0.0, 0.0], (4, 1))

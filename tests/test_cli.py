@@ -14,7 +14,7 @@ import pytest
 
 from parapose import Robot, preset_names, thesis_trajectory
 from parapose.cli.main import main
-from parapose.posecsv import write_angle_csv, write_pose_csv
+from parapose.files.posecsv import write_angle_csv, write_pose_csv
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 HOME_MM_DEG = ["0", "0", "118.5", "0", "0", "0"]

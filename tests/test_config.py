@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 import tomli_w
 
-from parapose.config import (
+from parapose.errors import RobotConfigError
+from parapose.robot.robot_file import (
     LegSpec,
     RobotSpec,
     load_preset,
@@ -25,7 +26,6 @@ from parapose.config import (
     spec_to_toml,
     toml_key,
 )
-from parapose.errors import RobotConfigError
 
 if sys.version_info >= (3, 11):
     import tomllib

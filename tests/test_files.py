@@ -224,7 +224,7 @@ def test_csv_cells_widths_and_times_name_the_line() -> None:
 
 
 def test_unit_headers_of_the_pose_files_come_from_the_layer(tmp_path: Path) -> None:
-    from parapose.posecsv import read_pose_csv
+    from parapose.files.posecsv import read_pose_csv
 
     path = tmp_path / "poses.csv"
     path.write_text("x_m,y_mm,z_mm,alpha_rad,beta_deg,gamma_deg\n0.1,118.5,0,0.5,90,1\n", encoding="utf-8")

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from parapose.actuator_models import load_actuator_models
+from parapose.actuators.model_file import load_actuator_models
 from parapose.cli.main import main
 from parapose.identify import load_identification
 
@@ -89,7 +89,7 @@ def test_a_scenario_simulates_an_actuator_model_file(data_dir: Path, tmp_path: P
     # truth.toml of seed 2 holds the core's own spread of seed 2: both plants are the same six.
     from parapose import simulate
     from parapose.errors import ScenarioError
-    from parapose.scenario import Scenario
+    from parapose.sim.scenario import Scenario
 
     base = '[robots]\nplant = "thesis"\n[trajectory]\nthesis = "thesis-nonlinear"\nduration_s = 0.3\n'
     given = Scenario.from_toml_string(

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from parapose import _core
-from parapose.actuator_models import load_actuator_models
 from parapose.actuators import LinearMotor, NonlinearMotor, Servo, servo_response
+from parapose.actuators.model_file import load_actuator_models
 from parapose.identify import (
     IdentificationError,
     identifiable_combinations,

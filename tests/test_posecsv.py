@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from parapose import InvalidInputError
-from parapose.posecsv import read_angle_csv, read_pose_csv, write_angle_csv, write_pose_csv
+from parapose.files.posecsv import read_angle_csv, read_pose_csv, write_angle_csv, write_pose_csv
 
 DATA = Path(__file__).parent / "data" / "thesis-robot-ik-vectors.csv"
 

@@ -686,7 +686,7 @@ def test_huge_finite_values_are_out_of_range(call: str, argument: list[float]) -
 def _thesis_with_legs(change: Callable[[list[Any]], None]) -> str:
     from dataclasses import replace
 
-    from parapose.config import load_preset, spec_to_toml
+    from parapose.robot.robot_file import load_preset, spec_to_toml
 
     spec = load_preset("thesis")
     legs = list(spec.legs)

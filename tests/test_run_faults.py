@@ -32,7 +32,7 @@ from mcap.stream_reader import StreamReader
 from parapose.cli.main import main
 from parapose.emulate.robot import RobotEmulator
 from parapose.emulate.session import EmulatorSession, SessionSettings
-from parapose.posecsv import write_pose_csv
+from parapose.files.posecsv import write_pose_csv
 from parapose.protocol import CtrackDecoder, CtrackEncoder
 from parapose.robot.robot import Robot
 from parapose.run import RunResult, load_run_file, run_experiment

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import parapose
-from parapose.controller_file import controller_preset_names, list_controllers, load_controller
 from parapose.errors import ScenarioError
-from parapose.scenario import Scenario, TrackerFeedback, list_scenarios, load_scenario
+from parapose.sim.controller_file import controller_preset_names, list_controllers, load_controller
+from parapose.sim.scenario import Scenario, TrackerFeedback, list_scenarios, load_scenario
 
 PRESETS = [
     "thesis-experiment",

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 import parapose
 from parapose import Scenario, ScenarioError, SimulationResult, simulate, simulate_batch
 from parapose.cli.main import main
-from parapose.controller_file import ControllerConfig
+from parapose.sim.controller_file import ControllerConfig
 from parapose.sim.metrics import AXES, METRICS, UNITS
 from parapose.sim.simulation import compare
 
@@ -167,7 +167,7 @@ def test_the_same_seed_gives_the_same_run_and_another_seed_another() -> None:
 
 
 def test_the_actuator_seed_is_the_scenarios() -> None:
-    text = Path(parapose.scenario.__file__).with_name("scenarios").joinpath("thesis-linear.toml").read_text()
+    text = (Path(parapose.__file__).parent / "scenarios").joinpath("thesis-linear.toml").read_text()
     other_plant = Scenario.from_toml_string(text.replace("seed = 0\n\n[feedback]", "seed = 5\n\n[feedback]"))
     assert other_plant.actuator_seed == 5
     a = simulate("thesis-linear", "open-loop", duration=1.0)
@@ -201,7 +201,7 @@ def test_batch_equals_single_runs() -> None:
         assert_metrics_equal(from_batch.metrics_measured, single.metrics_measured)
         assert from_batch.time is None and math.isnan(from_batch.metrics["x"]["lag_s"])
     text = (
-        Path(parapose.scenario.__file__)
+        Path(parapose.sim.scenario.__file__)
         .with_name("scenarios")
         .joinpath("thesis-linear-noise.toml")
         .read_text()

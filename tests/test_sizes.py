@@ -21,7 +21,7 @@ from parapose import _core
 from parapose.errors import ExperimentFileError, InvalidInputError, ScenarioError
 from parapose.identify.experiment import load_experiment
 from parapose.run import load_run_string
-from parapose.scenario import Scenario, TrackerFeedback
+from parapose.sim.scenario import Scenario, TrackerFeedback
 from parapose.tune.space import TuningError
 from parapose.tune.tuning import tune
 

@@ -11,7 +11,7 @@ import pytest
 
 import parapose
 from parapose import InvalidInputError, Robot, Trajectory, UnreachablePoseError
-from parapose.posecsv import write_pose_csv
+from parapose.files.posecsv import write_pose_csv
 from parapose.sim.trajectory import jerk_limited_move, load_trajectory_csv, thesis_names, thesis_trajectory
 
 HOME = np.array([0.0, 0.0, 0.1185, 0.0, 0.0, 0.0])

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from parapose.cli.main import main
-from parapose.controller_file import load_controller
 from parapose.errors import ScenarioError
 from parapose.optimize.parallel import cluster
+from parapose.sim.controller_file import load_controller
 from parapose.sim.metrics import AXES
 from parapose.sim.simulation import simulate, simulate_batch
 from parapose.tune.result import TuningResult

@@ -28,8 +28,6 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from . import actuators
     from ._core import __version__
-    from .config import RobotSpec, preset_names
-    from .controller_file import list_controllers
     from .errors import (
         ForwardKinematicsError,
         InvalidInputError,
@@ -43,9 +41,11 @@ if TYPE_CHECKING:
     from .robot.feasibility import TrajectoryFailure, TrajectoryReport
     from .robot.results import Assessment, FkResult, IkResult, SingularityReport
     from .robot.robot import Robot
+    from .robot.robot_file import RobotSpec, preset_names
     from .robot.workspace import Workspace, WorkspaceSlice
-    from .scenario import Scenario, list_scenarios
+    from .sim.controller_file import list_controllers
     from .sim.result import SimulationResult
+    from .sim.scenario import Scenario, list_scenarios
     from .sim.simulation import simulate, simulate_batch
     from .sim.trajectory import (
         Trajectory,
@@ -58,7 +58,7 @@ if TYPE_CHECKING:
 _WHERE = {
     "actuators": "",
     "__version__": "_core",
-    **dict.fromkeys(("RobotSpec", "preset_names"), "config"),
+    **dict.fromkeys(("RobotSpec", "preset_names"), "robot.robot_file"),
     **dict.fromkeys(
         (
             "ForwardKinematicsError",
@@ -75,8 +75,8 @@ _WHERE = {
     **dict.fromkeys(("TrajectoryFailure", "TrajectoryReport"), "robot.feasibility"),
     **dict.fromkeys(("Assessment", "FkResult", "IkResult", "SingularityReport"), "robot.results"),
     "Robot": "robot.robot",
-    "list_controllers": "controller_file",
-    **dict.fromkeys(("Scenario", "list_scenarios"), "scenario"),
+    "list_controllers": "sim.controller_file",
+    **dict.fromkeys(("Scenario", "list_scenarios"), "sim.scenario"),
     "SimulationResult": "sim.result",
     **dict.fromkeys(("simulate", "simulate_batch"), "sim.simulation"),
     **dict.fromkeys(

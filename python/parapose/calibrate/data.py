@@ -5,7 +5,7 @@ produces. Sources are looked up by file suffix in a small registry (:func:`regis
 ``.csv`` and ``.mcap`` (the runtime's log of a run, :mod:`parapose.calibrate.logdata`: one
 measurement per accepted tracker sample taken while the robot holds still) are built in.
 
-CSV format (``docs/calibration.md``): :mod:`parapose.posecsv` conventions, one row per measurement,
+CSV format (``docs/calibration.md``): :mod:`parapose.files.posecsv` conventions, one row per measurement,
 the unit in every header cell::
 
     t_s,theta1_deg,...,theta6_deg,x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg[,true_x_mm,...,true_gamma_deg]
@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import CalibrationError, InvalidInputError
-from ..posecsv import read_angle_csv, read_pose_csv, write_pose_csv
+from ..files.posecsv import read_angle_csv, read_pose_csv, write_pose_csv
 from ..run.log import read_run_log
 from .logdata import measurements_from_log
 from .measurements import Measurements

@@ -24,8 +24,8 @@ from numpy.typing import NDArray
 
 from ..errors import CalibrationError, InvalidInputError
 from ..robot.robot import Robot
-from ..scenario import Scenario, load_scenario
 from ..sim.result import SimulationResult
+from ..sim.scenario import Scenario, load_scenario
 from ..sim.simulation import simulate
 from .drive import EMULATOR_DRIVE, TWIN_DRIVE, DriveSettings, EmulatedCalibration, plan_tour
 from .emulators import RuntimeSettings, calibrate_on_emulators

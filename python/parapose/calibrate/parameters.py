@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..config import RobotSpec
 from ..errors import CalibrationError
 from ..robot.robot import Robot
+from ..robot.robot_file import RobotSpec
 
 __all__ = ["FRAME_AXES", "Parameter", "ParameterSpace"]
 

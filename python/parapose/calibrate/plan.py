@@ -22,11 +22,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..config import RobotSpec
 from ..errors import CalibrationError, InvalidInputError
-from ..posecsv import read_angle_csv, read_pose_csv, write_pose_csv
+from ..files.posecsv import read_angle_csv, read_pose_csv, write_pose_csv
 from ..ranges import CALIBRATION_CANDIDATES, CALIBRATION_POSES, require
 from ..robot.robot import Robot
+from ..robot.robot_file import RobotSpec
 from .identifiability import Identifiability, analyse, require_full_rank
 from .model import MeasurementModel
 from .parameters import ParameterSpace

@@ -30,9 +30,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from ..config import spec_to_toml
 from ..errors import CalibrationError
 from ..robot.robot import Robot
+from ..robot.robot_file import spec_to_toml
 from .frames import compose, pose_error
 from .identifiability import Identifiability, analyse, require_full_rank
 from .measurements import Measurements

@@ -18,7 +18,7 @@ from parapose.calibrate.emulate import emulate_calibration, experiment_rows
 from parapose.calibrate.emulators import RuntimeSettings
 from parapose.calibrate.figures import pose_error_figure, singular_value_figure
 from parapose.calibrate.validation import ROWS_HEADER
-from parapose.config import preset_names
+from parapose.robot.robot_file import preset_names
 from parapose.sim.plots import save_figure
 
 from .common import (

@@ -21,9 +21,9 @@ from typing import Any, NoReturn
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from parapose.config import preset_names
 from parapose.errors import RobotConfigError
 from parapose.robot.robot import Robot
+from parapose.robot.robot_file import preset_names
 
 __all__ = [
     "POSE_HELP",
@@ -276,7 +276,7 @@ def output_dir(path: str | os.PathLike[str]) -> Path:
 
 
 def pose_from_cli(values: ArrayLike) -> NDArray[np.float64]:
-    """Poses (..., 6) from mm and deg to m and rad, converted as :mod:`parapose.posecsv` reads them."""
+    """Poses (..., 6) from mm and deg to m and rad, converted as :mod:`parapose.files.posecsv` reads them."""
     pose = np.array(values, dtype=np.float64)
     pose[..., :3] /= 1e3
     pose[..., 3:] = np.radians(pose[..., 3:])

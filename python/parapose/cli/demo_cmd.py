@@ -22,11 +22,11 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from parapose.controller_file import controller_preset_names
 from parapose.robot.robot import Robot
 from parapose.run import RunResult
 from parapose.run.compare import DEMO_CONTROLLERS, compare_on_emulators, run_summary
-from parapose.scenario import Scenario
+from parapose.sim.controller_file import controller_preset_names
+from parapose.sim.scenario import Scenario
 from parapose.sim.trajectory import Trajectory, thesis_names, thesis_trajectory
 
 from .check_cmd import feasibility

@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from parapose.actuator_models import load_actuator_models
 from parapose.actuators import Servo
+from parapose.actuators.model_file import load_actuator_models
 from parapose.identify import (
     IdentificationResult,
     identifiable_combinations,

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parapose.posecsv import read_angle_csv, read_pose_csv, write_angle_csv, write_pose_csv
+from parapose.files.posecsv import read_angle_csv, read_pose_csv, write_angle_csv, write_pose_csv
 from parapose.robot.results import FK_STATUS_NAMES, LEG_STATUS_NAMES
 from parapose.robot.robot import Robot
 

@@ -9,10 +9,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parapose.config import preset_names
 from parapose.errors import UnreachablePoseError
 from parapose.robot.results import LEG_STATUS_NAMES
 from parapose.robot.robot import Robot
+from parapose.robot.robot_file import preset_names
 
 from .common import (
     POSE_HELP,

@@ -9,10 +9,10 @@ from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
 
-from parapose.controller_file import list_controllers
-from parapose.scenario import Reference, Scenario, list_scenarios, load_scenario
+from parapose.sim.controller_file import list_controllers
 from parapose.sim.metrics import AXES, UNITS
 from parapose.sim.result import SimulationResult
+from parapose.sim.scenario import Reference, Scenario, list_scenarios, load_scenario
 from parapose.sim.simulation import compare, save_comparison, simulate
 
 from .common import Report, UsageError, add_common_arguments, finite_float, format_table, output_dir, to_json

@@ -31,7 +31,7 @@ from typing import Any
 
 from .. import _core
 from ..errors import ParaposeError
-from ..scenario import Scenario, load_scenario
+from ..sim.scenario import Scenario, load_scenario
 from ..sim.simulation import actuator_arguments
 
 __all__ = ["DEFAULT_BIND", "DEFAULT_SCENARIO", "RobotEmulator", "RobotEmulatorError", "parse_address"]

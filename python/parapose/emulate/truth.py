@@ -3,7 +3,7 @@
 The tracker emulator receives one true pose per robot-emulator tick (a pose datagram whose
 ``capture_time_ns`` is the emulator's ``CLOCK_MONOTONIC``). With ``record_truth`` it keeps every one
 in memory and appends them to a CSV in chunks and when it closes (also after SIGTERM/SIGINT, which
-end ``parapose emulate tracker`` through its normal exit). File format (:mod:`parapose.posecsv`
+end ``parapose emulate tracker`` through its normal exit). File format (:mod:`parapose.files.posecsv`
 conventions, ``#`` comment lines, the unit in every header cell)::
 
     # true platform pose of the robot emulator; capture_ns = CLOCK_MONOTONIC of the emulator, ns
@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidInputError
-from ..posecsv import read_pose_csv
+from ..files.posecsv import read_pose_csv
 
 __all__ = ["MAX_EXTRAPOLATION_NS", "TruthRecorder", "TruthRecording", "read_truth", "truth_at"]
 

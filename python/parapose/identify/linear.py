@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 from pymoo.algorithms.soo.nonconvex.ga import GA
 
-from ..actuator_models import servo_dict
 from ..actuators import LinearMotor, Servo
+from ..actuators.model_file import servo_dict
 from ..errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import BatchProblem, fit_data, polish

@@ -26,8 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 from pymoo.algorithms.moo.nsga2 import NSGA2
 
-from ..actuator_models import servo_dict
 from ..actuators import NonlinearMotor, Servo
+from ..actuators.model_file import servo_dict
 from ..errors import IdentificationError
 from .experiment import Experiment, as_experiments, common_actuators, pick
 from .objective import PENALTY, BatchProblem, fit_data, objective_norms, polish

@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..actuator_models import write_actuator_models
 from ..actuators import LinearMotor, NonlinearMotor, Servo
+from ..actuators.model_file import write_actuator_models
 from ..errors import IdentificationError
 
 __all__ = ["ActuatorFit", "IdentificationResult", "Trace", "load_identification"]

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..actuator_models import write_actuator_models
 from ..actuators import LinearMotor, NonlinearMotor, Servo, actuator_set_models, servo_response
+from ..actuators.model_file import write_actuator_models
 from .experiment import Experiment, write_experiment
 
 __all__ = ["SyntheticRecord", "record_synthetic", "synthetic_inputs"]

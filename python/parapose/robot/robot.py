@@ -16,7 +16,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
 from .._arrays import as_rows, as_vector
-from ..config import RobotSpec, load_preset, load_robot_file, parse_robot_toml, spec_to_toml, toml_key
 from ..errors import (
     ForwardKinematicsError,
     InvalidInputError,
@@ -33,6 +32,7 @@ from .results import (
     IkResult,
     SingularityReport,
 )
+from .robot_file import RobotSpec, load_preset, load_robot_file, parse_robot_toml, spec_to_toml, toml_key
 from .workspace import Workspace, sample_workspace
 
 __all__ = ["Robot"]
@@ -90,7 +90,7 @@ class Robot:
 
     @classmethod
     def preset(cls, name: str) -> Robot:
-        """The built-in robot ``name`` (see :func:`parapose.config.preset_names`)."""
+        """The built-in robot ``name`` (see :func:`parapose.robot.robot_file.preset_names`)."""
         return cls(load_preset(name))
 
     @classmethod

@@ -26,7 +26,6 @@ from typing import Any
 
 import numpy as np
 
-from ..controller_file import ControllerConfig, load_controller
 from ..errors import ScenarioError
 from ..files.tables import Table, read_text
 from ..files.units import DEG, DEG_S, DEG_S2, DEG_S3, HZ, MM, MM_S, MM_S2, MM_S3, MS, US, S, Unit, V
@@ -47,7 +46,9 @@ from ..ranges import (
     TRACKER_TIMEOUT_S,
 )
 from ..robot.robot import Robot
-from ..scenario import (
+from ..sim.controller_file import ControllerConfig, load_controller
+from ..sim.metrics import AXES
+from ..sim.scenario import (
     Reference,
     read_actuator_models,
     read_reference,
@@ -55,7 +56,6 @@ from ..scenario import (
     read_steady_state_fraction,
     read_trajectory,
 )
-from ..sim.metrics import AXES
 from ..sim.trajectory import Trajectory, thesis_trajectory
 
 __all__ = [

@@ -13,8 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InvalidInputError
-from ..scenario import Scenario
 from .metrics import AXES, UNITS, json_nulls
+from .scenario import Scenario
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -1,6 +1,6 @@
 """Closed-loop runs of the digital twin: :func:`simulate`, :func:`simulate_batch`, :func:`compare`.
 
-A run takes a :class:`~parapose.scenario.Scenario` (preset name, TOML path or object) and a
+A run takes a :class:`~parapose.sim.scenario.Scenario` (preset name, TOML path or object) and a
 controller (preset name, controller TOML file or ``{"kind": ...}`` dict), checks the trajectory on
 both robots before anything moves, and runs the Rust core's simulator
 (``parapose._core.simulate``: IK of the model → controller → servo → motor (RK4) → FK of the plant
@@ -35,12 +35,12 @@ from typing import TYPE_CHECKING, Any, TypeVar, cast
 import numpy as np
 
 from .. import _core
-from ..controller_file import ControllerConfig, load_controller
 from ..errors import InvalidInputError, ScenarioError, UnreachablePoseError
 from ..ranges import MAX_BATCH_VARIANTS
-from ..scenario import Scenario, load_scenario
+from .controller_file import ControllerConfig, load_controller
 from .metrics import metrics_dict
 from .result import SIGNAL_KEYS, SimulationResult
+from .scenario import Scenario, load_scenario
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:

@@ -4,7 +4,7 @@ Every helper returns a :class:`Trajectory`:
 
 - :func:`thesis_trajectory` — the thesis's analytic trajectories (DESIGN.md §6);
 - :func:`load_trajectory_csv` — a pose CSV file with a ``t_s`` column (format:
-  :mod:`parapose.posecsv`; units in the header), optionally resampled to a fixed rate;
+  :mod:`parapose.files.posecsv`; units in the header), optionally resampled to a fixed rate;
 - :func:`jerk_limited_move` — a time-optimal point-to-point move from rest to rest under per-axis
   velocity, acceleration and jerk limits, all six axes finishing together (computed by
   `ruckig <https://github.com/pantor/ruckig>`_, the maintained Online Trajectory Generation
@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import _core
 from .._arrays import as_vector
 from ..errors import InvalidInputError
-from ..posecsv import read_pose_csv, write_pose_csv
+from ..files.posecsv import read_pose_csv, write_pose_csv
 from ..ranges import (
     MAX_RUN_SAMPLES,
     MOVE_DURATION_S,
@@ -244,7 +244,7 @@ def load_trajectory_csv(
 ) -> Trajectory:
     """Read a trajectory from a pose CSV file.
 
-    The file format is that of :mod:`parapose.posecsv`: a header naming every column with its unit
+    The file format is that of :mod:`parapose.files.posecsv`: a header naming every column with its unit
     (``t_s``, ``x_mm`` or ``x_m``, …, ``alpha_deg`` or ``alpha_rad``, …), one sample per line; the
     time column ``t_s`` is required here and must strictly increase.
 

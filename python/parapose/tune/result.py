@@ -134,7 +134,8 @@ class TuningResult:
         return f"tuned-{self.kind}-{self.scenario}-{self.objective}"
 
     def controller_toml(self) -> str:
-        """A controller file (``docs/tuning.md``) that :func:`~parapose.scenario.load_controller` reads."""
+        """A controller file (``docs/tuning.md``) that :func:`~parapose.sim.controller_file.load_controller`
+        reads."""
         import tomli_w
 
         description = (

@@ -52,12 +52,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..controller_file import load_controller
 from ..optimize.genetic import check_counts, evolve, variation_algorithm
 from ..optimize.parallel import evaluate_population
-from ..scenario import Scenario, load_scenario
+from ..sim.controller_file import load_controller
 from ..sim.metrics import AXES
 from ..sim.result import SimulationResult
+from ..sim.scenario import Scenario, load_scenario
 from ..sim.simulation import simulate_batch
 from .result import TuningResult
 from .space import (

@@ -29,9 +29,9 @@ from typing import Any
 
 import tomli_w
 
-from .actuators import LinearMotor, NonlinearMotor, Servo
-from .errors import InvalidInputError
-from .files.tables import parse_toml, read_text
+from ..errors import InvalidInputError
+from ..files.tables import parse_toml, read_text
+from . import LinearMotor, NonlinearMotor, Servo
 
 __all__ = ["ActuatorModels", "load_actuator_models", "servo_dict", "write_actuator_models"]
 

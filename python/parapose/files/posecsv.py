@@ -19,7 +19,7 @@ change.
 
 Examples
 --------
->>> from parapose.posecsv import read_pose_csv, write_pose_csv
+>>> from parapose.files.posecsv import read_pose_csv, write_pose_csv
 >>> write_pose_csv("poses.csv", poses, times_s=times)          # doctest: +SKIP
 >>> times, poses = read_pose_csv("poses.csv")                   # doctest: +SKIP
 """
@@ -34,9 +34,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InvalidInputError
-from .files.csv import Fail, Row, check_time_step, check_width, number_cell, read_rows
-from .files.units import UNITS_OF, Unit
+from ..errors import InvalidInputError
+from .csv import Fail, Row, check_time_step, check_width, number_cell, read_rows
+from .units import UNITS_OF, Unit
 
 __all__ = ["read_angle_csv", "read_pose_csv", "write_angle_csv", "write_pose_csv"]
 

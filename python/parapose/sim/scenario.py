@@ -9,7 +9,7 @@ Presets live in ``parapose/scenarios/*.toml``: :func:`list_scenarios`, :meth:`Sc
 
 The file is read with :class:`parapose.files.tables.Table`; the sections a run file shares
 (``read_robot``, ``read_trajectory``, ``read_actuator_models``, ``read_steady_state_fraction``,
-``read_reference``) are read here for both. Controllers: :mod:`parapose.controller_file`.
+``read_reference``) are read here for both. Controllers: :mod:`parapose.sim.controller_file`.
 
 Every refusal is a :class:`~parapose.errors.ScenarioError` with a stable ``code`` (``toml_syntax``,
 ``unknown_key``, ``missing_key``, ``wrong_type``, ``wrong_length``, ``non_finite``,
@@ -29,14 +29,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, cast
 
-from . import _core
-from .actuator_models import ActuatorModels, load_actuator_models
-from .actuators import MAX_SPREAD
-from .config import preset_names
-from .errors import InvalidInputError, RobotConfigError, ScenarioError
-from .files.tables import REQUIRED, Table, did_you_mean, looks_like_path, read_text
-from .files.units import DEG, HZ, MM, MM2, MRAD, MRAD2, MS, ONE, PERCENT, S
-from .ranges import (
+from .. import _core
+from ..actuators import MAX_SPREAD
+from ..actuators.model_file import ActuatorModels, load_actuator_models
+from ..errors import InvalidInputError, RobotConfigError, ScenarioError
+from ..files.tables import REQUIRED, Table, did_you_mean, looks_like_path, read_text
+from ..files.units import DEG, HZ, MM, MM2, MRAD, MRAD2, MS, ONE, PERCENT, S
+from ..ranges import (
     LATENCY_S,
     MAX_SIMULATION_SAMPLES,
     RUN_DURATION_S,
@@ -44,8 +43,9 @@ from .ranges import (
     TRACKER_RATE_HZ,
     too_many_samples,
 )
-from .robot.robot import Robot
-from .sim.trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
+from ..robot.robot import Robot
+from ..robot.robot_file import preset_names
+from .trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
 
 __all__ = [
     "Disturbance",

@@ -26,8 +26,8 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import tomli_w
 
-from .errors import RobotConfigError
-from .files.tables import (
+from ..errors import RobotConfigError
+from ..files.tables import (
     Fail,
     describe,
     did_you_mean,
@@ -38,7 +38,7 @@ from .files.tables import (
     suggest_key,
     unit_of_key,
 )
-from .files.units import DEG, MM, ONE, Unit, stem
+from ..files.units import DEG, MM, ONE, Unit, stem
 
 if TYPE_CHECKING:
     if sys.version_info >= (3, 11):

@@ -21,12 +21,12 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
-from . import _core
-from .errors import ScenarioError
-from .files.tables import Table, did_you_mean, looks_like_path, read_text
+from .. import _core
+from ..errors import ScenarioError
+from ..files.tables import Table, did_you_mean, looks_like_path, read_text
 
 if TYPE_CHECKING:
-    from ._core import ControllerSpec, EstimatorConfig
+    from .._core import ControllerSpec, EstimatorConfig
 
 __all__ = ["ControllerConfig", "controller_preset_names", "list_controllers", "load_controller"]
 
