@@ -39,13 +39,14 @@ test: $(BUILT) ## Rust tests (cargo test) and Python tests (pytest)
 	cargo test --quiet
 	$(PY) -m pytest -q
 
-lint: $(BUILT) ## rustfmt, clippy -D warnings, ruff (check and format), the _core.pyi stub checked against the build, mypy
+lint: $(BUILT) ## rustfmt, clippy -D warnings, ruff (check and format), the _core.pyi stub checked against the build, mypy, the import layers (import-linter)
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets --quiet -- -D warnings
 	$(VENV)/bin/ruff check python tests benches examples
 	$(VENV)/bin/ruff format --check python tests benches examples
 	$(PY) -m mypy.stubtest parapose._core
 	$(PY) -m mypy python/parapose
+	$(VENV)/bin/lint-imports
 
 bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches against NumPy/SciPy
 	cargo bench -p parapose-core --bench kinematics --bench simulation --bench protocol

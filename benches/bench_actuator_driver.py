@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from _benchutil import machine, median_seconds
-from parapose import _core
+from benchutil import machine, median_seconds
+from parapose import _core  # noqa: PLC2701 - the extension itself
 from parapose.emulate.session import EmulatorSession, SessionSettings
 from parapose.protocol import ActuatorCommand, ActuatorState
 from parapose.run import DriverSpec, RunError, load_driver, load_run_string, run_experiment

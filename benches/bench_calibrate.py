@@ -30,7 +30,7 @@ from parapose.calibrate.frames import pose_error
 from parapose.calibrate.model import MeasurementModel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _benchutil import machine, median_seconds
+from benchutil import machine, median_seconds
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from _benchutil import machine
+from benchutil import machine
 from parapose.emulate.robot import RobotEmulator
 from parapose.protocol import ActuatorCommand, ActuatorState
 

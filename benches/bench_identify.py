@@ -41,7 +41,7 @@ from pymoo.optimize import minimize
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _benchutil import machine
+from benchutil import machine
 from parapose.identify import identify_nonlinear, nonlinear_space, record_synthetic
 from parapose.identify.objective import FitData, fit_data, objective_norms
 

@@ -30,8 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import parapose
 import reference_closure as ref
-from _benchutil import machine, median_seconds
-from parapose import _core
+from benchutil import machine, median_seconds
+from parapose import _core  # noqa: PLC2701 - the extension itself
 
 # Targets the project states (README/brief); printed beside the measurements, never adjusted.
 TARGET_IK_RATIO = 10.0

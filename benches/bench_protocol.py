@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from _benchutil import machine, median_seconds
-from parapose import _core
+from benchutil import machine, median_seconds
+from parapose import _core  # noqa: PLC2701 - the extension itself
 from parapose.protocol import CtrackDecoder, CtrackEncoder, PoseBounds, PoseDatagram
 
 FRAMES = 2000

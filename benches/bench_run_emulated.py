@@ -22,7 +22,7 @@ import os
 import tempfile
 import time
 
-from _benchutil import machine
+from benchutil import machine
 from parapose.run.compare import cpu_times, experiment_run_file, steal_percent, tracker_to_command_latency
 from parapose.run.emulated import run_on_emulators
 

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from _benchutil import machine, median_seconds
+from benchutil import machine, median_seconds
 from parapose.run.log import read_run_log
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))

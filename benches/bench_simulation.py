@@ -64,8 +64,8 @@ from scipy.integrate import solve_ivp
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import reference_closure as ref
-from _benchutil import machine, median_seconds
-from parapose import _core, simulate
+from benchutil import machine, median_seconds
+from parapose import _core, simulate  # noqa: PLC2701 - the extension itself
 from parapose.sim.controller_file import ControllerConfig
 
 # Targets of issue 3, printed beside the measurements, never adjusted.

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from _benchutil import machine, median_seconds
+from benchutil import machine, median_seconds
 from parapose.sim.scenario import load_scenario
 from parapose.sim.simulation import simulate
 from parapose.tune.space import gain_space

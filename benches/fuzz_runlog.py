@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from _benchutil import machine
+from benchutil import machine
 from parapose.run.log import RunLog, read_run_log
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))

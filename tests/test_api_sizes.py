@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import parapose
-from parapose import _core
+from parapose import _core  # noqa: PLC2701 - the extension itself
 from parapose.actuators import LinearMotor, Servo, servo_response, step_response, voltage_response
 from parapose.calibrate.plan import plan_poses
 from parapose.errors import ParaposeError

@@ -25,7 +25,7 @@ import pytest
 
 import parapose.robot
 import parapose.sim.metrics
-from parapose import _core
+from parapose import _core  # noqa: PLC2701 - the extension itself
 
 STUB = Path(_core.__file__).with_name("_core.pyi")
 _ONE_METRE_UP = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # added to a pose: out of reach of every leg

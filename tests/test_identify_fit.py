@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from parapose import _core
+from parapose import _core  # noqa: PLC2701 - the extension itself
 from parapose.actuators import LinearMotor, NonlinearMotor, Servo, servo_response
 from parapose.actuators.model_file import load_actuator_models
 from parapose.identify import (

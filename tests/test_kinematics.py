@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 import parapose
 import reference_closure as ref
-from parapose import _core
+from parapose import _core  # noqa: PLC2701 - the extension itself
 
 DATA = Path(__file__).resolve().parent / "data"
 

@@ -9,7 +9,7 @@ import pytest
 
 import parapose
 import reference_closure as ref
-from parapose import Robot, _core
+from parapose import Robot, _core  # noqa: PLC2701 - the extension itself
 
 GOOD_POSES = np.array(
     [

@@ -24,7 +24,7 @@ from parapose import (
     RobotConfigError,
     SingularPoseError,
     UnreachablePoseError,
-    _core,
+    _core,  # noqa: PLC2701 - the extension itself
 )
 
 if sys.version_info >= (3, 11):

@@ -34,7 +34,7 @@ from parapose.run import load_run_file
 from parapose.run.log import RunLog, read_run_log
 from parapose.run.mcap_records import log_is_finalised
 from parapose.run.runner import find_unfinished_logs
-from test_run_faults import _AtTime, _check_log, _run, _run_file
+from test_run_faults import AtTime, check_log, faulty_run_file, run_with_status
 
 _DRIVER = '''
 from parapose import Robot
@@ -165,7 +165,7 @@ def _stopping_ticks(log: RunLog) -> int:
 def test_a_termination_signal_is_a_controlled_stop_with_its_report(
     tmp_path, session, sent, second, hang_up
 ) -> None:
-    path = _run_file(
+    path = faulty_run_file(
         tmp_path,
         device=session.tracker_device or "",
         robot=session.robot_address,
@@ -195,7 +195,7 @@ def test_a_termination_signal_is_a_controlled_stop_with_its_report(
     if not hang_up:
         assert b"termination_signal" in stdout
     run = load_run_file(path)
-    log = _check_log(out / "run.mcap", run.model, "termination_signal")
+    log = check_log(out / "run.mcap", run.model, "termination_signal")
     # The whole controlled stop ran (hold 0.1 s, then the last command, at 100 Hz), the second signal
     # notwithstanding, and it held the last angles.
     assert _stopping_ticks(log) >= 10, _stopping_ticks(log)
@@ -270,7 +270,7 @@ def test_a_log_path_that_cannot_be_written_is_refused_before_motion(tmp_path, ca
     out.mkdir()
     (out / "run.mcap").symlink_to("/dev/full")  # every write: ENOSPC, as a full disk
     with RobotEmulator(bind="127.0.0.1:0") as robot:
-        path = _run_file(
+        path = faulty_run_file(
             tmp_path, device="/dev/null", robot=robot.address, trajectory='thesis = "thesis-experiment"'
         )
         text = path.read_text(encoding="utf-8").replace(
@@ -296,7 +296,7 @@ def test_an_output_folder_that_cannot_take_the_report_says_so(tmp_path, capsys) 
 
 
 def test_a_killed_robot_emulator_stops_the_run_on_missed_replies(tmp_path, session) -> None:
-    path = _run_file(
+    path = faulty_run_file(
         tmp_path,
         device=session.tracker_device or "",
         robot=session.robot_address,
@@ -304,9 +304,9 @@ def test_a_killed_robot_emulator_stops_the_run_on_missed_replies(tmp_path, sessi
         safety="",  # the default: stop on the second missed reply in a row
     )
     run = load_run_file(path)
-    fault = _AtTime(1.0, session.kill_robot)
-    result = _run(path, tmp_path / "out", fault)
+    fault = AtTime(1.0, session.kill_robot)
+    result = run_with_status(path, tmp_path / "out", fault)
     fault.join(result)
     stop = result.report["stop"]
     assert (stop["name"], stop["code"]) == ("actuator_missed_reply", 15), stop
-    _check_log(result.log_path, run.model, "actuator_missed_reply")
+    check_log(result.log_path, run.model, "actuator_missed_reply")

@@ -47,7 +47,7 @@ _TOLERANT = "max_missed_replies = 20"
 not stop the run."""
 
 
-def _run_file(
+def faulty_run_file(
     tmp_path: Path,
     *,
     device: str,
@@ -93,7 +93,7 @@ def _hold_csv(tmp_path: Path, duration_s: float, pose: np.ndarray = HOME_POSE) -
     return 'csv = "hold.csv"'
 
 
-class _AtTime:
+class AtTime:
     """A status callback that runs ``action`` once, in a thread, when the run's time passes ``time_s``."""
 
     def __init__(self, time_s: float, action: Callable[[], None]) -> None:
@@ -136,7 +136,7 @@ def _event_ticks(log: RunLog, name: str) -> list[int]:
     return ticks
 
 
-def _check_log(path: Path, model: Robot, stop_name: str) -> RunLog:
+def check_log(path: Path, model: Robot, stop_name: str) -> RunLog:
     """The log reads to its end, its last message is the stop ``stop_name``, and every joint setpoint
     sent (running and stopping phases) is finite and within the model's joint limits."""
     log = read_run_log(path)  # strict: a cut or stop-less log raises
@@ -152,7 +152,9 @@ def _check_log(path: Path, model: Robot, stop_name: str) -> RunLog:
     return log
 
 
-def _run(path: Path, out: Path, on_status: Callable[[dict[str, Any], float], None] | None) -> RunResult:
+def run_with_status(
+    path: Path, out: Path, on_status: Callable[[dict[str, Any], float], None] | None
+) -> RunResult:
     return run_experiment(load_run_file(path), out, on_status=on_status, figures=False)
 
 
@@ -169,19 +171,19 @@ _THESIS_2S = 'thesis = "thesis-experiment"\nduration_s = 2.0'
 
 
 def test_a_killed_tracker_degrades_to_angle_only_then_stops_stale(tmp_path, session) -> None:
-    path = _run_file(
+    path = faulty_run_file(
         tmp_path, device=session.tracker_device or "", robot=session.robot_address, trajectory=_THESIS_2S
     )
     run = load_run_file(path)
     # The stop must come before the trajectory's end (move ~0.8 s + 2 s): killed at ~1 s, stale at +1 s.
     assert run.limits["tracker_stop_after_s"] == 1.0
-    fault = _AtTime(1.0, session.kill_tracker)
-    result = _run(path, tmp_path / "out", fault)
+    fault = AtTime(1.0, session.kill_tracker)
+    result = run_with_status(path, tmp_path / "out", fault)
     fault.join(result)
     report = result.report
     assert (report["stop"]["name"], report["stop"]["code"]) == ("tracker_stale", 14), report["stop"]
     assert report["angle_only_ticks"] > 0 and report["tracker_samples_used"] > 0
-    log = _check_log(result.log_path, run.model, "tracker_stale")
+    log = check_log(result.log_path, run.model, "tracker_stale")
     degraded = _event_ticks(log, "degraded_to_angle_only")
     assert degraded and max(degraded) < log.stop["tick"]
     # After the degradation the loop ran angle-only up to the stop, then held (a controlled stop).
@@ -191,7 +193,7 @@ def test_a_killed_tracker_degrades_to_angle_only_then_stops_stale(tmp_path, sess
 
 
 def test_a_robot_that_stops_answering_stops_the_run_on_the_second_missed_reply(tmp_path, session) -> None:
-    path = _run_file(
+    path = faulty_run_file(
         tmp_path,
         device=session.tracker_device or "",
         robot=session.robot_address,
@@ -200,12 +202,12 @@ def test_a_robot_that_stops_answering_stops_the_run_on_the_second_missed_reply(t
     )
     run = load_run_file(path)
     assert run.limits["max_missed_replies"] == 2
-    fault = _AtTime(1.0, session.stop_robot)
-    result = _run(path, tmp_path / "out", fault)
+    fault = AtTime(1.0, session.stop_robot)
+    result = run_with_status(path, tmp_path / "out", fault)
     fault.join(result)
     stop = result.report["stop"]
     assert (stop["name"], stop["code"], stop["value"]) == ("actuator_missed_reply", 15, 2.0), stop
-    log = _check_log(result.log_path, run.model, "actuator_missed_reply")
+    log = check_log(result.log_path, run.model, "actuator_missed_reply")
     # A tick whose reply was missed has a missed_reply event (the stopping tick's miss ends the run
     # before its event and its record); the last tick with a reply is the last running tick without
     # one. From there to the stop, max_missed_replies exchanges, all missed. (Counted in exchanges, not
@@ -290,7 +292,7 @@ def _hold_run(
 ) -> tuple[RunResult, Robot]:
     # The feed stops after its frames (~1 s, well before the run ends, so that the runtime reads every byte
     # written): the stale stop is put beyond the run so that it finishes.
-    path = _run_file(
+    path = faulty_run_file(
         tmp_path,
         device=feed.device,
         robot=robot.address,
@@ -299,7 +301,7 @@ def _hold_run(
     )
     run = load_run_file(path)
     try:
-        result = _run(path, tmp_path / "out", feed.start)
+        result = run_with_status(path, tmp_path / "out", feed.start)
     finally:
         feed.close()
     return result, run.model
@@ -339,7 +341,7 @@ def test_garbled_and_truncated_bytes_are_dropped_and_every_valid_frame_is_read(t
         oracle.resyncs,
     )
     assert 0 < result.report["tracker_samples_used"] <= feed.valid_frames
-    log = _check_log(result.log_path, model, "finished")
+    log = check_log(result.log_path, model, "finished")
     _check_tracker_samples(log, feed.valid_frames)
 
 
@@ -367,7 +369,7 @@ def test_nan_and_absurd_frames_are_refused_and_never_used(tmp_path) -> None:
     assert feed.bad_frames > 0
     assert (tracker["frames"], tracker["rejected_frames"]) == (feed.valid_frames, feed.bad_frames)
     assert 0 < result.report["tracker_samples_used"] <= feed.valid_frames
-    log = _check_log(result.log_path, model, "finished")
+    log = check_log(result.log_path, model, "finished")
     _check_tracker_samples(log, feed.valid_frames)
     # Nothing absurd steered the estimate: at the end it is the pose the valid frames gave (the first
     # estimates, before any frame, are the FK of the emulated robot's offset potentiometers, mm and
@@ -385,7 +387,7 @@ def _status_times(chunk: bytes) -> list[float]:
 
 
 def test_ctrl_c_stops_the_run_under_control_and_exits_1(tmp_path, session) -> None:
-    path = _run_file(
+    path = faulty_run_file(
         tmp_path, device=session.tracker_device or "", robot=session.robot_address, trajectory=_THESIS_2S
     )
     out = tmp_path / "out"
@@ -420,7 +422,7 @@ def test_ctrl_c_stops_the_run_under_control_and_exits_1(tmp_path, session) -> No
     assert report["interrupted"] and report["report"]["stop"]["name"] == "stop_requested"
     assert report["report"]["stop"]["code"] == 1
     assert b"stop_requested" in stdout, printed.decode(errors="replace")[-3000:]
-    log = _check_log(out / "run.mcap", load_run_file(path).model, "stop_requested")
+    log = check_log(out / "run.mcap", load_run_file(path).model, "stop_requested")
     assert (log.phase == "stopping").sum() > 0
 
 
@@ -434,7 +436,7 @@ def test_an_unreachable_sample_is_refused_before_anything_moves(tmp_path, capsys
     poses[first_bad : first_bad + 5, 2] = 0.40  # z = 400 mm: out of reach of the thesis robot
     write_pose_csv(tmp_path / "reach.csv", poses, np.arange(len(poses)) / rate_hz, "rad", "m")
     with RobotEmulator(bind="127.0.0.1:0") as robot:
-        path = _run_file(
+        path = faulty_run_file(
             tmp_path,
             device="/dev/null",
             robot=robot.address,

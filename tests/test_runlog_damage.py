@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from parapose import Robot, _core
+from parapose import Robot, _core  # noqa: PLC2701 - the extension itself
 from parapose.cli.main import main
 from parapose.errors import RunLogError
 from parapose.run.log import RunLog, read_run_log

@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import parapose
-from parapose import _core
+from parapose import _core  # noqa: PLC2701 - the extension itself
 from parapose.errors import ExperimentFileError, InvalidInputError, ScenarioError
 from parapose.identify.experiment import load_experiment
 from parapose.run import load_run_string
