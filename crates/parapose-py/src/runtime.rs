@@ -25,6 +25,7 @@ use std::thread::JoinHandle;
 use numpy::PyReadonlyArray2;
 use parapose_core::model::LEG_COUNT;
 use parapose_core::protocol::{AngleUnit, CtrackFormat, CtrackStats, PoseBounds};
+use parapose_core::control::structure::ControlStructure;
 use parapose_rt::io::SlotTracker;
 use parapose_rt::overruns::OVERRUN_HISTOGRAM_EDGES_NS;
 use parapose_rt::serial_tracker::{SerialTracker, SerialTrackerStats};
@@ -32,7 +33,7 @@ use parapose_rt::timing::{DurationSummary, TimingSummary};
 use parapose_rt::udp_actuators::{UdpActuatorStats, UdpActuators};
 use parapose_rt::udp_tracker::{UdpTracker, UdpTrackerStats};
 use parapose_rt::{
-    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, EstimatorConfig, Experiment,
+    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, EstimatorConfig, Experiment,
     Grant, IoFault, LatestSample, LoggerOptions, MotionLimit, OverrunCause, OverrunSummary, RealtimeRequest,
     RunOptions, RunReport, RunStatus, Runtime, RuntimeConfig, RuntimeError, SafetyLimits, StopCode,
     StopRequest,

@@ -26,8 +26,9 @@ use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
+use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    install_stop_signals, CommandMode, ControlStructure, Experiment, LoggerOptions, RealtimeRequest,
+    install_stop_signals, CommandMode, Experiment, LoggerOptions, RealtimeRequest,
     RunOptions, Runtime, RuntimeConfig, SimulatedPlant, StopCode, TrajectoryClock,
 };
 

@@ -3,8 +3,8 @@
 //! - [`Runtime`] ([`Experiment`], [`RuntimeConfig`]) → [`Runtime::run`] against a
 //!   [`TrackerSource`] and an [`ActuatorIo`] → [`RunReport`]: one thread on absolute deadlines
 //!   ([`clock`], [`schedule`]: `clock_nanosleep(TIMER_ABSTIME)`, SCHED_FIFO and mlockall when the OS
-//!   grants them), the core's controller in the simulator's two structures
-//!   ([`ControlStructure`]: on the angles towards `IK(setpoint − offset)`, or the thesis's on
+//!   grants them), the core's control step (`parapose_core::control::structure`, the simulator's
+//!   own: its two structures, on the angles towards `IK(setpoint − offset)`, or the thesis's on
 //!   `IK(tracker pose)`) with this crate's [`Estimator`] (FK of the measured angles, the
 //!   tracker's offset with its latency compensated).
 //! - [`Supervisor`] ([`SafetyLimits`]): every stop has a [`StopCode`] (stable number and name)
@@ -52,7 +52,7 @@ pub use logger::{start_logger, LogError, LogSummary, LoggerOptions, McapLogger};
 pub use motion::{MotionLimit, MotionLimits, MotionPeak};
 pub use overruns::{OverrunCause, OverrunRecord, OverrunSummary};
 pub use runtime::{
-    ControlStructure, Experiment, RunOptions, RunReport, Runtime, RuntimeConfig, RuntimeError,
+    Experiment, RunOptions, RunReport, Runtime, RuntimeConfig, RuntimeError,
     TrajectoryClock,
 };
 pub use schedule::{FixedRate, Grant, RealtimeOutcome, RealtimeRequest};

@@ -55,7 +55,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use parapose_core::actuator::{ActuatorError, Servo, ServoParams};
-use parapose_core::control::{Controller, ControllerSpec, ControllerSpecError, JointController};
+use parapose_core::control::structure::{ControlStep, ControlStructure, StepFault, StructureInput};
+use parapose_core::control::{Controller, ControllerSpec, ControllerSpecError};
 use parapose_core::kinematics::{inverse_kinematics, LegStatus};
 use parapose_core::ranges::{
     LOOP_PERIOD_S, MAX_RUN_SAMPLES, MAX_TELEMETRY_CAPACITY, STOP_PHASE_S, TRACKER_INTERVAL_S,
@@ -92,30 +93,6 @@ pub enum TrajectoryClock {
     /// time advances one period per exchange (the [`SimulatedPlant`](crate::SimulatedPlant)),
     /// which then see exactly the simulator's sequence of commands.
     Ticks,
-}
-
-/// What the joint controller closes on: the simulator's two structures (its loop without and
-/// with `SimConfig::estimator`), run the same way here.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ControlStructure {
-    /// Parapose's cascade (the `parapose-cascade` preset's): the joint loop closes on the measured
-    /// actuator angles `θ_k` towards `IK_model(s_k − b̂_k)`; the tracker only sets the offset
-    /// `b̂` (so its noise, latency and rate stay out of the joint loop).
-    Cascade,
-    /// The thesis's cascade: the joint loop closes on `IK_model(latest tracker pose)` towards
-    /// `IK_model(s_k)`; on `IK_model(a_k + b̂_k)` before the first tracker sample and while the
-    /// tracker is stale.
-    TrackerPose,
-}
-
-impl ControlStructure {
-    /// Stable snake-case name (the log's metadata).
-    pub fn name(self) -> &'static str {
-        match self {
-            ControlStructure::Cascade => "cascade",
-            ControlStructure::TrackerPose => "tracker_pose",
-        }
-    }
 }
 
 /// The loop's settings.
@@ -501,16 +478,10 @@ impl Runtime {
     }
 }
 
-/// The first leg whose IK fails (outside the joint limits is not a failure here: the setpoint
-/// guard clamps), as the simulator decides it.
-fn first_failing_leg(status: &[LegStatus; LEG_COUNT]) -> Option<usize> {
-    status.iter().position(|s| !matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
-}
-
 /// Everything the loop thread owns: preallocated before the first tick.
 struct LoopState<'r> {
     runtime: &'r Runtime,
-    controller: Controller,
+    control: ControlStep,
     servos: [Servo; LEG_COUNT],
     supervisor: Supervisor,
     estimator: Estimator,
@@ -570,7 +541,7 @@ impl<'r> LoopState<'r> {
         let initial_angles = initial.angles_rad;
         Ok(Self {
             runtime,
-            controller: Controller::new(&runtime.experiment.controller)?,
+            control: ControlStep::new(&runtime.experiment.controller)?,
             servos: [servo; LEG_COUNT],
             supervisor: Supervisor::new(config.limits, runtime.motion_limits, model, &initial.angles_rad),
             estimator: Estimator::new(model.clone(), config.estimator, config.period_s, &start_guess)
@@ -770,36 +741,27 @@ impl<'r> LoopState<'r> {
         self.supervisor.check_tracking(setpoint, &self.estimate, here)?;
         self.supervisor.check_tracking(setpoint, &self.estimator.supervised_pose(), here)?;
         // 5. Controller: reference and measurement of the structure.
-        let model = &self.runtime.experiment.model;
-        let (reference, measurement) = match config.structure {
+        let input = match config.structure {
             ControlStructure::Cascade => {
-                let target: [f64; 6] = std::array::from_fn(|i| setpoint[i] - offset[i]);
-                let ik = inverse_kinematics(model, &Pose::from_array(target));
-                if let Some(leg) = first_failing_leg(&ik.status) {
-                    return Err(StopReason { code: StopCode::TargetUnreachable, ..here }.at(leg, f64::NAN));
-                }
-                (ik.angles_rad, self.valid_angles)
+                StructureInput::Cascade { setpoint, offset: &offset, measured_angles_rad: &self.valid_angles }
             }
             ControlStructure::TrackerPose => {
-                let pose = match (feedback, self.tracker_pose) {
+                let pose = match (feedback, &self.tracker_pose) {
                     (FeedbackMode::Fused, Some(tracker_pose)) => tracker_pose,
-                    _ => self.estimate,
+                    _ => &self.estimate,
                 };
-                let ik = inverse_kinematics(model, &Pose::from_array(pose));
-                if let Some(leg) = first_failing_leg(&ik.status) {
-                    return Err(StopReason { code: StopCode::EstimateUnreachable, ..here }.at(leg, f64::NAN));
-                }
-                (*feedforward, ik.angles_rad)
+                StructureInput::TrackerPose { feedforward_rad: feedforward, pose, pose_ik: None }
             }
         };
-        let controller_fault = |_| StopReason { code: StopCode::ControllerFault, ..here };
-        let correction = if tick == 0 || self.sequence == 0 {
-            self.controller.reset(&reference, &measurement, &[0.0; LEG_COUNT]).map_err(controller_fault)?;
-            self.controller.output()
-        } else {
-            self.controller.update(dt_s, &reference, &measurement).map_err(controller_fault)?
-        };
-        let wanted: [f64; LEG_COUNT] = std::array::from_fn(|j| reference[j] + correction[j]);
+        let wanted = self.control.step(&self.runtime.experiment.model, dt_s, input).map_err(|fault| match fault {
+            StepFault::TargetUnreachable { leg } => {
+                StopReason { code: StopCode::TargetUnreachable, ..here }.at(leg, f64::NAN)
+            }
+            StepFault::EstimateUnreachable { leg } => {
+                StopReason { code: StopCode::EstimateUnreachable, ..here }.at(leg, f64::NAN)
+            }
+            StepFault::Controller(_) => StopReason { code: StopCode::ControllerFault, ..here },
+        })?;
         let (joint_setpoints, clamped) = self.supervisor.guard_setpoints(&wanted, here)?;
         self.supervisor.check_motion(&joint_setpoints, dt_s, here)?;
         match (clamped, self.clamping) {

@@ -18,7 +18,7 @@ use crate::timing::TimingSummary;
 #[repr(u8)]
 pub enum FeedbackMode {
     /// A fresh tracker: its offset corrects the angles' pose (and, in the
-    /// [`TrackerPose`](crate::ControlStructure::TrackerPose) structure, its pose is the
+    /// [`TrackerPose`](parapose_core::control::structure::ControlStructure::TrackerPose) structure, its pose is the
     /// controller's measurement).
     Fused = 0,
     /// Forward kinematics of the measured angles with the last offset held (tracker stale).

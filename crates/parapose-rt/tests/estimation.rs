@@ -5,8 +5,9 @@
 use parapose_core::actuator::MotorModel;
 use parapose_core::control::{controller_preset, model_based_preset};
 use parapose_core::sim::{PlantActuators, TrackerParams};
+use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    ControlStructure, Experiment, NoTracker, RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig,
+    Experiment, NoTracker, RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig,
     SafetyLimits, SimulatedPlant, StopCode, TrajectoryClock,
 };
 

@@ -11,9 +11,10 @@ use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{RobotModel, LEG_COUNT};
+use parapose_core::control::structure::ControlStructure;
 use parapose_rt::clock::monotonic_now_ns;
 use parapose_rt::{
-    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, Experiment, IoFault,
+    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Experiment, IoFault,
     MotionLimit, RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits,
     SimulatedPlant, SlotTracker, StopCode, StopRequest, TrackerSample, TrackerSource, TrajectoryClock,
     STATE_FLAG_AT_LIMIT, STATE_FLAG_STOPPED,

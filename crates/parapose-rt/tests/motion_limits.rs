@@ -14,8 +14,9 @@ use parapose_core::actuator::MotorModel;
 use parapose_core::control::{controller_preset, model_based_preset, preset_estimator};
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
+use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    CommandMode, ControlStructure, EstimatorConfig, Experiment, MotionLimit, RealtimeRequest, RunOptions,
+    CommandMode, EstimatorConfig, Experiment, MotionLimit, RealtimeRequest, RunOptions,
     RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant, StopCode, TrajectoryClock,
 };
 

@@ -9,8 +9,9 @@ use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
+use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    CommandMode, ControlStructure, Experiment, RealtimeRequest, RunOptions, RunStatus, Runtime,
+    CommandMode, Experiment, RealtimeRequest, RunOptions, RunStatus, Runtime,
     RuntimeConfig, SimulatedPlant, StopCode,
 };
 

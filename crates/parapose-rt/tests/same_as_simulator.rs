@@ -18,8 +18,9 @@ use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{simulate, PlantActuators, PoseFeedback, SimConfig, SimSetup, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
+use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, ControlStructure, Experiment, IoFault,
+    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Experiment, IoFault,
     NoTracker, RealtimeRequest, RunOptions, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant, StopCode,
     TrajectoryClock,
 };

@@ -6,8 +6,9 @@ use parapose_core::control::controller_preset;
 use parapose_core::presets::thesis_spec;
 use parapose_core::sim::PlantActuators;
 use parapose_core::RobotModel;
+use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    clock::monotonic_now_ns, ControlStructure, Experiment, RealtimeRequest, RunOptions, Runtime,
+    clock::monotonic_now_ns, Experiment, RealtimeRequest, RunOptions, Runtime,
     RuntimeConfig, SimulatedPlant, StopCode, TrackerSample, TrackerSource, TrajectoryClock,
 };
 

@@ -31,6 +31,7 @@ mod presets;
 mod servo_inverse;
 mod setpoint_derivatives;
 mod spec;
+pub mod structure;
 #[cfg(test)]
 mod tests;
 

@@ -10,7 +10,8 @@ use super::status::{Divergence, RunStatus};
 use super::summary::RunSummary;
 use super::tracker::Tracker;
 use crate::actuator::{stream_rng, ActuatorSet};
-use crate::control::{Controller, ControllerSpec, JointController};
+use crate::control::structure::{ControlStep, StepFault, StructureInput};
+use crate::control::{Controller, ControllerSpec};
 use crate::estimator::PoseEstimator;
 use crate::kinematics::ik::forward_kinematics_verified;
 use crate::kinematics::{inverse_kinematics, LegStatus};
@@ -170,7 +171,7 @@ impl Simulation {
         variant: &Variant,
         signals: Option<&mut SignalsMut<'_>>,
     ) -> Result<RunSummary, SimError> {
-        let controller = Controller::new(variant.controller.as_ref().unwrap_or(&self.setup.controller))?;
+        let control = ControlStep::new(variant.controller.as_ref().unwrap_or(&self.setup.controller))?;
         let actuators = variant.actuators.as_ref().unwrap_or(&self.setup.actuators).build()?;
         let seed = variant.seed.unwrap_or(self.setup.config.seed);
         let tracker = match self.setup.config.feedback {
@@ -192,7 +193,7 @@ impl Simulation {
         if let Some(buffers) = &signals {
             buffers.check_length(self.samples())?;
         }
-        let mut loop_state = Loop { sim: self, controller, actuators, tracker, estimator, seed };
+        let mut loop_state = Loop { sim: self, control, actuators, tracker, estimator, seed };
         Ok(loop_state.execute(signals))
     }
 
@@ -209,7 +210,7 @@ impl Simulation {
 /// The state of one run.
 struct Loop<'a> {
     sim: &'a Simulation,
-    controller: Controller,
+    control: ControlStep,
     actuators: ActuatorSet,
     tracker: Option<Tracker>,
     estimator: Option<PoseEstimator>,
@@ -265,25 +266,24 @@ impl Loop<'_> {
                 config.measurement_noise.apply(&mut estimate, &mut noise_rng);
                 // 2. The controller: towards θ_ff on IK(estimate), or, with the estimator,
                 // towards IK(setpoint − b̂) on the measured angles.
-                let (reference, measurement) = match &mut self.estimator {
+                let measured_angles;
+                let offset;
+                let reuse_fk_ik;
+                let input = match &mut self.estimator {
                     None => {
                         // With the plant as the model and the estimate exactly the FK pose
                         // (ideal feedback, no noise or disturbance at this sample), its IK is
                         // the FK's verifying IK, bit for bit: reuse it.
-                        let ik = if sim.model_is_plant && same_bits(&estimate, &pose_fk.to_array()) {
-                            fk_ik
-                        } else {
-                            inverse_kinematics(&setup.model, &Pose::from_array(estimate))
-                        };
-                        if let Some(leg) = first_failing_leg(&ik.status) {
-                            let reason = Divergence::EstimateUnreachable { leg };
-                            break 'run RunStatus::Diverged { sample: k, reason };
+                        reuse_fk_ik = sim.model_is_plant && same_bits(&estimate, &pose_fk.to_array());
+                        StructureInput::TrackerPose {
+                            feedforward_rad: &sim.feedforward[k],
+                            pose: &estimate,
+                            pose_ik: reuse_fk_ik.then_some(&fk_ik),
                         }
-                        (sim.feedforward[k], ik.angles_rad)
                     }
                     Some(estimator) => {
-                        let angles = self.actuators.measured_angles();
-                        if estimator.update_angles(&setup.model, k, &angles, &config.fk).is_err() {
+                        measured_angles = self.actuators.measured_angles();
+                        if estimator.update_angles(&setup.model, k, &measured_angles, &config.fk).is_err() {
                             break 'run RunStatus::Diverged {
                                 sample: k,
                                 reason: Divergence::AnglesUnassembled,
@@ -291,30 +291,22 @@ impl Loop<'_> {
                         }
                         let capture_s = self.tracker.as_ref().map_or(t_s, Tracker::estimate_capture_time_s);
                         estimator.measure(capture_s, &estimate);
-                        let offset = estimator.step_offset();
-                        let target: [f64; 6] = std::array::from_fn(|i| setpoint[i] - offset[i]);
-                        let ik = inverse_kinematics(&setup.model, &Pose::from_array(target));
-                        if let Some(leg) = first_failing_leg(&ik.status) {
-                            let reason = Divergence::TargetUnreachable { leg };
-                            break 'run RunStatus::Diverged { sample: k, reason };
-                        }
-                        (ik.angles_rad, angles)
+                        offset = estimator.step_offset();
+                        StructureInput::Cascade { setpoint, offset: &offset, measured_angles_rad: &measured_angles }
                     }
                 };
-                let feedforward = &reference;
-                let correction = if k == 0 {
-                    match self.controller.reset(feedforward, &measurement, &[0.0; LEG_COUNT]) {
-                        Ok(()) => self.controller.output(),
-                        Err(fault) => break 'run RunStatus::ControllerFault { sample: k, fault },
+                let joint_setpoints = match self.control.step(&setup.model, dt_s, input) {
+                    Ok(joint_setpoints) => joint_setpoints,
+                    Err(StepFault::TargetUnreachable { leg }) => {
+                        let reason = Divergence::TargetUnreachable { leg };
+                        break 'run RunStatus::Diverged { sample: k, reason };
                     }
-                } else {
-                    match self.controller.update(dt_s, feedforward, &measurement) {
-                        Ok(correction) => correction,
-                        Err(fault) => break 'run RunStatus::ControllerFault { sample: k, fault },
+                    Err(StepFault::EstimateUnreachable { leg }) => {
+                        let reason = Divergence::EstimateUnreachable { leg };
+                        break 'run RunStatus::Diverged { sample: k, reason };
                     }
+                    Err(StepFault::Controller(fault)) => break 'run RunStatus::ControllerFault { sample: k, fault },
                 };
-                let joint_setpoints: [f64; LEG_COUNT] =
-                    std::array::from_fn(|i| feedforward[i] + correction[i]);
                 if !joint_setpoints.iter().all(|v| v.is_finite()) {
                     let reason = Divergence::NonFinite { signal: "joint_setpoints" };
                     break 'run RunStatus::Diverged { sample: k, reason };
@@ -424,12 +416,6 @@ impl Loop<'_> {
             max_fk_iterations,
         }
     }
-}
-
-/// The first leg whose IK status is neither ok nor outside limits.
-#[inline]
-fn first_failing_leg(status: &[LegStatus; LEG_COUNT]) -> Option<usize> {
-    status.iter().position(|s| !matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
 }
 
 /// True when `a` and `b` are the same numbers, bit for bit.
