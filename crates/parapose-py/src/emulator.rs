@@ -1,4 +1,4 @@
-//! `_core.RobotEmulator`: the runtime's robot emulator (`parapose_rt::emulator`) for Python — the
+//! `_core.RobotEmulator`: the runtime's robot emulator (`parapose_rt::drivers::emulator`) for Python — the
 //! plant robot with its actuators (the same dict as `simulate`'s `actuators`) in real time behind
 //! the actuator UDP protocol. `run` releases the GIL; `stop` may be called from any thread (e.g.
 //! a signal handler's) and ends a run within one tick. Refusals raise `EmulatorError` (args
@@ -8,10 +8,10 @@ use std::net::{SocketAddr, ToSocketAddrs};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
-use parapose_rt::clock::seconds_to_ns;
-use parapose_rt::emulator::{
+use parapose_rt::drivers::emulator::{
     EmulatorConfig, EmulatorError as CoreEmulatorError, EmulatorStats, RobotEmulator,
 };
+use parapose_rt::time::clock::seconds_to_ns;
 use parapose_rt::RealtimeRequest;
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -19,8 +19,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::robot::PyRobotModel;
-use crate::runtime::timing_items;
-use crate::sim::{core_model, plant_actuators};
+use crate::run_report::timing_items;
+use crate::sim_config::{core_model, plant_actuators};
 
 create_exception!(
     _core,

@@ -5,13 +5,17 @@
 
 mod actuator;
 mod convert;
+mod drivers;
 mod emulator;
 mod errors;
 mod fields;
 mod protocol;
 mod robot;
+mod run_error;
+mod run_report;
 mod runtime;
 mod sim;
+mod sim_config;
 mod trajectory;
 
 use pyo3::prelude::*;

@@ -23,275 +23,24 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use numpy::PyReadonlyArray2;
-use parapose_core::model::LEG_COUNT;
-use parapose_core::protocol::{AngleUnit, CtrackFormat, CtrackStats, PoseBounds};
 use parapose_core::control::structure::ControlStructure;
-use parapose_rt::io::SlotTracker;
-use parapose_rt::overruns::OVERRUN_HISTOGRAM_EDGES_NS;
-use parapose_rt::serial_tracker::{SerialTracker, SerialTrackerStats};
-use parapose_rt::timing::{DurationSummary, TimingSummary};
-use parapose_rt::udp_actuators::{UdpActuatorStats, UdpActuators};
-use parapose_rt::udp_tracker::{UdpTracker, UdpTrackerStats};
+use parapose_core::model::LEG_COUNT;
+use parapose_rt::drivers::{TrackerStats, ACTUATOR_DRIVER_KINDS, TRACKER_DRIVER_KINDS};
 use parapose_rt::{
-    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, EstimatorConfig, Experiment,
-    Grant, IoFault, LatestSample, LoggerOptions, MotionLimit, OverrunCause, OverrunSummary, RealtimeRequest,
+    ActuatorIo, CommandMode, EstimatorConfig, Experiment, Grant, LoggerOptions, MotionLimit, RealtimeRequest,
     RunOptions, RunReport, RunStatus, Runtime, RuntimeConfig, RuntimeError, SafetyLimits, StopCode,
     StopRequest,
 };
-use pyo3::create_exception;
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::PyDict;
 
 use crate::convert::rows;
-use crate::fields::{type_name, Fields};
+use crate::drivers::{no_initial_state, open_tracker, tracker_report, Actuators};
+use crate::fields::Fields;
 use crate::robot::PyRobotModel;
-use crate::sim::{controller_spec, core_model, estimator_spec, plant_actuators};
-
-create_exception!(
-    _core,
-    RunError,
-    PyValueError,
-    "A run was refused before any motion. args: (code, message)."
-);
-
-fn refused(code: &str, message: String) -> PyErr {
-    RunError::new_err((code.to_string(), message))
-}
-
-fn invalid(message: String) -> PyErr {
-    refused("invalid_argument", message)
-}
-
-fn runtime_error(error: &RuntimeError) -> PyErr {
-    let code = match error {
-        RuntimeError::InvalidSetting { .. } => "invalid_setting",
-        RuntimeError::Limits(_) => "invalid_limits",
-        RuntimeError::TrajectoryTooShort { .. } => "trajectory_too_short",
-        RuntimeError::InfeasibleSetpoint { .. } => "infeasible_setpoint",
-        RuntimeError::Controller(_) => "invalid_controller",
-        RuntimeError::Servo(_) => "invalid_servo",
-        RuntimeError::Estimator(_) => "invalid_estimator",
-        RuntimeError::NoInitialState(_) => "no_initial_state",
-        RuntimeError::Log(_) => "log_failed",
-        RuntimeError::LoopThread(_) => "loop_thread_failed",
-    };
-    refused(code, error.to_string())
-}
-
-// ---------------------------------------------------------------------------------------------
-// Drivers
-
-/// The tracker driver, kept alive (its reader thread running) for the run.
-enum TrackerDriver {
-    None,
-    Serial(SerialTracker),
-    Udp(UdpTracker),
-}
-
-impl TrackerDriver {
-    fn open(object: Option<&Bound<'_, PyAny>>) -> PyResult<(Self, SlotTracker)> {
-        let Some(object) = object.filter(|o| !o.is_none()) else {
-            return Ok((TrackerDriver::None, SlotTracker::new(LatestSample::new_shared())));
-        };
-        let mut f = Fields::new(object, "tracker", invalid)?;
-        let kind = f.string("kind")?.ok_or_else(|| {
-            invalid("tracker: a dict needs \"kind\": \"serial\" or \"udp\" (or None: no tracker)".into())
-        })?;
-        let driver = match kind.as_str() {
-            "serial" => {
-                let device = f
-                    .string("device")?
-                    .ok_or_else(|| invalid("tracker.device: the serial port, e.g. /dev/ttyUSB0".into()))?;
-                let baud = f.seed("baud")?.unwrap_or(115_200);
-                let baud = u32::try_from(baud)
-                    .map_err(|_| invalid(format!("tracker.baud: {baud} is not a baud rate")))?;
-                let angle_unit = match f.string("angle_unit")?.as_deref() {
-                    None | Some("rad") => AngleUnit::Rad,
-                    Some("deg") => AngleUnit::Deg,
-                    Some(other) => {
-                        return Err(invalid(format!("tracker.angle_unit: {other:?}; use \"rad\" or \"deg\"")))
-                    }
-                };
-                f.finish()?;
-                let format = CtrackFormat { angle_unit };
-                let tracker = SerialTracker::open(&device, baud, format, PoseBounds::default())
-                    .map_err(|e| refused("tracker_unavailable", e.to_string()))?;
-                TrackerDriver::Serial(tracker)
-            }
-            "udp" => {
-                let bind = f.string("bind")?.unwrap_or_else(|| "0.0.0.0:47100".into());
-                f.finish()?;
-                let tracker = UdpTracker::spawn(bind.as_str(), PoseBounds::default())
-                    .map_err(|e| refused("tracker_unavailable", e.to_string()))?;
-                TrackerDriver::Udp(tracker)
-            }
-            other => return Err(invalid(format!("tracker.kind: {other:?}; use \"serial\" or \"udp\""))),
-        };
-        let source = match &driver {
-            TrackerDriver::None => SlotTracker::new(LatestSample::new_shared()),
-            TrackerDriver::Serial(t) => t.source(),
-            TrackerDriver::Udp(t) => t.source(),
-        };
-        Ok((driver, source))
-    }
-
-    /// Run the reader thread under `SCHED_FIFO` at `priority` (no reader: not requested).
-    fn set_reader_fifo_priority(&self, priority: i32) -> Grant {
-        match self {
-            TrackerDriver::None => Grant::NotRequested,
-            TrackerDriver::Serial(t) => t.set_reader_fifo_priority(priority),
-            TrackerDriver::Udp(t) => t.set_reader_fifo_priority(priority),
-        }
-    }
-
-    /// Where a UDP tracker listens (`None` for the others).
-    fn address(&self) -> Option<SocketAddr> {
-        match self {
-            TrackerDriver::Udp(t) => Some(t.local_addr()),
-            _ => None,
-        }
-    }
-
-    fn finish(self) -> TrackerStats {
-        match self {
-            TrackerDriver::None => TrackerStats::None,
-            TrackerDriver::Serial(t) => TrackerStats::Serial(t.stop()),
-            TrackerDriver::Udp(t) => TrackerStats::Udp(t.stop()),
-        }
-    }
-}
-
-enum TrackerStats {
-    None,
-    Serial(SerialTrackerStats),
-    Udp(UdpTrackerStats),
-}
-
-/// A Python object as the actuators (see the module doc).
-struct PythonActuators {
-    driver: Py<PyAny>,
-    /// The first exception's text (the run stops at it).
-    error: Arc<Mutex<Option<String>>>,
-}
-
-impl PythonActuators {
-    /// `(angles, voltages or None, flags)` or `None` → the state, `IoFault::Timeout`, or a fault.
-    fn state(&self, reply: PyResult<Bound<'_, PyAny>>, sequence: u32) -> Result<ActuatorState, IoFault> {
-        let parsed = reply.and_then(|value| {
-            if value.is_none() {
-                return Ok(None);
-            }
-            let (angles, voltages, flags): ([f64; LEG_COUNT], Option<[f64; LEG_COUNT]>, u16) =
-                value.extract().map_err(|_| {
-                    invalid(format!(
-                        "the actuator driver returned a {}; return (angles_rad: 6 floats, voltages_v: \
-                         6 floats or None, flags: int) or None for no reply",
-                        type_name(&value)
-                    ))
-                })?;
-            let voltages_v = voltages.unwrap_or([f64::NAN; LEG_COUNT]);
-            Ok(Some(ActuatorState { sequence, angles_rad: angles, voltages_v, flags }))
-        });
-        match parsed {
-            Ok(Some(state)) => Ok(state),
-            Ok(None) => Err(IoFault::Timeout),
-            Err(error) => {
-                if let Ok(mut slot) = self.error.lock() {
-                    slot.get_or_insert_with(|| error.to_string());
-                }
-                Err(IoFault::Device)
-            }
-        }
-    }
-}
-
-impl ActuatorIo for PythonActuators {
-    fn read_state(&mut self, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
-        Python::attach(|py| {
-            let reply = self.driver.bind(py).call_method1("read_state", (timeout_ns as f64 * 1e-9,));
-            self.state(reply, 0)
-        })
-    }
-
-    fn exchange(&mut self, command: &ActuatorCommand, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
-        Python::attach(|py| {
-            let arguments = (command.sequence, command.mode.name(), command.values, timeout_ns as f64 * 1e-9);
-            let reply = self.driver.bind(py).call_method1("exchange", arguments);
-            self.state(reply, command.sequence)
-        })
-    }
-}
-
-/// The actuator driver.
-#[allow(clippy::large_enum_variant)] // one per run, moved once into the loop's thread; no box needed
-enum Actuators {
-    Udp(UdpActuators),
-    Python(PythonActuators),
-}
-
-impl Actuators {
-    fn open(object: &Bound<'_, PyAny>) -> PyResult<Self> {
-        if !object.is_instance_of::<PyDict>() {
-            for method in ["read_state", "exchange"] {
-                if !object.hasattr(method)? {
-                    return Err(invalid(format!(
-                        "actuators: a {} has no method {method}(); pass {{\"kind\": \"udp\", \"robot\": \
-                         \"HOST:PORT\"}} or an object with read_state(timeout_s) and exchange(sequence, \
-                         mode, values, timeout_s)",
-                        type_name(object)
-                    )));
-                }
-            }
-            let error = Arc::new(Mutex::new(None));
-            return Ok(Actuators::Python(PythonActuators { driver: object.clone().unbind(), error }));
-        }
-        let mut f = Fields::new(object, "actuators", invalid)?;
-        let kind =
-            f.string("kind")?.ok_or_else(|| invalid("actuators: a dict needs \"kind\": \"udp\"".into()))?;
-        if kind != "udp" {
-            return Err(invalid(format!("actuators.kind: {kind:?}; use \"udp\" (or pass a Python driver)")));
-        }
-        let robot = f.string("robot")?.unwrap_or_else(|| "127.0.0.1:9100".into());
-        let bind = f.string("bind")?.unwrap_or_else(|| "0.0.0.0:0".into());
-        f.finish()?;
-        let udp = UdpActuators::connect(bind.as_str(), robot.as_str())
-            .map_err(|e| refused("actuators_unavailable", e.to_string()))?;
-        Ok(Actuators::Udp(udp))
-    }
-
-    fn python_error(&self) -> Option<String> {
-        match self {
-            Actuators::Python(p) => p.error.lock().ok().and_then(|e| e.clone()),
-            Actuators::Udp(_) => None,
-        }
-    }
-}
-
-impl ActuatorIo for Actuators {
-    fn read_state(&mut self, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
-        match self {
-            Actuators::Udp(a) => a.read_state(timeout_ns),
-            Actuators::Python(a) => a.read_state(timeout_ns),
-        }
-    }
-
-    fn exchange(&mut self, command: &ActuatorCommand, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
-        match self {
-            Actuators::Udp(a) => a.exchange(command, timeout_ns),
-            Actuators::Python(a) => a.exchange(command, timeout_ns),
-        }
-    }
-}
-
-/// `no_initial_state`, with a Python driver's exception text when it raised.
-fn no_initial_state(fault: IoFault, io: &Actuators) -> PyErr {
-    let error = RuntimeError::NoInitialState(fault);
-    match io.python_error() {
-        Some(text) => refused("no_initial_state", format!("{error}; the driver raised: {text}")),
-        None => runtime_error(&error),
-    }
-}
+use crate::run_error::{invalid, refused, runtime_error, RunError};
+use crate::run_report::report_dict;
+use crate::sim_config::{controller_spec, core_model, estimator_spec, plant_actuators};
 
 // ---------------------------------------------------------------------------------------------
 // Settings
@@ -480,19 +229,10 @@ impl PyRuntimeRun {
         };
         let report = finished.outcome.as_ref().map_err(runtime_error)?;
         let out = report_dict(py, report)?;
-        let tracker = tracker_stats_dict(py, &finished.tracker)?;
+        let tracker = tracker_report(py, &finished.tracker)?;
         tracker.set_item("reader_sched_fifo", finished.tracker_reader_fifo.to_string())?;
         out.set_item("tracker", tracker)?;
-        let actuators = PyDict::new(py);
-        match &finished.actuators {
-            Actuators::Udp(udp) => {
-                actuators.set_item("kind", "udp")?;
-                udp_stats(&actuators, &udp.stats())?;
-            }
-            Actuators::Python(_) => actuators.set_item("kind", "python")?,
-        }
-        actuators.set_item("driver_error", finished.actuators.python_error())?;
-        out.set_item("actuators", actuators)?;
+        out.set_item("actuators", finished.actuators.report(py)?)?;
         Ok(Some(out))
     }
 
@@ -515,7 +255,7 @@ pub fn read_actuator_state(
         return Err(invalid(format!("timeout_s must be finite and > 0, got {timeout_s}")));
     }
     let mut io = Actuators::open(actuators)?;
-    let timeout_ns = parapose_rt::clock::seconds_to_ns(timeout_s);
+    let timeout_ns = parapose_rt::time::clock::seconds_to_ns(timeout_s);
     let state = py.detach(|| io.read_state(timeout_ns)).map_err(|e| no_initial_state(e, &io))?;
     let voltages = state.voltages_v.iter().all(|v| v.is_finite()).then_some(state.voltages_v);
     Ok((state.angles_rad, voltages, state.flags))
@@ -583,7 +323,8 @@ pub fn start_run(
     };
     let experiment = Experiment { model, setpoints: setpoints.to_vec(), controller };
     let runtime = Runtime::new(experiment, config).map_err(|e| runtime_error(&e))?;
-    let (tracker_driver, mut source) = TrackerDriver::open(tracker)?;
+    let tracker_driver = open_tracker(tracker)?;
+    let mut source = tracker_driver.source();
     let tracker_address = tracker_driver.address();
     // The reader outranks the loop: a sample read while the loop spins or computes on its CPU
     // would otherwise wait for the loop to sleep, i.e. miss the tick that should use it.
@@ -597,7 +338,7 @@ pub fn start_run(
     let status = Arc::new(RunStatus::default());
     // The initial state is read here (GIL released: a Python driver takes it back), so that a
     // robot that does not answer is refused before the handle exists.
-    let timeout_ns = parapose_rt::clock::seconds_to_ns(exchange_timeout_s.max(0.0)).max(1);
+    let timeout_ns = parapose_rt::time::clock::seconds_to_ns(exchange_timeout_s.max(0.0)).max(1);
     py.detach(|| io.read_state(timeout_ns.max(200_000_000))).map_err(|e| no_initial_state(e, &io))?;
     let thread = {
         let (stop, status) = (stop.clone(), status.clone());
@@ -626,172 +367,6 @@ pub fn start_run(
     })
 }
 
-// ---------------------------------------------------------------------------------------------
-// Reports
-
-pub(crate) fn durations<'py>(py: Python<'py>, summary: &DurationSummary) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    out.set_item("p50_s", summary.p50_ns as f64 * 1e-9)?;
-    out.set_item("p99_s", summary.p99_ns as f64 * 1e-9)?;
-    out.set_item("max_s", summary.max_ns as f64 * 1e-9)?;
-    out.set_item("mean_s", summary.mean_ns * 1e-9)?;
-    Ok(out)
-}
-
-/// The loop timing (SI seconds) into `out`.
-pub(crate) fn timing_items(out: &Bound<'_, PyDict>, timing: &TimingSummary) -> PyResult<()> {
-    let py = out.py();
-    out.set_item("ticks", timing.ticks)?;
-    out.set_item("overruns", timing.overruns)?;
-    out.set_item("max_overrun_s", timing.max_overrun_ns as f64 * 1e-9)?;
-    out.set_item("skipped_deadlines", timing.skipped_deadlines)?;
-    out.set_item("period_s", timing.period_ns as f64 * 1e-9)?;
-    out.set_item("period_error", durations(py, &timing.period_error)?)?;
-    out.set_item("lateness", durations(py, &timing.lateness)?)?;
-    out.set_item("compute", durations(py, &timing.compute)?)?;
-    Ok(())
-}
-
-fn report_dict<'py>(py: Python<'py>, report: &RunReport) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    let stop = PyDict::new(py);
-    let code = report.stop.code;
-    // A failed log write: the OS error, which the stop's message names.
-    let detail = match (code, &report.log) {
-        (StopCode::LogWriteFailed, Some(log)) => log.error.clone(),
-        _ => None,
-    };
-    stop.set_item("code", code.number())?;
-    stop.set_item("name", code.name())?;
-    match &detail {
-        Some(detail) => stop.set_item("message", format!("{}: {detail}", code.message()))?,
-        None => stop.set_item("message", code.message())?,
-    }
-    stop.set_item("detail", detail)?;
-    stop.set_item("tick", report.stop.tick)?;
-    stop.set_item("time_s", report.stop.time_s)?;
-    stop.set_item("index", report.stop.index)?;
-    stop.set_item("value", report.stop.value.is_finite().then_some(report.stop.value))?;
-    stop.set_item("finished", code == StopCode::Finished)?;
-    out.set_item("stop", stop)?;
-    let timing = PyDict::new(py);
-    timing_items(&timing, &report.timing)?;
-    out.set_item("timing", timing)?;
-    out.set_item("sched_fifo", report.realtime.fifo.to_string())?;
-    out.set_item("memory_lock", report.realtime.memory_lock.to_string())?;
-    out.set_item("ticks_run", report.ticks_run)?;
-    out.set_item("angle_only_ticks", report.angle_only_ticks)?;
-    out.set_item("tracker_samples_used", report.tracker_samples_used)?;
-    out.set_item("commands_sent", report.commands_sent)?;
-    out.set_item("missed_replies", report.missed_replies)?;
-    out.set_item("telemetry_dropped", report.telemetry_dropped)?;
-    out.set_item("final_estimate", PyList::new(py, report.final_estimate)?)?;
-    let motion = PyDict::new(py);
-    let limit = |value: f64| value.is_finite().then_some(value);
-    motion.set_item("max_setpoint_rate_rad_s", limit(report.motion_limits.setpoint_rate_rad_s))?;
-    motion.set_item("max_oscillation_rad", limit(report.motion_limits.oscillation_rad))?;
-    motion.set_item("peak_setpoint_rate_rad_s", report.peak_setpoint_rate.value)?;
-    motion.set_item("peak_setpoint_rate_joint", report.peak_setpoint_rate.joint)?;
-    motion.set_item("peak_oscillation_rad", report.peak_oscillation.value)?;
-    motion.set_item("peak_oscillation_joint", report.peak_oscillation.joint)?;
-    out.set_item("motion", motion)?;
-    out.set_item("overruns_explained", overruns_dict(py, &report.overruns)?)?;
-    let log = match &report.log {
-        None => None,
-        Some(summary) => {
-            let d = PyDict::new(py);
-            d.set_item("path", summary.path.display().to_string())?;
-            d.set_item("messages", summary.messages)?;
-            d.set_item("ticks_received", summary.ticks_received)?;
-            d.set_item("error", summary.error.clone())?;
-            Some(d)
-        }
-    };
-    out.set_item("log", log)?;
-    Ok(out)
-}
-
-/// The explained overruns (SI seconds): counts by cause and the largest, each with its window's
-/// figures (see `parapose_rt::overruns`).
-fn overruns_dict<'py>(py: Python<'py>, summary: &OverrunSummary) -> PyResult<Bound<'py, PyDict>> {
-    let s = |ns: u64| ns as f64 * 1e-9;
-    let out = PyDict::new(py);
-    out.set_item("threshold_s", s(summary.threshold_ns))?;
-    out.set_item("count", summary.count)?;
-    let by_cause = PyDict::new(py);
-    for (cause, count) in OverrunCause::ALL.iter().zip(summary.by_cause) {
-        by_cause.set_item(cause.name(), count)?;
-    }
-    out.set_item("by_cause", by_cause)?;
-    out.set_item("run_delay_available", summary.run_delay_available)?;
-    let edges: Vec<f64> = OVERRUN_HISTOGRAM_EDGES_NS.iter().map(|ns| s(*ns)).collect();
-    out.set_item("histogram_edges_s", edges)?;
-    out.set_item("histogram", summary.histogram.to_vec())?;
-    let largest = PyList::empty(py);
-    for r in summary.largest.iter().flatten() {
-        let d = PyDict::new(py);
-        d.set_item("tick", r.tick)?;
-        d.set_item("overrun_s", s(r.overrun_ns))?;
-        d.set_item("lateness_s", s(r.lateness_ns))?;
-        d.set_item("compute_s", s(r.compute_ns))?;
-        d.set_item("cpu_s", s(r.cpu_ns))?;
-        d.set_item("exchange_s", s(r.exchange_ns))?;
-        d.set_item("run_delay_s", s(r.run_delay_ns))?;
-        d.set_item("host_s", s(r.host_ns))?;
-        d.set_item("vm_steal_s", s(r.vm_steal_ns))?;
-        d.set_item("minor_faults", r.minor_faults)?;
-        d.set_item("major_faults", r.major_faults)?;
-        d.set_item("voluntary_switches", r.voluntary_switches)?;
-        d.set_item("involuntary_switches", r.involuntary_switches)?;
-        d.set_item("logger_backlog", r.logger_backlog)?;
-        d.set_item("cause", r.cause.name())?;
-        largest.append(d)?;
-    }
-    out.set_item("largest", largest)?;
-    Ok(out)
-}
-
-fn decoder_stats(out: &Bound<'_, PyDict>, stats: &CtrackStats) -> PyResult<()> {
-    out.set_item("frames", stats.frames)?;
-    out.set_item("dropped_bytes", stats.dropped_bytes)?;
-    out.set_item("rejected_frames", stats.rejected_frames)?;
-    out.set_item("resyncs", stats.resyncs)?;
-    Ok(())
-}
-
-fn tracker_stats_dict<'py>(py: Python<'py>, stats: &TrackerStats) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    match stats {
-        TrackerStats::None => out.set_item("kind", "none")?,
-        TrackerStats::Serial(s) => {
-            out.set_item("kind", "serial")?;
-            out.set_item("bytes", s.bytes)?;
-            out.set_item("published", s.published)?;
-            decoder_stats(&out, &s.decoder)?;
-            out.set_item("disconnected", s.disconnected)?;
-        }
-        TrackerStats::Udp(s) => {
-            out.set_item("kind", "udp")?;
-            out.set_item("datagrams", s.datagrams)?;
-            out.set_item("published", s.published)?;
-            out.set_item("lost_status", s.lost_status)?;
-            out.set_item("refused", s.refused)?;
-            out.set_item("sequence_gaps", s.sequence_gaps)?;
-        }
-    }
-    Ok(out)
-}
-
-fn udp_stats(out: &Bound<'_, PyDict>, stats: &UdpActuatorStats) -> PyResult<()> {
-    out.set_item("exchanges", stats.exchanges)?;
-    out.set_item("replies", stats.replies)?;
-    out.set_item("stale", stats.stale)?;
-    out.set_item("corrupt", stats.corrupt)?;
-    out.set_item("timeouts", stats.timeouts)?;
-    out.set_item("refused", stats.refused)?;
-    Ok(())
-}
-
 /// Register the function, its handle class and its exception on the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -800,5 +375,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(start_run, m)?)?;
     m.add_function(wrap_pyfunction!(read_actuator_state, m)?)?;
     m.add("STOP_CODES", StopCode::ALL.map(|c| (c.number(), c.name(), c.message())).to_vec())?;
+    m.add("TRACKER_DRIVER_KINDS", TRACKER_DRIVER_KINDS.to_vec())?;
+    m.add("ACTUATOR_DRIVER_KINDS", ACTUATOR_DRIVER_KINDS.to_vec())?;
     Ok(())
 }

@@ -21,15 +21,15 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use parapose_core::actuator::MotorModel;
+use parapose_core::control::structure::ControlStructure;
 use parapose_core::control::{controller_preset, model_based_preset};
 use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
-use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    install_stop_signals, CommandMode, Experiment, LoggerOptions, RealtimeRequest,
-    RunOptions, Runtime, RuntimeConfig, SimulatedPlant, StopCode, TrajectoryClock,
+    install_stop_signals, CommandMode, Experiment, LoggerOptions, RealtimeRequest, RunOptions, Runtime,
+    RuntimeConfig, SimulatedPlant, StopCode, TrajectoryClock,
 };
 
 struct Args {

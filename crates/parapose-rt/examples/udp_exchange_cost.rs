@@ -7,8 +7,8 @@
 #[path = "../tests/support/udp_robot.rs"]
 mod udp_robot;
 
-use parapose_rt::clock::monotonic_now_ns;
-use parapose_rt::udp_actuators::UdpActuators;
+use parapose_rt::drivers::udp_actuators::UdpActuators;
+use parapose_rt::time::clock::monotonic_now_ns;
 use parapose_rt::{ActuatorCommand, ActuatorIo, CommandMode};
 use udp_robot::{spawn, Behaviour, Echo};
 

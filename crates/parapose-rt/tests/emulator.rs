@@ -16,7 +16,7 @@ use parapose_core::protocol::{
 };
 use parapose_core::sim::PlantActuators;
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
-use parapose_rt::emulator::{EmulatorConfig, EmulatorError, EmulatorStats, RobotEmulator};
+use parapose_rt::drivers::emulator::{EmulatorConfig, EmulatorError, EmulatorStats, RobotEmulator};
 
 fn plant() -> RobotModel {
     RobotModel::new(&thesis_spec()).unwrap()

@@ -3,12 +3,12 @@
 //! the controller then brings the true pose to the setpoint — in both control structures.
 
 use parapose_core::actuator::MotorModel;
+use parapose_core::control::structure::ControlStructure;
 use parapose_core::control::{controller_preset, model_based_preset};
 use parapose_core::sim::{PlantActuators, TrackerParams};
-use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    Experiment, NoTracker, RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig,
-    SafetyLimits, SimulatedPlant, StopCode, TrajectoryClock,
+    Experiment, NoTracker, RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits,
+    SimulatedPlant, StopCode, TrajectoryClock,
 };
 
 #[path = "support/sim_plants.rs"]

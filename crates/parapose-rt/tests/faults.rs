@@ -6,18 +6,18 @@
 use std::sync::Arc;
 
 use parapose_core::actuator::MotorModel;
+use parapose_core::control::structure::ControlStructure;
 use parapose_core::control::{controller_preset, ControllerSpec, PidGains};
 use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{RobotModel, LEG_COUNT};
-use parapose_core::control::structure::ControlStructure;
-use parapose_rt::clock::monotonic_now_ns;
+use parapose_rt::time::clock::monotonic_now_ns;
 use parapose_rt::{
-    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Experiment, IoFault,
-    MotionLimit, RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits,
-    SimulatedPlant, SlotTracker, StopCode, StopRequest, TrackerSample, TrackerSource, TrajectoryClock,
-    STATE_FLAG_AT_LIMIT, STATE_FLAG_STOPPED,
+    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Experiment, IoFault, MotionLimit,
+    RealtimeRequest, RunOptions, RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant,
+    SlotTracker, StopCode, StopRequest, TrackerSample, TrackerSource, TrajectoryClock, STATE_FLAG_AT_LIMIT,
+    STATE_FLAG_STOPPED,
 };
 
 /// Records every command and checks it; from exchange `miss_from` on, replies time out; replies

@@ -8,7 +8,7 @@ use parapose_core::presets::thesis_spec;
 use parapose_core::sim::PlantActuators;
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
-use parapose_rt::host_counters::ThreadCounterReader;
+use parapose_rt::time::host_counters::ThreadCounterReader;
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, Experiment, IoFault, NoTracker, OverrunCause,
     RealtimeRequest, RunOptions, Runtime, RuntimeConfig, SimulatedPlant, StopCode,

@@ -11,13 +11,13 @@
 //! joint limits within 0.2 s; the motion limits stop them earlier.
 
 use parapose_core::actuator::MotorModel;
+use parapose_core::control::structure::ControlStructure;
 use parapose_core::control::{controller_preset, model_based_preset, preset_estimator};
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
-use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    CommandMode, EstimatorConfig, Experiment, MotionLimit, RealtimeRequest, RunOptions,
-    RunReport, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant, StopCode, TrajectoryClock,
+    CommandMode, EstimatorConfig, Experiment, MotionLimit, RealtimeRequest, RunOptions, RunReport, Runtime,
+    RuntimeConfig, SafetyLimits, SimulatedPlant, StopCode, TrajectoryClock,
 };
 
 #[path = "support/sim_plants.rs"]

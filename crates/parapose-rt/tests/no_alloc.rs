@@ -5,14 +5,14 @@
 
 use parapose_core::actuator::MotorModel;
 use parapose_core::control::controller_preset;
+use parapose_core::control::structure::ControlStructure;
 use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
-use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    CommandMode, Experiment, RealtimeRequest, RunOptions, RunStatus, Runtime,
-    RuntimeConfig, SimulatedPlant, StopCode,
+    CommandMode, Experiment, RealtimeRequest, RunOptions, RunStatus, Runtime, RuntimeConfig, SimulatedPlant,
+    StopCode,
 };
 
 #[path = "support/counting_allocator.rs"]

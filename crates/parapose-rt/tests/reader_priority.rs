@@ -4,7 +4,7 @@
 //! the same name runs in this process.
 
 use parapose_core::protocol::PoseBounds;
-use parapose_rt::udp_tracker::UdpTracker;
+use parapose_rt::drivers::udp_tracker::UdpTracker;
 use parapose_rt::Grant;
 
 /// `(policy, rt_priority)` of this process's thread named `comm` (/proc: fields 41 and 40); a

@@ -12,17 +12,16 @@
 //!   the joint targets.
 
 use parapose_core::actuator::MotorModel;
+use parapose_core::control::structure::ControlStructure;
 use parapose_core::control::{controller_preset, model_based_preset};
 use parapose_core::estimator::EstimatorSpec;
 use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{simulate, PlantActuators, PoseFeedback, SimConfig, SimSetup, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
-use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Experiment, IoFault,
-    NoTracker, RealtimeRequest, RunOptions, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant, StopCode,
-    TrajectoryClock,
+    ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Experiment, IoFault, NoTracker, RealtimeRequest,
+    RunOptions, Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant, StopCode, TrajectoryClock,
 };
 
 #[path = "support/sim_plants.rs"]

@@ -9,7 +9,7 @@ use std::os::fd::{FromRawFd, OwnedFd};
 use std::time::{Duration, Instant};
 
 use parapose_core::protocol::{CtrackEncoder, CtrackFormat, PoseBounds, CTRACK_FRAME_LEN};
-use parapose_rt::serial_tracker::{SerialTracker, SerialTrackerError};
+use parapose_rt::drivers::serial_tracker::{SerialTracker, SerialTrackerError};
 use parapose_rt::{TrackerSample, TrackerSource};
 
 /// A pty: the master as a file to write to, and the slave's device path.

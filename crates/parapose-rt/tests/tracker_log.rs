@@ -3,13 +3,13 @@
 
 use parapose_core::actuator::MotorModel;
 use parapose_core::control::controller_preset;
+use parapose_core::control::structure::ControlStructure;
 use parapose_core::presets::thesis_spec;
 use parapose_core::sim::PlantActuators;
 use parapose_core::RobotModel;
-use parapose_core::control::structure::ControlStructure;
 use parapose_rt::{
-    clock::monotonic_now_ns, Experiment, RealtimeRequest, RunOptions, Runtime,
-    RuntimeConfig, SimulatedPlant, StopCode, TrackerSample, TrackerSource, TrajectoryClock,
+    time::clock::monotonic_now_ns, Experiment, RealtimeRequest, RunOptions, Runtime, RuntimeConfig,
+    SimulatedPlant, StopCode, TrackerSample, TrackerSource, TrajectoryClock,
 };
 
 /// A tracker that publishes a new sample every `every` reads (the loop reads once per tick),

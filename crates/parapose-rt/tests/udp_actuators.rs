@@ -12,7 +12,7 @@ use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
-use parapose_rt::udp_actuators::{UdpActuatorStats, UdpActuators};
+use parapose_rt::drivers::udp_actuators::{UdpActuatorStats, UdpActuators};
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, CommandMode, Experiment, IoFault, RealtimeRequest, RunOptions, RunReport,
     Runtime, RuntimeConfig, SafetyLimits, SimulatedPlant, StopCode, TrajectoryClock,

@@ -4,7 +4,7 @@
 
 mod support;
 
-use parapose_rt::udp_actuators::UdpActuators;
+use parapose_rt::drivers::udp_actuators::UdpActuators;
 use parapose_rt::{ActuatorCommand, ActuatorIo, CommandMode};
 use support::udp_robot::{spawn, Behaviour, Echo};
 

@@ -6,7 +6,7 @@ use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
 use parapose_core::protocol::{PoseBounds, PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN};
-use parapose_rt::udp_tracker::{UdpTracker, UdpTrackerError, UdpTrackerStats};
+use parapose_rt::drivers::udp_tracker::{UdpTracker, UdpTrackerError, UdpTrackerStats};
 use parapose_rt::{TrackerSample, TrackerSource};
 
 /// Waits up to 2 s for the source's sample `sequence`.
@@ -85,5 +85,5 @@ fn the_reader_stops_promptly() {
 }
 
 fn monotonic_ns() -> u64 {
-    parapose_rt::clock::monotonic_now_ns()
+    parapose_rt::time::clock::monotonic_now_ns()
 }

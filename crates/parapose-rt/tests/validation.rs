@@ -6,7 +6,7 @@ use parapose_core::presets::thesis_spec;
 use parapose_core::sim::PlantActuators;
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
-use parapose_rt::clock::monotonic_now_ns;
+use parapose_rt::time::clock::monotonic_now_ns;
 use parapose_rt::{
     ActuatorCommand, ActuatorIo, ActuatorState, Experiment, IoFault, NoTracker, RealtimeRequest, RunOptions,
     Runtime, RuntimeConfig, RuntimeError, SafetyLimits, SimulatedPlant,

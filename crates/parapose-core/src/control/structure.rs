@@ -133,7 +133,9 @@ impl ControlStep {
         let correction = if self.started {
             self.controller.update(dt_s, &reference, &measurement).map_err(StepFault::Controller)?
         } else {
-            self.controller.reset(&reference, &measurement, &[0.0; LEG_COUNT]).map_err(StepFault::Controller)?;
+            self.controller
+                .reset(&reference, &measurement, &[0.0; LEG_COUNT])
+                .map_err(StepFault::Controller)?;
             self.started = true;
             self.controller.output()
         };

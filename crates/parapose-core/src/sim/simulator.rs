@@ -292,7 +292,11 @@ impl Loop<'_> {
                         let capture_s = self.tracker.as_ref().map_or(t_s, Tracker::estimate_capture_time_s);
                         estimator.measure(capture_s, &estimate);
                         offset = estimator.step_offset();
-                        StructureInput::Cascade { setpoint, offset: &offset, measured_angles_rad: &measured_angles }
+                        StructureInput::Cascade {
+                            setpoint,
+                            offset: &offset,
+                            measured_angles_rad: &measured_angles,
+                        }
                     }
                 };
                 let joint_setpoints = match self.control.step(&setup.model, dt_s, input) {
@@ -305,7 +309,9 @@ impl Loop<'_> {
                         let reason = Divergence::EstimateUnreachable { leg };
                         break 'run RunStatus::Diverged { sample: k, reason };
                     }
-                    Err(StepFault::Controller(fault)) => break 'run RunStatus::ControllerFault { sample: k, fault },
+                    Err(StepFault::Controller(fault)) => {
+                        break 'run RunStatus::ControllerFault { sample: k, fault }
+                    }
                 };
                 if !joint_setpoints.iter().all(|v| v.is_finite()) {
                     let reason = Divergence::NonFinite { signal: "joint_setpoints" };

@@ -35,7 +35,7 @@ use parapose_core::kinematics::{FkFailure, FkOptions};
 use parapose_core::sim::SimError;
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
 
-use crate::io::TrackerSample;
+use crate::drivers::io::TrackerSample;
 
 /// Settings of the estimator.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -91,7 +91,7 @@ impl Estimator {
             inner,
             fk: config.fk,
             period_s,
-            latency_ns: crate::clock::seconds_to_ns(config.tracker_latency_s),
+            latency_ns: crate::time::clock::seconds_to_ns(config.tracker_latency_s),
             start_ns: 0,
             last_sequence: 0,
             angle_pose: start_guess.to_array(),

@@ -38,11 +38,11 @@ use parapose_core::protocol::{
 use parapose_core::sim::PlantActuators;
 use parapose_core::{RobotModel, LEG_COUNT};
 
-use crate::clock::{monotonic_now_ns, seconds_to_ns};
-use crate::io::{ActuatorCommand, ActuatorIo, CommandMode};
-use crate::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutcome, RealtimeRequest};
-use crate::sim_plant::{SimulatedPlant, SimulatedPlantError};
-use crate::timing::{TimingStats, TimingSummary};
+use crate::drivers::io::{ActuatorCommand, ActuatorIo, CommandMode};
+use crate::drivers::sim_plant::{SimulatedPlant, SimulatedPlantError};
+use crate::time::clock::{monotonic_now_ns, seconds_to_ns};
+use crate::time::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutcome, RealtimeRequest};
+use crate::time::timing::{TimingStats, TimingSummary};
 
 /// Plant steps taken at most in one tick after an overrun: skipped deadlines are caught up to this
 /// many (1 s), the rest are lost and counted as skipped. A real plant's physics does not pause when

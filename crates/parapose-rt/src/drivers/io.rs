@@ -7,7 +7,7 @@
 //!   what it had.
 //! - [`ActuatorIo`]: one exchange per tick, command → state, with a timeout well inside the
 //!   period (the UDP driver sends a command datagram and waits for the state datagram).
-//! - [`SimulatedPlant`](crate::sim_plant::SimulatedPlant) (in `sim_plant.rs`): the digital
+//! - `SimulatedPlant` (in `sim_plant.rs`): the digital
 //!   twin's actuators and plant FK behind `ActuatorIo`, publishing the twin's tracker model into
 //!   a slot, so the whole loop runs without I/O.
 
@@ -230,6 +230,15 @@ pub trait ActuatorIo: Send {
     /// Send `command` and wait at most `timeout_ns` for the state that replies to it. Must not
     /// allocate or block beyond the timeout.
     fn exchange(&mut self, command: &ActuatorCommand, timeout_ns: u64) -> Result<ActuatorState, IoFault>;
+}
+
+/// One figure of a driver's report.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Counter {
+    /// A count.
+    Count(u64),
+    /// A condition (e.g. the device disconnected).
+    Flag(bool),
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
-use crate::schedule::{set_thread_fifo, Grant};
+use crate::time::schedule::{set_thread_fifo, Grant};
 
 /// A named thread running a reader loop until asked to stop.
 #[derive(Debug)]

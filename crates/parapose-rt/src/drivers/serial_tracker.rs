@@ -16,10 +16,10 @@ use std::time::Duration;
 
 use parapose_core::protocol::{CtrackDecoder, CtrackFormat, CtrackStats, PoseBounds, ProtocolError};
 
-use crate::clock::monotonic_now_ns;
-use crate::io::{LatestSample, SlotTracker};
-use crate::reader_thread::ReaderThread;
-use crate::schedule::Grant;
+use crate::drivers::io::{Counter, LatestSample, SlotTracker};
+use crate::drivers::reader_thread::ReaderThread;
+use crate::time::clock::monotonic_now_ns;
+use crate::time::schedule::Grant;
 
 /// The read timeout, and so how often the reader checks its stop flag while no byte arrives.
 const READ_TIMEOUT: Duration = Duration::from_millis(20);
@@ -66,6 +66,40 @@ pub struct SerialTrackerStats {
     pub decoder: CtrackStats,
     /// The port failed (unplugged, closed) and the reader ended.
     pub disconnected: bool,
+}
+
+impl SerialTrackerStats {
+    /// The counts by stable name, for a report.
+    pub fn counters(&self) -> Vec<(&'static str, Counter)> {
+        let d = &self.decoder;
+        vec![
+            ("bytes", Counter::Count(self.bytes)),
+            ("published", Counter::Count(self.published)),
+            ("frames", Counter::Count(d.frames)),
+            ("dropped_bytes", Counter::Count(d.dropped_bytes)),
+            ("rejected_frames", Counter::Count(d.rejected_frames)),
+            ("resyncs", Counter::Count(d.resyncs)),
+            ("disconnected", Counter::Flag(self.disconnected)),
+        ]
+    }
+}
+
+/// The serial tracker's settings: the registry's `TrackerConfig::Serial`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SerialTrackerConfig {
+    /// The port, e.g. `/dev/ttyUSB0`.
+    pub device: String,
+    /// Bit rate, baud (at least [`MIN_BAUD`]).
+    pub baud: u32,
+    /// The frame's format (its angle unit).
+    pub format: CtrackFormat,
+}
+
+impl SerialTrackerConfig {
+    /// Open the port and start the reader, with the default plausibility bounds.
+    pub fn open(&self) -> Result<SerialTracker, SerialTrackerError> {
+        SerialTracker::open(&self.device, self.baud, self.format, PoseBounds::default())
+    }
 }
 
 #[derive(Debug, Default)]

@@ -11,10 +11,10 @@ use parapose_core::kinematics::{forward_kinematics, FkFailure, FkOptions};
 use parapose_core::sim::{PlantActuators, SimError, Tracker, TrackerParams};
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
 
-use crate::clock::monotonic_now_ns;
-use crate::io::{
+use crate::drivers::io::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, LatestSample, SlotTracker,
 };
+use crate::time::clock::monotonic_now_ns;
 
 /// Why a simulated plant could not be built.
 #[derive(Debug, thiserror::Error)]

@@ -23,8 +23,8 @@ use std::os::fd::AsRawFd;
 
 use parapose_core::protocol::{self, ACTUATOR_COMMAND_LEN};
 
-use crate::clock::{monotonic_now_ns, NANOS_PER_SECOND};
-use crate::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault};
+use crate::drivers::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Counter, IoFault};
+use crate::time::clock::{monotonic_now_ns, NANOS_PER_SECOND};
 
 /// The receive buffer, bytes: larger than a state datagram, so that an oversized datagram is
 /// seen as one (and refused for its length) rather than truncated to a plausible size.
@@ -70,6 +70,36 @@ pub struct UdpActuatorStats {
     pub timeouts: u64,
     /// ICMP "port unreachable" reports (nobody listens at the robot's address).
     pub refused: u64,
+}
+
+impl UdpActuatorStats {
+    /// The counts by stable name, for a report.
+    pub fn counters(&self) -> Vec<(&'static str, Counter)> {
+        vec![
+            ("exchanges", Counter::Count(self.exchanges)),
+            ("replies", Counter::Count(self.replies)),
+            ("stale", Counter::Count(self.stale)),
+            ("corrupt", Counter::Count(self.corrupt)),
+            ("timeouts", Counter::Count(self.timeouts)),
+            ("refused", Counter::Count(self.refused)),
+        ]
+    }
+}
+
+/// The UDP actuators' settings: the registry's `ActuatorConfig::Udp`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UdpActuatorsConfig {
+    /// The robot's address, `"HOST:PORT"`.
+    pub robot: String,
+    /// The local address to bind, `"HOST:PORT"` (port 0: any free port).
+    pub bind: String,
+}
+
+impl UdpActuatorsConfig {
+    /// Bind and connect the socket.
+    pub fn open(&self) -> Result<UdpActuators, UdpActuatorsError> {
+        UdpActuators::connect(self.bind.as_str(), self.robot.as_str())
+    }
 }
 
 /// The actuators behind a UDP socket connected to the robot (see the module doc).

@@ -15,10 +15,10 @@ use std::time::Duration;
 
 use parapose_core::protocol::{PoseBounds, PoseDatagram, TrackerStatus};
 
-use crate::clock::monotonic_now_ns;
-use crate::io::{LatestSample, SlotTracker};
-use crate::reader_thread::ReaderThread;
-use crate::schedule::Grant;
+use crate::drivers::io::{Counter, LatestSample, SlotTracker};
+use crate::drivers::reader_thread::ReaderThread;
+use crate::time::clock::monotonic_now_ns;
+use crate::time::schedule::Grant;
 
 /// How often the reader checks its stop flag while no datagram arrives.
 const STOP_POLL: Duration = Duration::from_millis(20);
@@ -63,6 +63,33 @@ pub struct UdpTrackerStats {
     pub refused: u64,
     /// Sequence numbers skipped between valid datagrams (lost on the way or refused).
     pub sequence_gaps: u64,
+}
+
+impl UdpTrackerStats {
+    /// The counts by stable name, for a report.
+    pub fn counters(&self) -> Vec<(&'static str, Counter)> {
+        vec![
+            ("datagrams", Counter::Count(self.datagrams)),
+            ("published", Counter::Count(self.published)),
+            ("lost_status", Counter::Count(self.lost_status)),
+            ("refused", Counter::Count(self.refused)),
+            ("sequence_gaps", Counter::Count(self.sequence_gaps)),
+        ]
+    }
+}
+
+/// The UDP tracker's settings: the registry's `TrackerConfig::Udp`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UdpTrackerConfig {
+    /// Where to listen, `"HOST:PORT"` (port 0: any free port).
+    pub bind: String,
+}
+
+impl UdpTrackerConfig {
+    /// Listen and start the reader, with the default plausibility bounds.
+    pub fn open(&self) -> Result<UdpTracker, UdpTrackerError> {
+        UdpTracker::spawn(self.bind.as_str(), PoseBounds::default())
+    }
 }
 
 #[derive(Debug, Default)]

@@ -11,7 +11,7 @@
 
 use std::sync::atomic::{AtomicU16, Ordering};
 
-use crate::stop::StopCode;
+use crate::safety::stop::StopCode;
 
 /// "No request" in the atomic: the number of [`StopCode::Finished`], which is never requested.
 const NONE: u16 = StopCode::Finished as u16;

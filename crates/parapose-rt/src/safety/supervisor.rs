@@ -24,10 +24,10 @@
 
 use parapose_core::{RobotModel, LEG_COUNT};
 
-use crate::io::{ActuatorCommand, ActuatorState, CommandMode, IoFault, STATE_FLAG_FAULT};
-use crate::motion::{MotionLimit, MotionLimits, SetpointMotion};
-use crate::stop::{StopCode, StopReason};
-use crate::telemetry::FeedbackMode;
+use crate::drivers::io::{ActuatorCommand, ActuatorState, CommandMode, IoFault, STATE_FLAG_FAULT};
+use crate::safety::feedback::{FeedbackChange, FeedbackMode};
+use crate::safety::motion::{MotionLimit, MotionLimits, SetpointMotion};
+use crate::safety::stop::{StopCode, StopReason};
 
 /// The supervisor's limits and the controlled stop's timing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -181,17 +181,6 @@ impl SafetyLimits {
 /// Joint setpoints clamped into the limits (rad), and the first joint that was clamped with its
 /// value before clamping.
 pub type GuardedSetpoints = ([f64; LEG_COUNT], Option<(usize, f64)>);
-
-/// What changed in the feedback at a tick.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FeedbackChange {
-    /// Nothing.
-    None,
-    /// Just degraded to angle-only.
-    Degraded,
-    /// Just recovered to fused.
-    Recovered,
-}
 
 /// The supervisor's state during a run.
 #[derive(Clone, Debug)]

@@ -40,12 +40,17 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::thread::JoinHandle;
 
-use crate::clock::monotonic_now_ns;
-use crate::stop::{StopCode, StopReason};
-use crate::telemetry::{
+use crate::safety::stop::{StopCode, StopReason};
+use crate::telemetry::records::{
     EventRecord, StopRecord, TelemetryItem, TelemetryReceiver, TickRecord, TrackerRecord,
 };
-use crate::timing::TimingSummary;
+use crate::time::clock::monotonic_now_ns;
+use crate::time::timing::TimingSummary;
+
+use super::log_json::{
+    array, frame_transform, json_string, number, object_schema, timestamp, timing_json,
+    FRAME_TRANSFORM_SCHEMA, LOG_SCHEMA, SIX, TRACKER_SAMPLE_SCHEMA,
+};
 
 /// Why the log could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -121,130 +126,6 @@ pub struct LogSummary {
     /// readable prefix).
     pub error: Option<String>,
 }
-
-const FRAME_TRANSFORM_SCHEMA: &str = r#"{"title":"foxglove.FrameTransform","description":"A transform between two reference frames in 3D space","type":"object","properties":{"timestamp":{"type":"object","title":"time","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"parent_frame_id":{"type":"string"},"child_frame_id":{"type":"string"},"translation":{"type":"object","title":"foxglove.Vector3","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"rotation":{"type":"object","title":"foxglove.Quaternion","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}}"#;
-const LOG_SCHEMA: &str = r#"{"title":"foxglove.Log","description":"A log message","type":"object","properties":{"timestamp":{"type":"object","title":"time","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"level":{"title":"foxglove.LogLevel","type":"integer","oneOf":[{"title":"UNKNOWN","const":0},{"title":"DEBUG","const":1},{"title":"INFO","const":2},{"title":"WARNING","const":3},{"title":"ERROR","const":4},{"title":"FATAL","const":5}]},"message":{"type":"string"},"name":{"type":"string"},"file":{"type":"string"},"line":{"type":"integer","minimum":0}}}"#;
-const TIME_PROPERTY: &str =
-    r#""timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}}"#;
-const SIX: &str = r#"{"type":"array","items":{"type":["number","null"]},"minItems":6,"maxItems":6}"#;
-/// `parapose.TrackerSample`: no `timestamp` (the arrival is the log time and a field).
-const TRACKER_SAMPLE_SCHEMA: &str = concat!(
-    r#"{"title":"parapose.TrackerSample","type":"object","properties":{"#,
-    r#""tick":{"type":"integer"},"sequence":{"type":"integer"},"arrival_ns":{"type":"integer"},"#,
-    r#""capture_ns":{"type":["integer","null"]},"accepted":{"type":"boolean"},"#,
-    r#""pose":{"type":"array","items":{"type":["number","null"]},"minItems":6,"maxItems":6}}}"#
-);
-
-fn object_schema(title: &str, properties: &[(&str, &str)]) -> String {
-    let mut schema = format!(r#"{{"title":"{title}","type":"object","properties":{{{TIME_PROPERTY}"#);
-    for (name, kind) in properties {
-        let _ = write!(schema, r#","{name}":{kind}"#);
-    }
-    schema.push_str("}}");
-    schema
-}
-
-/// `q = qz(γ) qy(β) qx(α)`, the quaternion of `R = Rz(γ) Ry(β) Rx(α)`, as `(x, y, z, w)`.
-pub fn quaternion_xyzw(alpha_rad: f64, beta_rad: f64, gamma_rad: f64) -> [f64; 4] {
-    let (sr, cr) = (alpha_rad / 2.0).sin_cos();
-    let (sp, cp) = (beta_rad / 2.0).sin_cos();
-    let (sy, cy) = (gamma_rad / 2.0).sin_cos();
-    [
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-        cr * cp * cy + sr * sp * sy,
-    ]
-}
-
-/// A JSON number, `null` when not finite (JSON has no NaN).
-fn number(out: &mut String, value: f64) {
-    if value.is_finite() {
-        let _ = write!(out, "{value}");
-    } else {
-        out.push_str("null");
-    }
-}
-
-fn array(out: &mut String, values: &[f64]) {
-    out.push('[');
-    for (i, v) in values.iter().enumerate() {
-        if i > 0 {
-            out.push(',');
-        }
-        number(out, *v);
-    }
-    out.push(']');
-}
-
-fn json_string(out: &mut String, text: &str) {
-    out.push('"');
-    for c in text.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            c if (c as u32) < 0x20 => {
-                let _ = write!(out, "\\u{:04x}", c as u32);
-            }
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-}
-
-fn timestamp(out: &mut String, log_time_ns: u64) {
-    let _ = write!(
-        out,
-        r#""timestamp":{{"sec":{},"nsec":{}}}"#,
-        log_time_ns / 1_000_000_000,
-        log_time_ns % 1_000_000_000
-    );
-}
-
-fn frame_transform(out: &mut String, log_time_ns: u64, child: &str, pose: &[f64; 6]) {
-    out.push('{');
-    timestamp(out, log_time_ns);
-    let _ = write!(out, r#","parent_frame_id":"base","child_frame_id":"{child}","translation":{{"x":"#);
-    number(out, pose[0]);
-    out.push_str(",\"y\":");
-    number(out, pose[1]);
-    out.push_str(",\"z\":");
-    number(out, pose[2]);
-    let [x, y, z, w] = quaternion_xyzw(pose[3], pose[4], pose[5]);
-    out.push_str("},\"rotation\":{\"x\":");
-    number(out, x);
-    out.push_str(",\"y\":");
-    number(out, y);
-    out.push_str(",\"z\":");
-    number(out, z);
-    out.push_str(",\"w\":");
-    number(out, w);
-    out.push_str("}}");
-}
-
-fn timing_json(out: &mut String, timing: &TimingSummary) {
-    let d = |out: &mut String, name: &str, s: &crate::timing::DurationSummary| {
-        let _ = write!(
-            out,
-            r#""{name}":{{"p50_ns":{},"p99_ns":{},"max_ns":{},"mean_ns":"#,
-            s.p50_ns, s.p99_ns, s.max_ns
-        );
-        number(out, s.mean_ns);
-        out.push('}');
-    };
-    let _ = write!(out, r#"{{"period_ns":{},"ticks":{},"#, timing.period_ns, timing.ticks);
-    d(out, "period_error", &timing.period_error);
-    out.push(',');
-    d(out, "lateness", &timing.lateness);
-    out.push(',');
-    d(out, "compute", &timing.compute);
-    let _ = write!(
-        out,
-        r#","overruns":{},"max_overrun_ns":{},"skipped_deadlines":{}}}"#,
-        timing.overruns, timing.max_overrun_ns, timing.skipped_deadlines
-    );
-}
-
 struct Channels {
     pose: u16,
     setpoint_transform: u16,
@@ -469,7 +350,8 @@ impl LogWriter {
         b.push('{');
         timestamp(b, t);
         let level = match e.kind {
-            crate::telemetry::EventKind::Started | crate::telemetry::EventKind::TrackerRecovered => 2,
+            crate::telemetry::records::EventKind::Started
+            | crate::telemetry::records::EventKind::TrackerRecovered => 2,
             _ => 3,
         };
         let mut message = format!("{} at tick {} (t = {:.3} s)", e.kind.name(), e.tick, e.time_s);
@@ -663,39 +545,5 @@ impl McapLogger {
     /// only when the thread panicked.
     pub fn finish(self) -> Result<LogSummary, LogError> {
         self.handle.join().map_err(|_| LogError::Panicked)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn quaternion_matches_the_rotation_matrix() {
-        let (a, b, g) = (0.3, -0.2, 1.1);
-        let [x, y, z, w] = quaternion_xyzw(a, b, g);
-        assert!(((x * x + y * y + z * z + w * w) - 1.0).abs() < 1e-12);
-        let r = parapose_core::Pose::from_array([0.0, 0.0, 0.0, a, b, g]).rotation();
-        // R from the quaternion.
-        let q = [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
-        ];
-        for i in 0..3 {
-            for j in 0..3 {
-                assert!((q[i][j] - r[(i, j)]).abs() < 1e-12, "{i}{j}");
-            }
-        }
-    }
-
-    #[test]
-    fn json_has_no_nan_and_escapes_strings() {
-        let mut out = String::new();
-        array(&mut out, &[1.5, f64::NAN, f64::INFINITY]);
-        assert_eq!(out, "[1.5,null,null]");
-        out.clear();
-        json_string(&mut out, "a\"b\\c\n");
-        assert_eq!(out, r#""a\"b\\c\u000a""#);
     }
 }

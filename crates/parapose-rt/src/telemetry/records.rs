@@ -9,31 +9,10 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use crate::io::TrackerSample;
-use crate::stop::StopReason;
-use crate::timing::TimingSummary;
-
-/// Which pose feedback the estimator used at a tick.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[repr(u8)]
-pub enum FeedbackMode {
-    /// A fresh tracker: its offset corrects the angles' pose (and, in the
-    /// [`TrackerPose`](parapose_core::control::structure::ControlStructure::TrackerPose) structure, its pose is the
-    /// controller's measurement).
-    Fused = 0,
-    /// Forward kinematics of the measured angles with the last offset held (tracker stale).
-    AngleOnly = 1,
-}
-
-impl FeedbackMode {
-    /// Stable snake-case name.
-    pub fn name(self) -> &'static str {
-        match self {
-            FeedbackMode::Fused => "fused",
-            FeedbackMode::AngleOnly => "angle_only",
-        }
-    }
-}
+use crate::drivers::io::TrackerSample;
+use crate::safety::feedback::FeedbackMode;
+use crate::safety::stop::StopReason;
+use crate::time::timing::TimingSummary;
 
 /// Whether the loop was following the trajectory or stopping.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -78,7 +57,7 @@ pub struct TickRecord {
     pub joint_angles_rad: [f64; 6],
     /// The voltages commanded (voltage mode) or reported by the actuators (setpoint mode), V.
     pub voltages_v: [f64; 6],
-    /// The status bits of the actuators' latest reply ([`crate::io::STATE_FLAG_AT_LIMIT`] …).
+    /// The status bits of the actuators' latest reply ([`crate::drivers::io::STATE_FLAG_AT_LIMIT`] …).
     pub actuator_flags: u16,
     /// Age of the latest tracker sample at this tick, s (infinite before the first).
     pub tracker_age_s: f64,
@@ -243,14 +222,14 @@ impl TelemetrySender {
     /// after the loop's last tick, never inside a tick. `false` when it still did not fit, or when
     /// the receiver is gone.
     pub fn send_waiting(&mut self, item: TelemetryItem, timeout_ns: u64) -> bool {
-        let start = crate::clock::monotonic_now_ns();
+        let start = crate::time::clock::monotonic_now_ns();
         let mut item = item;
         loop {
             match self.producer.push(item) {
                 Ok(()) => return true,
                 Err(rtrb::PushError::Full(back)) => {
                     if self.producer.is_abandoned()
-                        || crate::clock::monotonic_now_ns().saturating_sub(start) > timeout_ns
+                        || crate::time::clock::monotonic_now_ns().saturating_sub(start) > timeout_ns
                     {
                         self.dropped += 1;
                         return false;
@@ -284,7 +263,7 @@ impl TelemetryReceiver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stop::StopCode;
+    use crate::safety::stop::StopCode;
 
     fn event(tick: u64) -> TelemetryItem {
         TelemetryItem::Event(EventRecord {

@@ -25,7 +25,7 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
-use crate::host_counters::ThreadCounters;
+use crate::time::host_counters::ThreadCounters;
 
 /// Overruns longer than this are explained and counted by cause, ns (2 ms).
 pub const OVERRUN_EXPLAIN_THRESHOLD_NS: u64 = 2_000_000;

@@ -3,7 +3,7 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
-use crate::clock::{monotonic_now_ns, sleep_until_ns};
+use crate::time::clock::{monotonic_now_ns, sleep_until_ns};
 
 /// What the loop thread asks of the OS. Refusals are reported, never fatal.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

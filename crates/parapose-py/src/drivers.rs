@@ -1,0 +1,245 @@
+//! The drivers of `_core.start_run` and `_core.read_actuator_state` from Python: a tracker dict
+//! (or `None`) → the registry's `TrackerConfig`, an actuators dict → its `ActuatorConfig` (each
+//! kind one match arm, every key checked), or a Python object with `read_state` and `exchange` as
+//! the actuators ([`PythonActuators`]); and a driver's counters into its report dict.
+
+use std::sync::{Arc, Mutex};
+
+use parapose_core::model::LEG_COUNT;
+use parapose_core::protocol::{AngleUnit, CtrackFormat};
+use parapose_rt::drivers::io::Counter;
+use parapose_rt::drivers::serial_tracker::SerialTrackerConfig;
+use parapose_rt::drivers::udp_actuators::UdpActuatorsConfig;
+use parapose_rt::drivers::udp_tracker::UdpTrackerConfig;
+use parapose_rt::drivers::{
+    ActuatorConfig, ActuatorDriver, TrackerConfig, TrackerDriver, TrackerStats, ACTUATOR_DRIVER_KINDS,
+    TRACKER_DRIVER_KINDS,
+};
+use parapose_rt::{ActuatorCommand, ActuatorIo, ActuatorState, IoFault, RuntimeError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::fields::{type_name, Fields};
+use crate::run_error::{invalid, refused, runtime_error};
+
+/// `"a", "b" or "c"`: the kinds a message offers.
+fn one_of(kinds: &[&str]) -> String {
+    let quoted: Vec<String> = kinds.iter().map(|k| format!("{k:?}")).collect();
+    match quoted.split_last() {
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => String::new(),
+    }
+}
+
+/// The tracker's settings: `None` (no tracker) or a dict with `"kind"` and the driver's keys.
+fn tracker_config(object: Option<&Bound<'_, PyAny>>) -> PyResult<TrackerConfig> {
+    let Some(object) = object.filter(|o| !o.is_none()) else {
+        return Ok(TrackerConfig::None);
+    };
+    let kinds = one_of(&TRACKER_DRIVER_KINDS);
+    let mut f = Fields::new(object, "tracker", invalid)?;
+    let kind = f
+        .string("kind")?
+        .ok_or_else(|| invalid(format!("tracker: a dict needs \"kind\": {kinds} (or None: no tracker)")))?;
+    let config = match kind.as_str() {
+        "serial" => {
+            let device = f
+                .string("device")?
+                .ok_or_else(|| invalid("tracker.device: the serial port, e.g. /dev/ttyUSB0".into()))?;
+            let baud = f.seed("baud")?.unwrap_or(115_200);
+            let baud = u32::try_from(baud)
+                .map_err(|_| invalid(format!("tracker.baud: {baud} is not a baud rate")))?;
+            let angle_unit = match f.string("angle_unit")?.as_deref() {
+                None | Some("rad") => AngleUnit::Rad,
+                Some("deg") => AngleUnit::Deg,
+                Some(other) => {
+                    return Err(invalid(format!("tracker.angle_unit: {other:?}; use \"rad\" or \"deg\"")))
+                }
+            };
+            TrackerConfig::Serial(SerialTrackerConfig { device, baud, format: CtrackFormat { angle_unit } })
+        }
+        "udp" => TrackerConfig::Udp(UdpTrackerConfig {
+            bind: f.string("bind")?.unwrap_or_else(|| "0.0.0.0:47100".into()),
+        }),
+        other => return Err(invalid(format!("tracker.kind: {other:?}; use {kinds}"))),
+    };
+    f.finish()?;
+    Ok(config)
+}
+
+/// Open the tracker driver of `object` (see [`tracker_config`]).
+pub(crate) fn open_tracker(object: Option<&Bound<'_, PyAny>>) -> PyResult<TrackerDriver> {
+    tracker_config(object)?.open().map_err(|e| refused("tracker_unavailable", e.to_string()))
+}
+
+/// The actuators' settings: a dict with `"kind"` and the driver's keys.
+fn actuator_config(object: &Bound<'_, PyAny>) -> PyResult<ActuatorConfig> {
+    let kinds = one_of(&ACTUATOR_DRIVER_KINDS);
+    let mut f = Fields::new(object, "actuators", invalid)?;
+    let kind =
+        f.string("kind")?.ok_or_else(|| invalid(format!("actuators: a dict needs \"kind\": {kinds}")))?;
+    let config = match kind.as_str() {
+        "udp" => ActuatorConfig::Udp(UdpActuatorsConfig {
+            robot: f.string("robot")?.unwrap_or_else(|| "127.0.0.1:9100".into()),
+            bind: f.string("bind")?.unwrap_or_else(|| "0.0.0.0:0".into()),
+        }),
+        other => {
+            return Err(invalid(format!("actuators.kind: {other:?}; use {kinds} (or pass a Python driver)")))
+        }
+    };
+    f.finish()?;
+    Ok(config)
+}
+
+/// A driver's counters into `out`, by their names.
+fn counter_items(out: &Bound<'_, PyDict>, counters: &[(&str, Counter)]) -> PyResult<()> {
+    for (name, counter) in counters {
+        match counter {
+            Counter::Count(count) => out.set_item(*name, count)?,
+            Counter::Flag(flag) => out.set_item(*name, flag)?,
+        }
+    }
+    Ok(())
+}
+
+/// A Python object as the actuators (see the module doc).
+pub(crate) struct PythonActuators {
+    driver: Py<PyAny>,
+    /// The first exception's text (the run stops at it).
+    error: Arc<Mutex<Option<String>>>,
+}
+
+impl PythonActuators {
+    /// `(angles, voltages or None, flags)` or `None` → the state, `IoFault::Timeout`, or a fault.
+    fn state(&self, reply: PyResult<Bound<'_, PyAny>>, sequence: u32) -> Result<ActuatorState, IoFault> {
+        let parsed = reply.and_then(|value| {
+            if value.is_none() {
+                return Ok(None);
+            }
+            let (angles, voltages, flags): ([f64; LEG_COUNT], Option<[f64; LEG_COUNT]>, u16) =
+                value.extract().map_err(|_| {
+                    invalid(format!(
+                        "the actuator driver returned a {}; return (angles_rad: 6 floats, voltages_v: \
+                         6 floats or None, flags: int) or None for no reply",
+                        type_name(&value)
+                    ))
+                })?;
+            let voltages_v = voltages.unwrap_or([f64::NAN; LEG_COUNT]);
+            Ok(Some(ActuatorState { sequence, angles_rad: angles, voltages_v, flags }))
+        });
+        match parsed {
+            Ok(Some(state)) => Ok(state),
+            Ok(None) => Err(IoFault::Timeout),
+            Err(error) => {
+                if let Ok(mut slot) = self.error.lock() {
+                    slot.get_or_insert_with(|| error.to_string());
+                }
+                Err(IoFault::Device)
+            }
+        }
+    }
+}
+
+impl ActuatorIo for PythonActuators {
+    fn read_state(&mut self, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
+        Python::attach(|py| {
+            let reply = self.driver.bind(py).call_method1("read_state", (timeout_ns as f64 * 1e-9,));
+            self.state(reply, 0)
+        })
+    }
+
+    fn exchange(&mut self, command: &ActuatorCommand, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
+        Python::attach(|py| {
+            let arguments = (command.sequence, command.mode.name(), command.values, timeout_ns as f64 * 1e-9);
+            let reply = self.driver.bind(py).call_method1("exchange", arguments);
+            self.state(reply, command.sequence)
+        })
+    }
+}
+
+/// The actuators: a registry driver, or a Python object.
+#[allow(clippy::large_enum_variant)] // one per run, moved once into the loop's thread; no box needed
+pub(crate) enum Actuators {
+    Driver(ActuatorDriver),
+    Python(PythonActuators),
+}
+
+impl Actuators {
+    pub(crate) fn open(object: &Bound<'_, PyAny>) -> PyResult<Self> {
+        if object.is_instance_of::<PyDict>() {
+            let config = actuator_config(object)?;
+            let driver = config.open().map_err(|e| refused("actuators_unavailable", e.to_string()))?;
+            return Ok(Actuators::Driver(driver));
+        }
+        for method in ["read_state", "exchange"] {
+            if !object.hasattr(method)? {
+                return Err(invalid(format!(
+                    "actuators: a {} has no method {method}(); pass {{\"kind\": \"udp\", \"robot\": \
+                     \"HOST:PORT\"}} or an object with read_state(timeout_s) and exchange(sequence, \
+                     mode, values, timeout_s)",
+                    type_name(object)
+                )));
+            }
+        }
+        let error = Arc::new(Mutex::new(None));
+        Ok(Actuators::Python(PythonActuators { driver: object.clone().unbind(), error }))
+    }
+
+    pub(crate) fn python_error(&self) -> Option<String> {
+        match self {
+            Actuators::Python(p) => p.error.lock().ok().and_then(|e| e.clone()),
+            Actuators::Driver(_) => None,
+        }
+    }
+}
+
+impl Actuators {
+    /// The report's `actuators` dict: `"kind"` (`"python"` for a Python driver), the driver's
+    /// counters, `"driver_error"` (a Python driver's first exception, else None).
+    pub(crate) fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let out = PyDict::new(py);
+        match self {
+            Actuators::Driver(driver) => {
+                out.set_item("kind", driver.kind())?;
+                counter_items(&out, &driver.counters())?;
+            }
+            Actuators::Python(_) => out.set_item("kind", "python")?,
+        }
+        out.set_item("driver_error", self.python_error())?;
+        Ok(out)
+    }
+}
+
+/// The report's `tracker` dict: `"kind"` and the driver's counters.
+pub(crate) fn tracker_report<'py>(py: Python<'py>, stats: &TrackerStats) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("kind", stats.kind())?;
+    counter_items(&out, &stats.counters())?;
+    Ok(out)
+}
+
+impl ActuatorIo for Actuators {
+    fn read_state(&mut self, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
+        match self {
+            Actuators::Driver(a) => a.read_state(timeout_ns),
+            Actuators::Python(a) => a.read_state(timeout_ns),
+        }
+    }
+
+    fn exchange(&mut self, command: &ActuatorCommand, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
+        match self {
+            Actuators::Driver(a) => a.exchange(command, timeout_ns),
+            Actuators::Python(a) => a.exchange(command, timeout_ns),
+        }
+    }
+}
+
+/// `no_initial_state`, with a Python driver's exception text when it raised.
+pub(crate) fn no_initial_state(fault: IoFault, io: &Actuators) -> PyErr {
+    let error = RuntimeError::NoInitialState(fault);
+    match io.python_error() {
+        Some(text) => refused("no_initial_state", format!("{error}; the driver raised: {text}")),
+        None => runtime_error(&error),
+    }
+}

@@ -1,0 +1,222 @@
+//! What a run is given and what it gives back: the loop's settings ([`RuntimeConfig`], what
+//! advances the trajectory: [`TrajectoryClock`]), the [`Experiment`], the per-run
+//! [`RunOptions`], the refusals before motion ([`RuntimeError`]) and the [`RunReport`].
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use parapose_core::actuator::{ActuatorError, ServoParams};
+use parapose_core::control::structure::ControlStructure;
+use parapose_core::control::{ControllerSpec, ControllerSpecError};
+use parapose_core::kinematics::LegStatus;
+use parapose_core::RobotModel;
+
+use crate::control_loop::estimator::EstimatorConfig;
+use crate::drivers::io::{CommandMode, IoFault};
+use crate::safety::motion::{MotionLimits, MotionPeak};
+use crate::safety::signal::StopRequest;
+use crate::safety::stop::StopReason;
+use crate::safety::supervisor::{SafetyLimits, SafetyLimitsError};
+use crate::telemetry::logger::{LogError, LogSummary, LoggerOptions};
+use crate::telemetry::status::RunStatus;
+use crate::time::overruns::OverrunSummary;
+use crate::time::schedule::{RealtimeOutcome, RealtimeRequest};
+use crate::time::timing::TimingSummary;
+
+/// What advances the trajectory (and the controller's `dt`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrajectoryClock {
+    /// Tick `k` is the deadline's index: a deadline skipped after an overrun advances the
+    /// trajectory with real time, and the controller's `dt` covers it. For real actuators.
+    Deadlines,
+    /// Tick `k` is the count of ticks run: one period per tick however late. For plants whose
+    /// time advances one period per exchange (the [`SimulatedPlant`](crate::SimulatedPlant)),
+    /// which then see exactly the simulator's sequence of commands.
+    Ticks,
+}
+
+/// The loop's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RuntimeConfig {
+    /// Loop period `T`, s (the core's `LOOP_PERIOD_S`: 0.05 ms to 1 s; 1 kHz default). The trajectory has one setpoint per
+    /// period.
+    pub period_s: f64,
+    /// What the commands are.
+    pub mode: CommandMode,
+    /// Voltage mode: the PD servo the runtime runs (the core's, nominal table 3.1 gains).
+    pub servo: ServoParams,
+    /// How long an exchange may wait for the reply, s (`> 0` and `< period_s`).
+    pub exchange_timeout_s: f64,
+    /// The supervisor's limits and the controlled stop.
+    pub limits: SafetyLimits,
+    /// The estimator.
+    pub estimator: EstimatorConfig,
+    /// SCHED_FIFO and mlockall for the loop thread.
+    pub realtime: RealtimeRequest,
+    /// Wake this long before each deadline and spin to it, s (`>= 0` and `< period_s`; 0 = sleep
+    /// to the deadline). Absorbs the OS timer's wake-up latency at the cost of up to
+    /// `wake_spin_s / period_s` of one CPU ([`FixedRate::with_spin_ns`]).
+    pub wake_spin_s: f64,
+    /// Telemetry ring capacity, items (16 to 2²⁰).
+    pub telemetry_capacity: usize,
+    /// What advances the trajectory.
+    pub trajectory_clock: TrajectoryClock,
+    /// What the joint controller closes on.
+    pub structure: ControlStructure,
+}
+
+impl Default for RuntimeConfig {
+    /// 1 kHz, setpoint mode, nominal servo, 0.5 ms exchange timeout, default limits and
+    /// estimator, SCHED_FIFO 80 and mlockall requested, no wake-up spin, a ring of 8192 items (~1.6 s of ticks
+    /// with their events), the trajectory on deadlines, the [`ControlStructure::Cascade`].
+    fn default() -> Self {
+        Self {
+            period_s: 1e-3,
+            mode: CommandMode::Setpoint,
+            servo: ServoParams::NOMINAL,
+            exchange_timeout_s: 5e-4,
+            limits: SafetyLimits::default(),
+            estimator: EstimatorConfig::default(),
+            realtime: RealtimeRequest::default(),
+            wake_spin_s: 0.0,
+            telemetry_capacity: 8192,
+            trajectory_clock: TrajectoryClock::Deadlines,
+            structure: ControlStructure::Cascade,
+        }
+    }
+}
+
+/// What to run: the model robot, the trajectory and the controller.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Experiment {
+    /// The controller's robot (IK, the estimator's FK, the joint limits).
+    pub model: RobotModel,
+    /// Setpoint pose at every tick `k = 0 … N` (`t_k = k · T`), m and rad.
+    pub setpoints: Vec<[f64; 6]>,
+    /// The joint-space controller `C`.
+    pub controller: ControllerSpec,
+}
+
+/// Why a run was refused before any motion.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    /// A setting is out of range.
+    #[error("runtime setting `{field}` = {value} must be {expected}")]
+    InvalidSetting {
+        /// The setting.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        expected: &'static str,
+    },
+    /// A safety limit is out of range.
+    #[error(transparent)]
+    Limits(#[from] SafetyLimitsError),
+    /// The trajectory has fewer than two samples.
+    #[error("the trajectory has {samples} samples; it needs at least 2")]
+    TrajectoryTooShort {
+        /// Samples given.
+        samples: usize,
+    },
+    /// A setpoint the model robot cannot reach within its joint limits.
+    #[error("setpoint {sample} (t = {time_s:.3} s) is not feasible: leg {} is {status:?}; change the trajectory", leg + 1)]
+    InfeasibleSetpoint {
+        /// The sample.
+        sample: usize,
+        /// Its time, s.
+        time_s: f64,
+        /// The leg, 0-based.
+        leg: usize,
+        /// Its IK status.
+        status: LegStatus,
+    },
+    /// The controller configuration is invalid.
+    #[error("invalid controller: {0}")]
+    Controller(#[from] ControllerSpecError),
+    /// The voltage-mode servo is invalid.
+    #[error("invalid servo: {0}")]
+    Servo(#[from] ActuatorError),
+    /// The estimator's settings are out of range.
+    #[error("invalid estimator: {0}")]
+    Estimator(parapose_core::sim::SimError),
+    /// The actuators did not give their initial state within `RunOptions::initial_state_wait_s`.
+    #[error("the actuators did not report their initial state ({0}); check that the robot (or its emulator) is running, or wait longer (initial_state_wait_s)")]
+    NoInitialState(IoFault),
+    /// The log could not be created or finished.
+    #[error(transparent)]
+    Log(#[from] LogError),
+    /// The loop thread could not be started or died.
+    #[error("the loop thread failed: {0}")]
+    LoopThread(String),
+}
+
+/// Per-run options that are not the configuration.
+#[derive(Debug)]
+pub struct RunOptions<'a> {
+    /// Write the MCAP log here.
+    pub log_path: Option<&'a Path>,
+    /// The logger's settings.
+    pub logger: LoggerOptions,
+    /// Set to stop in a controlled way, with the request's code (e.g.
+    /// [`install_stop_signals`](crate::install_stop_signals)).
+    pub stop_request: Option<&'a StopRequest>,
+    /// Extra metadata for the log (`parapose.run` record).
+    pub metadata: BTreeMap<String, String>,
+    /// The live status board the loop stores into at the end of every tick.
+    pub status: Option<&'a RunStatus>,
+    /// How long to keep asking the actuators for their initial state before the run is refused
+    /// with [`RuntimeError::NoInitialState`], s (finite, `>= 0`; 0 = one attempt): a robot or
+    /// emulator started just before the run may not answer at once.
+    pub initial_state_wait_s: f64,
+}
+
+impl Default for RunOptions<'_> {
+    /// No log, default logger, no stop flag, no metadata, no status board, 1 s for the initial
+    /// state.
+    fn default() -> Self {
+        Self {
+            log_path: None,
+            logger: LoggerOptions::default(),
+            stop_request: None,
+            metadata: BTreeMap::new(),
+            status: None,
+            initial_state_wait_s: 1.0,
+        }
+    }
+}
+
+/// The outcome of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunReport {
+    /// Why it stopped.
+    pub stop: StopReason,
+    /// The loop's timing (running and stopping ticks).
+    pub timing: TimingSummary,
+    /// What SCHED_FIFO and mlockall gave.
+    pub realtime: RealtimeOutcome,
+    /// Ticks run before the stop began.
+    pub ticks_run: u64,
+    /// Ticks run in angle-only feedback.
+    pub angle_only_ticks: u64,
+    /// Tracker samples the estimator used.
+    pub tracker_samples_used: u64,
+    /// Commands sent to the actuators (running and stopping).
+    pub commands_sent: u64,
+    /// Missed replies over the run.
+    pub missed_replies: u64,
+    /// Telemetry items dropped (ring full).
+    pub telemetry_dropped: u64,
+    /// The pose estimate at the last running tick, m and rad.
+    pub final_estimate: [f64; 6],
+    /// The joint setpoints' motion limits in force.
+    pub motion_limits: MotionLimits,
+    /// The largest joint setpoint rate the supervisor saw, rad/s, and its joint.
+    pub peak_setpoint_rate: MotionPeak,
+    /// The largest joint setpoint oscillation the supervisor saw, rad RMS, and its joint.
+    pub peak_oscillation: MotionPeak,
+    /// The overruns above 2 ms, explained (running and stopping ticks).
+    pub overruns: OverrunSummary,
+    /// The log, when one was written.
+    pub log: Option<LogSummary>,
+}

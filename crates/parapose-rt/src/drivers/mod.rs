@@ -1,0 +1,20 @@
+//! The hardware behind the loop: the driver contracts ([`io`]: [`TrackerSource`](io::TrackerSource),
+//! [`ActuatorIo`](io::ActuatorIo)) and one file per driver — trackers ([`serial_tracker`],
+//! [`udp_tracker`], on a [`reader_thread`]), actuators ([`udp_actuators`], the digital twin
+//! [`sim_plant`]) — the [`registry`] of the drivers a run can open ([`TrackerConfig`],
+//! [`ActuatorConfig`]: one variant a driver), and the robot [`emulator`] that answers the
+//! actuator protocol. Depends on [`time`](crate::time) only.
+
+pub mod emulator;
+pub mod io;
+pub mod reader_thread;
+pub mod registry;
+pub mod serial_tracker;
+pub mod sim_plant;
+pub mod udp_actuators;
+pub mod udp_tracker;
+
+pub use registry::{
+    ActuatorConfig, ActuatorDriver, ActuatorOpenError, TrackerConfig, TrackerDriver, TrackerOpenError,
+    TrackerStats, ACTUATOR_DRIVER_KINDS, TRACKER_DRIVER_KINDS,
+};

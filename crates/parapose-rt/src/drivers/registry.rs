@@ -1,0 +1,251 @@
+//! The driver registry: every tracker and actuator driver a run can open, one enum variant each,
+//! so that a front end (the PyO3 layer, a Rust program) only builds a [`TrackerConfig`] or an
+//! [`ActuatorConfig`] and opens it; what the loop needs of a driver ([`TrackerSource`],
+//! [`ActuatorIo`]) and what its report shows ([`Counter`]s by name) go through these enums.
+//!
+//! **Adding a driver** (`docs/drivers.md`): its file in `drivers/` (the driver, its settings
+//! struct with an `open()`, its stats with `counters()`), one variant in the config, driver and
+//! stats enums here (the compiler then lists every match to extend: `kind`, `open`, the
+//! dispatch), its name in [`TRACKER_DRIVER_KINDS`] or [`ACTUATOR_DRIVER_KINDS`], its config
+//! conversion in the PyO3 layer, its `_core.pyi` stub lines and its docs.
+
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
+use std::net::SocketAddr;
+
+use crate::drivers::io::{
+    ActuatorCommand, ActuatorIo, ActuatorState, Counter, IoFault, LatestSample, SlotTracker,
+};
+use crate::drivers::serial_tracker::{
+    SerialTracker, SerialTrackerConfig, SerialTrackerError, SerialTrackerStats,
+};
+use crate::drivers::udp_actuators::{UdpActuators, UdpActuatorsConfig, UdpActuatorsError};
+use crate::drivers::udp_tracker::{UdpTracker, UdpTrackerConfig, UdpTrackerError, UdpTrackerStats};
+use crate::time::schedule::Grant;
+
+/// The tracker drivers' kinds (the run file's `[tracker] kind`, besides `"none"`), in the order
+/// of [`TrackerConfig`]'s variants.
+pub const TRACKER_DRIVER_KINDS: [&str; 2] = ["serial", "udp"];
+
+/// The actuator drivers' kinds (the run file's `[actuators] kind`, besides a Python driver), in
+/// the order of [`ActuatorConfig`]'s variants.
+pub const ACTUATOR_DRIVER_KINDS: [&str; 1] = ["udp"];
+
+/// Which tracker a run reads, with its settings.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum TrackerConfig {
+    /// No tracker: angle-only feedback throughout.
+    None,
+    /// The thesis's ASCII frames on a serial port.
+    Serial(SerialTrackerConfig),
+    /// Pose datagrams on a UDP port.
+    Udp(UdpTrackerConfig),
+}
+
+/// Why a tracker driver could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum TrackerOpenError {
+    /// The serial tracker's.
+    #[error(transparent)]
+    Serial(#[from] SerialTrackerError),
+    /// The UDP tracker's.
+    #[error(transparent)]
+    Udp(#[from] UdpTrackerError),
+}
+
+impl TrackerConfig {
+    /// Its kind, one of [`TRACKER_DRIVER_KINDS`] or `"none"`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            TrackerConfig::None => "none",
+            TrackerConfig::Serial(_) => TRACKER_DRIVER_KINDS[0],
+            TrackerConfig::Udp(_) => TRACKER_DRIVER_KINDS[1],
+        }
+    }
+
+    /// Open the driver (its reader thread starts).
+    pub fn open(&self) -> Result<TrackerDriver, TrackerOpenError> {
+        Ok(match self {
+            TrackerConfig::None => TrackerDriver::None(SlotTracker::new(LatestSample::new_shared())),
+            TrackerConfig::Serial(config) => TrackerDriver::Serial(config.open()?),
+            TrackerConfig::Udp(config) => TrackerDriver::Udp(config.open()?),
+        })
+    }
+}
+
+/// An open tracker driver, kept alive (its reader thread running) for the run.
+#[derive(Debug)]
+pub enum TrackerDriver {
+    /// No tracker: a slot nothing writes.
+    None(SlotTracker),
+    /// [`TrackerConfig::Serial`].
+    Serial(SerialTracker),
+    /// [`TrackerConfig::Udp`].
+    Udp(UdpTracker),
+}
+
+impl TrackerDriver {
+    /// What the loop reads: the driver's latest-sample slot.
+    pub fn source(&self) -> SlotTracker {
+        match self {
+            TrackerDriver::None(slot) => slot.clone(),
+            TrackerDriver::Serial(t) => t.source(),
+            TrackerDriver::Udp(t) => t.source(),
+        }
+    }
+
+    /// Run the reader thread under `SCHED_FIFO` at `priority` (no reader: not requested).
+    pub fn set_reader_fifo_priority(&self, priority: i32) -> Grant {
+        match self {
+            TrackerDriver::None(_) => Grant::NotRequested,
+            TrackerDriver::Serial(t) => t.set_reader_fifo_priority(priority),
+            TrackerDriver::Udp(t) => t.set_reader_fifo_priority(priority),
+        }
+    }
+
+    /// Where a network tracker listens (`None` for the others).
+    pub fn address(&self) -> Option<SocketAddr> {
+        match self {
+            TrackerDriver::Udp(t) => Some(t.local_addr()),
+            TrackerDriver::None(_) | TrackerDriver::Serial(_) => None,
+        }
+    }
+
+    /// Stop the reader and give its counts.
+    pub fn finish(self) -> TrackerStats {
+        match self {
+            TrackerDriver::None(_) => TrackerStats::None,
+            TrackerDriver::Serial(t) => TrackerStats::Serial(t.stop()),
+            TrackerDriver::Udp(t) => TrackerStats::Udp(t.stop()),
+        }
+    }
+}
+
+/// A tracker driver's counts at the end of a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrackerStats {
+    /// No tracker.
+    None,
+    /// [`TrackerConfig::Serial`].
+    Serial(SerialTrackerStats),
+    /// [`TrackerConfig::Udp`].
+    Udp(UdpTrackerStats),
+}
+
+impl TrackerStats {
+    /// The driver's kind, as [`TrackerConfig::kind`].
+    pub fn kind(&self) -> &'static str {
+        match self {
+            TrackerStats::None => "none",
+            TrackerStats::Serial(_) => TRACKER_DRIVER_KINDS[0],
+            TrackerStats::Udp(_) => TRACKER_DRIVER_KINDS[1],
+        }
+    }
+
+    /// The counts by stable name (none without a tracker).
+    pub fn counters(&self) -> Vec<(&'static str, Counter)> {
+        match self {
+            TrackerStats::None => Vec::new(),
+            TrackerStats::Serial(s) => s.counters(),
+            TrackerStats::Udp(s) => s.counters(),
+        }
+    }
+}
+
+/// Which actuators a run commands, with their settings.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ActuatorConfig {
+    /// The actuator datagrams over UDP.
+    Udp(UdpActuatorsConfig),
+}
+
+/// Why an actuator driver could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum ActuatorOpenError {
+    /// The UDP actuators'.
+    #[error(transparent)]
+    Udp(#[from] UdpActuatorsError),
+}
+
+impl ActuatorConfig {
+    /// Its kind, one of [`ACTUATOR_DRIVER_KINDS`].
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ActuatorConfig::Udp(_) => ACTUATOR_DRIVER_KINDS[0],
+        }
+    }
+
+    /// Open the driver.
+    pub fn open(&self) -> Result<ActuatorDriver, ActuatorOpenError> {
+        Ok(match self {
+            ActuatorConfig::Udp(config) => ActuatorDriver::Udp(config.open()?),
+        })
+    }
+}
+
+/// An open actuator driver.
+#[derive(Debug)]
+pub enum ActuatorDriver {
+    /// [`ActuatorConfig::Udp`].
+    Udp(UdpActuators),
+}
+
+impl ActuatorDriver {
+    /// The driver's kind, as [`ActuatorConfig::kind`].
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ActuatorDriver::Udp(_) => ACTUATOR_DRIVER_KINDS[0],
+        }
+    }
+
+    /// The counts by stable name.
+    pub fn counters(&self) -> Vec<(&'static str, Counter)> {
+        match self {
+            ActuatorDriver::Udp(a) => a.stats().counters(),
+        }
+    }
+}
+
+impl ActuatorIo for ActuatorDriver {
+    fn read_state(&mut self, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
+        match self {
+            ActuatorDriver::Udp(a) => a.read_state(timeout_ns),
+        }
+    }
+
+    fn exchange(&mut self, command: &ActuatorCommand, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
+        match self {
+            ActuatorDriver::Udp(a) => a.exchange(command, timeout_ns),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_kind_is_listed_once_in_variant_order() {
+        let serial = SerialTrackerConfig {
+            device: "/dev/null".into(),
+            baud: 115_200,
+            format: parapose_core::protocol::CtrackFormat::default(),
+        };
+        let udp = UdpTrackerConfig { bind: "127.0.0.1:0".into() };
+        let kinds = [TrackerConfig::Serial(serial), TrackerConfig::Udp(udp)].map(|c| c.kind());
+        assert_eq!(kinds, TRACKER_DRIVER_KINDS);
+        assert_eq!(TrackerConfig::None.kind(), "none");
+        assert!(!TRACKER_DRIVER_KINDS.contains(&"none"));
+        let udp = UdpActuatorsConfig { robot: "127.0.0.1:9".into(), bind: "127.0.0.1:0".into() };
+        assert_eq!([ActuatorConfig::Udp(udp).kind()], ACTUATOR_DRIVER_KINDS);
+    }
+
+    #[test]
+    fn no_tracker_opens_a_slot_nothing_writes() {
+        let driver = TrackerConfig::None.open().unwrap();
+        assert!(crate::drivers::io::TrackerSource::latest(&mut driver.source()).is_none());
+        assert_eq!(driver.address(), None);
+        assert_eq!(driver.set_reader_fifo_priority(1), Grant::NotRequested);
+        assert_eq!(driver.finish().counters(), Vec::new());
+    }
+}
