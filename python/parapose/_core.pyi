@@ -420,11 +420,23 @@ class RobotEmulator:
 # driver_error}. stop(code) asks for the controlled stop with "stop_requested" (default) or
 # "termination_signal" (the first request wins; True when this one was first); wait() runs Python's
 # signal handlers every 5 ms.
-# STOP_CODES: (number, name, message) of every stop code.
+# STOP_CODES: (number, name, message) of every stop code. TRACKER_DRIVER_KINDS, ACTUATOR_DRIVER_KINDS: the
+# "kind"s of the driver registry (crates/parapose-rt/src/drivers/registry.rs), besides no tracker and a
+# Python actuator driver.
 
-__all__ += ["STOP_CODES", "RunError", "RuntimeRun", "read_actuator_state", "start_run"]
+__all__ += [
+    "ACTUATOR_DRIVER_KINDS",
+    "STOP_CODES",
+    "TRACKER_DRIVER_KINDS",
+    "RunError",
+    "RuntimeRun",
+    "read_actuator_state",
+    "start_run",
+]
 
 STOP_CODES: list[tuple[int, str, str]]
+TRACKER_DRIVER_KINDS: list[str]
+ACTUATOR_DRIVER_KINDS: list[str]
 
 class RunError(ValueError):
     """A run was refused before any motion. args: (code, message)."""

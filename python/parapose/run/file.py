@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from .._core import ACTUATOR_DRIVER_KINDS, TRACKER_DRIVER_KINDS
 from ..ranges import (
     LATENCY_S,
     LOG_DECIMATION,
@@ -222,7 +223,9 @@ def _controller(table: _Table, base_dir: Path) -> tuple[ControllerConfig, dict[s
 
 
 def _tracker(table: _Table) -> tuple[DriverSpec, float, float]:
-    kind = table.text("kind", fix='give "serial", "udp" or "none"', choices=["serial", "udp", "none"])
+    kinds = [*TRACKER_DRIVER_KINDS, "none"]
+    listed = ", ".join(f'"{k}"' for k in kinds[:-1]) + f' or "{kinds[-1]}"'
+    kind = table.text("kind", fix=f"give {listed}", choices=kinds)
     latency = table.number("latency_ms", _MS, 35.0e-3, within=LATENCY_S)
     rate = table.number("rate_hz", _HZ, 29.0, within=TRACKER_RATE_HZ)
     settings: dict[str, Any] = {}
@@ -285,7 +288,7 @@ def _address(table: _Table, key: str, default: str, *, any_port: bool) -> str:
 
 
 def _actuators(table: _Table, base_dir: Path) -> DriverSpec:
-    kind = table.text("kind", "udp", choices=["udp", "python"])
+    kind = table.text("kind", "udp", choices=[*ACTUATOR_DRIVER_KINDS, "python"])
     if kind == "udp":
         settings = {
             "kind": "udp",
