@@ -10,7 +10,10 @@ use std::time::{Duration, Instant};
 
 use parapose_core::protocol::{CtrackEncoder, CtrackFormat, PoseBounds, CTRACK_FRAME_LEN};
 use parapose_rt::drivers::serial_tracker::{SerialTracker, SerialTrackerError};
-use parapose_rt::{TrackerSample, TrackerSource};
+
+#[path = "support/tracker_wait.rs"]
+mod tracker_wait;
+use tracker_wait::wait_for_sample;
 
 /// A pty: the master as a file to write to, and the slave's device path.
 fn pty() -> (File, OwnedFd, String) {
@@ -38,18 +41,6 @@ fn frame(pose: &[f64; 6]) -> [u8; CTRACK_FRAME_LEN] {
 fn pose(k: u32) -> [f64; 6] {
     let v = f64::from(k) * 1e-4;
     [v, -v, 0.1985, 0.0175, -0.0175, v]
-}
-
-/// Waits up to 2 s for the source's sample `sequence`.
-fn wait_for_sample(source: &mut impl TrackerSource, sequence: u64) -> TrackerSample {
-    let start = Instant::now();
-    loop {
-        if let Some(sample) = source.latest().filter(|s| s.sequence >= sequence) {
-            return sample;
-        }
-        assert!(start.elapsed() < Duration::from_secs(2), "sample {sequence} never published");
-        std::thread::sleep(Duration::from_millis(1));
-    }
 }
 
 fn close_to(a: &[f64; 6], b: &[f64; 6]) -> bool {

@@ -7,19 +7,11 @@ use std::time::{Duration, Instant};
 
 use parapose_core::protocol::{PoseBounds, PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN};
 use parapose_rt::drivers::udp_tracker::{UdpTracker, UdpTrackerError, UdpTrackerStats};
-use parapose_rt::{TrackerSample, TrackerSource};
+use parapose_rt::TrackerSource;
 
-/// Waits up to 2 s for the source's sample `sequence`.
-fn wait_for_sample(source: &mut impl TrackerSource, sequence: u64) -> TrackerSample {
-    let start = Instant::now();
-    loop {
-        if let Some(sample) = source.latest().filter(|s| s.sequence >= sequence) {
-            return sample;
-        }
-        assert!(start.elapsed() < Duration::from_secs(2), "sample {sequence} never published");
-        std::thread::sleep(Duration::from_millis(1));
-    }
-}
+#[path = "support/tracker_wait.rs"]
+mod tracker_wait;
+use tracker_wait::wait_for_sample;
 
 fn datagram(sequence: u64, status: TrackerStatus, pose: [f64; 6]) -> [u8; POSE_DATAGRAM_LEN] {
     let mut out = [0u8; POSE_DATAGRAM_LEN];
