@@ -55,7 +55,7 @@ pub struct RuntimeConfig {
     pub realtime: RealtimeRequest,
     /// Wake this long before each deadline and spin to it, s (`>= 0` and `< period_s`; 0 = sleep
     /// to the deadline). Absorbs the OS timer's wake-up latency at the cost of up to
-    /// `wake_spin_s / period_s` of one CPU ([`FixedRate::with_spin_ns`]).
+    /// `wake_spin_s / period_s` of one CPU ([`FixedRate::with_spin_ns`](crate::time::schedule::FixedRate::with_spin_ns)).
     pub wake_spin_s: f64,
     /// Telemetry ring capacity, items (16 to 2²⁰).
     pub telemetry_capacity: usize,

@@ -1,6 +1,6 @@
 //! [`Runtime`]: a validated experiment (every setpoint's feedforward `θ_ff = IK_model(s_k)`
 //! computed, the settings in range) and [`Runtime::run`], which starts the logger and the loop
-//! thread (the tick: [`tick`](super::tick)) and returns the [`RunReport`] after the controlled
+//! thread (the tick: `control_loop::tick`) and returns the [`RunReport`] after the controlled
 //! stop and the log's finalisation.
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
@@ -167,7 +167,7 @@ impl Runtime {
     /// granted), logging to `options.log_path`. Returns after the controlled stop and the log's
     /// finalisation; an `Err` only for what prevents a run (before motion: a log path that cannot
     /// be written among them) or a logger thread that panicked. A log write that fails during the
-    /// run is the stop `log_write_failed`, its OS error in the report's [`LogSummary::error`].
+    /// run is the stop `log_write_failed`, its OS error in the report's [`LogSummary::error`](crate::telemetry::logger::LogSummary::error).
     pub fn run<T: TrackerSource, A: ActuatorIo>(
         &self,
         tracker: &mut T,

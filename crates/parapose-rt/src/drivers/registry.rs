@@ -1,7 +1,8 @@
 //! The driver registry: every tracker and actuator driver a run can open, one enum variant each,
 //! so that a front end (the PyO3 layer, a Rust program) only builds a [`TrackerConfig`] or an
-//! [`ActuatorConfig`] and opens it; what the loop needs of a driver ([`TrackerSource`],
-//! [`ActuatorIo`]) and what its report shows ([`Counter`]s by name) go through these enums.
+//! [`ActuatorConfig`] and opens it; what the loop needs of a driver
+//! ([`TrackerSource`](crate::drivers::io::TrackerSource), [`ActuatorIo`]) and what its report
+//! shows ([`Counter`]s by name) go through these enums.
 //!
 //! **Adding a driver** (`docs/drivers.md`): its file in `drivers/` (the driver, its settings
 //! struct with an `open()`, its stats with `counters()`), one variant in the config, driver and
