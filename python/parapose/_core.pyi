@@ -681,9 +681,19 @@ class RobotEmulator:
 # returns the RunReport (below). stop(code) asks for the controlled stop with "stop_requested" (default) or
 # "termination_signal" (the first request wins; True when this one was first); wait() runs Python's
 # signal handlers every 5 ms.
-# STOP_CODES: (number, name, message) of every stop code.
+# STOP_CODES: (number, name, message) of every stop code. TRACKER_DRIVER_KINDS, ACTUATOR_DRIVER_KINDS: the
+# "kind"s of the driver registry (crates/parapose-rt/src/drivers/registry.rs), besides no tracker and a
+# Python actuator driver.
 
-__all__ += ["STOP_CODES", "RunError", "RuntimeRun", "read_actuator_state", "start_run"]
+__all__ += [
+    "ACTUATOR_DRIVER_KINDS",
+    "STOP_CODES",
+    "TRACKER_DRIVER_KINDS",
+    "RunError",
+    "RuntimeRun",
+    "read_actuator_state",
+    "start_run",
+]
 
 _StopCodeName = Literal[
     "finished",
@@ -709,6 +719,8 @@ _StopCodeName = Literal[
 _OverrunCause = Literal["steal", "page_fault", "preempted", "compute", "logger_backlog", "unknown"]
 
 STOP_CODES: list[tuple[int, _StopCodeName, str]]  # (number, name, message), StopCode::ALL
+TRACKER_DRIVER_KINDS: list[str]  # the driver registry's tracker kinds (run file [tracker] kind)
+ACTUATOR_DRIVER_KINDS: list[str]  # its actuator kinds (run file [actuators] kind)
 
 # Configuration (inputs).
 

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .._core import ACTUATOR_DRIVER_KINDS, TRACKER_DRIVER_KINDS
 from ..errors import ScenarioError
 from ..files.tables import Table, read_text
 from ..files.units import DEG, DEG_S, DEG_S2, DEG_S3, HZ, MM, MM_S, MM_S2, MM_S3, MS, US, S, Unit, V
@@ -206,7 +207,9 @@ def _controller(table: Table, base_dir: Path) -> tuple[ControllerConfig, dict[st
 
 
 def _tracker(table: Table) -> tuple[DriverSpec, float, float]:
-    kind = table.text("kind", fix='give "serial", "udp" or "none"', choices=["serial", "udp", "none"])
+    kinds = [*TRACKER_DRIVER_KINDS, "none"]
+    listed = ", ".join(f'"{k}"' for k in kinds[:-1]) + f' or "{kinds[-1]}"'
+    kind = table.text("kind", fix=f"give {listed}", choices=kinds)
     latency = table.number("latency_ms", MS, 35.0e-3, within=LATENCY_S)
     rate = table.number("rate_hz", HZ, 29.0, within=TRACKER_RATE_HZ)
     settings: dict[str, Any] = {}
@@ -269,7 +272,7 @@ def _address(table: Table, key: str, default: str, *, any_port: bool) -> str:
 
 
 def _actuators(table: Table, base_dir: Path) -> DriverSpec:
-    kind = table.text("kind", "udp", choices=["udp", "python"])
+    kind = table.text("kind", "udp", choices=[*ACTUATOR_DRIVER_KINDS, "python"])
     if kind == "udp":
         settings = {
             "kind": "udp",

@@ -51,466 +51,43 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
-use std::collections::BTreeMap;
-use std::path::Path;
+use parapose_core::actuator::Servo;
+use parapose_core::control::structure::{ControlStep, ControlStructure, StepFault, StructureInput};
+use parapose_core::{Pose, LEG_COUNT};
 
-use parapose_core::actuator::{ActuatorError, Servo, ServoParams};
-use parapose_core::control::{Controller, ControllerSpec, ControllerSpecError, JointController};
-use parapose_core::kinematics::{inverse_kinematics, LegStatus};
-use parapose_core::ranges::{
-    LOOP_PERIOD_S, MAX_RUN_SAMPLES, MAX_TELEMETRY_CAPACITY, STOP_PHASE_S, TRACKER_INTERVAL_S,
-    TRACKER_LATENCY_S,
+use crate::control_loop::config::{Experiment, RunReport, RuntimeConfig, RuntimeError, TrajectoryClock};
+use crate::control_loop::estimator::Estimator;
+use crate::drivers::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, TrackerSource};
+use crate::safety::feedback::{FeedbackChange, FeedbackMode};
+use crate::safety::frozen_tracker::{Freshness, FrozenTrackerDetector};
+use crate::safety::motion::MotionLimits;
+use crate::safety::signal::StopRequest;
+use crate::safety::stop::{StopCode, StopReason};
+use crate::safety::supervisor::{ControlledStop, Supervisor};
+use crate::telemetry::records::{
+    EventKind, EventRecord, LoopPhase, StopRecord, TelemetryItem, TelemetrySender, TickRecord, TrackerRecord,
 };
-use parapose_core::{Pose, RobotModel, LEG_COUNT};
+use crate::telemetry::status::{RunStatus, TIMING_REFRESH_TICKS};
+use crate::time::clock::{monotonic_now_ns, seconds_to_ns};
+use crate::time::host_counters::{StealClock, ThreadCounterReader, ThreadCounters};
+use crate::time::overruns::{OverrunLog, TickWindow};
+use crate::time::schedule::{FixedRate, RealtimeOutcome, Wake};
+use crate::time::timing::TimingStats;
 
-use crate::clock::{monotonic_now_ns, seconds_to_ns};
-use crate::estimator::{Estimator, EstimatorConfig};
-use crate::frozen_tracker::{Freshness, FrozenTrackerDetector};
-use crate::host_counters::{StealClock, StealSampler, ThreadCounterReader, ThreadCounters};
-use crate::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, TrackerSource};
-use crate::logger::{start_logger, LogError, LogSummary, LoggerOptions};
-use crate::motion::{MotionLimits, MotionPeak};
-use crate::overruns::{OverrunLog, OverrunSummary, TickWindow};
-use crate::schedule::{apply_realtime, release_realtime, FixedRate, RealtimeOutcome, RealtimeRequest, Wake};
-use crate::signal::StopRequest;
-use crate::status::{RunStatus, TIMING_REFRESH_TICKS};
-use crate::stop::{StopCode, StopReason};
-use crate::supervisor::{ControlledStop, FeedbackChange, SafetyLimits, SafetyLimitsError, Supervisor};
-use crate::telemetry::{
-    telemetry_channel, EventKind, EventRecord, FeedbackMode, LoopPhase, StopRecord, TelemetryItem,
-    TelemetrySender, TickRecord, TrackerRecord,
-};
-use crate::timing::{TimingStats, TimingSummary};
-
-/// What advances the trajectory (and the controller's `dt`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TrajectoryClock {
-    /// Tick `k` is the deadline's index: a deadline skipped after an overrun advances the
-    /// trajectory with real time, and the controller's `dt` covers it. For real actuators.
-    Deadlines,
-    /// Tick `k` is the count of ticks run: one period per tick however late. For plants whose
-    /// time advances one period per exchange (the [`SimulatedPlant`](crate::SimulatedPlant)),
-    /// which then see exactly the simulator's sequence of commands.
-    Ticks,
-}
-
-/// What the joint controller closes on: the simulator's two structures (its loop without and
-/// with `SimConfig::estimator`), run the same way here.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ControlStructure {
-    /// Parapose's cascade (the `parapose-cascade` preset's): the joint loop closes on the measured
-    /// actuator angles `θ_k` towards `IK_model(s_k − b̂_k)`; the tracker only sets the offset
-    /// `b̂` (so its noise, latency and rate stay out of the joint loop).
-    Cascade,
-    /// The thesis's cascade: the joint loop closes on `IK_model(latest tracker pose)` towards
-    /// `IK_model(s_k)`; on `IK_model(a_k + b̂_k)` before the first tracker sample and while the
-    /// tracker is stale.
-    TrackerPose,
-}
-
-impl ControlStructure {
-    /// Stable snake-case name (the log's metadata).
-    pub fn name(self) -> &'static str {
-        match self {
-            ControlStructure::Cascade => "cascade",
-            ControlStructure::TrackerPose => "tracker_pose",
-        }
-    }
-}
-
-/// The loop's settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RuntimeConfig {
-    /// Loop period `T`, s (the core's `LOOP_PERIOD_S`: 0.05 ms to 1 s; 1 kHz default). The trajectory has one setpoint per
-    /// period.
-    pub period_s: f64,
-    /// What the commands are.
-    pub mode: CommandMode,
-    /// Voltage mode: the PD servo the runtime runs (the core's, nominal table 3.1 gains).
-    pub servo: ServoParams,
-    /// How long an exchange may wait for the reply, s (`> 0` and `< period_s`).
-    pub exchange_timeout_s: f64,
-    /// The supervisor's limits and the controlled stop.
-    pub limits: SafetyLimits,
-    /// The estimator.
-    pub estimator: EstimatorConfig,
-    /// SCHED_FIFO and mlockall for the loop thread.
-    pub realtime: RealtimeRequest,
-    /// Wake this long before each deadline and spin to it, s (`>= 0` and `< period_s`; 0 = sleep
-    /// to the deadline). Absorbs the OS timer's wake-up latency at the cost of up to
-    /// `wake_spin_s / period_s` of one CPU ([`FixedRate::with_spin_ns`]).
-    pub wake_spin_s: f64,
-    /// Telemetry ring capacity, items (16 to 2²⁰).
-    pub telemetry_capacity: usize,
-    /// What advances the trajectory.
-    pub trajectory_clock: TrajectoryClock,
-    /// What the joint controller closes on.
-    pub structure: ControlStructure,
-}
-
-impl Default for RuntimeConfig {
-    /// 1 kHz, setpoint mode, nominal servo, 0.5 ms exchange timeout, default limits and
-    /// estimator, SCHED_FIFO 80 and mlockall requested, no wake-up spin, a ring of 8192 items (~1.6 s of ticks
-    /// with their events), the trajectory on deadlines, the [`ControlStructure::Cascade`].
-    fn default() -> Self {
-        Self {
-            period_s: 1e-3,
-            mode: CommandMode::Setpoint,
-            servo: ServoParams::NOMINAL,
-            exchange_timeout_s: 5e-4,
-            limits: SafetyLimits::default(),
-            estimator: EstimatorConfig::default(),
-            realtime: RealtimeRequest::default(),
-            wake_spin_s: 0.0,
-            telemetry_capacity: 8192,
-            trajectory_clock: TrajectoryClock::Deadlines,
-            structure: ControlStructure::Cascade,
-        }
-    }
-}
-
-/// What to run: the model robot, the trajectory and the controller.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Experiment {
-    /// The controller's robot (IK, the estimator's FK, the joint limits).
-    pub model: RobotModel,
-    /// Setpoint pose at every tick `k = 0 … N` (`t_k = k · T`), m and rad.
-    pub setpoints: Vec<[f64; 6]>,
-    /// The joint-space controller `C`.
-    pub controller: ControllerSpec,
-}
-
-/// Why a run was refused before any motion.
-#[derive(Debug, thiserror::Error)]
-pub enum RuntimeError {
-    /// A setting is out of range.
-    #[error("runtime setting `{field}` = {value} must be {expected}")]
-    InvalidSetting {
-        /// The setting.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must be.
-        expected: &'static str,
-    },
-    /// A safety limit is out of range.
-    #[error(transparent)]
-    Limits(#[from] SafetyLimitsError),
-    /// The trajectory has fewer than two samples.
-    #[error("the trajectory has {samples} samples; it needs at least 2")]
-    TrajectoryTooShort {
-        /// Samples given.
-        samples: usize,
-    },
-    /// A setpoint the model robot cannot reach within its joint limits.
-    #[error("setpoint {sample} (t = {time_s:.3} s) is not feasible: leg {} is {status:?}; change the trajectory", leg + 1)]
-    InfeasibleSetpoint {
-        /// The sample.
-        sample: usize,
-        /// Its time, s.
-        time_s: f64,
-        /// The leg, 0-based.
-        leg: usize,
-        /// Its IK status.
-        status: LegStatus,
-    },
-    /// The controller configuration is invalid.
-    #[error("invalid controller: {0}")]
-    Controller(#[from] ControllerSpecError),
-    /// The voltage-mode servo is invalid.
-    #[error("invalid servo: {0}")]
-    Servo(#[from] ActuatorError),
-    /// The estimator's settings are out of range.
-    #[error("invalid estimator: {0}")]
-    Estimator(parapose_core::sim::SimError),
-    /// The actuators did not give their initial state within `RunOptions::initial_state_wait_s`.
-    #[error("the actuators did not report their initial state ({0}); check that the robot (or its emulator) is running, or wait longer (initial_state_wait_s)")]
-    NoInitialState(IoFault),
-    /// The log could not be created or finished.
-    #[error(transparent)]
-    Log(#[from] LogError),
-    /// The loop thread could not be started or died.
-    #[error("the loop thread failed: {0}")]
-    LoopThread(String),
-}
-
-/// Per-run options that are not the configuration.
-#[derive(Debug)]
-pub struct RunOptions<'a> {
-    /// Write the MCAP log here.
-    pub log_path: Option<&'a Path>,
-    /// The logger's settings.
-    pub logger: LoggerOptions,
-    /// Set to stop in a controlled way, with the request's code (e.g.
-    /// [`install_stop_signals`](crate::install_stop_signals)).
-    pub stop_request: Option<&'a StopRequest>,
-    /// Extra metadata for the log (`parapose.run` record).
-    pub metadata: BTreeMap<String, String>,
-    /// The live status board the loop stores into at the end of every tick.
-    pub status: Option<&'a RunStatus>,
-    /// How long to keep asking the actuators for their initial state before the run is refused
-    /// with [`RuntimeError::NoInitialState`], s (finite, `>= 0`; 0 = one attempt): a robot or
-    /// emulator started just before the run may not answer at once.
-    pub initial_state_wait_s: f64,
-}
-
-impl Default for RunOptions<'_> {
-    /// No log, default logger, no stop flag, no metadata, no status board, 1 s for the initial
-    /// state.
-    fn default() -> Self {
-        Self {
-            log_path: None,
-            logger: LoggerOptions::default(),
-            stop_request: None,
-            metadata: BTreeMap::new(),
-            status: None,
-            initial_state_wait_s: 1.0,
-        }
-    }
-}
-
-/// Pause between two attempts at the initial state, ns.
-const INITIAL_STATE_RETRY_NS: u64 = 10_000_000;
-
-/// The actuators' state, asked again (every [`INITIAL_STATE_RETRY_NS`]) until `wait_ns` has
-/// passed since the first attempt; the last fault when they never answered.
-fn wait_for_initial_state<A: ActuatorIo>(
-    io: &mut A,
-    timeout_ns: u64,
-    wait_ns: u64,
-) -> Result<ActuatorState, IoFault> {
-    let first_ns = monotonic_now_ns();
-    loop {
-        let fault = match io.read_state(timeout_ns) {
-            Ok(state) => return Ok(state),
-            Err(fault) => fault,
-        };
-        let elapsed_ns = monotonic_now_ns().saturating_sub(first_ns);
-        if elapsed_ns >= wait_ns {
-            return Err(fault);
-        }
-        let pause_ns = INITIAL_STATE_RETRY_NS.min(wait_ns - elapsed_ns);
-        std::thread::sleep(std::time::Duration::from_nanos(pause_ns));
-    }
-}
-
-/// The outcome of a run.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RunReport {
-    /// Why it stopped.
-    pub stop: StopReason,
-    /// The loop's timing (running and stopping ticks).
-    pub timing: TimingSummary,
-    /// What SCHED_FIFO and mlockall gave.
-    pub realtime: RealtimeOutcome,
-    /// Ticks run before the stop began.
-    pub ticks_run: u64,
-    /// Ticks run in angle-only feedback.
-    pub angle_only_ticks: u64,
-    /// Tracker samples the estimator used.
-    pub tracker_samples_used: u64,
-    /// Commands sent to the actuators (running and stopping).
-    pub commands_sent: u64,
-    /// Missed replies over the run.
-    pub missed_replies: u64,
-    /// Telemetry items dropped (ring full).
-    pub telemetry_dropped: u64,
-    /// The pose estimate at the last running tick, m and rad.
-    pub final_estimate: [f64; 6],
-    /// The joint setpoints' motion limits in force.
-    pub motion_limits: MotionLimits,
-    /// The largest joint setpoint rate the supervisor saw, rad/s, and its joint.
-    pub peak_setpoint_rate: MotionPeak,
-    /// The largest joint setpoint oscillation the supervisor saw, rad RMS, and its joint.
-    pub peak_oscillation: MotionPeak,
-    /// The overruns above 2 ms, explained (running and stopping ticks).
-    pub overruns: OverrunSummary,
-    /// The log, when one was written.
-    pub log: Option<LogSummary>,
-}
-
-/// A validated experiment, ready to run: the feedforward `θ_ff = IK_model(setpoint)` of every
-/// tick computed, the controller and servo configurations checked.
-#[derive(Clone, Debug)]
-pub struct Runtime {
-    experiment: Experiment,
-    config: RuntimeConfig,
-    feedforward: Vec<[f64; LEG_COUNT]>,
-    motion_limits: MotionLimits,
-}
-
-fn invalid(field: &'static str, value: f64, expected: &'static str) -> RuntimeError {
-    RuntimeError::InvalidSetting { field, value, expected }
-}
-
-impl Runtime {
-    /// Validate `experiment` and `config`: every setpoint reachable within the joint limits, the
-    /// controller and servo valid, the settings in range. Nothing moves.
-    pub fn new(experiment: Experiment, config: RuntimeConfig) -> Result<Self, RuntimeError> {
-        let period = config.period_s;
-        if !LOOP_PERIOD_S.contains(period) {
-            return Err(invalid("period_s", period, LOOP_PERIOD_S.expected));
-        }
-        let timeout = config.exchange_timeout_s;
-        if !(timeout > 0.0 && timeout < period) {
-            return Err(invalid("exchange_timeout_s", timeout, "> 0 and < period_s"));
-        }
-        let spin = config.wake_spin_s;
-        if !(spin >= 0.0 && spin < period) {
-            return Err(invalid("wake_spin_s", spin, ">= 0 and < period_s"));
-        }
-        config.estimator.spec.validate().map_err(RuntimeError::Estimator)?;
-        let interval = config.estimator.tracker_interval_s;
-        if !TRACKER_INTERVAL_S.contains(interval) {
-            return Err(invalid("estimator.tracker_interval_s", interval, TRACKER_INTERVAL_S.expected));
-        }
-        let latency = config.estimator.tracker_latency_s;
-        if !TRACKER_LATENCY_S.contains(latency) {
-            return Err(invalid("estimator.tracker_latency_s", latency, TRACKER_LATENCY_S.expected));
-        }
-        let capacity = config.telemetry_capacity;
-        if !(16..=MAX_TELEMETRY_CAPACITY).contains(&capacity) {
-            return Err(invalid("telemetry_capacity", capacity as f64, "in [16, 1048576] items"));
-        }
-        for (field, value) in
-            [("limits.hold_s", config.limits.hold_s), ("limits.ramp_s", config.limits.ramp_s)]
-        {
-            if !STOP_PHASE_S.contains(value) {
-                return Err(invalid(field, value, STOP_PHASE_S.expected));
-            }
-        }
-        config.limits.validate()?;
-        Servo::new(config.servo)?;
-        Controller::new(&experiment.controller)?;
-        let samples = experiment.setpoints.len();
-        if samples < 2 {
-            return Err(RuntimeError::TrajectoryTooShort { samples });
-        }
-        if samples > MAX_RUN_SAMPLES {
-            let expected =
-                "at most 100000000 setpoints (27.8 h at 1 kHz); shorten the trajectory or lower the rate";
-            return Err(invalid("setpoints", samples as f64, expected));
-        }
-        let mut feedforward = Vec::with_capacity(samples);
-        for (sample, setpoint) in experiment.setpoints.iter().enumerate() {
-            let ik = inverse_kinematics(&experiment.model, &Pose::from_array(*setpoint));
-            if let Some(leg) = ik.status.iter().position(|s| *s != LegStatus::Ok) {
-                let time_s = sample as f64 * period;
-                return Err(RuntimeError::InfeasibleSetpoint { sample, time_s, leg, status: ik.status[leg] });
-            }
-            feedforward.push(ik.angles_rad);
-        }
-        let limits = &config.limits;
-        let motion_limits = MotionLimits::derive(
-            limits.max_setpoint_rate_rad_s,
-            limits.max_oscillation_rad,
-            limits.oscillation_cutoff_hz,
-            limits.oscillation_window_s,
-            &feedforward,
-            period,
-        );
-        Ok(Self { experiment, config, feedforward, motion_limits })
-    }
-
-    /// The configuration.
-    pub fn config(&self) -> &RuntimeConfig {
-        &self.config
-    }
-
-    /// The experiment.
-    pub fn experiment(&self) -> &Experiment {
-        &self.experiment
-    }
-
-    /// `θ_ff` of every tick, rad.
-    pub fn feedforward(&self) -> &[[f64; LEG_COUNT]] {
-        &self.feedforward
-    }
-
-    /// The joint setpoints' motion limits in force (the configured ones, or those derived from
-    /// `θ_ff`).
-    pub fn motion_limits(&self) -> &MotionLimits {
-        &self.motion_limits
-    }
-
-    /// Run the experiment against `tracker` and `io` on a dedicated loop thread (SCHED_FIFO when
-    /// granted), logging to `options.log_path`. Returns after the controlled stop and the log's
-    /// finalisation; an `Err` only for what prevents a run (before motion: a log path that cannot
-    /// be written among them) or a logger thread that panicked. A log write that fails during the
-    /// run is the stop `log_write_failed`, its OS error in the report's [`LogSummary::error`].
-    pub fn run<T: TrackerSource, A: ActuatorIo>(
-        &self,
-        tracker: &mut T,
-        io: &mut A,
-        options: RunOptions<'_>,
-    ) -> Result<RunReport, RuntimeError> {
-        let wait_s = options.initial_state_wait_s;
-        if !(wait_s.is_finite() && wait_s >= 0.0) {
-            return Err(invalid("initial_state_wait_s", wait_s, "finite and >= 0"));
-        }
-        let timeout_ns = seconds_to_ns(self.config.exchange_timeout_s);
-        let initial = wait_for_initial_state(io, timeout_ns, seconds_to_ns(wait_s))
-            .map_err(RuntimeError::NoInitialState)?;
-        let (sender, receiver) = telemetry_channel(self.config.telemetry_capacity);
-        let logger = match options.log_path {
-            Some(path) => {
-                let mut metadata = options.metadata.clone();
-                metadata.insert("period_s".into(), self.config.period_s.to_string());
-                metadata.insert("mode".into(), self.config.mode.name().into());
-                metadata.insert("samples".into(), self.experiment.setpoints.len().to_string());
-                metadata.insert("controller".into(), format!("{:?}", self.experiment.controller));
-                metadata.insert("structure".into(), self.config.structure.name().into());
-                metadata
-                    .insert("tracker_latency_s".into(), self.config.estimator.tracker_latency_s.to_string());
-                Some(start_logger(path, receiver, options.logger, metadata)?)
-            }
-            None => {
-                drop(receiver);
-                None
-            }
-        };
-        // Without a logger, no telemetry at all (rather than a ring that fills and counts drops).
-        let sender = logger.is_some().then_some(sender);
-        // The machine's steal time, sampled off the loop thread for the overruns' accounting.
-        let steal_sampler = StealSampler::spawn();
-        let steal = steal_sampler.as_ref().map(StealSampler::clock).unwrap_or_default();
-        let mut state = LoopState::new(self, &initial, sender, options.stop_request, options.status, steal)?;
-        let outcome = std::thread::scope(|scope| {
-            std::thread::Builder::new()
-                .name("parapose-loop".into())
-                .spawn_scoped(scope, || {
-                    let realtime = apply_realtime(&self.config.realtime);
-                    let report = state.run(tracker, io, realtime);
-                    release_realtime(&realtime);
-                    report
-                })
-                .map_err(|e| RuntimeError::LoopThread(e.to_string()))?
-                .join()
-                .map_err(|_| RuntimeError::LoopThread("the loop thread panicked".into()))
-        });
-        // The sender is dropped with `state`; the logger then finalises even if the loop died.
-        drop(state);
-        drop(steal_sampler);
-        let log = match logger {
-            Some(logger) => Some(logger.finish()?),
-            None => None,
-        };
-        let mut report = outcome?;
-        report.log = log;
-        Ok(report)
-    }
-}
-
-/// The first leg whose IK fails (outside the joint limits is not a failure here: the setpoint
-/// guard clamps), as the simulator decides it.
-fn first_failing_leg(status: &[LegStatus; LEG_COUNT]) -> Option<usize> {
-    status.iter().position(|s| !matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
+/// What the loop runs: the parts of a validated `Runtime`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Plan<'r> {
+    pub(super) config: &'r RuntimeConfig,
+    pub(super) experiment: &'r Experiment,
+    /// `θ_ff = IK_model(s_k)` of every tick, rad.
+    pub(super) feedforward: &'r [[f64; LEG_COUNT]],
+    pub(super) motion_limits: MotionLimits,
 }
 
 /// Everything the loop thread owns: preallocated before the first tick.
-struct LoopState<'r> {
-    runtime: &'r Runtime,
-    controller: Controller,
+pub(super) struct LoopState<'r> {
+    plan: Plan<'r>,
+    control: ControlStep,
     servos: [Servo; LEG_COUNT],
     supervisor: Supervisor,
     estimator: Estimator,
@@ -554,25 +131,25 @@ struct LoopState<'r> {
 }
 
 impl<'r> LoopState<'r> {
-    fn new(
-        runtime: &'r Runtime,
+    pub(super) fn new(
+        plan: Plan<'r>,
         initial: &ActuatorState,
         telemetry: Option<TelemetrySender>,
         stop_request: Option<&'r StopRequest>,
         status: Option<&'r RunStatus>,
         steal: StealClock,
     ) -> Result<Self, RuntimeError> {
-        let config = &runtime.config;
-        let model = &runtime.experiment.model;
+        let config = plan.config;
+        let model = &plan.experiment.model;
         let servo = Servo::new(config.servo)?;
-        let start_guess = Pose::from_array(runtime.experiment.setpoints.first().copied().unwrap_or([0.0; 6]));
+        let start_guess = Pose::from_array(plan.experiment.setpoints.first().copied().unwrap_or([0.0; 6]));
         let period_ns = seconds_to_ns(config.period_s).max(1);
         let initial_angles = initial.angles_rad;
         Ok(Self {
-            runtime,
-            controller: Controller::new(&runtime.experiment.controller)?,
+            plan,
+            control: ControlStep::new(&plan.experiment.controller)?,
             servos: [servo; LEG_COUNT],
-            supervisor: Supervisor::new(config.limits, runtime.motion_limits, model, &initial.angles_rad),
+            supervisor: Supervisor::new(config.limits, plan.motion_limits, model, &initial.angles_rad),
             estimator: Estimator::new(model.clone(), config.estimator, config.period_s, &start_guess)
                 .map_err(RuntimeError::Estimator)?,
             telemetry,
@@ -615,18 +192,18 @@ impl<'r> LoopState<'r> {
     }
 
     fn event(&mut self, kind: EventKind, tick: u64, index: Option<u8>, value: f64) {
-        let time_s = tick as f64 * self.runtime.config.period_s;
+        let time_s = tick as f64 * self.plan.config.period_s;
         let record = EventRecord { kind, tick, time_s, monotonic_ns: monotonic_now_ns(), index, value };
         self.send(TelemetryItem::Event(record));
     }
 
-    fn run<T: TrackerSource, A: ActuatorIo>(
+    pub(super) fn run<T: TrackerSource, A: ActuatorIo>(
         &mut self,
         tracker: &mut T,
         io: &mut A,
         realtime: RealtimeOutcome,
     ) -> RunReport {
-        let spin_ns = seconds_to_ns(self.runtime.config.wake_spin_s);
+        let spin_ns = seconds_to_ns(self.plan.config.wake_spin_s);
         let reader = ThreadCounterReader::for_this_thread();
         self.overruns = OverrunLog::new(self.period_ns, reader.has_run_delay());
         self.previous_counters = reader.read();
@@ -636,12 +213,12 @@ impl<'r> LoopState<'r> {
         self.previous_end_ns = schedule.next_deadline_ns();
         self.start_ns = schedule.next_deadline_ns();
         self.estimator.set_start(self.start_ns);
-        self.event(EventKind::Started, 0, None, self.runtime.config.period_s);
-        let last = (self.runtime.experiment.setpoints.len() as u64).saturating_sub(1);
+        self.event(EventKind::Started, 0, None, self.plan.config.period_s);
+        let last = (self.plan.experiment.setpoints.len() as u64).saturating_sub(1);
         let mut ticks_run = 0;
         let stop = loop {
             let wake = schedule.wait();
-            let tick = match self.runtime.config.trajectory_clock {
+            let tick = match self.plan.config.trajectory_clock {
                 TrajectoryClock::Deadlines => (wake.deadline_ns - self.start_ns) / self.period_ns,
                 TrajectoryClock::Ticks => ticks_run,
             };
@@ -650,7 +227,7 @@ impl<'r> LoopState<'r> {
                 Err(stop) => break stop,
             }
             if tick >= last {
-                let time_s = last as f64 * self.runtime.config.period_s;
+                let time_s = last as f64 * self.plan.config.period_s;
                 break StopReason::new(StopCode::Finished, last, time_s);
             }
         };
@@ -692,7 +269,7 @@ impl<'r> LoopState<'r> {
         io: &mut A,
     ) -> Result<(), StopReason> {
         let period_error_ns = self.timing.record_wake(wake.deadline_ns, wake.woke_ns, wake.skipped);
-        let config = &self.runtime.config;
+        let config = self.plan.config;
         let period_s = config.period_s;
         let time_s = tick as f64 * period_s;
         let here = StopReason::new(StopCode::Finished, tick, time_s);
@@ -734,7 +311,7 @@ impl<'r> LoopState<'r> {
                 if taken {
                     self.last_tracker_arrival_ns = Some(sample.arrival_ns);
                     self.tracker_pose = Some(sample.pose);
-                    match self.runtime.config.trajectory_clock {
+                    match self.plan.config.trajectory_clock {
                         TrajectoryClock::Deadlines => self.estimator.update_tracker(&sample),
                         TrajectoryClock::Ticks => self.estimator.update_tracker_read_at(&sample, tick),
                     };
@@ -761,7 +338,7 @@ impl<'r> LoopState<'r> {
         // 4. Estimate and tracking error.
         let index = tick as usize;
         let (Some(setpoint), Some(feedforward)) =
-            (self.runtime.experiment.setpoints.get(index), self.runtime.feedforward.get(index))
+            (self.plan.experiment.setpoints.get(index), self.plan.feedforward.get(index))
         else {
             return Err(StopReason::new(StopCode::Finished, tick, time_s));
         };
@@ -770,36 +347,28 @@ impl<'r> LoopState<'r> {
         self.supervisor.check_tracking(setpoint, &self.estimate, here)?;
         self.supervisor.check_tracking(setpoint, &self.estimator.supervised_pose(), here)?;
         // 5. Controller: reference and measurement of the structure.
-        let model = &self.runtime.experiment.model;
-        let (reference, measurement) = match config.structure {
+        let input = match config.structure {
             ControlStructure::Cascade => {
-                let target: [f64; 6] = std::array::from_fn(|i| setpoint[i] - offset[i]);
-                let ik = inverse_kinematics(model, &Pose::from_array(target));
-                if let Some(leg) = first_failing_leg(&ik.status) {
-                    return Err(StopReason { code: StopCode::TargetUnreachable, ..here }.at(leg, f64::NAN));
-                }
-                (ik.angles_rad, self.valid_angles)
+                StructureInput::Cascade { setpoint, offset: &offset, measured_angles_rad: &self.valid_angles }
             }
             ControlStructure::TrackerPose => {
-                let pose = match (feedback, self.tracker_pose) {
+                let pose = match (feedback, &self.tracker_pose) {
                     (FeedbackMode::Fused, Some(tracker_pose)) => tracker_pose,
-                    _ => self.estimate,
+                    _ => &self.estimate,
                 };
-                let ik = inverse_kinematics(model, &Pose::from_array(pose));
-                if let Some(leg) = first_failing_leg(&ik.status) {
-                    return Err(StopReason { code: StopCode::EstimateUnreachable, ..here }.at(leg, f64::NAN));
-                }
-                (*feedforward, ik.angles_rad)
+                StructureInput::TrackerPose { feedforward_rad: feedforward, pose, pose_ik: None }
             }
         };
-        let controller_fault = |_| StopReason { code: StopCode::ControllerFault, ..here };
-        let correction = if tick == 0 || self.sequence == 0 {
-            self.controller.reset(&reference, &measurement, &[0.0; LEG_COUNT]).map_err(controller_fault)?;
-            self.controller.output()
-        } else {
-            self.controller.update(dt_s, &reference, &measurement).map_err(controller_fault)?
-        };
-        let wanted: [f64; LEG_COUNT] = std::array::from_fn(|j| reference[j] + correction[j]);
+        let wanted =
+            self.control.step(&self.plan.experiment.model, dt_s, input).map_err(|fault| match fault {
+                StepFault::TargetUnreachable { leg } => {
+                    StopReason { code: StopCode::TargetUnreachable, ..here }.at(leg, f64::NAN)
+                }
+                StepFault::EstimateUnreachable { leg } => {
+                    StopReason { code: StopCode::EstimateUnreachable, ..here }.at(leg, f64::NAN)
+                }
+                StepFault::Controller(_) => StopReason { code: StopCode::ControllerFault, ..here },
+            })?;
         let (joint_setpoints, clamped) = self.supervisor.guard_setpoints(&wanted, here)?;
         self.supervisor.check_motion(&joint_setpoints, dt_s, here)?;
         match (clamped, self.clamping) {
@@ -812,7 +381,7 @@ impl<'r> LoopState<'r> {
         }
         self.joint_setpoints = joint_setpoints;
         // 6. Command and exchange.
-        let mode = self.runtime.config.mode;
+        let mode = self.plan.config.mode;
         let mut values = joint_setpoints;
         if mode == CommandMode::Voltage {
             for (j, value) in values.iter_mut().enumerate() {
@@ -894,7 +463,7 @@ impl<'r> LoopState<'r> {
             woke_ns: wake.woke_ns,
             end_ns,
             previous_end_ns: self.previous_end_ns,
-            spin_ns: seconds_to_ns(self.runtime.config.wake_spin_s),
+            spin_ns: seconds_to_ns(self.plan.config.wake_spin_s),
             exchange_ns: self.exchange_ns,
             counters: counters.since(&self.previous_counters),
             vm_steal_ns: steal_ns.saturating_sub(self.previous_steal_ns),
@@ -912,7 +481,7 @@ impl<'r> LoopState<'r> {
     /// then ramp to zero volts. Replies are used for the hold servo but never stop the stop.
     fn controlled_stop<A: ActuatorIo>(&mut self, stop: &StopReason, schedule: &mut FixedRate, io: &mut A) {
         self.event(EventKind::StopBegan, stop.tick, stop.index, f64::from(stop.code.number()));
-        let config = &self.runtime.config;
+        let config = self.plan.config;
         let hold = self.supervisor.clamp_to_limits(&self.valid_angles);
         let plan = ControlledStop::new(&config.limits, config.period_s, hold);
         let mode = config.mode;
