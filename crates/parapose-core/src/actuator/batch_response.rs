@@ -16,7 +16,8 @@
 use rayon::prelude::*;
 
 use super::error::ActuatorError;
-use super::motor::{MotorModel, MotorState};
+use super::motor::MotorModel;
+use super::state::MotorState;
 use super::response::{servo_response, voltage_response, ResponseTiming};
 use super::servo::ServoParams;
 

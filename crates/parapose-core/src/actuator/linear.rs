@@ -9,7 +9,7 @@
 //! State `(θ rad, ω = θ' rad/s, i A)`, input the armature voltage `V` (V).
 
 use super::error::{check_non_negative, check_positive, ActuatorError};
-use super::motor::MotorState;
+use super::state::MotorState;
 
 /// Parameters of the linear model. `K` is both the torque and the back-EMF constant (table 3.1
 /// identifies `K_t = K_e`).
@@ -83,7 +83,8 @@ impl LinearMotorParams {
 
 #[cfg(test)]
 mod tests {
-    use super::super::motor::{MotorModel, MotorState};
+    use super::super::motor::MotorModel;
+    use super::super::state::MotorState;
     use super::*;
 
     /// Closed-form angle of the nominal linear motor after a voltage step `v` at `t = 0` from rest.

@@ -46,10 +46,11 @@ mod sensor;
 mod servo;
 mod set;
 mod single;
+mod state;
 
 pub use error::{ActuatorError, ActuatorFault};
 pub use linear::LinearMotorParams;
-pub use motor::{MotorModel, MotorState, MAX_SPREAD_FRACTION, SPREAD_CLIP_SIGMA};
+pub use motor::{MotorModel, MAX_SPREAD_FRACTION, SPREAD_CLIP_SIGMA};
 pub use nonlinear::{smooth_sign, NonlinearMotorParams, DEFAULT_SIGN_EPSILON_RAD_S, RK4_STABILITY_LIMIT};
 pub use response::{servo_response, voltage_response, ResponseTiming};
 pub use rng::{stream_rng, ActuatorRng};
@@ -57,3 +58,4 @@ pub use sensor::{AngleSensor, SensorParams};
 pub use servo::{Servo, ServoParams, DEFAULT_DERIVATIVE_FILTER_TAU_S, DEFAULT_VOLTAGE_LIMIT_V};
 pub use set::ActuatorSet;
 pub use single::Actuator;
+pub use state::MotorState;

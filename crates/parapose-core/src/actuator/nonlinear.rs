@@ -21,7 +21,7 @@
 //! `1.6e-4 rad/s` RK4 at 1 kHz no longer settles to rest (see the tests).
 
 use super::error::{check_non_negative, check_positive, ActuatorError};
-use super::motor::MotorState;
+use super::state::MotorState;
 
 /// Default smoothing of `sgn(ω)`, rad/s (see the module documentation for the reasons).
 pub const DEFAULT_SIGN_EPSILON_RAD_S: f64 = 1e-3;

@@ -9,7 +9,8 @@
 //! noise-free one (no sensor model). On an error the output buffers hold unspecified values.
 
 use super::error::{check_time_step, ActuatorError};
-use super::motor::{MotorModel, MotorState};
+use super::motor::MotorModel;
+use super::state::MotorState;
 use super::servo::{Servo, ServoParams};
 use crate::ranges::{MAX_RESPONSE_STEPS, RESPONSE_SUBSTEPS};
 

@@ -7,7 +7,8 @@
 //! nothing in any of the six.
 
 use super::error::{ActuatorError, ActuatorFault};
-use super::motor::{MotorModel, MotorState};
+use super::motor::MotorModel;
+use super::state::MotorState;
 use super::rng::stream_rng;
 use super::sensor::SensorParams;
 use super::servo::ServoParams;

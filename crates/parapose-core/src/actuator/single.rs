@@ -12,7 +12,8 @@
 //! changes nothing (state, held voltage, measurement and random stream stay as they were).
 
 use super::error::{check_finite, ActuatorError, ActuatorFault};
-use super::motor::{MotorModel, MotorState};
+use super::motor::MotorModel;
+use super::state::MotorState;
 use super::rng::ActuatorRng;
 use super::sensor::{AngleSensor, SensorParams};
 use super::servo::{Servo, ServoParams};

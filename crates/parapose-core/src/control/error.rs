@@ -1,5 +1,7 @@
 //! Why a controller refused a call ([`ControlFault`], at run time) or a configuration
-//! ([`ControllerSpecError`], at construction).
+//! ([`ControllerSpecError`], [`FeedforwardSpecError`], at construction).
+
+use crate::actuator::ActuatorError;
 
 /// The input of [`JointController`](super::JointController) a [`ControlFault`] refers to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -206,6 +208,69 @@ impl ControllerSpecError {
     }
 }
 
+/// Why a [`FeedforwardSpec`] was refused; every variant names the field to change.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum FeedforwardSpecError {
+    /// A joint's motor model is invalid.
+    #[error("models[{joint}]: {source}")]
+    Model {
+        /// Joint index, 0-based.
+        joint: usize,
+        /// What is wrong with it.
+        source: ActuatorError,
+    },
+    /// The servo parameters are invalid.
+    #[error("servo: {0}")]
+    Servo(ActuatorError),
+    /// A value of the feedforward's own settings is out of range.
+    #[error("{field}: value {value} is not allowed; it must be {requirement}")]
+    InvalidValue {
+        /// The field: `servo.kp`, `sign_epsilon_rad_s`, `adaptation.time_constant_s`,
+        /// `adaptation.bound_fraction`, `adaptation.error_limit_v` or `feedback_filter_s`.
+        field: &'static str,
+        /// The value found, in the field's unit.
+        value: f64,
+        /// What is allowed.
+        requirement: &'static str,
+    },
+    /// A feedback setting (gains, limits, anti-windup) is invalid; the inner error names the joint
+    /// and the field (its `joints[j].kp` is `feedback[j].kp` here).
+    #[error("feedback: {0}")]
+    Feedback(ControllerSpecError),
+}
+
+impl FeedforwardSpecError {
+    /// Stable machine-readable code of the error kind (the inner error's code for `Model`,
+    /// `Servo` and `Feedback`).
+    pub fn code(&self) -> &'static str {
+        match self {
+            FeedforwardSpecError::Model { source, .. } | FeedforwardSpecError::Servo(source) => source.code(),
+            FeedforwardSpecError::InvalidValue { .. } => "invalid_value",
+            FeedforwardSpecError::Feedback(inner) => inner.code(),
+        }
+    }
+
+    /// The field the error refers to: `models`, `servo`, the field of `InvalidValue`, or
+    /// `feedback`.
+    pub fn field(&self) -> &'static str {
+        match self {
+            FeedforwardSpecError::Model { .. } => "models",
+            FeedforwardSpecError::Servo(_) => "servo",
+            FeedforwardSpecError::InvalidValue { field, .. } => field,
+            FeedforwardSpecError::Feedback(_) => "feedback",
+        }
+    }
+
+    /// The joint (0-based) the error refers to, if any.
+    pub fn joint(&self) -> Option<usize> {
+        match self {
+            FeedforwardSpecError::Model { joint, .. } => Some(*joint),
+            FeedforwardSpecError::Feedback(inner) => inner.joint(),
+            _ => None,
+        }
+    }
+}
+
 /// `Ok` when `value` is finite and `>= 0`.
 pub(crate) fn check_non_negative(
     value: f64,
@@ -221,11 +286,11 @@ pub(crate) fn check_non_negative(
     }
 }
 
-impl From<super::feedforward::FeedforwardSpecError> for ControllerSpecError {
+impl From<FeedforwardSpecError> for ControllerSpecError {
     /// A feedback error stays what it is; the feedforward's own settings become `Feedforward`.
-    fn from(error: super::feedforward::FeedforwardSpecError) -> Self {
+    fn from(error: FeedforwardSpecError) -> Self {
         match error {
-            super::feedforward::FeedforwardSpecError::Feedback(inner) => inner,
+            FeedforwardSpecError::Feedback(inner) => inner,
             other => ControllerSpecError::Feedforward {
                 setting: other.field(),
                 code: other.code(),

@@ -29,7 +29,7 @@
 //! 5. output `C_k = e_ff,k + C_fb,k`, rad;
 //! 6. learning (unless `V_d` saturated): `ĉ` follows the servo's voltage beyond the feedforward,
 //!    `Kp (C_fb,k + e_k)`, high-passed, by a normalised gradient with time constant `T_a`
-//!    ([`AdaptationSpec`]; `adaptive_correction.rs` has the law and its convergence conditions).
+//!    ([`AdaptationSpec`](super::AdaptationSpec); `adaptive_correction.rs` has the law and its convergence conditions).
 //!
 //! The servo is linear below saturation, so its voltage is exactly `V_d` plus its response to the
 //! tracking error and `C_fb`: the feedforward does not change the feedback loop, whose stability
@@ -48,20 +48,20 @@
 //! 7, 1234, 1, 99 up to 0.017 mm and 0.12 mrad (seed 99, β). `thesis-linear` 0.0007 / 0.0002 /
 //! 0.0004 mm (servo alone 1.4 / 1.6 / 0.13 mm).
 //!
-//! **Defaults and why.** `ε_ff` = 0.02 rad/s ([`DEFAULT_FEEDFORWARD_SIGN_EPSILON_RAD_S`]): a
+//! **Defaults and why.** `ε_ff` = 0.02 rad/s ([`DEFAULT_FEEDFORWARD_SIGN_EPSILON_RAD_S`](super::DEFAULT_FEEDFORWARD_SIGN_EPSILON_RAD_S)): a
 //! smaller one inverts the nominal friction more sharply (the exact-model residual above) but
 //! asks at every reversal for a voltage pulse of about `(K2 + K3) α / (K5 K6 ε_ff)` lasting about
 //! `2 ε_ff / α` (0.32 V over 30 ms here; 6.4 V over 2 ms at the plant's 1 mrad/s), whose timing a
 //! real joint would not match; with 3 % spread the spread, not `ε_ff`, dominates (0.32–0.75 mrad at
 //! 0.01, 0.34–0.83 at 0.02, 0.48–0.95 at 0.03 over five seeds). PI `Kp = 0.5`, `Ki = 5` 1/s
-//! ([`DEFAULT_FEEDBACK_GAINS`]): around the servoed joint of the nominal models (linearised, at
+//! ([`DEFAULT_FEEDBACK_GAINS`](super::DEFAULT_FEEDBACK_GAINS)): around the servoed joint of the nominal models (linearised, at
 //! 1 kHz) it keeps 86° / 80° of phase margin, 17.6 / 7.3 dB of gain margin and a sensitivity peak
 //! of 1.4 / 2.3 (linear / nonlinear); the nonlinear joint's lightly damped servo loop (`|T|` peaks
 //! at 1.16 at 10 rad/s) is left with 5° of phase margin by `Kp = 1`, `Ki = 10`. The PI removes
 //! offsets and disturbances (slowly: a 35 mrad measurement step is back within 1.2 mrad after
 //! 2.0 s on the spread linear joints, 0.7 s with the learning off, because the step teaches the
 //! learning a transient error); the tracking is the learning's job. Learning `T_a` = 1 s, bounds
-//! ±50 % of the nominal coefficients, error clip 0.1 V ([`DEFAULT_ADAPTATION`]): faster learning
+//! ±50 % of the nominal coefficients, error clip 0.1 V ([`DEFAULT_ADAPTATION`](super::DEFAULT_ADAPTATION)): faster learning
 //! interacts with the servo loop (0.5 s: up to 1.17 mrad on the nonlinear joints over five seeds,
 //! 0.3 s worse still), 2 s has not converged by 7.5 s (linear 0.14 mrad); 0.1 V is about the
 //! voltage of a 9 % model error on these motions, so larger errors (the start, a disturbance)
@@ -89,194 +89,15 @@
 //! at 0.6 rad/s and 1 kHz) that the servo then follows; the PI part is bumpless as in
 //! [`StartMode`](super::StartMode), so the output right after `reset` equals the prior output.
 
-use crate::actuator::{ActuatorError, MotorModel, ServoParams};
 use crate::model::LEG_COUNT;
 
-use super::adaptive_correction::{regressors, AdaptationSpec, AdaptiveCorrection, TERMS};
+use super::adaptive_correction::{regressors, AdaptiveCorrection, TERMS};
 use super::axis::{AxisBank, AxisGains, LawSettings};
 use super::contract::{check_signal, check_time_step, JointController};
-use super::error::{ControlFault, ControllerSpecError, Signal};
-use super::limits::{AntiWindup, OutputLimits};
+use super::error::{ControlFault, FeedforwardSpecError, Signal};
 use super::servo_inverse::{flat_voltage_v, ServoInverse};
 use super::setpoint_derivatives::{SetpointHistory, UniformWeights};
-use super::spec::{FilterTarget, PiGains, StartMode, DEFAULT_DERIVATIVE_FILTER_S};
-
-/// Default smoothing `ε_ff` of the friction's `sgn(ω)` in the feedforward, rad/s (see the module
-/// documentation).
-pub const DEFAULT_FEEDFORWARD_SIGN_EPSILON_RAD_S: f64 = 0.02;
-
-/// Default feedback PI of every joint: `Kp = 0.5` rad/rad, `Ki = 5` 1/s (see the module
-/// documentation).
-pub const DEFAULT_FEEDBACK_GAINS: PiGains = PiGains { kp: 0.5, ki: 5.0 };
-
-/// Default time constant of the low-pass filter on the feedback error, s (0 = none).
-pub const DEFAULT_FEEDBACK_FILTER_S: f64 = 0.0;
-
-/// Default learning: `T_a` = 1 s, bounds ±50 % of the nominal coefficients, error clip 0.1 V.
-pub const DEFAULT_ADAPTATION: AdaptationSpec =
-    AdaptationSpec { time_constant_s: 1.0, bound_fraction: 0.5, error_limit_v: 0.1 };
-
-/// The configuration of a [`Feedforward`] controller.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FeedforwardSpec {
-    /// The nominal (or identified) motor model of each joint, 1…6, that the feedforward inverts.
-    /// A nonlinear model's own `ε` is not used (see `sign_epsilon_rad_s`).
-    pub models: [MotorModel; LEG_COUNT],
-    /// The nominal servo: `Kp` (V/rad, `> 0` to be invertible), `Kd` (V·s/rad), derivative filter
-    /// `τ` (s) and saturation `V_max` (V), which also bounds the feedforward voltage.
-    pub servo: ServoParams,
-    /// Smoothing `ε_ff` of `sgn(ω) ≈ tanh(ω/ε_ff)` in the nonlinear models' friction, rad/s
-    /// (finite, `> 0`; unused by linear models).
-    pub sign_epsilon_rad_s: f64,
-    /// The on-line correction of the feedforward voltage (`bound_fraction` 0 = none).
-    pub adaptation: AdaptationSpec,
-    /// PI gains on the joint error of joints 1…6: `Kp` rad/rad, `Ki` 1/s (`>= 0`).
-    pub feedback: [PiGains; LEG_COUNT],
-    /// Time constant of the first-order low-pass filter on the feedback error `θ_ff − θ_m`, s
-    /// (finite, `>= 0`; 0 = none). It acts on the error, so it adds no phantom error when tracking.
-    pub feedback_filter_s: f64,
-    /// Magnitude and rate limits of the feedback correction `C_fb`, rad and rad/s (the feedforward
-    /// part is bounded through `V_max`, by `V_max / Kp`).
-    pub limits: OutputLimits,
-    /// What the feedback integrator does while `C_fb` is limited.
-    pub anti_windup: AntiWindup,
-    /// How `reset` initialises the feedback integrator.
-    pub start: StartMode,
-}
-
-impl FeedforwardSpec {
-    /// The same nominal `model` on the six joints, the nominal servo of table 3.1 and the defaults:
-    /// `ε_ff` = [`DEFAULT_FEEDFORWARD_SIGN_EPSILON_RAD_S`], [`DEFAULT_ADAPTATION`], feedback
-    /// [`DEFAULT_FEEDBACK_GAINS`] without filter, unlimited output, clamping anti-windup, bumpless
-    /// start.
-    pub fn new(model: MotorModel) -> Self {
-        FeedforwardSpec {
-            models: [model; LEG_COUNT],
-            servo: ServoParams::NOMINAL,
-            sign_epsilon_rad_s: DEFAULT_FEEDFORWARD_SIGN_EPSILON_RAD_S,
-            adaptation: DEFAULT_ADAPTATION,
-            feedback: [DEFAULT_FEEDBACK_GAINS; LEG_COUNT],
-            feedback_filter_s: DEFAULT_FEEDBACK_FILTER_S,
-            limits: OutputLimits::UNLIMITED,
-            anti_windup: AntiWindup::Clamping,
-            start: StartMode::Bumpless,
-        }
-    }
-
-    /// The same with the feedback gains `gains` on every joint.
-    pub fn with_feedback(self, gains: PiGains) -> Self {
-        FeedforwardSpec { feedback: [gains; LEG_COUNT], ..self }
-    }
-
-    /// The same without learning (`adaptation.bound_fraction = 0`).
-    pub fn without_adaptation(self) -> Self {
-        FeedforwardSpec { adaptation: AdaptationSpec { bound_fraction: 0.0, ..self.adaptation }, ..self }
-    }
-
-    /// The pure feedforward: no learning and no feedback.
-    pub fn feedforward_only(self) -> Self {
-        self.without_adaptation().with_feedback(PiGains { kp: 0.0, ki: 0.0 })
-    }
-
-    /// `Ok` when every field is valid.
-    pub fn validate(&self) -> Result<(), FeedforwardSpecError> {
-        for (joint, model) in self.models.iter().enumerate() {
-            model.validate().map_err(|source| FeedforwardSpecError::Model { joint, source })?;
-        }
-        self.servo.validate().map_err(FeedforwardSpecError::Servo)?;
-        let invalid =
-            |field, value, requirement| Err(FeedforwardSpecError::InvalidValue { field, value, requirement });
-        if self.servo.kp_v_per_rad <= 0.0 {
-            return invalid("servo.kp", self.servo.kp_v_per_rad, "> 0 V/rad (the servo must be invertible)");
-        }
-        let epsilon = self.sign_epsilon_rad_s;
-        if !(epsilon.is_finite() && epsilon > 0.0) {
-            return invalid("sign_epsilon_rad_s", epsilon, "finite and > 0 rad/s (0.01–0.05 is typical)");
-        }
-        let AdaptationSpec { time_constant_s, bound_fraction, error_limit_v } = self.adaptation;
-        if !(time_constant_s.is_finite() && time_constant_s > 0.0) {
-            return invalid("adaptation.time_constant_s", time_constant_s, "finite and > 0 s");
-        }
-        if !(bound_fraction.is_finite() && bound_fraction >= 0.0) {
-            return invalid("adaptation.bound_fraction", bound_fraction, "finite and >= 0 (0 = no learning)");
-        }
-        if !(error_limit_v.is_finite() && error_limit_v > 0.0) {
-            return invalid("adaptation.error_limit_v", error_limit_v, "finite and > 0 V");
-        }
-        let filter_s = self.feedback_filter_s;
-        if !(filter_s.is_finite() && filter_s >= 0.0) {
-            return invalid("feedback_filter_s", filter_s, "finite and >= 0 s (0 = no filter)");
-        }
-        for (joint, gains) in self.feedback.iter().enumerate() {
-            gains.validate(Some(joint)).map_err(FeedforwardSpecError::Feedback)?;
-        }
-        self.limits.validate().map_err(FeedforwardSpecError::Feedback)?;
-        self.anti_windup.validate().map_err(FeedforwardSpecError::Feedback)
-    }
-}
-
-/// Why a [`FeedforwardSpec`] was refused; every variant names the field to change.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-pub enum FeedforwardSpecError {
-    /// A joint's motor model is invalid.
-    #[error("models[{joint}]: {source}")]
-    Model {
-        /// Joint index, 0-based.
-        joint: usize,
-        /// What is wrong with it.
-        source: ActuatorError,
-    },
-    /// The servo parameters are invalid.
-    #[error("servo: {0}")]
-    Servo(ActuatorError),
-    /// A value of the feedforward's own settings is out of range.
-    #[error("{field}: value {value} is not allowed; it must be {requirement}")]
-    InvalidValue {
-        /// The field: `servo.kp`, `sign_epsilon_rad_s`, `adaptation.time_constant_s`,
-        /// `adaptation.bound_fraction`, `adaptation.error_limit_v` or `feedback_filter_s`.
-        field: &'static str,
-        /// The value found, in the field's unit.
-        value: f64,
-        /// What is allowed.
-        requirement: &'static str,
-    },
-    /// A feedback setting (gains, limits, anti-windup) is invalid; the inner error names the joint
-    /// and the field (its `joints[j].kp` is `feedback[j].kp` here).
-    #[error("feedback: {0}")]
-    Feedback(ControllerSpecError),
-}
-
-impl FeedforwardSpecError {
-    /// Stable machine-readable code of the error kind (the inner error's code for `Model`,
-    /// `Servo` and `Feedback`).
-    pub fn code(&self) -> &'static str {
-        match self {
-            FeedforwardSpecError::Model { source, .. } | FeedforwardSpecError::Servo(source) => source.code(),
-            FeedforwardSpecError::InvalidValue { .. } => "invalid_value",
-            FeedforwardSpecError::Feedback(inner) => inner.code(),
-        }
-    }
-
-    /// The field the error refers to: `models`, `servo`, the field of `InvalidValue`, or
-    /// `feedback`.
-    pub fn field(&self) -> &'static str {
-        match self {
-            FeedforwardSpecError::Model { .. } => "models",
-            FeedforwardSpecError::Servo(_) => "servo",
-            FeedforwardSpecError::InvalidValue { field, .. } => field,
-            FeedforwardSpecError::Feedback(_) => "feedback",
-        }
-    }
-
-    /// The joint (0-based) the error refers to, if any.
-    pub fn joint(&self) -> Option<usize> {
-        match self {
-            FeedforwardSpecError::Model { joint, .. } => Some(*joint),
-            FeedforwardSpecError::Feedback(inner) => inner.joint(),
-            _ => None,
-        }
-    }
-}
+use super::spec::{FeedforwardSpec, FilterTarget, DEFAULT_DERIVATIVE_FILTER_S};
 
 /// The feedforward state of one joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -442,7 +263,8 @@ impl JointController for Feedforward {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::actuator::{stream_rng, Actuator, SensorParams};
+    use crate::actuator::{stream_rng, Actuator, MotorModel, SensorParams, ServoParams};
+    use crate::control::OutputLimits;
     use crate::kinematics::{forward_kinematics, inverse_kinematics, FkOptions};
     use crate::trajectory::ThesisTrajectory;
 

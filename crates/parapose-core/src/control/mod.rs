@@ -37,11 +37,8 @@ mod tests;
 pub use adaptive_correction::AdaptationSpec;
 pub use contract::JointController;
 pub use controller::Controller;
-pub use error::{ControlFault, ControlField, ControllerSpecError, Signal};
-pub use feedforward::{
-    Feedforward, FeedforwardSpec, FeedforwardSpecError, DEFAULT_ADAPTATION, DEFAULT_FEEDBACK_FILTER_S,
-    DEFAULT_FEEDBACK_GAINS, DEFAULT_FEEDFORWARD_SIGN_EPSILON_RAD_S,
-};
+pub use error::{ControlFault, ControlField, ControllerSpecError, FeedforwardSpecError, Signal};
+pub use feedforward::Feedforward;
 pub use filtered_pi::FilteredPi;
 pub use limits::{AntiWindup, OutputLimits};
 pub use lowpass::FirstOrderLowPass;
@@ -52,6 +49,7 @@ pub use presets::{
     MODEL_BASED_PRESET_NAMES, THESIS_GA_PID_GAINS, THESIS_PID_GAINS, THESIS_PI_GAINS,
 };
 pub use spec::{
-    ControllerSpec, FilterTarget, FilteredPiSpec, PiGains, PidGains, PidSpec, StartMode,
-    DEFAULT_DERIVATIVE_FILTER_S, DEFAULT_MEASUREMENT_FILTER_S,
+    ControllerSpec, FeedforwardSpec, FilterTarget, FilteredPiSpec, PiGains, PidGains, PidSpec, StartMode,
+    DEFAULT_ADAPTATION, DEFAULT_DERIVATIVE_FILTER_S, DEFAULT_FEEDBACK_FILTER_S, DEFAULT_FEEDBACK_GAINS,
+    DEFAULT_FEEDFORWARD_SIGN_EPSILON_RAD_S, DEFAULT_MEASUREMENT_FILTER_S,
 };

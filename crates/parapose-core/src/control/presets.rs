@@ -7,8 +7,7 @@
 use crate::estimator::EstimatorSpec;
 use crate::model::LEG_COUNT;
 
-use super::feedforward::FeedforwardSpec;
-use super::spec::{ControllerSpec, FilteredPiSpec, PiGains, PidGains, PidSpec};
+use super::spec::{ControllerSpec, FeedforwardSpec, FilteredPiSpec, PiGains, PidGains, PidSpec};
 use crate::actuator::MotorModel;
 
 /// Table 4.1, "PID tuned by trial and error": `Kp = 12`, `Ki = 100` 1/s, `Kd = 0.2` s.

@@ -3,10 +3,11 @@
 //! Gains act on the joint error `e = θ_ff − θ_measured` (rad) and give the correction `C` (rad), so
 //! `Kp` is rad/rad, `Ki` 1/s and `Kd` s (thesis eq. 4.1: `u = Kp e + Ki ∫e dt + Kd de/dt`).
 
+use crate::actuator::{MotorModel, ServoParams};
 use crate::model::LEG_COUNT;
 
-use super::error::{check_non_negative, ControlField, ControllerSpecError};
-use super::feedforward::FeedforwardSpec;
+use super::adaptive_correction::AdaptationSpec;
+use super::error::{check_non_negative, ControlField, ControllerSpecError, FeedforwardSpecError};
 use super::limits::{AntiWindup, OutputLimits};
 
 /// Default time constant of the PID's derivative filter, s: Simulink's default filter coefficient
@@ -211,6 +212,121 @@ impl ControllerSpec {
             ControllerSpec::FilteredPi(spec) => spec.validate(),
             ControllerSpec::Feedforward(spec) => spec.validate().map_err(ControllerSpecError::from),
         }
+    }
+}
+
+/// Default smoothing `ε_ff` of the friction's `sgn(ω)` in the feedforward, rad/s (see
+/// `feedforward.rs`).
+pub const DEFAULT_FEEDFORWARD_SIGN_EPSILON_RAD_S: f64 = 0.02;
+
+/// Default feedback PI of every joint: `Kp = 0.5` rad/rad, `Ki = 5` 1/s (see
+/// `feedforward.rs`).
+pub const DEFAULT_FEEDBACK_GAINS: PiGains = PiGains { kp: 0.5, ki: 5.0 };
+
+/// Default time constant of the low-pass filter on the feedback error, s (0 = none).
+pub const DEFAULT_FEEDBACK_FILTER_S: f64 = 0.0;
+
+/// Default learning: `T_a` = 1 s, bounds ±50 % of the nominal coefficients, error clip 0.1 V.
+pub const DEFAULT_ADAPTATION: AdaptationSpec =
+    AdaptationSpec { time_constant_s: 1.0, bound_fraction: 0.5, error_limit_v: 0.1 };
+
+/// The configuration of a [`Feedforward`](super::Feedforward) controller (`parapose-ff`, see
+/// `feedforward.rs` for the law and the defaults' reasons).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeedforwardSpec {
+    /// The nominal (or identified) motor model of each joint, 1…6, that the feedforward inverts.
+    /// A nonlinear model's own `ε` is not used (see `sign_epsilon_rad_s`).
+    pub models: [MotorModel; LEG_COUNT],
+    /// The nominal servo: `Kp` (V/rad, `> 0` to be invertible), `Kd` (V·s/rad), derivative filter
+    /// `τ` (s) and saturation `V_max` (V), which also bounds the feedforward voltage.
+    pub servo: ServoParams,
+    /// Smoothing `ε_ff` of `sgn(ω) ≈ tanh(ω/ε_ff)` in the nonlinear models' friction, rad/s
+    /// (finite, `> 0`; unused by linear models).
+    pub sign_epsilon_rad_s: f64,
+    /// The on-line correction of the feedforward voltage (`bound_fraction` 0 = none).
+    pub adaptation: AdaptationSpec,
+    /// PI gains on the joint error of joints 1…6: `Kp` rad/rad, `Ki` 1/s (`>= 0`).
+    pub feedback: [PiGains; LEG_COUNT],
+    /// Time constant of the first-order low-pass filter on the feedback error `θ_ff − θ_m`, s
+    /// (finite, `>= 0`; 0 = none). It acts on the error, so it adds no phantom error when tracking.
+    pub feedback_filter_s: f64,
+    /// Magnitude and rate limits of the feedback correction `C_fb`, rad and rad/s (the feedforward
+    /// part is bounded through `V_max`, by `V_max / Kp`).
+    pub limits: OutputLimits,
+    /// What the feedback integrator does while `C_fb` is limited.
+    pub anti_windup: AntiWindup,
+    /// How `reset` initialises the feedback integrator.
+    pub start: StartMode,
+}
+
+impl FeedforwardSpec {
+    /// The same nominal `model` on the six joints, the nominal servo of table 3.1 and the defaults:
+    /// `ε_ff` = [`DEFAULT_FEEDFORWARD_SIGN_EPSILON_RAD_S`], [`DEFAULT_ADAPTATION`], feedback
+    /// [`DEFAULT_FEEDBACK_GAINS`] without filter, unlimited output, clamping anti-windup, bumpless
+    /// start.
+    pub fn new(model: MotorModel) -> Self {
+        FeedforwardSpec {
+            models: [model; LEG_COUNT],
+            servo: ServoParams::NOMINAL,
+            sign_epsilon_rad_s: DEFAULT_FEEDFORWARD_SIGN_EPSILON_RAD_S,
+            adaptation: DEFAULT_ADAPTATION,
+            feedback: [DEFAULT_FEEDBACK_GAINS; LEG_COUNT],
+            feedback_filter_s: DEFAULT_FEEDBACK_FILTER_S,
+            limits: OutputLimits::UNLIMITED,
+            anti_windup: AntiWindup::Clamping,
+            start: StartMode::Bumpless,
+        }
+    }
+
+    /// The same with the feedback gains `gains` on every joint.
+    pub fn with_feedback(self, gains: PiGains) -> Self {
+        FeedforwardSpec { feedback: [gains; LEG_COUNT], ..self }
+    }
+
+    /// The same without learning (`adaptation.bound_fraction = 0`).
+    pub fn without_adaptation(self) -> Self {
+        FeedforwardSpec { adaptation: AdaptationSpec { bound_fraction: 0.0, ..self.adaptation }, ..self }
+    }
+
+    /// The pure feedforward: no learning and no feedback.
+    pub fn feedforward_only(self) -> Self {
+        self.without_adaptation().with_feedback(PiGains { kp: 0.0, ki: 0.0 })
+    }
+
+    /// `Ok` when every field is valid.
+    pub fn validate(&self) -> Result<(), FeedforwardSpecError> {
+        for (joint, model) in self.models.iter().enumerate() {
+            model.validate().map_err(|source| FeedforwardSpecError::Model { joint, source })?;
+        }
+        self.servo.validate().map_err(FeedforwardSpecError::Servo)?;
+        let invalid =
+            |field, value, requirement| Err(FeedforwardSpecError::InvalidValue { field, value, requirement });
+        if self.servo.kp_v_per_rad <= 0.0 {
+            return invalid("servo.kp", self.servo.kp_v_per_rad, "> 0 V/rad (the servo must be invertible)");
+        }
+        let epsilon = self.sign_epsilon_rad_s;
+        if !(epsilon.is_finite() && epsilon > 0.0) {
+            return invalid("sign_epsilon_rad_s", epsilon, "finite and > 0 rad/s (0.01–0.05 is typical)");
+        }
+        let AdaptationSpec { time_constant_s, bound_fraction, error_limit_v } = self.adaptation;
+        if !(time_constant_s.is_finite() && time_constant_s > 0.0) {
+            return invalid("adaptation.time_constant_s", time_constant_s, "finite and > 0 s");
+        }
+        if !(bound_fraction.is_finite() && bound_fraction >= 0.0) {
+            return invalid("adaptation.bound_fraction", bound_fraction, "finite and >= 0 (0 = no learning)");
+        }
+        if !(error_limit_v.is_finite() && error_limit_v > 0.0) {
+            return invalid("adaptation.error_limit_v", error_limit_v, "finite and > 0 V");
+        }
+        let filter_s = self.feedback_filter_s;
+        if !(filter_s.is_finite() && filter_s >= 0.0) {
+            return invalid("feedback_filter_s", filter_s, "finite and >= 0 s (0 = no filter)");
+        }
+        for (joint, gains) in self.feedback.iter().enumerate() {
+            gains.validate(Some(joint)).map_err(FeedforwardSpecError::Feedback)?;
+        }
+        self.limits.validate().map_err(FeedforwardSpecError::Feedback)?;
+        self.anti_windup.validate().map_err(FeedforwardSpecError::Feedback)
     }
 }
 

@@ -3,21 +3,9 @@
 use rayon::prelude::*;
 
 use super::error::SimError;
-use super::plant::PlantActuators;
 use super::simulator::Simulation;
 use super::summary::RunSummary;
-use crate::control::ControllerSpec;
-
-/// What one run of a batch changes in the common [`Simulation`]; `None` keeps the common value.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Variant {
-    /// Another controller (e.g. PID gains proposed by a tuner).
-    pub controller: Option<ControllerSpec>,
-    /// Other actuators (e.g. motor parameters proposed by an identification).
-    pub actuators: Option<PlantActuators>,
-    /// Another simulation seed (tracker and measurement noise), e.g. for Monte Carlo runs.
-    pub seed: Option<u64>,
-}
+use super::variant::Variant;
 
 /// Run every variant of `simulation` (no signals recorded, so lags are NaN) on rayon's global
 /// pool (all cores), in any order; result `i` is variant `i`'s. Each run is independent and

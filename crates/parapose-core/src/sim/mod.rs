@@ -54,8 +54,9 @@ mod simulator;
 mod status;
 mod summary;
 mod tracker;
+mod variant;
 
-pub use batch::{simulate_batch, Variant};
+pub use batch::simulate_batch;
 pub use config::{PoseFeedback, SimConfig, StopLimits, DEFAULT_DT_S};
 pub use disturbance::{thesis_disturbance, PoseStep};
 pub use error::SimError;
@@ -66,3 +67,4 @@ pub use simulator::{simulate, SimSetup, Simulation};
 pub use status::{Divergence, RunStatus, StatusCode};
 pub use summary::RunSummary;
 pub use tracker::{Tracker, TrackerParams, TrackerStats, WIRE_ANGLE_STEP_RAD, WIRE_POSITION_STEP_M};
+pub use variant::Variant;

@@ -1,6 +1,5 @@
 //! The closed loop of the digital twin, one fixed step at a time (the cascade of DESIGN.md §5–§6).
 
-use super::batch::Variant;
 use super::config::{PoseFeedback, SimConfig};
 use super::disturbance::DisturbanceSchedule;
 use super::error::SimError;
@@ -9,6 +8,7 @@ use super::signals::{Signals, SignalsMut};
 use super::status::{Divergence, RunStatus};
 use super::summary::RunSummary;
 use super::tracker::Tracker;
+use super::variant::Variant;
 use crate::actuator::{stream_rng, ActuatorSet};
 use crate::control::{Controller, ControllerSpec, JointController};
 use crate::estimator::PoseEstimator;
