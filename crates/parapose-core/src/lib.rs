@@ -29,6 +29,7 @@ pub mod presets;
 pub mod protocol;
 pub mod ranges;
 pub mod sim;
+pub mod sim_error;
 pub mod trajectory;
 
 pub use model::{IkBranch, LegSpec, ModelError, RobotModel, RobotSpec, LEG_COUNT};

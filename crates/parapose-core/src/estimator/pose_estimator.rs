@@ -8,7 +8,7 @@ use super::smoother::ThirdOrderSmoother;
 use crate::kinematics::{forward_kinematics, FkFailure, FkOptions};
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
-use crate::sim::error::{check, SimError};
+use crate::sim_error::{check, SimError};
 
 /// Samples of angle poses kept for latency compensation: a tracker sample captured up to this
 /// many samples ago (1.024 s at 1 kHz) is matched to the angle pose of its capture time.

@@ -2,7 +2,7 @@
 
 use rayon::prelude::*;
 
-use super::error::SimError;
+use crate::sim_error::SimError;
 use super::simulator::Simulation;
 use super::summary::RunSummary;
 use super::variant::Variant;

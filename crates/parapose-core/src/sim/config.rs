@@ -2,7 +2,7 @@
 //! actuators: time step, pose feedback, noise, disturbances, seeds, stop limits, metrics.
 
 use super::disturbance::PoseStep;
-use super::error::{check, check_range, SimError};
+use crate::sim_error::{check, check_range, SimError};
 use super::noise::MeasurementNoise;
 use super::tracker::TrackerParams;
 use crate::estimator::EstimatorSpec;

@@ -46,7 +46,6 @@
 mod batch;
 mod config;
 mod disturbance;
-pub(crate) mod error;
 mod noise;
 mod plant;
 mod signals;
@@ -59,7 +58,7 @@ mod variant;
 pub use batch::simulate_batch;
 pub use config::{PoseFeedback, SimConfig, StopLimits, DEFAULT_DT_S};
 pub use disturbance::{thesis_disturbance, PoseStep};
-pub use error::SimError;
+pub use crate::sim_error::SimError;
 pub use noise::MeasurementNoise;
 pub use plant::{MotorSource, PlantActuators};
 pub use signals::{Signals, SignalsMut};

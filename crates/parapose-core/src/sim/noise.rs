@@ -2,7 +2,7 @@
 
 use rand_distr::{Distribution, StandardNormal};
 
-use super::error::{check, SimError};
+use crate::sim_error::{check, SimError};
 use crate::actuator::ActuatorRng;
 
 /// Gaussian noise added to the pose estimate at every simulation step, independently per axis.

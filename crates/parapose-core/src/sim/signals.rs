@@ -1,6 +1,6 @@
 //! Recorded signals of a run: caller-provided buffers ([`SignalsMut`]) or owned ones ([`Signals`]).
 
-use super::error::SimError;
+use crate::sim_error::SimError;
 use crate::model::LEG_COUNT;
 
 /// Borrowed buffers to record a run into, one row per trajectory sample (`N + 1` rows each).

@@ -2,7 +2,7 @@
 
 use super::config::{PoseFeedback, SimConfig};
 use super::disturbance::DisturbanceSchedule;
-use super::error::SimError;
+use crate::sim_error::SimError;
 use super::plant::PlantActuators;
 use super::signals::{Signals, SignalsMut};
 use super::status::{Divergence, RunStatus};

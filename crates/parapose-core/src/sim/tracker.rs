@@ -7,7 +7,7 @@ use std::collections::VecDeque;
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::error::{check, check_range, SimError};
+use crate::sim_error::{check, check_range, SimError};
 use crate::actuator::{stream_rng, ActuatorRng};
 use crate::ranges::{TRACKER_LATENCY_S, TRACKER_RATE_HZ};
 
