@@ -7,12 +7,12 @@
 //! measured from `e1_i` towards `e2_i`.
 //!
 //! A [`RobotModel`] is built once from a [`RobotSpec`] and never changes; the kinematics functions
-//! take it by reference and allocate nothing (the Pinocchio `Model`/`Data` split).
+//! take it by reference and allocate nothing (the Pinocchio `Model`/`Data` split). This module
+//! checks each leg on its own; [`RobotModel::new`] lives in `kinematics/build.rs` because its
+//! checks of the home pose (IK branch, reach, limits, conditioning) are kinematics.
 
 use nalgebra::Vector3;
 
-use crate::kinematics::ik::solve_leg;
-use crate::kinematics::{conditioning, jacobians, KinematicsError, SingularityTolerances};
 use crate::pose::Pose;
 
 /// Number of legs of a 6-DOF parallel robot.
@@ -326,7 +326,7 @@ pub struct RobotModel {
     platform_radius_m: f64,
 }
 
-fn check_finite(values: &[f64], leg: Option<usize>, field: ModelField) -> Result<(), ModelError> {
+pub(crate) fn check_finite(values: &[f64], leg: Option<usize>, field: ModelField) -> Result<(), ModelError> {
     if values.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
@@ -334,7 +334,7 @@ fn check_finite(values: &[f64], leg: Option<usize>, field: ModelField) -> Result
     }
 }
 
-fn validate_leg(index: usize, spec: &LegSpec) -> Result<Leg, ModelError> {
+pub(crate) fn validate_leg(index: usize, spec: &LegSpec) -> Result<Leg, ModelError> {
     check_finite(&spec.base_joint_m, Some(index), ModelField::BaseJoint)?;
     check_finite(&spec.crank_axis, Some(index), ModelField::CrankAxis)?;
     check_finite(&spec.crank_reference, Some(index), ModelField::CrankReference)?;
@@ -388,86 +388,13 @@ fn validate_leg(index: usize, spec: &LegSpec) -> Result<Leg, ModelError> {
 }
 
 impl RobotModel {
-    /// Validate a description and build the model.
-    ///
-    /// Checks, per leg: finite values, unit and orthogonal crank frame, positive lengths, ordered
-    /// limits within `[-pi, pi]`; then that the home pose is reachable by every leg within its
-    /// limits. A leg with `ik_branch = None` gets the branch whose home angle is closest to zero.
-    pub fn new(spec: &RobotSpec) -> Result<Self, ModelError> {
-        check_finite(&spec.home, None, ModelField::Home)?;
-        if let Some(tool) = &spec.tool {
-            check_finite(tool, None, ModelField::Tool)?;
-        }
-        let home = Pose::from_array(spec.home);
-        let rotation = home.rotation();
-        let mut legs = [validate_leg(0, &spec.legs[0])?; LEG_COUNT];
-        for (index, leg_spec) in spec.legs.iter().enumerate() {
-            let mut leg = validate_leg(index, leg_spec)?;
-            let platform_point = home.position_m + rotation * leg.platform_joint_m;
-            let side = (platform_point - leg.crank_centre_m).dot(&leg.crank_axis);
-            leg.assembly_side = if side == 0.0 { 0.0 } else { side.signum() };
-            let angle_rad = match leg_spec.ik_branch {
-                Some(_) => solve_leg(&leg, &platform_point).angle_rad,
-                None => {
-                    let plus = solve_leg(&leg, &platform_point);
-                    leg.ik_branch = IkBranch::Minus;
-                    let minus = solve_leg(&leg, &platform_point);
-                    if plus.angle_rad.abs() <= minus.angle_rad.abs() {
-                        leg.ik_branch = IkBranch::Plus;
-                        plus.angle_rad
-                    } else {
-                        minus.angle_rad
-                    }
-                }
-            };
-            if !angle_rad.is_finite() {
-                return Err(ModelError::HomeUnreachable { leg: index });
-            }
-            if !leg.within_limits(angle_rad) {
-                return Err(ModelError::HomeOutsideLimits {
-                    leg: index,
-                    angle_rad,
-                    limits_rad: leg.joint_limits_rad,
-                });
-            }
-            legs[index] = leg;
-        }
-        for leg in 1..LEG_COUNT {
-            let same = |a: &Vector3<f64>, b: &Vector3<f64>| (a - b).amax() <= JOINT_TOLERANCE_M;
-            if let Some(other) = (0..leg).find(|&other| {
-                same(&legs[leg].base_joint_m, &legs[other].base_joint_m)
-                    && same(&legs[leg].platform_joint_m, &legs[other].platform_joint_m)
-            }) {
-                return Err(ModelError::DuplicateLeg { leg, other });
-            }
-        }
+    /// The model of already validated legs (their IK branches and assembly sides resolved at
+    /// home) — what [`RobotModel::new`] (in `kinematics/build.rs`) returns once the home pose passed
+    /// its checks.
+    pub(crate) fn from_validated_legs(legs: [Leg; LEG_COUNT], home: Pose, tool: Option<Pose>) -> Self {
         let platform_radius_m =
             legs.iter().map(|leg| leg.platform_joint_m.norm()).sum::<f64>() / LEG_COUNT as f64;
-        let model = Self { legs, home, tool: spec.tool.map(Pose::from_array), platform_radius_m };
-        model.check_home_conditioning()?;
-        Ok(model)
-    }
-
-    /// Refuse a home pose at a serial singularity or with a platform Jacobian whose (normalised)
-    /// condition number reaches [`SingularityTolerances::parallel_condition`] (1e6).
-    fn check_home_conditioning(&self) -> Result<(), ModelError> {
-        let limit = SingularityTolerances::default().parallel_condition;
-        match jacobians(self, &self.home) {
-            Err(KinematicsError::SerialSingularity { leg }) => Err(ModelError::SingularHome {
-                reason: format!("leg {}: crank and coupler aligned", leg + 1),
-            }),
-            Err(other) => Err(ModelError::SingularHome { reason: other.to_string() }),
-            Ok(found) => {
-                let condition = conditioning(self, &found).platform;
-                if condition < limit {
-                    Ok(())
-                } else {
-                    Err(ModelError::SingularHome {
-                        reason: format!("platform Jacobian condition number {condition:.3e} >= {limit:e}"),
-                    })
-                }
-            }
-        }
+        Self { legs, home, tool, platform_radius_m }
     }
 
     /// The six validated legs.

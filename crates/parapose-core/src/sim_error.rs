@@ -1,4 +1,7 @@
-//! Why a simulation was refused before it ran ([`SimError`]).
+//! Why a simulation was refused before it ran ([`SimError`], re-exported as `sim::SimError`).
+//!
+//! Below `sim` and `estimator`: the pose estimator refuses its settings with the same error as
+//! the simulation that configures it.
 
 use crate::actuator::ActuatorError;
 use crate::control::ControllerSpecError;
@@ -7,7 +10,7 @@ use crate::ranges::Range;
 
 /// Why a simulation (or one variant of a batch) was refused before its first step. Every
 /// variant names what to change; [`SimError::code`] is a stable machine-readable code. Faults
-/// *during* a run are not errors: the run stops with a [`RunStatus`](super::RunStatus).
+/// *during* a run are not errors: the run stops with a [`RunStatus`](crate::sim::RunStatus).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
     /// A numeric setting is NaN, infinite or out of its range.

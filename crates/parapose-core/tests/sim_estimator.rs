@@ -3,7 +3,8 @@
 //! of the true pose while disturbances and the model's geometric error are removed.
 
 use parapose_core::actuator::MotorModel;
-use parapose_core::control::{model_based_preset, preset_estimator};
+use parapose_core::control::model_based_preset;
+use parapose_core::estimator::preset_estimator;
 use parapose_core::presets::thesis_spec;
 use parapose_core::sim::{
     simulate, thesis_disturbance, MeasurementNoise, PlantActuators, PoseFeedback, Signals, SimConfig,

@@ -11,7 +11,8 @@
 //! joint limits within 0.2 s; the motion limits stop them earlier.
 
 use parapose_core::actuator::MotorModel;
-use parapose_core::control::{controller_preset, model_based_preset, preset_estimator};
+use parapose_core::control::{controller_preset, model_based_preset};
+use parapose_core::estimator::preset_estimator;
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_rt::{

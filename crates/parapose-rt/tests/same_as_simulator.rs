@@ -186,7 +186,7 @@ fn the_thesis_structure_on_the_tracker_sends_the_simulators_commands() {
 #[test]
 fn the_cascade_on_the_tracker_moves_the_plant_as_the_simulator_does() {
     let samples = 1201;
-    let spec = parapose_core::control::preset_estimator("parapose-cascade").unwrap();
+    let spec = parapose_core::estimator::preset_estimator("parapose-cascade").unwrap();
     let (signals, io, report) = simulator_and_runtime_on_the_tracker(
         samples,
         "parapose-cascade",

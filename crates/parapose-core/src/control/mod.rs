@@ -45,7 +45,7 @@ pub use lowpass::FirstOrderLowPass;
 pub use open_loop::OpenLoop;
 pub use pid::Pid;
 pub use presets::{
-    controller_preset, model_based_preset, preset_estimator, CONTROLLER_PRESET_NAMES,
+    controller_preset, model_based_preset, CONTROLLER_PRESET_NAMES,
     MODEL_BASED_PRESET_NAMES, THESIS_GA_PID_GAINS, THESIS_PID_GAINS, THESIS_PI_GAINS,
 };
 pub use spec::{

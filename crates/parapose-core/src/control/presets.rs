@@ -4,7 +4,6 @@
 //! (so the anti-windup never acts), bumpless start. Their filter time constants are Parapose
 //! defaults, as the thesis gives none.
 
-use crate::estimator::EstimatorSpec;
 use crate::model::LEG_COUNT;
 
 use super::spec::{ControllerSpec, FeedforwardSpec, FilteredPiSpec, PiGains, PidGains, PidSpec};
@@ -54,7 +53,8 @@ pub const MODEL_BASED_PRESET_NAMES: [&str; 2] = ["parapose-ff", "parapose-cascad
 /// - `parapose-ff`: [`FeedforwardSpec`] over `models` — the nominal (or identified) models of the
 ///   six actuators, never the plant's hidden ones — with its default PI feedback and adaptation;
 /// - `parapose-cascade`: the same joint controller, run by the simulator (and the runtime) with
-///   the pose estimator of [`preset_estimator`]: it closes on the actuator angles and steers them
+///   the pose estimator of
+///   [`preset_estimator`](crate::estimator::preset_estimator): it closes on the actuator angles and steers them
 ///   to `IK(setpoint − b̂)`.
 pub fn model_based_preset(name: &str, models: [MotorModel; LEG_COUNT]) -> Option<ControllerSpec> {
     match name {
@@ -65,12 +65,6 @@ pub fn model_based_preset(name: &str, models: [MotorModel; LEG_COUNT]) -> Option
         }
         _ => None,
     }
-}
-
-/// The pose estimator a preset runs with, `None` for the presets that close on the pose
-/// feedback: `parapose-cascade` takes [`EstimatorSpec::default`].
-pub fn preset_estimator(name: &str) -> Option<EstimatorSpec> {
-    (name == "parapose-cascade").then(EstimatorSpec::default)
 }
 
 #[cfg(test)]

@@ -10,5 +10,5 @@ mod smoother;
 
 pub use offset::{OffsetEstimator, OffsetSettings};
 pub use offset_slopes::{OffsetSlopes, MAX_SLOPE, POSE_SCALE, REGRESSORS, SHRINKAGE_DOF, SLOPE_RIDGE};
-pub use pose_estimator::{EstimatorSpec, EstimatorStats, PoseEstimator, HISTORY_SAMPLES};
+pub use pose_estimator::{preset_estimator, EstimatorSpec, EstimatorStats, PoseEstimator, HISTORY_SAMPLES};
 pub use smoother::ThirdOrderSmoother;

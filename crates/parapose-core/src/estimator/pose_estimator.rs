@@ -310,6 +310,13 @@ impl PoseEstimator {
     }
 }
 
+/// The pose estimator a preset runs with, `None` for the presets that close on the pose
+/// feedback: `parapose-cascade` takes [`EstimatorSpec::default`] (the joint controller is
+/// [`model_based_preset`](crate::control::model_based_preset)'s).
+pub fn preset_estimator(name: &str) -> Option<EstimatorSpec> {
+    (name == "parapose-cascade").then(EstimatorSpec::default)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

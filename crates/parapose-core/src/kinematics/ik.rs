@@ -9,10 +9,6 @@ use nalgebra::Vector3;
 use crate::model::{Leg, RobotModel, LEG_COUNT};
 use crate::pose::Pose;
 
-// `fk` is a private module; this is the crate's path to the FK that returns its verifying IK
-// (the simulator reuses it as the controller's IK of the same pose).
-pub(crate) use super::fk::forward_kinematics_verified;
-
 /// Status of one leg for one pose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]

@@ -2,9 +2,10 @@
 //! feasibility and workspace assessment, and their batch versions.
 
 mod batch;
+mod build;
 mod feasibility;
 mod fk;
-pub(crate) mod ik;
+mod ik;
 mod jacobian;
 
 pub use batch::{
@@ -16,6 +17,9 @@ pub use feasibility::{
     TrajectoryFailureReason,
 };
 pub use fk::{forward_kinematics, FkFailure, FkOptions, FkSolution, FkStatus};
+// The FK that also returns its verifying IK (the simulator reuses it as the controller's IK of
+// the same pose).
+pub(crate) use fk::forward_kinematics_verified;
 pub use ik::{inverse_kinematics, solve_leg, wrap_angle, IkSolution, LegSolution, LegStatus};
 pub use jacobian::{
     condition_number, conditioning, jacobians, singularity, Conditioning, Jacobians, SingularityKind,
