@@ -163,16 +163,7 @@ fn same_ik(a: &IkSolution, b: &IkSolution) -> bool {
 
 /// The batch sample the single-sample FK gives for `angles` from `guess`.
 fn single_fk_sample(angles: &[f64; LEG_COUNT], guess: &Pose) -> FkBatchSample {
-    match forward_kinematics(model(), angles, guess, &FkOptions::default()) {
-        Ok(solution) => FkBatchSample {
-            pose: solution.pose.to_array(),
-            iterations: solution.iterations,
-            status: FkStatus::Converged,
-        },
-        Err(failure) => {
-            FkBatchSample { pose: [f64::NAN; 6], iterations: failure.iterations, status: failure.status }
-        }
-    }
+    FkBatchSample::from_result(&forward_kinematics(model(), angles, guess, &FkOptions::default()))
 }
 
 fn same_fk_sample(a: &FkBatchSample, b: &FkBatchSample) -> bool {

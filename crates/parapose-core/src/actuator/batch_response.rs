@@ -17,9 +17,9 @@ use rayon::prelude::*;
 
 use super::error::ActuatorError;
 use super::motor::MotorModel;
-use super::state::MotorState;
 use super::response::{servo_response, voltage_response, ResponseTiming};
 use super::servo::ServoParams;
+use super::state::MotorState;
 
 /// Below this many candidates the batch runs on the calling thread (rayon's overhead would
 /// dominate a few short responses).

@@ -10,8 +10,8 @@
 
 use super::error::{check_time_step, ActuatorError};
 use super::motor::MotorModel;
-use super::state::MotorState;
 use super::servo::{Servo, ServoParams};
+use super::state::MotorState;
 use crate::ranges::{MAX_RESPONSE_STEPS, RESPONSE_SUBSTEPS};
 
 /// The sampling of a response: sample period and integration substeps per sample.

@@ -8,11 +8,11 @@
 
 use super::error::{ActuatorError, ActuatorFault};
 use super::motor::MotorModel;
-use super::state::MotorState;
 use super::rng::stream_rng;
 use super::sensor::SensorParams;
 use super::servo::ServoParams;
-use super::single::Actuator;
+use super::single::{Actuator, PendingStep};
+use super::state::MotorState;
 use crate::model::LEG_COUNT;
 
 /// Six actuators (servo + motor + sensor each).
@@ -98,12 +98,7 @@ impl ActuatorSet {
         dt_s: f64,
         setpoints_rad: &[f64; LEG_COUNT],
     ) -> Result<[f64; LEG_COUNT], ActuatorFault> {
-        let mut pending = [None; LEG_COUNT];
-        for (index, (slot, actuator)) in pending.iter_mut().zip(&self.actuators).enumerate() {
-            *slot =
-                Some(actuator.prepare_step(dt_s, setpoints_rad[index]).map_err(|f| f.at_actuator(index))?);
-        }
-        Ok(self.commit(pending))
+        self.step_each(|actuator, index| actuator.prepare_step(dt_s, setpoints_rad[index]))
     }
 
     /// One open-loop step of `dt_s` (s) with the servos bypassed and `voltages_v` (V, clipped to
@@ -114,16 +109,25 @@ impl ActuatorSet {
         dt_s: f64,
         voltages_v: &[f64; LEG_COUNT],
     ) -> Result<[f64; LEG_COUNT], ActuatorFault> {
+        self.step_each(|actuator, index| actuator.prepare_voltage_step(dt_s, voltages_v[index]))
+    }
+
+    /// Prepare every actuator's step with `prepare(actuator, index)`; when all six succeed,
+    /// commit them and return the new measured angles, rad. On the first fault in index order
+    /// (tagged with the actuator's index) nothing changes.
+    #[inline]
+    fn step_each(
+        &mut self,
+        prepare: impl Fn(&Actuator, usize) -> Result<PendingStep, ActuatorFault>,
+    ) -> Result<[f64; LEG_COUNT], ActuatorFault> {
         let mut pending = [None; LEG_COUNT];
         for (index, (slot, actuator)) in pending.iter_mut().zip(&self.actuators).enumerate() {
-            *slot = Some(
-                actuator.prepare_voltage_step(dt_s, voltages_v[index]).map_err(|f| f.at_actuator(index))?,
-            );
+            *slot = Some(prepare(actuator, index).map_err(|f| f.at_actuator(index))?);
         }
         Ok(self.commit(pending))
     }
 
-    fn commit(&mut self, pending: [Option<super::single::PendingStep>; LEG_COUNT]) -> [f64; LEG_COUNT] {
+    fn commit(&mut self, pending: [Option<PendingStep>; LEG_COUNT]) -> [f64; LEG_COUNT] {
         let mut measured = [0.0; LEG_COUNT];
         for ((actuator, step), out) in self.actuators.iter_mut().zip(pending).zip(&mut measured) {
             *out = actuator.commit(step.expect("every actuator was prepared"));

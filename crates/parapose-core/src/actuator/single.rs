@@ -13,10 +13,10 @@
 
 use super::error::{check_finite, ActuatorError, ActuatorFault};
 use super::motor::MotorModel;
-use super::state::MotorState;
 use super::rng::ActuatorRng;
 use super::sensor::{AngleSensor, SensorParams};
 use super::servo::{Servo, ServoParams};
+use super::state::MotorState;
 
 /// The outcome of a step computed but not yet applied (see [`Actuator::prepare_step`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -275,16 +275,21 @@ pub(crate) mod tests {
         assert_eq!(a.reset(f64::NAN).unwrap_err().parameter(), Some("initial_angle"));
     }
 
-    #[test]
-    fn faulted_steps_change_nothing() {
-        let mut a = Actuator::new(
+    /// The nominal linear actuator with ideal sensors at rest at 0 rad.
+    fn ideal_linear_at_zero() -> Actuator {
+        Actuator::new(
             MotorModel::nominal_linear(),
             ServoParams::NOMINAL,
             SensorParams::IDEAL,
             stream_rng(0, 1),
             0.0,
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    #[test]
+    fn faulted_steps_change_nothing() {
+        let mut a = ideal_linear_at_zero();
         a.step(1e-3, 0.3).unwrap();
         let before = a.clone();
         assert_eq!(a.step(1e-3, f64::NAN).unwrap_err().code(), "non_finite_setpoint");
@@ -308,14 +313,7 @@ pub(crate) mod tests {
 
     #[test]
     fn voltage_mode_clips_to_the_card_range_and_hands_back_bumplessly() {
-        let mut a = Actuator::new(
-            MotorModel::nominal_linear(),
-            ServoParams::NOMINAL,
-            SensorParams::IDEAL,
-            stream_rng(0, 1),
-            0.0,
-        )
-        .unwrap();
+        let mut a = ideal_linear_at_zero();
         a.step_voltage(1e-3, 25.0).unwrap();
         assert_eq!(a.voltage_v(), 10.0);
         for _ in 0..99 {

@@ -4,8 +4,8 @@
 
 use crate::model::LEG_COUNT;
 
-use super::contract::{check_signal, check_time_step};
-use super::error::{ControlFault, Signal};
+use super::contract::{check_reset_inputs, check_update_inputs};
+use super::error::ControlFault;
 use super::limits::{AntiWindup, OutputLimits};
 use super::lowpass::FirstOrderLowPass;
 use super::spec::{FilterTarget, StartMode};
@@ -126,9 +126,7 @@ impl AxisBank {
         measurement_rad: &[f64; LEG_COUNT],
         prior_output_rad: &[f64; LEG_COUNT],
     ) -> Result<(), ControlFault> {
-        check_signal(setpoint_rad, Signal::Setpoint)?;
-        check_signal(measurement_rad, Signal::Measurement)?;
-        check_signal(prior_output_rad, Signal::PriorOutput)?;
+        check_reset_inputs(setpoint_rad, measurement_rad, prior_output_rad)?;
         let mut next = self.axes;
         for (joint, axis) in next.iter_mut().enumerate() {
             let settings = &self.settings;
@@ -146,9 +144,7 @@ impl AxisBank {
         setpoint_rad: &[f64; LEG_COUNT],
         measurement_rad: &[f64; LEG_COUNT],
     ) -> Result<[f64; LEG_COUNT], ControlFault> {
-        check_time_step(dt_s)?;
-        check_signal(setpoint_rad, Signal::Setpoint)?;
-        check_signal(measurement_rad, Signal::Measurement)?;
+        check_update_inputs(dt_s, setpoint_rad, measurement_rad)?;
         let mut next = self.axes;
         let mut output_rad = [0.0; LEG_COUNT];
         for (joint, axis) in next.iter_mut().enumerate() {

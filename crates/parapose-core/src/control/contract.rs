@@ -50,8 +50,31 @@ pub trait JointController {
     fn output(&self) -> [f64; LEG_COUNT];
 }
 
+/// The checks of [`JointController::reset`]'s inputs, rad: `Ok` when every component is finite,
+/// otherwise the first offending signal and joint.
+pub(crate) fn check_reset_inputs(
+    setpoint_rad: &[f64; LEG_COUNT],
+    measurement_rad: &[f64; LEG_COUNT],
+    prior_output_rad: &[f64; LEG_COUNT],
+) -> Result<(), ControlFault> {
+    check_signal(setpoint_rad, Signal::Setpoint)?;
+    check_signal(measurement_rad, Signal::Measurement)?;
+    check_signal(prior_output_rad, Signal::PriorOutput)
+}
+
+/// The checks of [`JointController::update`]'s inputs: `dt_s` (s) first, then the signals (rad).
+pub(crate) fn check_update_inputs(
+    dt_s: f64,
+    setpoint_rad: &[f64; LEG_COUNT],
+    measurement_rad: &[f64; LEG_COUNT],
+) -> Result<(), ControlFault> {
+    check_time_step(dt_s)?;
+    check_signal(setpoint_rad, Signal::Setpoint)?;
+    check_signal(measurement_rad, Signal::Measurement)
+}
+
 /// `Ok` when `dt_s` is finite and `> 0`.
-pub(crate) fn check_time_step(dt_s: f64) -> Result<(), ControlFault> {
+fn check_time_step(dt_s: f64) -> Result<(), ControlFault> {
     if dt_s.is_finite() && dt_s > 0.0 {
         Ok(())
     } else {
@@ -60,7 +83,7 @@ pub(crate) fn check_time_step(dt_s: f64) -> Result<(), ControlFault> {
 }
 
 /// `Ok` when every component of `values` is finite; otherwise the first offending joint.
-pub(crate) fn check_signal(values: &[f64; LEG_COUNT], signal: Signal) -> Result<(), ControlFault> {
+fn check_signal(values: &[f64; LEG_COUNT], signal: Signal) -> Result<(), ControlFault> {
     match values.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
         Some(joint) => Err(ControlFault::NonFiniteInput { signal, joint }),

@@ -93,8 +93,8 @@ use crate::model::LEG_COUNT;
 
 use super::adaptive_correction::{regressors, AdaptiveCorrection, TERMS};
 use super::axis::{AxisBank, AxisGains, LawSettings};
-use super::contract::{check_signal, check_time_step, JointController};
-use super::error::{ControlFault, FeedforwardSpecError, Signal};
+use super::contract::{check_update_inputs, JointController};
+use super::error::{ControlFault, FeedforwardSpecError};
 use super::servo_inverse::{flat_voltage_v, ServoInverse};
 use super::setpoint_derivatives::{SetpointHistory, UniformWeights};
 use super::spec::{FeedforwardSpec, FilterTarget, DEFAULT_DERIVATIVE_FILTER_S};
@@ -211,9 +211,7 @@ impl JointController for Feedforward {
         setpoint_rad: &[f64; LEG_COUNT],
         measurement_rad: &[f64; LEG_COUNT],
     ) -> Result<[f64; LEG_COUNT], ControlFault> {
-        check_time_step(dt_s)?;
-        check_signal(setpoint_rad, Signal::Setpoint)?;
-        check_signal(measurement_rad, Signal::Measurement)?;
+        check_update_inputs(dt_s, setpoint_rad, measurement_rad)?;
         let limit_v = self.spec.servo.voltage_limit_v;
         let uniform = if self.uniform.is_for(dt_s) { self.uniform } else { UniformWeights::new(dt_s) };
         let learning = self.spec.adaptation.bound_fraction > 0.0;
@@ -264,7 +262,7 @@ impl JointController for Feedforward {
 mod tests {
     use super::*;
     use crate::actuator::{stream_rng, Actuator, MotorModel, SensorParams, ServoParams};
-    use crate::control::OutputLimits;
+    use crate::control::{OutputLimits, Signal};
     use crate::kinematics::{forward_kinematics, inverse_kinematics, FkOptions};
     use crate::trajectory::ThesisTrajectory;
 

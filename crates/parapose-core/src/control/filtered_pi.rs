@@ -4,17 +4,13 @@
 use crate::model::LEG_COUNT;
 
 use super::axis::{AxisBank, AxisGains, LawSettings};
-use super::contract::JointController;
-use super::error::{ControlFault, ControllerSpecError};
+use super::error::ControllerSpecError;
+use super::joint_law::JointLaw;
 use super::spec::{FilteredPiSpec, DEFAULT_DERIVATIVE_FILTER_S};
 
 /// Six PIs with a low-pass filter on the measurement (or on the error), output and rate limits,
 /// anti-windup and bumpless start; the discrete law is on [`FilteredPiSpec`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct FilteredPi {
-    spec: FilteredPiSpec,
-    bank: AxisBank,
-}
+pub type FilteredPi = JointLaw<FilteredPiSpec>;
 
 impl FilteredPi {
     /// Six PIs from a validated `spec`, in the state of `reset` with all signals zero.
@@ -33,45 +29,11 @@ impl FilteredPi {
             derivative_filter_s: DEFAULT_DERIVATIVE_FILTER_S,
             input_filter_s: spec.filter_time_constant_s[joint],
         });
-        Ok(FilteredPi { spec: *spec, bank: AxisBank::new(settings, &gains) })
-    }
-
-    /// The configuration.
-    pub fn spec(&self) -> &FilteredPiSpec {
-        &self.spec
-    }
-
-    /// The integrator states `I` of joints 1…6, rad (the integral term of the output).
-    pub fn integral_rad(&self) -> [f64; LEG_COUNT] {
-        self.bank.integral_rad()
+        Ok(JointLaw::from_bank(*spec, AxisBank::new(settings, &gains)))
     }
 
     /// The error the PIs acted on at the last update, after the filter, rad.
     pub fn filtered_error_rad(&self) -> [f64; LEG_COUNT] {
-        self.bank.error_rad()
-    }
-}
-
-impl JointController for FilteredPi {
-    fn reset(
-        &mut self,
-        setpoint_rad: &[f64; LEG_COUNT],
-        measurement_rad: &[f64; LEG_COUNT],
-        prior_output_rad: &[f64; LEG_COUNT],
-    ) -> Result<(), ControlFault> {
-        self.bank.reset(setpoint_rad, measurement_rad, prior_output_rad)
-    }
-
-    fn update(
-        &mut self,
-        dt_s: f64,
-        setpoint_rad: &[f64; LEG_COUNT],
-        measurement_rad: &[f64; LEG_COUNT],
-    ) -> Result<[f64; LEG_COUNT], ControlFault> {
-        self.bank.update(dt_s, setpoint_rad, measurement_rad)
-    }
-
-    fn output(&self) -> [f64; LEG_COUNT] {
-        self.bank.output()
+        self.error_rad()
     }
 }

@@ -23,6 +23,7 @@ mod controller;
 mod error;
 mod feedforward;
 mod filtered_pi;
+mod joint_law;
 mod limits;
 mod lowpass;
 mod open_loop;
@@ -40,13 +41,14 @@ pub use controller::Controller;
 pub use error::{ControlFault, ControlField, ControllerSpecError, FeedforwardSpecError, Signal};
 pub use feedforward::Feedforward;
 pub use filtered_pi::FilteredPi;
+pub use joint_law::JointLaw;
 pub use limits::{AntiWindup, OutputLimits};
 pub use lowpass::FirstOrderLowPass;
 pub use open_loop::OpenLoop;
 pub use pid::Pid;
 pub use presets::{
-    controller_preset, model_based_preset, CONTROLLER_PRESET_NAMES,
-    MODEL_BASED_PRESET_NAMES, THESIS_GA_PID_GAINS, THESIS_PID_GAINS, THESIS_PI_GAINS,
+    controller_preset, model_based_preset, CONTROLLER_PRESET_NAMES, MODEL_BASED_PRESET_NAMES,
+    THESIS_GA_PID_GAINS, THESIS_PID_GAINS, THESIS_PI_GAINS,
 };
 pub use spec::{
     ControllerSpec, FeedforwardSpec, FilterTarget, FilteredPiSpec, PiGains, PidGains, PidSpec, StartMode,

@@ -2,8 +2,8 @@
 
 use crate::model::LEG_COUNT;
 
-use super::contract::{check_signal, check_time_step, JointController};
-use super::error::{ControlFault, Signal};
+use super::contract::{check_reset_inputs, check_update_inputs, JointController};
+use super::error::ControlFault;
 
 /// No feedback: the correction is always 0 rad, so the servo tracks the feedforward `θ_ff`. It
 /// still checks its inputs, so a NaN upstream is reported whichever controller runs.
@@ -17,9 +17,7 @@ impl JointController for OpenLoop {
         measurement_rad: &[f64; LEG_COUNT],
         prior_output_rad: &[f64; LEG_COUNT],
     ) -> Result<(), ControlFault> {
-        check_signal(setpoint_rad, Signal::Setpoint)?;
-        check_signal(measurement_rad, Signal::Measurement)?;
-        check_signal(prior_output_rad, Signal::PriorOutput)
+        check_reset_inputs(setpoint_rad, measurement_rad, prior_output_rad)
     }
 
     fn update(
@@ -28,9 +26,7 @@ impl JointController for OpenLoop {
         setpoint_rad: &[f64; LEG_COUNT],
         measurement_rad: &[f64; LEG_COUNT],
     ) -> Result<[f64; LEG_COUNT], ControlFault> {
-        check_time_step(dt_s)?;
-        check_signal(setpoint_rad, Signal::Setpoint)?;
-        check_signal(measurement_rad, Signal::Measurement)?;
+        check_update_inputs(dt_s, setpoint_rad, measurement_rad)?;
         Ok([0.0; LEG_COUNT])
     }
 

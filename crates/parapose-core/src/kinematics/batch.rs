@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 
 use super::feasibility::{assess_pose, PoseAssessment};
-use super::fk::{forward_kinematics, FkFailure, FkOptions, FkStatus};
+use super::fk::{forward_kinematics, FkFailure, FkOptions, FkSolution, FkStatus};
 use super::ik::{inverse_kinematics, IkSolution};
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
@@ -72,6 +72,23 @@ pub struct FkBatchSample {
     pub status: FkStatus,
 }
 
+impl FkBatchSample {
+    /// The sample of one FK solve: its pose and Newton steps, or a NaN pose with the failure's
+    /// steps and status.
+    pub fn from_result(result: &Result<FkSolution, FkFailure>) -> Self {
+        match result {
+            Ok(solution) => FkBatchSample {
+                pose: solution.pose.to_array(),
+                iterations: solution.iterations,
+                status: FkStatus::Converged,
+            },
+            Err(failure) => {
+                FkBatchSample { pose: [f64::NAN; 6], iterations: failure.iterations, status: failure.status }
+            }
+        }
+    }
+}
+
 impl Default for FkBatchSample {
     fn default() -> Self {
         Self { pose: [f64::NAN; 6], iterations: 0, status: FkStatus::NotConverged }
@@ -109,16 +126,7 @@ fn solve_samples(
                 break;
             }
         }
-        *sample = match result {
-            Ok(solution) => FkBatchSample {
-                pose: solution.pose.to_array(),
-                iterations: solution.iterations,
-                status: FkStatus::Converged,
-            },
-            Err(failure) => {
-                FkBatchSample { pose: [f64::NAN; 6], iterations: failure.iterations, status: failure.status }
-            }
-        };
+        *sample = FkBatchSample::from_result(&result);
         if mode == FkBatchMode::Chained {
             previous = match result {
                 Ok(solution) => [Some(solution.pose), previous[0], previous[1]],

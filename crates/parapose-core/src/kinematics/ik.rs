@@ -86,6 +86,12 @@ pub fn wrap_angle(angle_rad: f64) -> f64 {
     if angle_rad.abs() < 3.0 {
         return angle_rad;
     }
+    wrap_by_formula(angle_rad)
+}
+
+/// `a − 2π floor((a + π)/2π)`, rad: [`wrap_angle`] without its shortcut for `|a| < 3`.
+#[inline]
+fn wrap_by_formula(angle_rad: f64) -> f64 {
     let two_pi = std::f64::consts::TAU;
     let wrapped = angle_rad - two_pi * ((angle_rad + std::f64::consts::PI) / two_pi).floor();
     // `floor` maps exactly π to −π; keep the half-open interval (−π, π].
@@ -214,17 +220,6 @@ mod tests {
             let expected = wrap_angle(phi - leg.theta0_rad);
             let solved = solve_leg(leg, &a).angle_rad;
             assert!((solved - expected).abs() < 1e-14, "{solved} vs {expected}");
-        }
-    }
-
-    /// The formula of [`wrap_angle`] without its shortcut for `|a| < 3`.
-    fn wrap_by_formula(angle_rad: f64) -> f64 {
-        let two_pi = std::f64::consts::TAU;
-        let wrapped = angle_rad - two_pi * ((angle_rad + std::f64::consts::PI) / two_pi).floor();
-        if wrapped <= -std::f64::consts::PI {
-            wrapped + two_pi
-        } else {
-            wrapped
         }
     }
 

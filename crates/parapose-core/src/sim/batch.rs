@@ -2,10 +2,10 @@
 
 use rayon::prelude::*;
 
-use crate::sim_error::SimError;
 use super::simulator::Simulation;
 use super::summary::RunSummary;
 use super::variant::Variant;
+use crate::sim_error::SimError;
 
 /// Run every variant of `simulation` (no signals recorded, so lags are NaN) on rayon's global
 /// pool (all cores), in any order; result `i` is variant `i`'s. Each run is independent and

@@ -2,13 +2,13 @@
 //! actuators: time step, pose feedback, noise, disturbances, seeds, stop limits, metrics.
 
 use super::disturbance::PoseStep;
-use crate::sim_error::{check, check_range, SimError};
 use super::noise::MeasurementNoise;
 use super::tracker::TrackerParams;
 use crate::estimator::EstimatorSpec;
 use crate::kinematics::FkOptions;
 use crate::metrics::MetricsOptions;
 use crate::ranges::{FK_ITERATIONS, LOOP_PERIOD_S};
+use crate::sim_error::{check, check_range, SimError};
 
 /// Default simulation step, s (1 kHz).
 pub const DEFAULT_DT_S: f64 = 1e-3;

@@ -55,10 +55,10 @@ mod summary;
 mod tracker;
 mod variant;
 
+pub use crate::sim_error::SimError;
 pub use batch::simulate_batch;
 pub use config::{PoseFeedback, SimConfig, StopLimits, DEFAULT_DT_S};
 pub use disturbance::{thesis_disturbance, PoseStep};
-pub use crate::sim_error::SimError;
 pub use noise::MeasurementNoise;
 pub use plant::{MotorSource, PlantActuators};
 pub use signals::{Signals, SignalsMut};

@@ -2,8 +2,8 @@
 
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::sim_error::{check, SimError};
 use crate::actuator::ActuatorRng;
+use crate::sim_error::{check, SimError};
 
 /// Gaussian noise added to the pose estimate at every simulation step, independently per axis.
 /// Zero standard deviations mean no noise (and no random draw).

@@ -1,7 +1,7 @@
 //! Recorded signals of a run: caller-provided buffers ([`SignalsMut`]) or owned ones ([`Signals`]).
 
-use crate::sim_error::SimError;
 use crate::model::LEG_COUNT;
+use crate::sim_error::SimError;
 
 /// Borrowed buffers to record a run into, one row per trajectory sample (`N + 1` rows each).
 /// Row `k` is written when sample `k` completes; rows from

@@ -2,7 +2,6 @@
 
 use super::config::{PoseFeedback, SimConfig};
 use super::disturbance::DisturbanceSchedule;
-use crate::sim_error::SimError;
 use super::plant::PlantActuators;
 use super::signals::{Signals, SignalsMut};
 use super::status::{Divergence, RunStatus};
@@ -17,6 +16,7 @@ use crate::metrics::{pose_error, MetricsAccumulator, AXIS_COUNT};
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
 use crate::ranges::MAX_SIMULATION_SAMPLES;
+use crate::sim_error::SimError;
 
 /// Random stream of the simulation seed used by the measurement noise (0 and 1 are the
 /// tracker's).

@@ -7,9 +7,9 @@ use std::collections::VecDeque;
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::sim_error::{check, check_range, SimError};
 use crate::actuator::{stream_rng, ActuatorRng};
 use crate::ranges::{TRACKER_LATENCY_S, TRACKER_RATE_HZ};
+use crate::sim_error::{check, check_range, SimError};
 
 /// Position resolution of the thesis's ASCII wire format: mm with 4 decimals, m.
 pub const WIRE_POSITION_STEP_M: f64 = 1e-7;
