@@ -25,7 +25,13 @@ CRATES = ROOT / "crates"
 MAX_LINES = 600
 
 # Files over MAX_LINES that are one concept, with the reason each is not split.
-LONG_FILES_ALLOWED: dict[str, str] = {}
+LONG_FILES_ALLOWED: dict[str, str] = {
+    "crates/parapose-core/tests/kinematics_properties.rs": (
+        "one concept: the property tests of the kinematics (IK, FK, Jacobians, batch paths, thesis "
+        "trajectories) over one sampling of the thesis workspace, whose strategies, tolerances and "
+        "helpers every section shares"
+    ),
+}
 
 _IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
 _PATH_PREFIX = re.compile(rf"\b(?:crate|super|self)(?:\s*::\s*{_IDENT})+")
