@@ -114,8 +114,10 @@ impl ActuatorSet {
 
     /// Prepare every actuator's step with `prepare(actuator, index)`; when all six succeed,
     /// commit them and return the new measured angles, rad. On the first fault in index order
-    /// (tagged with the actuator's index) nothing changes.
-    #[inline]
+    /// (tagged with the actuator's index) nothing changes. Inlined into both steps so that each
+    /// keeps its prepare inlined too, as when the loop was written out in each (the simulator's
+    /// hot path: callgrind counts the same instructions).
+    #[inline(always)]
     fn step_each(
         &mut self,
         prepare: impl Fn(&Actuator, usize) -> Result<PendingStep, ActuatorFault>,
