@@ -112,10 +112,7 @@ def expand_use_tree(tree: str) -> list[tuple[list[str], str | None]]:
         if segments and segments[-1] == "*":
             results.append((prefix + segments[:-1], None))
             return
-        if segments and segments[-1] == "self":
-            path = prefix + segments[:-1]
-        else:
-            path = prefix + segments
+        path = prefix + segments[:-1] if segments and segments[-1] == "self" else prefix + segments
         if path:
             results.append((path, alias if alias and alias != "_" else path[-1]))
 
@@ -153,7 +150,7 @@ def _split_inline_modules(text: str) -> list[tuple[tuple[str, ...], int, str]]:
             outside.append("\n" * body[m.start() : j].count("\n"))
             if not _is_test_only(body, m.start()):
                 inner_line = first_line + body[: m.end()].count("\n")
-                cut(rel + (m.group(1),), body[m.end() : j - 1], inner_line)
+                cut((*rel, m.group(1)), body[m.end() : j - 1], inner_line)
             pos = j
         outside.append(body[pos:])
         pieces.append((rel, first_line, "".join(outside)))
@@ -172,10 +169,7 @@ def load_crate(src: Path) -> dict[tuple[str, ...], Module]:
             mod = modules.setdefault(path + rel, Module(path + rel, file))
             mod.code.append((line, code))
         # Child files: `a/b.rs` or `a/b/mod.rs` next to `a.rs` / `a/mod.rs` / `lib.rs`.
-        if file.name in ("lib.rs", "main.rs", "mod.rs"):
-            child_dir = file.parent
-        else:
-            child_dir = file.parent / file.stem
+        child_dir = file.parent if file.name in ("lib.rs", "main.rs", "mod.rs") else file.parent / file.stem
         outside_code = "".join(code for rel, _, code in _split_inline_modules(text) if rel == ())
         for m in _FILE_MOD.finditer(outside_code):
             if _is_test_only(outside_code, m.start()):
@@ -183,7 +177,7 @@ def load_crate(src: Path) -> dict[tuple[str, ...], Module]:
             name = m.group(1)
             for candidate in (child_dir / f"{name}.rs", child_dir / name / "mod.rs"):
                 if candidate.exists():
-                    load(path + (name,), candidate)
+                    load((*path, name), candidate)
                     break
 
     load((), src / "lib.rs")
@@ -227,7 +221,7 @@ class Resolver:
 
     def _child_path(self, mod: Module, segments: list[str]) -> list[str] | None:
         """A 2018-edition path that starts at a child module (`use pid::Pid` in `control`)."""
-        if segments and mod.path + (segments[0],) in self.modules:
+        if segments and (*mod.path, segments[0]) in self.modules:
             return list(mod.path) + segments
         return None
 
@@ -252,15 +246,13 @@ def sibling_edges(src: Path) -> dict[tuple[tuple[str, ...], tuple[str, ...]], st
             for tree in _USE.findall(code):
                 for segments, name in expand_use_tree(tree):
                     target = _absolute(mod.path, segments, None)
-                    if target is None and segments and mod.path + (segments[0],) in modules:
+                    if target is None and segments and (*mod.path, segments[0]) in modules:
                         target = list(mod.path) + segments
                     if target is not None and name is not None and tuple(target) in modules:
                         mod.aliases[name] = target
     resolver = Resolver(modules)
     alias_pattern = {
-        path: re.compile(
-            rf"(?<![A-Za-z0-9_:])({'|'.join(map(re.escape, mod.aliases))})(?:\s*::\s*{_IDENT})*"
-        )
+        path: re.compile(rf"(?<![A-Za-z0-9_:])({'|'.join(map(re.escape, mod.aliases))})(?:\s*::\s*{_IDENT})*")
         if mod.aliases
         else None
         for path, mod in modules.items()
@@ -401,7 +393,7 @@ def test_the_guard_sees_a_cycle(tmp_path):
     cycles = find_cycles(sibling_edges(src))
     assert cycles == [[("a",), ("b",)]]
     (src / "b.rs").write_text(
-        "pub struct Other;\nconst S: &str = \"crate::a::Thing\";\n"
+        'pub struct Other;\nconst S: &str = "crate::a::Thing";\n'
         "#[cfg(test)]\nmod tests {\n    use crate::a::Thing;\n}\n"
     )
     assert find_cycles(sibling_edges(src)) == []
