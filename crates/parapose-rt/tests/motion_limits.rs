@@ -12,7 +12,8 @@
 
 use parapose_core::actuator::MotorModel;
 use parapose_core::control::structure::ControlStructure;
-use parapose_core::control::{controller_preset, model_based_preset, preset_estimator};
+use parapose_core::control::{controller_preset, model_based_preset};
+use parapose_core::estimator::preset_estimator;
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_rt::{

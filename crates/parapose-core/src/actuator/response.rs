@@ -9,8 +9,9 @@
 //! noise-free one (no sensor model). On an error the output buffers hold unspecified values.
 
 use super::error::{check_time_step, ActuatorError};
-use super::motor::{MotorModel, MotorState};
+use super::motor::MotorModel;
 use super::servo::{Servo, ServoParams};
+use super::state::MotorState;
 use crate::ranges::{MAX_RESPONSE_STEPS, RESPONSE_SUBSTEPS};
 
 /// The sampling of a response: sample period and integration substeps per sample.

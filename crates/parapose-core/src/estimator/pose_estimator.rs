@@ -8,7 +8,7 @@ use super::smoother::ThirdOrderSmoother;
 use crate::kinematics::{forward_kinematics, FkFailure, FkOptions};
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
-use crate::sim::error::{check, SimError};
+use crate::sim_error::{check, SimError};
 
 /// Samples of angle poses kept for latency compensation: a tracker sample captured up to this
 /// many samples ago (1.024 s at 1 kHz) is matched to the angle pose of its capture time.
@@ -308,6 +308,13 @@ impl PoseEstimator {
     pub fn stats(&self) -> EstimatorStats {
         self.stats
     }
+}
+
+/// The pose estimator a preset runs with, `None` for the presets that close on the pose
+/// feedback: `parapose-cascade` takes [`EstimatorSpec::default`] (the joint controller is
+/// [`model_based_preset`](crate::control::model_based_preset)'s).
+pub fn preset_estimator(name: &str) -> Option<EstimatorSpec> {
+    (name == "parapose-cascade").then(EstimatorSpec::default)
 }
 
 #[cfg(test)]

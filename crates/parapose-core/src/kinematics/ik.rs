@@ -9,10 +9,6 @@ use nalgebra::Vector3;
 use crate::model::{Leg, RobotModel, LEG_COUNT};
 use crate::pose::Pose;
 
-// `fk` is a private module; this is the crate's path to the FK that returns its verifying IK
-// (the simulator reuses it as the controller's IK of the same pose).
-pub(crate) use super::fk::forward_kinematics_verified;
-
 /// Status of one leg for one pose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
@@ -112,6 +108,12 @@ pub fn wrap_angle(angle_rad: f64) -> f64 {
     if angle_rad.abs() < 3.0 {
         return angle_rad;
     }
+    wrap_by_formula(angle_rad)
+}
+
+/// `a − 2π floor((a + π)/2π)`, rad: [`wrap_angle`] without its shortcut for `|a| < 3`.
+#[inline]
+fn wrap_by_formula(angle_rad: f64) -> f64 {
     let two_pi = std::f64::consts::TAU;
     let wrapped = angle_rad - two_pi * ((angle_rad + std::f64::consts::PI) / two_pi).floor();
     // `floor` maps exactly π to −π; keep the half-open interval (−π, π].
@@ -240,17 +242,6 @@ mod tests {
             let expected = wrap_angle(phi - leg.theta0_rad);
             let solved = solve_leg(leg, &a).angle_rad;
             assert!((solved - expected).abs() < 1e-14, "{solved} vs {expected}");
-        }
-    }
-
-    /// The formula of [`wrap_angle`] without its shortcut for `|a| < 3`.
-    fn wrap_by_formula(angle_rad: f64) -> f64 {
-        let two_pi = std::f64::consts::TAU;
-        let wrapped = angle_rad - two_pi * ((angle_rad + std::f64::consts::PI) / two_pi).floor();
-        if wrapped <= -std::f64::consts::PI {
-            wrapped + two_pi
-        } else {
-            wrapped
         }
     }
 

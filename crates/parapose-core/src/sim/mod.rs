@@ -46,7 +46,6 @@
 mod batch;
 mod config;
 mod disturbance;
-pub(crate) mod error;
 mod noise;
 mod plant;
 mod signals;
@@ -54,11 +53,12 @@ mod simulator;
 mod status;
 mod summary;
 mod tracker;
+mod variant;
 
-pub use batch::{simulate_batch, Variant};
+pub use crate::sim_error::SimError;
+pub use batch::simulate_batch;
 pub use config::{PoseFeedback, SimConfig, StopLimits, DEFAULT_DT_S};
 pub use disturbance::{thesis_disturbance, PoseStep};
-pub use error::SimError;
 pub use noise::MeasurementNoise;
 pub use plant::{MotorSource, PlantActuators};
 pub use signals::{Signals, SignalsMut};
@@ -66,3 +66,4 @@ pub use simulator::{simulate, SimSetup, Simulation};
 pub use status::{Divergence, RunStatus, StatusCode};
 pub use summary::RunSummary;
 pub use tracker::{Tracker, TrackerParams, TrackerStats, WIRE_ANGLE_STEP_RAD, WIRE_POSITION_STEP_M};
+pub use variant::Variant;

@@ -1,24 +1,23 @@
 //! The closed loop of the digital twin, one fixed step at a time (the cascade of DESIGN.md §5–§6).
 
-use super::batch::Variant;
 use super::config::{PoseFeedback, SimConfig};
 use super::disturbance::DisturbanceSchedule;
-use super::error::SimError;
 use super::plant::PlantActuators;
 use super::signals::{Signals, SignalsMut};
 use super::status::{Divergence, RunStatus};
 use super::summary::RunSummary;
 use super::tracker::Tracker;
+use super::variant::Variant;
 use crate::actuator::{stream_rng, ActuatorSet};
 use crate::control::structure::{ControlStep, StepFault, StructureInput};
 use crate::control::{Controller, ControllerSpec};
 use crate::estimator::PoseEstimator;
-use crate::kinematics::ik::forward_kinematics_verified;
-use crate::kinematics::{inverse_kinematics, LegStatus};
+use crate::kinematics::{forward_kinematics_verified, inverse_kinematics, LegStatus};
 use crate::metrics::{pose_error, MetricsAccumulator, AXIS_COUNT};
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
 use crate::ranges::MAX_SIMULATION_SAMPLES;
+use crate::sim_error::SimError;
 
 /// Random stream of the simulation seed used by the measurement noise (0 and 1 are the
 /// tracker's).
