@@ -331,11 +331,10 @@ def find_cycles(edges: dict[tuple[tuple[str, ...], tuple[str, ...]], str]) -> li
     return components
 
 
-_RESTRUCTURED_ELSEWHERE = pytest.mark.xfail(strict=False, reason="rt/py helper restructures these")
 CRATE_PARAMS = [
     pytest.param("parapose-core", id="parapose-core"),
-    pytest.param("parapose-rt", id="parapose-rt", marks=_RESTRUCTURED_ELSEWHERE),
-    pytest.param("parapose-py", id="parapose-py", marks=_RESTRUCTURED_ELSEWHERE),
+    pytest.param("parapose-rt", id="parapose-rt"),
+    pytest.param("parapose-py", id="parapose-py"),
 ]
 
 

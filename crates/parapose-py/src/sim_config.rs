@@ -10,9 +10,9 @@ use parapose_core::actuator::{
     DEFAULT_SIGN_EPSILON_RAD_S,
 };
 use parapose_core::control::{
-    controller_preset, model_based_preset, AntiWindup, ControllerSpec, ControllerSpecError,
-    FilterTarget, FilteredPiSpec, OutputLimits, PiGains, PidGains, PidSpec, StartMode,
-    CONTROLLER_PRESET_NAMES, MODEL_BASED_PRESET_NAMES,
+    controller_preset, model_based_preset, AntiWindup, ControllerSpec, ControllerSpecError, FilterTarget,
+    FilteredPiSpec, OutputLimits, PiGains, PidGains, PidSpec, StartMode, CONTROLLER_PRESET_NAMES,
+    MODEL_BASED_PRESET_NAMES,
 };
 use parapose_core::estimator::{preset_estimator, EstimatorSpec};
 use parapose_core::metrics::MetricsOptions;
