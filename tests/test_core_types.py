@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-import parapose.robot
+import parapose.robot.results
 import parapose.sim.metrics
 from parapose import _core  # noqa: PLC2701 - the extension itself
 
@@ -173,9 +173,9 @@ def test_stop_code_names_equal_the_stub_literal() -> None:
 
 
 def test_python_constants_are_the_core_exports() -> None:
-    assert tuple(_core.LEG_STATUS_NAMES) == parapose.robot.LEG_STATUS_NAMES
-    assert tuple(_core.FK_STATUS_NAMES) == parapose.robot.FK_STATUS_NAMES
-    assert tuple(_core.SINGULARITY_NAMES) == parapose.robot.SINGULARITY_NAMES
+    assert tuple(_core.LEG_STATUS_NAMES) == parapose.robot.results.LEG_STATUS_NAMES
+    assert tuple(_core.FK_STATUS_NAMES) == parapose.robot.results.FK_STATUS_NAMES
+    assert tuple(_core.SINGULARITY_NAMES) == parapose.robot.results.SINGULARITY_NAMES
     assert tuple(_core.AXIS_NAMES) == parapose.sim.metrics.AXES
     assert tuple(_core.METRIC_NAMES) == parapose.sim.metrics.METRICS
 

@@ -200,12 +200,7 @@ def test_batch_equals_single_runs() -> None:
         assert_metrics_equal(from_batch.metrics, single.metrics)
         assert_metrics_equal(from_batch.metrics_measured, single.metrics_measured)
         assert from_batch.time is None and math.isnan(from_batch.metrics["x"]["lag_s"])
-    text = (
-        Path(parapose.sim.scenario.__file__)
-        .with_name("scenarios")
-        .joinpath("thesis-linear-noise.toml")
-        .read_text()
-    )
+    text = (Path(parapose.__file__).parent / "scenarios" / "thesis-linear-noise.toml").read_text()
     plant_5 = Scenario.from_toml_string(text.replace("seed = 0\n\n[feedback]", "seed = 5\n\n[feedback]"))
     assert_metrics_equal(batch[3].metrics, simulate(plant_5, "thesis-pi", 1.0, 2, record=False).metrics)
 
