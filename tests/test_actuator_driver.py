@@ -25,19 +25,14 @@ from parapose.emulate.session import EmulatorSession, SessionSettings
 from parapose.errors import InvalidInputError
 from parapose.protocol import ActuatorCommand, ActuatorState
 from parapose.run import DriverSpec, RunError, load_driver, load_run_file, load_run_string, run_experiment
+from runfiles import thesis_run
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "python_actuator_driver.py"
 
-RUN = """
-[experiment]
-name = "driver"
-[robot]
-model = "thesis"
-[controller]
-use = "thesis-pi"
-[trajectory]
-thesis = "thesis-experiment"
-duration_s = 0.3
+RUN = thesis_run(
+    0.3,
+    name="driver",
+    sections="""
 [tracker]
 kind = "none"
 [loop]
@@ -46,7 +41,8 @@ rate_hz = 200
 exchange_timeout_ms = 4.5
 [safety]
 max_missed_replies = 1000
-"""
+""",
+)
 
 
 @pytest.fixture(scope="module")

@@ -20,21 +20,9 @@ from parapose.run import (
     plan_start,
     run_experiment,
 )
+from runfiles import thesis_run
 
-BASE = """
-[experiment]
-name = "t"
-[robot]
-model = "thesis"
-[controller]
-use = "thesis-pi"
-[trajectory]
-thesis = "thesis-experiment"
-duration_s = 1.0
-[tracker]
-kind = "serial"
-device = "/dev/null"
-"""
+BASE = thesis_run(1.0, sections='[tracker]\nkind = "serial"\ndevice = "/dev/null"\n')
 
 
 def test_a_valid_file_is_read_in_si_units() -> None:

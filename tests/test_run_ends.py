@@ -34,6 +34,7 @@ from parapose.run import load_run_file
 from parapose.run.log import RunLog, read_run_log
 from parapose.run.mcap_records import log_is_finalised
 from parapose.run.runner import find_unfinished_logs
+from runfiles import thesis_run
 from test_run_faults import AtTime, check_log, faulty_run_file, run_with_status
 
 _DRIVER = '''
@@ -59,16 +60,10 @@ class AtHome:
 def _driver_run_file(tmp_path: Path, rate_hz: float, duration_s: float = 10.0) -> Path:
     """A run of ``duration_s`` on a Python driver (no emulators, no tracker) at ``rate_hz``."""
     (tmp_path / "athome.py").write_text(_DRIVER, encoding="utf-8")
-    text = f"""
-[experiment]
-name = "ends"
-[robot]
-model = "thesis"
-[controller]
-use = "thesis-pi"
-[trajectory]
-thesis = "thesis-experiment"
-duration_s = {duration_s}
+    text = thesis_run(
+        duration_s,
+        name="ends",
+        sections=f"""
 [tracker]
 kind = "none"
 [actuators]
@@ -78,7 +73,8 @@ driver = "athome.py:AtHome"
 realtime = false
 rate_hz = {rate_hz}
 exchange_timeout_ms = {0.5e3 / rate_hz}
-"""
+""",
+    )
     path = tmp_path / "run.toml"
     path.write_text(text, encoding="utf-8")
     return path

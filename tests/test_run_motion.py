@@ -11,22 +11,19 @@ import pytest
 
 from parapose import Robot
 from parapose.run import load_run_string, run_experiment
+from runfiles import thesis_run
 
-BASE = """
-[robot]
-model = "thesis"
-[controller]
-use = "thesis-pi"
-[trajectory]
-thesis = "thesis-experiment"
-duration_s = 0.5
+BASE = thesis_run(
+    0.5,
+    sections="""
 [tracker]
 kind = "none"
 [loop]
 realtime = false
 [safety]
 max_missed_replies = 50
-"""
+""",
+)
 
 
 class _FollowingRobot:
