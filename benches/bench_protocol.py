@@ -4,7 +4,7 @@ Run ``python benches/bench_protocol.py [--quick] [--json PATH]``. Everything run
 
 1. ASCII tracker frames: a stream of 2000 frames (random poses of the default bounds), clean and
    with every 20th frame truncated to 40 bytes, decoded by ``parapose.protocol.CtrackDecoder.feed``
-   in 4 KiB chunks, and by the decoder a Python user would write from DESIGN.md §8: a regular
+   in 4 KiB chunks, and by the decoder a Python user would write from docs/design.md §8: a regular
    expression for the header and six 10-character lines, ``float()`` per field, mm → m, the
    bounds check (it handles one buffer, not a stream split across reads). Both must find the same
    frames; the figure is ns per frame.

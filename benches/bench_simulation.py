@@ -8,7 +8,7 @@ process:
 
 1. parapose: ``parapose._core.simulate`` of the 10 s run (no signals recorded): time per run and
    the real-time factor (simulated seconds per wall second; the target is >= 500x on one core).
-2. The same closed loop written in NumPy, as a Python user would write it from DESIGN.md §3–§6:
+2. The same closed loop written in NumPy, as a Python user would write it from docs/design.md §3–§6:
    feedforward ``theta_ff = IK(setpoint)`` precomputed (vectorised NumPy IK of
    ``tests/reference_closure.py``, an independent re-derivation of the kinematics); per 1 ms sample
    the IK of the true pose (the controller's measurement, also the FK's verification), the joint

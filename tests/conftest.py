@@ -7,7 +7,7 @@ from hypothesis import HealthCheck, settings
 
 import parapose
 
-# Deterministic property tests: the same examples on every run and machine (DESIGN.md §10, fixed
+# Deterministic property tests: the same examples on every run and machine (docs/design.md §10, fixed
 # seeds) and no example database; no per-example deadline, so that a slow CI machine cannot turn a
 # pass into a flaky failure.
 settings.register_profile(

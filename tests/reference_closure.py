@@ -1,11 +1,11 @@
-"""An independent NumPy reference of the 6-RSS kinematics, written from DESIGN.md §3.
+"""An independent NumPy reference of the 6-RSS kinematics, written from docs/design.md §3.
 
 Nothing here calls parapose: the geometry of the ``thesis`` preset is typed in from the table of
-DESIGN.md §3, and the closure equations, the closed-form IK and the closure Jacobian are
+docs/design.md §3, and the closure equations, the closed-form IK and the closure Jacobian are
 re-derived from the equations there. The tests compare parapose against it, and
 ``benches/bench_kinematics.py`` times it as "what a NumPy/SciPy user would write".
 
-Conventions (DESIGN.md §2, §3), SI units:
+Conventions (docs/design.md §2, §3), SI units:
 
 - pose ``(x, y, z, alpha, beta, gamma)``: m and rad, ``R = Rz(gamma) Ry(beta) Rx(alpha)``;
 - ``T_i(theta_i) = B_i + L_z u_i + L_BT (cos(theta_i + theta0_i) e1_i + sin(theta_i + theta0_i) e2_i)``
@@ -39,7 +39,7 @@ __all__ = [
     "rotation",
 ]
 
-# DESIGN.md §3, preset `thesis`: B_i x, B_i y, a_i x, a_i y (mm), theta0_i (deg); z = 0.
+# docs/design.md §3, preset `thesis`: B_i x, B_i y, a_i x, a_i y (mm), theta0_i (deg); z = 0.
 THESIS_TABLE_MM_DEG = np.array(
     [
         [147.126094542, 29.221777918, 131.467563772, 176.941500000, 21.075658897],
@@ -136,7 +136,7 @@ class Geometry:
 
     @classmethod
     def thesis(cls) -> Geometry:
-        """The ``thesis`` preset, typed in from DESIGN.md §3 (mm and deg converted to SI here)."""
+        """The ``thesis`` preset, typed in from docs/design.md §3 (mm and deg converted to SI here)."""
         table = THESIS_TABLE_MM_DEG
         zeros = np.zeros((6, 1))
         return cls.build(

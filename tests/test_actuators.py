@@ -45,7 +45,8 @@ def relative_error(ours: np.ndarray, reference: np.ndarray) -> float:
 
 
 def linear_plant() -> control.TransferFunction:
-    """``K / (J L s³ + (J R + b L) s² + (b R + K²) s)`` of the nominal model, typed in from DESIGN.md §4."""
+    """``K / (J L s³ + (J R + b L) s² + (b R + K²) s)`` of the nominal model, typed in from
+    docs/design.md §4."""
     K, J, b, L, R = 0.93930, 0.00619, 0.15977, 0.73001, 0.00689
     return control.tf([K], [J * L, J * R + b * L, b * R + K**2, 0.0])
 
@@ -64,7 +65,7 @@ def test_nominal_parameters_are_the_thesis_tables() -> None:
     assert NonlinearMotor.names == tuple(f"K{i}" for i in range(1, 9))
     assert Servo() == Servo(kp=8.46373, kd=0.86471, voltage_limit=10.0, derivative_filter_tau=0.01)
     assert Servo.nominal() == Servo()
-    # Round trips and the transfer function of DESIGN.md §4.
+    # Round trips and the transfer function of docs/design.md §4.
     assert LinearMotor.from_array(LinearMotor().to_array()) == LinearMotor()
     assert NonlinearMotor.from_array(NonlinearMotor().to_array()) == NonlinearMotor()
     num, den = LinearMotor().transfer_function()

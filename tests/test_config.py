@@ -34,7 +34,7 @@ else:
 
 REPO = Path(__file__).resolve().parents[1]
 
-# DESIGN.md §3, preset `thesis`: B_i x, B_i y, a_i x, a_i y (mm), theta0_i (deg).
+# docs/design.md §3, preset `thesis`: B_i x, B_i y, a_i x, a_i y (mm), theta0_i (deg).
 THESIS_TABLE = [
     (147.126094542, 29.221777918, 131.467563772, 176.941500000, 21.075658897),
     (-48.256245251, 142.025824392, 87.502052098, 202.325000000, 98.924341103),

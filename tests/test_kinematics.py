@@ -1,7 +1,7 @@
 """Kinematics of the `thesis` robot: IK, FK, Jacobians, against themselves and an independent reference.
 
 Tolerances are explicit and absolute unless said otherwise: m for positions, rad for angles.
-The independent reference is ``tests/reference_closure.py`` (NumPy, written from DESIGN.md §3).
+The independent reference is ``tests/reference_closure.py`` (NumPy, written from docs/design.md §3).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from parapose import _core  # noqa: PLC2701 - the extension itself
 DATA = Path(__file__).resolve().parent / "data"
 
 HOME_Z_M = 0.1185
-# The property-test workspace (DESIGN.md §3 thesis preset): |x|, |y| <= 25 mm, z = home ± 15 mm,
+# The property-test workspace (docs/design.md §3 thesis preset): |x|, |y| <= 25 mm, z = home ± 15 mm,
 # |alpha|, |beta|, |gamma| <= 0.06 rad. About 12 % of this box is outside the joint limits or
 # unreachable; those draws are discarded with `assume`.
 XY_M = 0.025
@@ -295,12 +295,12 @@ def test_preset_matches_design_table(thesis: parapose.Robot) -> None:
     np.testing.assert_allclose(thesis.coupler_lengths, geometry.l_at, rtol=1e-15)
     np.testing.assert_allclose(thesis.crank_offsets, geometry.l_z, rtol=1e-15)
     np.testing.assert_allclose(np.degrees(thesis.joint_limits), [[-90.0, 90.0]] * 6, rtol=1e-15)
-    # DESIGN.md §3: platform circumradius 220.435965 mm.
+    # docs/design.md §3: platform circumradius 220.435965 mm.
     assert thesis.platform_radius == pytest.approx(0.220435965, abs=1e-9)
 
 
 # ------------------------------------------------------------------------------------------------
-# The thesis trajectories (DESIGN.md §6), 1 kHz over the default durations
+# The thesis trajectories (docs/design.md §6), 1 kHz over the default durations
 
 
 @pytest.mark.parametrize("name", parapose.thesis_names())
@@ -313,7 +313,7 @@ def test_thesis_trajectory_is_feasible_and_round_trips(thesis: parapose.Robot, n
     report = thesis.check_trajectory(trajectory.poses, trajectory.times)
     assert report.feasible, str(report)
     assert report.failing_samples == 0 and report.first_failure is None
-    # DESIGN.md §3: "every trajectory of the thesis is reachable with |theta| <= 64° and condition
+    # docs/design.md §3: "every trajectory of the thesis is reachable with |theta| <= 64° and condition
     # number <= 5". Measured: max |theta| 48.4° (thesis-fk), worst condition 3.21 (experiment).
     assert report.worst_condition <= 5.0
     assert report.worst_margin > 0.1

@@ -1,6 +1,6 @@
 """The wire-format codecs of ``parapose.protocol`` against frames and datagrams written by hand.
 
-The ASCII frame is checked byte for byte against one written from DESIGN.md §8's rules; the
+The ASCII frame is checked byte for byte against one written from docs/design.md §8's rules; the
 datagrams against layouts built independently with :mod:`struct` and :func:`zlib.crc32` from the
 tables of ``docs/wire-formats.md``. The stream properties (resynchronisation, refusal of corrupted
 frames) are tested at length in the core (``crates/parapose-core/tests/protocol_props.rs``);

@@ -1,4 +1,4 @@
-"""Actuator models of the digital twin (DESIGN.md §4, thesis §3.2): the two motors and the PD servo.
+"""Actuator models of the digital twin (docs/design.md §4, thesis §3.2): the two motors and the PD servo.
 
 Parameter objects (frozen dataclasses, SI units, validated when built; the defaults are the
 thesis's identified values):

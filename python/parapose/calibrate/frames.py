@@ -1,6 +1,6 @@
 """Rigid transforms written as poses: rotation matrices, composition, inverse and pose differences.
 
-A pose ``(x, y, z, alpha, beta, gamma)`` (m, rad; ``R = Rz(gamma) Ry(beta) Rx(alpha)``, DESIGN.md §2)
+A pose ``(x, y, z, alpha, beta, gamma)`` (m, rad; ``R = Rz(gamma) Ry(beta) Rx(alpha)``, docs/design.md §2)
 is also the rigid transform ``v -> R v + p`` from the frame it describes to the frame it is given in.
 The calibration uses two of them: the pose of the robot's base frame in the tracker frame
 (``tracker``) and the pose of the tracked target in the platform frame (``target``); a measured

@@ -1,4 +1,4 @@
-"""The metrics of a run of the runtime (DESIGN.md §7), from its MCAP log: :func:`run_metrics`.
+"""The metrics of a run of the runtime (docs/design.md §7), from its MCAP log: :func:`run_metrics`.
 
 The same metrics, units and formatting as :class:`parapose.sim.result.SimulationResult` (the core's
 ``pose_metrics``: ``x, y, z`` in mm, angles in rad, ``lag_s`` in s), of the running phase (the

@@ -1,4 +1,4 @@
-"""The tracking metrics' names and units (DESIGN.md §7) and their report form, shared by the
+"""The tracking metrics' names and units (docs/design.md §7) and their report form, shared by the
 simulator's results (:mod:`parapose.sim.result`), the runs' metrics (:mod:`parapose.run.metrics`) and
 tuning.
 

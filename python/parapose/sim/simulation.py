@@ -6,7 +6,7 @@ both robots before anything moves, and runs the Rust core's simulator
 (``parapose._core.simulate``: IK of the model → controller → servo → motor (RK4) → FK of the plant
 → disturbance → tracker/noise, every step). The outcome is a :class:`SimulationResult`: the
 signals (SI), the status (a run that diverges stops there: its arrays end at the stop sample and are
-finite), and the metrics (DESIGN.md §7) against the true pose and against the measured pose.
+finite), and the metrics (docs/design.md §7) against the true pose and against the measured pose.
 
 Metric units: ``x, y, z`` in **mm** and ``alpha, beta, gamma`` in **rad** (the report units of the
 issue's JSON), for ``itae`` (mm·s² or rad·s²), ``nitae``, ``rms``, ``max_abs`` and

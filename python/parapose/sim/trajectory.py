@@ -2,7 +2,7 @@
 
 Every helper returns a :class:`Trajectory`:
 
-- :func:`thesis_trajectory` — the thesis's analytic trajectories (DESIGN.md §6);
+- :func:`thesis_trajectory` — the thesis's analytic trajectories (docs/design.md §6);
 - :func:`load_trajectory_csv` — a pose CSV file with a ``t_s`` column (format:
   :mod:`parapose.files.posecsv`; units in the header), optionally resampled to a fixed rate;
 - :func:`jerk_limited_move` — a time-optimal point-to-point move from rest to rest under per-axis
@@ -186,7 +186,7 @@ def _rate(rate_hz: float) -> float:
 
 
 def thesis_names() -> list[str]:
-    """Names of the thesis trajectories (DESIGN.md §6)."""
+    """Names of the thesis trajectories (docs/design.md §6)."""
     return list(_core.thesis_trajectory_names())
 
 
