@@ -26,9 +26,18 @@ PACKAGE = ROOT / "python" / "parapose"
 
 MAX_LINES = 600
 LONG_FILES_ALLOWED: dict[str, str] = {
-    # path relative to python/parapose → why it is one concept that does not split
+    "python/parapose/_core.pyi": "the extension's whole Python surface in one stub, as stubtest checks it "
+    "against the build: a function, class or TypedDict per name, nothing else",
 }
-"""Files over ``MAX_LINES`` allowed, each with its reason (the files helper's readers extend it)."""
+"""Files over ``MAX_LINES`` allowed (path relative to the repository), each with its reason."""
+CHECKED_FOR_LENGTH = (
+    *PACKAGE.rglob("*.py"),
+    *PACKAGE.rglob("*.pyi"),
+    *(ROOT / "tests").rglob("*.py"),
+    *(ROOT / "benches").glob("*.py"),
+    *(ROOT / "examples").glob("*.py"),
+)
+"""The Python files the line limit applies to: the package, its stub, the tests, benches and examples."""
 
 
 @dataclass(frozen=True)
@@ -210,8 +219,8 @@ def test_no_private_name_is_imported_from_another_module() -> None:
 
 def test_no_file_is_over_the_line_limit_unless_allowed() -> None:
     too_long = {}
-    for path in sorted(PACKAGE.rglob("*.py")):
-        key = path.relative_to(PACKAGE).as_posix()
+    for path in sorted(CHECKED_FOR_LENGTH):
+        key = path.relative_to(ROOT).as_posix()
         lines = len(path.read_text(encoding="utf-8").splitlines())
         if lines > MAX_LINES and key not in LONG_FILES_ALLOWED:
             too_long[key] = lines
@@ -220,7 +229,7 @@ def test_no_file_is_over_the_line_limit_unless_allowed() -> None:
 
 def test_the_allow_list_names_only_long_files() -> None:
     for key, reason in LONG_FILES_ALLOWED.items():
-        path = PACKAGE / key
+        path = ROOT / key
         assert path.is_file(), key
         assert reason.strip(), key
         assert len(path.read_text(encoding="utf-8").splitlines()) > MAX_LINES, key
