@@ -70,7 +70,9 @@ def test_a_run_reports_the_derived_limits_and_its_peaks(tmp_path) -> None:
     # Derived: 3 × the trajectory's peak joint speed + 0.35 rad a period (1 kHz).
     assert 350.0 < motion["max_setpoint_rate_rad_s"] < 360.0
     assert 0.07 <= motion["max_oscillation_rad"] < 0.08
-    assert 0.0 < motion["peak_setpoint_rate_rad_s"] < 5.0
+    # The peak is the trajectory's own joint speed (1-3 rad/s) plus what the controller adds; on a
+    # loaded machine missed replies step the PI's setpoint (8 rad/s seen), still far below the limit.
+    assert 0.0 < motion["peak_setpoint_rate_rad_s"] < 0.1 * motion["max_setpoint_rate_rad_s"]
     assert 0 <= motion["peak_setpoint_rate_joint"] < 6
     assert motion["peak_oscillation_rad"] < motion["max_oscillation_rad"]
 
