@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -34,24 +35,18 @@ from typing import Any
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
 from benchutil import machine, median_seconds
 from parapose import _core  # noqa: PLC2701 - the extension itself
 from parapose.emulate.session import EmulatorSession, SessionSettings
 from parapose.protocol import ActuatorCommand, ActuatorState
 from parapose.run import DriverSpec, RunError, load_driver, load_run_string, run_experiment
+from runfiles import thesis_run
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "python_actuator_driver.py"
 
-RUN = """
-[experiment]
-name = "bench-actuator-driver"
-[robot]
-model = "thesis"
-[controller]
-use = "thesis-pi"
-[trajectory]
-thesis = "thesis-experiment"
-duration_s = {duration_s}
+SECTIONS = """
 [tracker]
 kind = "udp"
 bind = "{tracker_bind}"
@@ -60,6 +55,7 @@ max_missed_replies = {max_missed_replies}
 [actuators]
 {actuators}
 """
+"""What the bench's run adds to the thesis experiment (``tests/runfiles.thesis_run``)."""
 
 DRIVERS = ("built-in", "python")
 
@@ -85,12 +81,12 @@ def run_text(driver: str, duration_s: float, session: EmulatorSession, max_misse
             f'kind = "python"\ndriver = "{EXAMPLE}:UdpActuatorDriver"\n'
             f'[actuators.options]\nrobot = "{robot}"\nbind = "127.0.0.1:0"'
         )
-    return RUN.format(
-        duration_s=duration_s,
+    sections = SECTIONS.format(
         tracker_bind=session.tracker_driver()["bind"],
         max_missed_replies=max_missed_replies,
         actuators=actuators,
     )
+    return thesis_run(duration_s, name="bench-actuator-driver", sections=sections)
 
 
 _ATTEMPTS = 3

@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import parapose
 import reference_closure as ref
-from benchutil import machine, median_seconds
+from benchutil import median_seconds, print_machine
 from parapose import _core  # noqa: PLC2701 - the extension itself
 
 # Targets the project states (README/brief); printed beside the measurements, never adjusted.
@@ -319,14 +319,7 @@ def main(argv: list[str] | None = None) -> int:
 
     robot = parapose.Robot.preset("thesis")
     geometry = ref.Geometry.thesis()
-    info = machine()
-    print("parapose kinematics benchmark" + (" (--quick)" if args.quick else ""))
-    print(f"machine: {info['cpu']}, nproc {info['nproc']} (usable {info['usable_cpus']}), {info['platform']}")
-    print(
-        f"python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, parapose {info['parapose']}"
-    )
-    print(f"numpy BLAS: {info['blas']}")
-    print(f"load average at start (1, 5, 15 min): {info['load_average_1_5_15']}")
+    info = print_machine("parapose kinematics benchmark", args.quick, cpu=True, scipy=True)
     print(f"settings: {settings}")
     print("Figures are medians of repeated runs (after a warm-up) of wall time; machine noise applies.")
     print("'ratio' is the baseline's time over this row's (higher = faster than the baseline).\n")

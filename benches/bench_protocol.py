@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from benchutil import machine, median_seconds
+from benchutil import median_seconds, print_machine
 from parapose import _core  # noqa: PLC2701 - the extension itself
 from parapose.protocol import CtrackDecoder, CtrackEncoder, PoseBounds, PoseDatagram
 
@@ -90,11 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     repeats = 5 if args.quick else 15
 
-    info = machine()
-    print("parapose wire-format codec benchmark" + (" (--quick)" if args.quick else ""))
-    print(f"machine: nproc {info['nproc']} (usable {info['usable_cpus']}), {info['platform']}")
-    print(f"python {info['python']}, numpy {info['numpy']}, parapose {info['parapose']}")
-    print(f"load average at start (1, 5, 15 min): {info['load_average_1_5_15']}")
+    info = print_machine("parapose wire-format codec benchmark", args.quick)
     print("Figures are medians of repeated runs (after a warm-up) of wall time; machine noise applies.\n")
 
     rng = np.random.default_rng(5)

@@ -64,7 +64,7 @@ from scipy.integrate import solve_ivp
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import reference_closure as ref
-from benchutil import machine, median_seconds
+from benchutil import median_seconds, print_machine
 from parapose import _core, simulate  # noqa: PLC2701 - the extension itself
 from parapose.sim.controller_file import ControllerConfig
 
@@ -295,13 +295,7 @@ def main(argv: list[str] | None = None) -> int:
     batch_repeats = 3 if args.quick else 5
     numpy_repeats = 1 if args.quick else 3
 
-    info = machine()
-    print("parapose closed-loop simulation benchmark" + (" (--quick)" if args.quick else ""))
-    print(f"machine: nproc {info['nproc']} (usable {info['usable_cpus']}), {info['platform']}")
-    print(
-        f"python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, parapose {info['parapose']}"
-    )
-    print(f"load average at start (1, 5, 15 min): {info['load_average_1_5_15']}")
+    info = print_machine("parapose closed-loop simulation benchmark", args.quick, scipy=True)
     print(f"scenario: {TRAJECTORY}, thesis-ga-pid, actuators {ACTUATORS}, dt {DT_S * 1e3:g} ms")
     print("Figures are medians of repeated runs (after a warm-up) of wall time; machine noise applies.\n")
 

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from benchutil import machine, median_seconds
+from benchutil import median_seconds, print_machine
 from parapose.sim.scenario import load_scenario
 from parapose.sim.simulation import simulate
 from parapose.tune.space import gain_space
@@ -61,11 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     repeats = 3 if args.quick else 7
 
-    info = machine()
-    print("parapose tune: one generation's evaluation, batch vs loop" + (" (--quick)" if args.quick else ""))
-    print(f"machine: nproc {info['nproc']} (usable {info['usable_cpus']}), {info['platform']}")
-    print(f"python {info['python']}, numpy {info['numpy']}, parapose {info['parapose']}")
-    print(f"load average at start (1, 5, 15 min): {info['load_average_1_5_15']}")
+    info = print_machine("parapose tune: one generation's evaluation, batch vs loop", args.quick)
     print(f"scenario {SCENARIO}, population {args.population}, medians of {repeats} runs after a warm-up\n")
 
     scenario = load_scenario(SCENARIO)

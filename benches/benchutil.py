@@ -56,3 +56,19 @@ def machine() -> dict[str, Any]:
     except ImportError:
         info["blas"] = "skipped (threadpoolctl not installed)"
     return info
+
+
+def print_machine(title: str, quick: bool, *, cpu: bool = False, scipy: bool = False) -> dict[str, Any]:
+    """Print a bench's heading (``title``, `` (--quick)`` when ``quick``) and the :func:`machine` it
+    runs on: CPUs and platform, versions, load average; with ``cpu`` the CPU model and the BLAS too,
+    with ``scipy`` SciPy's version. Returns the :func:`machine` description, for the JSON."""
+    info = machine()
+    print(title + (" (--quick)" if quick else ""))
+    model = f"{info['cpu']}, " if cpu else ""
+    print(f"machine: {model}nproc {info['nproc']} (usable {info['usable_cpus']}), {info['platform']}")
+    versions = f"numpy {info['numpy']}, " + (f"scipy {info['scipy']}, " if scipy else "")
+    print(f"python {info['python']}, {versions}parapose {info['parapose']}")
+    if cpu:
+        print(f"numpy BLAS: {info['blas']}")
+    print(f"load average at start (1, 5, 15 min): {info['load_average_1_5_15']}")
+    return info
