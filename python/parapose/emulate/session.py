@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import IO, Any, Literal
 
 from ..errors import ParaposeError
+from .tracker import TrackerEmulatorConfig
 
 __all__ = ["EmulatorSession", "EmulatorSessionError", "SessionSettings"]
 
@@ -49,7 +50,9 @@ class SessionSettings:
     tracker : {"pty", "udp"}
         ASCII frames on a pseudo-terminal, or pose datagrams over UDP.
     tracker_rate_hz, tracker_latency_s, noise_position_m, noise_angle_rad, dropout, tracker_seed
-        The tracker emulator's settings (thesis: 29 Hz, 35 ms, 0.03 mm, 0.05 mrad, 0).
+        The tracker emulator's settings; the defaults are
+        :class:`~parapose.emulate.tracker.TrackerEmulatorConfig`'s (thesis: 29 Hz, 35 ms, 0.03 mm,
+        0.05 mrad, 0).
     watchdog_s : float
         The robot emulator's command watchdog, s.
     record_truth : path-like or None
@@ -62,12 +65,12 @@ class SessionSettings:
     scenario: str = "thesis-experiment"
     robot_seed: int | None = None
     tracker: Literal["pty", "udp"] = "pty"
-    tracker_rate_hz: float = 29.0
-    tracker_latency_s: float = 0.035
-    noise_position_m: float = 0.03e-3
-    noise_angle_rad: float = 0.05e-3
-    dropout: float = 0.0
-    tracker_seed: int = 0
+    tracker_rate_hz: float = TrackerEmulatorConfig.rate_hz
+    tracker_latency_s: float = TrackerEmulatorConfig.latency_s
+    noise_position_m: float = TrackerEmulatorConfig.position_sigma_m
+    noise_angle_rad: float = TrackerEmulatorConfig.angle_sigma_rad
+    dropout: float = TrackerEmulatorConfig.dropout
+    tracker_seed: int = TrackerEmulatorConfig.seed
     watchdog_s: float = 0.1
     record_truth: str | os.PathLike[str] | None = None
     realtime: bool = True
