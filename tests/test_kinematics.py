@@ -256,29 +256,6 @@ def test_fk_at_zero_angles_is_home(thesis: parapose.Robot) -> None:
 # The preset
 
 
-GEOMETRY = (
-    "base_joints",
-    "platform_joints",
-    "crank_axes",
-    "crank_references",
-    "crank_lengths",
-    "coupler_lengths",
-    "crank_offsets",
-    "theta0",
-    "joint_limits",
-    "ik_branch",
-    "home",
-)
-
-
-@pytest.mark.parametrize("name", GEOMETRY)
-def test_toml_preset_equals_builtin_core_preset(thesis: parapose.Robot, name: str) -> None:
-    builtin = _core.RobotModel.builtin_thesis()
-    mine, theirs = np.asarray(getattr(thesis, name)), np.asarray(getattr(builtin, name))
-    assert mine.shape == theirs.shape and mine.dtype == theirs.dtype
-    np.testing.assert_allclose(mine, theirs, rtol=1e-15, atol=0.0)
-
-
 def test_toml_preset_equals_builtin_in_the_rest(thesis: parapose.Robot) -> None:
     builtin = _core.RobotModel.builtin_thesis()
     assert thesis.tool is None and builtin.tool is None

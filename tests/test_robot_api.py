@@ -184,21 +184,24 @@ def test_platform_points_and_crank_tips_close_the_legs(thesis: Robot) -> None:
 # Geometry properties
 
 
+GEOMETRY_SHAPES = {
+    "base_joints": (6, 3),
+    "platform_joints": (6, 3),
+    "crank_axes": (6, 3),
+    "crank_references": (6, 3),
+    "crank_lengths": (6,),
+    "coupler_lengths": (6,),
+    "crank_offsets": (6,),
+    "theta0": (6,),
+    "joint_limits": (6, 2),
+    "ik_branch": (6,),
+    "home": (6,),
+}
+"""A robot's geometry properties and their shapes (one row per leg; ``home`` is a pose)."""
+
+
 def test_geometry_properties(thesis: Robot) -> None:
-    shapes = {
-        "base_joints": (6, 3),
-        "platform_joints": (6, 3),
-        "crank_axes": (6, 3),
-        "crank_references": (6, 3),
-        "crank_lengths": (6,),
-        "coupler_lengths": (6,),
-        "crank_offsets": (6,),
-        "theta0": (6,),
-        "joint_limits": (6, 2),
-        "ik_branch": (6,),
-        "home": (6,),
-    }
-    for name, shape in shapes.items():
+    for name, shape in GEOMETRY_SHAPES.items():
         assert np.shape(getattr(thesis, name)) == shape, name
     np.testing.assert_allclose(np.linalg.norm(thesis.crank_axes, axis=1), 1.0, atol=1e-15)
     np.testing.assert_allclose(
@@ -218,6 +221,14 @@ def test_geometry_properties(thesis: Robot) -> None:
     assert "thesis" in parapose.preset_names()
 
 
+@pytest.mark.parametrize("name", GEOMETRY_SHAPES)
+def test_toml_preset_equals_builtin_core_preset(thesis: Robot, name: str) -> None:
+    builtin = _core.RobotModel.builtin_thesis()
+    mine, theirs = np.asarray(getattr(thesis, name)), np.asarray(getattr(builtin, name))
+    assert mine.shape == theirs.shape and mine.dtype == theirs.dtype
+    np.testing.assert_allclose(mine, theirs, rtol=1e-15, atol=0.0)
+
+
 def test_to_toml_round_trips(thesis: Robot, tmp_path) -> None:
     text = thesis.to_toml()
     again = Robot.from_toml_string(text, source="copy")
@@ -225,18 +236,7 @@ def test_to_toml_round_trips(thesis: Robot, tmp_path) -> None:
     path.write_text(text, encoding="utf-8")
     from_file = Robot.from_toml(path)
     for robot in (again, from_file):
-        for name in (
-            "base_joints",
-            "platform_joints",
-            "crank_axes",
-            "crank_references",
-            "crank_lengths",
-            "coupler_lengths",
-            "crank_offsets",
-            "theta0",
-            "joint_limits",
-            "home",
-        ):
+        for name in [name for name in GEOMETRY_SHAPES if name != "ik_branch"]:
             np.testing.assert_allclose(getattr(robot, name), getattr(thesis, name), rtol=1e-15, atol=1e-18)
         np.testing.assert_array_equal(robot.ik_branch, thesis.ik_branch)
         np.testing.assert_allclose(robot.ik(GOOD_POSES), thesis.ik(GOOD_POSES), rtol=0, atol=1e-14)
