@@ -271,7 +271,7 @@ class _SerialFeed:
         os.close(self.slave)
 
 
-def _corrupt(rng: random.Random, frame: bytes) -> tuple[bytes, int]:
+def _corrupt(frame: bytes, rng: random.Random) -> tuple[bytes, int]:
     """One of: random garbage, a frame cut short, a frame with one field byte replaced by a character no
     number has (not "+", "e": "  118.5e00" is a number)."""
     kind = rng.choice(("garbage", "truncated", "flipped", "none"))
@@ -288,31 +288,34 @@ def _corrupt(rng: random.Random, frame: bytes) -> tuple[bytes, int]:
 
 
 def _hold_run(
-    tmp_path: Path, feed: _SerialFeed, robot: RobotEmulator, duration_s: float = 3.0
-) -> tuple[RunResult, Robot]:
-    # The feed stops after its frames (~1 s, well before the run ends, so that the runtime reads every byte
-    # written): the stale stop is put beyond the run so that it finishes.
-    path = faulty_run_file(
-        tmp_path,
-        device=feed.device,
-        robot=robot.address,
-        trajectory=_hold_csv(tmp_path, duration_s),
-        safety=f"{_TOLERANT}\ntracker_stop_after_s = 30.0",
-    )
-    run = load_run_file(path)
-    try:
-        result = run_with_status(path, tmp_path / "out", feed.start)
-    finally:
-        feed.close()
-    return result, run.model
-
-
-def _check_tracker_samples(log: RunLog, valid_frames: int) -> None:
-    """The samples the loop read (``/tracker/pose``, when the runtime logs it): only the valid frames,
-    finite, the pose they carry."""
-    assert len(log.tracker) <= valid_frames
+    tmp_path: Path, fault: Callable[[bytes, random.Random], tuple[bytes, int]], duration_s: float = 3.0
+) -> tuple[RunResult, _SerialFeed, RunLog]:
+    """A run holding home on the robot emulator, its tracker a serial feed of 30 home frames each followed
+    by ``fault(frame, rng)``: the run finishes, and its log's tracker samples (``/tracker/pose``, when the
+    runtime logs it) are only the valid frames, finite, the pose they carry."""
+    frame = CtrackEncoder().encode(HOME_POSE)
+    feed = _SerialFeed(30, HOME_POSE, lambda rng: fault(frame, rng))
+    with RobotEmulator(bind="127.0.0.1:0") as robot:
+        # The feed stops after its frames (~1 s, well before the run ends, so that the runtime reads every
+        # byte written): the stale stop is put beyond the run so that it finishes.
+        path = faulty_run_file(
+            tmp_path,
+            device=feed.device,
+            robot=robot.address,
+            trajectory=_hold_csv(tmp_path, duration_s),
+            safety=f"{_TOLERANT}\ntracker_stop_after_s = 30.0",
+        )
+        run = load_run_file(path)
+        try:
+            result = run_with_status(path, tmp_path / "out", feed.start)
+        finally:
+            feed.close()
+    assert result.finished, result.report["stop"]
+    log = check_log(result.log_path, run.model, "finished")
+    assert len(log.tracker) <= feed.valid_frames
     assert np.isfinite(log.tracker.pose).all()
     np.testing.assert_allclose(log.tracker.pose, np.tile(HOME_POSE, (len(log.tracker), 1)), atol=1e-6)
+    return result, feed, log
 
 
 def _oracle(feed: _SerialFeed) -> CtrackDecoder:
@@ -323,11 +326,7 @@ def _oracle(feed: _SerialFeed) -> CtrackDecoder:
 
 
 def test_garbled_and_truncated_bytes_are_dropped_and_every_valid_frame_is_read(tmp_path) -> None:
-    frame = CtrackEncoder().encode(HOME_POSE)
-    feed = _SerialFeed(30, HOME_POSE, lambda rng: _corrupt(rng, frame))
-    with RobotEmulator(bind="127.0.0.1:0") as robot:
-        result, model = _hold_run(tmp_path, feed, robot)
-    assert result.finished, result.report["stop"]
+    result, feed, _ = _hold_run(tmp_path, _corrupt)
     oracle = _oracle(feed).stats
     assert feed.bad_frames > 0 and oracle.rejected_frames >= feed.bad_frames
     tracker = result.report["tracker"]
@@ -341,8 +340,6 @@ def test_garbled_and_truncated_bytes_are_dropped_and_every_valid_frame_is_read(t
         oracle.resyncs,
     )
     assert 0 < result.report["tracker_samples_used"] <= feed.valid_frames
-    log = check_log(result.log_path, model, "finished")
-    _check_tracker_samples(log, feed.valid_frames)
 
 
 def _absurd(frame: bytes, rng: random.Random) -> tuple[bytes, int]:
@@ -359,18 +356,12 @@ def _absurd(frame: bytes, rng: random.Random) -> tuple[bytes, int]:
 
 
 def test_nan_and_absurd_frames_are_refused_and_never_used(tmp_path) -> None:
-    frame = CtrackEncoder().encode(HOME_POSE)
-    feed = _SerialFeed(30, HOME_POSE, lambda rng: _absurd(frame, rng))
-    with RobotEmulator(bind="127.0.0.1:0") as robot:
-        result, model = _hold_run(tmp_path, feed, robot)
-    assert result.finished, result.report["stop"]
+    result, feed, log = _hold_run(tmp_path, _absurd)
     _oracle(feed)
     tracker = result.report["tracker"]
     assert feed.bad_frames > 0
     assert (tracker["frames"], tracker["rejected_frames"]) == (feed.valid_frames, feed.bad_frames)
     assert 0 < result.report["tracker_samples_used"] <= feed.valid_frames
-    log = check_log(result.log_path, model, "finished")
-    _check_tracker_samples(log, feed.valid_frames)
     # Nothing absurd steered the estimate: at the end it is the pose the valid frames gave (the first
     # estimates, before any frame, are the FK of the emulated robot's offset potentiometers, mm and
     # ~10 mrad away; the frames' offset corrects that).
