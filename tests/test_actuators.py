@@ -84,27 +84,21 @@ def test_nominal_parameters_are_the_thesis_tables() -> None:
     assert 6.0e-3 < NonlinearMotor().max_stable_time_step < 6.6e-3
 
 
-@pytest.mark.parametrize(
-    ("build", "code", "text"),
-    [
-        (lambda: LinearMotor(J=0.0), "non_positive", "LinearMotor.J: value is 0, must be > 0"),
-        (lambda: LinearMotor(b=-0.1), "negative", "LinearMotor.b: value is -0.1, must be >= 0"),
-        (lambda: LinearMotor(L=math.nan), "non_finite", "LinearMotor.L"),
-        (lambda: NonlinearMotor(K5=0), "non_positive", "NonlinearMotor.K5"),
-        (lambda: NonlinearMotor(sign_epsilon=0.0), "non_positive", "NonlinearMotor.sign_epsilon"),
-        (lambda: Servo(voltage_limit=0.0), "non_positive", "Servo.voltage_limit"),
-        (lambda: Servo(kd=-1.0), "negative", "Servo.kd"),
-        (lambda: Servo(derivative_filter_tau=math.inf), "non_finite", "Servo.derivative_filter_tau"),
-        (lambda: LinearMotor(K="1"), "wrong_type", "LinearMotor.K: expected a real number, got str"),
-        (lambda: Servo(kp=True), "wrong_type", "Servo.kp"),
-        (lambda: LinearMotor.from_array([1.0, 2.0]), "wrong_length", "expected 5 parameters"),
-    ],
-)
-def test_bad_parameters_name_the_field(build: object, code: str, text: str) -> None:
-    with pytest.raises(InvalidInputError) as info:
-        build()  # type: ignore[operator]
-    assert info.value.code == code
-    assert text in str(info.value)
+BAD_PARAMETERS = [
+    (lambda: LinearMotor(J=0.0), "non_positive", "LinearMotor.J: value is 0, must be > 0"),
+    (lambda: LinearMotor(b=-0.1), "negative", "LinearMotor.b: value is -0.1, must be >= 0"),
+    (lambda: LinearMotor(L=math.nan), "non_finite", "LinearMotor.L"),
+    (lambda: NonlinearMotor(K5=0), "non_positive", "NonlinearMotor.K5"),
+    (lambda: NonlinearMotor(sign_epsilon=0.0), "non_positive", "NonlinearMotor.sign_epsilon"),
+    (lambda: Servo(voltage_limit=0.0), "non_positive", "Servo.voltage_limit"),
+    (lambda: Servo(kd=-1.0), "negative", "Servo.kd"),
+    (lambda: Servo(derivative_filter_tau=math.inf), "non_finite", "Servo.derivative_filter_tau"),
+    (lambda: LinearMotor(K="1"), "wrong_type", "LinearMotor.K: expected a real number, got str"),
+    (lambda: Servo(kp=True), "wrong_type", "Servo.kp"),
+    (lambda: LinearMotor.from_array([1.0, 2.0]), "wrong_length", "expected 5 parameters"),
+]
+"""Motor and servo parameters refused: ``(build, code, text)``, the refusal naming the field; checked
+with the bad requests in :func:`test_bad_parameters_and_requests_raise_typed_errors`."""
 
 
 def test_zero_resistance_and_no_stribeck_are_allowed_and_ints_become_floats() -> None:
@@ -157,6 +151,7 @@ def test_shorthands_equal_the_general_functions() -> None:
 @pytest.mark.parametrize(
     ("call", "code", "text"),
     [
+        *BAD_PARAMETERS,
         (lambda: voltage_response("linear", [0.0, 1e-3, 3e-3], 1.0), "unequal_spacing", "equal steps"),
         (lambda: voltage_response("linear", [0.0], 1.0), "wrong_shape", "N >= 2"),
         (lambda: voltage_response("linear", [0.0, math.nan, 2.0], 1.0), "non_finite_input", "t[1]"),
@@ -185,7 +180,7 @@ def test_shorthands_equal_the_general_functions() -> None:
         (lambda: voltage_response("linear", np.arange(200) * 100.0, 1.0), "diverged", "at sample"),
     ],
 )
-def test_bad_requests_raise_typed_errors(call: object, code: str, text: str) -> None:
+def test_bad_parameters_and_requests_raise_typed_errors(call: object, code: str, text: str) -> None:
     with pytest.raises(InvalidInputError) as info:
         call()  # type: ignore[operator]
     assert info.value.code == code
