@@ -227,31 +227,23 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 @pytest.mark.parametrize(
-    ("table", "key", "value"),
-    [("feedback", "rate_hz", 1e12), ("feedback", "latency_ms", 1e15), ("trajectory", "duration_s", 1e9)],
+    ("text", "command", "table", "key", "value"),
+    [
+        (SCENARIO, "simulate", "feedback", "rate_hz", 1e12),
+        (SCENARIO, "simulate", "feedback", "latency_ms", 1e15),
+        (SCENARIO, "simulate", "trajectory", "duration_s", 1e9),
+        (RUN, "run --check", "tracker", "rate_hz", 1e12),
+        (RUN, "run --check", "tracker", "latency_ms", 1e15),
+        (RUN, "run --check", "trajectory", "duration_s", 1e9),
+    ],
 )
-def test_parapose_simulate_refuses_absurd_sizes_in_one_line(
-    tmp_path: Path, table: str, key: str, value: float
+def test_parapose_simulate_and_run_check_refuse_absurd_sizes_in_one_line(
+    tmp_path: Path, text: str, command: str, table: str, key: str, value: float
 ) -> None:
     path = tmp_path / "absurd.toml"
-    path.write_text(_with(SCENARIO, table, key, value), encoding="utf-8")
-    done = _cli("simulate", str(path))
-    assert done.returncode == 1, done.stderr
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("parapose: error: ") and f"{table}.{key}" in lines[0]
-    assert "Traceback" not in done.stderr and "internal error" not in done.stderr
-
-
-@pytest.mark.parametrize(
-    ("table", "key", "value"),
-    [("tracker", "rate_hz", 1e12), ("tracker", "latency_ms", 1e15), ("trajectory", "duration_s", 1e9)],
-)
-def test_parapose_run_check_refuses_absurd_sizes_in_one_line(
-    tmp_path: Path, table: str, key: str, value: float
-) -> None:
-    path = tmp_path / "absurd.toml"
-    path.write_text(_with(RUN, table, key, value), encoding="utf-8")
-    done = _cli("run", str(path), "--check")
+    path.write_text(_with(text, table, key, value), encoding="utf-8")
+    name, *options = command.split()
+    done = _cli(name, str(path), *options)
     assert done.returncode == 1, done.stderr
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("parapose: error: ") and f"{table}.{key}" in lines[0]
