@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import textwrap
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -125,6 +126,24 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     register_emulate(actions)
 
 
+_Unit = tuple[Callable[[float], float], Callable[[float], float]]
+"""An option's unit: (from SI to it, from it to SI)."""
+_MM: _Unit = (lambda si_m: si_m * 1e3, lambda mm: mm * 1e-3)
+_DEG: _Unit = (lambda rad: float(np.degrees(rad)), lambda deg: float(np.radians(deg)))
+_AS_IS: _Unit = (lambda value: value, lambda value: value)
+
+_PLAN_LIMIT_OPTIONS: tuple[tuple[str, str, _Unit, str, str], ...] = (
+    ("--xy-mm", "xy_m", _MM, "MM", "box half-width in x, y"),
+    ("--z-mm", "z_m", _MM, "MM", "box half-height in z"),
+    ("--angle-deg", "angle_rad", _DEG, "DEG", "half-range of alpha, beta, gamma"),
+    ("--min-margin", "min_margin", _AS_IS, "M", "smallest leg margin"),
+    ("--limit-margin-deg", "limit_margin_rad", _DEG, "DEG", "distance kept from the joint limits"),
+    ("--max-condition", "max_condition", _AS_IS, "C", "largest condition"),
+)
+"""The options of ``calibrate plan`` that set a :class:`PlanLimits` field: (option, field, (SI to the
+option's unit, the option's unit to SI), metavar, help); the default is ``PlanLimits()``'s."""
+
+
 def _register_plan(actions: argparse._SubParsersAction[Any]) -> None:
     defaults = PlanLimits()
     parser = actions.add_parser(
@@ -147,40 +166,10 @@ def _register_plan(actions: argparse._SubParsersAction[Any]) -> None:
     parser.add_argument(
         "--candidates", type=count, default=2000, metavar="C", help="random candidates drawn (default 2000)"
     )
-    parser.add_argument(
-        "--xy-mm", type=finite_float, default=defaults.xy_m * 1e3, metavar="MM", help="box half-width in x, y"
-    )
-    parser.add_argument(
-        "--z-mm", type=finite_float, default=defaults.z_m * 1e3, metavar="MM", help="box half-height in z"
-    )
-    parser.add_argument(
-        "--angle-deg",
-        type=finite_float,
-        default=float(np.degrees(defaults.angle_rad)),
-        metavar="DEG",
-        help="half-range of alpha, beta, gamma",
-    )
-    parser.add_argument(
-        "--min-margin",
-        type=finite_float,
-        default=defaults.min_margin,
-        metavar="M",
-        help="smallest leg margin",
-    )
-    parser.add_argument(
-        "--limit-margin-deg",
-        type=finite_float,
-        default=float(np.degrees(defaults.limit_margin_rad)),
-        metavar="DEG",
-        help="distance kept from the joint limits",
-    )
-    parser.add_argument(
-        "--max-condition",
-        type=finite_float,
-        default=defaults.max_condition,
-        metavar="C",
-        help="largest condition",
-    )
+    for option, field, (to_option, _), metavar, text in _PLAN_LIMIT_OPTIONS:
+        parser.add_argument(
+            option, type=finite_float, default=to_option(getattr(defaults, field)), metavar=metavar, help=text
+        )
     parser.add_argument("--figures", metavar="DIR", help="write singular_values.png to DIR")
     parser.set_defaults(run=run_plan)
 
@@ -286,12 +275,10 @@ def run_plan(args: argparse.Namespace) -> Report:
     """Choose the poses, write the plan CSV (and the singular-value figure)."""
     robot = load_robot(args.robot)
     limits = PlanLimits(
-        xy_m=args.xy_mm * 1e-3,
-        z_m=args.z_mm * 1e-3,
-        angle_rad=float(np.radians(args.angle_deg)),
-        min_margin=args.min_margin,
-        limit_margin_rad=float(np.radians(args.limit_margin_deg)),
-        max_condition=args.max_condition,
+        **{
+            field: to_si(getattr(args, option[2:].replace("-", "_")))
+            for option, field, (_, to_si), _, _ in _PLAN_LIMIT_OPTIONS
+        }
     )
     plan = plan_poses(
         robot, args.n, seed=args.seed, candidates=args.candidates, limits=limits, progress=_plan_progress
