@@ -131,12 +131,17 @@ def finite_float(text: str) -> float:
     return value
 
 
-def count(text: str) -> int:
-    """``argparse`` type: a whole number >= 1 (a population, a number of poses)."""
+def integer(text: str) -> int:
+    """``argparse`` type: an integer (what :func:`count` and the seeds check the range of)."""
     try:
-        value = int(text)
+        return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
+def count(text: str) -> int:
+    """``argparse`` type: a whole number >= 1 (a population, a number of poses)."""
+    value = integer(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"{text} must be >= 1")
     return value
@@ -144,10 +149,7 @@ def count(text: str) -> int:
 
 def seed(text: str) -> int:
     """``argparse`` type: a seed in ``[0, 2**32)`` (what NumPy's and the core's generators all take)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    value = integer(text)
     if not 0 <= value < 2**32:
         raise argparse.ArgumentTypeError(f"{text} is outside [0, 2**32); give a seed >= 0")
     return value

@@ -15,7 +15,16 @@ from parapose.sim.result import SimulationResult
 from parapose.sim.scenario import Reference, Scenario, list_scenarios, load_scenario
 from parapose.sim.simulation import compare, save_comparison, simulate
 
-from .common import Report, UsageError, add_common_arguments, finite_float, format_table, output_dir, to_json
+from .common import (
+    Report,
+    UsageError,
+    add_common_arguments,
+    finite_float,
+    format_table,
+    integer,
+    output_dir,
+    to_json,
+)
 
 __all__ = ["MetricRow", "comparison_report", "comparison_table", "register", "run_comparison", "run_simulate"]
 
@@ -47,10 +56,7 @@ examples:
 
 def _seed(text: str) -> int:
     """``argparse`` type: an integer seed in ``[0, 2**64)``."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    value = integer(text)
     if not 0 <= value < 2**64:
         raise argparse.ArgumentTypeError(f"{text} is outside [0, 2**64)")
     return value
