@@ -29,8 +29,9 @@ CtrackStats(frames=1, dropped_bytes=7, rejected_frames=0, resyncs=1)
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal, NoReturn
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -87,9 +88,17 @@ _FLAG_AT_LIMIT: int = _CONSTANTS["flag_at_limit"]
 _FLAG_STOPPED: int = _CONSTANTS["flag_stopped"]
 
 
-def _raise(error: _core.ProtocolError) -> NoReturn:
-    code, index, message = error.args
-    raise ProtocolError(message, code=code, index=index) from None
+_T = TypeVar("_T")
+
+
+def _checked(call: Callable[..., _T], *args: Any) -> _T:
+    """``call(*args)`` of the core, its ``_core.ProtocolError`` raised as :class:`ProtocolError` (same
+    code, index and message)."""
+    try:
+        return call(*args)
+    except _core.ProtocolError as error:
+        code, index, message = error.args
+        raise ProtocolError(message, code=code, index=index) from None
 
 
 def _six(values: ArrayLike, name: str) -> list[float]:
@@ -179,10 +188,7 @@ class CtrackEncoder:
     """
 
     def __init__(self, angle_unit: AngleUnit = "rad") -> None:
-        try:
-            self._encoder = _core.CtrackEncoder(angle_unit)
-        except _core.ProtocolError as error:
-            _raise(error)
+        self._encoder = _checked(_core.CtrackEncoder, angle_unit)
 
     @property
     def angle_unit(self) -> str:
@@ -212,10 +218,7 @@ class CtrackEncoder:
             range, e.g. x in [-9.9999999, 99.9999999] m).
         """
         values = _six(pose, "pose")
-        try:
-            return self._encoder.encode(values)
-        except _core.ProtocolError as error:
-            _raise(error)
+        return _checked(self._encoder.encode, values)
 
 
 class CtrackDecoder:
@@ -239,10 +242,7 @@ class CtrackDecoder:
 
     def __init__(self, angle_unit: AngleUnit = "rad", bounds: PoseBounds | None = None) -> None:
         self._bounds = bounds if bounds is not None else PoseBounds()
-        try:
-            self._decoder = _core.CtrackDecoder(angle_unit, self._bounds._to_core())
-        except _core.ProtocolError as error:
-            _raise(error)
+        self._decoder = _checked(_core.CtrackDecoder, angle_unit, self._bounds._to_core())
 
     @property
     def angle_unit(self) -> str:
@@ -322,10 +322,7 @@ class PoseDatagram:
         sequence = _u64(self.sequence, "sequence")
         capture_time_ns = _u64(self.capture_time_ns, "capture_time_ns")
         values = _six(self.pose, "pose")
-        try:
-            return _core.encode_pose_datagram(sequence, capture_time_ns, status, values)
-        except _core.ProtocolError as error:
-            _raise(error)
+        return _checked(_core.encode_pose_datagram, sequence, capture_time_ns, status, values)
 
     @classmethod
     def decode(cls, data: bytes | bytearray | memoryview, bounds: PoseBounds | None = None) -> PoseDatagram:
@@ -339,10 +336,9 @@ class PoseDatagram:
             (outside ``bounds``, default :class:`PoseBounds`).
         """
         core_bounds = bounds._to_core() if bounds is not None else None  # None: the core's defaults
-        try:
-            sequence, capture_time_ns, status, pose = _core.decode_pose_datagram(_bytes(data), core_bounds)
-        except _core.ProtocolError as error:
-            _raise(error)
+        sequence, capture_time_ns, status, pose = _checked(
+            _core.decode_pose_datagram, _bytes(data), core_bounds
+        )
         status_name: Any = TRACKER_STATUSES[status]
         return cls(sequence, capture_time_ns, np.array(pose), status_name)
 
@@ -370,10 +366,7 @@ class ActuatorCommand:
         """The datagram's bytes (little-endian, CRC-32 sealed)."""
         mode = _name_index(self.mode, COMMAND_MODES, "command mode")
         values = _six(self.values, "values")
-        try:
-            return _core.encode_actuator_command(_u64(self.sequence, "sequence"), mode, values)
-        except _core.ProtocolError as error:
-            _raise(error)
+        return _checked(_core.encode_actuator_command, _u64(self.sequence, "sequence"), mode, values)
 
     @classmethod
     def decode(cls, data: bytes | bytearray | memoryview) -> ActuatorCommand:
@@ -385,10 +378,7 @@ class ActuatorCommand:
             ``wrong_length``, ``bad_magic``, ``unsupported_version``, ``declared_length``,
             ``crc_mismatch``, ``unknown_mode`` or ``non_finite``.
         """
-        try:
-            sequence, mode, values = _core.decode_actuator_command(_bytes(data))
-        except _core.ProtocolError as error:
-            _raise(error)
+        sequence, mode, values = _checked(_core.decode_actuator_command, _bytes(data))
         mode_name: Any = COMMAND_MODES[mode]
         return cls(sequence, np.array(values), mode_name)
 
@@ -429,10 +419,7 @@ class ActuatorState:
     def encode(self) -> bytes:
         """The datagram's bytes (little-endian, CRC-32 sealed)."""
         angles = _six(self.joint_angles, "joint_angles")
-        try:
-            return _core.encode_actuator_state(_u64(self.sequence, "sequence"), angles, self.flags)
-        except _core.ProtocolError as error:
-            _raise(error)
+        return _checked(_core.encode_actuator_state, _u64(self.sequence, "sequence"), angles, self.flags)
 
     @classmethod
     def decode(cls, data: bytes | bytearray | memoryview) -> ActuatorState:
@@ -444,10 +431,7 @@ class ActuatorState:
             ``wrong_length``, ``bad_magic``, ``unsupported_version``, ``declared_length``,
             ``crc_mismatch``, ``reserved_flags`` or ``non_finite``.
         """
-        try:
-            sequence, angles, flags = _core.decode_actuator_state(_bytes(data))
-        except _core.ProtocolError as error:
-            _raise(error)
+        sequence, angles, flags = _checked(_core.decode_actuator_state, _bytes(data))
         return cls(
             sequence,
             np.array(angles),
