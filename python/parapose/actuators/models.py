@@ -89,6 +89,17 @@ def _coerce_fields(instance: Any) -> None:
         )
 
 
+def _check_motor(motor: LinearMotor | NonlinearMotor) -> None:
+    """A motor's ``__post_init__``: its fields made floats, then its parameters (and smoothing ε, the
+    nominal one for the linear model) checked by the core, a refusal naming ``Owner.field``."""
+    _coerce_fields(motor)
+    sign_epsilon = getattr(motor, "sign_epsilon", _EPSILON)
+    try:
+        _core.check_motor(motor.kind, list(motor.to_array()), sign_epsilon)
+    except _core.ActuatorError as error:
+        raise translate_error(error, type(motor).__name__) from None
+
+
 @dataclass(frozen=True)
 class LinearMotor:
     """The linear BLDC motor model (eq. 3.3–3.4); defaults: table 3.1 as identified.
@@ -118,11 +129,7 @@ class LinearMotor:
     names: ClassVar[tuple[str, ...]] = tuple(_DEFAULTS["linear_names"])
 
     def __post_init__(self) -> None:
-        _coerce_fields(self)
-        try:
-            _core.check_motor("linear", list(self.to_array()), _EPSILON)
-        except _core.ActuatorError as error:
-            raise translate_error(error, "LinearMotor") from None
+        _check_motor(self)
 
     @classmethod
     def nominal(cls) -> LinearMotor:
@@ -203,11 +210,7 @@ class NonlinearMotor:
     names: ClassVar[tuple[str, ...]] = tuple(_DEFAULTS["nonlinear_names"])
 
     def __post_init__(self) -> None:
-        _coerce_fields(self)
-        try:
-            _core.check_motor("nonlinear", list(self.to_array()), self.sign_epsilon)
-        except _core.ActuatorError as error:
-            raise translate_error(error, "NonlinearMotor") from None
+        _check_motor(self)
 
     @classmethod
     def nominal(cls) -> NonlinearMotor:
