@@ -8,13 +8,16 @@
   public names too);
 - no file over 600 lines unless the allow-list below names it with its reason;
 - every ``parapose.<name>`` and ``from parapose import <name>`` that README.md and docs/*.md show in
-  their code blocks resolves.
+  their code blocks resolves;
+- every path ARCHITECTURE.md names exists, and it has a row for every subpackage and Rust folder.
 """
 
 from __future__ import annotations
 
 import ast
+import fnmatch
 import importlib
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -263,3 +266,33 @@ def test_every_documented_name_resolves(doc: str, module: str, path: tuple[str, 
                 pass
         assert hasattr(value, attribute), f"{doc}: {walked} does not resolve"
         value = getattr(value, attribute)
+
+
+def test_architecture_md_names_existing_paths_and_every_package() -> None:
+    """Every backticked path in ARCHITECTURE.md outside its diagrams exists: one with a ``/`` from
+    the repository's root (``*`` globs allowed, a trailing ``/`` a folder), a bare source file name
+    (``tick.rs``) somewhere in the tree; and every Python subpackage and Rust source folder has a
+    row (named from the root with its trailing ``/``)."""
+    text = (ROOT / "ARCHITECTURE.md").read_text(encoding="utf-8")
+    text = re.sub(r"```.*?```", "", text, flags=re.DOTALL)
+    tokens = {t for t in re.findall(r"`([^`\s]+)`", text) if re.fullmatch(r"[\w.*-][\w.*/-]*", t)}
+    paths = sorted(t for t in tokens if "/" in t)
+    source_file = re.compile(r"[\w.*-]+\.(py|pyi|rs|md|toml|csv)")
+    bare_files = sorted(t for t in tokens if "/" not in t and source_file.fullmatch(t))
+    file_names: set[str] = set()
+    for _, folders, files in os.walk(ROOT):
+        folders[:] = [d for d in folders if d not in {".git", ".venv", "target", "dist", "__pycache__"}]
+        file_names.update(files)
+
+    def exists(path: str) -> bool:
+        return any(p.is_dir() or not path.endswith("/") for p in ROOT.glob(path.rstrip("/")))
+
+    assert len(paths) > 40, "ARCHITECTURE.md names its folders and files from the repository's root"
+    missing = [p for p in paths if not exists(p)]
+    missing += [f for f in bare_files if not fnmatch.filter(file_names, f)]
+    assert not missing, f"ARCHITECTURE.md names paths that do not exist: {missing}"
+    packages = [p for p in PACKAGE.iterdir() if (p / "__init__.py").is_file()]
+    rust_folders = [p for p in ROOT.glob("crates/*/src/*") if p.is_dir()]
+    unnamed = [f"{p.relative_to(ROOT)}/" for p in sorted(packages + rust_folders)]
+    unnamed = [p for p in unnamed if p not in tokens]
+    assert not unnamed, f"ARCHITECTURE.md has no row for: {unnamed}"
