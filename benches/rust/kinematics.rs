@@ -27,6 +27,7 @@ use parapose_core::kinematics::{
 use parapose_core::presets::thesis_spec;
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
+use strum::VariantArray;
 
 /// Largest `|x|`, `|y|` of a sampled pose, m (as in the property tests).
 const MAX_XY_M: f64 = 0.025;
@@ -134,7 +135,7 @@ fn median_max(mut values: Vec<u32>) -> (u32, u32) {
 fn print_statistics(model: &RobotModel) {
     let options = FkOptions::default();
     println!("parapose kinematics statistics (preset thesis, FkOptions::default())");
-    for trajectory in ThesisTrajectory::ALL {
+    for &trajectory in ThesisTrajectory::VARIANTS {
         let pairs = warm_start_pairs(model, trajectory, trajectory.default_duration_s());
         let mut iterations = Vec::with_capacity(pairs.len());
         let mut failures = 0;

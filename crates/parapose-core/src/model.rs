@@ -135,7 +135,8 @@ impl Leg {
 }
 
 /// The field of a leg or robot description that an error refers to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum ModelField {
     /// `LegSpec::base_joint_m`.
     BaseJoint,
@@ -146,6 +147,7 @@ pub enum ModelField {
     /// `LegSpec::theta0_rad`.
     Theta0,
     /// `LegSpec::l_z_m`.
+    #[strum(serialize = "l_z")]
     LZ,
     /// `LegSpec::l_bt_m`.
     LBt,
@@ -164,24 +166,13 @@ pub enum ModelField {
 impl ModelField {
     /// Stable name of the field (the robot file's key without its unit suffix).
     pub fn name(self) -> &'static str {
-        match self {
-            ModelField::BaseJoint => "base_joint",
-            ModelField::CrankAxis => "crank_axis",
-            ModelField::CrankReference => "crank_reference",
-            ModelField::Theta0 => "theta0",
-            ModelField::LZ => "l_z",
-            ModelField::LBt => "l_bt",
-            ModelField::LAt => "l_at",
-            ModelField::PlatformJoint => "platform_joint",
-            ModelField::JointLimits => "joint_limits",
-            ModelField::Home => "home",
-            ModelField::Tool => "tool",
-        }
+        self.into()
     }
 }
 
 /// Why a [`RobotSpec`] was refused. `leg` is 0-based; every variant names the field to change.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum ModelError {
     /// A value is NaN or infinite.
     #[error("{}: value is not finite; give a finite number", field_path(*.leg, *.field))]
@@ -273,17 +264,7 @@ fn field_path(leg: Option<usize>, field: ModelField) -> String {
 impl ModelError {
     /// Stable machine-readable code of the error kind.
     pub fn code(&self) -> &'static str {
-        match self {
-            ModelError::NonFinite { .. } => "non_finite",
-            ModelError::NonUnitAxis { .. } => "non_unit_axis",
-            ModelError::NotOrthogonal { .. } => "not_orthogonal",
-            ModelError::NonPositiveLength { .. } => "non_positive_length",
-            ModelError::InvalidLimits { .. } => "invalid_limits",
-            ModelError::HomeUnreachable { .. } => "home_unreachable",
-            ModelError::HomeOutsideLimits { .. } => "home_outside_limits",
-            ModelError::DuplicateLeg { .. } => "duplicate_leg",
-            ModelError::SingularHome { .. } => "singular_home",
-        }
+        self.into()
     }
 
     /// The leg (0-based) the error refers to, if any.

@@ -11,7 +11,8 @@ use crate::ranges::Range;
 /// Why a simulation (or one variant of a batch) was refused before its first step. Every
 /// variant names what to change; [`SimError::code`] is a stable machine-readable code. Faults
 /// *during* a run are not errors: the run stops with a [`RunStatus`](crate::sim::RunStatus).
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum SimError {
     /// A numeric setting is NaN, infinite or out of its range.
     #[error("{name}: value {value} is out of range; {expected}")]
@@ -73,9 +74,11 @@ pub enum SimError {
     },
     /// An actuator model, servo or sensor setting was refused.
     #[error("actuators: {0}")]
+    #[strum(serialize = "invalid_actuators")]
     Actuator(#[from] ActuatorError),
     /// A controller configuration was refused.
     #[error("controller: {0}")]
+    #[strum(serialize = "invalid_controller")]
     Controller(#[from] ControllerSpecError),
     /// A recording buffer does not have one row per sample.
     #[error("{buffer} has {found} rows, must have {expected} (one per trajectory sample)")]
@@ -101,16 +104,7 @@ fn leg_problem(status: LegStatus, angle_rad: f64) -> String {
 impl SimError {
     /// Stable machine-readable code of the error kind.
     pub fn code(&self) -> &'static str {
-        match self {
-            SimError::InvalidParameter { .. } => "invalid_parameter",
-            SimError::TooManySamples { .. } => "too_many_samples",
-            SimError::TrajectoryTooShort { .. } => "trajectory_too_short",
-            SimError::NonFiniteSetpoint { .. } => "non_finite_setpoint",
-            SimError::InfeasibleSetpoint { .. } => "infeasible_setpoint",
-            SimError::Actuator(_) => "invalid_actuators",
-            SimError::Controller(_) => "invalid_controller",
-            SimError::BufferLength { .. } => "buffer_length",
-        }
+        self.into()
     }
 
     /// The trajectory sample (0-based) the error refers to, if any.

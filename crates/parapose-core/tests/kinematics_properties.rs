@@ -28,6 +28,7 @@ use parapose_core::kinematics::{
 use parapose_core::presets::thesis_spec;
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
+use strum::VariantArray;
 
 // ---------------------------------------------------------------------------------------------
 // Sampling region and tolerances (the benchmark `benches/rust/kinematics.rs` samples the same
@@ -553,7 +554,7 @@ fn fk_batch_equals_single_fk_parallel_path() {
 /// condition number ≤ 5. Prints the figures.
 fn check_thesis_trajectories(period_s: f64) {
     let limits = FeasibilityLimits { max_condition: DESIGN_MAX_CONDITION, ..FeasibilityLimits::default() };
-    for trajectory in ThesisTrajectory::ALL {
+    for &trajectory in ThesisTrajectory::VARIANTS {
         let samples = (trajectory.default_duration_s() / period_s).round() as usize + 1;
         let times_s: Vec<f64> = (0..samples).map(|k| k as f64 * period_s).collect();
         let poses: Vec<[f64; 6]> = times_s.iter().map(|t| trajectory.pose_at(*t).to_array()).collect();

@@ -4,30 +4,31 @@
 
 use parapose_core::kinematics::{FkStatus, LegStatus, SingularityKind};
 use pyo3::prelude::*;
+use strum::VariantArray;
 
-// The index of a name is its code: each `ALL` lists its enum in numeric order.
+// The index of a name is its code: each `VARIANTS` lists its enum in numeric order.
 const _: () = {
     let mut i = 0;
-    while i < LegStatus::ALL.len() {
-        assert!(LegStatus::ALL[i] as usize == i);
+    while i < LegStatus::VARIANTS.len() {
+        assert!(LegStatus::VARIANTS[i] as usize == i);
         i += 1;
     }
     let mut i = 0;
-    while i < FkStatus::ALL.len() {
-        assert!(FkStatus::ALL[i] as usize == i);
+    while i < FkStatus::VARIANTS.len() {
+        assert!(FkStatus::VARIANTS[i] as usize == i);
         i += 1;
     }
     let mut i = 0;
-    while i < SingularityKind::ALL.len() {
-        assert!(SingularityKind::ALL[i] as usize == i);
+    while i < SingularityKind::VARIANTS.len() {
+        assert!(SingularityKind::VARIANTS[i] as usize == i);
         i += 1;
     }
 };
 
 /// Register the name lists on the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("LEG_STATUS_NAMES", LegStatus::ALL.map(LegStatus::name).to_vec())?;
-    m.add("FK_STATUS_NAMES", FkStatus::ALL.map(FkStatus::name).to_vec())?;
-    m.add("SINGULARITY_NAMES", SingularityKind::ALL.map(SingularityKind::name).to_vec())?;
+    m.add("LEG_STATUS_NAMES", LegStatus::VARIANTS.iter().map(|s| s.name()).collect::<Vec<_>>())?;
+    m.add("FK_STATUS_NAMES", FkStatus::VARIANTS.iter().map(|s| s.name()).collect::<Vec<_>>())?;
+    m.add("SINGULARITY_NAMES", SingularityKind::VARIANTS.iter().map(|s| s.name()).collect::<Vec<_>>())?;
     Ok(())
 }

@@ -6,6 +6,7 @@ use parapose_rt::time::timing::{DurationSummary, TimingSummary};
 use parapose_rt::{OverrunCause, OverrunSummary, RunReport, StopCode};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+use strum::VariantArray;
 
 pub(crate) fn durations<'py>(py: Python<'py>, summary: &DurationSummary) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
@@ -97,7 +98,7 @@ fn overruns_dict<'py>(py: Python<'py>, summary: &OverrunSummary) -> PyResult<Bou
     out.set_item("threshold_s", s(summary.threshold_ns))?;
     out.set_item("count", summary.count)?;
     let by_cause = PyDict::new(py);
-    for (cause, count) in OverrunCause::ALL.iter().zip(summary.by_cause) {
+    for (cause, count) in OverrunCause::VARIANTS.iter().zip(summary.by_cause) {
         by_cause.set_item(cause.name(), count)?;
     }
     out.set_item("by_cause", by_cause)?;

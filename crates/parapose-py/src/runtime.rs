@@ -33,6 +33,7 @@ use parapose_rt::{
 };
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use strum::VariantArray;
 
 use crate::convert::rows;
 use crate::drivers::{no_initial_state, open_tracker, tracker_report, Actuators};
@@ -374,7 +375,10 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRuntimeRun>()?;
     m.add_function(wrap_pyfunction!(start_run, m)?)?;
     m.add_function(wrap_pyfunction!(read_actuator_state, m)?)?;
-    m.add("STOP_CODES", StopCode::ALL.map(|c| (c.number(), c.name(), c.message())).to_vec())?;
+    m.add(
+        "STOP_CODES",
+        StopCode::VARIANTS.iter().map(|c| (c.number(), c.name(), c.message())).collect::<Vec<_>>(),
+    )?;
     m.add("TRACKER_DRIVER_KINDS", TRACKER_DRIVER_KINDS.to_vec())?;
     m.add("ACTUATOR_DRIVER_KINDS", ACTUATOR_DRIVER_KINDS.to_vec())?;
     Ok(())

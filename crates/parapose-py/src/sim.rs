@@ -16,6 +16,7 @@ use parapose_core::ranges::MAX_BATCH_VARIANTS;
 use parapose_core::sim::{self, RunSummary, SimConfig, SimError, SimSetup, Simulation, StatusCode, Variant};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
+use strum::VariantArray;
 
 use crate::convert::{rows, rows_to_array, vector};
 use crate::fields::Fields;
@@ -31,7 +32,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add("AXIS_NAMES", AXIS_NAMES.to_vec())?;
     m.add("METRIC_NAMES", METRIC_NAMES.to_vec())?;
-    m.add("STATUS_NAMES", StatusCode::ALL.map(|c| c.name()).to_vec())?;
+    m.add("STATUS_NAMES", StatusCode::VARIANTS.iter().map(|c| c.name()).collect::<Vec<_>>())?;
     m.add("CONTROLLER_PRESET_NAMES", preset_names())?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;

@@ -4,12 +4,13 @@ use numpy::{PyArray2, PyReadonlyArray1};
 use parapose_core::trajectory::ThesisTrajectory;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use strum::VariantArray;
 
 use crate::convert::rows_to_array;
 
 fn preset(name: &str) -> PyResult<ThesisTrajectory> {
-    ThesisTrajectory::from_name(name).ok_or_else(|| {
-        let names: Vec<&str> = ThesisTrajectory::ALL.iter().map(|t| t.name()).collect();
+    name.parse::<ThesisTrajectory>().map_err(|_| {
+        let names: Vec<&str> = ThesisTrajectory::VARIANTS.iter().map(|t| t.name()).collect();
         PyValueError::new_err(format!(
             "unknown thesis trajectory {name:?}; choose one of {}",
             names.join(", ")
@@ -20,7 +21,7 @@ fn preset(name: &str) -> PyResult<ThesisTrajectory> {
 /// Names of the thesis trajectories.
 #[pyfunction]
 pub fn thesis_trajectory_names() -> Vec<&'static str> {
-    ThesisTrajectory::ALL.iter().map(|t| t.name()).collect()
+    ThesisTrajectory::VARIANTS.iter().map(|t| t.name()).collect()
 }
 
 /// Default duration of a thesis trajectory, s.

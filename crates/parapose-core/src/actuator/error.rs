@@ -4,7 +4,8 @@
 
 /// Why an actuator parameter set or a simulation request was refused. Every variant names what
 /// to change; [`ActuatorError::code`] is a stable machine-readable code.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum ActuatorError {
     /// A parameter is NaN or infinite.
     #[error("{parameter}: value is {value}, not finite; give a finite number")]
@@ -85,6 +86,7 @@ pub enum ActuatorError {
         (*.samples as u64).saturating_mul(u64::from(*.substeps)),
         (*.max / (*.samples as u64).max(1)).max(1)
     )]
+    #[strum(serialize = "too_many_samples")]
     TooManySteps {
         /// Samples of the response.
         samples: usize,
@@ -105,18 +107,7 @@ pub enum ActuatorError {
 impl ActuatorError {
     /// Stable machine-readable code of the error kind.
     pub fn code(&self) -> &'static str {
-        match self {
-            ActuatorError::NonFinite { .. } => "non_finite",
-            ActuatorError::NonPositive { .. } => "non_positive",
-            ActuatorError::Negative { .. } => "negative",
-            ActuatorError::InvalidSpread { .. } => "invalid_spread",
-            ActuatorError::InvalidTimeStep { .. } => "invalid_time_step",
-            ActuatorError::LengthMismatch { .. } => "length_mismatch",
-            ActuatorError::NonFiniteInput { .. } => "non_finite_input",
-            ActuatorError::OutOfRange { .. } => "out_of_range",
-            ActuatorError::TooManySteps { .. } => "too_many_samples",
-            ActuatorError::Diverged { .. } => "diverged",
-        }
+        self.into()
     }
 
     /// The parameter the error refers to, if it is a parameter error.
@@ -173,7 +164,8 @@ pub(crate) fn check_time_step(dt_s: f64) -> Result<(), ActuatorError> {
 /// producing a NaN or infinite voltage or angle. A faulted step changes nothing (the state, the
 /// held voltage and the last measurement stay as they were). `actuator` is the 0-based index in
 /// an [`ActuatorSet`](super::ActuatorSet), `None` for a stand-alone servo or actuator.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum ActuatorFault {
     /// The angle setpoint is NaN or infinite.
     #[error("{}angle setpoint is {value_rad} rad, not finite", actuator_prefix(*.actuator))]
@@ -224,13 +216,7 @@ fn actuator_prefix(actuator: Option<usize>) -> String {
 impl ActuatorFault {
     /// Stable machine-readable code of the fault kind.
     pub fn code(&self) -> &'static str {
-        match self {
-            ActuatorFault::NonFiniteSetpoint { .. } => "non_finite_setpoint",
-            ActuatorFault::NonFiniteMeasurement { .. } => "non_finite_measurement",
-            ActuatorFault::NonFiniteVoltage { .. } => "non_finite_voltage",
-            ActuatorFault::NonFiniteState { .. } => "non_finite_state",
-            ActuatorFault::InvalidTimeStep { .. } => "invalid_time_step",
-        }
+        self.into()
     }
 
     /// The actuator (0-based) the fault refers to, if any.

@@ -21,7 +21,8 @@ pub const SPREAD_CLIP_SIGMA: f64 = 3.0;
 /// A motor model: the linear (eq. 3.3–3.4) or the nonlinear friction (eq. 3.21–3.22) one.
 /// Build it through [`MotorModel::linear`] / [`MotorModel::nonlinear`] (validated) or the
 /// variants directly; every simulator entry point validates the model again.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum MotorModel {
     /// The linear model.
     Linear(LinearMotorParams),
@@ -60,10 +61,7 @@ impl MotorModel {
 
     /// Stable name of the model kind: `"linear"` or `"nonlinear"`.
     pub fn kind(&self) -> &'static str {
-        match self {
-            MotorModel::Linear(_) => "linear",
-            MotorModel::Nonlinear(_) => "nonlinear",
-        }
+        self.into()
     }
 
     /// `dx/dt` at `state` under `voltage_v` (V): `(rad/s, rad/s², A/s)`.

@@ -4,7 +4,8 @@
 use crate::actuator::ActuatorError;
 
 /// The input of [`JointController`](super::JointController) a [`ControlFault`] refers to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum Signal {
     /// The joint setpoint `θ_ff`, rad.
     Setpoint,
@@ -17,17 +18,14 @@ pub enum Signal {
 impl Signal {
     /// Stable name of the signal (`setpoint`, `measurement`, `prior_output`).
     pub fn name(self) -> &'static str {
-        match self {
-            Signal::Setpoint => "setpoint",
-            Signal::Measurement => "measurement",
-            Signal::PriorOutput => "prior_output",
-        }
+        self.into()
     }
 }
 
 /// Why a controller call was refused. The controller's state is as before the call, so the caller
 /// may retry, skip the tick or stop (the runtime stops, DESIGN.md §9). `joint` is 0-based.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum ControlFault {
     /// `dt_s` is NaN, infinite, zero or negative.
     #[error(
@@ -56,11 +54,7 @@ pub enum ControlFault {
 impl ControlFault {
     /// Stable machine-readable code of the fault kind.
     pub fn code(&self) -> &'static str {
-        match self {
-            ControlFault::InvalidTimeStep { .. } => "invalid_time_step",
-            ControlFault::NonFiniteInput { .. } => "non_finite_input",
-            ControlFault::NonFiniteOutput { .. } => "non_finite_output",
-        }
+        self.into()
     }
 
     /// The joint (0-based) the fault refers to, if any.
@@ -75,7 +69,8 @@ impl ControlFault {
 }
 
 /// The field of a controller configuration that a [`ControllerSpecError`] refers to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum ControlField {
     /// Proportional gain, rad/rad.
     Kp,
@@ -84,14 +79,19 @@ pub enum ControlField {
     /// Derivative gain, s.
     Kd,
     /// `PidSpec::derivative_filter_s`, s.
+    #[strum(serialize = "derivative_filter_s")]
     DerivativeFilter,
     /// `FilteredPiSpec::filter_time_constant_s`, s.
+    #[strum(serialize = "filter_time_constant_s")]
     FilterTimeConstant,
     /// `OutputLimits::min_rad` and `OutputLimits::max_rad`, rad.
+    #[strum(serialize = "output_limits_rad")]
     OutputLimits,
     /// `OutputLimits::max_rate_rad_s`, rad/s.
+    #[strum(serialize = "max_rate_rad_s")]
     MaxRate,
     /// `AntiWindup::BackCalculation::tracking_time_s`, s.
+    #[strum(serialize = "tracking_time_s")]
     TrackingTime,
     /// A setting of the feedforward controller's own (models, servo, adaptation).
     Feedforward,
@@ -100,23 +100,14 @@ pub enum ControlField {
 impl ControlField {
     /// Stable name of the field (the configuration key, with its SI unit suffix).
     pub fn name(self) -> &'static str {
-        match self {
-            ControlField::Kp => "kp",
-            ControlField::Ki => "ki",
-            ControlField::Kd => "kd",
-            ControlField::DerivativeFilter => "derivative_filter_s",
-            ControlField::FilterTimeConstant => "filter_time_constant_s",
-            ControlField::OutputLimits => "output_limits_rad",
-            ControlField::MaxRate => "max_rate_rad_s",
-            ControlField::TrackingTime => "tracking_time_s",
-            ControlField::Feedforward => "feedforward",
-        }
+        self.into()
     }
 }
 
 /// Why a controller configuration was refused. `joint` is 0-based; every variant names the field
 /// to change.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum ControllerSpecError {
     /// A value is NaN, or infinite where only a finite value makes sense.
     #[error("{}: value {value} is not allowed; give a finite number", field_path(*.joint, *.field))]
@@ -177,11 +168,8 @@ impl ControllerSpecError {
     /// Stable machine-readable code of the error kind.
     pub fn code(&self) -> &'static str {
         match self {
-            ControllerSpecError::NonFinite { .. } => "non_finite",
-            ControllerSpecError::Negative { .. } => "negative",
-            ControllerSpecError::NonPositive { .. } => "non_positive",
-            ControllerSpecError::InvalidOutputLimits { .. } => "invalid_output_limits",
             ControllerSpecError::Feedforward { code, .. } => code,
+            other => other.into(),
         }
     }
 

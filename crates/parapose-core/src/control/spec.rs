@@ -180,7 +180,8 @@ impl FilteredPiSpec {
 }
 
 /// Any controller of the cascade, as data (what a scenario file or a preset names).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, strum::IntoStaticStr)]
+#[strum(serialize_all = "kebab-case")]
 #[allow(clippy::large_enum_variant)] // configuration data, copied once per run
 pub enum ControllerSpec {
     /// No feedback, `C = 0` ("without controller").
@@ -196,12 +197,7 @@ pub enum ControllerSpec {
 impl ControllerSpec {
     /// Stable name of the controller kind (`open-loop`, `pid`, `filtered-pi`).
     pub fn kind_name(&self) -> &'static str {
-        match self {
-            ControllerSpec::OpenLoop => "open-loop",
-            ControllerSpec::Pid(_) => "pid",
-            ControllerSpec::FilteredPi(_) => "filtered-pi",
-            ControllerSpec::Feedforward(_) => "feedforward",
-        }
+        self.into()
     }
 
     /// `Ok` when every field is valid.

@@ -21,7 +21,8 @@ use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
 
 /// What the joint controller closes on: Parapose's cascade or the thesis's.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum ControlStructure {
     /// Parapose's cascade (the `parapose-cascade` preset's; the simulator with an estimator):
     /// the joint loop closes on the measured actuator angles `θ_k` towards
@@ -38,10 +39,7 @@ pub enum ControlStructure {
 impl ControlStructure {
     /// Stable snake-case name (the run log's metadata, the run file's `structure`).
     pub fn name(self) -> &'static str {
-        match self {
-            ControlStructure::Cascade => "cascade",
-            ControlStructure::TrackerPose => "tracker_pose",
-        }
+        self.into()
     }
 }
 

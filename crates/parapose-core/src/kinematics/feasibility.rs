@@ -52,7 +52,8 @@ impl Default for FeasibilityLimits {
 }
 
 /// Why a trajectory sample is infeasible; stable numbers for the FFI and logs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum TrajectoryFailureReason {
     /// A pose or time value is NaN or infinite.
@@ -76,16 +77,7 @@ pub enum TrajectoryFailureReason {
 impl TrajectoryFailureReason {
     /// Stable snake-case name.
     pub fn name(self) -> &'static str {
-        match self {
-            Self::NonFinite => "non_finite",
-            Self::Unreachable => "unreachable",
-            Self::OutsideLimits => "outside_limits",
-            Self::NearSerialSingularity => "near_serial_singularity",
-            Self::IllConditioned => "ill_conditioned",
-            Self::JointSpeed => "joint_speed",
-            Self::TimeNotIncreasing => "time_not_increasing",
-            Self::OtherAssembly => "other_assembly",
-        }
+        self.into()
     }
 }
 

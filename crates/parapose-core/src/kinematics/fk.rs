@@ -35,7 +35,8 @@ impl Default for FkOptions {
 }
 
 /// Outcome code of a forward-kinematics solve; stable numbers for the FFI and logs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr, strum::VariantArray)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum FkStatus {
     /// Converged and verified.
@@ -54,26 +55,9 @@ pub enum FkStatus {
 }
 
 impl FkStatus {
-    /// All statuses, in numeric order.
-    pub const ALL: [FkStatus; 6] = [
-        FkStatus::Converged,
-        FkStatus::NonFiniteInput,
-        FkStatus::NotConverged,
-        FkStatus::Singular,
-        FkStatus::VerificationFailed,
-        FkStatus::Stalled,
-    ];
-
     /// Stable snake-case name.
     pub fn name(self) -> &'static str {
-        match self {
-            FkStatus::Converged => "converged",
-            FkStatus::NonFiniteInput => "non_finite_input",
-            FkStatus::NotConverged => "not_converged",
-            FkStatus::Singular => "singular",
-            FkStatus::VerificationFailed => "verification_failed",
-            FkStatus::Stalled => "stalled",
-        }
+        self.into()
     }
 }
 

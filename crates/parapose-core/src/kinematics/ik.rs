@@ -10,7 +10,8 @@ use crate::model::{Leg, RobotModel, LEG_COUNT};
 use crate::pose::Pose;
 
 /// Status of one leg for one pose.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr, strum::VariantArray)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum LegStatus {
     /// Reachable and within the joint limits.
@@ -27,24 +28,9 @@ pub enum LegStatus {
 }
 
 impl LegStatus {
-    /// All statuses, in numeric order.
-    pub const ALL: [LegStatus; 5] = [
-        LegStatus::Ok,
-        LegStatus::OutsideLimits,
-        LegStatus::Unreachable,
-        LegStatus::NonFinite,
-        LegStatus::OtherAssembly,
-    ];
-
     /// Stable snake-case name.
     pub fn name(self) -> &'static str {
-        match self {
-            LegStatus::Ok => "ok",
-            LegStatus::OutsideLimits => "outside_limits",
-            LegStatus::Unreachable => "unreachable",
-            LegStatus::NonFinite => "non_finite",
-            LegStatus::OtherAssembly => "other_assembly",
-        }
+        self.into()
     }
 }
 

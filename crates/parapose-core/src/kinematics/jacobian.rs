@@ -229,7 +229,8 @@ impl Default for SingularityTolerances {
 }
 
 /// Kind of singularity of a pose.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr, strum::VariantArray)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum SingularityKind {
     /// Neither serial nor parallel.
@@ -244,18 +245,9 @@ pub enum SingularityKind {
 }
 
 impl SingularityKind {
-    /// All kinds, in numeric order.
-    pub const ALL: [SingularityKind; 4] =
-        [SingularityKind::None, SingularityKind::Serial, SingularityKind::Parallel, SingularityKind::Both];
-
     /// Stable snake-case name.
     pub fn name(self) -> &'static str {
-        match self {
-            SingularityKind::None => "none",
-            SingularityKind::Serial => "serial",
-            SingularityKind::Parallel => "parallel",
-            SingularityKind::Both => "both",
-        }
+        self.into()
     }
 }
 

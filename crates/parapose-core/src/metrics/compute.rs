@@ -6,7 +6,8 @@ use super::lag::estimate_lag;
 use super::options::MetricsOptions;
 
 /// Why [`pose_metrics`] refused its input. [`MetricsError::code`] is a stable code.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum MetricsError {
     /// The three inputs do not have the same number of samples.
     #[error("{signal} has {found} samples, the times have {expected}; give one row per time")]
@@ -43,12 +44,7 @@ pub enum MetricsError {
 impl MetricsError {
     /// Stable machine-readable code of the error kind.
     pub fn code(&self) -> &'static str {
-        match self {
-            MetricsError::LengthMismatch { .. } => "length_mismatch",
-            MetricsError::NonFinite { .. } => "non_finite",
-            MetricsError::TimesNotIncreasing { .. } => "times_not_increasing",
-            MetricsError::InvalidOption { .. } => "invalid_option",
-        }
+        self.into()
     }
 }
 

@@ -45,7 +45,8 @@ const STATE: Message =
 const BODY_LEN: usize = 56;
 
 /// What the six values of a command are.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum CommandMode {
     /// Motor voltages, V: the runtime closes the servo loop itself.
@@ -67,10 +68,7 @@ impl CommandMode {
 
     /// Stable name (`"voltage"`, `"setpoint"`).
     pub fn name(self) -> &'static str {
-        match self {
-            Self::Voltage => "voltage",
-            Self::Setpoint => "setpoint",
-        }
+        self.into()
     }
 }
 

@@ -13,7 +13,8 @@ fn axis(index: u8) -> &'static str {
 /// allocating. [`ProtocolError::code`] is a stable machine-readable code (documented in
 /// `docs/wire-formats.md`); the message says what is wrong and what to change. Component indices
 /// are 0-based: `x, y, z, alpha, beta, gamma` for a pose, actuator 1–6 for actuator values.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum ProtocolError {
     /// ASCII frame: a byte where a newline belongs is something else (the fields are not
     /// 10 characters wide, or the frame was truncated or garbled).
@@ -167,22 +168,7 @@ pub enum ProtocolError {
 impl ProtocolError {
     /// Stable machine-readable code of the error (snake case).
     pub fn code(&self) -> &'static str {
-        match self {
-            ProtocolError::MissingNewline { .. } => "missing_newline",
-            ProtocolError::MalformedField { .. } => "malformed_field",
-            ProtocolError::ImplausibleField { .. } => "implausible_field",
-            ProtocolError::NonFinite { .. } => "non_finite",
-            ProtocolError::Unrepresentable { .. } => "unrepresentable",
-            ProtocolError::InvalidBounds { .. } => "invalid_bounds",
-            ProtocolError::WrongLength { .. } => "wrong_length",
-            ProtocolError::BadMagic { .. } => "bad_magic",
-            ProtocolError::UnsupportedVersion { .. } => "unsupported_version",
-            ProtocolError::DeclaredLength { .. } => "declared_length",
-            ProtocolError::CrcMismatch { .. } => "crc_mismatch",
-            ProtocolError::UnknownStatus { .. } => "unknown_status",
-            ProtocolError::UnknownMode { .. } => "unknown_mode",
-            ProtocolError::ReservedFlags { .. } => "reserved_flags",
-        }
+        self.into()
     }
 
     /// The component (0-based) the error is about, when it is about one.

@@ -25,7 +25,8 @@ const MESSAGE: Message = Message { name: "pose", magic: POSE_DATAGRAM_MAGIC, len
 const BODY_LEN: usize = 64;
 
 /// How much the tracker trusts the pose it sends.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum TrackerStatus {
     /// A measured pose.
@@ -51,11 +52,7 @@ impl TrackerStatus {
 
     /// Stable name (`"ok"`, `"degraded"`, `"lost"`).
     pub fn name(self) -> &'static str {
-        match self {
-            Self::Ok => "ok",
-            Self::Degraded => "degraded",
-            Self::Lost => "lost",
-        }
+        self.into()
     }
 }
 

@@ -6,7 +6,8 @@ use crate::kinematics::FkFailure;
 use crate::metrics::AXIS_NAMES;
 
 /// Stable numeric code of a run's outcome (for arrays in bindings and logs).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, strum::IntoStaticStr, strum::VariantArray)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum StatusCode {
     /// Every sample was run.
@@ -25,32 +26,16 @@ pub enum StatusCode {
 }
 
 impl StatusCode {
-    /// All codes, in numeric order.
-    pub const ALL: [StatusCode; 6] = [
-        StatusCode::Completed,
-        StatusCode::Diverged,
-        StatusCode::FkFailed,
-        StatusCode::ActuatorFault,
-        StatusCode::ControllerFault,
-        StatusCode::Refused,
-    ];
-
     /// Stable snake-case name (`completed`, `diverged`, `fk_failed`, `actuator_fault`,
     /// `controller_fault`, `refused`).
     pub fn name(self) -> &'static str {
-        match self {
-            StatusCode::Completed => "completed",
-            StatusCode::Diverged => "diverged",
-            StatusCode::FkFailed => "fk_failed",
-            StatusCode::ActuatorFault => "actuator_fault",
-            StatusCode::ControllerFault => "controller_fault",
-            StatusCode::Refused => "refused",
-        }
+        self.into()
     }
 }
 
 /// Which bound a diverged run crossed.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum Divergence {
     /// A computed signal is NaN or infinite.
     NonFinite {
@@ -97,15 +82,7 @@ impl Divergence {
     /// Stable name of the reason (`non_finite`, `joint_angle`, `joint_setpoint`, `pose_error`,
     /// `estimate_unreachable`, `target_unreachable`, `angles_unassembled`).
     pub fn name(&self) -> &'static str {
-        match self {
-            Divergence::NonFinite { .. } => "non_finite",
-            Divergence::JointAngle { .. } => "joint_angle",
-            Divergence::JointSetpoint { .. } => "joint_setpoint",
-            Divergence::PoseError { .. } => "pose_error",
-            Divergence::EstimateUnreachable { .. } => "estimate_unreachable",
-            Divergence::TargetUnreachable { .. } => "target_unreachable",
-            Divergence::AnglesUnassembled => "angles_unassembled",
-        }
+        self.into()
     }
 }
 

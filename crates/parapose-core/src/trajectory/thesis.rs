@@ -13,35 +13,26 @@ use crate::pose::Pose;
 const HOME_Z_M: f64 = 0.1185;
 
 /// One of the thesis's analytic trajectories.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr, strum::VariantArray, strum::EnumString)]
 pub enum ThesisTrajectory {
     /// Chapter 2 kinematics validation, eq. 2.20–2.25.
+    #[strum(serialize = "thesis-fk")]
     Fk,
     /// Chapter 4 linear-model simulation, eq. 4.2–4.7.
+    #[strum(serialize = "thesis-linear")]
     Linear,
     /// Chapter 4 nonlinear-model simulation, eq. 4.10–4.15.
+    #[strum(serialize = "thesis-nonlinear")]
     Nonlinear,
     /// Chapter 5 experiment, eq. 5.1–5.6.
+    #[strum(serialize = "thesis-experiment")]
     Experiment,
 }
 
 impl ThesisTrajectory {
-    /// All presets, in the order of the thesis.
-    pub const ALL: [ThesisTrajectory; 4] = [Self::Fk, Self::Linear, Self::Nonlinear, Self::Experiment];
-
     /// The preset's name (`thesis-fk`, `thesis-linear`, `thesis-nonlinear`, `thesis-experiment`).
     pub fn name(self) -> &'static str {
-        match self {
-            Self::Fk => "thesis-fk",
-            Self::Linear => "thesis-linear",
-            Self::Nonlinear => "thesis-nonlinear",
-            Self::Experiment => "thesis-experiment",
-        }
-    }
-
-    /// The preset of a name, `None` when unknown.
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|t| t.name() == name)
+        self.into()
     }
 
     /// The duration the thesis ran it for in simulation (10 s) or that Parapose's experiment uses
@@ -89,13 +80,14 @@ impl ThesisTrajectory {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use strum::VariantArray;
 
     #[test]
     fn names_round_trip_and_start_points_match_the_equations() {
-        for t in ThesisTrajectory::ALL {
-            assert_eq!(ThesisTrajectory::from_name(t.name()), Some(t));
+        for &t in ThesisTrajectory::VARIANTS {
+            assert_eq!(t.name().parse::<ThesisTrajectory>(), Ok(t));
         }
-        assert_eq!(ThesisTrajectory::from_name("thesis"), None);
+        assert!("thesis".parse::<ThesisTrajectory>().is_err());
         let start = ThesisTrajectory::Fk.pose_at(0.0).to_array();
         assert_eq!(start, [0.0, 0.017, 0.1185, 0.0, 0.0, 0.0]);
         let z = ThesisTrajectory::Nonlinear.pose_at(10.0).position_m.z;

@@ -152,7 +152,8 @@ impl TrackerSource for NoTracker {
 }
 
 /// What the six command values mean.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum CommandMode {
     /// Motor voltages, V: the runtime runs the servo (the core's PD) itself.
@@ -164,10 +165,7 @@ pub enum CommandMode {
 impl CommandMode {
     /// `"voltage"` or `"setpoint"`.
     pub fn name(self) -> &'static str {
-        match self {
-            CommandMode::Voltage => "voltage",
-            CommandMode::Setpoint => "setpoint",
-        }
+        self.into()
     }
 }
 

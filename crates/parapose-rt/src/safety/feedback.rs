@@ -2,7 +2,8 @@
 //! while the tracker is stale — and how it changed at a tick (the supervisor decides both).
 
 /// Which pose feedback the estimator used at a tick.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum FeedbackMode {
     /// A fresh tracker: its offset corrects the angles' pose (and, in the
@@ -16,10 +17,7 @@ pub enum FeedbackMode {
 impl FeedbackMode {
     /// Stable snake-case name.
     pub fn name(self) -> &'static str {
-        match self {
-            FeedbackMode::Fused => "fused",
-            FeedbackMode::AngleOnly => "angle_only",
-        }
+        self.into()
     }
 }
 

@@ -2,9 +2,12 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
+use strum::VariantArray;
+
 /// How a run ended. The numbers are stable (logs, the FFI, exit statuses): never renumber, only
 /// add. `0` is the one normal end; everything else is a controlled stop after a fault or request.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, strum::IntoStaticStr, strum::VariantArray)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u16)]
 pub enum StopCode {
     /// The trajectory ran to its last sample.
@@ -54,29 +57,6 @@ pub enum StopCode {
 }
 
 impl StopCode {
-    /// Every code, in numeric order.
-    pub const ALL: [StopCode; 19] = [
-        StopCode::Finished,
-        StopCode::StopRequested,
-        StopCode::NonFinite,
-        StopCode::TrackerNonFinite,
-        StopCode::JointLimit,
-        StopCode::TrackingError,
-        StopCode::TrackerStale,
-        StopCode::ActuatorMissedReply,
-        StopCode::ActuatorFault,
-        StopCode::ControllerFault,
-        StopCode::FkFailed,
-        StopCode::EstimateUnreachable,
-        StopCode::TargetUnreachable,
-        StopCode::TrackerFrozen,
-        StopCode::TerminationSignal,
-        StopCode::LogWriteFailed,
-        StopCode::JointSetpointRate,
-        StopCode::JointOscillation,
-        StopCode::Aborted,
-    ];
-
     /// The stable number.
     pub fn number(self) -> u16 {
         self as u16
@@ -84,27 +64,7 @@ impl StopCode {
 
     /// Stable snake-case name.
     pub fn name(self) -> &'static str {
-        match self {
-            StopCode::Finished => "finished",
-            StopCode::StopRequested => "stop_requested",
-            StopCode::NonFinite => "non_finite",
-            StopCode::TrackerNonFinite => "tracker_non_finite",
-            StopCode::JointLimit => "joint_limit",
-            StopCode::TrackingError => "tracking_error",
-            StopCode::TrackerStale => "tracker_stale",
-            StopCode::ActuatorMissedReply => "actuator_missed_reply",
-            StopCode::ActuatorFault => "actuator_fault",
-            StopCode::ControllerFault => "controller_fault",
-            StopCode::FkFailed => "fk_failed",
-            StopCode::EstimateUnreachable => "estimate_unreachable",
-            StopCode::TargetUnreachable => "target_unreachable",
-            StopCode::TrackerFrozen => "tracker_frozen",
-            StopCode::TerminationSignal => "termination_signal",
-            StopCode::LogWriteFailed => "log_write_failed",
-            StopCode::JointSetpointRate => "joint_setpoint_rate",
-            StopCode::JointOscillation => "joint_oscillation",
-            StopCode::Aborted => "aborted",
-        }
+        self.into()
     }
 
     /// What happened and what to check, one sentence.
@@ -134,7 +94,7 @@ impl StopCode {
 
     /// The code of a stable number, `None` when unknown.
     pub fn from_number(number: u16) -> Option<StopCode> {
-        StopCode::ALL.iter().copied().find(|code| code.number() == number)
+        StopCode::VARIANTS.iter().copied().find(|code| code.number() == number)
     }
 }
 
@@ -202,18 +162,18 @@ mod tests {
 
     #[test]
     fn numbers_and_names_are_unique_and_round_trip() {
-        let mut numbers: Vec<u16> = StopCode::ALL.iter().map(|c| c.number()).collect();
+        let mut numbers: Vec<u16> = StopCode::VARIANTS.iter().map(|c| c.number()).collect();
         numbers.sort_unstable();
         numbers.dedup();
-        assert_eq!(numbers.len(), StopCode::ALL.len());
-        for code in StopCode::ALL {
+        assert_eq!(numbers.len(), StopCode::VARIANTS.len());
+        for &code in StopCode::VARIANTS {
             assert_eq!(StopCode::from_number(code.number()), Some(code));
             assert!(!code.message().is_empty());
         }
-        let mut names: Vec<&str> = StopCode::ALL.iter().map(|c| c.name()).collect();
+        let mut names: Vec<&str> = StopCode::VARIANTS.iter().map(|c| c.name()).collect();
         names.sort_unstable();
         names.dedup();
-        assert_eq!(names.len(), StopCode::ALL.len());
+        assert_eq!(names.len(), StopCode::VARIANTS.len());
         assert_eq!(StopCode::from_number(2), None);
         assert_eq!(StopCode::ActuatorMissedReply.number(), 15);
         assert_eq!(StopCode::TargetUnreachable.number(), 20);

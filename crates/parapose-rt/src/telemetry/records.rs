@@ -15,7 +15,8 @@ use crate::safety::stop::StopReason;
 use crate::time::timing::TimingSummary;
 
 /// Whether the loop was following the trajectory or stopping.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum LoopPhase {
     /// Following the trajectory.
@@ -27,10 +28,7 @@ pub enum LoopPhase {
 impl LoopPhase {
     /// Stable snake-case name.
     pub fn name(self) -> &'static str {
-        match self {
-            LoopPhase::Running => "running",
-            LoopPhase::Stopping => "stopping",
-        }
+        self.into()
     }
 }
 
@@ -68,7 +66,8 @@ pub struct TickRecord {
 }
 
 /// Something that happened once, at a tick.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum EventKind {
     /// The loop started (value: period, s).
@@ -93,16 +92,7 @@ pub enum EventKind {
 impl EventKind {
     /// Stable snake-case name.
     pub fn name(self) -> &'static str {
-        match self {
-            EventKind::Started => "started",
-            EventKind::DegradedToAngleOnly => "degraded_to_angle_only",
-            EventKind::TrackerRecovered => "tracker_recovered",
-            EventKind::MissedReply => "missed_reply",
-            EventKind::SetpointClamped => "setpoint_clamped",
-            EventKind::StopBegan => "stop_began",
-            EventKind::ActuatorFlagsChanged => "actuator_flags_changed",
-            EventKind::TrackerFrozen => "tracker_frozen",
-        }
+        self.into()
     }
 }
 

@@ -26,6 +26,7 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 use crate::time::host_counters::ThreadCounters;
+use strum::VariantArray;
 
 /// Overruns longer than this are explained and counted by cause, ns (2 ms).
 pub const OVERRUN_EXPLAIN_THRESHOLD_NS: u64 = 2_000_000;
@@ -37,7 +38,8 @@ pub const OVERRUN_HISTOGRAM_EDGES_NS: [u64; 6] =
     [500_000, 1_000_000, 2_000_000, 5_000_000, 10_000_000, 20_000_000];
 
 /// Why a tick overran.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, strum::IntoStaticStr, strum::VariantArray)]
+#[strum(serialize_all = "snake_case")]
 pub enum OverrunCause {
     /// The host did not run the loop's virtual CPU (steal time).
     Steal,
@@ -54,30 +56,13 @@ pub enum OverrunCause {
 }
 
 impl OverrunCause {
-    /// Every cause, in the order of [`OverrunSummary::by_cause`].
-    pub const ALL: [OverrunCause; 6] = [
-        OverrunCause::Steal,
-        OverrunCause::PageFault,
-        OverrunCause::Preempted,
-        OverrunCause::Compute,
-        OverrunCause::LoggerBacklog,
-        OverrunCause::Unknown,
-    ];
-
     /// Stable snake-case name.
     pub fn name(self) -> &'static str {
-        match self {
-            OverrunCause::Steal => "steal",
-            OverrunCause::PageFault => "page_fault",
-            OverrunCause::Preempted => "preempted",
-            OverrunCause::Compute => "compute",
-            OverrunCause::LoggerBacklog => "logger_backlog",
-            OverrunCause::Unknown => "unknown",
-        }
+        self.into()
     }
 
     fn index(self) -> usize {
-        OverrunCause::ALL.iter().position(|c| *c == self).unwrap_or(OverrunCause::ALL.len() - 1)
+        OverrunCause::VARIANTS.iter().position(|c| *c == self).unwrap_or(OverrunCause::VARIANTS.len() - 1)
     }
 }
 
@@ -150,7 +135,7 @@ pub struct OverrunSummary {
     pub threshold_ns: u64,
     /// How many.
     pub count: u64,
-    /// How many of each cause, in the order of [`OverrunCause::ALL`] (they sum to `count`).
+    /// How many of each cause, in the order of the causes' declaration ([`OverrunCause::VARIANTS`](strum::VariantArray::VARIANTS)) (they sum to `count`).
     pub by_cause: [u64; 6],
     /// The largest, largest first (`None` past `count`).
     pub largest: [Option<OverrunRecord>; OVERRUN_TABLE_LEN],

@@ -29,7 +29,8 @@ impl RealtimeRequest {
 }
 
 /// The outcome of one request.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum Grant {
     /// Not asked for.
     NotRequested,
@@ -46,11 +47,7 @@ pub enum Grant {
 impl Grant {
     /// `"not_requested"`, `"granted"` or `"refused"`.
     pub fn name(&self) -> &'static str {
-        match self {
-            Grant::NotRequested => "not_requested",
-            Grant::Granted => "granted",
-            Grant::Refused { .. } => "refused",
-        }
+        self.into()
     }
 }
 
