@@ -239,6 +239,28 @@ pub enum Counter {
     Flag(bool),
 }
 
+impl From<u64> for Counter {
+    fn from(count: u64) -> Self {
+        Counter::Count(count)
+    }
+}
+
+impl From<bool> for Counter {
+    fn from(flag: bool) -> Self {
+        Counter::Flag(flag)
+    }
+}
+
+/// The named [`Counter`]s of a driver's stats, in the order given: each is named after its field
+/// (`counters!(stats; sent, timeouts)` is `[("sent", stats.sent.into()), ("timeouts", …)]`), so
+/// a report's stable name and the field cannot drift apart.
+macro_rules! counters {
+    ($stats:expr; $($field:ident),+ $(,)?) => {
+        vec![$((stringify!($field), $crate::drivers::io::Counter::from($stats.$field))),+]
+    };
+}
+pub(crate) use counters;
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -33,7 +33,8 @@ pub const TRACKER_DRIVER_KINDS: [&str; 2] = ["serial", "udp"];
 pub const ACTUATOR_DRIVER_KINDS: [&str; 1] = ["udp"];
 
 /// Which tracker a run reads, with its settings.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum TrackerConfig {
     /// No tracker: angle-only feedback throughout.
     None,
@@ -57,11 +58,7 @@ pub enum TrackerOpenError {
 impl TrackerConfig {
     /// Its kind, one of [`TRACKER_DRIVER_KINDS`] or `"none"`.
     pub fn kind(&self) -> &'static str {
-        match self {
-            TrackerConfig::None => "none",
-            TrackerConfig::Serial(_) => TRACKER_DRIVER_KINDS[0],
-            TrackerConfig::Udp(_) => TRACKER_DRIVER_KINDS[1],
-        }
+        self.into()
     }
 
     /// Open the driver (its reader thread starts).
@@ -123,7 +120,8 @@ impl TrackerDriver {
 }
 
 /// A tracker driver's counts at the end of a run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum TrackerStats {
     /// No tracker.
     None,
@@ -136,11 +134,7 @@ pub enum TrackerStats {
 impl TrackerStats {
     /// The driver's kind, as [`TrackerConfig::kind`].
     pub fn kind(&self) -> &'static str {
-        match self {
-            TrackerStats::None => "none",
-            TrackerStats::Serial(_) => TRACKER_DRIVER_KINDS[0],
-            TrackerStats::Udp(_) => TRACKER_DRIVER_KINDS[1],
-        }
+        self.into()
     }
 
     /// The counts by stable name (none without a tracker).
@@ -154,7 +148,8 @@ impl TrackerStats {
 }
 
 /// Which actuators a run commands, with their settings.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum ActuatorConfig {
     /// The actuator datagrams over UDP.
     Udp(UdpActuatorsConfig),
@@ -171,9 +166,7 @@ pub enum ActuatorOpenError {
 impl ActuatorConfig {
     /// Its kind, one of [`ACTUATOR_DRIVER_KINDS`].
     pub fn kind(&self) -> &'static str {
-        match self {
-            ActuatorConfig::Udp(_) => ACTUATOR_DRIVER_KINDS[0],
-        }
+        self.into()
     }
 
     /// Open the driver.
@@ -185,7 +178,8 @@ impl ActuatorConfig {
 }
 
 /// An open actuator driver.
-#[derive(Debug)]
+#[derive(Debug, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 pub enum ActuatorDriver {
     /// [`ActuatorConfig::Udp`].
     Udp(UdpActuators),
@@ -194,9 +188,7 @@ pub enum ActuatorDriver {
 impl ActuatorDriver {
     /// The driver's kind, as [`ActuatorConfig::kind`].
     pub fn kind(&self) -> &'static str {
-        match self {
-            ActuatorDriver::Udp(_) => ACTUATOR_DRIVER_KINDS[0],
-        }
+        self.into()
     }
 
     /// The counts by stable name.

@@ -16,7 +16,7 @@ use std::time::Duration;
 
 use parapose_core::protocol::{CtrackDecoder, CtrackFormat, CtrackStats, PoseBounds, ProtocolError};
 
-use crate::drivers::io::{Counter, LatestSample, SlotTracker};
+use crate::drivers::io::{counters, Counter, LatestSample, SlotTracker};
 use crate::drivers::reader_thread::ReaderThread;
 use crate::time::clock::monotonic_now_ns;
 use crate::time::schedule::Grant;
@@ -71,16 +71,12 @@ pub struct SerialTrackerStats {
 impl SerialTrackerStats {
     /// The counts by stable name, for a report.
     pub fn counters(&self) -> Vec<(&'static str, Counter)> {
-        let d = &self.decoder;
-        vec![
-            ("bytes", Counter::Count(self.bytes)),
-            ("published", Counter::Count(self.published)),
-            ("frames", Counter::Count(d.frames)),
-            ("dropped_bytes", Counter::Count(d.dropped_bytes)),
-            ("rejected_frames", Counter::Count(d.rejected_frames)),
-            ("resyncs", Counter::Count(d.resyncs)),
-            ("disconnected", Counter::Flag(self.disconnected)),
+        [
+            counters!(self; bytes, published),
+            counters!(self.decoder; frames, dropped_bytes, rejected_frames, resyncs),
+            counters!(self; disconnected),
         ]
+        .concat()
     }
 }
 

@@ -23,6 +23,7 @@ use std::os::fd::AsRawFd;
 
 use parapose_core::protocol::{self, ACTUATOR_COMMAND_LEN};
 
+use crate::drivers::io::counters;
 use crate::drivers::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, Counter, IoFault};
 use crate::time::clock::{monotonic_now_ns, NANOS_PER_SECOND};
 
@@ -75,14 +76,7 @@ pub struct UdpActuatorStats {
 impl UdpActuatorStats {
     /// The counts by stable name, for a report.
     pub fn counters(&self) -> Vec<(&'static str, Counter)> {
-        vec![
-            ("exchanges", Counter::Count(self.exchanges)),
-            ("replies", Counter::Count(self.replies)),
-            ("stale", Counter::Count(self.stale)),
-            ("corrupt", Counter::Count(self.corrupt)),
-            ("timeouts", Counter::Count(self.timeouts)),
-            ("refused", Counter::Count(self.refused)),
-        ]
+        counters!(self; exchanges, replies, stale, corrupt, timeouts, refused)
     }
 }
 

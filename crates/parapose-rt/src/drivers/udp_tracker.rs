@@ -15,7 +15,7 @@ use std::time::Duration;
 
 use parapose_core::protocol::{PoseBounds, PoseDatagram, TrackerStatus};
 
-use crate::drivers::io::{Counter, LatestSample, SlotTracker};
+use crate::drivers::io::{counters, Counter, LatestSample, SlotTracker};
 use crate::drivers::reader_thread::ReaderThread;
 use crate::time::clock::monotonic_now_ns;
 use crate::time::schedule::Grant;
@@ -68,13 +68,7 @@ pub struct UdpTrackerStats {
 impl UdpTrackerStats {
     /// The counts by stable name, for a report.
     pub fn counters(&self) -> Vec<(&'static str, Counter)> {
-        vec![
-            ("datagrams", Counter::Count(self.datagrams)),
-            ("published", Counter::Count(self.published)),
-            ("lost_status", Counter::Count(self.lost_status)),
-            ("refused", Counter::Count(self.refused)),
-            ("sequence_gaps", Counter::Count(self.sequence_gaps)),
-        ]
+        counters!(self; datagrams, published, lost_status, refused, sequence_gaps)
     }
 }
 
