@@ -175,7 +175,7 @@ impl ModelField {
 #[strum(serialize_all = "snake_case")]
 pub enum ModelError {
     /// A value is NaN or infinite.
-    #[error("{}: value is not finite; give a finite number", field_path(*.leg, *.field))]
+    #[error("{}: value is not finite; give a finite number", indexed_field_path("legs", *.leg, .field.name()))]
     NonFinite {
         /// Leg index (0-based), `None` for robot-level fields.
         leg: Option<usize>,
@@ -183,7 +183,7 @@ pub enum ModelError {
         field: ModelField,
     },
     /// An axis is not of unit length.
-    #[error("{}: length is {norm:.9}, must be 1 (within {AXIS_TOLERANCE:e}); normalise the vector", field_path(Some(*.leg), *.field))]
+    #[error("{}: length is {norm:.9}, must be 1 (within {AXIS_TOLERANCE:e}); normalise the vector", indexed_field_path("legs", Some(*.leg), .field.name()))]
     NonUnitAxis {
         /// Leg index (0-based).
         leg: usize,
@@ -193,7 +193,7 @@ pub enum ModelError {
         norm: f64,
     },
     /// `crank_reference` is not perpendicular to `crank_axis`.
-    #[error("{}: crank_reference · crank_axis = {dot:.3e}, must be 0; choose a reference direction perpendicular to the axis", field_path(Some(*.leg), ModelField::CrankReference))]
+    #[error("{}: crank_reference · crank_axis = {dot:.3e}, must be 0; choose a reference direction perpendicular to the axis", indexed_field_path("legs", Some(*.leg), ModelField::CrankReference.name()))]
     NotOrthogonal {
         /// Leg index (0-based).
         leg: usize,
@@ -201,7 +201,7 @@ pub enum ModelError {
         dot: f64,
     },
     /// A length is zero or negative.
-    #[error("{}: length is {value_m} m, must be > 0", field_path(Some(*.leg), *.field))]
+    #[error("{}: length is {value_m} m, must be > 0", indexed_field_path("legs", Some(*.leg), .field.name()))]
     NonPositiveLength {
         /// Leg index (0-based).
         leg: usize,
@@ -211,7 +211,7 @@ pub enum ModelError {
         value_m: f64,
     },
     /// Joint limits are not `min < max` within `[-pi, pi]`.
-    #[error("{}: limits ({min_rad:.6}, {max_rad:.6}) rad must satisfy -pi <= min < max <= pi", field_path(Some(*.leg), ModelField::JointLimits))]
+    #[error("{}: limits ({min_rad:.6}, {max_rad:.6}) rad must satisfy -pi <= min < max <= pi", indexed_field_path("legs", Some(*.leg), ModelField::JointLimits.name()))]
     InvalidLimits {
         /// Leg index (0-based).
         leg: usize,
@@ -221,14 +221,14 @@ pub enum ModelError {
         max_rad: f64,
     },
     /// The home pose cannot be reached by a leg (sphere and circle do not meet).
-    #[error("{}: the home pose is unreachable by this leg (crank circle and coupler sphere do not meet); check its lengths and joint positions or move the home pose", field_path(Some(*.leg), ModelField::Home))]
+    #[error("{}: the home pose is unreachable by this leg (crank circle and coupler sphere do not meet); check its lengths and joint positions or move the home pose", indexed_field_path("legs", Some(*.leg), ModelField::Home.name()))]
     HomeUnreachable {
         /// Leg index (0-based).
         leg: usize,
     },
     /// A leg repeats another: the same base joint and the same platform joint (two legs that share
     /// only one joint, as in a 3-6 Stewart platform, are legitimate).
-    #[error("{}: leg {} has the same base joint and platform joint as leg {} (within {JOINT_TOLERANCE_M:e} m): it repeats it and adds no constraint; give each leg its own pair of joints", field_path(Some(*.leg), ModelField::PlatformJoint), .leg + 1, .other + 1)]
+    #[error("{}: leg {} has the same base joint and platform joint as leg {} (within {JOINT_TOLERANCE_M:e} m): it repeats it and adds no constraint; give each leg its own pair of joints", indexed_field_path("legs", Some(*.leg), ModelField::PlatformJoint.name()), .leg + 1, .other + 1)]
     DuplicateLeg {
         /// Leg index (0-based), the later of the two.
         leg: usize,
@@ -243,7 +243,7 @@ pub enum ModelError {
         reason: String,
     },
     /// The home pose puts a leg outside its joint limits.
-    #[error("{}: the home pose needs an actuator angle of {:.3} deg, outside the joint limits [{:.3}, {:.3}] deg; check theta0, ik_branch and joint_limits", field_path(Some(*.leg), ModelField::Home), .angle_rad.to_degrees(), .limits_rad[0].to_degrees(), .limits_rad[1].to_degrees())]
+    #[error("{}: the home pose needs an actuator angle of {:.3} deg, outside the joint limits [{:.3}, {:.3}] deg; check theta0, ik_branch and joint_limits", indexed_field_path("legs", Some(*.leg), ModelField::Home.name()), .angle_rad.to_degrees(), .limits_rad[0].to_degrees(), .limits_rad[1].to_degrees())]
     HomeOutsideLimits {
         /// Leg index (0-based).
         leg: usize,
@@ -254,10 +254,12 @@ pub enum ModelError {
     },
 }
 
-fn field_path(leg: Option<usize>, field: ModelField) -> String {
-    match leg {
-        Some(index) => format!("legs[{index}].{}", field.name()),
-        None => field.name().to_string(),
+/// The path of a field in a file's list of per-leg or per-joint tables, for a message:
+/// `list[index].field` (`legs[2].l_bt`, `joints[0].kp`), or `field` alone for no entry.
+pub fn indexed_field_path(list: &str, index: Option<usize>, field: &str) -> String {
+    match index {
+        Some(index) => format!("{list}[{index}].{field}"),
+        None => field.to_string(),
     }
 }
 

@@ -2,6 +2,7 @@
 //! ([`ControllerSpecError`], [`FeedforwardSpecError`], at construction).
 
 use crate::actuator::ActuatorError;
+use crate::model::indexed_field_path;
 
 /// The input of [`JointController`](super::JointController) a [`ControlFault`] refers to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
@@ -110,7 +111,7 @@ impl ControlField {
 #[strum(serialize_all = "snake_case")]
 pub enum ControllerSpecError {
     /// A value is NaN, or infinite where only a finite value makes sense.
-    #[error("{}: value {value} is not allowed; give a finite number", field_path(*.joint, *.field))]
+    #[error("{}: value {value} is not allowed; give a finite number", indexed_field_path("joints", *.joint, .field.name()))]
     NonFinite {
         /// Joint index (0-based), `None` for settings shared by all joints.
         joint: Option<usize>,
@@ -120,7 +121,7 @@ pub enum ControllerSpecError {
         value: f64,
     },
     /// A gain or a time constant is negative.
-    #[error("{}: value {value} is negative; give a value >= 0", field_path(*.joint, *.field))]
+    #[error("{}: value {value} is negative; give a value >= 0", indexed_field_path("joints", *.joint, .field.name()))]
     Negative {
         /// Joint index (0-based), `None` for settings shared by all joints.
         joint: Option<usize>,
@@ -155,13 +156,6 @@ pub enum ControllerSpecError {
         /// Upper limit, rad.
         max_rad: f64,
     },
-}
-
-fn field_path(joint: Option<usize>, field: ControlField) -> String {
-    match joint {
-        Some(index) => format!("joints[{index}].{}", field.name()),
-        None => field.name().to_string(),
-    }
 }
 
 impl ControllerSpecError {
