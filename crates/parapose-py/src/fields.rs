@@ -5,6 +5,47 @@ use parapose_core::model::LEG_COUNT;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+/// `default` for `None` (or no argument); else the dict `object` read as `context` by `read` (given
+/// the fields and `default`), the keys nobody read refused.
+pub(crate) fn read_over_default<'py, T>(
+    object: Option<&Bound<'py, PyAny>>,
+    context: &'static str,
+    invalid: fn(String) -> PyErr,
+    default: T,
+    read: impl FnOnce(&mut Fields<'py>, T) -> PyResult<T>,
+) -> PyResult<T> {
+    let Some(object) = object.filter(|o| !o.is_none()) else {
+        return Ok(default);
+    };
+    let mut fields = Fields::new(object, context, invalid)?;
+    let value = read(&mut fields, default)?;
+    fields.finish()?;
+    Ok(value)
+}
+
+/// The struct literal `Type { … }` read from the [`Fields`] `fields` over the value `default`, its
+/// entries in the order written (the order keys are read and listed in refusals): `name` is the
+/// float of key `"name"` (default `default.name`), `name = "key"` the float of another key, and
+/// `name: expr` is given as it is.
+macro_rules! floats_over {
+    ($fields:ident, $default:ident, $ty:ident { $($body:tt)* }) => {
+        $crate::fields::floats_over!(@entries $fields, $default, $ty, [] $($body)*)
+    };
+    (@entries $f:ident, $d:ident, $ty:ident, [$($done:tt)*] $(,)?) => {
+        $ty { $($done)* }
+    };
+    (@entries $f:ident, $d:ident, $ty:ident, [$($done:tt)*] $field:ident: $value:expr $(, $($rest:tt)*)?) => {
+        $crate::fields::floats_over!(@entries $f, $d, $ty, [$($done)* $field: $value,] $($($rest)*)?)
+    };
+    (@entries $f:ident, $d:ident, $ty:ident, [$($done:tt)*] $field:ident = $key:literal $(, $($rest:tt)*)?) => {
+        $crate::fields::floats_over!(@entries $f, $d, $ty, [$($done)* $field: $f.float_or($key, $d.$field)?,] $($($rest)*)?)
+    };
+    (@entries $f:ident, $d:ident, $ty:ident, [$($done:tt)*] $field:ident $(, $($rest:tt)*)?) => {
+        $crate::fields::floats_over!(@entries $f, $d, $ty, [$($done)* $field: $f.float_or(stringify!($field), $d.$field)?,] $($($rest)*)?)
+    };
+}
+pub(crate) use floats_over;
+
 /// A dict whose keys are read one by one; [`Fields::finish`] refuses the keys nobody read.
 pub(crate) struct Fields<'py> {
     dict: Bound<'py, PyDict>,
@@ -32,11 +73,20 @@ impl<'py> Fields<'py> {
         Ok(self.dict.get_item(key)?.filter(|value| !value.is_none()))
     }
 
-    pub(crate) fn float(&mut self, key: &'static str) -> PyResult<Option<f64>> {
+    /// The value of `key` as a `T`, `None` when absent; refused as "`context.key`: expected
+    /// `expected`" when it is not one.
+    fn typed<T>(&mut self, key: &'static str, expected: &str) -> PyResult<Option<T>>
+    where
+        T: for<'a> FromPyObject<'a, 'py>,
+    {
         let (context, invalid) = (self.context, self.invalid);
         self.item(key)?
-            .map(|v| v.extract::<f64>().map_err(|_| invalid(format!("{context}.{key}: expected a number"))))
+            .map(|v| v.extract::<T>().map_err(|_| invalid(format!("{context}.{key}: expected {expected}"))))
             .transpose()
+    }
+
+    pub(crate) fn float(&mut self, key: &'static str) -> PyResult<Option<f64>> {
+        self.typed(key, "a number")
     }
 
     pub(crate) fn float_or(&mut self, key: &'static str, default: f64) -> PyResult<f64> {
@@ -44,31 +94,15 @@ impl<'py> Fields<'py> {
     }
 
     pub(crate) fn seed(&mut self, key: &'static str) -> PyResult<Option<u64>> {
-        let (context, invalid) = (self.context, self.invalid);
-        self.item(key)?
-            .map(|v| {
-                v.extract::<u64>().map_err(|_| invalid(format!("{context}.{key}: expected an integer >= 0")))
-            })
-            .transpose()
+        self.typed(key, "an integer >= 0")
     }
 
     pub(crate) fn string(&mut self, key: &'static str) -> PyResult<Option<String>> {
-        let (context, invalid) = (self.context, self.invalid);
-        self.item(key)?
-            .map(|v| {
-                v.extract::<String>().map_err(|_| invalid(format!("{context}.{key}: expected a string")))
-            })
-            .transpose()
+        self.typed(key, "a string")
     }
 
     pub(crate) fn floats(&mut self, key: &'static str) -> PyResult<Option<Vec<f64>>> {
-        let (context, invalid) = (self.context, self.invalid);
-        self.item(key)?
-            .map(|v| {
-                v.extract::<Vec<f64>>()
-                    .map_err(|_| invalid(format!("{context}.{key}: expected a sequence of numbers")))
-            })
-            .transpose()
+        self.typed(key, "a sequence of numbers")
     }
 
     /// A number for all six joints, or six numbers.

@@ -37,7 +37,7 @@ use strum::VariantArray;
 
 use crate::convert::rows;
 use crate::drivers::{no_initial_state, open_tracker, tracker_report, Actuators};
-use crate::fields::Fields;
+use crate::fields::{floats_over, read_over_default, Fields};
 use crate::robot::PyRobotModel;
 use crate::run_error::{invalid, refused, runtime_error, RunError};
 use crate::run_report::report_dict;
@@ -67,30 +67,29 @@ fn motion_limit(f: &mut Fields<'_>, key: &'static str) -> PyResult<MotionLimit> 
 /// `None` or a dict of [`SafetyLimits`] fields over the defaults (the motion limits: see
 /// [`motion_limit`]).
 fn safety_limits(object: Option<&Bound<'_, PyAny>>) -> PyResult<SafetyLimits> {
-    let d = SafetyLimits::default();
-    let Some(object) = object.filter(|o| !o.is_none()) else {
-        return Ok(d);
-    };
-    let mut f = Fields::new(object, "limits", invalid)?;
-    let missed = f.seed("max_missed_replies")?.unwrap_or(u64::from(d.max_missed_replies));
-    let limits = SafetyLimits {
-        joint_limit_margin_rad: f.float_or("joint_limit_margin_rad", d.joint_limit_margin_rad)?,
-        max_position_error_m: f.float_or("max_position_error_m", d.max_position_error_m)?,
-        max_angle_error_rad: f.float_or("max_angle_error_rad", d.max_angle_error_rad)?,
-        tracker_degrade_after_s: f.float_or("tracker_degrade_after_s", d.tracker_degrade_after_s)?,
-        tracker_stop_after_s: f.float_or("tracker_stop_after_s", d.tracker_stop_after_s)?,
-        max_missed_replies: u32::try_from(missed)
-            .map_err(|_| invalid(format!("limits.max_missed_replies: {missed} is too large")))?,
-        voltage_limit_v: f.float_or("voltage_limit_v", d.voltage_limit_v)?,
-        hold_s: f.float_or("hold_s", d.hold_s)?,
-        ramp_s: f.float_or("ramp_s", d.ramp_s)?,
-        max_setpoint_rate_rad_s: motion_limit(&mut f, "max_setpoint_rate_rad_s")?,
-        max_oscillation_rad: motion_limit(&mut f, "max_oscillation_rad")?,
-        oscillation_cutoff_hz: f.float_or("oscillation_cutoff_hz", d.oscillation_cutoff_hz)?,
-        oscillation_window_s: f.float_or("oscillation_window_s", d.oscillation_window_s)?,
-    };
-    f.finish()?;
-    Ok(limits)
+    read_over_default(object, "limits", invalid, SafetyLimits::default(), |f, d| {
+        let missed = f.seed("max_missed_replies")?.unwrap_or(u64::from(d.max_missed_replies));
+        Ok(floats_over!(
+            f,
+            d,
+            SafetyLimits {
+                joint_limit_margin_rad,
+                max_position_error_m,
+                max_angle_error_rad,
+                tracker_degrade_after_s,
+                tracker_stop_after_s,
+                max_missed_replies: u32::try_from(missed)
+                    .map_err(|_| invalid(format!("limits.max_missed_replies: {missed} is too large")))?,
+                voltage_limit_v,
+                hold_s,
+                ramp_s,
+                max_setpoint_rate_rad_s: motion_limit(f, "max_setpoint_rate_rad_s")?,
+                max_oscillation_rad: motion_limit(f, "max_oscillation_rad")?,
+                oscillation_cutoff_hz,
+                oscillation_window_s,
+            }
+        ))
+    })
 }
 
 fn metadata_map(object: Option<&Bound<'_, PyDict>>) -> PyResult<std::collections::BTreeMap<String, String>> {

@@ -27,7 +27,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::actuator::actuator_error;
-use crate::fields::Fields;
+use crate::fields::{floats_over, read_over_default, Fields};
 use crate::robot::PyRobotModel;
 
 create_exception!(
@@ -348,16 +348,16 @@ pub(crate) fn feedback(object: Option<&Bound<'_, PyAny>>) -> PyResult<PoseFeedba
     }
     let mut f = Fields::new(object, "feedback", invalid)?;
     let t = TrackerParams::THESIS;
-    let params = TrackerParams {
-        rate_hz: f.float_or("rate_hz", t.rate_hz)?,
-        latency_s: f.float_or("latency_s", t.latency_s)?,
-        phase_s: f.float_or("phase_s", t.phase_s)?,
-        position_sigma_m: f.float_or("position_sigma_m", t.position_sigma_m)?,
-        angle_sigma_rad: f.float_or("angle_sigma_rad", t.angle_sigma_rad)?,
-        dropout_probability: f.float_or("dropout", t.dropout_probability)?,
-        position_step_m: f.float_or("position_step_m", t.position_step_m)?,
-        angle_step_rad: f.float_or("angle_step_rad", t.angle_step_rad)?,
-    };
+    let params = floats_over!(f, t, TrackerParams {
+        rate_hz,
+        latency_s,
+        phase_s,
+        position_sigma_m,
+        angle_sigma_rad,
+        dropout_probability = "dropout",
+        position_step_m,
+        angle_step_rad,
+    });
     f.finish()?;
     Ok(PoseFeedback::Tracker(params))
 }
@@ -377,17 +377,21 @@ pub(crate) fn estimator_spec(
     }
     let mut f = Fields::new(object, "estimator", invalid)?;
     let d = EstimatorSpec::default();
-    let spec = EstimatorSpec {
-        window_s: f.float_or("window_s", d.window_s)?,
-        slope_memory_s: f.float_or("slope_memory_s", d.slope_memory_s)?,
-        drift_sigma: f.float_or("drift_sigma", d.drift_sigma)?,
-        threshold_sigma: f.float_or("threshold_sigma", d.threshold_sigma)?,
-        position_rate_m_s: f.float_or("position_rate_m_s", d.position_rate_m_s)?,
-        angle_rate_rad_s: f.float_or("angle_rate_rad_s", d.angle_rate_rad_s)?,
-        smoothing_s: f.float_or("smoothing_s", d.smoothing_s)?,
-        position_sigma_floor_m: f.float_or("position_sigma_floor_m", d.position_sigma_floor_m)?,
-        angle_sigma_floor_rad: f.float_or("angle_sigma_floor_rad", d.angle_sigma_floor_rad)?,
-    };
+    let spec = floats_over!(
+        f,
+        d,
+        EstimatorSpec {
+            window_s,
+            slope_memory_s,
+            drift_sigma,
+            threshold_sigma,
+            position_rate_m_s,
+            angle_rate_rad_s,
+            smoothing_s,
+            position_sigma_floor_m,
+            angle_sigma_floor_rad,
+        }
+    );
     f.finish()?;
     Ok(Some(spec))
 }
@@ -446,31 +450,22 @@ pub(crate) fn disturbances(object: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Po
 }
 
 pub(crate) fn stop_limits(object: Option<&Bound<'_, PyAny>>) -> PyResult<StopLimits> {
-    let d = StopLimits::default();
-    let Some(object) = object.filter(|o| !o.is_none()) else {
-        return Ok(d);
-    };
-    let mut f = Fields::new(object, "stop", invalid)?;
-    let limits = StopLimits {
-        joint_limit_margin_rad: f.float_or("joint_limit_margin_rad", d.joint_limit_margin_rad)?,
-        max_joint_setpoint_rad: f.float_or("max_joint_setpoint_rad", d.max_joint_setpoint_rad)?,
-        max_position_error_m: f.float_or("max_position_error_m", d.max_position_error_m)?,
-        max_angle_error_rad: f.float_or("max_angle_error_rad", d.max_angle_error_rad)?,
-    };
-    f.finish()?;
-    Ok(limits)
+    read_over_default(object, "stop", invalid, StopLimits::default(), |f, d| {
+        Ok(floats_over!(
+            f,
+            d,
+            StopLimits {
+                joint_limit_margin_rad,
+                max_joint_setpoint_rad,
+                max_position_error_m,
+                max_angle_error_rad,
+            }
+        ))
+    })
 }
 
 pub(crate) fn metrics_options(object: Option<&Bound<'_, PyAny>>) -> PyResult<MetricsOptions> {
-    let d = MetricsOptions::default();
-    let Some(object) = object.filter(|o| !o.is_none()) else {
-        return Ok(d);
-    };
-    let mut f = Fields::new(object, "metrics", invalid)?;
-    let options = MetricsOptions {
-        steady_state_fraction: f.float_or("steady_state_fraction", d.steady_state_fraction)?,
-        max_lag_s: f.float_or("max_lag_s", d.max_lag_s)?,
-    };
-    f.finish()?;
-    Ok(options)
+    read_over_default(object, "metrics", invalid, MetricsOptions::default(), |f, d| {
+        Ok(floats_over!(f, d, MetricsOptions { steady_state_fraction, max_lag_s }))
+    })
 }
