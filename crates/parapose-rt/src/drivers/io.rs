@@ -152,7 +152,8 @@ impl TrackerSource for NoTracker {
 }
 
 /// What the six command values mean.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "snake_case")]
 #[repr(u8)]
 pub enum CommandMode {
     /// Motor voltages, V: the runtime runs the servo (the core's PD) itself.
@@ -164,10 +165,7 @@ pub enum CommandMode {
 impl CommandMode {
     /// `"voltage"` or `"setpoint"`.
     pub fn name(self) -> &'static str {
-        match self {
-            CommandMode::Voltage => "voltage",
-            CommandMode::Setpoint => "setpoint",
-        }
+        self.into()
     }
 }
 
@@ -240,6 +238,28 @@ pub enum Counter {
     /// A condition (e.g. the device disconnected).
     Flag(bool),
 }
+
+impl From<u64> for Counter {
+    fn from(count: u64) -> Self {
+        Counter::Count(count)
+    }
+}
+
+impl From<bool> for Counter {
+    fn from(flag: bool) -> Self {
+        Counter::Flag(flag)
+    }
+}
+
+/// The named [`Counter`]s of a driver's stats, in the order given: each is named after its field
+/// (`counters!(stats; sent, timeouts)` is `[("sent", stats.sent.into()), ("timeouts", …)]`), so
+/// a report's stable name and the field cannot drift apart.
+macro_rules! counters {
+    ($stats:expr; $($field:ident),+ $(,)?) => {
+        vec![$((stringify!($field), $crate::drivers::io::Counter::from($stats.$field))),+]
+    };
+}
+pub(crate) use counters;
 
 #[cfg(test)]
 mod tests {
