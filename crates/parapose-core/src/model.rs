@@ -1,4 +1,4 @@
-//! The 6-RSS robot description: a validated, immutable model (DESIGN.md §3).
+//! The 6-RSS robot description: a validated, immutable model (docs/design.md §3).
 //!
 //! Leg `i`: a revolute joint at `B_i` with unit axis `u_i` and reference direction `e1_i ⊥ u_i`
 //! (`e2_i = u_i × e1_i`); a crank of length `L_BT,i` in the plane offset `L_z,i` along `u_i`; a

@@ -5,7 +5,7 @@
 
 use crate::model::{LegSpec, RobotSpec, LEG_COUNT};
 
-/// `(B_i x, B_i y, a_i x, a_i y)` in mm and `theta0_i` in deg of the `thesis` preset (DESIGN.md §3).
+/// `(B_i x, B_i y, a_i x, a_i y)` in mm and `theta0_i` in deg of the `thesis` preset (docs/design.md §3).
 const THESIS_LEGS_MM_DEG: [[f64; 5]; LEG_COUNT] = [
     [147.126094542, 29.221777918, 131.467563772, 176.941500000, 21.075658897],
     [-48.256245251, 142.025824392, 87.502052098, 202.325000000, 98.924341103],
@@ -26,7 +26,7 @@ const THESIS_HOME_Z_MM: f64 = 118.5;
 /// Default joint limit magnitude, deg.
 const THESIS_LIMIT_DEG: f64 = 90.0;
 
-/// The `thesis` robot of DESIGN.md §3: vertical crank axes, base joints at radius 150 mm, home
+/// The `thesis` robot of docs/design.md §3: vertical crank axes, base joints at radius 150 mm, home
 /// `(0, 0, 118.5 mm, 0, 0, 0)`, joint limits ±90°, IK branch picked at home.
 pub fn thesis_spec() -> RobotSpec {
     // Divide (not multiply by 1e-3) so that e.g. 118.5 mm is 0.1185 m correctly rounded.

@@ -71,7 +71,7 @@ const WARM_MAX_SPEED_M_S: f64 = 0.1;
 const WARM_MAX_RATE_RAD_S: f64 = 0.5;
 /// Sampling period of the warm-start and trajectory checks, s.
 const CONTROL_PERIOD_S: f64 = 1e-3;
-/// DESIGN.md §3: every thesis trajectory is reachable with `|theta|` at most this, deg …
+/// docs/design.md §3: every thesis trajectory is reachable with `|theta|` at most this, deg …
 const DESIGN_MAX_ANGLE_DEG: f64 = 64.0;
 /// … and a joint-rate condition number at most this.
 const DESIGN_MAX_CONDITION: f64 = 5.0;
@@ -547,7 +547,7 @@ fn fk_batch_equals_single_fk_parallel_path() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The thesis trajectories (DESIGN.md §3: reachable with |theta| ≤ 64° and condition ≤ 5).
+// The thesis trajectories (docs/design.md §3: reachable with |theta| ≤ 64° and condition ≤ 5).
 
 /// Check every thesis trajectory sampled every `period_s` over its default duration: feasible
 /// with the preset (joint speeds and time order included), `|theta|` ≤ 64° and joint-rate
@@ -584,7 +584,7 @@ fn check_thesis_trajectories(period_s: f64) {
 }
 
 /// Every thesis trajectory sampled at 1 kHz over its default duration is feasible with the
-/// preset, within 64° and condition number 5 (DESIGN.md §3).
+/// preset, within 64° and condition number 5 (docs/design.md §3).
 #[test]
 fn thesis_trajectories_at_1khz_are_feasible_within_64_deg_and_condition_5() {
     check_thesis_trajectories(CONTROL_PERIOD_S);

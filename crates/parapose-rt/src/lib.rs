@@ -1,4 +1,4 @@
-//! Parapose runtime: the fixed-rate control loop of DESIGN.md §9 and what it needs around it.
+//! Parapose runtime: the fixed-rate control loop of docs/design.md §9 and what it needs around it.
 //!
 //! - [`control_loop`]: [`Runtime`] ([`Experiment`], [`RuntimeConfig`]) → [`Runtime::run`]
 //!   against a [`TrackerSource`] and an [`ActuatorIo`] → [`RunReport`]: one thread on absolute

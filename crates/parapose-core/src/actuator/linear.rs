@@ -1,4 +1,4 @@
-//! The linear BLDC motor model (thesis eq. 3.3–3.4, table 3.1; DESIGN.md §4):
+//! The linear BLDC motor model (thesis eq. 3.3–3.4, table 3.1; docs/design.md §4):
 //!
 //! ```text
 //! J θ'' + b θ' = K i            (torque, K = K_t)

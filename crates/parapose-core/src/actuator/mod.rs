@@ -1,4 +1,4 @@
-//! Actuator models (thesis §3.2, DESIGN.md §4): the linear and the nonlinear friction BLDC motor
+//! Actuator models (thesis §3.2, docs/design.md §4): the linear and the nonlinear friction BLDC motor
 //! models, the built-in PD servo, the angle sensor, one actuator and the set of six of the digital
 //! twin, and open-loop responses for identification.
 //!

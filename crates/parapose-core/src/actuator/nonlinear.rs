@@ -1,5 +1,5 @@
 //! The nonlinear BLDC motor model with Coulomb and Stribeck friction (thesis eq. 3.17–3.22,
-//! table 3.3 point B; DESIGN.md §4):
+//! table 3.3 point B; docs/design.md §4):
 //!
 //! ```text
 //! ω' = −K1 ω − K2 sgn(ω) − K3 exp(−K4 |ω|) sgn(ω) + K5 i

@@ -1,4 +1,4 @@
-//! Angle measurement: the potentiometer read through an ADC (DESIGN.md §4).
+//! Angle measurement: the potentiometer read through an ADC (docs/design.md §4).
 //!
 //! `θ_measured = q · round((θ + δ + σ z) / q)`, `z ~ N(0, 1)` from a seeded stream: the
 //! potentiometer's zero offset `δ` (its misalignment on the shaft, 0 unless set), additive Gaussian

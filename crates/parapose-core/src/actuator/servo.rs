@@ -1,4 +1,4 @@
-//! The actuators' built-in PD servo (thesis eq. 3.24, table 3.1; DESIGN.md §4): angle setpoint
+//! The actuators' built-in PD servo (thesis eq. 3.24, table 3.1; docs/design.md §4): angle setpoint
 //! → armature voltage, discrete-time.
 //!
 //! Once per sample period `dt` (the voltage is then held, zero-order hold):
@@ -11,7 +11,7 @@
 //!
 //! The derivative acts on the **error** (setpoint rate included), as eq. 3.24 writes it:
 //! derivative-on-measurement would drop the `Kd θ'_setpoint` feedforward that the tracking
-//! results of the thesis rely on (DESIGN.md §4). `d` is the error rate through the first-order
+//! results of the thesis rely on (docs/design.md §4). `d` is the error rate through the first-order
 //! filter `1/(τ s + 1)`, discretised exactly for an error that is linear over each sample; `τ = 0`
 //! gives the plain backward difference. The first update after a reset is bumpless: the filter
 //! starts from the first error (`e_{−1} = e_0`, `d_{−1} = 0`), so a large initial error gives

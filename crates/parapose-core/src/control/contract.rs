@@ -4,7 +4,7 @@ use crate::model::LEG_COUNT;
 
 use super::error::{ControlFault, Signal};
 
-/// A joint-space feedback controller `C` of the cascade (DESIGN.md §5):
+/// A joint-space feedback controller `C` of the cascade (docs/design.md §5):
 /// `θ_setpoint = θ_ff + C(θ_ff, θ_measured)`, six joints in actuator order 1…6.
 ///
 /// **Signals.** `setpoint_rad` is `θ_ff = IK(pose_setpoint)`, rad; `measurement_rad` is

@@ -24,7 +24,7 @@ impl Signal {
 }
 
 /// Why a controller call was refused. The controller's state is as before the call, so the caller
-/// may retry, skip the tick or stop (the runtime stops, DESIGN.md §9). `joint` is 0-based.
+/// may retry, skip the tick or stop (the runtime stops, docs/design.md §9). `joint` is 0-based.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error, strum::IntoStaticStr)]
 #[strum(serialize_all = "snake_case")]
 pub enum ControlFault {

@@ -1,6 +1,6 @@
 //! `parapose-ff`: model-based feedforward of the nominal actuator, with an on-line correction of
 //! its velocity and acceleration terms, plus a PI per joint — a controller of Parapose's design
-//! (DESIGN.md §5, "model-based feedforward of the servo dynamics"), not one of the thesis's.
+//! (docs/design.md §5, "model-based feedforward of the servo dynamics"), not one of the thesis's.
 //!
 //! **Idea (flatness-based inversion of the nominal actuator).** Without a controller the servo
 //! tracks `θ_set = θ_ff` with the lag of its PD loop (65–92 mrad on a 0.3 rad, 2 rad/s sine; several
@@ -67,7 +67,7 @@
 //! voltage of a 9 % model error on these motions, so larger errors (the start, a disturbance)
 //! teach at a bounded rate.
 //!
-//! **Assumptions** (the simulator's cascade, DESIGN.md §5–§6): the controller runs at the servo's
+//! **Assumptions** (the simulator's cascade, docs/design.md §5–§6): the controller runs at the servo's
 //! rate and in phase with it (`C_k` is applied by the servo update that holds its voltage over
 //! `[t_k, t_k + dt]`), the next step is as long as the last (`dt` of this update), and the
 //! measurement is in phase with the joint (ideal or latency-compensated pose feedback: a delayed

@@ -4,7 +4,7 @@
 use super::error::{ControlField, ControllerSpecError};
 
 /// Limits on the correction `C` of each joint. Default: unlimited, as the thesis's controllers
-/// (bounding the commanded joint angles is the safety supervisor's job, DESIGN.md §9).
+/// (bounding the commanded joint angles is the safety supervisor's job, docs/design.md §9).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OutputLimits {
     /// Lower bound of the correction, rad (`<= 0`, may be `-inf`).

@@ -1,4 +1,4 @@
-//! Joint-space feedback controllers of the control cascade (DESIGN.md §5).
+//! Joint-space feedback controllers of the control cascade (docs/design.md §5).
 //!
 //! The cascade: feedforward `θ_ff = IK(pose_setpoint)`, measurement `θ_m = IK(pose_estimate)`,
 //! joint setpoint `θ_setpoint = θ_ff + C(θ_ff, θ_m)`, tracked by the servo. This module is `C`: the

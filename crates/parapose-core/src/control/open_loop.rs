@@ -1,4 +1,4 @@
-//! The controller of "without controller": `C = 0` (DESIGN.md §5).
+//! The controller of "without controller": `C = 0` (docs/design.md §5).
 
 use crate::model::LEG_COUNT;
 

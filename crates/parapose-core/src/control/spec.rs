@@ -80,7 +80,7 @@ pub enum StartMode {
 /// What the filtered PI's low-pass filter acts on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum FilterTarget {
-    /// The measurement only: `e = θ_ff − H θ_measured` (DESIGN.md §5); the default.
+    /// The measurement only: `e = θ_ff − H θ_measured` (docs/design.md §5); the default.
     #[default]
     Measurement,
     /// The error: `e = H (θ_ff − θ_measured)`. Same loop (stability, noise) as `Measurement`, but

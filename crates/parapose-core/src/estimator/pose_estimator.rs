@@ -113,7 +113,7 @@ pub struct EstimatorStats {
 }
 
 /// The estimate `p̂_k = FK_model(θ_m,k) + b̂_k` and the offset `b̂` the controller removes from its
-/// setpoint (DESIGN.md §5's cascade, with the pose feedback made an estimator):
+/// setpoint (docs/design.md §5's cascade, with the pose feedback made an estimator):
 ///
 /// - every sample `k` (step `dt`), the *angle pose* `a_k = FK_model(θ_m,k)` of the measured
 ///   actuator angles, warm-started from `a_{k−1}` and verified by IK, kept for

@@ -1,4 +1,4 @@
-//! Closed-form inverse kinematics: sphere ∩ circle per leg (DESIGN.md §3).
+//! Closed-form inverse kinematics: sphere ∩ circle per leg (docs/design.md §3).
 //!
 //! With `d = A_i − B_i − L_z u_i`: `P cos φ + Q sin φ = K`, `P = 2 L_BT d·e1`, `Q = 2 L_BT d·e2`,
 //! `K = |d|² + L_BT² − L_AT²`, `φ = atan2(Q, P) ± acos(K / ρ)` with `ρ = hypot(P, Q)`; the actuator

@@ -1,4 +1,4 @@
-//! Closure equations, Jacobians, conditioning and singularities (DESIGN.md §3).
+//! Closure equations, Jacobians, conditioning and singularities (docs/design.md §3).
 //!
 //! Closure of leg `i`: `f_i(pose, θ_i) = |A_i(pose) − T_i(θ_i)|² − L_AT,i² = 0` (m²).
 //! The platform Jacobian `J_x = ∂f/∂pose` (6×6; columns x, y, z in m, α, β, γ in rad), the

@@ -1,4 +1,4 @@
-//! Tracking metrics of a pose response against its setpoint (thesis eq. 4.9 and 5.7, DESIGN.md §7).
+//! Tracking metrics of a pose response against its setpoint (thesis eq. 4.9 and 5.7, docs/design.md §7).
 //!
 //! Per axis `x, y, z` (m) and `alpha, beta, gamma` (rad), of the error `e = setpoint − response`
 //! (angle errors wrapped to `(−π, π]`), over samples at times `t_0 … t_n`, with `t` counted from

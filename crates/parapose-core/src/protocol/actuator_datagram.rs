@@ -1,4 +1,4 @@
-//! The actuator datagrams (DESIGN.md §8): the runtime's [`ActuatorCommand`] (six voltages or six
+//! The actuator datagrams (docs/design.md §8): the runtime's [`ActuatorCommand`] (six voltages or six
 //! joint setpoints) and the robot's reply, [`ActuatorState`] (the six joint angles, the command
 //! sequence echoed, flags), each sealed by a CRC-32.
 //!

@@ -1,4 +1,4 @@
-//! The thesis's ASCII tracker frame (thesis §5.2.2, DESIGN.md §8): [`CtrackEncoder`] writes one
+//! The thesis's ASCII tracker frame (thesis §5.2.2, docs/design.md §8): [`CtrackEncoder`] writes one
 //! frame into a caller's `[u8; 77]`; [`CtrackDecoder`] is a byte-stream parser with a fixed
 //! 77-byte buffer that resynchronises on the header, refuses malformed and implausible frames,
 //! never panics and counts what it dropped ([`CtrackStats`]).
@@ -325,7 +325,7 @@ impl Default for CtrackDecoder {
 mod tests {
     use super::*;
 
-    /// The frame of DESIGN.md §8's rules written by hand (gamma is π to 7 decimals, on purpose).
+    /// The frame of docs/design.md §8's rules written by hand (gamma is π to 7 decimals, on purpose).
     const KNOWN_FRAME: &[u8; CTRACK_FRAME_LEN] =
         b"0000000000\n  -12.3456\n    7.8901\n  198.5000\n 0.0174533\n-0.0175000\n 3.1415927\n";
     #[allow(clippy::approx_constant)]

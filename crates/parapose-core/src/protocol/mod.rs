@@ -1,4 +1,4 @@
-//! Wire-format codecs (DESIGN.md §8), byte layouts in `docs/wire-formats.md`: no I/O, no
+//! Wire-format codecs (docs/design.md §8), byte layouts in `docs/wire-formats.md`: no I/O, no
 //! allocation, no panic on any input, so the real-time loop and its reader threads call them
 //! directly.
 //!

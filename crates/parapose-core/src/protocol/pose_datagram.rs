@@ -1,4 +1,4 @@
-//! The tracker's binary pose datagram (DESIGN.md §8): one pose per UDP datagram, with a
+//! The tracker's binary pose datagram (docs/design.md §8): one pose per UDP datagram, with a
 //! sequence number, the capture time and a status, sealed by a CRC-32 ([`PoseDatagram`]).
 //!
 //! | offset | size | field |

@@ -23,7 +23,7 @@ pub enum PoseFeedback {
     Tracker(TrackerParams),
 }
 
-/// When a run is declared diverged (DESIGN.md §9's limits, applied in simulation).
+/// When a run is declared diverged (docs/design.md §9's limits, applied in simulation).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StopLimits {
     /// A true joint angle beyond the plant's joint limits by more than this stops the run, rad

@@ -1,4 +1,4 @@
-//! The closed-loop digital twin (DESIGN.md §5–§6): trajectory → IK → controller → servo → motor
+//! The closed-loop digital twin (docs/design.md §5–§6): trajectory → IK → controller → servo → motor
 //! → FK of the plant → tracker → estimate, at a fixed step, with noise, disturbances and metrics,
 //! one run at a time or many in parallel.
 //!

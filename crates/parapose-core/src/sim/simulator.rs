@@ -1,4 +1,4 @@
-//! The closed loop of the digital twin, one fixed step at a time (the cascade of DESIGN.md §5–§6).
+//! The closed loop of the digital twin, one fixed step at a time (the cascade of docs/design.md §5–§6).
 
 use super::config::{PoseFeedback, SimConfig};
 use super::disturbance::DisturbanceSchedule;

@@ -1,4 +1,4 @@
-//! Pose trajectories: the analytic thesis trajectories (DESIGN.md §6).
+//! Pose trajectories: the analytic thesis trajectories (docs/design.md §6).
 
 mod thesis;
 

@@ -1,4 +1,4 @@
-//! The thesis's analytic trajectories (DESIGN.md §6), positions in m and angles in rad.
+//! The thesis's analytic trajectories (docs/design.md §6), positions in m and angles in rad.
 //!
 //! - `thesis-fk` (eq. 2.20–2.25): x = 17 sin 2t mm, y = 17 cos 2t mm, z = 118.5 + 0.8 t mm,
 //!   α = β = 0.02 sin 2t, γ = 0.05 sin 2t.

@@ -1,4 +1,4 @@
-//! The fixed-rate control loop (DESIGN.md §9): one thread on absolute deadlines that, every tick,
+//! The fixed-rate control loop (docs/design.md §9): one thread on absolute deadlines that, every tick,
 //! reads the latest tracker sample and the actuator angles, estimates the pose, runs the core's
 //! controller, supervises, commands the actuators and sends telemetry — without allocating,
 //! blocking beyond the exchange timeout, or panicking.
