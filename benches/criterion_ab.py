@@ -18,6 +18,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,7 +30,7 @@ def bench_executables(tree: Path, benches: list[str]) -> dict[str, Path]:
     command = ["cargo", "bench", "-p", "parapose-core", "--no-run", "--message-format=json"]
     for bench in benches:
         command += ["--bench", bench]
-    out = subprocess.run(command, cwd=tree, check=True, capture_output=True, text=True).stdout
+    out = checked(command, tree)
     found = {}
     for line in out.splitlines():
         message = json.loads(line)
@@ -44,27 +45,55 @@ def bench_executables(tree: Path, benches: list[str]) -> dict[str, Path]:
     return found
 
 
+def checked(command: list[str], cwd: Path, env: dict[str, str] | None = None) -> str:
+    """``command``'s standard output; when it fails, exit naming it with the end of its errors."""
+    done = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True)
+    if done.returncode != 0:
+        tail = "\n".join(done.stderr.splitlines()[-20:])
+        sys.exit(f"{' '.join(command[:3])} in {cwd} failed (exit {done.returncode}):\n{tail}")
+    return done.stdout
+
+
+def revision(tree: Path, name: str) -> str | None:
+    """The commit ``name`` is in the repository at ``tree``, or None when it names none."""
+    found = subprocess.run(
+        ["git", "rev-parse", "--verify", "--quiet", f"{name}^{{commit}}"],
+        cwd=tree,
+        capture_output=True,
+        text=True,
+    )
+    return found.stdout.strip() if found.returncode == 0 else None
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("old", help="the revision to compare against (a commit, tag or branch)")
-    parser.add_argument("--rounds", type=int, default=2, help="runs of each tree, interleaved (2)")
+    parser.add_argument("--rounds", type=int, default=2, help="runs of each tree, interleaved, >= 1 (2)")
     parser.add_argument("--benches", nargs="+", default=["kinematics", "simulation"])
-    parser.add_argument("--measurement-time", type=float, default=4.0, help="criterion's, s (4)")
+    parser.add_argument("--measurement-time", type=float, default=4.0, help="criterion's, s, > 0 (4)")
     parser.add_argument("--old-tree", type=Path, help="an existing checkout of OLD_REV to build and run")
     args = parser.parse_args()
+    if args.rounds < 1:
+        parser.error(f"--rounds {args.rounds}: give at least 1")
+    if not args.measurement_time > 0 or args.measurement_time == float("inf"):
+        parser.error(f"--measurement-time {args.measurement_time}: give a finite number of seconds > 0")
+    wanted = revision(ROOT, args.old)
+    if wanted is None:
+        parser.error(f"{args.old}: not a revision of this repository (give a commit, tag or branch)")
 
     old_tree = args.old_tree or WORK / "old"
     if args.old_tree is None:
         if old_tree.exists():
             subprocess.run(["git", "worktree", "remove", "--force", str(old_tree)], cwd=ROOT, check=True)
-        subprocess.run(["git", "worktree", "add", "--detach", str(old_tree), args.old], cwd=ROOT, check=True)
-    else:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=old_tree, capture_output=True, text=True)
-        wanted = subprocess.run(["git", "rev-parse", args.old], cwd=ROOT, capture_output=True, text=True)
-        if head.stdout != wanted.stdout:
-            parser.error(f"--old-tree {old_tree} is not at {args.old}")
+        subprocess.run(["git", "worktree", "add", "--detach", str(old_tree), wanted], cwd=ROOT, check=True)
+    elif not old_tree.is_dir() or revision(old_tree, "HEAD") != wanted:
+        parser.error(f"--old-tree {old_tree}: not a checkout of {args.old} (or leave it out)")
     trees = {"old": old_tree, "new": ROOT}
     executables = {name: bench_executables(tree, args.benches) for name, tree in trees.items()}
+    for name, found in executables.items():
+        missing = sorted(set(args.benches) - set(found))
+        if missing:
+            parser.error(f"the {name} tree has no criterion bench {', '.join(missing)} in parapose-core")
     home = WORK / "criterion"
     shutil.rmtree(home, ignore_errors=True)
     env = {**os.environ, "CRITERION_HOME": str(home)}
@@ -72,7 +101,7 @@ def main() -> None:
         for name, tree in trees.items():
             for bench, executable in executables[name].items():
                 print(f"round {round_index}: {name} {bench} ...", flush=True)
-                subprocess.run(
+                checked(
                     [
                         str(executable),
                         "--bench",
@@ -84,10 +113,8 @@ def main() -> None:
                         "--save-baseline",
                         f"{name}-{round_index}",
                     ],
-                    cwd=tree / "crates" / "parapose-core",
-                    env=env,
-                    check=True,
-                    capture_output=True,
+                    tree / "crates" / "parapose-core",
+                    env,
                 )
     print_table(home, args.rounds)
     if args.old_tree is None:
