@@ -292,7 +292,7 @@ __all__ += [
 
 _AxisName = Literal["x", "y", "z", "alpha", "beta", "gamma"]
 _MetricName = Literal["itae", "nitae", "rms", "max_abs", "steady_state", "lag_s"]
-# index = status code (StatusCode::ALL)
+# index = status code (StatusCode::VARIANTS)
 _SimStatusName = Literal[
     "completed", "diverged", "fk_failed", "actuator_fault", "controller_fault", "refused"
 ]
@@ -718,7 +718,7 @@ _StopCodeName = Literal[
 ]
 _OverrunCause = Literal["steal", "page_fault", "preempted", "compute", "logger_backlog", "unknown"]
 
-STOP_CODES: list[tuple[int, _StopCodeName, str]]  # (number, name, message), StopCode::ALL
+STOP_CODES: list[tuple[int, _StopCodeName, str]]  # (number, name, message), StopCode::VARIANTS
 TRACKER_DRIVER_KINDS: list[str]  # the driver registry's tracker kinds (run file [tracker] kind)
 ACTUATOR_DRIVER_KINDS: list[str]  # its actuator kinds (run file [actuators] kind)
 
