@@ -6,6 +6,8 @@
 //!   into a caller's buffer and decoded from a byte stream with resynchronisation and counts.
 //! - [`PoseDatagram`]: the tracker's binary pose over UDP (sequence, capture time, status).
 //! - [`ActuatorCommand`] / [`ActuatorState`]: the actuator exchange over UDP.
+//! - [`MocapFrame`] / [`MocapBody`]: the rigid bodies a motion-capture protocol delivers (NatNet,
+//!   VRPN, QTM RT), converted to SI and z-up, and the pose of one (relative to another).
 //! - [`PoseBounds`]: the plausibility bounds decoded poses must satisfy.
 //! - [`ProtocolError`]: why a value, frame or datagram was refused, with a stable code.
 //!
@@ -17,6 +19,7 @@ mod ctrack;
 mod ctrack_field;
 mod envelope;
 mod error;
+mod mocap;
 mod pose_datagram;
 
 pub use actuator_datagram::{
@@ -31,4 +34,5 @@ pub use ctrack::{
 pub use ctrack_field::FIELD_WIDTH as CTRACK_FIELD_WIDTH;
 pub use envelope::{DATAGRAM_CRC_LEN, DATAGRAM_HEADER_LEN, DATAGRAM_VERSION};
 pub use error::{ProtocolError, PROTOCOL_ERROR_CODES};
+pub use mocap::{MocapBody, MocapError, MocapFrame, UpAxis, MOCAP_MAX_BODIES, QUATERNION_NORM_TOLERANCE};
 pub use pose_datagram::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN, POSE_DATAGRAM_MAGIC};
