@@ -8,6 +8,7 @@ use std::sync::{Arc, Mutex};
 use parapose_core::model::LEG_COUNT;
 use parapose_core::protocol::{AngleUnit, CtrackFormat};
 use parapose_rt::drivers::io::Counter;
+use parapose_rt::drivers::mocap::{BodyChoice, BodySelector};
 use parapose_rt::drivers::serial_tracker::SerialTrackerConfig;
 use parapose_rt::drivers::udp_actuators::UdpActuatorsConfig;
 use parapose_rt::drivers::udp_tracker::UdpTrackerConfig;
@@ -33,7 +34,7 @@ fn one_of(kinds: &[&str]) -> String {
 }
 
 /// The tracker's settings: `None` (no tracker) or a dict with `"kind"` and the driver's keys.
-fn tracker_config(object: Option<&Bound<'_, PyAny>>) -> PyResult<TrackerConfig> {
+pub(crate) fn tracker_config(object: Option<&Bound<'_, PyAny>>) -> PyResult<TrackerConfig> {
     let Some(object) = object.filter(|o| !o.is_none()) else {
         return Ok(TrackerConfig::None);
     };
@@ -66,6 +67,37 @@ fn tracker_config(object: Option<&Bound<'_, PyAny>>) -> PyResult<TrackerConfig> 
     };
     f.finish()?;
     Ok(config)
+}
+
+/// A motion-capture tracker's bodies: `"body"` (a name) or `"body_id"` (an id) for the platform,
+/// and optionally `"base_body"` / `"base_body_id"` for the base reference. `None` when no
+/// platform body is given (allowed only where the caller says so, e.g. a probe).
+#[expect(
+    dead_code,
+    reason = "the motion-capture tracker arms use it (natnet, vrpn, qtm: being added); remove this then"
+)]
+pub(crate) fn body_choice(f: &mut Fields<'_>) -> PyResult<Option<BodyChoice>> {
+    let mut selector = |name_key: &'static str, id_key: &'static str| -> PyResult<Option<BodySelector>> {
+        match (f.string(name_key)?, f.seed(id_key)?) {
+            (Some(_), Some(_)) => {
+                Err(invalid(format!("tracker: give {name_key:?} (a name) or {id_key:?} (an id), not both")))
+            }
+            (Some(name), None) => Ok(Some(BodySelector::Name(name))),
+            (None, Some(id)) => i32::try_from(id)
+                .map(|id| Some(BodySelector::Id(id)))
+                .map_err(|_| invalid(format!("tracker.{id_key}: {id} is not a rigid-body id"))),
+            (None, None) => Ok(None),
+        }
+    };
+    let platform = selector("body", "body_id")?;
+    let base = selector("base_body", "base_body_id")?;
+    match platform {
+        Some(platform) => Ok(Some(BodyChoice { platform, base })),
+        None if base.is_some() => {
+            Err(invalid("tracker: a base_body needs a platform body (body or body_id)".into()))
+        }
+        None => Ok(None),
+    }
 }
 
 /// Open the tracker driver of `object` (see [`tracker_config`]).

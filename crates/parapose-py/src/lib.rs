@@ -10,6 +10,7 @@ mod emulator;
 mod errors;
 mod fields;
 mod names;
+mod probe;
 mod protocol;
 mod robot;
 mod run_error;
@@ -46,5 +47,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     protocol::register(m)?;
     emulator::register(m)?;
     runtime::register(m)?;
+    probe::register(m)?;
     Ok(())
 }

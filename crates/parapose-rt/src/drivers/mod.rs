@@ -1,12 +1,13 @@
 //! The hardware behind the loop: the driver contracts ([`io`]: [`TrackerSource`](io::TrackerSource),
 //! [`ActuatorIo`](io::ActuatorIo)) and one file per driver — trackers ([`serial_tracker`],
-//! [`udp_tracker`], on a [`reader_thread`]), actuators ([`udp_actuators`], the digital twin
-//! [`sim_plant`]) — the [`registry`] of the drivers a run can open ([`TrackerConfig`],
-//! [`ActuatorConfig`]: one variant a driver), and the robot [`emulator`] that answers the
-//! actuator protocol. Depends on [`time`](crate::time) only.
+//! [`udp_tracker`], on a [`reader_thread`]; the motion-capture ones share [`mocap`]), actuators
+//! ([`udp_actuators`], the digital twin [`sim_plant`]) — the [`registry`] of the drivers a run can
+//! open ([`TrackerConfig`], [`ActuatorConfig`]: one variant a driver), and the robot [`emulator`]
+//! that answers the actuator protocol. Depends on [`time`](crate::time) only.
 
 pub mod emulator;
 pub mod io;
+pub mod mocap;
 pub mod reader_thread;
 pub mod registry;
 pub mod serial_tracker;
@@ -16,5 +17,5 @@ pub mod udp_tracker;
 
 pub use registry::{
     ActuatorConfig, ActuatorDriver, ActuatorOpenError, TrackerConfig, TrackerDriver, TrackerOpenError,
-    TrackerStats, ACTUATOR_DRIVER_KINDS, TRACKER_DRIVER_KINDS,
+    TrackerProbeError, TrackerStats, ACTUATOR_DRIVER_KINDS, MOCAP_TRACKER_KINDS, TRACKER_DRIVER_KINDS,
 };

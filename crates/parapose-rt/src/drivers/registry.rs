@@ -13,10 +13,12 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 use std::net::SocketAddr;
+use std::time::Duration;
 
 use crate::drivers::io::{
     ActuatorCommand, ActuatorIo, ActuatorState, Counter, IoFault, LatestSample, SlotTracker,
 };
+use crate::drivers::mocap::ProbeReport;
 use crate::drivers::serial_tracker::{
     SerialTracker, SerialTrackerConfig, SerialTrackerError, SerialTrackerStats,
 };
@@ -68,6 +70,41 @@ impl TrackerConfig {
             TrackerConfig::Serial(config) => TrackerDriver::Serial(config.open()?),
             TrackerConfig::Udp(config) => TrackerDriver::Udp(config.open()?),
         })
+    }
+}
+
+/// Why a tracker could not be probed.
+#[derive(Debug, thiserror::Error)]
+pub enum TrackerProbeError {
+    /// The kind streams no rigid bodies to list.
+    #[error(
+        "a tracker of kind {kind:?} has no rigid bodies to probe; probe a motion-capture tracker \
+         ({})",
+        MOCAP_TRACKER_KINDS.join(", ")
+    )]
+    NotMotionCapture {
+        /// The kind given.
+        kind: &'static str,
+    },
+    /// The tracker could not be reached, or refused the connection.
+    #[error(transparent)]
+    Open(#[from] TrackerOpenError),
+}
+
+/// The kinds of [`TRACKER_DRIVER_KINDS`] that stream rigid bodies (what [`TrackerConfig::probe`]
+/// lists).
+pub const MOCAP_TRACKER_KINDS: [&str; 0] = [];
+
+impl TrackerConfig {
+    /// Connect for `duration` and report every rigid body the tracker streams, with its rate,
+    /// jitter and latency, the protocol version spoken and the set-up faults found (what
+    /// `parapose tracker probe` prints). The run's body choice is not needed.
+    pub fn probe(&self, _duration: Duration) -> Result<ProbeReport, TrackerProbeError> {
+        match self {
+            TrackerConfig::None | TrackerConfig::Serial(_) | TrackerConfig::Udp(_) => {
+                Err(TrackerProbeError::NotMotionCapture { kind: self.kind() })
+            }
+        }
     }
 }
 
