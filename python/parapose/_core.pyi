@@ -947,3 +947,40 @@ def start_run(
     log_decimation: int = 1,
     metadata: dict[str, object] | None = None,  # values written as str()
 ) -> RuntimeRun: ...
+
+# probe_tracker(tracker, duration_s): listen to a motion-capture tracker (its run-file dict; the body keys
+# are not needed) for 0.1 to 600 s, GIL released, with the run's own driver (TrackerConfig::probe), and
+# report every rigid body it streams. RunError "invalid_argument" (bad dict, duration, a kind with no
+# rigid bodies), "tracker_unavailable" (cannot be reached or refused). MOCAP_TRACKER_KINDS: the kinds
+# of TRACKER_DRIVER_KINDS that stream rigid bodies.
+
+__all__ += ["MOCAP_TRACKER_KINDS", "probe_tracker"]
+
+MOCAP_TRACKER_KINDS: list[str]
+
+@type_check_only
+class ProbeBody(TypedDict):
+    """One rigid body of a probe (SI)."""
+
+    id: int
+    name: str | None  # when the tracker describes names
+    frames_seen: int
+    frames_tracked: int  # with a usable pose
+    rate_hz: float  # NaN below two tracked samples
+    interval_jitter_s: float  # NaN below three
+    latency_s: float | None  # the protocol's capture -> transmit latency, when it has one
+    last_pose: list[float] | None  # (x, y, z, alpha, beta, gamma) m, rad, tracker frame (z up)
+
+@type_check_only
+class ProbeResult(TypedDict):
+    """What probe_tracker returns."""
+
+    protocol: str
+    version: str
+    frames: int
+    refused: int
+    frame_gaps: int
+    bodies: list[ProbeBody]
+    diagnoses: list[str]  # the driver's, each saying what to change
+
+def probe_tracker(tracker: TrackerConfig, duration_s: float) -> ProbeResult: ...

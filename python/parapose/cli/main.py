@@ -61,6 +61,7 @@ def build_parser() -> Parser:
         run_cmd,
         runlog_cmd,
         simulate_cmd,
+        tracker_cmd,
         tune_cmd,
         workspace_cmd,
     )
@@ -79,6 +80,7 @@ def build_parser() -> Parser:
         tune_cmd,
         calibrate_cmd,
         emulate_cmd,
+        tracker_cmd,
         run_cmd,
         runlog_cmd,
         demo_cmd,
