@@ -42,11 +42,9 @@ HOME_POSE = np.array([0.0, 0.0, 0.1185, 0.0, 0.0, 0.0])
 """The home pose of the thesis robot (m, rad): where the emulated robot rests before a command."""
 FRAME_PERIOD_S = 1.0 / 29.0
 """The C-Track's frame period."""
-_TOLERANT = "max_missed_replies = 20\nmax_setpoint_rate_deg_s = 3000"
-"""Where missed replies and the setpoint rate are not the fault under test: a scheduling hiccup of the
-shared machine must not stop the run, nor parapose-cascade's start transient at 100 Hz, whose joint
-setpoints step by up to 0.37 rad a tick in the first 0.1 s (35.2-36.8 rad/s measured in 24 runs, at
-be465cf as now) against the derived limit of 36.8 rad/s; 3000 deg/s is 52 rad/s."""
+_TOLERANT = "max_missed_replies = 20"
+"""Where missed replies are not the fault under test: a scheduling hiccup of the shared machine must
+not stop the run."""
 
 
 def faulty_run_file(

@@ -48,7 +48,11 @@ impl Default for EstimatorSpec {
     /// Window 1 s; slope memory 20 s (the geometric error does not change, so the memory only
     /// has to outlast the trajectory's period); CUSUM κ = 1 σ, h = 8 σ (a false detection about
     /// once in 10⁷ samples of white noise per axis and side, a 2.8 σ step detected after about 5
-    /// samples); smoothing 10 ms (99 % of a step in 84 ms); noise floors 1 µm and 1 µrad.
+    /// samples); smoothing 50 ms (99 % of a step in 0.42 s: the feedforward differentiates the
+    /// targets three times, and with 10 ms each offset update of the 29 Hz tracker made the joint
+    /// setpoints jump by up to 0.08 rad in 1 ms on `thesis-experiment`, 84 ticks at the 10 V
+    /// saturation, against 0.94 rad/s at most and none at 50 ms with the same steady state:
+    /// `benches/cascade_smoothing.py`); noise floors 1 µm and 1 µrad.
     fn default() -> Self {
         Self {
             window_s: 1.0,
@@ -57,7 +61,7 @@ impl Default for EstimatorSpec {
             threshold_sigma: 8.0,
             position_rate_m_s: 0.02,
             angle_rate_rad_s: 0.2,
-            smoothing_s: 0.01,
+            smoothing_s: 0.05,
             position_sigma_floor_m: 1e-6,
             angle_sigma_floor_rad: 1e-6,
         }
@@ -259,11 +263,10 @@ impl PoseEstimator {
         if let Some(slopes) = self.slopes.as_mut() {
             slopes.push(&angle_pose, &residual);
         }
-        if !self.measured {
-            self.limited = self.raw_offset();
-            self.smoother.reset(self.limited);
-            self.measured = true;
-        }
+        // The first offset enters from zero through the rate limit and the smoother like every
+        // later change: set at once, its step went through the feedforward's third derivative
+        // (0.35 rad joint-setpoint steps at 100 Hz, 0.3 rad in 1 ms at 1 kHz).
+        self.measured = true;
         self.stats.measurements += 1;
         true
     }
