@@ -21,9 +21,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from benchutil import print_machine
 
 import parapose
+from benchutil import print_machine
 
 SMOOTHINGS_S = (0.01, 0.02, 0.05)
 STEPS_MS = (1.0, 10.0)
@@ -60,7 +60,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
     args = parser.parse_args()
-    print_machine("parapose-cascade: the offset smoothing and the joint commands (thesis-experiment, 20 s)", False)
+    print_machine("parapose-cascade: offset smoothing and joint commands (thesis-experiment, 20 s)", False)
     with tempfile.TemporaryDirectory() as folder:
         rows = [case(step, smoothing, Path(folder)) for step in STEPS_MS for smoothing in SMOOTHINGS_S]
     print(
