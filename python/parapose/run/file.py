@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from .._core import ACTUATOR_DRIVER_KINDS, TRACKER_DRIVER_KINDS
+from ..drives.settings import canopen_driver_settings
 from ..errors import ScenarioError
 from ..files.tables import Table, read_text
 from ..files.units import DEG, DEG_S, DEG_S2, DEG_S3, HZ, MM, MM_S, MM_S2, MM_S3, MS, US, S, Unit, V
@@ -271,8 +272,10 @@ def _address(table: Table, key: str, default: str, *, any_port: bool) -> str:
     return text
 
 
-def _actuators(table: Table, base_dir: Path) -> DriverSpec:
-    kind = table.text("kind", "udp", choices=[*ACTUATOR_DRIVER_KINDS, "python"])
+def _actuators(table: Table, base_dir: Path, step_s: float) -> DriverSpec:
+    kind = table.text("kind", "udp", choices=[*ACTUATOR_DRIVER_KINDS, "python", "canopen"])
+    if kind == "canopen":  # a Python driver, parapose.drives's (docs/canopen.md)
+        return DriverSpec("python", canopen_driver_settings(table, base_dir, step_s))
     if kind == "udp":
         settings = {
             "kind": "udp",
@@ -281,8 +284,6 @@ def _actuators(table: Table, base_dir: Path) -> DriverSpec:
         }
         return table.finished(DriverSpec("udp", settings))
     driver = table.text("driver", fix='give "path/to/driver.py:ClassName" or "package.module:ClassName"')
-    if ":" not in driver:
-        raise table.error("driver", "wrong_type", f"{driver!r}: write it as FILE.py:Class or module:Class")
     where, _, cls = driver.rpartition(":")
     if not cls.isidentifier() or not where:
         raise table.error("driver", "wrong_type", f"{driver!r}: write it as FILE.py:Class or module:Class")
@@ -440,7 +441,7 @@ def _parse(root: Table, base_dir: Path, default_name: str) -> RunFile:
         count = round(duration_s * rate_hz) + 1
         trajectory = Trajectory(csv.name, csv.times[:count], csv.poses[:count])
     tracker, latency_s, tracker_rate = _tracker(root.table("tracker", required=True))
-    actuators = _actuators(root.table("actuators"), base_dir)
+    actuators = _actuators(root.table("actuators"), base_dir, step_s)
     limits, max_joint_speed = _safety(root.table("safety"))
     move = _move(root.table("move_to_start"), trajectory)
     log = root.table("log")
