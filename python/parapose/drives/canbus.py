@@ -100,15 +100,14 @@ class _Node:
 
 
 def _interpolation_period(cycle_s: float) -> tuple[int, int]:
-    """0x60C2's (value, index): ``cycle_s = value · 10^index``, value ≤ 255, the finest index."""
-    for index in (-6, -5, -4, -3, -2, -1, 0):
-        value = round(cycle_s / 10.0**index)
-        if value <= 255 and math.isclose(value * 10.0**index, cycle_s, rel_tol=1e-6):
+    """0x60C2's (value, index): ``cycle_s = value · 10^index`` s, value ≤ 255 — the coarsest exact
+    index from ms down (1 ms = (1, -3)), else the finest that fits (3.33 ms = (33, -4))."""
+    fitting = [(round(cycle_s / 10.0**index), index) for index in (-3, -4, -5, -6, -2, -1, 0)]
+    fitting = [(value, index) for value, index in fitting if 1 <= value <= 255]
+    for value, index in fitting:
+        if math.isclose(value * 10.0**index, cycle_s, rel_tol=1e-6):
             return value, index
-    for index in (-3, -2, -1, 0):
-        if round(cycle_s / 10.0**index) <= 255:
-            return round(cycle_s / 10.0**index), index
-    return 255, 0
+    return max(fitting, key=lambda pair: pair[0]) if fitting else (255, 0)
 
 
 class DriveSet:
