@@ -1,0 +1,136 @@
+"""Runs through the CiA 402 driver (``[actuators] kind = "canopen"``, ``docs/canopen.md``): the thesis
+experiment by ``parapose run`` against six emulated drives in front of the robot emulator, with the
+tracker emulator, reaching the steady state the UDP path reaches; a heartbeat lost and a drive fault
+mid-run (a controlled stop, the drives quick-stopped); a drive that never enables (refused before
+motion).
+
+The emulated drives run in this process on python-can's ``virtual`` bus (they must: a virtual bus is
+in-process), the robot and tracker emulators as processes. The machine may be loaded, so the loop
+runs at 250 Hz and a run tolerates missed replies; the tests assert stop codes and accuracy, never
+timing (``benches/bench_canopen.py`` measures that).
+"""
+
+from __future__ import annotations
+
+import gc
+import json
+from collections.abc import Iterator
+
+import pytest
+
+from canopen_setup import NODE_IDS, SCALING, actuators_section, channel
+from parapose.cli.main import main
+from parapose.emulate.canopen import DriveFaults, EmulatedDrives
+from parapose.emulate.robot import RobotEmulator
+from parapose.emulate.session import EmulatorSession, SessionSettings
+from parapose.run import RunError, load_run_string, run_experiment
+from runfiles import thesis_run
+
+RATE_HZ = 250
+LOOP = f"""[loop]
+realtime = false
+rate_hz = {RATE_HZ}
+exchange_timeout_ms = 3.2
+[safety]
+max_missed_replies = 50
+"""
+
+TOLERANT = {"heartbeat_period_ms": 50, "heartbeat_timeout_ms": 300}
+"""The emulated drives' heartbeats are python-can threads of this process: on a loaded machine one was
+seen 63 ms late, so the tests give the consumer 6 periods (the default is 3)."""
+
+
+@pytest.fixture(scope="module")
+def session() -> Iterator[EmulatorSession]:
+    with EmulatorSession(SessionSettings(tracker="udp", realtime=False)) as emulators:
+        yield emulators
+
+
+def _steady_state_mm(metrics_path) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    metrics = json.loads(metrics_path.read_text(encoding="utf-8"))["metrics_measured"]
+    return {axis: metrics[axis]["steady_state"] for axis in ("x", "y", "z")}
+
+
+def test_parapose_run_of_the_thesis_experiment_over_canopen_reaches_the_udp_paths_steady_state(
+    session, tmp_path
+) -> None:
+    tracker = f'[tracker]\nkind = "udp"\nbind = "{session.tracker_driver()["bind"]}"\n'
+    udp = load_run_string(
+        thesis_run(3.0, sections=tracker + LOOP + f'[actuators]\nrobot = "{session.robot_address}"\n')
+    )
+    reference = run_experiment(udp, tmp_path / "udp", figures=False)
+    assert reference.finished, reference.report["stop"]
+
+    bus = channel()
+    path = tmp_path / "canopen.toml"
+    path.write_text(
+        thesis_run(3.0, name="canopen", sections=tracker + LOOP + actuators_section(bus, **TOLERANT)),
+        encoding="utf-8",
+    )
+    with EmulatedDrives(session.robot_address, NODE_IDS, SCALING, channel=bus) as drives:
+        assert main(["run", str(path), "--out", str(tmp_path / "canopen"), "--no-figures"]) == 0
+        gc.collect()  # the run dropped the driver: its finalizer has stopped the drives
+        assert drives.states == ["SWITCH ON DISABLED"] * 6 and drives.nmt_states == ["PRE-OPERATIONAL"] * 6
+        assert drives.commands > RATE_HZ * 3
+    report = json.loads((tmp_path / "canopen" / "report.json").read_text(encoding="utf-8"))["report"]
+    assert report["stop"]["name"] == "finished" and report["actuators"]["kind"] == "python"
+    assert report["missed_replies"] < report["commands_sent"] * 0.05, report["missed_replies"]
+    canopen_mm = _steady_state_mm(tmp_path / "canopen" / "metrics.json")
+    udp_mm = _steady_state_mm(tmp_path / "udp" / "metrics.json")
+    for axis, value in canopen_mm.items():  # measured: 0.90 / 0.87 / 0.65 mm against 0.88 / 0.82 / 0.56
+        assert value <= 1.5 * udp_mm[axis] + 0.1, (axis, canopen_mm, udp_mm)
+
+
+@pytest.fixture(scope="module")
+def robot() -> Iterator[RobotEmulator]:
+    with RobotEmulator(bind="127.0.0.1:0") as emulator:
+        yield emulator
+
+
+def _fault_run(robot: RobotEmulator, tmp_path, faults: DriveFaults):  # type: ignore[no-untyped-def]
+    bus = channel()
+    text = thesis_run(2.0, sections='[tracker]\nkind = "none"\n' + LOOP + actuators_section(bus, **TOLERANT))
+    with EmulatedDrives(robot.address, NODE_IDS, SCALING, channel=bus, faults=faults) as drives:
+        result = run_experiment(load_run_string(text), tmp_path, figures=False)
+        gc.collect()
+        histories = [drive.states for drive in drives.drives]
+        return result, drives.states, histories
+
+
+def test_a_heartbeat_lost_mid_run_stops_the_run_and_quick_stops_the_drives(robot, tmp_path) -> None:
+    faults = DriveFaults(heartbeat_stops_after_syncs={3: 300})
+    result, states, histories = _fault_run(robot, tmp_path, faults)
+    report = result.report
+    assert report["stop"]["name"] == "actuator_fault", report["stop"]
+    assert "drive 4 (node 14): heartbeat lost" in report["actuators"]["driver_error"]
+    assert "all drives quick-stopped" in report["actuators"]["driver_error"]
+    assert all(history[-2:] == ["QUICK STOP ACTIVE", "SWITCH ON DISABLED"] for history in histories), (
+        histories
+    )
+    assert states == ["SWITCH ON DISABLED"] * 6
+
+
+def test_a_drive_fault_mid_run_stops_the_run_with_the_fault_flag(robot, tmp_path) -> None:
+    result, states, histories = _fault_run(robot, tmp_path, DriveFaults(fault_after_syncs={1: 300}))
+    report = result.report
+    assert report["stop"]["name"] == "actuator_fault", report["stop"]
+    assert int(report["stop"]["value"]) & 0x01 and report["actuators"]["driver_error"] is None
+    assert histories[1][-2:] == ["FAULT REACTION ACTIVE", "FAULT"]
+    others = [history for joint, history in enumerate(histories) if joint != 1]
+    assert all(history[-2:] == ["QUICK STOP ACTIVE", "SWITCH ON DISABLED"] for history in others), histories
+    assert states[1] == "FAULT"
+
+
+def test_a_drive_that_never_enables_refuses_the_run_before_motion(robot, tmp_path) -> None:
+    bus = channel()
+    text = thesis_run(
+        1.0, sections='[tracker]\nkind = "none"\n' + LOOP + actuators_section(bus, enable_timeout_ms=500)
+    )
+    with EmulatedDrives(
+        robot.address, NODE_IDS, SCALING, channel=bus, faults=DriveFaults(never_enables=frozenset({0}))
+    ) as drives:
+        with pytest.raises(RunError, match=r"drive 1 \(node 11\) is in SWITCHED ON") as refused:
+            run_experiment(load_run_string(text), tmp_path, figures=False)
+        assert refused.value.code == "driver_unavailable"
+        assert drives.states == ["SWITCH ON DISABLED"] * 6
+    assert not (tmp_path / "run.mcap").exists()
