@@ -58,6 +58,7 @@ bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches agai
 	$(PY) benches/bench_protocol.py
 	$(PY) benches/bench_run_emulated.py
 	$(PY) benches/bench_actuator_driver.py
+	$(PY) benches/bench_canopen.py
 
 FUZZ_INPUTS ?= 1000000
 FUZZ_SEED ?= 1
