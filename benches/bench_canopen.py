@@ -37,8 +37,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from benchutil import machine
-from canopen_setup import NODE_IDS, SCALING, actuators_section, channel
-from parapose.drives import Cia402Driver
+from canopen_setup import NODE_IDS, SCALING, actuators_section, channel, open_driver
 from parapose.emulate.canopen import EmulatedDrives
 from parapose.emulate.robot import RobotEmulator
 from parapose.run import load_run_string, run_experiment
@@ -76,16 +75,7 @@ def exchange_times(robot: RobotEmulator, calls: int) -> dict[str, float]:
     """Median and p99 of ``exchange`` and of the master's own part, from the main thread, s."""
     bus = channel()
     with EmulatedDrives(robot.address, NODE_IDS, SCALING, channel=bus) as _drives:
-        driver = Cia402Driver(
-            NODE_IDS,
-            SCALING.counts_per_rev,
-            0.002,
-            interface="virtual",
-            channel=bus,
-            direction=SCALING.direction,
-            zero_offset_counts=SCALING.zero_offset_counts,
-            ratio=SCALING.ratio,
-        )
+        driver = open_driver(bus, 0.002)
         with driver:
             state = driver.read_state(0.5)
             assert state is not None, "no first state"

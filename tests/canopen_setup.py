@@ -8,7 +8,7 @@ import socket
 
 import numpy as np
 
-from parapose.drives import EMULATED_EDS, JointScaling
+from parapose.drives import EMULATED_EDS, Cia402Driver, JointScaling
 from parapose.protocol import ACTUATOR_STATE_LEN, ActuatorCommand, ActuatorState
 
 NODE_IDS = (11, 12, 13, 14, 15, 16)
@@ -28,6 +28,21 @@ _channels = itertools.count()
 def channel() -> str:
     """A virtual bus of its own (python-can's virtual channels are per process, by name)."""
     return f"parapose-test-{next(_channels)}"
+
+
+def open_driver(bus: str, cycle_s: float = 0.005, **options: float) -> Cia402Driver:
+    """The CiA 402 driver on the virtual bus ``bus`` with the test scaling (and ``options``)."""
+    return Cia402Driver(
+        NODE_IDS,
+        SCALING.counts_per_rev,
+        cycle_s,
+        interface="virtual",
+        channel=bus,
+        direction=SCALING.direction,
+        zero_offset_counts=SCALING.zero_offset_counts,
+        ratio=SCALING.ratio,
+        **options,
+    )
 
 
 def robot_angles(address: str) -> np.ndarray:

@@ -19,8 +19,8 @@ import pytest
 from canopen.profiles.p402 import BaseNode402
 from canopen.sdo import SdoAbortedError
 
-from canopen_setup import COUNT_RAD, NODE_IDS, SCALING, actuators_section, channel, robot_angles
-from parapose.drives import EMULATED_EDS, Cia402Driver, DriveError, JointScaling
+from canopen_setup import COUNT_RAD, NODE_IDS, SCALING, actuators_section, channel, open_driver, robot_angles
+from parapose.drives import EMULATED_EDS, DriveError, JointScaling
 from parapose.drives.eds import load_object_dictionary
 from parapose.emulate.canopen import DriveFaults, EmulatedDrives, next_state
 from parapose.emulate.robot import RobotEmulator
@@ -37,20 +37,6 @@ def robot() -> Iterator[RobotEmulator]:
 
 def _drives(robot: RobotEmulator, bus: str, faults: DriveFaults | None = None) -> EmulatedDrives:
     return EmulatedDrives(robot.address, NODE_IDS, SCALING, channel=bus, faults=faults)
-
-
-def _driver(bus: str, **options: float) -> Cia402Driver:
-    return Cia402Driver(
-        NODE_IDS,
-        SCALING.counts_per_rev,
-        0.005,
-        interface="virtual",
-        channel=bus,
-        direction=SCALING.direction,
-        zero_offset_counts=SCALING.zero_offset_counts,
-        ratio=SCALING.ratio,
-        **options,
-    )
 
 
 # -- the scaling and the drive's state machine, by hand -----------------------------------------
@@ -157,7 +143,7 @@ def test_canopens_own_cia_402_master_configures_enables_and_moves_the_emulated_d
 
 def test_the_driver_enables_the_drives_and_reads_the_joint_angles_in_radians(robot) -> None:
     bus = channel()
-    with _drives(robot, bus) as drives, _driver(bus) as driver:
+    with _drives(robot, bus) as drives, open_driver(bus) as driver:
         assert drives.states == ["OPERATION ENABLED"] * 6
         assert drives.nmt_states == ["OPERATIONAL"] * 6
         reply = driver.read_state(0.5)
@@ -174,7 +160,7 @@ def test_the_driver_enables_the_drives_and_reads_the_joint_angles_in_radians(rob
 
 def test_the_exchange_moves_the_joints_to_the_setpoints(robot) -> None:
     bus = channel()
-    with _drives(robot, bus), _driver(bus) as driver:
+    with _drives(robot, bus), open_driver(bus) as driver:
         reply = driver.read_state(0.5)
         assert reply is not None
         start = np.asarray(reply[0])
@@ -197,7 +183,7 @@ def test_the_exchange_moves_the_joints_to_the_setpoints(robot) -> None:
 def test_close_quick_stops_then_disables_and_leaves_the_drives_pre_operational(robot) -> None:
     bus = channel()
     with _drives(robot, bus) as drives:
-        driver = _driver(bus)
+        driver = open_driver(bus)
         driver.close()
         driver.close()  # idempotent
         for drive in drives.drives:
@@ -212,7 +198,7 @@ def test_close_quick_stops_then_disables_and_leaves_the_drives_pre_operational(r
 def test_a_dropped_driver_shuts_the_drives_down(robot) -> None:
     bus = channel()
     with _drives(robot, bus) as drives:
-        driver = _driver(bus)
+        driver = open_driver(bus)
         del driver  # no reference left: the finalizer quick-stops and disables
         assert drives.states == ["SWITCH ON DISABLED"] * 6
         assert all("QUICK STOP ACTIVE" in drive.states for drive in drives.drives)
@@ -220,7 +206,7 @@ def test_a_dropped_driver_shuts_the_drives_down(robot) -> None:
 
 def test_voltage_mode_is_refused_csp_only(robot) -> None:
     bus = channel()
-    with _drives(robot, bus), _driver(bus) as driver:
+    with _drives(robot, bus), open_driver(bus) as driver:
         with pytest.raises(DriveError, match="cyclic synchronous position only") as refused:
             driver.exchange(1, "voltage", [0.0] * 6, 0.05)
         assert refused.value.code == "mode_refused"
@@ -231,37 +217,43 @@ def test_voltage_mode_is_refused_csp_only(robot) -> None:
 
 def test_a_drive_in_fault_at_power_on_is_reset_and_enabled(robot) -> None:
     bus = channel()
-    with _drives(robot, bus, DriveFaults(faulted_at_start=frozenset({2}))) as drives, _driver(bus):
+    with _drives(robot, bus, DriveFaults(faulted_at_start=frozenset({2}))) as drives, open_driver(bus):
         assert drives.states == ["OPERATION ENABLED"] * 6
         assert drives.drives[2].states[:2] == ["FAULT", "SWITCH ON DISABLED"]
 
 
-def test_a_fault_that_no_reset_clears_is_refused_naming_the_drive_and_its_error(robot) -> None:
+@pytest.mark.parametrize(
+    ("faults", "code", "words"),
+    [
+        (
+            DriveFaults(fault_stays=frozenset({2})),
+            "drive_fault",
+            ["drive 3 (node 13) is in FAULT", "0x603F = 0x8611"],
+        ),
+        (
+            DriveFaults(never_enables=frozenset({4})),
+            "enable_timeout",
+            ["drive 5 (node 15) is in SWITCHED ON (statusword 0x0233)"],
+        ),
+    ],
+)
+def test_drives_that_cannot_be_enabled_are_refused_naming_the_drive_and_its_state(
+    robot, faults, code, words
+) -> None:
     bus = channel()
-    with _drives(robot, bus, DriveFaults(fault_stays=frozenset({2}))) as drives:
+    with _drives(robot, bus, faults) as drives:
         with pytest.raises(DriveError) as refused:
-            _driver(bus, enable_timeout_s=0.5)
-        assert refused.value.code == "drive_fault"
-        message = str(refused.value)
-        assert "drive 3 (node 13) is in FAULT" in message and "0x603F = 0x8611" in message
-        # The others were enabling: they are disabled again, and every drive is back in pre-operational.
+            open_driver(bus, enable_timeout_s=0.5)
+        assert refused.value.code == code
+        assert all(word in str(refused.value) for word in words), str(refused.value)
+        # The others were enabled: they are disabled again, and every drive is back in pre-operational.
         assert all(state in ("SWITCH ON DISABLED", "FAULT") for state in drives.states), drives.states
         assert drives.nmt_states == ["PRE-OPERATIONAL"] * 6
 
 
-def test_a_drive_that_never_enables_is_refused_naming_its_state(robot) -> None:
-    bus = channel()
-    with _drives(robot, bus, DriveFaults(never_enables=frozenset({4}))) as drives:
-        with pytest.raises(DriveError) as refused:
-            _driver(bus, enable_timeout_s=0.5)
-        assert refused.value.code == "enable_timeout"
-        assert "drive 5 (node 15) is in SWITCHED ON (statusword 0x0233)" in str(refused.value)
-        assert drives.states == ["SWITCH ON DISABLED"] * 6
-
-
 def test_a_drive_that_faults_sets_the_fault_flag(robot) -> None:
     bus = channel()
-    with _drives(robot, bus) as drives, _driver(bus) as driver:
+    with _drives(robot, bus) as drives, open_driver(bus) as driver:
         reply = driver.read_state(0.5)
         assert reply is not None and reply[2] == 0
         drives.drives[1].fault()
@@ -279,7 +271,7 @@ def test_a_lost_heartbeat_raises_and_quick_stops_every_drive(robot) -> None:
     bus = channel()
     with (
         _drives(robot, bus) as drives,
-        _driver(bus, heartbeat_period_s=0.02, heartbeat_timeout_s=0.06) as driver,
+        open_driver(bus, heartbeat_period_s=0.02, heartbeat_timeout_s=0.06) as driver,
     ):
         reply = driver.read_state(0.5)
         assert reply is not None
@@ -297,7 +289,7 @@ def test_a_lost_heartbeat_raises_and_quick_stops_every_drive(robot) -> None:
 
 def test_drives_that_do_not_answer_are_refused_naming_the_first(robot) -> None:
     with pytest.raises(DriveError, match=r"drive 1 \(node 11\) does not answer SDO") as refused:
-        _driver(channel(), sdo_timeout_s=0.05)
+        open_driver(channel(), sdo_timeout_s=0.05)
     assert refused.value.code == "no_answer"
 
 

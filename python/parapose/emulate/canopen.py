@@ -65,31 +65,6 @@ FAULT_ERROR_CODE = 0x8611
 CSP = 8
 
 
-@dataclass(frozen=True)
-class DriveFaults:
-    """Faults to inject, by drive index (0 = actuator 1).
-
-    Attributes
-    ----------
-    fault_after_syncs : dict of int to int
-        The drive goes to FAULT (through FAULT REACTION ACTIVE, an EMCY sent) at that SYNC count.
-    heartbeat_stops_after_syncs : dict of int to int
-        The drive stops producing its heartbeat at that SYNC count (its PDOs go on).
-    never_enables : frozenset of int
-        The drive ignores "enable operation" and stays in SWITCHED ON.
-    faulted_at_start : frozenset of int
-        The drive powers on in FAULT; a fault reset clears it.
-    fault_stays : frozenset of int
-        The drive powers on in FAULT and no fault reset clears it.
-    """
-
-    fault_after_syncs: dict[int, int] = field(default_factory=dict)
-    heartbeat_stops_after_syncs: dict[int, int] = field(default_factory=dict)
-    never_enables: frozenset[int] = frozenset()
-    faulted_at_start: frozenset[int] = frozenset()
-    fault_stays: frozenset[int] = frozenset()
-
-
 def next_state(state: str, controlword: int, previous: int, *, can_enable: bool, resettable: bool) -> str:
     """The CiA 402 state after ``controlword`` (``previous`` the one before it, for the fault reset's
     rising edge); quick stop option code 6: a quick stop stays in QUICK STOP ACTIVE."""
@@ -118,6 +93,31 @@ def next_state(state: str, controlword: int, previous: int, *, can_enable: bool,
     if state == "OPERATION ENABLED":
         return "QUICK STOP ACTIVE" if quick_stop else "SWITCHED ON" if switch_on else state
     return "OPERATION ENABLED" if state == "QUICK STOP ACTIVE" and enable else state
+
+
+@dataclass(frozen=True)
+class DriveFaults:
+    """Faults to inject, by drive index (0 = actuator 1).
+
+    Attributes
+    ----------
+    fault_after_syncs : dict of int to int
+        The drive goes to FAULT (through FAULT REACTION ACTIVE, an EMCY sent) at that SYNC count.
+    heartbeat_stops_after_syncs : dict of int to int
+        The drive stops producing its heartbeat at that SYNC count (its PDOs go on).
+    never_enables : frozenset of int
+        The drive ignores "enable operation" and stays in SWITCHED ON.
+    faulted_at_start : frozenset of int
+        The drive powers on in FAULT; a fault reset clears it.
+    fault_stays : frozenset of int
+        The drive powers on in FAULT and no fault reset clears it.
+    """
+
+    fault_after_syncs: dict[int, int] = field(default_factory=dict)
+    heartbeat_stops_after_syncs: dict[int, int] = field(default_factory=dict)
+    never_enables: frozenset[int] = frozenset()
+    faulted_at_start: frozenset[int] = frozenset()
+    fault_stays: frozenset[int] = frozenset()
 
 
 class _Drive:
