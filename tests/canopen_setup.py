@@ -31,7 +31,9 @@ def channel() -> str:
 
 
 def open_driver(bus: str, cycle_s: float = 0.005, **options: float) -> Cia402Driver:
-    """The CiA 402 driver on the virtual bus ``bus`` with the test scaling (and ``options``)."""
+    """The CiA 402 driver on the virtual bus ``bus`` with the test scaling (and ``options``); SDOs may take
+    1 s (the emulated drives answer from a thread of this process: at load 14 one took over 0.1 s)."""
+    options = {"sdo_timeout_s": 1.0, **options}
     return Cia402Driver(
         NODE_IDS,
         SCALING.counts_per_rev,

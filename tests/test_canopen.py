@@ -293,6 +293,16 @@ def test_drives_that_do_not_answer_are_refused_naming_the_first(robot) -> None:
     assert refused.value.code == "no_answer"
 
 
+def test_a_missing_drive_is_refused_naming_it_and_the_others_are_left_pre_operational(robot) -> None:
+    bus = channel()
+    with EmulatedDrives(robot.address, NODE_IDS[:5], SCALING, channel=bus) as drives:
+        with pytest.raises(DriveError, match=r"drive 6 \(node 16\) does not answer SDO") as refused:
+            open_driver(bus)
+        assert refused.value.code == "no_answer"
+        assert drives.nmt_states == ["PRE-OPERATIONAL"] * 5
+        assert drives.states == ["SWITCH ON DISABLED"] * 5
+
+
 # -- the EDS and the run file ---------------------------------------------------------------------
 
 

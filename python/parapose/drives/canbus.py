@@ -160,8 +160,16 @@ class DriveSet:
 
     # -- configuration ---------------------------------------------------------------------
 
-    def _sdo(self, drive: _Node, index: int, subindex: int | None = None, value: int | None = None) -> int:
-        """Read (``value`` None) or write one object by SDO; a refusal names the drive and the object."""
+    def _sdo(
+        self,
+        drive: _Node,
+        index: int,
+        subindex: int | None = None,
+        value: int | None = None,
+        refused: str = "sdo_refused",
+    ) -> int:
+        """Read (``value`` None) or write one object by SDO; a refusal (code ``refused``) or no answer
+        (``no_answer``) names the drive and the object."""
         where = f"0x{index:04X}" + ("" if subindex is None else f":{subindex}")
         variable = drive.node.sdo[index] if subindex is None else drive.node.sdo[index][subindex]
         try:
@@ -170,9 +178,7 @@ class DriveSet:
             variable.raw = value
             return value
         except SdoAbortedError as error:
-            raise DriveError(
-                f"{drive.label} refused {where} = {value}: {error}", code="mode_refused"
-            ) from None
+            raise DriveError(f"{drive.label} refused {where} = {value}: {error}", code=refused) from None
         except SdoCommunicationError as error:
             raise DriveError(
                 f"{drive.label} does not answer SDO {where} ({error}); check its node id, the bitrate, the "
@@ -197,7 +203,7 @@ class DriveSet:
                 "the driver runs CSP only",
                 code="mode_refused",
             )
-        self._sdo(drive, 0x6060, value=CSP)
+        self._sdo(drive, 0x6060, value=CSP, refused="mode_refused")
         if 0x1006 in dictionary:
             self._sdo(drive, 0x1006, value=round(settings.cycle_s * 1e6))
         if 0x60C2 in dictionary:
@@ -213,7 +219,7 @@ class DriveSet:
             raise DriveError(
                 f"{drive.label} refused the PDO mapping (RPDO1: 0x6040 + 0x607A, TPDO1: 0x6041 + 0x6064): "
                 f"{error}",
-                code="mode_refused",
+                code="sdo_refused",
             ) from None
         mode = self._sdo(drive, 0x6061)
         if mode != CSP:
@@ -269,7 +275,7 @@ class DriveSet:
             self._arrived = 0
             self._seen = [False] * len(self.nodes)
         if transmit:
-            for drive in self.nodes:
+            for drive in self.mapped():
                 drive.rpdo.transmit()
         self.network.sync.transmit()
         deadline_s = time.monotonic() + timeout_s
@@ -280,6 +286,10 @@ class DriveSet:
                     break
                 self._condition.wait(remaining_s)
             return self._arrived == len(self.nodes)
+
+    def mapped(self) -> list[_Node]:
+        """The drives whose PDOs are mapped (all of them once the construction got that far)."""
+        return [drive for drive in self.nodes if drive.controlword is not None]
 
     def states(self) -> list[str]:
         """Each drive's CiA 402 state by its latest statusword."""
@@ -318,10 +328,11 @@ class DriveSet:
             if time.monotonic() > deadline_s:
                 return False
             for drive, state in zip(self.nodes, states, strict=True):
+                if drive.controlword is None:  # not mapped (its configuration failed)
+                    continue
                 drive.controlword.raw = command(drive, state)
                 if state != "OPERATION ENABLED":  # enable where it stands: no jump
                     drive.target.raw = drive.position_counts
-            for drive in self.nodes:
                 drive.rpdo.transmit()
             time.sleep(max(0.0, period_s - (time.monotonic() - start_s)))
 
@@ -342,11 +353,18 @@ class DriveSet:
             following = State402.next_state_indirect(state)
             return State402.TRANSITIONTABLE.get((state, following), ENABLE_OPERATION)
 
-        if self._walk(
-            lambda states: all(s == "OPERATION ENABLED" for s in states), command, settings.enable_timeout_s
-        ):
-            return
+        def enabled(states: list[str]) -> bool:
+            return all(state == "OPERATION ENABLED" for state in states)
+
+        def given_up(states: list[str]) -> bool:  # a fault that FAULT_RESETS resets did not clear
+            return any(
+                state == "FAULT" and count > FAULT_RESETS for state, count in zip(states, resets, strict=True)
+            )
+
+        self._walk(lambda states: enabled(states) or given_up(states), command, settings.enable_timeout_s)
         states = self.states()
+        if enabled(states):
+            return
         lines = []
         for drive, state in zip(self.nodes, states, strict=True):
             if state == "OPERATION ENABLED":
@@ -357,7 +375,7 @@ class DriveSet:
             lines.append(detail)
         if any(s == "FAULT" for s in states):
             raise DriveError(
-                f"{'; '.join(lines)}: a fault reset ({max(resets)} tried) did not clear it; clear the cause "
+                f"{'; '.join(lines)}: {FAULT_RESETS} fault resets did not clear it; clear the cause "
                 "on the drive (its software or front panel) and start again",
                 code="drive_fault",
             )
@@ -370,31 +388,37 @@ class DriveSet:
     # -- the end ---------------------------------------------------------------------------
 
     def quick_stop(self) -> None:
-        """Controlword quick stop to every enabled drive (the RPDO only: the next SYNC applies it)."""
-        for drive in self.nodes:
-            if drive.controlword is not None:
-                drive.controlword.raw = QUICK_STOP
+        """Controlword quick stop to every drive (the RPDO only: the next SYNC applies it)."""
+        for drive in self.mapped():
+            drive.controlword.raw = QUICK_STOP
 
     def shutdown(self) -> None:
         """Quick stop, then disable voltage, then NMT pre-operational, then close the bus — each step
-        attempted whatever the previous one did. Idempotent."""
+        attempted whatever the previous one did (the first failure in ``shutdown_error``). Idempotent."""
         if self.closed:
             return
         self.closed = True
-        try:
-            mapped = [drive for drive in self.nodes if drive.controlword is not None]
-            if mapped and self.network.bus is not None:
-                stopped = ("QUICK STOP ACTIVE", "SWITCH ON DISABLED", "FAULT", "NOT READY TO SWITCH ON")
-                self._walk(lambda states: all(s in stopped for s in states), lambda d, s: QUICK_STOP, 0.5)
-                self._walk(
-                    lambda states: all(s != "QUICK STOP ACTIVE" and s != "OPERATION ENABLED" for s in states),
+        stopped = ("QUICK STOP ACTIVE", "SWITCH ON DISABLED", "FAULT", "NOT READY TO SWITCH ON")
+        steps = []
+        if self.mapped() and self.network.bus is not None:
+            steps = [
+                lambda: self._walk(
+                    lambda states: all(s in stopped for s in states), lambda d, s: QUICK_STOP, 1.0
+                ),
+                lambda: self._walk(
+                    lambda states: all(s not in ("QUICK STOP ACTIVE", "OPERATION ENABLED") for s in states),
                     lambda d, s: DISABLE_VOLTAGE,
-                    0.5,
-                )
-                self.final_states = self.states()
-            for drive in self.nodes:
-                drive.node.nmt.state = "PRE-OPERATIONAL"
-        except Exception as error:  # the bus may be gone: record it, and close the bus all the same
-            self.shutdown_error = f"{type(error).__name__}: {error}"
-        finally:
-            self.network.disconnect()
+                    1.0,
+                ),
+            ]
+        for step in [*steps, self._pre_operational]:
+            try:
+                step()
+            except Exception as error:  # the bus may be gone: note it, and try the next step all the same
+                self.shutdown_error = self.shutdown_error or f"{type(error).__name__}: {error}"
+        self.final_states = self.states()
+        self.network.disconnect()
+
+    def _pre_operational(self) -> None:
+        for drive in self.nodes:
+            drive.node.nmt.state = "PRE-OPERATIONAL"
