@@ -9,6 +9,7 @@ of an in-process robot emulator; the tests assert states and values, never timin
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -20,6 +21,7 @@ from canopen.profiles.p402 import BaseNode402
 from canopen.sdo import SdoAbortedError
 
 from canopen_setup import COUNT_RAD, NODE_IDS, SCALING, actuators_section, channel, open_driver, robot_angles
+from parapose.cli.main import main
 from parapose.drives import EMULATED_EDS, DriveError, JointScaling
 from parapose.drives.eds import load_object_dictionary
 from parapose.emulate.canopen import DriveFaults, EmulatedDrives, next_state
@@ -365,3 +367,10 @@ def test_a_run_file_whose_eds_lacks_an_object_is_refused_before_anything_opens(t
     with pytest.raises(ScenarioError, match=r"0x607A \(target position\)") as refused:
         load_run_string(text)
     assert (refused.value.field, refused.value.code) == ("actuators.eds", "eds_object_missing")
+
+
+def test_parapose_run_check_accepts_a_canopen_run_file_without_opening_the_bus(tmp_path, capsys) -> None:
+    path = tmp_path / "run.toml"
+    path.write_text(_run_text(), encoding="utf-8")
+    assert main(["run", str(path), "--check", "--json"]) == 0, capsys.readouterr().err
+    assert json.loads(capsys.readouterr().out)["feasible"]
