@@ -5,9 +5,10 @@ mid-run (a controlled stop, the drives quick-stopped); a drive that never enable
 motion).
 
 The emulated drives run in this process on python-can's ``virtual`` bus (they must: a virtual bus is
-in-process), the robot and tracker emulators as processes. The machine may be loaded, so the loop
-runs at 250 Hz and a run tolerates missed replies; the tests assert stop codes and accuracy, never
-timing (``benches/bench_canopen.py`` measures that).
+in-process), the robot and tracker emulators as processes. The machine may be loaded, and the
+emulated drives share the run's interpreter (its GIL), so the loop runs at 100 Hz (at 250 Hz and a load
+of 12-16, stalls of up to 55 ms took the steady state to 2.6 times the UDP path's); the tests assert
+stop codes and accuracy, never timing (``benches/bench_canopen.py`` measures that, 250 Hz sustained).
 """
 
 from __future__ import annotations
@@ -26,11 +27,11 @@ from parapose.emulate.session import EmulatorSession, SessionSettings
 from parapose.run import RunError, load_run_string, run_experiment
 from runfiles import thesis_run
 
-RATE_HZ = 250
+RATE_HZ = 100
 LOOP = f"""[loop]
 realtime = false
 rate_hz = {RATE_HZ}
-exchange_timeout_ms = 3.2
+exchange_timeout_ms = 8
 [safety]
 max_missed_replies = 50
 """
@@ -77,7 +78,7 @@ def test_parapose_run_of_the_thesis_experiment_over_canopen_reaches_the_udp_path
     assert report["stop"]["name"] == "finished" and report["actuators"]["kind"] == "python"
     canopen_mm = _steady_state_mm(tmp_path / "canopen" / "metrics.json")
     udp_mm = _steady_state_mm(tmp_path / "udp" / "metrics.json")
-    for axis, value in canopen_mm.items():  # measured: 0.90 / 0.87 / 0.65 mm against 0.88 / 0.82 / 0.56
+    for axis, value in canopen_mm.items():  # measured: 0.64 / 0.88 / 0.32 mm against 0.91 / 0.82 / 0.56
         assert value <= 1.5 * udp_mm[axis] + 0.1, (axis, canopen_mm, udp_mm, report["missed_replies"])
 
 
@@ -99,7 +100,7 @@ def _fault_run(robot: RobotEmulator, tmp_path, faults: DriveFaults):  # type: ig
 
 
 def test_a_heartbeat_lost_mid_run_stops_the_run_and_quick_stops_the_drives(robot, tmp_path) -> None:
-    faults = DriveFaults(heartbeat_stops_after_syncs={3: 300})
+    faults = DriveFaults(heartbeat_stops_after_syncs={3: 150})
     result, states, histories = _fault_run(robot, tmp_path, faults)
     report = result.report
     assert report["stop"]["name"] == "actuator_fault", report["stop"]
@@ -112,7 +113,7 @@ def test_a_heartbeat_lost_mid_run_stops_the_run_and_quick_stops_the_drives(robot
 
 
 def test_a_drive_fault_mid_run_stops_the_run_with_the_fault_flag(robot, tmp_path) -> None:
-    result, states, histories = _fault_run(robot, tmp_path, DriveFaults(fault_after_syncs={1: 300}))
+    result, states, histories = _fault_run(robot, tmp_path, DriveFaults(fault_after_syncs={1: 150}))
     report = result.report
     assert report["stop"]["name"] == "actuator_fault", report["stop"]
     assert int(report["stop"]["value"]) & 0x01 and report["actuators"]["driver_error"] is None
