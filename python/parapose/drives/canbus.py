@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import canopen
+from canopen.nmt import NMT_STATES
 from canopen.pdo import PdoMap
 from canopen.profiles.p402 import State402
 from canopen.sdo import SdoAbortedError, SdoCommunicationError
@@ -35,6 +36,8 @@ ENABLE_OPERATION = State402.CW_OPERATION_ENABLED
 DISABLE_VOLTAGE = State402.CW_DISABLE_VOLTAGE
 FAULT_RESET = State402.CW_SWITCH_ON_DISABLED
 """Controlword bit 7 (its rising edge resets a fault)."""
+OPERATIONAL = 0x05
+"""NMT state operational, as a heartbeat carries it."""
 FAULT_RESETS = 3
 """Fault resets tried before a drive that stays in FAULT is refused."""
 
@@ -97,6 +100,8 @@ class _Node:
         self.position_variable: Any = None
         self.statusword = 0
         self.position_counts = 0
+        self.heartbeat_state: int | None = None
+        """The NMT state of the drive's latest heartbeat (not the master's assumption after a command)."""
 
 
 def _interpolation_period(cycle_s: float) -> tuple[int, int]:
@@ -149,6 +154,7 @@ class DriveSet:
                 node.sdo.RESPONSE_TIMEOUT = settings.sdo_timeout_s
                 self.network.add_node(node)
                 self.nodes.append(_Node(joint, node))
+                node.nmt.add_heartbeat_callback(functools.partial(self._on_heartbeat, joint))
             for drive in self.nodes:
                 self._configure(drive)
             for drive in self.nodes:
@@ -255,6 +261,9 @@ class DriveSet:
 
     # -- the cycle ---------------------------------------------------------------------------
 
+    def _on_heartbeat(self, joint: int, state: int) -> None:
+        self.nodes[joint].heartbeat_state = state
+
     def _on_tpdo(self, joint: int, _pdo: PdoMap) -> None:
         """A drive's TPDO (the notifier thread): keep its statusword and position, the first of this SYNC."""
         drive = self.nodes[joint]
@@ -310,8 +319,10 @@ class DriveSet:
                     f"{self.settings.heartbeat_timeout_s:g} s); "
                     "check its power and the bus"
                 )
-            if nmt.state != "OPERATIONAL":
-                return f"{drive.label}: NMT state {nmt.state}, not OPERATIONAL"
+            if drive.heartbeat_state != OPERATIONAL:
+                code = drive.heartbeat_state or 0
+                state = NMT_STATES.get(code, f"0x{code:02X}")
+                return f"{drive.label}: its heartbeat says NMT {state}, not OPERATIONAL"
         return None
 
     def _walk(self, done: Any, command: Any, timeout_s: float) -> bool:
