@@ -75,7 +75,7 @@ def exchange_times(robot: RobotEmulator, calls: int) -> dict[str, float]:
     """Median and p99 of ``exchange`` and of the master's own part, from the main thread, s."""
     bus = channel()
     with EmulatedDrives(robot.address, NODE_IDS, SCALING, channel=bus) as _drives:
-        driver = open_driver(bus, 0.002)
+        driver = open_driver(bus, 0.002, heartbeat_timeout_s=0.3)  # the tests' tolerance (a loaded machine)
         with driver:
             state = driver.read_state(0.5)
             assert state is not None, "no first state"
@@ -124,6 +124,7 @@ def one_run(robot: RobotEmulator, rate_hz: float, duration_s: float, out: Path) 
     return {
         "rate_hz": rate_hz,
         "stop": report["stop"]["name"],
+        "driver_error": report["actuators"]["driver_error"],
         "ticks": timing["ticks"],
         "overruns": timing["overruns"],
         "missed_replies": report["missed_replies"],
@@ -165,7 +166,8 @@ def main() -> None:
                 print(
                     f"{rate:6.0f} Hz: {run['stop']}, {run['ticks']} ticks, {run['overruns']} overruns, "
                     f"{run['missed_replies']} missed replies, compute p50 {run['compute_p50_s'] * us:.0f} us "
-                    f"p99 {run['compute_p99_s'] * us:.0f} us",
+                    f"p99 {run['compute_p99_s'] * us:.0f} us"
+                    + (f" ({run['driver_error']})" if run["driver_error"] else ""),
                     flush=True,
                 )
     if args.json:

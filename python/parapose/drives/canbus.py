@@ -350,7 +350,7 @@ class DriveSet:
     def _enable(self) -> None:
         """Fault reset where faulted, then shutdown → switch on → enable operation, checked by statusword."""
         settings = self.settings
-        heartbeat_by_s = time.monotonic() + settings.heartbeat_timeout_s + settings.heartbeat_period_s
+        heartbeat_by_s = time.monotonic() + settings.enable_timeout_s  # an OPERATIONAL heartbeat from each
         while (fault := self.heartbeat_fault(time.time())) is not None and time.monotonic() < heartbeat_by_s:
             time.sleep(settings.heartbeat_period_s / 4)
         if fault is not None:
