@@ -86,7 +86,9 @@ class NatNetBody:
     mean_error_m: float = 0.0002
 
 
-def y_up_wire(position_m: Sequence[float], rotation: Rotation) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def y_up_wire(
+    position_m: Sequence[float] | NDArray[np.float64], rotation: Rotation
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """A position (m) and rotation of the tracker's z-up frame as Motive streams them: y up, the
     frame that sees z-up ``(x, y, z)`` as ``(x, z, −y)``; the quaternion ``(qx, qy, qz, qw)``."""
     to_y_up = Rotation.from_rotvec([-math.pi / 2, 0.0, 0.0])
