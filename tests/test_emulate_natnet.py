@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import socket
 import struct
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +27,7 @@ from parapose.emulate.natnet import (
     NatNetServer,
     frame_of_data,
     model_definitions,
+    server_info,
 )
 from parapose.errors import InvalidInputError
 
@@ -186,3 +189,36 @@ def test_bad_settings_are_refused_by_name() -> None:
         NatNetServer(command_port=0, version=(2, 9))
     with pytest.raises(InvalidInputError, match="six finite numbers"):
         NatNetServer(command_port=0, frame_pose=(0.0, float("nan"), 0, 0, 0, 0))
+
+
+VECTORS = Path(__file__).parents[1] / "crates" / "parapose-core" / "tests" / "data" / "natnet"
+"""The Rust decoder's test vectors (``protocol/natnet_tests.rs``, the fuzz target's seeds)."""
+
+
+def _vectors() -> dict[str, bytes]:
+    server = NatNetServer(command_port=0, frame_pose=FRAME_POSE)
+    try:
+        tracked = server.bodies(POSE, tracked=True)
+        untracked = server.bodies(POSE, tracked=False)
+    finally:
+        server.close()
+    out = {}
+    for version in NATNET_VERSIONS:
+        tag = f"{version[0]}{version[1]}"
+        out[f"serverinfo_{tag}.bin"] = server_info(version)
+        out[f"modeldef_{tag}.bin"] = model_definitions(version, [(1, "Platform"), (2, "Base")])
+        out[f"frame_{tag}.bin"] = frame_of_data(version, 77, tracked, 1.5, 12_345_678, 12_346_000)
+        out[f"frame_untracked_{tag}.bin"] = frame_of_data(version, 78, untracked, 1.5, 12_345_678, 12_346_000)
+    return out
+
+
+def test_the_rust_decoders_vectors_are_the_emulators_packets() -> None:
+    """The vectors are what the emulator (proven above by both clients) sends; regenerate them with
+    PARAPOSE_WRITE_NATNET_VECTORS=1."""
+    vectors = _vectors()
+    if os.environ.get("PARAPOSE_WRITE_NATNET_VECTORS"):
+        VECTORS.mkdir(parents=True, exist_ok=True)
+        for name, data in vectors.items():
+            (VECTORS / name).write_bytes(data)
+    for name, data in vectors.items():
+        assert (VECTORS / name).read_bytes() == data, name

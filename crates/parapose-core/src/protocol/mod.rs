@@ -8,6 +8,8 @@
 //! - [`ActuatorCommand`] / [`ActuatorState`]: the actuator exchange over UDP.
 //! - [`MocapFrame`] / [`MocapBody`]: the rigid bodies a motion-capture protocol delivers (NatNet,
 //!   VRPN, QTM RT), converted to SI and z-up, and the pose of one (relative to another).
+//! - [`NatNetFrameDecoder`], [`ServerInfo`], [`decode_model_definitions`], [`encode_request`]:
+//!   OptiTrack Motive's NatNet 3.x/4.x (`natnet.rs`).
 //! - [`PoseBounds`]: the plausibility bounds decoded poses must satisfy.
 //! - [`ProtocolError`]: why a value, frame or datagram was refused, with a stable code.
 //!
@@ -20,6 +22,7 @@ mod ctrack_field;
 mod envelope;
 mod error;
 mod mocap;
+mod natnet;
 mod pose_datagram;
 
 pub use actuator_datagram::{
@@ -35,4 +38,10 @@ pub use ctrack_field::FIELD_WIDTH as CTRACK_FIELD_WIDTH;
 pub use envelope::{DATAGRAM_CRC_LEN, DATAGRAM_HEADER_LEN, DATAGRAM_VERSION};
 pub use error::{ProtocolError, PROTOCOL_ERROR_CODES};
 pub use mocap::{MocapBody, MocapError, MocapFrame, UpAxis, MOCAP_MAX_BODIES, QUATERNION_NORM_TOLERANCE};
+pub use natnet::{
+    decode_model_definitions, encode_request, message as natnet_message,
+    split_message as split_natnet_message, ConnectionInfo, FrameSuffix, ModelDefinitionCounts, NatNetError,
+    NatNetFrameDecoder, NatNetVersion, RigidBodyDescription, ServerInfo, NATNET_COMMAND_PORT,
+    NATNET_DATA_PORT, NATNET_MULTICAST_GROUP, NATNET_REQUEST_MAX_LEN,
+};
 pub use pose_datagram::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN, POSE_DATAGRAM_MAGIC};
