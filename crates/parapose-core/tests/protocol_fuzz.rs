@@ -88,3 +88,22 @@ fn every_datagram_decoder_refuses_the_others_datagrams() {
     let report = fuzz("envelope");
     assert_reached(&report, &ENVELOPE_REASONS);
 }
+
+#[test]
+fn natnet_decoders_refuse_every_malformed_packet_without_panic_or_allocation() {
+    let report = fuzz("natnet");
+    assert_reached(
+        &report,
+        &[
+            "truncated",
+            "length_mismatch",
+            "unexpected_message",
+            "bad_count",
+            "bad_size",
+            "bad_string",
+            "unknown_dataset",
+            "unsupported_version",
+            "buffer_too_short",
+        ],
+    );
+}
