@@ -8,6 +8,7 @@
 pub mod emulator;
 pub mod io;
 pub mod mocap;
+pub mod natnet_tracker;
 pub mod reader_thread;
 pub mod registry;
 pub mod serial_tracker;

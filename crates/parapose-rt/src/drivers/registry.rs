@@ -19,6 +19,9 @@ use crate::drivers::io::{
     ActuatorCommand, ActuatorIo, ActuatorState, Counter, IoFault, LatestSample, SlotTracker,
 };
 use crate::drivers::mocap::ProbeReport;
+use crate::drivers::natnet_tracker::{
+    NatNetTracker, NatNetTrackerConfig, NatNetTrackerError, NatNetTrackerStats,
+};
 use crate::drivers::serial_tracker::{
     SerialTracker, SerialTrackerConfig, SerialTrackerError, SerialTrackerStats,
 };
@@ -28,7 +31,7 @@ use crate::time::schedule::Grant;
 
 /// The tracker drivers' kinds (the run file's `[tracker] kind`, besides `"none"`), in the order
 /// of [`TrackerConfig`]'s variants.
-pub const TRACKER_DRIVER_KINDS: [&str; 2] = ["serial", "udp"];
+pub const TRACKER_DRIVER_KINDS: [&str; 3] = ["serial", "udp", "natnet"];
 
 /// The actuator drivers' kinds (the run file's `[actuators] kind`, besides a Python driver), in
 /// the order of [`ActuatorConfig`]'s variants.
@@ -44,6 +47,9 @@ pub enum TrackerConfig {
     Serial(SerialTrackerConfig),
     /// Pose datagrams on a UDP port.
     Udp(UdpTrackerConfig),
+    /// OptiTrack Motive's NatNet stream.
+    #[strum(serialize = "natnet")]
+    NatNet(NatNetTrackerConfig),
 }
 
 /// Why a tracker driver could not be opened.
@@ -55,6 +61,9 @@ pub enum TrackerOpenError {
     /// The UDP tracker's.
     #[error(transparent)]
     Udp(#[from] UdpTrackerError),
+    /// The NatNet tracker's.
+    #[error(transparent)]
+    NatNet(#[from] NatNetTrackerError),
 }
 
 impl TrackerConfig {
@@ -69,6 +78,7 @@ impl TrackerConfig {
             TrackerConfig::None => TrackerDriver::None(SlotTracker::new(LatestSample::new_shared())),
             TrackerConfig::Serial(config) => TrackerDriver::Serial(config.open()?),
             TrackerConfig::Udp(config) => TrackerDriver::Udp(config.open()?),
+            TrackerConfig::NatNet(config) => TrackerDriver::NatNet(config.open()?),
         })
     }
 }
@@ -93,16 +103,19 @@ pub enum TrackerProbeError {
 
 /// The kinds of [`TRACKER_DRIVER_KINDS`] that stream rigid bodies (what [`TrackerConfig::probe`]
 /// lists).
-pub const MOCAP_TRACKER_KINDS: [&str; 0] = [];
+pub const MOCAP_TRACKER_KINDS: [&str; 1] = ["natnet"];
 
 impl TrackerConfig {
     /// Connect for `duration` and report every rigid body the tracker streams, with its rate,
     /// jitter and latency, the protocol version spoken and the set-up faults found (what
     /// `parapose tracker probe` prints). The run's body choice is not needed.
-    pub fn probe(&self, _duration: Duration) -> Result<ProbeReport, TrackerProbeError> {
+    pub fn probe(&self, duration: Duration) -> Result<ProbeReport, TrackerProbeError> {
         match self {
             TrackerConfig::None | TrackerConfig::Serial(_) | TrackerConfig::Udp(_) => {
                 Err(TrackerProbeError::NotMotionCapture { kind: self.kind() })
+            }
+            TrackerConfig::NatNet(config) => {
+                config.probe(duration).map_err(|e| TrackerProbeError::Open(TrackerOpenError::NatNet(e)))
             }
         }
     }
@@ -117,6 +130,8 @@ pub enum TrackerDriver {
     Serial(SerialTracker),
     /// [`TrackerConfig::Udp`].
     Udp(UdpTracker),
+    /// [`TrackerConfig::NatNet`].
+    NatNet(NatNetTracker),
 }
 
 impl TrackerDriver {
@@ -126,6 +141,7 @@ impl TrackerDriver {
             TrackerDriver::None(slot) => slot.clone(),
             TrackerDriver::Serial(t) => t.source(),
             TrackerDriver::Udp(t) => t.source(),
+            TrackerDriver::NatNet(t) => t.source(),
         }
     }
 
@@ -135,6 +151,7 @@ impl TrackerDriver {
             TrackerDriver::None(_) => Grant::NotRequested,
             TrackerDriver::Serial(t) => t.set_reader_fifo_priority(priority),
             TrackerDriver::Udp(t) => t.set_reader_fifo_priority(priority),
+            TrackerDriver::NatNet(t) => t.set_reader_fifo_priority(priority),
         }
     }
 
@@ -142,7 +159,7 @@ impl TrackerDriver {
     pub fn address(&self) -> Option<SocketAddr> {
         match self {
             TrackerDriver::Udp(t) => Some(t.local_addr()),
-            TrackerDriver::None(_) | TrackerDriver::Serial(_) => None,
+            TrackerDriver::None(_) | TrackerDriver::Serial(_) | TrackerDriver::NatNet(_) => None,
         }
     }
 
@@ -152,6 +169,7 @@ impl TrackerDriver {
             TrackerDriver::None(_) => TrackerStats::None,
             TrackerDriver::Serial(t) => TrackerStats::Serial(t.stop()),
             TrackerDriver::Udp(t) => TrackerStats::Udp(t.stop()),
+            TrackerDriver::NatNet(t) => TrackerStats::NatNet(t.stop()),
         }
     }
 }
@@ -166,6 +184,9 @@ pub enum TrackerStats {
     Serial(SerialTrackerStats),
     /// [`TrackerConfig::Udp`].
     Udp(UdpTrackerStats),
+    /// [`TrackerConfig::NatNet`].
+    #[strum(serialize = "natnet")]
+    NatNet(NatNetTrackerStats),
 }
 
 impl TrackerStats {
@@ -180,6 +201,7 @@ impl TrackerStats {
             TrackerStats::None => Vec::new(),
             TrackerStats::Serial(s) => s.counters(),
             TrackerStats::Udp(s) => s.counters(),
+            TrackerStats::NatNet(s) => s.counters(),
         }
     }
 }
@@ -262,7 +284,15 @@ mod tests {
             format: parapose_core::protocol::CtrackFormat::default(),
         };
         let udp = UdpTrackerConfig { bind: "127.0.0.1:0".into() };
-        let kinds = [TrackerConfig::Serial(serial), TrackerConfig::Udp(udp)].map(|c| c.kind());
+        let natnet = NatNetTrackerConfig::new(
+            "127.0.0.1",
+            crate::drivers::mocap::BodyChoice {
+                platform: crate::drivers::mocap::BodySelector::Id(1),
+                base: None,
+            },
+        );
+        let kinds = [TrackerConfig::Serial(serial), TrackerConfig::Udp(udp), TrackerConfig::NatNet(natnet)]
+            .map(|c| c.kind());
         assert_eq!(kinds, TRACKER_DRIVER_KINDS);
         assert_eq!(TrackerConfig::None.kind(), "none");
         assert!(!TRACKER_DRIVER_KINDS.contains(&"none"));
