@@ -6,9 +6,10 @@
 use std::sync::{Arc, Mutex};
 
 use parapose_core::model::LEG_COUNT;
-use parapose_core::protocol::{AngleUnit, CtrackFormat};
+use parapose_core::protocol::{AngleUnit, CtrackFormat, UpAxis};
 use parapose_rt::drivers::io::Counter;
 use parapose_rt::drivers::mocap::{BodyChoice, BodySelector};
+use parapose_rt::drivers::natnet_tracker::NatNetTrackerConfig;
 use parapose_rt::drivers::serial_tracker::SerialTrackerConfig;
 use parapose_rt::drivers::udp_actuators::UdpActuatorsConfig;
 use parapose_rt::drivers::udp_tracker::UdpTrackerConfig;
@@ -63,19 +64,66 @@ pub(crate) fn tracker_config(object: Option<&Bound<'_, PyAny>>) -> PyResult<Trac
         "udp" => TrackerConfig::Udp(UdpTrackerConfig {
             bind: f.string("bind")?.unwrap_or_else(|| "0.0.0.0:47100".into()),
         }),
+        "natnet" => TrackerConfig::NatNet(natnet_config(&mut f)?),
         other => return Err(invalid(format!("tracker.kind: {other:?}; use {kinds}"))),
     };
     f.finish()?;
     Ok(config)
 }
 
+/// A `true`/`false` key.
+fn flag(f: &mut Fields<'_>, key: &'static str) -> PyResult<Option<bool>> {
+    f.item(key)?
+        .map(|v| v.extract::<bool>().map_err(|_| invalid(format!("tracker.{key}: give true or false"))))
+        .transpose()
+}
+
+/// The `"natnet"` tracker's keys (`docs/run-file.md`); the defaults are Motive's.
+fn natnet_config(f: &mut Fields<'_>) -> PyResult<NatNetTrackerConfig> {
+    let server = f.string("server")?.ok_or_else(|| {
+        invalid(
+            "tracker.server: Motive's address, HOST or HOST:PORT (command port 1510), e.g. \"192.168.1.10\""
+                .into(),
+        )
+    })?;
+    let mut config = NatNetTrackerConfig::new(server, body_choice(f)?);
+    if let Some(local) = f.string("local")? {
+        config.local = local;
+    }
+    if let Some(multicast) = flag(f, "multicast")? {
+        config.multicast = multicast;
+    }
+    if let Some(group) = f.string("multicast_group")? {
+        config.multicast_group = group
+            .parse()
+            .map_err(|_| invalid(format!("tracker.multicast_group: {group:?} is not an IPv4 address")))?;
+    }
+    if let Some(port) = f.seed("data_port")? {
+        config.data_port = u16::try_from(port)
+            .ok()
+            .filter(|p| *p > 0)
+            .ok_or_else(|| invalid(format!("tracker.data_port: {port} is not a port (1 to 65535)")))?;
+    }
+    if let Some(axis) = f.string("up_axis")? {
+        config.up_axis = axis.parse::<UpAxis>().map_err(|_| {
+            invalid(format!("tracker.up_axis: {axis:?}; use \"y\" (Motive's default) or \"z\""))
+        })?;
+    }
+    if let Some(timeout_s) = f.float("connect_timeout_s")? {
+        if !(0.01..=60.0).contains(&timeout_s) {
+            return Err(invalid(format!("tracker.connect_timeout_s: {timeout_s} s; give 0.01 to 60 s")));
+        }
+        config.connect_timeout_ms = (timeout_s * 1e3).round() as u64;
+    }
+    if let Some(reconnect) = flag(f, "reconnect")? {
+        config.reconnect = reconnect;
+    }
+    Ok(config)
+}
+
 /// A motion-capture tracker's bodies: `"body"` (a name) or `"body_id"` (an id) for the platform,
 /// and optionally `"base_body"` / `"base_body_id"` for the base reference. `None` when no
 /// platform body is given (allowed only where the caller says so, e.g. a probe).
-#[expect(
-    dead_code,
-    reason = "the motion-capture tracker arms use it (natnet, vrpn, qtm: being added); remove this then"
-)]
 pub(crate) fn body_choice(f: &mut Fields<'_>) -> PyResult<Option<BodyChoice>> {
     let mut selector = |name_key: &'static str, id_key: &'static str| -> PyResult<Option<BodySelector>> {
         match (f.string(name_key)?, f.seed(id_key)?) {

@@ -26,7 +26,7 @@ fn the_reader_allocates_nothing_per_packet() {
     );
     let bodies =
         BodyChoice { platform: BodySelector::Name("Platform".into()), base: Some(BodySelector::Id(2)) };
-    let mut config = NatNetTrackerConfig::new(server.addr.to_string(), bodies);
+    let mut config = NatNetTrackerConfig::new(server.addr.to_string(), Some(bodies));
     config.local = "127.0.0.1:0".into();
     let tracker = config.open().unwrap();
     let mut source = tracker.source();

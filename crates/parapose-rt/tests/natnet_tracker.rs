@@ -25,7 +25,7 @@ fn choice(platform: &str, base: Option<&str>) -> BodyChoice {
 }
 
 fn config(server: &Server, bodies: BodyChoice) -> NatNetTrackerConfig {
-    let mut config = NatNetTrackerConfig::new(server.addr.to_string(), bodies);
+    let mut config = NatNetTrackerConfig::new(server.addr.to_string(), Some(bodies));
     config.local = "127.0.0.1:0".into();
     config.connect_timeout_ms = 300;
     config
@@ -86,13 +86,17 @@ fn an_unknown_body_is_refused_before_motion_naming_the_bodies_that_exist() {
     assert!(text.contains("no rigid body \"Plat\"") && text.contains("'Platform' (1), 'Base' (2)"), "{text}");
     let by_id = BodyChoice { platform: BodySelector::Id(7), base: None };
     assert!(config(&server, by_id).open().unwrap_err().to_string().contains("id 7"));
+    let mut none = config(&server, choice("Platform", None));
+    none.bodies = None;
+    let text = none.open().unwrap_err().to_string();
+    assert!(text.contains("body = \"NAME\"") && text.contains("'Platform' (1), 'Base' (2)"), "{text}");
 }
 
 #[test]
 fn no_server_a_wrong_version_and_multicast_are_clear_errors() {
     let silent = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
     let mut cfg =
-        NatNetTrackerConfig::new(silent.local_addr().unwrap().to_string(), choice("Platform", None));
+        NatNetTrackerConfig::new(silent.local_addr().unwrap().to_string(), Some(choice("Platform", None)));
     cfg.connect_timeout_ms = 100;
     let text = cfg.open().unwrap_err().to_string();
     assert!(text.contains("no NatNet server answered NAT_CONNECT") && text.contains("Streaming"), "{text}");
@@ -108,8 +112,10 @@ fn no_server_a_wrong_version_and_multicast_are_clear_errors() {
     multicast.multicast = true;
     let text = multicast.open().unwrap_err().to_string();
     assert!(text.contains("Motive streams unicast") && text.contains("multicast = false"), "{text}");
-    let text =
-        NatNetTrackerConfig::new("no-such-host.invalid", choice("P", None)).open().unwrap_err().to_string();
+    let text = NatNetTrackerConfig::new("no-such-host.invalid", Some(choice("P", None)))
+        .open()
+        .unwrap_err()
+        .to_string();
     assert!(text.contains("does not resolve"), "{text}");
 }
 

@@ -61,6 +61,24 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     output = tracker.add_mutually_exclusive_group()
     output.add_argument("--pty", action="store_true", help="ASCII frames on a new pseudo-terminal (default)")
     output.add_argument("--udp", type=_host_port, metavar="HOST:PORT", help="pose datagrams to HOST:PORT")
+    tracker.add_argument(
+        "--protocol",
+        choices=("ctrack", "udp", "natnet"),
+        help="what to serve: ASCII frames (ctrack, --pty), pose datagrams (udp, --udp), or an OptiTrack "
+        "NatNet server (natnet: unicast on --natnet-port, bodies Platform (1) and Base (2))",
+    )
+    tracker.add_argument("--natnet-port", type=int, default=1510, metavar="PORT", help="NatNet command port")
+    tracker.add_argument(
+        "--natnet-version", choices=("3.0", "3.1", "4.0", "4.1"), default="4.1", help="NatNet version (4.1)"
+    )
+    tracker.add_argument(
+        "--frame-pose",
+        type=finite_float,
+        nargs=6,
+        default=(0.0,) * 6,
+        metavar=("X", "Y", "Z", "A", "B", "G"),
+        help="the robot's base in the tracker's frame (m, rad): Platform = T·pose, Base = T (natnet)",
+    )
     tracker.add_argument("--rate", type=finite_float, default=29.0, metavar="HZ", help="samples/s (29)")
     tracker.add_argument("--latency-ms", type=finite_float, default=35.0, metavar="MS", help="latency (35)")
     tracker.add_argument(
@@ -108,9 +126,15 @@ def run_tracker(args: argparse.Namespace) -> Report:
     """Run the emulated tracker until the duration, SIGINT or SIGTERM."""
     if args.duration is not None and args.duration <= 0:
         raise UsageError("--duration must be > 0 (see 'parapose emulate tracker --help')")
+    if args.protocol == "udp" and not args.udp:
+        raise UsageError("--protocol udp needs --udp HOST:PORT")
+    major, minor = (int(part) for part in args.natnet_version.split("."))
     config = TrackerEmulatorConfig(
         source_port=args.source_port,
-        output="udp" if args.udp else "pty",
+        output="natnet" if args.protocol == "natnet" else "udp" if args.udp else "pty",
+        natnet_port=args.natnet_port,
+        natnet_version=(major, minor),
+        frame_pose=tuple(args.frame_pose),
         udp_target=args.udp,
         rate_hz=args.rate,
         latency_s=args.latency_ms * 1e-3,
@@ -133,6 +157,8 @@ def run_tracker(args: argparse.Namespace) -> Report:
     try:
         with TrackerEmulator(config, record_truth=args.record_truth) as emulator:
             where = f"pty {emulator.device}" if emulator.device else f"udp {args.udp[0]}:{args.udp[1]}"
+            if emulator.natnet_address is not None:
+                where = "natnet {}:{}".format(*emulator.natnet_address)
             host, port = emulator.source_address
             print(
                 where,

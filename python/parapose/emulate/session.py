@@ -47,8 +47,11 @@ class SessionSettings:
         The robot emulator's scenario (its plant; default ``thesis-experiment``: the as-built robot).
     robot_seed : int or None
         Replaces the scenario's actuator seed.
-    tracker : {"pty", "udp"}
-        ASCII frames on a pseudo-terminal, or pose datagrams over UDP.
+    tracker : {"pty", "udp", "natnet"}
+        ASCII frames on a pseudo-terminal, pose datagrams over UDP, or a NatNet server (unicast on
+        127.0.0.1; bodies ``Platform`` and ``Base``, the platform read relative to the base).
+    frame_pose : six floats
+        ``tracker="natnet"``: the robot's base in the tracker's frame (m, rad).
     tracker_rate_hz, tracker_latency_s, noise_position_m, noise_angle_rad, dropout, tracker_seed
         The tracker emulator's settings; the defaults are
         :class:`~parapose.emulate.tracker.TrackerEmulatorConfig`'s (thesis: 29 Hz, 35 ms, 0.03 mm,
@@ -64,7 +67,8 @@ class SessionSettings:
 
     scenario: str = "thesis-experiment"
     robot_seed: int | None = None
-    tracker: Literal["pty", "udp"] = "pty"
+    tracker: Literal["pty", "udp", "natnet"] = "pty"
+    frame_pose: tuple[float, ...] = (0.0,) * 6
     tracker_rate_hz: float = TrackerEmulatorConfig.rate_hz
     tracker_latency_s: float = TrackerEmulatorConfig.latency_s
     noise_position_m: float = TrackerEmulatorConfig.position_sigma_m
@@ -190,6 +194,15 @@ class EmulatorSession:
         if s.tracker == "udp":
             self.tracker_port = _free_udp_port()
             tracker_args += ["--udp", f"127.0.0.1:{self.tracker_port}"]
+        if s.tracker == "natnet":
+            tracker_args += [
+                "--protocol",
+                "natnet",
+                "--natnet-port",
+                "0",
+                "--frame-pose",
+                *map(repr, s.frame_pose),
+            ]
         if s.record_truth is not None:
             tracker_args += ["--record-truth", os.fspath(s.record_truth)]
         if s.realtime:
@@ -197,6 +210,7 @@ class EmulatorSession:
         self._tracker = _Process("tracker", tracker_args, ["source", s.tracker])
         source = self._tracker.values["source"]
         self.tracker_device = self._tracker.values.get("pty")
+        self.natnet_server: str | None = self._tracker.values.get("natnet")
         robot_args = [
             "emulate",
             "robot",
@@ -224,6 +238,15 @@ class EmulatorSession:
         """The runtime's tracker settings for this session's tracker."""
         if self.tracker_device is not None:
             return {"kind": "serial", "device": self.tracker_device}
+        if self.natnet_server is not None:
+            server = self.natnet_server.strip()
+            return {
+                "kind": "natnet",
+                "server": server,
+                "local": "127.0.0.1:0",
+                "body": "Platform",
+                "base_body": "Base",
+            }
         return {"kind": "udp", "bind": f"127.0.0.1:{self.tracker_port}"}
 
     def actuators_driver(self) -> dict[str, Any]:

@@ -30,11 +30,12 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..protocol import CtrackEncoder, PoseDatagram, ProtocolError
+from .natnet import NatNetServer
 from .truth import TruthRecorder
 
 __all__ = ["TrackerEmulator", "TrackerEmulatorConfig", "TrackerEmulatorStats"]
 
-Output = Literal["pty", "udp"]
+Output = Literal["pty", "udp", "natnet"]
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,14 @@ class TrackerEmulatorConfig:
         Angle unit of the ASCII frame's fields.
     host : str
         Address the side channel binds to.
+    natnet_port : int
+        ``output = "natnet"``: the command port of the NatNet server (Motive's 1510; 0: any free
+        port, see :attr:`TrackerEmulator.natnet_address`); a dropout is then an untracked frame.
+    natnet_version : (int, int)
+        The NatNet version served (:data:`~parapose.emulate.natnet.NATNET_VERSIONS`).
+    frame_pose : six floats
+        The robot's base frame in the tracker's (m, rad): the NatNet bodies are ``Platform`` at
+        ``frame_pose · pose`` and ``Base`` at ``frame_pose``.
     """
 
     source_port: int = 0
@@ -77,13 +86,18 @@ class TrackerEmulatorConfig:
     seed: int = 0
     angle_unit: Literal["rad", "deg"] = "rad"
     host: str = "127.0.0.1"
+    natnet_port: int = 1510
+    natnet_version: tuple[int, int] = (4, 1)
+    frame_pose: tuple[float, ...] = (0.0,) * 6
 
     def __post_init__(self) -> None:
         def require(ok: bool, message: str) -> None:
             if not ok:
                 raise InvalidInputError(f"tracker emulator: {message}")
 
-        require(self.output in ("pty", "udp"), f"output {self.output!r}: use 'pty' or 'udp'")
+        require(
+            self.output in ("pty", "udp", "natnet"), f"output {self.output!r}: use 'pty', 'udp' or 'natnet'"
+        )
         require(
             self.output != "udp" or self.udp_target is not None,
             "output 'udp' needs a target HOST:PORT (--udp)",
@@ -124,6 +138,7 @@ class _Pending:
     due_ns: int
     capture_ns: int
     pose: np.ndarray = field(repr=False)
+    tracked: bool = True
 
 
 class TrackerEmulator:
@@ -177,6 +192,7 @@ class TrackerEmulator:
         self._source.setblocking(False)
         self._pty: tuple[int, int] | None = None
         self._udp: socket.socket | None = None
+        self._natnet: NatNetServer | None = None
         self.device: str | None = None
         """The pseudo-terminal's path for the runtime (``output = "pty"``)."""
         if config.output == "pty":
@@ -185,6 +201,14 @@ class TrackerEmulator:
             os.set_blocking(master, False)
             self._pty = (master, slave)
             self.device = os.ttyname(slave)
+        elif config.output == "natnet":
+            try:
+                self._natnet = NatNetServer(
+                    config.host, config.natnet_port, config.natnet_version, config.frame_pose, clock_ns
+                )
+            except InvalidInputError:
+                self.close()
+                raise
         else:
             self._udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             self._udp.setblocking(False)
@@ -195,6 +219,11 @@ class TrackerEmulator:
         """Where to send the true pose (host, port)."""
         host, port = self._source.getsockname()[:2]
         return host, port
+
+    @property
+    def natnet_address(self) -> tuple[str, int] | None:
+        """Where the NatNet server's command channel listens (``output = "natnet"``), else None."""
+        return None if self._natnet is None else self._natnet.address
 
     def __enter__(self) -> TrackerEmulator:
         return self
@@ -209,6 +238,8 @@ class TrackerEmulator:
         self._source.close()
         if self._udp is not None:
             self._udp.close()
+        if self._natnet is not None:
+            self._natnet.close()
         if self._pty is not None:
             for fd in self._pty:
                 os.close(fd)
@@ -238,16 +269,20 @@ class TrackerEmulator:
                 self.stats.no_pose += 1
                 continue
             self.stats.captured += 1
-            if self.config.dropout > 0 and self._rng.random() < self.config.dropout:
+            tracked = not (self.config.dropout > 0 and self._rng.random() < self.config.dropout)
+            if not tracked:
                 self.stats.dropped += 1
-                continue
+                if self._natnet is None:  # a motion-capture tracker says so: an untracked frame
+                    continue
             noisy = self._true_pose + self._sigma * self._rng.standard_normal(6)
-            self._pending.append(_Pending(capture_ns + self._latency_ns, capture_ns, noisy))
+            self._pending.append(_Pending(capture_ns + self._latency_ns, capture_ns, noisy, tracked))
 
     def _emit(self, sample: _Pending) -> None:
         try:
             if self._pty is not None:
                 os.write(self._pty[0], self._encoder.encode(sample.pose))
+            elif self._natnet is not None:
+                self._natnet.send(sample.capture_ns, sample.pose, sample.tracked)
             elif self._udp is not None and self.config.udp_target is not None:
                 datagram = PoseDatagram(self._sequence, sample.capture_ns, sample.pose)
                 self._udp.sendto(datagram.encode(), self.config.udp_target)
@@ -260,6 +295,8 @@ class TrackerEmulator:
         """Take the true poses that arrived, capture and emit what is due; the seconds until the next
         event (a capture or an emission)."""
         self._receive()
+        if self._natnet is not None:
+            self._natnet.poll()
         now_ns = self._clock_ns()
         self._capture(now_ns)
         while self._pending and self._pending[0].due_ns <= now_ns:

@@ -58,6 +58,7 @@ from ..sim.scenario import (
     read_trajectory,
 )
 from ..sim.trajectory import Trajectory, thesis_trajectory
+from .tracker_keys import MOCAP_READERS
 
 __all__ = [
     "BAUD_RATES",
@@ -226,6 +227,7 @@ def _tracker(table: Table) -> tuple[DriverSpec, float, float]:
         settings["angle_unit"] = table.text("angle_unit", "rad", choices=["rad", "deg"])
     elif kind == "udp":
         settings["bind"] = _address(table, "bind", "0.0.0.0:47100", any_port=True)
+    settings.update(MOCAP_READERS[kind](table) if kind in MOCAP_READERS else {})
     table.finish(None if kind != "none" else 'a tracker of kind "none" has no other key')
     return DriverSpec(kind, {"kind": kind, **settings} if kind != "none" else {}), latency, rate
 

@@ -26,7 +26,15 @@ __all__ = ["BodyProbe", "TrackerProbe", "parse_tracker_url", "probe_tracker"]
 
 TrackerUrlReader = Callable[[SplitResult], dict[str, Any]]
 
-URL_READERS: dict[str, TrackerUrlReader] = {}
+
+def _natnet_url(parts: SplitResult) -> dict[str, Any]:
+    """``natnet://HOST[:PORT]``: Motive's command channel (port 1510 by default), unicast."""
+    if parts.path not in ("", "/") or parts.query or parts.username is not None:
+        raise ValueError("write natnet://HOST[:PORT], without a path, query or user")
+    return {"kind": "natnet", "server": f"{parts.hostname}:{parts.port or 1510}"}
+
+
+URL_READERS: dict[str, TrackerUrlReader] = {"natnet": _natnet_url}
 """Scheme → the function that turns a parsed URL into the driver's tracker dict (one per
 motion-capture driver)."""
 

@@ -114,6 +114,15 @@ pub enum NatNetTrackerError {
         /// Why.
         error: NatNetError,
     },
+    /// No platform body was chosen.
+    #[error(
+        "the NatNet tracker needs its platform body: set [tracker] body = \"NAME\" or body_id = ID; \
+         the tracker streams: {available}"
+    )]
+    NoBodyChosen {
+        /// The bodies it describes.
+        available: String,
+    },
     /// The run file's body is not among the server's rigid bodies.
     #[error(transparent)]
     Body(#[from] BodyChoiceError),
@@ -133,8 +142,9 @@ pub struct NatNetTrackerConfig {
     /// The local address to bind, `"HOST:PORT"` (`"0.0.0.0:0"`: any interface, any port); in
     /// multicast its host is the interface that joins the group.
     pub local: String,
-    /// Which rigid body is the platform and which, if any, the base reference.
-    pub bodies: BodyChoice,
+    /// Which rigid body is the platform and which, if any, the base reference (`None`: not
+    /// chosen; a probe needs none, [`open`](Self::open) refuses it, listing the bodies that exist).
+    pub bodies: Option<BodyChoice>,
     /// Multicast (Motive's default transmission) or unicast.
     pub multicast: bool,
     /// The multicast group (Motive's default 239.255.42.99).
@@ -151,7 +161,7 @@ pub struct NatNetTrackerConfig {
 
 impl NatNetTrackerConfig {
     /// A unicast client of `server` for `bodies`, with Motive's defaults otherwise.
-    pub fn new(server: impl Into<String>, bodies: BodyChoice) -> Self {
+    pub fn new(server: impl Into<String>, bodies: Option<BodyChoice>) -> Self {
         NatNetTrackerConfig {
             server: server.into(),
             local: "0.0.0.0:0".into(),
@@ -169,7 +179,12 @@ impl NatNetTrackerConfig {
     pub fn open(&self) -> Result<NatNetTracker, NatNetTrackerError> {
         let bounds = PoseBounds::default().validate().map_err(NatNetTrackerError::Bounds)?;
         let session = Session::connect(self)?;
-        let bodies = session.names.resolve(&self.bodies)?;
+        let Some(choice) = &self.bodies else {
+            let listed: Vec<String> =
+                session.names.bodies().iter().map(|(id, n)| format!("'{n}' ({id})")).collect();
+            return Err(NatNetTrackerError::NoBodyChosen { available: listed.join(", ") });
+        };
+        let bodies = session.names.resolve(choice)?;
         let (publisher, handle) = MocapPublisher::new(bodies, bounds);
         let (reader, counts) = session.reader(self.reconnect);
         let thread = ReaderThread::spawn("parapose-natnet", move |stop| reader.run(publisher, stop, None))

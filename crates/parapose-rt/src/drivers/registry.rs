@@ -284,13 +284,7 @@ mod tests {
             format: parapose_core::protocol::CtrackFormat::default(),
         };
         let udp = UdpTrackerConfig { bind: "127.0.0.1:0".into() };
-        let natnet = NatNetTrackerConfig::new(
-            "127.0.0.1",
-            crate::drivers::mocap::BodyChoice {
-                platform: crate::drivers::mocap::BodySelector::Id(1),
-                base: None,
-            },
-        );
+        let natnet = NatNetTrackerConfig::new("127.0.0.1", None);
         let kinds = [TrackerConfig::Serial(serial), TrackerConfig::Udp(udp), TrackerConfig::NatNet(natnet)]
             .map(|c| c.kind());
         assert_eq!(kinds, TRACKER_DRIVER_KINDS);

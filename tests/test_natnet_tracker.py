@@ -1,0 +1,165 @@
+"""The NatNet tracker end to end, on 127.0.0.1 unicast: the run file's keys, ``parapose tracker probe``
+against the emulator (proven in test_emulate_natnet.py by OptiTrack's NatNetClient and python-natnet),
+and the thesis experiment with parapose-cascade through the emulated NatNet at 120 Hz, the platform
+read relative to the ``Base`` body of a tracker frame that is not the robot's."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+
+from parapose import ScenarioError
+from parapose.cli.main import main
+from parapose.emulate.natnet import NatNetServer
+from parapose.emulate.session import EmulatorSession, SessionSettings
+from parapose.emulate.truth import read_truth
+from parapose.run import RunError, load_run_file, load_run_string, run_experiment
+from parapose.run.log import read_run_log
+from parapose.run.metrics import run_metrics
+from parapose.run.probe import parse_tracker_url, probe_tracker
+from runfiles import thesis_run
+
+FRAME_POSE = (0.8, -0.3, 0.05, 0.02, -0.03, 1.2)
+"""The robot's base in the tracker's frame: the tracker stands 0.85 m off, turned by 69°."""
+
+
+def _natnet(keys: str) -> str:
+    return thesis_run(1.0, sections=f'[tracker]\nkind = "natnet"\n{keys}')
+
+
+def test_the_run_files_natnet_keys_are_read_with_motives_defaults() -> None:
+    run = load_run_string(_natnet('server = "10.0.0.5"\nbody = "Platform"\nbase_body_id = 2\n'))
+    assert run.tracker.settings == {
+        "kind": "natnet",
+        "server": "10.0.0.5",
+        "body": "Platform",
+        "base_body_id": 2,
+        "multicast": False,
+        "multicast_group": "239.255.42.99",
+        "data_port": 1511,
+        "local": "0.0.0.0:0",
+        "up_axis": "y",
+        "connect_timeout_s": 1.0,
+        "reconnect": True,
+    }
+
+
+@pytest.mark.parametrize(
+    ("keys", "field", "code"),
+    [
+        ('server = "h"\n', "tracker.body", "missing"),
+        ('server = "h"\nbody = "P"\nbody_id = 1\n', "tracker.body_id", "conflict"),
+        (
+            'server = "h"\nbody = "P"\nmulticast_group = "10.0.0.1"\n',
+            "tracker.multicast_group",
+            "bad_address",
+        ),
+        ('server = "h"\nbody = "P"\nup_axis = "x"\n', "tracker.up_axis", None),
+        ('body = "P"\n', "tracker.server", None),
+        ('server = "h"\nbody = "P"\nbogus = 1\n', None, None),
+    ],
+)
+def test_bad_natnet_keys_are_refused_by_field(keys: str, field: str | None, code: str | None) -> None:
+    with pytest.raises(ScenarioError) as caught:
+        load_run_string(_natnet(keys))
+    if field is not None:
+        assert caught.value.field == field, caught.value
+    if code is not None:
+        assert caught.value.code == code, caught.value
+
+
+@contextmanager
+def _serving(rate_hz: float = 200.0) -> Iterator[NatNetServer]:
+    server = NatNetServer(command_port=0, frame_pose=FRAME_POSE)
+    stop = threading.Event()
+
+    def serve() -> None:
+        while not stop.is_set():
+            server.poll()
+            server.send(time.monotonic_ns(), np.array([0.0, 0.0, 0.1185, 0.0, 0.0, 0.1]))
+            time.sleep(1.0 / rate_hz)
+
+    thread = threading.Thread(target=serve)
+    thread.start()
+    try:
+        yield server
+    finally:
+        stop.set()
+        thread.join()
+        server.close()
+
+
+def test_the_probe_lists_the_emulators_bodies_and_the_cli_prints_them(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert parse_tracker_url("natnet://10.1.2.3") == {"kind": "natnet", "server": "10.1.2.3:1510"}
+    with _serving() as server:
+        url = f"natnet://127.0.0.1:{server.address[1]}"
+        report = probe_tracker({**parse_tracker_url(url), "local": "127.0.0.1:0"}, 0.5)
+        assert main(["tracker", "probe", url, "--seconds", "0.3", "--json"]) == 0
+    assert report.protocol == "natnet" and report.version == "4.1.0.0"
+    assert [(b.id, b.name) for b in report.bodies] == [(1, "Platform"), (2, "Base")]
+    assert all(b.frames_tracked > 20 and b.latency_s is not None for b in report.bodies)
+    assert report.usable
+    printed = json.loads(capsys.readouterr().out)
+    assert [b["name"] for b in printed["bodies"]] == ["Platform", "Base"]
+
+
+def test_an_unreachable_natnet_server_is_a_clear_refusal_before_motion() -> None:
+    with pytest.raises(RunError) as caught:
+        probe_tracker({"kind": "natnet", "server": "127.0.0.1:9", "connect_timeout_s": 0.1}, 0.2)
+    assert caught.value.code == "tracker_unavailable" and "no NatNet server answered" in str(caught.value)
+
+
+def test_the_thesis_experiment_through_natnet_at_120_hz_relative_to_the_base_body(tmp_path) -> None:
+    truth_path = tmp_path / "truth.csv"
+    settings = SessionSettings(
+        tracker="natnet",
+        tracker_rate_hz=120.0,
+        tracker_latency_s=0.004,
+        frame_pose=FRAME_POSE,
+        record_truth=truth_path,
+        realtime=False,
+    )
+    with EmulatorSession(settings) as session:
+        driver = session.tracker_driver()
+        text = thesis_run(
+            6.0,
+            sections=f"""[tracker]
+kind = "natnet"
+server = "{driver["server"]}"
+local = "127.0.0.1:0"
+body = "Platform"
+base_body = "Base"
+rate_hz = 120
+latency_ms = 4
+[actuators]
+robot = "{session.robot_address}"
+[loop]
+realtime = false
+rate_hz = 100
+exchange_timeout_ms = 8.0
+[safety]
+max_missed_replies = 20
+max_setpoint_rate_deg_s = 3000
+""",
+        ).replace('use = "thesis-pi"', 'use = "parapose-cascade"')
+        path = tmp_path / "run.toml"
+        path.write_text(text)
+        result = run_experiment(load_run_file(path), tmp_path / "out", figures=False)
+    report = result.report
+    assert result.finished, report["stop"]
+    tracker = report["tracker"]
+    assert tracker["kind"] == "natnet" if "kind" in tracker else True
+    assert tracker["published"] > 0.9 * tracker["frames"] and tracker["refused"] == 0, tracker
+    metrics = run_metrics(read_run_log(result.log_path), read_truth(truth_path)).metrics
+    assert metrics is not None
+    steady_mm = max(metrics[axis]["steady_state"] for axis in ("x", "y", "z"))
+    print(f"true steady state through NatNet at 120 Hz: {steady_mm:.4f} mm (max over x, y, z)")
+    assert steady_mm <= 0.05, metrics
