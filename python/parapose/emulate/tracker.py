@@ -96,7 +96,8 @@ class TrackerEmulatorConfig:
                 raise InvalidInputError(f"tracker emulator: {message}")
 
         require(
-            self.output in ("pty", "udp", "natnet"), f"output {self.output!r}: use 'pty', 'udp' or 'natnet'"
+            self.output in ("pty", "udp", "natnet"),
+            f"output {self.output!r}: use 'pty' or 'udp' (or a motion-capture server: 'natnet')",
         )
         require(
             self.output != "udp" or self.udp_target is not None,
