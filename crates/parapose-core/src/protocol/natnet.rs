@@ -551,9 +551,8 @@ impl NatNetFrameDecoder {
         let params = c.i16()?;
         frame.capture_ns = match self.ticks_ns(mid_exposure) {
             Some(ns) => Some(ns),
-            None if timestamp_s.is_finite() && timestamp_s >= 0.0 && timestamp_s < 1.8e10 => {
-                Some((timestamp_s * 1e9) as u64)
-            }
+            // Past 1.8e10 s (570 years) it is no timestamp, and would not fit u64 ns.
+            None if (0.0..1.8e10).contains(&timestamp_s) => Some((timestamp_s * 1e9) as u64),
             None => None,
         };
         frame.latency_ns = transmit.checked_sub(mid_exposure).and_then(|ticks| self.ticks_ns(ticks));
