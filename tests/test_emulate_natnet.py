@@ -8,9 +8,7 @@ import io
 import os
 import socket
 import struct
-import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +20,7 @@ from natnet.version import Version
 from natnetsdk.NatNetClient import NatNetClient as OptiTrackClient
 from scipy.spatial.transform import Rotation
 
+from natnet_serving import serving
 from parapose.emulate.natnet import (
     NATNET_VERSIONS,
     NatNetServer,
@@ -52,27 +51,8 @@ def _z_up(position: tuple[float, ...], quaternion_xyzw: tuple[float, ...]) -> np
     return out
 
 
-@contextlib.contextmanager
-def _serving(version: tuple[int, int]) -> Iterator[NatNetServer]:
-    server = NatNetServer(command_port=0, version=version, frame_pose=FRAME_POSE)
-    stop = threading.Event()
-
-    def serve() -> None:
-        frame = 0
-        while not stop.is_set():
-            server.poll()
-            server.send(time.monotonic_ns(), POSE, tracked=frame % 4 != 3)
-            frame += 1
-            time.sleep(0.004)
-
-    thread = threading.Thread(target=serve)
-    thread.start()
-    try:
-        yield server
-    finally:
-        stop.set()
-        thread.join()
-        server.close()
+def _serving(version: tuple[int, int]) -> contextlib.AbstractContextManager[NatNetServer]:
+    return serving(POSE, FRAME_POSE, version, untracked_every=4)
 
 
 @pytest.mark.parametrize("version", NATNET_VERSIONS)

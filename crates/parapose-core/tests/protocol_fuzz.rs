@@ -10,6 +10,7 @@ mod fuzz;
 use std::time::Duration;
 
 use fuzz::{run, targets, Budget, Report};
+use parapose_core::protocol::NatNetError;
 
 /// Inputs per decoder at most, and the time they may take.
 const INPUTS: u64 = 200_000;
@@ -92,18 +93,7 @@ fn every_datagram_decoder_refuses_the_others_datagrams() {
 #[test]
 fn natnet_decoders_refuse_every_malformed_packet_without_panic_or_allocation() {
     let report = fuzz("natnet");
-    assert_reached(
-        &report,
-        &[
-            "truncated",
-            "length_mismatch",
-            "unexpected_message",
-            "bad_count",
-            "bad_size",
-            "bad_string",
-            "unknown_dataset",
-            "unsupported_version",
-            "buffer_too_short",
-        ],
-    );
+    // Every code of the NatNet error enum (its unit test pins them).
+    let codes: Vec<&str> = <NatNetError as strum::VariantArray>::VARIANTS.iter().map(|e| e.code()).collect();
+    assert_reached(&report, &codes);
 }
