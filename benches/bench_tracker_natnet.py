@@ -1,11 +1,11 @@
 """The NatNet driver's throughput: frames lost by the runtime's reader at Motive's rates.
 
-A NatNet emulator (``parapose.emulate.natnet``) in a separate process streams the two-body frames
-of NatNet 4.1 over loopback unicast at each rate for --seconds; the runtime's NatNet driver (the
-probe: the same connection, reader and decoder a run uses) counts what it received. A frame is lost
-when its number is skipped (``frame_gaps``); the physical limit beside it is Motive's own rate
-(OptiTrack Prime cameras: 360 Hz at full resolution, up to 1000 Hz windowed). Also the arrival
-interval's jitter as the reader saw it.
+A NatNet emulator (``parapose.emulate.natnet``) in a separate process answers the handshake and
+streams its two-body NatNet 4.1 frame (pre-encoded, busy-waiting to each period) over loopback
+unicast at each rate for --seconds; the runtime's NatNet driver (the probe: the same connection,
+reader and decoder a run uses) counts what it received. A frame is lost when its number is skipped
+(``frame_gaps``); the physical limit beside it is Motive's own rate (OptiTrack Prime cameras: 360 Hz
+at full resolution, up to 1000 Hz windowed). Also the arrival interval's jitter as the reader saw it.
 
     python benches/bench_tracker_natnet.py [--seconds 3] [--rates 120 360 1000]
 """
@@ -16,30 +16,40 @@ import argparse
 import json
 import multiprocessing
 import socket
+import struct
 import time
 
 import numpy as np
 
 from benchutil import machine
-from parapose.emulate.natnet import NatNetServer
+from parapose.emulate.natnet import NatNetServer, frame_of_data
 from parapose.run.probe import probe_tracker
 
 
 def _serve(port: int, rate_hz: float, seconds: float, ready: multiprocessing.synchronize.Event) -> None:
+    """Answer the handshake with the emulator, then stream one pre-encoded frame (its number patched)
+    to the client at ``rate_hz``: the sender's own cost stays far below the period."""
     server = NatNetServer(command_port=port)
     ready.set()
+    bodies = server.bodies(np.array([0.0, 0.0, 0.1185, 0.0, 0.0, 0.1]), tracked=True)
+    packet = bytearray(frame_of_data((4, 1), 0, bodies, 0.0, 0, 0))
     period_ns = round(1e9 / rate_hz)
-    pose = np.array([0.0, 0.0, 0.1185, 0.0, 0.0, 0.1])
-    end = time.monotonic_ns() + round((seconds + 2.0) * 1e9)
-    next_ns = time.monotonic_ns()
-    while time.monotonic_ns() < end:
+    deadline = time.monotonic() + 10.0
+    while not server.clients and time.monotonic() < deadline:
         server.poll()
-        now = time.monotonic_ns()
-        if now >= next_ns:
-            server.send(now, pose)
+        time.sleep(1e-3)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as out:
+        number, next_ns = 0, time.monotonic_ns()
+        end = next_ns + round((seconds + 1.0) * 1e9)
+        while next_ns < end and server.clients:
+            server.poll()
+            while time.monotonic_ns() < next_ns:
+                pass
+            number += 1
+            struct.pack_into("<i", packet, 4, number)
+            for client in server.clients:
+                out.sendto(packet, client)
             next_ns += period_ns
-        else:
-            time.sleep(min(2e-4, (next_ns - now) * 1e-9))
     server.close()
 
 

@@ -279,9 +279,9 @@ class NatNetServer:
         return host, port
 
     @property
-    def clients(self) -> int:
-        """How many clients receive the frames."""
-        return len(self._clients)
+    def clients(self) -> tuple[tuple[str, int], ...]:
+        """The addresses the frames go to (the clients that connected)."""
+        return tuple(sorted(self._clients))
 
     def close(self) -> None:
         """Release the socket."""
