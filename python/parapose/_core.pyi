@@ -671,7 +671,9 @@ class RobotEmulator:
 
 # --- runtime (runtime.rs) ------------------------------------------------------------------------
 # start_run(...) validates the experiment (every setpoint reachable, the controller, the limits), opens the
-# tracker driver (None; {"kind": "serial", "device", "baud", "angle_unit"}; {"kind": "udp", "bind"}) and the
+# tracker driver (None; {"kind": "serial", "device", "baud", "angle_unit"}; {"kind": "udp", "bind"};
+# {"kind": "natnet", "server", "body" | "body_id", "base_body" | "base_body_id", "multicast",
+# "multicast_group", "data_port", "local", "up_axis", "connect_timeout_s" s, "reconnect"}) and the
 # actuators ({"kind": "udp", "robot", "bind"} or a Python object with read_state(timeout_s) and
 # exchange(sequence, mode, values, timeout_s), each returning (angles_rad, voltages_v | None, flags) or None
 # for no reply), reads the robot's state, and starts the loop on its own thread. With an estimator (the
