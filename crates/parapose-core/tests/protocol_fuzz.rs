@@ -10,6 +10,7 @@ mod fuzz;
 use std::time::Duration;
 
 use fuzz::{run, targets, Budget, Report};
+use parapose_core::protocol::NatNetError;
 
 /// Inputs per decoder at most, and the time they may take.
 const INPUTS: u64 = 200_000;
@@ -87,4 +88,12 @@ fn actuator_state_decoder_agrees_with_the_byte_table_on_fuzzed_datagrams() {
 fn every_datagram_decoder_refuses_the_others_datagrams() {
     let report = fuzz("envelope");
     assert_reached(&report, &ENVELOPE_REASONS);
+}
+
+#[test]
+fn natnet_decoders_refuse_every_malformed_packet_without_panic_or_allocation() {
+    let report = fuzz("natnet");
+    // Every code of the NatNet error enum (its unit test pins them).
+    let codes: Vec<&str> = <NatNetError as strum::VariantArray>::VARIANTS.iter().map(|e| e.code()).collect();
+    assert_reached(&report, &codes);
 }
