@@ -29,7 +29,8 @@ pub mod telemetry;
 pub mod time;
 
 pub use control_loop::config::{
-    Experiment, RunOptions, RunReport, RuntimeConfig, RuntimeError, TrajectoryClock,
+    Experiment, JointSetpointFault, Program, RunOptions, RunReport, RuntimeConfig, RuntimeError,
+    TrajectoryClock,
 };
 pub use control_loop::estimator::{Estimator, EstimatorConfig};
 pub use control_loop::runtime::Runtime;

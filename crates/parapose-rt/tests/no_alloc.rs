@@ -11,15 +11,21 @@ use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::trajectory::ThesisTrajectory;
 use parapose_core::{Pose, RobotModel};
 use parapose_rt::{
-    CommandMode, Experiment, RealtimeRequest, RunOptions, RunStatus, Runtime, RuntimeConfig, SimulatedPlant,
-    StopCode,
+    CommandMode, Experiment, Program, RealtimeRequest, RunOptions, RunStatus, Runtime, RuntimeConfig,
+    SimulatedPlant, StopCode,
 };
 
 #[path = "support/counting_allocator.rs"]
 mod counting_allocator;
 
-/// Allocations made by `Runtime::run` for a run of `duration_s` in `mode` and `structure`.
-fn allocations_of_a_run(duration_s: f64, mode: CommandMode, structure: ControlStructure) -> u64 {
+/// Allocations made by `Runtime::run` for a run of `duration_s` in `mode` and `structure` (a
+/// joint program: the trajectory's IK played as joint setpoints).
+fn allocations_of_a_run(
+    duration_s: f64,
+    mode: CommandMode,
+    structure: ControlStructure,
+    program: Program,
+) -> u64 {
     let model = RobotModel::new(&thesis_spec()).unwrap();
     let samples = (duration_s * 1e3).round() as usize + 1;
     let setpoints =
@@ -28,7 +34,10 @@ fn allocations_of_a_run(duration_s: f64, mode: CommandMode, structure: ControlSt
         Experiment { model: model.clone(), setpoints, controller: controller_preset("thesis-pi").unwrap() };
     let config =
         RuntimeConfig { mode, structure, realtime: RealtimeRequest::NONE, ..RuntimeConfig::default() };
-    let runtime = Runtime::new(experiment, config).unwrap();
+    let mut runtime = Runtime::new(experiment, config).unwrap();
+    if program == Program::Joints {
+        runtime = Runtime::joints(model.clone(), runtime.feedforward().to_vec(), config).unwrap();
+    }
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
     let start = Pose::from_array(runtime.experiment().setpoints[0]);
     let plant = SimulatedPlant::new(model, &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
@@ -46,17 +55,19 @@ fn allocations_of_a_run(duration_s: f64, mode: CommandMode, structure: ControlSt
 #[test]
 fn a_run_allocates_the_same_whatever_its_length() {
     // A first run pays for the process's one-time initialisations (the first thread spawn's).
-    allocations_of_a_run(0.05, CommandMode::Setpoint, ControlStructure::Cascade);
+    allocations_of_a_run(0.05, CommandMode::Setpoint, ControlStructure::Cascade, Program::Poses);
     let cases = [
-        (CommandMode::Setpoint, ControlStructure::Cascade),
-        (CommandMode::Voltage, ControlStructure::Cascade),
-        (CommandMode::Setpoint, ControlStructure::TrackerPose),
+        (CommandMode::Setpoint, ControlStructure::Cascade, Program::Poses),
+        (CommandMode::Voltage, ControlStructure::Cascade, Program::Poses),
+        (CommandMode::Setpoint, ControlStructure::TrackerPose, Program::Poses),
+        (CommandMode::Setpoint, ControlStructure::Cascade, Program::Joints),
+        (CommandMode::Voltage, ControlStructure::Cascade, Program::Joints),
     ];
-    for (mode, structure) in cases {
-        let short = allocations_of_a_run(0.1, mode, structure);
-        let long = allocations_of_a_run(0.4, mode, structure);
+    for (mode, structure, program) in cases {
+        let short = allocations_of_a_run(0.1, mode, structure, program);
+        let long = allocations_of_a_run(0.4, mode, structure, program);
         assert!(short > 0, "the counter counts (the loop thread itself allocates)");
         let more = long as i64 - short as i64;
-        assert_eq!(long, short, "{mode:?} {structure:?}: 300 more ticks allocated {more} times");
+        assert_eq!(long, short, "{mode:?} {structure:?} {program:?}: 300 more ticks allocated {more} times");
     }
 }

@@ -1,5 +1,6 @@
 //! What a run is given and what it gives back: the loop's settings ([`RuntimeConfig`], what
-//! advances the trajectory: [`TrajectoryClock`]), the [`Experiment`], the per-run
+//! advances the trajectory: [`TrajectoryClock`]), the [`Experiment`] and what its setpoints are
+//! ([`Program`]), the per-run
 //! [`RunOptions`], the refusals before motion ([`RuntimeError`]) and the [`RunReport`].
 
 use std::collections::BTreeMap;
@@ -8,7 +9,7 @@ use std::path::Path;
 use parapose_core::actuator::{ActuatorError, ServoParams};
 use parapose_core::control::structure::ControlStructure;
 use parapose_core::control::{ControllerSpec, ControllerSpecError};
-use parapose_core::kinematics::LegStatus;
+use parapose_core::kinematics::{FkStatus, LegStatus};
 use parapose_core::RobotModel;
 
 use crate::control_loop::estimator::EstimatorConfig;
@@ -97,6 +98,42 @@ pub struct Experiment {
     pub controller: ControllerSpec,
 }
 
+/// What a run's setpoints are; the tick dispatches on it once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Program {
+    /// Platform poses through the control step: IK, the tracker, the estimator's offset, the
+    /// controller ([`Runtime::new`](crate::Runtime::new)).
+    Poses,
+    /// Joint setpoints `θ_k`, rad, played open loop ([`Runtime::joints`](crate::Runtime::joints)):
+    /// no control step and no tracker; in setpoint mode to the actuators' own servo, in voltage
+    /// mode through the runtime's PD servo. The same supervisor (measured angles and their FK,
+    /// setpoint limits and rate, missed replies), controlled stop, log and report. The
+    /// experiment's pose setpoints are then the FK of `θ_k` (logged as `/setpoint/pose`).
+    Joints,
+}
+
+/// Why a joint program's setpoint was refused.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum JointSetpointFault {
+    /// Outside the model's joint limits (or not finite).
+    #[error("joint {} = {:.3} deg is outside its limits [{:.3}, {:.3}] deg", joint + 1, angle_rad.to_degrees(), limits_rad[0].to_degrees(), limits_rad[1].to_degrees())]
+    BeyondLimit {
+        /// The joint, 0-based.
+        joint: usize,
+        /// Its setpoint, rad.
+        angle_rad: f64,
+        /// Its limits, rad.
+        limits_rad: [f64; 2],
+    },
+    /// The joint vector assembles no platform pose of the model (its FK from the previous
+    /// sample's pose fails): the closed chain would break.
+    #[error("assembles no platform pose (forward kinematics: {})", status.name())]
+    Disassembled {
+        /// Why the FK failed.
+        status: FkStatus,
+    },
+}
+
 /// Why a run was refused before any motion.
 #[derive(Debug, thiserror::Error)]
 pub enum RuntimeError {
@@ -130,6 +167,16 @@ pub enum RuntimeError {
         leg: usize,
         /// Its IK status.
         status: LegStatus,
+    },
+    /// A joint program's setpoint the robot cannot take.
+    #[error("joint setpoint {sample} (t = {time_s:.3} s): {fault}; change the program")]
+    InfeasibleJointSetpoint {
+        /// The sample.
+        sample: usize,
+        /// Its time, s.
+        time_s: f64,
+        /// What is wrong with it.
+        fault: JointSetpointFault,
     },
     /// The controller configuration is invalid.
     #[error("invalid controller: {0}")]

@@ -1,20 +1,24 @@
 //! [`Runtime`]: a validated experiment (every setpoint's feedforward `θ_ff = IK_model(s_k)`
-//! computed, the settings in range) and [`Runtime::run`], which starts the logger and the loop
-//! thread (the tick: `control_loop::tick`) and returns the [`RunReport`] after the controlled
-//! stop and the log's finalisation.
+//! computed, the settings in range), or a validated joint program ([`Runtime::joints`]: every
+//! joint setpoint within the joint limits and assembling a platform pose), and [`Runtime::run`],
+//! which starts the logger and the loop thread (the tick: `control_loop::tick`) and returns the
+//! [`RunReport`] after the controlled stop and the log's finalisation.
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 use parapose_core::actuator::Servo;
 use parapose_core::control::Controller;
-use parapose_core::kinematics::{inverse_kinematics, LegStatus};
+use parapose_core::control::ControllerSpec;
+use parapose_core::kinematics::{forward_kinematics, inverse_kinematics, FkOptions, LegStatus};
 use parapose_core::ranges::{
     LOOP_PERIOD_S, MAX_RUN_SAMPLES, MAX_TELEMETRY_CAPACITY, STOP_PHASE_S, TRACKER_INTERVAL_S,
     TRACKER_LATENCY_S,
 };
-use parapose_core::{Pose, LEG_COUNT};
+use parapose_core::{Pose, RobotModel, LEG_COUNT};
 
-use crate::control_loop::config::{Experiment, RunOptions, RunReport, RuntimeConfig, RuntimeError};
+use crate::control_loop::config::{
+    Experiment, JointSetpointFault, Program, RunOptions, RunReport, RuntimeConfig, RuntimeError,
+};
 use crate::control_loop::tick::{LoopState, Plan};
 use crate::drivers::io::{ActuatorIo, ActuatorState, IoFault, TrackerSource};
 use crate::safety::motion::MotionLimits;
@@ -54,7 +58,9 @@ fn wait_for_initial_state<A: ActuatorIo>(
 #[derive(Clone, Debug)]
 pub struct Runtime {
     experiment: Experiment,
+    program: Program,
     config: RuntimeConfig,
+    /// `θ_ff` of every tick (a joint program: its setpoints), rad.
     feedforward: Vec<[f64; LEG_COUNT]>,
     motion_limits: MotionLimits,
 }
@@ -63,63 +69,118 @@ fn invalid(field: &'static str, value: f64, expected: &'static str) -> RuntimeEr
     RuntimeError::InvalidSetting { field, value, expected }
 }
 
+/// The settings' ranges, the limits, the servo and the estimator.
+fn check_config(config: &RuntimeConfig) -> Result<(), RuntimeError> {
+    let period = config.period_s;
+    if !LOOP_PERIOD_S.contains(period) {
+        return Err(invalid("period_s", period, LOOP_PERIOD_S.expected));
+    }
+    let timeout = config.exchange_timeout_s;
+    if !(timeout > 0.0 && timeout < period) {
+        return Err(invalid("exchange_timeout_s", timeout, "> 0 and < period_s"));
+    }
+    let spin = config.wake_spin_s;
+    if !(spin >= 0.0 && spin < period) {
+        return Err(invalid("wake_spin_s", spin, ">= 0 and < period_s"));
+    }
+    config.estimator.spec.validate().map_err(RuntimeError::Estimator)?;
+    let interval = config.estimator.tracker_interval_s;
+    if !TRACKER_INTERVAL_S.contains(interval) {
+        return Err(invalid("estimator.tracker_interval_s", interval, TRACKER_INTERVAL_S.expected));
+    }
+    let latency = config.estimator.tracker_latency_s;
+    if !TRACKER_LATENCY_S.contains(latency) {
+        return Err(invalid("estimator.tracker_latency_s", latency, TRACKER_LATENCY_S.expected));
+    }
+    let capacity = config.telemetry_capacity;
+    if !(16..=MAX_TELEMETRY_CAPACITY).contains(&capacity) {
+        return Err(invalid("telemetry_capacity", capacity as f64, "in [16, 1048576] items"));
+    }
+    for (field, value) in [("limits.hold_s", config.limits.hold_s), ("limits.ramp_s", config.limits.ramp_s)] {
+        if !STOP_PHASE_S.contains(value) {
+            return Err(invalid(field, value, STOP_PHASE_S.expected));
+        }
+    }
+    config.limits.validate()?;
+    Servo::new(config.servo)?;
+    Ok(())
+}
+
+/// A program's length: 2 samples to `MAX_RUN_SAMPLES`.
+fn check_samples(samples: usize) -> Result<(), RuntimeError> {
+    if samples < 2 {
+        return Err(RuntimeError::TrajectoryTooShort { samples });
+    }
+    if samples > MAX_RUN_SAMPLES {
+        let expected =
+            "at most 100000000 setpoints (27.8 h at 1 kHz); shorten the trajectory or lower the rate";
+        return Err(invalid("setpoints", samples as f64, expected));
+    }
+    Ok(())
+}
+
 impl Runtime {
     /// Validate `experiment` and `config`: every setpoint reachable within the joint limits, the
     /// controller and servo valid, the settings in range. Nothing moves.
     pub fn new(experiment: Experiment, config: RuntimeConfig) -> Result<Self, RuntimeError> {
-        let period = config.period_s;
-        if !LOOP_PERIOD_S.contains(period) {
-            return Err(invalid("period_s", period, LOOP_PERIOD_S.expected));
-        }
-        let timeout = config.exchange_timeout_s;
-        if !(timeout > 0.0 && timeout < period) {
-            return Err(invalid("exchange_timeout_s", timeout, "> 0 and < period_s"));
-        }
-        let spin = config.wake_spin_s;
-        if !(spin >= 0.0 && spin < period) {
-            return Err(invalid("wake_spin_s", spin, ">= 0 and < period_s"));
-        }
-        config.estimator.spec.validate().map_err(RuntimeError::Estimator)?;
-        let interval = config.estimator.tracker_interval_s;
-        if !TRACKER_INTERVAL_S.contains(interval) {
-            return Err(invalid("estimator.tracker_interval_s", interval, TRACKER_INTERVAL_S.expected));
-        }
-        let latency = config.estimator.tracker_latency_s;
-        if !TRACKER_LATENCY_S.contains(latency) {
-            return Err(invalid("estimator.tracker_latency_s", latency, TRACKER_LATENCY_S.expected));
-        }
-        let capacity = config.telemetry_capacity;
-        if !(16..=MAX_TELEMETRY_CAPACITY).contains(&capacity) {
-            return Err(invalid("telemetry_capacity", capacity as f64, "in [16, 1048576] items"));
-        }
-        for (field, value) in
-            [("limits.hold_s", config.limits.hold_s), ("limits.ramp_s", config.limits.ramp_s)]
-        {
-            if !STOP_PHASE_S.contains(value) {
-                return Err(invalid(field, value, STOP_PHASE_S.expected));
-            }
-        }
-        config.limits.validate()?;
-        Servo::new(config.servo)?;
+        check_config(&config)?;
         Controller::new(&experiment.controller)?;
-        let samples = experiment.setpoints.len();
-        if samples < 2 {
-            return Err(RuntimeError::TrajectoryTooShort { samples });
-        }
-        if samples > MAX_RUN_SAMPLES {
-            let expected =
-                "at most 100000000 setpoints (27.8 h at 1 kHz); shorten the trajectory or lower the rate";
-            return Err(invalid("setpoints", samples as f64, expected));
-        }
-        let mut feedforward = Vec::with_capacity(samples);
+        check_samples(experiment.setpoints.len())?;
+        let mut feedforward = Vec::with_capacity(experiment.setpoints.len());
         for (sample, setpoint) in experiment.setpoints.iter().enumerate() {
             let ik = inverse_kinematics(&experiment.model, &Pose::from_array(*setpoint));
             if let Some(leg) = ik.status.iter().position(|s| *s != LegStatus::Ok) {
-                let time_s = sample as f64 * period;
+                let time_s = sample as f64 * config.period_s;
                 return Err(RuntimeError::InfeasibleSetpoint { sample, time_s, leg, status: ik.status[leg] });
             }
             feedforward.push(ik.angles_rad);
         }
+        Ok(Self::validated(experiment, Program::Poses, config, feedforward))
+    }
+
+    /// Validate a joint program ([`Program::Joints`]): `setpoints_rad` (one joint vector a tick,
+    /// `t_k = k · T`) every one within `model`'s joint limits and assembling a platform pose
+    /// (the model's FK, each from the previous sample's pose, the first from the home pose),
+    /// the settings in range. The experiment's pose setpoints are those FK poses; its controller
+    /// (open loop) never runs. Nothing moves.
+    pub fn joints(
+        model: RobotModel,
+        setpoints_rad: Vec<[f64; LEG_COUNT]>,
+        config: RuntimeConfig,
+    ) -> Result<Self, RuntimeError> {
+        check_config(&config)?;
+        check_samples(setpoints_rad.len())?;
+        let mut poses = Vec::with_capacity(setpoints_rad.len());
+        let mut guess = model.home();
+        let options = FkOptions::default();
+        for (sample, angles) in setpoints_rad.iter().enumerate() {
+            let time_s = sample as f64 * config.period_s;
+            let refuse = |fault| RuntimeError::InfeasibleJointSetpoint { sample, time_s, fault };
+            let beyond = angles.iter().zip(model.legs()).position(|(angle, leg)| !leg.within_limits(*angle));
+            if let Some(joint) = beyond {
+                let limits_rad = model.legs()[joint].joint_limits_rad;
+                return Err(refuse(JointSetpointFault::BeyondLimit {
+                    joint,
+                    angle_rad: angles[joint],
+                    limits_rad,
+                }));
+            }
+            let solution = forward_kinematics(&model, angles, &guess, &options)
+                .map_err(|failure| refuse(JointSetpointFault::Disassembled { status: failure.status }))?;
+            guess = solution.pose;
+            poses.push(solution.pose.to_array());
+        }
+        let experiment = Experiment { model, setpoints: poses, controller: ControllerSpec::OpenLoop };
+        Ok(Self::validated(experiment, Program::Joints, config, setpoints_rad))
+    }
+
+    /// The validated parts, with the motion limits derived from `feedforward`.
+    fn validated(
+        experiment: Experiment,
+        program: Program,
+        config: RuntimeConfig,
+        feedforward: Vec<[f64; LEG_COUNT]>,
+    ) -> Self {
         let limits = &config.limits;
         let motion_limits = MotionLimits::derive(
             limits.max_setpoint_rate_rad_s,
@@ -127,9 +188,9 @@ impl Runtime {
             limits.oscillation_cutoff_hz,
             limits.oscillation_window_s,
             &feedforward,
-            period,
+            config.period_s,
         );
-        Ok(Self { experiment, config, feedforward, motion_limits })
+        Self { experiment, program, config, feedforward, motion_limits }
     }
 
     /// What the loop thread runs.
@@ -137,6 +198,7 @@ impl Runtime {
         Plan {
             config: &self.config,
             experiment: &self.experiment,
+            program: self.program,
             feedforward: &self.feedforward,
             motion_limits: self.motion_limits,
         }
@@ -152,7 +214,12 @@ impl Runtime {
         &self.experiment
     }
 
-    /// `θ_ff` of every tick, rad.
+    /// What the setpoints are.
+    pub fn program(&self) -> Program {
+        self.program
+    }
+
+    /// `θ_ff` of every tick (a joint program: its joint setpoints), rad.
     pub fn feedforward(&self) -> &[[f64; LEG_COUNT]] {
         &self.feedforward
     }
@@ -187,6 +254,7 @@ impl Runtime {
                 let mut metadata = options.metadata.clone();
                 metadata.insert("period_s".into(), self.config.period_s.to_string());
                 metadata.insert("mode".into(), self.config.mode.name().into());
+                metadata.insert("program".into(), format!("{:?}", self.program).to_lowercase());
                 metadata.insert("samples".into(), self.experiment.setpoints.len().to_string());
                 metadata.insert("controller".into(), format!("{:?}", self.experiment.controller));
                 metadata.insert("structure".into(), self.config.structure.name().into());

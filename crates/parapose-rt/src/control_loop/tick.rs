@@ -46,6 +46,9 @@
 //!    what the loop saw over it ([`OverrunLog`]: the thread's counters, read once a tick, the
 //!    machine's steal time, read by a side thread, the exchange's time, the logger's backlog).
 //!
+//! A joint program ([`Program::Joints`]) replaces 3–5: `θ_set` is the program's `θ_k`, guarded
+//! and its motion checked as above; the estimate is `FK_model(θ_k)` of the measured angles.
+//!
 //! Any stop runs the [`ControlledStop`] on the same schedule (hold the last valid angles, in
 //! voltage mode then ramp to zero volts), then the stop record goes to the logger, always last.
 
@@ -55,7 +58,9 @@ use parapose_core::actuator::Servo;
 use parapose_core::control::structure::{ControlStep, ControlStructure, StepFault, StructureInput};
 use parapose_core::{Pose, LEG_COUNT};
 
-use crate::control_loop::config::{Experiment, RunReport, RuntimeConfig, RuntimeError, TrajectoryClock};
+use crate::control_loop::config::{
+    Experiment, Program, RunReport, RuntimeConfig, RuntimeError, TrajectoryClock,
+};
 use crate::control_loop::estimator::Estimator;
 use crate::drivers::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, TrackerSource};
 use crate::safety::feedback::{FeedbackChange, FeedbackMode};
@@ -79,7 +84,8 @@ use crate::time::timing::TimingStats;
 pub(super) struct Plan<'r> {
     pub(super) config: &'r RuntimeConfig,
     pub(super) experiment: &'r Experiment,
-    /// `θ_ff = IK_model(s_k)` of every tick, rad.
+    pub(super) program: Program,
+    /// `θ_ff = IK_model(s_k)` of every tick (a joint program: its setpoints), rad.
     pub(super) feedforward: &'r [[f64; LEG_COUNT]],
     pub(super) motion_limits: MotionLimits,
 }
@@ -291,84 +297,22 @@ impl<'r> LoopState<'r> {
         self.estimator
             .update_angles(tick, &self.angles)
             .map_err(|f| StopReason { code: StopCode::FkFailed, ..here }.with_value(f.status as u8 as f64))?;
-        // 3. Tracker: every new sample goes to the log, the rejected one too (then the stop), and
-        //    a frozen tracker's (not taken: the tracker goes stale).
-        if let Some(sample) = tracker.latest() {
-            if sample.sequence != self.last_tracker_sequence {
-                let checked = self.supervisor.check_tracker_pose(&sample.pose, here);
-                let freshness = match checked {
-                    Ok(()) => self.frozen_tracker.observe(&sample.pose, &self.estimator.angle_pose()),
-                    Err(_) => Freshness::Fresh,
-                };
-                let taken = checked.is_ok() && freshness == Freshness::Fresh;
-                self.send(TelemetryItem::Tracker(TrackerRecord { tick, sample, accepted: taken }));
-                checked?;
-                self.last_tracker_sequence = sample.sequence;
-                if freshness == (Freshness::Frozen { entered: true }) {
-                    let repeats = f64::from(self.frozen_tracker.repeats());
-                    self.event(EventKind::TrackerFrozen, tick, None, repeats);
-                }
-                if taken {
-                    self.last_tracker_arrival_ns = Some(sample.arrival_ns);
-                    self.tracker_pose = Some(sample.pose);
-                    match self.plan.config.trajectory_clock {
-                        TrajectoryClock::Deadlines => self.estimator.update_tracker(&sample),
-                        TrajectoryClock::Ticks => self.estimator.update_tracker_read_at(&sample, tick),
-                    };
-                }
-            }
-        }
-        let since_ns = self.last_tracker_arrival_ns.unwrap_or(self.start_ns);
-        let tracker_age_s = wake.woke_ns.saturating_sub(since_ns) as f64 * 1e-9;
-        let frozen = self.frozen_tracker.is_frozen();
-        let change =
-            self.supervisor.check_tracker_age(tracker_age_s, here).map_err(|stop| match stop.code {
-                StopCode::TrackerStale if frozen => StopReason { code: StopCode::TrackerFrozen, ..stop },
-                _ => stop,
-            })?;
-        match change {
-            FeedbackChange::None => {}
-            FeedbackChange::Degraded => self.event(EventKind::DegradedToAngleOnly, tick, None, tracker_age_s),
-            FeedbackChange::Recovered => self.event(EventKind::TrackerRecovered, tick, None, tracker_age_s),
-        }
-        let feedback = self.supervisor.feedback();
-        if feedback == FeedbackMode::AngleOnly {
-            self.angle_only_ticks += 1;
-        }
-        // 4. Estimate and tracking error.
         let index = tick as usize;
         let (Some(setpoint), Some(feedforward)) =
             (self.plan.experiment.setpoints.get(index), self.plan.feedforward.get(index))
         else {
             return Err(StopReason::new(StopCode::Finished, tick, time_s));
         };
-        let offset = self.estimator.step_offset(ticks_elapsed);
-        self.estimate = self.estimator.estimate();
-        self.supervisor.check_tracking(setpoint, &self.estimate, here)?;
-        self.supervisor.check_tracking(setpoint, &self.estimator.supervised_pose(), here)?;
-        // 5. Controller: reference and measurement of the structure.
-        let input = match config.structure {
-            ControlStructure::Cascade => {
-                StructureInput::Cascade { setpoint, offset: &offset, measured_angles_rad: &self.valid_angles }
+        // 3–5 of a pose program; a joint program's setpoint is its `θ_k`.
+        let (wanted, feedback, tracker_age_s) = match self.plan.program {
+            Program::Poses => {
+                self.pose_step(tick, wake, here, tracker, (setpoint, feedforward), ticks_elapsed)?
             }
-            ControlStructure::TrackerPose => {
-                let pose = match (feedback, &self.tracker_pose) {
-                    (FeedbackMode::Fused, Some(tracker_pose)) => tracker_pose,
-                    _ => &self.estimate,
-                };
-                StructureInput::TrackerPose { feedforward_rad: feedforward, pose, pose_ik: None }
+            Program::Joints => {
+                self.estimate = self.estimator.angle_pose();
+                (*feedforward, self.supervisor.feedback(), f64::NAN)
             }
         };
-        let wanted =
-            self.control.step(&self.plan.experiment.model, dt_s, input).map_err(|fault| match fault {
-                StepFault::TargetUnreachable { leg } => {
-                    StopReason { code: StopCode::TargetUnreachable, ..here }.at(leg, f64::NAN)
-                }
-                StepFault::EstimateUnreachable { leg } => {
-                    StopReason { code: StopCode::EstimateUnreachable, ..here }.at(leg, f64::NAN)
-                }
-                StepFault::Controller(_) => StopReason { code: StopCode::ControllerFault, ..here },
-            })?;
         let (joint_setpoints, clamped) = self.supervisor.guard_setpoints(&wanted, here)?;
         self.supervisor.check_motion(&joint_setpoints, dt_s, here)?;
         match (clamped, self.clamping) {
@@ -447,6 +391,94 @@ impl<'r> LoopState<'r> {
             }
         }
         Ok(())
+    }
+
+    /// Steps 3–5 of a pose program: the tracker, the estimate and the tracking error, the control
+    /// step. Returns the wanted joint setpoints, rad, the feedback mode and the tracker's age, s.
+    fn pose_step<T: TrackerSource>(
+        &mut self,
+        tick: u64,
+        wake: &Wake,
+        here: StopReason,
+        tracker: &mut T,
+        (setpoint, feedforward): (&[f64; 6], &[f64; LEG_COUNT]),
+        ticks_elapsed: u64,
+    ) -> Result<([f64; LEG_COUNT], FeedbackMode, f64), StopReason> {
+        let dt_s = ticks_elapsed as f64 * self.plan.config.period_s;
+        // 3. Tracker: every new sample goes to the log, the rejected one too (then the stop), and
+        //    a frozen tracker's (not taken: the tracker goes stale).
+        if let Some(sample) = tracker.latest() {
+            if sample.sequence != self.last_tracker_sequence {
+                let checked = self.supervisor.check_tracker_pose(&sample.pose, here);
+                let freshness = match checked {
+                    Ok(()) => self.frozen_tracker.observe(&sample.pose, &self.estimator.angle_pose()),
+                    Err(_) => Freshness::Fresh,
+                };
+                let taken = checked.is_ok() && freshness == Freshness::Fresh;
+                self.send(TelemetryItem::Tracker(TrackerRecord { tick, sample, accepted: taken }));
+                checked?;
+                self.last_tracker_sequence = sample.sequence;
+                if freshness == (Freshness::Frozen { entered: true }) {
+                    let repeats = f64::from(self.frozen_tracker.repeats());
+                    self.event(EventKind::TrackerFrozen, tick, None, repeats);
+                }
+                if taken {
+                    self.last_tracker_arrival_ns = Some(sample.arrival_ns);
+                    self.tracker_pose = Some(sample.pose);
+                    match self.plan.config.trajectory_clock {
+                        TrajectoryClock::Deadlines => self.estimator.update_tracker(&sample),
+                        TrajectoryClock::Ticks => self.estimator.update_tracker_read_at(&sample, tick),
+                    };
+                }
+            }
+        }
+        let since_ns = self.last_tracker_arrival_ns.unwrap_or(self.start_ns);
+        let tracker_age_s = wake.woke_ns.saturating_sub(since_ns) as f64 * 1e-9;
+        let frozen = self.frozen_tracker.is_frozen();
+        let change =
+            self.supervisor.check_tracker_age(tracker_age_s, here).map_err(|stop| match stop.code {
+                StopCode::TrackerStale if frozen => StopReason { code: StopCode::TrackerFrozen, ..stop },
+                _ => stop,
+            })?;
+        match change {
+            FeedbackChange::None => {}
+            FeedbackChange::Degraded => self.event(EventKind::DegradedToAngleOnly, tick, None, tracker_age_s),
+            FeedbackChange::Recovered => self.event(EventKind::TrackerRecovered, tick, None, tracker_age_s),
+        }
+        let feedback = self.supervisor.feedback();
+        if feedback == FeedbackMode::AngleOnly {
+            self.angle_only_ticks += 1;
+        }
+        // 4. Estimate and tracking error.
+        let offset = self.estimator.step_offset(ticks_elapsed);
+        self.estimate = self.estimator.estimate();
+        self.supervisor.check_tracking(setpoint, &self.estimate, here)?;
+        self.supervisor.check_tracking(setpoint, &self.estimator.supervised_pose(), here)?;
+        // 5. Controller: reference and measurement of the structure.
+        let input = match self.plan.config.structure {
+            ControlStructure::Cascade => {
+                StructureInput::Cascade { setpoint, offset: &offset, measured_angles_rad: &self.valid_angles }
+            }
+            ControlStructure::TrackerPose => {
+                let pose = match (feedback, &self.tracker_pose) {
+                    (FeedbackMode::Fused, Some(tracker_pose)) => tracker_pose,
+                    _ => &self.estimate,
+                };
+                StructureInput::TrackerPose { feedforward_rad: feedforward, pose, pose_ik: None }
+            }
+        };
+        self.control
+            .step(&self.plan.experiment.model, dt_s, input)
+            .map_err(|fault| match fault {
+                StepFault::TargetUnreachable { leg } => {
+                    StopReason { code: StopCode::TargetUnreachable, ..here }.at(leg, f64::NAN)
+                }
+                StepFault::EstimateUnreachable { leg } => {
+                    StopReason { code: StopCode::EstimateUnreachable, ..here }.at(leg, f64::NAN)
+                }
+                StepFault::Controller(_) => StopReason { code: StopCode::ControllerFault, ..here },
+            })
+            .map(|wanted| (wanted, feedback, tracker_age_s))
     }
 
     /// The end of a tick's work: its timing, and an overrun's explanation from the counters read
