@@ -928,7 +928,7 @@ def read_actuator_state(
 ) -> tuple[list[float], list[float] | None, int]: ...
 def start_run(
     model: RobotModel,
-    setpoints: _F64,  # (N, 6) m, rad: one per period
+    setpoints: _F64,  # (N, 6) one per period: poses m, rad (program "poses") or joint angles rad ("joints")
     dt: float = 1e-3,
     *,
     actuators: UdpActuatorsConfig | ActuatorDriver,
@@ -946,4 +946,5 @@ def start_run(
     log_path: str | PathLike[str] | None = None,
     log_decimation: int = 1,
     metadata: dict[str, object] | None = None,  # values written as str()
+    program: Literal["poses", "joints"] = "poses",  # joints: open loop, no controller or tracker
 ) -> RuntimeRun: ...

@@ -27,6 +27,7 @@ pub(crate) fn runtime_error(error: &RuntimeError) -> PyErr {
         RuntimeError::Limits(_) => "invalid_limits",
         RuntimeError::TrajectoryTooShort { .. } => "trajectory_too_short",
         RuntimeError::InfeasibleSetpoint { .. } => "infeasible_setpoint",
+        RuntimeError::InfeasibleJointSetpoint { .. } => "infeasible_joint_setpoint",
         RuntimeError::Controller(_) => "invalid_controller",
         RuntimeError::Servo(_) => "invalid_servo",
         RuntimeError::Estimator(_) => "invalid_estimator",

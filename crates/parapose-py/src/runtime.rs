@@ -262,11 +262,14 @@ pub fn read_actuator_state(
 }
 
 /// Validate the experiment, open the drivers, read the robot's state and start the loop.
+/// `program="poses"`: `setpoints` are platform poses (N, 6), m and rad, through the control step;
+/// `"joints"`: joint setpoints (N, 6), rad, played open loop (no controller, no tracker needed;
+/// `Runtime::joints`).
 #[pyfunction]
 #[pyo3(signature = (model, setpoints, dt = 1e-3, *, actuators, tracker = None, controller = None,
     actuators_model = None, estimator = None, mode = "setpoint", limits = None, tracker_latency_s = 0.035,
     tracker_interval_s = 1.0 / 29.0, exchange_timeout_s = 5e-4, realtime = true, wake_spin_s = 0.0, log_path = None,
-    log_decimation = 1, metadata = None))]
+    log_decimation = 1, metadata = None, program = "poses"))]
 #[allow(clippy::too_many_arguments)] // the Python signature's keyword arguments
 pub fn start_run(
     py: Python<'_>,
@@ -288,6 +291,7 @@ pub fn start_run(
     log_path: Option<std::path::PathBuf>,
     log_decimation: u32,
     metadata: Option<&Bound<'_, PyDict>>,
+    program: &str,
 ) -> PyResult<PyRuntimeRun> {
     let model = core_model(model)?;
     let setpoints = rows::<6>(&setpoints, "setpoints")?;
@@ -321,8 +325,12 @@ pub fn start_run(
         wake_spin_s,
         ..RuntimeConfig::default()
     };
-    let experiment = Experiment { model, setpoints: setpoints.to_vec(), controller };
-    let runtime = Runtime::new(experiment, config).map_err(|e| runtime_error(&e))?;
+    let runtime = match program {
+        "poses" => Runtime::new(Experiment { model, setpoints: setpoints.to_vec(), controller }, config),
+        "joints" => Runtime::joints(model, setpoints.to_vec(), config),
+        other => return Err(invalid(format!("program: {other:?}; use \"poses\" or \"joints\""))),
+    }
+    .map_err(|e| runtime_error(&e))?;
     let tracker_driver = open_tracker(tracker)?;
     let mut source = tracker_driver.source();
     let tracker_address = tracker_driver.address();

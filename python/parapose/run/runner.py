@@ -32,7 +32,8 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, cast
@@ -52,13 +53,16 @@ if TYPE_CHECKING:
     from .._core import ActuatorsConfig, LimitsConfig, TrackerConfig
 
 __all__ = [
+    "RunEnded",
     "RunError",
     "RunResult",
     "StartPlan",
     "check_trajectory",
+    "controlled_run",
     "find_unfinished_logs",
     "load_driver",
     "plan_start",
+    "read_start_state",
     "run_experiment",
     "trajectory_report",
 ]
@@ -309,29 +313,29 @@ def status_line(status: dict[str, Any], tracker_rate_hz: float, duration_s: floa
     )
 
 
-def _start(run: RunFile, plan: StartPlan, actuators: Any, log_path: Path) -> Any:
-    # The run file's reader checked the settings (keys, types, ranges, choices) for the core.
-    tracker = None if run.tracker.kind == "none" else cast("TrackerConfig", run.tracker.settings)
+def _start(
+    run: RunFile,
+    setpoints: NDArray[np.float64],
+    actuators: Any,
+    log_path: Path,
+    metadata: dict[str, Any],
+    program: str,
+) -> Any:
+    # The run file's reader checked the settings (keys, types, ranges, choices) for the core. A joint
+    # program needs no tracker.
+    tracker = None if run.tracker.kind == "none" or program == "joints" else run.tracker.settings
     limits = cast("LimitsConfig", dict(run.limits))
     if tracker is None:  # angle-only by design: no degrade, no stop for a tracker that never comes
         limits["tracker_degrade_after_s"] = math.inf
         limits["tracker_stop_after_s"] = math.inf
-    metadata = {
-        "experiment": run.name,
-        "source": run.source,
-        "controller_name": run.controller.name,
-        "model": run.model_name,
-        "trajectory": run.trajectory.name,
-        "trajectory_start_tick": plan.trajectory_start,
-        "tracker_kind": run.tracker.kind,
-    }
+    described = {"experiment": run.name, "source": run.source, "model": run.model_name, **metadata}
     try:
         return _core.start_run(
             run.model._model,
-            plan.setpoints,
+            setpoints,
             1.0 / run.rate_hz,
             actuators=actuators,
-            tracker=tracker,
+            tracker=cast("TrackerConfig | None", tracker),
             controller=run.controller.spec,
             actuators_model=cast("ActuatorsConfig", run.actuator_models),
             estimator=run.controller.estimator,
@@ -344,7 +348,8 @@ def _start(run: RunFile, plan: StartPlan, actuators: Any, log_path: Path) -> Any
             wake_spin_s=run.wake_spin_s,
             log_path=log_path,
             log_decimation=run.log_decimation,
-            metadata=metadata,
+            metadata=described,
+            program=cast('Literal["poses", "joints"]', program),
         )
     except (_core.RunError, _core.SimulationError, _core.ActuatorError) as error:
         raise _refused(error) from None
@@ -486,6 +491,33 @@ def run_experiment(
     out.mkdir(parents=True, exist_ok=True)
     driver = load_driver(run.actuators) if actuators is None else actuators
     check_trajectory(run)
+    plan = plan_start(run, read_start_state(driver))
+    metadata = {
+        "controller_name": run.controller.name,
+        "trajectory": run.trajectory.name,
+        "trajectory_start_tick": plan.trajectory_start,
+        "tracker_kind": run.tracker.kind,
+    }
+    with controlled_run(run, driver, plan.setpoints, out, metadata=metadata, on_status=on_status) as ended:
+        result = RunResult(
+            run=run,
+            out_dir=out,
+            plan=plan,
+            report=ended.report,
+            interrupted=ended.signal is not None,
+            signal=ended.signal,
+            unfinished_logs=ended.unfinished_logs,
+        )
+        if write:
+            from . import outputs  # reading the log and plotting: after the loop has ended
+
+            outputs.write_results(result, figures=figures, truth=truth)
+    return result
+
+
+def read_start_state(driver: Any) -> NDArray[np.float64]:
+    """The actuators' angles before a run, rad (6,); a :class:`RunError` ``no_initial_state`` (no
+    answer within 1 s) or ``actuator_fault`` (the state's fault flag)."""
     try:
         angles, _, flags = _core.read_actuator_state(driver, timeout_s=1.0)
     except _core.RunError as error:
@@ -495,29 +527,51 @@ def run_experiment(
             f"the actuators report a fault (state flags {flags:#06x}); clear it on the robot before a run",
             code="actuator_fault",
         )
-    plan = plan_start(run, np.asarray(angles, dtype=np.float64))
+    return np.asarray(angles, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class RunEnded:
+    """How a :func:`controlled_run` ended: the runtime's ``report``, the first stop ``signal``'s name
+    (``"SIGINT"``, ``"SIGTERM"``, ``"SIGHUP"``; None without one) and the killed runs' logs found
+    before it."""
+
+    report: dict[str, Any]
+    signal: str | None
+    unfinished_logs: list[Path]
+
+
+@contextmanager
+def controlled_run(
+    run: RunFile,
+    driver: Any,
+    setpoints: NDArray[np.float64],
+    out: Path,
+    *,
+    metadata: dict[str, Any],
+    program: Literal["poses", "joints"] = "poses",
+    on_status: StatusCallback | None = None,
+) -> Iterator[RunEnded]:
+    """Run ``setpoints`` (poses, or joint angles with ``program="joints"``) to their end or a
+    controlled stop, logging to ``out/run.mcap`` (a killed run's log set aside first); the stop
+    signals (:data:`STOP_SIGNALS`) ask for the controlled stop and stay held off while the ``with``
+    body writes the results.
+
+    Raises
+    ------
+    RunError
+        The runtime refused the setpoints or a setting (nothing moved), or the log could not be
+        written.
+    """
     unfinished = find_unfinished_logs(out)
     with _StopSignals() as signals:
         try:
-            handle = _start(run, plan, driver, out / LOG_NAME)
+            handle = _start(run, setpoints, driver, out / LOG_NAME, metadata, program)
             signals.attach(handle)
             report = _watch(handle, on_status)
         except _core.RunError as error:  # a log that could not be written, a loop thread that died
             raise _refused(error) from None
-        result = RunResult(
-            run=run,
-            out_dir=out,
-            plan=plan,
-            report=report,
-            interrupted=signals.received is not None,
-            signal=signals.name,
-            unfinished_logs=unfinished,
-        )
-        if write:
-            from . import outputs  # reading the log and plotting: after the loop has ended
-
-            outputs.write_results(result, figures=figures, truth=truth)
-    return result
+        yield RunEnded(report, signals.name, unfinished)
 
 
 def print_status(duration_s: float, stream: Any = sys.stderr, every_s: float = 5.0) -> StatusCallback:
