@@ -1,10 +1,12 @@
-"""``parapose identify``: record synthetic experiments; identify the linear or the nonlinear model."""
+"""``parapose identify``: record the experiments (on the robot of a run file, or synthetic); identify the
+linear or the nonlinear model."""
 
 from __future__ import annotations
 
 import argparse
 import functools
 import math
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -19,6 +21,7 @@ from parapose.identify import (
     load_experiments,
     record_synthetic,
 )
+from parapose.identify.record import RecordResult, record_on_robot
 from parapose.identify.results import PARAMETERS_FILE
 from parapose.optimize.parallel import cluster
 
@@ -136,13 +139,39 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     steps = parser.add_subparsers(dest="step", metavar="STEP", required=True)
     record = steps.add_parser(
         "record",
-        help="write synthetic experiments of the digital twin and their hidden truth",
-        description="Record pulse, sine and held-out validation responses of six actuators with their own "
-        "hidden parameters (potentiometer noise), and write the truth beside them.",
+        help="record the experiments on the robot of a run file, or synthetic ones of the digital twin",
+        description="Record pulse, sine and held-out validation responses: on the robot of RUN.toml "
+        "through its actuator driver (joint by joint or together, about the current angles, every sample "
+        "checked before motion), or with --synthetic of six actuators with their own hidden parameters "
+        "(potentiometer noise), the truth written beside them.",
         epilog=_EPILOG,
     )
-    record.add_argument("--synthetic", action="store_true", required=True, help="from the digital twin")
-    record.add_argument("--out", metavar="DIR", required=True, help="folder for the CSV files and truth.toml")
+    record.add_argument(
+        "run_file", nargs="?", metavar="RUN.toml", help="the robot's run file (docs/run-file.md)"
+    )
+    record.add_argument("--synthetic", action="store_true", help="from the digital twin (no RUN.toml)")
+    record.add_argument(
+        "--out", metavar="DIR", required=True, help="folder for the CSV files (and truth.toml)"
+    )
+    record.add_argument(
+        "--joints", metavar="LIST", default="1,2,3,4,5,6", help="robot: the joints, e.g. 1,3 (default all)"
+    )
+    record.add_argument(
+        "--together", action="store_true", help="robot: move the joints together (default one at a time)"
+    )
+    record.add_argument(
+        "--scale",
+        type=finite_float,
+        default=1.0,
+        metavar="FACTOR",
+        help="robot: the thesis amplitudes (30 deg pulse, 20 deg sine, 15 deg chirp + 10 deg step) times it",
+    )
+    record.add_argument(
+        "--fit-amplitude",
+        action="store_true",
+        help="robot: reduce an experiment's amplitude to what the joint limits, the closed chain and the "
+        "joint speed allow (default: refuse)",
+    )
     record.add_argument(
         "--model",
         choices=["linear", "nonlinear"],
@@ -207,6 +236,10 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
 
 
 def _run_record(args: argparse.Namespace) -> Report:
+    if args.synthetic == (args.run_file is not None):
+        raise UsageError("give RUN.toml (record on its robot) or --synthetic (the digital twin), not both")
+    if args.run_file is not None:
+        return _record_on_robot(args)
     if not 0.0 <= args.spread <= 30.0:
         raise UsageError(f"--spread {args.spread:g}: give a percentage within [0, 30]")
     if args.noise_deg < 0:
@@ -238,6 +271,74 @@ def _run_record(args: argparse.Namespace) -> Report:
     ]
     text = format_table(["experiment", "samples", "dt (s)", "input", "actuators"], rows, title=f"wrote {out}")
     return Report(data, text + f"\nhidden truth: {out / 'truth.toml'}")
+
+
+def _joint_list(text: str) -> list[int]:
+    try:
+        return [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise UsageError(f"--joints {text!r}: give joint numbers separated by commas, e.g. 1,3") from None
+
+
+def _record_on_robot(args: argparse.Namespace) -> Report:
+    from parapose.run import load_run_file  # the run layer: only for a recording on the robot
+
+    run = load_run_file(args.run_file)
+    out = output_dir(args.out)
+
+    def say(line: str) -> None:  # progress on stderr (stdout carries the report, or the --json document)
+        print(line, file=sys.stderr, flush=True)
+
+    result = record_on_robot(
+        run,
+        out,
+        joints=_joint_list(args.joints),
+        together=args.together,
+        scale=args.scale,
+        fit_amplitude=args.fit_amplitude,
+        on_progress=say,
+    )
+    return _record_report(result)
+
+
+def _record_report(result: RecordResult) -> Report:
+    data = {
+        "out": str(result.out_dir),
+        "start_angles_deg": [math.degrees(a) for a in result.start_rad],
+        "experiments": {
+            e.name: {
+                "scale": e.scale,
+                "joints": [[j + 1 for j in group] for group in e.groups],
+                "samples": int(e.time_s.size),
+                "file": str(result.written[e.name]) if e.name in result.written else None,
+                "ticks_interpolated": result.interpolated.get(e.name),
+            }
+            for e in result.planned
+        },
+        "runs": [str(path) for path in result.runs],
+        "interrupted": result.interrupted,
+        "stop": result.stop,
+    }
+    rows = [
+        [
+            e.name,
+            f"{e.scale:.3g}",
+            " ".join(",".join(str(j + 1) for j in g) for g in e.groups),
+            str(result.written.get(e.name, "not written")),
+        ]
+        for e in result.planned
+    ]
+    text = format_table(
+        ["experiment", "scale", "runs (joints)", "file"], rows, title=f"recorded into {result.out_dir}"
+    )
+    if result.interrupted is None:
+        return Report(data, text)
+    stop = result.stop or {}
+    failure = (
+        f"{result.interrupted} stopped ({stop.get('name')}): its CSV not written; the completed ones kept"
+    )
+    exit_code = 1 if result.signal is None else 128 + signal.Signals[result.signal].value
+    return Report(data, text, failure, exit_code)
 
 
 # --- identification -----------------------------------------------------------------------------------

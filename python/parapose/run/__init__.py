@@ -1,8 +1,10 @@
 """Real-time runs on the robot: the run file, the checks and the move to the start, the runtime's loop,
-the results (``parapose run``; ``docs/run-file.md``)."""
+the results (``parapose run``; ``docs/run-file.md``); joint programs (:func:`run_joint_program`, for
+``parapose identify record``)."""
 
 from ..errors import RunError
 from .file import DriverSpec, MoveLimits, RunFile, load_run_file, load_run_string
+from .joints import JointRunResult, run_joint_program
 from .runner import (
     RunResult,
     StartPlan,
@@ -16,6 +18,7 @@ from .runner import (
 
 __all__ = [
     "DriverSpec",
+    "JointRunResult",
     "MoveLimits",
     "RunError",
     "RunFile",
@@ -28,5 +31,6 @@ __all__ = [
     "plan_start",
     "print_status",
     "run_experiment",
+    "run_joint_program",
     "trajectory_report",
 ]
