@@ -33,6 +33,7 @@ from .common import (
     add_ga_arguments,
     finite_float,
     format_table,
+    integer,
     output_dir,
     seed,
 )
@@ -155,6 +156,14 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     )
     record.add_argument(
         "--joints", metavar="LIST", default="1,2,3,4,5,6", help="robot: the joints, e.g. 1,3 (default all)"
+    )
+    record.add_argument(
+        "--retries",
+        type=integer,
+        default=2,
+        metavar="N",
+        help="robot: take a run again up to N times when more than 0.2%% of its replies were missing "
+        "(skipped ticks, missed replies; default 2)",
     )
     record.add_argument(
         "--together", action="store_true", help="robot: move the joints together (default one at a time)"
@@ -296,6 +305,7 @@ def _record_on_robot(args: argparse.Namespace) -> Report:
         together=args.together,
         scale=args.scale,
         fit_amplitude=args.fit_amplitude,
+        retries=args.retries,
         on_progress=say,
     )
     return _record_report(result)

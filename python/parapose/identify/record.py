@@ -19,36 +19,50 @@ A program that fails is refused with an :class:`~parapose.errors.IdentificationE
 experiment, the joint, the sample and the limit; with ``fit_amplitude`` its amplitude is reduced
 instead (bisection, one scale per experiment: its CSV has one setpoint column) and the scale said.
 
-Each experiment becomes one CSV of docs/experiment-file.md, ``t_s,setpoint_rad,angle_rad_<j>…``,
+Each experiment becomes one CSV of docs/experiment-file.md (``t_s,setpoint_deg,angle_deg_<j>…``),
 relative to the start angles (the setpoint is the signal, each angle the joint's measured angle less
 its start angle), row ``k`` the command of tick ``k`` and the actuators' reply to it (their state when
 it arrived: the log's angles of tick ``k + 1``; a tick the loop skipped, or a missed reply, is
-interpolated from its neighbours and counted).
-The run logs stay under ``runs/``. An interrupted recording (Ctrl-C, SIGTERM, SIGHUP: a controlled
-stop) keeps the CSVs of the experiments completed before it; the interrupted one is not written.
+interpolated from its neighbours and counted). The run logs stay under ``runs/``.
+:func:`record_on_emulator` does it all on a fresh robot emulator (``parapose emulate robot``) and
+writes its hidden motor models beside the CSVs. An interrupted recording (Ctrl-C, SIGTERM, SIGHUP: a
+controlled stop) keeps the CSVs of the experiments completed before it; the interrupted one is not
+written.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..actuators import Servo, servo_response
+from ..actuators import LinearMotor, NonlinearMotor, Servo, actuator_set_models, servo_response
+from ..actuators.model_file import write_actuator_models
+from ..emulate.session import EmulatorSession, SessionSettings
 from ..errors import IdentificationError
-from ..run import RunFile, load_driver, run_joint_program
+from ..run import DriverSpec, RunFile, load_driver, run_joint_program
 from ..run.log import read_run_log
 from ..run.runner import read_start_state
+from ..sim.scenario import load_scenario
 from .experiment import Experiment, write_experiment
 from .synthetic import synthetic_inputs
 
-__all__ = ["PlannedExperiment", "RecordResult", "plan_recording", "record_on_robot"]
+__all__ = [
+    "PlannedExperiment",
+    "RecordResult",
+    "emulator_truth",
+    "plan_recording",
+    "record_on_emulator",
+    "record_on_robot",
+]
 
 _SMALLEST_SCALE = 0.02
 """The smallest amplitude scale ``fit_amplitude`` goes down to (below it an experiment says nothing)."""
@@ -238,12 +252,16 @@ def record_on_robot(
     together: bool = False,
     scale: float = 1.0,
     fit_amplitude: bool = False,
+    retries: int = 2,
+    max_interpolated: float = 0.002,
     actuators: object = None,
     on_progress: Callable[[str], None] | None = None,
 ) -> RecordResult:
     """Plan, check and record the experiments on the robot of ``run`` (module docs); write
     ``pulse.csv``, ``sine.csv``, ``validation.csv`` into ``out_dir`` and the runs under
-    ``out_dir/runs/<experiment>-<joints>/``.
+    ``out_dir/runs/<experiment>-<joints>/take-<n>/``. A take whose replies had to be interpolated for
+    more than ``max_interpolated`` of its samples (ticks the loop skipped, missed replies: a disturbed
+    link or machine) is taken again, up to ``retries`` times; the take with the fewest is kept.
 
     Raises
     ------
@@ -252,6 +270,8 @@ def record_on_robot(
     RunError
         The robot does not answer, reports a fault, or the runtime refused a program.
     """
+    if isinstance(retries, bool) or not isinstance(retries, int) or not 0 <= retries <= 10:
+        raise IdentificationError(f"retries = {retries!r}: give an integer in 0 … 10", code="invalid_retries")
     say = on_progress or (lambda _line: None)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -270,28 +290,37 @@ def record_on_robot(
         skipped = 0
         for group in experiment.groups:
             label = "-".join(str(j + 1) for j in group)
-            folder = out / "runs" / f"{experiment.name}-{label}"
-            ran = run_joint_program(
-                run,
-                experiment.program(start, group),
-                folder,
-                name=f"{experiment.name} joints {label}",
-                actuators=driver,
-            )
-            result.runs.append(folder)
-            stop = ran.report["stop"]
-            if not ran.completed:
-                result.interrupted, result.stop, result.signal = experiment.name, dict(stop), ran.signal
-                say(
-                    f"  joints {label}: stopped ({stop['name']}: {stop['message']}); "
-                    f"{experiment.name}.csv not written"
+            fewest, kept = math.inf, np.empty((0, 6))
+            for attempt in range(retries + 1):
+                folder = out / "runs" / f"{experiment.name}-{label}" / f"take-{attempt + 1}"
+                ran = run_joint_program(
+                    run,
+                    experiment.program(start, group),
+                    folder,
+                    name=f"{experiment.name} joints {label}",
+                    actuators=driver,
                 )
-                return result
-            angles, missing = _program_angles(ran.log_path, ran.program_start, experiment.time_s.size)
-            skipped += missing
+                result.runs.append(folder)
+                stop = ran.report["stop"]
+                if not ran.completed:
+                    result.interrupted, result.stop, result.signal = experiment.name, dict(stop), ran.signal
+                    say(
+                        f"  joints {label}: stopped ({stop['name']}: {stop['message']}); "
+                        f"{experiment.name}.csv not written"
+                    )
+                    return result
+                angles, missing = _program_angles(ran.log_path, ran.program_start, experiment.time_s.size)
+                if missing < fewest:
+                    fewest, kept = missing, angles
+                say(
+                    f"  joints {label}: take {attempt + 1} done, {missing} replies interpolated, "
+                    f"log {ran.log_path}"
+                )
+                if missing <= max_interpolated * experiment.time_s.size:
+                    break
+            skipped += int(fewest)
             for j in group:
-                columns[j] = angles[:, j] - start[j]
-            say(f"  joints {label}: done ({stop['name']}), log {ran.log_path}")
+                columns[j] = kept[:, j] - start[j]
         labels = tuple(str(j + 1) for j in sorted(columns))
         measured = np.column_stack([columns[j] for j in sorted(columns)])
         recorded = Experiment(
@@ -316,3 +345,43 @@ def record_on_robot(
         result.written[experiment.name] = path
         result.interpolated[experiment.name] = skipped
     return result
+
+
+def emulator_truth(scenario: str | os.PathLike[str]) -> tuple[LinearMotor, ...] | tuple[NonlinearMotor, ...]:
+    """The six motor models hidden in the robot emulator of ``scenario`` (its ``[actuators]``: the
+    given models, or the spread of its seed, as the emulator builds them)."""
+    loaded = load_scenario(scenario)
+    if loaded.motor_models is not None:
+        return cast("tuple[LinearMotor, ...] | tuple[NonlinearMotor, ...]", tuple(loaded.motor_models.motors))
+    return actuator_set_models(loaded.motor_kind, loaded.spread, loaded.actuator_seed)
+
+
+def record_on_emulator(
+    run: RunFile,
+    out_dir: str | os.PathLike[str],
+    scenario: str | os.PathLike[str],
+    *,
+    python_driver: str | None = None,
+    **options: Any,
+) -> RecordResult:
+    """:func:`record_on_robot` on a fresh robot emulator of ``scenario`` (``parapose emulate robot``, its
+    own process; ``run``'s ``[actuators]`` replaced by the UDP link to it, or with ``python_driver``
+    (``"FILE.py:Class"``, e.g. ``examples/python_actuator_driver.py:UdpActuatorDriver``) by that
+    Python driver built with ``robot=`` the emulator's address), and the emulator's hidden motor
+    models written beside the CSVs as ``truth.toml`` (which ``parapose identify`` compares its fit
+    with). ``options`` are :func:`record_on_robot`'s."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    truth = emulator_truth(scenario)
+    labels = [str(i + 1) for i in range(len(truth))]
+    note = f"the hidden motor models of the robot emulator of scenario {os.fspath(scenario)}"
+    write_actuator_models(out / "truth.toml", labels, truth, [Servo()] * len(truth), comments=[note])
+    settings = SessionSettings(scenario=os.fspath(scenario), tracker="udp", realtime=run.realtime)
+    with EmulatorSession(settings) as session:
+        link = session.actuators_driver()
+        if python_driver is None:
+            actuators = DriverSpec("udp", link)
+        else:
+            actuators = DriverSpec("python", {"driver": python_driver, "options": {"robot": link["robot"]}})
+        wired = dataclasses.replace(run, actuators=actuators)
+        return record_on_robot(wired, out, **options)
