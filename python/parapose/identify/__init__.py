@@ -3,6 +3,8 @@
 - :mod:`.experiment` — the experiment CSV format (docs/experiment-file.md) and its loader.
 - :mod:`.synthetic` — :func:`record_synthetic`: experiments of the digital twin's six actuators with
   their hidden truth (``parapose identify record --synthetic``).
+- :mod:`.record` — :func:`~.record.record_on_robot`: the same experiments on the robot through any
+  actuator driver of a run file, checked before motion (``parapose identify record RUN.toml``).
 - :mod:`.space` — what is searched: parameters, bounds, the ones fixed because an angle record cannot
   determine them, and the identifiable combinations.
 - :mod:`.objective` — the batched objectives (one call into Rust per population), the pymoo problem

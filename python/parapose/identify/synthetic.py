@@ -11,6 +11,9 @@ starting with 0.5 s at rest:
 - ``sine``: 20° · sin(2π · 0.5 Hz · t) for two periods (fig. 3.13–3.18), 4.5 s in all;
 - ``validation``: held out, never fitted: a chirp 15° · sin(2π (0.2 t + 0.15 t²)) (0.2 → 1.4 Hz)
   plus a 10° step at 2.5 s, 4.5 s in all.
+
+:func:`synthetic_inputs` is the one definition of these signals: :mod:`.record` plays them on the
+robot (``parapose identify record RUN.toml``).
 """
 
 from __future__ import annotations
