@@ -224,7 +224,7 @@ def test_fit_amplitude_reduces_each_experiment_to_what_fits(tmp_path: Path) -> N
     # The pulse (30 deg) stops short of the chain's break (~85 deg) and of 200 deg/s.
     assert 1.0 < scales["pulse"] < 2.85
     assert all(0.02 <= s <= 2.85 for s in scales.values())  # the others are left as given when they fit
-    home_plan(tmp_path, joints=(1,), scale=scales["pulse"])  # what it chose passes as given
+    home_plan(tmp_path, joints=(1,), scale=scales["pulse"], experiments=("pulse",))  # passes as given
 
 
 def test_a_joint_speed_above_the_limit_is_refused(tmp_path: Path) -> None:
@@ -242,14 +242,18 @@ def test_bad_joints_and_scales_are_usage_errors(tmp_path: Path) -> None:
             home_plan(tmp_path, **options)
 
 
-def test_a_run_file_without_actuators_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_run_file_without_actuators_is_refused_before_motion(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Without ``[actuators]`` the run file's default (UDP to 127.0.0.1:9100) is used: nothing answers
+    there, so the recording is refused before any program is planned or run."""
     text = SECTIONS.split("[actuators]")[0] + "[safety]\nmax_missed_replies = 50\n"
     path = run_file(tmp_path, text)
-    assert main(["identify", "record", str(path), "--out", str(tmp_path / "data")]) == 2
-    assert "actuators: missing" in capsys.readouterr().err
+    assert main(["identify", "record", str(path), "--out", str(tmp_path / "data")]) == 1
+    assert "the actuators did not report their initial state" in capsys.readouterr().err
+    assert not (tmp_path / "data" / "pulse.csv").exists() and not (tmp_path / "data" / "runs").exists()
     assert main(["identify", "record", "--out", str(tmp_path / "data")]) == 2
     assert "RUN.toml" in capsys.readouterr().err
-    assert not (tmp_path / "data" / "pulse.csv").exists()
 
 
 # --- interrupted --------------------------------------------------------------------------------------
