@@ -54,6 +54,7 @@ fn a_joint_program_runs_to_its_end_through_the_supervisor() {
         assert_eq!(report.stop.code, StopCode::Finished, "{mode:?}: {}", report.stop);
         assert_eq!(report.ticks_run, 1001);
         assert_eq!(report.tracker_samples_used, 0, "no tracker in a joint program");
+        assert_eq!(report.angle_only_ticks, 0, "angle-only feedback counts pose runs' degradations");
         // The plant followed joint 3's sine (a lag of a few ms at 1 Hz) and held the others.
         let angles = plant.true_angles();
         let home = home_angles(&model);
@@ -116,4 +117,18 @@ fn a_joint_program_too_short_or_with_a_bad_setting_is_refused() {
     let bad = RuntimeConfig { period_s: 0.0, ..config(CommandMode::Setpoint) };
     let message = Runtime::joints(model.clone(), sine_on(&model, 0, 0.0, 10), bad).unwrap_err().to_string();
     assert!(message.contains("period_s"), "{message}");
+}
+
+#[test]
+fn a_device_fault_during_a_joint_program_is_a_controlled_stop() {
+    let model = model();
+    let setpoints = sine_on(&model, 1, 0.05, 1001);
+    let runtime = Runtime::joints(model.clone(), setpoints.clone(), config(CommandMode::Setpoint)).unwrap();
+    let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
+    let plant = SimulatedPlant::new(model.clone(), &actuators, &setpoints[0], &model.home(), 1e-3).unwrap();
+    let mut plant = plant.fail_after(300);
+    let report = runtime.run(&mut NoTracker, &mut plant, RunOptions::default()).unwrap();
+    assert_eq!(report.stop.code, StopCode::ActuatorFault, "{}", report.stop);
+    assert_eq!(report.stop.tick, 300, "the supervisor stops at the first failed exchange");
+    assert!(report.commands_sent > report.ticks_run, "the controlled stop commanded the hold");
 }

@@ -308,9 +308,10 @@ impl<'r> LoopState<'r> {
             Program::Poses => {
                 self.pose_step(tick, wake, here, tracker, (setpoint, feedforward), ticks_elapsed)?
             }
+            // No tracker: the estimate is the angles' pose, logged as angle-only feedback.
             Program::Joints => {
                 self.estimate = self.estimator.angle_pose();
-                (*feedforward, self.supervisor.feedback(), f64::NAN)
+                (*feedforward, FeedbackMode::AngleOnly, f64::NAN)
             }
         };
         let (joint_setpoints, clamped) = self.supervisor.guard_setpoints(&wanted, here)?;
