@@ -563,7 +563,10 @@ impl<'r> LoopState<'r> {
                 time_s: tick as f64 * config.period_s,
                 monotonic_ns: wake.woke_ns,
                 phase: LoopPhase::Stopping,
-                feedback: self.supervisor.feedback(),
+                feedback: match self.plan.program {
+                    Program::Poses => self.supervisor.feedback(),
+                    Program::Joints => FeedbackMode::AngleOnly,
+                },
                 pose_setpoint: [f64::NAN; 6],
                 pose_estimate: self.estimate,
                 joint_setpoints_rad: hold,
