@@ -8,6 +8,8 @@
 //! - [`ActuatorCommand`] / [`ActuatorState`]: the actuator exchange over UDP.
 //! - [`MocapFrame`] / [`MocapBody`]: the rigid bodies a motion-capture protocol delivers (NatNet,
 //!   VRPN, QTM RT), converted to SI and z-up, and the pose of one (relative to another).
+//! - VRPN ([`split_message`], [`decode_pos_quat`], [`VrpnNames`]): the mainline VRPN stream's
+//!   cookie, message framing, descriptions and tracker poses.
 //! - [`PoseBounds`]: the plausibility bounds decoded poses must satisfy.
 //! - [`ProtocolError`]: why a value, frame or datagram was refused, with a stable code.
 //!
@@ -21,6 +23,7 @@ mod envelope;
 mod error;
 mod mocap;
 mod pose_datagram;
+mod vrpn;
 
 pub use actuator_datagram::{
     ActuatorCommand, ActuatorState, CommandMode, StateFlags, ACTUATOR_COMMAND_LEN, ACTUATOR_COMMAND_MAGIC,
@@ -36,3 +39,11 @@ pub use envelope::{DATAGRAM_CRC_LEN, DATAGRAM_HEADER_LEN, DATAGRAM_VERSION};
 pub use error::{ProtocolError, PROTOCOL_ERROR_CODES};
 pub use mocap::{MocapBody, MocapError, MocapFrame, UpAxis, MOCAP_MAX_BODIES, QUATERNION_NORM_TOLERANCE};
 pub use pose_datagram::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN, POSE_DATAGRAM_MAGIC};
+pub use vrpn::{
+    check_cookie, check_time, decode_description, decode_pos_quat, encode_cookie, encode_description,
+    encode_message, encode_pos_quat, padded_len, split_message, VrpnError, VrpnHeader, VrpnNames,
+    VrpnPosQuat, VrpnVersion, VRPN_ALIGN, VRPN_COOKIE_LEN, VRPN_DEFAULT_PORT, VRPN_DISCONNECT_MESSAGE,
+    VRPN_ERROR_CODES, VRPN_HEADER_LEN, VRPN_LOG_DESCRIPTION, VRPN_MAGIC, VRPN_MAJOR_VERSION,
+    VRPN_MAX_BODY_LEN, VRPN_MAX_NAME_LEN, VRPN_MAX_SENDERS, VRPN_POS_QUAT_LEN, VRPN_POS_QUAT_TYPE,
+    VRPN_SENDER_DESCRIPTION, VRPN_TYPE_DESCRIPTION, VRPN_UDP_DESCRIPTION,
+};
