@@ -290,7 +290,13 @@ pub fn encode_message(out: &mut [u8], header: &VrpnHeader, body: &[u8]) -> Resul
 
 /// Writes a sender (`kind` [`VRPN_SENDER_DESCRIPTION`]) or type ([`VRPN_TYPE_DESCRIPTION`])
 /// description of `id` named `name` at the start of `out`; returns its length.
-pub fn encode_description(out: &mut [u8], kind: i32, id: i32, name: &[u8], sequence: u32) -> Result<usize, VrpnError> {
+pub fn encode_description(
+    out: &mut [u8],
+    kind: i32,
+    id: i32,
+    name: &[u8],
+    sequence: u32,
+) -> Result<usize, VrpnError> {
     if name.len() > VRPN_MAX_NAME_LEN || name.contains(&0) {
         return Err(VrpnError::BadDescription);
     }
@@ -415,8 +421,10 @@ mod tests {
 
     #[test]
     fn messages_round_trip_with_their_padding() {
-        let value = VrpnPosQuat { sensor: 3, position_m: [0.1, -0.2, 1.5], quaternion_xyzw: [0.0, 0.0, 0.6, 0.8] };
-        let header = VrpnHeader { body_len: 64, time_sec: 12, time_usec: 345, sender: 0, kind: 4, sequence: 9 };
+        let value =
+            VrpnPosQuat { sensor: 3, position_m: [0.1, -0.2, 1.5], quaternion_xyzw: [0.0, 0.0, 0.6, 0.8] };
+        let header =
+            VrpnHeader { body_len: 64, time_sec: 12, time_usec: 345, sender: 0, kind: 4, sequence: 9 };
         let mut out = [0u8; 256];
         let len = encode_message(&mut out, &header, &encode_pos_quat(&value)).unwrap();
         assert_eq!(len, 88);
@@ -440,10 +448,17 @@ mod tests {
         out[..4].copy_from_slice(&100_000u32.to_be_bytes());
         assert_eq!(split_message(&out).unwrap_err().code(), "too_long");
         assert_eq!(decode_pos_quat(&out[..63]).unwrap_err().code(), "bad_pos_quat");
-        let mut body = encode_pos_quat(&VrpnPosQuat { sensor: 0, position_m: [0.0; 3], quaternion_xyzw: [0.0, 0.0, 0.0, 1.0] });
+        let mut body = encode_pos_quat(&VrpnPosQuat {
+            sensor: 0,
+            position_m: [0.0; 3],
+            quaternion_xyzw: [0.0, 0.0, 0.0, 1.0],
+        });
         body[8..16].copy_from_slice(&f64::NAN.to_be_bytes());
         assert_eq!(decode_pos_quat(&body).unwrap_err().code(), "non_finite");
-        assert_eq!(decode_description(&[0, 0, 0, 3, b'a', b'b', b'c']).unwrap_err().code(), "bad_description");
+        assert_eq!(
+            decode_description(&[0, 0, 0, 3, b'a', b'b', b'c']).unwrap_err().code(),
+            "bad_description"
+        );
         assert_eq!(VRPN_ERROR_CODES.len(), 9);
     }
 

@@ -14,6 +14,8 @@ pub mod serial_tracker;
 pub mod sim_plant;
 pub mod udp_actuators;
 pub mod udp_tracker;
+pub mod vrpn_session;
+pub mod vrpn_tracker;
 
 pub use registry::{
     ActuatorConfig, ActuatorDriver, ActuatorOpenError, TrackerConfig, TrackerDriver, TrackerOpenError,

@@ -24,11 +24,12 @@ use crate::drivers::serial_tracker::{
 };
 use crate::drivers::udp_actuators::{UdpActuators, UdpActuatorsConfig, UdpActuatorsError};
 use crate::drivers::udp_tracker::{UdpTracker, UdpTrackerConfig, UdpTrackerError, UdpTrackerStats};
+use crate::drivers::vrpn_tracker::{VrpnTracker, VrpnTrackerConfig, VrpnTrackerError, VrpnTrackerStats};
 use crate::time::schedule::Grant;
 
 /// The tracker drivers' kinds (the run file's `[tracker] kind`, besides `"none"`), in the order
 /// of [`TrackerConfig`]'s variants.
-pub const TRACKER_DRIVER_KINDS: [&str; 2] = ["serial", "udp"];
+pub const TRACKER_DRIVER_KINDS: [&str; 3] = ["serial", "udp", "vrpn"];
 
 /// The actuator drivers' kinds (the run file's `[actuators] kind`, besides a Python driver), in
 /// the order of [`ActuatorConfig`]'s variants.
@@ -44,6 +45,8 @@ pub enum TrackerConfig {
     Serial(SerialTrackerConfig),
     /// Pose datagrams on a UDP port.
     Udp(UdpTrackerConfig),
+    /// A VRPN server's tracker poses over TCP.
+    Vrpn(VrpnTrackerConfig),
 }
 
 /// Why a tracker driver could not be opened.
@@ -55,6 +58,9 @@ pub enum TrackerOpenError {
     /// The UDP tracker's.
     #[error(transparent)]
     Udp(#[from] UdpTrackerError),
+    /// The VRPN tracker's.
+    #[error(transparent)]
+    Vrpn(#[from] VrpnTrackerError),
 }
 
 impl TrackerConfig {
@@ -69,6 +75,7 @@ impl TrackerConfig {
             TrackerConfig::None => TrackerDriver::None(SlotTracker::new(LatestSample::new_shared())),
             TrackerConfig::Serial(config) => TrackerDriver::Serial(config.open()?),
             TrackerConfig::Udp(config) => TrackerDriver::Udp(config.open()?),
+            TrackerConfig::Vrpn(config) => TrackerDriver::Vrpn(config.open()?),
         })
     }
 }
@@ -93,16 +100,19 @@ pub enum TrackerProbeError {
 
 /// The kinds of [`TRACKER_DRIVER_KINDS`] that stream rigid bodies (what [`TrackerConfig::probe`]
 /// lists).
-pub const MOCAP_TRACKER_KINDS: [&str; 0] = [];
+pub const MOCAP_TRACKER_KINDS: [&str; 1] = ["vrpn"];
 
 impl TrackerConfig {
     /// Connect for `duration` and report every rigid body the tracker streams, with its rate,
     /// jitter and latency, the protocol version spoken and the set-up faults found (what
     /// `parapose tracker probe` prints). The run's body choice is not needed.
-    pub fn probe(&self, _duration: Duration) -> Result<ProbeReport, TrackerProbeError> {
+    pub fn probe(&self, duration: Duration) -> Result<ProbeReport, TrackerProbeError> {
         match self {
             TrackerConfig::None | TrackerConfig::Serial(_) | TrackerConfig::Udp(_) => {
                 Err(TrackerProbeError::NotMotionCapture { kind: self.kind() })
+            }
+            TrackerConfig::Vrpn(config) => {
+                Ok(crate::drivers::vrpn_tracker::probe(config, duration).map_err(TrackerOpenError::from)?)
             }
         }
     }
@@ -117,6 +127,8 @@ pub enum TrackerDriver {
     Serial(SerialTracker),
     /// [`TrackerConfig::Udp`].
     Udp(UdpTracker),
+    /// [`TrackerConfig::Vrpn`].
+    Vrpn(VrpnTracker),
 }
 
 impl TrackerDriver {
@@ -126,6 +138,7 @@ impl TrackerDriver {
             TrackerDriver::None(slot) => slot.clone(),
             TrackerDriver::Serial(t) => t.source(),
             TrackerDriver::Udp(t) => t.source(),
+            TrackerDriver::Vrpn(t) => t.source(),
         }
     }
 
@@ -135,6 +148,7 @@ impl TrackerDriver {
             TrackerDriver::None(_) => Grant::NotRequested,
             TrackerDriver::Serial(t) => t.set_reader_fifo_priority(priority),
             TrackerDriver::Udp(t) => t.set_reader_fifo_priority(priority),
+            TrackerDriver::Vrpn(t) => t.set_reader_fifo_priority(priority),
         }
     }
 
@@ -142,7 +156,7 @@ impl TrackerDriver {
     pub fn address(&self) -> Option<SocketAddr> {
         match self {
             TrackerDriver::Udp(t) => Some(t.local_addr()),
-            TrackerDriver::None(_) | TrackerDriver::Serial(_) => None,
+            TrackerDriver::None(_) | TrackerDriver::Serial(_) | TrackerDriver::Vrpn(_) => None,
         }
     }
 
@@ -152,6 +166,7 @@ impl TrackerDriver {
             TrackerDriver::None(_) => TrackerStats::None,
             TrackerDriver::Serial(t) => TrackerStats::Serial(t.stop()),
             TrackerDriver::Udp(t) => TrackerStats::Udp(t.stop()),
+            TrackerDriver::Vrpn(t) => TrackerStats::Vrpn(t.stop()),
         }
     }
 }
@@ -166,6 +181,8 @@ pub enum TrackerStats {
     Serial(SerialTrackerStats),
     /// [`TrackerConfig::Udp`].
     Udp(UdpTrackerStats),
+    /// [`TrackerConfig::Vrpn`].
+    Vrpn(VrpnTrackerStats),
 }
 
 impl TrackerStats {
@@ -180,6 +197,7 @@ impl TrackerStats {
             TrackerStats::None => Vec::new(),
             TrackerStats::Serial(s) => s.counters(),
             TrackerStats::Udp(s) => s.counters(),
+            TrackerStats::Vrpn(s) => s.counters(),
         }
     }
 }
@@ -262,7 +280,9 @@ mod tests {
             format: parapose_core::protocol::CtrackFormat::default(),
         };
         let udp = UdpTrackerConfig { bind: "127.0.0.1:0".into() };
-        let kinds = [TrackerConfig::Serial(serial), TrackerConfig::Udp(udp)].map(|c| c.kind());
+        let vrpn = VrpnTrackerConfig::new("127.0.0.1:3883", None, None);
+        let kinds = [TrackerConfig::Serial(serial), TrackerConfig::Udp(udp), TrackerConfig::Vrpn(vrpn)]
+            .map(|c| c.kind());
         assert_eq!(kinds, TRACKER_DRIVER_KINDS);
         assert_eq!(TrackerConfig::None.kind(), "none");
         assert!(!TRACKER_DRIVER_KINDS.contains(&"none"));
