@@ -12,6 +12,7 @@ use parapose_rt::drivers::mocap::{BodyChoice, BodySelector};
 use parapose_rt::drivers::serial_tracker::SerialTrackerConfig;
 use parapose_rt::drivers::udp_actuators::UdpActuatorsConfig;
 use parapose_rt::drivers::udp_tracker::UdpTrackerConfig;
+use parapose_rt::drivers::vrpn_tracker::VrpnTrackerConfig;
 use parapose_rt::drivers::{
     ActuatorConfig, ActuatorDriver, TrackerConfig, TrackerDriver, TrackerStats, ACTUATOR_DRIVER_KINDS,
     TRACKER_DRIVER_KINDS,
@@ -63,19 +64,39 @@ pub(crate) fn tracker_config(object: Option<&Bound<'_, PyAny>>) -> PyResult<Trac
         "udp" => TrackerConfig::Udp(UdpTrackerConfig {
             bind: f.string("bind")?.unwrap_or_else(|| "0.0.0.0:47100".into()),
         }),
+        "vrpn" => vrpn_tracker_config(&mut f)?,
         other => return Err(invalid(format!("tracker.kind: {other:?}; use {kinds}"))),
     };
     f.finish()?;
     Ok(config)
 }
 
+/// The `"vrpn"` tracker's keys: `address` (`"HOST:PORT"`), `tracker` (the URL's device, whose
+/// sensors `body_id` selects), the bodies, `stale_s`, `connect_timeout_s`, `reconnect`.
+fn vrpn_tracker_config(f: &mut Fields<'_>) -> PyResult<TrackerConfig> {
+    let address = f
+        .string("address")?
+        .ok_or_else(|| invalid("tracker.address: the VRPN server, \"HOST:PORT\" (port 3883)".into()))?;
+    let mut config = VrpnTrackerConfig::new(address, f.string("tracker")?, body_choice(f)?);
+    let mut seconds = |key: &'static str, default_ns: u64| -> PyResult<u64> {
+        match f.float(key)? {
+            None => Ok(default_ns),
+            Some(s) if s.is_finite() && s > 0.0 && s <= 600.0 => Ok((s * 1e9) as u64),
+            Some(s) => Err(invalid(format!("tracker.{key}: {s} s; give a duration in (0, 600] s"))),
+        }
+    };
+    config.stale_ns = seconds("stale_s", config.stale_ns)?;
+    config.connect_timeout_ns = seconds("connect_timeout_s", config.connect_timeout_ns)?;
+    if let Some(value) = f.item("reconnect")? {
+        config.reconnect =
+            value.extract::<bool>().map_err(|_| invalid("tracker.reconnect: expected true or false".into()))?;
+    }
+    Ok(TrackerConfig::Vrpn(config))
+}
+
 /// A motion-capture tracker's bodies: `"body"` (a name) or `"body_id"` (an id) for the platform,
 /// and optionally `"base_body"` / `"base_body_id"` for the base reference. `None` when no
 /// platform body is given (allowed only where the caller says so, e.g. a probe).
-#[expect(
-    dead_code,
-    reason = "the motion-capture tracker arms use it (natnet, vrpn, qtm: being added); remove this then"
-)]
 pub(crate) fn body_choice(f: &mut Fields<'_>) -> PyResult<Option<BodyChoice>> {
     let mut selector = |name_key: &'static str, id_key: &'static str| -> PyResult<Option<BodySelector>> {
         match (f.string(name_key)?, f.seed(id_key)?) {

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import signal
 import sys
@@ -61,6 +62,20 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     output = tracker.add_mutually_exclusive_group()
     output.add_argument("--pty", action="store_true", help="ASCII frames on a new pseudo-terminal (default)")
     output.add_argument("--udp", type=_host_port, metavar="HOST:PORT", help="pose datagrams to HOST:PORT")
+    output.add_argument(
+        "--protocol",
+        choices=("vrpn",),
+        help="a motion-capture server instead: vrpn (devices Platform, Base and Tracker0 on --port)",
+    )
+    tracker.add_argument("--port", type=int, default=3883, help="the --protocol server's port (vrpn: 3883)")
+    tracker.add_argument(
+        "--frame-transform",
+        type=finite_float,
+        nargs=6,
+        default=[0.0] * 6,
+        metavar=("X_MM", "Y_MM", "Z_MM", "A_DEG", "B_DEG", "G_DEG"),
+        help="T, the robot's base in the tracker's frame: --protocol serves Platform = T·pose, Base = T",
+    )
     tracker.add_argument("--rate", type=finite_float, default=29.0, metavar="HZ", help="samples/s (29)")
     tracker.add_argument("--latency-ms", type=finite_float, default=35.0, metavar="MS", help="latency (35)")
     tracker.add_argument(
@@ -110,7 +125,10 @@ def run_tracker(args: argparse.Namespace) -> Report:
         raise UsageError("--duration must be > 0 (see 'parapose emulate tracker --help')")
     config = TrackerEmulatorConfig(
         source_port=args.source_port,
-        output="udp" if args.udp else "pty",
+        output=args.protocol or ("udp" if args.udp else "pty"),
+        server_port=args.port,
+        frame_transform=tuple(v * 1e-3 for v in args.frame_transform[:3])
+        + tuple(math.radians(v) for v in args.frame_transform[3:]),
         udp_target=args.udp,
         rate_hz=args.rate,
         latency_s=args.latency_ms * 1e-3,
@@ -133,6 +151,8 @@ def run_tracker(args: argparse.Namespace) -> Report:
     try:
         with TrackerEmulator(config, record_truth=args.record_truth) as emulator:
             where = f"pty {emulator.device}" if emulator.device else f"udp {args.udp[0]}:{args.udp[1]}"
+            if emulator.vrpn is not None:
+                where = "vrpn {}:{}".format(*emulator.vrpn.address)
             host, port = emulator.source_address
             print(
                 where,

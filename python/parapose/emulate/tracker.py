@@ -31,10 +31,11 @@ import numpy as np
 from ..errors import InvalidInputError
 from ..protocol import CtrackEncoder, PoseDatagram, ProtocolError
 from .truth import TruthRecorder
+from .vrpn import VrpnServer
 
 __all__ = ["TrackerEmulator", "TrackerEmulatorConfig", "TrackerEmulatorStats"]
 
-Output = Literal["pty", "udp"]
+Output = Literal["pty", "udp", "vrpn"]
 
 
 @dataclass(frozen=True)
@@ -46,8 +47,10 @@ class TrackerEmulatorConfig:
     source_port : int
         UDP port on ``host`` where the true pose arrives (0: any free port, see
         :attr:`TrackerEmulator.source_address`).
-    output : {"pty", "udp"}
-        ASCII frames on a new pseudo-terminal, or pose datagrams to ``udp_target``.
+    output : {"pty", "udp", "vrpn"}
+        ASCII frames on a new pseudo-terminal, pose datagrams to ``udp_target``, or a VRPN server on
+        ``host:server_port`` (:class:`~parapose.emulate.vrpn.VrpnServer`; a dropout is a body not
+        updated, VRPN having no tracking flag).
     udp_target : (str, int), optional
         Where the pose datagrams go (``output = "udp"``).
     rate_hz : float
@@ -63,7 +66,12 @@ class TrackerEmulatorConfig:
     angle_unit : {"rad", "deg"}
         Angle unit of the ASCII frame's fields.
     host : str
-        Address the side channel binds to.
+        Address the side channel (and a protocol server) binds to.
+    server_port : int
+        TCP (and UDP) port of the protocol server (``"vrpn"``: 3883; 0: any free port).
+    frame_transform : tuple of 6 floats
+        ``T``, the robot's base in the tracker's frame, ``(x, y, z, α, β, γ)`` m and rad: a protocol
+        server serves ``Platform = T·pose`` and ``Base = T``.
     """
 
     source_port: int = 0
@@ -77,13 +85,15 @@ class TrackerEmulatorConfig:
     seed: int = 0
     angle_unit: Literal["rad", "deg"] = "rad"
     host: str = "127.0.0.1"
+    server_port: int = 3883
+    frame_transform: tuple[float, ...] = (0.0,) * 6
 
     def __post_init__(self) -> None:
         def require(ok: bool, message: str) -> None:
             if not ok:
                 raise InvalidInputError(f"tracker emulator: {message}")
 
-        require(self.output in ("pty", "udp"), f"output {self.output!r}: use 'pty' or 'udp'")
+        require(self.output in ("pty", "udp", "vrpn"), f"output {self.output!r}: use 'pty', 'udp' or 'vrpn'")
         require(
             self.output != "udp" or self.udp_target is not None,
             "output 'udp' needs a target HOST:PORT (--udp)",
@@ -177,6 +187,8 @@ class TrackerEmulator:
         self._source.setblocking(False)
         self._pty: tuple[int, int] | None = None
         self._udp: socket.socket | None = None
+        self.vrpn: VrpnServer | None = None
+        """The VRPN server (``output = "vrpn"``)."""
         self.device: str | None = None
         """The pseudo-terminal's path for the runtime (``output = "pty"``)."""
         if config.output == "pty":
@@ -185,6 +197,14 @@ class TrackerEmulator:
             os.set_blocking(master, False)
             self._pty = (master, slave)
             self.device = os.ttyname(slave)
+        elif config.output == "vrpn":
+            try:
+                self.vrpn = VrpnServer(
+                    config.host, config.server_port, frame_transform=config.frame_transform
+                )
+            except InvalidInputError:
+                self.close()
+                raise
         else:
             self._udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             self._udp.setblocking(False)
@@ -209,6 +229,8 @@ class TrackerEmulator:
         self._source.close()
         if self._udp is not None:
             self._udp.close()
+        if self.vrpn is not None:
+            self.vrpn.close()
         if self._pty is not None:
             for fd in self._pty:
                 os.close(fd)
@@ -251,6 +273,8 @@ class TrackerEmulator:
             elif self._udp is not None and self.config.udp_target is not None:
                 datagram = PoseDatagram(self._sequence, sample.capture_ns, sample.pose)
                 self._udp.sendto(datagram.encode(), self.config.udp_target)
+            elif self.vrpn is not None:
+                self.vrpn.send(sample.capture_ns, sample.pose)
             self._sequence += 1
             self.stats.emitted += 1
         except (OSError, ProtocolError):
@@ -260,6 +284,8 @@ class TrackerEmulator:
         """Take the true poses that arrived, capture and emit what is due; the seconds until the next
         event (a capture or an emission)."""
         self._receive()
+        if self.vrpn is not None:
+            self.vrpn.poll()
         now_ns = self._clock_ns()
         self._capture(now_ns)
         while self._pending and self._pending[0].due_ns <= now_ns:

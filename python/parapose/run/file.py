@@ -58,6 +58,7 @@ from ..sim.scenario import (
     read_trajectory,
 )
 from ..sim.trajectory import Trajectory, thesis_trajectory
+from .tracker_keys import mocap_settings
 
 __all__ = [
     "BAUD_RATES",
@@ -212,7 +213,7 @@ def _tracker(table: Table) -> tuple[DriverSpec, float, float]:
     kind = table.text("kind", fix=f"give {listed}", choices=kinds)
     latency = table.number("latency_ms", MS, 35.0e-3, within=LATENCY_S)
     rate = table.number("rate_hz", HZ, 29.0, within=TRACKER_RATE_HZ)
-    settings: dict[str, Any] = {}
+    settings: dict[str, Any] = mocap_settings(table, kind)
     if kind == "serial":
         settings["device"] = table.text("device", fix='give the port, e.g. device = "/dev/ttyUSB0"')
         if not settings["device"].strip():
