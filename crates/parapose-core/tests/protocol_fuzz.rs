@@ -88,3 +88,15 @@ fn every_datagram_decoder_refuses_the_others_datagrams() {
     let report = fuzz("envelope");
     assert_reached(&report, &ENVELOPE_REASONS);
 }
+
+#[test]
+fn vrpn_stream_decoders_agree_with_the_format_rules_on_fuzzed_streams() {
+    let report = fuzz("vrpn_stream");
+    // Every refusal a VRPN peer's bytes can get (buffer_too_small is the encoders' only).
+    let reasons: Vec<&str> = parapose_core::protocol::VRPN_ERROR_CODES
+        .iter()
+        .copied()
+        .filter(|code| *code != "buffer_too_small")
+        .collect();
+    assert_reached(&report, &reasons);
+}

@@ -22,6 +22,7 @@ pub mod ctrack_oracle;
 pub mod ctrack;
 pub mod datagram;
 pub mod mutate;
+pub mod vrpn;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::{Duration, Instant};
@@ -49,6 +50,8 @@ pub struct Tally {
     pub refused: [u64; PROTOCOL_ERROR_CODES.len()],
     /// Heap allocations made inside the decoders.
     pub allocations: u64,
+    /// Refusals of the decoders with their own error enum (VRPN's), by code.
+    pub refused_codes: std::collections::BTreeMap<&'static str, u64>,
 }
 
 impl Tally {
@@ -61,9 +64,15 @@ impl Tally {
         self.refused[index.expect("every ProtocolError code is in PROTOCOL_ERROR_CODES")] += 1;
     }
 
-    /// `(code, count)` of every reason seen, in the table's order.
+    /// Counts one refusal of a decoder with its own error enum, under its code.
+    pub fn refuse_code(&mut self, code: &'static str) {
+        *self.refused_codes.entry(code).or_default() += 1;
+    }
+
+    /// `(code, count)` of every reason seen, in the table's order (then the other codes').
     pub fn reasons(&self) -> impl Iterator<Item = (&'static str, u64)> + '_ {
-        PROTOCOL_ERROR_CODES.iter().zip(self.refused).filter(|(_, count)| *count > 0).map(|(c, n)| (*c, n))
+        let table = PROTOCOL_ERROR_CODES.iter().zip(self.refused).filter(|(_, count)| *count > 0);
+        table.map(|(c, n)| (*c, n)).chain(self.refused_codes.iter().map(|(c, n)| (*c, *n)))
     }
 }
 
@@ -85,6 +94,7 @@ pub fn targets() -> Vec<Box<dyn FuzzTarget>> {
         Box::new(datagram::DatagramTarget::<ActuatorCommand>::default()),
         Box::new(datagram::DatagramTarget::<ActuatorState>::default()),
         Box::new(datagram::EnvelopeTarget::default()),
+        Box::new(vrpn::VrpnTarget::default()),
     ]
 }
 
