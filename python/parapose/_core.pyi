@@ -728,11 +728,20 @@ ACTUATOR_DRIVER_KINDS: list[str]  # its actuator kinds (run file [actuators] kin
 class TrackerConfig(TypedDict, total=False):
     """`tracker=`: the pose tracker's driver (None = angle-only)."""
 
-    kind: Required[Literal["serial", "udp"]]
+    kind: Required[Literal["serial", "udp", "vrpn"]]
     device: str  # serial (required): the device path
     baud: int  # serial: bit/s (115200)
     angle_unit: Literal["rad", "deg"]  # serial: the frames' angle unit ("rad")
     bind: str  # udp: "HOST:PORT" ("0.0.0.0:47100")
+    address: str  # vrpn (required): the server, "HOST:PORT"
+    tracker: str  # vrpn: the device whose sensors body_id selects (the URL's NAME@)
+    body: str  # motion capture: the platform body by name (vrpn: a device, its sensor 0)
+    body_id: int  # motion capture: the platform body by id (vrpn: a sensor of `tracker`)
+    base_body: str  # motion capture: the base reference by name (the pose is relative to it)
+    base_body_id: int  # motion capture: the base reference by id
+    stale_s: float  # vrpn: a base reference older than this is untracked, s (0.1)
+    connect_timeout_s: float  # vrpn: to connect and see the platform's first pose, s (2)
+    reconnect: bool  # vrpn: connect again after the connection ends (True)
 
 @type_check_only
 class UdpActuatorsConfig(TypedDict, total=False):
@@ -860,7 +869,7 @@ class LogSummary(TypedDict):
 class TrackerReport(TypedDict, total=False):
     """The tracker driver's counts (the keys of its kind)."""
 
-    kind: Required[Literal["none", "serial", "udp"]]
+    kind: Required[Literal["none", "serial", "udp", "vrpn"]]
     reader_sched_fifo: Required[str]  # what SCHED_FIFO request the reader thread got
     bytes: int  # serial
     published: int  # serial, udp: samples handed to the loop
@@ -873,6 +882,16 @@ class TrackerReport(TypedDict, total=False):
     lost_status: int  # udp: datagrams with status "lost"
     refused: int  # udp: datagrams refused by the decoder
     sequence_gaps: int  # udp
+    platform_missing: int  # vrpn (motion capture): frames without the platform body
+    platform_untracked: int  # motion capture: frames where the platform was not tracked
+    base_missing: int  # motion capture: frames without the base reference
+    base_untracked: int  # motion capture: frames with the base reference untracked (vrpn: stale)
+    bad_pose: int  # motion capture: non-finite or non-unit-quaternion poses
+    implausible: int  # motion capture: poses outside the plausibility bounds
+    overflowed_bodies: int  # motion capture: bodies past a frame's capacity
+    messages: int  # vrpn: messages read
+    connections: int  # vrpn: connections made (1 + reconnections)
+    disconnects: int  # vrpn: connections that ended
 
 @type_check_only
 class ActuatorsReport(TypedDict, total=False):

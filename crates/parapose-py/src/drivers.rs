@@ -88,8 +88,9 @@ fn vrpn_tracker_config(f: &mut Fields<'_>) -> PyResult<TrackerConfig> {
     config.stale_ns = seconds("stale_s", config.stale_ns)?;
     config.connect_timeout_ns = seconds("connect_timeout_s", config.connect_timeout_ns)?;
     if let Some(value) = f.item("reconnect")? {
-        config.reconnect =
-            value.extract::<bool>().map_err(|_| invalid("tracker.reconnect: expected true or false".into()))?;
+        config.reconnect = value
+            .extract::<bool>()
+            .map_err(|_| invalid("tracker.reconnect: expected true or false".into()))?;
     }
     Ok(TrackerConfig::Vrpn(config))
 }

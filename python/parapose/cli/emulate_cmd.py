@@ -150,9 +150,10 @@ def run_tracker(args: argparse.Namespace) -> Report:
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)}
     try:
         with TrackerEmulator(config, record_truth=args.record_truth) as emulator:
-            where = f"pty {emulator.device}" if emulator.device else f"udp {args.udp[0]}:{args.udp[1]}"
             if emulator.vrpn is not None:
                 where = "vrpn {}:{}".format(*emulator.vrpn.address)
+            else:
+                where = f"pty {emulator.device}" if emulator.device else f"udp {args.udp[0]}:{args.udp[1]}"
             host, port = emulator.source_address
             print(
                 where,

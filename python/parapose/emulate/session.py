@@ -10,6 +10,7 @@ through real I/O: the actuator UDP protocol to the robot, and the tracker's seri
 
 from __future__ import annotations
 
+import math
 import os
 import selectors
 import signal
@@ -47,8 +48,9 @@ class SessionSettings:
         The robot emulator's scenario (its plant; default ``thesis-experiment``: the as-built robot).
     robot_seed : int or None
         Replaces the scenario's actuator seed.
-    tracker : {"pty", "udp"}
-        ASCII frames on a pseudo-terminal, or pose datagrams over UDP.
+    tracker : {"pty", "udp", "vrpn"}
+        ASCII frames on a pseudo-terminal, pose datagrams over UDP, or a VRPN server (its devices
+        ``Platform`` and ``Base``; the runtime reads the platform relative to the base).
     tracker_rate_hz, tracker_latency_s, noise_position_m, noise_angle_rad, dropout, tracker_seed
         The tracker emulator's settings; the defaults are
         :class:`~parapose.emulate.tracker.TrackerEmulatorConfig`'s (thesis: 29 Hz, 35 ms, 0.03 mm,
@@ -60,11 +62,14 @@ class SessionSettings:
     realtime : bool
         Ask for SCHED_FIFO for both emulators (and locked memory for the robot emulator's loop); a
         refusal is not fatal.
+    frame_transform : tuple of 6 floats
+        ``T`` of a motion-capture tracker (``"vrpn"``): the robot's base in the tracker's frame,
+        ``(x, y, z, α, β, γ)`` m and rad.
     """
 
     scenario: str = "thesis-experiment"
     robot_seed: int | None = None
-    tracker: Literal["pty", "udp"] = "pty"
+    tracker: Literal["pty", "udp", "vrpn"] = "pty"
     tracker_rate_hz: float = TrackerEmulatorConfig.rate_hz
     tracker_latency_s: float = TrackerEmulatorConfig.latency_s
     noise_position_m: float = TrackerEmulatorConfig.position_sigma_m
@@ -74,6 +79,7 @@ class SessionSettings:
     watchdog_s: float = 0.1
     record_truth: str | os.PathLike[str] | None = None
     realtime: bool = True
+    frame_transform: tuple[float, ...] = (0.0,) * 6
 
 
 def _free_udp_port() -> int:
@@ -165,6 +171,8 @@ class EmulatorSession:
         The tracker's pseudo-terminal (``tracker="pty"``).
     tracker_port : int or None
         The UDP port the tracker sends pose datagrams to (``tracker="udp"``), on 127.0.0.1.
+    tracker_server : str or None
+        ``HOST:PORT`` of the tracker's VRPN server (``tracker="vrpn"``).
     """
 
     def __init__(self, settings: SessionSettings | None = None) -> None:
@@ -190,6 +198,10 @@ class EmulatorSession:
         if s.tracker == "udp":
             self.tracker_port = _free_udp_port()
             tracker_args += ["--udp", f"127.0.0.1:{self.tracker_port}"]
+        if s.tracker == "vrpn":
+            t = s.frame_transform
+            transform = [*(repr(v * 1e3) for v in t[:3]), *(repr(math.degrees(v)) for v in t[3:])]
+            tracker_args += ["--protocol", "vrpn", "--port", "0", "--frame-transform", *transform]
         if s.record_truth is not None:
             tracker_args += ["--record-truth", os.fspath(s.record_truth)]
         if s.realtime:
@@ -197,6 +209,7 @@ class EmulatorSession:
         self._tracker = _Process("tracker", tracker_args, ["source", s.tracker])
         source = self._tracker.values["source"]
         self.tracker_device = self._tracker.values.get("pty")
+        self.tracker_server = self._tracker.values.get("vrpn")
         robot_args = [
             "emulate",
             "robot",
@@ -224,6 +237,8 @@ class EmulatorSession:
         """The runtime's tracker settings for this session's tracker."""
         if self.tracker_device is not None:
             return {"kind": "serial", "device": self.tracker_device}
+        if self.tracker_server is not None:
+            return {"kind": "vrpn", "address": self.tracker_server, "body": "Platform", "base_body": "Base"}
         return {"kind": "udp", "bind": f"127.0.0.1:{self.tracker_port}"}
 
     def actuators_driver(self) -> dict[str, Any]:

@@ -26,17 +26,19 @@ def run_on_emulators(
     out_dir: str | os.PathLike[str],
     *,
     scenario: str = "thesis-experiment",
-    tracker: Literal["pty", "udp"] = "pty",
+    tracker: Literal["pty", "udp", "vrpn"] = "pty",
     robot_seed: int | None = None,
     tracker_seed: int = 0,
     on_status: StatusCallback | None = None,
     figures: bool = True,
+    frame_transform: tuple[float, ...] = (0.0,) * 6,
 ) -> RunResult:
     """Run ``run`` on fresh emulators (its ``[tracker]`` and ``[actuators]`` replaced by theirs).
 
     The tracker emulator has the run file's rate and latency and the thesis's C-Track noise (σ 0.03 mm,
     0.05 mrad); the robot emulator is ``scenario``'s plant at rest at its home pose. The results are
     written once both processes have ended, with the metrics against the true pose (``truth.csv``).
+    ``frame_transform``: a motion-capture tracker's ``T`` (``SessionSettings.frame_transform``).
     """
     out = os.fspath(out_dir)
     os.makedirs(out, exist_ok=True)
@@ -50,6 +52,7 @@ def run_on_emulators(
         tracker_seed=tracker_seed,
         record_truth=truth_path,
         realtime=run.realtime,
+        frame_transform=frame_transform,
     )
     with EmulatorSession(settings) as session:
         settings_of = session.tracker_driver()

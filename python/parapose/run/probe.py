@@ -156,6 +156,19 @@ def parse_tracker_url(url: str) -> dict[str, Any]:
         raise InvalidInputError(f"{url!r}: {error}", code="bad_url") from error
 
 
+def _vrpn_url(parts: SplitResult) -> dict[str, Any]:
+    """``vrpn://[DEVICE@]HOST[:PORT]`` (port 3883): the device names the sensors ``body_id`` selects."""
+    if not parts.hostname:
+        raise ValueError("no host; write vrpn://Tracker0@HOST[:PORT]")
+    settings: dict[str, Any] = {"kind": "vrpn", "address": f"{parts.hostname}:{parts.port or 3883}"}
+    if parts.username:
+        settings["tracker"] = parts.username
+    return settings
+
+
+URL_READERS["vrpn"] = _vrpn_url
+
+
 def _general_diagnoses(report: TrackerProbe) -> list[str]:
     """The faults any motion-capture tracker can have, from the statistics."""
     found: list[str] = []
