@@ -124,6 +124,13 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         metavar="S",
         help="length of each real-time run of the thesis-experiment trajectory, s (default 20)",
     )
+    parser.add_argument(
+        "--tracker",
+        choices=("serial", "vrpn"),
+        default="serial",
+        help="the tracker emulator's protocol in the robot part: the C-Track's serial frames (default) or a "
+        "VRPN server (the same 29 Hz, 35 ms tracker model)",
+    )
     parser.set_defaults(run=run_demo)
 
 
@@ -360,12 +367,18 @@ def _axis_values(metrics: dict[str, dict[str, float]] | None, metric: str) -> li
     return [metrics[axis][metric] for axis in ("x", "y", "z")]
 
 
-def _robot(out: Path, duration_s: float) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
+def _robot(
+    out: Path, duration_s: float, tracker: str = "serial"
+) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
     """The thesis's experiment on the emulators: JSON, text blocks, files, failure."""
     import sys
 
     results = compare_on_emulators(
-        out, DEMO_CONTROLLERS, duration_s=duration_s, progress=lambda line: print(line, file=sys.stderr)
+        out,
+        DEMO_CONTROLLERS,
+        duration_s=duration_s,
+        progress=lambda line: print(line, file=sys.stderr),
+        tracker="vrpn" if tracker == "vrpn" else "pty",
     )
     scenario = Scenario.preset(_EXPERIMENT)
     measured = [r for r in scenario.references if r.against == "measured"]
@@ -431,7 +444,7 @@ def run_demo(args: argparse.Namespace) -> Report:
         files += twin_files
         failures += [failure] if failure else []
     if args.only in (None, "robot"):
-        robot, robot_text, robot_files, failure = _robot(out / "experiment", args.duration)
+        robot, robot_text, robot_files, failure = _robot(out / "experiment", args.duration, args.tracker)
         data["experiment"] = robot
         text += robot_text
         files += robot_files
