@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import threading
 import time
 from pathlib import Path
@@ -127,8 +126,7 @@ def main() -> None:
     parser.add_argument("--rate", type=float, default=120.0, help="tracker rate of the latency runs, Hz")
     parser.add_argument("--json", type=Path, help="write the figures here")
     args = parser.parse_args()
-    print_machine()
-    print(f"load average {os.getloadavg()[0]:.1f}")
+    info = print_machine("parapose VRPN tracker driver benchmark", args.quick)
     duration_s = 3.0 if args.quick else 10.0
     with TemporaryDirectory() as tmp:
         trackers: tuple[Literal["pty", "vrpn"], ...] = ("pty", "vrpn")
@@ -152,7 +150,9 @@ def main() -> None:
         )
     if args.json:
         args.json.write_text(
-            json.dumps({"latency": latency, "added_median_us": added, "rates": rates}, indent=1)
+            json.dumps(
+                {"machine": info, "latency": latency, "added_median_us": added, "rates": rates}, indent=1
+            )
         )
 
 

@@ -109,7 +109,7 @@ def test_parapose_probes_the_emulator_devices_sensors_and_rate() -> None:
         host, port = streaming.server.address
         report = probe_tracker(f"vrpn://Tracker0@{host}:{port}", 1.0)
     assert report.protocol == "vrpn" and report.version == "07.35"
-    by_name = {b.name: b for b in report.bodies}
+    by_name = {str(b.name): b for b in report.bodies}
     assert sorted(by_name) == ["Base", "Platform", "Tracker0 sensor 1", "Tracker0 sensor 2"], by_name
     platform = by_name["Platform"]
     # The streaming thread aims at 200 Hz; a loaded machine sleeps longer.

@@ -41,7 +41,7 @@ pub use mocap::{MocapBody, MocapError, MocapFrame, UpAxis, MOCAP_MAX_BODIES, QUA
 pub use pose_datagram::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN, POSE_DATAGRAM_MAGIC};
 pub use vrpn::{
     check_cookie, check_time, decode_description, decode_pos_quat, encode_cookie, encode_description,
-    encode_message, encode_pos_quat, padded_len, split_message, VrpnError, VrpnHeader, VrpnNames,
+    encode_message, encode_pos_quat, padded_len, split_message, VrpnError, VrpnFramed, VrpnHeader, VrpnNames,
     VrpnPosQuat, VrpnVersion, VRPN_ALIGN, VRPN_COOKIE_LEN, VRPN_DEFAULT_PORT, VRPN_DISCONNECT_MESSAGE,
     VRPN_ERROR_CODES, VRPN_HEADER_LEN, VRPN_LOG_DESCRIPTION, VRPN_MAGIC, VRPN_MAJOR_VERSION,
     VRPN_MAX_BODY_LEN, VRPN_MAX_NAME_LEN, VRPN_MAX_SENDERS, VRPN_POS_QUAT_LEN, VRPN_POS_QUAT_TYPE,

@@ -184,10 +184,13 @@ pub const fn padded_len(len: usize) -> usize {
     len.div_ceil(VRPN_ALIGN) * VRPN_ALIGN
 }
 
+/// A message taken off a stream: its header, its body (without padding), and the bytes it took.
+pub type VrpnFramed<'a> = (VrpnHeader, &'a [u8], usize);
+
 /// The first message of `bytes` (a TCP stream's bytes received so far): `Ok(None)` while it is
 /// incomplete, else its header, its body and the bytes it took (header, body, padding). A
 /// refusal means the stream cannot be framed any further (the connection must be dropped).
-pub fn split_message(bytes: &[u8]) -> Result<Option<(VrpnHeader, &[u8], usize)>, VrpnError> {
+pub fn split_message(bytes: &[u8]) -> Result<Option<VrpnFramed<'_>>, VrpnError> {
     if bytes.len() < VRPN_HEADER_LEN {
         return Ok(None);
     }
@@ -379,7 +382,8 @@ impl VrpnNames {
                 slot.bytes[..name.len()].copy_from_slice(name);
             }
             VRPN_TYPE_DESCRIPTION => {
-                if decode_description(body)? == VRPN_POS_QUAT_TYPE {
+                let pos_quat = decode_description(body)? == VRPN_POS_QUAT_TYPE;
+                if pos_quat {
                     self.pos_quat_type = Some(header.sender);
                 }
             }
