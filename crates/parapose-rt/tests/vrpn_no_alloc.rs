@@ -68,6 +68,15 @@ fn reading_and_publishing_poses_allocates_nothing() {
         std::thread::sleep(Duration::from_millis(1));
     }
     let after = counting_allocator::allocations();
+    // A figure, not a check: the reader's throughput over loopback (read, frame, decode, publish).
+    let elapsed = start.elapsed();
+    eprintln!(
+        "{} messages in {:.1} ms: {:.2} us per message, {:.0} platform poses/s",
+        3 * POSES,
+        elapsed.as_secs_f64() * 1e3,
+        elapsed.as_secs_f64() * 1e6 / (3 * POSES) as f64,
+        POSES as f64 / elapsed.as_secs_f64()
+    );
     let stats = tracker.stop();
     let _ = server.join();
     assert_eq!(stats.mocap.published, 1 + POSES, "{stats:?}");
