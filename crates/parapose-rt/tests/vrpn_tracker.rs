@@ -206,3 +206,16 @@ fn the_probe_lists_each_device_and_sensor_with_its_rate() {
     assert!(text.contains("vrpn://Tracker0@HOST and body_id = N"), "{text}");
     assert!(text.contains("wall clock"), "the 1970 timestamps are far from this clock: {text}");
 }
+
+#[test]
+fn a_base_reference_that_never_comes_is_an_error_before_motion() {
+    let server = Server::start(&["Platform", "Base"]);
+    let config = config(&server, None, name("Platform"), Some(name("Base")));
+    let opener = std::thread::spawn(move || config.open());
+    for _ in 0..20 {
+        server.send(pose(0, 0, [0.0, 0.0, 1.0], 0.0, 1));
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let text = opener.join().unwrap().unwrap_err().to_string();
+    assert!(text.contains("no pose of \"Base\" sensor 0") && text.contains("sensors seen: none"), "{text}");
+}

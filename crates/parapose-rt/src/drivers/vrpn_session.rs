@@ -76,6 +76,14 @@ pub enum VrpnTrackerError {
         /// The sensors of the device that did send, or `"none"`.
         seen: String,
     },
+    /// Both bodies' poses arrive, but none made a sample.
+    #[error("the VRPN server at {address} sends the bodies' poses but none was usable within {waited_s} s: non-finite, not a unit quaternion, outside the plausibility bounds, or the base reference older than stale_ms (`parapose tracker probe` shows the poses)")]
+    Unusable {
+        /// The server.
+        address: String,
+        /// How long it waited, s.
+        waited_s: f64,
+    },
     /// The connection ended during set-up.
     #[error("the VRPN server at {address} closed the connection during set-up ({reason})")]
     Closed {
@@ -125,8 +133,9 @@ fn quoted_devices(assembler: &Assembler) -> String {
     }
 }
 
-/// Read until `done(sink)` (the platform's first frame) or `timeout`; the error says what is
-/// missing: the device (with the devices the server serves) or the body's pose.
+/// Read until `done(sink)` (the first published sample) or `timeout`; the error says what is
+/// missing: a device (with the devices the server serves), a body's pose (with the sensors of its
+/// device seen), or a usable pose.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn handshake_until<S: FrameSink>(
     config: &VrpnTrackerConfig,
@@ -162,20 +171,22 @@ pub(crate) fn handshake_until<S: FrameSink>(
             });
         }
     }
-    let id = assembler.names.sender_id(platform.0.as_bytes());
-    let sensors: Vec<String> = assembler
-        .seen()
-        .iter()
-        .filter(|(s, _)| Some(*s) == id)
-        .map(|(_, sensor)| sensor.to_string())
-        .collect();
-    Err(VrpnTrackerError::NoPose {
-        address: config.address.clone(),
-        device: platform.0.clone(),
-        sensor: platform.1,
-        waited_s: timeout.as_secs_f64(),
-        seen: if sensors.is_empty() { "none".into() } else { sensors.join(", ") },
-    })
+    for (device, sensor) in [Some(platform), base.as_ref()].into_iter().flatten() {
+        let id = assembler.names.sender_id(device.as_bytes());
+        if assembler.seen().contains(&(id.unwrap_or(i32::MIN), *sensor)) {
+            continue;
+        }
+        let sensors: Vec<String> =
+            assembler.seen().iter().filter(|(s, _)| Some(*s) == id).map(|(_, n)| n.to_string()).collect();
+        return Err(VrpnTrackerError::NoPose {
+            address: config.address.clone(),
+            device: device.clone(),
+            sensor: *sensor,
+            waited_s: timeout.as_secs_f64(),
+            seen: if sensors.is_empty() { "none".into() } else { sensors.join(", ") },
+        });
+    }
+    Err(VrpnTrackerError::Unusable { address: config.address.clone(), waited_s: timeout.as_secs_f64() })
 }
 
 /// The name the probe gives a `(device, sensor)` pair: the device's, with the sensor when not 0.

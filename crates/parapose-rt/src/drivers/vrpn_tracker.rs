@@ -64,8 +64,8 @@ pub struct VrpnTrackerConfig {
     pub bodies: Option<BodyChoice>,
     /// A base reference body older than this is untracked in the platform's frame, ns.
     pub stale_ns: u64,
-    /// How long `open` waits for the connection, the server's descriptions and the platform's
-    /// first pose, ns.
+    /// How long `open` waits for the connection, the server's descriptions and the first usable
+    /// pose (the platform's, with the base reference's when one is chosen), ns.
     pub connect_timeout_ns: u64,
     /// Connect again after the connection ends (a restarted server).
     pub reconnect: bool,
@@ -392,7 +392,7 @@ impl VrpnTracker {
             &mut publisher,
             &counts,
             timeout,
-            |_| handle.stats().frames > 0,
+            |_| handle.stats().published > 0,
         )?;
         let peer = config.socket_addr()?;
         let thread = {
