@@ -15,6 +15,7 @@ pub mod sim_plant;
 pub mod udp_actuators;
 pub mod udp_tracker;
 pub mod vrpn_session;
+pub mod vrpn_stream;
 pub mod vrpn_tracker;
 
 pub use registry::{

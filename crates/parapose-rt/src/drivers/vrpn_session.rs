@@ -1,19 +1,20 @@
-//! The VRPN tracker's connection set-up (connect, the cookie exchange, waiting for the server's
+//! The VRPN tracker's settings ([`VrpnTrackerConfig`]), its connection set-up (connect, the cookie exchange, waiting for the server's
 //! descriptions and the platform's first pose), its errors, and `parapose tracker probe`'s VRPN
 //! arm ([`probe`]). The reading itself is in [`vrpn_tracker`](crate::drivers::vrpn_tracker).
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
-use std::net::TcpStream;
+use std::io::{Read, Write};
+use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use parapose_core::protocol::{ProtocolError, VrpnError, VrpnVersion, VRPN_MAJOR_VERSION};
-
-use crate::drivers::mocap::{BodyNames, FrameSink, ProbeRecorder, ProbeReport};
-use crate::drivers::vrpn_tracker::{
-    read_cookie, send_cookie, Assembler, ConnectionCounts, Inbox, Selection, VrpnTrackerConfig, STOP_POLL,
+use parapose_core::protocol::{
+    check_cookie, encode_cookie, ProtocolError, VrpnError, VrpnVersion, VRPN_COOKIE_LEN, VRPN_MAJOR_VERSION,
 };
+
+use crate::drivers::mocap::{BodyChoice, BodyNames, BodySelector, FrameSink, ProbeRecorder, ProbeReport};
+use crate::drivers::vrpn_stream::{Assembler, ConnectionCounts, Inbox, Selection, STOP_POLL};
 
 /// Why a [`VrpnTracker`](crate::drivers::vrpn_tracker::VrpnTracker) could not start (or a probe
 /// could not connect).
@@ -291,4 +292,69 @@ fn diagnose(
         }
     }
     found
+}
+
+/// The VRPN tracker's settings: the registry's `TrackerConfig::Vrpn`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct VrpnTrackerConfig {
+    /// The server, `"HOST:PORT"` (VRPN's port is 3883).
+    pub address: String,
+    /// The device the URL names (`Tracker0` of `Tracker0@host`), whose sensors `body_id` selects.
+    pub tracker: Option<String>,
+    /// The platform (and base reference) body; `None` only for a probe.
+    pub bodies: Option<BodyChoice>,
+    /// A base reference body older than this is untracked in the platform's frame, ns.
+    pub stale_ns: u64,
+    /// How long `open` waits for the connection, the server's descriptions and the first usable
+    /// pose (the platform's, with the base reference's when one is chosen), ns.
+    pub connect_timeout_ns: u64,
+    /// Connect again after the connection ends (a restarted server).
+    pub reconnect: bool,
+}
+
+impl VrpnTrackerConfig {
+    /// The defaults for a server at `address`: 100 ms stale threshold, 2 s to connect, reconnect.
+    pub fn new(address: impl Into<String>, tracker: Option<String>, bodies: Option<BodyChoice>) -> Self {
+        VrpnTrackerConfig {
+            address: address.into(),
+            tracker,
+            bodies,
+            stale_ns: 100_000_000,
+            connect_timeout_ns: 2_000_000_000,
+            reconnect: true,
+        }
+    }
+
+    /// The server's socket address.
+    pub(crate) fn socket_addr(&self) -> Result<SocketAddr, VrpnTrackerError> {
+        let resolve = |reason: String| VrpnTrackerError::Resolve { address: self.address.clone(), reason };
+        self.address
+            .to_socket_addrs()
+            .map_err(|e| resolve(e.to_string()))?
+            .next()
+            .ok_or_else(|| resolve("no address".into()))
+    }
+
+    /// The `(device, sensor)` of a body selector.
+    pub(crate) fn wanted(&self, selector: &BodySelector) -> Result<(String, i32), VrpnTrackerError> {
+        match selector {
+            BodySelector::Name(name) => Ok((name.clone(), 0)),
+            BodySelector::Id(sensor) => match &self.tracker {
+                Some(device) => Ok((device.clone(), *sensor)),
+                None => Err(VrpnTrackerError::NoDeviceForSensor { sensor: *sensor }),
+            },
+        }
+    }
+}
+
+/// This side's cookie, written on a new connection.
+pub(crate) fn send_cookie(stream: &mut TcpStream) -> std::io::Result<()> {
+    stream.write_all(&encode_cookie())
+}
+
+/// The peer's cookie, read within the stream's read timeout.
+pub(crate) fn read_cookie(stream: &mut TcpStream) -> Result<VrpnVersion, VrpnTrackerError> {
+    let mut cookie = [0u8; VRPN_COOKIE_LEN];
+    stream.read_exact(&mut cookie).map_err(VrpnTrackerError::NoCookie)?;
+    check_cookie(&cookie).map_err(VrpnTrackerError::Cookie)
 }
