@@ -15,14 +15,14 @@ from parapose.emulate.natnet import NatNetServer
 @contextmanager
 def serving(
     pose: Sequence[float],
-    frame_pose: Sequence[float],
+    frame_transform: Sequence[float],
     version: tuple[int, int] = (4, 1),
     untracked_every: int = 0,
     period_s: float = 0.004,
 ) -> Iterator[NatNetServer]:
     """A server of ``version`` streaming the platform at ``pose`` every ``period_s``, untracked one
     frame in ``untracked_every`` (0: never), until the block ends."""
-    server = NatNetServer(command_port=0, version=version, frame_pose=frame_pose)
+    server = NatNetServer(command_port=0, version=version, frame_transform=frame_transform)
     stop = threading.Event()
     platform = np.asarray(pose, dtype=float)
 

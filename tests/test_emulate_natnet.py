@@ -130,7 +130,7 @@ def test_the_sdk_unpacks_every_field_of_a_frame_and_the_model_definitions(versio
     """The SDK's own unpacking of the whole packet (every section, the suffix), to its last byte."""
     client = _sdk_client(0)
     major, minor = version
-    server = NatNetServer(command_port=0, version=version, frame_pose=FRAME_POSE)
+    server = NatNetServer(command_port=0, version=version, frame_transform=FRAME_POSE)
     try:
         server.send(10_000_000_000, POSE, tracked=True)  # the first frame: platform tracked
         bodies = server.bodies(POSE, tracked=False)
@@ -168,7 +168,7 @@ def test_bad_settings_are_refused_by_name() -> None:
     with pytest.raises(InvalidInputError, match=r"version \(2, 9\): use one of 3.0, 3.1, 4.0, 4.1"):
         NatNetServer(command_port=0, version=(2, 9))
     with pytest.raises(InvalidInputError, match="six finite numbers"):
-        NatNetServer(command_port=0, frame_pose=(0.0, float("nan"), 0, 0, 0, 0))
+        NatNetServer(command_port=0, frame_transform=(0.0, float("nan"), 0, 0, 0, 0))
 
 
 VECTORS = Path(__file__).parents[1] / "crates" / "parapose-core" / "tests" / "data" / "natnet"
@@ -176,7 +176,7 @@ VECTORS = Path(__file__).parents[1] / "crates" / "parapose-core" / "tests" / "da
 
 
 def _vectors() -> dict[str, bytes]:
-    server = NatNetServer(command_port=0, frame_pose=FRAME_POSE)
+    server = NatNetServer(command_port=0, frame_transform=FRAME_POSE)
     try:
         tracked = server.bodies(POSE, tracked=True)
         untracked = server.bodies(POSE, tracked=False)

@@ -49,8 +49,8 @@ def test_the_run_files_natnet_keys_are_read_with_motives_defaults() -> None:
 @pytest.mark.parametrize(
     ("keys", "field", "code"),
     [
-        ('server = "h"\n', "tracker.body", "missing"),
-        ('server = "h"\nbody = "P"\nbody_id = 1\n', "tracker.body_id", "conflict"),
+        ('server = "h"\n', "tracker.body", "missing_key"),
+        ('server = "h"\nbody = "P"\nbody_id = 1\n', "tracker.body_id", "wrong_type"),
         (
             'server = "h"\nbody = "P"\nmulticast_group = "10.0.0.1"\n',
             "tracker.multicast_group",
@@ -98,7 +98,7 @@ def test_the_thesis_experiment_through_natnet_at_120_hz_relative_to_the_base_bod
         tracker="natnet",
         tracker_rate_hz=120.0,
         tracker_latency_s=0.004,
-        frame_pose=FRAME_POSE,
+        frame_transform=FRAME_POSE,
         record_truth=truth_path,
         realtime=False,
     )

@@ -97,3 +97,15 @@ fn natnet_decoders_refuse_every_malformed_packet_without_panic_or_allocation() {
     let codes: Vec<&str> = <NatNetError as strum::VariantArray>::VARIANTS.iter().map(|e| e.code()).collect();
     assert_reached(&report, &codes);
 }
+
+#[test]
+fn vrpn_stream_decoders_agree_with_the_format_rules_on_fuzzed_streams() {
+    let report = fuzz("vrpn_stream");
+    // Every refusal a VRPN peer's bytes can get (buffer_too_small is the encoders' only).
+    let reasons: Vec<&str> = parapose_core::protocol::VRPN_ERROR_CODES
+        .iter()
+        .copied()
+        .filter(|code| *code != "buffer_too_small")
+        .collect();
+    assert_reached(&report, &reasons);
+}

@@ -13,6 +13,7 @@ use parapose_rt::drivers::natnet_tracker::NatNetTrackerConfig;
 use parapose_rt::drivers::serial_tracker::SerialTrackerConfig;
 use parapose_rt::drivers::udp_actuators::UdpActuatorsConfig;
 use parapose_rt::drivers::udp_tracker::UdpTrackerConfig;
+use parapose_rt::drivers::vrpn_tracker::VrpnTrackerConfig;
 use parapose_rt::drivers::{
     ActuatorConfig, ActuatorDriver, TrackerConfig, TrackerDriver, TrackerStats, ACTUATOR_DRIVER_KINDS,
     TRACKER_DRIVER_KINDS,
@@ -65,6 +66,7 @@ pub(crate) fn tracker_config(object: Option<&Bound<'_, PyAny>>) -> PyResult<Trac
             bind: f.string("bind")?.unwrap_or_else(|| "0.0.0.0:47100".into()),
         }),
         "natnet" => TrackerConfig::NatNet(natnet_config(&mut f)?),
+        "vrpn" => vrpn_tracker_config(&mut f)?,
         other => return Err(invalid(format!("tracker.kind: {other:?}; use {kinds}"))),
     };
     f.finish()?;
@@ -119,6 +121,30 @@ fn natnet_config(f: &mut Fields<'_>) -> PyResult<NatNetTrackerConfig> {
         config.reconnect = reconnect;
     }
     Ok(config)
+}
+
+/// The `"vrpn"` tracker's keys: `address` (`"HOST:PORT"`), `tracker` (the URL's device, whose
+/// sensors `body_id` selects), the bodies, `stale_s`, `connect_timeout_s`, `reconnect`.
+fn vrpn_tracker_config(f: &mut Fields<'_>) -> PyResult<TrackerConfig> {
+    let address = f
+        .string("address")?
+        .ok_or_else(|| invalid("tracker.address: the VRPN server, \"HOST:PORT\" (port 3883)".into()))?;
+    let mut config = VrpnTrackerConfig::new(address, f.string("tracker")?, body_choice(f)?);
+    let mut seconds = |key: &'static str, default_ns: u64| -> PyResult<u64> {
+        match f.float(key)? {
+            None => Ok(default_ns),
+            Some(s) if s.is_finite() && s > 0.0 && s <= 600.0 => Ok((s * 1e9) as u64),
+            Some(s) => Err(invalid(format!("tracker.{key}: {s} s; give a duration in (0, 600] s"))),
+        }
+    };
+    config.stale_ns = seconds("stale_s", config.stale_ns)?;
+    config.connect_timeout_ns = seconds("connect_timeout_s", config.connect_timeout_ns)?;
+    if let Some(value) = f.item("reconnect")? {
+        config.reconnect = value
+            .extract::<bool>()
+            .map_err(|_| invalid("tracker.reconnect: expected true or false".into()))?;
+    }
+    Ok(TrackerConfig::Vrpn(config))
 }
 
 /// A motion-capture tracker's bodies: `"body"` (a name) or `"body_id"` (an id) for the platform,

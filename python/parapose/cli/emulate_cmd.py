@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import signal
 import sys
@@ -63,21 +64,24 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     output.add_argument("--udp", type=_host_port, metavar="HOST:PORT", help="pose datagrams to HOST:PORT")
     tracker.add_argument(
         "--protocol",
-        choices=("ctrack", "udp", "natnet"),
-        help="what to serve: ASCII frames (ctrack, --pty), pose datagrams (udp, --udp), or an OptiTrack "
-        "NatNet server (natnet: unicast on --natnet-port, bodies Platform (1) and Base (2))",
+        choices=("ctrack", "udp", "natnet", "vrpn"),
+        help="what to serve: ASCII frames (ctrack, --pty), pose datagrams (udp, --udp), or a motion-capture "
+        "server: OptiTrack NatNet (natnet: unicast on --natnet-port, bodies Platform (1) and Base (2)) or "
+        "VRPN (vrpn: devices Platform, Base and Tracker0 on --port)",
     )
     tracker.add_argument("--natnet-port", type=int, default=1510, metavar="PORT", help="NatNet command port")
     tracker.add_argument(
         "--natnet-version", choices=("3.0", "3.1", "4.0", "4.1"), default="4.1", help="NatNet version (4.1)"
     )
+    tracker.add_argument("--port", type=int, default=3883, help="the VRPN server's port (3883)")
     tracker.add_argument(
-        "--frame-pose",
+        "--frame-transform",
         type=finite_float,
         nargs=6,
-        default=(0.0,) * 6,
-        metavar=("X", "Y", "Z", "A", "B", "G"),
-        help="the robot's base in the tracker's frame (m, rad): Platform = T·pose, Base = T (natnet)",
+        default=[0.0] * 6,
+        metavar=("X_MM", "Y_MM", "Z_MM", "A_DEG", "B_DEG", "G_DEG"),
+        help="T, the robot's base in the tracker's frame: a motion-capture server serves Platform = T·pose, "
+        "Base = T",
     )
     tracker.add_argument("--rate", type=finite_float, default=29.0, metavar="HZ", help="samples/s (29)")
     tracker.add_argument("--latency-ms", type=finite_float, default=35.0, metavar="MS", help="latency (35)")
@@ -131,10 +135,12 @@ def run_tracker(args: argparse.Namespace) -> Report:
     major, minor = (int(part) for part in args.natnet_version.split("."))
     config = TrackerEmulatorConfig(
         source_port=args.source_port,
-        output="natnet" if args.protocol == "natnet" else "udp" if args.udp else "pty",
+        output="pty" if args.protocol == "ctrack" else args.protocol or ("udp" if args.udp else "pty"),
         natnet_port=args.natnet_port,
         natnet_version=(major, minor),
-        frame_pose=tuple(args.frame_pose),
+        server_port=args.port,
+        frame_transform=tuple(v * 1e-3 for v in args.frame_transform[:3])
+        + tuple(math.radians(v) for v in args.frame_transform[3:]),
         udp_target=args.udp,
         rate_hz=args.rate,
         latency_s=args.latency_ms * 1e-3,
@@ -158,6 +164,8 @@ def run_tracker(args: argparse.Namespace) -> Report:
         with TrackerEmulator(config, record_truth=args.record_truth) as emulator:
             if emulator.natnet_address is not None:
                 where = "natnet {}:{}".format(*emulator.natnet_address)
+            elif emulator.vrpn is not None:
+                where = "vrpn {}:{}".format(*emulator.vrpn.address)
             else:
                 where = f"pty {emulator.device}" if emulator.device else f"udp {args.udp[0]}:{args.udp[1]}"
             host, port = emulator.source_address

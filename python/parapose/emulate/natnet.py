@@ -10,7 +10,7 @@ command socket).
 
 It serves two rigid bodies: ``Platform`` (id 1) at ``T · pose`` and ``Base`` (id 2) at ``T``, where
 ``pose`` is the emulated platform's (true + noise) pose in the robot's base frame and ``T`` the
-fixed pose of that frame in the tracker's (``frame_pose``, ``(x, y, z, α, β, γ)``, m and rad,
+fixed pose of that frame in the tracker's (``frame_transform``, ``(x, y, z, α, β, γ)``, m and rad,
 ``R = Rz(γ)·Ry(β)·Rx(α)``), so that the platform relative to ``Base`` is the robot's pose. On the
 wire as Motive streams by default: metres, y up (the tracker's z-up frame rotated by −90° about x),
 quaternions ``(qx, qy, qz, qw)``. An untracked frame (the tracker emulator's dropout) carries the
@@ -232,7 +232,7 @@ class NatNetServer:
         Where the command channel listens (Motive: 1510; 0: any free port, see :attr:`address`).
     version : (int, int)
         The NatNet version streamed, one of :data:`NATNET_VERSIONS`.
-    frame_pose : six floats
+    frame_transform : six floats
         ``T``, the robot's base frame in the tracker's (m, rad).
     clock_ns : callable
         The clock of the timestamps, ns.
@@ -243,15 +243,17 @@ class NatNetServer:
         host: str = "127.0.0.1",
         command_port: int = 1510,
         version: tuple[int, int] = (4, 1),
-        frame_pose: Sequence[float] = (0.0,) * 6,
+        frame_transform: Sequence[float] = (0.0,) * 6,
         clock_ns: Callable[[], int] = time.monotonic_ns,
     ) -> None:
         if tuple(version) not in NATNET_VERSIONS:
             known = ", ".join(f"{a}.{b}" for a, b in NATNET_VERSIONS)
             raise InvalidInputError(f"NatNet emulator: version {version}: use one of {known}")
-        frame = np.asarray(frame_pose, dtype=float)
+        frame = np.asarray(frame_transform, dtype=float)
         if frame.shape != (6,) or not np.all(np.isfinite(frame)):
-            raise InvalidInputError(f"NatNet emulator: frame pose {frame_pose!r}: give six finite numbers")
+            raise InvalidInputError(
+                f"NatNet emulator: frame pose {frame_transform!r}: give six finite numbers"
+            )
         self.version = (int(version[0]), int(version[1]))
         self.stats = NatNetServerStats()
         self._clock_ns = clock_ns

@@ -10,6 +10,7 @@ through real I/O: the actuator UDP protocol to the robot, and the tracker's seri
 
 from __future__ import annotations
 
+import math
 import os
 import selectors
 import signal
@@ -47,11 +48,12 @@ class SessionSettings:
         The robot emulator's scenario (its plant; default ``thesis-experiment``: the as-built robot).
     robot_seed : int or None
         Replaces the scenario's actuator seed.
-    tracker : {"pty", "udp", "natnet"}
-        ASCII frames on a pseudo-terminal, pose datagrams over UDP, or a NatNet server (unicast on
-        127.0.0.1; bodies ``Platform`` and ``Base``, the platform read relative to the base).
-    frame_pose : six floats
-        ``tracker="natnet"``: the robot's base in the tracker's frame (m, rad).
+    tracker : {"pty", "udp", "natnet", "vrpn"}
+        ASCII frames on a pseudo-terminal, pose datagrams over UDP, or a motion-capture server on
+        127.0.0.1: NatNet (unicast; bodies ``Platform`` and ``Base``) or VRPN (its devices
+        ``Platform`` and ``Base``); the runtime reads the platform relative to the base.
+    frame_transform : six floats
+        With a motion-capture server: ``T``, the robot's base in the tracker's frame (m, rad).
     tracker_rate_hz, tracker_latency_s, noise_position_m, noise_angle_rad, dropout, tracker_seed
         The tracker emulator's settings; the defaults are
         :class:`~parapose.emulate.tracker.TrackerEmulatorConfig`'s (thesis: 29 Hz, 35 ms, 0.03 mm,
@@ -67,8 +69,8 @@ class SessionSettings:
 
     scenario: str = "thesis-experiment"
     robot_seed: int | None = None
-    tracker: Literal["pty", "udp", "natnet"] = "pty"
-    frame_pose: tuple[float, ...] = (0.0,) * 6
+    tracker: Literal["pty", "udp", "natnet", "vrpn"] = "pty"
+    frame_transform: tuple[float, ...] = (0.0,) * 6
     tracker_rate_hz: float = TrackerEmulatorConfig.rate_hz
     tracker_latency_s: float = TrackerEmulatorConfig.latency_s
     noise_position_m: float = TrackerEmulatorConfig.position_sigma_m
@@ -169,6 +171,8 @@ class EmulatorSession:
         The tracker's pseudo-terminal (``tracker="pty"``).
     tracker_port : int or None
         The UDP port the tracker sends pose datagrams to (``tracker="udp"``), on 127.0.0.1.
+    natnet_server, vrpn_server : str or None
+        ``HOST:PORT`` of the tracker's NatNet or VRPN server (``tracker="natnet"``, ``"vrpn"``).
     """
 
     def __init__(self, settings: SessionSettings | None = None) -> None:
@@ -194,15 +198,12 @@ class EmulatorSession:
         if s.tracker == "udp":
             self.tracker_port = _free_udp_port()
             tracker_args += ["--udp", f"127.0.0.1:{self.tracker_port}"]
+        t = s.frame_transform
+        transform = [*(repr(v * 1e3) for v in t[:3]), *(repr(math.degrees(v)) for v in t[3:])]
         if s.tracker == "natnet":
-            tracker_args += [
-                "--protocol",
-                "natnet",
-                "--natnet-port",
-                "0",
-                "--frame-pose",
-                *map(repr, s.frame_pose),
-            ]
+            tracker_args += ["--protocol", "natnet", "--natnet-port", "0", "--frame-transform", *transform]
+        if s.tracker == "vrpn":
+            tracker_args += ["--protocol", "vrpn", "--port", "0", "--frame-transform", *transform]
         if s.record_truth is not None:
             tracker_args += ["--record-truth", os.fspath(s.record_truth)]
         if s.realtime:
@@ -211,6 +212,7 @@ class EmulatorSession:
         source = self._tracker.values["source"]
         self.tracker_device = self._tracker.values.get("pty")
         self.natnet_server: str | None = self._tracker.values.get("natnet")
+        self.vrpn_server: str | None = self._tracker.values.get("vrpn")
         robot_args = [
             "emulate",
             "robot",
@@ -247,6 +249,8 @@ class EmulatorSession:
                 "body": "Platform",
                 "base_body": "Base",
             }
+        if self.vrpn_server is not None:
+            return {"kind": "vrpn", "address": self.vrpn_server, "body": "Platform", "base_body": "Base"}
         return {"kind": "udp", "bind": f"127.0.0.1:{self.tracker_port}"}
 
     def actuators_driver(self) -> dict[str, Any]:

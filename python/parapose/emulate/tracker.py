@@ -32,10 +32,11 @@ from ..errors import InvalidInputError
 from ..protocol import CtrackEncoder, PoseDatagram, ProtocolError
 from .natnet import NatNetServer
 from .truth import TruthRecorder
+from .vrpn import VrpnServer
 
 __all__ = ["TrackerEmulator", "TrackerEmulatorConfig", "TrackerEmulatorStats"]
 
-Output = Literal["pty", "udp", "natnet"]
+Output = Literal["pty", "udp", "natnet", "vrpn"]
 
 
 @dataclass(frozen=True)
@@ -47,8 +48,10 @@ class TrackerEmulatorConfig:
     source_port : int
         UDP port on ``host`` where the true pose arrives (0: any free port, see
         :attr:`TrackerEmulator.source_address`).
-    output : {"pty", "udp"}
-        ASCII frames on a new pseudo-terminal, or pose datagrams to ``udp_target``.
+    output : {"pty", "udp", "vrpn"}
+        ASCII frames on a new pseudo-terminal, pose datagrams to ``udp_target``, or a VRPN server on
+        ``host:server_port`` (:class:`~parapose.emulate.vrpn.VrpnServer`; a dropout is a body not
+        updated, VRPN having no tracking flag).
     udp_target : (str, int), optional
         Where the pose datagrams go (``output = "udp"``).
     rate_hz : float
@@ -64,15 +67,17 @@ class TrackerEmulatorConfig:
     angle_unit : {"rad", "deg"}
         Angle unit of the ASCII frame's fields.
     host : str
-        Address the side channel binds to.
+        Address the side channel (and a protocol server) binds to.
     natnet_port : int
         ``output = "natnet"``: the command port of the NatNet server (Motive's 1510; 0: any free
         port, see :attr:`TrackerEmulator.natnet_address`); a dropout is then an untracked frame.
     natnet_version : (int, int)
         The NatNet version served (:data:`~parapose.emulate.natnet.NATNET_VERSIONS`).
-    frame_pose : six floats
-        The robot's base frame in the tracker's (m, rad): the NatNet bodies are ``Platform`` at
-        ``frame_pose · pose`` and ``Base`` at ``frame_pose``.
+    server_port : int
+        ``output = "vrpn"``: TCP (and UDP) port of the VRPN server (3883; 0: any free port).
+    frame_transform : tuple of 6 floats
+        ``T``, the robot's base in the tracker's frame, ``(x, y, z, α, β, γ)`` m and rad: a protocol
+        server serves ``Platform = T·pose`` and ``Base = T``.
     """
 
     source_port: int = 0
@@ -88,7 +93,8 @@ class TrackerEmulatorConfig:
     host: str = "127.0.0.1"
     natnet_port: int = 1510
     natnet_version: tuple[int, int] = (4, 1)
-    frame_pose: tuple[float, ...] = (0.0,) * 6
+    server_port: int = 3883
+    frame_transform: tuple[float, ...] = (0.0,) * 6
 
     def __post_init__(self) -> None:
         def require(ok: bool, message: str) -> None:
@@ -96,8 +102,8 @@ class TrackerEmulatorConfig:
                 raise InvalidInputError(f"tracker emulator: {message}")
 
         require(
-            self.output in ("pty", "udp", "natnet"),
-            f"output {self.output!r}: use 'pty' or 'udp' (or a motion-capture server: 'natnet')",
+            self.output in ("pty", "udp", "natnet", "vrpn"),
+            f"output {self.output!r}: use 'pty' or 'udp' (or a motion-capture server: 'natnet', 'vrpn')",
         )
         require(
             self.output != "udp" or self.udp_target is not None,
@@ -194,6 +200,8 @@ class TrackerEmulator:
         self._pty: tuple[int, int] | None = None
         self._udp: socket.socket | None = None
         self._natnet: NatNetServer | None = None
+        self.vrpn: VrpnServer | None = None
+        """The VRPN server (``output = "vrpn"``)."""
         self.device: str | None = None
         """The pseudo-terminal's path for the runtime (``output = "pty"``)."""
         if config.output == "pty":
@@ -205,7 +213,15 @@ class TrackerEmulator:
         elif config.output == "natnet":
             try:
                 self._natnet = NatNetServer(
-                    config.host, config.natnet_port, config.natnet_version, config.frame_pose, clock_ns
+                    config.host, config.natnet_port, config.natnet_version, config.frame_transform, clock_ns
+                )
+            except InvalidInputError:
+                self.close()
+                raise
+        elif config.output == "vrpn":
+            try:
+                self.vrpn = VrpnServer(
+                    config.host, config.server_port, frame_transform=config.frame_transform
                 )
             except InvalidInputError:
                 self.close()
@@ -241,6 +257,8 @@ class TrackerEmulator:
             self._udp.close()
         if self._natnet is not None:
             self._natnet.close()
+        if self.vrpn is not None:
+            self.vrpn.close()
         if self._pty is not None:
             for fd in self._pty:
                 os.close(fd)
@@ -287,6 +305,8 @@ class TrackerEmulator:
             elif self._udp is not None and self.config.udp_target is not None:
                 datagram = PoseDatagram(self._sequence, sample.capture_ns, sample.pose)
                 self._udp.sendto(datagram.encode(), self.config.udp_target)
+            elif self.vrpn is not None:
+                self.vrpn.send(sample.capture_ns, sample.pose)
             self._sequence += 1
             self.stats.emitted += 1
         except (OSError, ProtocolError):
@@ -298,6 +318,8 @@ class TrackerEmulator:
         self._receive()
         if self._natnet is not None:
             self._natnet.poll()
+        if self.vrpn is not None:
+            self.vrpn.poll()
         now_ns = self._clock_ns()
         self._capture(now_ns)
         while self._pending and self._pending[0].due_ns <= now_ns:

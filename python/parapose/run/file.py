@@ -59,7 +59,7 @@ from ..sim.scenario import (
     read_trajectory,
 )
 from ..sim.trajectory import Trajectory, thesis_trajectory
-from .tracker_keys import MOCAP_READERS
+from .tracker_keys import mocap_settings
 
 __all__ = [
     "BAUD_RATES",
@@ -214,7 +214,7 @@ def _tracker(table: Table) -> tuple[DriverSpec, float, float]:
     kind = table.text("kind", fix=f"give {listed}", choices=kinds)
     latency = table.number("latency_ms", MS, 35.0e-3, within=LATENCY_S)
     rate = table.number("rate_hz", HZ, 29.0, within=TRACKER_RATE_HZ)
-    settings: dict[str, Any] = {}
+    settings: dict[str, Any] = mocap_settings(table, kind)
     if kind == "serial":
         settings["device"] = table.text("device", fix='give the port, e.g. device = "/dev/ttyUSB0"')
         if not settings["device"].strip():
@@ -228,7 +228,6 @@ def _tracker(table: Table) -> tuple[DriverSpec, float, float]:
         settings["angle_unit"] = table.text("angle_unit", "rad", choices=["rad", "deg"])
     elif kind == "udp":
         settings["bind"] = _address(table, "bind", "0.0.0.0:47100", any_port=True)
-    settings.update(MOCAP_READERS[kind](table) if kind in MOCAP_READERS else {})
     table.finish(None if kind != "none" else 'a tracker of kind "none" has no other key')
     return DriverSpec(kind, {"kind": kind, **settings} if kind != "none" else {}), latency, rate
 

@@ -1,6 +1,8 @@
-"""The run file's keys of the motion-capture trackers (``[tracker] kind = "natnet"``, …), read into
-the driver's settings dict (``docs/run-file.md``): the rigid bodies every such tracker shares
-(:func:`bodies`) and each protocol's own keys (:data:`MOCAP_READERS`, by kind)."""
+"""The run file's keys of the motion-capture trackers (``[tracker] kind = "natnet"``, ``"vrpn"``, …;
+``docs/run-file.md``), read from the ``[tracker]`` table into the driver dict that ``_core``
+converts (file units → SI): the rigid bodies every such tracker shares (:func:`body_keys`) and each
+protocol's own keys (:data:`MOCAP_READERS`, by kind; :func:`mocap_settings`).
+"""
 
 from __future__ import annotations
 
@@ -9,39 +11,61 @@ from collections.abc import Callable
 from typing import Any
 
 from ..files.tables import Table
-from ..files.units import S
+from ..files.units import MS, S
 
-__all__ = ["MOCAP_READERS", "bodies"]
+__all__ = ["MOCAP_READERS", "body_keys", "mocap_settings"]
+
+MAX_BODY_ID = 2**31 - 1
+"""Body ids are the protocols' 32-bit signed ids (VRPN sensors, NatNet streaming ids, QTM indices)."""
 
 
-def bodies(table: Table) -> dict[str, Any]:
-    """``body = "NAME"`` or ``body_id = ID`` (the platform's rigid body), and optionally
+def body_keys(table: Table, *, required: bool = True) -> dict[str, Any]:
+    """``body = "NAME"`` or ``body_id = ID`` (the platform's rigid body; ``required``), and optionally
     ``base_body`` / ``base_body_id`` (a body fixed to the robot's base: the pose is then the platform
     relative to it). Checked against the tracker's own names when the run opens it."""
-    out: dict[str, Any] = {}
+    keys: dict[str, Any] = {}
     for name_key, id_key in (("body", "body_id"), ("base_body", "base_body_id")):
         if table.has(name_key) and table.has(id_key):
-            raise table.error(id_key, "conflict", f"give {name_key} (a name) or {id_key} (an id), not both")
+            raise table.error(id_key, "wrong_type", f"give {name_key} (a name) or {id_key} (an id), not both")
         if table.has(name_key):
-            out[name_key] = table.text(name_key)
-            if not out[name_key].strip():
+            keys[name_key] = table.text(name_key)
+            if not keys[name_key].strip():
                 raise table.error(
                     name_key,
                     "wrong_type",
                     f'empty; give the rigid body\'s name, e.g. {name_key} = "Platform"',
                 )
         elif table.has(id_key):
-            out[id_key] = table.integer(id_key, 0)
-            if out[id_key] >= 2**31:
-                raise table.error(id_key, "out_of_range", f"{out[id_key]} is not a rigid-body id (< 2**31)")
-    if not ("body" in out or "body_id" in out):
+            keys[id_key] = table.integer(id_key, 0)
+            if keys[id_key] > MAX_BODY_ID:
+                raise table.error(
+                    id_key, "out_of_range", f"{keys[id_key]} is not a rigid-body id (0-{MAX_BODY_ID})"
+                )
+    if required and "body" not in keys and "body_id" not in keys:
         raise table.error(
             "body",
-            "missing",
-            'name the platform\'s rigid body: body = "Platform" (or body_id = 1); '
+            "missing_key",
+            'missing; name the platform\'s rigid body: body = "Platform" (or body_id = 1); '
             "'parapose tracker probe URL' lists the bodies the tracker streams",
         )
-    return out
+    if "body" not in keys and "body_id" not in keys and keys:
+        raise table.error(
+            "base_body", "missing_key", "a base reference needs the platform body (body or body_id)"
+        )
+    return keys
+
+
+def _server_address(table: Table, key: str, default_port: int) -> str:
+    """``HOST:PORT`` (or ``HOST``: the protocol's port), port 1-65535."""
+    text = table.text(key, fix=f'give the server, e.g. {key} = "192.168.1.10:{default_port}"')
+    host, colon, port = text.rpartition(":")
+    if not colon:
+        host, port = text, str(default_port)
+    if not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise table.error(
+            key, "bad_address", f'{text!r} is not HOST:PORT; write e.g. "127.0.0.1:{default_port}"'
+        )
+    return f"{host}:{port}"
 
 
 def _natnet(table: Table) -> dict[str, Any]:
@@ -51,7 +75,7 @@ def _natnet(table: Table) -> dict[str, Any]:
         raise table.error(
             "server", "wrong_type", 'empty; give Motive\'s address, e.g. server = "192.168.1.10"'
         )
-    settings: dict[str, Any] = {"server": server, **bodies(table)}
+    settings: dict[str, Any] = {"server": server, **body_keys(table)}
     settings["multicast"] = table.boolean("multicast", False)
     group = table.text("multicast_group", "239.255.42.99")
     try:
@@ -72,5 +96,30 @@ def _natnet(table: Table) -> dict[str, Any]:
     return settings
 
 
-MOCAP_READERS: dict[str, Callable[[Table], dict[str, Any]]] = {"natnet": _natnet}
+def _vrpn(table: Table) -> dict[str, Any]:
+    """A VRPN server's tracker (``docs/trackers-vrpn.md``)."""
+    settings: dict[str, Any] = {"address": _server_address(table, "address", 3883)}
+    if table.has("tracker"):
+        device = table.text("tracker")
+        if not device or "@" in device:
+            raise table.error(
+                "tracker", "wrong_type", f'{device!r}: give the VRPN device\'s name, e.g. "Tracker0"'
+            )
+        settings["tracker"] = device
+    settings.update(body_keys(table))
+    settings["stale_s"] = table.number("stale_ms", MS, 100e-3, positive=True, maximum=600e3)
+    settings["connect_timeout_s"] = table.number(
+        "connect_timeout_ms", MS, 2000e-3, positive=True, maximum=600e3
+    )
+    settings["reconnect"] = table.boolean("reconnect", True)
+    return settings
+
+
+MOCAP_READERS: dict[str, Callable[[Table], dict[str, Any]]] = {"natnet": _natnet, "vrpn": _vrpn}
 """Kind → the reader of its keys (after ``kind``, ``latency_ms`` and ``rate_hz``)."""
+
+
+def mocap_settings(table: Table, kind: str) -> dict[str, Any]:
+    """The driver dict's keys of a motion-capture ``kind`` (``{}`` for the other kinds)."""
+    reader = MOCAP_READERS.get(kind)
+    return {} if reader is None else reader(table)

@@ -10,6 +10,8 @@
 //!   VRPN, QTM RT), converted to SI and z-up, and the pose of one (relative to another).
 //! - [`NatNetFrameDecoder`], [`ServerInfo`], [`decode_model_definitions`], [`encode_request`]:
 //!   OptiTrack Motive's NatNet 3.x/4.x (`natnet.rs`).
+//! - VRPN ([`split_message`], [`decode_pos_quat`], [`VrpnNames`]): the mainline VRPN stream's
+//!   cookie, message framing, descriptions and tracker poses.
 //! - [`PoseBounds`]: the plausibility bounds decoded poses must satisfy.
 //! - [`ProtocolError`]: why a value, frame or datagram was refused, with a stable code.
 //!
@@ -24,6 +26,7 @@ mod error;
 mod mocap;
 mod natnet;
 mod pose_datagram;
+mod vrpn;
 
 pub use actuator_datagram::{
     ActuatorCommand, ActuatorState, CommandMode, StateFlags, ACTUATOR_COMMAND_LEN, ACTUATOR_COMMAND_MAGIC,
@@ -45,3 +48,11 @@ pub use natnet::{
     NATNET_DATA_PORT, NATNET_MULTICAST_GROUP, NATNET_REQUEST_MAX_LEN,
 };
 pub use pose_datagram::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN, POSE_DATAGRAM_MAGIC};
+pub use vrpn::{
+    check_cookie, check_time, decode_description, decode_pos_quat, encode_cookie, encode_description,
+    encode_message, encode_pos_quat, padded_len, split_message, VrpnError, VrpnFramed, VrpnHeader, VrpnNames,
+    VrpnPosQuat, VrpnVersion, VRPN_ALIGN, VRPN_COOKIE_LEN, VRPN_DEFAULT_PORT, VRPN_DISCONNECT_MESSAGE,
+    VRPN_ERROR_CODES, VRPN_HEADER_LEN, VRPN_LOG_DESCRIPTION, VRPN_MAGIC, VRPN_MAJOR_VERSION,
+    VRPN_MAX_BODY_LEN, VRPN_MAX_NAME_LEN, VRPN_MAX_SENDERS, VRPN_POS_QUAT_LEN, VRPN_POS_QUAT_TYPE,
+    VRPN_SENDER_DESCRIPTION, VRPN_TYPE_DESCRIPTION, VRPN_UDP_DESCRIPTION,
+};

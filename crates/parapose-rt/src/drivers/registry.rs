@@ -27,11 +27,12 @@ use crate::drivers::serial_tracker::{
 };
 use crate::drivers::udp_actuators::{UdpActuators, UdpActuatorsConfig, UdpActuatorsError};
 use crate::drivers::udp_tracker::{UdpTracker, UdpTrackerConfig, UdpTrackerError, UdpTrackerStats};
+use crate::drivers::vrpn_tracker::{VrpnTracker, VrpnTrackerConfig, VrpnTrackerError, VrpnTrackerStats};
 use crate::time::schedule::Grant;
 
 /// The tracker drivers' kinds (the run file's `[tracker] kind`, besides `"none"`), in the order
 /// of [`TrackerConfig`]'s variants.
-pub const TRACKER_DRIVER_KINDS: [&str; 3] = ["serial", "udp", "natnet"];
+pub const TRACKER_DRIVER_KINDS: [&str; 4] = ["serial", "udp", "natnet", "vrpn"];
 
 /// The actuator drivers' kinds (the run file's `[actuators] kind`, besides a Python driver), in
 /// the order of [`ActuatorConfig`]'s variants.
@@ -50,6 +51,8 @@ pub enum TrackerConfig {
     /// OptiTrack Motive's NatNet stream.
     #[strum(serialize = "natnet")]
     NatNet(NatNetTrackerConfig),
+    /// A VRPN server's tracker poses over TCP.
+    Vrpn(VrpnTrackerConfig),
 }
 
 /// Why a tracker driver could not be opened.
@@ -64,6 +67,9 @@ pub enum TrackerOpenError {
     /// The NatNet tracker's.
     #[error(transparent)]
     NatNet(#[from] NatNetTrackerError),
+    /// The VRPN tracker's.
+    #[error(transparent)]
+    Vrpn(#[from] VrpnTrackerError),
 }
 
 impl TrackerConfig {
@@ -79,6 +85,7 @@ impl TrackerConfig {
             TrackerConfig::Serial(config) => TrackerDriver::Serial(config.open()?),
             TrackerConfig::Udp(config) => TrackerDriver::Udp(config.open()?),
             TrackerConfig::NatNet(config) => TrackerDriver::NatNet(config.open()?),
+            TrackerConfig::Vrpn(config) => TrackerDriver::Vrpn(config.open()?),
         })
     }
 }
@@ -103,7 +110,7 @@ pub enum TrackerProbeError {
 
 /// The kinds of [`TRACKER_DRIVER_KINDS`] that stream rigid bodies (what [`TrackerConfig::probe`]
 /// lists).
-pub const MOCAP_TRACKER_KINDS: [&str; 1] = ["natnet"];
+pub const MOCAP_TRACKER_KINDS: [&str; 2] = ["natnet", "vrpn"];
 
 impl TrackerConfig {
     /// Connect for `duration` and report every rigid body the tracker streams, with its rate,
@@ -116,6 +123,9 @@ impl TrackerConfig {
             }
             TrackerConfig::NatNet(config) => {
                 config.probe(duration).map_err(|e| TrackerProbeError::Open(TrackerOpenError::NatNet(e)))
+            }
+            TrackerConfig::Vrpn(config) => {
+                Ok(crate::drivers::vrpn_tracker::probe(config, duration).map_err(TrackerOpenError::from)?)
             }
         }
     }
@@ -132,6 +142,8 @@ pub enum TrackerDriver {
     Udp(UdpTracker),
     /// [`TrackerConfig::NatNet`].
     NatNet(NatNetTracker),
+    /// [`TrackerConfig::Vrpn`].
+    Vrpn(VrpnTracker),
 }
 
 impl TrackerDriver {
@@ -142,6 +154,7 @@ impl TrackerDriver {
             TrackerDriver::Serial(t) => t.source(),
             TrackerDriver::Udp(t) => t.source(),
             TrackerDriver::NatNet(t) => t.source(),
+            TrackerDriver::Vrpn(t) => t.source(),
         }
     }
 
@@ -152,6 +165,7 @@ impl TrackerDriver {
             TrackerDriver::Serial(t) => t.set_reader_fifo_priority(priority),
             TrackerDriver::Udp(t) => t.set_reader_fifo_priority(priority),
             TrackerDriver::NatNet(t) => t.set_reader_fifo_priority(priority),
+            TrackerDriver::Vrpn(t) => t.set_reader_fifo_priority(priority),
         }
     }
 
@@ -159,7 +173,10 @@ impl TrackerDriver {
     pub fn address(&self) -> Option<SocketAddr> {
         match self {
             TrackerDriver::Udp(t) => Some(t.local_addr()),
-            TrackerDriver::None(_) | TrackerDriver::Serial(_) | TrackerDriver::NatNet(_) => None,
+            TrackerDriver::None(_)
+            | TrackerDriver::Serial(_)
+            | TrackerDriver::NatNet(_)
+            | TrackerDriver::Vrpn(_) => None,
         }
     }
 
@@ -170,6 +187,7 @@ impl TrackerDriver {
             TrackerDriver::Serial(t) => TrackerStats::Serial(t.stop()),
             TrackerDriver::Udp(t) => TrackerStats::Udp(t.stop()),
             TrackerDriver::NatNet(t) => TrackerStats::NatNet(t.stop()),
+            TrackerDriver::Vrpn(t) => TrackerStats::Vrpn(t.stop()),
         }
     }
 }
@@ -187,6 +205,8 @@ pub enum TrackerStats {
     /// [`TrackerConfig::NatNet`].
     #[strum(serialize = "natnet")]
     NatNet(NatNetTrackerStats),
+    /// [`TrackerConfig::Vrpn`].
+    Vrpn(VrpnTrackerStats),
 }
 
 impl TrackerStats {
@@ -202,6 +222,7 @@ impl TrackerStats {
             TrackerStats::Serial(s) => s.counters(),
             TrackerStats::Udp(s) => s.counters(),
             TrackerStats::NatNet(s) => s.counters(),
+            TrackerStats::Vrpn(s) => s.counters(),
         }
     }
 }
@@ -285,8 +306,14 @@ mod tests {
         };
         let udp = UdpTrackerConfig { bind: "127.0.0.1:0".into() };
         let natnet = NatNetTrackerConfig::new("127.0.0.1", None);
-        let kinds = [TrackerConfig::Serial(serial), TrackerConfig::Udp(udp), TrackerConfig::NatNet(natnet)]
-            .map(|c| c.kind());
+        let vrpn = VrpnTrackerConfig::new("127.0.0.1:3883", None, None);
+        let kinds = [
+            TrackerConfig::Serial(serial),
+            TrackerConfig::Udp(udp),
+            TrackerConfig::NatNet(natnet),
+            TrackerConfig::Vrpn(vrpn),
+        ]
+        .map(|c| c.kind());
         assert_eq!(kinds, TRACKER_DRIVER_KINDS);
         assert_eq!(TrackerConfig::None.kind(), "none");
         assert!(!TRACKER_DRIVER_KINDS.contains(&"none"));
