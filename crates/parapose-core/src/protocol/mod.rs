@@ -6,6 +6,7 @@
 //!   into a caller's buffer and decoded from a byte stream with resynchronisation and counts.
 //! - [`PoseDatagram`]: the tracker's binary pose over UDP (sequence, capture time, status).
 //! - [`ActuatorCommand`] / [`ActuatorState`]: the actuator exchange over UDP.
+//! - [`dynamixel`]: ROBOTIS Dynamixel Protocol 2.0 instruction and status packets.
 //! - [`PoseBounds`]: the plausibility bounds decoded poses must satisfy.
 //! - [`ProtocolError`]: why a value, frame or datagram was refused, with a stable code.
 //!
@@ -15,6 +16,8 @@ mod actuator_datagram;
 mod bounds;
 mod ctrack;
 mod ctrack_field;
+pub mod dynamixel;
+mod dynamixel_decode;
 mod envelope;
 mod error;
 mod pose_datagram;
