@@ -1,10 +1,14 @@
 //! The hardware behind the loop: the driver contracts ([`io`]: [`TrackerSource`](io::TrackerSource),
 //! [`ActuatorIo`](io::ActuatorIo)) and one file per driver — trackers ([`serial_tracker`],
-//! [`udp_tracker`], on a [`reader_thread`]), actuators ([`udp_actuators`], the digital twin
+//! [`udp_tracker`], on a [`reader_thread`]), actuators ([`udp_actuators`], [`dynamixel`], the digital twin
 //! [`sim_plant`]) — the [`registry`] of the drivers a run can open ([`TrackerConfig`],
 //! [`ActuatorConfig`]: one variant a driver), and the robot [`emulator`] that answers the
-//! actuator protocol. Depends on [`time`](crate::time) only.
+//! actuator protocol (and the [`dynamixel_emulator`]'s servos). Depends on [`time`](crate::time) only.
 
+pub mod dynamixel;
+pub mod dynamixel_emulator;
+pub mod dynamixel_servo;
+mod dynamixel_setup;
 pub mod emulator;
 pub mod io;
 pub mod reader_thread;

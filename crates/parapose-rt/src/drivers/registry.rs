@@ -17,6 +17,7 @@ use std::net::SocketAddr;
 use crate::drivers::io::{
     ActuatorCommand, ActuatorIo, ActuatorState, Counter, IoFault, LatestSample, SlotTracker,
 };
+use crate::drivers::dynamixel::{DynamixelActuators, DynamixelConfig, DynamixelOpenError};
 use crate::drivers::serial_tracker::{
     SerialTracker, SerialTrackerConfig, SerialTrackerError, SerialTrackerStats,
 };
@@ -30,7 +31,7 @@ pub const TRACKER_DRIVER_KINDS: [&str; 2] = ["serial", "udp"];
 
 /// The actuator drivers' kinds (the run file's `[actuators] kind`, besides a Python driver), in
 /// the order of [`ActuatorConfig`]'s variants.
-pub const ACTUATOR_DRIVER_KINDS: [&str; 1] = ["udp"];
+pub const ACTUATOR_DRIVER_KINDS: [&str; 2] = ["udp", "dynamixel"];
 
 /// Which tracker a run reads, with its settings.
 #[derive(Clone, Debug, PartialEq, Eq, strum::IntoStaticStr)]
@@ -148,11 +149,13 @@ impl TrackerStats {
 }
 
 /// Which actuators a run commands, with their settings.
-#[derive(Clone, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[derive(Clone, Debug, PartialEq, strum::IntoStaticStr)]
 #[strum(serialize_all = "snake_case")]
 pub enum ActuatorConfig {
     /// The actuator datagrams over UDP.
     Udp(UdpActuatorsConfig),
+    /// Dynamixel Protocol 2.0 servos on a serial bus.
+    Dynamixel(DynamixelConfig),
 }
 
 /// Why an actuator driver could not be opened.
@@ -161,6 +164,9 @@ pub enum ActuatorOpenError {
     /// The UDP actuators'.
     #[error(transparent)]
     Udp(#[from] UdpActuatorsError),
+    /// The Dynamixel servos'.
+    #[error(transparent)]
+    Dynamixel(#[from] DynamixelOpenError),
 }
 
 impl ActuatorConfig {
@@ -173,6 +179,7 @@ impl ActuatorConfig {
     pub fn open(&self) -> Result<ActuatorDriver, ActuatorOpenError> {
         Ok(match self {
             ActuatorConfig::Udp(config) => ActuatorDriver::Udp(config.open()?),
+            ActuatorConfig::Dynamixel(config) => ActuatorDriver::Dynamixel(config.open()?),
         })
     }
 }
@@ -183,6 +190,8 @@ impl ActuatorConfig {
 pub enum ActuatorDriver {
     /// [`ActuatorConfig::Udp`].
     Udp(UdpActuators),
+    /// [`ActuatorConfig::Dynamixel`].
+    Dynamixel(DynamixelActuators),
 }
 
 impl ActuatorDriver {
@@ -195,6 +204,7 @@ impl ActuatorDriver {
     pub fn counters(&self) -> Vec<(&'static str, Counter)> {
         match self {
             ActuatorDriver::Udp(a) => a.stats().counters(),
+            ActuatorDriver::Dynamixel(a) => a.stats().counters(),
         }
     }
 }
@@ -203,12 +213,14 @@ impl ActuatorIo for ActuatorDriver {
     fn read_state(&mut self, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
         match self {
             ActuatorDriver::Udp(a) => a.read_state(timeout_ns),
+            ActuatorDriver::Dynamixel(a) => a.read_state(timeout_ns),
         }
     }
 
     fn exchange(&mut self, command: &ActuatorCommand, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
         match self {
             ActuatorDriver::Udp(a) => a.exchange(command, timeout_ns),
+            ActuatorDriver::Dynamixel(a) => a.exchange(command, timeout_ns),
         }
     }
 }
@@ -230,7 +242,8 @@ mod tests {
         assert_eq!(TrackerConfig::None.kind(), "none");
         assert!(!TRACKER_DRIVER_KINDS.contains(&"none"));
         let udp = UdpActuatorsConfig { robot: "127.0.0.1:9".into(), bind: "127.0.0.1:0".into() };
-        assert_eq!([ActuatorConfig::Udp(udp).kind()], ACTUATOR_DRIVER_KINDS);
+        let dynamixel = ActuatorConfig::Dynamixel(DynamixelConfig::default());
+        assert_eq!([ActuatorConfig::Udp(udp).kind(), dynamixel.kind()], ACTUATOR_DRIVER_KINDS);
     }
 
     #[test]
