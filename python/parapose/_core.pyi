@@ -669,10 +669,80 @@ class RobotEmulator:
     def run(self, duration_s: float | None = None) -> EmulatorStats: ...
     def stop(self) -> None: ...
 
+# DynamixelEmulator (dynamixel.rs): six Dynamixel XM430 servos (Protocol 2.0) on a pty (`device`) with the plant
+# behind their position loop; servos = {"ids": 6 ints, "zero_ticks", "directions": one per id, "ticks_per_rev",
+# "ratios"} (the run file's keys). inject(joint 1-6, hardware_error=bits of address 70, status_error=1-7 or 0,
+# mute=bool; corrupt_every=n: every n-th status's CRC). register(joint, address, length 1/2/4) and true_angles()
+# only while not running (EmulatorError "running").
+
+__all__ += ["DynamixelEmulator"]
+
+@type_check_only
+class DynamixelEmulatorStats(TimingSummary):
+    """`DynamixelEmulator.run()`; counts since construction."""
+
+    packets: int  # instruction packets decoded
+    bad_packets: int  # refused by the decoder (CRC, length, stuffing)
+    statuses: int
+    error_statuses: int
+    corrupted: int  # statuses sent with a corrupted CRC (injected)
+    sync_writes: int
+    ignored_items: int  # Sync Write items a Write would refuse
+    dropped_output: int
+    pose_datagrams: int
+    pose_errors: int
+    faulted: bool
+    sched_fifo: str
+    memory_lock: str
+
+@type_check_only
+class DynamixelServos(TypedDict, total=False):
+    """`servos=`: the emulated servos' ids and mapping."""
+
+    ids: Required[Sequence[int]]
+    zero_ticks: Sequence[int]
+    directions: Sequence[int]
+    ticks_per_rev: int
+    ratios: float | Sequence[float]
+
+@final
+class DynamixelEmulator:
+    """Six Dynamixel servos on a pty with the plant behind them (see the comment above)."""
+
+    def __new__(
+        cls,
+        plant: RobotModel,
+        actuators: ActuatorsConfig | None = None,
+        servos: DynamixelServos | None = None,
+        rate_hz: float = 1000.0,
+        model_number: int = 1020,
+        pose_to: str | None = None,
+        seed: int | None = None,
+        realtime: bool = False,
+    ) -> DynamixelEmulator: ...
+    @property
+    def device(self) -> str: ...
+    @property
+    def rate_hz(self) -> float: ...
+    def run(self, duration_s: float | None = None) -> DynamixelEmulatorStats: ...
+    def stop(self) -> None: ...
+    def inject(
+        self,
+        joint: int | None = None,
+        *,
+        hardware_error: int | None = None,
+        status_error: int | None = None,
+        mute: bool | None = None,
+        corrupt_every: int | None = None,
+    ) -> None: ...
+    def register(self, joint: int, address: int, length: int) -> int: ...
+    def true_angles(self) -> list[float]: ...
+
 # --- runtime (runtime.rs) ------------------------------------------------------------------------
 # start_run(...) validates the experiment (every setpoint reachable, the controller, the limits), opens the
 # tracker driver (None; {"kind": "serial", "device", "baud", "angle_unit"}; {"kind": "udp", "bind"}) and the
-# actuators ({"kind": "udp", "robot", "bind"} or a Python object with read_state(timeout_s) and
+# actuators ({"kind": "udp", "robot", "bind"}; {"kind": "dynamixel", "device", "baud", "model_number", "ids",
+# "zero_ticks", "directions", "ticks_per_rev", "ratios", "request_timeout_s"}; or a Python object with read_state(timeout_s) and
 # exchange(sequence, mode, values, timeout_s), each returning (angles_rad, voltages_v | None, flags) or None
 # for no reply), reads the robot's state, and starts the loop on its own thread. With an estimator (the
 # controller preset's, e.g. parapose-cascade, or `estimator`) the loop runs the cascade structure, otherwise
@@ -741,6 +811,21 @@ class UdpActuatorsConfig(TypedDict, total=False):
     kind: Required[Literal["udp"]]
     robot: str  # "HOST:PORT" of the robot ("127.0.0.1:9100")
     bind: str  # "HOST:PORT" of this end ("0.0.0.0:0")
+
+@type_check_only
+class DynamixelActuatorsConfig(TypedDict, total=False):
+    """`actuators=` as a dict: Dynamixel Protocol 2.0 servos on a serial bus (docs/drives.md)."""
+
+    kind: Required[Literal["dynamixel"]]
+    device: Required[str]  # the serial device (/dev/ttyUSB0)
+    baud: int  # bit/s (1000000)
+    model_number: int  # every servo's (1020: XM430-W350)
+    ids: Required[Sequence[int]]  # one per joint, in leg order
+    zero_ticks: Sequence[int]  # one per id (2048)
+    directions: Sequence[int]  # +1 or -1, one per id (1)
+    ticks_per_rev: int  # 4096
+    ratios: float | Sequence[float]  # servo revolutions per joint revolution (1)
+    request_timeout_s: float  # s, each set-up request (0.1)
 
 # (angles rad (6), voltages V (6) or None, state flags) or None for no reply
 _DriverReply = tuple[Sequence[float], Sequence[float] | None, int] | None
@@ -878,14 +963,19 @@ class TrackerReport(TypedDict, total=False):
 class ActuatorsReport(TypedDict, total=False):
     """The actuator driver's counts (udp) and a Python driver's first exception."""
 
-    kind: Required[Literal["udp", "python"]]
+    kind: Required[Literal["udp", "dynamixel", "python"]]
     driver_error: Required[str | None]
-    exchanges: int  # udp
+    exchanges: int  # udp, dynamixel
     replies: int
     stale: int
     corrupt: int
     timeouts: int
     refused: int
+    status_errors: int  # dynamixel
+    alerts: int
+    clamped: int
+    write_errors: int
+    refused_commands: int
 
 @type_check_only
 class RunReport(TypedDict):
@@ -924,14 +1014,14 @@ class RuntimeRun:
     def wait(self, timeout_s: float | None = None) -> RunReport | None: ...
 
 def read_actuator_state(
-    actuators: UdpActuatorsConfig | ActuatorDriver, timeout_s: float = 0.2
+    actuators: UdpActuatorsConfig | DynamixelActuatorsConfig | ActuatorDriver, timeout_s: float = 0.2
 ) -> tuple[list[float], list[float] | None, int]: ...
 def start_run(
     model: RobotModel,
     setpoints: _F64,  # (N, 6) m, rad: one per period
     dt: float = 1e-3,
     *,
-    actuators: UdpActuatorsConfig | ActuatorDriver,
+    actuators: UdpActuatorsConfig | DynamixelActuatorsConfig | ActuatorDriver,
     tracker: TrackerConfig | None = None,
     controller: str | ControllerSpec | None = None,
     actuators_model: ActuatorsConfig | None = None,

@@ -84,6 +84,7 @@ fn actuator_config(object: &Bound<'_, PyAny>) -> PyResult<ActuatorConfig> {
             robot: f.string("robot")?.unwrap_or_else(|| "127.0.0.1:9100".into()),
             bind: f.string("bind")?.unwrap_or_else(|| "0.0.0.0:0".into()),
         }),
+        "dynamixel" => ActuatorConfig::Dynamixel(crate::dynamixel::dynamixel_config(&mut f)?),
         other => {
             return Err(invalid(format!("actuators.kind: {other:?}; use {kinds} (or pass a Python driver)")))
         }

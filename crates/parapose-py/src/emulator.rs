@@ -12,7 +12,7 @@ use parapose_rt::drivers::emulator::{
     EmulatorConfig, EmulatorError as CoreEmulatorError, EmulatorStats, RobotEmulator,
 };
 use parapose_rt::time::clock::seconds_to_ns;
-use parapose_rt::RealtimeRequest;
+use parapose_rt::{RealtimeOutcome, RealtimeRequest};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -29,7 +29,7 @@ create_exception!(
     "The robot emulator was refused its settings. args: (code, message)."
 );
 
-fn refused(code: &str, message: String) -> PyErr {
+pub(crate) fn refused(code: &str, message: String) -> PyErr {
     EmulatorError::new_err((code.to_string(), message))
 }
 
@@ -46,7 +46,7 @@ fn emulator_error(error: &CoreEmulatorError) -> PyErr {
 }
 
 /// `HOST:PORT` resolved to its first address.
-fn socket_address(text: &str, what: &str) -> PyResult<SocketAddr> {
+pub(crate) fn socket_address(text: &str, what: &str) -> PyResult<SocketAddr> {
     let invalid =
         || refused("invalid_address", format!("{what}: {text:?} is not HOST:PORT (e.g. 127.0.0.1:9100)"));
     text.to_socket_addrs().map_err(|_| invalid())?.next().ok_or_else(invalid)
@@ -151,13 +151,18 @@ fn stats_dict<'py>(py: Python<'py>, stats: &EmulatorStats) -> PyResult<Bound<'py
     out.set_item("clamped_commands", stats.clamped_commands)?;
     out.set_item("faulted", stats.faulted)?;
     timing_items(&out, timing)?;
-    let (fifo, memory_lock) = match &stats.realtime {
+    realtime_items(&out, stats.realtime.as_ref())?;
+    Ok(out)
+}
+
+/// `sched_fifo` and `memory_lock`: what the OS gave an emulator's last run (`"not_run"` before one).
+pub(crate) fn realtime_items(out: &Bound<'_, PyDict>, realtime: Option<&RealtimeOutcome>) -> PyResult<()> {
+    let (fifo, memory_lock) = match realtime {
         Some(outcome) => (outcome.fifo.to_string(), outcome.memory_lock.to_string()),
         None => ("not_run".to_string(), "not_run".to_string()),
     };
     out.set_item("sched_fifo", fifo)?;
-    out.set_item("memory_lock", memory_lock)?;
-    Ok(out)
+    out.set_item("memory_lock", memory_lock)
 }
 
 /// Register the class and its exception on the module.
@@ -165,5 +170,5 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("EmulatorError", py.get_type::<EmulatorError>())?;
     m.add_class::<PyRobotEmulator>()?;
-    Ok(())
+    crate::dynamixel::register(m)
 }

@@ -6,6 +6,7 @@
 mod actuator;
 mod convert;
 mod drivers;
+mod dynamixel;
 mod emulator;
 mod errors;
 mod fields;

@@ -18,7 +18,7 @@ import platform
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
@@ -95,9 +95,13 @@ infeasible, a round trip errs by more than {POSITION_TOLERANCE_M:g} m or {ANGLE_
 finish, {_THESIS_PI}'s tracker steady-state error exceeds {THESIS_PI_BOUND_M * 1e3:g} mm on x, y or z, or
 {_BEST}'s true steady-state error exceeds {BEST_BOUND_M * 1e3:g} mm on x, y or z.
 
+With --actuators dynamixel the robot emulator is six Dynamixel XM430 servos on a pty (Protocol 2.0),
+driven by the runtime's Dynamixel driver.
+
 example:
   parapose demo --out out/demo
   parapose demo --only robot --duration 10 --json
+  parapose demo --only robot --actuators dynamixel
 """
 
 
@@ -123,6 +127,13 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         default=20.0,
         metavar="S",
         help="length of each real-time run of the thesis-experiment trajectory, s (default 20)",
+    )
+    parser.add_argument(
+        "--actuators",
+        choices=("udp", "dynamixel"),
+        default="udp",
+        help="the robot part's robot emulator: actuator datagrams over UDP (default) or six Dynamixel "
+        "servos on a pty (docs/drives.md)",
     )
     parser.set_defaults(run=run_demo)
 
@@ -360,12 +371,18 @@ def _axis_values(metrics: dict[str, dict[str, float]] | None, metric: str) -> li
     return [metrics[axis][metric] for axis in ("x", "y", "z")]
 
 
-def _robot(out: Path, duration_s: float) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
+def _robot(
+    out: Path, duration_s: float, protocol: Literal["udp", "dynamixel"] = "udp"
+) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
     """The thesis's experiment on the emulators: JSON, text blocks, files, failure."""
     import sys
 
     results = compare_on_emulators(
-        out, DEMO_CONTROLLERS, duration_s=duration_s, progress=lambda line: print(line, file=sys.stderr)
+        out,
+        DEMO_CONTROLLERS,
+        duration_s=duration_s,
+        progress=lambda line: print(line, file=sys.stderr),
+        protocol=protocol,
     )
     scenario = Scenario.preset(_EXPERIMENT)
     measured = [r for r in scenario.references if r.against == "measured"]
@@ -400,7 +417,7 @@ def _robot(out: Path, duration_s: float) -> tuple[dict[str, Any], list[str], lis
         )
     head = (
         f"real-time experiment on the emulators (thesis ch. 5): {_EXPERIMENT} trajectory, {duration_s:g} s "
-        "after a jerk-limited move to its start; plant thesis-as-built (robot emulator process, UDP), "
+        f"after a jerk-limited move to its start; plant thesis-as-built (robot emulator process, {protocol}), "
         "C-Track 29 Hz / 35 ms / 0.03 mm (tracker emulator process, serial pty), model thesis; "
         "x, y, z in mm, angles in deg"
     )
@@ -431,7 +448,7 @@ def run_demo(args: argparse.Namespace) -> Report:
         files += twin_files
         failures += [failure] if failure else []
     if args.only in (None, "robot"):
-        robot, robot_text, robot_files, failure = _robot(out / "experiment", args.duration)
+        robot, robot_text, robot_files, failure = _robot(out / "experiment", args.duration, args.actuators)
         data["experiment"] = robot
         text += robot_text
         files += robot_files

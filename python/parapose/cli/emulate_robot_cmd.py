@@ -13,6 +13,7 @@ import time
 from types import FrameType
 from typing import Any
 
+from parapose.emulate.dynamixel import DynamixelEmulator
 from parapose.emulate.robot import DEFAULT_BIND, DEFAULT_SCENARIO, RobotEmulator
 
 from .common import Report, UsageError, add_common_arguments, finite_float
@@ -32,6 +33,10 @@ Commands are held from the next tick on (voltage or setpoint mode); after the fi
 commands are counted, never answered. With --pose-to the true platform pose is sent each tick as a pose
 datagram (the side channel of `parapose emulate tracker`).
 
+With --protocol dynamixel the robot is six Dynamixel XM430-W350 servos (Protocol 2.0, ids 1-6, zero at
+2048 ticks) on a pseudo-terminal instead, the plant behind their position loop (docs/drives.md); the
+first line is then `robot dynamixel DEVICE` (--bind and --watchdog do not apply).
+
 The first line on stdout is `robot udp HOST:PORT` (the bound address; with --json it goes to stderr,
 so that stdout carries the JSON document only). Runs until Ctrl-C, SIGTERM, SIGHUP or --duration, then prints
 the counts and the tick timing (period error, lateness, compute time, overruns).
@@ -39,6 +44,7 @@ the counts and the tick timing (period error, lateness, compute time, overruns).
 examples:
   parapose emulate robot
   parapose emulate robot --bind 127.0.0.1:0 --pose-to 127.0.0.1:9200 --duration 30 --json
+  parapose emulate robot --protocol dynamixel --pose-to 127.0.0.1:9200
 """
 
 
@@ -58,6 +64,12 @@ def add_robot_parser(actions: argparse._SubParsersAction[Any]) -> argparse.Argum
         default=DEFAULT_SCENARIO,
         metavar="SCENARIO",
         help=f"scenario preset or .toml file whose plant is emulated (default {DEFAULT_SCENARIO})",
+    )
+    parser.add_argument(
+        "--protocol",
+        choices=["udp", "dynamixel"],
+        default="udp",
+        help="the actuator datagrams over UDP (default), or Dynamixel servos on a pseudo-terminal",
     )
     parser.add_argument(
         "--bind",
@@ -101,16 +113,24 @@ def run_robot(args: argparse.Namespace) -> Report:
     """Run the emulator until SIGINT, SIGTERM, SIGHUP or ``args.duration``; report its counts and timing."""
     if args.duration is not None and args.duration < 0:
         raise UsageError(f"--duration {args.duration}: must be >= 0 s")
-    emulator = RobotEmulator(
-        args.scenario,
-        bind=args.bind,
-        rate_hz=args.rate,
-        pose_to=args.pose_to,
-        seed=args.seed,
-        watchdog_s=args.watchdog,
-        realtime=args.realtime,
-    )
-    print(f"robot udp {emulator.address}", file=sys.stderr if args.json else sys.stdout, flush=True)
+    emulator: RobotEmulator | DynamixelEmulator
+    if args.protocol == "dynamixel":
+        emulator = DynamixelEmulator(
+            args.scenario, rate_hz=args.rate, pose_to=args.pose_to, seed=args.seed, realtime=args.realtime
+        )
+        first_line = f"robot dynamixel {emulator.device}"
+    else:
+        emulator = RobotEmulator(
+            args.scenario,
+            bind=args.bind,
+            rate_hz=args.rate,
+            pose_to=args.pose_to,
+            seed=args.seed,
+            watchdog_s=args.watchdog,
+            realtime=args.realtime,
+        )
+        first_line = f"robot udp {emulator.address}"
+    print(first_line, file=sys.stderr if args.json else sys.stdout, flush=True)
 
     def on_signal(signum: int, frame: FrameType | None) -> None:
         emulator.stop()
@@ -135,7 +155,9 @@ def _us(seconds: float) -> str:
     return f"{seconds * 1e6:.1f}"
 
 
-def _report(emulator: RobotEmulator, ran_s: float) -> Report:
+def _report(emulator: RobotEmulator | DynamixelEmulator, ran_s: float) -> Report:
+    if isinstance(emulator, DynamixelEmulator):
+        return _dynamixel_report(emulator, ran_s)
     stats = emulator.stats
     data = {
         "scenario": emulator.scenario.name,
@@ -166,5 +188,30 @@ def _report(emulator: RobotEmulator, ran_s: float) -> Report:
             f"  pose datagrams to {emulator.pose_to}: {stats['pose_datagrams']} sent, "
             f"{stats['pose_errors']} failed (nobody listening yet counts as failed)"
         )
+    failure = "the plant faulted (a step failed); see the counts above" if stats["faulted"] else None
+    return Report(data=data, text="\n".join(lines), failure=failure)
+
+
+def _dynamixel_report(emulator: DynamixelEmulator, ran_s: float) -> Report:
+    stats = emulator.stats
+    data = {
+        "scenario": emulator.scenario.name,
+        "plant": emulator.scenario.plant.name,
+        "protocol": "dynamixel",
+        "device": emulator.device,
+        "pose_to": emulator.pose_to,
+        "rate_hz": emulator.rate_hz,
+        "ran_s": ran_s,
+        **stats,
+    }
+    lines = [
+        f"dynamixel emulator: scenario {emulator.scenario.name} (plant {emulator.scenario.plant.name}) on "
+        f"{emulator.device} at {emulator.rate_hz:g} Hz for {ran_s:.2f} s",
+        f"  packets {stats['packets']}, bad packets {stats['bad_packets']}, statuses {stats['statuses']} "
+        f"({stats['error_statuses']} with an error), sync writes {stats['sync_writes']}, "
+        f"faulted {'yes' if stats['faulted'] else 'no'}",
+        f"  ticks {stats['ticks']}: overruns {stats['overruns']}, skipped deadlines {stats['skipped_deadlines']}; "
+        f"SCHED_FIFO {stats['sched_fifo']}",
+    ]
     failure = "the plant faulted (a step failed); see the counts above" if stats["faulted"] else None
     return Report(data=data, text="\n".join(lines), failure=failure)

@@ -60,6 +60,9 @@ class SessionSettings:
     realtime : bool
         Ask for SCHED_FIFO for both emulators (and locked memory for the robot emulator's loop); a
         refusal is not fatal.
+    protocol : {"udp", "dynamixel"}
+        The robot emulator's: the actuator datagrams over UDP, or six Dynamixel servos on a pty
+        (``parapose emulate robot --protocol dynamixel``; ids 1 … 6, zero 2048 ticks).
     """
 
     scenario: str = "thesis-experiment"
@@ -74,6 +77,7 @@ class SessionSettings:
     watchdog_s: float = 0.1
     record_truth: str | os.PathLike[str] | None = None
     realtime: bool = True
+    protocol: Literal["udp", "dynamixel"] = "udp"
 
 
 def _free_udp_port() -> int:
@@ -211,6 +215,7 @@ class EmulatorSession:
         ]
         if s.realtime:
             robot_args.append("--realtime")
+        robot_args += ["--protocol", s.protocol]
         if s.robot_seed is not None:
             robot_args += ["--seed", str(s.robot_seed)]
         try:
@@ -218,7 +223,8 @@ class EmulatorSession:
         except EmulatorSessionError:
             self._tracker.stop()
             raise
-        self.robot_address = self._robot.values["robot"].removeprefix("udp ").strip()
+        self.robot_address = self._robot.values["robot"].removeprefix(f"{s.protocol} ").strip()
+        """``HOST:PORT`` of the actuator socket, or the servos' pty (``protocol = "dynamixel"``)."""
 
     def tracker_driver(self) -> dict[str, Any]:
         """The runtime's tracker settings for this session's tracker."""
@@ -228,6 +234,8 @@ class EmulatorSession:
 
     def actuators_driver(self) -> dict[str, Any]:
         """The runtime's actuator settings for this session's robot."""
+        if self.settings.protocol == "dynamixel":
+            return {"kind": "dynamixel", "device": self.robot_address, "ids": [1, 2, 3, 4, 5, 6]}
         return {"kind": "udp", "robot": self.robot_address, "bind": "127.0.0.1:0"}
 
     def kill_tracker(self) -> None:

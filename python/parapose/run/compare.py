@@ -8,7 +8,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -137,15 +137,16 @@ def compare_on_emulators(
     model: str = "thesis",
     realtime: bool = True,
     progress: Callable[[str], None] | None = None,
+    protocol: Literal["udp", "dynamixel"] = "udp",
 ) -> list[RunResult]:
-    """One run per controller on fresh emulators, results in ``out_dir/<controller>/``."""
+    """One run per controller on fresh emulators (the robot's ``protocol``), results in ``out_dir/<controller>/``."""
     results = []
     for index, controller in enumerate(controllers, start=1):
         run = experiment_run_file(controller, duration_s, model=model, realtime=realtime)
         if progress is not None:
             progress(f"[{index}/{len(controllers)}] {controller}: starting the emulators and the run")
         before = cpu_times()
-        result = run_on_emulators(run, Path(out_dir) / controller)
+        result = run_on_emulators(run, Path(out_dir) / controller, protocol=protocol)
         result.report["cpu_steal_percent"] = steal_percent(before, cpu_times())
         if progress is not None:
             stop = result.report["stop"]

@@ -31,11 +31,13 @@ def run_on_emulators(
     tracker_seed: int = 0,
     on_status: StatusCallback | None = None,
     figures: bool = True,
+    protocol: Literal["udp", "dynamixel"] = "udp",
 ) -> RunResult:
     """Run ``run`` on fresh emulators (its ``[tracker]`` and ``[actuators]`` replaced by theirs).
 
     The tracker emulator has the run file's rate and latency and the thesis's C-Track noise (σ 0.03 mm,
-    0.05 mrad); the robot emulator is ``scenario``'s plant at rest at its home pose. The results are
+    0.05 mrad); the robot emulator is ``scenario``'s plant at rest at its home pose, behind the actuator
+    datagrams (``protocol = "udp"``) or six Dynamixel servos on a pty (``"dynamixel"``). The results are
     written once both processes have ended, with the metrics against the true pose (``truth.csv``).
     """
     out = os.fspath(out_dir)
@@ -50,13 +52,14 @@ def run_on_emulators(
         tracker_seed=tracker_seed,
         record_truth=truth_path,
         realtime=run.realtime,
+        protocol=protocol,
     )
     with EmulatorSession(settings) as session:
         settings_of = session.tracker_driver()
         wired = dataclasses.replace(
             run,
             tracker=DriverSpec(settings_of["kind"], settings_of),
-            actuators=DriverSpec("udp", session.actuators_driver()),
+            actuators=DriverSpec(protocol, session.actuators_driver()),
         )
         result = run_experiment(wired, out, on_status=on_status, write=False)
     outputs.write_results(result, figures=figures, truth=read_truth(truth_path))

@@ -58,6 +58,7 @@ from ..sim.scenario import (
     read_trajectory,
 )
 from ..sim.trajectory import Trajectory, thesis_trajectory
+from .drives import dynamixel_settings
 
 __all__ = [
     "BAUD_RATES",
@@ -280,6 +281,8 @@ def _actuators(table: Table, base_dir: Path) -> DriverSpec:
             "bind": _address(table, "bind", "0.0.0.0:0", any_port=True),
         }
         return table.finished(DriverSpec("udp", settings))
+    if kind == "dynamixel":
+        return table.finished(DriverSpec(kind, dynamixel_settings(table)))
     driver = table.text("driver", fix='give "path/to/driver.py:ClassName" or "package.module:ClassName"')
     if ":" not in driver:
         raise table.error("driver", "wrong_type", f"{driver!r}: write it as FILE.py:Class or module:Class")
@@ -520,21 +523,14 @@ def _check_address(run: RunFile, field: str, text: str) -> None:
         ) from None
 
 
-def _check_device(run: RunFile, device: str) -> None:
+def _check_device(run: RunFile, device: str, field: str, code: str) -> None:
     """The serial device exists and is a character device (a tty, a pty's slave)."""
     try:
         mode = os.stat(device).st_mode
     except OSError as error:
-        raise _refusal(
-            run, "tracker.device", "tracker_unavailable", f"{device}: {error.strerror}; check the port's name"
-        ) from None
+        raise _refusal(run, field, code, f"{device}: {error.strerror}; check the port's name") from None
     if not stat.S_ISCHR(mode):
-        raise _refusal(
-            run,
-            "tracker.device",
-            "tracker_unavailable",
-            f"{device} is not a character device (a serial port)",
-        )
+        raise _refusal(run, field, code, f"{device} is not a character device (a serial port)")
 
 
 def import_driver_module(where: str) -> ModuleType:
@@ -585,14 +581,17 @@ def check_drivers(run: RunFile) -> None:
     ------
     ScenarioError
         ``bad_address`` (``tracker.bind``, ``actuators.robot``, ``actuators.bind``),
-        ``tracker_unavailable`` (``tracker.device``), ``driver_unavailable`` (``actuators.driver``).
+        ``tracker_unavailable`` (``tracker.device``), ``actuators_unavailable`` (``actuators.device``),
+        ``driver_unavailable`` (``actuators.driver``).
     """
     if run.tracker.kind == "serial":
-        _check_device(run, run.tracker.settings["device"])
+        _check_device(run, run.tracker.settings["device"], "tracker.device", "tracker_unavailable")
     elif run.tracker.kind == "udp":
         _check_address(run, "tracker.bind", run.tracker.settings["bind"])
     if run.actuators.kind == "udp":
         _check_address(run, "actuators.robot", run.actuators.settings["robot"])
         _check_address(run, "actuators.bind", run.actuators.settings["bind"])
+    elif run.actuators.kind == "dynamixel":
+        _check_device(run, run.actuators.settings["device"], "actuators.device", "actuators_unavailable")
     else:
         _check_driver(run, run.actuators.settings["driver"])

@@ -18,6 +18,10 @@
 //! - a packet the decoder refuses (CRC, length, stuffing) is counted and not answered; another
 //!   instruction to one servo is an instruction error.
 //!
+//! With `pose_to`, each tick also sends the plant's true pose as a pose datagram (sequence = tick,
+//! capture time = the tick's CLOCK_MONOTONIC wake-up) to that address: the side channel of the
+//! tracker emulator, as the UDP robot emulator does.
+//!
 //! Faults to inject ([`DynamixelFaults`], shared, settable while running): a hardware error on a
 //! servo (its status 70 set, torque off, the alert bit in every status it sends from then on, as a
 //! real servo's shutdown), a processing error in every status of a servo, a mute servo, and a
@@ -25,11 +29,13 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
+use std::net::{SocketAddr, UdpSocket};
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU8, Ordering};
 use std::sync::Arc;
 
 use parapose_core::kinematics::inverse_kinematics;
+use parapose_core::protocol::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN};
 use parapose_core::protocol::dynamixel::{
     encode_status, instruction, Packet, PacketDecoder, StatusFault, DXL_ALERT_BIT, DXL_BROADCAST_ID,
     DXL_MAX_PACKET_LEN,
@@ -71,6 +77,8 @@ pub struct DynamixelEmulatorConfig {
     pub model_number: u16,
     /// The six servos' ids and mappings, in joint order.
     pub joints: Vec<DynamixelJoint>,
+    /// Where to send the true pose each tick (the tracker emulator), `None` = no side channel.
+    pub pose_to: Option<SocketAddr>,
     /// What [`DynamixelEmulator::run`] asks of the OS for its thread.
     pub realtime: RealtimeRequest,
 }
@@ -82,6 +90,7 @@ impl Default for DynamixelEmulatorConfig {
             rate_hz: 1000.0,
             model_number: crate::drivers::dynamixel_servo::XM430_W350,
             joints: (1..=LEG_COUNT as u8).map(|id| DynamixelJoint { id, ..DynamixelJoint::default() }).collect(),
+            pose_to: None,
             realtime: RealtimeRequest::NONE,
         }
     }
@@ -96,6 +105,14 @@ pub enum DynamixelEmulatorError {
     /// The joints are not six valid, distinct servos.
     #[error("the emulated servos: {0}")]
     Joints(String),
+    /// The side-channel socket could not be set up.
+    #[error("cannot open the pose side channel to {address}: {source}")]
+    PoseChannel {
+        /// The address asked for.
+        address: SocketAddr,
+        /// Why.
+        source: std::io::Error,
+    },
     /// The pseudo-terminal could not be created.
     #[error("cannot create the pseudo-terminal: {0}")]
     Pty(std::io::Error),
@@ -126,6 +143,10 @@ pub struct DynamixelEmulatorStats {
     pub ignored_items: u64,
     /// Bytes the pty could not take (nobody reading).
     pub dropped_output: u64,
+    /// Pose datagrams sent on the side channel.
+    pub pose_datagrams: u64,
+    /// Pose datagrams that could not be sent (nobody listening yet).
+    pub pose_errors: u64,
     /// Whether a plant step failed (the plant no longer moves).
     pub faulted: bool,
     /// Tick timing.
@@ -144,6 +165,8 @@ pub struct DynamixelEmulator {
     joints: [DynamixelJoint; LEG_COUNT],
     tables: [ServoTable; LEG_COUNT],
     faults: Arc<DynamixelFaults>,
+    pose_socket: Option<UdpSocket>,
+    ticks: u64,
     decoder: PacketDecoder,
     out: [u8; DXL_MAX_PACKET_LEN],
     period_ns: u64,
@@ -156,6 +179,16 @@ pub struct DynamixelEmulator {
 /// rounds; a plant that turned past i32 saturates).
 fn ticks_of(joint: &DynamixelJoint, angle_rad: f64) -> i32 {
     joint.ticks(angle_rad).round() as i32
+}
+
+/// A non-blocking UDP socket connected to `address`.
+fn pose_channel(address: SocketAddr) -> Result<UdpSocket, DynamixelEmulatorError> {
+    let error = |source| DynamixelEmulatorError::PoseChannel { address, source };
+    let any: SocketAddr = if address.is_ipv4() { ([0, 0, 0, 0], 0).into() } else { ([0u16; 8], 0).into() };
+    let socket = UdpSocket::bind(any).map_err(error)?;
+    socket.connect(address).map_err(error)?;
+    socket.set_nonblocking(true).map_err(error)?;
+    Ok(socket)
 }
 
 fn open_pty() -> Result<(OwnedFd, OwnedFd, String), std::io::Error> {
@@ -225,6 +258,7 @@ impl DynamixelEmulator {
         let tables = std::array::from_fn(|i| {
             ServoTable::new(config.model_number, joints[i].id, ticks_of(&joints[i], true_angles[i]))
         });
+        let pose_socket = config.pose_to.map(pose_channel).transpose()?;
         let (master, slave, device) = open_pty().map_err(DynamixelEmulatorError::Pty)?;
         let period_ns = seconds_to_ns(dt_s).max(1);
         Ok(Self {
@@ -235,6 +269,8 @@ impl DynamixelEmulator {
             joints,
             tables,
             faults: Arc::new(DynamixelFaults::default()),
+            pose_socket,
+            ticks: 0,
             decoder: PacketDecoder::default(),
             out: [0; DXL_MAX_PACKET_LEN],
             period_ns,
@@ -283,6 +319,7 @@ impl DynamixelEmulator {
             if let Some(wake) = schedule.poll(now_ns) {
                 self.timing.record_wake(wake.deadline_ns, wake.woke_ns, wake.skipped);
                 self.tick(1 + wake.skipped.min(MAX_CATCH_UP_STEPS - 1));
+                self.send_pose(wake.woke_ns);
                 self.timing.record_end(wake.deadline_ns, wake.woke_ns, monotonic_now_ns());
                 continue;
             }
@@ -292,6 +329,24 @@ impl DynamixelEmulator {
         }
         release_realtime(&outcome);
         self.stats()
+    }
+
+    /// The true pose to the side channel, captured at `now_ns`.
+    fn send_pose(&mut self, now_ns: u64) {
+        self.ticks += 1;
+        let Some(side) = &self.pose_socket else { return };
+        let datagram = PoseDatagram {
+            sequence: self.ticks,
+            capture_time_ns: now_ns,
+            status: TrackerStatus::Ok,
+            pose: self.plant.true_pose().to_array(),
+        };
+        let mut out = [0u8; POSE_DATAGRAM_LEN];
+        if datagram.encode(&mut out).is_ok() && side.send(&out).is_ok() {
+            self.stats.pose_datagrams += 1;
+        } else {
+            self.stats.pose_errors += 1;
+        }
     }
 
     fn wait_input(&self, timeout_ns: u64) {
