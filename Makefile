@@ -55,6 +55,7 @@ bench: $(BUILT) ## Criterion benches (Rust) and side-by-side Python benches agai
 	$(PY) benches/bench_tune.py
 	$(PY) benches/bench_calibrate.py
 	$(PY) benches/bench_identify.py
+	$(PY) benches/bench_dynamixel.py
 	$(PY) benches/bench_protocol.py
 	$(PY) benches/bench_run_emulated.py
 	$(PY) benches/bench_actuator_driver.py

@@ -91,16 +91,24 @@ def sdk_vector_lines() -> list[str]:
     for dxl_id in (1, 6, 253 - 1):
         capture(f"ping {dxl_id}", lambda port, i=dxl_id: handler.ping(port, i))
     for dxl_id, address, length in ((1, 0, 2), (3, 70, 1), (6, 132, 4)):
-        capture(f"read {dxl_id} {address} {length}", lambda p, a=(dxl_id, address, length): handler.readTx(p, *a))
+        capture(
+            f"read {dxl_id} {address} {length}", lambda p, a=(dxl_id, address, length): handler.readTx(p, *a)
+        )
     for dxl_id, address, value, width in ((1, 64, 1, 1), (2, 11, 3, 1), (5, 116, _STUFFED, 4), (4, 9, 0, 1)):
         data = _le(value, width)
         capture(
             f"write {dxl_id} {address} {bytes(data).hex()}",
             lambda p, a=(dxl_id, address, width, data): handler.writeTxOnly(p, *a),
         )
-    for address, width, values in ((116, 4, _POSITIONS), (102, 2, {i: 100 * i - 300 for i in range(1, 7)}), (64, 1, dict.fromkeys(range(1, 7), 0))):
+    for address, width, values in (
+        (116, 4, _POSITIONS),
+        (102, 2, {i: 100 * i - 300 for i in range(1, 7)}),
+        (64, 1, dict.fromkeys(range(1, 7), 0)),
+    ):
 
-        def sync_write(port: CapturePort, a: int = address, w: int = width, v: dict[int, int] = values) -> None:
+        def sync_write(
+            port: CapturePort, a: int = address, w: int = width, v: dict[int, int] = values
+        ) -> None:
             group = GroupSyncWrite(port, handler, a, w)
             for dxl_id, value in v.items():
                 assert group.addParam(dxl_id, _le(value, w))
@@ -128,7 +136,13 @@ def sdk_vector_lines() -> list[str]:
         def status(port: CapturePort, i: int = dxl_id, e: int = error, d: list[int] = data) -> None:
             length = len(d) + 4  # instruction, error, data, CRC
             packet = [0] * (length + 7)
-            packet[4], packet[5], packet[6], packet[7], packet[8] = i, length & 0xFF, length >> 8, INST_STATUS, e
+            packet[4], packet[5], packet[6], packet[7], packet[8] = (
+                i,
+                length & 0xFF,
+                length >> 8,
+                INST_STATUS,
+                e,
+            )
             packet[9 : 9 + len(d)] = d
             handler.txPacket(port, packet)
 

@@ -17,16 +17,21 @@ from parapose.run.emulated import run_on_emulators
 from runfiles import thesis_run
 
 TORQUE_ENABLE = 64
+_SIX_IDS = "ids = [1, 2, 3, 4, 5, 6]"
 # Real I/O, not timing, is under test: a loaded machine may miss a reply now and then.
 _TOLERANT = "[loop]\nrealtime = false\nexchange_timeout_ms = 0.9\n"
 
 
 def _dynamixel(device: str, extra: str = "") -> str:
-    return f'[actuators]\nkind = "dynamixel"\ndevice = "{device}"\nids = [1, 2, 3, 4, 5, 6]\n{extra}'
+    return f'[actuators]\nkind = "dynamixel"\ndevice = "{device}"\n{_SIX_IDS}\n{extra}'
 
 
-def _run_text(device: str, actuators: str = "", safety: str = "max_missed_replies = 50\n", duration_s: float = 1.0) -> str:
-    sections = '[tracker]\nkind = "none"\n' + _dynamixel(device, actuators) + _TOLERANT + "[safety]\n" + safety
+def _run_text(
+    device: str, actuators: str = "", safety: str = "max_missed_replies = 50\n", duration_s: float = 1.0
+) -> str:
+    sections = (
+        '[tracker]\nkind = "none"\n' + _dynamixel(device, actuators) + _TOLERANT + "[safety]\n" + safety
+    )
     return thesis_run(duration_s, sections=sections)
 
 
@@ -59,20 +64,27 @@ def test_the_thesis_experiment_runs_through_the_dynamixel_and_tracker_emulators(
     assert result.log_path.is_file()
 
 
-def test_a_mapping_of_the_wrong_length_is_refused_naming_the_key() -> None:
-    for key, value in (("ids", "[1, 2, 3, 4, 5]"), ("directions", "[1, -1, 1]"), ("zero_ticks", "[0]")):
-        text = _run_text("/dev/null").replace("ids = [1, 2, 3, 4, 5, 6]\n", f"ids = [1, 2, 3, 4, 5, 6]\n{key} = {value}\n")
-        if key == "ids":
-            text = _run_text("/dev/null").replace("ids = [1, 2, 3, 4, 5, 6]", f"ids = {value}")
-        with pytest.raises(ScenarioError) as caught:
-            load_run_string(text)
-        assert (caught.value.field, caught.value.code) == (f"actuators.{key}", "wrong_length"), caught.value
+def _with_ids(text: str, ids: str) -> str:
+    return text.replace(_SIX_IDS, ids)
+
+
+@pytest.mark.parametrize(
+    ("keys", "field", "code"),
+    [
+        ("ids = [1, 2, 3, 4, 5]", "actuators.ids", "wrong_length"),
+        (_SIX_IDS + "\ndirections = [1, -1, 1]", "actuators.directions", "wrong_length"),
+        (_SIX_IDS + "\nzero_ticks = [0]", "actuators.zero_ticks", "wrong_length"),
+        (_SIX_IDS + "\nratios = [1, 1, 1, 1, 1, 1, 1]", "actuators.ratios", "wrong_length"),
+        ("ids = [1, 2, 3, 4, 5, 1]", "actuators.ids", "out_of_range"),
+        ("ids = [1, 2, 3, 4, 5, 253]", "actuators.ids", "out_of_range"),
+        (_SIX_IDS + "\ndirections = [1, 1, 0, 1, 1, 1]", "actuators.directions", "out_of_range"),
+        (_SIX_IDS + "\nbaud = 5000000", "actuators.baud", "out_of_range"),
+    ],
+)
+def test_a_mapping_that_does_not_match_the_robot_is_refused_naming_the_key(keys, field, code) -> None:
     with pytest.raises(ScenarioError) as caught:
-        load_run_string(_run_text("/dev/null").replace("ids = [1, 2, 3, 4, 5, 6]", "ids = [1, 2, 3, 4, 5, 1]"))
-    assert caught.value.field == "actuators.ids" and "twice" in str(caught.value)
-    with pytest.raises(ScenarioError) as caught:
-        load_run_string(_run_text("/dev/null", "directions = [1, 1, 0, 1, 1, 1]\n"))
-    assert caught.value.field == "actuators.directions"
+        load_run_string(_with_ids(_run_text("/dev/null"), keys))
+    assert (caught.value.field, caught.value.code) == (field, code), caught.value
 
 
 @pytest.mark.parametrize(
@@ -95,7 +107,7 @@ def test_a_wrong_model_number_is_refused_before_motion(tmp_path, emulator, actua
 
 
 def test_a_servo_that_does_not_answer_is_refused_naming_it(tmp_path, emulator) -> None:
-    run = load_run_string(_run_text(emulator.device).replace("ids = [1, 2, 3, 4, 5, 6]", "ids = [1, 2, 3, 4, 5, 9]"))
+    run = load_run_string(_with_ids(_run_text(emulator.device), "ids = [1, 2, 3, 4, 5, 9]"))
     with pytest.raises(RunError) as caught:
         run_experiment(run, tmp_path / "out", figures=False)
     assert "servo 9 (joint 6) does not answer Ping" in str(caught.value)

@@ -669,11 +669,11 @@ class RobotEmulator:
     def run(self, duration_s: float | None = None) -> EmulatorStats: ...
     def stop(self) -> None: ...
 
-# DynamixelEmulator (dynamixel.rs): six Dynamixel XM430 servos (Protocol 2.0) on a pty (`device`) with the plant
-# behind their position loop; servos = {"ids": 6 ints, "zero_ticks", "directions": one per id, "ticks_per_rev",
-# "ratios"} (the run file's keys). inject(joint 1-6, hardware_error=bits of address 70, status_error=1-7 or 0,
-# mute=bool; corrupt_every=n: every n-th status's CRC). register(joint, address, length 1/2/4) and true_angles()
-# only while not running (EmulatorError "running").
+# DynamixelEmulator (dynamixel.rs): six Dynamixel XM430 servos (Protocol 2.0) on a pty (`device`) with the
+# plant behind their position loop; servos = {"ids": 6 ints, "zero_ticks", "directions": one per id,
+# "ticks_per_rev", "ratios"} (the run file's keys). inject(joint 1-6, hardware_error=bits of address 70,
+# status_error=1-7 or 0, mute=bool; corrupt_every=n: every n-th status's CRC). register(joint, address,
+# length 1/2/4) and true_angles() only while not running (EmulatorError "running").
 
 __all__ += ["DynamixelEmulator"]
 
@@ -742,15 +742,15 @@ class DynamixelEmulator:
 # start_run(...) validates the experiment (every setpoint reachable, the controller, the limits), opens the
 # tracker driver (None; {"kind": "serial", "device", "baud", "angle_unit"}; {"kind": "udp", "bind"}) and the
 # actuators ({"kind": "udp", "robot", "bind"}; {"kind": "dynamixel", "device", "baud", "model_number", "ids",
-# "zero_ticks", "directions", "ticks_per_rev", "ratios", "request_timeout_s"}; or a Python object with read_state(timeout_s) and
-# exchange(sequence, mode, values, timeout_s), each returning (angles_rad, voltages_v | None, flags) or None
-# for no reply), reads the robot's state, and starts the loop on its own thread. With an estimator (the
-# controller preset's, e.g. parapose-cascade, or `estimator`) the loop runs the cascade structure, otherwise
-# the thesis's (IK of the tracker pose). limits: the supervisor's keys (SI; the motion limits
-# max_setpoint_rate_rad_s, max_oscillation_rad: absent/None derived from the trajectory, inf off). wait()
-# returns the RunReport (below). stop(code) asks for the controlled stop with "stop_requested" (default) or
-# "termination_signal" (the first request wins; True when this one was first); wait() runs Python's
-# signal handlers every 5 ms.
+# "zero_ticks", "directions", "ticks_per_rev", "ratios", "request_timeout_s"}; or a Python object with
+# read_state(timeout_s) and exchange(sequence, mode, values, timeout_s), each returning (angles_rad,
+# voltages_v | None, flags) or None for no reply), reads the robot's state, and starts the loop on its own
+# thread. With an estimator (the controller preset's, e.g. parapose-cascade, or `estimator`) the loop runs the
+# cascade structure, otherwise the thesis's (IK of the tracker pose). limits: the supervisor's keys (SI; the
+# motion limits max_setpoint_rate_rad_s, max_oscillation_rad: absent/None derived from the trajectory, inf
+# off). wait() returns the RunReport (below). stop(code) asks for the controlled stop with "stop_requested"
+# (default) or "termination_signal" (the first request wins; True when this one was first); wait() runs
+# Python's signal handlers every 5 ms.
 # STOP_CODES: (number, name, message) of every stop code. TRACKER_DRIVER_KINDS, ACTUATOR_DRIVER_KINDS: the
 # "kind"s of the driver registry (crates/parapose-rt/src/drivers/registry.rs), besides no tracker and a
 # Python actuator driver.

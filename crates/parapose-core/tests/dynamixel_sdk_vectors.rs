@@ -5,8 +5,7 @@
 //! error byte and data they were built from — stuffing cases included.
 
 use parapose_core::protocol::dynamixel::{
-    encode_ping, encode_read, encode_status, encode_sync_read, encode_sync_write, encode_write,
-    PacketDecoder,
+    encode_ping, encode_read, encode_status, encode_sync_read, encode_sync_write, encode_write, PacketDecoder,
 };
 
 fn hex(text: &str) -> Vec<u8> {

@@ -34,9 +34,17 @@ fn at_most(invalid: fn(String) -> PyErr, context: &str, key: &str, value: u64, m
 }
 
 /// Integers of `key` (a sequence), `None` when absent.
-fn integers(f: &mut Fields<'_>, invalid: fn(String) -> PyErr, context: &str, key: &'static str) -> PyResult<Option<Vec<i64>>> {
+fn integers(
+    f: &mut Fields<'_>,
+    invalid: fn(String) -> PyErr,
+    context: &str,
+    key: &'static str,
+) -> PyResult<Option<Vec<i64>>> {
     f.item(key)?
-        .map(|v| v.extract::<Vec<i64>>().map_err(|_| invalid(format!("{context}.{key}: expected a sequence of integers"))))
+        .map(|v| {
+            v.extract::<Vec<i64>>()
+                .map_err(|_| invalid(format!("{context}.{key}: expected a sequence of integers")))
+        })
         .transpose()
 }
 
@@ -50,19 +58,26 @@ fn joints(f: &mut Fields<'_>, invalid: fn(String) -> PyErr, context: &str) -> Py
     let per_id = |key: &'static str, values: Option<Vec<i64>>, default: i64| match values {
         None => Ok(vec![default; ids.len()]),
         Some(v) if v.len() == ids.len() => Ok(v),
-        Some(v) => Err(invalid(format!("{context}.{key}: {} values for {} ids; give one per id", v.len(), ids.len()))),
+        Some(v) => Err(invalid(format!(
+            "{context}.{key}: {} values for {} ids; give one per id",
+            v.len(),
+            ids.len()
+        ))),
     };
     let zeros = per_id("zero_ticks", integers(f, invalid, context, "zero_ticks")?, 2048)?;
     let directions = per_id("directions", integers(f, invalid, context, "directions")?, 1)?;
     let ticks_per_rev = f.seed("ticks_per_rev")?.unwrap_or(4096);
-    let ticks_per_rev = at_most(invalid, context, "ticks_per_rev", ticks_per_rev, u64::from(u32::MAX))? as u32;
+    let ticks_per_rev =
+        at_most(invalid, context, "ticks_per_rev", ticks_per_rev, u64::from(u32::MAX))? as u32;
     let ratios = f.per_joint("ratios", 1.0)?;
     ids.iter()
         .enumerate()
         .map(|(k, &id)| {
-            let id = u8::try_from(id).map_err(|_| invalid(format!("{context}.ids: {id} is not a servo id (0 … 252)")))?;
-            let zero_ticks = i32::try_from(zeros[k])
-                .map_err(|_| invalid(format!("{context}.zero_ticks: {} does not fit a position", zeros[k])))?;
+            let id = u8::try_from(id)
+                .map_err(|_| invalid(format!("{context}.ids: {id} is not a servo id (0 … 252)")))?;
+            let zero_ticks = i32::try_from(zeros[k]).map_err(|_| {
+                invalid(format!("{context}.zero_ticks: {} does not fit a position", zeros[k]))
+            })?;
             // Out of i8 is as wrong as 0: the driver names it.
             let direction = i8::try_from(directions[k]).unwrap_or(0);
             let ratio = ratios.get(k).copied().unwrap_or(1.0);
@@ -75,9 +90,9 @@ fn joints(f: &mut Fields<'_>, invalid: fn(String) -> PyErr, context: &str) -> Py
 /// [`joints`]), `request_timeout_s`.
 pub(crate) fn dynamixel_config(f: &mut Fields<'_>) -> PyResult<DynamixelConfig> {
     let defaults = DynamixelConfig::default();
-    let device = f
-        .string("device")?
-        .ok_or_else(|| invalid("actuators.device: the Dynamixel bus's serial port, e.g. /dev/ttyUSB0".into()))?;
+    let device = f.string("device")?.ok_or_else(|| {
+        invalid("actuators.device: the Dynamixel bus's serial port, e.g. /dev/ttyUSB0".into())
+    })?;
     let baud = f.seed("baud")?.unwrap_or(u64::from(defaults.baud));
     let baud = at_most(invalid, "actuators", "baud", baud, u64::from(u32::MAX))? as u32;
     let model_number = f.seed("model_number")?.unwrap_or(u64::from(defaults.model_number));
@@ -141,11 +156,17 @@ impl PyDynamixelEmulator {
             f.finish()?;
         }
         config.realtime = if realtime { RealtimeRequest::default() } else { RealtimeRequest::NONE };
-        let emulator =
-            DynamixelEmulator::new(core_model(plant)?, &plant_actuators, &config).map_err(|e| emulator_error(&e))?;
+        let emulator = DynamixelEmulator::new(core_model(plant)?, &plant_actuators, &config)
+            .map_err(|e| emulator_error(&e))?;
         let device = emulator.device().to_string();
         let faults = emulator.faults();
-        Ok(Self { emulator: Mutex::new(emulator), faults, stop: Arc::new(AtomicBool::new(false)), device, rate_hz })
+        Ok(Self {
+            emulator: Mutex::new(emulator),
+            faults,
+            stop: Arc::new(AtomicBool::new(false)),
+            device,
+            rate_hz,
+        })
     }
 
     /// The pty's slave path: the serial device a client opens.
@@ -164,7 +185,10 @@ impl PyDynamixelEmulator {
     #[pyo3(signature = (duration_s = None))]
     fn run<'py>(&self, py: Python<'py>, duration_s: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
         if let Some(d) = duration_s.filter(|d| !(d.is_finite() && *d >= 0.0)) {
-            return Err(refused("invalid_duration", format!("duration_s must be finite and >= 0 s, got {d}")));
+            return Err(refused(
+                "invalid_duration",
+                format!("duration_s must be finite and >= 0 s, got {d}"),
+            ));
         }
         let duration_ns = duration_s.map(seconds_to_ns);
         let stop = self.stop.clone();
@@ -221,13 +245,14 @@ impl PyDynamixelEmulator {
     /// `length` (1, 2 or 4) bytes at `address` of the servo of `joint` (1 … 6), as an integer
     /// (little-endian, signed for 4 bytes); only while not running.
     fn register(&self, joint: usize, address: u16, length: u16) -> PyResult<i64> {
-        let emulator = self.emulator.try_lock().map_err(|_| refused("running", "stop the emulator first".into()))?;
+        let emulator =
+            self.emulator.try_lock().map_err(|_| refused("running", "stop the emulator first".into()))?;
         let table = emulator
             .table(joint.wrapping_sub(1))
             .ok_or_else(|| refused("invalid_joint", format!("joint {joint}: give 1 … 6")))?;
-        let bytes = table
-            .read(address, length)
-            .map_err(|_| refused("invalid_address", format!("address {address}, {length} bytes: outside the table")))?;
+        let bytes = table.read(address, length).map_err(|_| {
+            refused("invalid_address", format!("address {address}, {length} bytes: outside the table"))
+        })?;
         Ok(match bytes {
             [b] => i64::from(*b),
             [a, b] => i64::from(u16::from_le_bytes([*a, *b])),
@@ -238,7 +263,8 @@ impl PyDynamixelEmulator {
 
     /// The plant's true joint angles, rad (while not running).
     fn true_angles(&self) -> PyResult<Vec<f64>> {
-        let emulator = self.emulator.try_lock().map_err(|_| refused("running", "stop the emulator first".into()))?;
+        let emulator =
+            self.emulator.try_lock().map_err(|_| refused("running", "stop the emulator first".into()))?;
         Ok(emulator.plant().true_angles().to_vec())
     }
 

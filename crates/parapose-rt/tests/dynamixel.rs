@@ -12,8 +12,8 @@ use std::sync::atomic::Ordering;
 use dynamixel_bus::Bus;
 use parapose_rt::drivers::dynamixel::{address, DynamixelJoint, DynamixelOpenError};
 use parapose_rt::drivers::dynamixel_emulator::DynamixelEmulator;
-use parapose_rt::{ActuatorCommand, ActuatorIo, CommandMode, IoFault};
 use parapose_rt::drivers::io::{STATE_FLAG_AT_LIMIT, STATE_FLAG_FAULT};
+use parapose_rt::{ActuatorCommand, ActuatorIo, CommandMode, IoFault};
 
 const TIMEOUT_NS: u64 = 20_000_000;
 
@@ -41,9 +41,9 @@ fn the_driver_sets_up_the_servos_and_the_plant_follows_the_goals() {
         std::thread::sleep(std::time::Duration::from_millis(1));
     }
     let tick_rad = std::f64::consts::TAU / 4096.0;
-    for k in 0..6 {
+    for (k, (angle, goal)) in last.angles_rad.iter().zip(goal).enumerate() {
         // Within a few ticks of the goal after 0.6 s (joint 3's 2:1 transmission halves a tick).
-        assert!((last.angles_rad[k] - goal[k]).abs() < 4.0 * tick_rad, "joint {}: {:?}", k + 1, last.angles_rad);
+        assert!((angle - goal).abs() < 4.0 * tick_rad, "joint {}: {:?}", k + 1, last.angles_rad);
     }
     let stats = io.stats();
     assert_eq!((stats.replies, stats.timeouts), (601, 0));

@@ -417,7 +417,8 @@ def _robot(
         )
     head = (
         f"real-time experiment on the emulators (thesis ch. 5): {_EXPERIMENT} trajectory, {duration_s:g} s "
-        f"after a jerk-limited move to its start; plant thesis-as-built (robot emulator process, {protocol}), "
+        "after a jerk-limited move to its start; plant thesis-as-built "
+        f"(robot emulator process, {protocol}), "
         "C-Track 29 Hz / 35 ms / 0.03 mm (tracker emulator process, serial pty), model thesis; "
         "x, y, z in mm, angles in deg"
     )

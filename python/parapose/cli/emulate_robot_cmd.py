@@ -210,7 +210,8 @@ def _dynamixel_report(emulator: DynamixelEmulator, ran_s: float) -> Report:
         f"  packets {stats['packets']}, bad packets {stats['bad_packets']}, statuses {stats['statuses']} "
         f"({stats['error_statuses']} with an error), sync writes {stats['sync_writes']}, "
         f"faulted {'yes' if stats['faulted'] else 'no'}",
-        f"  ticks {stats['ticks']}: overruns {stats['overruns']}, skipped deadlines {stats['skipped_deadlines']}; "
+        f"  ticks {stats['ticks']}: overruns {stats['overruns']}, "
+        f"skipped deadlines {stats['skipped_deadlines']}; "
         f"SCHED_FIFO {stats['sched_fifo']}",
     ]
     failure = "the plant faulted (a step failed); see the counts above" if stats["faulted"] else None

@@ -30,7 +30,7 @@ import os
 import threading
 from collections.abc import Mapping, Sequence
 from types import TracebackType
-from typing import Any
+from typing import Any, cast
 
 from .. import _core
 from ..sim.scenario import Scenario, load_scenario
@@ -91,10 +91,13 @@ class DynamixelEmulator:
             parse_address(pose_to, "pose_to")
         if not (math.isfinite(rate_hz) and 1.0 <= rate_hz <= _MAX_RATE_HZ):
             raise RobotEmulatorError(
-                f"rate_hz = {rate_hz}: must be within 1 … {_MAX_RATE_HZ:g} Hz (e.g. 1000)", code="invalid_rate"
+                f"rate_hz = {rate_hz}: must be within 1 … {_MAX_RATE_HZ:g} Hz (e.g. 1000)",
+                code="invalid_rate",
             )
         if not 0 <= model_number <= 0xFFFF:
-            raise RobotEmulatorError(f"model_number = {model_number}: must be in 0 … 65535", code="invalid_servos")
+            raise RobotEmulatorError(
+                f"model_number = {model_number}: must be in 0 … 65535", code="invalid_servos"
+            )
         if seed is not None and not 0 <= seed < 2**64:
             raise RobotEmulatorError(f"seed = {seed}: must be in 0 … 2**64 - 1", code="invalid_seed")
         self.scenario = load_scenario(scenario)
@@ -102,7 +105,7 @@ class DynamixelEmulator:
             self._core = _core.DynamixelEmulator(
                 self.scenario.plant._model,
                 actuator_arguments(self.scenario),
-                servos=dict(servos if servos is not None else DEFAULT_SERVOS),
+                servos=cast("_core.DynamixelServos", dict(servos if servos is not None else DEFAULT_SERVOS)),
                 rate_hz=float(rate_hz),
                 model_number=int(model_number),
                 pose_to=pose_to,
@@ -140,7 +143,9 @@ class DynamixelEmulator:
         """Run in a background thread (see :meth:`run`); :meth:`join` waits for it."""
         if self.running:
             raise RobotEmulatorError("the emulator is already running", code="already_running")
-        self._thread = threading.Thread(target=self.run, args=(duration_s,), name="dynamixel-emulator", daemon=True)
+        self._thread = threading.Thread(
+            target=self.run, args=(duration_s,), name="dynamixel-emulator", daemon=True
+        )
         self._thread.start()
 
     def stop(self) -> None:
@@ -173,7 +178,11 @@ class DynamixelEmulator:
         alert bit), a ``status_error`` (1 … 7 in every status it sends, 0 = none), ``mute`` (it stops
         answering); and ``corrupt_every`` = n: every n-th status packet of any servo has a bad CRC."""
         self._core.inject(
-            joint, hardware_error=hardware_error, status_error=status_error, mute=mute, corrupt_every=corrupt_every
+            joint,
+            hardware_error=hardware_error,
+            status_error=status_error,
+            mute=mute,
+            corrupt_every=corrupt_every,
         )
 
     def register(self, joint: int, address: int, length: int = 1) -> int:
@@ -199,4 +208,5 @@ class DynamixelEmulator:
         self.join()
 
     def __repr__(self) -> str:
-        return f"DynamixelEmulator(scenario={self.scenario.name!r}, device={self.device!r}, rate_hz={self.rate_hz:g})"
+        name, device = self.scenario.name, self.device
+        return f"DynamixelEmulator(scenario={name!r}, device={device!r}, rate_hz={self.rate_hz:g})"

@@ -139,7 +139,8 @@ def compare_on_emulators(
     progress: Callable[[str], None] | None = None,
     protocol: Literal["udp", "dynamixel"] = "udp",
 ) -> list[RunResult]:
-    """One run per controller on fresh emulators (the robot's ``protocol``), results in ``out_dir/<controller>/``."""
+    """One run per controller on fresh emulators (the robot's ``protocol``), results in
+    ``out_dir/<controller>/``."""
     results = []
     for index, controller in enumerate(controllers, start=1):
         run = experiment_run_file(controller, duration_s, model=model, realtime=realtime)

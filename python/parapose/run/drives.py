@@ -19,10 +19,14 @@ _JOINTS = 6
 _MAX_ID = 252
 
 
-def _integers(table: Table, key: str, default: int | None, check: Callable[[int], str], what: str) -> list[int]:
+def _integers(
+    table: Table, key: str, default: int | None, check: Callable[[int], str], what: str
+) -> list[int]:
     """``key``: one integer per joint (six, in leg order), each passing ``check`` (a problem or "")."""
     if default is None and not table.has(key):
-        raise table.error(key, "missing_key", f"give the {what}, one per joint in leg order, e.g. [1, 2, 3, 4, 5, 6]")
+        raise table.error(
+            key, "missing_key", f"give the {what}, one per joint in leg order, e.g. [1, 2, 3, 4, 5, 6]"
+        )
     numbers = table.numbers(key, _JOINTS, ONE, [float(default or 0)] * _JOINTS)
     for number in numbers:
         problem = "not an integer" if number != int(number) else check(int(number))
@@ -44,16 +48,28 @@ def dynamixel_settings(table: Table) -> dict[str, Any]:
     settings["device"] = table.text("device", fix='give the servos\' serial port, e.g. "/dev/ttyUSB0"')
     settings["baud"] = table.integer("baud", 1_000_000, within=DYNAMIXEL_BAUD_RANGE)
     settings["model_number"] = table.integer("model_number", 1020, within=Range(0.0, 65535.0))
-    ids = _integers(table, "ids", None, lambda i: "" if 0 <= i <= _MAX_ID else f"not a servo id (0 … {_MAX_ID})", "servo ids")
+    ids = _integers(
+        table,
+        "ids",
+        None,
+        lambda i: "" if 0 <= i <= _MAX_ID else f"not a servo id (0 … {_MAX_ID})",
+        "servo ids",
+    )
     repeated = sorted({i for i in ids if ids.count(i) > 1})
     if repeated:
-        raise table.error("ids", "out_of_range", f"id {repeated[0]} is given twice; each joint has its own servo")
+        raise table.error(
+            "ids", "out_of_range", f"id {repeated[0]} is given twice; each joint has its own servo"
+        )
     settings["ids"] = ids
     settings["zero_ticks"] = _integers(table, "zero_ticks", 2048, lambda _: "", "zero positions (ticks)")
-    settings["directions"] = _integers(table, "directions", 1, lambda d: "" if d in (1, -1) else "give 1 or -1", "directions")
+    settings["directions"] = _integers(
+        table, "directions", 1, lambda d: "" if d in (1, -1) else "give 1 or -1", "directions"
+    )
     settings["ticks_per_rev"] = table.integer("ticks_per_rev", 4096, within=Range(1.0, 2.0**31))
     settings["ratios"] = list(table.numbers("ratios", _JOINTS, ONE, [1.0] * _JOINTS))
     if any(ratio <= 0 for ratio in settings["ratios"]):
-        raise table.error("ratios", "out_of_range", "give servo revolutions per joint revolution, > 0, per joint")
+        raise table.error(
+            "ratios", "out_of_range", "give servo revolutions per joint revolution, > 0, per joint"
+        )
     settings["request_timeout_s"] = table.number("request_timeout_ms", MS, 0.1, positive=True)
     return settings

@@ -413,7 +413,12 @@ pub fn encode_sync_write(
 }
 
 /// Sync Read `length` bytes at `address` of `ids` (each answers with a status packet, in order).
-pub fn encode_sync_read(address: u16, length: u16, ids: &[u8], out: &mut [u8]) -> Result<usize, DynamixelError> {
+pub fn encode_sync_read(
+    address: u16,
+    length: u16,
+    ids: &[u8],
+    out: &mut [u8],
+) -> Result<usize, DynamixelError> {
     let mut w = PacketWriter::new(out, DXL_BROADCAST_ID, instruction::SYNC_READ);
     w.push(&address.to_le_bytes()).push(&length.to_le_bytes());
     for &id in ids {

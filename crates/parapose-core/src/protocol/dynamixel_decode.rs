@@ -137,42 +137,39 @@ impl PacketDecoder {
 
     /// The next packet (or refusal) in the buffered bytes, `None` when more bytes are needed.
     pub fn next_packet(&mut self) -> Option<Result<Packet, DynamixelError>> {
-        loop {
-            // Skip to the first byte that may start a header.
-            let start = self.header_start();
-            if start > 0 {
-                self.stats.dropped_bytes += start as u64;
-                self.consume(start);
-            }
-            if self.len < 7 {
-                return None;
-            }
-            let declared = u16::from_le_bytes([self.buffer[5], self.buffer[6]]);
-            if !(3..=MAX_DECLARED).contains(&usize::from(declared)) {
-                return Some(Err(self.reject(DynamixelError::DeclaredLength {
-                    declared,
-                    max: MAX_DECLARED as u16,
-                })));
-            }
-            let total = 7 + usize::from(declared);
-            if self.len < total {
-                return None;
-            }
-            let received = u16::from_le_bytes([self.buffer[total - 2], self.buffer[total - 1]]);
-            let computed = dxl_crc16(0, &self.buffer[..total - 2]);
-            if received != computed {
-                return Some(Err(self.reject(DynamixelError::CrcMismatch { received, computed })));
-            }
-            let decoded = unstuff(self.buffer[4], &self.buffer[7..total - 2]);
-            match decoded {
-                Ok(packet) => {
-                    self.stats.packets += 1;
-                    self.consume(total);
-                    return Some(Ok(packet));
-                }
-                Err(error) => return Some(Err(self.reject(error))),
-            }
+        // Skip to the first byte that may start a header.
+        let start = self.header_start();
+        if start > 0 {
+            self.stats.dropped_bytes += start as u64;
+            self.consume(start);
         }
+        if self.len < 7 {
+            return None;
+        }
+        let declared = u16::from_le_bytes([self.buffer[5], self.buffer[6]]);
+        if !(3..=MAX_DECLARED).contains(&usize::from(declared)) {
+            return Some(Err(
+                self.reject(DynamixelError::DeclaredLength { declared, max: MAX_DECLARED as u16 })
+            ));
+        }
+        let total = 7 + usize::from(declared);
+        if self.len < total {
+            return None;
+        }
+        let received = u16::from_le_bytes([self.buffer[total - 2], self.buffer[total - 1]]);
+        let computed = dxl_crc16(0, &self.buffer[..total - 2]);
+        if received != computed {
+            return Some(Err(self.reject(DynamixelError::CrcMismatch { received, computed })));
+        }
+        let decoded = unstuff(self.buffer[4], &self.buffer[7..total - 2]);
+        Some(match decoded {
+            Ok(packet) => {
+                self.stats.packets += 1;
+                self.consume(total);
+                Ok(packet)
+            }
+            Err(error) => Err(self.reject(error)),
+        })
     }
 
     /// Count a refusal and restart the search one byte after the refused header.
@@ -229,7 +226,7 @@ fn unstuff(id: u8, body: &[u8]) -> Result<Packet, DynamixelError> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::dynamixel::{encode_status, encode_write, DXL_MAX_PACKET_LEN};
+    use super::super::dynamixel::{encode_status, encode_write};
     use super::*;
 
     fn decode_all(bytes: &[u8]) -> Vec<Result<Packet, DynamixelError>> {
@@ -305,6 +302,5 @@ mod tests {
         let crc = dxl_crc16(0, &bytes).to_le_bytes();
         bytes.extend_from_slice(&crc);
         assert_eq!(decode_all(&bytes)[0].unwrap_err().code(), "bad_stuffing");
-        assert!(DXL_MAX_PACKET_LEN > 7);
     }
 }

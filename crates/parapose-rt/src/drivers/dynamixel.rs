@@ -43,7 +43,9 @@ use crate::drivers::io::{
 };
 use crate::time::clock::{monotonic_now_ns, NANOS_PER_SECOND};
 
-pub use crate::drivers::dynamixel_setup::{hardware_error_names, DynamixelConfig, DynamixelJoint, DynamixelOpenError};
+pub use crate::drivers::dynamixel_setup::{
+    hardware_error_names, DynamixelConfig, DynamixelJoint, DynamixelOpenError,
+};
 
 /// XM430 control table addresses (e-Manual), shared with the emulator.
 pub mod address {
@@ -259,9 +261,11 @@ impl Bus {
                             }
                             received += 1;
                         }
-                        Err(error @ (DynamixelError::CrcMismatch { .. }
-                        | DynamixelError::DeclaredLength { .. }
-                        | DynamixelError::BadStuffing)) => {
+                        Err(
+                            error @ (DynamixelError::CrcMismatch { .. }
+                            | DynamixelError::DeclaredLength { .. }
+                            | DynamixelError::BadStuffing),
+                        ) => {
                             self.stats.corrupt += 1;
                             return Err(BusFault::Reply(error));
                         }
@@ -280,7 +284,8 @@ impl Bus {
 /// The six servos (see the module doc).
 #[derive(Debug)]
 pub struct DynamixelActuators {
-    pub(crate) bus: Bus,
+    /// Boxed: its buffers (~1.6 kB) would make every `ActuatorDriver` that large.
+    pub(crate) bus: Box<Bus>,
     pub(crate) servos: [Servo; LEG_COUNT],
     pub(crate) ids: [u8; LEG_COUNT],
     pub(crate) device: String,
@@ -322,7 +327,9 @@ impl DynamixelActuators {
     pub(crate) fn torque_off(bus: &mut Bus, ids: &[u8]) {
         let zeros = [0i32; LEG_COUNT];
         let count = ids.len().min(LEG_COUNT);
-        if let Ok(len) = encode_sync_write(address::TORQUE_ENABLE, 1, &ids[..count], &zeros[..count], &mut bus.tx) {
+        if let Ok(len) =
+            encode_sync_write(address::TORQUE_ENABLE, 1, &ids[..count], &zeros[..count], &mut bus.tx)
+        {
             for _ in 0..2 {
                 let deadline_ns = monotonic_now_ns().saturating_add(20_000_000);
                 if bus.write_all(len, deadline_ns).is_err() {

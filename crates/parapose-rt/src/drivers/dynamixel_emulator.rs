@@ -35,11 +35,11 @@ use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU8, Ordering};
 use std::sync::Arc;
 
 use parapose_core::kinematics::inverse_kinematics;
-use parapose_core::protocol::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN};
 use parapose_core::protocol::dynamixel::{
     encode_status, instruction, Packet, PacketDecoder, StatusFault, DXL_ALERT_BIT, DXL_BROADCAST_ID,
     DXL_MAX_PACKET_LEN,
 };
+use parapose_core::protocol::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN};
 use parapose_core::sim::PlantActuators;
 use parapose_core::{RobotModel, LEG_COUNT};
 
@@ -54,6 +54,8 @@ use crate::time::timing::{TimingStats, TimingSummary};
 
 /// Plant steps at most in one tick after a stall (1 s at 1 kHz), as the UDP emulator.
 const MAX_CATCH_UP_STEPS: u64 = 1000;
+/// Room for the statuses of one instruction: six servos' of the largest packet.
+const OUT_LEN: usize = LEG_COUNT * DXL_MAX_PACKET_LEN;
 
 /// Faults to inject, per servo in joint order; shared with the thread that runs the emulator.
 #[derive(Debug, Default)]
@@ -89,7 +91,9 @@ impl Default for DynamixelEmulatorConfig {
         Self {
             rate_hz: 1000.0,
             model_number: crate::drivers::dynamixel_servo::XM430_W350,
-            joints: (1..=LEG_COUNT as u8).map(|id| DynamixelJoint { id, ..DynamixelJoint::default() }).collect(),
+            joints: (1..=LEG_COUNT as u8)
+                .map(|id| DynamixelJoint { id, ..DynamixelJoint::default() })
+                .collect(),
             pose_to: None,
             realtime: RealtimeRequest::NONE,
         }
@@ -168,7 +172,10 @@ pub struct DynamixelEmulator {
     pose_socket: Option<UdpSocket>,
     ticks: u64,
     decoder: PacketDecoder,
-    out: [u8; DXL_MAX_PACKET_LEN],
+    /// The statuses answering one instruction, written to the pty in one go (as a USB adapter
+    /// delivers a burst of bytes).
+    out: [u8; OUT_LEN],
+    out_len: usize,
     period_ns: u64,
     realtime: RealtimeRequest,
     stats: DynamixelEmulatorStats,
@@ -194,7 +201,9 @@ fn pose_channel(address: SocketAddr) -> Result<UdpSocket, DynamixelEmulatorError
 fn open_pty() -> Result<(OwnedFd, OwnedFd, String), std::io::Error> {
     let (mut master, mut slave) = (0, 0);
     // SAFETY: two valid out-pointers; a null name, termios and window size are allowed.
-    let rc = unsafe { libc::openpty(&mut master, &mut slave, std::ptr::null_mut(), std::ptr::null(), std::ptr::null()) };
+    let rc = unsafe {
+        libc::openpty(&mut master, &mut slave, std::ptr::null_mut(), std::ptr::null(), std::ptr::null())
+    };
     if rc != 0 {
         return Err(std::io::Error::last_os_error());
     }
@@ -215,7 +224,8 @@ fn open_pty() -> Result<(OwnedFd, OwnedFd, String), std::io::Error> {
             return Err(std::io::Error::last_os_error());
         }
     }
-    let path = std::fs::read_link(format!("/proc/self/fd/{}", slave.as_raw_fd()))?.to_string_lossy().into_owned();
+    let path =
+        std::fs::read_link(format!("/proc/self/fd/{}", slave.as_raw_fd()))?.to_string_lossy().into_owned();
     Ok((master, slave, path))
 }
 
@@ -272,7 +282,8 @@ impl DynamixelEmulator {
             pose_socket,
             ticks: 0,
             decoder: PacketDecoder::default(),
-            out: [0; DXL_MAX_PACKET_LEN],
+            out: [0; OUT_LEN],
+            out_len: 0,
             period_ns,
             realtime: config.realtime,
             stats: DynamixelEmulatorStats::default(),
@@ -323,7 +334,8 @@ impl DynamixelEmulator {
                 self.timing.record_end(wake.deadline_ns, wake.woke_ns, monotonic_now_ns());
                 continue;
             }
-            let until = end_ns.map_or(schedule.next_deadline_ns(), |end| end.min(schedule.next_deadline_ns()));
+            let until =
+                end_ns.map_or(schedule.next_deadline_ns(), |end| end.min(schedule.next_deadline_ns()));
             self.wait_input(until.saturating_sub(now_ns));
             self.answer_input();
         }
@@ -376,6 +388,7 @@ impl DynamixelEmulator {
                         Ok(packet) => {
                             self.stats.packets += 1;
                             self.answer(&packet);
+                            self.flush();
                         }
                         Err(_) => self.stats.bad_packets += 1,
                     }
@@ -447,7 +460,9 @@ impl DynamixelEmulator {
                         }
                     }
                     instruction::WRITE => {
-                        let Some(at) = word(0) else { return self.status(k, Some(StatusFault::DataLength), &[]) };
+                        let Some(at) = word(0) else {
+                            return self.status(k, Some(StatusFault::DataLength), &[]);
+                        };
                         let result = self.tables[k].write(at, &params[2..]);
                         self.status(k, result.err(), &[]);
                     }
@@ -474,13 +489,23 @@ impl DynamixelEmulator {
             error |= DXL_ALERT_BIT;
         }
         let data = if error & !DXL_ALERT_BIT != 0 { &[][..] } else { data };
-        let Ok(n) = encode_status(self.joints[k].id, error, data, &mut self.out) else { return };
+        let start = self.out_len;
+        let Ok(n) = encode_status(self.joints[k].id, error, data, &mut self.out[start..]) else { return };
+        self.out_len += n;
         self.stats.statuses += 1;
         self.stats.error_statuses += u64::from(error & !DXL_ALERT_BIT != 0);
         let every = u64::from(self.faults.corrupt_every.load(Ordering::Relaxed));
-        if every > 0 && self.stats.statuses % every == 0 {
-            self.out[n - 1] ^= 0x5A;
+        if every > 0 && self.stats.statuses.is_multiple_of(every) {
+            self.out[start + n - 1] ^= 0x5A;
             self.stats.corrupted += 1;
+        }
+    }
+
+    /// Write the statuses answering the last instruction.
+    fn flush(&mut self) {
+        let n = std::mem::take(&mut self.out_len);
+        if n == 0 {
+            return;
         }
         // SAFETY: `out[..n]` is a valid readable buffer; the master is ours.
         let written = unsafe { libc::write(self.master.as_raw_fd(), self.out.as_ptr().cast(), n) };
@@ -495,7 +520,10 @@ impl DynamixelEmulator {
         for (k, table) in self.tables.iter_mut().enumerate() {
             let bits = self.faults.hardware_error[k].swap(0, Ordering::Relaxed);
             if bits != 0 {
-                table.set(address::HARDWARE_ERROR_STATUS, &[table.byte(address::HARDWARE_ERROR_STATUS) | bits]);
+                table.set(
+                    address::HARDWARE_ERROR_STATUS,
+                    &[table.byte(address::HARDWARE_ERROR_STATUS) | bits],
+                );
                 table.set(address::TORQUE_ENABLE, &[0]);
             }
         }
@@ -505,7 +533,11 @@ impl DynamixelEmulator {
         let true_angles = self.plant.true_angles();
         let values = std::array::from_fn(|k| {
             let table = &self.tables[k];
-            if table.torque_on() { self.joints[k].angle_rad(table.int(address::GOAL_POSITION)) } else { true_angles[k] }
+            if table.torque_on() {
+                self.joints[k].angle_rad(table.int(address::GOAL_POSITION))
+            } else {
+                true_angles[k]
+            }
         });
         let command = ActuatorCommand { sequence: 0, mode: CommandMode::Setpoint, values };
         for _ in 0..steps {
@@ -527,7 +559,8 @@ mod tests {
 
     #[test]
     fn the_mapping_round_trips() {
-        let joint = DynamixelJoint { id: 1, zero_ticks: 1000, direction: -1, ticks_per_rev: 4096, ratio: 2.0 };
+        let joint =
+            DynamixelJoint { id: 1, zero_ticks: 1000, direction: -1, ticks_per_rev: 4096, ratio: 2.0 };
         let ticks = ticks_of(&joint, 0.3);
         assert_eq!(ticks, 1000 - (0.3 * 4096.0 * 2.0 / std::f64::consts::TAU).round() as i32);
         assert!((joint.angle_rad(ticks) - 0.3).abs() < std::f64::consts::TAU / 4096.0 / 2.0);

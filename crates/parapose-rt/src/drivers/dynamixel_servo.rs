@@ -14,38 +14,38 @@ pub const TABLE_LEN: usize = 147;
 const EEPROM_END: u16 = 64;
 /// The items a host may write: (address, size), the rest is read-only (e-Manual, XM430-W350).
 const WRITABLE: [(u16, u16); 33] = [
-    (7, 1),   // ID
-    (8, 1),   // baud rate
-    (9, 1),   // return delay time
-    (10, 1),  // drive mode
-    (11, 1),  // operating mode
-    (12, 1),  // secondary ID
-    (13, 1),  // protocol type
-    (20, 4),  // homing offset
-    (24, 4),  // moving threshold
-    (31, 1),  // temperature limit
-    (32, 2),  // max voltage limit
-    (34, 2),  // min voltage limit
-    (36, 2),  // PWM limit
-    (38, 2),  // current limit
-    (44, 4),  // velocity limit
-    (48, 4),  // max position limit
-    (52, 4),  // min position limit
-    (63, 1),  // shutdown
-    (64, 1),  // torque enable
-    (65, 1),  // LED
-    (68, 1),  // status return level
-    (76, 2),  // velocity I gain
-    (78, 2),  // velocity P gain
-    (80, 2),  // position D gain
-    (82, 2),  // position I gain
-    (84, 2),  // position P gain
-    (88, 2),  // feedforward 2nd gain
-    (90, 2),  // feedforward 1st gain
-    (98, 1),  // bus watchdog
-    (100, 2), // goal PWM
-    (102, 2), // goal current
-    (104, 4), // goal velocity
+    (7, 1),    // ID
+    (8, 1),    // baud rate
+    (9, 1),    // return delay time
+    (10, 1),   // drive mode
+    (11, 1),   // operating mode
+    (12, 1),   // secondary ID
+    (13, 1),   // protocol type
+    (20, 4),   // homing offset
+    (24, 4),   // moving threshold
+    (31, 1),   // temperature limit
+    (32, 2),   // max voltage limit
+    (34, 2),   // min voltage limit
+    (36, 2),   // PWM limit
+    (38, 2),   // current limit
+    (44, 4),   // velocity limit
+    (48, 4),   // max position limit
+    (52, 4),   // min position limit
+    (63, 1),   // shutdown
+    (64, 1),   // torque enable
+    (65, 1),   // LED
+    (68, 1),   // status return level
+    (76, 2),   // velocity I gain
+    (78, 2),   // velocity P gain
+    (80, 2),   // position D gain
+    (82, 2),   // position I gain
+    (84, 2),   // position P gain
+    (88, 2),   // feedforward 2nd gain
+    (90, 2),   // feedforward 1st gain
+    (98, 1),   // bus watchdog
+    (100, 2),  // goal PWM
+    (102, 2),  // goal current
+    (104, 4),  // goal velocity
     (108, 12), // profile acceleration, profile velocity, goal position
 ];
 /// Operating modes an XM430 has: current, velocity, position, extended position, current-based
@@ -130,9 +130,12 @@ impl ServoTable {
         if !writable || (at < EEPROM_END && self.torque_on()) {
             return Err(StatusFault::Access);
         }
-        let covers = |item: u16, size: usize| usize::from(at) <= usize::from(item) && usize::from(item) + size <= end;
+        let covers =
+            |item: u16, size: usize| usize::from(at) <= usize::from(item) && usize::from(item) + size <= end;
         let value_at = |item: u16, size: usize| &data[usize::from(item - at)..usize::from(item - at) + size];
-        if covers(address::OPERATING_MODE, 1) && !OPERATING_MODES.contains(&value_at(address::OPERATING_MODE, 1)[0]) {
+        if covers(address::OPERATING_MODE, 1)
+            && !OPERATING_MODES.contains(&value_at(address::OPERATING_MODE, 1)[0])
+        {
             return Err(StatusFault::DataRange);
         }
         if covers(address::TORQUE_ENABLE, 1) && value_at(address::TORQUE_ENABLE, 1)[0] > 1 {

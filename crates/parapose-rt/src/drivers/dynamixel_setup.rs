@@ -8,7 +8,9 @@
 use std::os::fd::AsRawFd;
 use std::time::Duration;
 
-use parapose_core::protocol::dynamixel::{encode_ping, encode_read, encode_write, DynamixelError, DXL_MAX_ID};
+use parapose_core::protocol::dynamixel::{
+    encode_ping, encode_read, encode_write, DynamixelError, DXL_MAX_ID,
+};
 use parapose_core::LEG_COUNT;
 
 use crate::drivers::dynamixel::{address, Bus, BusFault, DynamixelActuators, Servo, POSITION_MODE};
@@ -76,7 +78,9 @@ impl Default for DynamixelConfig {
             device: "/dev/ttyUSB0".into(),
             baud: 1_000_000,
             model_number: 1020,
-            joints: (1..=LEG_COUNT as u8).map(|id| DynamixelJoint { id, ..DynamixelJoint::default() }).collect(),
+            joints: (1..=LEG_COUNT as u8)
+                .map(|id| DynamixelJoint { id, ..DynamixelJoint::default() })
+                .collect(),
             request_timeout_s: 0.1,
         }
     }
@@ -94,7 +98,11 @@ pub fn hardware_error_names(status: u8) -> String {
         .filter(|(bit, _)| status & (1 << bit) != 0)
         .map(|(_, name)| *name)
         .collect();
-    if names.is_empty() { format!("0x{status:02x}") } else { names.join(", ") }
+    if names.is_empty() {
+        format!("0x{status:02x}")
+    } else {
+        names.join(", ")
+    }
 }
 
 /// Why the Dynamixel actuators could not be opened.
@@ -230,7 +238,11 @@ impl DynamixelConfig {
                 return Err(bad(format!("id {} is not a servo id; give 0 … 252", joint.id)));
             }
             if let Some(other) = self.joints[..k].iter().position(|j| j.id == joint.id) {
-                return Err(bad(format!("id {} is also joint {}'s; give each servo its own id", joint.id, other + 1)));
+                return Err(bad(format!(
+                    "id {} is also joint {}'s; give each servo its own id",
+                    joint.id,
+                    other + 1
+                )));
             }
             if joint.direction != 1 && joint.direction != -1 {
                 return Err(bad(format!("direction {}; give 1 or -1", joint.direction)));
@@ -239,7 +251,10 @@ impl DynamixelConfig {
                 return Err(bad("ticks_per_rev 0; give the encoder's ticks per revolution (4096)".into()));
             }
             if !(joint.ratio.is_finite() && joint.ratio > 0.0) {
-                return Err(bad(format!("ratio {}; give servo revolutions per joint revolution, > 0", joint.ratio)));
+                return Err(bad(format!(
+                    "ratio {}; give servo revolutions per joint revolution, > 0",
+                    joint.ratio
+                )));
             }
             servos[k] = Servo {
                 joint: *joint,
@@ -268,12 +283,11 @@ impl DynamixelConfig {
             return Err(port_error(std::io::Error::last_os_error().to_string()));
         }
         let ids = std::array::from_fn(|i| servos[i].joint.id);
-        let mut actuators = DynamixelActuators { bus: Bus::new(port), servos, ids, device: self.device.clone() };
-        for k in 0..LEG_COUNT {
+        let mut actuators =
+            DynamixelActuators { bus: Box::new(Bus::new(port)), servos, ids, device: self.device.clone() };
+        for (k, servo) in servos.iter_mut().enumerate() {
             // On an error `actuators` drops: every servo is torqued off again.
-            let limits = self.set_up(&mut actuators.bus, k, servos[k].joint.id)?;
-            servos[k].min_ticks = limits.0;
-            servos[k].max_ticks = limits.1;
+            (servo.min_ticks, servo.max_ticks) = self.set_up(&mut actuators.bus, k, servo.joint.id)?;
         }
         actuators.servos = servos;
         Ok(actuators)
@@ -287,9 +301,11 @@ impl DynamixelConfig {
         if found != self.model_number {
             return Err(DynamixelOpenError::Model { id, joint: k + 1, found, expected: self.model_number });
         }
-        let status = request.send("Read of hardware error status", |out| {
-            encode_read(id, address::HARDWARE_ERROR_STATUS, 1, out)
-        }, 1)?[0];
+        let status = request.send(
+            "Read of hardware error status",
+            |out| encode_read(id, address::HARDWARE_ERROR_STATUS, 1, out),
+            1,
+        )?[0];
         if status != 0 || request.bus.alert {
             return Err(DynamixelOpenError::HardwareError { id, joint: k + 1, status });
         }
@@ -301,12 +317,16 @@ impl DynamixelConfig {
         for (what, at, value) in writes {
             request.send(what, |out| encode_write(id, at, &[value], out), 0)?;
         }
-        let max = request.send("Read of max position limit", |out| {
-            encode_read(id, address::MAX_POSITION_LIMIT, 4, out)
-        }, 4)?;
-        let min = request.send("Read of min position limit", |out| {
-            encode_read(id, address::MIN_POSITION_LIMIT, 4, out)
-        }, 4)?;
+        let max = request.send(
+            "Read of max position limit",
+            |out| encode_read(id, address::MAX_POSITION_LIMIT, 4, out),
+            4,
+        )?;
+        let min = request.send(
+            "Read of min position limit",
+            |out| encode_read(id, address::MIN_POSITION_LIMIT, 4, out),
+            4,
+        )?;
         request.send("torque on", |out| encode_write(id, address::TORQUE_ENABLE, &[1], out), 0)?;
         Ok((i32::from_le_bytes(min), i32::from_le_bytes(max)))
     }

@@ -14,10 +14,10 @@
 
 use std::net::SocketAddr;
 
+use crate::drivers::dynamixel::{DynamixelActuators, DynamixelConfig, DynamixelOpenError};
 use crate::drivers::io::{
     ActuatorCommand, ActuatorIo, ActuatorState, Counter, IoFault, LatestSample, SlotTracker,
 };
-use crate::drivers::dynamixel::{DynamixelActuators, DynamixelConfig, DynamixelOpenError};
 use crate::drivers::serial_tracker::{
     SerialTracker, SerialTrackerConfig, SerialTrackerError, SerialTrackerStats,
 };

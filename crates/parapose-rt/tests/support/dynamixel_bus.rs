@@ -16,10 +16,10 @@ use parapose_rt::drivers::dynamixel_emulator::{
 
 /// A mapping unlike the defaults: mixed directions, zeros and a 2:1 transmission on joint 3.
 pub fn joints() -> Vec<DynamixelJoint> {
-    (0..6)
+    (0..6u8)
         .map(|k| DynamixelJoint {
-            id: 11 + k as u8,
-            zero_ticks: 2048 + 100 * k as i32,
+            id: 11 + k,
+            zero_ticks: 2048 + 100 * i32::from(k),
             direction: if k % 2 == 0 { 1 } else { -1 },
             ticks_per_rev: 4096,
             ratio: if k == 2 { 2.0 } else { 1.0 },
