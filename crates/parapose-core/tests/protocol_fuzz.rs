@@ -88,3 +88,9 @@ fn every_datagram_decoder_refuses_the_others_datagrams() {
     let report = fuzz("envelope");
     assert_reached(&report, &ENVELOPE_REASONS);
 }
+
+#[test]
+fn dynamixel_stream_decoder_finds_every_packet_and_makes_none_up() {
+    let report = fuzz("dynamixel_stream");
+    assert_reached(&report, &["crc_mismatch", "declared_length", "bad_stuffing"]);
+}

@@ -21,12 +21,14 @@ pub mod ctrack_oracle;
 
 pub mod ctrack;
 pub mod datagram;
+pub mod dynamixel;
 pub mod mutate;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::{Duration, Instant};
 
 use arbitrary::Unstructured;
+use parapose_core::protocol::dynamixel::{DynamixelError, DYNAMIXEL_ERROR_CODES};
 use parapose_core::protocol::{
     ActuatorCommand, ActuatorState, PoseDatagram, ProtocolError, PROTOCOL_ERROR_CODES,
 };
@@ -49,6 +51,8 @@ pub struct Tally {
     pub refused: [u64; PROTOCOL_ERROR_CODES.len()],
     /// Heap allocations made inside the decoders.
     pub allocations: u64,
+    /// Dynamixel packets refused, by reason, indexed as [`DYNAMIXEL_ERROR_CODES`].
+    pub dynamixel_refused: [u64; DYNAMIXEL_ERROR_CODES.len()],
 }
 
 impl Tally {
@@ -61,9 +65,18 @@ impl Tally {
         self.refused[index.expect("every ProtocolError code is in PROTOCOL_ERROR_CODES")] += 1;
     }
 
-    /// `(code, count)` of every reason seen, in the table's order.
+    /// Counts one Dynamixel refusal under its code.
+    pub fn refuse_dynamixel(&mut self, error: &DynamixelError) {
+        let code = error.code();
+        let index = DYNAMIXEL_ERROR_CODES.iter().position(|known| *known == code);
+        self.dynamixel_refused[index.expect("every DynamixelError code is in DYNAMIXEL_ERROR_CODES")] += 1;
+    }
+
+    /// `(code, count)` of every reason seen, in the tables' order.
     pub fn reasons(&self) -> impl Iterator<Item = (&'static str, u64)> + '_ {
-        PROTOCOL_ERROR_CODES.iter().zip(self.refused).filter(|(_, count)| *count > 0).map(|(c, n)| (*c, n))
+        let codes = PROTOCOL_ERROR_CODES.iter().zip(self.refused);
+        let dynamixel = DYNAMIXEL_ERROR_CODES.iter().zip(self.dynamixel_refused);
+        codes.chain(dynamixel).filter(|(_, count)| *count > 0).map(|(c, n)| (*c, n))
     }
 }
 
@@ -85,6 +98,7 @@ pub fn targets() -> Vec<Box<dyn FuzzTarget>> {
         Box::new(datagram::DatagramTarget::<ActuatorCommand>::default()),
         Box::new(datagram::DatagramTarget::<ActuatorState>::default()),
         Box::new(datagram::EnvelopeTarget::default()),
+        Box::new(dynamixel::DynamixelStreamTarget::default()),
     ]
 }
 
