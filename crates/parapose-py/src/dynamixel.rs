@@ -7,11 +7,12 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
-use parapose_rt::drivers::dynamixel::{DynamixelConfig, DynamixelJoint};
+use parapose_rt::drivers::dynamixel::DynamixelJoint;
 use parapose_rt::drivers::dynamixel_emulator::{
     DynamixelEmulator, DynamixelEmulatorConfig, DynamixelEmulatorError, DynamixelEmulatorStats,
     DynamixelFaults,
 };
+use parapose_rt::drivers::dynamixel_setup::DynamixelConfig;
 use parapose_rt::time::clock::seconds_to_ns;
 use parapose_rt::RealtimeRequest;
 use pyo3::prelude::*;

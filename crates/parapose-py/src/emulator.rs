@@ -170,5 +170,5 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("EmulatorError", py.get_type::<EmulatorError>())?;
     m.add_class::<PyRobotEmulator>()?;
-    crate::dynamixel::register(m)
+    Ok(())
 }

@@ -46,6 +46,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sim::register(m)?;
     protocol::register(m)?;
     emulator::register(m)?;
+    dynamixel::register(m)?;
     runtime::register(m)?;
     Ok(())
 }

@@ -10,8 +10,9 @@ mod dynamixel_bus;
 use std::sync::atomic::Ordering;
 
 use dynamixel_bus::Bus;
-use parapose_rt::drivers::dynamixel::{address, DynamixelJoint, DynamixelOpenError};
+use parapose_rt::drivers::dynamixel::{address, DynamixelJoint};
 use parapose_rt::drivers::dynamixel_emulator::DynamixelEmulator;
+use parapose_rt::drivers::dynamixel_setup::{DynamixelConfig, DynamixelOpenError};
 use parapose_rt::drivers::io::{STATE_FLAG_AT_LIMIT, STATE_FLAG_FAULT};
 use parapose_rt::{ActuatorCommand, ActuatorIo, CommandMode, IoFault};
 
@@ -72,7 +73,7 @@ fn a_goal_beyond_the_position_limits_is_clamped_and_flagged() {
 }
 
 fn open_error(bus: &Bus, joints: Vec<DynamixelJoint>, model_number: u16) -> DynamixelOpenError {
-    let config = parapose_rt::drivers::dynamixel::DynamixelConfig { joints, model_number, ..bus.config() };
+    let config = DynamixelConfig { joints, model_number, ..bus.config() };
     config.open().unwrap_err()
 }
 

@@ -4,7 +4,7 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
-use super::dynamixel::{
+use super::dynamixel_packet::{
     dxl_crc16, instruction, DynamixelError, StatusFault, DXL_ALERT_BIT, DXL_HEADER, DXL_MAX_PACKET_LEN,
     DXL_MAX_PARAMS,
 };
@@ -226,7 +226,7 @@ fn unstuff(id: u8, body: &[u8]) -> Result<Packet, DynamixelError> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::dynamixel::{encode_status, encode_write};
+    use super::super::dynamixel_packet::{encode_status, encode_write};
     use super::*;
 
     fn decode_all(bytes: &[u8]) -> Vec<Result<Packet, DynamixelError>> {

@@ -18,6 +18,7 @@ mod ctrack;
 mod ctrack_field;
 pub mod dynamixel;
 mod dynamixel_decode;
+mod dynamixel_packet;
 mod envelope;
 mod error;
 mod pose_datagram;

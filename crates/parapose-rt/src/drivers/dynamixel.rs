@@ -2,7 +2,7 @@
 //! [`dynamixel`](parapose_core::protocol::dynamixel) codec) on one serial bus — a U2D2 or any
 //! half-duplex TTL/RS-485 adapter — in position control (`docs/drives.md`, "Dynamixel").
 //!
-//! **Open** ([`DynamixelConfig::open`], `dynamixel_setup.rs`): the joint mapping is checked (six
+//! **Open** ([`DynamixelConfig::open`](crate::drivers::dynamixel_setup::DynamixelConfig::open)): the joint mapping is checked (six
 //! joints, distinct ids 0 … 252, direction ±1, ticks per revolution and transmission > 0), the
 //! port opened at the baud rate (raw, 8N1), then for each servo in turn: Ping (it answers, with the
 //! model number of the run file), Read hardware error status (none latched), torque off, operating
@@ -42,10 +42,6 @@ use crate::drivers::io::{
     STATE_FLAG_FAULT,
 };
 use crate::time::clock::{monotonic_now_ns, NANOS_PER_SECOND};
-
-pub use crate::drivers::dynamixel_setup::{
-    hardware_error_names, DynamixelConfig, DynamixelJoint, DynamixelOpenError,
-};
 
 /// XM430 control table addresses (e-Manual), shared with the emulator.
 pub mod address {
@@ -100,6 +96,46 @@ impl DynamixelStats {
     /// The counts by stable name, for a report.
     pub fn counters(&self) -> Vec<(&'static str, Counter)> {
         counters!(self; exchanges, replies, timeouts, corrupt, status_errors, alerts, clamped, write_errors, refused_commands)
+    }
+}
+
+/// One joint's servo and its mapping: joint rad = direction · (ticks − zero_ticks) /
+/// ticks_per_rev · 2π / ratio.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DynamixelJoint {
+    /// The servo's id on the bus (0 … 252).
+    pub id: u8,
+    /// Present position at joint angle 0, ticks.
+    pub zero_ticks: i32,
+    /// +1 or −1: whether the joint turns with the servo's positive direction.
+    pub direction: i8,
+    /// Encoder ticks per servo revolution (4096 for the X series).
+    pub ticks_per_rev: u32,
+    /// Servo revolutions per joint revolution (1: direct drive), > 0.
+    pub ratio: f64,
+}
+
+impl Default for DynamixelJoint {
+    /// Id 1, zero at the middle of an X-series revolution (2048), +1, 4096 ticks, direct.
+    fn default() -> Self {
+        Self { id: 1, zero_ticks: 2048, direction: 1, ticks_per_rev: 4096, ratio: 1.0 }
+    }
+}
+
+impl DynamixelJoint {
+    /// Ticks per joint radian, signed: direction · ticks_per_rev · ratio / 2π.
+    pub fn ticks_per_rad(&self) -> f64 {
+        f64::from(self.direction) * f64::from(self.ticks_per_rev) * self.ratio / std::f64::consts::TAU
+    }
+
+    /// The joint angle at `ticks`, rad.
+    pub fn angle_rad(&self, ticks: i32) -> f64 {
+        (f64::from(ticks) - f64::from(self.zero_ticks)) / self.ticks_per_rad()
+    }
+
+    /// The position of joint angle `angle_rad`, ticks (not rounded).
+    pub fn ticks(&self, angle_rad: f64) -> f64 {
+        f64::from(self.zero_ticks) + angle_rad * self.ticks_per_rad()
     }
 }
 

@@ -43,9 +43,8 @@ use parapose_core::protocol::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN};
 use parapose_core::sim::PlantActuators;
 use parapose_core::{RobotModel, LEG_COUNT};
 
-use crate::drivers::dynamixel::address;
+use crate::drivers::dynamixel::{address, DynamixelJoint};
 use crate::drivers::dynamixel_servo::ServoTable;
-use crate::drivers::dynamixel_setup::DynamixelJoint;
 use crate::drivers::io::{ActuatorCommand, ActuatorIo, CommandMode};
 use crate::drivers::sim_plant::{SimulatedPlant, SimulatedPlantError};
 use crate::time::clock::{monotonic_now_ns, seconds_to_ns, NANOS_PER_SECOND};

@@ -13,48 +13,10 @@ use parapose_core::protocol::dynamixel::{
 };
 use parapose_core::LEG_COUNT;
 
-use crate::drivers::dynamixel::{address, Bus, BusFault, DynamixelActuators, Servo, POSITION_MODE};
+use crate::drivers::dynamixel::{
+    address, Bus, BusFault, DynamixelActuators, DynamixelJoint, Servo, POSITION_MODE,
+};
 use crate::time::clock::{monotonic_now_ns, seconds_to_ns};
-
-/// One joint's servo and its mapping: joint rad = direction · (ticks − zero_ticks) /
-/// ticks_per_rev · 2π / ratio.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DynamixelJoint {
-    /// The servo's id on the bus (0 … 252).
-    pub id: u8,
-    /// Present position at joint angle 0, ticks.
-    pub zero_ticks: i32,
-    /// +1 or −1: whether the joint turns with the servo's positive direction.
-    pub direction: i8,
-    /// Encoder ticks per servo revolution (4096 for the X series).
-    pub ticks_per_rev: u32,
-    /// Servo revolutions per joint revolution (1: direct drive), > 0.
-    pub ratio: f64,
-}
-
-impl Default for DynamixelJoint {
-    /// Id 1, zero at the middle of an X-series revolution (2048), +1, 4096 ticks, direct.
-    fn default() -> Self {
-        Self { id: 1, zero_ticks: 2048, direction: 1, ticks_per_rev: 4096, ratio: 1.0 }
-    }
-}
-
-impl DynamixelJoint {
-    /// Ticks per joint radian, signed: direction · ticks_per_rev · ratio / 2π.
-    pub fn ticks_per_rad(&self) -> f64 {
-        f64::from(self.direction) * f64::from(self.ticks_per_rev) * self.ratio / std::f64::consts::TAU
-    }
-
-    /// The joint angle at `ticks`, rad.
-    pub fn angle_rad(&self, ticks: i32) -> f64 {
-        (f64::from(ticks) - f64::from(self.zero_ticks)) / self.ticks_per_rad()
-    }
-
-    /// The position of joint angle `angle_rad`, ticks (not rounded).
-    pub fn ticks(&self, angle_rad: f64) -> f64 {
-        f64::from(self.zero_ticks) + angle_rad * self.ticks_per_rad()
-    }
-}
 
 /// The Dynamixel actuators' settings.
 #[derive(Clone, Debug, PartialEq)]

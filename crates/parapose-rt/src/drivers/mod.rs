@@ -8,7 +8,7 @@
 pub mod dynamixel;
 pub mod dynamixel_emulator;
 pub mod dynamixel_servo;
-mod dynamixel_setup;
+pub mod dynamixel_setup;
 pub mod emulator;
 pub mod io;
 pub mod reader_thread;

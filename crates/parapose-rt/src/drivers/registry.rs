@@ -14,7 +14,8 @@
 
 use std::net::SocketAddr;
 
-use crate::drivers::dynamixel::{DynamixelActuators, DynamixelConfig, DynamixelOpenError};
+use crate::drivers::dynamixel::DynamixelActuators;
+use crate::drivers::dynamixel_setup::{DynamixelConfig, DynamixelOpenError};
 use crate::drivers::io::{
     ActuatorCommand, ActuatorIo, ActuatorState, Counter, IoFault, LatestSample, SlotTracker,
 };

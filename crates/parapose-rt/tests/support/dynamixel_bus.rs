@@ -9,10 +9,11 @@ use parapose_core::actuator::MotorModel;
 use parapose_core::presets::thesis_spec;
 use parapose_core::sim::PlantActuators;
 use parapose_core::RobotModel;
-use parapose_rt::drivers::dynamixel::{DynamixelConfig, DynamixelJoint};
+use parapose_rt::drivers::dynamixel::DynamixelJoint;
 use parapose_rt::drivers::dynamixel_emulator::{
     DynamixelEmulator, DynamixelEmulatorConfig, DynamixelEmulatorStats, DynamixelFaults,
 };
+use parapose_rt::drivers::dynamixel_setup::DynamixelConfig;
 
 /// A mapping unlike the defaults: mixed directions, zeros and a 2:1 transmission on joint 3.
 pub fn joints() -> Vec<DynamixelJoint> {
