@@ -27,15 +27,13 @@ from __future__ import annotations
 
 import math
 import os
-import threading
 from collections.abc import Mapping, Sequence
-from types import TracebackType
 from typing import Any, cast
 
 from .. import _core
 from ..sim.scenario import Scenario, load_scenario
 from ..sim.simulation import actuator_arguments
-from .robot import DEFAULT_SCENARIO, RobotEmulatorError, parse_address
+from .robot import DEFAULT_SCENARIO, BackgroundRun, RobotEmulatorError, parse_address
 
 __all__ = ["DEFAULT_SERVOS", "DynamixelEmulator"]
 
@@ -49,7 +47,7 @@ def _refused(error: _core.EmulatorError) -> RobotEmulatorError:
     return RobotEmulatorError(str(message), code=str(code))
 
 
-class DynamixelEmulator:
+class DynamixelEmulator(BackgroundRun):
     """Six Dynamixel servos on a pty with a scenario's plant behind them (see the module docs).
 
     Parameters
@@ -115,8 +113,9 @@ class DynamixelEmulator:
         except _core.EmulatorError as error:
             raise _refused(error) from None
         self.pose_to = pose_to
-        self.stats: dict[str, Any] = {}
-        self._thread: threading.Thread | None = None
+        self.stats = {}
+        self._thread = None
+        self._thread_name = "dynamixel-emulator"
 
     @property
     def device(self) -> str:
@@ -137,30 +136,6 @@ class DynamixelEmulator:
         ``memory_lock``.
         """
         self.stats = dict(self._core.run(duration_s))
-        return self.stats
-
-    def start(self, duration_s: float | None = None) -> None:
-        """Run in a background thread (see :meth:`run`); :meth:`join` waits for it."""
-        if self.running:
-            raise RobotEmulatorError("the emulator is already running", code="already_running")
-        self._thread = threading.Thread(
-            target=self.run, args=(duration_s,), name="dynamixel-emulator", daemon=True
-        )
-        self._thread.start()
-
-    def stop(self) -> None:
-        """Ask the run to end within one tick; safe from any thread and from a signal handler."""
-        self._core.stop()
-
-    @property
-    def running(self) -> bool:
-        """Whether a background run (:meth:`start`) is still going."""
-        return self._thread is not None and self._thread.is_alive()
-
-    def join(self, timeout_s: float | None = None) -> dict[str, Any]:
-        """Wait for the background run to end; returns its stats."""
-        if self._thread is not None:
-            self._thread.join(timeout_s)
         return self.stats
 
     def inject(
@@ -193,19 +168,6 @@ class DynamixelEmulator:
     def true_angles(self) -> list[float]:
         """The plant's true joint angles, rad (while not running)."""
         return list(self._core.true_angles())
-
-    def __enter__(self) -> DynamixelEmulator:
-        self.start()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        self.stop()
-        self.join()
 
     def __repr__(self) -> str:
         name, device = self.scenario.name, self.device

@@ -27,14 +27,21 @@ import math
 import os
 import threading
 from types import TracebackType
-from typing import Any
+from typing import Any, TypeVar
 
 from .. import _core
 from ..errors import ParaposeError
 from ..sim.scenario import Scenario, load_scenario
 from ..sim.simulation import actuator_arguments
 
-__all__ = ["DEFAULT_BIND", "DEFAULT_SCENARIO", "RobotEmulator", "RobotEmulatorError", "parse_address"]
+__all__ = [
+    "DEFAULT_BIND",
+    "DEFAULT_SCENARIO",
+    "BackgroundRun",
+    "RobotEmulator",
+    "RobotEmulatorError",
+    "parse_address",
+]
 
 DEFAULT_SCENARIO = "thesis-experiment"
 """The scenario whose plant is emulated by default (plant robot ``thesis-as-built``)."""
@@ -77,7 +84,63 @@ def _refused(error: _core.EmulatorError) -> RobotEmulatorError:
     return RobotEmulatorError(str(message), code=str(code))
 
 
-class RobotEmulator:
+_Emulator = TypeVar("_Emulator", bound="BackgroundRun")
+
+
+class BackgroundRun:
+    """An emulator whose :meth:`run` can go on in a background thread: :meth:`start`, :meth:`stop`,
+    :attr:`running`, :meth:`join`, and a context manager (started on entry, stopped and joined on
+    exit). A subclass sets ``_core`` (its ``_core`` emulator, with ``stop()``), ``stats``,
+    ``_thread = None`` and ``_thread_name``, and defines ``run(duration_s)``."""
+
+    _core: Any
+    _thread: threading.Thread | None
+    _thread_name = "emulator"
+    stats: dict[str, Any]
+
+    def run(self, duration_s: float | None = None) -> dict[str, Any]:
+        """Run in this thread until :meth:`stop` or ``duration_s``; the stats (the subclass's)."""
+        raise NotImplementedError(f"{type(self).__name__} defines run()")
+
+    def start(self, duration_s: float | None = None) -> None:
+        """Run in a background thread (see :meth:`run`); :meth:`join` waits for it."""
+        if self.running:
+            raise RobotEmulatorError("the emulator is already running", code="already_running")
+        self._thread = threading.Thread(
+            target=self.run, args=(duration_s,), name=self._thread_name, daemon=True
+        )
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Ask the run to end within one tick; safe from any thread and from a signal handler."""
+        self._core.stop()
+
+    @property
+    def running(self) -> bool:
+        """Whether a background run (:meth:`start`) is still going."""
+        return self._thread is not None and self._thread.is_alive()
+
+    def join(self, timeout_s: float | None = None) -> dict[str, Any]:
+        """Wait for the background run to end; returns its stats."""
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+        return self.stats
+
+    def __enter__(self: _Emulator) -> _Emulator:
+        self.start()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.stop()
+        self.join()
+
+
+class RobotEmulator(BackgroundRun):
     """A scenario's plant in real time behind the actuator UDP protocol (see the module docs).
 
     Parameters
@@ -146,8 +209,9 @@ class RobotEmulator:
         except _core.EmulatorError as error:
             raise _refused(error) from None
         self.pose_to = pose_to
-        self.stats: dict[str, Any] = {}
-        self._thread: threading.Thread | None = None
+        self.stats = {}
+        self._thread = None
+        self._thread_name = "robot-emulator"
 
     @property
     def address(self) -> str:
@@ -180,43 +244,6 @@ class RobotEmulator:
             )
         self.stats = dict(self._core.run(duration_s))
         return self.stats
-
-    def start(self, duration_s: float | None = None) -> None:
-        """Run in a background thread (see :meth:`run`); :meth:`join` waits for it."""
-        if self.running:
-            raise RobotEmulatorError("the emulator is already running", code="already_running")
-        self._thread = threading.Thread(
-            target=self.run, args=(duration_s,), name="robot-emulator", daemon=True
-        )
-        self._thread.start()
-
-    def stop(self) -> None:
-        """Ask the run to end within one tick; safe from any thread and from a signal handler."""
-        self._core.stop()
-
-    @property
-    def running(self) -> bool:
-        """Whether a background run (:meth:`start`) is still going."""
-        return self._thread is not None and self._thread.is_alive()
-
-    def join(self, timeout_s: float | None = None) -> dict[str, Any]:
-        """Wait for the background run to end; returns its stats."""
-        if self._thread is not None:
-            self._thread.join(timeout_s)
-        return self.stats
-
-    def __enter__(self) -> RobotEmulator:
-        self.start()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        self.stop()
-        self.join()
 
     def __repr__(self) -> str:
         name, address = self.scenario.name, self.address
