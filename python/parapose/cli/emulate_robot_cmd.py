@@ -130,7 +130,6 @@ def run_robot(args: argparse.Namespace) -> Report:
             realtime=args.realtime,
         )
         first_line = f"robot udp {emulator.address}"
-    print(first_line, file=sys.stderr if args.json else sys.stdout, flush=True)
 
     def on_signal(signum: int, frame: FrameType | None) -> None:
         emulator.stop()
@@ -140,6 +139,10 @@ def run_robot(args: argparse.Namespace) -> Report:
     started = time.monotonic()
     try:
         emulator.start(args.duration)
+        # Printed once the run has started: a pty, unlike a socket, has a client that opens it and
+        # talks at once (the driver's first Ping waits 100 ms, a loaded machine may take longer to
+        # start a thread).
+        print(first_line, file=sys.stderr if args.json else sys.stdout, flush=True)
         while emulator.running:
             emulator.join(_JOIN_POLL_S)
     finally:
