@@ -109,3 +109,9 @@ fn vrpn_stream_decoders_agree_with_the_format_rules_on_fuzzed_streams() {
         .collect();
     assert_reached(&report, &reasons);
 }
+
+#[test]
+fn dynamixel_stream_decoder_finds_every_packet_and_makes_none_up() {
+    let report = fuzz("dynamixel_stream");
+    assert_reached(&report, &["crc_mismatch", "declared_length", "bad_stuffing"]);
+}

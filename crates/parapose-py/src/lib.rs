@@ -6,6 +6,7 @@
 mod actuator;
 mod convert;
 mod drivers;
+mod dynamixel;
 mod emulator;
 mod errors;
 mod fields;
@@ -46,6 +47,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sim::register(m)?;
     protocol::register(m)?;
     emulator::register(m)?;
+    dynamixel::register(m)?;
     runtime::register(m)?;
     probe::register(m)?;
     Ok(())

@@ -12,6 +12,7 @@
 //!   OptiTrack Motive's NatNet 3.x/4.x (`natnet.rs`).
 //! - VRPN ([`split_message`], [`decode_pos_quat`], [`VrpnNames`]): the mainline VRPN stream's
 //!   cookie, message framing, descriptions and tracker poses.
+//! - [`dynamixel`]: ROBOTIS Dynamixel Protocol 2.0 instruction and status packets.
 //! - [`PoseBounds`]: the plausibility bounds decoded poses must satisfy.
 //! - [`ProtocolError`]: why a value, frame or datagram was refused, with a stable code.
 //!
@@ -21,6 +22,9 @@ mod actuator_datagram;
 mod bounds;
 mod ctrack;
 mod ctrack_field;
+pub mod dynamixel;
+mod dynamixel_decode;
+mod dynamixel_packet;
 mod envelope;
 mod error;
 mod mocap;

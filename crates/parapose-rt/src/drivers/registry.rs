@@ -15,6 +15,8 @@
 use std::net::SocketAddr;
 use std::time::Duration;
 
+use crate::drivers::dynamixel::DynamixelActuators;
+use crate::drivers::dynamixel_setup::{DynamixelConfig, DynamixelOpenError};
 use crate::drivers::io::{
     ActuatorCommand, ActuatorIo, ActuatorState, Counter, IoFault, LatestSample, SlotTracker,
 };
@@ -36,7 +38,7 @@ pub const TRACKER_DRIVER_KINDS: [&str; 4] = ["serial", "udp", "natnet", "vrpn"];
 
 /// The actuator drivers' kinds (the run file's `[actuators] kind`, besides a Python driver), in
 /// the order of [`ActuatorConfig`]'s variants.
-pub const ACTUATOR_DRIVER_KINDS: [&str; 1] = ["udp"];
+pub const ACTUATOR_DRIVER_KINDS: [&str; 2] = ["udp", "dynamixel"];
 
 /// Which tracker a run reads, with its settings.
 #[derive(Clone, Debug, PartialEq, Eq, strum::IntoStaticStr)]
@@ -228,11 +230,13 @@ impl TrackerStats {
 }
 
 /// Which actuators a run commands, with their settings.
-#[derive(Clone, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[derive(Clone, Debug, PartialEq, strum::IntoStaticStr)]
 #[strum(serialize_all = "snake_case")]
 pub enum ActuatorConfig {
     /// The actuator datagrams over UDP.
     Udp(UdpActuatorsConfig),
+    /// Dynamixel Protocol 2.0 servos on a serial bus.
+    Dynamixel(DynamixelConfig),
 }
 
 /// Why an actuator driver could not be opened.
@@ -241,6 +245,9 @@ pub enum ActuatorOpenError {
     /// The UDP actuators'.
     #[error(transparent)]
     Udp(#[from] UdpActuatorsError),
+    /// The Dynamixel servos'.
+    #[error(transparent)]
+    Dynamixel(#[from] DynamixelOpenError),
 }
 
 impl ActuatorConfig {
@@ -253,6 +260,7 @@ impl ActuatorConfig {
     pub fn open(&self) -> Result<ActuatorDriver, ActuatorOpenError> {
         Ok(match self {
             ActuatorConfig::Udp(config) => ActuatorDriver::Udp(config.open()?),
+            ActuatorConfig::Dynamixel(config) => ActuatorDriver::Dynamixel(config.open()?),
         })
     }
 }
@@ -263,6 +271,8 @@ impl ActuatorConfig {
 pub enum ActuatorDriver {
     /// [`ActuatorConfig::Udp`].
     Udp(UdpActuators),
+    /// [`ActuatorConfig::Dynamixel`].
+    Dynamixel(DynamixelActuators),
 }
 
 impl ActuatorDriver {
@@ -275,6 +285,7 @@ impl ActuatorDriver {
     pub fn counters(&self) -> Vec<(&'static str, Counter)> {
         match self {
             ActuatorDriver::Udp(a) => a.stats().counters(),
+            ActuatorDriver::Dynamixel(a) => a.stats().counters(),
         }
     }
 }
@@ -283,12 +294,14 @@ impl ActuatorIo for ActuatorDriver {
     fn read_state(&mut self, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
         match self {
             ActuatorDriver::Udp(a) => a.read_state(timeout_ns),
+            ActuatorDriver::Dynamixel(a) => a.read_state(timeout_ns),
         }
     }
 
     fn exchange(&mut self, command: &ActuatorCommand, timeout_ns: u64) -> Result<ActuatorState, IoFault> {
         match self {
             ActuatorDriver::Udp(a) => a.exchange(command, timeout_ns),
+            ActuatorDriver::Dynamixel(a) => a.exchange(command, timeout_ns),
         }
     }
 }
@@ -318,7 +331,8 @@ mod tests {
         assert_eq!(TrackerConfig::None.kind(), "none");
         assert!(!TRACKER_DRIVER_KINDS.contains(&"none"));
         let udp = UdpActuatorsConfig { robot: "127.0.0.1:9".into(), bind: "127.0.0.1:0".into() };
-        assert_eq!([ActuatorConfig::Udp(udp).kind()], ACTUATOR_DRIVER_KINDS);
+        let dynamixel = ActuatorConfig::Dynamixel(DynamixelConfig::default());
+        assert_eq!([ActuatorConfig::Udp(udp).kind(), dynamixel.kind()], ACTUATOR_DRIVER_KINDS);
     }
 
     #[test]

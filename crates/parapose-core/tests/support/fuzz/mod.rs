@@ -21,6 +21,7 @@ pub mod ctrack_oracle;
 
 pub mod ctrack;
 pub mod datagram;
+pub mod dynamixel;
 pub mod mutate;
 pub mod natnet;
 pub mod vrpn;
@@ -29,6 +30,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::{Duration, Instant};
 
 use arbitrary::Unstructured;
+
 use parapose_core::protocol::{
     ActuatorCommand, ActuatorState, PoseDatagram, ProtocolError, PROTOCOL_ERROR_CODES,
 };
@@ -97,6 +99,7 @@ pub fn targets() -> Vec<Box<dyn FuzzTarget>> {
         Box::new(datagram::EnvelopeTarget::default()),
         Box::new(natnet::NatNetTarget::default()),
         Box::new(vrpn::VrpnTarget::default()),
+        Box::new(dynamixel::DynamixelStreamTarget::default()),
     ]
 }
 
