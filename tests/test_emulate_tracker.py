@@ -102,7 +102,7 @@ def test_pose_datagrams_over_udp_with_dropouts_and_noise() -> None:
         ({"rate_hz": 0.0}, "rate"),
         ({"latency_s": -1.0}, "latency"),
         ({"dropout": 1.0}, "dropout"),
-        ({"output": "serial"}, "use 'pty', 'udp' or 'vrpn'"),
+        ({"output": "serial"}, r"use 'pty' or 'udp' \(or a motion-capture server"),
     ],
 )
 def test_bad_settings_are_refused(changes: dict[str, object], fragment: str) -> None:

@@ -813,8 +813,14 @@ class TrackerConfig(TypedDict, total=False):
     base_body: str  # motion capture: the base reference by name (the pose is relative to it)
     base_body_id: int  # motion capture: the base reference by id
     stale_s: float  # vrpn: a base reference older than this is untracked, s (0.1)
-    connect_timeout_s: float  # vrpn: to connect and see the platform's first pose, s (2)
-    reconnect: bool  # vrpn: connect again after the connection ends (True)
+    connect_timeout_s: float  # vrpn: to connect and see the platform's first pose, s (2); natnet: each answer (1)
+    reconnect: bool  # vrpn, natnet: connect again after the connection ends or falls silent (True)
+    server: str  # natnet (required): Motive's address, "HOST" or "HOST:PORT" (command port 1510)
+    local: str  # natnet: the local "HOST:PORT" ("0.0.0.0:0"; in multicast the interface that joins)
+    multicast: bool  # natnet: Motive's transmission type (False: unicast)
+    multicast_group: str  # natnet, multicast: the IPv4 group ("239.255.42.99")
+    data_port: int  # natnet, multicast: the data port (1511)
+    up_axis: Literal["y", "z"]  # natnet: Motive's up axis ("y")
 
 @type_check_only
 class UdpActuatorsConfig(TypedDict, total=False):
