@@ -178,12 +178,6 @@ fn setup_with(
     fault: TrackerFault,
     after_s: f64,
 ) -> Setup {
-    let model = RobotModel::new(&thesis_spec()).unwrap();
-    let period_s = 1e-3;
-    let samples = (duration_s / period_s).round() as usize + 1;
-    let setpoints =
-        (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * period_s).to_array()).collect();
-    let experiment = Experiment { model: model.clone(), setpoints, controller };
     let trajectory_clock =
         if matches!(fault, TrackerFault::None) { TrajectoryClock::Ticks } else { TrajectoryClock::Deadlines };
     let config = RuntimeConfig {
@@ -193,6 +187,23 @@ fn setup_with(
         trajectory_clock,
         ..RuntimeConfig::default()
     };
+    setup_from(controller, duration_s, config, fault, after_s)
+}
+
+/// [`setup_with`] with the runtime's settings `config`.
+fn setup_from(
+    controller: ControllerSpec,
+    duration_s: f64,
+    config: RuntimeConfig,
+    fault: TrackerFault,
+    after_s: f64,
+) -> Setup {
+    let model = RobotModel::new(&thesis_spec()).unwrap();
+    let period_s = config.period_s;
+    let samples = (duration_s / period_s).round() as usize + 1;
+    let setpoints =
+        (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * period_s).to_array()).collect();
+    let experiment = Experiment { model: model.clone(), setpoints, controller };
     let runtime = Runtime::new(experiment, config).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
     let start = parapose_core::Pose::from_array(runtime.experiment().setpoints[0]);
@@ -442,16 +453,27 @@ fn an_excessive_tracking_error_stops() {
 
 #[test]
 fn a_cascade_target_out_of_reach_stops() {
-    // With a tracking bound that lets it through, the offset of a tracker 200 mm off (taken at
-    // once from its first sample) puts the target `setpoint − b̂` below the robot's reach.
+    // With a tracking bound that lets it through and an estimator whose offset is not rate
+    // limited, the offset of a tracker 200 mm off puts the target `setpoint − b̂` out of the
+    // robot's reach within the smoothing's rise (with the default 20 mm/s limit the joints reach
+    // their limits first, slowly).
     let limits = SafetyLimits { max_position_error_m: 1.0, ..SafetyLimits::default() };
-    let (report, _, _) = run(setup(1.0, CommandMode::Setpoint, limits, TrackerFault::Lifted, 0.0), None);
+    let mut config = RuntimeConfig {
+        limits,
+        realtime: RealtimeRequest::NONE,
+        trajectory_clock: TrajectoryClock::Deadlines,
+        ..RuntimeConfig::default()
+    };
+    config.estimator.spec.position_rate_m_s = f64::INFINITY;
+    config.estimator.spec.angle_rate_rad_s = f64::INFINITY;
+    let thesis_pi = controller_preset("thesis-pi").unwrap();
+    let (report, _, _) = run(setup_from(thesis_pi, 1.0, config, TrackerFault::Lifted, 0.0), None);
     assert_eq!(report.stop.code, StopCode::TargetUnreachable, "{}", report.stop);
     assert_eq!(report.stop.code.number(), 20);
     assert!(report.stop.index.is_some(), "names the leg");
-    // At the first sample captured after the start (35 ms latency, 29 Hz: 35–70 ms; the
-    // trajectory is on the deadlines here, so a loaded machine's skipped ones add to it).
-    assert!(report.stop.time_s > 0.03 && report.stop.time_s < 0.3, "{}", report.stop);
+    // Within the smoothing's rise after the first sample captured after the start (35 ms
+    // latency, 29 Hz: 35–70 ms; on the deadlines, so a loaded machine's skipped ones add to it).
+    assert!(report.stop.time_s > 0.03 && report.stop.time_s < 0.4, "{}", report.stop);
 }
 
 #[test]
