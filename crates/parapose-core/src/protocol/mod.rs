@@ -8,6 +8,8 @@
 //! - [`ActuatorCommand`] / [`ActuatorState`]: the actuator exchange over UDP.
 //! - [`MocapFrame`] / [`MocapBody`]: the rigid bodies a motion-capture protocol delivers (NatNet,
 //!   VRPN, QTM RT), converted to SI and z-up, and the pose of one (relative to another).
+//! - QTM RT ([`split_packet`], [`decode_data`], [`six_dof_body_names`]): Qualisys Track
+//!   Manager's real-time packets, 6D bodies and body names.
 //! - [`PoseBounds`]: the plausibility bounds decoded poses must satisfy.
 //! - [`ProtocolError`]: why a value, frame or datagram was refused, with a stable code.
 //!
@@ -21,6 +23,8 @@ mod envelope;
 mod error;
 mod mocap;
 mod pose_datagram;
+mod qtm;
+mod qtm_xml;
 
 pub use actuator_datagram::{
     ActuatorCommand, ActuatorState, CommandMode, StateFlags, ACTUATOR_COMMAND_LEN, ACTUATOR_COMMAND_MAGIC,
@@ -36,3 +40,9 @@ pub use envelope::{DATAGRAM_CRC_LEN, DATAGRAM_HEADER_LEN, DATAGRAM_VERSION};
 pub use error::{ProtocolError, PROTOCOL_ERROR_CODES};
 pub use mocap::{MocapBody, MocapError, MocapFrame, UpAxis, MOCAP_MAX_BODIES, QUATERNION_NORM_TOLERANCE};
 pub use pose_datagram::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN, POSE_DATAGRAM_MAGIC};
+pub use qtm::{
+    decode_data, decode_event, encode_command, packet_text, six_dof_body_names, split_packet, QtmBodyName,
+    QtmBodyNames, QtmDataInfo, QtmError, QtmEvent, QtmPacket, QtmPacketType, QTM_COMPONENT_6D,
+    QTM_COMPONENT_6D_RESIDUAL, QTM_ERROR_CODES, QTM_HEADER_LEN, QTM_LITTLE_ENDIAN_PORT, QTM_ROTATION_TOLERANCE,
+    QTM_WELCOME,
+};
