@@ -43,6 +43,6 @@ pub use pose_datagram::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN, POSE_DAT
 pub use qtm::{
     decode_data, decode_event, encode_command, packet_text, six_dof_body_names, split_packet, QtmBodyName,
     QtmBodyNames, QtmDataInfo, QtmError, QtmEvent, QtmPacket, QtmPacketType, QTM_COMPONENT_6D,
-    QTM_COMPONENT_6D_RESIDUAL, QTM_ERROR_CODES, QTM_HEADER_LEN, QTM_LITTLE_ENDIAN_PORT, QTM_ROTATION_TOLERANCE,
-    QTM_WELCOME,
+    QTM_COMPONENT_6D_RESIDUAL, QTM_ERROR_CODES, QTM_HEADER_LEN, QTM_LITTLE_ENDIAN_PORT,
+    QTM_ROTATION_TOLERANCE, QTM_WELCOME,
 };

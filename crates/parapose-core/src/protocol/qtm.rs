@@ -280,8 +280,9 @@ fn f32_at(bytes: &[u8], at: usize) -> Option<f32> {
 }
 
 /// The first packet of `stream` and the bytes it takes, or `None` while it is incomplete
-/// (read more). A header that cannot start a packet (size below 8 or above `max_len`, an
-/// unknown type) is an error: a TCP stream cannot be resynchronised after it.
+/// (read more). A header that cannot start a packet (size below 8, an unknown type) is an
+/// error: a TCP stream cannot be resynchronised after it. A packet longer than `max_len` is
+/// [`QtmError::PacketTooLong`], with its size: a reader may skip it.
 pub fn split_packet(stream: &[u8], max_len: usize) -> Result<Option<(QtmPacket<'_>, usize)>, QtmError> {
     let (Some(size), Some(packet_type)) = (u32_at(stream, 0), u32_at(stream, 4)) else {
         return Ok(None);
@@ -290,10 +291,11 @@ pub fn split_packet(stream: &[u8], max_len: usize) -> Result<Option<(QtmPacket<'
     if len < QTM_HEADER_LEN {
         return Err(QtmError::PacketTooShort { size });
     }
+    let packet_type =
+        QtmPacketType::from_repr(packet_type).ok_or(QtmError::UnknownPacketType { packet_type })?;
     if len > max_len {
         return Err(QtmError::PacketTooLong { size, max: max_len });
     }
-    let packet_type = QtmPacketType::from_repr(packet_type).ok_or(QtmError::UnknownPacketType { packet_type })?;
     Ok(stream.get(QTM_HEADER_LEN..len).map(|payload| (QtmPacket { packet_type, payload }, len)))
 }
 
@@ -405,7 +407,8 @@ fn decode_6d(
     frame: &mut MocapFrame,
     info: &mut QtmDataInfo,
 ) -> Result<(), QtmError> {
-    let (Some(bodies), Some(drop_rate), Some(out_of_sync)) = (u32_at(data, 0), u16_at(data, 4), u16_at(data, 6))
+    let (Some(bodies), Some(drop_rate), Some(out_of_sync)) =
+        (u32_at(data, 0), u16_at(data, 4), u16_at(data, 6))
     else {
         return Err(QtmError::BodyCountMismatch { size, bodies: 0 });
     };

@@ -132,9 +132,10 @@ fn framing_waits_for_a_whole_packet_and_refuses_a_header_that_cannot_be_one() {
     assert_eq!(packet_text(packet.payload), Ok(QTM_WELCOME));
     let code = |bytes: &[u8]| split_packet(bytes, 1024).unwrap_err().code();
     assert_eq!(code(&[4, 0, 0, 0, 1, 0, 0, 0]), "packet_too_short");
-    // A big-endian stream (port 22224) reads as a huge size.
-    assert_eq!(code(&[0, 0, 0, 35, 0, 0, 0, 1]), "packet_too_long");
+    assert_eq!(code(&[0, 0, 1, 0, 3, 0, 0, 0]), "packet_too_long");
     assert_eq!(code(&[8, 0, 0, 0, 10, 0, 0, 0]), "unknown_packet_type");
+    // A big-endian stream (port 22224): its type reads as 2²⁴.
+    assert_eq!(code(&[0, 0, 0, 35, 0, 0, 0, 1]), "unknown_packet_type");
 }
 
 #[test]

@@ -8,6 +8,8 @@
 pub mod emulator;
 pub mod io;
 pub mod mocap;
+pub mod qtm_session;
+pub mod qtm_tracker;
 pub mod reader_thread;
 pub mod registry;
 pub mod serial_tracker;

@@ -19,6 +19,7 @@ use crate::drivers::io::{
     ActuatorCommand, ActuatorIo, ActuatorState, Counter, IoFault, LatestSample, SlotTracker,
 };
 use crate::drivers::mocap::ProbeReport;
+use crate::drivers::qtm_tracker::{QtmTracker, QtmTrackerConfig, QtmTrackerError, QtmTrackerStats};
 use crate::drivers::serial_tracker::{
     SerialTracker, SerialTrackerConfig, SerialTrackerError, SerialTrackerStats,
 };
@@ -28,7 +29,7 @@ use crate::time::schedule::Grant;
 
 /// The tracker drivers' kinds (the run file's `[tracker] kind`, besides `"none"`), in the order
 /// of [`TrackerConfig`]'s variants.
-pub const TRACKER_DRIVER_KINDS: [&str; 2] = ["serial", "udp"];
+pub const TRACKER_DRIVER_KINDS: [&str; 3] = ["serial", "udp", "qtm"];
 
 /// The actuator drivers' kinds (the run file's `[actuators] kind`, besides a Python driver), in
 /// the order of [`ActuatorConfig`]'s variants.
@@ -44,6 +45,8 @@ pub enum TrackerConfig {
     Serial(SerialTrackerConfig),
     /// Pose datagrams on a UDP port.
     Udp(UdpTrackerConfig),
+    /// Qualisys Track Manager's 6DOF bodies over QTM RT.
+    Qtm(QtmTrackerConfig),
 }
 
 /// Why a tracker driver could not be opened.
@@ -55,6 +58,9 @@ pub enum TrackerOpenError {
     /// The UDP tracker's.
     #[error(transparent)]
     Udp(#[from] UdpTrackerError),
+    /// The QTM RT tracker's.
+    #[error(transparent)]
+    Qtm(#[from] QtmTrackerError),
 }
 
 impl TrackerConfig {
@@ -69,6 +75,7 @@ impl TrackerConfig {
             TrackerConfig::None => TrackerDriver::None(SlotTracker::new(LatestSample::new_shared())),
             TrackerConfig::Serial(config) => TrackerDriver::Serial(config.open()?),
             TrackerConfig::Udp(config) => TrackerDriver::Udp(config.open()?),
+            TrackerConfig::Qtm(config) => TrackerDriver::Qtm(config.open()?),
         })
     }
 }
@@ -93,17 +100,18 @@ pub enum TrackerProbeError {
 
 /// The kinds of [`TRACKER_DRIVER_KINDS`] that stream rigid bodies (what [`TrackerConfig::probe`]
 /// lists).
-pub const MOCAP_TRACKER_KINDS: [&str; 0] = [];
+pub const MOCAP_TRACKER_KINDS: [&str; 1] = ["qtm"];
 
 impl TrackerConfig {
     /// Connect for `duration` and report every rigid body the tracker streams, with its rate,
     /// jitter and latency, the protocol version spoken and the set-up faults found (what
     /// `parapose tracker probe` prints). The run's body choice is not needed.
-    pub fn probe(&self, _duration: Duration) -> Result<ProbeReport, TrackerProbeError> {
+    pub fn probe(&self, duration: Duration) -> Result<ProbeReport, TrackerProbeError> {
         match self {
             TrackerConfig::None | TrackerConfig::Serial(_) | TrackerConfig::Udp(_) => {
                 Err(TrackerProbeError::NotMotionCapture { kind: self.kind() })
             }
+            TrackerConfig::Qtm(config) => Ok(config.probe(duration).map_err(TrackerOpenError::from)?),
         }
     }
 }
@@ -117,6 +125,8 @@ pub enum TrackerDriver {
     Serial(SerialTracker),
     /// [`TrackerConfig::Udp`].
     Udp(UdpTracker),
+    /// [`TrackerConfig::Qtm`].
+    Qtm(QtmTracker),
 }
 
 impl TrackerDriver {
@@ -126,6 +136,7 @@ impl TrackerDriver {
             TrackerDriver::None(slot) => slot.clone(),
             TrackerDriver::Serial(t) => t.source(),
             TrackerDriver::Udp(t) => t.source(),
+            TrackerDriver::Qtm(t) => t.source(),
         }
     }
 
@@ -135,6 +146,7 @@ impl TrackerDriver {
             TrackerDriver::None(_) => Grant::NotRequested,
             TrackerDriver::Serial(t) => t.set_reader_fifo_priority(priority),
             TrackerDriver::Udp(t) => t.set_reader_fifo_priority(priority),
+            TrackerDriver::Qtm(t) => t.set_reader_fifo_priority(priority),
         }
     }
 
@@ -142,6 +154,7 @@ impl TrackerDriver {
     pub fn address(&self) -> Option<SocketAddr> {
         match self {
             TrackerDriver::Udp(t) => Some(t.local_addr()),
+            TrackerDriver::Qtm(t) => Some(t.peer()),
             TrackerDriver::None(_) | TrackerDriver::Serial(_) => None,
         }
     }
@@ -152,6 +165,7 @@ impl TrackerDriver {
             TrackerDriver::None(_) => TrackerStats::None,
             TrackerDriver::Serial(t) => TrackerStats::Serial(t.stop()),
             TrackerDriver::Udp(t) => TrackerStats::Udp(t.stop()),
+            TrackerDriver::Qtm(t) => TrackerStats::Qtm(t.stop()),
         }
     }
 }
@@ -166,6 +180,8 @@ pub enum TrackerStats {
     Serial(SerialTrackerStats),
     /// [`TrackerConfig::Udp`].
     Udp(UdpTrackerStats),
+    /// [`TrackerConfig::Qtm`].
+    Qtm(QtmTrackerStats),
 }
 
 impl TrackerStats {
@@ -180,6 +196,7 @@ impl TrackerStats {
             TrackerStats::None => Vec::new(),
             TrackerStats::Serial(s) => s.counters(),
             TrackerStats::Udp(s) => s.counters(),
+            TrackerStats::Qtm(s) => s.counters(),
         }
     }
 }
@@ -262,7 +279,9 @@ mod tests {
             format: parapose_core::protocol::CtrackFormat::default(),
         };
         let udp = UdpTrackerConfig { bind: "127.0.0.1:0".into() };
-        let kinds = [TrackerConfig::Serial(serial), TrackerConfig::Udp(udp)].map(|c| c.kind());
+        let qtm = QtmTrackerConfig::new("127.0.0.1:22223", None);
+        let kinds = [TrackerConfig::Serial(serial), TrackerConfig::Udp(udp), TrackerConfig::Qtm(qtm)]
+            .map(|c| c.kind());
         assert_eq!(kinds, TRACKER_DRIVER_KINDS);
         assert_eq!(TrackerConfig::None.kind(), "none");
         assert!(!TRACKER_DRIVER_KINDS.contains(&"none"));
