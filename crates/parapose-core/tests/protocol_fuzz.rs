@@ -88,3 +88,30 @@ fn every_datagram_decoder_refuses_the_others_datagrams() {
     let report = fuzz("envelope");
     assert_reached(&report, &ENVELOPE_REASONS);
 }
+
+#[test]
+fn qtm_rt_decoder_agrees_with_the_layout_on_fuzzed_streams() {
+    let report = fuzz("qtm_stream");
+    assert_reached(
+        &report,
+        &[
+            "packet_too_short",
+            "packet_too_long",
+            "unknown_packet_type",
+            "truncated_data",
+            "truncated_component",
+            "component_too_short",
+            "body_count_mismatch",
+            "duplicate_6d",
+            "no_6d_component",
+            "trailing_bytes",
+            "timestamp_range",
+            "partial_nan",
+            "non_finite",
+            "not_a_rotation",
+            "event_length",
+            "unknown_event",
+            "not_text",
+        ],
+    );
+}

@@ -447,7 +447,9 @@ fn decode_body(id: i32, body: &[u8]) -> Result<MocapBody, QtmError> {
     if deviation > QTM_ROTATION_TOLERANCE || rotation.determinant() <= 0.0 {
         return Err(QtmError::NotARotation { id });
     }
+    // From f32 values the quaternion's norm is off by ~1e-8: normalised here, once.
     let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rotation));
+    let q = UnitQuaternion::new_normalize(q.into_inner());
     Ok(MocapBody {
         id,
         position_m: [values[0] / 1000.0, values[1] / 1000.0, values[2] / 1000.0],

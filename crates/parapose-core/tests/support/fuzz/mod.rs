@@ -22,6 +22,7 @@ pub mod ctrack_oracle;
 pub mod ctrack;
 pub mod datagram;
 pub mod mutate;
+pub mod qtm;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::{Duration, Instant};
@@ -49,6 +50,9 @@ pub struct Tally {
     pub refused: [u64; PROTOCOL_ERROR_CODES.len()],
     /// Heap allocations made inside the decoders.
     pub allocations: u64,
+    /// Refusals by the codes of decoders with their own error type (QTM RT's `QtmError`), in
+    /// the order first seen.
+    pub other_refused: Vec<(&'static str, u64)>,
 }
 
 impl Tally {
@@ -61,9 +65,18 @@ impl Tally {
         self.refused[index.expect("every ProtocolError code is in PROTOCOL_ERROR_CODES")] += 1;
     }
 
-    /// `(code, count)` of every reason seen, in the table's order.
+    /// Counts one refusal of a decoder with its own error type, under its stable code.
+    pub fn refuse_code(&mut self, code: &'static str) {
+        match self.other_refused.iter_mut().find(|(known, _)| *known == code) {
+            Some((_, count)) => *count += 1,
+            None => self.other_refused.push((code, 1)),
+        }
+    }
+
+    /// `(code, count)` of every reason seen, in the table's order, then the other decoders'.
     pub fn reasons(&self) -> impl Iterator<Item = (&'static str, u64)> + '_ {
-        PROTOCOL_ERROR_CODES.iter().zip(self.refused).filter(|(_, count)| *count > 0).map(|(c, n)| (*c, n))
+        let table = PROTOCOL_ERROR_CODES.iter().zip(self.refused).filter(|(_, count)| *count > 0);
+        table.map(|(c, n)| (*c, n)).chain(self.other_refused.iter().copied())
     }
 }
 
@@ -85,6 +98,7 @@ pub fn targets() -> Vec<Box<dyn FuzzTarget>> {
         Box::new(datagram::DatagramTarget::<ActuatorCommand>::default()),
         Box::new(datagram::DatagramTarget::<ActuatorState>::default()),
         Box::new(datagram::EnvelopeTarget::default()),
+        Box::new(qtm::QtmStreamTarget::default()),
     ]
 }
 
