@@ -9,6 +9,7 @@ use parapose_core::model::LEG_COUNT;
 use parapose_core::protocol::{AngleUnit, CtrackFormat};
 use parapose_rt::drivers::io::Counter;
 use parapose_rt::drivers::mocap::{BodyChoice, BodySelector};
+use parapose_rt::drivers::qtm_tracker::QtmTrackerConfig;
 use parapose_rt::drivers::serial_tracker::SerialTrackerConfig;
 use parapose_rt::drivers::udp_actuators::UdpActuatorsConfig;
 use parapose_rt::drivers::udp_tracker::UdpTrackerConfig;
@@ -63,6 +64,28 @@ pub(crate) fn tracker_config(object: Option<&Bound<'_, PyAny>>) -> PyResult<Trac
         "udp" => TrackerConfig::Udp(UdpTrackerConfig {
             bind: f.string("bind")?.unwrap_or_else(|| "0.0.0.0:47100".into()),
         }),
+        "qtm" => {
+            let address = f.string("address")?.ok_or_else(|| {
+                invalid(
+                    "tracker.address: QTM's RT server, HOST:PORT (its little-endian port is 22223)".into(),
+                )
+            })?;
+            let mut config = QtmTrackerConfig::new(address, body_choice(&mut f)?);
+            if let Some(version) = f.string("protocol_version")? {
+                config.protocol_version = version;
+            }
+            if let Some(hz) = f.seed("frequency_hz")? {
+                let hz = u32::try_from(hz).ok().filter(|hz| *hz > 0);
+                config.frequency_hz =
+                    Some(hz.ok_or_else(|| invalid("tracker.frequency_hz: a rate in Hz, >= 1".into()))?);
+            }
+            if let Some(reconnect) = f.item("reconnect")? {
+                config.reconnect = reconnect
+                    .extract()
+                    .map_err(|_| invalid("tracker.reconnect: expected true or false".into()))?;
+            }
+            TrackerConfig::Qtm(config)
+        }
         other => return Err(invalid(format!("tracker.kind: {other:?}; use {kinds}"))),
     };
     f.finish()?;
@@ -72,10 +95,6 @@ pub(crate) fn tracker_config(object: Option<&Bound<'_, PyAny>>) -> PyResult<Trac
 /// A motion-capture tracker's bodies: `"body"` (a name) or `"body_id"` (an id) for the platform,
 /// and optionally `"base_body"` / `"base_body_id"` for the base reference. `None` when no
 /// platform body is given (allowed only where the caller says so, e.g. a probe).
-#[expect(
-    dead_code,
-    reason = "the motion-capture tracker arms use it (natnet, vrpn, qtm: being added); remove this then"
-)]
 pub(crate) fn body_choice(f: &mut Fields<'_>) -> PyResult<Option<BodyChoice>> {
     let mut selector = |name_key: &'static str, id_key: &'static str| -> PyResult<Option<BodySelector>> {
         match (f.string(name_key)?, f.seed(id_key)?) {
