@@ -86,6 +86,7 @@ def test_the_sdk_negotiates_reads_the_bodies_and_decodes_the_6d_frames(streaming
         assert header.body_count == 2
         (position, rotation), (base_position, base_rotation) = bodies
         assert np.allclose([base_position.x, base_position.y, base_position.z], BASE[:3] * 1e3, atol=1e-3)
+        assert np.allclose(_matrix(base_rotation), body_of_pose(BASE).rotation, atol=1e-6)
         if frame_number % 5 == 4:
             assert all(math.isnan(v) for v in (position.x, *rotation.matrix))
             untracked += 1

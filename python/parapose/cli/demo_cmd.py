@@ -124,6 +124,13 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         metavar="S",
         help="length of each real-time run of the thesis-experiment trajectory, s (default 20)",
     )
+    parser.add_argument(
+        "--tracker",
+        choices=("ctrack", "qtm"),
+        default="ctrack",
+        help="the robot part's tracker: the C-Track on a serial pty (29 Hz, 35 ms; default) or Qualisys "
+        "QTM RT over TCP (120 Hz, 5 ms; the platform body relative to the base body)",
+    )
     parser.set_defaults(run=run_demo)
 
 
@@ -360,12 +367,18 @@ def _axis_values(metrics: dict[str, dict[str, float]] | None, metric: str) -> li
     return [metrics[axis][metric] for axis in ("x", "y", "z")]
 
 
-def _robot(out: Path, duration_s: float) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
+def _robot(
+    out: Path, duration_s: float, tracker: str = "ctrack"
+) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
     """The thesis's experiment on the emulators: JSON, text blocks, files, failure."""
     import sys
 
     results = compare_on_emulators(
-        out, DEMO_CONTROLLERS, duration_s=duration_s, progress=lambda line: print(line, file=sys.stderr)
+        out,
+        DEMO_CONTROLLERS,
+        duration_s=duration_s,
+        progress=lambda line: print(line, file=sys.stderr),
+        tracker="qtm" if tracker == "qtm" else "pty",
     )
     scenario = Scenario.preset(_EXPERIMENT)
     measured = [r for r in scenario.references if r.against == "measured"]
@@ -401,7 +414,12 @@ def _robot(out: Path, duration_s: float) -> tuple[dict[str, Any], list[str], lis
     head = (
         f"real-time experiment on the emulators (thesis ch. 5): {_EXPERIMENT} trajectory, {duration_s:g} s "
         "after a jerk-limited move to its start; plant thesis-as-built (robot emulator process, UDP), "
-        "C-Track 29 Hz / 35 ms / 0.03 mm (tracker emulator process, serial pty), model thesis; "
+        + (
+            "Qualisys QTM RT 120 Hz / 5 ms / 0.03 mm (tracker emulator process, TCP), "
+            if tracker == "qtm"
+            else "C-Track 29 Hz / 35 ms / 0.03 mm (tracker emulator process, serial pty), "
+        )
+        + "model thesis; "
         "x, y, z in mm, angles in deg"
     )
     data = {
@@ -431,7 +449,7 @@ def run_demo(args: argparse.Namespace) -> Report:
         files += twin_files
         failures += [failure] if failure else []
     if args.only in (None, "robot"):
-        robot, robot_text, robot_files, failure = _robot(out / "experiment", args.duration)
+        robot, robot_text, robot_files, failure = _robot(out / "experiment", args.duration, args.tracker)
         data["experiment"] = robot
         text += robot_text
         files += robot_files

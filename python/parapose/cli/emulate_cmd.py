@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import signal
 import sys
@@ -23,8 +24,10 @@ the robot emulator. The tracker samples it at --rate, adds Gaussian noise, drops
 and emits each one --latency-ms after its capture: as a 77-byte ASCII frame (thesis §5.2.2) on a new
 pseudo-terminal (--pty, the default), or as a pose datagram to --udp HOST:PORT. The first two lines
 say where, on stdout (on stderr with --json, so that stdout stays one JSON document): 'pty /dev/pts/N'
-or 'udp HOST:PORT', then 'source HOST:PORT'. It runs until --duration, SIGINT, SIGTERM or SIGHUP, then prints
-what it did (with --json: the output, the device, the source address and the counts).
+or 'udp HOST:PORT' (or 'qtm HOST:PORT' with --protocol qtm: a QTM RT server whose bodies Platform and
+Base are the platform and the base, seen from a frame at --base-in-tracker), then 'source HOST:PORT'.
+It runs until --duration, SIGINT, SIGTERM or SIGHUP, then prints what it did (with --json: the output,
+the device, the source address and the counts).
 
 --record-truth PATH writes every true pose received to a CSV (capture_ns = CLOCK_MONOTONIC of the
 robot emulator, x y z in m, alpha beta gamma in rad; written in chunks and at exit, also on SIGTERM
@@ -34,6 +37,7 @@ examples:
   parapose emulate tracker --source-port 9001
   parapose emulate tracker --source-port 9001 --udp 127.0.0.1:9002 --noise-mm 0.03 --dropout 0.01
   parapose emulate tracker --source-port 9001 --record-truth truth.csv
+  parapose emulate tracker --source-port 9001 --protocol qtm --port 22223 --rate 120 --latency-ms 4
 """
 
 
@@ -42,6 +46,17 @@ def _host_port(text: str) -> tuple[str, int]:
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise argparse.ArgumentTypeError(f"{text!r}: expected HOST:PORT, e.g. 127.0.0.1:9002")
     return host, int(port)
+
+
+def _six_values(text: str) -> tuple[float, ...]:
+    """``x,y,z,a,b,g`` in mm and degrees, as m and rad."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 6 or not all(map(math.isfinite, values)):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected six numbers X,Y,Z,A,B,G (mm, deg)")
+    return (*(v * 1e-3 for v in values[:3]), *(math.radians(v) for v in values[3:]))
 
 
 def register(commands: argparse._SubParsersAction[Any]) -> None:
@@ -75,6 +90,20 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     tracker.add_argument("--seed", type=int, default=0, help="seed of the noise and dropouts (0)")
     tracker.add_argument(
         "--angle-unit", choices=("rad", "deg"), default="rad", help="angle unit of the ASCII fields (rad)"
+    )
+    tracker.add_argument(
+        "--protocol",
+        choices=("qtm",),
+        help="serve a motion-capture protocol instead: qtm (QTM RT on --port, bodies Platform and Base)",
+    )
+    tracker.add_argument("--port", type=int, default=0, help="the protocol server's port (0: any free one)")
+    tracker.add_argument(
+        "--base-in-tracker",
+        type=_six_values,
+        default=(0.0,) * 6,
+        metavar="X,Y,Z,A,B,G",
+        help="the robot base's pose in the tracker's frame, mm and deg (0,0,0,0,0,0): the platform body "
+        "is served at it composed with the true pose, the Base body at it",
     )
     tracker.add_argument("--duration", type=finite_float, metavar="S", help="stop after S seconds")
     tracker.add_argument(
@@ -110,7 +139,7 @@ def run_tracker(args: argparse.Namespace) -> Report:
         raise UsageError("--duration must be > 0 (see 'parapose emulate tracker --help')")
     config = TrackerEmulatorConfig(
         source_port=args.source_port,
-        output="udp" if args.udp else "pty",
+        output=args.protocol or ("udp" if args.udp else "pty"),
         udp_target=args.udp,
         rate_hz=args.rate,
         latency_s=args.latency_ms * 1e-3,
@@ -119,6 +148,8 @@ def run_tracker(args: argparse.Namespace) -> Report:
         dropout=args.dropout,
         seed=args.seed,
         angle_unit=args.angle_unit,
+        qtm_port=args.port,
+        base_in_tracker=args.base_in_tracker,
     )
     sched_fifo = _realtime() if args.realtime else "not_requested"
     stopping = False
@@ -132,7 +163,10 @@ def run_tracker(args: argparse.Namespace) -> Report:
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)}
     try:
         with TrackerEmulator(config, record_truth=args.record_truth) as emulator:
-            where = f"pty {emulator.device}" if emulator.device else f"udp {args.udp[0]}:{args.udp[1]}"
+            if emulator.qtm is not None:
+                where = "qtm {}:{}".format(*emulator.qtm.address)
+            else:
+                where = f"pty {emulator.device}" if emulator.device else f"udp {args.udp[0]}:{args.udp[1]}"
             host, port = emulator.source_address
             print(
                 where,

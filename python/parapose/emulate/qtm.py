@@ -89,7 +89,7 @@ def data_packet(timestamp_us: int, frame_number: int, bodies: list[QtmBody], res
 def parameters_xml(names: list[str], version: str) -> str:
     """The 6D parameters as QTM writes them (the elements a client reads: the names, in order)."""
     bodies = "".join(
-        f"<Body><Name>{escape(name)}</Name><Enabled>true</Enabled><Color R=\"255\" G=\"0\" B=\"0\"/>"
+        f'<Body><Name>{escape(name)}</Name><Enabled>true</Enabled><Color R="255" G="0" B="0"/>'
         "<MaximumResidual>10</MaximumResidual><MinimumMarkersInBody>3</MinimumMarkersInBody>"
         "<Points></Points></Body>"
         for name in names
@@ -135,7 +135,9 @@ class QtmServer:
     ``rate_hz`` is the rate :meth:`send_frame` is called at (for ``Frequency:N`` streaming).
     """
 
-    def __init__(self, names: list[str], host: str = "127.0.0.1", port: int = 0, rate_hz: float = 100.0) -> None:
+    def __init__(
+        self, names: list[str], host: str = "127.0.0.1", port: int = 0, rate_hz: float = 100.0
+    ) -> None:
         self.names = list(names)
         self.rate_hz = rate_hz
         self.stats = QtmServerStats()
@@ -153,7 +155,8 @@ class QtmServer:
         except OSError as error:
             listener.close()
             raise InvalidInputError(
-                f"QTM emulator: cannot listen on {self._host}:{port} ({error.strerror}); choose another --qtm-port"
+                f"QTM emulator: cannot listen on {self._host}:{port} ({error.strerror}); "
+                "choose another --qtm-port"
             ) from None
         listener.listen(8)
         listener.setblocking(False)
@@ -290,3 +293,21 @@ class QtmServer:
                     packets[client.residual] = data_packet(timestamp_us, frame_number, bodies, residual=True)
                 if self._send(client, packets[client.residual]):
                     self.stats.sent += 1
+
+
+EMULATED_BODIES = ["Platform", "Base"]
+"""The bodies the tracker emulator serves: the platform (id 1) and a reference on the robot's base (id 2)."""
+
+
+def emulated_bodies(platform_pose: ArrayLike | None, base_in_tracker: ArrayLike) -> list[QtmBody]:
+    """The frame of :data:`EMULATED_BODIES`: the platform at ``T · platform_pose`` (``None``: not
+    tracked) and the base reference at ``T``, ``T = base_in_tracker`` the pose of the robot's base
+    frame in QTM's (m, rad)."""
+    t = np.asarray(base_in_tracker, dtype=np.float64)
+    base = body_of_pose(t)
+    if platform_pose is None or base.rotation is None or base.position_mm is None:
+        return [QtmBody(None), base]
+    p = body_of_pose(platform_pose)
+    assert p.rotation is not None and p.position_mm is not None
+    platform = QtmBody(base.rotation @ p.position_mm + base.position_mm, base.rotation @ p.rotation)
+    return [platform, base]

@@ -5,11 +5,12 @@ processes (``parapose emulate robot``, ``parapose emulate tracker``), wired as t
 emulator sends the true pose), then the robot emulator, reads the addresses each prints on its first
 lines, and stops both (SIGTERM, then SIGKILL) when the session ends. The runtime then talks to them
 through real I/O: the actuator UDP protocol to the robot, and the tracker's serial pseudo-terminal
-(``tracker="pty"``) or its pose datagrams (``tracker="udp"``).
+(``tracker="pty"``), its pose datagrams (``tracker="udp"``) or its QTM RT server (``tracker="qtm"``).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import selectors
 import signal
@@ -47,8 +48,11 @@ class SessionSettings:
         The robot emulator's scenario (its plant; default ``thesis-experiment``: the as-built robot).
     robot_seed : int or None
         Replaces the scenario's actuator seed.
-    tracker : {"pty", "udp"}
-        ASCII frames on a pseudo-terminal, or pose datagrams over UDP.
+    tracker : {"pty", "udp", "qtm"}
+        ASCII frames on a pseudo-terminal, pose datagrams over UDP, or a QTM RT server (bodies
+        ``Platform`` and ``Base``; the runtime reads the platform relative to the base body).
+    base_in_tracker : tuple of 6 float
+        The robot base's pose in the QTM emulator's frame (m, rad; ``tracker="qtm"``).
     tracker_rate_hz, tracker_latency_s, noise_position_m, noise_angle_rad, dropout, tracker_seed
         The tracker emulator's settings; the defaults are
         :class:`~parapose.emulate.tracker.TrackerEmulatorConfig`'s (thesis: 29 Hz, 35 ms, 0.03 mm,
@@ -64,7 +68,8 @@ class SessionSettings:
 
     scenario: str = "thesis-experiment"
     robot_seed: int | None = None
-    tracker: Literal["pty", "udp"] = "pty"
+    tracker: Literal["pty", "udp", "qtm"] = "pty"
+    base_in_tracker: tuple[float, ...] = TrackerEmulatorConfig.base_in_tracker
     tracker_rate_hz: float = TrackerEmulatorConfig.rate_hz
     tracker_latency_s: float = TrackerEmulatorConfig.latency_s
     noise_position_m: float = TrackerEmulatorConfig.position_sigma_m
@@ -190,6 +195,11 @@ class EmulatorSession:
         if s.tracker == "udp":
             self.tracker_port = _free_udp_port()
             tracker_args += ["--udp", f"127.0.0.1:{self.tracker_port}"]
+        elif s.tracker == "qtm":
+            frame = [v * 1e3 for v in s.base_in_tracker[:3]] + [
+                math.degrees(v) for v in s.base_in_tracker[3:]
+            ]
+            tracker_args += ["--protocol", "qtm", "--base-in-tracker=" + ",".join(map(repr, frame))]
         if s.record_truth is not None:
             tracker_args += ["--record-truth", os.fspath(s.record_truth)]
         if s.realtime:
@@ -224,6 +234,9 @@ class EmulatorSession:
         """The runtime's tracker settings for this session's tracker."""
         if self.tracker_device is not None:
             return {"kind": "serial", "device": self.tracker_device}
+        if self.settings.tracker == "qtm":
+            address = self._tracker.values["qtm"]
+            return {"kind": "qtm", "address": address, "body": "Platform", "base_body": "Base"}
         return {"kind": "udp", "bind": f"127.0.0.1:{self.tracker_port}"}
 
     def actuators_driver(self) -> dict[str, Any]:

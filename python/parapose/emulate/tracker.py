@@ -30,11 +30,12 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..protocol import CtrackEncoder, PoseDatagram, ProtocolError
+from .qtm import EMULATED_BODIES, QtmServer, emulated_bodies
 from .truth import TruthRecorder
 
 __all__ = ["TrackerEmulator", "TrackerEmulatorConfig", "TrackerEmulatorStats"]
 
-Output = Literal["pty", "udp"]
+Output = Literal["pty", "udp", "qtm"]
 
 
 @dataclass(frozen=True)
@@ -46,8 +47,10 @@ class TrackerEmulatorConfig:
     source_port : int
         UDP port on ``host`` where the true pose arrives (0: any free port, see
         :attr:`TrackerEmulator.source_address`).
-    output : {"pty", "udp"}
-        ASCII frames on a new pseudo-terminal, or pose datagrams to ``udp_target``.
+    output : {"pty", "udp", "qtm"}
+        ASCII frames on a new pseudo-terminal, pose datagrams to ``udp_target``, or a QTM RT server
+        on ``qtm_port`` (:mod:`~parapose.emulate.qtm`: bodies ``Platform`` and ``Base``; a dropout
+        is a frame with the platform untracked).
     udp_target : (str, int), optional
         Where the pose datagrams go (``output = "udp"``).
     rate_hz : float
@@ -63,7 +66,12 @@ class TrackerEmulatorConfig:
     angle_unit : {"rad", "deg"}
         Angle unit of the ASCII frame's fields.
     host : str
-        Address the side channel binds to.
+        Address the side channel (and the QTM server) binds to.
+    qtm_port : int
+        The QTM server's TCP port (0: any free one, see :attr:`TrackerEmulator.qtm`).
+    base_in_tracker : tuple of 6 float
+        ``T``, the pose of the robot's base in the tracker's frame (m, rad), for ``output = "qtm"``:
+        the platform is served at ``T · pose``, the base body at ``T``.
     """
 
     source_port: int = 0
@@ -77,13 +85,15 @@ class TrackerEmulatorConfig:
     seed: int = 0
     angle_unit: Literal["rad", "deg"] = "rad"
     host: str = "127.0.0.1"
+    qtm_port: int = 0
+    base_in_tracker: tuple[float, ...] = (0.0,) * 6
 
     def __post_init__(self) -> None:
         def require(ok: bool, message: str) -> None:
             if not ok:
                 raise InvalidInputError(f"tracker emulator: {message}")
 
-        require(self.output in ("pty", "udp"), f"output {self.output!r}: use 'pty' or 'udp'")
+        require(self.output in ("pty", "udp", "qtm"), f"output {self.output!r}: use 'pty', 'udp' or 'qtm'")
         require(
             self.output != "udp" or self.udp_target is not None,
             "output 'udp' needs a target HOST:PORT (--udp)",
@@ -97,6 +107,11 @@ class TrackerEmulatorConfig:
             require(math.isfinite(value) and value >= 0, f"{name} {value}: must be >= 0")
         require(0 <= self.dropout < 1, f"dropout {self.dropout}: must be in [0, 1)")
         require(0 <= self.source_port < 65536, f"source port {self.source_port}: must be in 0..65535")
+        require(0 <= self.qtm_port < 65536, f"QTM port {self.qtm_port}: must be in 0..65535")
+        frame = self.base_in_tracker
+        require(
+            len(frame) == 6 and all(map(math.isfinite, frame)), f"base_in_tracker {frame}: 6 finite values"
+        )
 
 
 @dataclass
@@ -123,7 +138,7 @@ class TrackerEmulatorStats:
 class _Pending:
     due_ns: int
     capture_ns: int
-    pose: np.ndarray = field(repr=False)
+    pose: np.ndarray | None = field(repr=False)
 
 
 class TrackerEmulator:
@@ -179,7 +194,11 @@ class TrackerEmulator:
         self._udp: socket.socket | None = None
         self.device: str | None = None
         """The pseudo-terminal's path for the runtime (``output = "pty"``)."""
-        if config.output == "pty":
+        self.qtm: QtmServer | None = None
+        """The QTM RT server (``output = "qtm"``)."""
+        if config.output == "qtm":
+            self.qtm = QtmServer(EMULATED_BODIES, config.host, config.qtm_port, config.rate_hz)
+        elif config.output == "pty":
             master, slave = os.openpty()
             tty.setraw(slave)  # no echo, no line discipline: the bytes as written
             os.set_blocking(master, False)
@@ -209,6 +228,8 @@ class TrackerEmulator:
         self._source.close()
         if self._udp is not None:
             self._udp.close()
+        if self.qtm is not None:
+            self.qtm.close()
         if self._pty is not None:
             for fd in self._pty:
                 os.close(fd)
@@ -240,13 +261,20 @@ class TrackerEmulator:
             self.stats.captured += 1
             if self.config.dropout > 0 and self._rng.random() < self.config.dropout:
                 self.stats.dropped += 1
+                if self.qtm is not None:  # QTM sends the frame, the body in it not tracked
+                    self._pending.append(_Pending(capture_ns + self._latency_ns, capture_ns, None))
                 continue
             noisy = self._true_pose + self._sigma * self._rng.standard_normal(6)
             self._pending.append(_Pending(capture_ns + self._latency_ns, capture_ns, noisy))
 
     def _emit(self, sample: _Pending) -> None:
         try:
-            if self._pty is not None:
+            if self.qtm is not None:
+                bodies = emulated_bodies(sample.pose, self.config.base_in_tracker)
+                self.qtm.send_frame(sample.capture_ns // 1000, self._sequence, bodies)
+            elif sample.pose is None:
+                return
+            elif self._pty is not None:
                 os.write(self._pty[0], self._encoder.encode(sample.pose))
             elif self._udp is not None and self.config.udp_target is not None:
                 datagram = PoseDatagram(self._sequence, sample.capture_ns, sample.pose)
@@ -260,6 +288,8 @@ class TrackerEmulator:
         """Take the true poses that arrived, capture and emit what is due; the seconds until the next
         event (a capture or an emission)."""
         self._receive()
+        if self.qtm is not None:
+            self.qtm.poll()
         now_ns = self._clock_ns()
         self._capture(now_ns)
         while self._pending and self._pending[0].due_ns <= now_ns:

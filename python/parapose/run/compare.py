@@ -5,10 +5,11 @@ with the metrics of the true pose, the estimate and the tracker, and the loop's 
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -20,6 +21,8 @@ from .runner import RunResult
 __all__ = [
     "DEMO_CONTROLLERS",
     "EMULATED_MAX_MISSED_REPLIES",
+    "QTM_LATENCY_S",
+    "QTM_RATE_HZ",
     "compare_on_emulators",
     "cpu_times",
     "experiment_run_file",
@@ -27,6 +30,11 @@ __all__ = [
     "steal_percent",
     "tracker_to_command_latency",
 ]
+
+QTM_RATE_HZ = 120.0
+"""The emulated Qualisys system's frame rate in the comparison (``tracker="qtm"``), Hz."""
+QTM_LATENCY_S = 0.005
+"""... and its capture-to-stream latency, s (QTM's real-time output: a few ms)."""
 
 DEMO_CONTROLLERS = ("open-loop", "thesis-pi", "parapose-cascade")
 """Without a controller, the thesis's PI (table 5.6), and Parapose's cascade."""
@@ -137,15 +145,19 @@ def compare_on_emulators(
     model: str = "thesis",
     realtime: bool = True,
     progress: Callable[[str], None] | None = None,
+    tracker: Literal["pty", "qtm"] = "pty",
 ) -> list[RunResult]:
-    """One run per controller on fresh emulators, results in ``out_dir/<controller>/``."""
+    """One run per controller on fresh emulators, results in ``out_dir/<controller>/``; the tracker
+    the C-Track on a serial pty, or QTM RT at :data:`QTM_RATE_HZ` with :data:`QTM_LATENCY_S`."""
     results = []
     for index, controller in enumerate(controllers, start=1):
         run = experiment_run_file(controller, duration_s, model=model, realtime=realtime)
         if progress is not None:
             progress(f"[{index}/{len(controllers)}] {controller}: starting the emulators and the run")
         before = cpu_times()
-        result = run_on_emulators(run, Path(out_dir) / controller)
+        if tracker == "qtm":
+            run = dataclasses.replace(run, tracker_rate_hz=QTM_RATE_HZ, tracker_latency_s=QTM_LATENCY_S)
+        result = run_on_emulators(run, Path(out_dir) / controller, tracker=tracker)
         result.report["cpu_steal_percent"] = steal_percent(before, cpu_times())
         if progress is not None:
             stop = result.report["stop"]

@@ -26,7 +26,8 @@ def run_on_emulators(
     out_dir: str | os.PathLike[str],
     *,
     scenario: str = "thesis-experiment",
-    tracker: Literal["pty", "udp"] = "pty",
+    tracker: Literal["pty", "udp", "qtm"] = "pty",
+    base_in_tracker: tuple[float, ...] = (0.0,) * 6,
     robot_seed: int | None = None,
     tracker_seed: int = 0,
     on_status: StatusCallback | None = None,
@@ -35,7 +36,9 @@ def run_on_emulators(
     """Run ``run`` on fresh emulators (its ``[tracker]`` and ``[actuators]`` replaced by theirs).
 
     The tracker emulator has the run file's rate and latency and the thesis's C-Track noise (σ 0.03 mm,
-    0.05 mrad); the robot emulator is ``scenario``'s plant at rest at its home pose. The results are
+    0.05 mrad) (``tracker="qtm"``: a QTM RT server whose frame is ``base_in_tracker`` from the robot's
+    base, read as the platform body relative to the base body); the robot emulator is ``scenario``'s
+    plant at rest at its home pose. The results are
     written once both processes have ended, with the metrics against the true pose (``truth.csv``).
     """
     out = os.fspath(out_dir)
@@ -45,6 +48,7 @@ def run_on_emulators(
         scenario=scenario,
         robot_seed=robot_seed,
         tracker=tracker,
+        base_in_tracker=base_in_tracker,
         tracker_rate_hz=run.tracker_rate_hz,
         tracker_latency_s=run.tracker_latency_s,
         tracker_seed=tracker_seed,

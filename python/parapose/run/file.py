@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .._core import ACTUATOR_DRIVER_KINDS, TRACKER_DRIVER_KINDS
+from .._core import ACTUATOR_DRIVER_KINDS, MOCAP_TRACKER_KINDS, TRACKER_DRIVER_KINDS
 from ..errors import ScenarioError
 from ..files.tables import Table, read_text
 from ..files.units import DEG, DEG_S, DEG_S2, DEG_S3, HZ, MM, MM_S, MM_S2, MM_S3, MS, US, S, Unit, V
@@ -58,6 +58,7 @@ from ..sim.scenario import (
     read_trajectory,
 )
 from ..sim.trajectory import Trajectory, thesis_trajectory
+from .mocap_file import mocap_settings
 
 __all__ = [
     "BAUD_RATES",
@@ -85,7 +86,7 @@ class DriverSpec:
     Attributes
     ----------
     kind : str
-        Tracker: ``"serial"``, ``"udp"`` or ``"none"``; actuators: ``"udp"`` or ``"python"``.
+        Tracker: ``"serial"``, ``"udp"``, ``"qtm"`` or ``"none"``; actuators: ``"udp"`` or ``"python"``.
     settings : dict
         The core's keys (SI; ``device``, ``baud``, ``angle_unit``, ``bind``, ``robot``), or for a
         Python actuator driver ``{"driver": "path.py:Class" or "module:Class", "options": {...}}``.
@@ -226,24 +227,14 @@ def _tracker(table: Table) -> tuple[DriverSpec, float, float]:
         settings["angle_unit"] = table.text("angle_unit", "rad", choices=["rad", "deg"])
     elif kind == "udp":
         settings["bind"] = _address(table, "bind", "0.0.0.0:47100", any_port=True)
+    elif kind != "none":  # a motion-capture tracker: run/mocap_file.py
+        settings = mocap_settings(table, kind)
     table.finish(None if kind != "none" else 'a tracker of kind "none" has no other key')
     return DriverSpec(kind, {"kind": kind, **settings} if kind != "none" else {}), latency, rate
 
 
-BAUD_RATES = (
-    38400,
-    57600,
-    115200,
-    230400,
-    460800,
-    500000,
-    576000,
-    921600,
-    1000000,
-    1500000,
-    2000000,
-    3000000,
-)
+_MEGABAUD_RATES = (1000000, 1500000, 2000000, 3000000)
+BAUD_RATES = (38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, *_MEGABAUD_RATES)
 """The serial tracker's baud rates (the standard ones from 38400 on: the 77-byte frames need that)."""
 
 
@@ -589,8 +580,9 @@ def check_drivers(run: RunFile) -> None:
     """
     if run.tracker.kind == "serial":
         _check_device(run, run.tracker.settings["device"])
-    elif run.tracker.kind == "udp":
-        _check_address(run, "tracker.bind", run.tracker.settings["bind"])
+    elif run.tracker.kind in ("udp", *MOCAP_TRACKER_KINDS):
+        key = "bind" if run.tracker.kind == "udp" else "address"
+        _check_address(run, f"tracker.{key}", run.tracker.settings[key])
     if run.actuators.kind == "udp":
         _check_address(run, "actuators.robot", run.actuators.settings["robot"])
         _check_address(run, "actuators.bind", run.actuators.settings["bind"])
