@@ -6,6 +6,7 @@ recovers the true pose): its true steady state."""
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -18,12 +19,14 @@ import numpy as np
 import pytest
 
 from parapose import Robot, _core  # noqa: PLC2701 (the probe binding itself is under test)
+from parapose.cli.main import main
 from parapose.emulate import TrackerEmulator, TrackerEmulatorConfig
 from parapose.errors import RunError, ScenarioError
 from parapose.protocol import PoseDatagram
 from parapose.run import load_run_string, run_experiment
 from parapose.run.compare import QTM_LATENCY_S, QTM_RATE_HZ, experiment_run_file
 from parapose.run.emulated import run_on_emulators
+from parapose.run.probe import parse_tracker_url
 from runfiles import thesis_run
 
 HOME = np.array([0.0, 0.0, 0.1185, 0.0, 0.0, 0.0])
@@ -175,3 +178,12 @@ def test_the_thesis_experiment_through_qtm_at_120_hz_reaches_the_true_steady_sta
     steady_mm = [result.metrics["metrics"][axis]["steady_state"] for axis in ("x", "y", "z")]
     print(f"QTM RT 120 Hz, parapose-cascade, true steady state x, y, z: {steady_mm} mm")
     assert all(math.isfinite(v) and v <= STEADY_BOUND_MM for v in steady_mm), steady_mm
+
+
+def test_parapose_tracker_probe_reads_a_qtm_url(qtm: FedQtm, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["tracker", "probe", f"qtm://{qtm.address}", "--seconds", "0.5", "--json"]) == 0
+    document = json.loads(capsys.readouterr().out)
+    assert document["protocol"] == "qtm" and document["usable"] is True
+    assert [b["name"] for b in document["bodies"]] == ["Platform", "Base"]
+    assert parse_tracker_url("qtm://qtm-pc") == {"kind": "qtm", "address": "qtm-pc:22223"}
+    assert parse_tracker_url("qtm://[::1]:4000")["address"] == "[::1]:4000"

@@ -671,7 +671,7 @@ class RobotEmulator:
 
 # --- runtime (runtime.rs) ------------------------------------------------------------------------
 # start_run(...) validates the experiment (every setpoint reachable, the controller, the limits), opens the
-# tracker driver (None; {"kind": "serial", "device", "baud", "angle_unit"}; {"kind": "udp", "bind"}) and the
+# tracker driver (None; {"kind": "serial", ...}; {"kind": "udp", "bind"}; {"kind": "qtm", "address", ...}) and the
 # actuators ({"kind": "udp", "robot", "bind"} or a Python object with read_state(timeout_s) and
 # exchange(sequence, mode, values, timeout_s), each returning (angles_rad, voltages_v | None, flags) or None
 # for no reply), reads the robot's state, and starts the loop on its own thread. With an estimator (the
@@ -728,11 +728,19 @@ ACTUATOR_DRIVER_KINDS: list[str]  # its actuator kinds (run file [actuators] kin
 class TrackerConfig(TypedDict, total=False):
     """`tracker=`: the pose tracker's driver (None = angle-only)."""
 
-    kind: Required[Literal["serial", "udp"]]
+    kind: Required[Literal["serial", "udp", "qtm"]]
     device: str  # serial (required): the device path
     baud: int  # serial: bit/s (115200)
     angle_unit: Literal["rad", "deg"]  # serial: the frames' angle unit ("rad")
     bind: str  # udp: "HOST:PORT" ("0.0.0.0:47100")
+    address: str  # qtm (required): QTM's RT server "HOST:PORT" (port 22223)
+    body: str  # qtm: the platform's rigid body by name (or body_id, its 1-based 6DOF index)
+    body_id: int
+    base_body: str  # qtm: the base reference body (or base_body_id): the pose is relative to it
+    base_body_id: int
+    protocol_version: str  # qtm: "1.N", N >= 8 ("1.22")
+    frequency_hz: int  # qtm: StreamFrames Frequency:N (absent: AllFrames)
+    reconnect: bool  # qtm: reconnect after QTM closes or starts a measurement (True)
 
 @type_check_only
 class UdpActuatorsConfig(TypedDict, total=False):
@@ -860,7 +868,7 @@ class LogSummary(TypedDict):
 class TrackerReport(TypedDict, total=False):
     """The tracker driver's counts (the keys of its kind)."""
 
-    kind: Required[Literal["none", "serial", "udp"]]
+    kind: Required[Literal["none", "serial", "udp", "qtm"]]
     reader_sched_fifo: Required[str]  # what SCHED_FIFO request the reader thread got
     bytes: int  # serial
     published: int  # serial, udp: samples handed to the loop
@@ -873,6 +881,21 @@ class TrackerReport(TypedDict, total=False):
     lost_status: int  # udp: datagrams with status "lost"
     refused: int  # udp: datagrams refused by the decoder
     sequence_gaps: int  # udp
+    platform_missing: int  # qtm (MocapStats): frames without the platform body
+    platform_untracked: int  # qtm: frames with the platform not tracked (NaN)
+    base_missing: int  # qtm
+    base_untracked: int  # qtm
+    bad_pose: int  # qtm: non-finite pose or non-unit quaternion
+    implausible: int  # qtm: outside the plausibility bounds
+    overflowed_bodies: int  # qtm: bodies past the frame's capacity
+    events: int  # qtm: QTM events received
+    no_more_data: int  # qtm: "no more data" packets (no measurement running)
+    error_packets: int  # qtm: error packets while streaming
+    skipped_packets: int  # qtm: packets longer than the reader's buffer
+    disconnects: int  # qtm: connections closed or failed
+    restarts: int  # qtm: a new measurement or QTM closing (reconnected)
+    reconnects: int  # qtm
+    reconnect_failures: int  # qtm
 
 @type_check_only
 class ActuatorsReport(TypedDict, total=False):

@@ -7,10 +7,11 @@ tracker dict takes them.
 from __future__ import annotations
 
 from typing import Any
+from urllib.parse import SplitResult
 
 from ..files.tables import Table
 
-__all__ = ["QTM_DEFAULT_PORT", "mocap_settings", "read_bodies"]
+__all__ = ["QTM_DEFAULT_PORT", "mocap_settings", "qtm_from_url", "read_bodies"]
 
 QTM_DEFAULT_PORT = 22223
 """QTM's little-endian real-time port (22222 is the legacy 1.0 port, 22224 big-endian)."""
@@ -81,3 +82,13 @@ def mocap_settings(table: Table, kind: str) -> dict[str, Any]:
     """The core's tracker dict of a motion-capture ``kind`` (``"qtm"``): its keys and the bodies."""
     readers = {"qtm": _qtm}
     return {"kind": kind, **readers[kind](table), **read_bodies(table)}
+
+
+def qtm_from_url(parts: SplitResult) -> dict[str, Any]:
+    """The tracker dict of ``qtm://HOST[:PORT]`` (``parapose tracker probe``; the port defaults to
+    :data:`QTM_DEFAULT_PORT`). Raises ``ValueError`` for a port that is not a number."""
+    if parts.path.strip("/") or parts.query or parts.username:
+        raise ValueError("write QTM as qtm://HOST[:PORT], nothing after the port")
+    host = parts.hostname or ""
+    host = f"[{host}]" if ":" in host else host
+    return {"kind": "qtm", "address": f"{host}:{parts.port or QTM_DEFAULT_PORT}"}

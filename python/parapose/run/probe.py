@@ -21,12 +21,13 @@ from urllib.parse import SplitResult, urlsplit
 
 from .. import _core
 from ..errors import InvalidInputError, RunError
+from .mocap_file import qtm_from_url
 
 __all__ = ["BodyProbe", "TrackerProbe", "parse_tracker_url", "probe_tracker"]
 
 TrackerUrlReader = Callable[[SplitResult], dict[str, Any]]
 
-URL_READERS: dict[str, TrackerUrlReader] = {}
+URL_READERS: dict[str, TrackerUrlReader] = {"qtm": qtm_from_url}
 """Scheme → the function that turns a parsed URL into the driver's tracker dict (one per
 motion-capture driver)."""
 

@@ -206,7 +206,7 @@ impl QtmTrackerConfig {
         let ids = IdMap::default();
         let end = reader.stream(&mut session, &ids, &counts, &AtomicBool::new(false), Some(deadline_ns));
         let mut report = recorder.report("qtm", session.version.clone(), &names);
-        report.diagnoses = diagnoses(&report, &counts, end, duration, self.bodies.as_ref(), &names);
+        report.diagnoses = diagnoses(&report, &counts, end, self.bodies.as_ref(), &names);
         Ok(report)
     }
 }
@@ -227,26 +227,26 @@ fn diagnoses(
     report: &ProbeReport,
     counts: &StreamCounts,
     end: StreamEnd,
-    duration: Duration,
     choice: Option<&BodyChoice>,
     names: &BodyNames,
 ) -> Vec<String> {
     let mut found = Vec::new();
     let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
     if names.bodies().is_empty() {
-        found.push("QTM's project defines no 6DOF body: define the platform's rigid body (Project Options > 6DOF Tracking)".into());
+        found.push(
+            "QTM's project defines no 6DOF body: define the platform's rigid body (Project Options > \
+             6DOF Tracking)"
+                .into(),
+        );
     }
-    if report.frames == 0 {
-        let why = if load(&counts.no_more_data) > 0 {
-            "QTM answers 'no more data': no measurement runs; start one (File > New) or play a file in real time"
-        } else {
-            "check that a measurement runs in QTM"
-        };
-        found.push(format!("no 6D frame arrived in {:.1} s: {why}", duration.as_secs_f64()));
-    }
-    for body in report.bodies.iter().filter(|b| b.frames_seen > 0 && b.frames_tracked == 0) {
-        let name = body.name.as_deref().unwrap_or("?");
-        found.push(format!("body '{name}' ({}) was never tracked in {} frames: are its markers in view and its definition right?", body.id, body.frames_seen));
+    // The faults any tracker can have (nothing streamed, a body never tracked, damaged packets)
+    // are the probe's front end's (`run/probe.py`); these are QTM's.
+    if report.frames == 0 && load(&counts.no_more_data) > 0 {
+        found.push(
+            "QTM answers 'no more data': no measurement runs; start one (File > New) or play a file in \
+             real time"
+                .into(),
+        );
     }
     match end {
         StreamEnd::Lost => {
@@ -258,12 +258,12 @@ fn diagnoses(
         )),
         StreamEnd::Stopped => {}
     }
-    if report.refused > 0 {
-        found.push(format!("{} packets were damaged and refused", report.refused));
-    }
     let (drop, sync) = (load(&counts.drop_rate_2d_max), load(&counts.out_of_sync_2d_max));
     if drop > 0 || sync > 0 {
-        found.push(format!("QTM reports 2D frames dropped ({drop}‰) or out of sync ({sync}‰): check the cameras' network and frequency"));
+        found.push(format!(
+            "QTM reports 2D frames dropped ({drop}‰) or out of sync ({sync}‰): check the cameras' \
+             network and frequency"
+        ));
     }
     if let Some(Err(error)) = choice.map(|c| names.resolve(c)) {
         found.push(error.to_string());
