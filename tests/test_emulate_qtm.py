@@ -128,4 +128,4 @@ def test_the_sdk_sees_a_refused_version_and_component_and_a_restart(streaming: S
     assert refused is None, "version 1.2 must be refused"
     assert "6D" in error
     assert reconnected
-    assert streaming.server.stats.restarts == 1
+    assert streaming.server.stats["restarts"] == 1

@@ -18,6 +18,7 @@ pose. Proven against Qualisys's own Python SDK (``qtm-rt``) in ``tests/test_emul
 
 from __future__ import annotations
 
+import collections
 import math
 import re
 import socket
@@ -31,7 +32,7 @@ from scipy.spatial.transform import Rotation
 
 from ..errors import InvalidInputError
 
-__all__ = ["QtmBody", "QtmServer", "QtmServerStats", "body_of_pose"]
+__all__ = ["EMULATED_BODIES", "QtmBody", "QtmServer", "body_of_pose", "emulated_bodies"]
 
 # Packet types and the events used.
 _ERROR, _COMMAND, _XML, _DATA, _NO_MORE_DATA, _EVENT = 0, 1, 2, 3, 4, 6
@@ -99,24 +100,6 @@ def parameters_xml(names: list[str], version: str) -> str:
 
 
 @dataclass
-class QtmServerStats:
-    """Counts since the server started."""
-
-    connections: int = 0
-    """Clients accepted."""
-    commands: int = 0
-    """Commands answered (errors included)."""
-    refused_commands: int = 0
-    """Commands answered with an error packet."""
-    frames: int = 0
-    """Frames given to :meth:`QtmServer.send_frame`."""
-    sent: int = 0
-    """Data packets sent (one per streaming client and frame)."""
-    restarts: int = 0
-    """Restarts (:meth:`QtmServer.restart`)."""
-
-
-@dataclass
 class _Client:
     sock: socket.socket
     inbox: bytearray = field(default_factory=bytearray)
@@ -140,7 +123,10 @@ class QtmServer:
     ) -> None:
         self.names = list(names)
         self.rate_hz = rate_hz
-        self.stats = QtmServerStats()
+        self.stats: collections.Counter[str] = collections.Counter()
+        """Counts since it started: ``connections``, ``commands`` (``refused_commands`` of them with
+        an error), ``frames`` (given to :meth:`send_frame`), ``sent`` (data packets, one per
+        streaming client and frame), ``restarts``."""
         self._clients: list[_Client] = []
         self._latest: bytes | None = None
         self._host, self._port = host, port
@@ -185,7 +171,7 @@ class QtmServer:
         self._clients.clear()
         self._listener.close()
         self._listener = self._listen(self._port)
-        self.stats.restarts += 1
+        self.stats["restarts"] += 1
 
     def poll(self) -> None:
         """Accept new clients and answer the commands that arrived (never blocks)."""
@@ -198,7 +184,7 @@ class QtmServer:
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             client = _Client(sock)
             self._clients.append(client)
-            self.stats.connections += 1
+            self.stats["connections"] += 1
             self._send(client, _text(_COMMAND, _WELCOME))
         for client in list(self._clients):
             self._read(client)
@@ -241,11 +227,11 @@ class QtmServer:
         return True
 
     def _command(self, client: _Client, command: str) -> None:
-        self.stats.commands += 1
+        self.stats["commands"] += 1
         reply = self._answer(client, command.lower())
         if reply is not None:
             if reply[0] == _ERROR:
-                self.stats.refused_commands += 1
+                self.stats["refused_commands"] += 1
             self._send(client, reply)
 
     def _answer(self, client: _Client, command: str) -> bytes | None:
@@ -284,7 +270,7 @@ class QtmServer:
 
     def send_frame(self, timestamp_us: int, frame_number: int, bodies: list[QtmBody]) -> None:
         """Stream one frame (bodies in the order of :attr:`names`) to every streaming client."""
-        self.stats.frames += 1
+        self.stats["frames"] += 1
         packets = {False: data_packet(timestamp_us, frame_number, bodies)}
         self._latest = packets[False]
         for client in list(self._clients):
@@ -292,7 +278,7 @@ class QtmServer:
                 if client.residual not in packets:
                     packets[client.residual] = data_packet(timestamp_us, frame_number, bodies, residual=True)
                 if self._send(client, packets[client.residual]):
-                    self.stats.sent += 1
+                    self.stats["sent"] += 1
 
 
 EMULATED_BODIES = ["Platform", "Base"]
