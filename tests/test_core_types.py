@@ -331,7 +331,8 @@ def test_runtime_config_keys_are_the_readers(model: _core.RobotModel) -> None:
     assert _known_keys(_start_with(model, "limits", {})) == _typeddicts()["LimitsConfig"].fields.keys()
     tracker = _known_keys(_start_with(model, "tracker", {"kind": "serial", "device": "/dev/null"}))
     tracker |= _known_keys(_start_with(model, "tracker", {"kind": "udp"}))
+    tracker |= _known_keys(_start_with(model, "tracker", {"kind": "qtm", "address": "127.0.0.1:1"}))
     assert tracker == _typeddicts()["TrackerConfig"].fields.keys()
-    assert _literal_values(_typeddicts()["TrackerConfig"].fields["kind"]) == ["serial", "udp"]
+    assert _literal_values(_typeddicts()["TrackerConfig"].fields["kind"]) == ["serial", "udp", "qtm"]
     udp = _known_keys(_start_with(model, "actuators", {"kind": "udp"}))
     assert udp == _typeddicts()["UdpActuatorsConfig"].fields.keys()

@@ -93,7 +93,10 @@ class TrackerEmulatorConfig:
             if not ok:
                 raise InvalidInputError(f"tracker emulator: {message}")
 
-        require(self.output in ("pty", "udp", "qtm"), f"output {self.output!r}: use 'pty', 'udp' or 'qtm'")
+        require(
+            self.output in ("pty", "udp", "qtm"),
+            f"output {self.output!r}: use 'pty' or 'udp' (or a protocol: 'qtm')",
+        )
         require(
             self.output != "udp" or self.udp_target is not None,
             "output 'udp' needs a target HOST:PORT (--udp)",
