@@ -671,8 +671,8 @@ class RobotEmulator:
 
 # --- runtime (runtime.rs) ------------------------------------------------------------------------
 # start_run(...) validates the experiment (every setpoint reachable, the controller, the limits), opens the
-# tracker driver (None; {"kind": "serial", ...}; {"kind": "udp", "bind"}; {"kind": "qtm", "address", ...}) and the
-# actuators ({"kind": "udp", "robot", "bind"} or a Python object with read_state(timeout_s) and
+# tracker driver (None; {"kind": "serial", ...}; {"kind": "udp", "bind"}; {"kind": "qtm", "address", ...})
+# and the actuators ({"kind": "udp", "robot", "bind"} or a Python object with read_state(timeout_s) and
 # exchange(sequence, mode, values, timeout_s), each returning (angles_rad, voltages_v | None, flags) or None
 # for no reply), reads the robot's state, and starts the loop on its own thread. With an estimator (the
 # controller preset's, e.g. parapose-cascade, or `estimator`) the loop runs the cascade structure, otherwise
