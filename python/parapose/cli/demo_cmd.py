@@ -98,6 +98,7 @@ finish, {_THESIS_PI}'s tracker steady-state error exceeds {THESIS_PI_BOUND_M * 1
 example:
   parapose demo --out out/demo
   parapose demo --only robot --duration 10 --json
+  parapose demo --only robot --tracker qtm     # the same through an emulated Qualisys (QTM RT, 120 Hz)
 """
 
 
