@@ -41,8 +41,8 @@ pub use error::{ProtocolError, PROTOCOL_ERROR_CODES};
 pub use mocap::{MocapBody, MocapError, MocapFrame, UpAxis, MOCAP_MAX_BODIES, QUATERNION_NORM_TOLERANCE};
 pub use pose_datagram::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN, POSE_DATAGRAM_MAGIC};
 pub use qtm::{
-    decode_data, decode_event, encode_command, packet_text, six_dof_body_names, split_packet, QtmBodyName,
-    QtmBodyNames, QtmDataInfo, QtmError, QtmEvent, QtmPacket, QtmPacketType, QTM_COMPONENT_6D,
-    QTM_COMPONENT_6D_RESIDUAL, QTM_ERROR_CODES, QTM_HEADER_LEN, QTM_LITTLE_ENDIAN_PORT,
-    QTM_ROTATION_TOLERANCE, QTM_WELCOME,
+    decode_data, decode_event, encode_command, packet_text, split_packet, QtmDataInfo, QtmError, QtmEvent,
+    QtmPacket, QtmPacketType, QTM_COMPONENT_6D, QTM_COMPONENT_6D_RESIDUAL, QTM_ERROR_CODES, QTM_HEADER_LEN,
+    QTM_LITTLE_ENDIAN_PORT, QTM_ROTATION_TOLERANCE, QTM_WELCOME,
 };
+pub use qtm_xml::{six_dof_body_names, QtmBodyName, QtmBodyNames};

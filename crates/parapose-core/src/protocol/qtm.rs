@@ -2,7 +2,7 @@
 //! (QTM's port 22223): the packet framing ([`split_packet`]), the command strings the client
 //! sends ([`encode_command`]), the text, event and data packets QTM answers with
 //! ([`packet_text`], [`decode_event`], [`decode_data`]) and the rigid bodies' names from the
-//! 6D parameters' XML ([`six_dof_body_names`], in `qtm_xml.rs`). No I/O, no allocation, no panic
+//! 6D parameters' XML (`six_dof_body_names`, in `qtm_xml.rs`). No I/O, no allocation, no panic
 //! on any input; every refusal is a [`QtmError`] with a stable code.
 //!
 //! A packet is `size: u32` (bytes, header included), `type: u32` ([`QtmPacketType`]) and the
@@ -18,8 +18,6 @@
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
 
 use super::mocap::{MocapBody, MocapFrame};
-
-pub use super::qtm_xml::{six_dof_body_names, QtmBodyName, QtmBodyNames};
 
 /// Length of a packet header (size, type), bytes.
 pub const QTM_HEADER_LEN: usize = 8;

@@ -1,5 +1,6 @@
 use super::*;
 use crate::pose::Pose;
+use crate::protocol::{six_dof_body_names, QtmBodyName};
 
 /// A data packet (with its header) of `bodies` (`None`: untracked, all NaN): each the pose
 /// `(x, y, z, α, β, γ)` in m and rad, written in QTM's mm and column-ordered matrix.

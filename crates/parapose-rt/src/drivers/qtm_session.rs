@@ -16,8 +16,7 @@ use parapose_core::protocol::{
     QtmError, QtmEvent, QtmPacket, QtmPacketType, QTM_WELCOME,
 };
 
-use crate::drivers::mocap::FrameSink;
-use crate::drivers::qtm_tracker::QtmTrackerError;
+use crate::drivers::mocap::{BodyChoiceError, FrameSink};
 use crate::time::clock::monotonic_now_ns;
 
 /// How long QTM has to accept the connection and to answer each command.
@@ -28,6 +27,100 @@ pub(crate) const STOP_POLL: Duration = Duration::from_millis(20);
 const MAX_REPLY_LEN: usize = 16 << 20;
 /// The reader's buffer: a data packet longer than this is skipped and counted.
 pub(crate) const READ_BUFFER_LEN: usize = 64 << 10;
+
+/// The oldest minor version of RT 1.x this driver reads (the 6D layout with the 2D rates).
+pub(crate) const OLDEST_MINOR: u32 = 8;
+
+/// Why a QTM tracker could not start, or a probe could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum QtmTrackerError {
+    /// The address does not resolve.
+    #[error("QTM's address {address:?} does not resolve: {reason}; give HOST:PORT (port 22223)")]
+    Address {
+        /// As given.
+        address: String,
+        /// Why.
+        reason: String,
+    },
+    /// The TCP connection failed.
+    #[error(
+        "cannot reach QTM at {address}: {source}; check that QTM runs there with its real-time \
+         server on (Project Options > Processing > Real-Time Output) and that the port is its \
+         little-endian RT port (22223 by default)"
+    )]
+    Connect {
+        /// The address.
+        address: SocketAddr,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The peer does not speak QTM RT (little-endian).
+    #[error(
+        "{address} does not speak QTM RT: {detail}; connect to QTM's little-endian RT port \
+         (22223; 22222 is the legacy 1.0 port, 22224 big-endian)"
+    )]
+    NotQtm {
+        /// The peer.
+        address: SocketAddr,
+        /// What it sent.
+        detail: String,
+    },
+    /// QTM refused the protocol version.
+    #[error(
+        "QTM refused RT protocol version {wanted}: {reply:?}; set tracker.protocol_version to one \
+         this QTM speaks (1.{OLDEST_MINOR} or later; 1.22 for QTM 2019.1 and later)"
+    )]
+    Version {
+        /// The version asked for.
+        wanted: String,
+        /// QTM's answer.
+        reply: String,
+    },
+    /// The protocol version setting is not `1.N` with N ≥ 8.
+    #[error("tracker.protocol_version {given:?}: give \"1.N\" with N from {OLDEST_MINOR} (e.g. \"1.22\")")]
+    BadVersion {
+        /// As given.
+        given: String,
+    },
+    /// QTM refused a command.
+    #[error("QTM refused {command:?}: {reply:?}")]
+    Refused {
+        /// The command.
+        command: String,
+        /// QTM's error reply.
+        reply: String,
+    },
+    /// QTM did not answer in time.
+    #[error("QTM at {address} did not answer {what:?} within 2 s")]
+    Timeout {
+        /// The peer.
+        address: SocketAddr,
+        /// The request.
+        what: String,
+    },
+    /// QTM closed the connection during the handshake.
+    #[error("QTM at {address} closed the connection during the handshake ({after} bytes unread); too many clients, or QTM closing?")]
+    Closed {
+        /// The peer.
+        address: SocketAddr,
+        /// Bytes of an incomplete packet left.
+        after: usize,
+    },
+    /// The 6D parameters could not be read.
+    #[error("QTM's 6D parameters: {0}")]
+    Parameters(QtmError),
+    /// The run names no platform body.
+    #[error(
+        "tracker: name the platform's rigid body, body = \"NAME\" or body_id = N (QTM's 1-based 6DOF index)"
+    )]
+    NoBodyChoice,
+    /// A chosen body is not among QTM's.
+    #[error(transparent)]
+    Bodies(#[from] BodyChoiceError),
+    /// A socket or the reader thread could not be set up.
+    #[error("QTM tracker: {0}")]
+    Io(std::io::Error),
+}
 
 /// What the handshake needs to know.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -20,15 +20,16 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use parapose_core::protocol::{PoseBounds, QtmError, QTM_LITTLE_ENDIAN_PORT};
+use parapose_core::protocol::{PoseBounds, QTM_LITTLE_ENDIAN_PORT};
 
 use crate::drivers::io::{counters, Counter, SlotTracker};
 use crate::drivers::mocap::{
-    BodyChoice, BodyChoiceError, BodyNames, MocapPublisher, MocapPublisherHandle, MocapStats, ProbeRecorder,
-    ProbeReport, ResolvedBodies,
+    BodyChoice, BodyNames, MocapPublisher, MocapPublisherHandle, MocapStats, ProbeRecorder, ProbeReport,
+    ResolvedBodies,
 };
+pub use crate::drivers::qtm_session::QtmTrackerError;
 use crate::drivers::qtm_session::{
-    Handshake, IdMap, QtmReader, QtmSession, StreamCounts, StreamEnd, STOP_POLL,
+    Handshake, IdMap, QtmReader, QtmSession, StreamCounts, StreamEnd, OLDEST_MINOR, STOP_POLL,
 };
 use crate::drivers::reader_thread::ReaderThread;
 use crate::time::clock::monotonic_now_ns;
@@ -36,101 +37,8 @@ use crate::time::schedule::Grant;
 
 /// The RT protocol version asked for by default (QTM 2019.1 and later speak it).
 pub const QTM_DEFAULT_PROTOCOL_VERSION: &str = "1.22";
-/// The oldest minor version of RT 1.x this driver reads (the 6D layout with the 2D rates).
-const OLDEST_MINOR: u32 = 8;
 /// The first and the longest wait between reconnection attempts.
 const BACKOFF: (Duration, Duration) = (Duration::from_millis(50), Duration::from_secs(2));
-
-/// Why a [`QtmTracker`] could not start, or a probe could not run.
-#[derive(Debug, thiserror::Error)]
-pub enum QtmTrackerError {
-    /// The address does not resolve.
-    #[error("QTM's address {address:?} does not resolve: {reason}; give HOST:PORT (port 22223)")]
-    Address {
-        /// As given.
-        address: String,
-        /// Why.
-        reason: String,
-    },
-    /// The TCP connection failed.
-    #[error(
-        "cannot reach QTM at {address}: {source}; check that QTM runs there with its real-time \
-         server on (Project Options > Processing > Real-Time Output) and that the port is its \
-         little-endian RT port (22223 by default)"
-    )]
-    Connect {
-        /// The address.
-        address: SocketAddr,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// The peer does not speak QTM RT (little-endian).
-    #[error(
-        "{address} does not speak QTM RT: {detail}; connect to QTM's little-endian RT port \
-         (22223; 22222 is the legacy 1.0 port, 22224 big-endian)"
-    )]
-    NotQtm {
-        /// The peer.
-        address: SocketAddr,
-        /// What it sent.
-        detail: String,
-    },
-    /// QTM refused the protocol version.
-    #[error(
-        "QTM refused RT protocol version {wanted}: {reply:?}; set tracker.protocol_version to one \
-         this QTM speaks (1.{OLDEST_MINOR} or later; 1.22 for QTM 2019.1 and later)"
-    )]
-    Version {
-        /// The version asked for.
-        wanted: String,
-        /// QTM's answer.
-        reply: String,
-    },
-    /// The protocol version setting is not `1.N` with N ≥ 8.
-    #[error("tracker.protocol_version {given:?}: give \"1.N\" with N from {OLDEST_MINOR} (e.g. \"1.22\")")]
-    BadVersion {
-        /// As given.
-        given: String,
-    },
-    /// QTM refused a command.
-    #[error("QTM refused {command:?}: {reply:?}")]
-    Refused {
-        /// The command.
-        command: String,
-        /// QTM's error reply.
-        reply: String,
-    },
-    /// QTM did not answer in time.
-    #[error("QTM at {address} did not answer {what:?} within 2 s")]
-    Timeout {
-        /// The peer.
-        address: SocketAddr,
-        /// The request.
-        what: String,
-    },
-    /// QTM closed the connection during the handshake.
-    #[error("QTM at {address} closed the connection during the handshake ({after} bytes unread); too many clients, or QTM closing?")]
-    Closed {
-        /// The peer.
-        address: SocketAddr,
-        /// Bytes of an incomplete packet left.
-        after: usize,
-    },
-    /// The 6D parameters could not be read.
-    #[error("QTM's 6D parameters: {0}")]
-    Parameters(QtmError),
-    /// The run names no platform body.
-    #[error(
-        "tracker: name the platform's rigid body, body = \"NAME\" or body_id = N (QTM's 1-based 6DOF index)"
-    )]
-    NoBodyChoice,
-    /// A chosen body is not among QTM's.
-    #[error(transparent)]
-    Bodies(#[from] BodyChoiceError),
-    /// A socket or the reader thread could not be set up.
-    #[error("QTM tracker: {0}")]
-    Io(std::io::Error),
-}
 
 /// The QTM RT tracker's settings: the registry's `TrackerConfig::Qtm`.
 #[derive(Clone, Debug, PartialEq, Eq)]
