@@ -50,7 +50,7 @@ def test_the_run_files_natnet_keys_are_read_with_motives_defaults() -> None:
     ("keys", "field", "code"),
     [
         ('server = "h"\n', "tracker.body", "missing_key"),
-        ('server = "h"\nbody = "P"\nbody_id = 1\n', "tracker.body_id", "wrong_type"),
+        ('server = "h"\nbody = "P"\nbody_id = 1\n', "tracker.body_id", "conflicting_keys"),
         (
             'server = "h"\nbody = "P"\nmulticast_group = "10.0.0.1"\n',
             "tracker.multicast_group",

@@ -165,7 +165,7 @@ def test_the_run_file_reads_the_vrpn_keys_in_si() -> None:
     ("extra", "field", "code"),
     [
         ("", "tracker.body", "missing_key"),
-        ('body = "P"\nbody_id = 1\n', "tracker.body_id", "wrong_type"),
+        ('body = "P"\nbody_id = 1\n', "tracker.body_id", "conflicting_keys"),
         ('body = "P"\nstale_ms = 0\n', "tracker.stale_ms", "out_of_range"),
         ('body = "P"\naddress = "nohost:99999"\n', "tracker.address", "bad_address"),
     ],

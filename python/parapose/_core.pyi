@@ -743,7 +743,8 @@ class DynamixelEmulator:
 # tracker driver (None; {"kind": "serial", "device", "baud", "angle_unit"}; {"kind": "udp", "bind"};
 # {"kind": "natnet", "server", "body" | "body_id", "base_body" | "base_body_id", "multicast",
 # "multicast_group", "data_port", "local", "up_axis", "connect_timeout_s" s, "reconnect"}; {"kind": "vrpn",
-# "address", "tracker", the bodies, "stale_s", "connect_timeout_s", "reconnect"}) and the actuators
+# "address", "tracker", the bodies, "stale_s", "connect_timeout_s", "reconnect"}; {"kind": "qtm",
+# "address", the bodies, "protocol_version", "frequency_hz", "reconnect"}) and the actuators
 # ({"kind": "udp", "robot", "bind"}; {"kind": "dynamixel", "device", "baud", "model_number", "ids",
 # "zero_ticks", "directions", "ticks_per_rev", "ratios", "request_timeout_s"}; or a Python object with
 # read_state(timeout_s) and exchange(sequence, mode, values, timeout_s), each returning (angles_rad,
@@ -801,26 +802,30 @@ ACTUATOR_DRIVER_KINDS: list[str]  # its actuator kinds (run file [actuators] kin
 class TrackerConfig(TypedDict, total=False):
     """`tracker=`: the pose tracker's driver (None = angle-only)."""
 
-    kind: Required[Literal["serial", "udp", "natnet", "vrpn"]]
+    kind: Required[Literal["serial", "udp", "natnet", "vrpn", "qtm"]]
     device: str  # serial (required): the device path
     baud: int  # serial: bit/s (115200)
     angle_unit: Literal["rad", "deg"]  # serial: the frames' angle unit ("rad")
     bind: str  # udp: "HOST:PORT" ("0.0.0.0:47100")
-    address: str  # vrpn (required): the server, "HOST:PORT"
+    address: str  # vrpn, qtm (required): the server, "HOST:PORT" (3883, 22223)
     tracker: str  # vrpn: the device whose sensors body_id selects (the URL's NAME@)
     body: str  # motion capture: the platform body by name (vrpn: a device, its sensor 0)
     body_id: int  # motion capture: the platform body by id (vrpn: a sensor of `tracker`)
     base_body: str  # motion capture: the base reference by name (the pose is relative to it)
     base_body_id: int  # motion capture: the base reference by id
     stale_s: float  # vrpn: a base reference older than this is untracked, s (0.1)
-    connect_timeout_s: float  # vrpn: to connect and see the platform's first pose, s (2); natnet: each answer (1)
-    reconnect: bool  # vrpn, natnet: connect again after the connection ends or falls silent (True)
+    connect_timeout_s: (
+        float  # vrpn: to connect and see the platform's first pose, s (2); natnet: each answer (1)
+    )
+    reconnect: bool  # vrpn, natnet, qtm: connect again after the connection ends or falls silent (True)
     server: str  # natnet (required): Motive's address, "HOST" or "HOST:PORT" (command port 1510)
     local: str  # natnet: the local "HOST:PORT" ("0.0.0.0:0"; in multicast the interface that joins)
     multicast: bool  # natnet: Motive's transmission type (False: unicast)
     multicast_group: str  # natnet, multicast: the IPv4 group ("239.255.42.99")
     data_port: int  # natnet, multicast: the data port (1511)
     up_axis: Literal["y", "z"]  # natnet: Motive's up axis ("y")
+    protocol_version: str  # qtm: "1.N", N >= 8 ("1.22")
+    frequency_hz: int  # qtm: StreamFrames Frequency:N (absent: AllFrames)
 
 @type_check_only
 class UdpActuatorsConfig(TypedDict, total=False):
@@ -963,7 +968,7 @@ class LogSummary(TypedDict):
 class TrackerReport(TypedDict, total=False):
     """The tracker driver's counts (the keys of its kind)."""
 
-    kind: Required[Literal["none", "serial", "udp", "natnet", "vrpn"]]
+    kind: Required[Literal["none", "serial", "udp", "natnet", "vrpn", "qtm"]]
     reader_sched_fifo: Required[str]  # what SCHED_FIFO request the reader thread got
     bytes: int  # serial
     published: int  # serial, udp: samples handed to the loop
@@ -985,7 +990,14 @@ class TrackerReport(TypedDict, total=False):
     overflowed_bodies: int  # motion capture: bodies past a frame's capacity
     messages: int  # vrpn: messages read
     connections: int  # vrpn: connections made (1 + reconnections)
-    disconnects: int  # vrpn: connections that ended
+    disconnects: int  # vrpn, qtm: connections that ended (or failed)
+    events: int  # qtm: QTM events received
+    no_more_data: int  # qtm: "no more data" packets (no measurement running)
+    error_packets: int  # qtm: error packets while streaming
+    skipped_packets: int  # qtm: packets longer than the reader's buffer
+    restarts: int  # qtm: a new measurement or QTM closing (reconnected)
+    reconnects: int  # qtm
+    reconnect_failures: int  # qtm
 
 @type_check_only
 class ActuatorsReport(TypedDict, total=False):

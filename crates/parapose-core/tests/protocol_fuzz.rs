@@ -115,3 +115,30 @@ fn dynamixel_stream_decoder_finds_every_packet_and_makes_none_up() {
     let report = fuzz("dynamixel_stream");
     assert_reached(&report, &["crc_mismatch", "declared_length", "bad_stuffing"]);
 }
+
+#[test]
+fn qtm_rt_decoder_agrees_with_the_layout_on_fuzzed_streams() {
+    let report = fuzz("qtm_stream");
+    assert_reached(
+        &report,
+        &[
+            "packet_too_short",
+            "packet_too_long",
+            "unknown_packet_type",
+            "truncated_data",
+            "truncated_component",
+            "component_too_short",
+            "body_count_mismatch",
+            "duplicate_6d",
+            "no_6d_component",
+            "trailing_bytes",
+            "timestamp_range",
+            "partial_nan",
+            "non_finite",
+            "not_a_rotation",
+            "event_length",
+            "unknown_event",
+            "not_text",
+        ],
+    );
+}

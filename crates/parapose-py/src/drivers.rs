@@ -10,6 +10,7 @@ use parapose_core::protocol::{AngleUnit, CtrackFormat, UpAxis};
 use parapose_rt::drivers::io::Counter;
 use parapose_rt::drivers::mocap::{BodyChoice, BodySelector};
 use parapose_rt::drivers::natnet_tracker::NatNetTrackerConfig;
+use parapose_rt::drivers::qtm_tracker::QtmTrackerConfig;
 use parapose_rt::drivers::serial_tracker::SerialTrackerConfig;
 use parapose_rt::drivers::udp_actuators::UdpActuatorsConfig;
 use parapose_rt::drivers::udp_tracker::UdpTrackerConfig;
@@ -67,6 +68,28 @@ pub(crate) fn tracker_config(object: Option<&Bound<'_, PyAny>>) -> PyResult<Trac
         }),
         "natnet" => TrackerConfig::NatNet(natnet_config(&mut f)?),
         "vrpn" => vrpn_tracker_config(&mut f)?,
+        "qtm" => {
+            let address = f.string("address")?.ok_or_else(|| {
+                invalid(
+                    "tracker.address: QTM's RT server, HOST:PORT (its little-endian port is 22223)".into(),
+                )
+            })?;
+            let mut config = QtmTrackerConfig::new(address, body_choice(&mut f)?);
+            if let Some(version) = f.string("protocol_version")? {
+                config.protocol_version = version;
+            }
+            if let Some(hz) = f.seed("frequency_hz")? {
+                let hz = u32::try_from(hz).ok().filter(|hz| *hz > 0);
+                config.frequency_hz =
+                    Some(hz.ok_or_else(|| invalid("tracker.frequency_hz: a rate in Hz, >= 1".into()))?);
+            }
+            if let Some(reconnect) = f.item("reconnect")? {
+                config.reconnect = reconnect
+                    .extract()
+                    .map_err(|_| invalid("tracker.reconnect: expected true or false".into()))?;
+            }
+            TrackerConfig::Qtm(config)
+        }
         other => return Err(invalid(format!("tracker.kind: {other:?}; use {kinds}"))),
     };
     f.finish()?;

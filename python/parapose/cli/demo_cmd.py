@@ -102,6 +102,7 @@ example:
   parapose demo --out out/demo
   parapose demo --only robot --duration 10 --json
   parapose demo --only robot --actuators dynamixel
+  parapose demo --only robot --tracker qtm     # the same through an emulated Qualisys (QTM RT, 120 Hz)
 """
 
 
@@ -130,10 +131,11 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     )
     parser.add_argument(
         "--tracker",
-        choices=("serial", "natnet", "vrpn"),
+        choices=("serial", "natnet", "vrpn", "qtm"),
         default="serial",
-        help="the tracker emulator's protocol in the robot part: the C-Track's serial frames (default), a "
-        "NatNet or a VRPN server (the same 29 Hz, 35 ms tracker model)",
+        help="the robot part's tracker emulator: the C-Track's serial frames (default), a NatNet or a VRPN "
+        "server (the same 29 Hz, 35 ms tracker model), or Qualisys QTM RT over TCP (120 Hz, 5 ms); the "
+        "motion-capture ones read the platform body relative to the base body",
     )
     parser.add_argument(
         "--actuators",
@@ -381,7 +383,7 @@ def _axis_values(metrics: dict[str, dict[str, float]] | None, metric: str) -> li
 def _robot(
     out: Path,
     duration_s: float,
-    tracker: Literal["serial", "natnet", "vrpn"] = "serial",
+    tracker: Literal["serial", "natnet", "vrpn", "qtm"] = "serial",
     protocol: Literal["udp", "dynamixel"] = "udp",
 ) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
     """The thesis's experiment on the emulators: JSON, text blocks, files, failure."""
@@ -430,7 +432,13 @@ def _robot(
         f"real-time experiment on the emulators (thesis ch. 5): {_EXPERIMENT} trajectory, {duration_s:g} s "
         "after a jerk-limited move to its start; plant thesis-as-built "
         f"(robot emulator process, {protocol}), "
-        "C-Track 29 Hz / 35 ms / 0.03 mm (tracker emulator process, serial pty), model thesis; "
+        + (
+            "Qualisys QTM RT 120 Hz / 5 ms / 0.03 mm (tracker emulator process, TCP), "
+            if tracker == "qtm"
+            else "C-Track 29 Hz / 35 ms / 0.03 mm (tracker emulator process, "
+            f"{'serial pty' if tracker == 'serial' else tracker}), "
+        )
+        + "model thesis; "
         "x, y, z in mm, angles in deg"
     )
     data = {

@@ -24,8 +24,11 @@ the robot emulator. The tracker samples it at --rate, adds Gaussian noise, drops
 and emits each one --latency-ms after its capture: as a 77-byte ASCII frame (thesis §5.2.2) on a new
 pseudo-terminal (--pty, the default), or as a pose datagram to --udp HOST:PORT. The first two lines
 say where, on stdout (on stderr with --json, so that stdout stays one JSON document): 'pty /dev/pts/N'
-or 'udp HOST:PORT', then 'source HOST:PORT'. It runs until --duration, SIGINT, SIGTERM or SIGHUP, then prints
-what it did (with --json: the output, the device, the source address and the counts).
+or 'udp HOST:PORT' (or 'natnet|vrpn|qtm HOST:PORT' with --protocol: a motion-capture server whose
+bodies Platform and Base are the platform and the base, seen from a frame at --frame-transform), then
+'source HOST:PORT'.
+It runs until --duration, SIGINT, SIGTERM or SIGHUP, then prints what it did (with --json: the output,
+the device, the source address and the counts).
 
 --record-truth PATH writes every true pose received to a CSV (capture_ns = CLOCK_MONOTONIC of the
 robot emulator, x y z in m, alpha beta gamma in rad; written in chunks and at exit, also on SIGTERM
@@ -35,6 +38,7 @@ examples:
   parapose emulate tracker --source-port 9001
   parapose emulate tracker --source-port 9001 --udp 127.0.0.1:9002 --noise-mm 0.03 --dropout 0.01
   parapose emulate tracker --source-port 9001 --record-truth truth.csv
+  parapose emulate tracker --source-port 9001 --protocol qtm --port 22223 --rate 120 --latency-ms 4
 """
 
 
@@ -64,16 +68,22 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     output.add_argument("--udp", type=_host_port, metavar="HOST:PORT", help="pose datagrams to HOST:PORT")
     tracker.add_argument(
         "--protocol",
-        choices=("ctrack", "udp", "natnet", "vrpn"),
+        choices=("ctrack", "udp", "natnet", "vrpn", "qtm"),
         help="what to serve: ASCII frames (ctrack, --pty), pose datagrams (udp, --udp), or a motion-capture "
-        "server: OptiTrack NatNet (natnet: unicast on --natnet-port, bodies Platform (1) and Base (2)) or "
-        "VRPN (vrpn: devices Platform, Base and Tracker0 on --port)",
+        "server: OptiTrack NatNet (natnet: unicast on --natnet-port, bodies Platform (1) and Base (2)), "
+        "VRPN (vrpn: devices Platform, Base and Tracker0 on --port) or QTM RT (qtm: bodies Platform and "
+        "Base on --port)",
     )
     tracker.add_argument("--natnet-port", type=int, default=1510, metavar="PORT", help="NatNet command port")
     tracker.add_argument(
         "--natnet-version", choices=("3.0", "3.1", "4.0", "4.1"), default="4.1", help="NatNet version (4.1)"
     )
-    tracker.add_argument("--port", type=int, default=3883, help="the VRPN server's port (3883)")
+    tracker.add_argument(
+        "--port",
+        type=int,
+        metavar="PORT",
+        help="the VRPN or QTM server's port (3883, 22223; 0: any free one)",
+    )
     tracker.add_argument(
         "--frame-transform",
         type=finite_float,
@@ -138,7 +148,8 @@ def run_tracker(args: argparse.Namespace) -> Report:
         output="pty" if args.protocol == "ctrack" else args.protocol or ("udp" if args.udp else "pty"),
         natnet_port=args.natnet_port,
         natnet_version=(major, minor),
-        server_port=args.port,
+        server_port=3883 if args.port is None else args.port,
+        qtm_port=22223 if args.port is None else args.port,
         frame_transform=tuple(v * 1e-3 for v in args.frame_transform[:3])
         + tuple(math.radians(v) for v in args.frame_transform[3:]),
         udp_target=args.udp,
@@ -166,6 +177,8 @@ def run_tracker(args: argparse.Namespace) -> Report:
                 where = "natnet {}:{}".format(*emulator.natnet_address)
             elif emulator.vrpn is not None:
                 where = "vrpn {}:{}".format(*emulator.vrpn.address)
+            elif emulator.qtm is not None:
+                where = "qtm {}:{}".format(*emulator.qtm.address)
             else:
                 where = f"pty {emulator.device}" if emulator.device else f"udp {args.udp[0]}:{args.udp[1]}"
             host, port = emulator.source_address

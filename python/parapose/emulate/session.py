@@ -5,7 +5,7 @@ processes (``parapose emulate robot``, ``parapose emulate tracker``), wired as t
 emulator sends the true pose), then the robot emulator, reads the addresses each prints on its first
 lines, and stops both (SIGTERM, then SIGKILL) when the session ends. The runtime then talks to them
 through real I/O: the actuator UDP protocol to the robot, and the tracker's serial pseudo-terminal
-(``tracker="pty"``) or its pose datagrams (``tracker="udp"``).
+(``tracker="pty"``), its pose datagrams (``tracker="udp"``) or its QTM RT server (``tracker="qtm"``).
 """
 
 from __future__ import annotations
@@ -48,10 +48,11 @@ class SessionSettings:
         The robot emulator's scenario (its plant; default ``thesis-experiment``: the as-built robot).
     robot_seed : int or None
         Replaces the scenario's actuator seed.
-    tracker : {"pty", "udp", "natnet", "vrpn"}
+    tracker : {"pty", "udp", "natnet", "vrpn", "qtm"}
         ASCII frames on a pseudo-terminal, pose datagrams over UDP, or a motion-capture server on
-        127.0.0.1: NatNet (unicast; bodies ``Platform`` and ``Base``) or VRPN (its devices
-        ``Platform`` and ``Base``); the runtime reads the platform relative to the base.
+        127.0.0.1: NatNet (unicast; bodies ``Platform`` and ``Base``), VRPN (its devices ``Platform``
+        and ``Base``) or QTM RT (bodies ``Platform`` and ``Base``); the runtime reads the platform
+        relative to the base.
     frame_transform : six floats
         With a motion-capture server: ``T``, the robot's base in the tracker's frame (m, rad).
     tracker_rate_hz, tracker_latency_s, noise_position_m, noise_angle_rad, dropout, tracker_seed
@@ -72,7 +73,7 @@ class SessionSettings:
 
     scenario: str = "thesis-experiment"
     robot_seed: int | None = None
-    tracker: Literal["pty", "udp", "natnet", "vrpn"] = "pty"
+    tracker: Literal["pty", "udp", "natnet", "vrpn", "qtm"] = "pty"
     frame_transform: tuple[float, ...] = (0.0,) * 6
     tracker_rate_hz: float = TrackerEmulatorConfig.rate_hz
     tracker_latency_s: float = TrackerEmulatorConfig.latency_s
@@ -206,8 +207,8 @@ class EmulatorSession:
         transform = [*(repr(v * 1e3) for v in t[:3]), *(repr(math.degrees(v)) for v in t[3:])]
         if s.tracker == "natnet":
             tracker_args += ["--protocol", "natnet", "--natnet-port", "0", "--frame-transform", *transform]
-        if s.tracker == "vrpn":
-            tracker_args += ["--protocol", "vrpn", "--port", "0", "--frame-transform", *transform]
+        if s.tracker in ("vrpn", "qtm"):
+            tracker_args += ["--protocol", s.tracker, "--port", "0", "--frame-transform", *transform]
         if s.record_truth is not None:
             tracker_args += ["--record-truth", os.fspath(s.record_truth)]
         if s.realtime:
@@ -257,6 +258,9 @@ class EmulatorSession:
             }
         if self.vrpn_server is not None:
             return {"kind": "vrpn", "address": self.vrpn_server, "body": "Platform", "base_body": "Base"}
+        if self.settings.tracker == "qtm":
+            address = self._tracker.values["qtm"]
+            return {"kind": "qtm", "address": address, "body": "Platform", "base_body": "Base"}
         return {"kind": "udp", "bind": f"127.0.0.1:{self.tracker_port}"}
 
     def actuators_driver(self) -> dict[str, Any]:

@@ -31,12 +31,13 @@ import numpy as np
 from ..errors import InvalidInputError
 from ..protocol import CtrackEncoder, PoseDatagram, ProtocolError
 from .natnet import NatNetServer
+from .qtm import EMULATED_BODIES, QtmServer, emulated_bodies
 from .truth import TruthRecorder
 from .vrpn import VrpnServer
 
 __all__ = ["TrackerEmulator", "TrackerEmulatorConfig", "TrackerEmulatorStats"]
 
-Output = Literal["pty", "udp", "natnet", "vrpn"]
+Output = Literal["pty", "udp", "natnet", "vrpn", "qtm"]
 
 
 @dataclass(frozen=True)
@@ -48,10 +49,12 @@ class TrackerEmulatorConfig:
     source_port : int
         UDP port on ``host`` where the true pose arrives (0: any free port, see
         :attr:`TrackerEmulator.source_address`).
-    output : {"pty", "udp", "vrpn"}
-        ASCII frames on a new pseudo-terminal, pose datagrams to ``udp_target``, or a VRPN server on
-        ``host:server_port`` (:class:`~parapose.emulate.vrpn.VrpnServer`; a dropout is a body not
-        updated, VRPN having no tracking flag).
+    output : {"pty", "udp", "natnet", "vrpn", "qtm"}
+        ASCII frames on a new pseudo-terminal, pose datagrams to ``udp_target``, or a motion-capture
+        server serving the bodies ``Platform`` and ``Base``: NatNet on ``natnet_port``
+        (:mod:`~parapose.emulate.natnet`), VRPN on ``server_port`` (:mod:`~parapose.emulate.vrpn`) or
+        QTM RT on ``qtm_port`` (:mod:`~parapose.emulate.qtm`). A dropout is a frame with the platform
+        untracked (NatNet, QTM) or a body not updated (VRPN, which has no tracking flag).
     udp_target : (str, int), optional
         Where the pose datagrams go (``output = "udp"``).
     rate_hz : float
@@ -70,11 +73,13 @@ class TrackerEmulatorConfig:
         Address the side channel (and a protocol server) binds to.
     natnet_port : int
         ``output = "natnet"``: the command port of the NatNet server (Motive's 1510; 0: any free
-        port, see :attr:`TrackerEmulator.natnet_address`); a dropout is then an untracked frame.
+        port, see :attr:`TrackerEmulator.natnet_address`).
     natnet_version : (int, int)
         The NatNet version served (:data:`~parapose.emulate.natnet.NATNET_VERSIONS`).
     server_port : int
         ``output = "vrpn"``: TCP (and UDP) port of the VRPN server (3883; 0: any free port).
+    qtm_port : int
+        ``output = "qtm"``: the QTM server's TCP port (0: any free one, see :attr:`TrackerEmulator.qtm`).
     frame_transform : tuple of 6 floats
         ``T``, the robot's base in the tracker's frame, ``(x, y, z, α, β, γ)`` m and rad: a protocol
         server serves ``Platform = T·pose`` and ``Base = T``.
@@ -94,6 +99,7 @@ class TrackerEmulatorConfig:
     natnet_port: int = 1510
     natnet_version: tuple[int, int] = (4, 1)
     server_port: int = 3883
+    qtm_port: int = 0
     frame_transform: tuple[float, ...] = (0.0,) * 6
 
     def __post_init__(self) -> None:
@@ -102,8 +108,9 @@ class TrackerEmulatorConfig:
                 raise InvalidInputError(f"tracker emulator: {message}")
 
         require(
-            self.output in ("pty", "udp", "natnet", "vrpn"),
-            f"output {self.output!r}: use 'pty' or 'udp' (or a motion-capture server: 'natnet', 'vrpn')",
+            self.output in ("pty", "udp", "natnet", "vrpn", "qtm"),
+            f"output {self.output!r}: use 'pty' or 'udp' (or a motion-capture server: 'natnet', 'vrpn', "
+            "'qtm')",
         )
         require(
             self.output != "udp" or self.udp_target is not None,
@@ -118,6 +125,11 @@ class TrackerEmulatorConfig:
             require(math.isfinite(value) and value >= 0, f"{name} {value}: must be >= 0")
         require(0 <= self.dropout < 1, f"dropout {self.dropout}: must be in [0, 1)")
         require(0 <= self.source_port < 65536, f"source port {self.source_port}: must be in 0..65535")
+        require(0 <= self.qtm_port < 65536, f"QTM port {self.qtm_port}: must be in 0..65535")
+        frame = self.frame_transform
+        require(
+            len(frame) == 6 and all(map(math.isfinite, frame)), f"frame_transform {frame}: 6 finite values"
+        )
 
 
 @dataclass
@@ -204,7 +216,11 @@ class TrackerEmulator:
         """The VRPN server (``output = "vrpn"``)."""
         self.device: str | None = None
         """The pseudo-terminal's path for the runtime (``output = "pty"``)."""
-        if config.output == "pty":
+        self.qtm: QtmServer | None = None
+        """The QTM RT server (``output = "qtm"``)."""
+        if config.output == "qtm":
+            self.qtm = QtmServer(EMULATED_BODIES, config.host, config.qtm_port, config.rate_hz)
+        elif config.output == "pty":
             master, slave = os.openpty()
             tty.setraw(slave)  # no echo, no line discipline: the bytes as written
             os.set_blocking(master, False)
@@ -259,6 +275,8 @@ class TrackerEmulator:
             self._natnet.close()
         if self.vrpn is not None:
             self.vrpn.close()
+        if self.qtm is not None:
+            self.qtm.close()
         if self._pty is not None:
             for fd in self._pty:
                 os.close(fd)
@@ -291,14 +309,18 @@ class TrackerEmulator:
             tracked = not (self.config.dropout > 0 and self._rng.random() < self.config.dropout)
             if not tracked:
                 self.stats.dropped += 1
-                if self._natnet is None:  # a motion-capture tracker says so: an untracked frame
+                if self._natnet is None and self.qtm is None:  # those say so: an untracked frame
                     continue
             noisy = self._true_pose + self._sigma * self._rng.standard_normal(6)
             self._pending.append(_Pending(capture_ns + self._latency_ns, capture_ns, noisy, tracked))
 
     def _emit(self, sample: _Pending) -> None:
         try:
-            if self._pty is not None:
+            if self.qtm is not None:
+                pose = sample.pose if sample.tracked else None
+                bodies = emulated_bodies(pose, self.config.frame_transform)
+                self.qtm.send_frame(sample.capture_ns // 1000, self._sequence, bodies)
+            elif self._pty is not None:
                 os.write(self._pty[0], self._encoder.encode(sample.pose))
             elif self._natnet is not None:
                 self._natnet.send(sample.capture_ns, sample.pose, sample.tracked)
@@ -320,6 +342,8 @@ class TrackerEmulator:
             self._natnet.poll()
         if self.vrpn is not None:
             self.vrpn.poll()
+        if self.qtm is not None:
+            self.qtm.poll()
         now_ns = self._clock_ns()
         self._capture(now_ns)
         while self._pending and self._pending[0].due_ns <= now_ns:

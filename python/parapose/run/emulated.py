@@ -26,7 +26,7 @@ def run_on_emulators(
     out_dir: str | os.PathLike[str],
     *,
     scenario: str = "thesis-experiment",
-    tracker: Literal["pty", "udp", "natnet", "vrpn"] = "pty",
+    tracker: Literal["pty", "udp", "natnet", "vrpn", "qtm"] = "pty",
     robot_seed: int | None = None,
     tracker_seed: int = 0,
     on_status: StatusCallback | None = None,
@@ -37,10 +37,11 @@ def run_on_emulators(
     """Run ``run`` on fresh emulators (its ``[tracker]`` and ``[actuators]`` replaced by theirs).
 
     The tracker emulator has the run file's rate and latency and the thesis's C-Track noise (σ 0.03 mm,
-    0.05 mrad); the robot emulator is ``scenario``'s plant at rest at its home pose, behind the actuator
-    datagrams (``protocol = "udp"``) or six Dynamixel servos on a pty (``"dynamixel"``). The results are
+    0.05 mrad; with a motion-capture ``tracker`` a server whose frame is ``frame_transform`` from the
+    robot's base, read as the platform body relative to the base body); the robot emulator is
+    ``scenario``'s plant at rest at its home pose, behind the actuator datagrams (``protocol = "udp"``)
+    or six Dynamixel servos on a pty (``"dynamixel"``). The results are
     written once both processes have ended, with the metrics against the true pose (``truth.csv``).
-    ``frame_transform``: a motion-capture tracker's ``T`` (``SessionSettings.frame_transform``).
     """
     out = os.fspath(out_dir)
     os.makedirs(out, exist_ok=True)
@@ -49,12 +50,12 @@ def run_on_emulators(
         scenario=scenario,
         robot_seed=robot_seed,
         tracker=tracker,
+        frame_transform=frame_transform,
         tracker_rate_hz=run.tracker_rate_hz,
         tracker_latency_s=run.tracker_latency_s,
         tracker_seed=tracker_seed,
         record_truth=truth_path,
         realtime=run.realtime,
-        frame_transform=frame_transform,
         protocol=protocol,
     )
     with EmulatorSession(settings) as session:

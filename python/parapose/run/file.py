@@ -88,7 +88,7 @@ class DriverSpec:
     Attributes
     ----------
     kind : str
-        Tracker: ``"serial"``, ``"udp"`` or ``"none"``; actuators: ``"udp"`` or ``"python"``.
+        Tracker: ``"serial"``, ``"udp"``, ``"qtm"`` or ``"none"``; actuators: ``"udp"`` or ``"python"``.
     settings : dict
         The core's keys (SI; ``device``, ``baud``, ``angle_unit``, ``bind``, ``robot``), or for a
         Python actuator driver ``{"driver": "path.py:Class" or "module:Class", "options": {...}}``.
@@ -233,20 +233,8 @@ def _tracker(table: Table) -> tuple[DriverSpec, float, float]:
     return DriverSpec(kind, {"kind": kind, **settings} if kind != "none" else {}), latency, rate
 
 
-BAUD_RATES = (
-    38400,
-    57600,
-    115200,
-    230400,
-    460800,
-    500000,
-    576000,
-    921600,
-    1000000,
-    1500000,
-    2000000,
-    3000000,
-)
+_MEGABAUD_RATES = (1000000, 1500000, 2000000, 3000000)
+BAUD_RATES = (38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, *_MEGABAUD_RATES)
 """The serial tracker's baud rates (the standard ones from 38400 on: the 77-byte frames need that)."""
 
 
@@ -588,8 +576,9 @@ def check_drivers(run: RunFile) -> None:
     """
     if run.tracker.kind == "serial":
         _check_device(run, run.tracker.settings["device"], "tracker.device", "tracker_unavailable")
-    elif run.tracker.kind == "udp":
-        _check_address(run, "tracker.bind", run.tracker.settings["bind"])
+    elif run.tracker.kind in ("udp", "vrpn", "qtm"):  # natnet's server may be a bare HOST
+        key = "bind" if run.tracker.kind == "udp" else "address"
+        _check_address(run, f"tracker.{key}", run.tracker.settings[key])
     if run.actuators.kind == "udp":
         _check_address(run, "actuators.robot", run.actuators.settings["robot"])
         _check_address(run, "actuators.bind", run.actuators.settings["bind"])

@@ -21,6 +21,7 @@ from urllib.parse import SplitResult, urlsplit
 
 from .. import _core
 from ..errors import InvalidInputError, RunError
+from .tracker_keys import QTM_DEFAULT_PORT
 
 __all__ = ["BodyProbe", "TrackerProbe", "parse_tracker_url", "probe_tracker"]
 
@@ -34,7 +35,17 @@ def _natnet_url(parts: SplitResult) -> dict[str, Any]:
     return {"kind": "natnet", "server": f"{parts.hostname}:{parts.port or 1510}"}
 
 
-URL_READERS: dict[str, TrackerUrlReader] = {"natnet": _natnet_url}
+def _qtm_url(parts: SplitResult) -> dict[str, Any]:
+    """The tracker dict of ``qtm://HOST[:PORT]`` (``parapose tracker probe``; the port defaults to
+    :data:`QTM_DEFAULT_PORT`). Raises ``ValueError`` for a port that is not a number."""
+    if parts.path.strip("/") or parts.query or parts.username:
+        raise ValueError("write QTM as qtm://HOST[:PORT], nothing after the port")
+    host = parts.hostname or ""
+    host = f"[{host}]" if ":" in host else host
+    return {"kind": "qtm", "address": f"{host}:{parts.port or QTM_DEFAULT_PORT}"}
+
+
+URL_READERS: dict[str, TrackerUrlReader] = {"natnet": _natnet_url, "qtm": _qtm_url}
 """Scheme → the function that turns a parsed URL into the driver's tracker dict (one per
 motion-capture driver)."""
 

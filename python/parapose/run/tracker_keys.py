@@ -13,7 +13,12 @@ from typing import Any
 from ..files.tables import Table
 from ..files.units import MS, S
 
-__all__ = ["MOCAP_READERS", "body_keys", "mocap_settings"]
+__all__ = ["MOCAP_READERS", "QTM_DEFAULT_PORT", "body_keys", "mocap_settings"]
+
+QTM_DEFAULT_PORT = 22223
+"""QTM's little-endian real-time port (22222 is the legacy 1.0 port, 22224 big-endian)."""
+_QTM_VERSIONS = range(8, 100)
+"""The QTM RT protocol minor versions of 1.x that the driver speaks."""
 
 MAX_BODY_ID = 2**31 - 1
 """Body ids are the protocols' 32-bit signed ids (VRPN sensors, NatNet streaming ids, QTM indices)."""
@@ -26,7 +31,9 @@ def body_keys(table: Table, *, required: bool = True) -> dict[str, Any]:
     keys: dict[str, Any] = {}
     for name_key, id_key in (("body", "body_id"), ("base_body", "base_body_id")):
         if table.has(name_key) and table.has(id_key):
-            raise table.error(id_key, "wrong_type", f"give {name_key} (a name) or {id_key} (an id), not both")
+            raise table.error(
+                id_key, "conflicting_keys", f"give {name_key} (a name) or {id_key} (an id), not both"
+            )
         if table.has(name_key):
             keys[name_key] = table.text(name_key)
             if not keys[name_key].strip():
@@ -115,7 +122,38 @@ def _vrpn(table: Table) -> dict[str, Any]:
     return settings
 
 
-MOCAP_READERS: dict[str, Callable[[Table], dict[str, Any]]] = {"natnet": _natnet, "vrpn": _vrpn}
+def _qtm(table: Table) -> dict[str, Any]:
+    """Qualisys Track Manager's RT server (``docs/trackers-qtm.md``)."""
+    address = table.text(
+        "address", fix=f'give QTM\'s real-time server, e.g. address = "192.168.1.10:{QTM_DEFAULT_PORT}"'
+    )
+    host, colon, port = address.rpartition(":")
+    if not colon or not host.strip() or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise table.error(
+            "address",
+            "bad_address",
+            f'{address!r} is not HOST:PORT; write e.g. "127.0.0.1:{QTM_DEFAULT_PORT}"',
+        )
+    version = table.text("protocol_version", "1.22")
+    major, _, minor = version.partition(".")
+    if major != "1" or not minor.isdigit() or int(minor) not in _QTM_VERSIONS:
+        raise table.error(
+            "protocol_version", "out_of_range", f'{version!r}: give "1.N" with N >= 8 (e.g. "1.22")'
+        )
+    settings: dict[str, Any] = {"address": address, "protocol_version": version}
+    if table.has("frequency_hz"):
+        frequency = table.integer("frequency_hz", 0)
+        if frequency < 1:
+            raise table.error(
+                "frequency_hz", "out_of_range", "give the frames per second to ask QTM for, >= 1"
+            )
+        settings["frequency_hz"] = frequency
+    settings.update(body_keys(table))
+    settings["reconnect"] = table.boolean("reconnect", True)
+    return settings
+
+
+MOCAP_READERS: dict[str, Callable[[Table], dict[str, Any]]] = {"natnet": _natnet, "vrpn": _vrpn, "qtm": _qtm}
 """Kind → the reader of its keys (after ``kind``, ``latency_ms`` and ``rate_hz``)."""
 
 

@@ -13,6 +13,8 @@
 //! - VRPN ([`split_message`], [`decode_pos_quat`], [`VrpnNames`]): the mainline VRPN stream's
 //!   cookie, message framing, descriptions and tracker poses.
 //! - [`dynamixel`]: ROBOTIS Dynamixel Protocol 2.0 instruction and status packets.
+//! - QTM RT ([`split_packet`], [`decode_data`], [`six_dof_body_names`]): Qualisys Track
+//!   Manager's real-time packets, 6D bodies and body names.
 //! - [`PoseBounds`]: the plausibility bounds decoded poses must satisfy.
 //! - [`ProtocolError`]: why a value, frame or datagram was refused, with a stable code.
 //!
@@ -30,6 +32,8 @@ mod error;
 mod mocap;
 mod natnet;
 mod pose_datagram;
+mod qtm;
+mod qtm_xml;
 mod vrpn;
 
 pub use actuator_datagram::{
@@ -52,6 +56,12 @@ pub use natnet::{
     NATNET_DATA_PORT, NATNET_MULTICAST_GROUP, NATNET_REQUEST_MAX_LEN,
 };
 pub use pose_datagram::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN, POSE_DATAGRAM_MAGIC};
+pub use qtm::{
+    decode_data, decode_event, encode_command, packet_text, split_packet, QtmDataInfo, QtmError, QtmEvent,
+    QtmPacket, QtmPacketType, QTM_COMPONENT_6D, QTM_COMPONENT_6D_RESIDUAL, QTM_ERROR_CODES, QTM_HEADER_LEN,
+    QTM_LITTLE_ENDIAN_PORT, QTM_ROTATION_TOLERANCE, QTM_WELCOME,
+};
+pub use qtm_xml::{six_dof_body_names, QtmBodyName, QtmBodyNames};
 pub use vrpn::{
     check_cookie, check_time, decode_description, decode_pos_quat, encode_cookie, encode_description,
     encode_message, encode_pos_quat, padded_len, split_message, VrpnError, VrpnFramed, VrpnHeader, VrpnNames,

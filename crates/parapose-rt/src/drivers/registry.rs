@@ -24,6 +24,7 @@ use crate::drivers::mocap::ProbeReport;
 use crate::drivers::natnet_tracker::{
     NatNetTracker, NatNetTrackerConfig, NatNetTrackerError, NatNetTrackerStats,
 };
+use crate::drivers::qtm_tracker::{QtmTracker, QtmTrackerConfig, QtmTrackerError, QtmTrackerStats};
 use crate::drivers::serial_tracker::{
     SerialTracker, SerialTrackerConfig, SerialTrackerError, SerialTrackerStats,
 };
@@ -34,7 +35,7 @@ use crate::time::schedule::Grant;
 
 /// The tracker drivers' kinds (the run file's `[tracker] kind`, besides `"none"`), in the order
 /// of [`TrackerConfig`]'s variants.
-pub const TRACKER_DRIVER_KINDS: [&str; 4] = ["serial", "udp", "natnet", "vrpn"];
+pub const TRACKER_DRIVER_KINDS: [&str; 5] = ["serial", "udp", "natnet", "vrpn", "qtm"];
 
 /// The actuator drivers' kinds (the run file's `[actuators] kind`, besides a Python driver), in
 /// the order of [`ActuatorConfig`]'s variants.
@@ -55,6 +56,8 @@ pub enum TrackerConfig {
     NatNet(NatNetTrackerConfig),
     /// A VRPN server's tracker poses over TCP.
     Vrpn(VrpnTrackerConfig),
+    /// Qualisys Track Manager's 6DOF bodies over QTM RT.
+    Qtm(QtmTrackerConfig),
 }
 
 /// Why a tracker driver could not be opened.
@@ -72,6 +75,9 @@ pub enum TrackerOpenError {
     /// The VRPN tracker's.
     #[error(transparent)]
     Vrpn(#[from] VrpnTrackerError),
+    /// The QTM RT tracker's.
+    #[error(transparent)]
+    Qtm(#[from] QtmTrackerError),
 }
 
 impl TrackerConfig {
@@ -88,6 +94,7 @@ impl TrackerConfig {
             TrackerConfig::Udp(config) => TrackerDriver::Udp(config.open()?),
             TrackerConfig::NatNet(config) => TrackerDriver::NatNet(config.open()?),
             TrackerConfig::Vrpn(config) => TrackerDriver::Vrpn(config.open()?),
+            TrackerConfig::Qtm(config) => TrackerDriver::Qtm(config.open()?),
         })
     }
 }
@@ -112,7 +119,7 @@ pub enum TrackerProbeError {
 
 /// The kinds of [`TRACKER_DRIVER_KINDS`] that stream rigid bodies (what [`TrackerConfig::probe`]
 /// lists).
-pub const MOCAP_TRACKER_KINDS: [&str; 2] = ["natnet", "vrpn"];
+pub const MOCAP_TRACKER_KINDS: [&str; 3] = ["natnet", "vrpn", "qtm"];
 
 impl TrackerConfig {
     /// Connect for `duration` and report every rigid body the tracker streams, with its rate,
@@ -129,6 +136,7 @@ impl TrackerConfig {
             TrackerConfig::Vrpn(config) => {
                 Ok(crate::drivers::vrpn_tracker::probe(config, duration).map_err(TrackerOpenError::from)?)
             }
+            TrackerConfig::Qtm(config) => Ok(config.probe(duration).map_err(TrackerOpenError::from)?),
         }
     }
 }
@@ -146,6 +154,8 @@ pub enum TrackerDriver {
     NatNet(NatNetTracker),
     /// [`TrackerConfig::Vrpn`].
     Vrpn(VrpnTracker),
+    /// [`TrackerConfig::Qtm`].
+    Qtm(QtmTracker),
 }
 
 impl TrackerDriver {
@@ -157,6 +167,7 @@ impl TrackerDriver {
             TrackerDriver::Udp(t) => t.source(),
             TrackerDriver::NatNet(t) => t.source(),
             TrackerDriver::Vrpn(t) => t.source(),
+            TrackerDriver::Qtm(t) => t.source(),
         }
     }
 
@@ -168,6 +179,7 @@ impl TrackerDriver {
             TrackerDriver::Udp(t) => t.set_reader_fifo_priority(priority),
             TrackerDriver::NatNet(t) => t.set_reader_fifo_priority(priority),
             TrackerDriver::Vrpn(t) => t.set_reader_fifo_priority(priority),
+            TrackerDriver::Qtm(t) => t.set_reader_fifo_priority(priority),
         }
     }
 
@@ -175,6 +187,7 @@ impl TrackerDriver {
     pub fn address(&self) -> Option<SocketAddr> {
         match self {
             TrackerDriver::Udp(t) => Some(t.local_addr()),
+            TrackerDriver::Qtm(t) => Some(t.peer()),
             TrackerDriver::None(_)
             | TrackerDriver::Serial(_)
             | TrackerDriver::NatNet(_)
@@ -190,6 +203,7 @@ impl TrackerDriver {
             TrackerDriver::Udp(t) => TrackerStats::Udp(t.stop()),
             TrackerDriver::NatNet(t) => TrackerStats::NatNet(t.stop()),
             TrackerDriver::Vrpn(t) => TrackerStats::Vrpn(t.stop()),
+            TrackerDriver::Qtm(t) => TrackerStats::Qtm(t.stop()),
         }
     }
 }
@@ -209,6 +223,8 @@ pub enum TrackerStats {
     NatNet(NatNetTrackerStats),
     /// [`TrackerConfig::Vrpn`].
     Vrpn(VrpnTrackerStats),
+    /// [`TrackerConfig::Qtm`].
+    Qtm(QtmTrackerStats),
 }
 
 impl TrackerStats {
@@ -225,6 +241,7 @@ impl TrackerStats {
             TrackerStats::Udp(s) => s.counters(),
             TrackerStats::NatNet(s) => s.counters(),
             TrackerStats::Vrpn(s) => s.counters(),
+            TrackerStats::Qtm(s) => s.counters(),
         }
     }
 }
@@ -320,11 +337,13 @@ mod tests {
         let udp = UdpTrackerConfig { bind: "127.0.0.1:0".into() };
         let natnet = NatNetTrackerConfig::new("127.0.0.1", None);
         let vrpn = VrpnTrackerConfig::new("127.0.0.1:3883", None, None);
+        let qtm = QtmTrackerConfig::new("127.0.0.1:22223", None);
         let kinds = [
             TrackerConfig::Serial(serial),
             TrackerConfig::Udp(udp),
             TrackerConfig::NatNet(natnet),
             TrackerConfig::Vrpn(vrpn),
+            TrackerConfig::Qtm(qtm),
         ]
         .map(|c| c.kind());
         assert_eq!(kinds, TRACKER_DRIVER_KINDS);

@@ -24,6 +24,7 @@ pub mod datagram;
 pub mod dynamixel;
 pub mod mutate;
 pub mod natnet;
+pub mod qtm;
 pub mod vrpn;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -100,6 +101,7 @@ pub fn targets() -> Vec<Box<dyn FuzzTarget>> {
         Box::new(natnet::NatNetTarget::default()),
         Box::new(vrpn::VrpnTarget::default()),
         Box::new(dynamixel::DynamixelStreamTarget::default()),
+        Box::new(qtm::QtmStreamTarget::default()),
     ]
 }
 
