@@ -32,12 +32,10 @@ use crate::drivers::mocap::{
     BodyChoice, BodyChoiceError, BodyNames, FrameSink, MocapPublisher, MocapPublisherHandle, MocapStats,
     ProbeRecorder, ProbeReport,
 };
-use crate::drivers::reader_thread::ReaderThread;
+use crate::drivers::reader_thread::{ReaderThread, STOP_POLL};
 use crate::time::clock::monotonic_now_ns;
 use crate::time::schedule::Grant;
 
-/// How often the reader checks its stop flag while nothing arrives.
-const STOP_POLL: Duration = Duration::from_millis(20);
 /// A unicast subscription's keep-alive period.
 const KEEPALIVE_PERIOD: Duration = Duration::from_secs(1);
 /// With `reconnect`, how long the stream may be silent before the reader connects again.

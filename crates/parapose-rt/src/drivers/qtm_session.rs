@@ -17,12 +17,11 @@ use parapose_core::protocol::{
 };
 
 use crate::drivers::mocap::{BodyChoiceError, FrameSink};
+use crate::drivers::reader_thread::STOP_POLL;
 use crate::time::clock::monotonic_now_ns;
 
 /// How long QTM has to accept the connection and to answer each command.
 const REPLY_TIMEOUT: Duration = Duration::from_secs(2);
-/// How often the reader checks its stop flag while nothing arrives.
-pub(crate) const STOP_POLL: Duration = Duration::from_millis(20);
 /// The largest reply the handshake reads (the 6D parameters' XML, with meshes and points).
 const MAX_REPLY_LEN: usize = 16 << 20;
 /// The reader's buffer: a data packet longer than this is skipped and counted.

@@ -29,9 +29,9 @@ use crate::drivers::mocap::{
 };
 pub use crate::drivers::qtm_session::QtmTrackerError;
 use crate::drivers::qtm_session::{
-    Handshake, IdMap, QtmReader, QtmSession, StreamCounts, StreamEnd, OLDEST_MINOR, STOP_POLL,
+    Handshake, IdMap, QtmReader, QtmSession, StreamCounts, StreamEnd, OLDEST_MINOR,
 };
-use crate::drivers::reader_thread::ReaderThread;
+use crate::drivers::reader_thread::{sleep_unless_stopped, ReaderThread};
 use crate::time::clock::monotonic_now_ns;
 use crate::time::schedule::Grant;
 
@@ -274,20 +274,6 @@ impl QtmTracker {
         self.thread.stop();
         self.stats()
     }
-}
-
-/// Sleep `duration` in steps of the stop poll; `false` if asked to stop meanwhile.
-fn sleep_unless_stopped(duration: Duration, stop: &AtomicBool) -> bool {
-    let mut left = duration;
-    while !left.is_zero() {
-        if stop.load(Ordering::Relaxed) {
-            return false;
-        }
-        let step = left.min(STOP_POLL);
-        std::thread::sleep(step);
-        left -= step;
-    }
-    !stop.load(Ordering::Relaxed)
 }
 
 /// The reader thread: stream, and after a lost connection or a new measurement reconnect (if

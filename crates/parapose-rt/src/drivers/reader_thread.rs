@@ -1,13 +1,33 @@
 //! [`ReaderThread`]: the thread a tracker driver reads its device on, with a clean stop: the
-//! driver's loop checks the stop flag at least once per read timeout; [`ReaderThread::stop`]
-//! (or dropping it) sets the flag and joins.
+//! driver's loop checks the stop flag at least once per read timeout ([`STOP_POLL`], also the
+//! step of [`sleep_unless_stopped`] between reconnections); [`ReaderThread::stop`] (or dropping
+//! it) sets the flag and joins.
 
 use std::os::unix::thread::JoinHandleExt;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
+use std::time::Duration;
 
 use crate::time::schedule::{set_thread_fifo, Grant};
+
+/// How often a reader checks its stop flag while nothing arrives (its read timeout).
+pub const STOP_POLL: Duration = Duration::from_millis(20);
+
+/// Sleep `duration` in [`STOP_POLL`] steps (a reconnection's backoff); `false` when asked to
+/// stop meanwhile.
+pub fn sleep_unless_stopped(duration: Duration, stop: &AtomicBool) -> bool {
+    let mut left = duration;
+    while !left.is_zero() {
+        if stop.load(Ordering::Relaxed) {
+            return false;
+        }
+        let step = left.min(STOP_POLL);
+        std::thread::sleep(step);
+        left -= step;
+    }
+    !stop.load(Ordering::Relaxed)
+}
 
 /// A named thread running a reader loop until asked to stop.
 #[derive(Debug)]

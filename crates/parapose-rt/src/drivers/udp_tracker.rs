@@ -11,17 +11,13 @@
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
-use std::time::Duration;
 
 use parapose_core::protocol::{PoseBounds, PoseDatagram, TrackerStatus};
 
 use crate::drivers::io::{counters, Counter, LatestSample, SlotTracker};
-use crate::drivers::reader_thread::ReaderThread;
+use crate::drivers::reader_thread::{ReaderThread, STOP_POLL};
 use crate::time::clock::monotonic_now_ns;
 use crate::time::schedule::Grant;
-
-/// How often the reader checks its stop flag while no datagram arrives.
-const STOP_POLL: Duration = Duration::from_millis(20);
 
 /// Why a [`UdpTracker`] could not start.
 #[derive(Debug, thiserror::Error)]

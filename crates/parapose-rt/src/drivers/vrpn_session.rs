@@ -14,7 +14,8 @@ use parapose_core::protocol::{
 };
 
 use crate::drivers::mocap::{BodyChoice, BodyNames, BodySelector, FrameSink, ProbeRecorder, ProbeReport};
-use crate::drivers::vrpn_stream::{Assembler, ConnectionCounts, Inbox, Selection, STOP_POLL};
+use crate::drivers::reader_thread::STOP_POLL;
+use crate::drivers::vrpn_stream::{Assembler, ConnectionCounts, Inbox, Selection};
 
 /// Why a [`VrpnTracker`](crate::drivers::vrpn_tracker::VrpnTracker) could not start (or a probe
 /// could not connect).

@@ -8,7 +8,6 @@
 
 use std::io::{ErrorKind, Read};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::Duration;
 
 use parapose_core::protocol::{
     check_time, decode_pos_quat, split_message, MocapBody, MocapFrame, VrpnError, VrpnHeader, VrpnNames,
@@ -18,8 +17,6 @@ use parapose_core::protocol::{
 use crate::drivers::mocap::FrameSink;
 use crate::time::clock::monotonic_now_ns;
 
-/// How often the reader checks its stop flag while nothing arrives.
-pub(crate) const STOP_POLL: Duration = Duration::from_millis(20);
 /// The receive buffer: several messages (a Pos_Quat message is 88 bytes) and the longest body.
 pub(crate) const BUFFER_LEN: usize = 2 * (VRPN_HEADER_LEN + VRPN_MAX_BODY_LEN);
 /// Frame slot of the platform and of the base reference in the run's frames.

@@ -29,12 +29,10 @@ use parapose_core::protocol::{PoseBounds, VrpnVersion};
 
 use crate::drivers::io::{counters, Counter, SlotTracker};
 use crate::drivers::mocap::{FrameSink, MocapPublisher, MocapPublisherHandle, MocapStats, ResolvedBodies};
-use crate::drivers::reader_thread::ReaderThread;
+use crate::drivers::reader_thread::{sleep_unless_stopped, ReaderThread};
 use crate::drivers::vrpn_session::{connect, handshake_until};
 pub use crate::drivers::vrpn_session::{probe, VrpnTrackerConfig, VrpnTrackerError};
-use crate::drivers::vrpn_stream::{
-    Assembler, ConnectionCounts, Inbox, Selection, BASE_SLOT, PLATFORM_SLOT, STOP_POLL,
-};
+use crate::drivers::vrpn_stream::{Assembler, ConnectionCounts, Inbox, Selection, BASE_SLOT, PLATFORM_SLOT};
 use crate::time::schedule::Grant;
 
 /// The first and the longest wait between reconnection attempts.
@@ -155,20 +153,6 @@ impl VrpnTracker {
         self.thread.stop();
         self.stats()
     }
-}
-
-/// Sleep `duration` in [`STOP_POLL`] steps; `false` when asked to stop meanwhile.
-pub(crate) fn sleep_unless_stopped(duration: Duration, stop: &AtomicBool) -> bool {
-    let mut left = duration;
-    while !left.is_zero() {
-        if stop.load(Ordering::Relaxed) {
-            return false;
-        }
-        let step = left.min(STOP_POLL);
-        std::thread::sleep(step);
-        left -= step;
-    }
-    !stop.load(Ordering::Relaxed)
 }
 
 fn read_loop(
