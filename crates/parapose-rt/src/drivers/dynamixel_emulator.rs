@@ -39,12 +39,12 @@ use parapose_core::protocol::dynamixel::{
     encode_status, instruction, Packet, PacketDecoder, StatusFault, DXL_ALERT_BIT, DXL_BROADCAST_ID,
     DXL_MAX_PACKET_LEN,
 };
-use parapose_core::protocol::{PoseDatagram, TrackerStatus, POSE_DATAGRAM_LEN};
 use parapose_core::sim::PlantActuators;
 use parapose_core::{RobotModel, LEG_COUNT};
 
 use crate::drivers::dynamixel::{address, DynamixelJoint};
 use crate::drivers::dynamixel_servo::ServoTable;
+use crate::drivers::emulator::send_true_pose;
 use crate::drivers::io::{ActuatorCommand, ActuatorIo, CommandMode};
 use crate::drivers::sim_plant::{SimulatedPlant, SimulatedPlantError};
 use crate::time::clock::{monotonic_now_ns, seconds_to_ns, NANOS_PER_SECOND};
@@ -346,14 +346,7 @@ impl DynamixelEmulator {
     fn send_pose(&mut self, now_ns: u64) {
         self.ticks += 1;
         let Some(side) = &self.pose_socket else { return };
-        let datagram = PoseDatagram {
-            sequence: self.ticks,
-            capture_time_ns: now_ns,
-            status: TrackerStatus::Ok,
-            pose: self.plant.true_pose().to_array(),
-        };
-        let mut out = [0u8; POSE_DATAGRAM_LEN];
-        if datagram.encode(&mut out).is_ok() && side.send(&out).is_ok() {
+        if send_true_pose(side, self.ticks, now_ns, self.plant.true_pose().to_array()) {
             self.stats.pose_datagrams += 1;
         } else {
             self.stats.pose_errors += 1;

@@ -392,18 +392,20 @@ impl RobotEmulator {
             }
         }
         if let Some(side) = &self.pose_socket {
-            let datagram = PoseDatagram {
-                sequence: self.ticks,
-                capture_time_ns: now_ns,
-                status: TrackerStatus::Ok,
-                pose: self.plant.true_pose().to_array(),
-            };
-            let mut out = [0u8; POSE_DATAGRAM_LEN];
-            if datagram.encode(&mut out).is_ok() && side.send(&out).is_ok() {
+            if send_true_pose(side, self.ticks, now_ns, self.plant.true_pose().to_array()) {
                 self.stats.pose_datagrams += 1;
             } else {
                 self.stats.pose_errors += 1;
             }
         }
     }
+}
+
+/// The side channel of an emulator: the plant's true `pose` (m, rad) captured at `capture_ns`
+/// (CLOCK_MONOTONIC) as pose datagram `sequence` to the tracker emulator; `false` when it could not
+/// be sent.
+pub(crate) fn send_true_pose(side: &UdpSocket, sequence: u64, capture_ns: u64, pose: [f64; 6]) -> bool {
+    let datagram = PoseDatagram { sequence, capture_time_ns: capture_ns, status: TrackerStatus::Ok, pose };
+    let mut out = [0u8; POSE_DATAGRAM_LEN];
+    datagram.encode(&mut out).is_ok() && side.send(&out).is_ok()
 }
