@@ -48,6 +48,11 @@ impl Default for DynamixelConfig {
     }
 }
 
+/// How many times the set-up sends a request before it says the servo does not answer: the first
+/// packet after the port opens can be missed (a USB adapter's latency timer, a servo just
+/// powered, the emulator's first tick), which is not the fault that message names.
+const SETUP_ATTEMPTS: usize = 3;
+
 /// The names of the hardware error status bits (e-Manual, address 70), bit 0 first.
 const HARDWARE_ERROR_BITS: [&str; 6] =
     ["input voltage", "bit 1", "overheating", "motor encoder", "electrical shock", "overload"];
@@ -314,17 +319,21 @@ impl Request<'_> {
         let refused = |error| DynamixelOpenError::Refused { id, joint, what, error };
         let len = encode(&mut self.bus.tx).map_err(refused)?;
         let timeout_ns = seconds_to_ns(self.config.request_timeout_s);
-        let deadline_ns = monotonic_now_ns().saturating_add(timeout_ns);
-        match self.bus.transact(len, &[id], data_len, deadline_ns) {
-            Ok(()) => Ok(self.bus.data[0]),
-            Err(BusFault::Reply(error)) => Err(refused(error)),
-            Err(BusFault::Timeout | BusFault::Write) => Err(DynamixelOpenError::NoAnswer {
-                id,
-                joint,
-                what,
-                timeout_ms: timeout_ns / 1_000_000,
-                baud: self.config.baud,
-            }),
+        for attempt in 1..=SETUP_ATTEMPTS {
+            let deadline_ns = monotonic_now_ns().saturating_add(timeout_ns);
+            match self.bus.transact(len, &[id], data_len, deadline_ns) {
+                Ok(()) => return Ok(self.bus.data[0]),
+                Err(BusFault::Reply(error)) => return Err(refused(error)),
+                Err(BusFault::Timeout | BusFault::Write) if attempt < SETUP_ATTEMPTS => continue,
+                Err(BusFault::Timeout | BusFault::Write) => break,
+            }
         }
+        Err(DynamixelOpenError::NoAnswer {
+            id,
+            joint,
+            what,
+            timeout_ms: timeout_ns / 1_000_000,
+            baud: self.config.baud,
+        })
     }
 }
