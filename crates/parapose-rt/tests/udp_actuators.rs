@@ -65,7 +65,9 @@ fn stale_and_corrupt_replies_are_discarded_and_counted() {
 fn only_corrupt_replies_are_a_missed_reply() {
     let robot = spawn(Echo::default(), Behaviour::OnlyCorrupt);
     let mut io = UdpActuators::connect("127.0.0.1:0", robot.addr).unwrap();
-    assert_eq!(io.exchange(&command(1), 5_000_000), Err(IoFault::Timeout));
+    // 200 ms: long enough for the corrupt reply to arrive on a loaded machine (5 ms was not, in
+    // CI), and no valid reply ever comes, so the exchange still times out.
+    assert_eq!(io.exchange(&command(1), 200_000_000), Err(IoFault::Timeout));
     let stats = io.stats();
     assert_eq!((stats.corrupt, stats.replies, stats.timeouts), (1, 0, 1));
 }
