@@ -32,11 +32,13 @@ from runfiles import thesis_run
 HOME = np.array([0.0, 0.0, 0.1185, 0.0, 0.0, 0.0])
 FRAME = (0.8, -0.3, 0.1, 0.05, -0.1, 1.2)
 """A tracker frame well away from the robot's base: 0.86 m off, turned 1.2 rad about z."""
-STEADY_BOUND_MM = 0.1
-"""The bound on the true steady state (the demo's for its best controller). The target is 0.05 mm:
-measured 0.042-0.049 mm on x and y, 0.064-0.070 on z, beside 0.041, 0.043, 0.060 mm through the UDP
-tracker at the same rate in the same sweep, on the shared 2-core machine (load average 9-11); under a
-load spike both reach ~1 mm (docs/trackers-qtm.md)."""
+STEADY_BOUND_MM = 0.2
+"""The bound on the true steady state, as test_vrpn's. The target is 0.05 mm: measured 0.042-0.049 mm
+on x and y, 0.064-0.070 on z, beside 0.041, 0.043, 0.060 mm through the UDP tracker at the same rate
+in the same sweep, on the shared 2-core machine (load average 9-11); CI's 2-core machine gave 0.09,
+0.09, 0.12 mm once (the loop without SCHED_FIFO under the test suite's load); under a load spike both
+reach ~1 mm (docs/trackers-qtm.md). The bound checks that QTM and the base body deliver the true
+pose, not the machine's load."""
 
 
 class FedQtm:
