@@ -74,7 +74,7 @@ def main() -> None:
         process.start()
         ready.wait(10)
         report = probe_tracker(
-            {"kind": "natnet", "server": f"127.0.0.1:{port}", "local": "127.0.0.1:0"}, args.seconds
+            {"kind": "natnet", "address": f"127.0.0.1:{port}", "local": "127.0.0.1:0"}, args.seconds
         )
         process.join()
         platform = report.bodies[0]

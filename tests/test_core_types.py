@@ -332,7 +332,7 @@ def test_runtime_config_keys_are_the_readers(model: _core.RobotModel) -> None:
     tracker = _known_keys(_start_with(model, "tracker", {"kind": "serial", "device": "/dev/null"}))
     tracker |= _known_keys(_start_with(model, "tracker", {"kind": "udp"}))
     tracker |= _known_keys(_start_with(model, "tracker", {"kind": "vrpn", "address": "127.0.0.1:1"}))
-    tracker |= _known_keys(_start_with(model, "tracker", {"kind": "natnet", "server": "127.0.0.1:1"}))
+    tracker |= _known_keys(_start_with(model, "tracker", {"kind": "natnet", "address": "127.0.0.1:1"}))
     tracker |= _known_keys(_start_with(model, "tracker", {"kind": "qtm", "address": "127.0.0.1:1"}))
     assert tracker == _typeddicts()["TrackerConfig"].fields.keys()
     kinds = _literal_values(_typeddicts()["TrackerConfig"].fields["kind"])

@@ -30,10 +30,10 @@ def _natnet(keys: str) -> str:
 
 
 def test_the_run_files_natnet_keys_are_read_with_motives_defaults() -> None:
-    run = load_run_string(_natnet('server = "10.0.0.5"\nbody = "Platform"\nbase_body_id = 2\n'))
+    run = load_run_string(_natnet('address = "10.0.0.5"\nbody = "Platform"\nbase_body_id = 2\n'))
     assert run.tracker.settings == {
         "kind": "natnet",
-        "server": "10.0.0.5",
+        "address": "10.0.0.5:1510",
         "body": "Platform",
         "base_body_id": 2,
         "multicast": False,
@@ -49,16 +49,20 @@ def test_the_run_files_natnet_keys_are_read_with_motives_defaults() -> None:
 @pytest.mark.parametrize(
     ("keys", "field", "code"),
     [
-        ('server = "h"\n', "tracker.body", "missing_key"),
-        ('server = "h"\nbody = "P"\nbody_id = 1\n', "tracker.body_id", "conflicting_keys"),
+        ('address = "h"\n', "tracker.body", "missing_key"),
+        ('address = "h"\nbody = "P"\nbody_id = 1\n', "tracker.body_id", "conflicting_keys"),
         (
-            'server = "h"\nbody = "P"\nmulticast_group = "10.0.0.1"\n',
+            'address = "h"\nbody = "P"\nmulticast_group = "10.0.0.1"\n',
             "tracker.multicast_group",
             "bad_address",
         ),
-        ('server = "h"\nbody = "P"\nup_axis = "x"\n', "tracker.up_axis", None),
-        ('body = "P"\n', "tracker.server", None),
-        ('server = "h"\nbody = "P"\nbogus = 1\n', None, None),
+        ('address = "h"\nbody = "P"\nup_axis = "x"\n', "tracker.up_axis", None),
+        ('body = "P"\n', "tracker.address", "missing_key"),
+        ('address = "h:0"\nbody = "P"\n', "tracker.address", "bad_address"),
+        ('server = "h"\nbody = "P"\n', "tracker.server", "unknown_key"),
+        ('address = "h"\nbody = "P"\nconnect_timeout_s = 1\n', "tracker.connect_timeout_s", "unknown_key"),
+        ('address = "h"\nbody = "P"\nconnect_timeout_ms = 5\n', "tracker.connect_timeout_ms", "out_of_range"),
+        ('address = "h"\nbody = "P"\nbogus = 1\n', None, None),
     ],
 )
 def test_bad_natnet_keys_are_refused_by_field(keys: str, field: str | None, code: str | None) -> None:
@@ -73,7 +77,7 @@ def test_bad_natnet_keys_are_refused_by_field(keys: str, field: str | None, code
 def test_the_probe_lists_the_emulators_bodies_and_the_cli_prints_them(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    assert parse_tracker_url("natnet://10.1.2.3") == {"kind": "natnet", "server": "10.1.2.3:1510"}
+    assert parse_tracker_url("natnet://10.1.2.3") == {"kind": "natnet", "address": "10.1.2.3:1510"}
     with serving((0.0, 0.0, 0.1185, 0.0, 0.0, 0.1), FRAME_POSE, period_s=0.005) as server:
         url = f"natnet://127.0.0.1:{server.address[1]}"
         report = probe_tracker({**parse_tracker_url(url), "local": "127.0.0.1:0"}, 0.5)
@@ -88,7 +92,7 @@ def test_the_probe_lists_the_emulators_bodies_and_the_cli_prints_them(
 
 def test_an_unreachable_natnet_server_is_a_clear_refusal_before_motion() -> None:
     with pytest.raises(RunError) as caught:
-        probe_tracker({"kind": "natnet", "server": "127.0.0.1:9", "connect_timeout_s": 0.1}, 0.2)
+        probe_tracker({"kind": "natnet", "address": "127.0.0.1:9", "connect_timeout_s": 0.1}, 0.2)
     assert caught.value.code == "tracker_unavailable" and "no NatNet server answered" in str(caught.value)
 
 
@@ -108,7 +112,7 @@ def test_the_thesis_experiment_through_natnet_at_120_hz_relative_to_the_base_bod
             6.0,
             sections=f"""[tracker]
 kind = "natnet"
-server = "{driver["server"]}"
+address = "{driver["address"]}"
 local = "127.0.0.1:0"
 body = "Platform"
 base_body = "Base"

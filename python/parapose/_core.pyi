@@ -741,7 +741,7 @@ class DynamixelEmulator:
 # --- runtime (runtime.rs) ------------------------------------------------------------------------
 # start_run(...) validates the experiment (every setpoint reachable, the controller, the limits), opens the
 # tracker driver (None; {"kind": "serial", "device", "baud", "angle_unit"}; {"kind": "udp", "bind"};
-# {"kind": "natnet", "server", "body" | "body_id", "base_body" | "base_body_id", "multicast",
+# {"kind": "natnet", "address", "body" | "body_id", "base_body" | "base_body_id", "multicast",
 # "multicast_group", "data_port", "local", "up_axis", "connect_timeout_s" s, "reconnect"}; {"kind": "vrpn",
 # "address", "tracker", the bodies, "stale_s", "connect_timeout_s", "reconnect"}; {"kind": "qtm",
 # "address", the bodies, "protocol_version", "frequency_hz", "reconnect"}) and the actuators
@@ -807,7 +807,7 @@ class TrackerConfig(TypedDict, total=False):
     baud: int  # serial: bit/s (115200)
     angle_unit: Literal["rad", "deg"]  # serial: the frames' angle unit ("rad")
     bind: str  # udp: "HOST:PORT" ("0.0.0.0:47100")
-    address: str  # vrpn, qtm (required): the server, "HOST:PORT" (3883, 22223)
+    address: str  # natnet, vrpn, qtm (required): the server, "HOST:PORT" (Motive 1510; 3883, 22223)
     tracker: str  # vrpn: the device whose sensors body_id selects (the URL's NAME@)
     body: str  # motion capture: the platform body by name (vrpn: a device, its sensor 0)
     body_id: int  # motion capture: the platform body by id (vrpn: a sensor of `tracker`)
@@ -818,7 +818,6 @@ class TrackerConfig(TypedDict, total=False):
         float  # vrpn: to connect and see the platform's first pose, s (2); natnet: each answer (1)
     )
     reconnect: bool  # vrpn, natnet, qtm: connect again after the connection ends or falls silent (True)
-    server: str  # natnet (required): Motive's address, "HOST" or "HOST:PORT" (command port 1510)
     local: str  # natnet: the local "HOST:PORT" ("0.0.0.0:0"; in multicast the interface that joins)
     multicast: bool  # natnet: Motive's transmission type (False: unicast)
     multicast_group: str  # natnet, multicast: the IPv4 group ("239.255.42.99")

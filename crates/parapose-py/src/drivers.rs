@@ -105,9 +105,9 @@ fn flag(f: &mut Fields<'_>, key: &'static str) -> PyResult<Option<bool>> {
 
 /// The `"natnet"` tracker's keys (`docs/run-file.md`); the defaults are Motive's.
 fn natnet_config(f: &mut Fields<'_>) -> PyResult<NatNetTrackerConfig> {
-    let server = f.string("server")?.ok_or_else(|| {
+    let server = f.string("address")?.ok_or_else(|| {
         invalid(
-            "tracker.server: Motive's address, HOST or HOST:PORT (command port 1510), e.g. \"192.168.1.10\""
+            "tracker.address: Motive's address, HOST or HOST:PORT (command port 1510), e.g. \"192.168.1.10\""
                 .into(),
         )
     })?;

@@ -251,7 +251,7 @@ class EmulatorSession:
             server = self.natnet_server.strip()
             return {
                 "kind": "natnet",
-                "server": server,
+                "address": server,
                 "local": "127.0.0.1:0",
                 "body": "Platform",
                 "base_body": "Base",

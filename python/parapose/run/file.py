@@ -576,7 +576,7 @@ def check_drivers(run: RunFile) -> None:
     """
     if run.tracker.kind == "serial":
         _check_device(run, run.tracker.settings["device"], "tracker.device", "tracker_unavailable")
-    elif run.tracker.kind in ("udp", "vrpn", "qtm"):  # natnet's server may be a bare HOST
+    elif run.tracker.kind in ("udp", "natnet", "vrpn", "qtm"):
         key = "bind" if run.tracker.kind == "udp" else "address"
         _check_address(run, f"tracker.{key}", run.tracker.settings[key])
     if run.actuators.kind == "udp":

@@ -32,7 +32,7 @@ def _natnet_url(parts: SplitResult) -> dict[str, Any]:
     """``natnet://HOST[:PORT]``: Motive's command channel (port 1510 by default), unicast."""
     if parts.path not in ("", "/") or parts.query or parts.username is not None:
         raise ValueError("write natnet://HOST[:PORT], without a path, query or user")
-    return {"kind": "natnet", "server": f"{parts.hostname}:{parts.port or 1510}"}
+    return {"kind": "natnet", "address": f"{parts.hostname}:{parts.port or 1510}"}
 
 
 def _qtm_url(parts: SplitResult) -> dict[str, Any]:

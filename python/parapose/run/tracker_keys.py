@@ -11,7 +11,7 @@ from collections.abc import Callable
 from typing import Any
 
 from ..files.tables import Table
-from ..files.units import MS, S
+from ..files.units import MS
 
 __all__ = ["MOCAP_READERS", "QTM_DEFAULT_PORT", "body_keys", "mocap_settings"]
 
@@ -77,12 +77,11 @@ def _server_address(table: Table, key: str, default_port: int) -> str:
 
 def _natnet(table: Table) -> dict[str, Any]:
     """OptiTrack Motive's NatNet (``docs/trackers-natnet.md``)."""
-    server = table.text("server", fix='give Motive\'s address, e.g. server = "192.168.1.10" (or "HOST:1510")')
-    if not server.strip():
-        raise table.error(
-            "server", "wrong_type", 'empty; give Motive\'s address, e.g. server = "192.168.1.10"'
-        )
-    settings: dict[str, Any] = {"server": server, **body_keys(table)}
+    renamed = (("server", 'address = "HOST" or "HOST:1510"'), ("connect_timeout_s", "connect_timeout_ms"))
+    for old, new in renamed:
+        if table.has(old):
+            raise table.error(old, "unknown_key", f"renamed, as for vrpn and qtm: write {new}")
+    settings: dict[str, Any] = {"address": _server_address(table, "address", 1510), **body_keys(table)}
     settings["multicast"] = table.boolean("multicast", False)
     group = table.text("multicast_group", "239.255.42.99")
     try:
@@ -98,7 +97,7 @@ def _natnet(table: Table) -> dict[str, Any]:
         raise table.error("data_port", "out_of_range", f"{settings['data_port']} is not a port (1-65535)")
     settings["local"] = table.text("local", "0.0.0.0:0")
     settings["up_axis"] = table.text("up_axis", "y", choices=["y", "z"])
-    settings["connect_timeout_s"] = table.number("connect_timeout_s", S, 1.0, minimum=0.01, maximum=60.0)
+    settings["connect_timeout_s"] = table.number("connect_timeout_ms", MS, 1.0, minimum=10, maximum=60e3)
     settings["reconnect"] = table.boolean("reconnect", True)
     return settings
 
