@@ -70,5 +70,6 @@ def actuators_section(bus: str, **extra: object) -> str:
         "ratio": list(SCALING.ratio),
         **extra,
     }
-    lines = [f"{key} = {value!r}".replace("'", '"') for key, value in keys.items()]
+    toml = {key: str(v).lower() if isinstance(v, bool) else repr(v) for key, v in keys.items()}
+    lines = [f"{key} = {value}".replace("'", '"') for key, value in toml.items()]
     return '[actuators]\nkind = "canopen"\n' + "\n".join(lines) + "\n"

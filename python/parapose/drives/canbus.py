@@ -12,6 +12,7 @@ import functools
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,15 @@ from canopen.pdo import PdoMap
 from canopen.profiles.p402 import State402
 from canopen.sdo import SdoAbortedError, SdoCommunicationError
 
-from .eds import CONTROLWORD, POSITION_ACTUAL, STATUSWORD, TARGET_POSITION, load_object_dictionary
+from .eds import (
+    ABORT_CONNECTION,
+    CONSUMER_HEARTBEAT,
+    CONTROLWORD,
+    POSITION_ACTUAL,
+    STATUSWORD,
+    TARGET_POSITION,
+    load_object_dictionary,
+)
 from .errors import DriveError
 
 __all__ = ["CSP", "DriveSet", "DriveSettings", "state_name"]
@@ -40,6 +49,8 @@ OPERATIONAL = 0x05
 """NMT state operational, as a heartbeat carries it."""
 FAULT_RESETS = 3
 """Fault resets tried before a drive that stays in FAULT is refused."""
+ABORT_QUICK_STOP = 3
+"""Abort connection option code 0x6007 = 3: a drive that loses the master's heartbeat quick-stops."""
 
 
 def state_name(statusword: int) -> str:
@@ -67,7 +78,14 @@ class DriveSettings:
     cycle_s : float
         The SYNC period (the loop's), written to 0x1006 and 0x60C2 when the EDS has them.
     heartbeat_period_s, heartbeat_timeout_s : float
-        The drives' producer heartbeat time (0x1017) and how old the last heartbeat may be.
+        The heartbeat period of the drives (0x1017) and of the master, and how old the last heartbeat
+        may be: the master's of each drive, and each drive's of the master's (0x1016).
+    master_node_id : int
+        The node id whose heartbeat the master produces (1-127, not a drive's).
+    watch_master : bool
+        Each drive watches the master's heartbeat (consumer heartbeat time 0x1016) and quick-stops
+        (0x6007 = 3, where the EDS has it) when it is lost: a master process killed, hung or cut off
+        leaves no drive enabled.
     enable_timeout_s : float
         How long the drives may take from NMT operational to OPERATION ENABLED (fault reset included).
     sdo_timeout_s : float
@@ -82,6 +100,8 @@ class DriveSettings:
     cycle_s: float
     heartbeat_period_s: float = 0.05
     heartbeat_timeout_s: float = 0.15
+    master_node_id: int = 127
+    watch_master: bool = True
     enable_timeout_s: float = 2.0
     sdo_timeout_s: float = 0.3
 
@@ -134,7 +154,16 @@ class DriveSet:
         self._arrived = 0
         self._seen = [False] * len(settings.node_ids)
         self._condition = threading.Condition()
-        dictionaries = [load_object_dictionary(settings.eds, node_id) for node_id in settings.node_ids]
+        if settings.master_node_id in settings.node_ids or not 1 <= settings.master_node_id <= 127:
+            raise DriveError(
+                f"master_node_id = {settings.master_node_id}: give a node id in 1-127 that no drive has "
+                f"(the drives are {list(settings.node_ids)})",
+                code="invalid_node_ids",
+            )
+        dictionaries = [
+            load_object_dictionary(settings.eds, node_id, watch_master=settings.watch_master)
+            for node_id in settings.node_ids
+        ]
         self.network = canopen.Network()
         try:
             self.network.connect(
@@ -148,6 +177,11 @@ class DriveSet:
                 code="bus_unavailable",
             ) from None
         self.nodes: list[_Node] = []
+        # The master's heartbeat (NMT operational), from python-can's own periodic sender: it goes on
+        # while this process lives and stops with it, whatever the loop does.
+        self.master_heartbeat = self.network.send_periodic(
+            0x700 + settings.master_node_id, bytes([OPERATIONAL]), settings.heartbeat_period_s
+        )
         try:
             for joint, (node_id, dictionary) in enumerate(zip(settings.node_ids, dictionaries, strict=True)):
                 node = canopen.RemoteNode(node_id, dictionary)
@@ -217,6 +251,11 @@ class DriveSet:
             self._sdo(drive, 0x60C2, 1, value)
             self._sdo(drive, 0x60C2, 2, index)
         self._sdo(drive, 0x1017, value=max(1, round(settings.heartbeat_period_s * 1e3)))
+        if settings.watch_master:
+            watch = settings.master_node_id << 16 | max(1, round(settings.heartbeat_timeout_s * 1e3))
+            self._sdo(drive, CONSUMER_HEARTBEAT, 1, watch)
+            if ABORT_CONNECTION in dictionary:
+                self._sdo(drive, ABORT_CONNECTION, value=ABORT_QUICK_STOP)
         try:
             self._map(drive)
         except SdoCommunicationError as error:
@@ -410,7 +449,7 @@ class DriveSet:
             return
         self.closed = True
         stopped = ("QUICK STOP ACTIVE", "SWITCH ON DISABLED", "FAULT", "NOT READY TO SWITCH ON")
-        steps = []
+        steps: list[Callable[[], object]] = []
         if self.mapped() and self.network.bus is not None:
             steps = [
                 lambda: self._walk(
@@ -422,13 +461,21 @@ class DriveSet:
                     1.0,
                 ),
             ]
+        if self.settings.watch_master and self.mapped() and self.network.bus is not None:
+            steps.append(self._unwatch_master)  # the master's heartbeat stops next, on purpose
         for step in [*steps, self._pre_operational]:
             try:
                 step()
             except Exception as error:  # the bus may be gone: note it, and try the next step all the same
                 self.shutdown_error = self.shutdown_error or f"{type(error).__name__}: {error}"
         self.final_states = self.states()
+        self.master_heartbeat.stop()
         self.network.disconnect()
+
+    def _unwatch_master(self) -> None:
+        """Consumer heartbeat time 0 on every drive: the master's heartbeat ends with the run."""
+        for drive in self.mapped():
+            self._sdo(drive, CONSUMER_HEARTBEAT, 1, 0)
 
     def _pre_operational(self) -> None:
         for drive in self.nodes:

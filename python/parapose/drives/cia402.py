@@ -15,6 +15,11 @@ ENABLED → ``stopped``); a TPDO missing in time is ``None`` (a missed reply). A
 drive leaving NMT operational) raises — a device fault, the run's controlled stop — and from then on
 every exchange sends the quick stop to all six. :meth:`~Cia402Driver.close` (also when the driver is
 dropped, or the interpreter exits) quick-stops, disables and sets the drives NMT pre-operational.
+
+The master produces a heartbeat of its own (node ``master_node_id``, from python-can's periodic sender)
+and each drive watches it (consumer heartbeat time 0x1016, quick stop on its loss by 0x6007 = 3): a
+Parapose killed by ``kill -9``, hung, or cut off the bus leaves no drive enabled for longer than the
+heartbeat timeout. A clean close sets 0x1016 back to 0 before the heartbeat stops.
 """
 
 from __future__ import annotations
@@ -64,6 +69,10 @@ class Cia402Driver:
         The scaling (:class:`~parapose.drives.scaling.JointScaling`).
     heartbeat_period_s, heartbeat_timeout_s, enable_timeout_s, sdo_timeout_s : float
         s (:class:`~parapose.drives.canbus.DriveSettings`).
+    master_node_id : int
+        The node id of the master's heartbeat (127; not a drive's).
+    watch_master : bool
+        Each drive watches the master's heartbeat and quick-stops when it is lost (0x1016, 0x6007).
 
     Raises
     ------
@@ -88,6 +97,8 @@ class Cia402Driver:
         ratio: Sequence[float] = (1.0,) * 6,
         heartbeat_period_s: float = 0.05,
         heartbeat_timeout_s: float = 0.15,
+        master_node_id: int = 127,
+        watch_master: bool = True,
         enable_timeout_s: float = 2.0,
         sdo_timeout_s: float = 0.3,
     ) -> None:
@@ -111,6 +122,8 @@ class Cia402Driver:
             cycle_s=float(cycle_s),
             heartbeat_period_s=heartbeat_period_s,
             heartbeat_timeout_s=heartbeat_timeout_s,
+            master_node_id=int(master_node_id),
+            watch_master=bool(watch_master),
             enable_timeout_s=enable_timeout_s,
             sdo_timeout_s=sdo_timeout_s,
         )

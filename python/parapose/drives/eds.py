@@ -17,6 +17,8 @@ if TYPE_CHECKING:
     from canopen.objectdictionary import ObjectDictionary
 
 __all__ = [
+    "ABORT_CONNECTION",
+    "CONSUMER_HEARTBEAT",
     "CONTROLWORD",
     "EMULATED_EDS",
     "OPTIONAL_OBJECTS",
@@ -51,17 +53,26 @@ REQUIRED_OBJECTS: dict[int, str] = {
 }
 """The objects the driver writes, maps or reads: an EDS without one is refused, naming it."""
 
+CONSUMER_HEARTBEAT = 0x1016
+"""Consumer heartbeat time: the drive watches the master's heartbeat (``DriveSettings.watch_master``)."""
+ABORT_CONNECTION = 0x6007
+"""Abort connection option code: the drive's reaction to a lost master heartbeat (3: quick stop)."""
+
 OPTIONAL_OBJECTS: dict[int, str] = {
     0x1006: "communication cycle period",
     0x603F: "error code",
     0x60C2: "interpolation time period",
     0x6502: "supported drive modes",
+    ABORT_CONNECTION: "abort connection option code",
 }
 """The objects the driver uses when the EDS has them (written or read, else skipped)."""
 
 
-def load_object_dictionary(eds: str | os.PathLike[str], node_id: int) -> ObjectDictionary:
-    """The object dictionary of the drive at ``node_id`` (``$NODEID`` resolved) from the EDS file.
+def load_object_dictionary(
+    eds: str | os.PathLike[str], node_id: int, *, watch_master: bool = True
+) -> ObjectDictionary:
+    """The object dictionary of the drive at ``node_id`` (``$NODEID`` resolved) from the EDS file; with
+    ``watch_master`` it must have the consumer heartbeat time 0x1016 too.
 
     Raises
     ------
@@ -86,4 +97,12 @@ def load_object_dictionary(eds: str | os.PathLike[str], node_id: int) -> ObjectD
                 '(docs/canopen.md, "The EDS"): use the drive\'s own EDS, or add the object',
                 code="eds_object_missing",
             )
+    if watch_master and CONSUMER_HEARTBEAT not in dictionary:
+        raise DriveError(
+            f"EDS {path} has no object 0x1016 (consumer heartbeat time): the drive cannot watch the "
+            "master's heartbeat, so a master that dies would leave it enabled; use the drive's own EDS, "
+            "or set drives_watch_master = false in [actuators] and guard the drives otherwise (an enable "
+            "input wired to a watchdog)",
+            code="eds_object_missing",
+        )
     return dictionary

@@ -68,7 +68,7 @@ def canopen_driver_settings(table: Table, base_dir: Path, cycle_s: float) -> dic
         raise table.error("node_ids", "out_of_range", f"{list(node_ids)}: the 6 node ids must differ")
     path = Path(eds) if os.path.isabs(eds) else base_dir / eds
     try:
-        load_object_dictionary(path, node_ids[0])
+        load_object_dictionary(path, node_ids[0], watch_master=table.boolean("watch_master", True))
     except DriveError as error:
         raise table.error("eds", error.code, str(error)) from None
     options.update(eds=os.fspath(path), node_ids=node_ids, cycle_s=cycle_s)
@@ -96,6 +96,15 @@ def canopen_driver_settings(table: Table, base_dir: Path, cycle_s: float) -> dic
             "give 2-3 periods",
         )
     options["heartbeat_timeout_s"] = timeout_s
+    master = table.integer("master_node_id", 127)
+    if not 1 <= master <= 127 or master in node_ids:
+        raise table.error(
+            "master_node_id",
+            "out_of_range",
+            f"{master}: give the master's heartbeat a node id in 1-127 that no drive has ({list(node_ids)})",
+        )
+    options["master_node_id"] = master
+    options["watch_master"] = table.boolean("watch_master", True)
     options["enable_timeout_s"] = table.number("enable_timeout_ms", MS, 2.0, positive=True, maximum=60_000.0)
     options["sdo_timeout_s"] = table.number("sdo_timeout_ms", MS, 0.3, positive=True, maximum=10_000.0)
     table.finish()

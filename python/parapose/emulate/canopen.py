@@ -16,6 +16,11 @@ while NMT operational:
    a state query when no drive was ever enabled;
 3. puts the robot's angles, in counts, and its statusword in its TPDO and sends it.
 
+Each drive watches the master's heartbeat once the master sets its consumer heartbeat time (0x1016:1,
+CiA 301: master node id << 16 | ms; watching starts at the first heartbeat): when no heartbeat came for
+that long, it sends an EMCY (0x8130, heartbeat error) and reacts by its abort connection option code
+0x6007 (1 fault, 2 disable voltage, 3 quick stop, 0 none), on a thread of its own, SYNC or not.
+
 Fault injection for the tests (:class:`DriveFaults`): a drive that faults after a number of SYNCs, one
 whose heartbeat stops, one that never enables, one in fault at power-on (a fault reset clears it) or
 with a fault that no reset clears.
@@ -25,7 +30,8 @@ from __future__ import annotations
 
 import socket
 import threading
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -63,6 +69,10 @@ FAULT_RESET = 0x0080
 FAULT_ERROR_CODE = 0x8611
 """The error code (0x603F, EMCY) of an injected fault: following error (CiA 402)."""
 CSP = 8
+HEARTBEAT_ERROR = 0x8130
+"""The EMCY error code of a lost heartbeat (CiA 301: life guard or heartbeat error)."""
+WATCH_POLL_S = 0.005
+"""How often the drives check the master's heartbeat age, s."""
 
 
 def next_state(state: str, controlword: int, previous: int, *, can_enable: bool, resettable: bool) -> str:
@@ -123,8 +133,10 @@ class DriveFaults:
 class _Drive:
     """One emulated drive: its LocalNode and its CiA 402 state."""
 
-    def __init__(self, index: int, node: canopen.LocalNode, faults: DriveFaults) -> None:
-        self.index, self.node = index, node
+    def __init__(
+        self, index: int, node: canopen.LocalNode, faults: DriveFaults, on_watch: Callable[[int], None]
+    ) -> None:
+        self.index, self.node, self.on_watch = index, node, on_watch
         self.state = (
             "FAULT" if index in faults.faulted_at_start | faults.fault_stays else "SWITCH ON DISABLED"
         )
@@ -136,6 +148,13 @@ class _Drive:
         self.states: list[str] = [self.state]
         self.error_code = FAULT_ERROR_CODE if self.state == "FAULT" else 0
         self.pdo_ready = False
+        self.watch: tuple[int, float] | None = None
+        """The master's node id and the consumer heartbeat time, s (0x1016:1), or None."""
+        self.master_seen_s: float | None = None
+        """When the master's latest heartbeat came (``time.monotonic()``); None: not since watching."""
+        self.abort_option = 1
+        self.heartbeat_events = 0
+        """Master heartbeats found lost."""
         node.add_read_callback(self.on_read)
         node.add_write_callback(self.on_write)
 
@@ -157,6 +176,15 @@ class _Drive:
             raise SdoAbortedError(0x06090030)  # value range of parameter exceeded: CSP only
         if index == CONTROLWORD:
             self.command(int.from_bytes(data, "little"))
+        if index == 0x1016 and subindex == 1:
+            value = int.from_bytes(data, "little")
+            master, time_ms = value >> 16 & 0x7F, value & 0xFFFF
+            self.watch = (master, time_ms / 1e3) if master and time_ms else None
+            self.master_seen_s = None
+            if self.watch is not None:
+                self.on_watch(master)
+        if index == 0x6007:
+            self.abort_option = int.from_bytes(data, "little", signed=True)
 
     def command(self, controlword: int) -> None:
         """Step the state machine with ``controlword``."""
@@ -172,6 +200,21 @@ class _Drive:
         if state != self.state:
             self.states.append(state)
         self.state = state
+
+    def check_master(self, now_s: float) -> None:
+        """The consumer heartbeat: a master silent for longer than its time is an EMCY and the abort
+        connection reaction (once, until the next heartbeat)."""
+        if self.watch is None or self.master_seen_s is None or now_s - self.master_seen_s <= self.watch[1]:
+            return
+        self.master_seen_s = None
+        self.heartbeat_events += 1
+        self.node.emcy.send(HEARTBEAT_ERROR, 0x11)  # error register: generic + communication
+        if self.abort_option == 1:
+            self.fault()
+        elif self.abort_option == 2:
+            self.enter("SWITCH ON DISABLED")
+        elif self.abort_option == 3:
+            self.command(0x0002)  # quick stop: OPERATION ENABLED → QUICK STOP ACTIVE
 
     def fault(self) -> None:
         """The injected fault: FAULT REACTION ACTIVE now, FAULT at the next SYNC; an EMCY."""
@@ -225,15 +268,19 @@ class EmulatedDrives:
         self.network = canopen.Network()
         self.network.connect(interface=interface, channel=channel, bitrate=bitrate)
         self.drives = []
+        self._watched: set[int] = set()
         for index, node_id in enumerate(node_ids):
             node = canopen.LocalNode(node_id, canopen.import_od(str(eds), node_id))
             self.network.add_node(node)
-            self.drives.append(_Drive(index, node, self.faults))
+            self.drives.append(_Drive(index, node, self.faults, self._watch_master))
         self.network.subscribe(0x80, self._on_sync)
         self.network.subscribe(0, self._on_nmt)
         for drive, node_id in zip(self.drives, node_ids, strict=True):
             drive.node.nmt.state = "PRE-OPERATIONAL"
             self.network.send_message(0x700 + node_id, b"\x00")  # the boot-up message
+        self._closing = threading.Event()
+        self._watchdog = threading.Thread(target=self._watch_heartbeats, name="drives-watchdog", daemon=True)
+        self._watchdog.start()
 
     @property
     def states(self) -> list[str]:
@@ -244,6 +291,25 @@ class EmulatedDrives:
     def nmt_states(self) -> list[str]:
         """Each drive's NMT state now (``"OPERATIONAL"``, ``"PRE-OPERATIONAL"``, ...)."""
         return [drive.node.nmt.state for drive in self.drives]
+
+    def _watch_master(self, master: int) -> None:
+        """Listen to ``master``'s heartbeat (once per master id)."""
+        if master not in self._watched:
+            self._watched.add(master)
+            self.network.subscribe(0x700 + master, self._on_master_heartbeat)
+
+    def _on_master_heartbeat(self, can_id: int, data: bytearray, timestamp: float) -> None:
+        now_s = time.monotonic()
+        with self._lock:
+            for drive in self.drives:
+                if drive.watch is not None and drive.watch[0] == can_id - 0x700:
+                    drive.master_seen_s = now_s
+
+    def _watch_heartbeats(self) -> None:
+        while not self._closing.wait(WATCH_POLL_S):
+            with self._lock:
+                for drive in self.drives:
+                    drive.check_master(time.monotonic())
 
     def _on_nmt(self, can_id: int, data: bytearray, timestamp: float) -> None:
         """After the node's own NMT handling: entering OPERATIONAL, read the PDO mapping the master
@@ -324,7 +390,9 @@ class EmulatedDrives:
         return tuple(float(angle) for angle in state.joint_angles)
 
     def close(self) -> None:
-        """Stop the heartbeats, leave the bus, close the robot socket."""
+        """Stop watching and the heartbeats, leave the bus, close the robot socket."""
+        self._closing.set()
+        self._watchdog.join()
         for drive in self.drives:
             drive.node.nmt.stop_heartbeat()
         self.network.disconnect()
