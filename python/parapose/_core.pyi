@@ -521,9 +521,11 @@ __all__ += [
     "decode_actuator_command",
     "decode_actuator_state",
     "decode_pose_datagram",
+    "decode_setpoint_datagram",
     "encode_actuator_command",
     "encode_actuator_state",
     "encode_pose_datagram",
+    "encode_setpoint_datagram",
     "protocol_constants",
 ]
 
@@ -568,6 +570,12 @@ def encode_actuator_command(sequence: int, mode: int, values: _Six) -> bytes: ..
 def decode_actuator_command(data: bytes) -> tuple[int, int, list[float]]: ...  # sequence, mode, values
 def encode_actuator_state(sequence: int, joint_angles: _Six, flags: int) -> bytes: ...
 def decode_actuator_state(data: bytes) -> tuple[int, list[float], int]: ...  # sequence, angles, flags
+def encode_setpoint_datagram(
+    sequence: int, sender_time_ns: int, pose: _Six, velocity: _Six | None
+) -> bytes: ...  # pose m, rad; velocity m/s, rad/s
+def decode_setpoint_datagram(
+    data: bytes, bounds: _Bounds | None = None
+) -> tuple[int, int, list[float], list[float] | None]: ...  # sequence, sender_time_ns, pose, velocity
 
 @type_check_only
 class ProtocolConstants(TypedDict):
@@ -585,6 +593,9 @@ class ProtocolConstants(TypedDict):
     actuator_command_magic: bytes
     actuator_state_len: int  # bytes
     actuator_state_magic: bytes
+    setpoint_datagram_len: int  # bytes
+    setpoint_datagram_magic: bytes
+    setpoint_flag_velocity: int  # setpoint flag bit
     default_bounds: tuple[list[float], list[float], float]  # (position_min_m (3,), max_m (3,), angle rad)
     flag_fault: int  # state flag bit
     flag_at_limit: int

@@ -1,4 +1,5 @@
-"""Wire-format codecs: the thesis ASCII tracker frame and the binary pose and actuator datagrams.
+"""Wire-format codecs: the thesis ASCII tracker frame and the binary pose, actuator and setpoint
+datagrams.
 
 The byte layouts are in ``docs/wire-formats.md``; the codecs are the Rust core's
 (``parapose_core::protocol``), so the runtime and these classes read and write the same bytes.
@@ -9,6 +10,8 @@ Everything here is SI (m, rad, V); the ASCII frame's mm and degrees are converte
   the header, refuses malformed and implausible frames and counts them (:class:`CtrackStats`).
 - :class:`PoseDatagram` — the tracker's binary pose over UDP (sequence, capture time, status).
 - :class:`ActuatorCommand` / :class:`ActuatorState` — the actuator exchange over UDP.
+- :class:`SetpointDatagram` — a streamed platform pose setpoint over UDP (sequence, the sender's
+  time, pose, optional velocity).
 - :class:`PoseBounds` — the plausibility bounds a decoded pose must lie in.
 
 Every refusal raises :class:`~parapose.errors.ProtocolError` with a stable ``code``; a bad
@@ -48,6 +51,7 @@ __all__ = [
     "DATAGRAM_VERSION",
     "ERROR_CODES",
     "POSE_DATAGRAM_LEN",
+    "SETPOINT_DATAGRAM_LEN",
     "TRACKER_STATUSES",
     "ActuatorCommand",
     "ActuatorState",
@@ -56,6 +60,7 @@ __all__ = [
     "CtrackStats",
     "PoseBounds",
     "PoseDatagram",
+    "SetpointDatagram",
 ]
 
 _CONSTANTS = _core.protocol_constants()
@@ -68,6 +73,8 @@ ACTUATOR_COMMAND_LEN: int = _CONSTANTS["actuator_command_len"]
 """Bytes of an actuator command datagram (68)."""
 ACTUATOR_STATE_LEN: int = _CONSTANTS["actuator_state_len"]
 """Bytes of an actuator state datagram (68)."""
+SETPOINT_DATAGRAM_LEN: int = _CONSTANTS["setpoint_datagram_len"]
+"""Bytes of a setpoint datagram (124)."""
 DATAGRAM_VERSION: int = _CONSTANTS["datagram_version"]
 """The datagram version this build writes and reads."""
 ERROR_CODES: tuple[str, ...] = tuple(_CONSTANTS["error_codes"])
@@ -439,3 +446,56 @@ class ActuatorState:
             at_limit=bool(flags & _FLAG_AT_LIMIT),
             stopped=bool(flags & _FLAG_STOPPED),
         )
+
+
+@dataclass(frozen=True, eq=False)
+class SetpointDatagram:
+    """One platform pose setpoint of a stream, as sent in a 124-byte UDP datagram.
+
+    Attributes
+    ----------
+    sequence : int
+        Sequence number, one more per setpoint (u64); the receiver takes only setpoints newer
+        than the last one it took.
+    sender_time_ns : int
+        The time the pose is for, ns on the sender's monotonic clock (u64); only its differences
+        are meaningful to another machine.
+    pose : ndarray, shape (6,)
+        x, y, z (m), alpha, beta, gamma (rad).
+    velocity : ndarray, shape (6,), or None
+        The pose's rate of change, m/s and rad/s (the Euler angles' rates), or ``None`` (the
+        receiver estimates it from successive setpoints).
+    """
+
+    sequence: int
+    sender_time_ns: int
+    pose: NDArray[np.float64]
+    velocity: NDArray[np.float64] | None = None
+
+    def encode(self) -> bytes:
+        """The datagram's bytes (little-endian, CRC-32 sealed)."""
+        sequence = _u64(self.sequence, "sequence")
+        sender_time_ns = _u64(self.sender_time_ns, "sender_time_ns")
+        velocity = None if self.velocity is None else _six(self.velocity, "velocity")
+        return _checked(
+            _core.encode_setpoint_datagram, sequence, sender_time_ns, _six(self.pose, "pose"), velocity
+        )
+
+    @classmethod
+    def decode(
+        cls, data: bytes | bytearray | memoryview, bounds: PoseBounds | None = None
+    ) -> SetpointDatagram:
+        """The setpoint in ``data``.
+
+        Raises
+        ------
+        ProtocolError
+            ``wrong_length``, ``bad_magic``, ``unsupported_version``, ``declared_length``,
+            ``crc_mismatch``, ``reserved_flags``, ``non_finite`` (index 0-5 the pose, 6-11 the
+            velocity) or ``implausible_field`` (outside ``bounds``, default :class:`PoseBounds`).
+        """
+        core_bounds = bounds._to_core() if bounds is not None else None  # None: the core's defaults
+        sequence, sender_time_ns, pose, velocity = _checked(
+            _core.decode_setpoint_datagram, _bytes(data), core_bounds
+        )
+        return cls(sequence, sender_time_ns, np.array(pose), None if velocity is None else np.array(velocity))

@@ -4,7 +4,8 @@
 
 use parapose_core::protocol::{
     ActuatorCommand, ActuatorState, CommandMode, CtrackDecoder, CtrackEncoder, PoseBounds, PoseDatagram,
-    StateFlags, TrackerStatus, ACTUATOR_COMMAND_LEN, ACTUATOR_STATE_LEN, CTRACK_FRAME_LEN, POSE_DATAGRAM_LEN,
+    SetpointDatagram, StateFlags, TrackerStatus, ACTUATOR_COMMAND_LEN, ACTUATOR_STATE_LEN, CTRACK_FRAME_LEN,
+    POSE_DATAGRAM_LEN, SETPOINT_DATAGRAM_LEN,
 };
 
 #[path = "support/counting_allocator.rs"]
@@ -50,6 +51,7 @@ fn datagrams_encode_and_decode_without_allocating() {
         PoseDatagram { sequence: 3, capture_time_ns: 10, status: TrackerStatus::Ok, pose: [0.01; 6] };
     let command = ActuatorCommand { sequence: 4, mode: CommandMode::Setpoint, values: [0.2; 6] };
     let state = ActuatorState { sequence: 4, joint_angles_rad: [0.3; 6], flags: StateFlags::AT_LIMIT };
+    let setpoint = SetpointDatagram::new(5, 20, [0.01; 6], Some([0.001; 6]));
     let count = allocations_during(|| {
         for flip in 0..100usize {
             let mut pose_bytes = [0u8; POSE_DATAGRAM_LEN];
@@ -64,6 +66,11 @@ fn datagrams_encode_and_decode_without_allocating() {
             let mut state_bytes = [0u8; ACTUATOR_STATE_LEN];
             state.encode(&mut state_bytes).unwrap();
             assert!(ActuatorState::decode(&state_bytes).is_ok());
+            let mut setpoint_bytes = [0u8; SETPOINT_DATAGRAM_LEN];
+            setpoint.encode(&mut setpoint_bytes).unwrap();
+            assert!(SetpointDatagram::decode(&setpoint_bytes, &PoseBounds::DEFAULT).is_ok());
+            setpoint_bytes[flip % SETPOINT_DATAGRAM_LEN] ^= 4;
+            assert!(SetpointDatagram::decode(&setpoint_bytes, &PoseBounds::DEFAULT).is_err());
         }
     });
     assert_eq!(count, 0, "{count} allocations");

@@ -85,6 +85,13 @@ fn actuator_state_decoder_agrees_with_the_byte_table_on_fuzzed_datagrams() {
 }
 
 #[test]
+fn setpoint_datagram_decoder_agrees_with_the_byte_table_on_fuzzed_datagrams() {
+    let report = fuzz("setpoint_datagram");
+    assert_reached(&report, &ENVELOPE_REASONS);
+    assert_reached(&report, &["reserved_flags", "non_finite", "implausible_field"]);
+}
+
+#[test]
 fn every_datagram_decoder_refuses_the_others_datagrams() {
     let report = fuzz("envelope");
     assert_reached(&report, &ENVELOPE_REASONS);

@@ -1,5 +1,5 @@
 //! The wire-format codecs of `parapose-core` for Python: the ASCII tracker frame's encoder and
-//! streaming decoder, and the binary pose and actuator datagrams.
+//! streaming decoder, and the binary pose, actuator and setpoint datagrams.
 //!
 //! Values cross in SI (m, rad, V), as `[f64; 6]` sequences; enumerations as their wire bytes
 //! (tracker status 0 ok / 1 degraded / 2 lost, command mode 0 voltage / 1 setpoint, state flags
@@ -10,7 +10,7 @@
 use numpy::PyArray2;
 use parapose_core::protocol::{
     self as core, ActuatorCommand, ActuatorState, AngleUnit, CommandMode, CtrackDecoder, CtrackEncoder,
-    CtrackFormat, PoseBounds, PoseDatagram, StateFlags, TrackerStatus,
+    CtrackFormat, PoseBounds, PoseDatagram, SetpointDatagram, StateFlags, TrackerStatus,
 };
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -227,6 +227,34 @@ pub fn decode_actuator_state(data: &[u8]) -> PyResult<(u64, [f64; 6], u8)> {
     Ok((state.sequence, state.joint_angles_rad, state.flags.bits()))
 }
 
+/// A setpoint datagram of `(sequence, sender_time_ns, pose m/rad, velocity m/s rad/s or None)`.
+#[pyfunction]
+pub fn encode_setpoint_datagram<'py>(
+    py: Python<'py>,
+    sequence: u64,
+    sender_time_ns: u64,
+    pose: [f64; 6],
+    velocity: Option<[f64; 6]>,
+) -> PyResult<Bound<'py, PyBytes>> {
+    let mut out = [0u8; core::SETPOINT_DATAGRAM_LEN];
+    SetpointDatagram::new(sequence, sender_time_ns, pose, velocity)
+        .encode(&mut out)
+        .map_err(|e| protocol_error(&e))?;
+    Ok(PyBytes::new(py, &out))
+}
+
+/// `(sequence, sender_time_ns, pose, velocity or None)` of a setpoint datagram checked against
+/// `bounds`.
+#[pyfunction]
+#[pyo3(signature = (data, bounds = None))]
+pub fn decode_setpoint_datagram(
+    data: &[u8],
+    bounds: Option<BoundsTuple>,
+) -> PyResult<(u64, u64, [f64; 6], Option<[f64; 6]>)> {
+    let datagram = SetpointDatagram::decode(data, &bounds_of(bounds)?).map_err(|e| protocol_error(&e))?;
+    Ok((datagram.sequence, datagram.sender_time_ns, datagram.pose, datagram.velocity()))
+}
+
 /// The formats' constants: sizes, magics, version, default bounds, quantisation steps, flag bits.
 #[pyfunction]
 pub fn protocol_constants(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
@@ -246,6 +274,9 @@ pub fn protocol_constants(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     out.set_item("actuator_command_magic", PyBytes::new(py, &core::ACTUATOR_COMMAND_MAGIC))?;
     out.set_item("actuator_state_len", core::ACTUATOR_STATE_LEN)?;
     out.set_item("actuator_state_magic", PyBytes::new(py, &core::ACTUATOR_STATE_MAGIC))?;
+    out.set_item("setpoint_datagram_len", core::SETPOINT_DATAGRAM_LEN)?;
+    out.set_item("setpoint_datagram_magic", PyBytes::new(py, &core::SETPOINT_DATAGRAM_MAGIC))?;
+    out.set_item("setpoint_flag_velocity", core::SETPOINT_FLAG_VELOCITY)?;
     out.set_item("default_bounds", bounds_tuple(PoseBounds::DEFAULT))?;
     out.set_item("flag_fault", StateFlags::FAULT.bits())?;
     out.set_item("flag_at_limit", StateFlags::AT_LIMIT.bits())?;
@@ -266,6 +297,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(decode_actuator_command, m)?)?;
     m.add_function(wrap_pyfunction!(encode_actuator_state, m)?)?;
     m.add_function(wrap_pyfunction!(decode_actuator_state, m)?)?;
+    m.add_function(wrap_pyfunction!(encode_setpoint_datagram, m)?)?;
+    m.add_function(wrap_pyfunction!(decode_setpoint_datagram, m)?)?;
     m.add_function(wrap_pyfunction!(protocol_constants, m)?)?;
     Ok(())
 }

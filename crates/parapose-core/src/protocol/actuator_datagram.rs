@@ -122,7 +122,11 @@ impl StateFlags {
     /// The flags of a flags byte, refused when a reserved bit is set.
     pub fn from_bits(bits: u8) -> Result<Self, ProtocolError> {
         if bits & !Self::DEFINED != 0 {
-            return Err(ProtocolError::ReservedFlags { found: bits, reserved: !Self::DEFINED });
+            return Err(ProtocolError::ReservedFlags {
+                message: "actuator state",
+                found: bits,
+                reserved: !Self::DEFINED,
+            });
         }
         Ok(Self(bits))
     }

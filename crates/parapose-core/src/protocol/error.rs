@@ -155,9 +155,11 @@ pub enum ProtocolError {
         /// The mode byte received.
         found: u8,
     },
-    /// An actuator state with flag bits this version reserves.
-    #[error("actuator state: flags 0x{found:02x} set reserved bits (mask 0x{reserved:02x})")]
+    /// An actuator state or a setpoint datagram with flag bits this version reserves.
+    #[error("{message}: flags 0x{found:02x} set reserved bits (mask 0x{reserved:02x})")]
     ReservedFlags {
+        /// The message (`"actuator state"`, `"setpoint"`).
+        message: &'static str,
         /// The flags byte received.
         found: u8,
         /// The reserved bits.

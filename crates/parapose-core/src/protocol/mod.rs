@@ -6,6 +6,8 @@
 //!   into a caller's buffer and decoded from a byte stream with resynchronisation and counts.
 //! - [`PoseDatagram`]: the tracker's binary pose over UDP (sequence, capture time, status).
 //! - [`ActuatorCommand`] / [`ActuatorState`]: the actuator exchange over UDP.
+//! - [`SetpointDatagram`]: a streamed platform pose setpoint over UDP (sequence, sender's time,
+//!   pose, optional velocity).
 //! - [`MocapFrame`] / [`MocapBody`]: the rigid bodies a motion-capture protocol delivers (NatNet,
 //!   VRPN, QTM RT), converted to SI and z-up, and the pose of one (relative to another).
 //! - [`NatNetFrameDecoder`], [`ServerInfo`], [`decode_model_definitions`], [`encode_request`]:
@@ -34,6 +36,7 @@ mod natnet;
 mod pose_datagram;
 mod qtm;
 mod qtm_xml;
+mod setpoint_datagram;
 mod vrpn;
 
 pub use actuator_datagram::{
@@ -62,6 +65,10 @@ pub use qtm::{
     QTM_LITTLE_ENDIAN_PORT, QTM_ROTATION_TOLERANCE, QTM_WELCOME,
 };
 pub use qtm_xml::{six_dof_body_names, QtmBodyName, QtmBodyNames};
+pub use setpoint_datagram::{
+    SetpointDatagram, SETPOINT_DATAGRAM_LEN, SETPOINT_DATAGRAM_MAGIC, SETPOINT_FLAGS_DEFINED,
+    SETPOINT_FLAG_VELOCITY,
+};
 pub use vrpn::{
     check_cookie, check_time, decode_description, decode_pos_quat, encode_cookie, encode_description,
     encode_message, encode_pos_quat, padded_len, split_message, VrpnError, VrpnFramed, VrpnHeader, VrpnNames,

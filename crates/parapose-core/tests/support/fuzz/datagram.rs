@@ -1,5 +1,5 @@
 //! The binary datagrams' targets: one [`DatagramTarget`] per message (pose, actuator command,
-//! actuator state) and the [`EnvelopeTarget`], every input given to all three decoders.
+//! actuator state, setpoint) and the [`EnvelopeTarget`], every input given to all four decoders.
 //!
 //! An input is a valid encoding of a random message (edge values among its fields) or garbage,
 //! then up to four mutations: byte-level ones, a header field (magic, version, message byte,
@@ -14,9 +14,10 @@ use std::marker::PhantomData;
 
 use arbitrary::{Result, Unstructured};
 use parapose_core::protocol::{
-    ActuatorCommand, ActuatorState, CommandMode, PoseBounds, PoseDatagram, ProtocolError, StateFlags,
-    TrackerStatus, ACTUATOR_COMMAND_LEN, ACTUATOR_COMMAND_MAGIC, ACTUATOR_STATE_LEN, ACTUATOR_STATE_MAGIC,
-    DATAGRAM_CRC_LEN, DATAGRAM_HEADER_LEN, DATAGRAM_VERSION, POSE_DATAGRAM_LEN, POSE_DATAGRAM_MAGIC,
+    ActuatorCommand, ActuatorState, CommandMode, PoseBounds, PoseDatagram, ProtocolError, SetpointDatagram,
+    StateFlags, TrackerStatus, ACTUATOR_COMMAND_LEN, ACTUATOR_COMMAND_MAGIC, ACTUATOR_STATE_LEN,
+    ACTUATOR_STATE_MAGIC, DATAGRAM_CRC_LEN, DATAGRAM_HEADER_LEN, DATAGRAM_VERSION, POSE_DATAGRAM_LEN,
+    POSE_DATAGRAM_MAGIC, SETPOINT_DATAGRAM_LEN, SETPOINT_DATAGRAM_MAGIC,
 };
 
 use super::mutate::{f64_value, garbage, mutate_bytes, FINITE_EDGES, NON_FINITE_BITS};
@@ -35,8 +36,10 @@ pub trait Datagram: Copy + Debug + PartialEq {
     const MAGIC: [u8; 4];
     /// Total length, bytes.
     const LEN: usize;
-    /// Offset of the six f64 values.
+    /// Offset of the f64 values.
     const VALUES_AT: usize;
+    /// How many f64 values follow `VALUES_AT` (the first six are the pose or the actuators').
+    const VALUE_COUNT: usize = 6;
 
     /// A message with finite values, edge values among them.
     fn arbitrary(u: &mut Unstructured<'_>) -> Result<Self>;
@@ -48,8 +51,8 @@ pub trait Datagram: Copy + Debug + PartialEq {
     fn message_byte_error(byte: u8) -> Option<ProtocolError>;
     /// Whether the values are checked against the bounds when the message byte is `byte`.
     fn bounded(byte: u8) -> bool;
-    /// The six values.
-    fn values(&self) -> [f64; 6];
+    /// The values, `VALUE_COUNT` of them.
+    fn values(&self) -> Vec<f64>;
 }
 
 /// Six values for a message: plausible ones of magnitude up to `plausible`, edge values, and
@@ -92,8 +95,8 @@ impl Datagram for PoseDatagram {
     fn bounded(byte: u8) -> bool {
         byte != 2
     }
-    fn values(&self) -> [f64; 6] {
-        self.pose
+    fn values(&self) -> Vec<f64> {
+        self.pose.to_vec()
     }
 }
 
@@ -121,8 +124,8 @@ impl Datagram for ActuatorCommand {
     fn bounded(_: u8) -> bool {
         false
     }
-    fn values(&self) -> [f64; 6] {
-        self.values
+    fn values(&self) -> Vec<f64> {
+        self.values.to_vec()
     }
 }
 
@@ -146,14 +149,53 @@ impl Datagram for ActuatorState {
         ActuatorState::decode(bytes)
     }
     fn message_byte_error(byte: u8) -> Option<ProtocolError> {
-        (byte & 0b1111_1000 != 0)
-            .then_some(ProtocolError::ReservedFlags { found: byte, reserved: 0b1111_1000 })
+        (byte & 0b1111_1000 != 0).then_some(ProtocolError::ReservedFlags {
+            message: "actuator state",
+            found: byte,
+            reserved: 0b1111_1000,
+        })
     }
     fn bounded(_: u8) -> bool {
         false
     }
-    fn values(&self) -> [f64; 6] {
-        self.joint_angles_rad
+    fn values(&self) -> Vec<f64> {
+        self.joint_angles_rad.to_vec()
+    }
+}
+
+impl Datagram for SetpointDatagram {
+    const TARGET: &'static str = "setpoint_datagram";
+    const MESSAGE: &'static str = "setpoint";
+    const MAGIC: [u8; 4] = SETPOINT_DATAGRAM_MAGIC;
+    const LEN: usize = SETPOINT_DATAGRAM_LEN;
+    const VALUES_AT: usize = 24;
+    const VALUE_COUNT: usize = 12;
+
+    fn arbitrary(u: &mut Unstructured<'_>) -> Result<Self> {
+        let (sequence, sender_time_ns) = (u.arbitrary()?, u.arbitrary()?);
+        let pose = six_values(u, 3.0)?;
+        let velocity = if u.arbitrary()? { Some(six_values(u, 1.0)?) } else { None };
+        Ok(Self::new(sequence, sender_time_ns, pose, velocity))
+    }
+    fn encode(&self) -> std::result::Result<Vec<u8>, ProtocolError> {
+        let mut out = [0u8; SETPOINT_DATAGRAM_LEN];
+        SetpointDatagram::encode(self, &mut out).map(|()| out.to_vec())
+    }
+    fn decode(bytes: &[u8]) -> std::result::Result<Self, ProtocolError> {
+        SetpointDatagram::decode(bytes, &BOUNDS)
+    }
+    fn message_byte_error(byte: u8) -> Option<ProtocolError> {
+        (byte & 0b1111_1110 != 0).then_some(ProtocolError::ReservedFlags {
+            message: "setpoint",
+            found: byte,
+            reserved: 0b1111_1110,
+        })
+    }
+    fn bounded(_: u8) -> bool {
+        true
+    }
+    fn values(&self) -> Vec<f64> {
+        self.pose.iter().chain(&self.velocity).copied().collect()
     }
 }
 
@@ -188,12 +230,12 @@ pub fn expected<D: Datagram>(bytes: &[u8]) -> std::result::Result<(), ProtocolEr
     if let Some(error) = D::message_byte_error(bytes[5]) {
         return Err(error);
     }
-    let values = values_at(bytes, D::VALUES_AT);
+    let values = values_at(bytes, D::VALUES_AT, D::VALUE_COUNT);
     if let Some(index) = values.iter().position(|value| !value.is_finite()) {
         return Err(ProtocolError::NonFinite { index: index as u8 });
     }
     if D::bounded(bytes[5]) {
-        for (index, &value) in values.iter().enumerate() {
+        for (index, &value) in values.iter().enumerate().take(6) {
             let (min, max, unit) = if index < 3 {
                 (BOUNDS.position_min_m[index], BOUNDS.position_max_m[index], "m")
             } else {
@@ -207,12 +249,14 @@ pub fn expected<D: Datagram>(bytes: &[u8]) -> std::result::Result<(), ProtocolEr
     Ok(())
 }
 
-/// The six little-endian f64 at `offset`.
-fn values_at(bytes: &[u8], offset: usize) -> [f64; 6] {
-    std::array::from_fn(|index| {
-        let at = offset + 8 * index;
-        f64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"))
-    })
+/// The `count` little-endian f64 at `offset`.
+fn values_at(bytes: &[u8], offset: usize, count: usize) -> Vec<f64> {
+    (0..count)
+        .map(|index| {
+            let at = offset + 8 * index;
+            f64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"))
+        })
+        .collect()
 }
 
 /// Writes the CRC-32 of everything before the last four bytes into them, as a sender would.
@@ -223,11 +267,12 @@ fn reseal(bytes: &mut [u8]) {
     }
 }
 
-/// A valid encoding of a random message of any of the three kinds (what a splice takes from).
+/// A valid encoding of a random message of any of the four kinds (what a splice takes from).
 fn any_encoding(u: &mut Unstructured<'_>) -> Result<Vec<u8>> {
-    Ok(match u.int_in_range(0u8..=2)? {
+    Ok(match u.int_in_range(0u8..=3)? {
         0 => encoding::<PoseDatagram>(u)?,
         1 => encoding::<ActuatorCommand>(u)?,
+        2 => encoding::<SetpointDatagram>(u)?,
         _ => encoding::<ActuatorState>(u)?,
     })
 }
@@ -238,11 +283,18 @@ fn encoding<D: Datagram>(u: &mut Unstructured<'_>) -> Result<Vec<u8>> {
     Ok(message.encode().expect("finite values encode"))
 }
 
-/// The magics a header is set to: the three messages', and near misses.
-const MAGICS: [[u8; 4]; 6] =
-    [POSE_DATAGRAM_MAGIC, ACTUATOR_COMMAND_MAGIC, ACTUATOR_STATE_MAGIC, *b"PPTk", *b"\0\0\0\0", *b"PPT\xcb"];
+/// The magics a header is set to: the four messages', and near misses.
+const MAGICS: [[u8; 4]; 7] = [
+    POSE_DATAGRAM_MAGIC,
+    ACTUATOR_COMMAND_MAGIC,
+    ACTUATOR_STATE_MAGIC,
+    SETPOINT_DATAGRAM_MAGIC,
+    *b"PPTk",
+    *b"\0\0\0\0",
+    *b"PPT\xcb",
+];
 /// The values a length field is set to.
-const DECLARED_LENGTHS: [u16; 8] = [0, 7, 8, 67, 68, 69, 76, u16::MAX];
+const DECLARED_LENGTHS: [u16; 10] = [0, 7, 8, 67, 68, 69, 76, 123, 124, u16::MAX];
 
 /// Sets one header field of `bytes` (when it is long enough), or the CRC-32 trailer, to an edge
 /// value.
@@ -265,9 +317,9 @@ fn set_header_field(u: &mut Unstructured<'_>, bytes: &mut [u8]) -> Result<()> {
     Ok(())
 }
 
-/// Sets one of the six values of `bytes` (when it holds them) to a non-finite or edge value.
-fn set_value(u: &mut Unstructured<'_>, bytes: &mut [u8], values_at: usize) -> Result<()> {
-    let at = values_at + 8 * u.int_in_range(0usize..=5)?;
+/// Sets one of the `count` values of `bytes` (when it holds them) to a non-finite or edge value.
+fn set_value(u: &mut Unstructured<'_>, bytes: &mut [u8], values_at: usize, count: usize) -> Result<()> {
+    let at = values_at + 8 * u.int_in_range(0usize..=count - 1)?;
     let bits =
         if u.ratio(1u8, 2)? { *u.choose(&NON_FINITE_BITS)? } else { u.choose(&FINITE_EDGES)?.to_bits() };
     if let Some(slot) = bytes.get_mut(at..at + 8) {
@@ -287,7 +339,7 @@ fn datagram_input<D: Datagram>(u: &mut Unstructured<'_>, out: &mut Vec<u8>) -> R
     for _ in 0..u.int_in_range(0u8..=4)? {
         match u.int_in_range(0u8..=3)? {
             0 => set_header_field(u, out)?,
-            1 => set_value(u, out, D::VALUES_AT)?,
+            1 => set_value(u, out, D::VALUES_AT, D::VALUE_COUNT)?,
             _ => {
                 let other = any_encoding(u)?;
                 mutate_bytes(u, out, &other)?;
@@ -355,7 +407,7 @@ impl<D: Datagram> FuzzTarget for DatagramTarget<D> {
     }
 }
 
-/// The envelope, which the three decoders share: every input goes to all three (a datagram of
+/// The envelope, which the four decoders share: every input goes to all four (a datagram of
 /// one kind to the others' decoders, a header of one kind on another's body); at most one may
 /// accept it. Counts are per decoder call.
 #[derive(Default)]
@@ -371,15 +423,17 @@ impl FuzzTarget for EnvelopeTarget {
         512
     }
     fn run_one(&mut self, u: &mut Unstructured<'_>, tally: &mut Tally) -> std::result::Result<(), Violation> {
-        let _ = match u.int_in_range(0u8..=2).unwrap_or(0) {
+        let _ = match u.int_in_range(0u8..=3).unwrap_or(0) {
             0 => datagram_input::<PoseDatagram>(u, &mut self.input),
             1 => datagram_input::<ActuatorCommand>(u, &mut self.input),
+            2 => datagram_input::<SetpointDatagram>(u, &mut self.input),
             _ => datagram_input::<ActuatorState>(u, &mut self.input),
         };
         let accepted_before = tally.accepted;
         check::<PoseDatagram>(&self.input, tally)?;
         check::<ActuatorCommand>(&self.input, tally)?;
         check::<ActuatorState>(&self.input, tally)?;
+        check::<SetpointDatagram>(&self.input, tally)?;
         ensure(tally.accepted - accepted_before <= 1, || format!("two decoders accepted {:02x?}", self.input))
     }
 }

@@ -33,7 +33,7 @@ use std::time::{Duration, Instant};
 use arbitrary::Unstructured;
 
 use parapose_core::protocol::{
-    ActuatorCommand, ActuatorState, PoseDatagram, ProtocolError, PROTOCOL_ERROR_CODES,
+    ActuatorCommand, ActuatorState, PoseDatagram, ProtocolError, SetpointDatagram, PROTOCOL_ERROR_CODES,
 };
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -97,6 +97,7 @@ pub fn targets() -> Vec<Box<dyn FuzzTarget>> {
         Box::new(datagram::DatagramTarget::<PoseDatagram>::default()),
         Box::new(datagram::DatagramTarget::<ActuatorCommand>::default()),
         Box::new(datagram::DatagramTarget::<ActuatorState>::default()),
+        Box::new(datagram::DatagramTarget::<SetpointDatagram>::default()),
         Box::new(datagram::EnvelopeTarget::default()),
         Box::new(natnet::NatNetTarget::default()),
         Box::new(vrpn::VrpnTarget::default()),
