@@ -799,6 +799,8 @@ _StopCodeName = Literal[
     "log_write_failed",
     "joint_setpoint_rate",
     "joint_oscillation",
+    "setpoint_stream_lost",
+    "setpoint_refused",
     "aborted",
 ]
 _OverrunCause = Literal["steal", "page_fault", "preempted", "compute", "logger_backlog", "unknown"]

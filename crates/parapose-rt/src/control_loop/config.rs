@@ -216,6 +216,18 @@ pub struct RunOptions<'a> {
     /// with [`RuntimeError::NoInitialState`], s (finite, `>= 0`; 0 = one attempt): a robot or
     /// emulator started just before the run may not answer at once.
     pub initial_state_wait_s: f64,
+    /// Follow this stream's setpoints instead of the experiment's (which then give the start
+    /// pose, the run's length and the tick count): docs/cooperation.md.
+    pub stream: Option<StreamedSetpoints>,
+}
+
+/// A setpoint stream to follow and how ([`RunOptions::stream`]).
+#[derive(Debug)]
+pub struct StreamedSetpoints {
+    /// The stream's slots.
+    pub source: crate::drivers::setpoint_stream::SetpointSource,
+    /// The filter's limits, the checks' and the hold's.
+    pub limits: crate::control_loop::setpoint_follow::FollowLimits,
 }
 
 impl Default for RunOptions<'_> {
@@ -229,6 +241,7 @@ impl Default for RunOptions<'_> {
             metadata: BTreeMap::new(),
             status: None,
             initial_state_wait_s: 1.0,
+            stream: None,
         }
     }
 }
@@ -266,4 +279,6 @@ pub struct RunReport {
     pub overruns: OverrunSummary,
     /// The log, when one was written.
     pub log: Option<LogSummary>,
+    /// What the setpoint follower counted, in a streamed run.
+    pub stream: Option<crate::control_loop::setpoint_follow::FollowCounts>,
 }

@@ -5,4 +5,5 @@
 pub mod config;
 pub mod estimator;
 pub mod runtime;
+pub mod setpoint_follow;
 mod tick;

@@ -19,6 +19,7 @@ use parapose_core::{Pose, RobotModel, LEG_COUNT};
 use crate::control_loop::config::{
     Experiment, JointSetpointFault, Program, RunOptions, RunReport, RuntimeConfig, RuntimeError,
 };
+use crate::control_loop::setpoint_follow::StreamFollow;
 use crate::control_loop::tick::{LoopState, Plan};
 use crate::drivers::io::{ActuatorIo, ActuatorState, IoFault, TrackerSource};
 use crate::safety::motion::MotionLimits;
@@ -245,6 +246,9 @@ impl Runtime {
         if !(wait_s.is_finite() && wait_s >= 0.0) {
             return Err(invalid("initial_state_wait_s", wait_s, "finite and >= 0"));
         }
+        if let Some((field, value, expected)) = options.stream.as_ref().and_then(|s| s.limits.invalid()) {
+            return Err(invalid(field, value, expected));
+        }
         let timeout_ns = seconds_to_ns(self.config.exchange_timeout_s);
         let initial = wait_for_initial_state(io, timeout_ns, seconds_to_ns(wait_s))
             .map_err(RuntimeError::NoInitialState)?;
@@ -274,6 +278,9 @@ impl Runtime {
         let steal = steal_sampler.as_ref().map(StealSampler::clock).unwrap_or_default();
         let mut state =
             LoopState::new(self.plan(), &initial, sender, options.stop_request, options.status, steal)?;
+        let start_pose = self.experiment.setpoints.first().copied().unwrap_or([0.0; 6]);
+        state.stream =
+            options.stream.map(|stream| StreamFollow::new(stream, self.config.period_s, start_pose));
         let outcome = std::thread::scope(|scope| {
             std::thread::Builder::new()
                 .name("parapose-loop".into())

@@ -62,6 +62,7 @@ use crate::control_loop::config::{
     Experiment, Program, RunReport, RuntimeConfig, RuntimeError, TrajectoryClock,
 };
 use crate::control_loop::estimator::Estimator;
+use crate::control_loop::setpoint_follow::StreamFollow;
 use crate::drivers::io::{ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, TrackerSource};
 use crate::safety::feedback::{FeedbackChange, FeedbackMode};
 use crate::safety::frozen_tracker::{Freshness, FrozenTrackerDetector};
@@ -134,6 +135,8 @@ pub(super) struct LoopState<'r> {
     /// Wall time of this tick's exchange, ns.
     exchange_ns: u64,
     overruns: OverrunLog,
+    /// A streamed run's follower (its setpoints replace the experiment's).
+    pub(super) stream: Option<StreamFollow>,
 }
 
 impl<'r> LoopState<'r> {
@@ -188,6 +191,7 @@ impl<'r> LoopState<'r> {
             steal,
             exchange_ns: 0,
             overruns: OverrunLog::new(period_ns, false),
+            stream: None,
         })
     }
 
@@ -219,6 +223,7 @@ impl<'r> LoopState<'r> {
         self.previous_end_ns = schedule.next_deadline_ns();
         self.start_ns = schedule.next_deadline_ns();
         self.estimator.set_start(self.start_ns);
+        self.stream.iter_mut().for_each(|stream| stream.set_start(self.start_ns));
         self.event(EventKind::Started, 0, None, self.plan.config.period_s);
         let last = (self.plan.experiment.setpoints.len() as u64).saturating_sub(1);
         let mut ticks_run = 0;
@@ -263,6 +268,7 @@ impl<'r> LoopState<'r> {
             peak_oscillation: self.supervisor.motion().peak_oscillation(),
             overruns,
             log: None,
+            stream: self.stream.as_ref().map(StreamFollow::counts),
         }
     }
 
@@ -303,6 +309,9 @@ impl<'r> LoopState<'r> {
         else {
             return Err(StopReason::new(StopCode::Finished, tick, time_s));
         };
+        let model = &self.plan.experiment.model;
+        let streamed = self.stream.as_mut().map(|s| s.setpoint(model, wake.woke_ns, here)).transpose()?;
+        let (setpoint, feedforward) = streamed.as_ref().map_or((setpoint, feedforward), |(s, f)| (s, f));
         // 3–5 of a pose program; a joint program's setpoint is its `θ_k`.
         let (wanted, feedback, tracker_age_s) = match self.plan.program {
             Program::Poses => {

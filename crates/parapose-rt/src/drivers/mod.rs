@@ -19,6 +19,7 @@ pub mod qtm_tracker;
 pub mod reader_thread;
 pub mod registry;
 pub mod serial_tracker;
+pub mod setpoint_stream;
 pub mod sim_plant;
 pub mod udp_actuators;
 pub mod udp_tracker;

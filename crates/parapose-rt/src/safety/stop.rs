@@ -52,6 +52,12 @@ pub enum StopCode {
     /// The joint setpoints oscillated: the energy of their high-frequency content over a short
     /// window exceeded its bound.
     JointOscillation = 25,
+    /// A streamed setpoint run received no setpoint for longer than `lost_after_s` (after
+    /// holding the last one).
+    SetpointStreamLost = 30,
+    /// A streamed setpoint run refused every setpoint it received for longer than `lost_after_s`
+    /// (unreachable, beyond the joint limits or too fast), after holding the last good one.
+    SetpointRefused = 31,
     /// The run ended without a stop reason reaching the logger (the loop thread died).
     Aborted = 99,
 }
@@ -88,6 +94,8 @@ impl StopCode {
             StopCode::LogWriteFailed => "writing the run log failed (see the OS error in the detail); free disk space or choose another output folder, the robot was stopped in a controlled way",
             StopCode::JointSetpointRate => "a joint setpoint moved faster than the setpoint rate limit; check the controller gains, the sensors and the tracker, or set [safety] max_setpoint_rate_deg_s (check_setpoint_rate = false: off)",
             StopCode::JointOscillation => "the joint setpoints oscillated (high-frequency energy over its bound); check the controller gains and the tracker, or set [safety] max_setpoint_oscillation_deg (check_setpoint_oscillation = false: off)",
+            StopCode::SetpointStreamLost => "no streamed setpoint within [setpoint] lost_after_ms (after holding the last one); check that the sender is running, its address and port, and the stream's clock (docs/cooperation.md)",
+            StopCode::SetpointRefused => "every streamed setpoint within [setpoint] lost_after_ms was refused (out of reach, beyond the joint limits or too fast); check the sender's frame and its speeds",
             StopCode::Aborted => "the runtime ended without a stop reason (the loop thread died); the log ends here",
         }
     }
@@ -180,5 +188,7 @@ mod tests {
         assert_eq!(StopCode::TrackerFrozen.number(), 21);
         assert_eq!(StopCode::TerminationSignal.number(), 22);
         assert_eq!(StopCode::JointOscillation.number(), 25);
+        assert_eq!(StopCode::SetpointStreamLost.number(), 30);
+        assert_eq!(StopCode::SetpointRefused.number(), 31);
     }
 }
