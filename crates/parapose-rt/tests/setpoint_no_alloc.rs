@@ -47,10 +47,9 @@ fn a_streamed_run_allocates_the_same_whatever_its_length() {
     let short = allocations_of_a_streamed_run(0.2);
     let long = allocations_of_a_streamed_run(0.6);
     assert!(short > 0, "the counter counts (the loop thread itself allocates)");
-    assert_eq!(
-        long,
-        short,
-        "400 more ticks and datagrams allocated {} more times",
-        long as i64 - short as i64
-    );
+    // The start-up of the sender's and the receiver's threads (a few allocations of the OS
+    // thread's set-up) may fall on either side of the count's start: within 2. One allocation per
+    // datagram or per tick would be 400 more.
+    let more = long as i64 - short as i64;
+    assert!(more.abs() <= 2, "400 more ticks and datagrams allocated {more} more times ({short} -> {long})");
 }

@@ -218,16 +218,7 @@ pub struct RunOptions<'a> {
     pub initial_state_wait_s: f64,
     /// Follow this stream's setpoints instead of the experiment's (which then give the start
     /// pose, the run's length and the tick count): docs/cooperation.md.
-    pub stream: Option<StreamedSetpoints>,
-}
-
-/// A setpoint stream to follow and how ([`RunOptions::stream`]).
-#[derive(Debug)]
-pub struct StreamedSetpoints {
-    /// The stream's slots.
-    pub source: crate::drivers::setpoint_stream::SetpointSource,
-    /// The filter's limits, the checks' and the hold's.
-    pub limits: crate::control_loop::setpoint_follow::FollowLimits,
+    pub stream: Option<crate::control_loop::setpoint_follow::StreamedSetpoints>,
 }
 
 impl Default for RunOptions<'_> {

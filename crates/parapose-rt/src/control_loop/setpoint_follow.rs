@@ -25,7 +25,6 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
-use crate::control_loop::config::StreamedSetpoints;
 use crate::drivers::setpoint_stream::{SetpointSource, StreamTarget};
 use crate::safety::stop::{StopCode, StopReason};
 use parapose_core::kinematics::inverse_kinematics;
@@ -336,6 +335,15 @@ fn reachable_angles(model: &RobotModel, pose: &[f64; 6]) -> Result<[f64; LEG_COU
         Some(leg) => Err(TargetRefusal::Unreachable { leg }),
         None => Ok(solution.angles_rad),
     }
+}
+
+/// A setpoint stream to follow and how ([`RunOptions::stream`](crate::RunOptions::stream)).
+#[derive(Debug)]
+pub struct StreamedSetpoints {
+    /// The stream's slots.
+    pub source: SetpointSource,
+    /// The filter's limits, the checks' and the hold's.
+    pub limits: FollowLimits,
 }
 
 /// The tick's side of a streamed run: the stream's slots and the follower.

@@ -12,8 +12,7 @@ use parapose_core::presets::thesis_spec;
 use parapose_core::protocol::{PoseBounds, SetpointDatagram, SETPOINT_DATAGRAM_LEN};
 use parapose_core::sim::{PlantActuators, TrackerParams};
 use parapose_core::{Pose, RobotModel};
-use parapose_rt::control_loop::config::StreamedSetpoints;
-use parapose_rt::control_loop::setpoint_follow::FollowLimits;
+use parapose_rt::control_loop::setpoint_follow::{FollowLimits, StreamedSetpoints};
 use parapose_rt::drivers::setpoint_stream::{SetpointStream, SetpointStreamStats, SetpointStreamTiming};
 use parapose_rt::time::clock::monotonic_now_ns;
 use parapose_rt::{
