@@ -243,14 +243,14 @@ pub fn encode_setpoint_datagram<'py>(
     Ok(PyBytes::new(py, &out))
 }
 
+/// A setpoint datagram as it crosses: `(sequence, sender_time_ns, pose, velocity or None)`.
+type SetpointTuple = (u64, u64, [f64; 6], Option<[f64; 6]>);
+
 /// `(sequence, sender_time_ns, pose, velocity or None)` of a setpoint datagram checked against
 /// `bounds`.
 #[pyfunction]
 #[pyo3(signature = (data, bounds = None))]
-pub fn decode_setpoint_datagram(
-    data: &[u8],
-    bounds: Option<BoundsTuple>,
-) -> PyResult<(u64, u64, [f64; 6], Option<[f64; 6]>)> {
+pub fn decode_setpoint_datagram(data: &[u8], bounds: Option<BoundsTuple>) -> PyResult<SetpointTuple> {
     let datagram = SetpointDatagram::decode(data, &bounds_of(bounds)?).map_err(|e| protocol_error(&e))?;
     Ok((datagram.sequence, datagram.sender_time_ns, datagram.pose, datagram.velocity()))
 }

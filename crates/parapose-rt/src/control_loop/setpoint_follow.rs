@@ -186,11 +186,11 @@ impl SetpointFollower {
         let mut input = InputParameter::new(None);
         input.control_interface = ControlInterface::Position;
         input.synchronization = Synchronization::None;
-        for axis in 0..6 {
-            input.current_position[axis] = start_pose[axis];
+        for (axis, &start) in start_pose.iter().enumerate() {
+            input.current_position[axis] = start;
             input.current_velocity[axis] = 0.0;
             input.current_acceleration[axis] = 0.0;
-            input.target_position[axis] = start_pose[axis];
+            input.target_position[axis] = start;
             input.target_velocity[axis] = 0.0;
             input.target_acceleration[axis] = 0.0;
             input.max_velocity[axis] = limits.max_velocity[axis];
@@ -244,29 +244,18 @@ impl SetpointFollower {
     fn check(&self, model: &RobotModel, target: &StreamTarget) -> Result<Accepted, TargetRefusal> {
         let angles_rad = reachable_angles(model, &target.pose)?;
         let max_speed = self.limits.max_joint_speed_rad_s;
-        let too_fast = |joint: usize, speed_rad_s: f64| TargetRefusal::TooFast { joint, speed_rad_s };
         let mut velocity = [0.0; 6];
         if let Some(previous) = &self.last {
             let dt_s = target.time_ns.saturating_sub(previous.target.time_ns) as f64 * 1e-9;
             if dt_s > 0.0 {
-                for joint in 0..LEG_COUNT {
-                    let speed = (angles_rad[joint] - previous.angles_rad[joint]).abs() / dt_s;
-                    if speed > max_speed {
-                        return Err(too_fast(joint, speed));
-                    }
-                }
+                check_joint_speed(&previous.angles_rad, &angles_rad, dt_s, max_speed)?;
                 velocity = std::array::from_fn(|i| (target.pose[i] - previous.target.pose[i]) / dt_s);
             }
         }
         if let Some(given) = target.velocity {
             let ahead: [f64; 6] = std::array::from_fn(|i| target.pose[i] + given[i] * VELOCITY_CHECK_S);
             let ahead_angles = reachable_angles(model, &ahead)?;
-            for joint in 0..LEG_COUNT {
-                let speed = (ahead_angles[joint] - angles_rad[joint]).abs() / VELOCITY_CHECK_S;
-                if speed > max_speed {
-                    return Err(too_fast(joint, speed));
-                }
-            }
+            check_joint_speed(&angles_rad, &ahead_angles, VELOCITY_CHECK_S, max_speed)?;
             velocity = given;
         }
         Ok(Accepted { target: *target, angles_rad, velocity })
@@ -300,10 +289,10 @@ impl SetpointFollower {
         if mode == FollowMode::Holding {
             self.counts.held_ticks += 1;
         }
-        for axis in 0..6 {
-            self.input.target_position[axis] = pose[axis];
+        for (axis, (&position, &speed)) in pose.iter().zip(&velocity).enumerate() {
             let limit = self.limits.max_velocity[axis];
-            self.input.target_velocity[axis] = velocity[axis].clamp(-limit, limit);
+            self.input.target_position[axis] = position;
+            self.input.target_velocity[axis] = speed.clamp(-limit, limit);
         }
         let result = self.filter.update(&self.input, &mut self.output);
         match result {
@@ -325,6 +314,20 @@ impl SetpointFollower {
     /// What the follower counted.
     pub fn counts(&self) -> FollowCounts {
         self.counts
+    }
+}
+
+/// The first joint that moves from `from` to `to` (rad) in `dt_s` faster than `max_rad_s`.
+fn check_joint_speed(
+    from: &[f64; LEG_COUNT],
+    to: &[f64; LEG_COUNT],
+    dt_s: f64,
+    max_rad_s: f64,
+) -> Result<(), TargetRefusal> {
+    let speeds = from.iter().zip(to).map(|(a, b)| (b - a).abs() / dt_s);
+    match speeds.enumerate().find(|(_, speed)| *speed > max_rad_s) {
+        Some((joint, speed_rad_s)) => Err(TargetRefusal::TooFast { joint, speed_rad_s }),
+        None => Ok(()),
     }
 }
 
