@@ -27,10 +27,18 @@ fn ramp(amplitude_m: f64, start_s: f64, ramp_s: f64) -> impl Fn(f64) -> ([f64; 6
     }
 }
 
-/// The smallest and largest x of the true poses, relative to home, mm.
-fn x_range_mm(poses: &[[f64; 6]]) -> (f64, f64) {
+/// The true x stayed within `[-0.5, 8]` mm of home (a 5 mm path under thesis-pi's overshoot; a
+/// 30 mm target would have gone far beyond).
+fn assert_x_stayed_near_the_path(poses: &[[f64; 6]]) {
     let x = poses.iter().map(|p| (p[0] - home()[0]) * 1e3);
-    (x.clone().fold(f64::INFINITY, f64::min), x.fold(f64::NEG_INFINITY, f64::max))
+    let (low, high) = (x.clone().fold(f64::INFINITY, f64::min), x.fold(f64::NEG_INFINITY, f64::max));
+    assert!(low > -0.5 && high < 8.0, "x went over [{low}, {high}] mm");
+}
+
+/// The last true pose's x is within 1 mm of `x_m` from home (thesis-pi's steady-state error).
+fn assert_ended_at_x(poses: &[[f64; 6]], x_m: f64) {
+    let x_m_found = poses.last().unwrap()[0] - home()[0];
+    assert!((x_m_found - x_m).abs() < 1e-3, "ended at x = {} mm", x_m_found * 1e3);
 }
 
 #[test]
@@ -49,10 +57,8 @@ fn a_stream_is_followed_to_the_senders_last_pose() {
     // The true pose under thesis-pi on the nonlinear plant: its overshoot and steady-state error
     // are the controller's (the follower's own setpoints neither overshoot nor miss the end:
     // tests/setpoint_follow.rs).
-    let last = poses.last().unwrap();
-    assert!((last[0] - home()[0] - 5e-3).abs() < 1e-3, "ended at x = {} mm", (last[0] - home()[0]) * 1e3);
-    let (low, high) = x_range_mm(&poses);
-    assert!(low > -0.5 && high < 8.0, "x went over [{low}, {high}] mm");
+    assert_ended_at_x(&poses, 5e-3);
+    assert_x_stayed_near_the_path(&poses);
 }
 
 #[test]
@@ -93,8 +99,7 @@ fn bad_datagrams_and_bad_targets_are_counted_and_never_used() {
     assert!(stats.out_of_order >= 1, "{stats:?}");
     assert_eq!((counts.unreachable, counts.too_fast), (1, 1), "{counts:?}");
     // The 30 mm pose never reached the platform.
-    let (low, high) = x_range_mm(&poses);
-    assert!(low > -0.5 && high < 8.0, "x went over [{low}, {high}] mm");
+    assert_x_stayed_near_the_path(&poses);
 }
 
 #[test]
@@ -116,8 +121,7 @@ fn a_jump_of_the_senders_clock_is_counted_and_the_stream_followed_on() {
     assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);
     assert_eq!(stats.clock_jumps, 1, "{stats:?}");
     assert_eq!(stats.late, 0, "the estimate restarted on the new clock: {stats:?}");
-    let last = poses.last().unwrap();
-    assert!((last[0] - home()[0] - 2e-3).abs() < 1e-3, "ended at x = {} mm", (last[0] - home()[0]) * 1e3);
+    assert_ended_at_x(&poses, 2e-3);
 }
 
 #[test]
