@@ -436,3 +436,45 @@ impl SetpointSource {
         self.last
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    #[test]
+    fn the_offset_is_the_fastest_datagrams_and_follows_a_drifting_clock() {
+        let mut clock = ClockOffset::new(2.0, 0.25);
+        // Sent at `sent` on our clock; the sender's clock 100 s behind and 50 ppm slow; latencies
+        // 2-9 ms, the fastest (1 ms) once a second.
+        let sender_clock = |sent: u64| sent - 100_000 * MS - sent / 20_000;
+        let mut last_offset = 0;
+        for k in 0..10_000u64 {
+            let sent = 200_000 * MS + k * MS;
+            let latency = if k % 1000 == 0 { MS } else { (2 + k % 8) * MS };
+            match clock.observe(sender_clock(sent), sent + latency) {
+                ClockVerdict::OnTime { lateness_ns, .. } => {
+                    assert!(lateness_ns <= 9 * MS + MS / 2, "{k}: {lateness_ns}")
+                }
+                ClockVerdict::Jumped(change) => panic!("{k}: a drift is not a jump ({change} ns)"),
+            }
+            last_offset = clock.offset_ns().unwrap();
+        }
+        // The offset of the last windows' fastest datagrams (their drift within 0.2 ms), not the
+        // first second's (0.5 ms less).
+        let end = 210_000 * MS;
+        let expected = (100_000 * MS + MS + end / 20_000) as i64;
+        assert!((last_offset - expected).abs() < 300_000, "{last_offset} vs {expected}");
+    }
+
+    #[test]
+    fn a_jump_either_way_restarts_the_estimate() {
+        let mut clock = ClockOffset::new(2.0, 0.25);
+        assert!(matches!(clock.observe(1_000 * MS, 1_001 * MS), ClockVerdict::OnTime { lateness_ns: 0, .. }));
+        assert_eq!(clock.observe(1_010 * MS + 300 * MS, 1_011 * MS), ClockVerdict::Jumped(-300 * MS as i64));
+        assert!(matches!(clock.observe(1_320 * MS, 1_021 * MS), ClockVerdict::OnTime { lateness_ns: 0, .. }));
+        assert_eq!(clock.offset_ns(), Some(-299 * MS as i64));
+        assert!(matches!(clock.observe(1_030 * MS, 1_031 * MS), ClockVerdict::Jumped(_)));
+    }
+}
