@@ -11,7 +11,16 @@
 //! and the latency **added** by Parapose = visible − floor + follow (medians). The tick's own wait
 //! for its deadline (up to one period) is not counted: it is the loop rate's, not the stream's.
 //!
+//! Then the whole loop (1 kHz, the simulated plant, `tests/support/stream_run.rs`) follows a
+//! 1 kHz and a 50 Hz stream for 3 s each, and without a stream: its overruns, skipped deadlines and
+//! compute time per tick (without SCHED_FIFO unless granted: on a loaded machine the overruns are
+//! the machine's, as the run without a stream shows).
+//!
 //! `cargo run --release -p parapose-rt --example stream_latency`
+
+#[path = "../tests/support/stream_run.rs"]
+#[allow(dead_code)] // the tests' helpers this bench does not use
+mod stream_run;
 
 use std::net::UdpSocket;
 use std::time::Duration;
@@ -114,6 +123,33 @@ fn parapose(rate_hz: f64, count: usize, model: &RobotModel) -> (Vec<u64>, Vec<u6
     (visible, follow)
 }
 
+/// The loop following a stream of a slow 2 mm circle at `rate_hz` for 3 s.
+fn follow_in_the_loop(rate_hz: f64) {
+    let run = stream_run::StreamRun::new(3.0, FollowLimits::default());
+    let (report, stats, _) = run.run(|start_ns| {
+        stream_run::path_script(start_ns, 0.0, 3.0, rate_hz, 1, |t| {
+            let (s, c) = (2.0 * t).sin_cos();
+            let mut pose = stream_run::home();
+            pose[0] += 2e-3 * s;
+            pose[1] += 2e-3 * (c - 1.0);
+            (pose, [4e-3 * c, -4e-3 * s, 0.0, 0.0, 0.0, 0.0])
+        })
+    });
+    let t = &report.timing;
+    println!(
+        "loop at 1 kHz following a {rate_hz:.0} Hz stream, 3 s: stop {}, {} ticks, {} overruns, {} skipped deadlines, \
+         compute per tick median {:.1} µs p99 {:.1} µs; {} setpoints published, {} accepted",
+        report.stop.code,
+        t.ticks,
+        t.overruns,
+        t.skipped_deadlines,
+        t.compute.p50_ns as f64 / 1e3,
+        t.compute.p99_ns as f64 / 1e3,
+        stats.published,
+        report.stream.map_or(0, |c| c.accepted),
+    );
+}
+
 fn main() {
     let model = RobotModel::new(&thesis_spec()).expect("the thesis robot");
     for (rate_hz, count) in COUNT {
@@ -137,4 +173,26 @@ fn main() {
             visible_median / floor_median,
         );
     }
+    loop_without_a_stream();
+    for rate_hz in [1000.0, 50.0] {
+        follow_in_the_loop(rate_hz);
+    }
+}
+
+/// The same loop holding its start pose without a stream: the machine's own overruns beside the
+/// streamed runs'.
+fn loop_without_a_stream() {
+    let mut run = stream_run::StreamRun::new(3.0, FollowLimits::default());
+    let options = parapose_rt::RunOptions { initial_state_wait_s: 0.0, ..parapose_rt::RunOptions::default() };
+    let report = run.runtime.run(&mut run.tracker, &mut run.io, options).expect("a run");
+    let t = &report.timing;
+    println!(
+        "loop at 1 kHz without a stream, 3 s: {} ticks, {} overruns, {} skipped deadlines, compute per tick \
+         median {:.1} µs p99 {:.1} µs",
+        t.ticks,
+        t.overruns,
+        t.skipped_deadlines,
+        t.compute.p50_ns as f64 / 1e3,
+        t.compute.p99_ns as f64 / 1e3,
+    );
 }
