@@ -24,6 +24,7 @@ pub mod estimator;
 pub mod kinematics;
 pub mod metrics;
 pub mod model;
+pub mod model_ups;
 pub mod pose;
 pub mod presets;
 pub mod protocol;

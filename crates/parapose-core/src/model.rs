@@ -161,6 +161,18 @@ pub enum ModelField {
     Home,
     /// `RobotSpec::tool`.
     Tool,
+    /// `UpsLegSpec::stroke_m` (a strut's joint range).
+    Stroke,
+    /// `UpsLegSpec::strut_offset_m`.
+    StrutOffset,
+    /// `UpsLegSpec::base_cone_limit_rad`.
+    BaseConeLimit,
+    /// `UpsLegSpec::platform_cone_limit_rad`.
+    PlatformConeLimit,
+    /// `UpsLegSpec::base_neutral_axis`.
+    BaseNeutralAxis,
+    /// `UpsLegSpec::platform_neutral_axis`.
+    PlatformNeutralAxis,
 }
 
 impl ModelField {
@@ -252,6 +264,49 @@ pub enum ModelError {
         /// The leg's joint limits `(min, max)`, rad.
         limits_rad: [f64; 2],
     },
+    /// A strut's stroke is not `0 < min < max`.
+    #[error("{}: stroke ({min_m:.6}, {max_m:.6}) m must satisfy 0 < min < max", indexed_field_path("legs", Some(*.leg), ModelField::Stroke.name()))]
+    InvalidStroke {
+        /// Leg index (0-based).
+        leg: usize,
+        /// Shortest joint value, m.
+        min_m: f64,
+        /// Longest joint value, m.
+        max_m: f64,
+    },
+    /// A passive joint's cone limit is not in `(0, pi/2]`.
+    #[error("{}: cone limit {:.3} deg must lie in (0, 90] deg", indexed_field_path("legs", Some(*.leg), .field.name()), .limit_rad.to_degrees())]
+    InvalidConeLimit {
+        /// Leg index (0-based).
+        leg: usize,
+        /// `BaseConeLimit` or `PlatformConeLimit`.
+        field: ModelField,
+        /// The value found, rad.
+        limit_rad: f64,
+    },
+    /// The home pose needs a strut length outside the leg's stroke (the strut cannot reach home).
+    #[error("{}: the home pose needs a joint value of {:.3} mm, outside the stroke [{:.3}, {:.3}] mm; check the joints, strut_offset and stroke or move the home pose", indexed_field_path("legs", Some(*.leg), ModelField::Stroke.name()), .joint_m * 1e3, .stroke_m[0] * 1e3, .stroke_m[1] * 1e3)]
+    HomeOutsideStroke {
+        /// Leg index (0-based).
+        leg: usize,
+        /// Joint value (strut length plus offset) required at home, m.
+        joint_m: f64,
+        /// The leg's stroke `(min, max)`, m.
+        stroke_m: [f64; 2],
+    },
+    /// The home pose tilts a passive joint past its cone limit (given neutral axes only: the
+    /// default neutral axis is the strut direction at home).
+    #[error("{}: the home pose tilts the joint {:.3} deg from its neutral axis, past the cone limit {:.3} deg; check the neutral axis or the limit", indexed_field_path("legs", Some(*.leg), .field.name()), .angle_rad.to_degrees(), .limit_rad.to_degrees())]
+    HomeOutsideCone {
+        /// Leg index (0-based).
+        leg: usize,
+        /// `BaseConeLimit` or `PlatformConeLimit`.
+        field: ModelField,
+        /// Cone angle at home, rad.
+        angle_rad: f64,
+        /// The limit, rad.
+        limit_rad: f64,
+    },
 }
 
 /// The path of a field in a file's list of per-leg or per-joint tables, for a message:
@@ -279,7 +334,11 @@ impl ModelError {
             | ModelError::InvalidLimits { leg, .. }
             | ModelError::HomeUnreachable { leg }
             | ModelError::HomeOutsideLimits { leg, .. }
-            | ModelError::DuplicateLeg { leg, .. } => Some(*leg),
+            | ModelError::DuplicateLeg { leg, .. }
+            | ModelError::InvalidStroke { leg, .. }
+            | ModelError::InvalidConeLimit { leg, .. }
+            | ModelError::HomeOutsideStroke { leg, .. }
+            | ModelError::HomeOutsideCone { leg, .. } => Some(*leg),
             ModelError::SingularHome { .. } => None,
         }
     }
@@ -289,7 +348,10 @@ impl ModelError {
         match self {
             ModelError::NonFinite { field, .. }
             | ModelError::NonUnitAxis { field, .. }
-            | ModelError::NonPositiveLength { field, .. } => *field,
+            | ModelError::NonPositiveLength { field, .. }
+            | ModelError::InvalidConeLimit { field, .. }
+            | ModelError::HomeOutsideCone { field, .. } => *field,
+            ModelError::InvalidStroke { .. } | ModelError::HomeOutsideStroke { .. } => ModelField::Stroke,
             ModelError::NotOrthogonal { .. } => ModelField::CrankReference,
             ModelError::InvalidLimits { .. } => ModelField::JointLimits,
             ModelError::DuplicateLeg { .. } => ModelField::PlatformJoint,
@@ -315,6 +377,22 @@ pub(crate) fn check_finite(values: &[f64], leg: Option<usize>, field: ModelField
     } else {
         Err(ModelError::NonFinite { leg, field })
     }
+}
+
+/// Refuse a leg whose `(base joint, platform joint)` pair repeats an earlier leg's (within
+/// [`JOINT_TOLERANCE_M`] on every axis): [`ModelError::DuplicateLeg`], for either leg kind.
+pub(crate) fn check_no_repeated_leg(
+    joints_m: &[(Vector3<f64>, Vector3<f64>); LEG_COUNT],
+) -> Result<(), ModelError> {
+    let same = |a: &Vector3<f64>, b: &Vector3<f64>| (a - b).amax() <= JOINT_TOLERANCE_M;
+    for leg in 1..LEG_COUNT {
+        if let Some(other) = (0..leg).find(|&other| {
+            same(&joints_m[leg].0, &joints_m[other].0) && same(&joints_m[leg].1, &joints_m[other].1)
+        }) {
+            return Err(ModelError::DuplicateLeg { leg, other });
+        }
+    }
+    Ok(())
 }
 
 pub(crate) fn validate_leg(index: usize, spec: &LegSpec) -> Result<Leg, ModelError> {

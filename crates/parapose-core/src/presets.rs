@@ -4,6 +4,7 @@
 //! checks that both give the same model to the last digit.
 
 use crate::model::{LegSpec, RobotSpec, LEG_COUNT};
+use crate::model_ups::{UpsLegSpec, UpsSpec};
 
 /// `(B_i x, B_i y, a_i x, a_i y)` in mm and `theta0_i` in deg of the `thesis` preset (docs/design.md §3).
 const THESIS_LEGS_MM_DEG: [[f64; 5]; LEG_COUNT] = [
@@ -45,4 +46,40 @@ pub fn thesis_spec() -> RobotSpec {
         ik_branch: None,
     });
     RobotSpec { legs, home: [0.0, 0.0, mm(THESIS_HOME_Z_MM), 0.0, 0.0, 0.0], tool: None }
+}
+
+/// `(B_i x, B_i y, a_i x, a_i y)` in mm of the `linuxcnc-hexapod` preset (docs/design.md §3b):
+/// LinuxCNC's default genhexkins geometry in inches × 25.4.
+const LINUXCNC_HEXAPOD_LEGS_MM: [[f64; 4]; LEG_COUNT] = [
+    [-582.93, 336.55, -25.4, 292.1],
+    [582.93, 336.55, 25.4, 292.1],
+    [582.93, 336.55, 265.6586, -124.0536],
+    [0.0, -673.1, 240.2586, -168.0464],
+    [0.0, -673.1, -240.2586, -168.0464],
+    [-582.93, 336.55, -265.6586, -124.0536],
+];
+/// Home height of the `linuxcnc-hexapod` preset (LinuxCNC's HOME z = 20 in), mm.
+const LINUXCNC_HEXAPOD_HOME_Z_MM: f64 = 508.0;
+/// Stroke of every strut of the `linuxcnc-hexapod` preset (home ± 150 mm), mm.
+const LINUXCNC_HEXAPOD_STROKE_MM: [f64; 2] = [605.56, 905.56];
+/// Cone limit of every passive joint of the `linuxcnc-hexapod` preset, deg.
+const LINUXCNC_HEXAPOD_CONE_DEG: f64 = 30.0;
+
+/// The `linuxcnc-hexapod` 6-UPS robot of docs/design.md §3b: a 3-6 platform (legs (6, 1), (2, 3)
+/// and (4, 5) share a base joint), joints at z = 0, home `(0, 0, 508 mm, 0, 0, 0)`, stroke
+/// [605.56, 905.56] mm, cone limits 30° about the strut directions at home, no strut offsets.
+pub fn linuxcnc_hexapod_spec() -> UpsSpec {
+    let mm = |value_mm: f64| value_mm / 1000.0;
+    let cone_rad = LINUXCNC_HEXAPOD_CONE_DEG.to_radians();
+    let legs = LINUXCNC_HEXAPOD_LEGS_MM.map(|[bx, by, ax, ay]| UpsLegSpec {
+        base_joint_m: [mm(bx), mm(by), 0.0],
+        platform_joint_m: [mm(ax), mm(ay), 0.0],
+        strut_offset_m: 0.0,
+        stroke_m: LINUXCNC_HEXAPOD_STROKE_MM.map(mm),
+        base_cone_limit_rad: cone_rad,
+        platform_cone_limit_rad: cone_rad,
+        base_neutral_axis: None,
+        platform_neutral_axis: None,
+    });
+    UpsSpec { legs, home: [0.0, 0.0, mm(LINUXCNC_HEXAPOD_HOME_Z_MM), 0.0, 0.0, 0.0], tool: None }
 }

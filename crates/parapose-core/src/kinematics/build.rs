@@ -4,14 +4,12 @@
 //! from singularities (serial, and a platform Jacobian condition number below
 //! [`SingularityTolerances::parallel_condition`]).
 
-use nalgebra::Vector3;
-
 use super::ik::solve_leg;
 use super::jacobian::{conditioning, jacobians, SingularityTolerances};
 use super::KinematicsError;
 use crate::model::{
-    check_finite, validate_leg, IkBranch, ModelError, ModelField, RobotModel, RobotSpec, JOINT_TOLERANCE_M,
-    LEG_COUNT,
+    check_finite, check_no_repeated_leg, validate_leg, IkBranch, ModelError, ModelField, RobotModel,
+    RobotSpec, LEG_COUNT,
 };
 use crate::pose::Pose;
 
@@ -60,15 +58,7 @@ impl RobotModel {
             }
             legs[index] = leg;
         }
-        for leg in 1..LEG_COUNT {
-            let same = |a: &Vector3<f64>, b: &Vector3<f64>| (a - b).amax() <= JOINT_TOLERANCE_M;
-            if let Some(other) = (0..leg).find(|&other| {
-                same(&legs[leg].base_joint_m, &legs[other].base_joint_m)
-                    && same(&legs[leg].platform_joint_m, &legs[other].platform_joint_m)
-            }) {
-                return Err(ModelError::DuplicateLeg { leg, other });
-            }
-        }
+        check_no_repeated_leg(&legs.map(|leg| (leg.base_joint_m, leg.platform_joint_m)))?;
         let model = Self::from_validated_legs(legs, home, spec.tool.map(Pose::from_array));
         model.check_home_conditioning()?;
         Ok(model)

@@ -183,7 +183,7 @@ pub(crate) fn forward_kinematics_verified(
 /// the bit, but on stack arrays without nalgebra's generic views (4–5× fewer instructions).
 /// The test `lu_solve_equals_nalgebra_bit_for_bit` checks it.
 #[inline]
-fn lu_solve(rows: &[[f64; LU_N]; LU_N], rhs: &Vector6<f64>) -> Option<Vector6<f64>> {
+pub(crate) fn lu_solve(rows: &[[f64; LU_N]; LU_N], rhs: &Vector6<f64>) -> Option<Vector6<f64>> {
     // m[row][column]; below the diagonal the multipliers of L (unit diagonal), above and on it U.
     let mut m = *rows;
     // One call per column with the column as a constant, so that every loop has constant bounds

@@ -160,7 +160,7 @@ pub fn jacobians(model: &RobotModel, pose: &Pose) -> Result<Jacobians, Kinematic
 
 /// Ratio of largest to smallest singular value of `matrix` with its rotation columns (3…5)
 /// multiplied by `rotation_scale`; infinite when the matrix is singular.
-fn scaled_condition(mut matrix: Matrix6<f64>, rotation_scale: f64) -> f64 {
+pub(crate) fn scaled_condition(mut matrix: Matrix6<f64>, rotation_scale: f64) -> f64 {
     for k in 3..6 {
         let mut column = matrix.column_mut(k);
         column *= rotation_scale;

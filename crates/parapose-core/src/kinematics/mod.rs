@@ -7,6 +7,7 @@ mod feasibility;
 mod fk;
 mod ik;
 mod jacobian;
+pub mod ups;
 
 pub use batch::{
     assess_batch, forward_kinematics_batch, inverse_kinematics_batch, FkBatchMode, FkBatchSample,
