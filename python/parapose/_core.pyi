@@ -19,6 +19,7 @@ __all__ = [
     "KinematicsError",
     "ModelError",
     "RobotModel",
+    "UpsModel",
     "__version__",
     "actuator_defaults",
     "check_motor",
@@ -117,15 +118,80 @@ class RobotModel:
     @property
     def platform_radius(self) -> float: ...
 
+@final
+class UpsModel:
+    """A validated, immutable 6-UPS (Stewart) robot (SI units); joint values are strut readings, m."""
+
+    def __new__(
+        cls,
+        base_joints: _F64,  # (6, 3) m
+        platform_joints: _F64,  # (6, 3) m
+        strut_offsets: _F64,  # (6,) m
+        strokes: _F64,  # (6, 2) m
+        base_cone_limits: _F64,  # (6,) rad
+        platform_cone_limits: _F64,  # (6,) rad
+        base_neutral_axes: _F64,  # (6, 3), a row of NaN = the strut direction at home
+        platform_neutral_axes: _F64,  # (6, 3), a row of NaN = the strut direction at home
+        home: _F64,  # (6,)
+        tool: _F64 | None = None,  # (6,)
+    ) -> UpsModel: ...
+    @staticmethod
+    def builtin_linuxcnc_hexapod() -> UpsModel: ...
+    # (joints (N, 6) m, base_cone (N, 6) rad, platform_cone (N, 6) rad, status (N, 6) UPS_LEG_STATUS_NAMES)
+    def ik(self, poses: _F64) -> tuple[_F64, _F64, _F64, NDArray[np.uint8]]: ...
+    def fk(
+        self,
+        joints: _F64,  # (N, 6) m
+        guess: _F64,  # (6,)
+        chained: bool = True,
+        max_iterations: int = 30,
+        tolerance_m: float = 1e-14,
+        verify_tolerance_m: float = 1e-11,
+    ) -> tuple[_F64, NDArray[np.uint32], NDArray[np.uint8]]: ...
+    def jacobians(self, pose: _F64) -> tuple[_F64, _F64]: ...  # (dq/dpose (6, 6), line (6, 6))
+    def assess(self, poses: _F64) -> tuple[_F64, _F64, _F64, NDArray[np.uint8], _F64, _F64]: ...
+    def singularity(self, pose: _F64, parallel_condition: float = 1e6) -> tuple[int, float]: ...
+    def check_trajectory(
+        self,
+        poses: _F64,
+        times: _F64 | None = None,
+        max_condition: float = ...,
+        max_joint_speed: float = ...,  # m/s
+    ) -> UpsTrajectoryCheck: ...
+    def platform_points(self, pose: _F64) -> _F64: ...
+    @property
+    def base_joints(self) -> _F64: ...
+    @property
+    def platform_joints(self) -> _F64: ...
+    @property
+    def base_neutral_axes(self) -> _F64: ...
+    @property
+    def platform_neutral_axes(self) -> _F64: ...
+    @property
+    def strut_offsets(self) -> _F64: ...
+    @property
+    def strokes(self) -> _F64: ...
+    @property
+    def base_cone_limits(self) -> _F64: ...
+    @property
+    def platform_cone_limits(self) -> _F64: ...
+    @property
+    def home(self) -> _F64: ...
+    @property
+    def tool(self) -> _F64 | None: ...
+    @property
+    def platform_radius(self) -> float: ...
+
 # --- kinematic status names (crates/parapose-py/src/names.rs): index = the code ik / fk /
 # singularity return; from the core enums LegStatus, FkStatus, SingularityKind.
 
-__all__ += ["FK_STATUS_NAMES", "LEG_STATUS_NAMES", "SINGULARITY_NAMES"]
+__all__ += ["FK_STATUS_NAMES", "LEG_STATUS_NAMES", "SINGULARITY_NAMES", "UPS_LEG_STATUS_NAMES"]
 
 _LegStatusName = Literal["ok", "outside_limits", "unreachable", "non_finite", "other_assembly"]
 _FkStatusName = Literal[
     "converged", "non_finite_input", "not_converged", "singular", "verification_failed", "stalled"
 ]
+_UpsLegStatusName = Literal["ok", "outside_stroke", "base_cone", "platform_cone", "non_finite"]
 _SingularityName = Literal["none", "serial", "parallel", "both"]
 _TrajectoryFailureReason = Literal[
     "non_finite",
@@ -141,6 +207,7 @@ _TrajectoryFailureReason = Literal[
 LEG_STATUS_NAMES: list[_LegStatusName]
 FK_STATUS_NAMES: list[_FkStatusName]
 SINGULARITY_NAMES: list[_SingularityName]
+UPS_LEG_STATUS_NAMES: list[_UpsLegStatusName]
 
 @type_check_only
 class TrajectoryCheck(TypedDict):
@@ -153,6 +220,30 @@ class TrajectoryCheck(TypedDict):
     worst_margin: tuple[float, int]  # (smallest leg margin (1) over the reachable samples, its sample)
     worst_condition: tuple[float, int]  # (largest platform-Jacobian condition number (1), its sample)
     max_joint_speed: tuple[float, int]  # (largest actuator speed rad/s, its sample); (0, 0) without times
+
+_UpsTrajectoryFailureReason = Literal[
+    "non_finite",
+    "outside_stroke",
+    "base_cone",
+    "platform_cone",
+    "ill_conditioned",
+    "joint_speed",
+    "time_not_increasing",
+]
+
+@type_check_only
+class UpsTrajectoryCheck(TypedDict):
+    """`UpsModel.check_trajectory`: the feasibility of a whole trajectory on a 6-UPS robot."""
+
+    # (sample 0-based, leg 0-based or None, reason, value, limit: joint m | cone rad | condition
+    # number | speed m/s | time s), None when every sample passes
+    first_failure: tuple[int, int | None, _UpsTrajectoryFailureReason, float, float] | None
+    failing_samples: int  # samples that fail any check
+    worst_stroke_margin: tuple[float, int]  # (smallest distance of a joint to a stroke end m, its sample)
+    worst_base_cone: tuple[float, int]  # (largest base joint cone angle rad, its sample)
+    worst_platform_cone: tuple[float, int]  # (largest platform joint cone angle rad, its sample)
+    worst_condition: tuple[float, int]  # (largest dq/dpose condition number (1), its sample)
+    max_joint_speed: tuple[float, int]  # (largest strut speed m/s, its sample); (0, 0) without times
 
 def thesis_trajectory_names() -> list[str]: ...
 def thesis_trajectory_duration(name: str) -> float: ...

@@ -20,6 +20,7 @@ mod runtime;
 mod sim;
 mod sim_config;
 mod trajectory;
+mod ups;
 
 use pyo3::prelude::*;
 
@@ -28,6 +29,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<robot::PyRobotModel>()?;
+    m.add_class::<ups::PyUpsModel>()?;
     m.add("ModelError", py.get_type::<errors::ModelError>())?;
     m.add("KinematicsError", py.get_type::<errors::KinematicsError>())?;
     m.add_function(wrap_pyfunction!(trajectory::thesis_trajectory, m)?)?;
