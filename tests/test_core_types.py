@@ -157,6 +157,7 @@ def test_the_stub_parses_into_typeddicts() -> None:
         ("LEG_STATUS_NAMES", "_LegStatusName"),
         ("FK_STATUS_NAMES", "_FkStatusName"),
         ("SINGULARITY_NAMES", "_SingularityName"),
+        ("UPS_LEG_STATUS_NAMES", "_UpsLegStatusName"),
         ("STATUS_NAMES", "_SimStatusName"),
         ("AXIS_NAMES", "_AxisName"),
         ("METRIC_NAMES", "_MetricName"),
@@ -219,6 +220,19 @@ def test_check_trajectory_is_a_trajectory_check(model: _core.RobotModel) -> None
     sample, leg, reason, value = failing["first_failure"]
     assert (sample, reason) == (0, "unreachable") and reason in _literal("_TrajectoryFailureReason")
     assert isinstance(leg, int) and math.isfinite(value)
+
+
+def test_ups_check_trajectory_is_a_ups_trajectory_check() -> None:
+    ups = _core.UpsModel.builtin_linuxcnc_hexapod()
+    poses = np.repeat(ups.home[None, :], 3, axis=0)
+    passing = ups.check_trajectory(poses, np.arange(3) * 1e-3)
+    _check_dict(passing, "UpsTrajectoryCheck")
+    assert passing["first_failure"] is None
+    failing = ups.check_trajectory(poses + _ONE_METRE_UP)
+    _check_dict(failing, "UpsTrajectoryCheck")
+    sample, leg, reason, value, limit = failing["first_failure"]
+    assert (sample, leg, reason) == (0, 0, "outside_stroke") and reason in _literal("_UpsTrajectoryFailureReason")
+    assert value > limit
 
 
 def test_constants_dicts_are_their_typeddicts() -> None:

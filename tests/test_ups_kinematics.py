@@ -145,7 +145,7 @@ def test_home_struts_are_linuxcncs(model: _core.UpsModel, reference: Reference) 
     joints, base_cone, platform_cone, status = model.ik(HOME[None, :])
     assert set(status[0]) == {0}
     np.testing.assert_allclose(joints[0], reference.lengths(HOME), rtol=0, atol=POSITION_TOLERANCE_M)
-    assert 755.5575 <= joints.min() * 1e3 and joints.max() * 1e3 < 755.5675
+    assert joints.min() * 1e3 >= 755.5575 and joints.max() * 1e3 < 755.5675
     assert abs(joints.mean() - 29.7466 * INCH_M) < 0.005e-3  # LinuxCNC's joint HOME, 4 decimals of an inch
     assert base_cone.max() < 1e-7 and platform_cone.max() < 1e-7
 
