@@ -53,6 +53,7 @@ def test_one_abi3_wheel_and_an_sdist_with_the_sources(dist: Path) -> None:
         "crates/parapose-py/src/lib.rs",
         "python/parapose/__init__.py",
         "python/parapose/robots/thesis.toml",
+        "python/parapose/robots/ups/linuxcnc-hexapod.toml",
         "python/parapose/scenarios/thesis-experiment.toml",
     ):
         assert needed in names, f"{needed} missing from {sdist.name}"

@@ -4,7 +4,8 @@ The public API, in SI units (m, rad, s):
 
 - :class:`Robot` — a validated robot (``Robot.preset("thesis")``, ``Robot.from_toml(path)``) with
   its kinematics: ``ik``, ``fk``, ``jacobian``, ``condition_number``, ``singularity``,
-  ``check_trajectory``, ``workspace``.
+  ``check_trajectory``, ``workspace``; :class:`StewartRobot` — the same for a 6-UPS Stewart
+  platform (``StewartRobot.preset("linuxcnc-hexapod")``), joint values strut readings in m.
 - :mod:`parapose.sim.trajectory` — trajectories: the thesis's, CSV files, jerk-limited moves.
 - :mod:`parapose.actuators` — the linear and nonlinear BLDC models behind the PD servo, and
   their responses.
@@ -42,6 +43,7 @@ if TYPE_CHECKING:
     from .robot.results import Assessment, FkResult, IkResult, SingularityReport
     from .robot.robot import Robot
     from .robot.robot_file import RobotSpec, preset_names
+    from .robot.stewart import StewartRobot
     from .robot.workspace import Workspace, WorkspaceSlice
     from .sim.controller_file import list_controllers
     from .sim.result import SimulationResult
@@ -75,6 +77,7 @@ _WHERE = {
     **dict.fromkeys(("TrajectoryFailure", "TrajectoryReport"), "robot.feasibility"),
     **dict.fromkeys(("Assessment", "FkResult", "IkResult", "SingularityReport"), "robot.results"),
     "Robot": "robot.robot",
+    "StewartRobot": "robot.stewart",
     "list_controllers": "sim.controller_file",
     **dict.fromkeys(("Scenario", "list_scenarios"), "sim.scenario"),
     "SimulationResult": "sim.result",
@@ -103,6 +106,7 @@ __all__ = [
     "SimulationResult",
     "SingularPoseError",
     "SingularityReport",
+    "StewartRobot",
     "Trajectory",
     "TrajectoryFailure",
     "TrajectoryReport",

@@ -19,26 +19,31 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Collection, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import tomli_w
 
 from ..errors import RobotConfigError
-from ..files.tables import (
-    Fail,
-    describe,
-    did_you_mean,
-    parse_toml,
-    read_number,
-    read_numbers,
-    read_text,
-    suggest_key,
-    unit_of_key,
+from ..files.tables import describe, did_you_mean, parse_toml, read_text
+from ..files.units import DEG, MM, ONE, stem
+from .file_schema import (
+    ROBOT_CODECS,
+    TOP_KEYS,
+    Codec,
+    LegKey,
+    Numbers,
+    Where,
+    file_refusal,
+    pose_table,
+    read_leg_values,
+    read_pose,
+    read_table,
+    reject_unknown,
+    require,
 )
-from ..files.units import DEG, MM, ONE, Unit, stem
 
 if TYPE_CHECKING:
     if sys.version_info >= (3, 11):
@@ -130,91 +135,6 @@ class RobotSpec:
     source: str
 
 
-# --- where a value sits in the file, for error messages ------------------------------------------
-
-
-@dataclass(frozen=True)
-class _Where:
-    """The position of a value in a robot file: its source, dotted path and (0-based) leg."""
-
-    source: str
-    path: str = ""
-    leg: int | None = None
-
-    def key(self, name: str) -> _Where:
-        """Return the position of key ``name`` inside this table."""
-        return _Where(self.source, f"{self.path}.{name}" if self.path else name, self.leg)
-
-    def leg_item(self, index: int) -> _Where:
-        """Return the position of the ``index``-th (0-based) table of this array (``legs``)."""
-        return _Where(self.source, f"{self.path}[{index}]", index)
-
-    def label(self) -> str:
-        """Return the path as shown in messages, with the 1-based leg number for people counting 1..6."""
-        text = self.path or "robot file"
-        return text if self.leg is None else f"{text} (leg {self.leg + 1})"
-
-    def error(self, code: str, problem: str, *, field: str | None = None) -> RobotConfigError:
-        """Build a :class:`RobotConfigError` about this position (or about ``field`` inside it)."""
-        return RobotConfigError(
-            f"{self.label()}: {problem}", field=field or self.path or None, source=self.source, code=code
-        )
-
-    def fail(self) -> Fail:
-        """:meth:`error` as ``fail(code, problem)``, for the number readers of :mod:`parapose.files`."""
-        return lambda code, problem: self.error(code, problem)
-
-
-# --- values: reading from the file (to SI) and writing back ---------------------------------------
-
-
-class _Codec(Protocol):
-    """How one key's value is checked and converted to SI, and written back to file units."""
-
-    def read(self, value: object, where: _Where) -> Any:
-        """Check ``value`` as found in the file and convert it to SI."""
-
-    def write(self, value: Any) -> Any:
-        """Convert an SI value back to the TOML value of the file."""
-
-
-@dataclass(frozen=True)
-class _Numbers:
-    """A number (``length=None``) or an array of ``length`` numbers in one unit."""
-
-    unit: Unit
-    length: int | None = None
-
-    def read(self, value: object, where: _Where) -> float | tuple[float, ...]:
-        """Check a finite number (or array of them) and convert it to SI."""
-        if self.length is None:
-            return read_number(value, self.unit, where.fail())
-        return read_numbers(value, self.length, self.unit, where.fail())
-
-    def write(self, value: float | tuple[float, ...]) -> float | list[float]:
-        """Convert an SI number (or tuple) back to file units."""
-        if isinstance(value, tuple):
-            return [self.unit.from_si(float(item)) for item in value]
-        return self.unit.from_si(float(value))
-
-
-@dataclass(frozen=True)
-class _Text:
-    """A string."""
-
-    def read(self, value: object, where: _Where) -> str:
-        """Check that ``value`` is a string."""
-        if not isinstance(value, str):
-            raise where.error(
-                "wrong_type", f'expected a string, got {describe(value)}; write it in quotes, e.g. "text"'
-            )
-        return value
-
-    def write(self, value: str) -> str:
-        """Return the string as it is."""
-        return value
-
-
 _BRANCHES = {"auto": 0, "plus": 1, "minus": -1}
 
 
@@ -222,7 +142,7 @@ _BRANCHES = {"auto": 0, "plus": 1, "minus": -1}
 class _Branch:
     """The IK branch: ``"auto"``, ``"plus"`` or ``"minus"`` in the file; ``0``, ``+1``, ``-1`` in SI."""
 
-    def read(self, value: object, where: _Where) -> int:
+    def read(self, value: object, where: Where) -> int:
         """Map the branch name to ``0``, ``+1`` or ``-1``."""
         choices = ", ".join(f'"{name}"' for name in _BRANCHES)
         if not isinstance(value, str):
@@ -244,99 +164,27 @@ class _Branch:
 # --- the schema ------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class _LegKey:
-    """A per-leg key: the :class:`LegSpec` attribute it fills, its codec and its built-in fallback."""
-
-    attr: str
-    codec: _Codec
-    fallback: Any = None
-    """SI value used when neither the leg nor ``[defaults]`` sets the key; ``None``: required."""
-
-
-_LEG_KEYS: dict[str, _LegKey] = {
-    "base_joint_mm": _LegKey("base_joint_m", _Numbers(MM, 3)),
-    "platform_joint_mm": _LegKey("platform_joint_m", _Numbers(MM, 3)),
-    "theta0_deg": _LegKey("theta0_rad", _Numbers(DEG)),
-    "crank_axis": _LegKey("crank_axis", _Numbers(ONE, 3), (0.0, 0.0, 1.0)),
-    "crank_reference": _LegKey("crank_reference", _Numbers(ONE, 3), (1.0, 0.0, 0.0)),
-    "l_z_mm": _LegKey("l_z_m", _Numbers(MM)),
-    "l_bt_mm": _LegKey("l_bt_m", _Numbers(MM)),
-    "l_at_mm": _LegKey("l_at_m", _Numbers(MM)),
-    "joint_limits_deg": _LegKey("joint_limits_rad", _Numbers(DEG, 2), (DEG.to_si(-90.0), DEG.to_si(90.0))),
-    "ik_branch": _LegKey("ik_branch", _Branch(), 0),
+_LEG_KEYS: dict[str, LegKey] = {
+    "base_joint_mm": LegKey("base_joint_m", Numbers(MM, 3)),
+    "platform_joint_mm": LegKey("platform_joint_m", Numbers(MM, 3)),
+    "theta0_deg": LegKey("theta0_rad", Numbers(DEG)),
+    "crank_axis": LegKey("crank_axis", Numbers(ONE, 3), (0.0, 0.0, 1.0)),
+    "crank_reference": LegKey("crank_reference", Numbers(ONE, 3), (1.0, 0.0, 0.0)),
+    "l_z_mm": LegKey("l_z_m", Numbers(MM)),
+    "l_bt_mm": LegKey("l_bt_m", Numbers(MM)),
+    "l_at_mm": LegKey("l_at_m", Numbers(MM)),
+    "joint_limits_deg": LegKey("joint_limits_rad", Numbers(DEG, 2), (DEG.to_si(-90.0), DEG.to_si(90.0))),
+    "ik_branch": LegKey("ik_branch", _Branch(), 0),
 }
-_LEG_CODECS: dict[str, _Codec] = {key: leg_key.codec for key, leg_key in _LEG_KEYS.items()}
-_POSE_CODECS: dict[str, _Codec] = {"position_mm": _Numbers(MM, 3), "orientation_deg": _Numbers(DEG, 3)}
-_ROBOT_CODECS: dict[str, _Codec] = {"name": _Text(), "description": _Text()}
-_TOP_KEYS = ("robot", "home", "tool", "defaults", "legs")
+_LEG_CODECS: dict[str, Codec] = {key: leg_key.codec for key, leg_key in _LEG_KEYS.items()}
 
 
-# --- tables ----------------------------------------------------------------------------------------
-
-
-def _expect_table(value: object, where: _Where) -> dict[str, Any]:
-    """Return ``value`` if it is a TOML table, else raise ``wrong_type``."""
-    if not isinstance(value, dict):
-        header = "[[legs]]" if where.leg is not None else f"[{where.path}]"
-        raise where.error(
-            "wrong_type", f"expected a table, got {describe(value)}; write it as a {header} table"
-        )
-    return value
-
-
-def _reject_unknown(table: Mapping[str, object], where: _Where, allowed: Collection[str]) -> None:
-    """Raise ``unknown_key`` for the first key of ``table`` that is not in ``allowed``."""
-    for key in table:
-        if key not in allowed:
-            hint = suggest_key(key, allowed) or f"; remove it, or use one of: {', '.join(allowed)}"
-            raise where.error("unknown_key", f"unknown key '{key}'{hint}", field=where.key(key).path)
-
-
-def _read_table(value: object, where: _Where, codecs: Mapping[str, _Codec]) -> dict[str, Any]:
-    """Check a table against ``codecs`` and return its keys' SI values (only the keys present)."""
-    table = _expect_table(value, where)
-    _reject_unknown(table, where, codecs)
-    return {key: codecs[key].read(item, where.key(key)) for key, item in table.items()}
-
-
-def _missing(where: _Where, key: str, fix: str) -> RobotConfigError:
-    """Build the ``missing_key`` error for ``key`` in the table at ``where``, saying how to ``fix`` it."""
-    return where.error("missing_key", f"missing key '{key}'; {fix}", field=where.key(key).path)
-
-
-def _require(table: Mapping[str, Any], where: _Where, key: str, fix: str) -> Any:
-    """Return ``table[key]``, or raise ``missing_key`` saying how to ``fix`` it."""
-    if key not in table:
-        raise _missing(where, key, fix)
-    return table[key]
-
-
-def _read_pose(value: object, where: _Where) -> tuple[float, ...]:
-    """Read a ``[home]`` or ``[tool]`` table as ``(x, y, z, alpha, beta, gamma)``, m and rad."""
-    pose = _read_table(value, where, _POSE_CODECS)
-    position = _require(pose, where, "position_mm", f"add position_mm = [x, y, z] to [{where.path}]")
-    orientation = _require(
-        pose, where, "orientation_deg", f"add orientation_deg = [alpha, beta, gamma] to [{where.path}]"
-    )
-    return (*position, *orientation)
-
-
-def _read_leg(value: object, where: _Where, defaults: Mapping[str, Any]) -> LegSpec:
+def _read_leg(value: object, where: Where, defaults: Mapping[str, Any]) -> LegSpec:
     """Read one ``[[legs]]`` table, filling unset keys from ``defaults`` and then built-in fallbacks."""
-    own = _read_table(value, where, _LEG_CODECS)
-    resolved = {}
-    for key, leg_key in _LEG_KEYS.items():
-        resolved[leg_key.attr] = own.get(key, defaults.get(key, leg_key.fallback))
-        if resolved[leg_key.attr] is None:
-            unit = unit_of_key(key).phrase
-            raise _missing(
-                where, key, f"set it in this [[legs]] table, or once for all legs in [defaults] ({unit})"
-            )
-    return LegSpec(**resolved)
+    return LegSpec(**read_leg_values(value, where, _LEG_KEYS, defaults, "ups"))
 
 
-def _read_legs(value: object, where: _Where, defaults: Mapping[str, Any]) -> tuple[LegSpec, ...]:
+def _read_legs(value: object, where: Where, defaults: Mapping[str, Any]) -> tuple[LegSpec, ...]:
     """Read the array of exactly :data:`LEG_COUNT` ``[[legs]]`` tables."""
     if not isinstance(value, list):
         raise where.error(
@@ -351,11 +199,6 @@ def _read_legs(value: object, where: _Where, defaults: Mapping[str, Any]) -> tup
             f"{'add' if len(value) < LEG_COUNT else 'remove'} {abs(LEG_COUNT - len(value))}",
         )
     return tuple(_read_leg(item, where.leg_item(index), defaults) for index, item in enumerate(value))
-
-
-def _refusal(source: str) -> Fail:
-    """The refusal of the whole robot file ``source`` (it cannot be read, its TOML does not parse)."""
-    return lambda code, message: RobotConfigError(message, source=source, code=code)
 
 
 # --- public API ------------------------------------------------------------------------------------
@@ -382,24 +225,31 @@ def parse_robot_toml(text: str, source: str = "<string>") -> RobotSpec:
         With ``code`` one of ``toml_syntax``, ``unknown_key``, ``missing_key``, ``wrong_type``,
         ``wrong_length``, ``non_finite``, ``leg_count``, ``bad_branch``.
     """
-    doc = parse_toml(text, _refusal(source))
-    root = _Where(source)
-    _reject_unknown(doc, root, _TOP_KEYS)
+    doc = parse_toml(text, file_refusal(source))
+    root = Where(source)
+    reject_unknown(doc, root, TOP_KEYS)
     robot_at = root.key("robot")
-    robot = _read_table(
-        _require(doc, root, "robot", 'add a [robot] table with name = "..."'), robot_at, _ROBOT_CODECS
+    robot = read_table(
+        require(doc, root, "robot", 'add a [robot] table with name = "..."'), robot_at, ROBOT_CODECS
     )
+    if robot.get("kind", "rss") != "rss":
+        raise robot_at.key("kind").error(
+            "wrong_kind",
+            f'this file describes a 6-UPS robot (kind = "{robot["kind"]}"); load it with '
+            "parapose.StewartRobot (parapose.robot.ups_file.load_ups_robot_file), or write "
+            'kind = "rss" and the crank keys of docs/robot-file.md',
+        )
     home_fix = "add a [home] table with position_mm = [x, y, z] and orientation_deg = [alpha, beta, gamma]"
     legs_fix = f"add {LEG_COUNT} [[legs]] tables, one per leg, in order 1..{LEG_COUNT}"
     return RobotSpec(
-        name=_require(robot, robot_at, "name", 'add name = "..." to [robot]'),
+        name=require(robot, robot_at, "name", 'add name = "..." to [robot]'),
         description=robot.get("description", ""),
-        home=_read_pose(_require(doc, root, "home", home_fix), root.key("home")),
-        tool=_read_pose(doc["tool"], root.key("tool")) if "tool" in doc else None,
+        home=read_pose(require(doc, root, "home", home_fix), root.key("home")),
+        tool=read_pose(doc["tool"], root.key("tool")) if "tool" in doc else None,
         legs=_read_legs(
-            _require(doc, root, "legs", legs_fix),
+            require(doc, root, "legs", legs_fix),
             root.key("legs"),
-            _read_table(doc.get("defaults", {}), root.key("defaults"), _LEG_CODECS),
+            read_table(doc.get("defaults", {}), root.key("defaults"), _LEG_CODECS, "ups"),
         ),
         source=source,
     )
@@ -426,7 +276,7 @@ def load_robot_file(path: str | os.PathLike[str]) -> RobotSpec:
     """
     source = str(path)
     hint = f", or use a built-in preset ({', '.join(preset_names())})"
-    text = read_text(path, "robot", _refusal(source), hint=hint)
+    text = read_text(path, "robot", file_refusal(source), hint=hint)
     return parse_robot_toml(text, source)
 
 
@@ -472,14 +322,6 @@ def load_preset(name: str) -> RobotSpec:
     return parse_robot_toml(presets[name].read_text(encoding="utf-8"), source=f"preset '{name}'")
 
 
-def _pose_table(pose: tuple[float, ...]) -> dict[str, Any]:
-    """Build a ``[home]``/``[tool]`` table in file units from an SI pose."""
-    return {
-        "position_mm": _POSE_CODECS["position_mm"].write(pose[:3]),
-        "orientation_deg": _POSE_CODECS["orientation_deg"].write(pose[3:]),
-    }
-
-
 def spec_to_toml(spec: RobotSpec) -> str:
     """Write a robot description as TOML, every per-leg value expanded (no ``[defaults]``).
 
@@ -497,10 +339,10 @@ def spec_to_toml(spec: RobotSpec) -> str:
     """
     doc: dict[str, Any] = {
         "robot": {"name": spec.name, "description": spec.description},
-        "home": _pose_table(spec.home),
+        "home": pose_table(spec.home),
     }
     if spec.tool is not None:
-        doc["tool"] = _pose_table(spec.tool)
+        doc["tool"] = pose_table(spec.tool)
     doc["legs"] = [
         {key: leg_key.codec.write(getattr(leg, leg_key.attr)) for key, leg_key in _LEG_KEYS.items()}
         for leg in spec.legs
