@@ -12,9 +12,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from parapose import Robot, preset_names, thesis_trajectory
+from parapose import Robot, StewartRobot, preset_names, thesis_trajectory
 from parapose.cli.main import main
 from parapose.files.posecsv import write_angle_csv, write_pose_csv
+from parapose.robot.ups_file import ups_preset_names
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 HOME_MM_DEG = ["0", "0", "118.5", "0", "0", "0"]
@@ -116,10 +117,22 @@ def test_usage_error_found_by_a_command_exits_2(capsys: pytest.CaptureFixture[st
 def test_robot_list(capsys: pytest.CaptureFixture[str]) -> None:
     code, doc, _ = run_json(capsys, "robot", "list")
     assert code == 0
-    assert [item["name"] for item in doc["presets"]] == preset_names()
+    assert [item["name"] for item in doc["presets"]] == preset_names() + ups_preset_names()
+    assert {item["kind"] for item in doc["presets"]} == {"rss", "ups"}
     assert doc["presets"][0]["description"] == Robot.preset(preset_names()[0]).description
     code, out, _ = run(capsys, "robot", "list")
     assert code == 0 and "thesis" in out and "6-RSS" in out
+
+
+def test_robot_show_of_a_stewart_platform(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    hexapod = StewartRobot.preset("linuxcnc-hexapod")
+    code, doc, err = run_json(capsys, "robot", "show", "linuxcnc-hexapod")
+    assert code == 0 and err == "" and doc["robot"]["kind"] == "ups"
+    np.testing.assert_allclose(doc["at_pose"]["joints_mm"], hexapod.ik(hexapod.home) * 1e3, rtol=1e-15)
+    path = tmp_path / "hexapod.toml"
+    path.write_text(hexapod.to_toml(), encoding="utf-8")
+    code, out, err = run(capsys, "robot", "show", str(path), "--pose", "0", "0", "508", "0", "0", "34.4")
+    assert code == 1 and "platform_cone" in out and "past its cone limit 30.000 deg" in err
 
 
 def test_robot_show_matches_the_api(capsys: pytest.CaptureFixture[str], thesis: Robot) -> None:

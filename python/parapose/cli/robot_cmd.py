@@ -1,4 +1,5 @@
-"""``parapose robot list`` and ``parapose robot show``: the robots and their geometry."""
+"""``parapose robot list`` and ``parapose robot show``: the robots and their geometry (a 6-UPS
+robot's in :mod:`.robot_ups_cmd`)."""
 
 from __future__ import annotations
 
@@ -9,10 +10,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parapose.errors import UnreachablePoseError
+from parapose.errors import RobotConfigError, UnreachablePoseError
 from parapose.robot.results import LEG_STATUS_NAMES
 from parapose.robot.robot import Robot
 from parapose.robot.robot_file import preset_names
+from parapose.robot.stewart import StewartRobot
+from parapose.robot.ups_file import ups_preset_names
 
 from .common import (
     POSE_HELP,
@@ -26,6 +29,7 @@ from .common import (
     pose_json,
     pose_text,
 )
+from .robot_ups_cmd import load_stewart_robot, show_stewart
 
 __all__ = ["register", "run_list", "run_show"]
 
@@ -59,7 +63,9 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         epilog=_SHOW_EXAMPLE,
     )
     show.add_argument(
-        "robot", metavar="ROBOT", help=f"preset name ({', '.join(preset_names())}) or .toml robot file"
+        "robot",
+        metavar="ROBOT",
+        help=f"preset name ({', '.join(preset_names() + ups_preset_names())}) or .toml robot file (any kind)",
     )
     add_pose_option(show, "--pose", f"{POSE_HELP}; default home")
     show.add_argument("--out", metavar="DIR", help="also write DIR/robot.png: the robot drawn at the pose")
@@ -74,9 +80,15 @@ def _first_sentence(text: str) -> str:
 
 def run_list(args: argparse.Namespace) -> Report:
     """The presets with their descriptions."""
-    presets = [{"name": name, "description": Robot.preset(name).description} for name in preset_names()]
-    rows = [(item["name"], _first_sentence(item["description"])) for item in presets]
-    return Report({"presets": presets}, format_table(("preset", "description"), rows))
+    presets = [
+        {"name": name, "kind": "rss", "description": Robot.preset(name).description}
+        for name in preset_names()
+    ] + [
+        {"name": name, "kind": "ups", "description": StewartRobot.preset(name).description}
+        for name in ups_preset_names()
+    ]
+    rows = [(item["name"], item["kind"], _first_sentence(item["description"])) for item in presets]
+    return Report({"presets": presets}, format_table(("preset", "kind", "description"), rows))
 
 
 def _geometry(robot: Robot) -> list[dict[str, Any]]:
@@ -189,8 +201,17 @@ def _show_text(robot: Robot, pose: NDArray[np.float64], data: dict[str, Any]) ->
 
 
 def run_show(args: argparse.Namespace) -> Report:
-    """Geometry and the state at ``--pose`` (default home); with ``--out`` the drawing."""
-    robot = load_robot(args.robot)
+    """Geometry and the state at ``--pose`` (default home); with ``--out`` the drawing (6-RSS)."""
+    try:
+        stewart = load_stewart_robot(args.robot)
+        robot = load_robot(args.robot) if stewart is None else None
+    except RobotConfigError as refusal:
+        stewart = load_stewart_robot(args.robot, refusal)
+        if stewart is None:
+            raise
+    if stewart is not None:
+        return show_stewart(stewart, None if args.pose is None else pose_from_cli(args.pose))
+    assert robot is not None
     pose = robot.home if args.pose is None else pose_from_cli(args.pose)
     state, failure = _state(robot, pose)
     files = []

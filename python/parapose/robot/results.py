@@ -14,6 +14,7 @@ __all__ = [
     "FK_STATUS_NAMES",
     "LEG_STATUS_NAMES",
     "SINGULARITY_NAMES",
+    "UPS_LEG_STATUS_NAMES",
     "Assessment",
     "FkResult",
     "IkResult",
@@ -26,6 +27,8 @@ LEG_STATUS_NAMES = tuple(_core.LEG_STATUS_NAMES)
 FK_STATUS_NAMES = tuple(_core.FK_STATUS_NAMES)
 #: Singularity kinds of the core (``SingularityKind``).
 SINGULARITY_NAMES = tuple(_core.SINGULARITY_NAMES)
+#: Per-strut IK status codes of the core's 6-UPS kinematics (``UpsLegStatus``).
+UPS_LEG_STATUS_NAMES = tuple(_core.UPS_LEG_STATUS_NAMES)
 
 
 @dataclass(frozen=True)

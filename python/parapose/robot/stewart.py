@@ -241,6 +241,14 @@ class StewartRobot:
         """Platform joints ``A_i = p + R a_i`` in the base frame at ``pose`` (6,), shape (6, 3), m."""
         return self._model.platform_points(as_vector(pose, 6, "pose"))
 
+    def ik_details(
+        self, poses: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.uint8]]:
+        """IK of poses (6,) or (N, 6) with every detail, always (N, 6): strut readings (m), base and
+        platform cone angles (rad), per-leg status (index into ``UPS_LEG_STATUS_NAMES``)."""
+        rows, _ = as_rows(poses, 6, "poses")
+        return self._model.ik(rows)
+
     def ik(self, poses: ArrayLike, strict: bool = True) -> Any:
         """Strut readings for platform poses.
 
@@ -267,7 +275,7 @@ class StewartRobot:
             With ``strict=True``: the first samples and legs, each with its value and limit.
         """
         rows, single = as_rows(poses, 6, "poses")
-        joints, _, _, status = self._model.ik(rows)
+        joints, _, _, status = self.ik_details(rows)
         ok = (status == 0).all(axis=1)
         if strict and not ok.all():
             bad = np.flatnonzero(~ok)
