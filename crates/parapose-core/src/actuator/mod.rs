@@ -47,6 +47,7 @@ mod servo;
 mod set;
 mod single;
 mod state;
+mod transmission;
 
 pub use error::{ActuatorError, ActuatorFault};
 pub use linear::LinearMotorParams;
@@ -59,3 +60,4 @@ pub use servo::{Servo, ServoParams, DEFAULT_DERIVATIVE_FILTER_TAU_S, DEFAULT_VOL
 pub use set::ActuatorSet;
 pub use single::Actuator;
 pub use state::MotorState;
+pub use transmission::{JointUnit, Transmission, TransmissionError};
