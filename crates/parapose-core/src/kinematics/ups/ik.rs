@@ -68,13 +68,7 @@ pub struct UpsIkSolution {
 impl Default for UpsIkSolution {
     /// The solution of a non-finite pose: NaN values, every leg `NonFinite`.
     fn default() -> Self {
-        let leg = UpsLegSolution {
-            joint_m: f64::NAN,
-            base_cone_cos: f64::NAN,
-            platform_cone_cos: f64::NAN,
-            status: UpsLegStatus::NonFinite,
-        };
-        Self { legs: [leg; LEG_COUNT] }
+        Self { legs: [NON_FINITE_LEG; LEG_COUNT] }
     }
 }
 
@@ -111,13 +105,13 @@ pub fn solve_ups_leg(
     let strut = platform_point_m - leg.base_joint_m;
     let length_m = strut.norm();
     if !(length_m.is_finite() && length_m > 0.0) {
-        return UpsIkSolution::default().legs[0];
+        return NON_FINITE_LEG;
     }
-    let direction = strut / length_m;
+    let inverse_length = 1.0 / length_m;
     let joint_m = length_m + leg.strut_offset_m;
-    let base_cone_cos = direction.dot(&leg.base_neutral_axis);
+    let base_cone_cos = strut.dot(&leg.base_neutral_axis) * inverse_length;
     // The platform joint's axis in the base frame: n · (R ν) = (Rᵀ n) · ν.
-    let platform_cone_cos = direction.dot(&(rotation * leg.platform_neutral_axis));
+    let platform_cone_cos = strut.dot(&(rotation * leg.platform_neutral_axis)) * inverse_length;
     let status = if !leg.within_stroke(joint_m) {
         UpsLegStatus::OutsideStroke
     } else if base_cone_cos < leg.cos_base_cone_limit {
@@ -129,6 +123,14 @@ pub fn solve_ups_leg(
     };
     UpsLegSolution { joint_m, base_cone_cos, platform_cone_cos, status }
 }
+
+/// The solution of a leg without a strut direction (a non-finite pose, `A_i` on `B_i`).
+const NON_FINITE_LEG: UpsLegSolution = UpsLegSolution {
+    joint_m: f64::NAN,
+    base_cone_cos: f64::NAN,
+    platform_cone_cos: f64::NAN,
+    status: UpsLegStatus::NonFinite,
+};
 
 /// Inverse kinematics of the robot at `pose`. Allocates nothing.
 pub fn inverse_kinematics(model: &UpsModel, pose: &Pose) -> UpsIkSolution {
