@@ -75,7 +75,8 @@ impl UpsModel {
             .map_err(|error| ModelError::SingularHome { reason: error.to_string() })?;
         let limit = SingularityTolerances::default().parallel_condition;
         let condition = conditioning(&provisional, &found).platform;
-        if !(condition < limit) {
+        // A NaN condition number is singular too.
+        if condition.is_nan() || condition >= limit {
             return Err(ModelError::SingularHome {
                 reason: format!("line Jacobian condition number {condition:.3e} >= {limit:e}"),
             });
