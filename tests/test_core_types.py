@@ -231,7 +231,8 @@ def test_ups_check_trajectory_is_a_ups_trajectory_check() -> None:
     failing = ups.check_trajectory(poses + _ONE_METRE_UP)
     _check_dict(failing, "UpsTrajectoryCheck")
     sample, leg, reason, value, limit = failing["first_failure"]
-    assert (sample, leg, reason) == (0, 0, "outside_stroke") and reason in _literal("_UpsTrajectoryFailureReason")
+    assert (sample, leg, reason) == (0, 0, "outside_stroke")
+    assert reason in _literal("_UpsTrajectoryFailureReason")
     assert value > limit
 
 
