@@ -136,7 +136,9 @@ fn print_statistics(model: &UpsModel) {
         100.0 * poses.len() as f64 / draws as f64,
         100.0 * converged as f64 / poses.len() as f64,
     );
-    for status in [FkStatus::NotConverged, FkStatus::Singular, FkStatus::VerificationFailed, FkStatus::Stalled] {
+    for status in
+        [FkStatus::NotConverged, FkStatus::Singular, FkStatus::VerificationFailed, FkStatus::Stalled]
+    {
         let count = failures[status as usize];
         if count > 0 {
             println!("    failed {}: {count}", status.name());
@@ -148,7 +150,8 @@ fn print_statistics(model: &UpsModel) {
 fn bench_ik(criterion: &mut Criterion, model: &UpsModel) {
     let mut group = criterion.benchmark_group("ups_ik");
     let pose = circle(1.0);
-    group.bench_function("single_pose", |b| b.iter(|| inverse_kinematics(black_box(model), black_box(&pose))));
+    group
+        .bench_function("single_pose", |b| b.iter(|| inverse_kinematics(black_box(model), black_box(&pose))));
     group.bench_function("joints_only", |b| b.iter(|| strut_joints_m(black_box(model), black_box(&pose))));
     group.finish();
 }
