@@ -4,7 +4,8 @@
 //! Units are SI throughout (m, rad, s). A pose is `(x, y, z, alpha, beta, gamma)` with
 //! `R = Rz(gamma) Ry(beta) Rx(alpha)`.
 //!
-//! - [`model`]: the validated robot description ([`RobotModel`] built from a [`RobotSpec`]).
+//! - [`model`]: the validated robot description ([`RobotModel`] built from a [`RobotSpec`]);
+//!   [`model_ups`]: the 6-UPS one; [`legs`]: either kind behind one enum ([`legs::ParallelRobot`]).
 //! - [`kinematics`]: IK, FK, Jacobians, singularities, feasibility, batch versions.
 //! - [`actuator`]: BLDC motor models (linear, nonlinear friction), PD servo, angle sensor, the six
 //!   actuators of the digital twin.
@@ -22,6 +23,7 @@ pub mod actuator;
 pub mod control;
 pub mod estimator;
 pub mod kinematics;
+pub mod legs;
 pub mod metrics;
 pub mod model;
 pub mod model_ups;

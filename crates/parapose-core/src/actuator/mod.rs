@@ -60,4 +60,4 @@ pub use servo::{Servo, ServoParams, DEFAULT_DERIVATIVE_FILTER_TAU_S, DEFAULT_VOL
 pub use set::ActuatorSet;
 pub use single::Actuator;
 pub use state::MotorState;
-pub use transmission::{JointUnit, Transmission, TransmissionError};
+pub use transmission::{Transmission, TransmissionError};

@@ -13,23 +13,7 @@
 //! Rates map with the same gain; no allocation, no panic (the constructors refuse what would divide
 //! by zero or overflow).
 
-/// What a joint coordinate is, and so its unit.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr, strum::VariantArray)]
-#[strum(serialize_all = "snake_case")]
-#[repr(u8)]
-pub enum JointUnit {
-    /// An angle, rad (a 6-RSS crank).
-    Rad = 0,
-    /// A length, m (a 6-UPS strut reading).
-    M = 1,
-}
-
-impl JointUnit {
-    /// Stable name (`"rad"`, `"m"`), the unit suffix of the joint columns of logs and reports.
-    pub fn name(self) -> &'static str {
-        self.into()
-    }
-}
+use crate::legs::JointUnit;
 
 /// Why a transmission was refused; names the robot- or actuator-file key to change.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
