@@ -7,6 +7,10 @@
 //! are, sample for sample). [`error_norms`] gives each candidate's `‖θ_sim − θ_measured‖₂` (rad)
 //! without storing its response; [`responses`] stores the responses.
 //!
+//! The valid nonlinear candidates run [`LANES`] at a time in lock-step, SIMD across candidates
+//! ([`super::lockstep`]); their responses and norms agree with the single response to 1e-12
+//! relative (the vectorised `exp`), every other candidate takes the single path.
+//!
 //! A candidate the model refuses (a parameter out of range) or whose simulation diverges gets
 //! `penalty` (a large finite number) as its norm, never NaN or infinity; so does a norm that
 //! overflows or exceeds `penalty`. Each row depends only on its own candidate: the result of a row
@@ -16,6 +20,8 @@
 use rayon::prelude::*;
 
 use super::error::ActuatorError;
+use super::lane_exp::LANES;
+use super::lockstep::LaneSet;
 use super::motor::MotorModel;
 use super::response::{servo_response, voltage_response, ResponseTiming};
 use super::servo::ServoParams;
@@ -24,6 +30,11 @@ use super::state::MotorState;
 /// Below this many candidates the batch runs on the calling thread (rayon's overhead would
 /// dominate a few short responses).
 const PARALLEL_MIN_CANDIDATES: usize = 4;
+
+/// Which positions of a chunk ran in lock-step.
+fn in_lanes(lanes: Option<&LaneSet>, position: usize) -> bool {
+    lanes.is_some_and(|lanes| lanes.members().contains(&position))
+}
 
 /// What an experiment's input signal is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -105,8 +116,12 @@ fn respond(
 
 /// `‖simulated − measured‖₂`, or `penalty` when it is not finite or larger.
 fn error_norm(simulated: &[f64], measured: &[f64], penalty: f64) -> f64 {
-    let sum: f64 = simulated.iter().zip(measured).map(|(s, m)| (s - m) * (s - m)).sum();
-    let norm = sum.sqrt();
+    checked_norm(simulated.iter().zip(measured).map(|(s, m)| (s - m) * (s - m)).sum(), penalty)
+}
+
+/// `√sum_sq`, or `penalty` when it is not finite or larger.
+fn checked_norm(sum_sq: f64, penalty: f64) -> f64 {
+    let norm = sum_sq.sqrt();
     if norm.is_finite() && norm <= penalty {
         norm
     } else {
@@ -164,21 +179,43 @@ pub fn error_norms(
         });
     }
     let samples = experiment.input.len();
-    let one = |buffer: &mut Vec<f64>, candidate: &Candidate| match respond(candidate, experiment, buffer) {
-        Ok(()) => error_norm(buffer, measured_rad, penalty),
-        Err(_) => penalty,
+    let chunk_norms = |buffer: &mut Vec<f64>, norms: &mut [f64], chunk: &[Candidate]| {
+        let lanes = LaneSet::gather(chunk, experiment);
+        if let Some(lanes) = &lanes {
+            let mut sum_sq = [0.0; LANES];
+            let outcomes = lanes.run(experiment, |index, angles_rad| {
+                let measured = measured_rad[index];
+                for (sum, angle) in sum_sq.iter_mut().zip(angles_rad) {
+                    *sum += (angle - measured) * (angle - measured);
+                }
+            });
+            for (lane, &position) in lanes.members().iter().enumerate() {
+                norms[position] = match outcomes[lane] {
+                    None => checked_norm(sum_sq[lane], penalty),
+                    Some(_) => penalty,
+                };
+            }
+        }
+        for (position, (norm, candidate)) in norms.iter_mut().zip(chunk).enumerate() {
+            if !in_lanes(lanes.as_ref(), position) {
+                *norm = match respond(candidate, experiment, buffer) {
+                    Ok(()) => error_norm(buffer, measured_rad, penalty),
+                    Err(_) => penalty,
+                };
+            }
+        }
     };
     if candidates.len() < PARALLEL_MIN_CANDIDATES {
         let mut buffer = vec![0.0; samples];
-        for (norm, candidate) in norms.iter_mut().zip(candidates) {
-            *norm = one(&mut buffer, candidate);
+        for (norms, chunk) in norms.chunks_mut(LANES).zip(candidates.chunks(LANES)) {
+            chunk_norms(&mut buffer, norms, chunk);
         }
     } else {
         norms
-            .par_iter_mut()
-            .zip(candidates.par_iter())
+            .par_chunks_mut(LANES)
+            .zip(candidates.par_chunks(LANES))
             .with_max_len(1)
-            .for_each_init(|| vec![0.0; samples], |buffer, (norm, candidate)| *norm = one(buffer, candidate));
+            .for_each_init(|| vec![0.0; samples], |buffer, (norms, chunk)| chunk_norms(buffer, norms, chunk));
     }
     Ok(())
 }
@@ -204,17 +241,34 @@ pub fn responses(
     if samples == 0 {
         return Ok(vec![None; candidates.len()]);
     }
-    let outcomes = angles_rad
-        .par_chunks_mut(samples)
-        .zip(candidates.par_iter())
-        .with_max_len(1)
-        .map(|(row, candidate)| match respond(candidate, experiment, row) {
-            Ok(()) => None,
-            Err(error) => {
-                row.fill(f64::NAN);
-                Some(error)
+    let chunk_rows = |rows: &mut [f64], chunk: &[Candidate]| -> Vec<Option<ActuatorError>> {
+        let mut outcomes = vec![None; chunk.len()];
+        let lanes = LaneSet::gather(chunk, experiment);
+        if let Some(lanes) = &lanes {
+            let lane_outcomes = lanes.run(experiment, |index, angles_rad| {
+                for (&position, angle) in lanes.members().iter().zip(angles_rad) {
+                    rows[position * samples + index] = *angle;
+                }
+            });
+            for (&position, outcome) in lanes.members().iter().zip(lane_outcomes) {
+                outcomes[position] = outcome;
             }
-        })
+        }
+        for (position, (row, candidate)) in rows.chunks_mut(samples).zip(chunk).enumerate() {
+            if !in_lanes(lanes.as_ref(), position) {
+                outcomes[position] = respond(candidate, experiment, row).err();
+            }
+            if outcomes[position].is_some() {
+                row.fill(f64::NAN);
+            }
+        }
+        outcomes
+    };
+    let outcomes = angles_rad
+        .par_chunks_mut(LANES * samples)
+        .zip(candidates.par_chunks(LANES))
+        .with_max_len(1)
+        .flat_map_iter(|(rows, chunk)| chunk_rows(rows, chunk))
         .collect();
     Ok(outcomes)
 }
@@ -279,17 +333,28 @@ mod tests {
                 let mut single = vec![0.0; input.len()];
                 respond(candidate, &exp, &mut single).unwrap();
                 let row = &angles[index * input.len()..(index + 1) * input.len()];
-                assert_eq!(row, &single[..], "row {index}");
                 let expected: f64 =
                     single.iter().zip(&measured).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-                assert_eq!(norms[index], expected, "row {index}");
+                if matches!(candidate.model, MotorModel::Linear(_)) {
+                    // The single path itself.
+                    assert_eq!(row, &single[..], "row {index}");
+                    assert_eq!(norms[index], expected, "row {index}");
+                } else {
+                    // Lock-step: the same operations but a vectorised exp, within 1e-12 relative.
+                    let scale = single.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+                    for (k, (a, b)) in row.iter().zip(&single).enumerate() {
+                        assert!((a - b).abs() <= 1e-12 * scale, "row {index} sample {k}: {a} vs {b}");
+                    }
+                    assert!((norms[index] - expected).abs() <= 1e-12 * expected, "row {index}");
+                }
             }
         }
-        // The true model reproduces its own response exactly.
+        // The true model reproduces its own response (to the vectorised exp's round-off).
         let exact = [Candidate { model: truth, servo: Some(ServoParams::NOMINAL) }];
         let mut norm = [1.0];
         error_norms(&exact, &experiment(&input, InputKind::Setpoint), &measured, 1e6, &mut norm).unwrap();
-        assert_eq!(norm[0], 0.0);
+        let scale = measured.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+        assert!(norm[0] <= 1e-12 * scale, "{:e}", norm[0]);
     }
 
     #[test]

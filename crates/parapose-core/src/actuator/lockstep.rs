@@ -1,0 +1,508 @@
+//! Up to [`LANES`] nonlinear candidate motors of one identification integrated in lock-step: one
+//! RK4 step of eq. 3.21–3.22 for all of them per instruction stream, the Stribeck `exp(−K4 |ω|)`
+//! vectorised ([`exp_lanes`]), the PD servo of each candidate updated beside it. The batch
+//! ([`super::batch_response`]) runs a population as chunks of [`LANES`] consecutive candidates; the
+//! valid nonlinear ones of a chunk become a [`LaneSet`], every other candidate (linear, refused) takes
+//! the single-candidate path.
+//!
+//! **Agreement with the single response** ([`super::response`]): every operation is the single
+//! path's, in its order, lane by lane, except `exp`, which is within [`super::lane_exp::EXP_MAX_ULP`]
+//! ulp of libm's; the tests hold responses and error norms to 1e-12 relative of the single path's.
+//! `sgn(ω) ≈ tanh(ω/ε)` is `±1` in every lane almost always (`|ω| ≥ 22 ε`, see [`smooth_sign`]), a
+//! vector `copysign`; when some lane is in the smoothing band those lanes call [`smooth_sign`]
+//! itself (the same bits). A lane depends only on its own candidate: the result of a candidate is the
+//! same bits whichever other candidates share its chunk.
+//!
+//! **Dispatch**: the kernel is compiled for AVX-512F, for AVX2 + FMA and for the baseline, and the
+//! widest the CPU has is chosen at run time (`is_x86_feature_detected!`); all give the same bits
+//! (no contraction into fused multiply-adds).
+//!
+//! A lane whose state stops being finite at the start of a sample, or whose servo overflows, is
+//! stopped there with the single path's error (`Diverged { index }`, `NonFiniteInput` of the
+//! setpoint) and parked at rest so that it does not slow its neighbours.
+
+use super::batch_response::{Candidate, Experiment, InputKind};
+use super::error::ActuatorError;
+use super::lane_exp::{exp_lanes, Lanes, LANES};
+use super::motor::MotorModel;
+use super::nonlinear::{smooth_sign, TANH_SATURATION};
+use super::servo::Servo;
+
+/// The valid nonlinear candidates of one chunk, parameter by parameter across the lanes.
+#[derive(Clone, Debug)]
+pub(crate) struct LaneSet {
+    /// `K1 … K8` (units of [`super::NonlinearMotorParams::k`]), one array per parameter.
+    k: [Lanes; 8],
+    /// The smoothing ε of `sgn`, rad/s.
+    epsilon_rad_s: Lanes,
+    /// Servo `Kp` V/rad, `Kd` V·s/rad, `V_max` V and the filter factor `a = exp(−dt/τ)`
+    /// (setpoint experiments; unused for voltage ones).
+    kp: Lanes,
+    kd: Lanes,
+    limit_v: Lanes,
+    filter_a: Lanes,
+    /// Which candidate of the chunk each used lane is (`members[..count]`).
+    members: [usize; LANES],
+    count: usize,
+}
+
+/// One lane's state `(θ rad, ω rad/s, i A)` across the lanes.
+#[derive(Clone, Copy)]
+struct LaneState {
+    angle_rad: Lanes,
+    velocity_rad_s: Lanes,
+    current_a: Lanes,
+}
+
+impl LaneSet {
+    /// The candidates of `chunk` (at most [`LANES`]) that can run in lock-step over `experiment`:
+    /// valid nonlinear models (and valid servos for a setpoint input). `None` when there is none.
+    /// Unused lanes repeat the first member (their results are never read).
+    pub(crate) fn gather(chunk: &[Candidate], experiment: &Experiment<'_>) -> Option<Self> {
+        let mut set = LaneSet {
+            k: [[0.0; LANES]; 8],
+            epsilon_rad_s: [0.0; LANES],
+            kp: [0.0; LANES],
+            kd: [0.0; LANES],
+            limit_v: [0.0; LANES],
+            filter_a: [0.0; LANES],
+            members: [0; LANES],
+            count: 0,
+        };
+        for (index, candidate) in chunk.iter().enumerate().take(LANES) {
+            let Ok(MotorModel::Nonlinear(params)) = candidate.model.validate() else { continue };
+            let lane = set.count;
+            if experiment.kind == InputKind::Setpoint {
+                let Some(Ok(servo)) = candidate.servo.map(Servo::new) else { continue };
+                let servo = servo.params();
+                set.kp[lane] = servo.kp_v_per_rad;
+                set.kd[lane] = servo.kd_v_s_per_rad;
+                set.limit_v[lane] = servo.voltage_limit_v;
+                // As `Servo::update` computes it on its first update.
+                set.filter_a[lane] = (-experiment.timing.dt_s / servo.derivative_filter_tau_s).exp();
+            }
+            for (column, &value) in set.k.iter_mut().zip(&params.k) {
+                column[lane] = value;
+            }
+            set.epsilon_rad_s[lane] = params.sign_epsilon_rad_s;
+            set.members[lane] = index;
+            set.count += 1;
+        }
+        if set.count == 0 {
+            return None;
+        }
+        for lane in set.count..LANES {
+            for column in set.k.iter_mut() {
+                column[lane] = column[0];
+            }
+            for column in
+                [&mut set.epsilon_rad_s, &mut set.kp, &mut set.kd, &mut set.limit_v, &mut set.filter_a]
+            {
+                column[lane] = column[0];
+            }
+        }
+        Some(set)
+    }
+
+    /// The chunk positions of the candidates in the lanes, lane order.
+    pub(crate) fn members(&self) -> &[usize] {
+        &self.members[..self.count]
+    }
+
+    /// Runs `experiment` (validated) for every lane: `observe(k, θ)` receives the angles `θ(t_k)`
+    /// (rad) of sample `k` of all lanes (those of a stopped lane are then meaningless); returns per
+    /// lane (as [`LaneSet::members`]) `None` or the error of the single path.
+    pub(crate) fn run(
+        &self,
+        experiment: &Experiment<'_>,
+        observe: impl FnMut(usize, &Lanes),
+    ) -> [Option<ActuatorError>; LANES] {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F (checked just above).
+                return unsafe { self.run_avx512(experiment, observe) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU has AVX2 and FMA (checked just above).
+                return unsafe { self.run_avx2(experiment, observe) };
+            }
+        }
+        self.run_lanes(experiment, observe)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn run_avx512(
+        &self,
+        experiment: &Experiment<'_>,
+        observe: impl FnMut(usize, &Lanes),
+    ) -> [Option<ActuatorError>; LANES] {
+        self.run_lanes(experiment, observe)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn run_avx2(
+        &self,
+        experiment: &Experiment<'_>,
+        observe: impl FnMut(usize, &Lanes),
+    ) -> [Option<ActuatorError>; LANES] {
+        self.run_lanes(experiment, observe)
+    }
+
+    /// The kernel: `servo_response` / `voltage_response` lane by lane.
+    #[inline(always)]
+    pub(crate) fn run_lanes(
+        &self,
+        experiment: &Experiment<'_>,
+        mut observe: impl FnMut(usize, &Lanes),
+    ) -> [Option<ActuatorError>; LANES] {
+        let mut outcome: [Option<ActuatorError>; LANES] = [None; LANES];
+        let initial = experiment.initial_angle_rad;
+        let mut state =
+            LaneState { angle_rad: [initial; LANES], velocity_rad_s: [0.0; LANES], current_a: [0.0; LANES] };
+        let dt_s = experiment.timing.dt_s;
+        let h = dt_s / experiment.timing.substeps as f64;
+        let mut previous_error_rad = [0.0; LANES];
+        let mut error_rate_rad_s = [0.0; LANES];
+        let mut voltage_v = [0.0; LANES];
+        for (index, &input) in experiment.input.iter().enumerate() {
+            for lane in 0..self.count {
+                let finite = state.angle_rad[lane].is_finite()
+                    && state.velocity_rad_s[lane].is_finite()
+                    && state.current_a[lane].is_finite();
+                if !finite && outcome[lane].is_none() {
+                    outcome[lane] = Some(ActuatorError::Diverged { index });
+                }
+            }
+            self.park_stopped(
+                &outcome,
+                &mut state,
+                &mut previous_error_rad,
+                &mut error_rate_rad_s,
+                &mut voltage_v,
+            );
+            observe(index, &state.angle_rad);
+            match experiment.kind {
+                InputKind::Voltage => voltage_v = [input; LANES],
+                InputKind::Setpoint => {
+                    for lane in 0..LANES {
+                        let error = input - state.angle_rad[lane];
+                        let a = self.filter_a[lane];
+                        let rate = if index > 0 {
+                            a * error_rate_rad_s[lane] + (1.0 - a) * (error - previous_error_rad[lane]) / dt_s
+                        } else {
+                            0.0
+                        };
+                        if !(error.is_finite() && rate.is_finite())
+                            && lane < self.count
+                            && outcome[lane].is_none()
+                        {
+                            outcome[lane] = Some(ActuatorError::NonFiniteInput {
+                                buffer: "setpoints_rad",
+                                index,
+                                value: input,
+                            });
+                        }
+                        let raw = self.kp[lane] * error + self.kd[lane] * rate;
+                        let limit = self.limit_v[lane];
+                        voltage_v[lane] = raw.clamp(-limit, limit);
+                        previous_error_rad[lane] = error;
+                        error_rate_rad_s[lane] = rate;
+                    }
+                    self.park_stopped(
+                        &outcome,
+                        &mut state,
+                        &mut previous_error_rad,
+                        &mut error_rate_rad_s,
+                        &mut voltage_v,
+                    );
+                }
+            }
+            for _ in 0..experiment.timing.substeps {
+                state = self.rk4_step(&state, &voltage_v, h);
+            }
+        }
+        outcome
+    }
+
+    /// A stopped lane restarts from rest at 0 V each sample: finite, and out of the smoothing band
+    /// of `sgn` only as often as a motor at rest is (its numbers are never read again).
+    #[inline(always)]
+    fn park_stopped(
+        &self,
+        outcome: &[Option<ActuatorError>; LANES],
+        state: &mut LaneState,
+        previous_error_rad: &mut Lanes,
+        error_rate_rad_s: &mut Lanes,
+        voltage_v: &mut Lanes,
+    ) {
+        for (lane, outcome) in outcome.iter().enumerate().take(self.count) {
+            if outcome.is_some() {
+                voltage_v[lane] = 0.0;
+                state.angle_rad[lane] = 0.0;
+                state.velocity_rad_s[lane] = 0.0;
+                state.current_a[lane] = 0.0;
+                previous_error_rad[lane] = 0.0;
+                error_rate_rad_s[lane] = 0.0;
+            }
+        }
+    }
+
+    /// `MotorModel::rk4_step` of every lane: the same stages, in the same order.
+    #[inline(always)]
+    fn rk4_step(&self, state: &LaneState, voltage_v: &Lanes, h: f64) -> LaneState {
+        let k1 = self.derivative(state, voltage_v);
+        let k2 = self.derivative(&add_scaled(state, 0.5 * h, &k1), voltage_v);
+        let k3 = self.derivative(&add_scaled(state, 0.5 * h, &k2), voltage_v);
+        let k4 = self.derivative(&add_scaled(state, h, &k3), voltage_v);
+        let h6 = h / 6.0;
+        let combine = |x: &Lanes, a: &Lanes, b: &Lanes, c: &Lanes, d: &Lanes| {
+            let mut out = [0.0; LANES];
+            for lane in 0..LANES {
+                out[lane] = x[lane] + h6 * (a[lane] + 2.0 * b[lane] + 2.0 * c[lane] + d[lane]);
+            }
+            out
+        };
+        LaneState {
+            angle_rad: combine(&state.angle_rad, &k1.angle_rad, &k2.angle_rad, &k3.angle_rad, &k4.angle_rad),
+            velocity_rad_s: combine(
+                &state.velocity_rad_s,
+                &k1.velocity_rad_s,
+                &k2.velocity_rad_s,
+                &k3.velocity_rad_s,
+                &k4.velocity_rad_s,
+            ),
+            current_a: combine(&state.current_a, &k1.current_a, &k2.current_a, &k3.current_a, &k4.current_a),
+        }
+    }
+
+    /// `NonlinearMotorParams::derivative` of every lane: `(ω, ω', i')`.
+    #[inline(always)]
+    fn derivative(&self, state: &LaneState, voltage_v: &Lanes) -> LaneState {
+        let [k1, k2, k3, k4, k5, k6, k7, k8] = &self.k;
+        let omega = &state.velocity_rad_s;
+        let current = &state.current_a;
+        let mut argument = [0.0; LANES];
+        for lane in 0..LANES {
+            argument[lane] = -k4[lane] * omega[lane].abs();
+        }
+        let stribeck = exp_lanes(&argument);
+        let sign = self.sign(omega);
+        let mut rate = LaneState { angle_rad: *omega, velocity_rad_s: [0.0; LANES], current_a: [0.0; LANES] };
+        for lane in 0..LANES {
+            rate.velocity_rad_s[lane] = -k1[lane] * omega[lane]
+                - (k2[lane] + k3[lane] * stribeck[lane]) * sign[lane]
+                + k5[lane] * current[lane];
+            rate.current_a[lane] =
+                k6[lane] * voltage_v[lane] - k7[lane] * omega[lane] - k8[lane] * current[lane];
+        }
+        rate
+    }
+
+    /// [`smooth_sign`] of every lane: a vector `copysign` when every lane is saturated.
+    #[inline(always)]
+    fn sign(&self, omega: &Lanes) -> Lanes {
+        let mut u = [0.0; LANES];
+        let mut saturated = true;
+        for lane in 0..LANES {
+            u[lane] = omega[lane] / self.epsilon_rad_s[lane];
+            saturated &= u[lane].abs() >= TANH_SATURATION;
+        }
+        let mut sign = [0.0; LANES];
+        if saturated {
+            for lane in 0..LANES {
+                sign[lane] = 1.0_f64.copysign(u[lane]);
+            }
+        } else {
+            for lane in 0..LANES {
+                sign[lane] = smooth_sign(omega[lane], self.epsilon_rad_s[lane]);
+            }
+        }
+        sign
+    }
+}
+
+/// `state + h · rate`, lane by lane (`MotorState::add_scaled`).
+#[inline(always)]
+fn add_scaled(state: &LaneState, h: f64, rate: &LaneState) -> LaneState {
+    let mut out = *state;
+    for lane in 0..LANES {
+        out.angle_rad[lane] = state.angle_rad[lane] + h * rate.angle_rad[lane];
+        out.velocity_rad_s[lane] = state.velocity_rad_s[lane] + h * rate.velocity_rad_s[lane];
+        out.current_a[lane] = state.current_a[lane] + h * rate.current_a[lane];
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::nonlinear::NonlinearMotorParams;
+    use super::super::response::{servo_response, voltage_response, ResponseTiming};
+    use super::super::rng::stream_rng;
+    use super::super::servo::ServoParams;
+    use super::super::state::MotorState;
+    use super::*;
+    use rand::RngExt;
+
+    /// A pulse then a sine (rad or V), 1 kHz: rest, breakaway, reversals, settling in stiction.
+    fn input(samples: usize) -> Vec<f64> {
+        (0..samples)
+            .map(|k| match k {
+                0..100 => 0.0,
+                100..1200 => 0.5,
+                1200..1600 => 0.0,
+                _ => 0.3 * (k as f64 * 2e-3 * std::f64::consts::TAU).sin(),
+            })
+            .collect()
+    }
+
+    /// `count` candidates log-uniform within a factor 3 of table 3.3 point B (servos within a factor 2
+    /// of table 3.1), seeded.
+    fn population(count: usize, seed: u64) -> Vec<Candidate> {
+        let mut rng = stream_rng(seed, 0);
+        (0..count)
+            .map(|_| {
+                let mut params = NonlinearMotorParams::NOMINAL;
+                params.k.iter_mut().for_each(|k| *k *= 3.0_f64.powf(rng.random_range(-1.0..1.0)));
+                let servo = ServoParams {
+                    kp_v_per_rad: 8.46 * 2.0_f64.powf(rng.random_range(-1.0..1.0)),
+                    kd_v_s_per_rad: 0.86 * 2.0_f64.powf(rng.random_range(-1.0..1.0)),
+                    ..ServoParams::NOMINAL
+                };
+                Candidate { model: MotorModel::Nonlinear(params), servo: Some(servo) }
+            })
+            .collect()
+    }
+
+    fn single(candidate: &Candidate, experiment: &Experiment<'_>) -> Result<Vec<f64>, ActuatorError> {
+        let mut angles = vec![0.0; experiment.input.len()];
+        match experiment.kind {
+            InputKind::Voltage => voltage_response(
+                &candidate.model,
+                &MotorState::at_rest(experiment.initial_angle_rad),
+                experiment.timing,
+                experiment.input,
+                &mut angles,
+            ),
+            InputKind::Setpoint => servo_response(
+                &candidate.model,
+                &candidate.servo.unwrap(),
+                experiment.initial_angle_rad,
+                experiment.timing,
+                experiment.input,
+                &mut angles,
+                None,
+            ),
+        }
+        .map(|()| angles)
+    }
+
+    /// The lanes' responses `(members, samples)` and outcomes, through the dispatched kernel.
+    fn lock_step(
+        chunk: &[Candidate],
+        experiment: &Experiment<'_>,
+    ) -> (Vec<Vec<f64>>, Vec<Option<ActuatorError>>) {
+        let lanes = LaneSet::gather(chunk, experiment).unwrap();
+        let mut rows = vec![vec![0.0; experiment.input.len()]; lanes.members().len()];
+        let outcomes = lanes.run(experiment, |index, angles| {
+            for (row, angle) in rows.iter_mut().zip(angles) {
+                row[index] = *angle;
+            }
+        });
+        (rows, outcomes[..lanes.members().len()].to_vec())
+    }
+
+    #[test]
+    fn lanes_agree_with_the_single_response_to_1e_12_relative() {
+        let signal = input(4000);
+        let candidates = population(64, 7);
+        let mut worst = 0.0_f64;
+        for (kind, substeps) in [(InputKind::Setpoint, 1), (InputKind::Setpoint, 3), (InputKind::Voltage, 1)]
+        {
+            let experiment = Experiment {
+                input: &signal,
+                kind,
+                initial_angle_rad: 0.05,
+                timing: ResponseTiming { dt_s: 1e-3, substeps },
+            };
+            for chunk in candidates.chunks(LANES) {
+                let (rows, outcomes) = lock_step(chunk, &experiment);
+                for ((candidate, row), outcome) in chunk.iter().zip(&rows).zip(&outcomes) {
+                    let expected = single(candidate, &experiment).unwrap();
+                    assert_eq!(*outcome, None);
+                    let scale = expected.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+                    let difference =
+                        row.iter().zip(&expected).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+                    worst = worst.max(difference / scale);
+                }
+            }
+        }
+        eprintln!("lock-step vs single response: worst max|Δθ| / max|θ| = {worst:e}");
+        assert!(worst <= 1e-12, "{worst:e}");
+    }
+
+    #[test]
+    fn every_instruction_set_and_every_lane_position_gives_the_same_bits() {
+        let signal = input(2500);
+        let candidates = population(8, 3);
+        let experiment = Experiment {
+            input: &signal,
+            kind: InputKind::Setpoint,
+            initial_angle_rad: 0.0,
+            timing: ResponseTiming::new(1e-3),
+        };
+        let (dispatched, _) = lock_step(&candidates, &experiment);
+        // The baseline kernel (compiled here without the wider instruction sets).
+        let lanes = LaneSet::gather(&candidates, &experiment).unwrap();
+        let mut baseline = vec![vec![0.0; signal.len()]; LANES];
+        lanes.run_lanes(&experiment, |index, angles| {
+            for (row, angle) in baseline.iter_mut().zip(angles) {
+                row[index] = *angle;
+            }
+        });
+        assert_eq!(dispatched, baseline);
+        // Each candidate alone in a chunk, and in reverse order: the same bits.
+        let reversed: Vec<Candidate> = candidates.iter().rev().copied().collect();
+        let (backwards, _) = lock_step(&reversed, &experiment);
+        for (index, candidate) in candidates.iter().enumerate() {
+            let (alone, _) = lock_step(std::slice::from_ref(candidate), &experiment);
+            assert_eq!(alone[0], dispatched[index], "candidate {index} alone");
+            assert_eq!(backwards[LANES - 1 - index], dispatched[index], "candidate {index} reversed");
+        }
+    }
+
+    #[test]
+    fn a_diverging_lane_stops_with_the_single_error_and_spares_its_neighbours() {
+        let signal = vec![5.0; 400];
+        let mut stiff = NonlinearMotorParams::NOMINAL;
+        stiff.k[1] = 50.0;
+        stiff.k[7] = 5000.0;
+        let mut chunk = population(5, 11);
+        chunk.insert(2, Candidate { model: MotorModel::Nonlinear(stiff), servo: Some(ServoParams::NOMINAL) });
+        // A refused model and a linear one are not lanes: the single path takes them.
+        let refused = NonlinearMotorParams { sign_epsilon_rad_s: -1.0, ..NonlinearMotorParams::NOMINAL };
+        chunk.push(Candidate { model: MotorModel::Nonlinear(refused), servo: Some(ServoParams::NOMINAL) });
+        chunk.push(Candidate { model: MotorModel::nominal_linear(), servo: Some(ServoParams::NOMINAL) });
+        for kind in [InputKind::Voltage, InputKind::Setpoint] {
+            let experiment = Experiment {
+                input: &signal,
+                kind,
+                initial_angle_rad: 0.0,
+                timing: ResponseTiming::new(0.05),
+            };
+            let lanes = LaneSet::gather(&chunk, &experiment).unwrap();
+            assert_eq!(lanes.members(), &[0, 1, 2, 3, 4, 5]);
+            let (rows, outcomes) = lock_step(&chunk, &experiment);
+            let expected = single(&chunk[2], &experiment).unwrap_err();
+            assert!(matches!(expected, ActuatorError::Diverged { .. }), "{expected:?}");
+            assert_eq!(outcomes[2], Some(expected));
+            for lane in [0, 1, 3, 4, 5] {
+                let (alone, _) = lock_step(std::slice::from_ref(&chunk[lane]), &experiment);
+                assert_eq!(rows[lane], alone[0], "lane {lane}");
+                assert_eq!(outcomes[lane], single(&chunk[lane], &experiment).err(), "lane {lane}");
+            }
+        }
+    }
+}
