@@ -7,7 +7,7 @@
 //! are, sample for sample). [`error_norms`] gives each candidate's `‖θ_sim − θ_measured‖₂` (rad)
 //! without storing its response; [`responses`] stores the responses.
 //!
-//! The valid nonlinear candidates run [`LANES`] at a time in lock-step, SIMD across candidates
+//! The valid nonlinear candidates run [`CHUNK`] at a time in lock-step, SIMD across candidates
 //! ([`super::lockstep`]); their responses and norms agree with the single response to 1e-12
 //! relative (the vectorised `exp`), every other candidate takes the single path.
 //!
@@ -20,8 +20,7 @@
 use rayon::prelude::*;
 
 use super::error::ActuatorError;
-use super::lane_exp::LANES;
-use super::lockstep::LaneSet;
+use super::lockstep::{ChunkLanes, CHUNK};
 use super::motor::MotorModel;
 use super::response::{servo_response, voltage_response, ResponseTiming};
 use super::servo::ServoParams;
@@ -32,7 +31,7 @@ use super::state::MotorState;
 const PARALLEL_MIN_CANDIDATES: usize = 4;
 
 /// Which positions of a chunk ran in lock-step.
-fn in_lanes(lanes: Option<&LaneSet>, position: usize) -> bool {
+fn in_lanes(lanes: Option<&ChunkLanes>, position: usize) -> bool {
     lanes.is_some_and(|lanes| lanes.members().contains(&position))
 }
 
@@ -180,14 +179,11 @@ pub fn error_norms(
     }
     let samples = experiment.input.len();
     let chunk_norms = |buffer: &mut Vec<f64>, norms: &mut [f64], chunk: &[Candidate]| {
-        let lanes = LaneSet::gather(chunk, experiment);
+        let lanes = ChunkLanes::gather(chunk, experiment);
         if let Some(lanes) = &lanes {
-            let mut sum_sq = [0.0; LANES];
-            let outcomes = lanes.run(experiment, |index, angles_rad| {
-                let measured = measured_rad[index];
-                for (sum, angle) in sum_sq.iter_mut().zip(angles_rad) {
-                    *sum += (angle - measured) * (angle - measured);
-                }
+            let mut sum_sq = [0.0; CHUNK];
+            let outcomes = lanes.run(experiment, |index, lane, angle| {
+                sum_sq[lane] += (angle - measured_rad[index]) * (angle - measured_rad[index]);
             });
             for (lane, &position) in lanes.members().iter().enumerate() {
                 norms[position] = match outcomes[lane] {
@@ -207,13 +203,13 @@ pub fn error_norms(
     };
     if candidates.len() < PARALLEL_MIN_CANDIDATES {
         let mut buffer = vec![0.0; samples];
-        for (norms, chunk) in norms.chunks_mut(LANES).zip(candidates.chunks(LANES)) {
+        for (norms, chunk) in norms.chunks_mut(CHUNK).zip(candidates.chunks(CHUNK)) {
             chunk_norms(&mut buffer, norms, chunk);
         }
     } else {
         norms
-            .par_chunks_mut(LANES)
-            .zip(candidates.par_chunks(LANES))
+            .par_chunks_mut(CHUNK)
+            .zip(candidates.par_chunks(CHUNK))
             .with_max_len(1)
             .for_each_init(|| vec![0.0; samples], |buffer, (norms, chunk)| chunk_norms(buffer, norms, chunk));
     }
@@ -243,13 +239,11 @@ pub fn responses(
     }
     let chunk_rows = |rows: &mut [f64], chunk: &[Candidate]| -> Vec<Option<ActuatorError>> {
         let mut outcomes = vec![None; chunk.len()];
-        let lanes = LaneSet::gather(chunk, experiment);
+        let lanes = ChunkLanes::gather(chunk, experiment);
         if let Some(lanes) = &lanes {
-            let lane_outcomes = lanes.run(experiment, |index, angles_rad| {
-                for (&position, angle) in lanes.members().iter().zip(angles_rad) {
-                    rows[position * samples + index] = *angle;
-                }
-            });
+            let members = lanes.members();
+            let lane_outcomes =
+                lanes.run(experiment, |index, lane, angle| rows[members[lane] * samples + index] = angle);
             for (&position, outcome) in lanes.members().iter().zip(lane_outcomes) {
                 outcomes[position] = outcome;
             }
@@ -265,8 +259,8 @@ pub fn responses(
         outcomes
     };
     let outcomes = angles_rad
-        .par_chunks_mut(LANES * samples)
-        .zip(candidates.par_chunks(LANES))
+        .par_chunks_mut(CHUNK * samples)
+        .zip(candidates.par_chunks(CHUNK))
         .with_max_len(1)
         .flat_map_iter(|(rows, chunk)| chunk_rows(rows, chunk))
         .collect();

@@ -1,4 +1,4 @@
-//! Up to [`LANES`] nonlinear candidate motors of one identification integrated in lock-step: one
+//! Up to [`LANES`] (16) nonlinear candidate motors of one identification integrated in lock-step: one
 //! RK4 step of eq. 3.21–3.22 for all of them per instruction stream, the Stribeck `exp(−K4 |ω|)`
 //! vectorised ([`exp_lanes`]), the PD servo of each candidate updated beside it. The batch
 //! ([`super::batch_response`]) runs a population as chunks of [`LANES`] consecutive candidates; the
@@ -6,11 +6,11 @@
 //! the single-candidate path.
 //!
 //! **Agreement with the single response** ([`super::response`]): every operation is the single
-//! path's, in its order, lane by lane, except `exp`, which is within [`super::lane_exp::EXP_MAX_ULP`]
-//! ulp of libm's; the tests hold responses and error norms to 1e-12 relative of the single path's.
-//! `sgn(ω) ≈ tanh(ω/ε)` is `±1` in every lane almost always (`|ω| ≥ 22 ε`, see [`smooth_sign`]), a
-//! vector `copysign`; when some lane is in the smoothing band those lanes call [`smooth_sign`]
-//! itself (the same bits). A lane depends only on its own candidate: the result of a candidate is the
+//! path's, in its order, lane by lane, except `exp` and `tanh`, which are within
+//! [`super::lane_exp::EXP_MAX_ULP`] and [`super::lane_exp::TANH_MAX_ULP`] ulp of libm's; the tests hold responses and error norms to 1e-12 relative of the single path's.
+//! `sgn(ω) ≈ tanh(ω/ε)` is `±1` in every lane almost always (`|ω| ≥ 22 ε`, see
+//! [`super::smooth_sign`]), a vector `copysign`; when some lane is in the smoothing band, `tanh` of
+//! every lane is vectorised too ([`tanh_lanes`], within a few ulp of libm's). A lane depends only on its own candidate: the result of a candidate is the
 //! same bits whichever other candidates share its chunk.
 //!
 //! **Dispatch**: the kernel is compiled for AVX-512F, for AVX2 + FMA and for the baseline, and the
@@ -23,53 +23,137 @@
 
 use super::batch_response::{Candidate, Experiment, InputKind};
 use super::error::ActuatorError;
-use super::lane_exp::{exp_lanes, Lanes, LANES};
+use super::lane_exp::{exp_lanes, tanh_lanes};
 use super::motor::MotorModel;
-use super::nonlinear::{smooth_sign, TANH_SATURATION};
+use super::nonlinear::TANH_SATURATION;
 use super::servo::Servo;
+
+/// Candidates of a chunk of the batch, the width of the wide kernel: two AVX-512 registers (four
+/// AVX2 ones) a value, so that independent chains hide the latency of the Horner steps and of the
+/// RK4 stages.
+pub(crate) const CHUNK: usize = 16;
+
+/// The narrow kernel's width, for a chunk with few lock-step candidates (a lane costs the same
+/// whether a candidate is in it or not); one or two candidates run one lane each.
+const NARROW: usize = 4;
+
+/// The lock-step candidates of one chunk, in the wide or the narrow kernel: the same bits either
+/// way (each lane's operations are the same), so a candidate's result does not depend on how
+/// many neighbours share its chunk.
+pub(crate) enum ChunkLanes {
+    Wide(LaneSet<CHUNK>),
+    Narrow(LaneSet<NARROW>),
+    /// One or two candidates, each in a kernel of one lane, and their chunk positions.
+    Single(Vec<LaneSet<1>>, Vec<usize>),
+}
+
+impl ChunkLanes {
+    /// The lock-step candidates of `chunk` (at most [`CHUNK`]; see [`LaneSet::gather`]).
+    pub(crate) fn gather(chunk: &[Candidate], experiment: &Experiment<'_>) -> Option<Self> {
+        let wide = LaneSet::<CHUNK>::gather(chunk, experiment)?;
+        if wide.count > NARROW {
+            return Some(Self::Wide(wide));
+        }
+        let members = wide.members();
+        let narrow: Vec<Candidate> = members.iter().map(|&position| chunk[position]).collect();
+        if members.len() <= 2 {
+            let singles = narrow.chunks(1).filter_map(|one| LaneSet::<1>::gather(one, experiment)).collect();
+            return Some(Self::Single(singles, members.to_vec()));
+        }
+        let mut set = LaneSet::<NARROW>::gather(&narrow, experiment)?;
+        set.members[..members.len()].copy_from_slice(members);
+        Some(Self::Narrow(set))
+    }
+
+    /// The chunk positions of the candidates in the lanes, lane order.
+    pub(crate) fn members(&self) -> &[usize] {
+        match self {
+            Self::Wide(set) => set.members(),
+            Self::Narrow(set) => set.members(),
+            Self::Single(_, members) => members,
+        }
+    }
+
+    /// [`LaneSet::run`]: `observe(k, lane, θ)` gets the angle `θ(t_k)` (rad) of each member's lane
+    /// (lane order, as [`ChunkLanes::members`]); the outcomes are per member, lane order.
+    pub(crate) fn run(
+        &self,
+        experiment: &Experiment<'_>,
+        mut observe: impl FnMut(usize, usize, f64),
+    ) -> [Option<ActuatorError>; CHUNK] {
+        let mut outcomes = [None; CHUNK];
+        match self {
+            Self::Wide(set) => {
+                let count = set.count;
+                outcomes = set.run(experiment, |index, angles| {
+                    for (lane, &angle) in angles.iter().enumerate().take(count) {
+                        observe(index, lane, angle);
+                    }
+                });
+            }
+            Self::Narrow(set) => {
+                let count = set.count;
+                let narrow = set.run(experiment, |index, angles| {
+                    for (lane, &angle) in angles.iter().enumerate().take(count) {
+                        observe(index, lane, angle);
+                    }
+                });
+                outcomes[..NARROW].copy_from_slice(&narrow);
+            }
+            Self::Single(singles, _) => {
+                for (lane, single) in singles.iter().enumerate() {
+                    outcomes[lane] = single.run(experiment, |index, angle| observe(index, lane, angle[0]))[0];
+                }
+            }
+        }
+        outcomes
+    }
+}
 
 /// The valid nonlinear candidates of one chunk, parameter by parameter across the lanes.
 #[derive(Clone, Debug)]
-pub(crate) struct LaneSet {
+pub(crate) struct LaneSet<const N: usize> {
     /// `K1 … K8` (units of [`super::NonlinearMotorParams::k`]), one array per parameter.
-    k: [Lanes; 8],
-    /// The smoothing ε of `sgn`, rad/s.
-    epsilon_rad_s: Lanes,
+    k: [[f64; N]; 8],
+    /// The smoothing ε of `sgn`, rad/s, and `TANH_SATURATION · ε`, from which `sgn` is `±1`.
+    epsilon_rad_s: [f64; N],
+    saturation_rad_s: [f64; N],
     /// Servo `Kp` V/rad, `Kd` V·s/rad, `V_max` V and the filter factor `a = exp(−dt/τ)`
     /// (setpoint experiments; unused for voltage ones).
-    kp: Lanes,
-    kd: Lanes,
-    limit_v: Lanes,
-    filter_a: Lanes,
+    kp: [f64; N],
+    kd: [f64; N],
+    limit_v: [f64; N],
+    filter_a: [f64; N],
     /// Which candidate of the chunk each used lane is (`members[..count]`).
-    members: [usize; LANES],
+    members: [usize; N],
     count: usize,
 }
 
 /// One lane's state `(θ rad, ω rad/s, i A)` across the lanes.
 #[derive(Clone, Copy)]
-struct LaneState {
-    angle_rad: Lanes,
-    velocity_rad_s: Lanes,
-    current_a: Lanes,
+struct LaneState<const N: usize> {
+    angle_rad: [f64; N],
+    velocity_rad_s: [f64; N],
+    current_a: [f64; N],
 }
 
-impl LaneSet {
-    /// The candidates of `chunk` (at most [`LANES`]) that can run in lock-step over `experiment`:
+impl<const N: usize> LaneSet<N> {
+    /// The candidates of `chunk` (at most [`N`]) that can run in lock-step over `experiment`:
     /// valid nonlinear models (and valid servos for a setpoint input). `None` when there is none.
     /// Unused lanes repeat the first member (their results are never read).
     pub(crate) fn gather(chunk: &[Candidate], experiment: &Experiment<'_>) -> Option<Self> {
-        let mut set = LaneSet {
-            k: [[0.0; LANES]; 8],
-            epsilon_rad_s: [0.0; LANES],
-            kp: [0.0; LANES],
-            kd: [0.0; LANES],
-            limit_v: [0.0; LANES],
-            filter_a: [0.0; LANES],
-            members: [0; LANES],
+        let mut set = LaneSet::<N> {
+            k: [[0.0; N]; 8],
+            epsilon_rad_s: [0.0; N],
+            saturation_rad_s: [0.0; N],
+            kp: [0.0; N],
+            kd: [0.0; N],
+            limit_v: [0.0; N],
+            filter_a: [0.0; N],
+            members: [0; N],
             count: 0,
         };
-        for (index, candidate) in chunk.iter().enumerate().take(LANES) {
+        for (index, candidate) in chunk.iter().enumerate().take(N) {
             let Ok(MotorModel::Nonlinear(params)) = candidate.model.validate() else { continue };
             let lane = set.count;
             if experiment.kind == InputKind::Setpoint {
@@ -85,19 +169,25 @@ impl LaneSet {
                 column[lane] = value;
             }
             set.epsilon_rad_s[lane] = params.sign_epsilon_rad_s;
+            set.saturation_rad_s[lane] = TANH_SATURATION * params.sign_epsilon_rad_s;
             set.members[lane] = index;
             set.count += 1;
         }
         if set.count == 0 {
             return None;
         }
-        for lane in set.count..LANES {
+        for lane in set.count..N {
             for column in set.k.iter_mut() {
                 column[lane] = column[0];
             }
-            for column in
-                [&mut set.epsilon_rad_s, &mut set.kp, &mut set.kd, &mut set.limit_v, &mut set.filter_a]
-            {
+            for column in [
+                &mut set.epsilon_rad_s,
+                &mut set.saturation_rad_s,
+                &mut set.kp,
+                &mut set.kd,
+                &mut set.limit_v,
+                &mut set.filter_a,
+            ] {
                 column[lane] = column[0];
             }
         }
@@ -115,8 +205,8 @@ impl LaneSet {
     pub(crate) fn run(
         &self,
         experiment: &Experiment<'_>,
-        observe: impl FnMut(usize, &Lanes),
-    ) -> [Option<ActuatorError>; LANES] {
+        observe: impl FnMut(usize, &[f64; N]),
+    ) -> [Option<ActuatorError>; N] {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f") {
@@ -136,8 +226,8 @@ impl LaneSet {
     fn run_avx512(
         &self,
         experiment: &Experiment<'_>,
-        observe: impl FnMut(usize, &Lanes),
-    ) -> [Option<ActuatorError>; LANES] {
+        observe: impl FnMut(usize, &[f64; N]),
+    ) -> [Option<ActuatorError>; N] {
         self.run_lanes(experiment, observe)
     }
 
@@ -146,8 +236,8 @@ impl LaneSet {
     fn run_avx2(
         &self,
         experiment: &Experiment<'_>,
-        observe: impl FnMut(usize, &Lanes),
-    ) -> [Option<ActuatorError>; LANES] {
+        observe: impl FnMut(usize, &[f64; N]),
+    ) -> [Option<ActuatorError>; N] {
         self.run_lanes(experiment, observe)
     }
 
@@ -156,17 +246,16 @@ impl LaneSet {
     pub(crate) fn run_lanes(
         &self,
         experiment: &Experiment<'_>,
-        mut observe: impl FnMut(usize, &Lanes),
-    ) -> [Option<ActuatorError>; LANES] {
-        let mut outcome: [Option<ActuatorError>; LANES] = [None; LANES];
+        mut observe: impl FnMut(usize, &[f64; N]),
+    ) -> [Option<ActuatorError>; N] {
+        let mut outcome: [Option<ActuatorError>; N] = [None; N];
         let initial = experiment.initial_angle_rad;
-        let mut state =
-            LaneState { angle_rad: [initial; LANES], velocity_rad_s: [0.0; LANES], current_a: [0.0; LANES] };
+        let mut state = LaneState { angle_rad: [initial; N], velocity_rad_s: [0.0; N], current_a: [0.0; N] };
         let dt_s = experiment.timing.dt_s;
         let h = dt_s / experiment.timing.substeps as f64;
-        let mut previous_error_rad = [0.0; LANES];
-        let mut error_rate_rad_s = [0.0; LANES];
-        let mut voltage_v = [0.0; LANES];
+        let mut previous_error_rad = [0.0; N];
+        let mut error_rate_rad_s = [0.0; N];
+        let mut voltage_v = [0.0; N];
         for (index, &input) in experiment.input.iter().enumerate() {
             for lane in 0..self.count {
                 let finite = state.angle_rad[lane].is_finite()
@@ -185,9 +274,10 @@ impl LaneSet {
             );
             observe(index, &state.angle_rad);
             match experiment.kind {
-                InputKind::Voltage => voltage_v = [input; LANES],
+                InputKind::Voltage => voltage_v = [input; N],
                 InputKind::Setpoint => {
-                    for lane in 0..LANES {
+                    let mut overflow = [false; N];
+                    for lane in 0..N {
                         let error = input - state.angle_rad[lane];
                         let a = self.filter_a[lane];
                         let rate = if index > 0 {
@@ -195,21 +285,21 @@ impl LaneSet {
                         } else {
                             0.0
                         };
-                        if !(error.is_finite() && rate.is_finite())
-                            && lane < self.count
-                            && outcome[lane].is_none()
-                        {
-                            outcome[lane] = Some(ActuatorError::NonFiniteInput {
-                                buffer: "setpoints_rad",
-                                index,
-                                value: input,
-                            });
-                        }
+                        overflow[lane] = !(error.is_finite() && rate.is_finite());
                         let raw = self.kp[lane] * error + self.kd[lane] * rate;
                         let limit = self.limit_v[lane];
                         voltage_v[lane] = raw.clamp(-limit, limit);
                         previous_error_rad[lane] = error;
                         error_rate_rad_s[lane] = rate;
+                    }
+                    for (outcome, &overflow) in outcome.iter_mut().zip(&overflow).take(self.count) {
+                        if overflow && outcome.is_none() {
+                            *outcome = Some(ActuatorError::NonFiniteInput {
+                                buffer: "setpoints_rad",
+                                index,
+                                value: input,
+                            });
+                        }
                     }
                     self.park_stopped(
                         &outcome,
@@ -232,11 +322,11 @@ impl LaneSet {
     #[inline(always)]
     fn park_stopped(
         &self,
-        outcome: &[Option<ActuatorError>; LANES],
-        state: &mut LaneState,
-        previous_error_rad: &mut Lanes,
-        error_rate_rad_s: &mut Lanes,
-        voltage_v: &mut Lanes,
+        outcome: &[Option<ActuatorError>; N],
+        state: &mut LaneState<N>,
+        previous_error_rad: &mut [f64; N],
+        error_rate_rad_s: &mut [f64; N],
+        voltage_v: &mut [f64; N],
     ) {
         for (lane, outcome) in outcome.iter().enumerate().take(self.count) {
             if outcome.is_some() {
@@ -252,15 +342,15 @@ impl LaneSet {
 
     /// `MotorModel::rk4_step` of every lane: the same stages, in the same order.
     #[inline(always)]
-    fn rk4_step(&self, state: &LaneState, voltage_v: &Lanes, h: f64) -> LaneState {
+    fn rk4_step(&self, state: &LaneState<N>, voltage_v: &[f64; N], h: f64) -> LaneState<N> {
         let k1 = self.derivative(state, voltage_v);
         let k2 = self.derivative(&add_scaled(state, 0.5 * h, &k1), voltage_v);
         let k3 = self.derivative(&add_scaled(state, 0.5 * h, &k2), voltage_v);
         let k4 = self.derivative(&add_scaled(state, h, &k3), voltage_v);
         let h6 = h / 6.0;
-        let combine = |x: &Lanes, a: &Lanes, b: &Lanes, c: &Lanes, d: &Lanes| {
-            let mut out = [0.0; LANES];
-            for lane in 0..LANES {
+        let combine = |x: &[f64; N], a: &[f64; N], b: &[f64; N], c: &[f64; N], d: &[f64; N]| {
+            let mut out = [0.0; N];
+            for lane in 0..N {
                 out[lane] = x[lane] + h6 * (a[lane] + 2.0 * b[lane] + 2.0 * c[lane] + d[lane]);
             }
             out
@@ -280,18 +370,18 @@ impl LaneSet {
 
     /// `NonlinearMotorParams::derivative` of every lane: `(ω, ω', i')`.
     #[inline(always)]
-    fn derivative(&self, state: &LaneState, voltage_v: &Lanes) -> LaneState {
+    fn derivative(&self, state: &LaneState<N>, voltage_v: &[f64; N]) -> LaneState<N> {
         let [k1, k2, k3, k4, k5, k6, k7, k8] = &self.k;
         let omega = &state.velocity_rad_s;
         let current = &state.current_a;
-        let mut argument = [0.0; LANES];
-        for lane in 0..LANES {
+        let mut argument = [0.0; N];
+        for lane in 0..N {
             argument[lane] = -k4[lane] * omega[lane].abs();
         }
         let stribeck = exp_lanes(&argument);
         let sign = self.sign(omega);
-        let mut rate = LaneState { angle_rad: *omega, velocity_rad_s: [0.0; LANES], current_a: [0.0; LANES] };
-        for lane in 0..LANES {
+        let mut rate = LaneState { angle_rad: *omega, velocity_rad_s: [0.0; N], current_a: [0.0; N] };
+        for lane in 0..N {
             rate.velocity_rad_s[lane] = -k1[lane] * omega[lane]
                 - (k2[lane] + k3[lane] * stribeck[lane]) * sign[lane]
                 + k5[lane] * current[lane];
@@ -301,34 +391,37 @@ impl LaneSet {
         rate
     }
 
-    /// [`smooth_sign`] of every lane: a vector `copysign` when every lane is saturated.
+    /// [`super::smooth_sign`] of every lane: when every lane has `|ω| ≥ 22 ε` (almost always), `±1`
+    /// by a vector `copysign`, the same bits as [`super::smooth_sign`] (`tanh(ω/ε)` rounds to `±1` whichever
+    /// side of [`TANH_SATURATION`] the quotient's rounding puts it: `tanh` is 1 in `f64` from 19.1);
+    /// else `tanh(ω/ε)` of every lane by [`tanh_lanes`] (within its few ulp of libm's; exactly `±1`
+    /// again for the saturated lanes, so a lane's value never depends on its neighbours).
     #[inline(always)]
-    fn sign(&self, omega: &Lanes) -> Lanes {
-        let mut u = [0.0; LANES];
+    fn sign(&self, omega: &[f64; N]) -> [f64; N] {
         let mut saturated = true;
-        for lane in 0..LANES {
-            u[lane] = omega[lane] / self.epsilon_rad_s[lane];
-            saturated &= u[lane].abs() >= TANH_SATURATION;
+        for lane in 0..N {
+            saturated &= omega[lane].abs() >= self.saturation_rad_s[lane];
         }
-        let mut sign = [0.0; LANES];
+        let mut sign = [0.0; N];
         if saturated {
-            for lane in 0..LANES {
-                sign[lane] = 1.0_f64.copysign(u[lane]);
+            for lane in 0..N {
+                sign[lane] = 1.0_f64.copysign(omega[lane]);
             }
+            sign
         } else {
-            for lane in 0..LANES {
-                sign[lane] = smooth_sign(omega[lane], self.epsilon_rad_s[lane]);
+            for lane in 0..N {
+                sign[lane] = omega[lane] / self.epsilon_rad_s[lane];
             }
+            tanh_lanes(&sign)
         }
-        sign
     }
 }
 
 /// `state + h · rate`, lane by lane (`MotorState::add_scaled`).
 #[inline(always)]
-fn add_scaled(state: &LaneState, h: f64, rate: &LaneState) -> LaneState {
+fn add_scaled<const N: usize>(state: &LaneState<N>, h: f64, rate: &LaneState<N>) -> LaneState<N> {
     let mut out = *state;
-    for lane in 0..LANES {
+    for lane in 0..N {
         out.angle_rad[lane] = state.angle_rad[lane] + h * rate.angle_rad[lane];
         out.velocity_rad_s[lane] = state.velocity_rad_s[lane] + h * rate.velocity_rad_s[lane];
         out.current_a[lane] = state.current_a[lane] + h * rate.current_a[lane];
@@ -404,13 +497,9 @@ mod tests {
         chunk: &[Candidate],
         experiment: &Experiment<'_>,
     ) -> (Vec<Vec<f64>>, Vec<Option<ActuatorError>>) {
-        let lanes = LaneSet::gather(chunk, experiment).unwrap();
+        let lanes = ChunkLanes::gather(chunk, experiment).unwrap();
         let mut rows = vec![vec![0.0; experiment.input.len()]; lanes.members().len()];
-        let outcomes = lanes.run(experiment, |index, angles| {
-            for (row, angle) in rows.iter_mut().zip(angles) {
-                row[index] = *angle;
-            }
-        });
+        let outcomes = lanes.run(experiment, |index, lane, angle| rows[lane][index] = angle);
         (rows, outcomes[..lanes.members().len()].to_vec())
     }
 
@@ -427,7 +516,7 @@ mod tests {
                 initial_angle_rad: 0.05,
                 timing: ResponseTiming { dt_s: 1e-3, substeps },
             };
-            for chunk in candidates.chunks(LANES) {
+            for chunk in candidates.chunks(CHUNK) {
                 let (rows, outcomes) = lock_step(chunk, &experiment);
                 for ((candidate, row), outcome) in chunk.iter().zip(&rows).zip(&outcomes) {
                     let expected = single(candidate, &experiment).unwrap();
@@ -446,7 +535,7 @@ mod tests {
     #[test]
     fn every_instruction_set_and_every_lane_position_gives_the_same_bits() {
         let signal = input(2500);
-        let candidates = population(8, 3);
+        let candidates = population(CHUNK, 3);
         let experiment = Experiment {
             input: &signal,
             kind: InputKind::Setpoint,
@@ -455,21 +544,21 @@ mod tests {
         };
         let (dispatched, _) = lock_step(&candidates, &experiment);
         // The baseline kernel (compiled here without the wider instruction sets).
-        let lanes = LaneSet::gather(&candidates, &experiment).unwrap();
-        let mut baseline = vec![vec![0.0; signal.len()]; LANES];
+        let lanes = LaneSet::<CHUNK>::gather(&candidates, &experiment).unwrap();
+        let mut baseline = vec![vec![0.0; signal.len()]; CHUNK];
         lanes.run_lanes(&experiment, |index, angles| {
             for (row, angle) in baseline.iter_mut().zip(angles) {
                 row[index] = *angle;
             }
         });
         assert_eq!(dispatched, baseline);
-        // Each candidate alone in a chunk, and in reverse order: the same bits.
+        // Each candidate alone in a chunk (the narrow kernel), and in reverse order: the same bits.
         let reversed: Vec<Candidate> = candidates.iter().rev().copied().collect();
         let (backwards, _) = lock_step(&reversed, &experiment);
         for (index, candidate) in candidates.iter().enumerate() {
             let (alone, _) = lock_step(std::slice::from_ref(candidate), &experiment);
             assert_eq!(alone[0], dispatched[index], "candidate {index} alone");
-            assert_eq!(backwards[LANES - 1 - index], dispatched[index], "candidate {index} reversed");
+            assert_eq!(backwards[CHUNK - 1 - index], dispatched[index], "candidate {index} reversed");
         }
     }
 
@@ -492,7 +581,7 @@ mod tests {
                 initial_angle_rad: 0.0,
                 timing: ResponseTiming::new(0.05),
             };
-            let lanes = LaneSet::gather(&chunk, &experiment).unwrap();
+            let lanes = ChunkLanes::gather(&chunk, &experiment).unwrap();
             assert_eq!(lanes.members(), &[0, 1, 2, 3, 4, 5]);
             let (rows, outcomes) = lock_step(&chunk, &experiment);
             let expected = single(&chunk[2], &experiment).unwrap_err();

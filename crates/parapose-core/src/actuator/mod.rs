@@ -14,7 +14,7 @@
 //! - [`voltage_response`], [`servo_response`]: one actuator over an input sequence;
 //!   [`batch_response`]: many candidate actuators over one experiment on all cores (the
 //!   population of an identification), error norms or responses, the nonlinear candidates
-//!   integrated eight at a time in lock-step (SIMD across candidates, the Stribeck
+//!   integrated sixteen at a time in lock-step (SIMD across candidates, the Stribeck
 //!   `exp` vectorised within [`EXP_MAX_ULP`] ulp).
 //!
 //! Units: rad, rad/s, A, V, s. Every stochastic thing takes a seed ([`stream_rng`]); the hot
@@ -53,7 +53,7 @@ mod single;
 mod state;
 
 pub use error::{ActuatorError, ActuatorFault};
-pub use lane_exp::{EXP_MAX_ULP, EXP_MAX_X, EXP_MIN_X};
+pub use lane_exp::{EXP_MAX_ULP, EXP_MAX_X, EXP_MIN_X, TANH_MAX_ULP};
 pub use linear::LinearMotorParams;
 pub use motor::{MotorModel, MAX_SPREAD_FRACTION, SPREAD_CLIP_SIGMA};
 pub use nonlinear::{smooth_sign, NonlinearMotorParams, DEFAULT_SIGN_EPSILON_RAD_S, RK4_STABILITY_LIMIT};
