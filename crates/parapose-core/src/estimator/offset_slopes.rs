@@ -45,13 +45,20 @@ pub const SHRINKAGE_DOF: f64 = 6.0;
 /// penalised), solved after every sample by a Cholesky factorisation of the 7 × 7 normal
 /// matrix. At a step of an axis's offset ([`restart_intercept`](Self::restart_intercept)) the
 /// samples before it keep what they say about the slopes and lose what they say about the
-/// intercept. `a_ref` is the first sample's pose. O(6 · 7³) per sample, no allocation.
+/// intercept. `a_ref` is the first sample's pose. No allocation.
+///
+/// The six axes see the same regressors, so their normal matrices are one until an axis steps:
+/// the axes that have not stepped share one matrix, updated and factorised once per sample
+/// (`7²` updates and one `7³/6` Cholesky factorisation, then six substitutions); an axis gets its
+/// own copy at its first step. The numbers are those of six separate regressions, bit for bit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct OffsetSlopes {
     forgetting: f64,
     reference: Option<[f64; 6]>,
-    /// Per axis, `Σ λ^(n−i) φ_i φ_iᵀ` (without the ridge); the same for every axis until a step.
-    information: [[[f64; REGRESSORS]; REGRESSORS]; 6],
+    /// `Σ λ^(n−i) φ_i φ_iᵀ` (without the ridge) of every axis that has not stepped.
+    shared_information: Normal,
+    /// Per axis that has stepped, its own `Σ λ^(n−i) φ_i φ_iᵀ` (from the shared one at its step).
+    own_information: [Option<Normal>; 6],
     /// Per axis, `Σ λ^(n−i) φ_i r_i`.
     moments: [[f64; REGRESSORS]; 6],
     coefficients: [[f64; REGRESSORS]; 6],
@@ -61,6 +68,41 @@ pub struct OffsetSlopes {
     gain: f64,
 }
 
+/// A 7 × 7 normal matrix (or its Cholesky factor, lower triangle).
+type Normal = [[f64; REGRESSORS]; REGRESSORS];
+
+/// `information = λ · information + φ φᵀ`.
+fn forget_and_add(information: &mut Normal, lambda: f64, phi: &[f64; REGRESSORS]) {
+    for (row, &phi_row) in information.iter_mut().zip(phi) {
+        for (cell, &phi_column) in row.iter_mut().zip(phi) {
+            *cell = lambda * *cell + phi_row * phi_column;
+        }
+    }
+}
+
+/// The Cholesky factor `L` (lower triangle, `A = L Lᵀ`) of the ridge's normal matrix
+/// `information + SLOPE_RIDGE · I_slopes`; `None` when it is not positive definite (no sample since
+/// a restart: the intercept's pivot is 0; the ridge bounds the others).
+fn ridge_factor(information: &Normal) -> Option<Normal> {
+    let mut factor = *information;
+    for (i, row) in factor.iter_mut().enumerate().skip(1) {
+        row[i] += SLOPE_RIDGE;
+    }
+    for j in 0..REGRESSORS {
+        let pivot = factor[j][j] - (0..j).map(|k| factor[j][k] * factor[j][k]).sum::<f64>();
+        if !(pivot > 0.0 && pivot.is_finite()) {
+            return None;
+        }
+        let diagonal = pivot.sqrt();
+        factor[j][j] = diagonal;
+        for i in j + 1..REGRESSORS {
+            let dot: f64 = (0..j).map(|k| factor[i][k] * factor[j][k]).sum();
+            factor[i][j] = (factor[i][j] - dot) / diagonal;
+        }
+    }
+    Some(factor)
+}
+
 impl OffsetSlopes {
     /// A regression that forgets with a memory of `memory_samples` samples (`λ = 1 − 1/memory`;
     /// `>= 1`, infinite = never forgets).
@@ -68,7 +110,8 @@ impl OffsetSlopes {
         Self {
             forgetting: 1.0 - 1.0 / memory_samples.max(1.0),
             reference: None,
-            information: [[[0.0; REGRESSORS]; REGRESSORS]; 6],
+            shared_information: [[0.0; REGRESSORS]; REGRESSORS],
+            own_information: [None; 6],
             moments: [[0.0; REGRESSORS]; 6],
             coefficients: [[0.0; REGRESSORS]; 6],
             evidence: [0.0; 6],
@@ -91,18 +134,27 @@ impl OffsetSlopes {
         }
         let phi = self.regressors(pose);
         let lambda = self.forgetting;
-        for ((information, moments), &r) in self.information.iter_mut().zip(&mut self.moments).zip(residual) {
-            for (row, &phi_row) in information.iter_mut().zip(&phi) {
-                for (cell, &phi_column) in row.iter_mut().zip(&phi) {
-                    *cell = lambda * *cell + phi_row * phi_column;
-                }
+        let shared = self.own_information.iter().any(Option::is_none);
+        if shared {
+            forget_and_add(&mut self.shared_information, lambda, &phi);
+        }
+        for ((own, moments), &r) in self.own_information.iter_mut().zip(&mut self.moments).zip(residual) {
+            if let Some(information) = own {
+                forget_and_add(information, lambda, &phi);
             }
             for (moment, &phi_row) in moments.iter_mut().zip(&phi) {
                 *moment = lambda * *moment + phi_row * r;
             }
         }
+        let shared_factor = if shared { ridge_factor(&self.shared_information) } else { None };
         for axis in 0..6 {
-            self.solve(axis);
+            let factor = match &self.own_information[axis] {
+                Some(information) => ridge_factor(information),
+                None => shared_factor,
+            };
+            if let Some(factor) = factor {
+                self.solve(axis, &factor);
+            }
         }
         self.gain = self
             .coefficients
@@ -118,7 +170,7 @@ impl OffsetSlopes {
     /// complement of the intercept in the normal equations): what they say about the slopes is
     /// kept, unbiased by the step's size. The coefficients are kept until the next sample.
     pub fn restart_intercept(&mut self, axis: usize) {
-        let information = &mut self.information[axis];
+        let information = self.own_information[axis].get_or_insert(self.shared_information);
         let moments = &mut self.moments[axis];
         let pivot = information[0][0];
         if pivot > 0.0 {
@@ -175,26 +227,9 @@ impl OffsetSlopes {
         &self.coefficients
     }
 
-    /// Solve `axis`'s ridge normal equations; a singular matrix (no sample since a restart: the
-    /// intercept's pivot is 0; the ridge bounds the others) keeps the coefficients.
-    fn solve(&mut self, axis: usize) {
-        let mut factor = self.information[axis];
-        for (i, row) in factor.iter_mut().enumerate().skip(1) {
-            row[i] += SLOPE_RIDGE;
-        }
-        // Cholesky, lower triangle in place: A = L Lᵀ.
-        for j in 0..REGRESSORS {
-            let pivot = factor[j][j] - (0..j).map(|k| factor[j][k] * factor[j][k]).sum::<f64>();
-            if !(pivot > 0.0 && pivot.is_finite()) {
-                return;
-            }
-            let diagonal = pivot.sqrt();
-            factor[j][j] = diagonal;
-            for i in j + 1..REGRESSORS {
-                let dot: f64 = (0..j).map(|k| factor[i][k] * factor[j][k]).sum();
-                factor[i][j] = (factor[i][j] - dot) / diagonal;
-            }
-        }
+    /// Solve `axis`'s ridge normal equations with their Cholesky factor `factor` ([`ridge_factor`];
+    /// a singular matrix has none and keeps the coefficients).
+    fn solve(&mut self, axis: usize, factor: &Normal) {
         // L z = b, then Lᵀ x = z.
         let mut x = [0.0; REGRESSORS];
         for i in 0..REGRESSORS {
@@ -312,6 +347,35 @@ mod tests {
                 assert_close(&coefficients, &direct_solution(&series, lambda, &reference, None));
             }
         }
+    }
+
+    /// The shared matrix is six regressions' bits: each axis of one regression with steps on axes
+    /// 1 and 4 equals a regression fed that axis's residual on all six axes (and its steps on all
+    /// six, so that it never shares with another axis's history).
+    #[test]
+    fn axes_share_one_matrix_until_their_step_and_a_step_stays_on_its_axis() {
+        let mut rng = stream_rng(12, 0);
+        let steps = [(60, 1), (90, 4), (150, 1)];
+        let mut combined = OffsetSlopes::new(80.0);
+        let mut alone: Vec<OffsetSlopes> = (0..6).map(|_| OffsetSlopes::new(80.0)).collect();
+        for k in 0..220 {
+            for &(_, axis) in steps.iter().filter(|(at, _)| *at == k) {
+                combined.restart_intercept(axis);
+                (0..6).for_each(|a| alone[axis].restart_intercept(a));
+            }
+            let pose = random_pose(&mut rng);
+            let residual: [f64; 6] = std::array::from_fn(|_| rng.random_range(-1e-3..1e-3));
+            combined.push(&pose, &residual);
+            for (axis, regression) in alone.iter_mut().enumerate() {
+                regression.push(&pose, &[residual[axis]; 6]);
+            }
+        }
+        for (axis, regression) in alone.iter().enumerate() {
+            assert_eq!(combined.coefficients()[axis], regression.coefficients()[axis], "axis {axis}");
+            assert_eq!(combined.evidence[axis], regression.evidence[axis], "axis {axis}");
+        }
+        assert!(combined.own_information[1].is_some() && combined.own_information[4].is_some());
+        assert_eq!(combined.own_information.iter().filter(|own| own.is_none()).count(), 4);
     }
 
     #[test]
