@@ -17,6 +17,14 @@ and J2 over the sine (4501 samples) at 1 kHz, through the table 3.1 servo.
    same initial angle. It runs ``--numpy-generations`` generations (default 3; it is slow); the
    two are compared per generation (target: parapose >= 20x faster). Its objectives on one
    population are checked against parapose's (they are the same model: agreement to round-off).
+3. Where the time of a parapose generation goes: one population's objectives through the core
+   (``objective_norms``: 250 candidates in lock-step, 16 a chunk, SIMD across candidates) and the
+   same NSGA-II generation with a free evaluation (pymoo's own selection, crossover, mutation,
+   non-dominated sorting and duplicate elimination: the floor of any evaluation's generation).
+4. The physical limit of the evaluation: the vector operations of one candidate-sample of the
+   lock-step kernel, counted from its source (``OPS_PER_CANDIDATE_SAMPLE``), over the machine's
+   rate (8 doubles per AVX-512 operation, ``VECTOR_OPS_PER_CYCLE`` a cycle, the clock of
+   ``/proc/cpuinfo``, every usable core): how far the population's evaluation is from it.
 
 Figures are medians of wall time where repeated; the machine may be shared (its load is printed).
 This is not a test.
@@ -26,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -41,12 +50,43 @@ from pymoo.optimize import minimize
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from benchutil import machine
+from benchutil import machine, median_seconds
 from parapose.identify import identify_nonlinear, nonlinear_space, record_synthetic
 from parapose.identify.objective import FitData, fit_data, objective_norms
 
 POPULATION = 250
 GENERATIONS = 100
+
+#: Vector-lane operations of one candidate and one sample in the lock-step kernel, counted from
+#: ``crates/parapose-core/src/actuator/lockstep.rs`` and ``lane_exp.rs``: four derivatives (the exp:
+#: clamp 2, reduction 5, Horner 26, 2^n and the masks 8; the rest of eq. 3.21-3.22 and sgn 17), the
+#: three stage states (18), the RK4 combination (24), the servo (14) and the norm's sum (3).
+OPS_PER_CANDIDATE_SAMPLE = 4 * (2 + 5 + 26 + 8 + 17) + 18 + 24 + 14 + 3
+#: Double lanes per AVX-512 operation, and vector operations issued per cycle (two FP ports).
+LANES_PER_OPERATION = 8
+VECTOR_OPS_PER_CYCLE = 2
+
+
+def clock_hz() -> float:
+    """The CPU clock from ``/proc/cpuinfo`` (the first ``cpu MHz``), Hz; 3 GHz when unknown."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
+            for line in cpuinfo:
+                if line.startswith("cpu MHz"):
+                    return float(line.split(":", 1)[1]) * 1e6
+    except (OSError, ValueError):
+        pass
+    return 3e9
+
+
+class FreeProblem(Problem):  # type: ignore[misc]
+    """The same problem's shape with a free evaluation: what pymoo itself costs per generation."""
+
+    def __init__(self, data: FitData) -> None:
+        super().__init__(n_var=data.space.n_var, n_obj=2, xl=data.space.lower, xu=data.space.upper)
+
+    def _evaluate(self, X: NDArray[np.float64], out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
+        out["F"] = np.column_stack([X.sum(axis=1), -X.sum(axis=1)])
 
 
 def numpy_norms(data: FitData, X: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -134,29 +174,59 @@ def main() -> None:
     minimize(NumpyProblem(data), algorithm, ("n_gen", args.numpy_generations), seed=0, verbose=False)
     numpy_s = time.perf_counter() - start
 
+    start = time.perf_counter()
+    minimize(FreeProblem(data), algorithm, ("n_gen", generations), seed=0, verbose=False)
+    pymoo_per_gen_s = (time.perf_counter() - start) / generations
+    population = np.random.default_rng(1).uniform(
+        data.space.lower, data.space.upper, size=(POPULATION, data.space.n_var)
+    )
+    evaluation_s, _ = median_seconds(lambda: objective_norms(data, population), 5)
+
     per_gen_parapose = parapose_s / generations
     per_gen_numpy = numpy_s / args.numpy_generations
+    samples = int(sum(track.input.size for track in data.tracks))
+    candidate_samples = POPULATION * samples
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    rate = clock_hz() * VECTOR_OPS_PER_CYCLE * LANES_PER_OPERATION * cores
+    limit_s = candidate_samples * OPS_PER_CANDIDATE_SAMPLE / rate
     figures = {
         "population": POPULATION,
         "generations": generations,
-        "samples_per_candidate": int(sum(track.input.size for track in data.tracks)),
+        "samples_per_candidate": samples,
         "parapose_run_s": parapose_s,
         "parapose_run_s_projected_100_generations": per_gen_parapose * GENERATIONS,
         "parapose_per_generation_s": per_gen_parapose,
         "numpy_generations": args.numpy_generations,
         "numpy_per_generation_s": per_gen_numpy,
         "speedup_per_generation": per_gen_numpy / per_gen_parapose,
+        "evaluation_s": evaluation_s,
+        "evaluation_ns_per_candidate_sample": evaluation_s / candidate_samples * 1e9,
+        "pymoo_free_evaluation_per_generation_s": pymoo_per_gen_s,
+        "limit": {
+            "ops_per_candidate_sample": OPS_PER_CANDIDATE_SAMPLE,
+            "clock_hz": clock_hz(),
+            "cores": cores,
+            "evaluation_s": limit_s,
+            "speedup_per_generation": per_gen_numpy / (limit_s + pymoo_per_gen_s),
+        },
         "numpy_vs_parapose_max_objective_difference_rad": difference,
         "validation_rms_deg": fit.errors["validation"]["rms_deg"],
         "targets": {"run_s": 60.0, "speedup": 20.0},
         "machine": machine(),
     }
-    samples = figures["samples_per_candidate"]
     print(f"NSGA-II {POPULATION} x {generations} generations, actuator 1, {samples} samples per candidate")
     print(f"  parapose: {parapose_s:.1f} s ({per_gen_parapose * 1e3:.0f} ms per generation; 100 generations: "
           f"{per_gen_parapose * GENERATIONS:.1f} s, target <= 60 s)")  # fmt: skip
     print(f"  NumPy:    {per_gen_numpy * 1e3:.0f} ms per generation ({args.numpy_generations} generations)")
     print(f"  ratio:    {figures['speedup_per_generation']:.1f}x per generation (target >= 20x)")
+    print(f"  where a generation goes: the population's objectives {evaluation_s * 1e3:.1f} ms "
+          f"({figures['evaluation_ns_per_candidate_sample']:.2f} ns per candidate-sample), pymoo itself "
+          f"{pymoo_per_gen_s * 1e3:.1f} ms (a free evaluation)")  # fmt: skip
+    ghz = clock_hz() / 1e9
+    print(f"  limit: {OPS_PER_CANDIDATE_SAMPLE} lane operations per candidate-sample / ({ghz:.2f} GHz "
+          f"x {VECTOR_OPS_PER_CYCLE} x {LANES_PER_OPERATION} lanes x {cores} cores) = "
+          f"{limit_s * 1e3:.1f} ms per population ({evaluation_s / limit_s:.1f}x above it); with pymoo's "
+          f"own cost the ratio could reach {figures['limit']['speedup_per_generation']:.0f}x")  # fmt: skip
     print(f"  same model: max |J_numpy - J_parapose| = {difference:.2e} rad on 20 random candidates")
     print(f"  validation RMS (actuator 1, no polish): {figures['validation_rms_deg']:.4f} deg")
     print(f"  load average: {figures['machine']['load_average_1_5_15']}")

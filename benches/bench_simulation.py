@@ -32,7 +32,10 @@ process:
    ``parapose._core.simulate_batch`` on rayon's pool (all cores) against the same batch on one
    thread (a child process with ``RAYON_NUM_THREADS=1``): the speed-up (the target: the batch uses
    both cores of a 2-core machine). 64 ``simulate`` calls one after the other are printed beside it.
-4. The cascade's pose estimator: ``parapose.simulate`` of ``parapose-cascade`` with its offset's
+4. Every controller preset through ``parapose.simulate("thesis-nonlinear", preset)``, Python
+   included (the scenario parsed and its trajectory checked once per scenario, cached): the real-time
+   factor of each (the target: >= 500x for every preset).
+5. The cascade's pose estimator: ``parapose.simulate`` of ``parapose-cascade`` with its offset's
    slopes (the default) against the constant offset (``slope_memory_s = 0``), on
    ``thesis-experiment`` (a 29 Hz tracker: one regression update per 34 samples) and on
    ``thesis-linear-noise-disturbance`` (pose samples at 1 kHz: one update, six 7 x 7 Cholesky solves,
@@ -276,6 +279,21 @@ def estimator_cost(repeats: int) -> list[dict[str, Any]]:
     return rows
 
 
+def presets_through_python(repeats: int) -> list[dict[str, Any]]:
+    """Per controller preset: one 10 s ``thesis-nonlinear`` run through ``parapose.simulate`` (the
+    scenario parsed and its trajectory checked once, cached; the metrics computed), median s, and
+    its real-time factor."""
+    rows = []
+    for controller in _core.CONTROLLER_PRESET_NAMES:
+
+        def run(controller: str = controller) -> None:
+            simulate("thesis-nonlinear", controller, record=False)
+
+        seconds = median_seconds(run, repeats)[0]
+        rows.append({"controller": controller, "seconds": seconds, "real_time_factor": DURATION_S / seconds})
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter NumPy runs and fewer repeats")
@@ -390,7 +408,16 @@ def main(argv: list[str] | None = None) -> int:
         f"({t_sequential[0] / batch['seconds']:.2f}x the batch)"
     )
 
-    # 4. The cascade's estimator: the offset's slopes against the constant offset.
+    # 4. Every controller preset through parapose.simulate (Python included).
+    preset_rows = presets_through_python(repeats)
+    print(f"parapose.simulate('thesis-nonlinear', preset), one {DURATION_S:g} s run (target >= "
+          f"{TARGET_REAL_TIME_FACTOR:g}x real time for every preset):")  # fmt: skip
+    for row in preset_rows:
+        verdict = "MET" if row["real_time_factor"] >= TARGET_REAL_TIME_FACTOR else "NOT MET"
+        factor = row["real_time_factor"]
+        print(f"  {row['controller']:<18} {row['seconds'] * 1e3:7.1f} ms, {factor:5.0f}x ({verdict})")
+
+    # 5. The cascade's estimator: the offset's slopes against the constant offset.
     estimator_rows = estimator_cost(repeats)
     print("parapose-cascade per run, offset with slopes / constant offset (slope_memory_s = 0):")
     for row in estimator_rows:
@@ -425,6 +452,7 @@ def main(argv: list[str] | None = None) -> int:
                         "sequential_calls_s": t_sequential[0],
                     },
                     "estimator": estimator_rows,
+                    "presets_through_python": preset_rows,
                 },
                 indent=2,
             )

@@ -218,7 +218,13 @@ class Scenario:
                 f"{did_you_mean(name, list(presets), cutoff=0.5)}",
                 code="unknown_preset",
             )
-        return cls.from_toml_string(presets[name].read_text(encoding="utf-8"), f"preset '{name}'", name=name)
+        # Parsed once per text (a preset reads only package files; an edited file is parsed anew).
+        text = presets[name].read_text(encoding="utf-8")
+        cached = _PRESET_CACHE.get(name)
+        if cached is None or cached[0] != text:
+            cached = (text, cls.from_toml_string(text, f"preset '{name}'", name=name))
+            _PRESET_CACHE[name] = cached
+        return cached[1]
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> Scenario:
@@ -527,6 +533,10 @@ def _parse(root: Table, base_dir: Path, default_name: str) -> Scenario:
 
 
 # --- presets ---------------------------------------------------------------------------------------
+
+
+#: The parsed presets by name, with the text they were parsed from (a Scenario is immutable).
+_PRESET_CACHE: dict[str, tuple[str, Scenario]] = {}
 
 
 def _presets() -> dict[str, Any]:

@@ -28,6 +28,7 @@ import itertools
 import os
 import re
 import time
+import weakref
 from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar, cast
@@ -99,14 +100,25 @@ def _core_arguments(scenario: Scenario) -> dict[str, Any]:
     }
 
 
+#: The checked trajectories of each scenario by duration: a Scenario is immutable (its robots and
+#: its CSV trajectory too), so a trajectory checked once stays feasible; entries go with the
+#: Scenario object (a new file or preset text is a new object).
+_CHECKED: weakref.WeakKeyDictionary[Scenario, dict[float | None, Trajectory]] = weakref.WeakKeyDictionary()
+
+
 def _checked_trajectory(scenario: Scenario, duration: float | None) -> Trajectory:
-    """The scenario's trajectory, refused before any run when a robot cannot follow it.
+    """The scenario's trajectory, refused before any run when a robot cannot follow it (cached per
+    scenario object and duration).
 
     Raises
     ------
     UnreachablePoseError
         Naming the robot (model, then plant), the first failing sample, its time and leg.
     """
+    checked = _CHECKED.setdefault(scenario, {})
+    key = None if duration is None else float(duration)
+    if key in checked:
+        return checked[key]
     trajectory = scenario.trajectory(duration)
     robots = [("model", scenario.model)]
     if scenario.plant.spec != scenario.model.spec:
@@ -124,6 +136,9 @@ def _checked_trajectory(scenario: Scenario, duration: float | None) -> Trajector
                 samples=error.samples,
                 legs=error.legs,
             ) from None
+    for array in (trajectory.poses, trajectory.times):
+        array.flags.writeable = False
+    checked[key] = trajectory
     return trajectory
 
 

@@ -84,7 +84,7 @@ impl Experiment<'_> {
 
 /// The response of one candidate into `angles_rad`; `Err` when the candidate is refused or
 /// diverges (the experiment itself was validated before).
-fn respond(
+pub(crate) fn respond(
     candidate: &Candidate,
     experiment: &Experiment<'_>,
     angles_rad: &mut [f64],

@@ -34,8 +34,15 @@ const SHIFTER: f64 = 6_755_399_441_055_744.0;
 const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
 const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
 
-/// `1/k!` for `k = 13, 12, …, 2` (Horner order; the last two coefficients, 1 and 1, are written out).
-const INVERSE_FACTORIALS: [f64; 12] = [
+/// `1/k!` for `k = 19, 18, …, 2`, Horner order: `expm1(x)/x` takes all of them (and 1), `eˣ` the
+/// last twelve (`k = 13 … 2`, and 1 and 1).
+const INVERSE_FACTORIALS: [f64; 18] = [
+    1.0 / 121_645_100_408_832_000.0,
+    1.0 / 6_402_373_705_728_000.0,
+    1.0 / 355_687_428_096_000.0,
+    1.0 / 20_922_789_888_000.0,
+    1.0 / 1_307_674_368_000.0,
+    1.0 / 87_178_291_200.0,
     1.0 / 6_227_020_800.0,
     1.0 / 479_001_600.0,
     1.0 / 39_916_800.0,
@@ -49,6 +56,9 @@ const INVERSE_FACTORIALS: [f64; 12] = [
     1.0 / 6.0,
     0.5,
 ];
+
+/// Where `eˣ`'s Taylor polynomial (degree 13) starts in [`INVERSE_FACTORIALS`].
+const EXP_FIRST: usize = 6;
 
 /// `eˣ` of each lane (see the module documentation for the method and the error bound).
 #[inline(always)]
@@ -70,8 +80,8 @@ fn exp_one(x: f64) -> f64 {
     let shifted = inside * std::f64::consts::LOG2_E + SHIFTER;
     let n = shifted - SHIFTER;
     let r = (inside - n * LN2_HI) - n * LN2_LO;
-    let mut p = INVERSE_FACTORIALS[0];
-    for &c in &INVERSE_FACTORIALS[1..] {
+    let mut p = INVERSE_FACTORIALS[EXP_FIRST];
+    for &c in &INVERSE_FACTORIALS[EXP_FIRST + 1..] {
         p = p * r + c;
     }
     p = p * r + 1.0;
@@ -103,28 +113,6 @@ pub(crate) fn tanh_lanes<const N: usize>(u: &[f64; N]) -> [f64; N] {
 /// The largest error of [`tanh_lanes`] in ulp of the result.
 pub const TANH_MAX_ULP: f64 = 4.0;
 
-/// `1/k!` for `k = 19, 18, …, 2` (Horner order of `expm1(x)/x`; the last coefficient, 1, written out).
-const EXPM1_COEFFICIENTS: [f64; 18] = [
-    1.0 / 121_645_100_408_832_000.0,
-    1.0 / 6_402_373_705_728_000.0,
-    1.0 / 355_687_428_096_000.0,
-    1.0 / 20_922_789_888_000.0,
-    1.0 / 1_307_674_368_000.0,
-    1.0 / 87_178_291_200.0,
-    1.0 / 6_227_020_800.0,
-    1.0 / 479_001_600.0,
-    1.0 / 39_916_800.0,
-    1.0 / 3_628_800.0,
-    1.0 / 362_880.0,
-    1.0 / 40_320.0,
-    1.0 / 5_040.0,
-    1.0 / 720.0,
-    1.0 / 120.0,
-    1.0 / 24.0,
-    1.0 / 6.0,
-    0.5,
-];
-
 /// `from_bits` of `a` where `condition`, else of `b`, by masks (no branch).
 #[inline(always)]
 fn pick(condition: bool, a: f64, b: f64) -> f64 {
@@ -139,8 +127,8 @@ fn tanh_one(u: f64) -> f64 {
     let a = u.abs();
     let a = pick(a > 22.0, 22.0, a);
     let x = 2.0 * a;
-    let mut p = EXPM1_COEFFICIENTS[0];
-    for &c in &EXPM1_COEFFICIENTS[1..] {
+    let mut p = INVERSE_FACTORIALS[0];
+    for &c in &INVERSE_FACTORIALS[1..] {
         p = p * x + c;
     }
     let expm1 = (p * x + 1.0) * x;

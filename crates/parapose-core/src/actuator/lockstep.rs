@@ -110,6 +110,21 @@ impl ChunkLanes {
     }
 }
 
+/// `fn $name`: [`LaneSet::run_lanes`] compiled for the instruction sets `$features`.
+macro_rules! kernel_for {
+    ($name:ident, $features:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        fn $name(
+            &self,
+            experiment: &Experiment<'_>,
+            observe: impl FnMut(usize, &[f64; N]),
+        ) -> [Option<ActuatorError>; N] {
+            self.run_lanes(experiment, observe)
+        }
+    };
+}
+
 /// The valid nonlinear candidates of one chunk, parameter by parameter across the lanes.
 #[derive(Clone, Debug)]
 pub(crate) struct LaneSet<const N: usize> {
@@ -221,25 +236,8 @@ impl<const N: usize> LaneSet<N> {
         self.run_lanes(experiment, observe)
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn run_avx512(
-        &self,
-        experiment: &Experiment<'_>,
-        observe: impl FnMut(usize, &[f64; N]),
-    ) -> [Option<ActuatorError>; N] {
-        self.run_lanes(experiment, observe)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    fn run_avx2(
-        &self,
-        experiment: &Experiment<'_>,
-        observe: impl FnMut(usize, &[f64; N]),
-    ) -> [Option<ActuatorError>; N] {
-        self.run_lanes(experiment, observe)
-    }
+    kernel_for!(run_avx512, "avx512f");
+    kernel_for!(run_avx2, "avx2,fma");
 
     /// The kernel: `servo_response` / `voltage_response` lane by lane.
     #[inline(always)]
@@ -431,11 +429,11 @@ fn add_scaled<const N: usize>(state: &LaneState<N>, h: f64, rate: &LaneState<N>)
 
 #[cfg(test)]
 mod tests {
+    use super::super::batch_response::respond;
     use super::super::nonlinear::NonlinearMotorParams;
-    use super::super::response::{servo_response, voltage_response, ResponseTiming};
+    use super::super::response::ResponseTiming;
     use super::super::rng::stream_rng;
     use super::super::servo::ServoParams;
-    use super::super::state::MotorState;
     use super::*;
     use rand::RngExt;
 
@@ -471,25 +469,7 @@ mod tests {
 
     fn single(candidate: &Candidate, experiment: &Experiment<'_>) -> Result<Vec<f64>, ActuatorError> {
         let mut angles = vec![0.0; experiment.input.len()];
-        match experiment.kind {
-            InputKind::Voltage => voltage_response(
-                &candidate.model,
-                &MotorState::at_rest(experiment.initial_angle_rad),
-                experiment.timing,
-                experiment.input,
-                &mut angles,
-            ),
-            InputKind::Setpoint => servo_response(
-                &candidate.model,
-                &candidate.servo.unwrap(),
-                experiment.initial_angle_rad,
-                experiment.timing,
-                experiment.input,
-                &mut angles,
-                None,
-            ),
-        }
-        .map(|()| angles)
+        respond(candidate, experiment, &mut angles).map(|()| angles)
     }
 
     /// The lanes' responses `(members, samples)` and outcomes, through the dispatched kernel.
