@@ -26,7 +26,9 @@ and J2 over the sine (4501 samples) at 1 kHz, through the table 3.1 servo.
    rate (8 doubles per AVX-512 operation, ``VECTOR_OPS_PER_CYCLE`` a cycle, the clock of
    ``/proc/cpuinfo``, every usable core): how far the population's evaluation is from it.
 
-Figures are medians of wall time where repeated; the machine may be shared (its load is printed).
+Figures are medians of wall time where repeated; the machine may be shared (its load is printed),
+so the ratio is also printed in CPU time (parapose's summed over its threads: the work, which an idle
+machine divides by its cores).
 This is not a test.
 """
 
@@ -157,11 +159,12 @@ def main() -> None:
     with np.errstate(all="ignore"):
         difference = float(np.max(np.abs(numpy_norms(data, X) - objective_norms(data, X))))
 
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     result = identify_nonlinear(
         experiments, actuators=["1"], population=POPULATION, generations=generations, seed=0, polish_b=False
     )
     parapose_s = time.perf_counter() - start
+    parapose_cpu_s = time.process_time() - start_cpu
     fit = result.actuators[0]
 
     algorithm = NSGA2(
@@ -170,9 +173,10 @@ def main() -> None:
         mutation=PM(prob=1.0, prob_var=0.1, eta=20),
         eliminate_duplicates=True,
     )
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     minimize(NumpyProblem(data), algorithm, ("n_gen", args.numpy_generations), seed=0, verbose=False)
     numpy_s = time.perf_counter() - start
+    numpy_cpu_s = time.process_time() - start_cpu
 
     start = time.perf_counter()
     minimize(FreeProblem(data), algorithm, ("n_gen", generations), seed=0, verbose=False)
@@ -199,6 +203,10 @@ def main() -> None:
         "numpy_generations": args.numpy_generations,
         "numpy_per_generation_s": per_gen_numpy,
         "speedup_per_generation": per_gen_numpy / per_gen_parapose,
+        "cpu_s_per_generation": {
+            "parapose_all_threads": parapose_cpu_s / generations,
+            "numpy": numpy_cpu_s / args.numpy_generations,
+        },
         "evaluation_s": evaluation_s,
         "evaluation_ns_per_candidate_sample": evaluation_s / candidate_samples * 1e9,
         "pymoo_free_evaluation_per_generation_s": pymoo_per_gen_s,
@@ -218,7 +226,11 @@ def main() -> None:
     print(f"  parapose: {parapose_s:.1f} s ({per_gen_parapose * 1e3:.0f} ms per generation; 100 generations: "
           f"{per_gen_parapose * GENERATIONS:.1f} s, target <= 60 s)")  # fmt: skip
     print(f"  NumPy:    {per_gen_numpy * 1e3:.0f} ms per generation ({args.numpy_generations} generations)")
-    print(f"  ratio:    {figures['speedup_per_generation']:.1f}x per generation (target >= 20x)")
+    cpu = figures["cpu_s_per_generation"]
+    print(f"  ratio:    {figures['speedup_per_generation']:.1f}x per generation (target >= 20x); in CPU time "
+          f"(robust to a shared machine; parapose's summed over its threads): {cpu['numpy'] * 1e3:.0f} / "
+          f"{cpu['parapose_all_threads'] * 1e3:.0f} ms = "
+          f"{cpu['numpy'] / cpu['parapose_all_threads']:.1f}x")  # fmt: skip
     print(f"  where a generation goes: the population's objectives {evaluation_s * 1e3:.1f} ms "
           f"({figures['evaluation_ns_per_candidate_sample']:.2f} ns per candidate-sample), pymoo itself "
           f"{pymoo_per_gen_s * 1e3:.1f} ms (a free evaluation)")  # fmt: skip
