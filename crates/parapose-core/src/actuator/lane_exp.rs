@@ -31,8 +31,8 @@ pub const EXP_MAX_ULP: f64 = 1.0;
 const SHIFTER: f64 = 6_755_399_441_055_744.0;
 /// `ln 2` split (fdlibm's `ln2HI`, `ln2LO`): the high part has 21 trailing zero bits, so `n·ln2_hi`
 /// is exact for `|n| < 2²¹`.
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
 
 /// `1/k!` for `k = 19, 18, …, 2`, Horner order: `expm1(x)/x` takes all of them (and 1), `eˣ` the
 /// last twelve (`k = 13 … 2`, and 1 and 1).

@@ -21,6 +21,10 @@
 //! stopped there with the single path's error (`Diverged { index }`, `NonFiniteInput` of the
 //! setpoint) and parked at rest so that it does not slow its neighbours.
 
+// The kernel's loops run over a lane index into several arrays at once: the form the compiler
+// vectorises across the lanes.
+#![allow(clippy::needless_range_loop)]
+
 use super::batch_response::{Candidate, Experiment, InputKind};
 use super::error::ActuatorError;
 use super::lane_exp::{exp_lanes, tanh_lanes};
@@ -41,8 +45,8 @@ const NARROW: usize = 4;
 /// way (each lane's operations are the same), so a candidate's result does not depend on how
 /// many neighbours share its chunk.
 pub(crate) enum ChunkLanes {
-    Wide(LaneSet<CHUNK>),
-    Narrow(LaneSet<NARROW>),
+    Wide(Box<LaneSet<CHUNK>>),
+    Narrow(Box<LaneSet<NARROW>>),
     /// One or two candidates, each in a kernel of one lane, and their chunk positions.
     Single(Vec<LaneSet<1>>, Vec<usize>),
 }
@@ -52,7 +56,7 @@ impl ChunkLanes {
     pub(crate) fn gather(chunk: &[Candidate], experiment: &Experiment<'_>) -> Option<Self> {
         let wide = LaneSet::<CHUNK>::gather(chunk, experiment)?;
         if wide.count > NARROW {
-            return Some(Self::Wide(wide));
+            return Some(Self::Wide(Box::new(wide)));
         }
         let members = wide.members();
         let narrow: Vec<Candidate> = members.iter().map(|&position| chunk[position]).collect();
@@ -62,7 +66,7 @@ impl ChunkLanes {
         }
         let mut set = LaneSet::<NARROW>::gather(&narrow, experiment)?;
         set.members[..members.len()].copy_from_slice(members);
-        Some(Self::Narrow(set))
+        Some(Self::Narrow(Box::new(set)))
     }
 
     /// The chunk positions of the candidates in the lanes, lane order.
