@@ -1,7 +1,7 @@
 //! Up to [`LANES`] (16) nonlinear candidate motors of one identification integrated in lock-step: one
 //! RK4 step of eq. 3.21–3.22 for all of them per instruction stream, the Stribeck `exp(−K4 |ω|)`
 //! vectorised ([`exp_lanes`]), the PD servo of each candidate updated beside it. The batch
-//! ([`super::batch_response`]) runs a population as chunks of [`LANES`] consecutive candidates; the
+//! ([`super::batch_response`]; the inputs in [`super::candidate`]) runs a population as chunks of [`LANES`] consecutive candidates; the
 //! valid nonlinear ones of a chunk become a [`LaneSet`], every other candidate (linear, refused) takes
 //! the single-candidate path.
 //!
@@ -25,7 +25,7 @@
 // vectorises across the lanes.
 #![allow(clippy::needless_range_loop)]
 
-use super::batch_response::{Candidate, Experiment, InputKind};
+use super::candidate::{Candidate, Experiment, InputKind};
 use super::error::ActuatorError;
 use super::lane_exp::{exp_lanes, tanh_lanes};
 use super::motor::MotorModel;
@@ -433,7 +433,7 @@ fn add_scaled<const N: usize>(state: &LaneState<N>, h: f64, rate: &LaneState<N>)
 
 #[cfg(test)]
 mod tests {
-    use super::super::batch_response::respond;
+    use super::super::candidate::respond;
     use super::super::nonlinear::NonlinearMotorParams;
     use super::super::response::ResponseTiming;
     use super::super::rng::stream_rng;

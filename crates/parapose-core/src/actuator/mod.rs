@@ -38,6 +38,7 @@
 //! ```
 
 pub mod batch_response;
+mod candidate;
 mod error;
 mod lane_exp;
 mod linear;
