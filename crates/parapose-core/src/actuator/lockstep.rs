@@ -148,6 +148,14 @@ pub(crate) struct LaneSet<const N: usize> {
     count: usize,
 }
 
+/// The servos' filter state and output across the lanes: the previous error (rad), the filtered
+/// error rate (rad/s) and the voltage held over the sample (V).
+struct ServoLanes<const N: usize> {
+    previous_error_rad: [f64; N],
+    error_rate_rad_s: [f64; N],
+    voltage_v: [f64; N],
+}
+
 /// One lane's state `(θ rad, ω rad/s, i A)` across the lanes.
 #[derive(Clone, Copy)]
 struct LaneState<const N: usize> {
@@ -255,9 +263,8 @@ impl<const N: usize> LaneSet<N> {
         let mut state = LaneState { angle_rad: [initial; N], velocity_rad_s: [0.0; N], current_a: [0.0; N] };
         let dt_s = experiment.timing.dt_s;
         let h = dt_s / experiment.timing.substeps as f64;
-        let mut previous_error_rad = [0.0; N];
-        let mut error_rate_rad_s = [0.0; N];
-        let mut voltage_v = [0.0; N];
+        let mut servo =
+            ServoLanes { previous_error_rad: [0.0; N], error_rate_rad_s: [0.0; N], voltage_v: [0.0; N] };
         for (index, &input) in experiment.input.iter().enumerate() {
             for lane in 0..self.count {
                 let finite = state.angle_rad[lane].is_finite()
@@ -267,32 +274,27 @@ impl<const N: usize> LaneSet<N> {
                     outcome[lane] = Some(ActuatorError::Diverged { index });
                 }
             }
-            self.park_stopped(
-                &outcome,
-                &mut state,
-                &mut previous_error_rad,
-                &mut error_rate_rad_s,
-                &mut voltage_v,
-            );
+            self.park_stopped(&outcome, &mut state, &mut servo);
             observe(index, &state.angle_rad);
             match experiment.kind {
-                InputKind::Voltage => voltage_v = [input; N],
+                InputKind::Voltage => servo.voltage_v = [input; N],
                 InputKind::Setpoint => {
                     let mut overflow = [false; N];
                     for lane in 0..N {
                         let error = input - state.angle_rad[lane];
                         let a = self.filter_a[lane];
                         let rate = if index > 0 {
-                            a * error_rate_rad_s[lane] + (1.0 - a) * (error - previous_error_rad[lane]) / dt_s
+                            a * servo.error_rate_rad_s[lane]
+                                + (1.0 - a) * (error - servo.previous_error_rad[lane]) / dt_s
                         } else {
                             0.0
                         };
                         overflow[lane] = !(error.is_finite() && rate.is_finite());
                         let raw = self.kp[lane] * error + self.kd[lane] * rate;
                         let limit = self.limit_v[lane];
-                        voltage_v[lane] = raw.clamp(-limit, limit);
-                        previous_error_rad[lane] = error;
-                        error_rate_rad_s[lane] = rate;
+                        servo.voltage_v[lane] = raw.clamp(-limit, limit);
+                        servo.previous_error_rad[lane] = error;
+                        servo.error_rate_rad_s[lane] = rate;
                     }
                     for (outcome, &overflow) in outcome.iter_mut().zip(&overflow).take(self.count) {
                         if overflow && outcome.is_none() {
@@ -303,17 +305,11 @@ impl<const N: usize> LaneSet<N> {
                             });
                         }
                     }
-                    self.park_stopped(
-                        &outcome,
-                        &mut state,
-                        &mut previous_error_rad,
-                        &mut error_rate_rad_s,
-                        &mut voltage_v,
-                    );
+                    self.park_stopped(&outcome, &mut state, &mut servo);
                 }
             }
             for _ in 0..experiment.timing.substeps {
-                state = self.rk4_step(&state, &voltage_v, h);
+                state = self.rk4_step(&state, &servo.voltage_v, h);
             }
         }
         outcome
@@ -326,18 +322,16 @@ impl<const N: usize> LaneSet<N> {
         &self,
         outcome: &[Option<ActuatorError>; N],
         state: &mut LaneState<N>,
-        previous_error_rad: &mut [f64; N],
-        error_rate_rad_s: &mut [f64; N],
-        voltage_v: &mut [f64; N],
+        servo: &mut ServoLanes<N>,
     ) {
         for (lane, outcome) in outcome.iter().enumerate().take(self.count) {
             if outcome.is_some() {
-                voltage_v[lane] = 0.0;
                 state.angle_rad[lane] = 0.0;
                 state.velocity_rad_s[lane] = 0.0;
                 state.current_a[lane] = 0.0;
-                previous_error_rad[lane] = 0.0;
-                error_rate_rad_s[lane] = 0.0;
+                servo.previous_error_rad[lane] = 0.0;
+                servo.error_rate_rad_s[lane] = 0.0;
+                servo.voltage_v[lane] = 0.0;
             }
         }
     }
