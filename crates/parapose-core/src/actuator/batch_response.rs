@@ -7,6 +7,10 @@
 //! are, sample for sample). [`error_norms`] gives each candidate's `‖θ_sim − θ_measured‖₂` (rad)
 //! without storing its response; [`responses`] stores the responses.
 //!
+//! The valid nonlinear candidates run [`CHUNK`] at a time in lock-step, SIMD across candidates
+//! ([`super::lockstep`]); their responses and norms agree with the single response to 1e-12
+//! relative (the vectorised `exp`), every other candidate takes the single path.
+//!
 //! A candidate the model refuses (a parameter out of range) or whose simulation diverges gets
 //! `penalty` (a large finite number) as its norm, never NaN or infinity; so does a norm that
 //! overflows or exceeds `penalty`. Each row depends only on its own candidate: the result of a row
@@ -15,98 +19,28 @@
 
 use rayon::prelude::*;
 
+use super::candidate::respond;
+pub use super::candidate::{Candidate, Experiment, InputKind};
 use super::error::ActuatorError;
-use super::motor::MotorModel;
-use super::response::{servo_response, voltage_response, ResponseTiming};
-use super::servo::ServoParams;
-use super::state::MotorState;
+use super::lockstep::{ChunkLanes, CHUNK};
 
 /// Below this many candidates the batch runs on the calling thread (rayon's overhead would
 /// dominate a few short responses).
 const PARALLEL_MIN_CANDIDATES: usize = 4;
 
-/// What an experiment's input signal is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum InputKind {
-    /// Armature voltage, V, applied open loop (no servo, not clipped).
-    Voltage,
-    /// Angle setpoint, rad, through each candidate's servo.
-    Setpoint,
-}
-
-/// One candidate actuator: a motor model and, for setpoint experiments, its servo.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Candidate {
-    /// The motor (validated per row: an invalid one gets the penalty).
-    pub model: MotorModel,
-    /// The servo; required for [`InputKind::Setpoint`], ignored for [`InputKind::Voltage`].
-    pub servo: Option<ServoParams>,
-}
-
-/// One recorded experiment's input and sampling.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Experiment<'a> {
-    /// Voltages (V) or setpoints (rad), one per sample, held over the sample.
-    pub input: &'a [f64],
-    /// What `input` is.
-    pub kind: InputKind,
-    /// Angle at sample 0, from rest, rad.
-    pub initial_angle_rad: f64,
-    /// Sample period and RK4 substeps.
-    pub timing: ResponseTiming,
-}
-
-impl Experiment<'_> {
-    fn validate(&self) -> Result<(), ActuatorError> {
-        self.timing.validate(self.input.len())?;
-        if !self.initial_angle_rad.is_finite() {
-            return Err(ActuatorError::NonFinite {
-                parameter: "initial_angle",
-                value: self.initial_angle_rad,
-            });
-        }
-        if let Some((index, &value)) = self.input.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(ActuatorError::NonFiniteInput { buffer: "input", index, value });
-        }
-        Ok(())
-    }
-}
-
-/// The response of one candidate into `angles_rad`; `Err` when the candidate is refused or
-/// diverges (the experiment itself was validated before).
-fn respond(
-    candidate: &Candidate,
-    experiment: &Experiment<'_>,
-    angles_rad: &mut [f64],
-) -> Result<(), ActuatorError> {
-    match experiment.kind {
-        InputKind::Voltage => voltage_response(
-            &candidate.model,
-            &MotorState::at_rest(experiment.initial_angle_rad),
-            experiment.timing,
-            experiment.input,
-            angles_rad,
-        ),
-        InputKind::Setpoint => {
-            let servo =
-                candidate.servo.ok_or(ActuatorError::NonFinite { parameter: "servo", value: f64::NAN })?;
-            servo_response(
-                &candidate.model,
-                &servo,
-                experiment.initial_angle_rad,
-                experiment.timing,
-                experiment.input,
-                angles_rad,
-                None,
-            )
-        }
-    }
+/// Which positions of a chunk ran in lock-step.
+fn in_lanes(lanes: Option<&ChunkLanes>, position: usize) -> bool {
+    lanes.is_some_and(|lanes| lanes.members().contains(&position))
 }
 
 /// `‖simulated − measured‖₂`, or `penalty` when it is not finite or larger.
 fn error_norm(simulated: &[f64], measured: &[f64], penalty: f64) -> f64 {
-    let sum: f64 = simulated.iter().zip(measured).map(|(s, m)| (s - m) * (s - m)).sum();
-    let norm = sum.sqrt();
+    checked_norm(simulated.iter().zip(measured).map(|(s, m)| (s - m) * (s - m)).sum(), penalty)
+}
+
+/// `√sum_sq`, or `penalty` when it is not finite or larger.
+fn checked_norm(sum_sq: f64, penalty: f64) -> f64 {
+    let norm = sum_sq.sqrt();
     if norm.is_finite() && norm <= penalty {
         norm
     } else {
@@ -164,21 +98,40 @@ pub fn error_norms(
         });
     }
     let samples = experiment.input.len();
-    let one = |buffer: &mut Vec<f64>, candidate: &Candidate| match respond(candidate, experiment, buffer) {
-        Ok(()) => error_norm(buffer, measured_rad, penalty),
-        Err(_) => penalty,
+    let chunk_norms = |buffer: &mut Vec<f64>, norms: &mut [f64], chunk: &[Candidate]| {
+        let lanes = ChunkLanes::gather(chunk, experiment);
+        if let Some(lanes) = &lanes {
+            let mut sum_sq = [0.0; CHUNK];
+            let outcomes = lanes.run(experiment, |index, lane, angle| {
+                sum_sq[lane] += (angle - measured_rad[index]) * (angle - measured_rad[index]);
+            });
+            for (lane, &position) in lanes.members().iter().enumerate() {
+                norms[position] = match outcomes[lane] {
+                    None => checked_norm(sum_sq[lane], penalty),
+                    Some(_) => penalty,
+                };
+            }
+        }
+        for (position, (norm, candidate)) in norms.iter_mut().zip(chunk).enumerate() {
+            if !in_lanes(lanes.as_ref(), position) {
+                *norm = match respond(candidate, experiment, buffer) {
+                    Ok(()) => error_norm(buffer, measured_rad, penalty),
+                    Err(_) => penalty,
+                };
+            }
+        }
     };
     if candidates.len() < PARALLEL_MIN_CANDIDATES {
         let mut buffer = vec![0.0; samples];
-        for (norm, candidate) in norms.iter_mut().zip(candidates) {
-            *norm = one(&mut buffer, candidate);
+        for (norms, chunk) in norms.chunks_mut(CHUNK).zip(candidates.chunks(CHUNK)) {
+            chunk_norms(&mut buffer, norms, chunk);
         }
     } else {
         norms
-            .par_iter_mut()
-            .zip(candidates.par_iter())
+            .par_chunks_mut(CHUNK)
+            .zip(candidates.par_chunks(CHUNK))
             .with_max_len(1)
-            .for_each_init(|| vec![0.0; samples], |buffer, (norm, candidate)| *norm = one(buffer, candidate));
+            .for_each_init(|| vec![0.0; samples], |buffer, (norms, chunk)| chunk_norms(buffer, norms, chunk));
     }
     Ok(())
 }
@@ -204,17 +157,32 @@ pub fn responses(
     if samples == 0 {
         return Ok(vec![None; candidates.len()]);
     }
-    let outcomes = angles_rad
-        .par_chunks_mut(samples)
-        .zip(candidates.par_iter())
-        .with_max_len(1)
-        .map(|(row, candidate)| match respond(candidate, experiment, row) {
-            Ok(()) => None,
-            Err(error) => {
-                row.fill(f64::NAN);
-                Some(error)
+    let chunk_rows = |rows: &mut [f64], chunk: &[Candidate]| -> Vec<Option<ActuatorError>> {
+        let mut outcomes = vec![None; chunk.len()];
+        let lanes = ChunkLanes::gather(chunk, experiment);
+        if let Some(lanes) = &lanes {
+            let members = lanes.members();
+            let lane_outcomes =
+                lanes.run(experiment, |index, lane, angle| rows[members[lane] * samples + index] = angle);
+            for (&position, outcome) in lanes.members().iter().zip(lane_outcomes) {
+                outcomes[position] = outcome;
             }
-        })
+        }
+        for (position, (row, candidate)) in rows.chunks_mut(samples).zip(chunk).enumerate() {
+            if !in_lanes(lanes.as_ref(), position) {
+                outcomes[position] = respond(candidate, experiment, row).err();
+            }
+            if outcomes[position].is_some() {
+                row.fill(f64::NAN);
+            }
+        }
+        outcomes
+    };
+    let outcomes = angles_rad
+        .par_chunks_mut(CHUNK * samples)
+        .zip(candidates.par_chunks(CHUNK))
+        .with_max_len(1)
+        .flat_map_iter(|(rows, chunk)| chunk_rows(rows, chunk))
         .collect();
     Ok(outcomes)
 }
@@ -222,7 +190,10 @@ pub fn responses(
 #[cfg(test)]
 mod tests {
     use super::super::linear::LinearMotorParams;
+    use super::super::motor::MotorModel;
     use super::super::nonlinear::NonlinearMotorParams;
+    use super::super::response::{servo_response, ResponseTiming};
+    use super::super::servo::ServoParams;
     use super::*;
 
     fn pulse(n: usize) -> Vec<f64> {
@@ -279,17 +250,28 @@ mod tests {
                 let mut single = vec![0.0; input.len()];
                 respond(candidate, &exp, &mut single).unwrap();
                 let row = &angles[index * input.len()..(index + 1) * input.len()];
-                assert_eq!(row, &single[..], "row {index}");
                 let expected: f64 =
                     single.iter().zip(&measured).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-                assert_eq!(norms[index], expected, "row {index}");
+                if matches!(candidate.model, MotorModel::Linear(_)) {
+                    // The single path itself.
+                    assert_eq!(row, &single[..], "row {index}");
+                    assert_eq!(norms[index], expected, "row {index}");
+                } else {
+                    // Lock-step: the same operations but a vectorised exp, within 1e-12 relative.
+                    let scale = single.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+                    for (k, (a, b)) in row.iter().zip(&single).enumerate() {
+                        assert!((a - b).abs() <= 1e-12 * scale, "row {index} sample {k}: {a} vs {b}");
+                    }
+                    assert!((norms[index] - expected).abs() <= 1e-12 * expected, "row {index}");
+                }
             }
         }
-        // The true model reproduces its own response exactly.
+        // The true model reproduces its own response (to the vectorised exp's round-off).
         let exact = [Candidate { model: truth, servo: Some(ServoParams::NOMINAL) }];
         let mut norm = [1.0];
         error_norms(&exact, &experiment(&input, InputKind::Setpoint), &measured, 1e6, &mut norm).unwrap();
-        assert_eq!(norm[0], 0.0);
+        let scale = measured.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+        assert!(norm[0] <= 1e-12 * scale, "{:e}", norm[0]);
     }
 
     #[test]
