@@ -11,7 +11,7 @@ PY_SOURCES := pyproject.toml $(shell find python/parapose -name '*.toml')
 OUT ?= out/demo
 DIST ?= dist
 
-.PHONY: help demo test lint bench fuzz install wheel clean
+.PHONY: help demo test lint bench fuzz install wheel clean browser
 
 help: ## List the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  make %-8s %s\n", $$1, $$2}'
@@ -35,7 +35,17 @@ wheel: $(PY) ## Build the wheel (abi3: one wheel for every CPython >= 3.10) and 
 demo: $(BUILT) ## Run the main job on the built-in robot (writes $(OUT)/)
 	$(VENV)/bin/parapose demo --out $(OUT)
 
-test: $(BUILT) ## Rust tests (cargo test) and Python tests (pytest)
+CHROMIUM := $(firstword $(shell command -v chromium chromium-browser 2>/dev/null))
+browser: ## Debian's Chromium for the report pages' browser tests (apt-get, once; skipped when on PATH)
+	@if [ -n "$(CHROMIUM)" ]; then echo "chromium: $(CHROMIUM)"; \
+	elif command -v apt-get >/dev/null; then \
+		echo "installing Debian's chromium (apt-get) for tests/test_reports_browser.py ..."; \
+		$$( [ "$$(id -u)" = 0 ] || echo sudo ) apt-get update -qq && \
+		DEBIAN_FRONTEND=noninteractive $$( [ "$$(id -u)" = 0 ] || echo sudo ) \
+			apt-get install -y -qq --no-install-recommends chromium fonts-dejavu-core >/dev/null; \
+	else echo "no apt-get: install Chromium by hand, or tests/test_reports_browser.py is skipped"; fi
+
+test: $(BUILT) browser ## Rust tests (cargo test) and Python tests (pytest)
 	cargo test --quiet
 	$(PY) -m pytest -q
 

@@ -451,9 +451,13 @@ def test_demo(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
             "workspace_slices.png",
             "workspace_conditioning.png",
             "workspace.json",
+            "index.html",
             "summary.json",
         ]
     )
+    assert out.startswith(f"report: {tmp_path / 'index.html'}\n")
+    index = (tmp_path / "index.html").read_text(encoding="utf-8")
+    assert 'href="simulation/report.html"' in index and 'href="simulation/thesis-ga-pid/report.html"' in index
     assert "measured now on this machine" in out
     assert out.rstrip().endswith(str(tmp_path / "summary.json"))
 

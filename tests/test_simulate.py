@@ -282,7 +282,7 @@ def test_plot_and_save(noisy: SimulationResult, tmp_path: Path) -> None:
     assert all(isinstance(f, Figure) and len(f.axes) == 6 for f in figures.values())
     files = noisy.save(tmp_path)
     assert sorted(path.name for path in files) == sorted(
-        ["metrics.json", "tracking.png", "error.png", "signals.npz", "signals.csv"]
+        ["metrics.json", "tracking.png", "error.png", "signals.npz", "signals.csv", "report.html"]
     )
     assert json.loads((tmp_path / "metrics.json").read_text()) == noisy.to_dict()
     assert (tmp_path / "tracking.png").read_bytes().startswith(b"\x89PNG")

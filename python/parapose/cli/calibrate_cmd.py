@@ -31,6 +31,7 @@ from parapose.calibrate.validation import ROWS_HEADER, PoseErrors
 from parapose.sim.plots import save_figure
 
 from .calibrate_emulate_cmd import register_emulate
+from .calibrate_report import TableBlock, write_calibration_report
 from .common import (
     POSE_HELP,
     Report,
@@ -47,7 +48,7 @@ from .common import (
     seed,
 )
 
-__all__ = ["register", "run_fit", "run_plan", "run_synthesize"]
+__all__ = ["fit_tables", "register", "run_fit", "run_plan", "run_synthesize"]
 
 
 def _wrap(text: str) -> str:
@@ -323,16 +324,16 @@ def _identifiability_rows(analysis: Any) -> list[tuple[str, Any]]:
     ]
 
 
-def _equivalents_table(analysis: Any) -> str:
+def _equivalents_table(analysis: Any) -> TableBlock:
     """Each fixed parameter and the combination of estimated ones with the same effect on the data."""
     rows = [
         (name, " ".join(f"{c:+.3f}·{term}" for term, c in terms) or "-")
         for name, terms in analysis.equivalents.items()
     ]
-    return format_table(
+    return (
+        "unobservable: each fixed parameter moves the data as this combination does (largest terms):",
         ("fixed parameter", "same effect as (scaled units: mm, or 1 mm / platform radius)"),
         rows,
-        title="unobservable: each fixed parameter moves the data as this combination does (largest terms):",
     )
 
 
@@ -347,7 +348,8 @@ def _plan_text(plan: CalibrationPlan, out: Path) -> str:
         ("written", str(out)),
     ]
     summary = format_table(None, rows, title=f"calibration plan for robot '{plan.robot}':")
-    return summary + "\n\n" + _equivalents_table(plan.identifiability)
+    title, header, equivalents = _equivalents_table(plan.identifiability)
+    return summary + "\n\n" + format_table(header, equivalents, title=title)
 
 
 # --- synthesize ----------------------------------------------------------------------------------------
@@ -459,23 +461,18 @@ def run_fit(args: argparse.Namespace) -> Report:
     frames_out = out.with_name(out.stem + ".frames.toml")
     frames_out.write_text(result.frames_toml(), encoding="utf-8")
     validation = None if held_out is None else result.validate(held_out)
+    before, after = (
+        (result.fit_before, result.fit_after) if validation is None else (validation.before, validation.after)
+    )
+    what = "calibration data" if validation is None else f"validation data ({validation.reference} poses)"
+    drawn = {
+        "singular_values.png": singular_value_figure(result.identifiability),
+        "residuals.png": pose_error_figure(before, after, f"pose errors on the {what}"),
+    }
     figures = []
     if args.figures:
         folder = output_dir(args.figures)
-        figures.append(
-            save_figure(singular_value_figure(result.identifiability), folder / "singular_values.png")
-        )
-        before, after = (
-            (result.fit_before, result.fit_after)
-            if validation is None
-            else (validation.before, validation.after)
-        )
-        what = "calibration data" if validation is None else f"validation data ({validation.reference} poses)"
-        figures.append(
-            save_figure(
-                pose_error_figure(before, after, f"pose errors on the {what}"), folder / "residuals.png"
-            )
-        )
+        figures = [save_figure(figure, folder / name) for name, figure in drawn.items()]
     failure = (
         None
         if result.converged
@@ -502,12 +499,19 @@ def run_fit(args: argparse.Namespace) -> Report:
         "validation": None if validation is None else validation.summary(),
         "thesis_table_5_5_max_mm": list(THESIS_TABLE_5_5_MM),
     }
+    tables = fit_tables(result, validation, out, frames_out)
+    data_json["report"] = write_calibration_report(result, tables, drawn, [out, frames_out, *figures])
     return Report(data_json, _fit_text(result, validation, out, frames_out), failure)
 
 
-def _fit_text(result: CalibrationResult, validation: Validation | None, out: Path, frames_out: Path) -> str:
-    parts = [
-        format_table(
+def fit_tables(
+    result: CalibrationResult, validation: Validation | None, out: Path, frames_out: Path
+) -> list[TableBlock]:
+    """The tables of a calibration, ``(title, header or None for a key/value block, rows)``: for the
+    terminal (:func:`_fit_text`) and for ``report.html`` (:mod:`.calibrate_report`)."""
+    blocks: list[TableBlock] = [
+        (
+            f"calibrated robot '{result.robot.name}' from nominal '{result.nominal.name}':",
             None,
             [
                 ("measurements", f"{result.samples} ({result.source})"),
@@ -519,18 +523,17 @@ def _fit_text(result: CalibrationResult, validation: Validation | None, out: Pat
                 ("robot file", str(out)),
                 ("frames", str(frames_out)),
             ],
-            title=f"calibrated robot '{result.robot.name}' from nominal '{result.nominal.name}':",
         ),
         _equivalents_table(result.identifiability),
-        format_table(
+        (
+            "calibrated per-leg geometry:",
             ("leg", "L_AT (mm)", "L_BT (mm)", "L_z (mm)", "Δtheta0 (deg)", "|Δa| (mm)", "|Δb| (mm)"),
             _leg_rows(result),
-            title="calibrated per-leg geometry:",
         ),
-        format_table(
+        (
+            "pose errors on the calibration data (a fit, not a validation):",
             ROWS_HEADER,
             _error_rows(result.fit_before, result.fit_after),
-            title="pose errors on the calibration data (a fit, not a validation):",
         ),
     ]
     if validation is not None:
@@ -539,14 +542,17 @@ def _fit_text(result: CalibrationResult, validation: Validation | None, out: Pat
             factor = np.array([1e3, 1e3, 1e3, *(3 * [180.0 / np.pi])])
             for row, noise in zip(rows, validation.noise_rms * factor, strict=True):
                 row.append(round(float(noise), 4))
-        parts.append(
-            format_table(
+        blocks.append(
+            (
+                f"validation on {validation.samples} held-out measurements against their "
+                f"{validation.reference} poses (before: nominal geometry; after: calibrated):",
                 (*ROWS_HEADER, "noise floor RMS") if validation.reference == "measured" else ROWS_HEADER,
                 rows,
-                title=(
-                    f"validation on {validation.samples} held-out measurements against their "
-                    f"{validation.reference} poses (before: nominal geometry; after: calibrated):"
-                ),
             )
         )
-    return "\n\n".join(parts)
+    return blocks
+
+
+def _fit_text(result: CalibrationResult, validation: Validation | None, out: Path, frames_out: Path) -> str:
+    blocks = fit_tables(result, validation, out, frames_out)
+    return "\n\n".join(format_table(header, rows, title=title) for title, header, rows in blocks)

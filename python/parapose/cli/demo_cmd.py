@@ -39,6 +39,7 @@ from .common import (
     output_dir,
     to_json,
 )
+from .demo_index import INDEX_NAME, write_index
 from .simulate_cmd import MetricRow, comparison_table, reference_json, run_comparison
 from .workspace_cmd import summary_table, write_workspace
 
@@ -476,9 +477,13 @@ def run_demo(args: argparse.Namespace) -> Report:
         files += robot_files
         failures += [failure] if failure else []
     summary_path = out / "summary.json"
-    files.append(summary_path)
+    index_path = out / INDEX_NAME
+    files += [index_path, summary_path]
     data["passed"] = not failures
     data["files"] = files
+    data["index"] = index_path
     summary_path.write_text(to_json(data) + "\n", encoding="utf-8")
+    write_index(out, files, text, "; ".join(failures) or None)
+    text.insert(0, f"report: {index_path}")
     text.append("files written:\n" + "\n".join(f"  {path}" for path in files))
     return Report(data, "\n\n".join(text), "; ".join(failures) or None)

@@ -1,6 +1,6 @@
-"""What a run leaves in its output folder besides ``run.mcap``: ``report.json``, ``metrics.json`` and the
-figures ``tracking.png`` and ``error.png``, all from the run's log (so that they describe what the
-robot did, as the log recorded it)."""
+"""What a run leaves in its output folder besides ``run.mcap``: ``report.json``, ``metrics.json``, the
+figures ``tracking.png`` and ``error.png`` and the page ``report.html`` (docs/reports.md), all from the
+run's log (so that they describe what the robot did, as the log recorded it)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from ..emulate.truth import TruthRecording
 from ..errors import InvalidInputError, RunError, RunLogError
 from .log import RunLog, read_run_log
 from .metrics import run_metrics
+from .report_page import REPORT_NAME, run_report
 
 if TYPE_CHECKING:
     from .runner import RunResult
@@ -101,3 +102,19 @@ def write_results(result: RunResult, *, figures: bool = True, truth: TruthRecord
     document = result.to_dict()
     document["notes"] = notes
     _write_json(result, "report.json", document)
+    _write_page(result, notes, figures)
+
+
+def _write_page(result: RunResult, notes: list[str], figures: bool) -> None:
+    """Write ``report.html`` (:mod:`parapose.run.report_page`); like the JSON, a folder that cannot be
+    written is a ``RunError`` ``output_not_written``."""
+    path = result.out_dir / REPORT_NAME
+    try:
+        run_report(result, notes, figures).write(path)
+    except OSError as error:
+        raise RunError(
+            f"cannot write {path} ({error.strerror or error}); report.json is written. "
+            "Free space in the output folder or give another one (--out)",
+            code="output_not_written",
+        ) from None
+    result.files.append(path)

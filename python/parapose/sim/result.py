@@ -174,13 +174,14 @@ class SimulationResult:
     def save(
         self, directory: str | os.PathLike[str], *, figures: bool = True, signals: bool = True
     ) -> list[Path]:
-        """Write ``metrics.json``, the figures of :meth:`plot` as ``<name>.png`` (``figures``) and
-        ``signals.npz`` and ``signals.csv`` (``signals``) into ``directory`` (created if needed).
+        """Write ``metrics.json``, the figures of :meth:`plot` as ``<name>.png`` (``figures``),
+        ``signals.npz`` and ``signals.csv`` (``signals``) and the page ``report.html`` (docs/reports.md)
+        into ``directory`` (created if needed).
 
         The NPZ holds the signal arrays under their attribute names, SI; the CSV one row per
         sample with units in the header (mm, deg, V). Returns the paths written.
         """
-        from . import plots
+        from . import plots, report_page
 
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
@@ -193,6 +194,8 @@ class SimulationResult:
             arrays = {name: self.signal(name) for name in SIGNAL_KEYS}
             np.savez_compressed(out / "signals.npz", **arrays)  # type: ignore[arg-type]
             files += [out / "signals.npz", self._write_csv(out / "signals.csv", arrays)]
+        page = report_page.simulation_report(self, out, files, figures)
+        files.append(page.write(out / report_page.REPORT_NAME))
         return files
 
     def _write_csv(self, path: Path, arrays: dict[str, NDArray[np.float64]]) -> Path:

@@ -369,7 +369,8 @@ def save_comparison(
     *,
     figures_of: Collection[str] | None = None,
 ) -> list[Path]:
-    """Write the comparison figure ``compare.png`` and each run's ``<controller>/metrics.json``.
+    """Write the comparison figure ``compare.png``, each run's ``<controller>/metrics.json`` (and its
+    ``report.html``) and the comparison's page ``report.html`` (docs/reports.md).
 
     Parameters
     ----------
@@ -386,7 +387,7 @@ def save_comparison(
     list of Path
         The paths written, ``compare.png`` first.
     """
-    from . import plots
+    from . import plots, report_page
 
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
@@ -394,4 +395,5 @@ def save_comparison(
     for result in results:
         figures = figures_of is None or result.controller in figures_of
         files += result.save(out / _file_name(result.controller), figures=figures, signals=False)
+    files.append(report_page.comparison_report(results, out, files).write(out / report_page.REPORT_NAME))
     return files
