@@ -1,15 +1,17 @@
-"""``parapose robot list`` and ``parapose robot show``: the robots and their geometry."""
+"""``parapose robot list``, ``show`` and ``export``: the robots, their geometry, their URDF or MJCF."""
 
 from __future__ import annotations
 
 import argparse
 import textwrap
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from parapose.errors import UnreachablePoseError
+from parapose.robot.export_xml import EXPORT_FORMATS, export_robot
 from parapose.robot.results import LEG_STATUS_NAMES
 from parapose.robot.robot import Robot
 from parapose.robot.robot_file import preset_names
@@ -27,7 +29,7 @@ from .common import (
     pose_text,
 )
 
-__all__ = ["register", "run_list", "run_show"]
+__all__ = ["register", "run_export", "run_list", "run_show"]
 
 _SHOW_EXAMPLE = """\
 Lengths are mm and angles degrees; the pose is x y z (mm) alpha beta gamma (deg).
@@ -65,6 +67,21 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     show.add_argument("--out", metavar="DIR", help="also write DIR/robot.png: the robot drawn at the pose")
     add_common_arguments(show, robot=False)
     show.set_defaults(run=run_show)
+    export = actions.add_parser(
+        "export",
+        help="the robot as URDF or MJCF (MuJoCo)",
+        description="Write a robot as URDF (tree joints, the closed loops stated in a comment) or MJCF "
+        "(the loops closed by equality constraints, so MuJoCo simulates it): docs/robot-export.md.",
+        epilog="examples:\n  parapose robot export thesis --format urdf --out thesis.urdf\n"
+        "  parapose robot export my-robot.toml --format mjcf --out my-robot.xml",
+    )
+    export.add_argument(
+        "robot", metavar="ROBOT", help=f"preset name ({', '.join(preset_names())}) or .toml robot file"
+    )
+    export.add_argument("--format", required=True, choices=EXPORT_FORMATS, help="urdf or mjcf")
+    export.add_argument("--out", metavar="FILE", help="file to write (default: the text on stdout)")
+    add_common_arguments(export, robot=False)
+    export.set_defaults(run=run_export)
 
 
 def _first_sentence(text: str) -> str:
@@ -208,3 +225,15 @@ def run_show(args: argparse.Namespace) -> Report:
         "files": files,
     }
     return Report(data, _show_text(robot, pose, data), failure)
+
+
+def run_export(args: argparse.Namespace) -> Report:
+    """The robot as URDF or MJCF: to ``--out``, or the text itself."""
+    robot = load_robot(args.robot)
+    text = export_robot(robot, args.format)
+    data: dict[str, Any] = {"robot": robot.name, "format": args.format, "out": None}
+    if args.out is None:
+        return Report({**data, "text": text}, text.rstrip("\n"))
+    out = Path(args.out)
+    output_dir(out.parent).joinpath(out.name).write_text(text, encoding="utf-8")
+    return Report({**data, "out": out}, f"wrote {out} ({args.format} of robot '{robot.name}')")
