@@ -355,6 +355,7 @@ def test_cli_single_run_json_and_files(capsys: pytest.CaptureFixture[str], tmp_p
         "error.png",
         "signals.npz",
         "signals.csv",
+        "report.html",
     }
 
 
