@@ -41,8 +41,10 @@ examples:
 
 
 def register(commands: argparse._SubParsersAction[Any]) -> None:
-    """Add ``robot list`` and ``robot show`` to the top-level sub-commands."""
-    robot = commands.add_parser("robot", help="list the built-in robots, show one's geometry")
+    """Add ``robot list``, ``robot show`` and ``robot export`` to the top-level sub-commands."""
+    robot = commands.add_parser(
+        "robot", help="list the built-in robots, show one's geometry, export it (URDF, MJCF)"
+    )
     actions = robot.add_subparsers(dest="robot_command", metavar="ACTION", required=True)
     listing = actions.add_parser(
         "list",
