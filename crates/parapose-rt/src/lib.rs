@@ -19,6 +19,9 @@
 //!   actuator driver; [`SimulatedPlant`]: the digital twin behind `ActuatorIo`, with the twin's
 //!   tracker model.
 //!
+//! - [`view`]: the live view, a Foxglove WebSocket server fed by a second, non-blocking
+//!   consumer of the telemetry ([`ViewServer`], [`ViewTap`]; docs/live-view.md).
+//!
 //! Units SI (m, rad, s, V); times on the loop's clock are CLOCK_MONOTONIC ns.
 #![warn(missing_docs)]
 
@@ -27,6 +30,7 @@ pub mod drivers;
 pub mod safety;
 pub mod telemetry;
 pub mod time;
+pub mod view;
 
 pub use control_loop::config::{
     Experiment, JointSetpointFault, Program, RunOptions, RunReport, RuntimeConfig, RuntimeError,
@@ -44,9 +48,10 @@ pub use safety::motion::{MotionLimit, MotionLimits, MotionPeak};
 pub use safety::signal::{install_stop_signals, stop_code_of_signal, StopRequest};
 pub use safety::stop::{StopCode, StopReason};
 pub use safety::supervisor::{ControlledStop, SafetyLimits, Supervisor};
-pub use telemetry::logger::{start_logger, LogError, LogSummary, LoggerOptions, McapLogger};
+pub use telemetry::logger::{start_logger, start_logger_with_scene, LogError, LogSummary, LoggerOptions, McapLogger};
 pub use telemetry::records::{TelemetryItem, TrackerRecord};
 pub use telemetry::status::{RunStatus, StatusSnapshot};
 pub use time::overruns::{OverrunCause, OverrunRecord, OverrunSummary};
 pub use time::schedule::{FixedRate, Grant, RealtimeOutcome, RealtimeRequest};
 pub use time::timing::{TimingStats, TimingSummary};
+pub use view::{ViewError, ViewOptions, ViewServer, ViewStats, ViewTap};

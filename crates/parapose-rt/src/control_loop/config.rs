@@ -216,11 +216,14 @@ pub struct RunOptions<'a> {
     /// with [`RuntimeError::NoInitialState`], s (finite, `>= 0`; 0 = one attempt): a robot or
     /// emulator started just before the run may not answer at once.
     pub initial_state_wait_s: f64,
+    /// The live view's tap (`ViewServer::live_tap`): every telemetry item is also offered to it,
+    /// never blocking (docs/live-view.md). Only with a log.
+    pub view: Option<crate::view::ViewTap>,
 }
 
 impl Default for RunOptions<'_> {
     /// No log, default logger, no stop flag, no metadata, no status board, 1 s for the initial
-    /// state.
+    /// state, no view.
     fn default() -> Self {
         Self {
             log_path: None,
@@ -229,6 +232,7 @@ impl Default for RunOptions<'_> {
             metadata: BTreeMap::new(),
             status: None,
             initial_state_wait_s: 1.0,
+            view: None,
         }
     }
 }

@@ -22,7 +22,7 @@ use crate::control_loop::config::{
 use crate::control_loop::tick::{LoopState, Plan};
 use crate::drivers::io::{ActuatorIo, ActuatorState, IoFault, TrackerSource};
 use crate::safety::motion::MotionLimits;
-use crate::telemetry::logger::start_logger;
+use crate::telemetry::logger::start_logger_with_scene;
 use crate::telemetry::records::telemetry_channel;
 use crate::time::clock::{monotonic_now_ns, seconds_to_ns};
 use crate::time::host_counters::StealSampler;
@@ -260,7 +260,7 @@ impl Runtime {
                 metadata.insert("structure".into(), self.config.structure.name().into());
                 metadata
                     .insert("tracker_latency_s".into(), self.config.estimator.tracker_latency_s.to_string());
-                Some(start_logger(path, receiver, options.logger, metadata)?)
+                Some(start_logger_with_scene(path, receiver, options.logger, metadata, Some(self.experiment.model.clone()))?)
             }
             None => {
                 drop(receiver);
@@ -268,7 +268,10 @@ impl Runtime {
             }
         };
         // Without a logger, no telemetry at all (rather than a ring that fills and counts drops).
-        let sender = logger.is_some().then_some(sender);
+        let mut sender = logger.is_some().then_some(sender);
+        if let (Some(sender), Some(view)) = (&mut sender, options.view) {
+            sender.attach_view(view);
+        }
         // The machine's steal time, sampled off the loop thread for the overruns' accounting.
         let steal_sampler = StealSampler::spawn();
         let steal = steal_sampler.as_ref().map(StealSampler::clock).unwrap_or_default();

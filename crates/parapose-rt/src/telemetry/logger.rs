@@ -26,6 +26,8 @@
 //! | `/loop/timing` | `parapose.LoopTiming` | period error, compute time (ns), tracker age (s), feedback, phase |
 //! | `/tracker/pose` | `parapose.TrackerSample` | every new tracker sample the loop read, once: `{"tick", "sequence", "arrival_ns", "capture_ns" (or null), "accepted", "pose" (m, rad)}`; log time = its arrival |
 //! | `/events` | `foxglove.Log` | events (started, degraded, missed reply, clamped, stop began) |
+//! | `/scene` | `foxglove.SceneUpdate` (protobuf) | the live view's scene of the robot (docs/live-view.md), at most 30 Hz and at the stop; runs started by `Runtime::run` |
+//! | `/tf` | `foxglove.FrameTransforms` (protobuf) | `base` → `platform`, `tracker`, `setpoint`, with each scene |
 //! | `/stop` | `parapose.StopReason` | code, name, message, tick, time, timing summary; always the last message |
 //!
 //! The metadata record `parapose.run` (strings) holds the caller's entries and the runtime's:
@@ -46,6 +48,8 @@ use crate::telemetry::records::{
 };
 use crate::time::clock::monotonic_now_ns;
 use crate::time::timing::TimingSummary;
+use crate::view::log_scene::SceneLog;
+use parapose_core::RobotModel;
 
 use super::log_json::{
     array, frame_transform, json_string, number, object_schema, timestamp, timing_json,
@@ -146,10 +150,16 @@ struct LogWriter {
     /// Wall-clock ns since the epoch minus CLOCK_MONOTONIC ns, taken at the start.
     epoch_offset_ns: i128,
     buffer: String,
+    /// `/scene` and `/tf` of the live view (`crate::view::log_scene`), when a model was given.
+    scene: Option<SceneLog>,
 }
 
 impl LogWriter {
-    fn create(path: &Path, metadata: &BTreeMap<String, String>) -> Result<Self, LogError> {
+    fn create(
+        path: &Path,
+        metadata: &BTreeMap<String, String>,
+        model: Option<RobotModel>,
+    ) -> Result<Self, LogError> {
         let mcap_error = |source| LogError::Mcap { path: path.to_path_buf(), source };
         let file = File::create(path).map_err(|source| LogError::Io { path: path.to_path_buf(), source })?;
         let mut writer = mcap::WriteOptions::new()
@@ -231,6 +241,7 @@ impl LogWriter {
             events: channel(log, "/events")?,
             stop: channel(stop, "/stop")?,
         };
+        let scene = model.map(|model| SceneLog::register(&mut writer, model)).transpose().map_err(mcap_error)?;
         let wall_ns = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as i128)
@@ -253,6 +264,7 @@ impl LogWriter {
             messages: 0,
             epoch_offset_ns,
             buffer: String::with_capacity(1024),
+            scene,
         })
     }
 
@@ -319,10 +331,18 @@ impl LogWriter {
         );
         number(b, r.tracker_age_s);
         let _ = write!(b, r#","feedback":"{}","phase":"{}"}}"#, r.feedback.name(), r.phase.name());
-        self.emit(self.channels.timing, t)
+        self.emit(self.channels.timing, t)?;
+        if let Some(scene) = &mut self.scene {
+            let written = scene.tick(&mut self.writer, r, t, &mut self.sequence);
+            self.messages += written.map_err(|source| LogError::Mcap { path: self.path.clone(), source })?;
+        }
+        Ok(())
     }
 
     fn tracker(&mut self, r: &TrackerRecord) -> Result<(), LogError> {
+        if let Some(scene) = &mut self.scene {
+            scene.tracker(r);
+        }
         let t = self.log_time(r.sample.arrival_ns);
         let b = &mut self.buffer;
         b.clear();
@@ -370,6 +390,10 @@ impl LogWriter {
     }
 
     fn stop(&mut self, s: &StopRecord) -> Result<(), LogError> {
+        if let Some(scene) = &mut self.scene {
+            let written = scene.last(&mut self.writer, &mut self.sequence);
+            self.messages += written.map_err(|source| LogError::Mcap { path: self.path.clone(), source })?;
+        }
         let t = self.log_time(s.monotonic_ns);
         let r = &s.reason;
         let b = &mut self.buffer;
@@ -415,11 +439,23 @@ pub struct McapLogger {
 /// drains `receiver` into it. `metadata` is written as the MCAP metadata record `parapose.run`.
 pub fn start_logger(
     path: &Path,
-    mut receiver: TelemetryReceiver,
+    receiver: TelemetryReceiver,
     options: LoggerOptions,
     metadata: BTreeMap<String, String>,
 ) -> Result<McapLogger, LogError> {
-    let mut log = LogWriter::create(path, &metadata)?;
+    start_logger_with_scene(path, receiver, options, metadata, None)
+}
+
+/// [`start_logger`], and with `model` the live view's scene and frames in the log (`/scene`,
+/// `/tf`, at most `view::log_scene::SCENE_LOG_RATE_HZ`).
+pub fn start_logger_with_scene(
+    path: &Path,
+    mut receiver: TelemetryReceiver,
+    options: LoggerOptions,
+    metadata: BTreeMap<String, String>,
+    model: Option<RobotModel>,
+) -> Result<McapLogger, LogError> {
+    let mut log = LogWriter::create(path, &metadata, model)?;
     let mut state = Drain {
         decimation: u64::from(options.tick_decimation.max(1)),
         flush_interval_ns: u64::from(options.flush_interval_ms.max(1)) * 1_000_000,

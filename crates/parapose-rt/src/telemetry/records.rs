@@ -160,6 +160,8 @@ pub struct TelemetrySender {
     producer: rtrb::Producer<TelemetryItem>,
     dropped: u64,
     log_failed: Arc<AtomicBool>,
+    /// The live view's tap, a second consumer (its own ring: the view never delays the log).
+    view: Option<crate::view::ViewTap>,
 }
 
 /// The logger's end of the ring.
@@ -173,7 +175,7 @@ pub fn telemetry_channel(capacity: usize) -> (TelemetrySender, TelemetryReceiver
     let (producer, consumer) = rtrb::RingBuffer::new(capacity.max(1));
     let log_failed = Arc::new(AtomicBool::new(false));
     (
-        TelemetrySender { producer, dropped: 0, log_failed: log_failed.clone() },
+        TelemetrySender { producer, dropped: 0, log_failed: log_failed.clone(), view: None },
         TelemetryReceiver { consumer, log_failed },
     )
 }
@@ -182,6 +184,9 @@ impl TelemetrySender {
     /// Send without blocking; `false` (and counted) when the ring is full.
     #[inline]
     pub fn send(&mut self, item: TelemetryItem) -> bool {
+        if let Some(view) = &mut self.view {
+            view.offer(item);
+        }
         match self.producer.push(item) {
             Ok(()) => true,
             Err(_) => {
@@ -189,6 +194,11 @@ impl TelemetrySender {
                 false
             }
         }
+    }
+
+    /// Also hand every item to the live view (docs/live-view.md), without blocking.
+    pub fn attach_view(&mut self, tap: crate::view::ViewTap) {
+        self.view = Some(tap);
     }
 
     /// Items dropped so far.
@@ -212,6 +222,9 @@ impl TelemetrySender {
     /// after the loop's last tick, never inside a tick. `false` when it still did not fit, or when
     /// the receiver is gone.
     pub fn send_waiting(&mut self, item: TelemetryItem, timeout_ns: u64) -> bool {
+        if let Some(view) = &mut self.view {
+            view.offer(item);
+        }
         let start = crate::time::clock::monotonic_now_ns();
         let mut item = item;
         loop {
