@@ -48,7 +48,9 @@ pub use safety::motion::{MotionLimit, MotionLimits, MotionPeak};
 pub use safety::signal::{install_stop_signals, stop_code_of_signal, StopRequest};
 pub use safety::stop::{StopCode, StopReason};
 pub use safety::supervisor::{ControlledStop, SafetyLimits, Supervisor};
-pub use telemetry::logger::{start_logger, start_logger_with_scene, LogError, LogSummary, LoggerOptions, McapLogger};
+pub use telemetry::logger::{
+    start_logger, start_logger_with_scene, LogError, LogSummary, LoggerOptions, McapLogger,
+};
 pub use telemetry::records::{TelemetryItem, TrackerRecord};
 pub use telemetry::status::{RunStatus, StatusSnapshot};
 pub use time::overruns::{OverrunCause, OverrunRecord, OverrunSummary};

@@ -37,8 +37,13 @@ fn client_dir() -> Option<PathBuf> {
 /// Run the client: `args` after `client.mjs --url ws://127.0.0.1:PORT`.
 fn client(dir: &Path, port: u16, args: &[&str]) -> Value {
     let url = format!("ws://127.0.0.1:{port}");
-    let output =
-        Command::new("node").arg("client.mjs").args(["--url", &url]).args(args).current_dir(dir).output().unwrap();
+    let output = Command::new("node")
+        .arg("client.mjs")
+        .args(["--url", &url])
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
     assert!(output.status.success(), "client failed: {}", String::from_utf8_lossy(&output.stderr));
     serde_json::from_slice(&output.stdout).unwrap()
 }
@@ -54,7 +59,8 @@ impl TrackerSource for EveryTenth {
         if self.reads.is_multiple_of(10) {
             let sequence = self.reads / 10 + 1;
             let pose = ThesisTrajectory::Experiment.pose_at(self.reads as f64 * 1e-3).to_array();
-            self.latest = Some(TrackerSample { pose, arrival_ns: monotonic_now_ns(), sequence, capture_ns: None });
+            self.latest =
+                Some(TrackerSample { pose, arrival_ns: monotonic_now_ns(), sequence, capture_ns: None });
         }
         self.reads += 1;
         self.latest
@@ -110,12 +116,14 @@ fn an_independent_client_decodes_the_scene_the_frames_and_the_plots_during_a_run
     let out = tempfile::tempdir().unwrap();
     let (report, seen) = std::thread::scope(|scope| {
         let run = scope.spawn(|| run(out.path(), 4.0, Some(&server)));
-        let topics = "/scene,/tf,/plot/pose_error,/plot/joints,/plot/tracker,/plot/loop,/plot/status,/plot/loop/full";
+        let topics =
+            "/scene,/tf,/plot/pose_error,/plot/joints,/plot/tracker,/plot/loop,/plot/status,/plot/loop/full";
         let seen = client(&dir, port, &["--topics", topics, "--seconds", "3.5", "--min-count", "20"]);
         (run.join().unwrap(), seen)
     });
     assert_log_complete(&report);
-    let advertised: Vec<&str> = seen["advertised"].as_array().unwrap().iter().map(|t| t.as_str().unwrap()).collect();
+    let advertised: Vec<&str> =
+        seen["advertised"].as_array().unwrap().iter().map(|t| t.as_str().unwrap()).collect();
     for topic in ["/scene", "/tf", "/plot/pose_error", "/plot/pose_error/full", "/plot/status/full"] {
         assert!(advertised.contains(&topic), "{topic} not in {advertised:?}: {seen}");
     }
@@ -133,7 +141,8 @@ fn an_independent_client_decodes_the_scene_the_frames_and_the_plots_during_a_run
     assert!((crank["z"].as_f64().unwrap() - model().legs()[0].l_bt_m).abs() < 1e-9, "crank length {crank}");
     // The frames: base → platform, tracker, setpoint.
     let tf = &topics["/tf"]["last"]["transforms"];
-    let children: Vec<&str> = tf.as_array().unwrap().iter().map(|t| t["child_frame_id"].as_str().unwrap()).collect();
+    let children: Vec<&str> =
+        tf.as_array().unwrap().iter().map(|t| t["child_frame_id"].as_str().unwrap()).collect();
     assert_eq!(children, ["platform", "tracker", "setpoint"]);
     assert!(tf[0]["translation"]["z"].as_f64().unwrap() > 0.1);
     // The plots, units in the names.
@@ -145,10 +154,24 @@ fn an_independent_client_decodes_the_scene_the_frames_and_the_plots_during_a_run
     assert_eq!(topics["/plot/status"]["last"]["phase"], "running");
     assert!(topics["/plot/loop"]["last"]["compute_us"].as_f64().unwrap() > 0.0);
     // Full rate where asked: about one message a tick against at most 30 Hz.
-    let (full, scene_rate) = (topics["/plot/loop/full"]["count"].as_u64().unwrap(), scene["count"].as_u64().unwrap());
+    let (full, scene_rate) =
+        (topics["/plot/loop/full"]["count"].as_u64().unwrap(), scene["count"].as_u64().unwrap());
     assert!(full > 10 * scene_rate, "full {full} vs scene {scene_rate}");
     let stats = server.stats();
     assert_eq!(stats.dropped, 0, "{stats:?}");
+    // The same scene in the log: protobuf with the SDK's schemas, <= 30 Hz, the last tick's at the stop.
+    let bytes = std::fs::read(out.path().join("run.mcap")).unwrap();
+    let logged: Vec<_> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == "/scene" || m.channel.topic == "/tf")
+        .collect();
+    let scenes = logged.iter().filter(|m| m.channel.topic == "/scene").count();
+    assert_eq!(logged.len(), 2 * scenes);
+    // 30 Hz over the 4 s and the controlled stop (hold and ramp), and the last tick's.
+    assert!((100..=160).contains(&scenes), "{scenes} scenes");
+    let schema = logged[0].channel.schema.as_ref().unwrap();
+    assert_eq!((schema.name.as_str(), schema.encoding.as_str()), ("foxglove.SceneUpdate", "protobuf"));
     eprintln!("scene {scene_rate}, full-rate loop plots {full}, timing {:?}", report.timing.period_error);
 }
 
@@ -182,7 +205,10 @@ fn a_taken_port_is_refused_naming_the_run_file_key() {
     let error = ViewServer::start(model(), ViewOptions { port, ..ViewOptions::default() }).unwrap_err();
     assert!(matches!(error, ViewError::Bind { .. }), "{error:?}");
     let message = error.to_string();
-    assert!(message.contains(&format!("127.0.0.1:{port}")) && message.contains("[view] address"), "{message}");
+    assert!(
+        message.contains(&format!("127.0.0.1:{port}")) && message.contains("[view] address"),
+        "{message}"
+    );
     let error = ViewServer::start(model(), ViewOptions { scene_rate_hz: 120.0, ..ViewOptions::default() });
     assert!(error.unwrap_err().to_string().contains("scene_rate_hz"));
 }

@@ -46,7 +46,9 @@ static GLOBAL: CountingHere = CountingHere;
 #[test]
 fn offering_to_the_view_allocates_nothing() {
     let model = RobotModel::new(&thesis_spec()).unwrap();
-    let server = ViewServer::start(model, ViewOptions { port: 0, ring_capacity: 64, ..ViewOptions::default() }).unwrap();
+    let server =
+        ViewServer::start(model, ViewOptions { port: 0, ring_capacity: 64, ..ViewOptions::default() })
+            .unwrap();
     let mut tap = server.live_tap();
     let item = TelemetryItem::Event(EventRecord {
         kind: EventKind::MissedReply,

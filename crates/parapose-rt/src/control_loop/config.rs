@@ -218,7 +218,7 @@ pub struct RunOptions<'a> {
     pub initial_state_wait_s: f64,
     /// The live view's tap (`ViewServer::live_tap`): every telemetry item is also offered to it,
     /// never blocking (docs/live-view.md). Only with a log.
-    pub view: Option<crate::view::ViewTap>,
+    pub view: Option<crate::telemetry::records::TelemetryTap>,
 }
 
 impl Default for RunOptions<'_> {

@@ -260,7 +260,13 @@ impl Runtime {
                 metadata.insert("structure".into(), self.config.structure.name().into());
                 metadata
                     .insert("tracker_latency_s".into(), self.config.estimator.tracker_latency_s.to_string());
-                Some(start_logger_with_scene(path, receiver, options.logger, metadata, Some(self.experiment.model.clone()))?)
+                Some(start_logger_with_scene(
+                    path,
+                    receiver,
+                    options.logger,
+                    metadata,
+                    Some(self.experiment.model.clone()),
+                )?)
             }
             None => {
                 drop(receiver);

@@ -43,12 +43,12 @@ use std::path::{Path, PathBuf};
 use std::thread::JoinHandle;
 
 use crate::safety::stop::{StopCode, StopReason};
+use crate::telemetry::log_scene::SceneLog;
 use crate::telemetry::records::{
     EventRecord, StopRecord, TelemetryItem, TelemetryReceiver, TickRecord, TrackerRecord,
 };
 use crate::time::clock::monotonic_now_ns;
 use crate::time::timing::TimingSummary;
-use crate::view::log_scene::SceneLog;
 use parapose_core::RobotModel;
 
 use super::log_json::{
@@ -150,7 +150,7 @@ struct LogWriter {
     /// Wall-clock ns since the epoch minus CLOCK_MONOTONIC ns, taken at the start.
     epoch_offset_ns: i128,
     buffer: String,
-    /// `/scene` and `/tf` of the live view (`crate::view::log_scene`), when a model was given.
+    /// `/scene` and `/tf` of the live view (`log_scene`), when a model was given.
     scene: Option<SceneLog>,
 }
 
@@ -241,7 +241,8 @@ impl LogWriter {
             events: channel(log, "/events")?,
             stop: channel(stop, "/stop")?,
         };
-        let scene = model.map(|model| SceneLog::register(&mut writer, model)).transpose().map_err(mcap_error)?;
+        let scene =
+            model.map(|model| SceneLog::register(&mut writer, model)).transpose().map_err(mcap_error)?;
         let wall_ns = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as i128)
@@ -447,7 +448,7 @@ pub fn start_logger(
 }
 
 /// [`start_logger`], and with `model` the live view's scene and frames in the log (`/scene`,
-/// `/tf`, at most `view::log_scene::SCENE_LOG_RATE_HZ`).
+/// `/tf`, at most `log_scene::SCENE_LOG_RATE_HZ`).
 pub fn start_logger_with_scene(
     path: &Path,
     mut receiver: TelemetryReceiver,

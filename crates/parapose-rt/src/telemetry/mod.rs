@@ -3,6 +3,8 @@
 //! the live [`status`] board of atomics.
 
 mod log_json;
+pub mod log_scene;
 pub mod logger;
 pub mod records;
+pub mod scene;
 pub mod status;

@@ -6,7 +6,7 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
 use crate::drivers::io::TrackerSample;
@@ -161,7 +161,7 @@ pub struct TelemetrySender {
     dropped: u64,
     log_failed: Arc<AtomicBool>,
     /// The live view's tap, a second consumer (its own ring: the view never delays the log).
-    view: Option<crate::view::ViewTap>,
+    view: Option<TelemetryTap>,
 }
 
 /// The logger's end of the ring.
@@ -197,7 +197,7 @@ impl TelemetrySender {
     }
 
     /// Also hand every item to the live view (docs/live-view.md), without blocking.
-    pub fn attach_view(&mut self, tap: crate::view::ViewTap) {
+    pub fn attach_view(&mut self, tap: TelemetryTap) {
         self.view = Some(tap);
     }
 
@@ -260,6 +260,57 @@ impl TelemetryReceiver {
     /// Tell the loop that the log could not be written (it stops with `log_write_failed`).
     pub fn report_log_failure(&self) {
         self.log_failed.store(true, Ordering::Relaxed);
+    }
+}
+
+// A second consumer of the telemetry (the live view's, docs/live-view.md): every item the tick
+// sends to the log is also offered to a tap's own bounded lock-free SPSC ring — one push, dropped
+// and counted when full; the log's ring never waits for it.
+
+/// The tick's end of a tap.
+#[derive(Debug)]
+pub struct TelemetryTap {
+    producer: rtrb::Producer<TelemetryItem>,
+    dropped: Arc<AtomicU64>,
+    closed: Arc<AtomicBool>,
+}
+
+/// A tap of `capacity` items (allocated here, once) and its consumer; a full ring counts into
+/// `dropped`; `closed` set by the consumer's side ends [`TelemetryTap::offer_waiting`].
+pub fn tap_channel(
+    capacity: usize,
+    dropped: Arc<AtomicU64>,
+    closed: Arc<AtomicBool>,
+) -> (TelemetryTap, rtrb::Consumer<TelemetryItem>) {
+    let (producer, consumer) = rtrb::RingBuffer::new(capacity.max(1));
+    (TelemetryTap { producer, dropped, closed }, consumer)
+}
+
+impl TelemetryTap {
+    /// Offer `item`; dropped (and counted) when the ring is full. Never blocks, never allocates.
+    #[inline]
+    pub fn offer(&mut self, item: TelemetryItem) {
+        if self.producer.push(item).is_err() {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// Offer `item`, waiting for room (1 ms sleeps; never inside a tick: for replays). `false`
+    /// when the consumer is gone or closed.
+    pub fn offer_waiting(&mut self, item: TelemetryItem) -> bool {
+        let mut item = item;
+        loop {
+            match self.producer.push(item) {
+                Ok(()) => return true,
+                Err(rtrb::PushError::Full(back)) => {
+                    if self.producer.is_abandoned() || self.closed.load(Ordering::Relaxed) {
+                        return false;
+                    }
+                    item = back;
+                    std::thread::sleep(std::time::Duration::from_millis(1));
+                }
+            }
+        }
     }
 }
 

@@ -14,13 +14,8 @@ use foxglove::{Channel, ChannelBuilder, Context, PartialMetadata, RawChannel, Sc
 use parapose_core::RobotModel;
 
 use super::plots::{self, PlotContext, PLOT_NAMES};
-use super::scene::{frame_transforms, scene_update, SceneState};
 use crate::telemetry::records::{TelemetryItem, TickRecord};
-
-/// Topic of the scene (`foxglove.SceneUpdate`).
-pub const SCENE_TOPIC: &str = "/scene";
-/// Topic of the frames (`foxglove.FrameTransforms`).
-pub const TRANSFORMS_TOPIC: &str = "/tf";
+use crate::telemetry::scene::{frame_transforms, scene_update, SceneState, SCENE_TOPIC, TRANSFORMS_TOPIC};
 
 /// A run's records, and the offset that turns their CLOCK_MONOTONIC ns into log time (ns since
 /// the epoch).
@@ -43,7 +38,11 @@ impl Channels {
             ChannelBuilder::new(topic)
                 .context(context)
                 .message_encoding("json")
-                .schema(Schema::new(format!("parapose.view.{}", PLOT_NAMES[plot]), "jsonschema", plots::schema(plot).into_bytes()))
+                .schema(Schema::new(
+                    format!("parapose.view.{}", PLOT_NAMES[plot]),
+                    "jsonschema",
+                    plots::schema(plot).into_bytes(),
+                ))
                 .build_raw()
         };
         let mut plots = Vec::with_capacity(PLOT_NAMES.len());
@@ -65,13 +64,13 @@ impl Channels {
 #[derive(Debug, Default)]
 pub(super) struct FeedCounters {
     /// Items the tick could not hand to the view (ring full), over every tap.
-    pub dropped: AtomicU64,
+    pub dropped: Arc<AtomicU64>,
     /// Scenes published.
     pub scenes: AtomicU64,
     /// Tick records the view read.
     pub ticks: AtomicU64,
-    /// Set to end the thread.
-    pub stop: AtomicBool,
+    /// Set to end the thread (and the replays waiting for room).
+    pub stop: Arc<AtomicBool>,
 }
 
 /// The view thread's state.
@@ -95,7 +94,8 @@ impl TrackerWindow {
         self.samples += 1;
         self.latest_pose = Some(pose);
         self.arrivals_ns.push_back(arrival_ns);
-        while self.arrivals_ns.front().is_some_and(|first| arrival_ns.saturating_sub(*first) > 1_000_000_000) {
+        while self.arrivals_ns.front().is_some_and(|first| arrival_ns.saturating_sub(*first) > 1_000_000_000)
+        {
             self.arrivals_ns.pop_front();
         }
     }
@@ -154,7 +154,8 @@ impl Feed {
                             log_json(channel, &plots::message(plot, &record, &context, t), t);
                         }
                     }
-                    let due = last_scene_ns.is_none_or(|last| record.monotonic_ns >= last + self.scene_period_ns);
+                    let due =
+                        last_scene_ns.is_none_or(|last| record.monotonic_ns >= last + self.scene_period_ns);
                     if due {
                         last_scene_ns = Some(record.monotonic_ns);
                         self.publish_scene(&record, &tracker, &context, t);

@@ -12,9 +12,7 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 mod feed;
-pub mod log_scene;
 mod plots;
-pub mod scene;
 
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::{self, Sender};
@@ -23,10 +21,10 @@ use std::thread::JoinHandle;
 
 use parapose_core::RobotModel;
 
-pub use feed::{SCENE_TOPIC, TRANSFORMS_TOPIC};
+pub use crate::telemetry::scene::{SCENE_TOPIC, TRANSFORMS_TOPIC};
 pub use plots::PLOT_NAMES;
 
-use crate::telemetry::records::TelemetryItem;
+use crate::telemetry::records::{tap_channel, TelemetryItem, TelemetryTap};
 use crate::time::clock::monotonic_now_ns;
 use feed::{Channels, Feed, FeedCounters, TapFeed};
 
@@ -85,41 +83,8 @@ pub enum ViewError {
     Server(String),
 }
 
-/// The tick's end of the view: pushes without blocking.
-#[derive(Debug)]
-pub struct ViewTap {
-    producer: rtrb::Producer<TelemetryItem>,
-    counters: Arc<FeedCounters>,
-}
-
-impl ViewTap {
-    /// Hand `item` to the view; dropped (and counted) when its ring is full. Never blocks, never
-    /// allocates.
-    #[inline]
-    pub fn offer(&mut self, item: TelemetryItem) {
-        if self.producer.push(item).is_err() {
-            self.counters.dropped.fetch_add(1, Ordering::Relaxed);
-        }
-    }
-
-    /// Hand `item` to the view, waiting for room (1 ms sleeps, never inside a tick): for replays.
-    /// `false` when the view stopped.
-    fn offer_waiting(&mut self, item: TelemetryItem) -> bool {
-        let mut item = item;
-        loop {
-            match self.producer.push(item) {
-                Ok(()) => return true,
-                Err(rtrb::PushError::Full(back)) => {
-                    if self.producer.is_abandoned() || self.counters.stop.load(Ordering::Relaxed) {
-                        return false;
-                    }
-                    item = back;
-                    std::thread::sleep(std::time::Duration::from_millis(1));
-                }
-            }
-        }
-    }
-}
+/// The tick's end of the view ([`TelemetryTap`]): pushes without blocking, never allocates.
+pub type ViewTap = TelemetryTap;
 
 /// What the view has done so far.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -212,12 +177,14 @@ impl ViewServer {
     /// the previous one has ended. `epoch_offset_ns` turns the records' CLOCK_MONOTONIC ns into
     /// log time (ns since the epoch); [`ViewServer::live_tap`] takes the machine's.
     pub fn tap(&self, epoch_offset_ns: i128) -> ViewTap {
-        let (producer, consumer) = rtrb::RingBuffer::new(self.options.ring_capacity);
+        let counters = &self.counters;
+        let (tap, consumer) =
+            tap_channel(self.options.ring_capacity, counters.dropped.clone(), counters.stop.clone());
         if let Some(taps) = &self.taps {
             // A view thread that is gone abandons the consumer: the tap then drops everything.
             let _ = taps.send(TapFeed { consumer, epoch_offset_ns });
         }
-        ViewTap { producer, counters: self.counters.clone() }
+        tap
     }
 
     /// A tap for a run on this machine's clock.

@@ -34,15 +34,11 @@ fn fields(plot: usize) -> &'static [(&'static str, &'static str)] {
             ("gamma_mrad", NUMBER),
             ("position_norm_mm", NUMBER),
         ],
-        JOINTS => &[
-            ("setpoints_deg", SIX),
-            ("angles_deg", SIX),
-            ("errors_deg", SIX),
-            ("voltages_v", SIX),
-        ],
+        JOINTS => &[("setpoints_deg", SIX), ("angles_deg", SIX), ("errors_deg", SIX), ("voltages_v", SIX)],
         TRACKER => &[("age_ms", NUMBER), ("rate_hz", NUMBER), ("samples", INTEGER)],
         LOOP => &[("period_error_us", NUMBER), ("compute_us", NUMBER)],
-        _ => &[ // status
+        _ => &[
+            // status
             ("phase", TEXT),
             ("feedback", TEXT),
             ("actuator_flags", INTEGER),
@@ -168,13 +164,13 @@ mod tests {
             period_error_ns: 1500,
             compute_ns: 20_000,
         };
-        for plot in 0..PLOT_NAMES.len() {
+        for (plot, name) in PLOT_NAMES.iter().enumerate() {
             let schema: Value = serde_json::from_str(&schema(plot)).unwrap();
             let message = message(plot, &record, &PlotContext::default(), 1_000_000_123);
             let properties = schema["properties"].as_object().unwrap();
             let keys = message.as_object().unwrap();
-            assert_eq!(properties.len(), keys.len(), "{}", PLOT_NAMES[plot]);
-            assert!(keys.keys().all(|k| properties.contains_key(k)), "{}", PLOT_NAMES[plot]);
+            assert_eq!(properties.len(), keys.len(), "{name}");
+            assert!(keys.keys().all(|k| properties.contains_key(k)), "{name}");
         }
         let error = message(POSE_ERROR, &record, &PlotContext::default(), 0);
         assert!((error["x_mm"].as_f64().unwrap() - 1.0).abs() < 1e-12);

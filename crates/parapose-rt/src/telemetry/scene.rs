@@ -1,16 +1,23 @@
 //! The robot as a `foxglove.SceneUpdate` and its frames as `foxglove.FrameTransforms`
 //! (docs/live-view.md): base, legs, platform, tool, the tracker's measured pose as a ghost and the
-//! setpoint, all in the frame `base` (m). Built on the view's thread, never in the tick.
+//! setpoint, all in the frame `base` (m). Built on the view's and the logger's threads, never in
+//! the tick.
 //!
 //! What a leg draws comes from one function, [`leg_segments`] (per leg: its segments between
 //! joint points); a robot kind with other legs (struts) adds its arm there.
 
 use foxglove::messages::{
-    line_primitive::Type as LineType, Color, CylinderPrimitive, FrameTransform, FrameTransforms, LinePrimitive, Point3, Pose as FoxPose,
-    Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3 as FoxVector3,
+    line_primitive::Type as LineType, Color, CylinderPrimitive, FrameTransform, FrameTransforms,
+    LinePrimitive, Point3, Pose as FoxPose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp,
+    Vector3 as FoxVector3,
 };
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
+
+/// Topic of the scene (`foxglove.SceneUpdate`), live and in the log.
+pub const SCENE_TOPIC: &str = "/scene";
+/// Topic of the frames (`foxglove.FrameTransforms`), live and in the log.
+pub const TRANSFORMS_TOPIC: &str = "/tf";
 
 /// The frame every entity is drawn in.
 pub const BASE_FRAME: &str = "base";
@@ -64,7 +71,11 @@ pub fn leg_segments(
         let leg = &model.legs()[i];
         let tip = leg.crank_tip(angles_rad[i]);
         let joint = platform.transform_point(&leg.platform_joint_m);
-        let segment = |part, from: Vector3<f64>, to: Vector3<f64>| LegSegment { part, from_m: from.into(), to_m: to.into() };
+        let segment = |part, from: Vector3<f64>, to: Vector3<f64>| LegSegment {
+            part,
+            from_m: from.into(),
+            to_m: to.into(),
+        };
         [
             segment(LegPart::Hub, leg.base_joint_m, leg.crank_centre_m),
             segment(LegPart::Crank, leg.crank_centre_m, tip),
@@ -160,7 +171,12 @@ fn outline(points: impl Iterator<Item = Vector3<f64>>, thickness_m: f64, rgba: [
 }
 
 fn entity(id: &str, log_time_ns: u64) -> SceneEntity {
-    SceneEntity { timestamp: timestamp(log_time_ns), frame_id: BASE_FRAME.into(), id: id.into(), ..Default::default() }
+    SceneEntity {
+        timestamp: timestamp(log_time_ns),
+        frame_id: BASE_FRAME.into(),
+        id: id.into(),
+        ..Default::default()
+    }
 }
 
 const BASE_RGBA: [f64; 4] = [0.45, 0.45, 0.5, 1.0];
@@ -222,7 +238,12 @@ pub fn scene_update(model: &RobotModel, state: &SceneState) -> SceneUpdate {
         entities.push(ghost);
     }
     let mut setpoint = entity("setpoint", t);
-    setpoint.lines.push(platform_outline(model, &Pose::from_array(state.pose_setpoint), 0.002, SETPOINT_RGBA));
+    setpoint.lines.push(platform_outline(
+        model,
+        &Pose::from_array(state.pose_setpoint),
+        0.002,
+        SETPOINT_RGBA,
+    ));
     entities.push(setpoint);
     SceneUpdate { deletions: Vec::new(), entities }
 }

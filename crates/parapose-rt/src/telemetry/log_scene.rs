@@ -10,9 +10,8 @@ use foxglove::messages::{FrameTransforms, SceneUpdate};
 use foxglove::Encode;
 use parapose_core::RobotModel;
 
-use super::feed::{SCENE_TOPIC, TRANSFORMS_TOPIC};
-use super::scene::{frame_transforms, scene_update, SceneState};
-use crate::telemetry::records::{TickRecord, TrackerRecord};
+use super::records::{TickRecord, TrackerRecord};
+use super::scene::{frame_transforms, scene_update, SceneState, SCENE_TOPIC, TRANSFORMS_TOPIC};
 
 /// The log's scene rate, Hz.
 pub const SCENE_LOG_RATE_HZ: f64 = 30.0;
@@ -30,7 +29,10 @@ pub struct SceneLog {
     buffer: Vec<u8>,
 }
 
-fn add_channel<T: Encode, W: Write + Seek>(writer: &mut mcap::Writer<W>, topic: &str) -> Result<u16, mcap::McapError> {
+fn add_channel<T: Encode, W: Write + Seek>(
+    writer: &mut mcap::Writer<W>,
+    topic: &str,
+) -> Result<u16, mcap::McapError> {
     // Every foxglove message has its schema; without one the channel would be schemaless (id 0).
     let schema_id = match T::get_schema() {
         Some(schema) => writer.add_schema(&schema.name, &schema.encoding, &schema.data)?,
@@ -41,7 +43,10 @@ fn add_channel<T: Encode, W: Write + Seek>(writer: &mut mcap::Writer<W>, topic: 
 
 impl SceneLog {
     /// Add the schemas and channels to `writer` (before its first message).
-    pub fn register<W: Write + Seek>(writer: &mut mcap::Writer<W>, model: RobotModel) -> Result<Self, mcap::McapError> {
+    pub fn register<W: Write + Seek>(
+        writer: &mut mcap::Writer<W>,
+        model: RobotModel,
+    ) -> Result<Self, mcap::McapError> {
         Ok(Self {
             model,
             scene_channel: add_channel::<SceneUpdate, W>(writer, SCENE_TOPIC)?,
@@ -81,7 +86,11 @@ impl SceneLog {
     }
 
     /// The last tick's scene, if it was not drawn (at the stop: the final state is in the log).
-    pub fn last<W: Write + Seek>(&mut self, writer: &mut mcap::Writer<W>, sequence: &mut u32) -> Result<u64, mcap::McapError> {
+    pub fn last<W: Write + Seek>(
+        &mut self,
+        writer: &mut mcap::Writer<W>,
+        sequence: &mut u32,
+    ) -> Result<u64, mcap::McapError> {
         match self.pending.take() {
             Some((record, log_time_ns)) => self.write(writer, &record, log_time_ns, sequence),
             None => Ok(0),
