@@ -11,7 +11,7 @@ PY_SOURCES := pyproject.toml $(shell find python/parapose -name '*.toml')
 OUT ?= out/demo
 DIST ?= dist
 
-.PHONY: help demo test lint bench fuzz install wheel clean
+.PHONY: help demo test lint bench fuzz install wheel clean view-client
 
 help: ## List the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  make %-8s %s\n", $$1, $$2}'
@@ -35,7 +35,17 @@ wheel: $(PY) ## Build the wheel (abi3: one wheel for every CPython >= 3.10) and 
 demo: $(BUILT) ## Run the main job on the built-in robot (writes $(OUT)/)
 	$(VENV)/bin/parapose demo --out $(OUT)
 
-test: $(BUILT) ## Rust tests (cargo test) and Python tests (pytest)
+# The live view's tests use Foxglove's own WebSocket client under Node (tests/view_client): Node and
+# npm from Debian when missing, the pinned packages from the lock file, once (the stamp).
+VIEW_CLIENT := tests/view_client/node_modules/.parapose-installed
+$(VIEW_CLIENT): tests/view_client/package.json tests/view_client/package-lock.json
+	command -v npm >/dev/null || (apt-get update -q && apt-get install -y -q --no-install-recommends nodejs npm)
+	npm ci --prefix tests/view_client --no-audit --no-fund --loglevel=error
+	@touch $@
+
+view-client: $(VIEW_CLIENT) ## Install the Foxglove WebSocket client of the live-view tests (Node, npm ci)
+
+test: $(BUILT) $(VIEW_CLIENT) ## Rust tests (cargo test) and Python tests (pytest)
 	cargo test --quiet
 	$(PY) -m pytest -q
 

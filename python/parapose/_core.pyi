@@ -1077,7 +1077,53 @@ def start_run(
     log_decimation: int = 1,
     metadata: dict[str, object] | None = None,  # values written as str()
     program: Literal["poses", "joints"] = "poses",  # joints: open loop, no controller or tracker
+    view: ViewServer | None = None,  # the live view: every telemetry item offered, never blocking
 ) -> RuntimeRun: ...
+
+# The live view (docs/live-view.md): a Foxglove WebSocket server drawing `model`; RunError
+# "view_port_in_use" (the port is taken) or "invalid_argument" (a setting out of range) at start.
+@type_check_only
+class ViewSettingsDict(TypedDict):
+    host: str  # address to listen on
+    port: int  # TCP port, 0 = any free port
+    scene_rate_hz: float  # Hz, (0, 60]
+    client_backlog: int  # messages queued per client before the oldest are dropped for it
+
+@type_check_only
+class ViewStatsDict(TypedDict):
+    ticks: int  # tick records the view read
+    scenes: int  # scenes built (at most the scene rate)
+    dropped: int  # items the tick dropped for the view (its ring full), never the log's
+    clients: int  # clients connected now
+
+@final
+class ViewServer:
+    def __init__(
+        self,
+        model: RobotModel,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 8765,
+        scene_rate_hz: float = 30.0,
+        client_backlog: int = 1024,
+    ) -> None: ...
+    @property
+    def port(self) -> int: ...
+    def stats(self) -> ViewStatsDict: ...
+    def replay(
+        self,
+        time_s: Sequence[float],  # (N,) s
+        log_time_ns: Sequence[int],  # (N,) ns since the epoch
+        pose_setpoint: _F64,  # (N, 6) m, rad
+        pose_estimate: _F64,  # (N, 6) m, rad
+        joint_setpoints_rad: _F64,  # (N, 6) rad
+        joint_angles_rad: _F64,  # (N, 6) rad
+        tracker_log_time_ns: Sequence[int] | None = None,  # (M,) ns since the epoch
+        tracker_pose: _F64 | None = None,  # (M, 6) m, rad
+        *,
+        speed: float = 1.0,  # x real time, > 0
+    ) -> None: ...
+    def close(self) -> ViewStatsDict: ...
 
 # probe_tracker(tracker, duration_s): listen to a motion-capture tracker (its run-file dict; the body keys
 # are not needed) for 0.1 to 600 s, GIL released, with the run's own driver (TrackerConfig::probe), and

@@ -20,6 +20,7 @@ mod runtime;
 mod sim;
 mod sim_config;
 mod trajectory;
+mod view;
 
 use pyo3::prelude::*;
 
@@ -50,5 +51,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     dynamixel::register(m)?;
     runtime::register(m)?;
     probe::register(m)?;
+    view::register(m)?;
     Ok(())
 }

@@ -269,7 +269,7 @@ pub fn read_actuator_state(
 #[pyo3(signature = (model, setpoints, dt = 1e-3, *, actuators, tracker = None, controller = None,
     actuators_model = None, estimator = None, mode = "setpoint", limits = None, tracker_latency_s = 0.035,
     tracker_interval_s = 1.0 / 29.0, exchange_timeout_s = 5e-4, realtime = true, wake_spin_s = 0.0, log_path = None,
-    log_decimation = 1, metadata = None, program = "poses"))]
+    log_decimation = 1, metadata = None, program = "poses", view = None))]
 #[allow(clippy::too_many_arguments)] // the Python signature's keyword arguments
 pub fn start_run(
     py: Python<'_>,
@@ -292,6 +292,7 @@ pub fn start_run(
     log_decimation: u32,
     metadata: Option<&Bound<'_, PyDict>>,
     program: &str,
+    view: Option<&Bound<'_, crate::view::PyViewServer>>,
 ) -> PyResult<PyRuntimeRun> {
     let model = core_model(model)?;
     let setpoints = rows::<6>(&setpoints, "setpoints")?;
@@ -348,6 +349,8 @@ pub fn start_run(
     // robot that does not answer is refused before the handle exists.
     let timeout_ns = parapose_rt::time::clock::seconds_to_ns(exchange_timeout_s.max(0.0)).max(1);
     py.detach(|| io.read_state(timeout_ns.max(200_000_000))).map_err(|e| no_initial_state(e, &io))?;
+    // The live view's tap (its ring allocated here, before motion); only with a log.
+    let view = view.and_then(|server| server.get().live_tap());
     let thread = {
         let (stop, status) = (stop.clone(), status.clone());
         std::thread::Builder::new()
@@ -359,6 +362,7 @@ pub fn start_run(
                     stop_request: Some(&stop),
                     metadata,
                     status: Some(&status),
+                    view,
                     ..RunOptions::default()
                 };
                 let outcome = runtime.run(&mut source, &mut io, options);

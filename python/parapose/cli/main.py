@@ -63,6 +63,7 @@ def build_parser() -> Parser:
         simulate_cmd,
         tracker_cmd,
         tune_cmd,
+        view_cmd,
         workspace_cmd,
     )
     from .common import Parser
@@ -83,6 +84,7 @@ def build_parser() -> Parser:
         tracker_cmd,
         run_cmd,
         runlog_cmd,
+        view_cmd,
         demo_cmd,
     ):
         module.register(commands)

@@ -9,6 +9,7 @@ from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
 
+from parapose.run.view_keys import DEFAULT_ADDRESS, ViewSettings, parse_address, replay_simulation, start_view
 from parapose.sim.controller_file import list_controllers
 from parapose.sim.metrics import AXES, UNITS
 from parapose.sim.result import SimulationResult
@@ -81,6 +82,13 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     )
     parser.add_argument("--seed", type=_seed, metavar="N", help="noise seed (default the scenario's)")
     parser.add_argument("--out", metavar="DIR", help="write metrics, figures and signals to DIR")
+    parser.add_argument(
+        "--live",
+        nargs="?",
+        const=DEFAULT_ADDRESS,
+        metavar="HOST:PORT",
+        help=f"then show the run in Foxglove at real time over the live view (default {DEFAULT_ADDRESS})",
+    )
     parser.set_defaults(run=run_simulate)
 
 
@@ -300,4 +308,17 @@ def run_simulate(args: argparse.Namespace) -> Report:
         return Report(data, f"{text}\n\nfiles written:\n" + "\n".join(f"  {path}" for path in data["files"]))
     result = simulate(scenario, args.controller or _DEFAULT_CONTROLLER, args.duration, args.seed)
     files = result.save(output_dir(args.out)) if args.out else []
+    if args.live is not None:
+        _show_live(result, args.live)
     return _single_report(result, files)
+
+
+def _show_live(result: SimulationResult, address: str) -> None:
+    """Serve the simulation over the live view at real time (the plant's model robot drawn)."""
+    parsed = parse_address(address)
+    if parsed is None:
+        raise UsageError(f"--live {address!r} is not HOST:PORT with a port 0-65535")
+    server = start_view(result.scenario.plant, ViewSettings(host=parsed[0], port=parsed[1]))
+    print(f"live view: ws://{parsed[0]}:{server.port} (Foxglove: Open connection)", file=sys.stderr)
+    replay_simulation(server, result)
+    server.close()

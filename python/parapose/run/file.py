@@ -61,6 +61,7 @@ from ..sim.scenario import (
 from ..sim.trajectory import Trajectory, thesis_trajectory
 from .drives import dynamixel_settings
 from .tracker_keys import mocap_settings
+from .view_keys import ViewSettings, read_view
 
 __all__ = [
     "BAUD_RATES",
@@ -161,6 +162,8 @@ class RunFile:
         The last fraction of the trajectory whose mean error is the steady-state error.
     references : tuple of Reference
         Published figures to print beside the run (as in a scenario file).
+    view : ViewSettings or None
+        The live view (``[view]``, ``run/view_keys.py``), when enabled.
     """
 
     name: str
@@ -186,6 +189,7 @@ class RunFile:
     log_decimation: int
     steady_state_fraction: float
     references: tuple[Reference, ...]
+    view: ViewSettings | None = None
 
 
 def _controller(table: Table, base_dir: Path) -> tuple[ControllerConfig, dict[str, Any]]:
@@ -442,6 +446,7 @@ def _parse(root: Table, base_dir: Path, default_name: str) -> RunFile:
     metrics = root.table("metrics")
     fraction = metrics.finished(read_steady_state_fraction(metrics))
     references = tuple(t.finished(read_reference(t)) for t in root.tables("reference"))
+    view = read_view(root.table("view"))
     root.finish()
     return RunFile(
         name=name,
@@ -467,6 +472,7 @@ def _parse(root: Table, base_dir: Path, default_name: str) -> RunFile:
         log_decimation=decimation,
         steady_state_fraction=fraction,
         references=references,
+        view=view,
     )
 
 

@@ -48,6 +48,7 @@ from ..sim.metrics import json_nulls
 from ..sim.trajectory import Trajectory, jerk_limited_move
 from .file import DriverSpec, RunFile, import_driver_module
 from .mcap_records import log_is_finalised
+from .view_keys import live_view
 
 if TYPE_CHECKING:
     from .._core import ActuatorsConfig, LimitsConfig, TrackerConfig
@@ -320,6 +321,7 @@ def _start(
     log_path: Path,
     metadata: dict[str, Any],
     program: str,
+    view: _core.ViewServer | None = None,
 ) -> Any:
     # The run file's reader checked the settings (keys, types, ranges, choices) for the core. A joint
     # program needs no tracker.
@@ -350,6 +352,7 @@ def _start(
             log_decimation=run.log_decimation,
             metadata=described,
             program=cast('Literal["poses", "joints"]', program),
+            view=view,
         )
     except (_core.RunError, _core.SimulationError, _core.ActuatorError) as error:
         raise _refused(error) from None
@@ -564,9 +567,9 @@ def controlled_run(
         written.
     """
     unfinished = find_unfinished_logs(out)
-    with _StopSignals() as signals:
+    with _StopSignals() as signals, live_view(run.model, run.view) as view:
         try:
-            handle = _start(run, setpoints, driver, out / LOG_NAME, metadata, program)
+            handle = _start(run, setpoints, driver, out / LOG_NAME, metadata, program, view)
             signals.attach(handle)
             report = _watch(handle, on_status)
         except _core.RunError as error:  # a log that could not be written, a loop thread that died

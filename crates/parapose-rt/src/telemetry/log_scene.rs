@@ -24,8 +24,8 @@ pub struct SceneLog {
     period_ns: u64,
     last_ns: Option<u64>,
     tracker_pose: Option<[f64; 6]>,
-    /// The latest tick not drawn yet, and its log time (drawn at the stop).
-    pending: Option<(TickRecord, u64)>,
+    /// The latest tick not drawn yet (drawn at the stop).
+    pending: Option<SceneState>,
     buffer: Vec<u8>,
 }
 
@@ -75,14 +75,14 @@ impl SceneLog {
         log_time_ns: u64,
         sequence: &mut u32,
     ) -> Result<u64, mcap::McapError> {
-        let due = self.last_ns.is_none_or(|last| record.monotonic_ns >= last + self.period_ns);
-        if !due {
-            self.pending = Some((*record, log_time_ns));
+        let state = SceneState::of(record, log_time_ns, self.tracker_pose);
+        if self.last_ns.is_some_and(|last| record.monotonic_ns < last + self.period_ns) {
+            self.pending = Some(state);
             return Ok(0);
         }
         self.pending = None;
         self.last_ns = Some(record.monotonic_ns);
-        self.write(writer, record, log_time_ns, sequence)
+        self.write(writer, &state, sequence)
     }
 
     /// The last tick's scene, if it was not drawn (at the stop: the final state is in the log).
@@ -92,7 +92,7 @@ impl SceneLog {
         sequence: &mut u32,
     ) -> Result<u64, mcap::McapError> {
         match self.pending.take() {
-            Some((record, log_time_ns)) => self.write(writer, &record, log_time_ns, sequence),
+            Some(state) => self.write(writer, &state, sequence),
             None => Ok(0),
         }
     }
@@ -100,17 +100,10 @@ impl SceneLog {
     fn write<W: Write + Seek>(
         &mut self,
         writer: &mut mcap::Writer<W>,
-        record: &TickRecord,
-        log_time_ns: u64,
+        state: &SceneState,
         sequence: &mut u32,
     ) -> Result<u64, mcap::McapError> {
-        let state = SceneState {
-            log_time_ns,
-            pose_estimate: record.pose_estimate,
-            pose_setpoint: record.pose_setpoint,
-            joint_angles_rad: record.joint_angles_rad,
-            tracker_pose: self.tracker_pose,
-        };
+        let log_time_ns = state.log_time_ns;
         let mut write = |channel_id: u16, buffer: &[u8]| {
             *sequence = sequence.wrapping_add(1);
             let header = mcap::records::MessageHeader {
@@ -123,10 +116,10 @@ impl SceneLog {
         };
         self.buffer.clear();
         // Encoding into a Vec cannot fail (it grows).
-        let _ = scene_update(&self.model, &state).encode(&mut self.buffer);
+        let _ = scene_update(&self.model, state).encode(&mut self.buffer);
         write(self.scene_channel, &self.buffer)?;
         self.buffer.clear();
-        let _ = frame_transforms(&state).encode(&mut self.buffer);
+        let _ = frame_transforms(state).encode(&mut self.buffer);
         write(self.transforms_channel, &self.buffer)?;
         Ok(2)
     }

@@ -14,6 +14,8 @@ use foxglove::messages::{
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
 
+use super::records::TickRecord;
+
 /// Topic of the scene (`foxglove.SceneUpdate`), live and in the log.
 pub const SCENE_TOPIC: &str = "/scene";
 /// Topic of the frames (`foxglove.FrameTransforms`), live and in the log.
@@ -97,6 +99,19 @@ pub struct SceneState {
     pub joint_angles_rad: [f64; 6],
     /// The tracker's latest pose (drawn as a ghost), if a sample came.
     pub tracker_pose: Option<[f64; 6]>,
+}
+
+impl SceneState {
+    /// Tick `record` drawn at `log_time_ns`, the tracker's latest pose as the ghost.
+    pub fn of(record: &TickRecord, log_time_ns: u64, tracker_pose: Option<[f64; 6]>) -> Self {
+        Self {
+            log_time_ns,
+            pose_estimate: record.pose_estimate,
+            pose_setpoint: record.pose_setpoint,
+            joint_angles_rad: record.joint_angles_rad,
+            tracker_pose,
+        }
+    }
 }
 
 fn timestamp(log_time_ns: u64) -> Option<Timestamp> {

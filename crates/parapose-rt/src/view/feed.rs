@@ -175,13 +175,7 @@ impl Feed {
 
     /// The scene, the transforms and the downsampled plots of `record`.
     fn publish_scene(&self, record: &TickRecord, tracker: &TrackerWindow, context: &PlotContext, t: u64) {
-        let state = SceneState {
-            log_time_ns: t,
-            pose_estimate: record.pose_estimate,
-            pose_setpoint: record.pose_setpoint,
-            joint_angles_rad: record.joint_angles_rad,
-            tracker_pose: tracker.latest_pose,
-        };
+        let state = SceneState::of(record, t, tracker.latest_pose);
         if self.channels.scene.has_sinks() {
             self.channels.scene.log_with_time(&scene_update(&self.model, &state), t);
         }
