@@ -99,7 +99,9 @@ fn main() {
         }
         rows.push([none, idle, client]);
     }
-    // `offer` alone, against the view's thread draining it.
+    let run_dropped = server.stats().dropped;
+    // `offer` alone, against the view's thread draining it (200 000 as fast as it goes: most find
+    // the ring full, as a view far behind would leave it).
     let mut tap = server.live_tap();
     let item = TelemetryItem::Event(EventRecord {
         kind: EventKind::MissedReply,
@@ -139,14 +141,15 @@ fn main() {
         })
         .collect();
     println!(
-        r#"{{"seconds":{seconds},"rounds":[{}],"client_connected":{client_connected},"offer_p50_ns":{},"offer_p99_ns":{},"offer_max_ns":{},"clock_read_p50_ns":{},"clock_read_p99_ns":{},"view_dropped":{}}}"#,
+        r#"{{"seconds":{seconds},"rounds":[{}],"client_connected":{client_connected},"offer_p50_ns":{},"offer_p99_ns":{},"offer_max_ns":{},"clock_read_p50_ns":{},"clock_read_p99_ns":{},"runs_view_dropped":{},"offer_loop_dropped":{}}}"#,
         json_rows.join(","),
         percentile(&per_call, 0.5),
         percentile(&per_call, 0.99),
         per_call[per_call.len() - 1],
         clock_floor[0],
         clock_floor[1],
-        stats.dropped
+        run_dropped,
+        stats.dropped - run_dropped
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
