@@ -765,6 +765,7 @@ __all__ += [
     "TRACKER_DRIVER_KINDS",
     "RunError",
     "RuntimeRun",
+    "ViewServer",
     "read_actuator_state",
     "start_run",
 ]
@@ -1098,15 +1099,15 @@ class ViewStatsDict(TypedDict):
 
 @final
 class ViewServer:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         model: RobotModel,
         *,
-        host: str = "127.0.0.1",
+        host: str = ...,  # "127.0.0.1": this machine only
         port: int = 8765,
         scene_rate_hz: float = 30.0,
         client_backlog: int = 1024,
-    ) -> None: ...
+    ) -> ViewServer: ...
     @property
     def port(self) -> int: ...
     def stats(self) -> ViewStatsDict: ...

@@ -227,11 +227,13 @@ fn read_log(path: &std::path::Path) -> Vec<(String, serde_json::Value)> {
     // Finalised: the summary section and footer are there.
     let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
     assert!(summary.stats.is_some());
+    // The live view's /scene and /tf are protobuf: null here.
     mcap::MessageStream::new(&bytes)
         .unwrap()
-        .map(|m| {
-            let m = m.unwrap();
-            (m.channel.topic.clone(), serde_json::from_slice(&m.data).unwrap())
+        .map(Result::unwrap)
+        .map(|m| match m.channel.message_encoding.as_str() {
+            "json" => (m.channel.topic.clone(), serde_json::from_slice(&m.data).unwrap()),
+            _ => (m.channel.topic.clone(), serde_json::Value::Null),
         })
         .collect()
 }
