@@ -170,8 +170,11 @@ fn an_independent_client_decodes_the_scene_the_frames_and_the_plots_during_a_run
         .collect();
     let scenes = logged.iter().filter(|m| m.channel.topic == "/scene").count();
     assert_eq!(logged.len(), 2 * scenes);
-    // 30 Hz over the 4 s and the controlled stop (hold and ramp), and the last tick's.
-    assert!((100..=160).contains(&scenes), "{scenes} scenes");
+    // 30 Hz (whole ticks apart) over the run's wall time (4 s and the controlled stop, longer on a
+    // loaded machine), and the last tick's.
+    let span_s = (logged[logged.len() - 1].log_time - logged[0].log_time) as f64 * 1e-9;
+    let expected = span_s * 30.0;
+    assert!((scenes as f64 - expected).abs() <= 0.1 * expected + 2.0, "{scenes} scenes over {span_s} s");
     let schema = logged[0].channel.schema.as_ref().unwrap();
     assert_eq!((schema.name.as_str(), schema.encoding.as_str()), ("foxglove.SceneUpdate", "protobuf"));
     eprintln!("scene {scene_rate}, full-rate loop plots {full}, timing {:?}", report.timing.period_error);
