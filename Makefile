@@ -11,7 +11,7 @@ PY_SOURCES := pyproject.toml $(shell find python/parapose -name '*.toml')
 OUT ?= out/demo
 DIST ?= dist
 
-.PHONY: help demo test lint bench fuzz install wheel clean browser
+.PHONY: help demo test lint bench fuzz install wheel clean browser view-client
 
 help: ## List the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  make %-8s %s\n", $$1, $$2}'
@@ -36,16 +36,27 @@ demo: $(BUILT) ## Run the main job on the built-in robot (writes $(OUT)/)
 	$(VENV)/bin/parapose demo --out $(OUT)
 
 CHROMIUM := $(firstword $(shell command -v chromium chromium-browser 2>/dev/null))
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 browser: ## Debian's Chromium for the report pages' browser tests (apt-get, once; skipped when on PATH)
 	@if [ -n "$(CHROMIUM)" ]; then echo "chromium: $(CHROMIUM)"; \
 	elif command -v apt-get >/dev/null; then \
 		echo "installing Debian's chromium (apt-get) for tests/test_reports_browser.py ..."; \
-		$$( [ "$$(id -u)" = 0 ] || echo sudo ) apt-get update -qq && \
-		DEBIAN_FRONTEND=noninteractive $$( [ "$$(id -u)" = 0 ] || echo sudo ) \
-			apt-get install -y -qq --no-install-recommends chromium fonts-dejavu-core >/dev/null; \
+		$(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+			$(SUDO) apt-get install -y -qq --no-install-recommends chromium fonts-dejavu-core >/dev/null; \
 	else echo "no apt-get: install Chromium by hand, or tests/test_reports_browser.py is skipped"; fi
 
-test: $(BUILT) browser ## Rust tests (cargo test) and Python tests (pytest)
+# The live view's tests use Foxglove's own WebSocket client under Node (tests/view_client): Node and
+# npm from Debian when missing, the pinned packages from the lock file, once (the stamp).
+VIEW_CLIENT := tests/view_client/node_modules/.parapose-installed
+$(VIEW_CLIENT): tests/view_client/package.json tests/view_client/package-lock.json
+	command -v npm >/dev/null || ($(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+		$(SUDO) apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null)
+	npm ci --prefix tests/view_client --no-audit --no-fund --loglevel=error
+	@touch $@
+
+view-client: $(VIEW_CLIENT) ## Install the Foxglove WebSocket client of the live-view tests (Node, npm ci)
+
+test: $(BUILT) browser $(VIEW_CLIENT) ## Rust tests (cargo test) and Python tests (pytest)
 	cargo test --quiet
 	$(PY) -m pytest -q
 

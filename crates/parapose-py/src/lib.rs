@@ -21,6 +21,7 @@ mod sim;
 mod sim_config;
 mod trajectory;
 mod ups;
+mod view;
 
 use pyo3::prelude::*;
 
@@ -52,5 +53,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     dynamixel::register(m)?;
     runtime::register(m)?;
     probe::register(m)?;
+    view::register(m)?;
     Ok(())
 }

@@ -64,6 +64,7 @@ def build_parser() -> Parser:
         stream_cmd,
         tracker_cmd,
         tune_cmd,
+        view_cmd,
         workspace_cmd,
     )
     from .common import Parser
@@ -85,6 +86,7 @@ def build_parser() -> Parser:
         stream_cmd,
         run_cmd,
         runlog_cmd,
+        view_cmd,
         demo_cmd,
     ):
         module.register(commands)

@@ -219,11 +219,14 @@ pub struct RunOptions<'a> {
     /// Follow this stream's setpoints instead of the experiment's (which then give the start
     /// pose, the run's length and the tick count): docs/cooperation.md.
     pub stream: Option<crate::control_loop::setpoint_follow::StreamedSetpoints>,
+    /// The live view's tap (`ViewServer::live_tap`): every telemetry item is also offered to it,
+    /// never blocking (docs/live-view.md). Only with a log.
+    pub view: Option<crate::telemetry::records::TelemetryTap>,
 }
 
 impl Default for RunOptions<'_> {
     /// No log, default logger, no stop flag, no metadata, no status board, 1 s for the initial
-    /// state.
+    /// state, no view.
     fn default() -> Self {
         Self {
             log_path: None,
@@ -233,6 +236,7 @@ impl Default for RunOptions<'_> {
             status: None,
             initial_state_wait_s: 1.0,
             stream: None,
+            view: None,
         }
     }
 }
