@@ -8,7 +8,8 @@ use rayon::prelude::*;
 
 use super::feasibility::{assess_pose, PoseAssessment};
 use super::fk::{forward_kinematics, FkFailure, FkOptions, FkSolution, FkStatus};
-use super::ik::{inverse_kinematics, IkSolution};
+use super::ik::IkSolution;
+use super::simd_ik::{inverse_kinematics_lanes, SimdLevel};
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
 
@@ -38,7 +39,18 @@ fn for_each_sample<I: Sync, O: Send>(inputs: &[I], outputs: &mut [O], work: impl
 /// # Panics
 /// If `poses` and `solutions` differ in length.
 pub fn inverse_kinematics_batch(model: &RobotModel, poses: &[[f64; 6]], solutions: &mut [IkSolution]) {
-    for_each_sample(poses, solutions, |pose| inverse_kinematics(model, &Pose::from_array(*pose)));
+    assert_eq!(poses.len(), solutions.len(), "batch input and output lengths differ");
+    // LANES poses per instruction (simd_ik.rs), on every core for a large batch.
+    let (legs, level) = (model.legs(), SimdLevel::detected());
+    if poses.len() >= PARALLEL_MIN_SAMPLES {
+        solutions.par_chunks_mut(CHUNK_SAMPLES).zip(poses.par_chunks(CHUNK_SAMPLES)).for_each(
+            |(out, inp)| {
+                inverse_kinematics_lanes(legs, inp, out, level);
+            },
+        );
+    } else {
+        inverse_kinematics_lanes(legs, poses, solutions, level);
+    }
 }
 
 /// Feasibility assessment (IK, margins, conditioning) of every pose into `assessments`.
