@@ -10,6 +10,14 @@ the same poses:
    against ``scipy.optimize.root(method="hybr")`` on the reference closure equations.
 3. FK cold from home over seeded random workspace poses (``Robot.fk_details(chained=False)``):
    convergence and iterations, with SciPy's cold-start convergence beside it.
+4. One call per pose: ``Robot.ik(pose)``, ``Robot.fk(theta)``, ``Robot.jacobian(pose)`` against the
+   NumPy reference called on one pose, with the checked batch path that the per-call fast path
+   short-cuts beside them (``Robot._ik_batch`` and siblings).
+
+Beside the IK and per-call figures it prints the physical limit estimated for this machine: the
+batch IK's double-precision operations per pose (counted in ``kinematics/simd_ik.rs``) over the
+vector rate (lanes x 2 operations per cycle x clock x usable cores), and for one call the cost of the
+cheapest ``_core`` call (the binding's floor) plus one block of the kernel.
 
 Figures are medians over repeats; machine noise applies. This is not a test.
 """
@@ -18,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -32,9 +41,19 @@ import parapose
 import reference_closure as ref
 from benchutil import median_seconds, print_machine
 from parapose import _core  # noqa: PLC2701 - the extension itself
+from parapose._arrays import as_rows  # noqa: PLC2701 - a part of the checked path, timed alone
 
 # Targets the project states (README/brief); printed beside the measurements, never adjusted.
-TARGET_IK_RATIO = 10.0
+TARGET_IK_RATIO = 20.0
+# One Robot.ik / fk / jacobian call from Python, s (issue 19).
+TARGET_CALL_S = 2e-6
+# Double-precision operations of the batch IK per pose, counted in kinematics/simd_ik.rs and
+# simd_math.rs: 3 sin_cos (~55 each: reduction 20, two kernels 30, quadrant selects 5), the rotation
+# (20), and per leg the joint (18), P, Q, K, rho (20), the branch and phi (14), atan2 (~45:
+# division, reduction selects, degree-11 polynomial, quadrant) and status and margin (8): ~ 170 +
+# 6 x 105 ~ 800, of which 12 are divisions or square roots.
+IK_OPERATIONS_PER_POSE = 800
+LANES_OF_LEVEL = {"avx512": 8, "avx2": 4, "baseline": 2}
 TARGET_FK_RATIO = 300.0
 
 HOME_Z_M = 0.1185
@@ -82,15 +101,125 @@ def bench_ik(robot: parapose.Robot, geometry: ref.Geometry, count: int, repeats:
     # The core parallelises batches of >= 4096 poses; calls of 4000 stay on the calling thread.
     chunks = [np.ascontiguousarray(poses[i : i + 4000]) for i in range(0, count, 4000)]
     t_single = median_seconds(lambda: [robot.ik(chunk) for chunk in chunks], repeats)
+    t_checked = median_seconds(lambda: robot._ik_batch(poses, True), repeats)
     base = t_numpy[0] / count
     note = f"max |parapose - NumPy| = {agreement:.1e} rad"
+    limit_s, how = ik_limit_s_per_pose()
+    limit_note = f"{how} = {limit_s * 1e9:.1f} ns; this row is {t_mine[0] / count / limit_s:.1f}x the limit"
     return [
         result_row(
             "IK", f"parapose Robot.ik, one call of {count} poses", t_mine, count, base, TARGET_IK_RATIO, note
         ),
+        result_row(
+            "IK",
+            "physical limit (estimated, see note)",
+            (limit_s * count, limit_s * count),
+            count,
+            base,
+            None,
+            limit_note,
+        ),
         result_row("IK", "parapose Robot.ik, calls of 4000 poses (one thread)", t_single, count, base),
+        result_row("IK", "parapose Robot.ik through the checked batch path", t_checked, count, base),
         result_row("IK", "NumPy vectorised IK, reference_closure.ik (baseline)", t_numpy, count, base),
     ]
+
+
+def clock_hz() -> float:
+    """The CPU clock from /proc/cpuinfo (first core), Hz; 3 GHz when it does not say."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
+            for line in cpuinfo:
+                if line.startswith("cpu MHz"):
+                    return float(line.split(":", 1)[1]) * 1e6
+    except OSError:
+        pass
+    return 3e9
+
+
+def ik_limit_s_per_pose() -> tuple[float, str]:
+    """The batch IK's compute floor per pose on this machine, s, and how it was estimated."""
+    level = _core.RobotModel.simd_level()
+    lanes = LANES_OF_LEVEL.get(level, 1)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    rate = lanes * 2 * clock_hz() * cores
+    how = (
+        f"limit ~{IK_OPERATIONS_PER_POSE} flop/pose / ({lanes} lanes ({level}) x 2/cycle x "
+        f"{clock_hz() / 1e9:.2f} GHz x {cores} cores)"
+    )
+    return IK_OPERATIONS_PER_POSE / rate, how
+
+
+def bench_per_call(robot: parapose.Robot, geometry: ref.Geometry, repeats: int) -> list[dict[str, Any]]:
+    pose = HOME_Z_M * np.array([0, 0, 1, 0, 0, 0]) + np.array([0.004, -0.003, 0.002, 0.02, -0.01, 0.03])
+    theta = robot.ik(pose)
+    model = robot._model  # the binding's floor: its cheapest call
+    calls = 2000
+
+    def per_call(work: Callable[[], Any]) -> tuple[float, float]:
+        def run() -> None:
+            for _ in range(calls):
+                work()
+
+        return median_seconds(run, repeats)
+
+    floor = per_call(lambda: model.platform_radius)[0] / calls
+    # Where the checked path's time goes: its coercion, its core call, its status checks.
+    rows_in = pose.reshape(1, 6)
+    _, _, status = model.ik(rows_in)
+    ok = (status == 0).all(axis=1)
+    breakdown = [
+        ("checked ik, part: as_rows(pose) (coercion, range check)", lambda: as_rows(pose, 6, "poses")),
+        ("checked ik, part: _core ik of a (1, 6) batch, three arrays out", lambda: model.ik(rows_in)),
+        (
+            "checked ik, part: status check (status == 0).all(axis=1)",
+            lambda: (status == 0).all(axis=1),
+        ),
+        ("checked ik, part: ok.all()", lambda: ok.all()),
+        ("fast ik, part: _core ik_strict(pose) alone", lambda: model.ik_strict(pose, 1e6)),
+    ]
+    figures = [
+        ("ik", lambda: robot.ik(pose), lambda: robot._ik_batch(pose, True), lambda: ref.ik(geometry, pose)),
+        ("fk", lambda: robot.fk(theta), lambda: robot._fk_batch(theta, None, True), None),
+        (
+            "jacobian",
+            lambda: robot.jacobian(pose),
+            lambda: robot._jacobian_checked(pose),
+            lambda: ref.closure_jacobian(geometry, pose, ref.crank_tips(geometry, theta)[0]),
+        ),
+    ]
+    rows = []
+    for name, fast, checked, numpy_call in figures:
+        t_fast = per_call(fast)
+        t_checked = per_call(checked)
+        base = t_checked[0] / calls
+        met = "MET" if t_fast[0] / calls <= TARGET_CALL_S else "NOT MET"
+        note = f"target <= {TARGET_CALL_S * 1e6:g} us: {met}"
+        rows.append(
+            result_row(
+                "per call", f"parapose Robot.{name}(one pose), fast path", t_fast, calls, base, None, note
+            )
+        )
+        rows.append(
+            result_row(
+                "per call", f"parapose Robot.{name}, checked batch path (baseline)", t_checked, calls, base
+            )
+        )
+        if numpy_call is not None:
+            what = (
+                "NumPy reference IK of one pose" if name == "ik" else "NumPy reference closure Jacobian J_x"
+            )
+            rows.append(result_row("per call", what, per_call(numpy_call), calls, base))
+    ik_checked = rows[1]["seconds_per_item"]  # the ratios of the parts: against the whole checked ik
+    for what, work in breakdown:
+        rows.append(result_row("per call", what, per_call(work), calls, ik_checked))
+    limit = f"limit: a _core call {floor * 1e6:.2f} us + the kernel's block (see IK limit)"
+    rows.append(
+        result_row(
+            "per call", "parapose._core getter (the binding's floor)", (floor, floor), 1, base, None, limit
+        )
+    )
+    return rows
 
 
 def bench_fk_trajectory(
@@ -332,6 +461,7 @@ def main(argv: list[str] | None = None) -> int:
         robot, geometry, settings["fk_cold_poses"], settings["scipy_cold_poses"], settings["repeats"]
     )
     rows += cold_rows
+    rows += bench_per_call(robot, geometry, settings["repeats"])
     print_table(rows)
     print(
         "\nIK baseline: NumPy vectorised IK. FK baseline: scipy.optimize.root(f, x0, method='hybr') on the "

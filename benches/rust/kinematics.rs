@@ -2,6 +2,8 @@
 //!
 //! - `ik/single_pose`: one closed-form IK.
 //! - `ik/batch_100k`: IK of 100 000 workspace poses (rayon path), reported per element.
+//! - `ik/lanes_10k/<level>`: IK of 10 000 of them on one thread with each kernel of the SIMD batch
+//!   IK the CPU runs (`scalar` is the scalar IK pose by pose), per element.
 //! - `fk/warm_1ms`: FK warm-started from the pose 1 ms earlier on `thesis-nonlinear` (cycles over
 //!   precomputed `(angles, previous pose)` pairs of a 10 s run at 1 kHz).
 //! - `fk/cold_from_home`: FK from home over a fixed set of seeded random workspace poses.
@@ -21,8 +23,8 @@ use std::time::Duration;
 use criterion::{Criterion, SamplingMode, Throughput};
 
 use parapose_core::kinematics::{
-    condition_number, forward_kinematics, inverse_kinematics, inverse_kinematics_batch, FkOptions, FkStatus,
-    IkSolution,
+    condition_number, forward_kinematics, inverse_kinematics, inverse_kinematics_batch,
+    inverse_kinematics_lanes, FkOptions, FkStatus, IkSolution, SimdLevel,
 };
 use parapose_core::presets::thesis_spec;
 use parapose_core::trajectory::ThesisTrajectory;
@@ -43,6 +45,8 @@ const COLD_STATISTICS_POSES: usize = 20_000;
 const BENCH_POSES: usize = 1024;
 /// Poses of the batch IK benchmark.
 const BATCH_POSES: usize = 100_000;
+/// Poses of the one-thread benchmark of each SIMD kernel.
+const LANES_POSES: usize = 10_000;
 /// Seeds of the pose draws.
 const STATISTICS_SEED: u64 = 0x5041_5241_504f_5345;
 const BENCH_SEED: u64 = 0x0bad_5eed_0000_0001;
@@ -213,6 +217,17 @@ fn bench_ik(criterion: &mut Criterion, model: &RobotModel) {
             black_box(&solutions);
         })
     });
+    // Each kernel of the SIMD batch IK on one thread, the scalar IK pose by pose beside them.
+    let (poses, solutions) = (&poses[..LANES_POSES], &mut solutions[..LANES_POSES]);
+    group.throughput(Throughput::Elements(LANES_POSES as u64));
+    for level in SimdLevel::VARIANTS.iter().filter(|level| level.is_available()) {
+        group.bench_function(format!("lanes_10k/{}", level.name()), |b| {
+            b.iter(|| {
+                inverse_kinematics_lanes(black_box(model.legs()), black_box(poses), solutions, *level);
+                black_box(&solutions);
+            })
+        });
+    }
     group.finish();
 }
 

@@ -7,7 +7,10 @@
 //! the scalar IK over the workspace with the same statuses, every kernel bit-identical.
 
 use parapose_core::kinematics::lane_math::{atan2, sin_cos, SIN_COS_MAX_ABS_RAD};
-use parapose_core::kinematics::{inverse_kinematics, inverse_kinematics_lanes, IkSolution, SimdLevel, LANES};
+use parapose_core::kinematics::{
+    inverse_kinematics, inverse_kinematics_angles, inverse_kinematics_angles_batch, inverse_kinematics_lanes,
+    IkSolution, SimdLevel, LANES, PARALLEL_MIN_SAMPLES,
+};
 use parapose_core::presets::thesis_spec;
 use parapose_core::{Pose, RobotModel, LEG_COUNT};
 use strum::VariantArray;
@@ -241,7 +244,7 @@ fn every_kernel_gives_the_same_bits() {
 }
 
 #[test]
-fn special_poses_get_the_scalar_results_wherever_they_sit_in_a_block() {
+fn special_poses_get_the_scalar_results_and_leave_their_neighbours_alone() {
     let model = model();
     let home = model.home().to_array();
     let mirrored = [0.0, 0.0, 2.0 * model.legs()[0].l_z_m - 0.1185, 0.0, 0.0, 0.0];
@@ -263,6 +266,16 @@ fn special_poses_get_the_scalar_results_wherever_they_sit_in_a_block() {
                 let solutions = solve(SimdLevel::detected(), &set);
                 let (angle, _) = compare_with_scalar(&set, &solutions);
                 assert!(angle <= 1e-14, "{special:?} at {position}: {angle:e}");
+                // The other poses get the bits they get without the special one beside them.
+                let alone = solve(SimdLevel::detected(), &[home])[0];
+                for (index, solution) in solutions.iter().enumerate().filter(|(index, _)| *index != position)
+                {
+                    assert_eq!(
+                        solution.angles_rad.map(f64::to_bits),
+                        alone.angles_rad.map(f64::to_bits),
+                        "{index}"
+                    );
+                }
             }
         }
     }
@@ -326,4 +339,21 @@ fn near_the_reach_boundary_the_difference_grows_as_one_over_root_margin() {
     }
     println!("max |Δθ|·√margin near the boundary: {scaled:.2e} rad");
     assert!(near.len() > 100);
+}
+
+#[test]
+fn strict_angles_are_the_batch_angles_and_say_whether_all_are_ok() {
+    let model = model();
+    let good = poses(PARALLEL_MIN_SAMPLES + 77, 0.005, 0.005, 0.01, 8);
+    let mut angles = vec![[0.0; LEG_COUNT]; good.len()];
+    assert!(inverse_kinematics_angles_batch(&model, &good, &mut angles));
+    for (angle, solution) in angles.iter().zip(solve(SimdLevel::detected(), &good)) {
+        assert_eq!(angle.map(f64::to_bits), solution.angles_rad.map(f64::to_bits));
+    }
+    let mut bad = good.clone();
+    bad[PARALLEL_MIN_SAMPLES + 5][2] = 0.4;
+    assert!(!inverse_kinematics_angles_batch(&model, &bad, &mut angles));
+    let small = &good[..70];
+    assert!(inverse_kinematics_angles(model.legs(), small, &mut angles[..70], SimdLevel::Scalar));
+    assert!(inverse_kinematics_angles(model.legs(), &[], &mut [], SimdLevel::detected()));
 }

@@ -4,7 +4,7 @@
 //! and rejects NaN where it matters; these functions check the shape again so that a direct
 //! caller of `parapose._core` gets a `ValueError`, never a panic.
 
-use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -41,6 +41,15 @@ pub fn vector<const C: usize>(array: &PyReadonlyArray1<'_, f64>, name: &str) -> 
         *o = *v;
     }
     Ok(out)
+}
+
+/// The six values of a float64 `(6,)` array when each is finite and at most `max_abs` in
+/// magnitude; None otherwise (any other object, dtype or shape too), never an error: the per-call
+/// fast paths hand everything else to the checked path, which names what is wrong.
+pub fn checked_six(value: &Bound<'_, PyAny>, max_abs: f64) -> Option<[f64; 6]> {
+    let array = value.cast::<PyArray1<f64>>().ok()?.try_readonly().ok()?;
+    let six: [f64; 6] = array.as_array().as_slice()?.try_into().ok()?;
+    six.iter().all(|v| v.is_finite() && v.abs() <= max_abs).then_some(six)
 }
 
 /// Read an `(R, C)` float64 array of exactly `R` rows.

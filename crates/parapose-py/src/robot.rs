@@ -3,9 +3,9 @@
 //! Batch methods release the GIL while they compute. Statuses come back as small integer codes
 //! (the `#[repr(u8)]` values of the core enums); `parapose.robot` turns them into typed errors.
 
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, ToPyArray};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, ToPyArray};
 use parapose_core::kinematics::{
-    self, FeasibilityLimits, FkBatchMode, FkBatchSample, FkOptions, IkSolution, KinematicsError,
+    self, FeasibilityLimits, FkBatchMode, FkBatchSample, FkOptions, FkStatus, IkSolution, KinematicsError,
     PoseAssessment, SingularityTolerances,
 };
 use parapose_core::model::{IkBranch, LegSpec, ModelError, RobotModel as CoreModel, RobotSpec, LEG_COUNT};
@@ -13,7 +13,7 @@ use parapose_core::{presets, Pose};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{flat_to_array, matrix, rows, rows_to_array, vector};
+use crate::convert::{checked_six, flat_to_array, matrix, rows, rows_to_array, vector};
 use crate::errors::{kinematics_error, model_error};
 
 /// A validated, immutable 6-RSS robot (SI units).
@@ -104,12 +104,94 @@ impl PyRobotModel {
         CoreModel::new(&presets::thesis_spec()).map(|model| Self { model }).map_err(|e| model_error(&e))
     }
 
+    /// The kernel the batch IK runs on this CPU: `avx512`, `avx2` or `baseline` (SSE2 on x86-64).
+    #[staticmethod]
+    fn simd_level() -> &'static str {
+        kinematics::SimdLevel::detected().name()
+    }
+
     /// IK of `(N, 6)` poses: `(angles (N, 6) rad, margins (N, 6), status (N, 6) uint8)`.
     fn ik<'py>(&self, py: Python<'py>, poses: PyReadonlyArray2<'py, f64>) -> PyResult<IkArrays<'py>> {
         let poses = rows::<6>(&poses, "poses")?;
         let mut solutions = vec![IkSolution::default(); poses.len()];
         py.detach(|| kinematics::inverse_kinematics_batch(&self.model, poses, &mut solutions));
         ik_arrays(py, &solutions)
+    }
+
+    /// The fast path of `Robot.ik(poses)` (strict): the angles, rad, of a float64 `(6,)` pose or
+    /// C-contiguous `(N, 6)` poses, shaped alike, checked (finite, at most `max_abs`) and solved in
+    /// one pass; None whenever the batch path must decide (another type or shape, a value to
+    /// refuse, a leg not ok), which then returns or raises what it always did.
+    fn ik_strict<'py>(
+        &self,
+        py: Python<'py>,
+        poses: &Bound<'py, PyAny>,
+        max_abs: f64,
+    ) -> Option<Bound<'py, PyAny>> {
+        if poses.cast::<PyArray1<f64>>().is_ok() {
+            let pose = checked_six(poses, max_abs)?;
+            let mut angles = [[0.0; LEG_COUNT]];
+            let ok = kinematics::inverse_kinematics_angles_batch(&self.model, &[pose], &mut angles);
+            return ok.then(|| angles[0].to_pyarray(py).into_any());
+        }
+        let array = poses.cast::<PyArray2<f64>>().ok()?.try_readonly().ok()?;
+        let poses = rows::<6>(&array, "poses").ok()?;
+        if poses.is_empty() || !poses.as_flattened().iter().all(|v| v.is_finite() && v.abs() <= max_abs) {
+            return None;
+        }
+        let mut angles = vec![[0.0; LEG_COUNT]; poses.len()];
+        let ok = py.detach(|| kinematics::inverse_kinematics_angles_batch(&self.model, poses, &mut angles));
+        if !ok {
+            return None;
+        }
+        rows_to_array(py, angles).ok().map(Bound::into_any)
+    }
+
+    /// The per-call fast path of `Robot.fk(theta)` (guess: the home pose, or a float64 `(6,)`
+    /// array): the pose `(6,)`, or None whenever the batch path must decide (as [`Self::ik_one`],
+    /// and an angle outside the joint limits, a solve that does not converge).
+    #[pyo3(signature = (theta, guess, max_abs))]
+    fn fk_one<'py>(
+        &self,
+        py: Python<'py>,
+        theta: &Bound<'py, PyAny>,
+        guess: Option<&Bound<'py, PyAny>>,
+        max_abs: f64,
+    ) -> Option<Bound<'py, PyArray1<f64>>> {
+        let theta = checked_six(theta, max_abs)?;
+        let guess = match guess {
+            None => self.model.home(),
+            Some(guess) => Pose::from_array(checked_six(guess, max_abs)?),
+        };
+        if !self.model.legs().iter().zip(theta).all(|(leg, angle)| leg.within_limits(angle)) {
+            return None;
+        }
+        // Robot.fk's batch call: a chained batch of one starts from the guess with the defaults.
+        let mut sample = [FkBatchSample::default()];
+        let options = FkOptions::default();
+        kinematics::forward_kinematics_batch(
+            &self.model,
+            &[theta],
+            &guess,
+            FkBatchMode::Chained,
+            &options,
+            &mut sample,
+        );
+        (sample[0].status == FkStatus::Converged).then(|| sample[0].pose.to_pyarray(py))
+    }
+
+    /// The per-call fast path of `Robot.jacobian(pose)`: `dtheta/dpose` `(6, 6)`, or None whenever
+    /// the checked path must decide (as [`Self::ik_one`], and a pose without a Jacobian).
+    fn jacobian_one<'py>(
+        &self,
+        py: Python<'py>,
+        pose: &Bound<'py, PyAny>,
+        max_abs: f64,
+    ) -> Option<Bound<'py, PyArray2<f64>>> {
+        let pose = Pose::from_array(checked_six(pose, max_abs)?);
+        let j = kinematics::jacobians(&self.model, &pose).ok()?;
+        let rows: Vec<[f64; 6]> = (0..6).map(|r| std::array::from_fn(|c| j.joint_rates[(r, c)])).collect();
+        rows_to_array(py, rows).ok()
     }
 
     /// FK of `(N, 6)` angles: `(poses (N, 6), iterations (N,) uint32, status (N,) uint8)`.

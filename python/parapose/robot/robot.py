@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
-from .._arrays import as_rows, as_vector
+from .._arrays import MAX_ABS_VALUE, as_rows, as_vector
 from ..errors import (
     ForwardKinematicsError,
     InvalidInputError,
@@ -235,6 +235,17 @@ class Robot:
         UnreachablePoseError
             With ``strict=True``: the offending sample indices and legs.
         """
+        if strict:
+            # The fast path: a float64 (6,) pose or C-contiguous (N, 6) poses, checked and solved in
+            # one call; None for anything else (another input, a value to refuse, a leg not ok),
+            # which the batch path below then returns or refuses with its error.
+            angles = self._model.ik_strict(poses, MAX_ABS_VALUE)
+            if angles is not None:
+                return angles
+        return self._ik_batch(poses, strict)
+
+    def _ik_batch(self, poses: ArrayLike, strict: bool) -> Any:
+        """:meth:`ik` through the batch call: every input, every check, every error."""
         rows, single = as_rows(poses, 6, "poses")
         angles, _, status = self._model.ik(rows)
         ok = (status == 0).all(axis=1)
@@ -401,6 +412,16 @@ class Robot:
         ForwardKinematicsError
             With ``strict=True``: the status of the first failing sample and all failing indices.
         """
+        if strict:
+            # The per-call fast path (as in :meth:`ik`): None unless one float64 (6,) set of angles
+            # (and guess) within range and limits converged.
+            pose = self._model.fk_one(theta, guess, MAX_ABS_VALUE)
+            if pose is not None:
+                return pose
+        return self._fk_batch(theta, guess, strict)
+
+    def _fk_batch(self, theta: ArrayLike, guess: ArrayLike | None, strict: bool) -> Any:
+        """:meth:`fk` through the batch call: every input, every check, every error."""
         rows, single = as_rows(theta, 6, "theta")
         start = self._model.home if guess is None else as_vector(guess, 6, "guess")
         outside = self._outside_limits(rows)
@@ -462,6 +483,14 @@ class Robot:
         ------
         UnreachablePoseError, SingularPoseError, InvalidInputError
         """
+        # The per-call fast path (as in :meth:`ik`); the checked call decides everything else.
+        joint_rates = self._model.jacobian_one(pose, MAX_ABS_VALUE)
+        if joint_rates is not None:
+            return joint_rates
+        return self._jacobian_checked(pose)
+
+    def _jacobian_checked(self, pose: ArrayLike) -> NDArray[np.float64]:
+        """:meth:`jacobian` through the checked call: every input, every check, every error."""
         return self._checked(self._model.jacobians, as_vector(pose, 6, "pose"))[0]
 
     def platform_jacobian(self, pose: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

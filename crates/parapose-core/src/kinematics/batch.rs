@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use super::feasibility::{assess_pose, PoseAssessment};
 use super::fk::{forward_kinematics, FkFailure, FkOptions, FkSolution, FkStatus};
 use super::ik::IkSolution;
-use super::simd_ik::{inverse_kinematics_lanes, SimdLevel};
+use super::simd_ik::{inverse_kinematics_angles, inverse_kinematics_lanes, SimdLevel};
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
 
@@ -50,6 +50,29 @@ pub fn inverse_kinematics_batch(model: &RobotModel, poses: &[[f64; 6]], solution
         );
     } else {
         inverse_kinematics_lanes(legs, poses, solutions, level);
+    }
+}
+
+/// The IK angles (rad) of every pose into `angles`, and whether every leg of every pose is ok
+/// (reachable within its limits): the strict IK, without margins and statuses.
+///
+/// # Panics
+/// If `poses` and `angles` differ in length.
+pub fn inverse_kinematics_angles_batch(
+    model: &RobotModel,
+    poses: &[[f64; 6]],
+    angles: &mut [[f64; LEG_COUNT]],
+) -> bool {
+    assert_eq!(poses.len(), angles.len(), "batch input and output lengths differ");
+    let (legs, level) = (model.legs(), SimdLevel::detected());
+    if poses.len() >= PARALLEL_MIN_SAMPLES {
+        angles
+            .par_chunks_mut(CHUNK_SAMPLES)
+            .zip(poses.par_chunks(CHUNK_SAMPLES))
+            .map(|(out, inp)| inverse_kinematics_angles(legs, inp, out, level))
+            .reduce(|| true, |a, b| a && b)
+    } else {
+        inverse_kinematics_angles(legs, poses, angles, level)
     }
 }
 

@@ -11,8 +11,8 @@ mod simd_ik;
 mod simd_math;
 
 pub use batch::{
-    assess_batch, forward_kinematics_batch, inverse_kinematics_batch, FkBatchMode, FkBatchSample,
-    PARALLEL_MIN_SAMPLES,
+    assess_batch, forward_kinematics_batch, inverse_kinematics_angles_batch, inverse_kinematics_batch,
+    FkBatchMode, FkBatchSample, PARALLEL_MIN_SAMPLES,
 };
 pub use feasibility::{
     assess_pose, check_trajectory, FeasibilityLimits, PoseAssessment, TrajectoryCheck, TrajectoryFailure,
@@ -23,7 +23,7 @@ pub use fk::{forward_kinematics, FkFailure, FkOptions, FkSolution, FkStatus};
 // the same pose).
 pub(crate) use fk::forward_kinematics_verified;
 pub use ik::{inverse_kinematics, solve_leg, wrap_angle, IkSolution, LegSolution, LegStatus};
-pub use simd_ik::{inverse_kinematics_lanes, SimdLevel, LANES};
+pub use simd_ik::{inverse_kinematics_angles, inverse_kinematics_lanes, SimdLevel, LANES};
 /// The branch-free lane math of the SIMD batch IK, public for its accuracy tests.
 pub mod lane_math {
     pub use super::simd_math::{atan2, sin_cos, SIN_COS_MAX_ABS_RAD};

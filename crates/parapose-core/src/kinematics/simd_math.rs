@@ -21,15 +21,15 @@
 //!   (fdlibm's kernels are < 1 ulp from the true value). Beyond [`SIN_COS_MAX_ABS_RAD`] the
 //!   reduction is not exact: callers route such inputs to the scalar path.
 
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_2_PI, FRAC_PI_2, FRAC_PI_4, PI};
 
 /// `|x|` up to which [`sin_cos`] reduces exactly, rad (2²⁰: the quotient `x / (π/2)` times the
 /// 31-bit first part of π/2 stays exact).
 pub const SIN_COS_MAX_ABS_RAD: f64 = 1_048_576.0;
 
-/// `atan(0.5)`, `atan(1)`, `atan(1.5)`, `atan(∞)` high parts (fdlibm `atanhi`).
-const ATAN_HI: [f64; 4] =
-    [4.636_476_090_008_061e-1, 7.853_981_633_974_483e-1, 9.827_937_232_473_29e-1, 1.570_796_326_794_896_6];
+/// `atan(0.5)`, `atan(1)`, `atan(1.5)`, `atan(∞)` high parts (fdlibm `atanhi`; the second and
+/// fourth are π/4 and π/2 rounded, bit for bit).
+const ATAN_HI: [f64; 4] = [4.636_476_090_008_061e-1, FRAC_PI_4, 9.827_937_232_473_29e-1, FRAC_PI_2];
 /// The low parts (fdlibm `atanlo`).
 const ATAN_LO: [f64; 4] = [
     2.269_877_745_296_168_7e-17,
@@ -70,7 +70,8 @@ pub fn atan2(y: f64, x: f64) -> f64 {
         ratio
     };
     // fdlibm returns π/2 outright for x = ±0, y = ±∞ and |y/x| > 2⁶⁴ (compared on the high words).
-    let high_word = |v: f64| v.to_bits() >> 32;
+    // (As i64: both are below 2³², and AVX2 compares signed 64-bit lanes only.)
+    let high_word = |v: f64| (v.to_bits() >> 32) as i64;
     let vertical = !both_zero
         && !both_infinite
         && (ax == 0.0 || ay == f64::INFINITY || high_word(ay) > high_word(ax) + (64 << 20));
@@ -111,8 +112,8 @@ fn atan_non_negative(t: f64) -> f64 {
     hi - ((x * (s1 + s2) - lo) - x)
 }
 
-/// `2/π` (fdlibm `invpio2`).
-const INV_PIO2: f64 = 6.366_197_723_675_814e-1;
+/// `2/π` (fdlibm `invpio2`, the same bits).
+const INV_PIO2: f64 = FRAC_2_PI;
 /// `1.5 · 2⁵²`: adding it rounds to an integer kept in the low mantissa bits.
 const TO_INT: f64 = 6_755_399_441_055_744.0;
 /// π/2 as a 31-bit, two 33-bit parts and a 53-bit tail (fdlibm `pio2_1`, `pio2_2`, `pio2_3`,
