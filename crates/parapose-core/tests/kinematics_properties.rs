@@ -162,6 +162,17 @@ fn same_ik(a: &IkSolution, b: &IkSolution) -> bool {
     same_bits(&a.angles_rad, &b.angles_rad) && same_bits(&a.margins, &b.margins) && a.status == b.status
 }
 
+/// The SIMD batch IK against the scalar IK: the same statuses and NaNs, angles within 1e-14 rad
+/// and margins within 1e-14 (relative beyond 1) — docs/performance.md; the bound near `|K| = ρ`
+/// is tested in `tests/simd_kinematics.rs`.
+fn close_ik(a: &IkSolution, b: &IkSolution) -> bool {
+    let close =
+        |x: f64, y: f64, scale: f64| (x.is_nan() && y.is_nan()) || x == y || (x - y).abs() <= 1e-14 * scale;
+    a.status == b.status
+        && a.angles_rad.iter().zip(&b.angles_rad).all(|(x, y)| close(*x, *y, 1.0))
+        && a.margins.iter().zip(&b.margins).all(|(x, y)| close(*x, *y, y.abs().max(1.0)))
+}
+
 /// The batch sample the single-sample FK gives for `angles` from `guess`.
 fn single_fk_sample(angles: &[f64; LEG_COUNT], guess: &Pose) -> FkBatchSample {
     FkBatchSample::from_result(&forward_kinematics(model(), angles, guess, &FkOptions::default()))
@@ -449,7 +460,7 @@ fn check_ik_batch(count: usize, seed: u64, with_assessments: bool) {
     let mut solutions = vec![ik(&model().home().to_array()); count];
     inverse_kinematics_batch(model(), &poses, &mut solutions);
     for (k, pose) in poses.iter().enumerate() {
-        assert!(same_ik(&solutions[k], &ik(pose)), "IK sample {k}");
+        assert!(close_ik(&solutions[k], &ik(pose)), "IK sample {k}");
     }
     if with_assessments {
         let mut assessments = vec![PoseAssessment::default(); count];
