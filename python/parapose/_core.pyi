@@ -12,7 +12,7 @@ from typing import Literal, Protocol, TypedDict, final, type_check_only
 
 import numpy as np
 from numpy.typing import NDArray
-from typing_extensions import Required
+from typing_extensions import NotRequired, Required
 
 __all__ = [
     "ActuatorError",
@@ -1128,6 +1128,43 @@ class ActuatorsReport(TypedDict, total=False):
     refused_commands: int
 
 @type_check_only
+class SetpointStreamReport(TypedDict):
+    """A streamed run's setpoints: the receiver's counts and the follower's (docs/cooperation.md)."""
+
+    datagrams: int  # datagrams read
+    published: int  # passed the receiver's checks
+    refused: int  # the codec refused them (length, magic, version, CRC, flags, NaN, bounds)
+    duplicates: int
+    out_of_order: int
+    late: int  # later than max_latency_s beyond the fastest
+    clock_jumps: int
+    sequence_gaps: int  # sequence numbers skipped among the published
+    max_lateness_ns: int  # ns above the fastest datagram
+    last_lateness_ns: int
+    clock_offset_ns: int  # arrival − sender time of the fastest datagram, ns
+    accepted: int  # targets the follower checked and used
+    unreachable: int  # refused: IK, joint limits
+    too_fast: int  # refused: joint speed
+    held_ticks: int  # ticks that held (the stream stale)
+    extrapolated_ticks: int
+
+@type_check_only
+class SetpointStreamDict(TypedDict, total=False):
+    """`start_run(setpoint=...)`: a stream to follow (SI; each key over its default)."""
+
+    bind: str  # HOST:PORT, port 0 = any free port ("0.0.0.0:47200")
+    max_velocity: float | list[float]  # m/s on x, y, z and rad/s on α, β, γ: one or six (0.05, 0.5)
+    max_acceleration: float | list[float]  # m/s², rad/s² (0.5, 5)
+    max_jerk: float | list[float]  # m/s³, rad/s³ (10, 100)
+    max_joint_speed_rad_s: float  # a target asking more is refused (3)
+    horizon_s: float  # longest extrapolation to the tick (0.05)
+    stale_after_s: float  # hold after (0.1)
+    lost_after_s: float  # stop 30 after, > stale_after_s (0.5)
+    max_latency_s: float  # late above the fastest (0.05)
+    clock_jump_s: float  # a jump of the sender's clock (0.25)
+    offset_window_s: float  # the clock offset's windows (2)
+
+@type_check_only
 class RunReport(TypedDict):
     """`RuntimeRun.wait()`: the run's report (see the comment above)."""
 
@@ -1147,6 +1184,7 @@ class RunReport(TypedDict):
     log: LogSummary | None  # None without a log
     tracker: TrackerReport
     actuators: ActuatorsReport
+    setpoint: NotRequired[SetpointStreamReport]  # a streamed run only
 
 class RunError(ValueError):
     """A run was refused before any motion. args: (code, message)."""
@@ -1160,6 +1198,8 @@ class RuntimeRun:
     def running(self) -> bool: ...
     @property
     def tracker_address(self) -> str | None: ...
+    @property
+    def setpoint_address(self) -> str | None: ...  # where the setpoint stream listens
     def status(self) -> RunStatus: ...
     def wait(self, timeout_s: float | None = None) -> RunReport | None: ...
 
@@ -1188,6 +1228,7 @@ def start_run(
     metadata: dict[str, object] | None = None,  # values written as str()
     program: Literal["poses", "joints"] = "poses",  # joints: open loop, no controller or tracker
     view: ViewServer | None = None,  # the live view: every telemetry item offered, never blocking
+    setpoint: SetpointStreamDict | None = None,  # follow a stream (the setpoints: start pose, length)
 ) -> RuntimeRun: ...
 
 # The live view (docs/live-view.md): a Foxglove WebSocket server drawing `model`; RunError

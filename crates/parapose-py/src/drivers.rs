@@ -1,17 +1,20 @@
 //! The drivers of `_core.start_run` and `_core.read_actuator_state` from Python: a tracker dict
 //! (or `None`) → the registry's `TrackerConfig`, an actuators dict → its `ActuatorConfig` (each
 //! kind one match arm, every key checked), or a Python object with `read_state` and `exchange` as
-//! the actuators ([`PythonActuators`]); and a driver's counters into its report dict.
+//! the actuators ([`PythonActuators`]); the setpoint stream's dict ([`setpoint_stream_config`]); and a
+//! driver's counters into its report dict.
 
 use std::sync::{Arc, Mutex};
 
 use parapose_core::model::LEG_COUNT;
-use parapose_core::protocol::{AngleUnit, CtrackFormat, UpAxis};
+use parapose_core::protocol::{AngleUnit, CtrackFormat, PoseBounds, UpAxis};
 use parapose_rt::drivers::io::Counter;
 use parapose_rt::drivers::mocap::{BodyChoice, BodySelector};
 use parapose_rt::drivers::natnet_tracker::NatNetTrackerConfig;
 use parapose_rt::drivers::qtm_tracker::QtmTrackerConfig;
+use parapose_rt::control_loop::setpoint_follow::{FollowCounts, FollowLimits};
 use parapose_rt::drivers::serial_tracker::SerialTrackerConfig;
+use parapose_rt::drivers::setpoint_stream::{SetpointStreamConfig, SetpointStreamStats, SetpointStreamTiming};
 use parapose_rt::drivers::udp_actuators::UdpActuatorsConfig;
 use parapose_rt::drivers::udp_tracker::UdpTrackerConfig;
 use parapose_rt::drivers::vrpn_tracker::VrpnTrackerConfig;
@@ -372,4 +375,73 @@ pub(crate) fn no_initial_state(fault: IoFault, io: &Actuators) -> PyErr {
         Some(text) => refused("no_initial_state", format!("{error}; the driver raised: {text}")),
         None => runtime_error(&error),
     }
+}
+
+/// Six per-component values: a number for all six, or six numbers (x, y, z in SI lengths, α, β, γ
+/// in SI angles).
+fn six(f: &mut Fields<'_>, key: &'static str, default: [f64; 6]) -> PyResult<[f64; 6]> {
+    match f.item(key)? {
+        None => Ok(default),
+        Some(v) => v.extract::<f64>().map(|value| [value; 6]).or_else(|_| {
+            v.extract::<[f64; 6]>().map_err(|_| {
+                invalid(format!("setpoint.{key}: expected a number or 6 numbers (x, y, z, α, β, γ)"))
+            })
+        }),
+    }
+}
+
+/// `None` (the experiment's own setpoints) or the setpoint stream's dict (docs/cooperation.md):
+/// `bind` (`"0.0.0.0:47200"`), the follower's limits — `max_velocity` (m/s, rad/s),
+/// `max_acceleration` (m/s², rad/s²), `max_jerk` (m/s³, rad/s³), each a number or six;
+/// `max_joint_speed_rad_s`, `horizon_s`, `stale_after_s`, `lost_after_s` — and the receiver's
+/// `max_latency_s`, `clock_jump_s`, `offset_window_s`, each over its default; the limits checked
+/// here, before anything is opened.
+pub(crate) fn setpoint_stream_config(
+    object: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<(SetpointStreamConfig, FollowLimits)>> {
+    let Some(object) = object.filter(|o| !o.is_none()) else {
+        return Ok(None);
+    };
+    let mut f = Fields::new(object, "setpoint", invalid)?;
+    let bind = f.string("bind")?.unwrap_or_else(|| "0.0.0.0:47200".into());
+    let d = FollowLimits::default();
+    let limits = FollowLimits {
+        max_velocity: six(&mut f, "max_velocity", d.max_velocity)?,
+        max_acceleration: six(&mut f, "max_acceleration", d.max_acceleration)?,
+        max_jerk: six(&mut f, "max_jerk", d.max_jerk)?,
+        max_joint_speed_rad_s: f.float_or("max_joint_speed_rad_s", d.max_joint_speed_rad_s)?,
+        horizon_s: f.float_or("horizon_s", d.horizon_s)?,
+        stale_after_s: f.float_or("stale_after_s", d.stale_after_s)?,
+        lost_after_s: f.float_or("lost_after_s", d.lost_after_s)?,
+    };
+    let t = SetpointStreamTiming::default();
+    let timing = SetpointStreamTiming {
+        max_latency_s: f.float_or("max_latency_s", t.max_latency_s)?,
+        clock_jump_s: f.float_or("clock_jump_s", t.clock_jump_s)?,
+        offset_window_s: f.float_or("offset_window_s", t.offset_window_s)?,
+    };
+    f.finish()?;
+    if let Some((field, value, expected)) = limits.invalid() {
+        return Err(invalid(format!("setpoint.{field}: {value} must be {expected}")));
+    }
+    Ok(Some((SetpointStreamConfig { bind, bounds: PoseBounds::DEFAULT, timing }, limits)))
+}
+
+/// The setpoint stream's report: the receiver's counts (docs/cooperation.md), its clock offset and
+/// the follower's counts.
+pub(crate) fn setpoint_report<'py>(
+    py: Python<'py>,
+    receiver: &SetpointStreamStats,
+    follower: Option<&FollowCounts>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    counter_items(&out, &receiver.counters())?;
+    out.set_item("clock_offset_ns", receiver.clock_offset_ns)?;
+    let counts = follower.copied().unwrap_or_default();
+    out.set_item("accepted", counts.accepted)?;
+    out.set_item("unreachable", counts.unreachable)?;
+    out.set_item("too_fast", counts.too_fast)?;
+    out.set_item("held_ticks", counts.held_ticks)?;
+    out.set_item("extrapolated_ticks", counts.extrapolated_ticks)?;
+    Ok(out)
 }

@@ -17,6 +17,9 @@
 //!   exception is a device fault (the run stops with `actuator_fault`, the message is in the
 //!   report). Such a driver runs in the loop thread under the GIL: it allocates and its time
 //!   counts in every tick (see docs/actuator-driver.md).
+//! - setpoint: `None` (the experiment's setpoints) or the setpoint stream's dict
+//!   ([`setpoint_stream_config`]): the loop follows the poses streamed to `bind` (docs/cooperation.md)
+//!   and the experiment's setpoints give the start pose and the run's length.
 
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex};
@@ -25,6 +28,8 @@ use std::thread::JoinHandle;
 use numpy::PyReadonlyArray2;
 use parapose_core::control::structure::ControlStructure;
 use parapose_core::model::LEG_COUNT;
+use parapose_rt::control_loop::setpoint_follow::StreamedSetpoints;
+use parapose_rt::drivers::setpoint_stream::SetpointStreamStats;
 use parapose_rt::drivers::{TrackerStats, ACTUATOR_DRIVER_KINDS, TRACKER_DRIVER_KINDS};
 use parapose_rt::{
     ActuatorIo, CommandMode, EstimatorConfig, Experiment, Grant, LoggerOptions, MotionLimit, RealtimeRequest,
@@ -36,7 +41,9 @@ use pyo3::types::PyDict;
 use strum::VariantArray;
 
 use crate::convert::rows;
-use crate::drivers::{no_initial_state, open_tracker, tracker_report, Actuators};
+use crate::drivers::{
+    no_initial_state, open_tracker, setpoint_report, setpoint_stream_config, tracker_report, Actuators,
+};
 use crate::fields::{floats_over, read_over_default, Fields};
 use crate::robot::PyRobotModel;
 use crate::run_error::{invalid, refused, runtime_error, RunError};
@@ -112,6 +119,8 @@ struct Finished {
     /// What SCHED_FIFO request the tracker's reader thread got.
     tracker_reader_fifo: Grant,
     actuators: Actuators,
+    /// The setpoint stream receiver's final counts, in a streamed run.
+    setpoint: Option<SetpointStreamStats>,
 }
 
 /// A run in progress: its loop thread, the stop flag, and the report once it has ended.
@@ -122,6 +131,7 @@ pub struct PyRuntimeRun {
     thread: Mutex<Option<JoinHandle<Finished>>>,
     finished: Mutex<Option<Finished>>,
     tracker_address: Option<SocketAddr>,
+    setpoint_address: Option<SocketAddr>,
 }
 
 impl PyRuntimeRun {
@@ -194,6 +204,12 @@ impl PyRuntimeRun {
         self.tracker_address.map(|a| a.to_string())
     }
 
+    /// Where the setpoint stream listens, `"HOST:PORT"` (None without a stream).
+    #[getter]
+    fn setpoint_address(&self) -> Option<String> {
+        self.setpoint_address.map(|a| a.to_string())
+    }
+
     /// Wait (GIL released) up to `timeout_s` (None: until the end) for the run to end; the
     /// report dict, or None when it is still running. Raises `RunError` when the run failed
     /// (its log could not be written, or its thread died).
@@ -233,6 +249,9 @@ impl PyRuntimeRun {
         tracker.set_item("reader_sched_fifo", finished.tracker_reader_fifo.to_string())?;
         out.set_item("tracker", tracker)?;
         out.set_item("actuators", finished.actuators.report(py)?)?;
+        if let Some(receiver) = &finished.setpoint {
+            out.set_item("setpoint", setpoint_report(py, receiver, report.stream.as_ref())?)?;
+        }
         Ok(Some(out))
     }
 
@@ -264,12 +283,12 @@ pub fn read_actuator_state(
 /// Validate the experiment, open the drivers, read the robot's state and start the loop.
 /// `program="poses"`: `setpoints` are platform poses (N, 6), m and rad, through the control step;
 /// `"joints"`: joint setpoints (N, 6), rad, played open loop (no controller, no tracker needed;
-/// `Runtime::joints`).
+/// `Runtime::joints`). `setpoint`: a stream to follow instead (see the module doc).
 #[pyfunction]
 #[pyo3(signature = (model, setpoints, dt = 1e-3, *, actuators, tracker = None, controller = None,
     actuators_model = None, estimator = None, mode = "setpoint", limits = None, tracker_latency_s = 0.035,
     tracker_interval_s = 1.0 / 29.0, exchange_timeout_s = 5e-4, realtime = true, wake_spin_s = 0.0, log_path = None,
-    log_decimation = 1, metadata = None, program = "poses", view = None))]
+    log_decimation = 1, metadata = None, program = "poses", view = None, setpoint = None))]
 #[allow(clippy::too_many_arguments)] // the Python signature's keyword arguments
 pub fn start_run(
     py: Python<'_>,
@@ -293,7 +312,12 @@ pub fn start_run(
     metadata: Option<&Bound<'_, PyDict>>,
     program: &str,
     view: Option<&Bound<'_, crate::view::PyViewServer>>,
+    setpoint: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyRuntimeRun> {
+    let setpoint = setpoint_stream_config(setpoint)?;
+    if setpoint.is_some() && program != "poses" {
+        return Err(invalid("setpoint: a stream is followed by a pose program only".into()));
+    }
     let model = core_model(model)?;
     let setpoints = rows::<6>(&setpoints, "setpoints")?;
     let nominal = plant_actuators(actuators_model)?;
@@ -341,6 +365,17 @@ pub fn start_run(
         Some(priority) => tracker_driver.set_reader_fifo_priority((priority + 1).min(99)),
         None => Grant::NotRequested,
     };
+    let stream = match &setpoint {
+        Some((config, limits)) => {
+            let stream = config.open().map_err(|e| refused("setpoint_unavailable", e.to_string()))?;
+            if let Some(priority) = realtime_request.fifo_priority {
+                stream.set_reader_fifo_priority((priority + 1).min(99));
+            }
+            Some((stream, *limits))
+        }
+        None => None,
+    };
+    let setpoint_address = stream.as_ref().map(|(s, _)| s.local_addr());
     let mut io = Actuators::open(actuators)?;
     let metadata = metadata_map(metadata)?;
     let stop = Arc::new(StopRequest::new());
@@ -363,10 +398,20 @@ pub fn start_run(
                     metadata,
                     status: Some(&status),
                     view,
+                    stream: stream
+                        .as_ref()
+                        .map(|(receiver, limits)| StreamedSetpoints { source: receiver.source(), limits: *limits }),
                     ..RunOptions::default()
                 };
                 let outcome = runtime.run(&mut source, &mut io, options);
-                Finished { outcome, tracker: tracker_driver.finish(), tracker_reader_fifo, actuators: io }
+                let setpoint = stream.map(|(receiver, _)| receiver.stop());
+                Finished {
+                    outcome,
+                    tracker: tracker_driver.finish(),
+                    tracker_reader_fifo,
+                    actuators: io,
+                    setpoint,
+                }
             })
             .map_err(|e| refused("loop_thread_failed", e.to_string()))?
     };
@@ -376,6 +421,7 @@ pub fn start_run(
         thread: Mutex::new(Some(thread)),
         finished: Mutex::new(None),
         tracker_address,
+        setpoint_address,
     })
 }
 

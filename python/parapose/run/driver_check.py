@@ -99,7 +99,7 @@ def check_drivers(run: RunFile) -> None:
     Raises
     ------
     ScenarioError
-        ``bad_address`` (``tracker.bind``, ``actuators.robot``, ``actuators.bind``),
+        ``bad_address`` (``tracker.bind``, ``actuators.robot``, ``actuators.bind``, ``setpoint.bind``),
         ``tracker_unavailable`` (``tracker.device``), ``actuators_unavailable`` (``actuators.device``),
         ``driver_unavailable`` (``actuators.driver``).
     """
@@ -115,3 +115,5 @@ def check_drivers(run: RunFile) -> None:
         _check_device(run, run.actuators.settings["device"], "actuators.device", "actuators_unavailable")
     else:
         _check_driver(run, run.actuators.settings["driver"])
+    if run.setpoint is not None:
+        _check_address(run, "setpoint.bind", run.setpoint.bind)

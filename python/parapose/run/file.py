@@ -36,6 +36,7 @@ from ..sim.trajectory import Trajectory, thesis_trajectory
 from .driver_check import check_drivers, import_driver_module
 from .driver_keys import BAUD_RATES, DriverSpec, read_actuators, read_tracker, split_address
 from .safety_keys import MoveLimits, read_move, read_safety
+from .setpoint_keys import SetpointSettings, read_setpoint
 from .view_keys import ViewSettings, read_view
 
 __all__ = [
@@ -103,6 +104,9 @@ class RunFile:
         Published figures to print beside the run (as in a scenario file).
     view : ViewSettings or None
         The live view (``[view]``, ``run/view_keys.py``), when enabled.
+    setpoint : SetpointSettings or None
+        A setpoint stream to follow (``[setpoint] source = "stream"``, ``run/setpoint_keys.py``);
+        None: the trajectory is played.
     """
 
     name: str
@@ -129,6 +133,7 @@ class RunFile:
     steady_state_fraction: float
     references: tuple[Reference, ...]
     view: ViewSettings | None = None
+    setpoint: SetpointSettings | None = None
 
 
 def _controller(table: Table, base_dir: Path) -> tuple[ControllerConfig, dict[str, Any]]:
@@ -199,6 +204,7 @@ def _parse(root: Table, base_dir: Path, default_name: str) -> RunFile:
     fraction = metrics.finished(read_steady_state_fraction(metrics))
     references = tuple(t.finished(read_reference(t)) for t in root.tables("reference"))
     view = read_view(root.table("view"))
+    setpoint = read_setpoint(root.table("setpoint"))
     root.finish()
     return RunFile(
         name=name,
@@ -225,6 +231,7 @@ def _parse(root: Table, base_dir: Path, default_name: str) -> RunFile:
         steady_state_fraction=fraction,
         references=references,
         view=view,
+        setpoint=setpoint,
     )
 
 

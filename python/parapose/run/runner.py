@@ -143,6 +143,7 @@ class RunResult:
                 "rate_hz": self.run.rate_hz,
                 "mode": self.run.mode,
                 "wake_spin_s": self.run.wake_spin_s,
+                "setpoint_source": "trajectory" if self.run.setpoint is None else "stream",
                 "move_to_start_s": 0.0 if plan.move is None else plan.move.duration,
                 "trajectory_start_tick": plan.trajectory_start,
                 "interrupted": self.interrupted,
@@ -193,6 +194,7 @@ def _start(
             metadata=described,
             program=cast('Literal["poses", "joints"]', program),
             view=view,
+            setpoint=None if run.setpoint is None or program == "joints" else run.setpoint.core_dict(),
         )
     except (_core.RunError, _core.SimulationError, _core.ActuatorError) as error:
         raise core_refusal(error) from None
