@@ -87,8 +87,9 @@ class _TypedDict:
             if isinstance(item, ast.AnnAssign) and isinstance(item.target, ast.Name):
                 annotation = item.annotation
                 required = total
-                if isinstance(annotation, ast.Subscript) and ast.unparse(annotation.value) == "Required":
-                    annotation, required = annotation.slice, True
+                marker = ast.unparse(annotation.value) if isinstance(annotation, ast.Subscript) else ""
+                if marker in ("Required", "NotRequired"):  # PEP 655 within a total / non-total dict
+                    annotation, required = annotation.slice, marker == "Required"
                 self.fields[item.target.id] = annotation
                 if required:
                     self.required.add(item.target.id)

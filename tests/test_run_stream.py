@@ -87,17 +87,6 @@ def test_the_setpoint_keys_are_read_checked_and_refused_by_name() -> None:
     assert settings.horizon_s == pytest.approx(0.02) and settings.lost_after_s == pytest.approx(1.5)
     assert settings.core_dict()["max_jerk"] == [10.0, 10.0, 10.0, 100.0, 100.0, 100.0]
     assert load_run_string(thesis_run(1.0, sections='[tracker]\nkind = "none"\n')).setpoint is None
-    refusals = {
-        "stale_after_ms = 2000": ("setpoint.lost_after_ms", "out_of_range"),
-        "clock_jump_ms = 10": ("setpoint.clock_jump_ms", "out_of_range"),
-        "max_speed_mm_s = 0": ("setpoint.max_speed_mm_s", "out_of_range"),
-        "horizon_ms = -1": ("setpoint.horizon_ms", "out_of_range"),
-        "spead = 1": ("setpoint.spead", "unknown_key"),
-    }
-    for extra, (field, code) in refusals.items():
-        with pytest.raises(ScenarioError) as caught:
-            load_run_string(_run_text(47299, 1.0, extra))
-        assert (caught.value.field, caught.value.code) == (field, code), extra
     with pytest.raises(ScenarioError) as caught:
         load_run_string(_run_text(47299, 1.0).replace("127.0.0.1:47299", "nowhere"))
     assert (caught.value.field, caught.value.code) == ("setpoint.bind", "bad_address")
@@ -107,6 +96,28 @@ def test_the_setpoint_keys_are_read_checked_and_refused_by_name() -> None:
     with pytest.raises(ScenarioError) as caught:
         check_drivers(load_run_string(_run_text(1, 1.0).replace("127.0.0.1:1", "no-such-host.invalid:1")))
     assert (caught.value.field, caught.value.code) == ("setpoint.bind", "bad_address")
+
+
+BAD_KEYS = {
+    "stale_after_ms = 2000": ("setpoint.lost_after_ms", "out_of_range"),
+    "clock_jump_ms = 10": ("setpoint.clock_jump_ms", "out_of_range"),
+    "max_speed_mm_s = 0": ("setpoint.max_speed_mm_s", "out_of_range"),
+    "horizon_ms = -1": ("setpoint.horizon_ms", "out_of_range"),
+    "spead = 1": ("setpoint.spead", "unknown_key"),
+}
+"""A line added to ``[setpoint]`` → the refusal's field and code."""
+
+
+def _refusal(extra: str) -> tuple[str | None, str]:
+    try:
+        load_run_string(_run_text(47299, 1.0, extra))
+    except ScenarioError as error:
+        return error.field, error.code
+    raise AssertionError(f"{extra!r} was accepted")
+
+
+def test_a_bad_setpoint_key_is_refused_naming_it() -> None:
+    assert {extra: _refusal(extra) for extra in BAD_KEYS} == BAD_KEYS
 
 
 def test_run_check_validates_the_setpoint_keys(tmp_path) -> None:
@@ -169,6 +180,10 @@ def test_parapose_run_follows_parapose_stream_on_the_emulators(session, tmp_path
     assert report["stop"]["name"] == "finished", (report["stop"], report["setpoint"], sender_errors)
     assert sender.returncode == 0, sender_errors
     stream = report["setpoint"]
+    receiver = {"datagrams", "published", "refused", "duplicates", "out_of_order", "late", "clock_jumps"}
+    receiver |= {"sequence_gaps", "max_lateness_ns", "last_lateness_ns", "clock_offset_ns"}
+    follower = {"accepted", "unreachable", "too_fast", "held_ticks", "extrapolated_ticks"}
+    assert set(stream) == receiver | follower  # _core.pyi's SetpointStreamReport
     assert stream["accepted"] > 300 and stream["published"] >= stream["accepted"], stream
     refusals = ("refused", "duplicates", "out_of_order", "late", "clock_jumps", "unreachable", "too_fast")
     for refusal in refusals:

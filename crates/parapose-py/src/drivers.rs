@@ -8,13 +8,15 @@ use std::sync::{Arc, Mutex};
 
 use parapose_core::model::LEG_COUNT;
 use parapose_core::protocol::{AngleUnit, CtrackFormat, PoseBounds, UpAxis};
+use parapose_rt::control_loop::setpoint_follow::{FollowCounts, FollowLimits};
 use parapose_rt::drivers::io::Counter;
 use parapose_rt::drivers::mocap::{BodyChoice, BodySelector};
 use parapose_rt::drivers::natnet_tracker::NatNetTrackerConfig;
 use parapose_rt::drivers::qtm_tracker::QtmTrackerConfig;
-use parapose_rt::control_loop::setpoint_follow::{FollowCounts, FollowLimits};
 use parapose_rt::drivers::serial_tracker::SerialTrackerConfig;
-use parapose_rt::drivers::setpoint_stream::{SetpointStreamConfig, SetpointStreamStats, SetpointStreamTiming};
+use parapose_rt::drivers::setpoint_stream::{
+    SetpointStreamConfig, SetpointStreamStats, SetpointStreamTiming,
+};
 use parapose_rt::drivers::udp_actuators::UdpActuatorsConfig;
 use parapose_rt::drivers::udp_tracker::UdpTrackerConfig;
 use parapose_rt::drivers::vrpn_tracker::VrpnTrackerConfig;
@@ -437,11 +439,16 @@ pub(crate) fn setpoint_report<'py>(
     let out = PyDict::new(py);
     counter_items(&out, &receiver.counters())?;
     out.set_item("clock_offset_ns", receiver.clock_offset_ns)?;
-    let counts = follower.copied().unwrap_or_default();
-    out.set_item("accepted", counts.accepted)?;
-    out.set_item("unreachable", counts.unreachable)?;
-    out.set_item("too_fast", counts.too_fast)?;
-    out.set_item("held_ticks", counts.held_ticks)?;
-    out.set_item("extrapolated_ticks", counts.extrapolated_ticks)?;
+    let c = follower.copied().unwrap_or_default();
+    let follower_counts = [
+        ("accepted", c.accepted),
+        ("unreachable", c.unreachable),
+        ("too_fast", c.too_fast),
+        ("held_ticks", c.held_ticks),
+        ("extrapolated_ticks", c.extrapolated_ticks),
+    ];
+    for (name, count) in follower_counts {
+        out.set_item(name, count)?;
+    }
     Ok(out)
 }

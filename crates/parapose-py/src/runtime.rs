@@ -398,9 +398,10 @@ pub fn start_run(
                     metadata,
                     status: Some(&status),
                     view,
-                    stream: stream
-                        .as_ref()
-                        .map(|(receiver, limits)| StreamedSetpoints { source: receiver.source(), limits: *limits }),
+                    stream: stream.as_ref().map(|(receiver, limits)| StreamedSetpoints {
+                        source: receiver.source(),
+                        limits: *limits,
+                    }),
                     ..RunOptions::default()
                 };
                 let outcome = runtime.run(&mut source, &mut io, options);
