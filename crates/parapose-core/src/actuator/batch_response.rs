@@ -101,10 +101,7 @@ pub fn error_norms(
     let chunk_norms = |buffer: &mut Vec<f64>, norms: &mut [f64], chunk: &[Candidate]| {
         let lanes = ChunkLanes::gather(chunk, experiment);
         if let Some(lanes) = &lanes {
-            let mut sum_sq = [0.0; CHUNK];
-            let outcomes = lanes.run(experiment, |index, lane, angle| {
-                sum_sq[lane] += (angle - measured_rad[index]) * (angle - measured_rad[index]);
-            });
+            let (sum_sq, outcomes) = lanes.squared_errors(experiment, measured_rad);
             for (lane, &position) in lanes.members().iter().enumerate() {
                 norms[position] = match outcomes[lane] {
                     None => checked_norm(sum_sq[lane], penalty),

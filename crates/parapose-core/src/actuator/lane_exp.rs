@@ -2,19 +2,20 @@
 //! ([`super::lockstep`]): the Stribeck term `exp(−K4 |ω|)` of eq. 3.21, four times per RK4 step.
 //!
 //! Plain `f64` code over `[f64; N]` with no branch and no table, which the compiler turns into
-//! vector instructions (16 lanes: two AVX-512 registers, four AVX2 ones); the lock-step kernel compiles
-//! it once per instruction set and picks one at run time. No fused multiply-add is used (Rust does not
-//! contract `a * b + c`), so every instruction set gives the same bits.
+//! vector instructions (32 lanes: four AVX-512 registers, eight AVX2 ones); the lock-step kernel
+//! compiles it once per instruction set and picks one at run time. The multiply-adds are explicit
+//! `f64::mul_add` (correctly rounded on every target), so every instruction set gives the same bits.
 //!
 //! Method (Cody–Waite, as fdlibm's `exp`): `n = round(x / ln 2)` by the `1.5·2⁵²` shifter,
 //! `r = (x − n·ln2_hi) − n·ln2_lo` exactly reduced to `|r| ≤ ln 2 / 2 + 2⁻⁴⁰`, `e^r` by its Taylor
-//! polynomial of degree 13 in Horner form (truncation `|r|¹⁴/14! < 4.2·10⁻¹⁸`, below 2⁻⁵⁷), times
-//! `2ⁿ` built from the shifter's bits.
+//! polynomial of degree 13 (truncation `|r|¹⁴/14! < 4.2·10⁻¹⁸`, below 2⁻⁵⁷) as `(S(r)·r + 1)·r + 1`,
+//! the tail `S` of degree 11 by Estrin's scheme (a short dependency chain: the kernel waits on each
+//! `exp`), times `2ⁿ` built from the shifter's bits.
 //!
 //! **Error bound**: at most [`EXP_MAX_ULP`] ulp from the correctly rounded `eˣ` on
 //! `[`[`EXP_MIN_X`]`, `[`EXP_MAX_X`]`]` (measured against libm over 2·10⁶ points and the reduction's
-//! edges in the tests; the analysis gives < 1.5 ulp: one rounding of the final Horner step, the
-//! inner steps' error scaled by `|r| < 0.35`). Below [`EXP_MIN_X`] the result is `0` (the true value
+//! edges in the tests; the analysis gives < 1.5 ulp: one rounding of the final step, the error of
+//! the inner terms scaled by `|r| < 0.35`). Below [`EXP_MIN_X`] the result is `0` (the true value
 //! is below `3.3·10⁻³⁰⁸`, an absolute error smaller than the least normal double); above
 //! [`EXP_MAX_X`] it is `+∞` (true values from `8.2·10³⁰⁷`); NaN gives NaN.
 
@@ -34,31 +35,54 @@ const SHIFTER: f64 = 6_755_399_441_055_744.0;
 const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
 const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
 
-/// `1/k!` for `k = 19, 18, …, 2`, Horner order: `expm1(x)/x` takes all of them (and 1), `eˣ` the
-/// last twelve (`k = 13 … 2`, and 1 and 1).
-const INVERSE_FACTORIALS: [f64; 18] = [
-    1.0 / 121_645_100_408_832_000.0,
-    1.0 / 6_402_373_705_728_000.0,
-    1.0 / 355_687_428_096_000.0,
-    1.0 / 20_922_789_888_000.0,
-    1.0 / 1_307_674_368_000.0,
-    1.0 / 87_178_291_200.0,
-    1.0 / 6_227_020_800.0,
-    1.0 / 479_001_600.0,
-    1.0 / 39_916_800.0,
-    1.0 / 3_628_800.0,
-    1.0 / 362_880.0,
-    1.0 / 40_320.0,
-    1.0 / 5_040.0,
-    1.0 / 720.0,
-    1.0 / 120.0,
-    1.0 / 24.0,
-    1.0 / 6.0,
+/// `1/(k + 2)!` for `k = 0 … 11`: the tail `S(r) = Σ rᵏ/(k + 2)!` of `eʳ = 1 + r + r²·S(r)` (the
+/// Taylor polynomial of degree 13).
+const TAIL: [f64; 12] = [
     0.5,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5_040.0,
+    1.0 / 40_320.0,
+    1.0 / 362_880.0,
+    1.0 / 3_628_800.0,
+    1.0 / 39_916_800.0,
+    1.0 / 479_001_600.0,
+    1.0 / 6_227_020_800.0,
 ];
 
-/// Where `eˣ`'s Taylor polynomial (degree 13) starts in [`INVERSE_FACTORIALS`].
-const EXP_FIRST: usize = 6;
+/// `S(r)` of [`TAIL`] by Estrin's scheme (pairs, then `r²`, `r⁴`, `r⁸`): the same operations as
+/// Horner's up to two, a dependency chain of 4 multiply-adds instead of 11, so that the RK4
+/// stages, which wait on it, are not held up by the latency of a long Horner chain.
+#[inline(always)]
+fn tail(r: f64) -> f64 {
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let pair = |k: usize| TAIL[k + 1].mul_add(r, TAIL[k]);
+    let q0 = pair(2).mul_add(r2, pair(0));
+    let q1 = pair(6).mul_add(r2, pair(4));
+    let q2 = pair(10).mul_add(r2, pair(8));
+    q2.mul_add(r8, q1.mul_add(r4, q0))
+}
+
+/// Cody–Waite reduction of `x` (within `[EXP_MIN_X, EXP_MAX_X]`): the shifted `x / ln 2` (whose low
+/// bits are `n`) and `r = x − n ln 2`, `|r| ≤ ln 2 / 2 + 2⁻⁴⁰`; and `expm1(r) = (S(r)·r + 1)·r`.
+#[inline(always)]
+fn reduce(x: f64) -> (f64, f64, f64) {
+    let shifted = x.mul_add(std::f64::consts::LOG2_E, SHIFTER);
+    let n = shifted - SHIFTER;
+    let r = (-n).mul_add(LN2_LO, (-n).mul_add(LN2_HI, x));
+    (shifted, r, tail(r).mul_add(r, 1.0) * r)
+}
+
+/// `2ⁿ` from the shifted value of [`reduce`]: its low 12 bits are `n` (two's complement); the
+/// exponent field of `2ⁿ` is `n + 1023`, in `[1, 2046]` on the accurate range.
+#[inline(always)]
+fn power_of_two(shifted: f64) -> f64 {
+    f64::from_bits(shifted.to_bits().wrapping_add(1023) << 52)
+}
 
 /// `eˣ` of each lane (see the module documentation for the method and the error bound).
 #[inline(always)]
@@ -76,20 +100,9 @@ pub(crate) fn exp_lanes<const N: usize>(x: &[f64; N]) -> [f64; N] {
 /// stays NaN) and the lanes outside are replaced by bit masks.
 #[inline(always)]
 fn exp_one(x: f64) -> f64 {
-    let inside = x.clamp(EXP_MIN_X, EXP_MAX_X);
-    let shifted = inside * std::f64::consts::LOG2_E + SHIFTER;
-    let n = shifted - SHIFTER;
-    let r = (inside - n * LN2_HI) - n * LN2_LO;
-    let mut p = INVERSE_FACTORIALS[EXP_FIRST];
-    for &c in &INVERSE_FACTORIALS[EXP_FIRST + 1..] {
-        p = p * r + c;
-    }
-    p = p * r + 1.0;
-    p = p * r + 1.0;
-    // The low 12 bits of the shifted value's bits are n (two's complement); the exponent field
-    // of 2ⁿ is n + 1023, in [1, 2046] on the accurate range.
-    let scale = f64::from_bits(shifted.to_bits().wrapping_add(1023) << 52);
-    let value = (p * scale).to_bits();
+    let (shifted, _, expm1) = reduce(x.clamp(EXP_MIN_X, EXP_MAX_X));
+    let scale = power_of_two(shifted);
+    let value = expm1.mul_add(scale, scale).to_bits();
     let below = u64::from(x < EXP_MIN_X).wrapping_neg();
     let above = u64::from(x > EXP_MAX_X).wrapping_neg();
     f64::from_bits((value & !(below | above)) | (f64::INFINITY.to_bits() & above))
@@ -97,10 +110,9 @@ fn exp_one(x: f64) -> f64 {
 
 /// `tanh` of each lane, within [`TANH_MAX_ULP`] ulp of libm's on every finite argument (measured
 /// in the tests), exactly `±1` from `|u| ≥ 19.1` (where the correctly rounded value is `±1`), NaN for
-/// NaN. Branch-free like [`exp_lanes`]: `|u| < 0.5` by `m / (m + 2)` with `m = expm1(2|u|)` from its
-/// Taylor polynomial of degree 19 (truncation below `1/20! < 4.2·10⁻¹⁹` relative), larger `|u|` by
-/// `(e − 1) / (e + 1)` with `e = exp(2|u|)` (`e ≥ e¹`: no cancellation), one division for both; the
-/// sign copied from `u`.
+/// NaN. Branch-free like [`exp_lanes`], one exponential: `tanh |u| = −m / (2 + m)` with
+/// `m = expm1(−2|u|) = 2ⁿ·expm1(r) + (2ⁿ − 1)` in `(−1, 0]` (`|u|` capped at 22, where `m` rounds to
+/// `−1`), the sign copied from `u`.
 #[inline(always)]
 pub(crate) fn tanh_lanes<const N: usize>(u: &[f64; N]) -> [f64; N] {
     let mut out = [0.0; N];
@@ -113,29 +125,16 @@ pub(crate) fn tanh_lanes<const N: usize>(u: &[f64; N]) -> [f64; N] {
 /// The largest error of [`tanh_lanes`] in ulp of the result.
 pub const TANH_MAX_ULP: f64 = 4.0;
 
-/// `from_bits` of `a` where `condition`, else of `b`, by masks (no branch).
-#[inline(always)]
-fn pick(condition: bool, a: f64, b: f64) -> f64 {
-    let mask = u64::from(condition).wrapping_neg();
-    f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
-}
-
 /// One lane of [`tanh_lanes`].
 #[inline(always)]
 fn tanh_one(u: f64) -> f64 {
-    // |u| beyond 22 changes nothing (the result is 1) and keeps exp finite; NaN stays NaN.
+    // |u| beyond 22 changes nothing (the result is 1); NaN stays NaN (the comparison is false).
     let a = u.abs();
-    let a = pick(a > 22.0, 22.0, a);
-    let x = 2.0 * a;
-    let mut p = INVERSE_FACTORIALS[0];
-    for &c in &INVERSE_FACTORIALS[1..] {
-        p = p * x + c;
-    }
-    let expm1 = (p * x + 1.0) * x;
-    let e = exp_one(x);
-    let small = a < 0.5;
-    let value = pick(small, expm1, e - 1.0) / pick(small, expm1 + 2.0, e + 1.0);
-    value.copysign(u)
+    let a = if a > 22.0 { 22.0 } else { a };
+    let (shifted, _, expm1) = reduce(-2.0 * a);
+    let scale = power_of_two(shifted);
+    let m = scale.mul_add(expm1, scale - 1.0);
+    (-m / (2.0 + m)).copysign(u)
 }
 
 #[cfg(test)]

@@ -14,8 +14,8 @@
 //! - [`voltage_response`], [`servo_response`]: one actuator over an input sequence;
 //!   [`batch_response`]: many candidate actuators over one experiment on all cores (the
 //!   population of an identification), error norms or responses, the nonlinear candidates
-//!   integrated sixteen at a time in lock-step (SIMD across candidates, the Stribeck
-//!   `exp` vectorised within [`EXP_MAX_ULP`] ulp).
+//!   integrated 32 at a time in lock-step (SIMD across candidates, the Stribeck
+//!   `exp` vectorised within [`EXP_MAX_ULP`] ulp, the norms summed in the same pass).
 //!
 //! Units: rad, rad/s, A, V, s. Every stochastic thing takes a seed ([`stream_rng`]); the hot
 //! paths (`step`, the responses) allocate nothing. Configuration errors are [`ActuatorError`],
