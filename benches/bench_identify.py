@@ -18,9 +18,10 @@ and J2 over the sine (4501 samples) at 1 kHz, through the table 3.1 servo.
    two are compared per generation (target: parapose >= 20x faster). Its objectives on one
    population are checked against parapose's (they are the same model: agreement to round-off).
 3. Where the time of a parapose generation goes: one population's objectives through the core
-   (``objective_norms``: 250 candidates in lock-step, 16 a chunk, SIMD across candidates) and the
+   (``objective_norms``: 250 candidates in lock-step, 32 a chunk, SIMD across candidates) and the
    same NSGA-II generation with a free evaluation (pymoo's own selection, crossover, mutation,
-   non-dominated sorting and duplicate elimination: the floor of any evaluation's generation).
+   non-dominated sorting and duplicate elimination: the floor of any evaluation's generation, so
+   NumPy's generation over it bounds the ratio whatever the evaluation costs).
 4. The physical limit of the evaluation: the vector operations of one candidate-sample of the
    lock-step kernel, counted from its source (``OPS_PER_CANDIDATE_SAMPLE``), over the machine's
    rate (8 doubles per AVX-512 operation, ``VECTOR_OPS_PER_CYCLE`` a cycle, the clock of
@@ -60,10 +61,15 @@ POPULATION = 250
 GENERATIONS = 100
 
 #: Vector-lane operations of one candidate and one sample in the lock-step kernel, counted from
-#: ``crates/parapose-core/src/actuator/lockstep.rs`` and ``lane_exp.rs``: four derivatives (the exp:
-#: clamp 2, reduction 5, Horner 26, 2^n and the masks 8; the rest of eq. 3.21-3.22 and sgn 17), the
-#: three stage states (18), the RK4 combination (24), the servo (14) and the norm's sum (3).
-OPS_PER_CANDIDATE_SAMPLE = 4 * (2 + 5 + 26 + 8 + 17) + 18 + 24 + 14 + 3
+#: ``crates/parapose-core/src/actuator/lockstep.rs`` and ``lane_exp.rs`` (a fused multiply-add is one):
+#: four derivatives, each the exp (clamp 2, reduction 5, Estrin tail 14, expm1 2, 2^n 2, scale 1, masks
+#: 4), its argument 2, sgn 5 and eq. 3.21-3.22 11; the three stage states (9), the RK4 combination
+#: (15), the servo (20), the finiteness check (9) and the norm's sum (3). That is the work of a sample
+#: out of the smoothing band of sgn; one in it adds tanh to each derivative (``TANH_OPS``), so this
+#: count makes the limit a lower bound of the time.
+OPS_PER_CANDIDATE_SAMPLE = 4 * (30 + 2 + 5 + 11) + 9 + 15 + 20 + 9 + 3
+#: The lane operations of one tanh (quotient, cap, reduction, tail, 2^n, expm1, quotient, sign).
+TANH_OPS = 36
 #: Double lanes per AVX-512 operation, and vector operations issued per cycle (two FP ports).
 LANES_PER_OPERATION = 8
 VECTOR_OPS_PER_CYCLE = 2
@@ -178,9 +184,10 @@ def main() -> None:
     numpy_s = time.perf_counter() - start
     numpy_cpu_s = time.process_time() - start_cpu
 
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     minimize(FreeProblem(data), algorithm, ("n_gen", generations), seed=0, verbose=False)
     pymoo_per_gen_s = (time.perf_counter() - start) / generations
+    pymoo_cpu_per_gen_s = (time.process_time() - start_cpu) / generations
     population = np.random.default_rng(1).uniform(
         data.space.lower, data.space.upper, size=(POPULATION, data.space.n_var)
     )
@@ -193,6 +200,7 @@ def main() -> None:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     rate = clock_hz() * VECTOR_OPS_PER_CYCLE * LANES_PER_OPERATION * cores
     limit_s = candidate_samples * OPS_PER_CANDIDATE_SAMPLE / rate
+    limit_in_band_s = candidate_samples * (OPS_PER_CANDIDATE_SAMPLE + 4 * TANH_OPS) / rate
     figures = {
         "population": POPULATION,
         "generations": generations,
@@ -206,6 +214,7 @@ def main() -> None:
         "cpu_s_per_generation": {
             "parapose_all_threads": parapose_cpu_s / generations,
             "numpy": numpy_cpu_s / args.numpy_generations,
+            "pymoo_free_evaluation": pymoo_cpu_per_gen_s,
         },
         "evaluation_s": evaluation_s,
         "evaluation_ns_per_candidate_sample": evaluation_s / candidate_samples * 1e9,
@@ -215,6 +224,7 @@ def main() -> None:
             "clock_hz": clock_hz(),
             "cores": cores,
             "evaluation_s": limit_s,
+            "evaluation_every_sample_in_band_s": limit_in_band_s,
             "speedup_per_generation": per_gen_numpy / (limit_s + pymoo_per_gen_s),
         },
         "numpy_vs_parapose_max_objective_difference_rad": difference,
@@ -238,7 +248,13 @@ def main() -> None:
     print(f"  limit: {OPS_PER_CANDIDATE_SAMPLE} lane operations per candidate-sample / ({ghz:.2f} GHz "
           f"x {VECTOR_OPS_PER_CYCLE} x {LANES_PER_OPERATION} lanes x {cores} cores) = "
           f"{limit_s * 1e3:.1f} ms per population ({evaluation_s / limit_s:.1f}x above it); with pymoo's "
-          f"own cost the ratio could reach {figures['limit']['speedup_per_generation']:.0f}x")  # fmt: skip
+          f"own cost the ratio could reach {figures['limit']['speedup_per_generation']:.0f}x; every sample "
+          f"in sgn's smoothing band (+{TANH_OPS} a derivative): {limit_in_band_s * 1e3:.1f} ms")  # fmt: skip
+    bound = figures["numpy_per_generation_s"] / pymoo_per_gen_s
+    bound_cpu = cpu["numpy"] / pymoo_cpu_per_gen_s
+    figures["pymoo_bound_speedup_per_generation"] = {"wall": bound, "cpu": bound_cpu}
+    print(f"  pymoo's own bound: NumPy's generation / pymoo's alone (a free evaluation) = {bound:.0f}x, in "
+          f"CPU time {bound_cpu:.0f}x")  # fmt: skip
     print(f"  same model: max |J_numpy - J_parapose| = {difference:.2e} rad on 20 random candidates")
     print(f"  validation RMS (actuator 1, no polish): {figures['validation_rms_deg']:.4f} deg")
     print(f"  load average: {figures['machine']['load_average_1_5_15']}")
