@@ -53,7 +53,7 @@ from pymoo.optimize import minimize
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from benchutil import machine, median_seconds
+from benchutil import clock_hz, machine, median_seconds
 from parapose.identify import identify_nonlinear, nonlinear_space, record_synthetic
 from parapose.identify.objective import FitData, fit_data, objective_norms
 
@@ -73,18 +73,6 @@ TANH_OPS = 36
 #: Double lanes per AVX-512 operation, and vector operations issued per cycle (two FP ports).
 LANES_PER_OPERATION = 8
 VECTOR_OPS_PER_CYCLE = 2
-
-
-def clock_hz() -> float:
-    """The CPU clock from ``/proc/cpuinfo`` (the first ``cpu MHz``), Hz; 3 GHz when unknown."""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
-            for line in cpuinfo:
-                if line.startswith("cpu MHz"):
-                    return float(line.split(":", 1)[1]) * 1e6
-    except (OSError, ValueError):
-        pass
-    return 3e9
 
 
 class FreeProblem(Problem):  # type: ignore[misc]

@@ -72,3 +72,15 @@ def print_machine(title: str, quick: bool, *, cpu: bool = False, scipy: bool = F
         print(f"numpy BLAS: {info['blas']}")
     print(f"load average at start (1, 5, 15 min): {info['load_average_1_5_15']}")
     return info
+
+
+def clock_hz() -> float:
+    """The CPU clock from ``/proc/cpuinfo`` (the first ``cpu MHz``), Hz; 3 GHz when it does not say."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
+            for line in cpuinfo:
+                if line.startswith("cpu MHz"):
+                    return float(line.split(":", 1)[1]) * 1e6
+    except (OSError, ValueError):
+        pass
+    return 3e9
