@@ -11,7 +11,9 @@ import numpy as np
 
 from parapose.errors import InvalidInputError
 from parapose.robot.feasibility import TrajectoryFailure, TrajectoryReport
+from parapose.robot.kinds import AnyRobot, load_any_robot, robot_kind_of
 from parapose.robot.robot import Robot
+from parapose.robot.stewart import StewartRobot, UpsTrajectoryReport
 from parapose.sim.trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
 
 from .common import (
@@ -21,10 +23,9 @@ from .common import (
     add_feasibility_limits,
     finite_float,
     format_table,
-    load_robot,
 )
 
-__all__ = ["feasibility", "feasibility_rows", "load_trajectory", "register", "run_check"]
+__all__ = ["feasibility", "feasibility_rows", "load_trajectory", "register", "run_check", "ups_feasibility"]
 
 _ANGULAR_VALUES = {"outside_limits": "deg", "joint_speed": "deg/s"}
 """Failure reasons whose value (rad, rad/s) the CLI also shows in degrees."""
@@ -32,15 +33,18 @@ _ANGULAR_VALUES = {"outside_limits": "deg", "joint_speed": "deg/s"}
 _EPILOG = f"""\
 TRAJECTORY is a thesis trajectory ({", ".join(thesis_names())}), sampled at --rate-hz for --duration s
 (default: the thesis's duration), or a pose CSV file (header e.g. t_s,x_mm,y_mm,z_mm,alpha_deg,beta_deg,
-gamma_deg, t_s required). Every sample must be reachable within the joint limits,
-with leg margin >= --min-margin, condition number <= --max-condition and actuator speed
-<= --max-joint-speed-deg-s (deg/s). Exit code 1 when not feasible, naming the first failing sample,
-its time and leg.
+gamma_deg, t_s required). --robot takes either kind. On a 6-RSS robot every sample must be
+reachable within the joint limits, with leg margin >= --min-margin, condition number <= --max-condition
+and actuator speed <= --max-joint-speed-deg-s (deg/s). On a 6-UPS robot every strut must stay within
+its stroke and every passive joint within its cone limit (the robot file's stroke_mm and
+*_cone_limit_deg), with condition number <= --max-condition and strut speed <= --max-joint-speed-mm-s
+(mm/s). Exit code 1 when not feasible, naming the first failing sample, its time, its leg and the limit.
 
 examples:
   parapose check --trajectory thesis-experiment
   parapose check --trajectory thesis-fk --duration 5 --rate-hz 500 --max-joint-speed-deg-s 60
   parapose check --robot my-robot.toml --trajectory poses.csv --json
+  parapose check --robot linuxcnc-hexapod --trajectory hexapod-poses.csv --max-joint-speed-mm-s 50
 """
 
 
@@ -65,7 +69,14 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         type=finite_float,
         default=float("inf"),
         metavar="V",
-        help="largest actuator speed, deg/s (default: no limit)",
+        help="largest crank speed of a 6-RSS robot, deg/s (default: no limit)",
+    )
+    parser.add_argument(
+        "--max-joint-speed-mm-s",
+        type=finite_float,
+        default=float("inf"),
+        metavar="V",
+        help="largest strut speed of a 6-UPS robot, mm/s (default: no limit)",
     )
     add_feasibility_limits(parser)
     parser.set_defaults(run=run_check)
@@ -165,25 +176,127 @@ def _describe(failure: TrajectoryFailure) -> str:
     return failure.describe() + ("" if unit is None else f" = {np.degrees(failure.value):.2f} {unit}")
 
 
-def run_check(args: argparse.Namespace) -> Report:
-    """Feasibility of ``--trajectory``; exit 1 naming the first failing sample, time and leg."""
-    robot = load_robot(args.robot)
-    trajectory = load_trajectory(args.trajectory, args.duration, args.rate_hz)
-    report, data = feasibility(
-        robot,
-        trajectory,
-        min_margin=args.min_margin,
-        max_condition=args.max_condition,
-        max_joint_speed=np.radians(args.max_joint_speed_deg_s),
+def ups_feasibility(
+    robot: StewartRobot, trajectory: Trajectory, *, max_condition: float, max_joint_speed: float
+) -> tuple[UpsTrajectoryReport, dict[str, Any]]:
+    """Check ``trajectory`` on a 6-UPS robot (strokes, both cones, conditioning, strut speed in
+    m/s) and summarise it in CLI units: mm, deg, mm/s, each worst value with its time (s)."""
+    times = trajectory.times
+    report = robot.check_trajectory(
+        trajectory.poses, times, max_condition=max_condition, max_joint_speed=max_joint_speed
     )
-    rows = feasibility_rows(data)
-    failure = None
-    if report.first_failure is not None:
-        where = _describe(report.first_failure)
-        failure = (
-            f"trajectory {trajectory.name} is not feasible: {report.failing_samples} of {report.samples} "
-            f"samples fail; first at {where}"
+    failure = report.first_failure
+    first = None
+    if failure is not None:
+        sample, leg, reason, value, limit = failure
+        first = {
+            "sample": sample,
+            "t_s": times[sample],
+            "leg": leg,
+            "reason": reason,
+            "value": value,
+            "limit": limit,
+            "message": report.describe(),
+        }
+    (margin, margin_at), (base, base_at), (platform, platform_at) = (
+        report.worst_stroke_margin_m,
+        report.worst_base_cone_rad,
+        report.worst_platform_cone_rad,
+    )
+    (condition, condition_at), (speed, speed_at) = report.worst_condition, report.max_joint_speed_m_s
+    data = {
+        "trajectory": trajectory.name,
+        "samples": report.samples,
+        "duration_s": trajectory.duration,
+        "feasible": report.feasible,
+        "failing_samples": report.failing_samples,
+        "first_failure": first,
+        "worst_stroke_margin_mm": margin * 1e3,
+        "worst_stroke_margin_t_s": times[margin_at],
+        "worst_base_cone_deg": np.degrees(base),
+        "worst_base_cone_t_s": times[base_at],
+        "worst_platform_cone_deg": np.degrees(platform),
+        "worst_platform_cone_t_s": times[platform_at],
+        "worst_condition": condition,
+        "worst_condition_t_s": times[condition_at],
+        "max_joint_speed_mm_s": speed * 1e3,
+        "max_joint_speed_t_s": times[speed_at],
+    }
+    return report, data
+
+
+_UPS_WORST = (
+    ("worst stroke margin (mm)", "worst_stroke_margin_mm", "worst_stroke_margin_t_s", 3),
+    ("worst base cone (deg)", "worst_base_cone_deg", "worst_base_cone_t_s", 3),
+    ("worst platform cone (deg)", "worst_platform_cone_deg", "worst_platform_cone_t_s", 3),
+    ("worst condition number", "worst_condition", "worst_condition_t_s", 3),
+    ("max strut speed (mm/s)", "max_joint_speed_mm_s", "max_joint_speed_t_s", 2),
+)
+"""The rows of :func:`ups_feasibility`'s summary: label with unit, value key, time key, digits."""
+
+
+def _ups_rows(data: dict[str, Any]) -> list[tuple[str, Any]]:
+    head = [
+        ("feasible", data["feasible"]),
+        ("samples", data["samples"]),
+        ("duration (s)", data["duration_s"]),
+    ]
+    return head + [
+        (label, f"{data[value]:.{digits}f} at t = {data[time]:.3f} s")
+        for label, value, time, digits in _UPS_WORST
+    ]
+
+
+def _refuse_other_kind_limits(args: argparse.Namespace, robot: AnyRobot) -> None:
+    """A limit of the other kind's joints given for this robot: a usage error naming the right one."""
+    if isinstance(robot, StewartRobot):
+        if args.max_joint_speed_deg_s != float("inf") or args.min_margin != 0.0:
+            raise UsageError(
+                f"robot '{robot.name}' has struts (6-UPS): give --max-joint-speed-mm-s (mm/s), not "
+                "--max-joint-speed-deg-s; its limits are the strokes and cone limits of its robot file, "
+                "not --min-margin"
+            )
+    elif args.max_joint_speed_mm_s != float("inf"):
+        raise UsageError(
+            f"robot '{robot.name}' has cranks (6-RSS): give --max-joint-speed-deg-s (deg/s), not "
+            "--max-joint-speed-mm-s"
         )
+
+
+def run_check(args: argparse.Namespace) -> Report:
+    """Feasibility of ``--trajectory`` on either kind; exit 1 naming the first failing sample, time,
+    leg and limit."""
+    robot = load_any_robot(args.robot)
+    _refuse_other_kind_limits(args, robot)
+    trajectory = load_trajectory(args.trajectory, args.duration, args.rate_hz)
+    if isinstance(robot, StewartRobot):
+        ups_report, data = ups_feasibility(
+            robot,
+            trajectory,
+            max_condition=args.max_condition,
+            max_joint_speed=args.max_joint_speed_mm_s / 1e3,
+        )
+        rows = _ups_rows(data)
+        first = data["first_failure"]
+        where = None if first is None else f"t = {first['t_s']:.4f} s: {ups_report.describe()}"
+    else:
+        report, data = feasibility(
+            robot,
+            trajectory,
+            min_margin=args.min_margin,
+            max_condition=args.max_condition,
+            max_joint_speed=np.radians(args.max_joint_speed_deg_s),
+        )
+        rows = feasibility_rows(data)
+        where = None
+        if report.first_failure is not None:
+            where = (
+                f"{report.failing_samples} of {report.samples} samples fail; first at "
+                f"{_describe(report.first_failure)}"
+            )
+    failure = None
+    if where is not None:
+        failure = f"trajectory {trajectory.name} is not feasible: {where}"
         rows.insert(1, ("first failure", where))
     text = format_table(None, rows, title=f"trajectory {trajectory.name} on robot '{robot.name}':")
-    return Report({"robot": robot.name, **data}, text, failure)
+    return Report({"robot": robot.name, "kind": robot_kind_of(robot), **data}, text, failure)

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from parapose.errors import RobotConfigError
+from parapose.robot.kinds import load_any_robot
 from parapose.robot.robot import Robot
 from parapose.robot.robot_file import preset_names
 
@@ -247,24 +248,23 @@ def add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load_robot(name_or_path: str) -> Robot:
-    """The robot named by a CLI argument: a preset name, else a path to a ``.toml`` robot file.
+    """The 6-RSS robot named by a CLI argument: a preset name, else a path to a ``.toml`` robot file.
 
     Raises
     ------
     RobotConfigError
-        Unknown preset (with the available names), missing or malformed file.
+        Unknown preset (with the available names), missing or malformed file; ``wrong_kind``: a
+        6-UPS robot, which this command does not take yet.
     """
-    presets = preset_names()
-    if name_or_path in presets:
-        return Robot.preset(name_or_path)
-    if name_or_path.endswith(".toml") or os.sep in name_or_path or Path(name_or_path).is_file():
-        return Robot.from_toml(name_or_path)
-    close = difflib.get_close_matches(name_or_path, presets, n=1)
-    raise RobotConfigError(
-        f"unknown robot {name_or_path!r}: not a preset ({', '.join(presets)}) and not a .toml robot file"
-        + (f"; did you mean {close[0]!r}?" if close else ""),
-        code="unknown_preset",
-    )
+    robot = load_any_robot(name_or_path)
+    if not isinstance(robot, Robot):
+        raise RobotConfigError(
+            f'robot {name_or_path!r} is a 6-UPS (kind = "ups") robot; this command takes 6-RSS robots '
+            f'({", ".join(preset_names())} or a kind = "rss" file) for now; robot show|export, workspace, '
+            "check, ik, fk and calibrate take either kind",
+            code="wrong_kind",
+        )
+    return robot
 
 
 def output_dir(path: str | os.PathLike[str]) -> Path:

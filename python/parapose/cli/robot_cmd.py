@@ -1,5 +1,6 @@
-"""``parapose robot list``, ``show`` and ``export``: the robots, their geometry (a 6-UPS robot's in
-:mod:`.robot_ups_cmd`), their URDF or MJCF."""
+"""``parapose robot list``, ``show`` and ``export``: the robots of either kind (6-RSS cranks, 6-UPS
+struts), their geometry and joint values at a pose (each kind's columns, units in the headers), their
+URDF or MJCF."""
 
 from __future__ import annotations
 
@@ -11,17 +12,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parapose.errors import RobotConfigError, UnreachablePoseError
+from parapose.errors import UnreachablePoseError
 from parapose.robot.export_xml import EXPORT_FORMATS, export_robot
-from parapose.robot.results import LEG_STATUS_NAMES
-from parapose.robot.robot import Robot
-from parapose.robot.robot_file import preset_names
+from parapose.robot.kinds import AnyRobot, all_preset_names, load_any_robot, robot_kind_of
+from parapose.robot.results import LEG_STATUS_NAMES, UPS_LEG_STATUS_NAMES, UpsAssessment
 from parapose.robot.stewart import StewartRobot
-from parapose.robot.ups_file import ups_preset_names
 
 from .common import (
     POSE_HELP,
     Report,
+    UsageError,
     add_common_arguments,
     add_pose_option,
     format_table,
@@ -31,7 +31,6 @@ from .common import (
     pose_json,
     pose_text,
 )
-from .robot_ups_cmd import load_stewart_robot, show_stewart
 
 __all__ = ["register", "run_export", "run_list", "run_show"]
 
@@ -69,7 +68,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     show.add_argument(
         "robot",
         metavar="ROBOT",
-        help=f"preset name ({', '.join(preset_names() + ups_preset_names())}) or .toml robot file (any kind)",
+        help=f"preset name ({', '.join(all_preset_names())}) or .toml robot file (either kind)",
     )
     add_pose_option(show, "--pose", f"{POSE_HELP}; default home")
     show.add_argument("--out", metavar="DIR", help="also write DIR/robot.png: the robot drawn at the pose")
@@ -84,7 +83,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         "  parapose robot export my-robot.toml --format mjcf --out my-robot.xml",
     )
     export.add_argument(
-        "robot", metavar="ROBOT", help=f"preset name ({', '.join(preset_names())}) or .toml robot file"
+        "robot", metavar="ROBOT", help=f"preset name ({', '.join(all_preset_names())}) or .toml robot file"
     )
     export.add_argument("--format", required=True, choices=EXPORT_FORMATS, help="urdf or mjcf")
     export.add_argument("--out", metavar="FILE", help="file to write (default: the text on stdout)")
@@ -98,99 +97,130 @@ def _first_sentence(text: str) -> str:
 
 
 def run_list(args: argparse.Namespace) -> Report:
-    """The presets with their descriptions."""
+    """The presets of every kind with their kinds and descriptions."""
+    robots = {name: load_any_robot(name) for name in all_preset_names()}
     presets = [
-        {"name": name, "kind": "rss", "description": Robot.preset(name).description}
-        for name in preset_names()
-    ] + [
-        {"name": name, "kind": "ups", "description": StewartRobot.preset(name).description}
-        for name in ups_preset_names()
+        {"name": name, "kind": robot_kind_of(robot), "description": robot.description}
+        for name, robot in robots.items()
     ]
     rows = [(item["name"], item["kind"], _first_sentence(item["description"])) for item in presets]
     return Report({"presets": presets}, format_table(("preset", "kind", "description"), rows))
 
 
-def _geometry(robot: Robot) -> list[dict[str, Any]]:
-    """Per-leg geometry in mm and deg, for JSON."""
-    return [
-        {
-            "leg": leg + 1,
-            "base_joint_mm": robot.base_joints[leg] * 1e3,
-            "platform_joint_mm": robot.platform_joints[leg] * 1e3,
-            "crank_axis": robot.crank_axes[leg],
-            "crank_reference": robot.crank_references[leg],
-            "theta0_deg": np.degrees(robot.theta0[leg]),
-            "l_z_mm": robot.crank_offsets[leg] * 1e3,
-            "l_bt_mm": robot.crank_lengths[leg] * 1e3,
-            "l_at_mm": robot.coupler_lengths[leg] * 1e3,
-            "joint_limits_deg": np.degrees(robot.joint_limits[leg]),
-            "ik_branch": "+" if robot.ik_branch[leg] > 0 else "-",
-        }
-        for leg in range(6)
+def _geometry(robot: AnyRobot) -> list[dict[str, Any]]:
+    """Per-leg geometry in mm and deg, for JSON: the joints of every kind, then the kind's own keys."""
+    legs = [
+        {"leg": leg + 1, "base_joint_mm": base * 1e3, "platform_joint_mm": platform * 1e3}
+        for leg, (base, platform) in enumerate(zip(robot.base_joints, robot.platform_joints, strict=True))
     ]
+    if isinstance(robot, StewartRobot):
+        for leg, row in enumerate(legs):
+            row["stroke_mm"] = robot.strokes[leg] * 1e3
+            row["strut_offset_mm"] = robot.strut_offsets[leg] * 1e3
+            row["cone_limits_deg"] = np.degrees(robot.cone_limits[leg])
+        return legs
+    for leg, row in enumerate(legs):
+        row["crank_axis"] = robot.crank_axes[leg]
+        row["crank_reference"] = robot.crank_references[leg]
+        row["theta0_deg"] = np.degrees(robot.theta0[leg])
+        row["l_z_mm"] = robot.crank_offsets[leg] * 1e3
+        row["l_bt_mm"] = robot.crank_lengths[leg] * 1e3
+        row["l_at_mm"] = robot.coupler_lengths[leg] * 1e3
+        row["joint_limits_deg"] = np.degrees(robot.joint_limits[leg])
+        row["ik_branch"] = "+" if robot.ik_branch[leg] > 0 else "-"
+    return legs
 
 
-def _state(robot: Robot, pose: NDArray[np.float64]) -> tuple[dict[str, Any], str | None]:
-    """Joint angles, margins, conditioning and singularity at ``pose``; and why it fails, if it does."""
+_GEOMETRY_COLUMNS = {
+    "rss": (
+        ("B_i (mm)", "base_joint_mm", 3),
+        ("a_i (mm)", "platform_joint_mm", 3),
+        ("theta0 (deg)", "theta0_deg", 4),
+        ("L_z (mm)", "l_z_mm", 4),
+        ("L_BT (mm)", "l_bt_mm", 4),
+        ("L_AT (mm)", "l_at_mm", 4),
+        ("limits (deg)", "joint_limits_deg", 2),
+        ("branch", "ik_branch", None),
+    ),
+    "ups": (
+        ("B_i (mm)", "base_joint_mm", 4),
+        ("a_i (mm)", "platform_joint_mm", 4),
+        ("stroke (mm)", "stroke_mm", 3),
+        ("offset (mm)", "strut_offset_mm", 4),
+        ("cones (deg)", "cone_limits_deg", 2),
+    ),
+}
+"""Per kind: the geometry table's columns (header with unit, JSON key, rounding digits)."""
+
+_JOINT_COLUMNS = {
+    "rss": (("theta (deg)", "angles_deg", 4), ("margin", "margins", 4)),
+    "ups": (
+        ("strut (mm)", "joints_mm", 4),
+        ("base cone (deg)", "base_cone_deg", 3),
+        ("platform cone (deg)", "platform_cone_deg", 3),
+        ("margin", "margins", 4),
+    ),
+}
+"""Per kind: the joint table's columns at a pose (the joint value in its unit first)."""
+
+_LEGS_TITLE = {
+    "rss": "geometry per leg:",
+    "ups": "struts (6-UPS: universal joint at B_i, spherical at a_i):",
+}
+
+
+def _cell(value: Any, digits: int | None) -> Any:
+    if digits is None or isinstance(value, str):
+        return value
+    return np.round(value, digits) if np.ndim(value) else round(float(value), digits)
+
+
+def _state(robot: AnyRobot, pose: NDArray[np.float64]) -> tuple[dict[str, Any], str | None]:
+    """Joint values (in the kind's unit), margins, conditioning and singularity at ``pose``; and why
+    it fails, if it does."""
     assessment = robot.assess(pose)
     state: dict[str, Any] = {
         **pose_json(pose),
         "reachable": bool(assessment.ok[0]),
-        "angles_deg": np.degrees(assessment.angles[0]),
         "margins": assessment.margins[0],
-        "leg_status": [LEG_STATUS_NAMES[code] for code in assessment.status[0]],
         "condition_number": assessment.condition[0],
         "parallel_condition": assessment.parallel_condition[0],
         "singularity": None,
     }
+    if isinstance(assessment, UpsAssessment):
+        state["joints_mm"] = assessment.joints[0] * 1e3
+        state["base_cone_deg"] = np.degrees(assessment.base_cone[0])
+        state["platform_cone_deg"] = np.degrees(assessment.platform_cone[0])
+        state["leg_status"] = [UPS_LEG_STATUS_NAMES[code] for code in assessment.status[0]]
+    else:
+        state["angles_deg"] = np.degrees(assessment.angles[0])
+        state["leg_status"] = [LEG_STATUS_NAMES[code] for code in assessment.status[0]]
     try:
         robot.ik(pose)
     except UnreachablePoseError as error:
         return state, str(error)
-    report = robot.singularity(pose)
-    state["singularity"] = {"kind": report.kind, "serial_legs": list(report.serial_legs)}
+    if isinstance(robot, StewartRobot):
+        state["singularity"] = {"kind": robot.singularity(pose)[0], "serial_legs": []}
+    else:
+        report = robot.singularity(pose)
+        state["singularity"] = {"kind": report.kind, "serial_legs": list(report.serial_legs)}
     return state, None
 
 
-def _show_text(robot: Robot, pose: NDArray[np.float64], data: dict[str, Any]) -> str:
+def _show_text(robot: AnyRobot, pose: NDArray[np.float64], data: dict[str, Any]) -> str:
+    kind = robot_kind_of(robot)
+    columns = _GEOMETRY_COLUMNS[kind]
     legs = format_table(
-        (
-            "leg",
-            "B_i (mm)",
-            "a_i (mm)",
-            "theta0 (deg)",
-            "L_z (mm)",
-            "L_BT (mm)",
-            "L_AT (mm)",
-            "limits (deg)",
-            "branch",
-        ),
-        [
-            (
-                leg["leg"],
-                np.round(leg["base_joint_mm"], 3),
-                np.round(leg["platform_joint_mm"], 3),
-                round(float(leg["theta0_deg"]), 4),
-                round(float(leg["l_z_mm"]), 4),
-                round(float(leg["l_bt_mm"]), 4),
-                round(float(leg["l_at_mm"]), 4),
-                np.round(leg["joint_limits_deg"], 2),
-                leg["ik_branch"],
-            )
-            for leg in data["legs"]
-        ],
-        title="geometry per leg:",
+        ("leg", *(header for header, _, _ in columns)),
+        [(leg["leg"], *(_cell(leg[key], digits) for _, key, digits in columns)) for leg in data["legs"]],
+        title=_LEGS_TITLE[kind],
     )
     state = data["at_pose"]
+    joint_columns = _JOINT_COLUMNS[kind]
     joints = format_table(
-        ("leg", "theta (deg)", "margin", "status"),
+        ("leg", *(header for header, _, _ in joint_columns), "status"),
         [
-            (
-                leg + 1,
-                round(float(state["angles_deg"][leg]), 4),
-                round(float(state["margins"][leg]), 4),
-                status,
-            )
+            (leg + 1, *(_cell(state[key][leg], digits) for _, key, digits in joint_columns), status)
             for leg, status in enumerate(state["leg_status"])
         ],
         title=f"at pose {pose_text(pose)}:",
@@ -207,6 +237,7 @@ def _show_text(robot: Robot, pose: NDArray[np.float64], data: dict[str, Any]) ->
     about = format_table(
         None,
         [
+            ("kind", f"{kind} (joint values in {'mm' if kind == 'ups' else 'deg'})"),
             ("home pose", pose_text(robot.home)),
             ("platform radius", f"{data['platform_radius_mm']:.6g} mm"),
             ("tool frame", "-" if robot.tool is None else pose_text(robot.tool)),
@@ -221,25 +252,26 @@ def _show_text(robot: Robot, pose: NDArray[np.float64], data: dict[str, Any]) ->
 
 def run_show(args: argparse.Namespace) -> Report:
     """Geometry and the state at ``--pose`` (default home); with ``--out`` the drawing (6-RSS)."""
-    try:
-        stewart = load_stewart_robot(args.robot)
-        robot = load_robot(args.robot) if stewart is None else None
-    except RobotConfigError as refusal:
-        stewart = load_stewart_robot(args.robot, refusal)
-        if stewart is None:
-            raise
-    if stewart is not None:
-        return show_stewart(stewart, None if args.pose is None else pose_from_cli(args.pose))
-    assert robot is not None
+    robot = load_any_robot(args.robot)
     pose = robot.home if args.pose is None else pose_from_cli(args.pose)
     state, failure = _state(robot, pose)
     files = []
     if args.out is not None and failure is None:
+        if isinstance(robot, StewartRobot):
+            raise UsageError(
+                f"--out draws 6-RSS robots only for now; '{robot.name}' is a 6-UPS robot: leave out --out "
+                "(the struts are in the table and in --json), or export it (robot export --format mjcf)"
+            )
         from parapose.sim import plots  # matplotlib only when a figure is asked for
 
         files.append(plots.save_figure(plots.robot_figure(robot, pose), output_dir(args.out) / "robot.png"))
     data = {
-        "robot": {"name": robot.name, "source": robot.spec.source, "description": robot.description},
+        "robot": {
+            "name": robot.name,
+            "kind": robot_kind_of(robot),
+            "source": robot.spec.source,
+            "description": robot.description,
+        },
         "legs": _geometry(robot),
         "home": pose_json(robot.home),
         "platform_radius_mm": robot.platform_radius * 1e3,

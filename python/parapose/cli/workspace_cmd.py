@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from parapose.robot.robot import Robot
-from parapose.robot.workspace import Workspace, WorkspaceSlice
+from parapose.robot.kinds import AnyRobot, load_any_robot
+from parapose.robot.workspace import Workspace, WorkspaceSlice, sample_workspace
 
 from .common import (
     Report,
@@ -17,7 +17,6 @@ from .common import (
     add_feasibility_limits,
     finite_float,
     format_table,
-    load_robot,
     output_dir,
     to_json,
 )
@@ -25,14 +24,18 @@ from .common import (
 __all__ = ["register", "run_workspace", "summary_table", "write_workspace"]
 
 _EPILOG = """\
-All lengths are mm, angles deg. A grid point is feasible when every leg reaches the pose within its
-joint limits, with margin >= --min-margin (0 = at the serial singularity) and condition number of
-dtheta/dpose (rotations scaled by the platform radius) <= --max-condition.
+All lengths are mm, angles deg; --robot takes either kind. A grid point is feasible when every leg
+reaches the pose within its limits (a crank: its joint limits; a strut: its stroke and both passive
+joints' cone limits), with margin >= --min-margin (a crank: 0 at the serial singularity; a strut: the
+nearest limit as a fraction of its range, 0 at the limit) and condition number of dq/dpose
+(rotations scaled by the platform radius) <= --max-condition.
 Writes DIR/workspace_slices.png, DIR/workspace_conditioning.png (at the home height) and
 DIR/workspace.json.
 
 examples:
   parapose workspace --out out/workspace
+  parapose workspace --robot linuxcnc-hexapod --out out/hexapod --range-mm -200 200 -200 200 \\
+      --resolution-mm 5
   parapose workspace --robot my-robot.toml --out out/ws --z-mm 110 120 130 --orientation-deg 0 0 5 \\
       --resolution-mm 1 --range-mm -60 60 -60 60 --max-condition 10
 """
@@ -80,26 +83,26 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     parser.set_defaults(run=run_workspace)
 
 
-def _home_slice(robot: Robot, workspace: Workspace, options: dict[str, Any]) -> WorkspaceSlice:
+def _home_slice(robot: AnyRobot, workspace: Workspace, options: dict[str, Any]) -> WorkspaceSlice:
     """The slice at the home height: one of ``workspace``'s, else sampled with the same options."""
     home_z = float(robot.home[2])
     for piece in workspace.slices:
         if abs(piece.z - home_z) < 1e-9:
             return piece
-    return robot.workspace(**{**options, "z_values": [home_z]}).slices[0]
+    return sample_workspace(robot, **{**options, "z_values": [home_z]}).slices[0]
 
 
-def write_workspace(robot: Robot, out: Path, **options: Any) -> tuple[Workspace, list[Path]]:
+def write_workspace(robot: AnyRobot, out: Path, **options: Any) -> tuple[Workspace, list[Path]]:
     """Sample the workspace and write its two figures and ``workspace.json`` into ``out``.
 
     Parameters
     ----------
-    robot : Robot
-        The robot.
+    robot : Robot or StewartRobot
+        The robot, either kind.
     out : Path
         An existing directory.
     **options
-        Passed to :meth:`Robot.workspace` (SI units).
+        Passed to :func:`~parapose.robot.workspace.sample_workspace` (SI units).
 
     Returns
     -------
@@ -109,7 +112,7 @@ def write_workspace(robot: Robot, out: Path, **options: Any) -> tuple[Workspace,
     """
     from parapose.sim import plots  # matplotlib only when a figure is asked for
 
-    workspace = robot.workspace(**options)
+    workspace = sample_workspace(robot, **options)
     home = _home_slice(robot, workspace, options)
     files = [
         plots.save_figure(plots.workspace_figure(workspace), out / "workspace_slices.png"),
@@ -149,7 +152,7 @@ def summary_table(workspace: Workspace) -> str:
 
 def run_workspace(args: argparse.Namespace) -> Report:
     """Sample, write the figures and JSON, print the per-slice summary and the paths."""
-    robot = load_robot(args.robot)
+    robot = load_any_robot(args.robot)
     xmin, xmax, ymin, ymax = (value / 1e3 for value in args.range_mm)
     options = {
         "x_range": (xmin, xmax),

@@ -8,7 +8,8 @@ following line is one sample. Each header cell is ``<quantity>_<unit>``:
 - ``t_s`` (optional): sample time, s, strictly increasing;
 - pose files: ``x``, ``y``, ``z`` in ``mm`` or ``m`` and ``alpha``, ``beta``, ``gamma`` in ``deg`` or
   ``rad`` (``R = Rz(gamma) Ry(beta) Rx(alpha)``), e.g. ``t_s,x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg``;
-- joint-angle files: ``theta1`` … ``theta6`` in ``deg`` or ``rad``.
+- joint-angle files: ``theta1`` … ``theta6`` in ``deg`` or ``rad``;
+- strut files (a 6-UPS robot's joint values): ``q1`` … ``q6`` in ``mm`` or ``m``.
 
 Columns may come in any order; columns of other quantities (e.g. the angles in a file read as
 poses) are ignored. Every value read must be a finite number. Reading converts to SI (m, rad, s);
@@ -38,7 +39,14 @@ from ..errors import InvalidInputError
 from .csv import Fail, Row, check_time_step, check_width, number_cell, read_rows
 from .units import UNITS_OF, Unit
 
-__all__ = ["read_angle_csv", "read_pose_csv", "write_angle_csv", "write_pose_csv"]
+__all__ = [
+    "read_angle_csv",
+    "read_pose_csv",
+    "read_strut_csv",
+    "write_angle_csv",
+    "write_pose_csv",
+    "write_strut_csv",
+]
 
 
 _TIME = "t"
@@ -78,6 +86,7 @@ _POSE = _Schema(
     ),
 )
 _ANGLES = _Schema("joint angles", tuple((f"theta{leg}", "angle") for leg in range(1, 7)))
+_STRUTS = _Schema("strut readings", tuple((f"q{leg}", "length") for leg in range(1, 7)))
 
 
 @dataclass(frozen=True)
@@ -242,6 +251,14 @@ def read_angle_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.float64] | 
     return _read(path, _ANGLES)
 
 
+def read_strut_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.float64] | None, NDArray[np.float64]]:
+    """Read a strut CSV file (``q1`` … ``q6``, a 6-UPS robot's joint values).
+
+    Returns ``(times_s or None, struts)``, struts of shape (N, 6) in m; see :func:`read_pose_csv`.
+    """
+    return _read(path, _STRUTS)
+
+
 def write_pose_csv(
     path: str | os.PathLike[str],
     poses_si: ArrayLike,
@@ -287,3 +304,15 @@ def write_angle_csv(
 ) -> Path:
     """Write joint angles (N, 6) rad to a CSV file; see :func:`write_pose_csv` for the other arguments."""
     return _write(path, _ANGLES, angles_si, times_s, {"angle": angle_unit}, extra_columns)
+
+
+def write_strut_csv(
+    path: str | os.PathLike[str],
+    struts_si: ArrayLike,
+    times_s: ArrayLike | None = None,
+    length_unit: str = "mm",
+    *,
+    extra_columns: Mapping[str, ArrayLike] | None = None,
+) -> Path:
+    """Write strut readings (N, 6) m to a CSV file; see :func:`write_pose_csv` for the other arguments."""
+    return _write(path, _STRUTS, struts_si, times_s, {"length": length_unit}, extra_columns)

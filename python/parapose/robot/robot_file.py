@@ -18,41 +18,27 @@ written in the file (``"legs[2].l_at_mm"``, legs counted from 0) and a message t
 from __future__ import annotations
 
 import os
-import sys
-from collections.abc import Mapping
 from dataclasses import dataclass
-from importlib import resources
-from typing import TYPE_CHECKING, Any
 
-import tomli_w
-
-from ..errors import RobotConfigError
-from ..files.tables import describe, did_you_mean, parse_toml, read_text
-from ..files.units import DEG, MM, ONE, stem
+from ..files.tables import describe, did_you_mean
+from ..files.units import DEG, MM, ONE
 from .file_schema import (
-    ROBOT_CODECS,
-    TOP_KEYS,
-    Codec,
+    LEG_COUNT,
+    KindSchema,
     LegKey,
     Numbers,
     Where,
-    file_refusal,
-    pose_table,
-    read_leg_values,
-    read_pose,
-    read_table,
-    reject_unknown,
-    require,
+    kind_preset_names,
+    load_kind_preset,
+    parse_robot_text,
+    read_robot_file,
+    schema_toml_key,
+    write_robot_toml,
 )
-
-if TYPE_CHECKING:
-    if sys.version_info >= (3, 11):
-        from importlib.resources.abc import Traversable
-    else:
-        from importlib.abc import Traversable
 
 __all__ = [
     "LEG_COUNT",
+    "RSS_SCHEMA",
     "LegSpec",
     "RobotSpec",
     "load_preset",
@@ -62,9 +48,6 @@ __all__ = [
     "spec_to_toml",
     "toml_key",
 ]
-
-LEG_COUNT = 6
-"""Number of ``[[legs]]`` tables a robot file must have."""
 
 
 @dataclass(frozen=True)
@@ -164,7 +147,7 @@ class _Branch:
 # --- the schema ------------------------------------------------------------------------------------
 
 
-_LEG_KEYS: dict[str, LegKey] = {
+RSS_LEG_KEYS: dict[str, LegKey] = {
     "base_joint_mm": LegKey("base_joint_m", Numbers(MM, 3)),
     "platform_joint_mm": LegKey("platform_joint_m", Numbers(MM, 3)),
     "theta0_deg": LegKey("theta0_rad", Numbers(DEG)),
@@ -176,36 +159,18 @@ _LEG_KEYS: dict[str, LegKey] = {
     "joint_limits_deg": LegKey("joint_limits_rad", Numbers(DEG, 2), (DEG.to_si(-90.0), DEG.to_si(90.0))),
     "ik_branch": LegKey("ik_branch", _Branch(), 0),
 }
-_LEG_CODECS: dict[str, Codec] = {key: leg_key.codec for key, leg_key in _LEG_KEYS.items()}
+"""The per-leg keys of a 6-RSS file (``LEG_KEYS_BY_KIND["rss"]``, in order)."""
 
-
-def _read_leg(value: object, where: Where, defaults: Mapping[str, Any]) -> LegSpec:
-    """Read one ``[[legs]]`` table, filling unset keys from ``defaults`` and then built-in fallbacks."""
-    return LegSpec(**read_leg_values(value, where, _LEG_KEYS, defaults, "ups"))
-
-
-def _read_legs(value: object, where: Where, defaults: Mapping[str, Any]) -> tuple[LegSpec, ...]:
-    """Read the array of exactly :data:`LEG_COUNT` ``[[legs]]`` tables."""
-    if not isinstance(value, list):
-        raise where.error(
-            "wrong_type",
-            f"expected an array of tables, got {describe(value)}; write each leg as a [[legs]] table "
-            "(double brackets)",
-        )
-    if len(value) != LEG_COUNT:
-        raise where.error(
-            "leg_count",
-            f"found {len(value)} [[legs]] tables, need exactly {LEG_COUNT} (legs 1..{LEG_COUNT} in order); "
-            f"{'add' if len(value) < LEG_COUNT else 'remove'} {abs(LEG_COUNT - len(value))}",
-        )
-    return tuple(_read_leg(item, where.leg_item(index), defaults) for index, item in enumerate(value))
+RSS_SCHEMA = KindSchema("rss", "6-RSS robot", RSS_LEG_KEYS, LegSpec, RobotSpec, preset_folder="")
+"""The 6-RSS kind of the one robot-file reader (:mod:`.file_schema`)."""
+_KINDS = {"rss": RSS_SCHEMA}
 
 
 # --- public API ------------------------------------------------------------------------------------
 
 
 def parse_robot_toml(text: str, source: str = "<string>") -> RobotSpec:
-    """Parse and structurally validate a robot description.
+    """Parse and structurally validate a 6-RSS robot description.
 
     Parameters
     ----------
@@ -223,156 +188,39 @@ def parse_robot_toml(text: str, source: str = "<string>") -> RobotSpec:
     ------
     RobotConfigError
         With ``code`` one of ``toml_syntax``, ``unknown_key``, ``missing_key``, ``wrong_type``,
-        ``wrong_length``, ``non_finite``, ``leg_count``, ``bad_branch``.
+        ``wrong_length``, ``non_finite``, ``leg_count``, ``bad_branch``, ``bad_kind``, ``wrong_kind`` (a
+        ``kind = "ups"`` file), ``other_kind_key`` (a strut key).
     """
-    doc = parse_toml(text, file_refusal(source))
-    root = Where(source)
-    reject_unknown(doc, root, TOP_KEYS)
-    robot_at = root.key("robot")
-    robot = read_table(
-        require(doc, root, "robot", 'add a [robot] table with name = "..."'), robot_at, ROBOT_CODECS
-    )
-    if robot.get("kind", "rss") != "rss":
-        raise robot_at.key("kind").error(
-            "wrong_kind",
-            f'this file describes a 6-UPS robot (kind = "{robot["kind"]}"); load it with '
-            "parapose.StewartRobot (parapose.robot.ups_file.load_ups_robot_file), or write "
-            'kind = "rss" and the crank keys of docs/robot-file.md',
-        )
-    home_fix = "add a [home] table with position_mm = [x, y, z] and orientation_deg = [alpha, beta, gamma]"
-    legs_fix = f"add {LEG_COUNT} [[legs]] tables, one per leg, in order 1..{LEG_COUNT}"
-    return RobotSpec(
-        name=require(robot, robot_at, "name", 'add name = "..." to [robot]'),
-        description=robot.get("description", ""),
-        home=read_pose(require(doc, root, "home", home_fix), root.key("home")),
-        tool=read_pose(doc["tool"], root.key("tool")) if "tool" in doc else None,
-        legs=_read_legs(
-            require(doc, root, "legs", legs_fix),
-            root.key("legs"),
-            read_table(doc.get("defaults", {}), root.key("defaults"), _LEG_CODECS, "ups"),
-        ),
-        source=source,
-    )
+    spec: RobotSpec = parse_robot_text(text, source, _KINDS)
+    return spec
 
 
 def load_robot_file(path: str | os.PathLike[str]) -> RobotSpec:
-    """Read and validate a robot description file.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        A UTF-8 TOML file.
-
-    Returns
-    -------
-    RobotSpec
-        As :func:`parse_robot_toml`, with ``source`` the path.
-
-    Raises
-    ------
-    RobotConfigError
-        ``file_not_found``, ``unreadable`` (a directory, no permission, not UTF-8), or any code of
-        :func:`parse_robot_toml`.
-    """
-    source = str(path)
-    hint = f", or use a built-in preset ({', '.join(preset_names())})"
-    text = read_text(path, "robot", file_refusal(source), hint=hint)
-    return parse_robot_toml(text, source)
-
-
-def _presets() -> dict[str, Traversable]:
-    """Return the built-in robot files (``parapose/robots/*.toml``) by preset name."""
-    return {
-        entry.name.removesuffix(".toml"): entry
-        for entry in resources.files("parapose.robots").iterdir()
-        if entry.name.endswith(".toml") and entry.is_file()
-    }
+    """Read and validate a 6-RSS robot description file (UTF-8 TOML): ``file_not_found``,
+    ``unreadable`` (a directory, no permission, not UTF-8), or any code of :func:`parse_robot_toml`."""
+    spec: RobotSpec = read_robot_file(path, _KINDS)
+    return spec
 
 
 def preset_names() -> list[str]:
-    """Return the names of the built-in robots, sorted (e.g. ``["thesis"]``)."""
-    return sorted(_presets())
+    """Return the names of the built-in 6-RSS robots, sorted (e.g. ``["thesis"]``)."""
+    return kind_preset_names(RSS_SCHEMA)
 
 
 def load_preset(name: str) -> RobotSpec:
-    """Load a built-in robot description.
-
-    Parameters
-    ----------
-    name : str
-        One of :func:`preset_names`.
-
-    Returns
-    -------
-    RobotSpec
-        With ``source`` ``"preset '<name>'"``.
-
-    Raises
-    ------
-    RobotConfigError
-        ``unknown_preset``, listing the available names.
-    """
-    presets = _presets()
-    if name not in presets:
-        raise RobotConfigError(
-            f"unknown robot preset {name!r}; available presets: {', '.join(sorted(presets))} "
-            f"(or load your own file with load_robot_file){did_you_mean(str(name), presets)}",
-            code="unknown_preset",
-        )
-    return parse_robot_toml(presets[name].read_text(encoding="utf-8"), source=f"preset '{name}'")
+    """Load a built-in 6-RSS robot (``source`` ``"preset '<name>'"``); ``unknown_preset`` lists the names."""
+    spec: RobotSpec = load_kind_preset(RSS_SCHEMA, name)
+    return spec
 
 
 def spec_to_toml(spec: RobotSpec) -> str:
-    """Write a robot description as TOML, every per-leg value expanded (no ``[defaults]``).
-
-    Parameters
-    ----------
-    spec : RobotSpec
-        The description, SI units.
-
-    Returns
-    -------
-    str
-        TOML in mm and degrees with shortest round-trip float digits, such that
-        ``parse_robot_toml(spec_to_toml(spec))`` equals ``spec`` (except ``source``) to within the
-        rounding of the unit conversion (about 1 ulp).
-    """
-    doc: dict[str, Any] = {
-        "robot": {"name": spec.name, "description": spec.description},
-        "home": pose_table(spec.home),
-    }
-    if spec.tool is not None:
-        doc["tool"] = pose_table(spec.tool)
-    doc["legs"] = [
-        {key: leg_key.codec.write(getattr(leg, leg_key.attr)) for key, leg_key in _LEG_KEYS.items()}
-        for leg in spec.legs
-    ]
-    return "# Robot description for parapose: lengths in mm, angles in degrees.\n\n" + tomli_w.dumps(doc)
-
-
-_CORE_FIELD_KEYS = {stem(key): key for key in _LEG_KEYS} | {"home": "home", "tool": "tool"}
+    """Write a robot description as TOML, every per-leg value expanded (no ``[defaults]``), such that
+    ``parse_robot_toml(spec_to_toml(spec))`` equals ``spec`` (except ``source``) to about 1 ulp."""
+    return write_robot_toml(RSS_SCHEMA, spec)
 
 
 def toml_key(core_field: str) -> str:
-    """Return the robot-file key of a Rust core field name (``"l_at"`` -> ``"l_at_mm"``).
-
-    Parameters
-    ----------
-    core_field : str
-        A ``ModelField`` name of the core: ``base_joint``, ``crank_axis``, ``crank_reference``,
-        ``theta0``, ``l_z``, ``l_bt``, ``l_at``, ``platform_joint``, ``joint_limits``, ``home``, ``tool``
-        (and ``ik_branch``).
-
-    Returns
-    -------
-    str
-        The key as written in the robot file.
-
-    Raises
-    ------
-    ValueError
-        If ``core_field`` is not one of these names.
-    """
-    if core_field not in _CORE_FIELD_KEYS:
-        raise ValueError(f"unknown core field {core_field!r}; expected one of {', '.join(_CORE_FIELD_KEYS)}")
-    return _CORE_FIELD_KEYS[core_field]
+    """Return the robot-file key of a Rust core field name (``"l_at"`` -> ``"l_at_mm"``): ``base_joint``,
+    ``crank_axis``, ``crank_reference``, ``theta0``, ``l_z``, ``l_bt``, ``l_at``, ``platform_joint``,
+    ``joint_limits``, ``ik_branch``, ``home``, ``tool``; ``ValueError`` for any other name."""
+    return schema_toml_key(RSS_SCHEMA, core_field)

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import _core
 from .._arrays import as_rows, as_vector
 from ..errors import ForwardKinematicsError, InvalidInputError, RobotConfigError, UnreachablePoseError
-from .results import FK_STATUS_NAMES, SINGULARITY_NAMES
+from .results import FK_STATUS_NAMES, SINGULARITY_NAMES, FkResult, UpsAssessment, ups_assessment
 from .ups_file import (
     UpsRobotSpec,
     load_ups_preset,
@@ -354,6 +354,14 @@ class StewartRobot:
             return (poses[0], ok[0]) if single else (poses, ok)
         return poses[0] if single else poses
 
+    def fk_details(self, joints: ArrayLike, guess: ArrayLike | None = None) -> FkResult:
+        """FK of strut readings (6,) or (N, 6) m as a trajectory (each solve from the previous result,
+        the first from ``guess``, default home), always (N, ...): poses, iterations and status per
+        sample, nothing raised for a failed solve (the stroke is not checked: see :meth:`fk`)."""
+        rows, _ = as_rows(joints, 6, "joints")
+        start = self._model.home if guess is None else as_vector(guess, 6, "guess")
+        return FkResult(*self._model.fk(rows, start))
+
     def jacobian(self, pose: ArrayLike) -> NDArray[np.float64]:
         """``dq/dpose`` at ``pose``, shape (6, 6): m/m for x, y, z, m/rad for alpha, beta, gamma."""
         return self._jacobians(pose)[0]
@@ -376,6 +384,12 @@ class StewartRobot:
         rows, single = as_rows(poses, 6, "poses")
         condition = self._model.assess(rows)[4]
         return float(condition[0]) if single else condition
+
+    def assess(self, poses: ArrayLike) -> UpsAssessment:
+        """Strut IK, cone angles, per-leg margins (nearest limit as a fraction of its range) and the
+        conditioning of poses (6,) or (N, 6), always (N, ...): see :class:`UpsAssessment`."""
+        rows, _ = as_rows(poses, 6, "poses")
+        return ups_assessment(self._model.assess(rows), self.strokes, self.cone_limits)
 
     def singularity(self, pose: ArrayLike, parallel_condition: float = 1e6) -> tuple[str, float]:
         """``(kind, condition)``: ``"parallel"`` when the scaled line Jacobian's condition number

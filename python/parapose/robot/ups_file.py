@@ -7,7 +7,8 @@ The same tables as a 6-RSS file (``[robot]``, ``[home]``, ``[tool]``, ``[default
 passive joints' neutral axes ``base_neutral_axis`` (base frame) and ``platform_neutral_axis``
 (platform frame), unit vectors, by default the strut direction at home. A crank key
 (``l_at_mm``, ``theta0_deg``...) is refused as ``other_kind_key``, a file without ``kind = "ups"``
-as ``wrong_kind``. Geometric checks (stroke order, home within the strokes and cones, repeated
+as ``wrong_kind``; the reader is the one of every kind (:func:`~.file_schema.parse_robot_text`), this
+module its key table. Geometric checks (stroke order, home within the strokes and cones, repeated
 legs, a singular home) are the Rust core's, when the spec becomes a model.
 """
 
@@ -15,32 +16,23 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from importlib import resources
-from typing import Any
 
-import tomli_w
-
-from ..errors import RobotConfigError
-from ..files.tables import did_you_mean, parse_toml, read_text
-from ..files.units import DEG, MM, ONE, stem
+from ..files.units import DEG, MM, ONE
 from .file_schema import (
-    ROBOT_CODECS,
-    TOP_KEYS,
-    Codec,
+    KindSchema,
     LegKey,
     Numbers,
-    Where,
-    file_refusal,
-    pose_table,
-    read_leg_values,
-    read_pose,
-    read_table,
-    reject_unknown,
-    require,
+    kind_preset_names,
+    load_kind_preset,
+    parse_robot_text,
+    read_robot_file,
+    schema_toml_key,
+    write_robot_toml,
 )
 
 __all__ = [
     "UPS_LEG_KEYS",
+    "UPS_SCHEMA",
     "UpsLegSpec",
     "UpsRobotSpec",
     "load_ups_preset",
@@ -51,7 +43,6 @@ __all__ = [
     "ups_toml_key",
 ]
 
-LEG_COUNT = 6
 DEFAULT_CONE_LIMIT_DEG = 30.0
 """Cone limit of a passive joint when the file gives none, deg."""
 
@@ -112,11 +103,10 @@ UPS_LEG_KEYS: dict[str, LegKey] = {
     "platform_neutral_axis": LegKey("platform_neutral_axis", Numbers(ONE, 3), optional=True),
 }
 """The per-leg keys of a ``kind = "ups"`` file (``LEG_KEYS_BY_KIND["ups"]``, in order)."""
-_LEG_CODECS: dict[str, Codec] = {key: leg_key.codec for key, leg_key in UPS_LEG_KEYS.items()}
 
-
-def _read_leg(value: object, where: Where, defaults: dict[str, Any]) -> UpsLegSpec:
-    return UpsLegSpec(**read_leg_values(value, where, UPS_LEG_KEYS, defaults, "rss"))
+UPS_SCHEMA = KindSchema("ups", "6-UPS robot", UPS_LEG_KEYS, UpsLegSpec, UpsRobotSpec, preset_folder="ups")
+"""The 6-UPS kind of the one robot-file reader (:mod:`.file_schema`)."""
+_KINDS = {"ups": UPS_SCHEMA}
 
 
 def parse_ups_robot_toml(text: str, source: str = "<string>") -> UpsRobotSpec:
@@ -128,110 +118,35 @@ def parse_ups_robot_toml(text: str, source: str = "<string>") -> UpsRobotSpec:
         The codes of :func:`~parapose.robot.robot_file.parse_robot_toml`, and ``wrong_kind`` (no
         ``kind = "ups"``), ``other_kind_key`` (a crank key in a strut file), ``bad_kind``.
     """
-    doc = parse_toml(text, file_refusal(source))
-    root = Where(source)
-    reject_unknown(doc, root, TOP_KEYS)
-    robot_at = root.key("robot")
-    robot = read_table(
-        require(doc, root, "robot", 'add a [robot] table with name = "..."'), robot_at, ROBOT_CODECS
-    )
-    if robot.get("kind", "rss") != "ups":
-        raise robot_at.key("kind").error(
-            "wrong_kind",
-            'a 6-UPS robot file needs kind = "ups" in [robot] (without it the file is a 6-RSS robot: '
-            "load it with parapose.Robot)",
-        )
-    home_fix = "add a [home] table with position_mm = [x, y, z] and orientation_deg = [alpha, beta, gamma]"
-    legs_at = root.key("legs")
-    legs = require(
-        doc, root, "legs", f"add {LEG_COUNT} [[legs]] tables, one per strut, in order 1..{LEG_COUNT}"
-    )
-    if not isinstance(legs, list) or len(legs) != LEG_COUNT:
-        count = len(legs) if isinstance(legs, list) else "no array of"
-        raise legs_at.error(
-            "leg_count",
-            f"found {count} [[legs]] tables, need exactly {LEG_COUNT} (struts 1..{LEG_COUNT} in order)",
-        )
-    defaults = read_table(doc.get("defaults", {}), root.key("defaults"), _LEG_CODECS, "rss")
-    return UpsRobotSpec(
-        name=require(robot, robot_at, "name", 'add name = "..." to [robot]'),
-        description=robot.get("description", ""),
-        home=read_pose(require(doc, root, "home", home_fix), root.key("home")),
-        tool=read_pose(doc["tool"], root.key("tool")) if "tool" in doc else None,
-        legs=tuple(_read_leg(item, legs_at.leg_item(index), defaults) for index, item in enumerate(legs)),
-        source=source,
-    )
+    spec: UpsRobotSpec = parse_robot_text(text, source, _KINDS)
+    return spec
 
 
 def load_ups_robot_file(path: str | os.PathLike[str]) -> UpsRobotSpec:
     """Read and validate a 6-UPS robot description file (``file_not_found``, ``unreadable``, or any
     code of :func:`parse_ups_robot_toml`)."""
-    source = str(path)
-    hint = f", or use a built-in 6-UPS preset ({', '.join(ups_preset_names())})"
-    return parse_ups_robot_toml(read_text(path, "robot", file_refusal(source), hint=hint), source)
-
-
-def _presets() -> dict[str, Any]:
-    folder = resources.files("parapose.robots") / "ups"
-    return {
-        entry.name.removesuffix(".toml"): entry
-        for entry in folder.iterdir()
-        if entry.name.endswith(".toml") and entry.is_file()
-    }
+    spec: UpsRobotSpec = read_robot_file(path, _KINDS)
+    return spec
 
 
 def ups_preset_names() -> list[str]:
     """The names of the built-in 6-UPS robots, sorted (``linuxcnc-hexapod``, ...)."""
-    return sorted(_presets())
+    return kind_preset_names(UPS_SCHEMA)
 
 
 def load_ups_preset(name: str) -> UpsRobotSpec:
     """Load a built-in 6-UPS robot (``unknown_preset`` listing the available names)."""
-    presets = _presets()
-    if name not in presets:
-        raise RobotConfigError(
-            f"unknown 6-UPS robot preset {name!r}; available: {', '.join(sorted(presets))}"
-            f"{did_you_mean(str(name), presets)}",
-            code="unknown_preset",
-        )
-    return parse_ups_robot_toml(presets[name].read_text(encoding="utf-8"), source=f"preset '{name}'")
+    spec: UpsRobotSpec = load_kind_preset(UPS_SCHEMA, name)
+    return spec
 
 
 def ups_spec_to_toml(spec: UpsRobotSpec) -> str:
     """Write a 6-UPS robot description as TOML (mm, deg), every per-leg value expanded, such that
     :func:`parse_ups_robot_toml` gives ``spec`` back (except ``source``) to about 1 ulp."""
-    doc: dict[str, Any] = {
-        "robot": {"name": spec.name, "kind": "ups", "description": spec.description},
-        "home": pose_table(spec.home),
-    }
-    if spec.tool is not None:
-        doc["tool"] = pose_table(spec.tool)
-    doc["legs"] = [
-        {
-            key: leg_key.codec.write(getattr(leg, leg_key.attr))
-            for key, leg_key in UPS_LEG_KEYS.items()
-            if getattr(leg, leg_key.attr) is not None
-        }
-        for leg in spec.legs
-    ]
-    return "# 6-UPS robot description for parapose: lengths in mm, angles in degrees.\n\n" + tomli_w.dumps(
-        doc
-    )
-
-
-_CORE_FIELD_KEYS = {stem(key): key for key in UPS_LEG_KEYS} | {"home": "home", "tool": "tool"}
+    return write_robot_toml(UPS_SCHEMA, spec)
 
 
 def ups_toml_key(core_field: str) -> str:
-    """The robot-file key of a core ``ModelField`` name of a 6-UPS leg (``"stroke"`` -> ``"stroke_mm"``).
-
-    Raises
-    ------
-    ValueError
-        If ``core_field`` is not a field of a 6-UPS robot.
-    """
-    if core_field not in _CORE_FIELD_KEYS:
-        raise ValueError(
-            f"unknown 6-UPS core field {core_field!r}; expected one of {', '.join(_CORE_FIELD_KEYS)}"
-        )
-    return _CORE_FIELD_KEYS[core_field]
+    """The robot-file key of a core ``ModelField`` name of a 6-UPS leg (``"stroke"`` -> ``"stroke_mm"``);
+    ``ValueError`` for a name that is not a field of a 6-UPS robot."""
+    return schema_toml_key(UPS_SCHEMA, core_field)

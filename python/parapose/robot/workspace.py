@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -13,10 +13,18 @@ from .._arrays import as_vector
 from ..errors import InvalidInputError
 from ..ranges import WORKSPACE_AXIS_POINTS, WORKSPACE_SLICES
 
-if TYPE_CHECKING:
-    from .robot import Robot
+__all__ = ["Assessable", "Workspace", "WorkspaceSlice", "sample_workspace"]
 
-__all__ = ["Workspace", "WorkspaceSlice", "sample_workspace"]
+
+class Assessable(Protocol):
+    """A robot of either kind, as the workspace sees it: its home and a batch assessment
+    (:meth:`Robot.assess <parapose.robot.robot.Robot.assess>`,
+    :meth:`StewartRobot.assess <parapose.robot.stewart.StewartRobot.assess>`)."""
+
+    @property
+    def home(self) -> NDArray[np.float64]: ...
+
+    def assess(self, poses: ArrayLike) -> Any: ...
 
 
 @dataclass(frozen=True)
@@ -125,7 +133,7 @@ def _axis(bounds: Sequence[float], resolution_m: float, name: str) -> NDArray[np
 
 
 def sample_workspace(
-    robot: Robot,
+    robot: Assessable,
     *,
     x_range: Sequence[float] = (-0.08, 0.08),
     y_range: Sequence[float] = (-0.08, 0.08),
@@ -139,8 +147,10 @@ def sample_workspace(
 
     Parameters
     ----------
-    robot : Robot
-        The robot.
+    robot : Robot or StewartRobot
+        The robot, either kind: for a 6-UPS robot "within the limits" means every strut within its
+        stroke and every passive joint within its cone, and the margin is the nearest limit as a
+        fraction of its range (:class:`~parapose.robot.results.UpsAssessment`).
     x_range, y_range : (float, float)
         Grid bounds, m; with ``resolution`` each gives 2 to 2001 grid points
         (:data:`~parapose.ranges.WORKSPACE_AXIS_POINTS`).
