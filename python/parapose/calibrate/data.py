@@ -10,7 +10,8 @@ the unit in every header cell::
 
     t_s,theta1_deg,...,theta6_deg,x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg[,true_x_mm,...,true_gamma_deg]
 
-``theta*`` are the measured actuator angles (deg or rad), ``x`` … ``gamma`` the tracker's pose of the
+``theta*`` are the measured actuator angles (deg or rad) — for a 6-UPS robot ``q1_mm`` … ``q6_mm``
+instead, the strut readings (mm or m) —, ``x`` … ``gamma`` the tracker's pose of the
 target in the tracker frame (mm or m, deg or rad); ``t_s`` is optional; ``true_*`` (optional, from
 ``parapose calibrate synthesize`` or an emulator) is the noise-free pose, used by validation.
 Angles and poses may also come in two files (:func:`read_measurements` with ``poses_path``); then
@@ -27,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import CalibrationError, InvalidInputError
-from ..files.posecsv import read_angle_csv, read_pose_csv, write_pose_csv
+from ..files.posecsv import joint_columns, read_joint_csv, read_pose_csv, write_pose_csv
 from ..run.log import read_run_log
 from .logdata import measurements_from_log
 from .measurements import Measurements
@@ -36,7 +37,7 @@ __all__ = ["read_measurements", "register_source", "sources", "write_measurement
 
 TIME_TOLERANCE_S = 1e-6
 """Largest difference of two ``t_s`` values that still pair an angle row with a pose row."""
-_ANGLE_HEADER = "theta1_deg..theta6_deg"
+_ANGLE_HEADER = "theta1_deg..theta6_deg (or a 6-UPS robot's struts q1_mm..q6_mm)"
 _POSE_HEADER = "x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg"
 _ALL_TRUE_MISSING = "column(s) true_x, true_y, true_z, true_alpha, true_beta, true_gamma;"
 
@@ -94,7 +95,7 @@ def _with_context(error: InvalidInputError, what: str) -> InvalidInputError:
 def _read_csv(path: Path, poses_path: Path | None) -> Measurements:
     """The CSV source: one file with both, or an angle file and a pose file."""
     try:
-        angle_times, angles = read_angle_csv(path)
+        angle_times, angles, joint_unit = read_joint_csv(path)
     except InvalidInputError as error:
         raise _with_context(error, f"the measured actuator angles {_ANGLE_HEADER}") from None
     pose_file = path if poses_path is None else poses_path
@@ -125,7 +126,7 @@ def _read_csv(path: Path, poses_path: Path | None) -> Measurements:
                 "pair each pose with the angles measured at the same time",
                 code="mismatched_rows",
             )
-    return Measurements.from_arrays(angles, poses, angle_times, truth, source)
+    return Measurements.from_arrays(angles, poses, angle_times, truth, source, joint_unit)
 
 
 register_source(".csv", _read_csv)
@@ -146,7 +147,7 @@ register_source(".mcap", _read_mcap)
 
 def write_measurements_csv(path: str | os.PathLike[str], data: Measurements) -> Path:
     """Write measurements in the CSV format above (mm, deg), with ``true_*`` columns when known."""
-    extra: dict[str, ArrayLike] = {f"theta{leg + 1}_deg": np.degrees(data.angles[:, leg]) for leg in range(6)}
+    extra: dict[str, ArrayLike] = dict(joint_columns(data.angles, data.joint_unit))
     if data.true_poses is not None:
         units = ("mm", "mm", "mm", "deg", "deg", "deg")
         for index, (axis, unit) in enumerate(

@@ -17,7 +17,7 @@ import math
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -166,12 +166,13 @@ def emulate_calibration(
     say("calibrating")
     result = calibrate(ruler, data.angles, data.poses, source=data.source)
     validation = result.validate(held_out, reference="true")
+    calibrated = cast(Robot, result.robot)  # the calibration of a 6-RSS nominal is a 6-RSS robot
     experiment: dict[str, dict[str, SimulationResult | RunMetrics]] = {}
     for controller in controllers:
         say(f"{base.name} with {controller}: ruler and calibrated model")
         experiment[controller] = {
             label: simulate(dataclasses.replace(base, model=robot), controller=controller, record=False)
-            for label, robot in (("ruler", ruler), ("calibrated", result.robot))
+            for label, robot in (("ruler", ruler), ("calibrated", calibrated))
         }
     return EmulatedCalibration(plan, validation_poses, data, held_out, result, validation, experiment)
 

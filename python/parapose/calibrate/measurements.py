@@ -25,7 +25,7 @@ class Measurements:
     Attributes
     ----------
     angles : ndarray, shape (N, 6)
-        Measured actuator angles, rad.
+        Measured joint values: actuator angles, rad, or (``joint_unit == "m"``) strut readings, m.
     poses : ndarray, shape (N, 6)
         Measured tracker poses of the target in the tracker frame, m and rad.
     times_s : ndarray, shape (N,), or None
@@ -34,6 +34,8 @@ class Measurements:
         Noise-free poses (synthetic or emulated data only), m and rad.
     source : str
         Where the data came from.
+    joint_unit : str
+        ``"rad"`` (a 6-RSS robot's cranks) or ``"m"`` (a 6-UPS robot's struts).
     """
 
     angles: NDArray[np.float64]
@@ -41,6 +43,7 @@ class Measurements:
     times_s: NDArray[np.float64] | None = None
     true_poses: NDArray[np.float64] | None = None
     source: str = "<arrays>"
+    joint_unit: str = "rad"
 
     @classmethod
     def from_arrays(
@@ -50,6 +53,7 @@ class Measurements:
         times_s: ArrayLike | None = None,
         true_poses: ArrayLike | None = None,
         source: str = "<arrays>",
+        joint_unit: str = "rad",
     ) -> Measurements:
         """Check shapes and finiteness and build the measurements.
 
@@ -79,7 +83,7 @@ class Measurements:
         for name, array in (("angles", angle_rows), ("poses", pose_rows), ("times", times), ("true", truth)):
             if array is not None and not np.isfinite(array).all():
                 raise InvalidInputError(f"{source}: {name} contain NaN or infinite values")
-        return cls(angle_rows.copy(), pose_rows.copy(), times, truth, source)
+        return cls(angle_rows.copy(), pose_rows.copy(), times, truth, source, joint_unit)
 
     @property
     def samples(self) -> int:

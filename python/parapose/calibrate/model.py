@@ -6,14 +6,14 @@ Two forms of the same model:
   two frames → the tracker pose. This is how the calibrated model is *used* and how it is validated.
 - **closure residual** (:meth:`MeasurementModel.residuals`), which the solver minimises: for each
   measured tracker pose ``M`` the platform pose ``P = tracker⁻¹ ∘ M ∘ target⁻¹``, then the
-  closed-form IK of the candidate geometry at ``P``, minus the measured angles. It needs no
-  iterative FK (no convergence, no assembly-mode choice inside the objective, one vectorised IK
-  call per evaluation), and it is exact: zero where the geometry explains the data. The angle
-  residual is mapped to a pose-space residual by a fixed weight ``W = S · (dθ/dpose)⁻¹`` per pose
-  (``S`` scales rotations by the platform radius), so that to first order it *is* the tracker's
-  pose error — the quantity the noise acts on — and the least-squares fit weighs poses as the
-  FK residual would. Residuals are in scaled units (mm equivalents, see
-  :mod:`parapose.calibrate.parameters`).
+  closed-form IK of the candidate geometry at ``P``, minus the measured angles (a 6-UPS robot:
+  the strut lengths minus the readings). It needs no iterative FK (no convergence, no
+  assembly-mode choice inside the objective, one vectorised IK call per evaluation), and it is
+  exact: zero where the geometry explains the data. The joint residual is mapped to a pose-space
+  residual by a fixed weight ``W = S · (dq/dpose)⁻¹`` per pose (``S`` scales rotations by the
+  platform radius), so that to first order it *is* the tracker's pose error — the quantity the
+  noise acts on — and the least-squares fit weighs poses as the FK residual would. Residuals are
+  in scaled units (mm equivalents, see :mod:`parapose.calibrate.parameters`).
 """
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import CalibrationError
-from ..robot.robot import Robot
+from ..robot.stewart import StewartRobot
 from .frames import compose, from_matrices, rotation_matrices, wrap_angle
-from .parameters import ParameterSpace
+from .parameters import AnyRobot, ParameterSpace
 
 __all__ = ["MeasurementModel", "finite_difference_jacobian"]
 
@@ -64,7 +64,7 @@ class MeasurementModel:
     space : ParameterSpace
         The parameters (names, scales, mapping to a robot).
     angles : array_like, shape (N, 6)
-        Measured actuator angles, rad.
+        Measured joint values: actuator angles, rad (6-RSS), or strut readings, m (6-UPS).
     measured : array_like, shape (N, 6)
         Measured tracker poses (the target in the tracker frame), m and rad.
     """
@@ -143,8 +143,12 @@ class MeasurementModel:
         self._weights = weights
 
     def angle_residuals(self, values_si: ArrayLike) -> NDArray[np.float64]:
-        """``IK(platform pose) - measured angles`` (N, 6), rad, wrapped; NaN where a leg cannot reach."""
+        """``IK(platform pose) - measured joint values`` (N, 6): rad, wrapped, NaN where a leg cannot
+        reach (6-RSS); m, the strut lengths of the closed form (6-UPS: a strut always has a length,
+        past its stroke or cone too)."""
         robot = self.space.robot(values_si)
+        if isinstance(robot, StewartRobot):
+            return np.asarray(robot.assess(self.platform_poses(values_si)).joints - self.angles)
         details = robot.ik_details(self.platform_poses(values_si))
         reachable = details.status <= 1  # ok, or outside the joint limits (which still has an angle)
         residual = wrap_angle(details.angles - self.angles)
@@ -178,9 +182,16 @@ class MeasurementModel:
         return finite_difference_jacobian(scaled, np.zeros(x0.size), free)
 
 
-def predict_platform(robot: Robot, angles: ArrayLike) -> NDArray[np.float64]:
-    """Platform poses (N, 6) of ``robot`` for angles (N, 6) rad; independent FK solves, NaN if they fail."""
-    result = robot.fk_details(np.asarray(angles, dtype=np.float64), chained=False)
+def predict_platform(robot: AnyRobot, angles: ArrayLike) -> NDArray[np.float64]:
+    """Platform poses (N, 6) of ``robot`` for joint values (N, 6) (rad, or m for struts); independent
+    FK solves from home, NaN where they fail."""
+    joints = np.atleast_2d(np.asarray(angles, dtype=np.float64))
+    if isinstance(robot, StewartRobot):  # its batch FK is a trajectory: solve each row from home
+        solves = [robot.fk_details(row) for row in joints]
+        poses = np.vstack([solve.poses for solve in solves]).reshape(-1, 6)
+        poses[[not solve.ok[0] for solve in solves]] = np.nan
+        return poses
+    result = robot.fk_details(joints, chained=False)
     poses = result.poses.copy()
     poses[~result.ok] = np.nan
     return poses

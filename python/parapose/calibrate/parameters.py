@@ -19,6 +19,19 @@ names                   unit      meaning
                                   axis along z: always fixed then)
 ======================  ========  ===============================================================
 
+A 6-UPS robot (:class:`~parapose.robot.stewart.StewartRobot`) has, after the same two frames, the
+parameters of its struts, 7 per leg (42):
+
+======================  ========  ===============================================================
+``o[i]``                mm        strut offset: the strut reads ``|A_i - B_i| + o_i``
+``a[i].x|y|z``          mm        platform (spherical) joint in the platform frame
+``b[i].x|y|z``          mm        base (universal) joint in the base frame
+======================  ========  ===============================================================
+
+Its gauge freedoms are the frames': a rigid motion of all six base joints is a change of
+``tracker`` (6 combinations), one of all six platform joints a change of ``target`` (6); so 12
+joint coordinates are always held, the last ones in this order (the analysis names them).
+
 Values are SI inside (m, rad). For the solver and the identifiability analysis every parameter is
 *scaled* to a millimetre equivalent: lengths in mm, angles in units of ``1 mm / r`` rad with ``r``
 the platform radius (a rotation of one unit moves a platform joint by about 1 mm), so that the
@@ -37,8 +50,21 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import CalibrationError
 from ..robot.robot import Robot
 from ..robot.robot_file import RobotSpec
+from ..robot.stewart import StewartRobot
+from ..robot.ups_file import UpsRobotSpec
 
-__all__ = ["FRAME_AXES", "Parameter", "ParameterSpace"]
+__all__ = ["FRAME_AXES", "AnyRobot", "AnySpec", "Parameter", "ParameterSpace", "robot_of_spec"]
+
+AnyRobot = Robot | StewartRobot
+"""A robot of either kind: the 6-RSS ``Robot`` (joint values in rad) or the 6-UPS ``StewartRobot`` (m)."""
+AnySpec = RobotSpec | UpsRobotSpec
+"""The description of either kind."""
+
+
+def robot_of_spec(spec: AnySpec) -> AnyRobot:
+    """The validated robot of a description of either kind (``RobotConfigError`` for bad geometry)."""
+    return StewartRobot(spec) if isinstance(spec, UpsRobotSpec) else Robot(spec)
+
 
 FRAME_AXES = ("x", "y", "z", "alpha", "beta", "gamma")
 """The six components of a frame transform, as in a pose."""
@@ -59,7 +85,7 @@ class Parameter:
         ``"l_at[3]"``, ``"tracker.z"``, ``"a[2].x"`` (legs counted from 1).
     group : str
         ``tracker``, ``target``, ``l_at``, ``l_bt``, ``theta0``, ``l_z``, ``platform_joint``,
-        ``base_joint``.
+        ``base_joint`` (6-RSS); ``strut_offset``, ``platform_joint``, ``base_joint`` (6-UPS).
     leg : int or None
         1-based leg, None for the frames.
     angular : bool
@@ -85,6 +111,15 @@ def _frame_parameters(group: str) -> list[Parameter]:
     return [Parameter(f"{group}.{axis}", group, None, index >= 3) for index, axis in enumerate(FRAME_AXES)]
 
 
+def _strut_parameters(legs: int) -> list[Parameter]:
+    params = [Parameter(f"o[{leg}]", "strut_offset", leg, False) for leg in range(1, legs + 1)]
+    for leg in _ANCHOR_LAST:
+        params += [Parameter(f"a[{leg}].{axis}", "platform_joint", leg, False) for axis in "xyz"]
+    for leg in _ANCHOR_LAST:
+        params += [Parameter(f"b[{leg}].{axis}", "base_joint", leg, False) for axis in "xyz"]
+    return params
+
+
 def _leg_parameters(legs: int) -> list[Parameter]:
     params: list[Parameter] = []
     for group, angular in (("l_at", False), ("l_bt", False), ("theta0", True), ("l_z", False)):
@@ -102,17 +137,21 @@ class ParameterSpace:
 
     Parameters
     ----------
-    nominal : Robot
+    nominal : Robot or StewartRobot
         The robot whose geometry is the starting point (e.g. the "ruler" model). Its crank axes,
-        crank references, joint limits, home pose, tool frame and resolved IK branches are kept in
-        every robot built from a parameter vector.
+        crank references, joint limits, home pose, tool frame and resolved IK branches (a 6-UPS
+        robot: its strokes, cone limits and neutral axes) are kept in every robot built from a
+        parameter vector.
     """
 
-    def __init__(self, nominal: Robot) -> None:
+    def __init__(self, nominal: AnyRobot) -> None:
         self.nominal = nominal
         legs = len(nominal.spec.legs)
+        self.struts = isinstance(nominal, StewartRobot)
+        """True for a 6-UPS robot (joint values are strut readings, m)."""
+        per_leg = _strut_parameters(legs) if self.struts else _leg_parameters(legs)
         self.parameters: tuple[Parameter, ...] = tuple(
-            _frame_parameters("tracker") + _frame_parameters("target") + _leg_parameters(legs)
+            _frame_parameters("tracker") + _frame_parameters("target") + per_leg
         )
         self.names: tuple[str, ...] = tuple(p.name for p in self.parameters)
         self._index = {name: i for i, name in enumerate(self.names)}
@@ -121,7 +160,9 @@ class ParameterSpace:
         self.scale_si: NDArray[np.float64] = np.array(
             [angle_scale if p.angular else _MM_M for p in self.parameters]
         )
-        self._branches = [int(b) for b in nominal.ik_branch]
+        self._branches = (
+            [0] * legs if isinstance(nominal, StewartRobot) else [int(b) for b in nominal.ik_branch]
+        )
         self._slices = {
             group: np.array([i for i, p in enumerate(self.parameters) if p.group == group])
             for group in dict.fromkeys(p.group for p in self.parameters)
@@ -140,10 +181,11 @@ class ParameterSpace:
         """
         unknown = [name for name in names if name not in self._index]
         if unknown:
+            legs = "o[i], " if self.struts else "l_at[i], l_bt[i], theta0[i], l_z[i], "
             raise CalibrationError(
-                f"unknown calibration parameter(s) {', '.join(map(repr, unknown))}; names are "
-                "tracker.x|y|z|alpha|beta|gamma, target.<same>, l_at[i], l_bt[i], theta0[i], l_z[i], "
-                "a[i].x|y|z, b[i].x|y|z with legs i = 1..6",
+                f"unknown calibration parameter(s) {', '.join(map(repr, unknown))}; names of this "
+                f"{'6-UPS' if self.struts else '6-RSS'} robot are tracker.x|y|z|alpha|beta|gamma, "
+                f"target.<same>, {legs}a[i].x|y|z, b[i].x|y|z with legs i = 1..6",
                 code="unknown_parameter",
             )
         return np.array([self._index[name] for name in names], dtype=np.intp)
@@ -151,13 +193,21 @@ class ParameterSpace:
     # --- vector ↔ robot ---------------------------------------------------------------------------
 
     def values(
-        self, spec: RobotSpec | None = None, tracker: ArrayLike | None = None, target: ArrayLike | None = None
+        self, spec: AnySpec | None = None, tracker: ArrayLike | None = None, target: ArrayLike | None = None
     ) -> NDArray[np.float64]:
         """The SI parameter vector (P,) of a robot description and two frames (default identity).
 
         ``spec`` defaults to the nominal robot's; ``tracker`` and ``target`` are poses (6,), m and rad.
         """
         spec = self.nominal.spec if spec is None else spec
+        frames = [np.zeros(6) if f is None else np.asarray(f, dtype=np.float64) for f in (tracker, target)]
+        if isinstance(spec, UpsRobotSpec):
+            struts = [
+                [leg.strut_offset_m for leg in spec.legs],
+                [c for leg in _ANCHOR_LAST for c in spec.legs[leg - 1].platform_joint_m],
+                [c for leg in _ANCHOR_LAST for c in spec.legs[leg - 1].base_joint_m],
+            ]
+            return np.concatenate([*frames, *(np.asarray(v, dtype=np.float64) for v in struts)])
         legs = spec.legs
         per_leg = [
             [leg.l_at_m for leg in legs],
@@ -168,18 +218,34 @@ class ParameterSpace:
             [c for leg in legs for c in leg.base_joint_m[:2]],
             [leg.base_joint_m[2] for leg in legs],
         ]
-        frames = [np.zeros(6) if f is None else np.asarray(f, dtype=np.float64) for f in (tracker, target)]
         return np.concatenate([*frames, *(np.asarray(v, dtype=np.float64) for v in per_leg)])
 
-    def spec(self, values: ArrayLike, name: str | None = None, description: str | None = None) -> RobotSpec:
+    def spec(self, values: ArrayLike, name: str | None = None, description: str | None = None) -> AnySpec:
         """The robot description of a parameter vector (P,), SI; frames are not part of it."""
         x = np.asarray(values, dtype=np.float64)
         get = {group: x[index] for group, index in self._slices.items()}
         platform = np.empty((len(self._branches), 3))
         platform[np.array(_ANCHOR_LAST) - 1] = get["platform_joint"].reshape(-1, 3)
+        nominal = self.nominal.spec
+        name = nominal.name if name is None else name
+        description = nominal.description if description is None else description
+        if isinstance(nominal, UpsRobotSpec):
+            base = np.empty((len(self._branches), 3))
+            base[np.array(_ANCHOR_LAST) - 1] = get["base_joint"].reshape(-1, 3)
+            struts = tuple(
+                dataclasses.replace(
+                    leg,
+                    strut_offset_m=float(get["strut_offset"][i]),
+                    platform_joint_m=(float(platform[i, 0]), float(platform[i, 1]), float(platform[i, 2])),
+                    base_joint_m=(float(base[i, 0]), float(base[i, 1]), float(base[i, 2])),
+                )
+                for i, leg in enumerate(nominal.legs)
+            )
+            return dataclasses.replace(
+                nominal, legs=struts, name=name, description=description, source="<calibration>"
+            )
         base_xy = get["base_joint"][: 2 * len(self._branches)].reshape(-1, 2)
         base_z = get["base_joint"][2 * len(self._branches) :]
-        nominal = self.nominal.spec
         legs = tuple(
             dataclasses.replace(
                 leg,
@@ -194,11 +260,7 @@ class ParameterSpace:
             for i, leg in enumerate(nominal.legs)
         )
         return dataclasses.replace(
-            nominal,
-            name=nominal.name if name is None else name,
-            description=nominal.description if description is None else description,
-            legs=legs,
-            source="<calibration>",
+            nominal, legs=legs, name=name, description=description, source="<calibration>"
         )
 
     def frames(self, values: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -213,8 +275,8 @@ class ParameterSpace:
         x[self._slices["target"]] = target
         return x
 
-    def robot(self, values: ArrayLike) -> Robot:
-        """The validated :class:`Robot` of a parameter vector.
+    def robot(self, values: ArrayLike, name: str | None = None, description: str | None = None) -> AnyRobot:
+        """The validated robot (the nominal's kind) of a parameter vector.
 
         Raises
         ------
@@ -222,7 +284,7 @@ class ParameterSpace:
             ``unexplained_data``: the geometry is not a valid robot (e.g. home unreachable).
         """
         try:
-            return Robot(self.spec(values))
+            return robot_of_spec(self.spec(values, name, description))
         except ValueError as error:
             raise CalibrationError(
                 f"the parameters left the valid robots ({error}); the data may not belong to this "

@@ -23,13 +23,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import CalibrationError, InvalidInputError
-from ..files.posecsv import read_angle_csv, read_pose_csv, write_pose_csv
+from ..files.posecsv import joint_columns, read_joint_csv, read_pose_csv, write_pose_csv
 from ..ranges import CALIBRATION_CANDIDATES, CALIBRATION_POSES, require
-from ..robot.robot import Robot
-from ..robot.robot_file import RobotSpec
+from ..robot.stewart import StewartRobot
 from .identifiability import Identifiability, analyse, require_full_rank
 from .model import MeasurementModel
-from .parameters import ParameterSpace
+from .parameters import AnyRobot, AnySpec, ParameterSpace, robot_of_spec
 
 __all__ = [
     "CalibrationPlan",
@@ -42,7 +41,6 @@ __all__ = [
     "structural_free",
 ]
 
-_ANGLE_COLUMNS = tuple(f"theta{leg}_deg" for leg in range(1, 7))
 _STRUCTURAL_POSES = 60
 _STRUCTURAL_SEED = 12345
 
@@ -99,6 +97,8 @@ class CalibrationPlan:
         Feasible candidates the plan was chosen from.
     seed : int
         Seed of the candidate set.
+    joint_unit : str
+        Unit of ``angles``: ``"rad"``, or ``"m"`` for a 6-UPS robot (its strut readings).
     """
 
     robot: str
@@ -107,29 +107,40 @@ class CalibrationPlan:
     identifiability: Identifiability
     candidates: int
     seed: int
+    joint_unit: str = "rad"
 
     def write_csv(self, path: str | os.PathLike[str]) -> Path:
-        """Write the plan: pose columns (mm, deg) and the nominal angles ``theta1_deg`` … (deg)."""
-        extra = {name: np.degrees(self.angles[:, leg]) for leg, name in enumerate(_ANGLE_COLUMNS)}
-        return write_pose_csv(path, self.poses, extra_columns=extra)
+        """Write the plan: pose columns (mm, deg) and the nominal joint values ``theta1_deg`` … (deg),
+        or for a 6-UPS robot ``q1_mm`` … (mm)."""
+        return write_pose_csv(path, self.poses, extra_columns=joint_columns(self.angles, self.joint_unit))
 
 
 def read_plan_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Read a plan file: ``(poses (N, 6) m rad, angles (N, 6) rad)``."""
-    return read_pose_csv(path)[1], read_angle_csv(path)[1]
+    """Read a plan file: ``(poses (N, 6) m rad, joint values (N, 6) rad or m)``."""
+    return read_pose_csv(path)[1], read_joint_csv(path)[1]
 
 
 def sample_candidates(
-    robot: Robot, count: int, seed: int, limits: PlanLimits = PlanLimits()
+    robot: AnyRobot, count: int, seed: int, limits: PlanLimits = PlanLimits()
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Seeded feasible candidate poses (M, 6) and their angles (M, 6), M <= ``count``.
+    """Seeded feasible candidate poses (M, 6) and their joint values (M, 6), M <= ``count``.
 
-    ``count`` poses are drawn uniformly in the box around home and the infeasible ones dropped.
+    ``count`` poses are drawn uniformly in the box around home and the infeasible ones dropped. A
+    6-UPS robot's candidates keep ``min_margin`` of each stroke and cone range (its margins, see
+    :class:`~parapose.robot.results.UpsAssessment`); ``limit_margin_rad`` is the cranks'.
     """
     limits.check()
     rng = np.random.default_rng(seed)
     half = np.array([limits.xy_m, limits.xy_m, limits.z_m, *(3 * [limits.angle_rad])])
     poses = robot.home + rng.uniform(-1.0, 1.0, size=(count, 6)) * half
+    if isinstance(robot, StewartRobot):
+        struts = robot.assess(poses)
+        feasible = (
+            struts.ok
+            & (struts.margins >= limits.min_margin).all(axis=1)
+            & (struts.condition <= limits.max_condition)
+        )
+        return poses[feasible], struts.joints[feasible]
     assessment = robot.assess(poses)
     low = robot.joint_limits[:, 0] + limits.limit_margin_rad
     high = robot.joint_limits[:, 1] - limits.limit_margin_rad
@@ -164,8 +175,8 @@ def structural_free(space: ParameterSpace, fixed: Sequence[str] = ()) -> NDArray
 
 
 @functools.lru_cache(maxsize=8)
-def _structural_free(spec: RobotSpec, fixed: tuple[str, ...]) -> NDArray[np.bool_]:
-    space = ParameterSpace(Robot(spec))
+def _structural_free(spec: AnySpec, fixed: tuple[str, ...]) -> NDArray[np.bool_]:
+    space = ParameterSpace(robot_of_spec(spec))
     poses, _ = sample_candidates(space.nominal, 4 * _STRUCTURAL_POSES, _STRUCTURAL_SEED)
     if poses.shape[0] < _STRUCTURAL_POSES // 2:
         raise CalibrationError(
@@ -203,7 +214,7 @@ def _greedy_d_optimal(
 
 
 def check_plan(
-    robot: Robot, poses: ArrayLike, fixed: Sequence[str] = (), what: str = "the plan"
+    robot: AnyRobot, poses: ArrayLike, fixed: Sequence[str] = (), what: str = "the plan"
 ) -> Identifiability:
     """The identifiability of commanded ``poses`` (N, 6) for ``robot``; refuse a degenerate set.
 
@@ -241,7 +252,7 @@ def require_enough_poses(samples: int, free: int, what: str) -> None:
 
 
 def plan_poses(
-    robot: Robot,
+    robot: AnyRobot,
     n: int,
     *,
     seed: int = 0,
@@ -254,7 +265,7 @@ def plan_poses(
 
     Parameters
     ----------
-    robot : Robot
+    robot : Robot or StewartRobot
         The nominal robot (the one the controller uses while the plan is driven).
     n : int
         Number of poses, 1 to 10 000 (:data:`~parapose.ranges.CALIBRATION_POSES`).
@@ -301,4 +312,7 @@ def plan_poses(
     chosen = _greedy_d_optimal(rows, n, progress)
     analysis = analyse(plan_jacobian(space, poses[chosen]), space.names, space.index(fixed), free=free)
     require_full_rank(analysis, f"the best {n} of the {poses.shape[0]} feasible candidate poses")
-    return CalibrationPlan(robot.name, poses[chosen], angles[chosen], analysis, int(poses.shape[0]), seed)
+    unit = "m" if isinstance(robot, StewartRobot) else "rad"
+    return CalibrationPlan(
+        robot.name, poses[chosen], angles[chosen], analysis, int(poses.shape[0]), seed, joint_unit=unit
+    )

@@ -31,13 +31,11 @@ from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 from ..errors import CalibrationError
-from ..robot.robot import Robot
-from ..robot.robot_file import spec_to_toml
 from .frames import compose, pose_error
 from .identifiability import Identifiability, analyse, require_full_rank
 from .measurements import Measurements
 from .model import MeasurementModel, predict_platform
-from .parameters import ParameterSpace
+from .parameters import AnyRobot, ParameterSpace
 from .plan import require_enough_poses, structural_free
 from .validation import PoseErrors, Validation, pose_errors
 
@@ -54,13 +52,13 @@ Progress = Callable[[str, int, float], None]
 """``progress(stage, evaluations, cost)``: called at every Jacobian evaluation of the solver."""
 
 
-def _pose_scale(robot: Robot) -> NDArray[np.float64]:
+def _pose_scale(robot: AnyRobot) -> NDArray[np.float64]:
     """Per axis, SI to scaled units: 1/mm for positions, platform radius/mm for angles."""
     return np.array([1.0, 1.0, 1.0, *(3 * [robot.platform_radius])]) / 1e-3
 
 
 def register_frames(
-    nominal: Robot, angles: NDArray[np.float64], measured: NDArray[np.float64]
+    nominal: AnyRobot, angles: NDArray[np.float64], measured: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The frames ``(tracker, target)`` that best explain the measurements with the nominal geometry.
 
@@ -106,9 +104,9 @@ class CalibrationResult:
 
     Attributes
     ----------
-    nominal : Robot
+    nominal : AnyRobot
         The starting ("ruler") model.
-    robot : Robot
+    robot : AnyRobot
         The calibrated robot: a normal robot (``robot.to_toml()`` writes its file).
     space : ParameterSpace
         The parameters (names, units, scales).
@@ -138,8 +136,8 @@ class CalibrationResult:
         Where the measurements came from.
     """
 
-    nominal: Robot
-    robot: Robot
+    nominal: AnyRobot
+    robot: AnyRobot
     space: ParameterSpace
     start_values: NDArray[np.float64]
     values: NDArray[np.float64]
@@ -226,7 +224,7 @@ class CalibrationResult:
 
     def to_toml(self) -> str:
         """The calibrated robot file (docs/robot-file.md)."""
-        return spec_to_toml(self.robot.spec)
+        return self.robot.to_toml()
 
     def frames_toml(self) -> str:
         """The two calibrated frames as TOML (mm, deg): ``[tracker_to_base]`` and ``[platform_to_target]``."""
@@ -281,7 +279,7 @@ def _solve(
 
 
 def calibrate(
-    nominal: Robot,
+    nominal: AnyRobot,
     angles: ArrayLike,
     poses: ArrayLike,
     *,
@@ -295,7 +293,7 @@ def calibrate(
 
     Parameters
     ----------
-    nominal : Robot
+    nominal : AnyRobot
         The starting model (e.g. the "ruler" robot); its axes, limits, home and branches are kept.
     angles : array_like, shape (N, 6)
         Measured actuator angles, rad.
@@ -371,16 +369,14 @@ def calibrate(
             evaluations += int(final.nfev)
     values = values_of(final.x)
     residuals_after = fun(final.x)
-    robot = Robot(
-        space.spec(
-            values,
-            name=f"{nominal.name}-calibrated",
-            description=(
-                f"{nominal.name} calibrated by parapose calibrate from {data.samples} measurements "
-                f"({source}); {free_index.size} parameters estimated, {len(space) - free_index.size} "
-                f"held at nominal ({', '.join(analysis.fixed)}). Nominal description: {nominal.description}"
-            ),
-        )
+    robot = space.robot(
+        values,
+        name=f"{nominal.name}-calibrated",
+        description=(
+            f"{nominal.name} calibrated by parapose calibrate from {data.samples} measurements "
+            f"({source}); {free_index.size} parameters estimated, {len(space) - free_index.size} "
+            f"held at nominal ({', '.join(analysis.fixed)}). Nominal description: {nominal.description}"
+        ),
     )
     std = np.full(len(space), np.nan)
     dof = residuals_after.size - free_index.size

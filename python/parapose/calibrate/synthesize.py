@@ -15,9 +15,11 @@ from numpy.typing import ArrayLike
 
 from ..errors import CalibrationError, InvalidInputError
 from ..robot.robot import Robot
+from ..robot.stewart import StewartRobot
 from .frames import compose
 from .measurements import Measurements
 from .model import predict_platform
+from .parameters import AnyRobot
 
 __all__ = ["DEFAULT_MRAD_PER_MM", "synthesize", "with_zero_offsets"]
 
@@ -27,7 +29,7 @@ scenario presets (0.03 mm, 0.05 mrad)."""
 
 
 def synthesize(
-    truth: Robot,
+    truth: AnyRobot,
     angles: ArrayLike,
     *,
     noise_mm: float = 0.0,
@@ -42,7 +44,7 @@ def synthesize(
 
     Parameters
     ----------
-    truth : Robot
+    truth : Robot or StewartRobot
         The as-built robot (e.g. ``thesis-as-built``).
     angles : array_like, shape (N, 6)
         Actuator angles the robot is driven to, rad (a plan's angles).
@@ -55,7 +57,7 @@ def synthesize(
     target_pose : array_like, shape (6,), optional
         True pose of the tracked target in the platform frame, m and rad; default identity.
     angle_noise_deg : float
-        σ of the noise on the recorded angles (potentiometers), deg.
+        σ of the noise on the recorded angles (potentiometers), deg (a 6-RSS robot; 0 for struts).
     seed : int
         Seed of the noise.
 
@@ -88,7 +90,8 @@ def synthesize(
     sigma = np.array([*(3 * [noise_mm * 1e-3]), *(3 * [rotation * 1e-3])])
     measured = true_poses + rng.standard_normal(true_poses.shape) * sigma
     recorded = theta + rng.standard_normal(theta.shape) * np.radians(angle_noise_deg)
-    return Measurements.from_arrays(recorded, measured, true_poses=true_poses, source=source)
+    unit = "m" if isinstance(truth, StewartRobot) else "rad"
+    return Measurements.from_arrays(recorded, measured, true_poses=true_poses, source=source, joint_unit=unit)
 
 
 def with_zero_offsets(robot: Robot, max_deg: float, seed: int = 0) -> tuple[Robot, np.ndarray]:

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..robot.robot import Robot
 from .frames import compose, invert, pose_error
 from .model import predict_platform
+from .parameters import AnyRobot
 
 __all__ = ["AXES", "ROWS_HEADER", "THESIS_TABLE_5_5_MM", "PoseErrors", "Validation", "pose_errors"]
 
@@ -130,7 +130,7 @@ class Validation:
 
 
 def pose_errors(
-    robot: Robot,
+    robot: AnyRobot,
     tracker: ArrayLike,
     target: ArrayLike,
     angles: ArrayLike,
@@ -141,7 +141,7 @@ def pose_errors(
 
     Parameters
     ----------
-    robot : Robot
+    robot : Robot or StewartRobot
         The model whose FK predicts the platform pose.
     tracker, target : array_like, shape (6,)
         The model's frames: base frame in the tracker frame; target in the platform frame (m, rad).

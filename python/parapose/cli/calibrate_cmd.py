@@ -26,8 +26,13 @@ from parapose.calibrate import (
     write_measurements_csv,
 )
 from parapose.calibrate.figures import pose_error_figure, singular_value_figure
+from parapose.calibrate.measurements import Measurements
 from parapose.calibrate.synthesize import DEFAULT_MRAD_PER_MM, with_zero_offsets
 from parapose.calibrate.validation import ROWS_HEADER, PoseErrors
+from parapose.errors import CalibrationError
+from parapose.robot.kinds import AnyRobot, load_any_robot
+from parapose.robot.robot import Robot
+from parapose.robot.stewart import StewartRobot
 from parapose.sim.plots import save_figure
 
 from .calibrate_emulate_cmd import register_emulate
@@ -35,12 +40,12 @@ from .calibrate_report import TableBlock, write_calibration_report
 from .common import (
     POSE_HELP,
     Report,
+    UsageError,
     add_common_arguments,
     add_pose_option,
     count,
     finite_float,
     format_table,
-    load_robot,
     output_dir,
     pose_from_cli,
     pose_json,
@@ -274,7 +279,7 @@ def _plan_progress(step: int, total: int) -> None:
 
 def run_plan(args: argparse.Namespace) -> Report:
     """Choose the poses, write the plan CSV (and the singular-value figure)."""
-    robot = load_robot(args.robot)
+    robot = load_any_robot(args.robot)
     limits = PlanLimits(
         **{
             field: to_si(getattr(args, option[2:].replace("-", "_")))
@@ -305,9 +310,17 @@ def _plan_data(plan: CalibrationPlan, out: Path, figures: list[Path]) -> dict[st
         "out": out,
         "figures": figures,
         "identifiability": analysis.summary(),
+        "joint_unit": "mm" if plan.joint_unit == "m" else "deg",
         "plan": [
-            {**pose_json(pose), "angles_deg": np.degrees(angles).tolist()}
-            for pose, angles in zip(plan.poses, plan.angles, strict=True)
+            {
+                **pose_json(pose),
+                **(
+                    {"joints_mm": (joints * 1e3).tolist()}
+                    if plan.joint_unit == "m"
+                    else {"angles_deg": np.degrees(joints).tolist()}
+                ),
+            }
+            for pose, joints in zip(plan.poses, plan.angles, strict=True)
         ],
     }
 
@@ -338,12 +351,16 @@ def _equivalents_table(analysis: Any) -> TableBlock:
 
 
 def _plan_text(plan: CalibrationPlan, out: Path) -> str:
-    max_angle = float(np.degrees(np.abs(plan.angles).max()))
+    extreme: tuple[str, Any]
+    if plan.joint_unit == "m":
+        extreme = ("strut range (mm)", tuple(np.round([plan.angles.min() * 1e3, plan.angles.max() * 1e3], 2)))
+    else:
+        extreme = ("max |theta| (deg)", round(float(np.degrees(np.abs(plan.angles).max())), 2))
     rows = [
         ("poses", plan.poses.shape[0]),
         ("feasible candidates", plan.candidates),
         ("seed", plan.seed),
-        ("max |theta| (deg)", round(max_angle, 2)),
+        extreme,
         *_identifiability_rows(plan.identifiability),
         ("written", str(out)),
     ]
@@ -357,10 +374,15 @@ def _plan_text(plan: CalibrationPlan, out: Path) -> str:
 
 def run_synthesize(args: argparse.Namespace) -> Report:
     """Measurements of the truth robot through the plan; write them as calibration data."""
-    truth = load_robot(args.truth)
+    truth = load_any_robot(args.truth)
     noise_mrad = args.noise_mm * DEFAULT_MRAD_PER_MM if args.noise_mrad is None else args.noise_mrad
     offsets = np.zeros(6)
-    if args.zero_offset_max_deg > 0:
+    if isinstance(truth, StewartRobot) and (args.zero_offset_max_deg > 0 or args.angle_noise_deg > 0):
+        raise UsageError(
+            f"robot '{truth.name}' has struts (6-UPS): --zero-offset-max-deg and --angle-noise-deg are the "
+            "cranks'; its strut offsets are o_i = strut_offset_mm in the truth robot file"
+        )
+    if isinstance(truth, Robot) and args.zero_offset_max_deg > 0:
         truth, offsets = with_zero_offsets(truth, args.zero_offset_max_deg, args.offset_seed)
     _, angles = read_plan_csv(args.plan)
     tracker = None if args.tracker_pose is None else pose_from_cli(args.tracker_pose)
@@ -421,6 +443,13 @@ def _error_rows(before: PoseErrors, after: PoseErrors) -> list[list[Any]]:
     return validation.rows()
 
 
+_LEG_HEADERS = {
+    False: ("leg", "L_AT (mm)", "L_BT (mm)", "L_z (mm)", "Δtheta0 (deg)", "|Δa| (mm)", "|Δb| (mm)"),
+    True: ("leg", "offset o (mm)", "|Δa| (mm)", "|Δb| (mm)", "Δa (mm)", "Δb (mm)"),
+}
+"""The per-leg table's header of a 6-RSS (False) and a 6-UPS (True) calibration."""
+
+
 def _leg_rows(result: CalibrationResult) -> list[list[Any]]:
     rows = {row["name"]: row for row in result.parameter_rows()}
     table = []
@@ -431,27 +460,39 @@ def _leg_rows(result: CalibrationResult) -> list[list[Any]]:
             text = f"{row['calibrated']:.4f}" if name[:6] != "theta0" else f"{row['change']:+.4f}"
             return text + ("" if row["estimated"] else " (fixed)")
 
-        joints = [rows[f"a[{leg}].{axis}"]["change"] for axis in "xyz"]
-        bases = [rows[f"b[{leg}].{axis}"]["change"] for axis in "xyz"]
-        table.append(
-            [
-                str(leg),
-                cell(f"l_at[{leg}]"),
-                cell(f"l_bt[{leg}]"),
-                cell(f"l_z[{leg}]"),
-                cell(f"theta0[{leg}]"),
-                round(float(np.linalg.norm(joints)), 4),
-                round(float(np.linalg.norm(bases)), 4),
-            ]
-        )
+        joints = np.array([rows[f"a[{leg}].{axis}"]["change"] for axis in "xyz"])
+        bases = np.array([rows[f"b[{leg}].{axis}"]["change"] for axis in "xyz"])
+        sizes = [round(float(np.linalg.norm(joints)), 4), round(float(np.linalg.norm(bases)), 4)]
+        if result.space.struts:
+            table.append([str(leg), cell(f"o[{leg}]"), *sizes, np.round(joints, 4), np.round(bases, 4)])
+            continue
+        lengths = [cell(f"{name}[{leg}]") for name in ("l_at", "l_bt", "l_z", "theta0")]
+        table.append([str(leg), *lengths, *sizes])
     return table
+
+
+def _check_data_kind(nominal: AnyRobot, data: Measurements) -> None:
+    """Refuse joint values of the other kind: strut readings for a crank robot or the reverse."""
+    struts = isinstance(nominal, StewartRobot)
+    if struts != (data.joint_unit == "m"):
+        has, needs = (
+            ("q1_mm..q6_mm", "theta1_deg..theta6_deg") if not struts else ("theta1_deg..", "q1_mm..q6_mm")
+        )
+        raise CalibrationError(
+            f"{data.source}: the data has {has} joint columns but robot '{nominal.name}' is a "
+            f"{'6-UPS' if struts else '6-RSS'} robot; give its {needs} columns, or the robot the data "
+            "were measured on",
+            code="unexplained_data",
+        )
 
 
 def run_fit(args: argparse.Namespace) -> Report:
     """Calibrate, write the robot file and the frames, and report identifiability and pose errors."""
-    nominal = load_robot(args.robot)
+    nominal = load_any_robot(args.robot)
     data = read_measurements(args.data, args.poses)
     held_out = None if args.validation is None else read_measurements(args.validation)  # fail early
+    for measured in (data,) if held_out is None else (data, held_out):
+        _check_data_kind(nominal, measured)
     fix = [name.strip() for name in args.fix.split(",") if name.strip()]
     result = calibrate(
         nominal, data.angles, data.poses, fix=fix, loss=args.loss, progress=_fit_progress, source=data.source
@@ -527,7 +568,7 @@ def fit_tables(
         _equivalents_table(result.identifiability),
         (
             "calibrated per-leg geometry:",
-            ("leg", "L_AT (mm)", "L_BT (mm)", "L_z (mm)", "Δtheta0 (deg)", "|Δa| (mm)", "|Δb| (mm)"),
+            _LEG_HEADERS[result.space.struts],
             _leg_rows(result),
         ),
         (

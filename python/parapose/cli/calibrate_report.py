@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from parapose.report import Figure, ReportPage, Table
+from parapose.robot.robot import Robot
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure as MplFigure
@@ -53,8 +54,9 @@ def write_calibration_report(
     shown = page.section("Figures")
     for name, figure in figures.items():
         shown.figure(Figure.from_matplotlib(figure, f"{name}: {_CAPTIONS.get(name, name)}"))
-    drawing = plots.robot_figure(result.robot, result.robot.home)
-    shown.figure(Figure.from_matplotlib(drawing, f"the calibrated robot {result.robot.name} at home"))
+    if isinstance(result.robot, Robot):  # the drawing is of cranks (a 6-UPS robot has its table)
+        drawing = plots.robot_figure(result.robot, result.robot.home)
+        shown.figure(Figure.from_matplotlib(drawing, f"the calibrated robot {result.robot.name} at home"))
     page.section("The calibrated robot file").code(files[0].read_text(encoding="utf-8"), files[0].name)
     page.section("Files").links((os.path.relpath(path, folder), path.name, "") for path in files)
     return page.write(folder / REPORT_NAME)

@@ -40,7 +40,9 @@ from .csv import Fail, Row, check_time_step, check_width, number_cell, read_rows
 from .units import UNITS_OF, Unit
 
 __all__ = [
+    "joint_columns",
     "read_angle_csv",
+    "read_joint_csv",
     "read_pose_csv",
     "read_strut_csv",
     "write_angle_csv",
@@ -257,6 +259,31 @@ def read_strut_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.float64] | 
     Returns ``(times_s or None, struts)``, struts of shape (N, 6) in m; see :func:`read_pose_csv`.
     """
     return _read(path, _STRUTS)
+
+
+def read_joint_csv(
+    path: str | os.PathLike[str],
+) -> tuple[NDArray[np.float64] | None, NDArray[np.float64], str]:
+    """Read the joint values of either robot kind: strut readings when the header names ``q1``
+    (``q1_mm`` … ``q6_mm``), else crank angles (``theta1`` … ``theta6``).
+
+    Returns ``(times_s or None, joints (N, 6), unit)``: ``unit`` is ``"m"`` for struts, ``"rad"``
+    for angles (the joints in that SI unit); the errors of :func:`read_angle_csv`, which names the
+    angle columns (the 6-RSS default) when neither is there.
+    """
+    rows = read_rows(path, _fail(path))
+    struts = bool(rows) and any(cell.rpartition("_")[0] == "q1" for cell in rows[0].cells)
+    times, joints = _read(path, _STRUTS if struts else _ANGLES)
+    return times, joints, "m" if struts else "rad"
+
+
+def joint_columns(joints_si: ArrayLike, unit: str, prefix: str = "") -> dict[str, NDArray[np.float64]]:
+    """Extra CSV columns of joint values (N, 6) in file units: ``theta1_deg`` … for ``unit`` ``"rad"``,
+    ``q1_mm`` … for ``"m"`` (struts); ``prefix`` before each name."""
+    joints = np.asarray(joints_si, dtype=np.float64)
+    if unit == "m":
+        return {f"{prefix}q{leg + 1}_mm": joints[:, leg] * 1e3 for leg in range(6)}
+    return {f"{prefix}theta{leg + 1}_deg": np.degrees(joints[:, leg]) for leg in range(6)}
 
 
 def write_pose_csv(
