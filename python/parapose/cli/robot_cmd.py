@@ -25,7 +25,6 @@ from .common import (
     add_common_arguments,
     add_pose_option,
     format_table,
-    load_robot,
     output_dir,
     pose_from_cli,
     pose_json,
@@ -284,7 +283,7 @@ def run_show(args: argparse.Namespace) -> Report:
 
 def run_export(args: argparse.Namespace) -> Report:
     """The robot as URDF or MJCF: to ``--out``, or the text itself."""
-    robot = load_robot(args.robot)
+    robot = load_any_robot(args.robot)
     text = export_robot(robot, args.format)
     data: dict[str, Any] = {"robot": robot.name, "format": args.format, "out": None}
     if args.out is None:

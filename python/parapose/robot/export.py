@@ -3,9 +3,11 @@
 
 Both are written from one kinematic description (:func:`describe`): links built at a stated joint
 configuration, the tree joints, and the loop closures a tree cannot hold. Each leg kind adds its
-chain in :func:`_leg_chains` (today the 6-RSS crank and coupler; a 6-UPS strut is one more branch,
-a prismatic joint between a universal and a spherical one). Frames are SI (m, rad); the base frame is
-the robot's, the platform frame is the pose's.
+chain in :func:`_leg_chains`: the 6-RSS crank and coupler (:func:`_rss_chains`), or the 6-UPS strut
+(:func:`_ups_chains`: a universal joint at ``B_i`` as two revolute joints ``strut_i_u1``,
+``strut_i_u2`` about axes across the home strut direction, the prismatic ``strut_i`` whose value
+**is** the strut reading ``q_i``, m, and the spherical joint at ``A_i`` as the loop closure). Frames
+are SI (m, rad); the base frame is the robot's, the platform frame is the pose's.
 
 The conventions (the same in both formats):
 
@@ -33,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from .robot import Robot
+from .stewart import StewartRobot
 
 __all__ = ["Description", "Joint", "Link", "Loop", "describe", "pose_rotation", "urdf_joint_positions"]
 
@@ -146,20 +149,106 @@ def _rss_chains(robot: Robot, build: Literal["zero", "home"]) -> tuple[list[Link
     return links, joints, loops
 
 
-def _leg_chains(robot: Robot, build: Literal["zero", "home"]) -> tuple[list[Link], list[Joint], list[Loop]]:
-    """The legs of ``robot``'s kind (a 6-UPS robot adds its branch here)."""
-    return _rss_chains(robot, build)
+def _strut_frame(robot: StewartRobot, leg: int) -> NDArray[np.float64]:
+    """The universal joint's frame of ``leg`` (3×3, columns ``u1, u2, n``): ``n`` the strut direction at
+    home, ``u1`` across it (horizontal when the strut is not vertical), ``u2 = n × u1``."""
+    home_point = robot.platform_points(robot.home)[leg]
+    direction = home_point - robot.base_joints[leg]
+    direction = direction / np.linalg.norm(direction)
+    across = np.cross([0.0, 0.0, 1.0], direction)
+    if np.linalg.norm(across) < 1e-9:
+        across = np.array([1.0, 0.0, 0.0])
+    across = across / np.linalg.norm(across)
+    return np.column_stack([across, np.cross(direction, across), direction])
 
 
-def describe(robot: Robot, build: Literal["zero", "home"]) -> Description:
-    """The kinematic description of ``robot``: base, legs (built per ``build``, see
-    :func:`_rss_chains`), the platform (built at the identity for ``"zero"``, at home for ``"home"``)
-    with a frame ``platform_joint_i`` at each ``a_i``, and the tool frame when the robot has one."""
+def _ups_chains(
+    robot: StewartRobot, build: Literal["zero", "home"]
+) -> tuple[list[Link], list[Joint], list[Loop]]:
+    """The 6-UPS legs: universal at ``B_i`` (``strut_i_u1`` about ``u1``, then ``strut_i_u2`` about
+    ``u2``, both zero along the home strut), the prismatic ``strut_i`` along the strut (value = the
+    reading ``q_i = |A_i - B_i| + o_i``), closed at ``A_i`` (the spherical joint).
+
+    ``build`` ``"zero"``: the strut at ``q = 0`` (URDF: joint value = reading); ``"home"``: at the home
+    reading (MJCF, with ``ref``).
+    """
+    home_struts = np.asarray(robot.ik(robot.home), dtype=np.float64)
+    links: list[Link] = []
+    joints: list[Joint] = []
+    loops: list[Loop] = []
+    for leg in range(6):
+        number = leg + 1
+        strut, cross, rod = f"strut_{number}", f"strut_{number}_cross", f"strut_{number}_rod"
+        offset = float(robot.strut_offsets[leg])
+        build_value = 0.0 if build == "zero" else float(home_struts[leg])
+        sleeve = 0.5 * float(robot.strokes[leg, 0] - offset)  # the outer tube: half the shortest strut
+        links.append(Link(f"{strut}_base", ((np.zeros(3), np.array([0.0, 0.0, sleeve])),)))
+        joints.append(
+            Joint(
+                f"{strut}_u1",
+                "revolute",
+                "base",
+                f"{strut}_base",
+                robot.base_joints[leg].copy(),
+                _strut_frame(robot, leg),
+                axis=np.array([1.0, 0.0, 0.0]),
+                limits=(-float(robot.cone_limits[leg, 0]), float(robot.cone_limits[leg, 0])),
+            )
+        )
+        links.append(Link(cross, ((np.zeros(3), np.array([0.0, 0.0, sleeve])),)))
+        joints.append(
+            Joint(
+                f"{strut}_u2",
+                "revolute",
+                f"{strut}_base",
+                cross,
+                np.zeros(3),
+                axis=np.array([0.0, 1.0, 0.0]),
+                limits=(-float(robot.cone_limits[leg, 0]), float(robot.cone_limits[leg, 0])),
+            )
+        )
+        links.append(Link(rod, ((np.array([0.0, 0.0, -sleeve]), np.zeros(3)),)))
+        joints.append(
+            Joint(
+                strut,
+                "prismatic",
+                cross,
+                rod,
+                np.array([0.0, 0.0, build_value - offset]),
+                axis=np.array([0.0, 0.0, 1.0]),
+                limits=(float(robot.strokes[leg, 0]), float(robot.strokes[leg, 1])),
+                build_value=build_value,
+                actuated=True,
+            )
+        )
+        links.append(Link(f"{strut}_end"))
+        joints.append(Joint(f"{strut}_end", "fixed", rod, f"{strut}_end", np.zeros(3)))
+        loops.append(Loop(f"{strut}_end", f"platform_joint_{number}"))
+    return links, joints, loops
+
+
+def _leg_chains(
+    robot: Robot | StewartRobot, build: Literal["zero", "home"]
+) -> tuple[list[Link], list[Joint], list[Loop]]:
+    """The legs of ``robot``'s kind: cranks and couplers, or struts."""
+    return _ups_chains(robot, build) if isinstance(robot, StewartRobot) else _rss_chains(robot, build)
+
+
+def _outline(name: str, corners: NDArray[np.float64]) -> Link:
+    """The link drawn as the polygon through ``corners`` in leg order, without the zero-length edges
+    of joints that coincide (a 3-6 hexapod's base pairs)."""
+    edges = ((corners[leg], corners[(leg + 1) % 6]) for leg in range(6))
+    return Link(name, tuple((start, end) for start, end in edges if np.linalg.norm(end - start) > 0.0))
+
+
+def describe(robot: Robot | StewartRobot, build: Literal["zero", "home"]) -> Description:
+    """The kinematic description of ``robot`` (either kind): base, legs (built per ``build``, see
+    :func:`_rss_chains`, :func:`_ups_chains`), the platform (built at the identity for ``"zero"``, at
+    home for ``"home"``) with a frame ``platform_joint_i`` at each ``a_i``, and the tool frame when
+    the robot has one."""
     links, joints, loops = _leg_chains(robot, build)
-    bases = robot.base_joints
-    base = Link("base", tuple((bases[leg], bases[(leg + 1) % 6]) for leg in range(6)))
     points = robot.platform_joints
-    platform = Link("platform", tuple((points[leg], points[(leg + 1) % 6]) for leg in range(6)))
+    base, platform = _outline("base", robot.base_joints), _outline("platform", points)
     pose = np.zeros(6) if build == "zero" else robot.home.copy()
     tree = [
         Joint("platform", "free", "base", "platform", pose[:3].copy(), pose_rotation(pose)),
@@ -186,12 +275,29 @@ def describe(robot: Robot, build: Literal["zero", "home"]) -> Description:
     )
 
 
-def urdf_joint_positions(robot: Robot, pose: ArrayLike) -> dict[str, float]:
+def _ups_joint_positions(robot: StewartRobot, pose: NDArray[np.float64]) -> dict[str, float]:
+    struts = np.asarray(robot.ik(pose), dtype=np.float64)
+    points = robot.platform_points(pose)
+    values: dict[str, float] = {}
+    for leg in range(6):
+        # In the frame (u1, u2, n): Rx(t1) Ry(t2) z = (sin t2, -sin t1 cos t2, cos t1 cos t2).
+        local = _strut_frame(robot, leg).T @ (points[leg] - robot.base_joints[leg])
+        x, y, z = local / np.linalg.norm(local)
+        values[f"strut_{leg + 1}_u1"] = math.atan2(-y, z)
+        values[f"strut_{leg + 1}_u2"] = math.asin(max(-1.0, min(1.0, float(x))))
+        values[f"strut_{leg + 1}"] = float(struts[leg])
+    return values
+
+
+def urdf_joint_positions(robot: Robot | StewartRobot, pose: ArrayLike) -> dict[str, float]:
     """The URDF's tree joint values that put ``robot`` at ``pose`` (6,) (m, rad): ``crank_i`` = theta_i
     (IK), the couplers' ``coupler_i_x/_y/_z`` (rad) so that each ``coupler_i_end`` lands on ``A_i``,
     the coupler turned by the shortest rotation (no spin about its own axis). The platform's floating
-    joint takes ``pose`` itself. Raises what :meth:`Robot.ik` raises for an unreachable pose."""
+    joint takes ``pose`` itself. A 6-UPS robot: ``strut_i`` = q_i (IK), ``strut_i_u1``, ``_u2`` (rad)
+    pointing the strut at ``A_i``. Raises what ``ik`` raises for an unreachable pose."""
     target = np.asarray(pose, dtype=np.float64)
+    if isinstance(robot, StewartRobot):
+        return _ups_joint_positions(robot, target)
     theta = np.asarray(robot.ik(target), dtype=np.float64)
     description = describe(robot, "zero")
     rest = {

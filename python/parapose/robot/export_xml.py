@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable
 from typing import Literal
@@ -14,6 +15,7 @@ from scipy.spatial.transform import Rotation
 from ..errors import InvalidInputError
 from .export import DENSITY_KG_M3, ROD_RADIUS_M, Description, Joint, Link, describe
 from .robot import Robot
+from .stewart import StewartRobot
 
 __all__ = ["EXPORT_FORMATS", "export_robot", "to_mjcf", "to_urdf"]
 
@@ -21,6 +23,8 @@ EXPORT_FORMATS = ("urdf", "mjcf")
 """What :func:`export_robot` writes."""
 ACTUATOR_KP_NM_PER_RAD = 20.0
 """Stiffness of the MJCF's position actuators on the cranks, N·m/rad (a servo holding its setpoint)."""
+ACTUATOR_KP_N_PER_M = 2.0e4
+"""Stiffness of the position actuators on the struts, N/m (a screw drive holding its reading)."""
 LOOP_SOLREF = "0.002 1"
 LOOP_SOLIMP = "0.99 0.999 0.001"
 """MuJoCo's softness of the loop constraints: the stiffest the 1 ms step allows (time constant 2 ms,
@@ -36,7 +40,9 @@ def _numbers(values: Iterable[float]) -> str:
 
 def _rpy(rotation: NDArray[np.float64]) -> str:
     """URDF's fixed-axis roll, pitch, yaw of a rotation (R = Rz(yaw)·Ry(pitch)·Rx(roll))."""
-    yaw, pitch, roll = Rotation.from_matrix(rotation).as_euler("ZYX")
+    with warnings.catch_warnings():  # pitch ±90 deg (a rod along x): SciPy sets roll 0, still exact
+        warnings.simplefilter("ignore", UserWarning)
+        yaw, pitch, roll = Rotation.from_matrix(rotation).as_euler("ZYX")
     return _numbers((roll, pitch, yaw))
 
 
@@ -51,11 +57,20 @@ def _text(root: ET.Element) -> str:
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
+_JOINT_NOTE = {
+    "crank": "crank_i: the actuator angle theta_i.",
+    "strut": "strut_i: the strut reading q_i (m) between the universal joint strut_i_u1/_u2 and the "
+    "spherical joint at platform_joint_i.",
+}
+"""What the actuated joints' values are, by the first joint's name (the leg kind)."""
+
+
 def _header(description: Description, what: str) -> str:
     loops = "; ".join(f"{loop.a} = {loop.b}" for loop in description.loops)
     return (
         f" robot '{description.name}' written by parapose robot export ({what}); SI (m, rad). "
-        "crank_i: the actuator angle theta_i. Closed loops (frame origins that coincide): "
+        f"{_JOINT_NOTE[description.joints[0].name.split('_')[0]]} "
+        "Closed loops (frame origins that coincide): "
         f"{loops}. Conventions: docs/robot-export.md "
     )
 
@@ -83,7 +98,7 @@ def _urdf_joint(root: ET.Element, name: str, kind: str, parent: str, child: str)
     return element
 
 
-def to_urdf(robot: Robot) -> str:
+def to_urdf(robot: Robot | StewartRobot) -> str:
     """The URDF of ``robot`` (tree joints at ``theta = 0``, the loops stated in a comment)."""
     description = describe(robot, "zero")
     root = ET.Element("robot", name=description.name)
@@ -158,9 +173,9 @@ def _mjcf_contents(body: ET.Element, description: Description, link: Link, links
             _mjcf_body(body, description, child, links)
 
 
-def to_mjcf(robot: Robot) -> str:
+def to_mjcf(robot: Robot | StewartRobot) -> str:
     """The MJCF of ``robot``: built at home, the loops closed by equality ``connect`` constraints, a
-    position actuator per crank (``ctrl`` = theta, rad)."""
+    position actuator per crank (``ctrl`` = theta, rad) or per strut (``ctrl`` = q, m)."""
     description = describe(robot, "home")
     links = {link.name: link for link in description.links}
     root = ET.Element("mujoco", model=description.name)
@@ -202,13 +217,13 @@ def to_mjcf(robot: Robot) -> str:
                 "position",
                 name=joint.name,
                 joint=joint.name,
-                kp=f"{ACTUATOR_KP_NM_PER_RAD:g}",
+                kp=f"{ACTUATOR_KP_N_PER_M if joint.kind == 'prismatic' else ACTUATOR_KP_NM_PER_RAD:g}",
                 ctrlrange=f"{low:.12g} {high:.12g}",
             )
     return _text(root)
 
 
-def export_robot(robot: Robot, format: Literal["urdf", "mjcf"]) -> str:
+def export_robot(robot: Robot | StewartRobot, format: Literal["urdf", "mjcf"]) -> str:
     """``robot`` as URDF or MJCF text (docs/robot-export.md)."""
     if format == "urdf":
         return to_urdf(robot)
