@@ -56,7 +56,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         description="Check a whole trajectory: reachability, joint limits, margins, conditioning, speed.",
         epilog=_EPILOG,
     )
-    add_common_arguments(parser)
+    add_common_arguments(parser, any_kind=True)
     parser.add_argument(
         "--trajectory", required=True, metavar="NAME_OR_CSV", help="thesis trajectory or pose CSV"
     )
@@ -64,20 +64,17 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     parser.add_argument(
         "--rate-hz", type=finite_float, metavar="HZ", help="thesis trajectory sample rate, Hz (1000)"
     )
-    parser.add_argument(
-        "--max-joint-speed-deg-s",
-        type=finite_float,
-        default=float("inf"),
-        metavar="V",
-        help="largest crank speed of a 6-RSS robot, deg/s (default: no limit)",
-    )
-    parser.add_argument(
-        "--max-joint-speed-mm-s",
-        type=finite_float,
-        default=float("inf"),
-        metavar="V",
-        help="largest strut speed of a 6-UPS robot, mm/s (default: no limit)",
-    )
+    for flag, what in (
+        ("--max-joint-speed-deg-s", "crank speed of a 6-RSS robot, deg/s"),
+        ("--max-joint-speed-mm-s", "strut speed of a 6-UPS robot, mm/s"),
+    ):
+        parser.add_argument(
+            flag,
+            type=finite_float,
+            default=float("inf"),
+            metavar="V",
+            help=f"largest {what} (default: no limit)",
+        )
     add_feasibility_limits(parser)
     parser.set_defaults(run=run_check)
 

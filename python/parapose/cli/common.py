@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from parapose.errors import RobotConfigError
-from parapose.robot.kinds import load_any_robot
+from parapose.robot.kinds import all_preset_names, load_any_robot
 from parapose.robot.robot import Robot
 from parapose.robot.robot_file import preset_names
 
@@ -164,14 +164,19 @@ def probability(text: str) -> float:
     return value
 
 
-def add_common_arguments(parser: argparse.ArgumentParser, *, robot: bool = True) -> None:
-    """Add ``--robot ROBOT`` (when ``robot``) and ``--json`` to a command's parser."""
+def add_common_arguments(
+    parser: argparse.ArgumentParser, *, robot: bool = True, any_kind: bool = False
+) -> None:
+    """Add ``--robot ROBOT`` (when ``robot``; ``any_kind``: the command takes a 6-UPS robot too) and
+    ``--json`` to a command's parser."""
     if robot:
+        names = all_preset_names() if any_kind else preset_names()
+        kind = " of either kind" if any_kind else ""
         parser.add_argument(
             "--robot",
             default="thesis",
             metavar="ROBOT",
-            help=f"preset name ({', '.join(preset_names())}) or path to a .toml robot file (default: thesis)",
+            help=f"preset name ({', '.join(names)}) or path to a .toml robot file{kind} (default: thesis)",
         )
     parser.add_argument(
         "--json", action="store_true", help="print one JSON document on stdout and nothing else"

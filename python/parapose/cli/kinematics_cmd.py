@@ -77,10 +77,10 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     ik = commands.add_parser(
         "ik",
         help="inverse kinematics: actuator angles for poses",
-        description="Inverse kinematics (closed form): actuator angles for platform poses.",
+        description="Inverse kinematics (closed form): joint values (angles or struts) for platform poses.",
         epilog=_IK_EPILOG,
     )
-    add_common_arguments(ik)
+    add_common_arguments(ik, any_kind=True)
     given = ik.add_mutually_exclusive_group(required=True)
     add_pose_option(given, "--pose")
     given.add_argument("--poses-csv", metavar="FILE", help="pose CSV file, one pose per row")
@@ -94,27 +94,18 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     fk = commands.add_parser(
         "fk",
         help="forward kinematics: poses for actuator angles",
-        description="Forward kinematics (verified Newton-Raphson): platform poses for actuator angles.",
+        description="Forward kinematics (verified Newton-Raphson): platform poses for joint values.",
         epilog=_FK_EPILOG,
     )
-    add_common_arguments(fk)
+    add_common_arguments(fk, any_kind=True)
     given = fk.add_mutually_exclusive_group(required=True)
-    given.add_argument(
-        "--angles",
-        nargs=6,
-        type=finite_float,
-        metavar=("T1", "T2", "T3", "T4", "T5", "T6"),
-        help="theta1..6 in deg (a 6-RSS robot)",
-    )
-    given.add_argument("--angles-csv", metavar="FILE", help="joint-angle CSV file, solved as a trajectory")
-    given.add_argument(
-        "--struts-mm",
-        nargs=6,
-        type=finite_float,
-        metavar=("Q1", "Q2", "Q3", "Q4", "Q5", "Q6"),
-        help="strut readings q1..6 in mm (a 6-UPS robot)",
-    )
-    given.add_argument("--struts-csv", metavar="FILE", help="strut CSV file (q1_mm..q6_mm), as a trajectory")
+    for flag, symbol, what, csv_flag, csv_what in (
+        ("--angles", "T", "theta1..6 in deg (a 6-RSS robot)", "--angles-csv", "joint-angle CSV file"),
+        ("--struts-mm", "Q", "strut readings q1..6 in mm (a 6-UPS robot)", "--struts-csv", "strut CSV file"),
+    ):
+        metavar = tuple(f"{symbol}{leg}" for leg in range(1, 7))
+        given.add_argument(flag, nargs=6, type=finite_float, metavar=metavar, help=what)
+        given.add_argument(csv_flag, metavar="FILE", help=f"{csv_what}, solved as a trajectory")
     add_pose_option(fk, "--guess", f"start pose, {POSE_HELP}")
     fk.add_argument(
         "--out", metavar="FILE.csv", help="write the poses (mm, deg) to this CSV, with iterations and status"

@@ -49,7 +49,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         description="Sample the workspace on horizontal slices at a fixed platform orientation.",
         epilog=_EPILOG,
     )
-    add_common_arguments(parser)
+    add_common_arguments(parser, any_kind=True)
     parser.add_argument(
         "--out", required=True, metavar="DIR", help="directory for the figures and workspace.json"
     )
