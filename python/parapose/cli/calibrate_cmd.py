@@ -31,7 +31,6 @@ from parapose.calibrate.synthesize import DEFAULT_MRAD_PER_MM, with_zero_offsets
 from parapose.calibrate.validation import ROWS_HEADER, PoseErrors
 from parapose.errors import CalibrationError
 from parapose.robot.kinds import AnyRobot, load_any_robot
-from parapose.robot.robot import Robot
 from parapose.robot.stewart import StewartRobot
 from parapose.sim.plots import save_figure
 
@@ -382,7 +381,7 @@ def run_synthesize(args: argparse.Namespace) -> Report:
             f"robot '{truth.name}' has struts (6-UPS): --zero-offset-max-deg and --angle-noise-deg are the "
             "cranks'; its strut offsets are o_i = strut_offset_mm in the truth robot file"
         )
-    if isinstance(truth, Robot) and args.zero_offset_max_deg > 0:
+    if not isinstance(truth, StewartRobot) and args.zero_offset_max_deg > 0:
         truth, offsets = with_zero_offsets(truth, args.zero_offset_max_deg, args.offset_seed)
     _, angles = read_plan_csv(args.plan)
     tracker = None if args.tracker_pose is None else pose_from_cli(args.tracker_pose)

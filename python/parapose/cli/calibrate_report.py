@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from parapose.report import Figure, ReportPage, Table
-from parapose.robot.robot import Robot
+from parapose.robot.stewart import StewartRobot
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure as MplFigure
@@ -54,7 +54,7 @@ def write_calibration_report(
     shown = page.section("Figures")
     for name, figure in figures.items():
         shown.figure(Figure.from_matplotlib(figure, f"{name}: {_CAPTIONS.get(name, name)}"))
-    if isinstance(result.robot, Robot):  # the drawing is of cranks (a 6-UPS robot has its table)
+    if not isinstance(result.robot, StewartRobot):  # the drawing is of cranks (a strut robot: its table)
         drawing = plots.robot_figure(result.robot, result.robot.home)
         shown.figure(Figure.from_matplotlib(drawing, f"the calibrated robot {result.robot.name} at home"))
     page.section("The calibrated robot file").code(files[0].read_text(encoding="utf-8"), files[0].name)

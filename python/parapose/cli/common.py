@@ -25,6 +25,7 @@ from parapose.errors import RobotConfigError
 from parapose.robot.kinds import all_preset_names, load_any_robot
 from parapose.robot.robot import Robot
 from parapose.robot.robot_file import preset_names
+from parapose.robot.stewart import StewartRobot
 
 __all__ = [
     "POSE_HELP",
@@ -262,7 +263,7 @@ def load_robot(name_or_path: str) -> Robot:
         6-UPS robot, which this command does not take yet.
     """
     robot = load_any_robot(name_or_path)
-    if not isinstance(robot, Robot):
+    if isinstance(robot, StewartRobot):
         raise RobotConfigError(
             f'robot {name_or_path!r} is a 6-UPS (kind = "ups") robot; this command takes 6-RSS robots '
             f'({", ".join(preset_names())} or a kind = "rss" file) for now; robot show|export, workspace, '
