@@ -8,7 +8,8 @@ following line is one sample. Each header cell is ``<quantity>_<unit>``:
 - ``t_s`` (optional): sample time, s, strictly increasing;
 - pose files: ``x``, ``y``, ``z`` in ``mm`` or ``m`` and ``alpha``, ``beta``, ``gamma`` in ``deg`` or
   ``rad`` (``R = Rz(gamma) Ry(beta) Rx(alpha)``), e.g. ``t_s,x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg``;
-- joint-angle files: ``theta1`` … ``theta6`` in ``deg`` or ``rad``.
+- joint-angle files: ``theta1`` … ``theta6`` in ``deg`` or ``rad``;
+- strut files (a 6-UPS robot's joint values): ``q1`` … ``q6`` in ``mm`` or ``m``.
 
 Columns may come in any order; columns of other quantities (e.g. the angles in a file read as
 poses) are ignored. Every value read must be a finite number. Reading converts to SI (m, rad, s);
@@ -38,7 +39,16 @@ from ..errors import InvalidInputError
 from .csv import Fail, Row, check_time_step, check_width, number_cell, read_rows
 from .units import UNITS_OF, Unit
 
-__all__ = ["read_angle_csv", "read_pose_csv", "write_angle_csv", "write_pose_csv"]
+__all__ = [
+    "joint_columns",
+    "read_angle_csv",
+    "read_joint_csv",
+    "read_pose_csv",
+    "read_strut_csv",
+    "write_angle_csv",
+    "write_pose_csv",
+    "write_strut_csv",
+]
 
 
 _TIME = "t"
@@ -78,6 +88,7 @@ _POSE = _Schema(
     ),
 )
 _ANGLES = _Schema("joint angles", tuple((f"theta{leg}", "angle") for leg in range(1, 7)))
+_STRUTS = _Schema("strut readings", tuple((f"q{leg}", "length") for leg in range(1, 7)))
 
 
 @dataclass(frozen=True)
@@ -242,6 +253,39 @@ def read_angle_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.float64] | 
     return _read(path, _ANGLES)
 
 
+def read_strut_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.float64] | None, NDArray[np.float64]]:
+    """Read a strut CSV file (``q1`` … ``q6``, a 6-UPS robot's joint values).
+
+    Returns ``(times_s or None, struts)``, struts of shape (N, 6) in m; see :func:`read_pose_csv`.
+    """
+    return _read(path, _STRUTS)
+
+
+def read_joint_csv(
+    path: str | os.PathLike[str],
+) -> tuple[NDArray[np.float64] | None, NDArray[np.float64], str]:
+    """Read the joint values of either robot kind: strut readings when the header names ``q1``
+    (``q1_mm`` … ``q6_mm``), else crank angles (``theta1`` … ``theta6``).
+
+    Returns ``(times_s or None, joints (N, 6), unit)``: ``unit`` is ``"m"`` for struts, ``"rad"``
+    for angles (the joints in that SI unit); the errors of :func:`read_angle_csv`, which names the
+    angle columns (the 6-RSS default) when neither is there.
+    """
+    rows = read_rows(path, _fail(path))
+    struts = bool(rows) and any(cell.rpartition("_")[0] == "q1" for cell in rows[0].cells)
+    times, joints = _read(path, _STRUTS if struts else _ANGLES)
+    return times, joints, "m" if struts else "rad"
+
+
+def joint_columns(joints_si: ArrayLike, unit: str, prefix: str = "") -> dict[str, NDArray[np.float64]]:
+    """Extra CSV columns of joint values (N, 6) in file units: ``theta1_deg`` … for ``unit`` ``"rad"``,
+    ``q1_mm`` … for ``"m"`` (struts); ``prefix`` before each name."""
+    joints = np.asarray(joints_si, dtype=np.float64)
+    if unit == "m":
+        return {f"{prefix}q{leg + 1}_mm": joints[:, leg] * 1e3 for leg in range(6)}
+    return {f"{prefix}theta{leg + 1}_deg": np.degrees(joints[:, leg]) for leg in range(6)}
+
+
 def write_pose_csv(
     path: str | os.PathLike[str],
     poses_si: ArrayLike,
@@ -287,3 +331,15 @@ def write_angle_csv(
 ) -> Path:
     """Write joint angles (N, 6) rad to a CSV file; see :func:`write_pose_csv` for the other arguments."""
     return _write(path, _ANGLES, angles_si, times_s, {"angle": angle_unit}, extra_columns)
+
+
+def write_strut_csv(
+    path: str | os.PathLike[str],
+    struts_si: ArrayLike,
+    times_s: ArrayLike | None = None,
+    length_unit: str = "mm",
+    *,
+    extra_columns: Mapping[str, ArrayLike] | None = None,
+) -> Path:
+    """Write strut readings (N, 6) m to a CSV file; see :func:`write_pose_csv` for the other arguments."""
+    return _write(path, _STRUTS, struts_si, times_s, {"length": length_unit}, extra_columns)
