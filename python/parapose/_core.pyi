@@ -368,7 +368,8 @@ def motor_responses(
 #                         [(time_s, (dx, dy, dz m, dalpha, dbeta, dgamma rad)), ...].
 #   seed                  tracker and measurement noise (the actuators have their own "seed").
 #   stop                  {"joint_limit_margin_rad" (0.1), "max_joint_setpoint_rad" (pi),
-#                         "max_position_error_m" (0.05), "max_angle_error_rad" (0.5)}.
+#                         "joint_limit_margin_m" (0.005), "max_joint_setpoint_m" (10; a strut
+#                         robot's), "max_position_error_m" (0.05), "max_angle_error_rad" (0.5)}.
 #   metrics               {"steady_state_fraction" (0.25), "max_lag_s" (1.5)}.
 #   initial_joint_angles  (6,) rad at t = 0 (default IK_model(setpoints[0])).
 # Metrics arrays are (6 axes AXIS_NAMES, 6 metrics METRIC_NAMES): itae (m s^2 | rad s^2), nitae,
@@ -464,6 +465,8 @@ class StopConfig(TypedDict, total=False):
 
     joint_limit_margin_rad: float  # rad beyond the plant's joint limits (0.1)
     max_joint_setpoint_rad: float  # rad (pi)
+    joint_limit_margin_m: float  # m beyond a strut's stroke (0.005)
+    max_joint_setpoint_m: float  # m, a strut setpoint's magnitude (10)
     max_position_error_m: float  # m (0.05)
     max_angle_error_rad: float  # rad (0.5)
 

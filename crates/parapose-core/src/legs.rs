@@ -9,8 +9,8 @@
 
 use nalgebra::Vector3;
 
-use crate::kinematics::ups::{self, UpsFkOptions};
-use crate::kinematics::{self, FkFailure, FkOptions, FkSolution};
+use crate::kinematics::ups::{self, UpsFkOptions, UpsIkSolution, UpsLegStatus};
+use crate::kinematics::{self, FkFailure, FkOptions, FkSolution, IkSolution, LegStatus};
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::model_ups::UpsModel;
 use crate::pose::Pose;
@@ -56,6 +56,101 @@ impl LegKind {
             LegKind::Rss => JointUnit::Rad,
             LegKind::Ups => JointUnit::M,
         }
+    }
+}
+
+/// The inverse-kinematics status of one leg of either kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointStatus {
+    /// A crank leg's status.
+    Rss(LegStatus),
+    /// A strut leg's status.
+    Ups(UpsLegStatus),
+}
+
+impl JointStatus {
+    /// Reachable and within every limit (joint limits; stroke and cones).
+    #[inline]
+    pub fn is_ok(self) -> bool {
+        matches!(self, JointStatus::Rss(LegStatus::Ok) | JointStatus::Ups(UpsLegStatus::Ok))
+    }
+
+    /// The joint value exists (a finite number), whether or not it is within the limits: a crank
+    /// that reaches the pose outside its joint limits, a strut outside its stroke or cones.
+    #[inline]
+    pub fn is_reachable(self) -> bool {
+        match self {
+            JointStatus::Rss(status) => matches!(status, LegStatus::Ok | LegStatus::OutsideLimits),
+            JointStatus::Ups(status) => status != UpsLegStatus::NonFinite,
+        }
+    }
+
+    /// Reachable, but outside a limit (the joint value is meaningful and worth reporting).
+    #[inline]
+    pub fn is_outside_limits(self) -> bool {
+        self.is_reachable() && !self.is_ok()
+    }
+
+    /// Stable snake-case name of the kind's status (`outside_limits`, `base_cone`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            JointStatus::Rss(status) => status.name(),
+            JointStatus::Ups(status) => status.name(),
+        }
+    }
+}
+
+/// The inverse kinematics of a pose for a robot of either kind.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointIk {
+    /// The joint values, in the robot's [`JointUnit`] (NaN where a leg has none).
+    pub joints: [f64; LEG_COUNT],
+    /// Per-leg status.
+    pub status: [JointStatus; LEG_COUNT],
+}
+
+impl JointIk {
+    /// True when every leg is reachable and within its limits.
+    #[inline]
+    pub fn is_ok(&self) -> bool {
+        self.status.iter().all(|s| s.is_ok())
+    }
+
+    /// The first leg (0-based) that is not [`JointStatus::is_ok`].
+    #[inline]
+    pub fn first_not_ok(&self) -> Option<usize> {
+        self.status.iter().position(|s| !s.is_ok())
+    }
+
+    /// The first leg (0-based) that is not [`JointStatus::is_reachable`].
+    #[inline]
+    pub fn first_unreachable(&self) -> Option<usize> {
+        self.status.iter().position(|s| !s.is_reachable())
+    }
+}
+
+impl From<IkSolution> for JointIk {
+    #[inline]
+    fn from(ik: IkSolution) -> Self {
+        Self { joints: ik.angles_rad, status: ik.status.map(JointStatus::Rss) }
+    }
+}
+
+impl From<UpsIkSolution> for JointIk {
+    #[inline]
+    fn from(ik: UpsIkSolution) -> Self {
+        Self { joints: ik.joints_m(), status: ik.status().map(JointStatus::Ups) }
+    }
+}
+
+/// The 6-UPS solver settings of the common [`FkOptions`] (its `verify_tolerance_m`).
+#[inline]
+fn ups_options(options: &FkOptions) -> UpsFkOptions {
+    UpsFkOptions {
+        max_iterations: options.max_iterations,
+        tolerance_m: options.tolerance_m,
+        max_step_halvings: options.max_step_halvings,
+        verify_tolerance_m: options.verify_tolerance_m,
     }
 }
 
@@ -125,36 +220,94 @@ impl ParallelRobot {
         }
     }
 
-    /// The joint values of `pose` (rad or m, see [`ParallelRobot::joint_unit`]) when every leg
-    /// reaches it within its limits (joint limits; strokes and cones), else `None`.
-    pub fn joint_values(&self, pose: &Pose) -> Option<[f64; LEG_COUNT]> {
+    /// The 6-RSS model, when the robot is one (what only cranks have: the scene's crank tips).
+    pub fn as_rss(&self) -> Option<&RobotModel> {
         match self {
-            ParallelRobot::Rss(model) => {
-                let ik = kinematics::inverse_kinematics(model, pose);
-                ik.is_ok().then_some(ik.angles_rad)
-            }
-            ParallelRobot::Ups(model) => {
-                let ik = ups::inverse_kinematics(model, pose);
-                ik.is_ok().then(|| ik.joints_m())
-            }
+            ParallelRobot::Rss(model) => Some(model),
+            ParallelRobot::Ups(_) => None,
         }
     }
 
-    /// The verified pose of `joints` (rad or m) from `guess`, with each kind's default solver
-    /// settings.
+    /// The joint limits `[min, max]` of each leg: a crank's angle range (rad), a strut's stroke
+    /// (m).
+    pub fn joint_limits(&self) -> [[f64; 2]; LEG_COUNT] {
+        match self {
+            ParallelRobot::Rss(model) => model.legs().map(|leg| leg.joint_limits_rad),
+            ParallelRobot::Ups(model) => model.legs().map(|leg| leg.stroke_m),
+        }
+    }
+
+    /// Inverse kinematics of `pose` with every leg's status. Allocates nothing.
+    #[inline]
+    pub fn inverse_kinematics(&self, pose: &Pose) -> JointIk {
+        match self {
+            ParallelRobot::Rss(model) => kinematics::inverse_kinematics(model, pose).into(),
+            ParallelRobot::Ups(model) => ups::inverse_kinematics(model, pose).into(),
+        }
+    }
+
+    /// The joint values of `pose` (rad or m, see [`ParallelRobot::joint_unit`]) when every leg
+    /// reaches it within its limits (joint limits; strokes and cones), else `None`.
+    pub fn joint_values(&self, pose: &Pose) -> Option<[f64; LEG_COUNT]> {
+        let ik = self.inverse_kinematics(pose);
+        ik.is_ok().then_some(ik.joints)
+    }
+
+    /// The verified pose of `joints` (rad or m) from `guess`, with the default solver settings.
     pub fn forward_kinematics(
         &self,
         joints: &[f64; LEG_COUNT],
         guess: &Pose,
     ) -> Result<FkSolution, FkFailure> {
+        self.forward_kinematics_with(joints, guess, &FkOptions::default())
+    }
+
+    /// The verified pose of `joints` (rad or m) from `guess`, with `options` (a strut robot
+    /// verifies with `verify_tolerance_m`, a crank robot with `verify_tolerance_rad`). Bounded
+    /// work, no allocation.
+    #[inline]
+    pub fn forward_kinematics_with(
+        &self,
+        joints: &[f64; LEG_COUNT],
+        guess: &Pose,
+        options: &FkOptions,
+    ) -> Result<FkSolution, FkFailure> {
         match self {
-            ParallelRobot::Rss(model) => {
-                kinematics::forward_kinematics(model, joints, guess, &FkOptions::default())
-            }
+            ParallelRobot::Rss(model) => kinematics::forward_kinematics(model, joints, guess, options),
+            ParallelRobot::Ups(model) => ups::forward_kinematics(model, joints, guess, &ups_options(options)),
+        }
+    }
+
+    /// [`ParallelRobot::forward_kinematics_with`], also returning the IK of the solved pose (for
+    /// a crank robot the IK that verified it, bit for bit, so the simulator need not compute it
+    /// again).
+    #[inline]
+    pub(crate) fn forward_kinematics_verified(
+        &self,
+        joints: &[f64; LEG_COUNT],
+        guess: &Pose,
+        options: &FkOptions,
+    ) -> Result<(FkSolution, JointIk), FkFailure> {
+        match self {
+            ParallelRobot::Rss(model) => kinematics::forward_kinematics_verified(model, joints, guess, options)
+                .map(|(solution, ik)| (solution, ik.into())),
             ParallelRobot::Ups(model) => {
-                ups::forward_kinematics(model, joints, guess, &UpsFkOptions::default())
+                let solution = ups::forward_kinematics(model, joints, guess, &ups_options(options))?;
+                Ok((solution, ups::inverse_kinematics(model, &solution.pose).into()))
             }
         }
+    }
+}
+
+impl From<RobotModel> for ParallelRobot {
+    fn from(model: RobotModel) -> Self {
+        ParallelRobot::Rss(model)
+    }
+}
+
+impl From<UpsModel> for ParallelRobot {
+    fn from(model: UpsModel) -> Self {
+        ParallelRobot::Ups(model)
     }
 }
 

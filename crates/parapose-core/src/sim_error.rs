@@ -5,7 +5,7 @@
 
 use crate::actuator::ActuatorError;
 use crate::control::ControllerSpecError;
-use crate::kinematics::LegStatus;
+use crate::legs::{JointStatus, JointUnit, LegKind};
 use crate::ranges::Range;
 
 /// Why a simulation (or one variant of a batch) was refused before its first step. Every
@@ -58,7 +58,7 @@ pub enum SimError {
     #[error(
         "trajectory sample {sample} (t = {time_s} s): leg {} of the model robot {}; change the trajectory or the robot",
         leg + 1,
-        leg_problem(*status, *angle_rad)
+        leg_problem(*status, *joint, *unit)
     )]
     InfeasibleSetpoint {
         /// Sample index, 0-based.
@@ -67,10 +67,25 @@ pub enum SimError {
         time_s: f64,
         /// Leg index, 0-based.
         leg: usize,
-        /// Why: unreachable, other assembly mode, or outside the joint limits.
-        status: LegStatus,
-        /// The angle when it is outside the limits, rad (NaN otherwise).
-        angle_rad: f64,
+        /// Why: unreachable, other assembly mode, outside the joint limits (a crank); outside
+        /// the stroke or a cone (a strut).
+        status: JointStatus,
+        /// The joint value when it is outside a limit, in `unit` (NaN otherwise).
+        joint: f64,
+        /// The joint unit of the model robot (rad for cranks, m for struts).
+        unit: JointUnit,
+    },
+    /// The plant and the model robot have different leg kinds.
+    #[error(
+        "the plant is a {} robot and the model a {} robot; give a model of the plant's kind",
+        plant.name(),
+        model.name()
+    )]
+    MixedLegKinds {
+        /// The plant's leg kind.
+        plant: LegKind,
+        /// The model's leg kind.
+        model: LegKind,
     },
     /// An actuator model, servo or sensor setting was refused.
     #[error("actuators: {0}")]
@@ -92,12 +107,26 @@ pub enum SimError {
     },
 }
 
-fn leg_problem(status: LegStatus, angle_rad: f64) -> String {
+fn leg_problem(status: JointStatus, joint: f64, unit: JointUnit) -> String {
+    use crate::kinematics::ups::UpsLegStatus;
+    use crate::kinematics::LegStatus;
+    let unit = unit.name();
     match status {
-        LegStatus::OutsideLimits => format!("needs {angle_rad} rad, outside its joint limits"),
-        LegStatus::OtherAssembly => "would need the other assembly mode".to_string(),
-        LegStatus::NonFinite => "got a non-finite pose".to_string(),
-        LegStatus::Unreachable | LegStatus::Ok => "cannot reach the pose".to_string(),
+        JointStatus::Rss(LegStatus::OutsideLimits) => format!("needs {joint} {unit}, outside its joint limits"),
+        JointStatus::Rss(LegStatus::OtherAssembly) => "would need the other assembly mode".to_string(),
+        JointStatus::Rss(LegStatus::NonFinite) | JointStatus::Ups(UpsLegStatus::NonFinite) => {
+            "got a non-finite pose".to_string()
+        }
+        JointStatus::Rss(LegStatus::Unreachable | LegStatus::Ok) | JointStatus::Ups(UpsLegStatus::Ok) => {
+            "cannot reach the pose".to_string()
+        }
+        JointStatus::Ups(UpsLegStatus::OutsideStroke) => format!("needs {joint} {unit}, outside its stroke"),
+        JointStatus::Ups(UpsLegStatus::BaseCone) => {
+            format!("needs {joint} {unit} with the strut past its base joint's cone limit")
+        }
+        JointStatus::Ups(UpsLegStatus::PlatformCone) => {
+            format!("needs {joint} {unit} with the strut past its platform joint's cone limit")
+        }
     }
 }
 

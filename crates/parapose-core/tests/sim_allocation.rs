@@ -23,8 +23,8 @@ fn simulation(samples: usize) -> Simulation {
     let mut actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 3);
     actuators.sensor = SensorParams { quantisation_step_rad: 1.5e-3, noise_sigma_rad: 1e-3 };
     Simulation::new(SimSetup {
-        plant: robot.clone(),
-        model: robot,
+        plant: robot.clone().into(),
+        model: robot.into(),
         setpoints,
         controller: controller_preset("thesis-pi").unwrap(),
         actuators,

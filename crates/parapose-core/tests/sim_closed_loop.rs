@@ -35,8 +35,8 @@ fn setup(trajectory: ThesisTrajectory, controller: &str, duration_s: f64) -> Sim
         _ => PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 7),
     };
     SimSetup {
-        plant: robot(),
-        model: robot(),
+        plant: robot().into(),
+        model: robot().into(),
         setpoints: setpoints(trajectory, duration_s),
         controller: controller_preset(controller).unwrap(),
         actuators,
@@ -219,7 +219,7 @@ fn unstable_gains_stop_with_diverged_at_a_finite_sample() {
     // angles bounded; the command leaves ±π.
     assert!((1..200).contains(&sample), "{sample}");
     assert!(
-        matches!(reason, Divergence::JointSetpoint { setpoint_rad, .. } if setpoint_rad.abs() > std::f64::consts::PI)
+        matches!(reason, Divergence::JointSetpoint { value, .. } if value.abs() > std::f64::consts::PI)
     );
     assert_eq!(summary.status.code(), StatusCode::Diverged);
     assert_eq!(summary.status.detail(), "joint_setpoint");
@@ -469,7 +469,7 @@ fn an_as_built_plant_differs_from_the_model_and_feedback_corrects_it() {
     let as_built = RobotModel::new(&spec).unwrap();
     let run = |controller: &str| {
         let mut s = setup(ThesisTrajectory::Linear, controller, 4.0);
-        s.plant = as_built.clone();
+        s.plant = as_built.clone().into();
         simulate(s).unwrap().0
     };
     let (open, pid) = (run("open-loop"), run("thesis-pid"));

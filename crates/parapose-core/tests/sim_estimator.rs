@@ -31,8 +31,8 @@ fn run(
     let nominal = MotorModel::nominal_linear();
     let name = if cascade { "parapose-cascade" } else { "parapose-ff" };
     let setup = SimSetup {
-        plant,
-        model: RobotModel::new(&thesis_spec()).unwrap(),
+        plant: plant.into(),
+        model: RobotModel::new(&thesis_spec()).unwrap().into(),
         setpoints: setpoints(trajectory, duration_s),
         controller: model_based_preset(name, [nominal; 6]).unwrap(),
         actuators: PlantActuators::spread(nominal, 0.03, 0),

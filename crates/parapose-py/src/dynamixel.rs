@@ -23,7 +23,7 @@ use crate::fields::Fields;
 use crate::robot::PyRobotModel;
 use crate::run_error::invalid;
 use crate::run_report::timing_items;
-use crate::sim_config::{core_model, plant_actuators};
+use crate::sim_config::{core_robot, plant_actuators};
 
 /// `value` of `context.key` when at most `max`.
 fn at_most(invalid: fn(String) -> PyErr, context: &str, key: &str, value: u64, max: u64) -> PyResult<u64> {
@@ -157,7 +157,7 @@ impl PyDynamixelEmulator {
             f.finish()?;
         }
         config.realtime = if realtime { RealtimeRequest::default() } else { RealtimeRequest::NONE };
-        let emulator = DynamixelEmulator::new(core_model(plant)?, &plant_actuators, &config)
+        let emulator = DynamixelEmulator::new(core_robot(plant)?, &plant_actuators, &config)
             .map_err(|e| emulator_error(&e))?;
         let device = emulator.device().to_string();
         let faults = emulator.faults();

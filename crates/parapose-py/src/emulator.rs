@@ -20,7 +20,7 @@ use pyo3::types::PyDict;
 
 use crate::robot::PyRobotModel;
 use crate::run_report::timing_items;
-use crate::sim_config::{core_model, plant_actuators};
+use crate::sim_config::{core_robot, plant_actuators};
 
 create_exception!(
     _core,
@@ -84,7 +84,7 @@ impl PyRobotEmulator {
         let pose_to = pose_to.map(|text| socket_address(text, "pose_to")).transpose()?;
         let realtime = if realtime { RealtimeRequest::default() } else { RealtimeRequest::NONE };
         let config = EmulatorConfig { rate_hz, pose_to, watchdog_s, realtime };
-        let emulator = RobotEmulator::new(core_model(plant)?, &plant_actuators, bind, &config)
+        let emulator = RobotEmulator::new(core_robot(plant)?, &plant_actuators, bind, &config)
             .map_err(|e| emulator_error(&e))?;
         let address = emulator.address().map_err(|e| refused("bind_failed", e.to_string()))?;
         Ok(Self { emulator: Mutex::new(emulator), stop: Arc::new(AtomicBool::new(false)), address, rate_hz })

@@ -41,7 +41,7 @@ use crate::fields::{floats_over, read_over_default, Fields};
 use crate::robot::PyRobotModel;
 use crate::run_error::{invalid, refused, runtime_error, RunError};
 use crate::run_report::report_dict;
-use crate::sim_config::{controller_spec, core_model, estimator_spec, plant_actuators};
+use crate::sim_config::{controller_spec, core_robot, estimator_spec, plant_actuators};
 
 // ---------------------------------------------------------------------------------------------
 // Settings
@@ -294,7 +294,7 @@ pub fn start_run(
     program: &str,
     view: Option<&Bound<'_, crate::view::PyViewServer>>,
 ) -> PyResult<PyRuntimeRun> {
-    let model = core_model(model)?;
+    let model = core_robot(model)?;
     let setpoints = rows::<6>(&setpoints, "setpoints")?;
     let nominal = plant_actuators(actuators_model)?;
     let controller_config = controller;

@@ -22,7 +22,7 @@ use crate::convert::{rows, rows_to_array, vector};
 use crate::fields::Fields;
 use crate::robot::PyRobotModel;
 use crate::sim_config::{
-    controller_spec, core_model, disturbances, estimator_spec, feedback, invalid, measurement_noise,
+    controller_spec, core_robot, disturbances, estimator_spec, feedback, invalid, measurement_noise,
     metrics_options, plant_actuators, preset_names, sim_error, stop_limits, SimulationError,
 };
 
@@ -60,9 +60,9 @@ struct Common<'a, 'py> {
 
 impl Common<'_, '_> {
     fn setup(&self) -> PyResult<SimSetup> {
-        let plant = core_model(self.plant)?;
+        let plant = core_robot(self.plant)?;
         let model = match self.model {
-            Some(m) => core_model(m)?,
+            Some(m) => core_robot(m)?,
             None => plant.clone(),
         };
         let setpoints = rows::<6>(&self.setpoints, "setpoints")?.to_vec();

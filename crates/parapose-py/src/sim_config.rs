@@ -6,7 +6,7 @@
 //! controller, actuator model and estimator through the same functions.
 
 use parapose_core::actuator::{
-    LinearMotorParams, MotorModel, NonlinearMotorParams, SensorParams, ServoParams,
+    LinearMotorParams, MotorModel, NonlinearMotorParams, SensorParams, ServoParams, Transmission,
     DEFAULT_SIGN_EPSILON_RAD_S,
 };
 use parapose_core::control::{
@@ -16,6 +16,7 @@ use parapose_core::control::{
 };
 use parapose_core::estimator::{preset_estimator, EstimatorSpec};
 use parapose_core::metrics::MetricsOptions;
+use parapose_core::legs::ParallelRobot;
 use parapose_core::model::{RobotModel, LEG_COUNT};
 use parapose_core::sim::{
     thesis_disturbance, MeasurementNoise, MotorSource, PlantActuators, PoseFeedback, PoseStep, SimError,
@@ -71,6 +72,12 @@ fn controller_error(error: &ControllerSpecError) -> PyErr {
 /// The core model of a `_core.RobotModel` (a copy: the simulation owns its robots).
 pub(crate) fn core_model(robot: &Bound<'_, PyRobotModel>) -> PyResult<RobotModel> {
     Ok(robot.get().core().clone())
+}
+
+/// The robot of a `_core.RobotModel` as the simulator, the runtime and the emulators take it
+/// (a copy), whose kinematics they call without knowing the leg kind.
+pub(crate) fn core_robot(robot: &Bound<'_, PyRobotModel>) -> PyResult<ParallelRobot> {
+    core_model(robot).map(ParallelRobot::Rss)
 }
 
 fn output_limits(fields: &mut Fields<'_>) -> PyResult<OutputLimits> {
@@ -328,7 +335,8 @@ pub(crate) fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<Pla
             MotorSource::Spread { nominal: unchecked_motor(&kind, &params, sign_epsilon)?, fraction: spread }
         }
     };
-    let actuators = PlantActuators { motors, servo, sensor, seed, zero_offset_bound_rad };
+    let actuators =
+        PlantActuators { motors, servo, sensor, seed, zero_offset_bound_rad, transmission: Transmission::Direct };
     actuators.zero_offsets_rad().map_err(|e| actuator_error(&e))?;
     Ok(actuators)
 }
@@ -457,6 +465,8 @@ pub(crate) fn stop_limits(object: Option<&Bound<'_, PyAny>>) -> PyResult<StopLim
             StopLimits {
                 joint_limit_margin_rad,
                 max_joint_setpoint_rad,
+                joint_limit_margin_m,
+                max_joint_setpoint_m,
                 max_position_error_m,
                 max_angle_error_rad,
             }

@@ -123,7 +123,7 @@ fn run(args: &Args) -> Result<StopCode, String> {
     let controller = controller_preset(&args.controller)
         .or_else(|| model_based_preset(&args.controller, [nominal; 6]))
         .ok_or(format!("unknown controller {:?}", args.controller))?;
-    let experiment = Experiment { model: model.clone(), setpoints, controller };
+    let experiment = Experiment { model: model.clone().into(), setpoints, controller };
     let realtime = if args.realtime { RealtimeRequest::default() } else { RealtimeRequest::NONE };
     // The simulated plant advances one period per exchange: the trajectory follows the ticks.
     let trajectory_clock = TrajectoryClock::Ticks;
@@ -140,7 +140,7 @@ fn run(args: &Args) -> Result<StopCode, String> {
 
     let actuators = PlantActuators::spread(nominal, 0.03, 1);
     let start = Pose::from_array(runtime.experiment().setpoints[0]);
-    let plant = SimulatedPlant::new(model, &actuators, &runtime.feedforward()[0], &start, period_s)
+    let plant = SimulatedPlant::new(model.into(), &actuators, &runtime.feedforward()[0], &start, period_s)
         .map_err(|e| e.to_string())?;
     let (mut plant, mut tracker) = plant.with_tracker(TrackerParams::THESIS, 2).map_err(|e| e.to_string())?;
 

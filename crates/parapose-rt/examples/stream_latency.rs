@@ -92,6 +92,7 @@ fn floor(rate_hz: f64, count: usize, home: [f64; 6]) -> Vec<u64> {
 
 /// Parapose: send → visible in the source, and the follower's work per tick, ns.
 fn parapose(rate_hz: f64, count: usize, model: &RobotModel) -> (Vec<u64>, Vec<u64>) {
+    let model = &parapose_core::legs::ParallelRobot::Rss(model.clone());
     let home = model.home().to_array();
     let stream = SetpointStream::spawn("127.0.0.1:0", PoseBounds::DEFAULT, SetpointStreamTiming::default())
         .expect("a receiver");

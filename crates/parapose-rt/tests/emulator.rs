@@ -36,7 +36,7 @@ struct Running {
 impl Running {
     fn start(config: EmulatorConfig) -> Self {
         let actuators = PlantActuators::spread(MotorModel::nominal_linear(), 0.0, 3);
-        let mut emulator = RobotEmulator::new(plant(), &actuators, loopback(), &config).unwrap();
+        let mut emulator = RobotEmulator::new(plant().into(), &actuators, loopback(), &config).unwrap();
         let address = emulator.address().unwrap();
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
@@ -200,7 +200,7 @@ fn the_side_channel_carries_the_true_pose_every_tick() {
 #[test]
 fn bad_settings_are_refused() {
     let actuators = PlantActuators::spread(MotorModel::nominal_linear(), 0.0, 3);
-    let build = |config: EmulatorConfig| RobotEmulator::new(plant(), &actuators, loopback(), &config).err();
+    let build = |config: EmulatorConfig| RobotEmulator::new(plant().into(), &actuators, loopback(), &config).err();
     assert!(matches!(
         build(EmulatorConfig { rate_hz: 0.0, ..EmulatorConfig::default() }),
         Some(EmulatorError::Rate(_))
@@ -211,7 +211,7 @@ fn bad_settings_are_refused() {
     ));
     let taken = UdpSocket::bind(loopback()).unwrap();
     let error =
-        RobotEmulator::new(plant(), &actuators, taken.local_addr().unwrap(), &EmulatorConfig::default())
+        RobotEmulator::new(plant().into(), &actuators, taken.local_addr().unwrap(), &EmulatorConfig::default())
             .err()
             .unwrap();
     assert!(error.to_string().contains("cannot bind"), "{error}");

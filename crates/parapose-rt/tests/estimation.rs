@@ -29,7 +29,7 @@ fn run_on_as_built(
     let nominal = [MotorModel::nominal_nonlinear(); 6];
     let controller =
         controller_preset(controller).or_else(|| model_based_preset(controller, nominal)).unwrap();
-    let experiment = Experiment { model: model.clone(), setpoints, controller };
+    let experiment = Experiment { model: model.clone().into(), setpoints, controller };
     let limits = SafetyLimits {
         tracker_degrade_after_s: f64::INFINITY,
         tracker_stop_after_s: f64::INFINITY,
@@ -46,7 +46,7 @@ fn run_on_as_built(
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 2);
     let start = parapose_core::Pose::from_array(runtime.experiment().setpoints[0]);
     let plant =
-        SimulatedPlant::new(plant_model, &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
+        SimulatedPlant::new(plant_model.into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
     let capacity = samples + 1000;
     if with_tracker {
         let (plant, mut tracker) = plant.with_tracker(TrackerParams::THESIS, 4).unwrap();

@@ -203,12 +203,12 @@ fn setup_from(
     let samples = (duration_s / period_s).round() as usize + 1;
     let setpoints =
         (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * period_s).to_array()).collect();
-    let experiment = Experiment { model: model.clone(), setpoints, controller };
+    let experiment = Experiment { model: model.clone().into(), setpoints, controller };
     let runtime = Runtime::new(experiment, config).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
     let start = parapose_core::Pose::from_array(runtime.experiment().setpoints[0]);
     let plant =
-        SimulatedPlant::new(model.clone(), &actuators, &runtime.feedforward()[0], &start, period_s).unwrap();
+        SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &start, period_s).unwrap();
     let (plant, slot) = plant.with_tracker(TrackerParams::THESIS, 3).unwrap();
     let tracker = FaultyTracker {
         inner: slot,

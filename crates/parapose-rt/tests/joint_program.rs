@@ -43,13 +43,13 @@ fn a_joint_program_runs_to_its_end_through_the_supervisor() {
     let model = model();
     for mode in [CommandMode::Setpoint, CommandMode::Voltage] {
         let setpoints = sine_on(&model, 2, 0.05, 1001);
-        let runtime = Runtime::joints(model.clone(), setpoints.clone(), config(mode)).unwrap();
+        let runtime = Runtime::joints(model.clone().into(), setpoints.clone(), config(mode)).unwrap();
         assert_eq!(runtime.program(), Program::Joints);
         assert_eq!(runtime.feedforward(), setpoints.as_slice(), "the setpoints are played as given");
         assert!((runtime.experiment().setpoints[0][2] - model.home().position_m[2]).abs() < 1e-9);
         let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
         let start = model.home();
-        let mut plant = SimulatedPlant::new(model.clone(), &actuators, &setpoints[0], &start, 1e-3).unwrap();
+        let mut plant = SimulatedPlant::new(model.clone().into(), &actuators, &setpoints[0], &start, 1e-3).unwrap();
         let report = runtime.run(&mut NoTracker, &mut plant, RunOptions::default()).unwrap();
         assert_eq!(report.stop.code, StopCode::Finished, "{mode:?}: {}", report.stop);
         assert_eq!(report.ticks_run, 1001);
@@ -72,7 +72,7 @@ fn a_setpoint_beyond_a_joint_limit_is_refused_naming_sample_and_joint() {
     let mut setpoints = sine_on(&model, 0, 0.05, 200);
     let limits = model.legs()[4].joint_limits_rad;
     setpoints[120][4] = limits[1] + 0.01;
-    match Runtime::joints(model, setpoints, config(CommandMode::Setpoint)).unwrap_err() {
+    match Runtime::joints(model.into(), setpoints, config(CommandMode::Setpoint)).unwrap_err() {
         error @ RuntimeError::InfeasibleJointSetpoint {
             sample: 120,
             fault: JointSetpointFault::BeyondLimit { joint: 4, .. },
@@ -94,7 +94,7 @@ fn a_setpoint_that_disassembles_the_platform_is_refused() {
     for angles in &mut setpoints[30..] {
         angles[0] = limits[1];
     }
-    match Runtime::joints(model, setpoints, config(CommandMode::Setpoint)).unwrap_err() {
+    match Runtime::joints(model.into(), setpoints, config(CommandMode::Setpoint)).unwrap_err() {
         RuntimeError::InfeasibleJointSetpoint {
             sample,
             fault: JointSetpointFault::Disassembled { status },
@@ -111,11 +111,11 @@ fn a_setpoint_that_disassembles_the_platform_is_refused() {
 fn a_joint_program_too_short_or_with_a_bad_setting_is_refused() {
     let model = model();
     assert!(matches!(
-        Runtime::joints(model.clone(), sine_on(&model, 0, 0.0, 1), config(CommandMode::Setpoint)),
+        Runtime::joints(model.clone().into(), sine_on(&model, 0, 0.0, 1), config(CommandMode::Setpoint)),
         Err(RuntimeError::TrajectoryTooShort { samples: 1 })
     ));
     let bad = RuntimeConfig { period_s: 0.0, ..config(CommandMode::Setpoint) };
-    let message = Runtime::joints(model.clone(), sine_on(&model, 0, 0.0, 10), bad).unwrap_err().to_string();
+    let message = Runtime::joints(model.clone().into(), sine_on(&model, 0, 0.0, 10), bad).unwrap_err().to_string();
     assert!(message.contains("period_s"), "{message}");
 }
 
@@ -123,9 +123,9 @@ fn a_joint_program_too_short_or_with_a_bad_setting_is_refused() {
 fn a_device_fault_during_a_joint_program_is_a_controlled_stop() {
     let model = model();
     let setpoints = sine_on(&model, 1, 0.05, 1001);
-    let runtime = Runtime::joints(model.clone(), setpoints.clone(), config(CommandMode::Setpoint)).unwrap();
+    let runtime = Runtime::joints(model.clone().into(), setpoints.clone(), config(CommandMode::Setpoint)).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
-    let plant = SimulatedPlant::new(model.clone(), &actuators, &setpoints[0], &model.home(), 1e-3).unwrap();
+    let plant = SimulatedPlant::new(model.clone().into(), &actuators, &setpoints[0], &model.home(), 1e-3).unwrap();
     let mut plant = plant.fail_after(300);
     let report = runtime.run(&mut NoTracker, &mut plant, RunOptions::default()).unwrap();
     assert_eq!(report.stop.code, StopCode::ActuatorFault, "{}", report.stop);

@@ -24,7 +24,7 @@ fn hold_run(path: &Path, duration_s: f64, rate_hz: f64) -> Result<RunReport, Run
     let period_s = 1.0 / rate_hz;
     let samples = (duration_s * rate_hz).round() as usize + 1;
     let experiment = Experiment {
-        model: model.clone(),
+        model: model.clone().into(),
         setpoints: vec![home; samples],
         controller: controller_preset("thesis-pi").unwrap(),
     };
@@ -40,7 +40,7 @@ fn hold_run(path: &Path, duration_s: f64, rate_hz: f64) -> Result<RunReport, Run
     let runtime = Runtime::new(experiment, config).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.0, 1);
     let mut plant =
-        SimulatedPlant::new(model.clone(), &actuators, &runtime.feedforward()[0], &model.home(), period_s)
+        SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &model.home(), period_s)
             .unwrap();
     let options = RunOptions { log_path: Some(path), ..RunOptions::default() };
     runtime.run(&mut NoTracker, &mut plant, options)

@@ -56,11 +56,11 @@ fn run_preset(preset: &str, mode: CommandMode, duration_s: f64, motion: MotionLi
         trajectory_clock: TrajectoryClock::Ticks,
         ..RuntimeConfig::default()
     };
-    let runtime = Runtime::new(Experiment { model, setpoints, controller }, config).unwrap();
+    let runtime = Runtime::new(Experiment { model: model.into(), setpoints, controller }, config).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 2);
     let start = parapose_core::Pose::from_array(runtime.experiment().setpoints[0]);
     let plant =
-        SimulatedPlant::new(plant_model, &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
+        SimulatedPlant::new(plant_model.into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
     let (mut plant, mut tracker) = plant.with_tracker(TrackerParams::THESIS, 4).unwrap();
     runtime.run(&mut tracker, &mut plant, RunOptions::default()).unwrap()
 }

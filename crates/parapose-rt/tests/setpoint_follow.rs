@@ -4,6 +4,7 @@
 //! targets (counted, never used).
 
 use parapose_core::presets::thesis_spec;
+use parapose_core::legs::ParallelRobot;
 use parapose_core::RobotModel;
 use parapose_rt::control_loop::setpoint_follow::{
     FollowLimits, FollowMode, FollowStop, SetpointFollower, TargetRefusal,
@@ -13,8 +14,8 @@ use parapose_rt::drivers::setpoint_stream::StreamTarget;
 const PERIOD_S: f64 = 1e-3;
 const MS: u64 = 1_000_000;
 
-fn model() -> RobotModel {
-    RobotModel::new(&thesis_spec()).unwrap()
+fn model() -> ParallelRobot {
+    RobotModel::new(&thesis_spec()).unwrap().into()
 }
 
 fn at_x(sequence: u64, time_ns: u64, dx_m: f64, vx_m_s: Option<f64>) -> StreamTarget {

@@ -13,7 +13,7 @@ fn experiment() -> Experiment {
     let model = RobotModel::new(&thesis_spec()).unwrap();
     let setpoints =
         (0..10).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * 1e-3).to_array()).collect();
-    Experiment { model, setpoints, controller: controller_preset("thesis-pi").unwrap() }
+    Experiment { model: model.into(), setpoints, controller: controller_preset("thesis-pi").unwrap() }
 }
 
 fn config() -> RuntimeConfig {

@@ -48,7 +48,7 @@ fn every_tracker_sample_read_is_logged_once_with_its_verdict() {
     let model = RobotModel::new(&thesis_spec()).unwrap();
     let home = model.home().to_array();
     let experiment = Experiment {
-        model: model.clone(),
+        model: model.clone().into(),
         setpoints: vec![home; 301],
         controller: controller_preset("thesis-pi").unwrap(),
     };
@@ -61,7 +61,7 @@ fn every_tracker_sample_read_is_logged_once_with_its_verdict() {
     let runtime = Runtime::new(experiment, config).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.0, 1);
     let mut plant =
-        SimulatedPlant::new(model.clone(), &actuators, &runtime.feedforward()[0], &model.home(), 1e-3)
+        SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &model.home(), 1e-3)
             .unwrap();
     let mut tracker =
         ScriptedTracker { pose: home, every: 10, nan_at: 150, reads: 0, latest: None, published: Vec::new() };

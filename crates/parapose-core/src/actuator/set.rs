@@ -5,6 +5,12 @@
 //! of the set's `seed` (see [`stream_rng`]): 0 for the spread ([`ActuatorSet::with_spread`]),
 //! `1 + i` for the sensor of actuator `i`. Stepping allocates nothing; a faulted step changes
 //! nothing in any of the six.
+//!
+//! The six drive their joints through one [`Transmission`] ([`ActuatorSet::with_transmission`],
+//! default [`Transmission::Direct`]): the set's setpoints, angles and measurements are joint
+//! values (rad for a crank, m for a strut: `joint = gain · motor`, motor angle 0 at joint value
+//! 0), while each motor model, servo and sensor works on its shaft in rad. A direct drive maps
+//! nothing (the values pass bit for bit).
 
 use super::error::{ActuatorError, ActuatorFault};
 use super::motor::MotorModel;
@@ -13,6 +19,7 @@ use super::sensor::SensorParams;
 use super::servo::ServoParams;
 use super::single::{Actuator, PendingStep};
 use super::state::MotorState;
+use super::transmission::Transmission;
 use crate::model::LEG_COUNT;
 
 /// Six actuators (servo + motor + sensor each).
@@ -20,6 +27,7 @@ use crate::model::LEG_COUNT;
 pub struct ActuatorSet {
     actuators: [Actuator; LEG_COUNT],
     seed: u64,
+    transmission: Transmission,
 }
 
 impl ActuatorSet {
@@ -36,7 +44,40 @@ impl ActuatorSet {
         for (index, (slot, model)) in built.iter_mut().zip(models).enumerate() {
             *slot = Some(Actuator::new(model, servo, sensor, stream_rng(seed, 1 + index as u64), 0.0)?);
         }
-        Ok(Self { actuators: built.map(|slot| slot.expect("every slot was filled above")), seed })
+        Ok(Self {
+            actuators: built.map(|slot| slot.expect("every slot was filled above")),
+            seed,
+            transmission: Transmission::Direct,
+        })
+    }
+
+    /// The same set driving its joints through `transmission` (at rest at joint value 0).
+    pub fn with_transmission(mut self, transmission: Transmission) -> Self {
+        self.transmission = transmission;
+        self
+    }
+
+    /// The transmission between each motor shaft and its joint.
+    pub fn transmission(&self) -> Transmission {
+        self.transmission
+    }
+
+    /// The joint value of motor angle `motor_rad`.
+    #[inline(always)]
+    fn joint(&self, motor_rad: f64) -> f64 {
+        match self.transmission {
+            Transmission::Direct => motor_rad,
+            transmission => transmission.joint_from_motor(motor_rad, 0.0),
+        }
+    }
+
+    /// The motor angle of joint value `joint`.
+    #[inline(always)]
+    fn motor(&self, joint: f64) -> f64 {
+        match self.transmission {
+            Transmission::Direct => joint,
+            transmission => transmission.motor_from_joint(joint, 0.0),
+        }
     }
 
     /// Six actuators whose models are `nominal` spread by `spread_fraction` (one standard
@@ -78,31 +119,34 @@ impl ActuatorSet {
         std::array::from_fn(|i| *self.actuators[i].model())
     }
 
-    /// Back at rest at `initial_angles_rad` (rad), servos cleared, sensor streams restarted and
+    /// Back at rest at `initial_angles_rad` (joint values), servos cleared, sensor streams restarted and
     /// the initial measurements taken: afterwards the set behaves exactly as a new one.
     pub fn reset(&mut self, initial_angles_rad: &[f64; LEG_COUNT]) -> Result<(), ActuatorError> {
         if let Some(&bad) = initial_angles_rad.iter().find(|angle| !angle.is_finite()) {
             return Err(ActuatorError::NonFinite { parameter: "initial_angles", value: bad });
         }
-        for (actuator, &angle) in self.actuators.iter_mut().zip(initial_angles_rad) {
+        let motors = initial_angles_rad.map(|joint| self.motor(joint));
+        for (actuator, angle) in self.actuators.iter_mut().zip(motors) {
             actuator.reset(angle)?;
         }
         Ok(())
     }
 
-    /// One closed-loop step of `dt_s` (s) of all six towards `setpoints_rad` (rad); returns the
-    /// new measured angles, rad (see [`Actuator::step`] for the order of events). On a fault
+    /// One closed-loop step of `dt_s` (s) of all six towards `setpoints_rad` (joint values);
+    /// returns the new measured joint values (see [`Actuator::step`] for the order of events; the
+    /// servo acts on the motor angle of the setpoint). On a fault
     /// (the first actuator in index order that faults is reported) nothing changes.
     pub fn step(
         &mut self,
         dt_s: f64,
         setpoints_rad: &[f64; LEG_COUNT],
     ) -> Result<[f64; LEG_COUNT], ActuatorFault> {
-        self.step_each(|actuator, index| actuator.prepare_step(dt_s, setpoints_rad[index]))
+        let motor_setpoints = setpoints_rad.map(|joint| self.motor(joint));
+        self.step_each(|actuator, index| actuator.prepare_step(dt_s, motor_setpoints[index]))
     }
 
     /// One open-loop step of `dt_s` (s) with the servos bypassed and `voltages_v` (V, clipped to
-    /// `±V_max`) applied; returns the new measured angles, rad. The servos are reset, so a later
+    /// `±V_max`) applied; returns the new measured joint values. The servos are reset, so a later
     /// [`ActuatorSet::step`] starts bumpless. On a fault nothing changes.
     pub fn step_voltages(
         &mut self,
@@ -134,17 +178,17 @@ impl ActuatorSet {
         for ((actuator, step), out) in self.actuators.iter_mut().zip(pending).zip(&mut measured) {
             *out = actuator.commit(step.expect("every actuator was prepared"));
         }
-        measured
+        measured.map(|motor_rad| self.joint(motor_rad))
     }
 
-    /// The true shaft angles, rad.
+    /// The true joint values (the shaft angles through the transmission).
     pub fn true_angles(&self) -> [f64; LEG_COUNT] {
-        std::array::from_fn(|i| self.actuators[i].true_angle_rad())
+        std::array::from_fn(|i| self.joint(self.actuators[i].true_angle_rad()))
     }
 
-    /// The latest measured angles (those the last step returned), rad.
+    /// The latest measured joint values (those the last step returned).
     pub fn measured_angles(&self) -> [f64; LEG_COUNT] {
-        std::array::from_fn(|i| self.actuators[i].measured_angle_rad())
+        std::array::from_fn(|i| self.joint(self.actuators[i].measured_angle_rad()))
     }
 
     /// The voltages applied over the last step, V.
@@ -152,7 +196,7 @@ impl ActuatorSet {
         std::array::from_fn(|i| self.actuators[i].voltage_v())
     }
 
-    /// The true motor states `(rad, rad/s, A)`.
+    /// The true motor states `(rad, rad/s, A)`, on the motor shafts.
     pub fn states(&self) -> [MotorState; LEG_COUNT] {
         std::array::from_fn(|i| *self.actuators[i].state())
     }

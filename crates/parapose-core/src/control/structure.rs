@@ -10,14 +10,17 @@
 //!
 //! Then `C_0` is the controller's bumpless output after its reset at these signals (first step),
 //! `C_k = C.update(dt, reference, measurement)` afterwards, and `θ_set,k = reference + C_k`.
-//! Units: m and rad (poses `[x, y, z, roll, pitch, yaw]`), rad (joint angles), s.
+//! Units: m and rad (poses `[x, y, z, roll, pitch, yaw]`), the robot's joint unit (rad for a
+//! crank, m for a strut: [`ParallelRobot::joint_unit`]; the `_rad` of the field names below is a
+//! crank's), s. The step does not know the leg kind: it calls the kinematics through
+//! [`ParallelRobot`].
 //!
 //! The step allocates nothing and never panics: an IK that fails or a controller that refuses
 //! its update is a [`StepFault`], for the caller to stop with its own code.
 
 use crate::control::{ControlFault, Controller, ControllerSpec, ControllerSpecError, JointController};
-use crate::kinematics::{inverse_kinematics, IkSolution, LegStatus};
-use crate::model::{RobotModel, LEG_COUNT};
+use crate::legs::{JointIk, ParallelRobot};
+use crate::model::LEG_COUNT;
 use crate::pose::Pose;
 
 /// What the joint controller closes on: Parapose's cascade or the thesis's.
@@ -64,7 +67,7 @@ pub enum StructureInput<'a> {
         /// `IK_model(pose)` when the caller already has it, bit for bit (the simulator: the
         /// FK's verifying IK when the model is the plant and the pose is exactly the FK pose);
         /// computed here otherwise.
-        pose_ik: Option<&'a IkSolution>,
+        pose_ik: Option<&'a JointIk>,
     },
 }
 
@@ -100,32 +103,34 @@ impl ControlStep {
 
     /// One step: the structure's reference and measurement, the controller (reset at the first
     /// step, bumpless; `update` over `dt_s`, s, afterwards) and the joint setpoints
-    /// `θ_set = reference + C`, rad (not yet checked or clamped: the caller's supervision).
+    /// `θ_set = reference + C`, in the joint unit (not yet checked or clamped: the caller's
+    /// supervision). Only a leg without a joint value faults the step; one outside its limits
+    /// does not (the runtime's setpoint guard clamps, the simulator's plant limits stop).
     #[inline]
     pub fn step(
         &mut self,
-        model: &RobotModel,
+        model: &ParallelRobot,
         dt_s: f64,
         input: StructureInput<'_>,
     ) -> Result<[f64; LEG_COUNT], StepFault> {
         let (reference, measurement) = match input {
             StructureInput::Cascade { setpoint, offset, measured_angles_rad } => {
                 let target: [f64; 6] = std::array::from_fn(|i| setpoint[i] - offset[i]);
-                let ik = inverse_kinematics(model, &Pose::from_array(target));
-                if let Some(leg) = first_failing_leg(&ik.status) {
+                let ik = model.inverse_kinematics(&Pose::from_array(target));
+                if let Some(leg) = ik.first_unreachable() {
                     return Err(StepFault::TargetUnreachable { leg });
                 }
-                (ik.angles_rad, *measured_angles_rad)
+                (ik.joints, *measured_angles_rad)
             }
             StructureInput::TrackerPose { feedforward_rad, pose, pose_ik } => {
                 let ik = match pose_ik {
                     Some(ik) => *ik,
-                    None => inverse_kinematics(model, &Pose::from_array(*pose)),
+                    None => model.inverse_kinematics(&Pose::from_array(*pose)),
                 };
-                if let Some(leg) = first_failing_leg(&ik.status) {
+                if let Some(leg) = ik.first_unreachable() {
                     return Err(StepFault::EstimateUnreachable { leg });
                 }
-                (*feedforward_rad, ik.angles_rad)
+                (*feedforward_rad, ik.joints)
             }
         };
         let correction = if self.started {
@@ -139,11 +144,4 @@ impl ControlStep {
         };
         Ok(std::array::from_fn(|i| reference[i] + correction[i]))
     }
-}
-
-/// The first leg whose IK fails; outside the joint limits is not a failure here (the runtime's
-/// setpoint guard clamps, the simulator's plant limits stop).
-#[inline]
-fn first_failing_leg(status: &[LegStatus; LEG_COUNT]) -> Option<usize> {
-    status.iter().position(|s| !matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
 }

@@ -5,8 +5,9 @@
 use super::offset::{OffsetEstimator, OffsetSettings};
 use super::offset_slopes::OffsetSlopes;
 use super::smoother::ThirdOrderSmoother;
-use crate::kinematics::{forward_kinematics, FkFailure, FkOptions};
-use crate::model::{RobotModel, LEG_COUNT};
+use crate::kinematics::{FkFailure, FkOptions};
+use crate::legs::ParallelRobot;
+use crate::model::LEG_COUNT;
 use crate::pose::Pose;
 use crate::sim_error::{check, SimError};
 
@@ -207,17 +208,18 @@ impl PoseEstimator {
         })
     }
 
-    /// The angle pose of sample `k` from the measured angles `angles_rad`; stored for the
-    /// tracker samples captured at `k`. Fails (and stores nothing) when the angles assemble no
-    /// verified pose of the model near the last one.
+    /// The angle pose of sample `k` from the measured joint values `angles_rad` (the robot's
+    /// joint unit: rad for cranks, m for struts); stored for the tracker samples captured at `k`.
+    /// Fails (and stores nothing) when the joints assemble no verified pose of the model near
+    /// the last one.
     pub fn update_angles(
         &mut self,
-        model: &RobotModel,
+        model: &ParallelRobot,
         k: usize,
         angles_rad: &[f64; LEG_COUNT],
         options: &FkOptions,
     ) -> Result<[f64; 6], FkFailure> {
-        let solution = forward_kinematics(model, angles_rad, &self.angle_pose, options)?;
+        let solution = model.forward_kinematics_with(angles_rad, &self.angle_pose, options)?;
         self.angle_pose = solution.pose;
         let pose = solution.pose.to_array();
         self.history[k % HISTORY_SAMPLES] = pose;
@@ -324,6 +326,7 @@ pub fn preset_estimator(name: &str) -> Option<EstimatorSpec> {
 mod tests {
     use super::*;
     use crate::kinematics::inverse_kinematics;
+    use crate::model::RobotModel;
     use crate::presets::thesis_spec;
     use crate::trajectory::ThesisTrajectory;
 
@@ -342,7 +345,7 @@ mod tests {
         let mut largest_lag_error: f64 = 0.0;
         for k in 0..3000 {
             let angles = inverse_kinematics(&model, &pose_at(k)).angles_rad;
-            let now = estimator.update_angles(&model, k, &angles, &FkOptions::default()).unwrap();
+            let now = estimator.update_angles(&model.clone().into(), k, &angles, &FkOptions::default()).unwrap();
             // A capture every 1/29 s, delivered 35 ms later.
             if k >= latency && ((k - latency) as f64 * dt * 29.0).fract() < 29.0 * dt {
                 let capture = k - latency;
@@ -390,7 +393,7 @@ mod tests {
         let (latency, mut largest) = (35, 0.0_f64);
         for k in 0..20_000 {
             let angles = inverse_kinematics(&model, &Pose::from_array(pose_at(k))).angles_rad;
-            let now = estimator.update_angles(&model, k, &angles, &FkOptions::default()).unwrap();
+            let now = estimator.update_angles(&model.clone().into(), k, &angles, &FkOptions::default()).unwrap();
             if k >= latency && ((k - latency) as f64 * dt * 29.0).fract() < 29.0 * dt {
                 let captured = pose_at(k - latency);
                 let offset = field(&captured);
@@ -426,7 +429,7 @@ mod tests {
         let angles = inverse_kinematics(&model, &home).angles_rad;
         assert!(!estimator.measure(0.0, &home.to_array()), "no angle pose yet");
         for k in 0..2000 {
-            estimator.update_angles(&model, k, &angles, &FkOptions::default()).unwrap();
+            estimator.update_angles(&model.clone().into(), k, &angles, &FkOptions::default()).unwrap();
         }
         assert!(!estimator.measure(0.5, &home.to_array()));
         assert!(!estimator.measure(2.5, &home.to_array()));

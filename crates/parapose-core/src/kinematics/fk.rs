@@ -26,11 +26,20 @@ pub struct FkOptions {
     /// `tolerance_m` moves an angle by about `tolerance_m / L_BT` (more near a serial
     /// singularity), so keep this well above `tolerance_m / L_BT`.
     pub verify_tolerance_rad: f64,
+    /// Verification of a strut (6-UPS) robot through `ParallelRobot`: `|IK(pose) − q|` per leg
+    /// at most this, m (the 6-RSS solver does not read it).
+    pub verify_tolerance_m: f64,
 }
 
 impl Default for FkOptions {
     fn default() -> Self {
-        Self { max_iterations: 50, tolerance_m: 1e-14, max_step_halvings: 30, verify_tolerance_rad: 1e-9 }
+        Self {
+            max_iterations: 50,
+            tolerance_m: 1e-14,
+            max_step_halvings: 30,
+            verify_tolerance_rad: 1e-9,
+            verify_tolerance_m: 1e-11,
+        }
     }
 }
 

@@ -6,6 +6,7 @@ use super::noise::MeasurementNoise;
 use super::tracker::TrackerParams;
 use crate::estimator::EstimatorSpec;
 use crate::kinematics::FkOptions;
+use crate::legs::JointUnit;
 use crate::metrics::MetricsOptions;
 use crate::ranges::{FK_ITERATIONS, LOOP_PERIOD_S};
 use crate::sim_error::{check, check_range, SimError};
@@ -36,6 +37,13 @@ pub struct StopLimits {
     /// at the start commands up to 2.9 rad for a few tens of ms (thesis §4.2.2: "some overshoots
     /// at the beginning"). Set it to the joint limits for the runtime's stricter view.
     pub max_joint_setpoint_rad: f64,
+    /// A strut robot's `joint_limit_margin_rad`: a true strut length beyond the stroke by more
+    /// than this stops the run, m (`>= 0`).
+    pub joint_limit_margin_m: f64,
+    /// A strut robot's `max_joint_setpoint_rad`: a strut setpoint longer than this stops the
+    /// run, m (`> 0`). The default, 10 m, flags a runaway correction on any laboratory hexapod;
+    /// the stroke itself is the plant's limit (`joint_limit_margin_m`).
+    pub max_joint_setpoint_m: f64,
     /// A true position error `|setpoint − pose|` on x, y or z above this stops the run, m (`> 0`).
     pub max_position_error_m: f64,
     /// A true angle error on alpha, beta or gamma above this stops the run, rad (`> 0`).
@@ -43,11 +51,13 @@ pub struct StopLimits {
 }
 
 impl Default for StopLimits {
-    /// 0.1 rad beyond the limits, π, 50 mm, 0.5 rad.
+    /// 0.1 rad beyond the limits, π; 5 mm beyond the stroke, 10 m; 50 mm, 0.5 rad.
     fn default() -> Self {
         Self {
             joint_limit_margin_rad: 0.1,
             max_joint_setpoint_rad: std::f64::consts::PI,
+            joint_limit_margin_m: 0.005,
+            max_joint_setpoint_m: 10.0,
             max_position_error_m: 0.05,
             max_angle_error_rad: 0.5,
         }
@@ -59,9 +69,29 @@ impl StopLimits {
     pub fn validate(self) -> Result<Self, SimError> {
         check("stop.joint_limit_margin_rad", self.joint_limit_margin_rad, "finite and >= 0", |v| v >= 0.0)?;
         check("stop.max_joint_setpoint_rad", self.max_joint_setpoint_rad, "finite and > 0", |v| v > 0.0)?;
+        check("stop.joint_limit_margin_m", self.joint_limit_margin_m, "finite and >= 0", |v| v >= 0.0)?;
+        check("stop.max_joint_setpoint_m", self.max_joint_setpoint_m, "finite and > 0", |v| v > 0.0)?;
         check("stop.max_position_error_m", self.max_position_error_m, "finite and > 0", |v| v > 0.0)?;
         check("stop.max_angle_error_rad", self.max_angle_error_rad, "finite and > 0", |v| v > 0.0)?;
         Ok(self)
+    }
+
+    /// The margin beyond the plant's joint limits for joints in `unit` (rad or m).
+    #[inline]
+    pub fn joint_limit_margin(&self, unit: JointUnit) -> f64 {
+        match unit {
+            JointUnit::Rad => self.joint_limit_margin_rad,
+            JointUnit::M => self.joint_limit_margin_m,
+        }
+    }
+
+    /// The bound on a joint setpoint's magnitude for joints in `unit` (rad or m).
+    #[inline]
+    pub fn max_joint_setpoint(&self, unit: JointUnit) -> f64 {
+        match unit {
+            JointUnit::Rad => self.max_joint_setpoint_rad,
+            JointUnit::M => self.max_joint_setpoint_m,
+        }
     }
 }
 
@@ -144,6 +174,7 @@ impl SimConfig {
         let fk = &self.fk;
         check("fk.tolerance_m", fk.tolerance_m, "finite and > 0", |v| v > 0.0)?;
         check("fk.verify_tolerance_rad", fk.verify_tolerance_rad, "finite and > 0", |v| v > 0.0)?;
+        check("fk.verify_tolerance_m", fk.verify_tolerance_m, "finite and > 0", |v| v > 0.0)?;
         check_range("fk.max_iterations", f64::from(fk.max_iterations), &FK_ITERATIONS)?;
         if let Some(angles) = self.initial_joint_angles_rad {
             for value in angles {

@@ -24,9 +24,10 @@
 //! use parapose_core::presets::thesis_spec;
 //! use parapose_core::sim::{simulate, PlantActuators, SimConfig, SimSetup};
 //! use parapose_core::trajectory::ThesisTrajectory;
+//! use parapose_core::legs::ParallelRobot;
 //! use parapose_core::RobotModel;
 //!
-//! let robot = RobotModel::new(&thesis_spec())?;
+//! let robot = ParallelRobot::Rss(RobotModel::new(&thesis_spec())?);
 //! let setpoints = (0..=2000).map(|k| ThesisTrajectory::Linear.pose_at(k as f64 * 1e-3).to_array()).collect();
 //! let setup = SimSetup {
 //!     plant: robot.clone(),

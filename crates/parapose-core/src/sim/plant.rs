@@ -2,7 +2,9 @@
 
 use rand::RngExt;
 
-use crate::actuator::{stream_rng, ActuatorError, ActuatorSet, MotorModel, SensorParams, ServoParams};
+use crate::actuator::{
+    stream_rng, ActuatorError, ActuatorSet, MotorModel, SensorParams, ServoParams, Transmission,
+};
 use crate::model::LEG_COUNT;
 
 /// Random stream of the actuator seed that draws the zero offsets (0 is the spread, 1…6 the
@@ -40,6 +42,9 @@ pub struct PlantActuators {
     /// Potentiometer zero offsets are drawn uniformly in `±zero_offset_bound_rad` (rad, >= 0; 0 =
     /// none) from stream 7 of `seed`, one per actuator (the thesis robot's as mounted: up to ±0.5°).
     pub zero_offset_bound_rad: f64,
+    /// Between each motor shaft and its joint (a 6-RSS crank: direct; a 6-UPS strut: a screw,
+    /// docs/design.md §3b); the plant's joint values are the transmission's output.
+    pub transmission: Transmission,
 }
 
 impl PlantActuators {
@@ -51,6 +56,7 @@ impl PlantActuators {
             sensor: SensorParams::IDEAL,
             seed,
             zero_offset_bound_rad: 0.0,
+            transmission: Transmission::Direct,
         }
     }
 
@@ -72,7 +78,7 @@ impl PlantActuators {
             }
             MotorSource::PerActuator(models) => ActuatorSet::new(models, self.servo, self.sensor, self.seed),
         }?;
-        set.with_zero_offsets(&self.zero_offsets_rad()?)
+        Ok(set.with_zero_offsets(&self.zero_offsets_rad()?)?.with_transmission(self.transmission))
     }
 }
 

@@ -12,9 +12,9 @@ use crate::actuator::{stream_rng, ActuatorSet};
 use crate::control::structure::{ControlStep, StepFault, StructureInput};
 use crate::control::{Controller, ControllerSpec};
 use crate::estimator::PoseEstimator;
-use crate::kinematics::{forward_kinematics_verified, inverse_kinematics, LegStatus};
+use crate::legs::ParallelRobot;
 use crate::metrics::{pose_error, MetricsAccumulator, AXIS_COUNT};
-use crate::model::{RobotModel, LEG_COUNT};
+use crate::model::LEG_COUNT;
 use crate::pose::Pose;
 use crate::ranges::MAX_SIMULATION_SAMPLES;
 use crate::sim_error::SimError;
@@ -27,11 +27,13 @@ const MEASUREMENT_NOISE_STREAM: u64 = 2;
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimSetup {
     /// The robot that moves: its geometry closes the loop (FK every step) and its joint limits
-    /// bound the run.
-    pub plant: RobotModel,
-    /// The controller's robot: it turns setpoint and estimate poses into joint angles (IK). It
-    /// may differ from the plant (e.g. plant `thesis-as-built`, model `thesis`).
-    pub model: RobotModel,
+    /// bound the run. Either leg kind; the joint values of the run (setpoints, actuator
+    /// positions) are in its joint unit (rad for cranks, m for struts).
+    pub plant: ParallelRobot,
+    /// The controller's robot: it turns setpoint and estimate poses into joint values (IK). It
+    /// may differ from the plant (e.g. plant `thesis-as-built`, model `thesis`), but not in leg
+    /// kind.
+    pub model: ParallelRobot,
     /// Setpoint pose at every sample `k = 0 … N` (`t_k = k · dt`), m and rad.
     pub setpoints: Vec<[f64; 6]>,
     /// The joint-space controller `C`.
@@ -105,6 +107,10 @@ impl Simulation {
     pub fn new(setup: SimSetup) -> Result<Self, SimError> {
         let config = &setup.config;
         config.validate()?;
+        let (plant_kind, model_kind) = (setup.plant.kind(), setup.model.kind());
+        if plant_kind != model_kind {
+            return Err(SimError::MixedLegKinds { plant: plant_kind, model: model_kind });
+        }
         let samples = setup.setpoints.len();
         if samples < 2 {
             return Err(SimError::TrajectoryTooShort { samples });
@@ -119,14 +125,14 @@ impl Simulation {
             if let Some(axis) = setpoint.iter().position(|v| !v.is_finite()) {
                 return Err(SimError::NonFiniteSetpoint { sample, time_s, axis });
             }
-            let ik = inverse_kinematics(&setup.model, &Pose::from_array(*setpoint));
-            if let Some(leg) = ik.status.iter().position(|s| *s != LegStatus::Ok) {
+            let ik = setup.model.inverse_kinematics(&Pose::from_array(*setpoint));
+            if let Some(leg) = ik.first_not_ok() {
                 let status = ik.status[leg];
-                let angle_rad =
-                    if status == LegStatus::OutsideLimits { ik.angles_rad[leg] } else { f64::NAN };
-                return Err(SimError::InfeasibleSetpoint { sample, time_s, leg, status, angle_rad });
+                let joint = if status.is_outside_limits() { ik.joints[leg] } else { f64::NAN };
+                let unit = setup.model.joint_unit();
+                return Err(SimError::InfeasibleSetpoint { sample, time_s, leg, status, joint, unit });
             }
-            feedforward.push(ik.angles_rad);
+            feedforward.push(ik.joints);
         }
         Controller::new(&setup.controller)?;
         setup.actuators.build()?;
@@ -148,7 +154,7 @@ impl Simulation {
         self.setup.setpoints.len()
     }
 
-    /// `θ_ff = IK_model(setpoint)` at every sample, rad.
+    /// `θ_ff = IK_model(setpoint)` at every sample, in the joint unit.
     pub fn feedforward(&self) -> &[[f64; LEG_COUNT]] {
         &self.feedforward
     }
@@ -198,9 +204,8 @@ impl Simulation {
 
     /// The plant's joint-limit check: the first joint beyond its limits by more than the margin.
     fn beyond_limits(&self, angles: &[f64; LEG_COUNT]) -> Option<usize> {
-        let margin = self.setup.config.stop.joint_limit_margin_rad;
-        self.setup.plant.legs().iter().zip(angles).position(|(leg, angle)| {
-            let [min, max] = leg.joint_limits_rad;
+        let margin = self.setup.config.stop.joint_limit_margin(self.setup.plant.joint_unit());
+        self.setup.plant.joint_limits().iter().zip(angles).position(|([min, max], angle)| {
             angle.is_nan() || *angle < min - margin || *angle > max + margin
         })
     }
@@ -235,14 +240,14 @@ impl Loop<'_> {
             // t = 0: at rest at θ_0, p_0 = FK_plant(θ_0) + d(0).
             let initial = config.initial_joint_angles_rad.unwrap_or(sim.feedforward[0]);
             if let Some(joint) = sim.beyond_limits(&initial) {
-                let reason = Divergence::JointAngle { joint, angle_rad: initial[joint] };
+                let reason = Divergence::JointAngle { joint, value: initial[joint], unit: setup.plant.joint_unit() };
                 break 'run RunStatus::Diverged { sample: 0, reason };
             }
             self.actuators.reset(&initial).expect("initial angles are finite (validated)");
             let start = Pose::from_array(setup.setpoints[0]);
             // `fk_ik`: the IK of `pose_fk` on the plant, which verified the FK.
             let (mut pose_fk, mut fk_ik) =
-                match forward_kinematics_verified(&setup.plant, &initial, &start, &config.fk) {
+                match setup.plant.forward_kinematics_verified(&initial, &start, &config.fk) {
                     Ok((solution, ik)) => {
                         max_fk_iterations = solution.iterations;
                         (solution.pose, ik)
@@ -316,9 +321,10 @@ impl Loop<'_> {
                     let reason = Divergence::NonFinite { signal: "joint_setpoints" };
                     break 'run RunStatus::Diverged { sample: k, reason };
                 }
-                let max_setpoint = config.stop.max_joint_setpoint_rad;
+                let unit = setup.model.joint_unit();
+                let max_setpoint = config.stop.max_joint_setpoint(unit);
                 if let Some(joint) = joint_setpoints.iter().position(|v| v.abs() > max_setpoint) {
-                    let reason = Divergence::JointSetpoint { joint, setpoint_rad: joint_setpoints[joint] };
+                    let reason = Divergence::JointSetpoint { joint, value: joint_setpoints[joint], unit };
                     break 'run RunStatus::Diverged { sample: k, reason };
                 }
                 // 3. The actuators (the state at t_k is read before they step).
@@ -352,9 +358,10 @@ impl Loop<'_> {
                 }
                 // 5. The plant at t_{k+1}.
                 let next = k + 1;
+                let plant = &setup.plant;
                 let angles = self.actuators.true_angles();
                 if let Some(joint) = sim.beyond_limits(&angles) {
-                    let reason = Divergence::JointAngle { joint, angle_rad: angles[joint] };
+                    let reason = Divergence::JointAngle { joint, value: angles[joint], unit: plant.joint_unit() };
                     break 'run RunStatus::Diverged { sample: next, reason };
                 }
                 // Warm start: the quadratic extrapolation of the last three FK poses (the angles
@@ -366,10 +373,9 @@ impl Loop<'_> {
                     2 => std::array::from_fn(|i| 2.0 * history[0][i] - history[1][i]),
                     _ => std::array::from_fn(|i| 3.0 * (history[0][i] - history[1][i]) + history[2][i]),
                 };
-                let plant = &setup.plant;
-                let solved =
-                    forward_kinematics_verified(plant, &angles, &Pose::from_array(guess), &config.fk)
-                        .or_else(|_| forward_kinematics_verified(plant, &angles, &pose_fk, &config.fk));
+                let solved = plant
+                    .forward_kinematics_verified(&angles, &Pose::from_array(guess), &config.fk)
+                    .or_else(|_| plant.forward_kinematics_verified(&angles, &pose_fk, &config.fk));
                 match solved {
                     Ok((solution, ik)) => {
                         max_fk_iterations = max_fk_iterations.max(solution.iterations);
@@ -449,6 +455,7 @@ mod tests {
     use super::*;
     use crate::actuator::MotorModel;
     use crate::control::controller_preset;
+    use crate::model::RobotModel;
     use crate::presets::thesis_spec;
     use crate::sim::PoseStep;
     use crate::trajectory::ThesisTrajectory;
@@ -460,8 +467,8 @@ mod tests {
             (0..=1500).map(|k| ThesisTrajectory::Nonlinear.pose_at(k as f64 * 1e-3).to_array()).collect();
         let offset = [1e-4, -2e-4, 5e-5, 1e-4, 0.0, -1e-4];
         let setup = SimSetup {
-            plant,
-            model,
+            plant: plant.into(),
+            model: model.into(),
             setpoints,
             controller: controller_preset("thesis-ga-pid").unwrap(),
             actuators: PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 7),

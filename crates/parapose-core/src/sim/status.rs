@@ -3,6 +3,7 @@
 use crate::actuator::ActuatorFault;
 use crate::control::ControlFault;
 use crate::kinematics::FkFailure;
+use crate::legs::JointUnit;
 use crate::metrics::AXIS_NAMES;
 
 /// Stable numeric code of a run's outcome (for arrays in bindings and logs).
@@ -42,19 +43,24 @@ pub enum Divergence {
         /// Stable name of the signal (`joint_setpoints`, `pose_estimate`).
         signal: &'static str,
     },
-    /// A true joint angle is beyond the plant's joint limits by more than the margin.
+    /// A true joint value (a crank's angle, a strut's length) is beyond the plant's joint
+    /// limits by more than the margin.
     JointAngle {
         /// Joint index, 0-based.
         joint: usize,
-        /// The angle, rad.
-        angle_rad: f64,
+        /// The joint value, in `unit`.
+        value: f64,
+        /// The plant's joint unit.
+        unit: JointUnit,
     },
     /// A joint setpoint `θ_ff + C` is larger than its bound.
     JointSetpoint {
         /// Joint index, 0-based.
         joint: usize,
-        /// The setpoint, rad.
-        setpoint_rad: f64,
+        /// The setpoint, in `unit`.
+        value: f64,
+        /// The model's joint unit.
+        unit: JointUnit,
     },
     /// The true pose error exceeds its bound.
     PoseError {
@@ -177,11 +183,12 @@ impl std::fmt::Display for RunStatus {
                 write!(f, "diverged at sample {sample}: ")?;
                 match reason {
                     Divergence::NonFinite { signal } => write!(f, "{signal} is not finite"),
-                    Divergence::JointAngle { joint, angle_rad } => {
-                        write!(f, "joint {} angle {angle_rad} rad is beyond its limits", joint + 1)
+                    Divergence::JointAngle { joint, value, unit } => {
+                        let noun = if *unit == JointUnit::Rad { "angle" } else { "length" };
+                        write!(f, "joint {} {noun} {value} {} is beyond its limits", joint + 1, unit.name())
                     }
-                    Divergence::JointSetpoint { joint, setpoint_rad } => {
-                        write!(f, "joint {} setpoint {setpoint_rad} rad is beyond its bound", joint + 1)
+                    Divergence::JointSetpoint { joint, value, unit } => {
+                        write!(f, "joint {} setpoint {value} {} is beyond its bound", joint + 1, unit.name())
                     }
                     Divergence::PoseError { axis, error } => {
                         let unit = if *axis < 3 { "m" } else { "rad" };

@@ -9,8 +9,8 @@ use std::path::Path;
 use parapose_core::actuator::{ActuatorError, ServoParams};
 use parapose_core::control::structure::ControlStructure;
 use parapose_core::control::{ControllerSpec, ControllerSpecError};
-use parapose_core::kinematics::{FkStatus, LegStatus};
-use parapose_core::RobotModel;
+use parapose_core::kinematics::FkStatus;
+use parapose_core::legs::{JointStatus, JointUnit, ParallelRobot};
 
 use crate::control_loop::estimator::EstimatorConfig;
 use crate::drivers::io::{CommandMode, IoFault};
@@ -90,8 +90,9 @@ impl Default for RuntimeConfig {
 /// What to run: the model robot, the trajectory and the controller.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Experiment {
-    /// The controller's robot (IK, the estimator's FK, the joint limits).
-    pub model: RobotModel,
+    /// The controller's robot (IK, the estimator's FK, the joint limits), of either leg kind:
+    /// the joint values of the run are in its joint unit (rad for cranks, m for struts).
+    pub model: ParallelRobot,
     /// Setpoint pose at every tick `k = 0 … N` (`t_k = k · T`), m and rad.
     pub setpoints: Vec<[f64; 6]>,
     /// The joint-space controller `C`.
@@ -116,14 +117,16 @@ pub enum Program {
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum JointSetpointFault {
     /// Outside the model's joint limits (or not finite).
-    #[error("joint {} = {:.3} deg is outside its limits [{:.3}, {:.3}] deg", joint + 1, angle_rad.to_degrees(), limits_rad[0].to_degrees(), limits_rad[1].to_degrees())]
+    #[error("joint {} = {} is outside its limits [{}, {}]", joint + 1, shown(*value, *unit), shown(limits[0], *unit), shown(limits[1], *unit))]
     BeyondLimit {
         /// The joint, 0-based.
         joint: usize,
-        /// Its setpoint, rad.
-        angle_rad: f64,
-        /// Its limits, rad.
-        limits_rad: [f64; 2],
+        /// Its setpoint, in `unit`.
+        value: f64,
+        /// Its limits (a crank's angle range, a strut's stroke), in `unit`.
+        limits: [f64; 2],
+        /// The model's joint unit.
+        unit: JointUnit,
     },
     /// The joint vector assembles no platform pose of the model (its FK from the previous
     /// sample's pose fails): the closed chain would break.
@@ -132,6 +135,14 @@ pub enum JointSetpointFault {
         /// Why the FK failed.
         status: FkStatus,
     },
+}
+
+/// A joint value as the messages show it: a crank's in degrees, a strut's in mm.
+fn shown(value: f64, unit: JointUnit) -> String {
+    match unit {
+        JointUnit::Rad => format!("{:.3} deg", value.to_degrees()),
+        JointUnit::M => format!("{:.3} mm", value * 1e3),
+    }
 }
 
 /// Why a run was refused before any motion.
@@ -157,7 +168,7 @@ pub enum RuntimeError {
         samples: usize,
     },
     /// A setpoint the model robot cannot reach within its joint limits.
-    #[error("setpoint {sample} (t = {time_s:.3} s) is not feasible: leg {} is {status:?}; change the trajectory", leg + 1)]
+    #[error("setpoint {sample} (t = {time_s:.3} s) is not feasible: leg {} is {}; change the trajectory", leg + 1, status.name())]
     InfeasibleSetpoint {
         /// The sample.
         sample: usize,
@@ -166,7 +177,7 @@ pub enum RuntimeError {
         /// The leg, 0-based.
         leg: usize,
         /// Its IK status.
-        status: LegStatus,
+        status: JointStatus,
     },
     /// A joint program's setpoint the robot cannot take.
     #[error("joint setpoint {sample} (t = {time_s:.3} s): {fault}; change the program")]

@@ -33,7 +33,8 @@
 use parapose_core::estimator::{EstimatorSpec, PoseEstimator, HISTORY_SAMPLES};
 use parapose_core::kinematics::{FkFailure, FkOptions};
 use parapose_core::sim::SimError;
-use parapose_core::{Pose, RobotModel, LEG_COUNT};
+use parapose_core::legs::ParallelRobot;
+use parapose_core::{Pose, LEG_COUNT};
 
 use crate::drivers::io::TrackerSample;
 
@@ -65,7 +66,7 @@ impl Default for EstimatorConfig {
 /// The core's estimator on the loop's clock (preallocated; no allocation per tick).
 #[derive(Clone, Debug)]
 pub struct Estimator {
-    model: RobotModel,
+    model: ParallelRobot,
     inner: PoseEstimator,
     fk: FkOptions,
     period_s: f64,
@@ -80,7 +81,7 @@ impl Estimator {
     /// An estimator on `model` for a loop of period `period_s` whose FK starts from
     /// `start_guess`; refused when the settings are out of range.
     pub fn new(
-        model: RobotModel,
+        model: ParallelRobot,
         config: EstimatorConfig,
         period_s: f64,
         start_guess: &Pose,
@@ -192,7 +193,7 @@ impl Estimator {
     }
 
     /// The model robot.
-    pub fn model(&self) -> &RobotModel {
+    pub fn model(&self) -> &ParallelRobot {
         &self.model
     }
 }
@@ -202,13 +203,14 @@ mod tests {
     use super::*;
     use parapose_core::kinematics::inverse_kinematics;
     use parapose_core::presets::thesis_spec;
+    use parapose_core::RobotModel;
 
     #[test]
     fn a_sample_is_compared_with_the_angle_pose_of_its_capture_tick() {
         let model = RobotModel::new(&thesis_spec()).unwrap();
         let home = model.home();
         let config = EstimatorConfig::default();
-        let mut estimator = Estimator::new(model.clone(), config, 1e-3, &home).unwrap();
+        let mut estimator = Estimator::new(model.clone().into(), config, 1e-3, &home).unwrap();
         let start_ns = 5_000_000_000u64;
         estimator.set_start(start_ns);
         // The platform moves in x at 10 mm/s; the tracker sees the truth plus a 1 mm offset in

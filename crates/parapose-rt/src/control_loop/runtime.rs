@@ -9,12 +9,13 @@
 use parapose_core::actuator::Servo;
 use parapose_core::control::Controller;
 use parapose_core::control::ControllerSpec;
-use parapose_core::kinematics::{forward_kinematics, inverse_kinematics, FkOptions, LegStatus};
+use parapose_core::kinematics::FkOptions;
+use parapose_core::legs::ParallelRobot;
 use parapose_core::ranges::{
     LOOP_PERIOD_S, MAX_RUN_SAMPLES, MAX_TELEMETRY_CAPACITY, STOP_PHASE_S, TRACKER_INTERVAL_S,
     TRACKER_LATENCY_S,
 };
-use parapose_core::{Pose, RobotModel, LEG_COUNT};
+use parapose_core::{Pose, LEG_COUNT};
 
 use crate::control_loop::config::{
     Experiment, JointSetpointFault, Program, RunOptions, RunReport, RuntimeConfig, RuntimeError,
@@ -129,12 +130,12 @@ impl Runtime {
         check_samples(experiment.setpoints.len())?;
         let mut feedforward = Vec::with_capacity(experiment.setpoints.len());
         for (sample, setpoint) in experiment.setpoints.iter().enumerate() {
-            let ik = inverse_kinematics(&experiment.model, &Pose::from_array(*setpoint));
-            if let Some(leg) = ik.status.iter().position(|s| *s != LegStatus::Ok) {
+            let ik = experiment.model.inverse_kinematics(&Pose::from_array(*setpoint));
+            if let Some(leg) = ik.first_not_ok() {
                 let time_s = sample as f64 * config.period_s;
                 return Err(RuntimeError::InfeasibleSetpoint { sample, time_s, leg, status: ik.status[leg] });
             }
-            feedforward.push(ik.angles_rad);
+            feedforward.push(ik.joints);
         }
         Ok(Self::validated(experiment, Program::Poses, config, feedforward))
     }
@@ -145,7 +146,7 @@ impl Runtime {
     /// the settings in range. The experiment's pose setpoints are those FK poses; its controller
     /// (open loop) never runs. Nothing moves.
     pub fn joints(
-        model: RobotModel,
+        model: ParallelRobot,
         setpoints_rad: Vec<[f64; LEG_COUNT]>,
         config: RuntimeConfig,
     ) -> Result<Self, RuntimeError> {
@@ -154,19 +155,21 @@ impl Runtime {
         let mut poses = Vec::with_capacity(setpoints_rad.len());
         let mut guess = model.home();
         let options = FkOptions::default();
+        let (limits, unit) = (model.joint_limits(), model.joint_unit());
         for (sample, angles) in setpoints_rad.iter().enumerate() {
             let time_s = sample as f64 * config.period_s;
             let refuse = |fault| RuntimeError::InfeasibleJointSetpoint { sample, time_s, fault };
-            let beyond = angles.iter().zip(model.legs()).position(|(angle, leg)| !leg.within_limits(*angle));
+            let beyond = angles.iter().zip(&limits).position(|(value, [min, max])| !(min..=max).contains(&value));
             if let Some(joint) = beyond {
-                let limits_rad = model.legs()[joint].joint_limits_rad;
                 return Err(refuse(JointSetpointFault::BeyondLimit {
                     joint,
-                    angle_rad: angles[joint],
-                    limits_rad,
+                    value: angles[joint],
+                    limits: limits[joint],
+                    unit,
                 }));
             }
-            let solution = forward_kinematics(&model, angles, &guess, &options)
+            let solution = model
+                .forward_kinematics_with(angles, &guess, &options)
                 .map_err(|failure| refuse(JointSetpointFault::Disassembled { status: failure.status }))?;
             guess = solution.pose;
             poses.push(solution.pose.to_array());
@@ -269,7 +272,8 @@ impl Runtime {
                     receiver,
                     options.logger,
                     metadata,
-                    Some(self.experiment.model.clone()),
+                    // The scene draws the crank legs of a 6-RSS robot; a 6-UPS run logs none yet.
+                    self.experiment.model.as_rss().cloned(),
                 )?)
             }
             None => {

@@ -27,8 +27,8 @@
 
 use crate::drivers::setpoint_stream::{SetpointSource, StreamTarget};
 use crate::safety::stop::{StopCode, StopReason};
-use parapose_core::kinematics::inverse_kinematics;
-use parapose_core::{Pose, RobotModel, LEG_COUNT};
+use parapose_core::legs::ParallelRobot;
+use parapose_core::{Pose, LEG_COUNT};
 use rsruckig::prelude::{
     ControlInterface, IgnoreErrorHandler, InputParameter, OutputParameter, Ruckig, RuckigResult,
     Synchronization,
@@ -218,7 +218,7 @@ impl SetpointFollower {
 
     /// Checks a published target (a sequence already offered is ignored: `Ok`); an accepted one
     /// becomes the target.
-    pub fn offer(&mut self, model: &RobotModel, target: &StreamTarget) -> Result<(), TargetRefusal> {
+    pub fn offer(&mut self, model: &ParallelRobot, target: &StreamTarget) -> Result<(), TargetRefusal> {
         if target.sequence <= self.last_offered {
             return Ok(());
         }
@@ -241,7 +241,7 @@ impl SetpointFollower {
         checked.map(|_| ())
     }
 
-    fn check(&self, model: &RobotModel, target: &StreamTarget) -> Result<Accepted, TargetRefusal> {
+    fn check(&self, model: &ParallelRobot, target: &StreamTarget) -> Result<Accepted, TargetRefusal> {
         let angles_rad = reachable_angles(model, &target.pose)?;
         let max_speed = self.limits.max_joint_speed_rad_s;
         let mut velocity = [0.0; 6];
@@ -262,7 +262,7 @@ impl SetpointFollower {
     }
 
     /// The setpoint of the tick at `now_ns`: the filter's next pose toward the target, m and rad.
-    pub fn step(&mut self, model: &RobotModel, now_ns: u64) -> Result<([f64; 6], FollowMode), FollowStop> {
+    pub fn step(&mut self, model: &ParallelRobot, now_ns: u64) -> Result<([f64; 6], FollowMode), FollowStop> {
         let since_ns = self.last.map_or(self.start_ns, |a| a.target.time_ns);
         let age_s = now_ns.saturating_sub(since_ns) as f64 * 1e-9;
         if age_s > self.limits.lost_after_s {
@@ -332,11 +332,11 @@ fn check_joint_speed(
 }
 
 /// The joint angles of `pose`, rad, or the first leg that cannot reach it within its limits.
-fn reachable_angles(model: &RobotModel, pose: &[f64; 6]) -> Result<[f64; LEG_COUNT], TargetRefusal> {
-    let solution = inverse_kinematics(model, &Pose::from_array(*pose));
-    match solution.status.iter().position(|s| *s != parapose_core::kinematics::LegStatus::Ok) {
+fn reachable_angles(model: &ParallelRobot, pose: &[f64; 6]) -> Result<[f64; LEG_COUNT], TargetRefusal> {
+    let solution = model.inverse_kinematics(&Pose::from_array(*pose));
+    match solution.first_not_ok() {
         Some(leg) => Err(TargetRefusal::Unreachable { leg }),
-        None => Ok(solution.angles_rad),
+        None => Ok(solution.joints),
     }
 }
 
@@ -373,7 +373,7 @@ impl StreamFollow {
     /// stepped at `now_ns`; the follower's stop, or an unreachable filtered pose, as the stop.
     pub(super) fn setpoint(
         &mut self,
-        model: &RobotModel,
+        model: &ParallelRobot,
         now_ns: u64,
         here: StopReason,
     ) -> Result<([f64; 6], [f64; LEG_COUNT]), StopReason> {

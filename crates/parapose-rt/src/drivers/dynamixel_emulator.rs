@@ -34,13 +34,13 @@ use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU8, Ordering};
 use std::sync::Arc;
 
-use parapose_core::kinematics::inverse_kinematics;
 use parapose_core::protocol::dynamixel::{
     encode_status, instruction, Packet, PacketDecoder, StatusFault, DXL_ALERT_BIT, DXL_BROADCAST_ID,
     DXL_MAX_PACKET_LEN,
 };
 use parapose_core::sim::PlantActuators;
-use parapose_core::{RobotModel, LEG_COUNT};
+use parapose_core::legs::ParallelRobot;
+use parapose_core::LEG_COUNT;
 
 use crate::drivers::dynamixel::{address, DynamixelJoint};
 use crate::drivers::dynamixel_servo::ServoTable;
@@ -232,7 +232,7 @@ impl DynamixelEmulator {
     /// The plant robot `plant` with `actuators`, at rest at its home pose, behind six servos on a
     /// new pty.
     pub fn new(
-        plant: RobotModel,
+        plant: ParallelRobot,
         actuators: &PlantActuators,
         config: &DynamixelEmulatorConfig,
     ) -> Result<Self, DynamixelEmulatorError> {
@@ -257,12 +257,12 @@ impl DynamixelEmulator {
             }
         }
         let home = plant.home();
-        let ik = inverse_kinematics(&plant, &home);
-        if let Some(leg) = ik.angles_rad.iter().position(|a| !a.is_finite()) {
+        let ik = plant.inverse_kinematics(&home);
+        if let Some(leg) = ik.joints.iter().position(|a| !a.is_finite()) {
             return Err(DynamixelEmulatorError::Home(leg + 1));
         }
         let dt_s = 1.0 / config.rate_hz;
-        let plant = SimulatedPlant::new(plant, actuators, &ik.angles_rad, &home, dt_s)?;
+        let plant = SimulatedPlant::new(plant, actuators, &ik.joints, &home, dt_s)?;
         let true_angles = plant.true_angles();
         let tables = std::array::from_fn(|i| {
             ServoTable::new(config.model_number, joints[i].id, ticks_of(&joints[i], true_angles[i]))

@@ -30,13 +30,13 @@ use std::net::{SocketAddr, UdpSocket};
 use std::os::fd::AsRawFd;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use parapose_core::kinematics::inverse_kinematics;
 use parapose_core::protocol::{
     ActuatorCommand as WireCommand, ActuatorState as WireState, CommandMode as WireMode, PoseDatagram,
     StateFlags, TrackerStatus, ACTUATOR_STATE_LEN, POSE_DATAGRAM_LEN,
 };
 use parapose_core::sim::PlantActuators;
-use parapose_core::{RobotModel, LEG_COUNT};
+use parapose_core::legs::ParallelRobot;
+use parapose_core::LEG_COUNT;
 
 use crate::drivers::io::{ActuatorCommand, ActuatorIo, CommandMode};
 use crate::drivers::sim_plant::{SimulatedPlant, SimulatedPlantError};
@@ -162,7 +162,7 @@ impl RobotEmulator {
     /// The plant robot `plant` with `actuators`, at rest at its home pose, answering on `bind`
     /// (port 0 = any free port; see [`address`](Self::address)).
     pub fn new(
-        plant: RobotModel,
+        plant: ParallelRobot,
         actuators: &PlantActuators,
         bind: SocketAddr,
         config: &EmulatorConfig,
@@ -174,14 +174,14 @@ impl RobotEmulator {
             return Err(EmulatorError::Watchdog(config.watchdog_s));
         }
         let home = plant.home();
-        let ik = inverse_kinematics(&plant, &home);
-        if let Some(leg) = ik.angles_rad.iter().position(|a| !a.is_finite()) {
+        let ik = plant.inverse_kinematics(&home);
+        if let Some(leg) = ik.joints.iter().position(|a| !a.is_finite()) {
             return Err(EmulatorError::Home(leg + 1));
         }
         let dt_s = 1.0 / config.rate_hz;
-        let joint_limits_rad = std::array::from_fn(|i| plant.legs()[i].joint_limits_rad);
-        let mut plant = SimulatedPlant::new(plant, actuators, &ik.angles_rad, &home, dt_s)?;
-        let measured_rad = plant.read_state(0).map(|s| s.angles_rad).unwrap_or(ik.angles_rad);
+        let joint_limits_rad = plant.joint_limits();
+        let mut plant = SimulatedPlant::new(plant, actuators, &ik.joints, &home, dt_s)?;
+        let measured_rad = plant.read_state(0).map(|s| s.angles_rad).unwrap_or(ik.joints);
         let bind_error = |source| EmulatorError::Bind { address: bind, source };
         let socket = UdpSocket::bind(bind).map_err(bind_error)?;
         socket.set_nonblocking(true).map_err(bind_error)?;

@@ -7,9 +7,10 @@
 use std::sync::Arc;
 
 use parapose_core::actuator::{ActuatorError, ActuatorSet};
-use parapose_core::kinematics::{forward_kinematics, FkFailure, FkOptions};
+use parapose_core::kinematics::{FkFailure, FkOptions};
+use parapose_core::legs::ParallelRobot;
 use parapose_core::sim::{PlantActuators, SimError, Tracker, TrackerParams};
-use parapose_core::{Pose, RobotModel, LEG_COUNT};
+use parapose_core::{Pose, LEG_COUNT};
 
 use crate::drivers::io::{
     ActuatorCommand, ActuatorIo, ActuatorState, CommandMode, IoFault, LatestSample, SlotTracker,
@@ -53,7 +54,7 @@ struct SimulatedTracker {
 /// and each newly delivered sample is published into the slot at the wall-clock time of that
 /// exchange, so its age as the loop sees it is real.
 pub struct SimulatedPlant {
-    plant: RobotModel,
+    plant: ParallelRobot,
     actuators: ActuatorSet,
     dt_s: f64,
     fk: FkOptions,
@@ -64,10 +65,11 @@ pub struct SimulatedPlant {
 }
 
 impl SimulatedPlant {
-    /// The plant robot `plant` with `actuators` at rest at `initial_angles_rad` (rad), stepping
+    /// The plant robot `plant` (either leg kind) with `actuators` at rest at
+    /// `initial_angles_rad` (the joint unit: rad for cranks, m for struts), stepping
     /// `dt_s` (s) per exchange; `start_guess` is the FK's first guess (e.g. the first setpoint).
     pub fn new(
-        plant: RobotModel,
+        plant: ParallelRobot,
         actuators: &PlantActuators,
         initial_angles_rad: &[f64; LEG_COUNT],
         start_guess: &Pose,
@@ -79,7 +81,7 @@ impl SimulatedPlant {
         let mut set = actuators.build()?;
         set.reset(initial_angles_rad)?;
         let fk = FkOptions::default();
-        let pose = forward_kinematics(&plant, &set.true_angles(), start_guess, &fk)?.pose;
+        let pose = plant.forward_kinematics_with(&set.true_angles(), start_guess, &fk)?.pose;
         Ok(Self { plant, actuators: set, dt_s, fk, pose, step: 0, tracker: None, fault_after_steps: None })
     }
 
@@ -141,8 +143,7 @@ impl ActuatorIo for SimulatedPlant {
             return Err(IoFault::Device);
         }
         let previous = self.pose.to_array();
-        self.pose = match forward_kinematics(&self.plant, &self.actuators.true_angles(), &self.pose, &self.fk)
-        {
+        self.pose = match self.plant.forward_kinematics_with(&self.actuators.true_angles(), &self.pose, &self.fk) {
             Ok(solution) => solution.pose,
             Err(_) => return Err(IoFault::Device),
         };

@@ -22,7 +22,8 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
-use parapose_core::{RobotModel, LEG_COUNT};
+use parapose_core::legs::ParallelRobot;
+use parapose_core::LEG_COUNT;
 
 use crate::drivers::io::{ActuatorCommand, ActuatorState, CommandMode, IoFault, STATE_FLAG_FAULT};
 use crate::safety::feedback::{FeedbackChange, FeedbackMode};
@@ -199,7 +200,7 @@ impl Supervisor {
     pub fn new(
         limits: SafetyLimits,
         motion_limits: MotionLimits,
-        model: &RobotModel,
+        model: &ParallelRobot,
         angles_rad: &[f64; LEG_COUNT],
     ) -> Self {
         let mut motion = SetpointMotion::new(limits.oscillation_cutoff_hz, limits.oscillation_window_s);
@@ -208,7 +209,7 @@ impl Supervisor {
             limits,
             motion_limits,
             motion,
-            joint_limits_rad: std::array::from_fn(|i| model.legs()[i].joint_limits_rad),
+            joint_limits_rad: model.joint_limits(),
             missed_replies: 0,
             feedback: FeedbackMode::Fused,
         }
@@ -448,7 +449,7 @@ mod tests {
     use parapose_core::presets::thesis_spec;
 
     fn supervisor_with(motion: MotionLimits) -> Supervisor {
-        let model = RobotModel::new(&thesis_spec()).unwrap();
+        let model = ParallelRobot::Rss(parapose_core::RobotModel::new(&thesis_spec()).unwrap());
         Supervisor::new(SafetyLimits::default().validate().unwrap(), motion, &model, &[0.0; LEG_COUNT])
     }
 

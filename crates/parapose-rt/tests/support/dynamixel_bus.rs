@@ -42,7 +42,7 @@ impl Bus {
         let actuators = PlantActuators::spread(MotorModel::nominal_linear(), 0.0, 3);
         let config = DynamixelEmulatorConfig { joints: joints(), ..DynamixelEmulatorConfig::default() };
         let plant = RobotModel::new(&thesis_spec()).unwrap();
-        let mut emulator = DynamixelEmulator::new(plant, &actuators, &config).unwrap();
+        let mut emulator = DynamixelEmulator::new(plant.into(), &actuators, &config).unwrap();
         let device = emulator.device().to_string();
         let faults = emulator.faults();
         let stop = Arc::new(AtomicBool::new(false));

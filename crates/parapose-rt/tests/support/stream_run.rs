@@ -96,7 +96,7 @@ impl StreamRun {
         let period_s = 1e-3;
         let samples = (duration_s / period_s).round() as usize + 1;
         let experiment = Experiment {
-            model: model.clone(),
+            model: model.clone().into(),
             setpoints: vec![home(); samples],
             controller: controller_preset("thesis-pi").unwrap(),
         };
@@ -108,7 +108,7 @@ impl StreamRun {
         let runtime = Runtime::new(experiment, config).unwrap();
         let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
         let plant = SimulatedPlant::new(
-            model,
+            model.into(),
             &actuators,
             &runtime.feedforward()[0],
             &Pose::from_array(home()),
