@@ -289,8 +289,10 @@ impl ParallelRobot {
         options: &FkOptions,
     ) -> Result<(FkSolution, JointIk), FkFailure> {
         match self {
-            ParallelRobot::Rss(model) => kinematics::forward_kinematics_verified(model, joints, guess, options)
-                .map(|(solution, ik)| (solution, ik.into())),
+            ParallelRobot::Rss(model) => {
+                kinematics::forward_kinematics_verified(model, joints, guess, options)
+                    .map(|(solution, ik)| (solution, ik.into()))
+            }
             ParallelRobot::Ups(model) => {
                 let solution = ups::forward_kinematics(model, joints, guess, &ups_options(options))?;
                 Ok((solution, ups::inverse_kinematics(model, &solution.pose).into()))

@@ -112,7 +112,9 @@ fn leg_problem(status: JointStatus, joint: f64, unit: JointUnit) -> String {
     use crate::kinematics::LegStatus;
     let unit = unit.name();
     match status {
-        JointStatus::Rss(LegStatus::OutsideLimits) => format!("needs {joint} {unit}, outside its joint limits"),
+        JointStatus::Rss(LegStatus::OutsideLimits) => {
+            format!("needs {joint} {unit}, outside its joint limits")
+        }
         JointStatus::Rss(LegStatus::OtherAssembly) => "would need the other assembly mode".to_string(),
         JointStatus::Rss(LegStatus::NonFinite) | JointStatus::Ups(UpsLegStatus::NonFinite) => {
             "got a non-finite pose".to_string()

@@ -218,9 +218,7 @@ fn unstable_gains_stop_with_diverged_at_a_finite_sample() {
     // the first update, measured: sample 1) while the saturated servos would keep the true
     // angles bounded; the command leaves ±π.
     assert!((1..200).contains(&sample), "{sample}");
-    assert!(
-        matches!(reason, Divergence::JointSetpoint { value, .. } if value.abs() > std::f64::consts::PI)
-    );
+    assert!(matches!(reason, Divergence::JointSetpoint { value, .. } if value.abs() > std::f64::consts::PI));
     assert_eq!(summary.status.code(), StatusCode::Diverged);
     assert_eq!(summary.status.detail(), "joint_setpoint");
     assert_eq!((summary.samples_run, signals.len()), (sample, sample));

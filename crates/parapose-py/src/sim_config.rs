@@ -15,8 +15,8 @@ use parapose_core::control::{
     MODEL_BASED_PRESET_NAMES,
 };
 use parapose_core::estimator::{preset_estimator, EstimatorSpec};
-use parapose_core::metrics::MetricsOptions;
 use parapose_core::legs::ParallelRobot;
+use parapose_core::metrics::MetricsOptions;
 use parapose_core::model::{RobotModel, LEG_COUNT};
 use parapose_core::sim::{
     thesis_disturbance, MeasurementNoise, MotorSource, PlantActuators, PoseFeedback, PoseStep, SimError,
@@ -335,8 +335,14 @@ pub(crate) fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<Pla
             MotorSource::Spread { nominal: unchecked_motor(&kind, &params, sign_epsilon)?, fraction: spread }
         }
     };
-    let actuators =
-        PlantActuators { motors, servo, sensor, seed, zero_offset_bound_rad, transmission: Transmission::Direct };
+    let actuators = PlantActuators {
+        motors,
+        servo,
+        sensor,
+        seed,
+        zero_offset_bound_rad,
+        transmission: Transmission::Direct,
+    };
     actuators.zero_offsets_rad().map_err(|e| actuator_error(&e))?;
     Ok(actuators)
 }

@@ -28,7 +28,8 @@ fn run_once(runtime: &Runtime, model: &RobotModel, view: Option<&ViewServer>, lo
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.0, 1);
     let start = Pose::from_array(runtime.experiment().setpoints[0]);
     let mut plant =
-        SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
+        SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &start, 1e-3)
+            .unwrap();
     let options =
         RunOptions { log_path: Some(log), view: view.map(ViewServer::live_tap), ..RunOptions::default() };
     let report = runtime.run(&mut NoTracker, &mut plant, options).unwrap();

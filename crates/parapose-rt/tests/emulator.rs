@@ -200,7 +200,8 @@ fn the_side_channel_carries_the_true_pose_every_tick() {
 #[test]
 fn bad_settings_are_refused() {
     let actuators = PlantActuators::spread(MotorModel::nominal_linear(), 0.0, 3);
-    let build = |config: EmulatorConfig| RobotEmulator::new(plant().into(), &actuators, loopback(), &config).err();
+    let build =
+        |config: EmulatorConfig| RobotEmulator::new(plant().into(), &actuators, loopback(), &config).err();
     assert!(matches!(
         build(EmulatorConfig { rate_hz: 0.0, ..EmulatorConfig::default() }),
         Some(EmulatorError::Rate(_))
@@ -210,10 +211,14 @@ fn bad_settings_are_refused() {
         Some(EmulatorError::Watchdog(_))
     ));
     let taken = UdpSocket::bind(loopback()).unwrap();
-    let error =
-        RobotEmulator::new(plant().into(), &actuators, taken.local_addr().unwrap(), &EmulatorConfig::default())
-            .err()
-            .unwrap();
+    let error = RobotEmulator::new(
+        plant().into(),
+        &actuators,
+        taken.local_addr().unwrap(),
+        &EmulatorConfig::default(),
+    )
+    .err()
+    .unwrap();
     assert!(error.to_string().contains("cannot bind"), "{error}");
 }
 

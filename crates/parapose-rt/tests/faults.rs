@@ -208,7 +208,8 @@ fn setup_from(
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
     let start = parapose_core::Pose::from_array(runtime.experiment().setpoints[0]);
     let plant =
-        SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &start, period_s).unwrap();
+        SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &start, period_s)
+            .unwrap();
     let (plant, slot) = plant.with_tracker(TrackerParams::THESIS, 3).unwrap();
     let tracker = FaultyTracker {
         inner: slot,

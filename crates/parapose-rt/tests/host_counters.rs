@@ -62,15 +62,19 @@ fn a_slow_exchange_is_explained_by_the_ticks_own_work() {
     let model = RobotModel::new(&thesis_spec()).unwrap();
     let setpoints =
         (0..=300).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * 1e-3).to_array()).collect();
-    let experiment =
-        Experiment { model: model.clone().into(), setpoints, controller: controller_preset("thesis-pi").unwrap() };
+    let experiment = Experiment {
+        model: model.clone().into(),
+        setpoints,
+        controller: controller_preset("thesis-pi").unwrap(),
+    };
     let config = RuntimeConfig { realtime: RealtimeRequest::NONE, ..RuntimeConfig::default() };
     let runtime = Runtime::new(experiment, config).unwrap();
     for burn in [true, false] {
         let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
         let start = Pose::from_array(runtime.experiment().setpoints[0]);
         let plant =
-            SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
+            SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &start, 1e-3)
+                .unwrap();
         let mut io = SlowIo { inner: plant, exchanges: 0, at: 100..103, burn };
         let report = runtime.run(&mut NoTracker, &mut io, RunOptions::default()).unwrap();
         assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);

@@ -49,7 +49,8 @@ fn a_joint_program_runs_to_its_end_through_the_supervisor() {
         assert!((runtime.experiment().setpoints[0][2] - model.home().position_m[2]).abs() < 1e-9);
         let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
         let start = model.home();
-        let mut plant = SimulatedPlant::new(model.clone().into(), &actuators, &setpoints[0], &start, 1e-3).unwrap();
+        let mut plant =
+            SimulatedPlant::new(model.clone().into(), &actuators, &setpoints[0], &start, 1e-3).unwrap();
         let report = runtime.run(&mut NoTracker, &mut plant, RunOptions::default()).unwrap();
         assert_eq!(report.stop.code, StopCode::Finished, "{mode:?}: {}", report.stop);
         assert_eq!(report.ticks_run, 1001);
@@ -115,7 +116,8 @@ fn a_joint_program_too_short_or_with_a_bad_setting_is_refused() {
         Err(RuntimeError::TrajectoryTooShort { samples: 1 })
     ));
     let bad = RuntimeConfig { period_s: 0.0, ..config(CommandMode::Setpoint) };
-    let message = Runtime::joints(model.clone().into(), sine_on(&model, 0, 0.0, 10), bad).unwrap_err().to_string();
+    let message =
+        Runtime::joints(model.clone().into(), sine_on(&model, 0, 0.0, 10), bad).unwrap_err().to_string();
     assert!(message.contains("period_s"), "{message}");
 }
 
@@ -123,9 +125,11 @@ fn a_joint_program_too_short_or_with_a_bad_setting_is_refused() {
 fn a_device_fault_during_a_joint_program_is_a_controlled_stop() {
     let model = model();
     let setpoints = sine_on(&model, 1, 0.05, 1001);
-    let runtime = Runtime::joints(model.clone().into(), setpoints.clone(), config(CommandMode::Setpoint)).unwrap();
+    let runtime =
+        Runtime::joints(model.clone().into(), setpoints.clone(), config(CommandMode::Setpoint)).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
-    let plant = SimulatedPlant::new(model.clone().into(), &actuators, &setpoints[0], &model.home(), 1e-3).unwrap();
+    let plant =
+        SimulatedPlant::new(model.clone().into(), &actuators, &setpoints[0], &model.home(), 1e-3).unwrap();
     let mut plant = plant.fail_after(300);
     let report = runtime.run(&mut NoTracker, &mut plant, RunOptions::default()).unwrap();
     assert_eq!(report.stop.code, StopCode::ActuatorFault, "{}", report.stop);

@@ -78,8 +78,11 @@ fn run(dir: &Path, duration_s: f64, view: Option<&ViewServer>) -> RunReport {
     let samples = (duration_s * 1e3).round() as usize + 1;
     let setpoints =
         (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * 1e-3).to_array()).collect();
-    let experiment =
-        Experiment { model: model.clone().into(), setpoints, controller: controller_preset("thesis-pi").unwrap() };
+    let experiment = Experiment {
+        model: model.clone().into(),
+        setpoints,
+        controller: controller_preset("thesis-pi").unwrap(),
+    };
     let config = RuntimeConfig {
         realtime: RealtimeRequest::NONE,
         trajectory_clock: TrajectoryClock::Ticks,
@@ -88,7 +91,8 @@ fn run(dir: &Path, duration_s: f64, view: Option<&ViewServer>) -> RunReport {
     let runtime = Runtime::new(experiment, config).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.0, 1);
     let start = parapose_core::Pose::from_array(runtime.experiment().setpoints[0]);
-    let mut plant = SimulatedPlant::new(model.into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
+    let mut plant =
+        SimulatedPlant::new(model.into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
     let path = dir.join("run.mcap");
     let options =
         RunOptions { log_path: Some(&path), view: view.map(ViewServer::live_tap), ..RunOptions::default() };

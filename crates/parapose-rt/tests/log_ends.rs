@@ -39,9 +39,14 @@ fn hold_run(path: &Path, duration_s: f64, rate_hz: f64) -> Result<RunReport, Run
     config.limits.tracker_stop_after_s = f64::INFINITY;
     let runtime = Runtime::new(experiment, config).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.0, 1);
-    let mut plant =
-        SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &model.home(), period_s)
-            .unwrap();
+    let mut plant = SimulatedPlant::new(
+        model.clone().into(),
+        &actuators,
+        &runtime.feedforward()[0],
+        &model.home(),
+        period_s,
+    )
+    .unwrap();
     let options = RunOptions { log_path: Some(path), ..RunOptions::default() };
     runtime.run(&mut NoTracker, &mut plant, options)
 }

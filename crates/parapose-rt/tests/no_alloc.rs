@@ -30,8 +30,11 @@ fn allocations_of_a_run(
     let samples = (duration_s * 1e3).round() as usize + 1;
     let setpoints =
         (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * 1e-3).to_array()).collect();
-    let experiment =
-        Experiment { model: model.clone().into(), setpoints, controller: controller_preset("thesis-pi").unwrap() };
+    let experiment = Experiment {
+        model: model.clone().into(),
+        setpoints,
+        controller: controller_preset("thesis-pi").unwrap(),
+    };
     let config =
         RuntimeConfig { mode, structure, realtime: RealtimeRequest::NONE, ..RuntimeConfig::default() };
     let mut runtime = Runtime::new(experiment, config).unwrap();
@@ -40,7 +43,8 @@ fn allocations_of_a_run(
     }
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
     let start = Pose::from_array(runtime.experiment().setpoints[0]);
-    let plant = SimulatedPlant::new(model.into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
+    let plant =
+        SimulatedPlant::new(model.into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
     let (mut plant, mut tracker) = plant.with_tracker(TrackerParams::THESIS, 3).unwrap();
     let status = RunStatus::default();
     let options = RunOptions { status: Some(&status), ..RunOptions::default() };

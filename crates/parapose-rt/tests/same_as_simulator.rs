@@ -86,11 +86,13 @@ fn commands_match_the_simulator() {
         assert!(summary.status.is_completed());
 
         let config = RuntimeConfig { mode, structure, ..ticks_config() };
-        let experiment = Experiment { model: model.clone().into(), setpoints: setpoints.clone(), controller: spec };
+        let experiment =
+            Experiment { model: model.clone().into(), setpoints: setpoints.clone(), controller: spec };
         let runtime = Runtime::new(experiment, config).unwrap();
         let start = Pose::from_array(setpoints[0]);
         let plant =
-            SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
+            SimulatedPlant::new(model.clone().into(), &actuators, &runtime.feedforward()[0], &start, 1e-3)
+                .unwrap();
         let mut io = Recording { inner: plant, commands: Vec::with_capacity(2000) };
         let report = runtime.run(&mut NoTracker, &mut io, RunOptions::default()).unwrap();
         assert_eq!(report.stop.code, StopCode::Finished, "{}", report.stop);
@@ -160,7 +162,8 @@ fn simulator_and_runtime_on_the_tracker(
     let experiment = Experiment { model: model.into(), setpoints, controller: spec };
     let runtime = Runtime::new(experiment, config).unwrap();
     let start = Pose::from_array(runtime.experiment().setpoints[0]);
-    let plant = SimulatedPlant::new(as_built.into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
+    let plant =
+        SimulatedPlant::new(as_built.into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
     let (plant, mut tracker) = plant.with_tracker(TrackerParams::THESIS, seed).unwrap();
     let mut io = TruePoseRecorder::new(plant, samples + 1000);
     let report = runtime.run(&mut tracker, &mut io, RunOptions::default()).unwrap();

@@ -3,8 +3,8 @@
 //! it, holds on a stale stream, stops on a lost one, and refuses unreachable and too-fast
 //! targets (counted, never used).
 
-use parapose_core::presets::thesis_spec;
 use parapose_core::legs::ParallelRobot;
+use parapose_core::presets::thesis_spec;
 use parapose_core::RobotModel;
 use parapose_rt::control_loop::setpoint_follow::{
     FollowLimits, FollowMode, FollowStop, SetpointFollower, TargetRefusal,

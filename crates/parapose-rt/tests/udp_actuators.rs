@@ -104,8 +104,11 @@ fn run_through_udp(
     let samples = (duration_s / period_s).round() as usize + 1;
     let setpoints =
         (0..samples).map(|k| ThesisTrajectory::Experiment.pose_at(k as f64 * period_s).to_array()).collect();
-    let experiment =
-        Experiment { model: model.clone().into(), setpoints, controller: controller_preset("thesis-pi").unwrap() };
+    let experiment = Experiment {
+        model: model.clone().into(),
+        setpoints,
+        controller: controller_preset("thesis-pi").unwrap(),
+    };
     // A generous timeout inside the period: this 2-core machine is shared while tests run.
     let config = RuntimeConfig {
         period_s,
@@ -118,7 +121,8 @@ fn run_through_udp(
     let runtime = Runtime::new(experiment, config).unwrap();
     let actuators = PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 5);
     let start = Pose::from_array(runtime.experiment().setpoints[0]);
-    let plant = SimulatedPlant::new(model.into(), &actuators, &runtime.feedforward()[0], &start, period_s).unwrap();
+    let plant =
+        SimulatedPlant::new(model.into(), &actuators, &runtime.feedforward()[0], &start, period_s).unwrap();
     let (plant, mut tracker) = plant.with_tracker(TrackerParams::THESIS, 3).unwrap();
     let robot = spawn(plant, behaviour);
     let mut io = UdpActuators::connect("127.0.0.1:0", robot.addr).unwrap();

@@ -345,7 +345,8 @@ mod tests {
         let mut largest_lag_error: f64 = 0.0;
         for k in 0..3000 {
             let angles = inverse_kinematics(&model, &pose_at(k)).angles_rad;
-            let now = estimator.update_angles(&model.clone().into(), k, &angles, &FkOptions::default()).unwrap();
+            let now =
+                estimator.update_angles(&model.clone().into(), k, &angles, &FkOptions::default()).unwrap();
             // A capture every 1/29 s, delivered 35 ms later.
             if k >= latency && ((k - latency) as f64 * dt * 29.0).fract() < 29.0 * dt {
                 let capture = k - latency;
@@ -393,7 +394,8 @@ mod tests {
         let (latency, mut largest) = (35, 0.0_f64);
         for k in 0..20_000 {
             let angles = inverse_kinematics(&model, &Pose::from_array(pose_at(k))).angles_rad;
-            let now = estimator.update_angles(&model.clone().into(), k, &angles, &FkOptions::default()).unwrap();
+            let now =
+                estimator.update_angles(&model.clone().into(), k, &angles, &FkOptions::default()).unwrap();
             if k >= latency && ((k - latency) as f64 * dt * 29.0).fract() < 29.0 * dt {
                 let captured = pose_at(k - latency);
                 let offset = field(&captured);

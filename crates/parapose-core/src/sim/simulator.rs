@@ -205,9 +205,12 @@ impl Simulation {
     /// The plant's joint-limit check: the first joint beyond its limits by more than the margin.
     fn beyond_limits(&self, angles: &[f64; LEG_COUNT]) -> Option<usize> {
         let margin = self.setup.config.stop.joint_limit_margin(self.setup.plant.joint_unit());
-        self.setup.plant.joint_limits().iter().zip(angles).position(|([min, max], angle)| {
-            angle.is_nan() || *angle < min - margin || *angle > max + margin
-        })
+        self.setup
+            .plant
+            .joint_limits()
+            .iter()
+            .zip(angles)
+            .position(|([min, max], angle)| angle.is_nan() || *angle < min - margin || *angle > max + margin)
     }
 }
 
@@ -240,7 +243,8 @@ impl Loop<'_> {
             // t = 0: at rest at θ_0, p_0 = FK_plant(θ_0) + d(0).
             let initial = config.initial_joint_angles_rad.unwrap_or(sim.feedforward[0]);
             if let Some(joint) = sim.beyond_limits(&initial) {
-                let reason = Divergence::JointAngle { joint, value: initial[joint], unit: setup.plant.joint_unit() };
+                let reason =
+                    Divergence::JointAngle { joint, value: initial[joint], unit: setup.plant.joint_unit() };
                 break 'run RunStatus::Diverged { sample: 0, reason };
             }
             self.actuators.reset(&initial).expect("initial angles are finite (validated)");
@@ -361,7 +365,8 @@ impl Loop<'_> {
                 let plant = &setup.plant;
                 let angles = self.actuators.true_angles();
                 if let Some(joint) = sim.beyond_limits(&angles) {
-                    let reason = Divergence::JointAngle { joint, value: angles[joint], unit: plant.joint_unit() };
+                    let reason =
+                        Divergence::JointAngle { joint, value: angles[joint], unit: plant.joint_unit() };
                     break 'run RunStatus::Diverged { sample: next, reason };
                 }
                 // Warm start: the quadratic extrapolation of the last three FK poses (the angles

@@ -32,8 +32,8 @@
 
 use parapose_core::estimator::{EstimatorSpec, PoseEstimator, HISTORY_SAMPLES};
 use parapose_core::kinematics::{FkFailure, FkOptions};
-use parapose_core::sim::SimError;
 use parapose_core::legs::ParallelRobot;
+use parapose_core::sim::SimError;
 use parapose_core::{Pose, LEG_COUNT};
 
 use crate::drivers::io::TrackerSample;

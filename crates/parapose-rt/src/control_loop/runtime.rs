@@ -159,7 +159,8 @@ impl Runtime {
         for (sample, angles) in setpoints_rad.iter().enumerate() {
             let time_s = sample as f64 * config.period_s;
             let refuse = |fault| RuntimeError::InfeasibleJointSetpoint { sample, time_s, fault };
-            let beyond = angles.iter().zip(&limits).position(|(value, [min, max])| !(min..=max).contains(&value));
+            let beyond =
+                angles.iter().zip(&limits).position(|(value, [min, max])| !(min..=max).contains(&value));
             if let Some(joint) = beyond {
                 return Err(refuse(JointSetpointFault::BeyondLimit {
                     joint,

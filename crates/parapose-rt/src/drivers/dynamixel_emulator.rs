@@ -34,12 +34,12 @@ use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU8, Ordering};
 use std::sync::Arc;
 
+use parapose_core::legs::ParallelRobot;
 use parapose_core::protocol::dynamixel::{
     encode_status, instruction, Packet, PacketDecoder, StatusFault, DXL_ALERT_BIT, DXL_BROADCAST_ID,
     DXL_MAX_PACKET_LEN,
 };
 use parapose_core::sim::PlantActuators;
-use parapose_core::legs::ParallelRobot;
 use parapose_core::LEG_COUNT;
 
 use crate::drivers::dynamixel::{address, DynamixelJoint};

@@ -30,12 +30,12 @@ use std::net::{SocketAddr, UdpSocket};
 use std::os::fd::AsRawFd;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use parapose_core::legs::ParallelRobot;
 use parapose_core::protocol::{
     ActuatorCommand as WireCommand, ActuatorState as WireState, CommandMode as WireMode, PoseDatagram,
     StateFlags, TrackerStatus, ACTUATOR_STATE_LEN, POSE_DATAGRAM_LEN,
 };
 use parapose_core::sim::PlantActuators;
-use parapose_core::legs::ParallelRobot;
 use parapose_core::LEG_COUNT;
 
 use crate::drivers::io::{ActuatorCommand, ActuatorIo, CommandMode};

@@ -143,10 +143,11 @@ impl ActuatorIo for SimulatedPlant {
             return Err(IoFault::Device);
         }
         let previous = self.pose.to_array();
-        self.pose = match self.plant.forward_kinematics_with(&self.actuators.true_angles(), &self.pose, &self.fk) {
-            Ok(solution) => solution.pose,
-            Err(_) => return Err(IoFault::Device),
-        };
+        self.pose =
+            match self.plant.forward_kinematics_with(&self.actuators.true_angles(), &self.pose, &self.fk) {
+                Ok(solution) => solution.pose,
+                Err(_) => return Err(IoFault::Device),
+            };
         self.step += 1;
         if let Some(tracker) = &mut self.tracker {
             let estimate = tracker.model.step(self.step, &previous, &self.pose.to_array());
