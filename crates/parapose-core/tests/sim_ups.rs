@@ -5,7 +5,11 @@
 //! debug builds.
 //!
 //! `cargo test --release -p parapose-core --test sim_ups -- --ignored --nocapture` prints the
-//! steady-state figures of every controller preset over the full 20 s.
+//! steady-state figures of every controller preset over the full 20 s (largest axis, mm and
+//! mrad): open-loop 4.86 / 2.55, thesis-pid 10.1 / 38.3, thesis-ga-pid 14.6 / 61.6, thesis-pi
+//! 2.74 / 3.23, parapose-ff 1.34 / 0.97, parapose-cascade 0.022 / 0.031. The thesis PIDs close
+//! on the 29 Hz tracker's pose 35 ms late, as on the thesis robot (where they diverge with
+//! the tracker); the cascade keeps the tracker out of the joint loop.
 
 use parapose_core::actuator::{MotorModel, Transmission};
 use parapose_core::control::{
@@ -93,11 +97,11 @@ fn the_cascade_holds_the_strut_twin_on_the_circle() {
     assert!(summary.status.is_completed(), "{}", summary.status);
     let (position_mm, angle_mrad) = steady_state(&summary);
     println!("parapose-cascade, 6 s: steady state {position_mm:.4} mm, {angle_mrad:.4} mrad");
-    // Measured 0.50 mm and 0.78 mrad (6 s; 0.56 mm, 0.89 mrad over 20 s): the issue's target,
-    // 0.02 mm and 0.1 mrad, is not met yet — the feedforward's servo inverse models the motor
-    // in joint units, so behind a screw its friction terms see strut speeds (m/s) as shaft
-    // speeds (rad/s). A regression bound until the controller gets the transmission.
-    assert!(position_mm < 0.7 && angle_mrad < 1.0, "{position_mm} mm, {angle_mrad} mrad");
+    // Measured 0.030 mm and 0.037 mrad over 6 s (0.022 mm and 0.031 mrad over the full 20 s, the
+    // ignored test below; issue 14's target: 0.02 mm, 0.1 mrad). The controller works on the
+    // motor shafts (`ControlStep::with_transmission`): without, its nonlinear motor model saw
+    // strut speeds (m/s) as shaft speeds (rad/s) and the cascade held only 0.56 mm, 0.89 mrad.
+    assert!(position_mm < 0.05 && angle_mrad < 0.1, "{position_mm} mm, {angle_mrad} mrad");
 }
 
 #[test]

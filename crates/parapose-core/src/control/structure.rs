@@ -18,6 +18,7 @@
 //! The step allocates nothing and never panics: an IK that fails or a controller that refuses
 //! its update is a [`StepFault`], for the caller to stop with its own code.
 
+use crate::actuator::Transmission;
 use crate::control::{ControlFault, Controller, ControllerSpec, ControllerSpecError, JointController};
 use crate::legs::{JointIk, ParallelRobot};
 use crate::model::LEG_COUNT;
@@ -93,12 +94,24 @@ pub enum StepFault {
 pub struct ControlStep {
     controller: Controller,
     started: bool,
+    /// Motor radians per joint unit (`1 / Transmission::gain`; 1 for a direct drive).
+    motor_per_joint: f64,
 }
 
 impl ControlStep {
     /// The controller of `spec`, not started (its first step resets it).
     pub fn new(spec: &ControllerSpec) -> Result<Self, ControllerSpecError> {
-        Ok(Self { controller: Controller::new(spec)?, started: false })
+        Ok(Self { controller: Controller::new(spec)?, started: false, motor_per_joint: 1.0 })
+    }
+
+    /// The same step with the controller working on the motor shafts behind `transmission`: its
+    /// reference and measurement are the joint values in motor radians (`joint / gain`), its
+    /// correction is mapped back (`· gain`). The controllers' gains, limits and actuator models
+    /// are the motor's (the thesis's PD servo, the nominal motor of `parapose-ff`), so a strut
+    /// behind a screw is controlled as the motor it is; for a direct drive nothing changes.
+    pub fn with_transmission(mut self, transmission: Transmission) -> Self {
+        self.motor_per_joint = 1.0 / transmission.gain();
+        self
     }
 
     /// One step: the structure's reference and measurement, the controller (reset at the first
@@ -133,15 +146,28 @@ impl ControlStep {
                 (*feedforward_rad, ik.joints)
             }
         };
+        let direct = self.motor_per_joint == 1.0;
+        let scale = self.motor_per_joint;
+        let (motor_reference, motor_measurement) = if direct {
+            (reference, measurement)
+        } else {
+            (reference.map(|joint| joint * scale), measurement.map(|joint| joint * scale))
+        };
         let correction = if self.started {
-            self.controller.update(dt_s, &reference, &measurement).map_err(StepFault::Controller)?
+            self.controller
+                .update(dt_s, &motor_reference, &motor_measurement)
+                .map_err(StepFault::Controller)?
         } else {
             self.controller
-                .reset(&reference, &measurement, &[0.0; LEG_COUNT])
+                .reset(&motor_reference, &motor_measurement, &[0.0; LEG_COUNT])
                 .map_err(StepFault::Controller)?;
             self.started = true;
             self.controller.output()
         };
-        Ok(std::array::from_fn(|i| reference[i] + correction[i]))
+        if direct {
+            Ok(std::array::from_fn(|i| reference[i] + correction[i]))
+        } else {
+            Ok(std::array::from_fn(|i| reference[i] + correction[i] / scale))
+        }
     }
 }

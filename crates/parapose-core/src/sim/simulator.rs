@@ -176,8 +176,10 @@ impl Simulation {
         variant: &Variant,
         signals: Option<&mut SignalsMut<'_>>,
     ) -> Result<RunSummary, SimError> {
-        let control = ControlStep::new(variant.controller.as_ref().unwrap_or(&self.setup.controller))?;
-        let actuators = variant.actuators.as_ref().unwrap_or(&self.setup.actuators).build()?;
+        let plant_actuators = variant.actuators.as_ref().unwrap_or(&self.setup.actuators);
+        let control = ControlStep::new(variant.controller.as_ref().unwrap_or(&self.setup.controller))?
+            .with_transmission(plant_actuators.transmission);
+        let actuators = plant_actuators.build()?;
         let seed = variant.seed.unwrap_or(self.setup.config.seed);
         let tracker = match self.setup.config.feedback {
             PoseFeedback::Ideal => None,
