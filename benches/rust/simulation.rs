@@ -49,8 +49,8 @@ fn thesis_nonlinear() -> Simulation {
     let setpoints =
         (0..=steps).map(|k| ThesisTrajectory::Nonlinear.pose_at(k as f64 * DT_S).to_array()).collect();
     let setup = SimSetup {
-        plant: robot.clone(),
-        model: robot,
+        plant: robot.clone().into(),
+        model: robot.into(),
         setpoints,
         controller: controller_preset("thesis-ga-pid").expect("a built-in preset"),
         actuators: PlantActuators::spread(MotorModel::nominal_nonlinear(), 0.03, 7),

@@ -92,8 +92,7 @@ fn broken(answer_from: Option<usize>, panic_at: Option<usize>, runtime: &Runtime
     let model = runtime.experiment().model.clone();
     let start = Pose::from_array(runtime.experiment().setpoints[0]);
     let actuators = PlantActuators::spread(MotorModel::nominal_linear(), 0.0, 1);
-    let inner =
-        SimulatedPlant::new(model.into(), &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
+    let inner = SimulatedPlant::new(model, &actuators, &runtime.feedforward()[0], &start, 1e-3).unwrap();
     Broken { inner, exchanges: 0, panic_at, answer_from, state_queries: 0 }
 }
 
