@@ -10,14 +10,18 @@
 //!
 //! Then `C_0` is the controller's bumpless output after its reset at these signals (first step),
 //! `C_k = C.update(dt, reference, measurement)` afterwards, and `θ_set,k = reference + C_k`.
-//! Units: m and rad (poses `[x, y, z, roll, pitch, yaw]`), rad (joint angles), s.
+//! Units: m and rad (poses `[x, y, z, roll, pitch, yaw]`), the robot's joint unit (rad for a
+//! crank, m for a strut: [`ParallelRobot::joint_unit`]; the `_rad` of the field names below is a
+//! crank's), s. The step does not know the leg kind: it calls the kinematics through
+//! [`ParallelRobot`].
 //!
 //! The step allocates nothing and never panics: an IK that fails or a controller that refuses
 //! its update is a [`StepFault`], for the caller to stop with its own code.
 
+use crate::actuator::Transmission;
 use crate::control::{ControlFault, Controller, ControllerSpec, ControllerSpecError, JointController};
-use crate::kinematics::{inverse_kinematics, IkSolution, LegStatus};
-use crate::model::{RobotModel, LEG_COUNT};
+use crate::legs::{JointIk, ParallelRobot};
+use crate::model::LEG_COUNT;
 use crate::pose::Pose;
 
 /// What the joint controller closes on: Parapose's cascade or the thesis's.
@@ -64,7 +68,7 @@ pub enum StructureInput<'a> {
         /// `IK_model(pose)` when the caller already has it, bit for bit (the simulator: the
         /// FK's verifying IK when the model is the plant and the pose is exactly the FK pose);
         /// computed here otherwise.
-        pose_ik: Option<&'a IkSolution>,
+        pose_ik: Option<&'a JointIk>,
     },
 }
 
@@ -90,60 +94,80 @@ pub enum StepFault {
 pub struct ControlStep {
     controller: Controller,
     started: bool,
+    /// Motor radians per joint unit (`1 / Transmission::gain`; 1 for a direct drive).
+    motor_per_joint: f64,
 }
 
 impl ControlStep {
     /// The controller of `spec`, not started (its first step resets it).
     pub fn new(spec: &ControllerSpec) -> Result<Self, ControllerSpecError> {
-        Ok(Self { controller: Controller::new(spec)?, started: false })
+        Ok(Self { controller: Controller::new(spec)?, started: false, motor_per_joint: 1.0 })
+    }
+
+    /// The same step with the controller working on the motor shafts behind `transmission`: its
+    /// reference and measurement are the joint values in motor radians (`joint / gain`), its
+    /// correction is mapped back (`· gain`). The controllers' gains, limits and actuator models
+    /// are the motor's (the thesis's PD servo, the nominal motor of `parapose-ff`), so a strut
+    /// behind a screw is controlled as the motor it is; for a direct drive nothing changes.
+    pub fn with_transmission(mut self, transmission: Transmission) -> Self {
+        self.motor_per_joint = 1.0 / transmission.gain();
+        self
     }
 
     /// One step: the structure's reference and measurement, the controller (reset at the first
     /// step, bumpless; `update` over `dt_s`, s, afterwards) and the joint setpoints
-    /// `θ_set = reference + C`, rad (not yet checked or clamped: the caller's supervision).
+    /// `θ_set = reference + C`, in the joint unit (not yet checked or clamped: the caller's
+    /// supervision). Only a leg without a joint value faults the step; one outside its limits
+    /// does not (the runtime's setpoint guard clamps, the simulator's plant limits stop).
     #[inline]
     pub fn step(
         &mut self,
-        model: &RobotModel,
+        model: &ParallelRobot,
         dt_s: f64,
         input: StructureInput<'_>,
     ) -> Result<[f64; LEG_COUNT], StepFault> {
         let (reference, measurement) = match input {
             StructureInput::Cascade { setpoint, offset, measured_angles_rad } => {
                 let target: [f64; 6] = std::array::from_fn(|i| setpoint[i] - offset[i]);
-                let ik = inverse_kinematics(model, &Pose::from_array(target));
-                if let Some(leg) = first_failing_leg(&ik.status) {
+                let ik = model.inverse_kinematics(&Pose::from_array(target));
+                if let Some(leg) = ik.first_unreachable() {
                     return Err(StepFault::TargetUnreachable { leg });
                 }
-                (ik.angles_rad, *measured_angles_rad)
+                (ik.joints, *measured_angles_rad)
             }
             StructureInput::TrackerPose { feedforward_rad, pose, pose_ik } => {
                 let ik = match pose_ik {
                     Some(ik) => *ik,
-                    None => inverse_kinematics(model, &Pose::from_array(*pose)),
+                    None => model.inverse_kinematics(&Pose::from_array(*pose)),
                 };
-                if let Some(leg) = first_failing_leg(&ik.status) {
+                if let Some(leg) = ik.first_unreachable() {
                     return Err(StepFault::EstimateUnreachable { leg });
                 }
-                (*feedforward_rad, ik.angles_rad)
+                (*feedforward_rad, ik.joints)
             }
         };
+        let direct = self.motor_per_joint == 1.0;
+        let scale = self.motor_per_joint;
+        let (motor_reference, motor_measurement) = if direct {
+            (reference, measurement)
+        } else {
+            (reference.map(|joint| joint * scale), measurement.map(|joint| joint * scale))
+        };
         let correction = if self.started {
-            self.controller.update(dt_s, &reference, &measurement).map_err(StepFault::Controller)?
+            self.controller
+                .update(dt_s, &motor_reference, &motor_measurement)
+                .map_err(StepFault::Controller)?
         } else {
             self.controller
-                .reset(&reference, &measurement, &[0.0; LEG_COUNT])
+                .reset(&motor_reference, &motor_measurement, &[0.0; LEG_COUNT])
                 .map_err(StepFault::Controller)?;
             self.started = true;
             self.controller.output()
         };
-        Ok(std::array::from_fn(|i| reference[i] + correction[i]))
+        if direct {
+            Ok(std::array::from_fn(|i| reference[i] + correction[i]))
+        } else {
+            Ok(std::array::from_fn(|i| reference[i] + correction[i] / scale))
+        }
     }
-}
-
-/// The first leg whose IK fails; outside the joint limits is not a failure here (the runtime's
-/// setpoint guard clamps, the simulator's plant limits stop).
-#[inline]
-fn first_failing_leg(status: &[LegStatus; LEG_COUNT]) -> Option<usize> {
-    status.iter().position(|s| !matches!(s, LegStatus::Ok | LegStatus::OutsideLimits))
 }
