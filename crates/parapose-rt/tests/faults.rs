@@ -458,12 +458,14 @@ fn a_cascade_target_out_of_reach_stops() {
     // With a tracking bound that lets it through and an estimator whose offset is not rate
     // limited, the offset of a tracker 200 mm off puts the target `setpoint − b̂` out of the
     // robot's reach within the smoothing's rise (with the default 20 mm/s limit the joints reach
-    // their limits first, slowly).
+    // their limits first, slowly). The fault holds from the start, so the run is on the plant's
+    // time (the ticks): on the deadlines, a loaded machine's skipped ones jumped the trajectory and
+    // the controller's `dt`, and a joint reached its limit first (joint_limit at t = 0.181 s).
     let limits = SafetyLimits { max_position_error_m: 1.0, ..SafetyLimits::default() };
     let mut config = RuntimeConfig {
         limits,
         realtime: RealtimeRequest::NONE,
-        trajectory_clock: TrajectoryClock::Deadlines,
+        trajectory_clock: TrajectoryClock::Ticks,
         ..RuntimeConfig::default()
     };
     config.estimator.spec.position_rate_m_s = f64::INFINITY;
@@ -474,7 +476,7 @@ fn a_cascade_target_out_of_reach_stops() {
     assert_eq!(report.stop.code.number(), 20);
     assert!(report.stop.index.is_some(), "names the leg");
     // Within the smoothing's rise after the first sample captured after the start (35 ms
-    // latency, 29 Hz: 35–70 ms; on the deadlines, so a loaded machine's skipped ones add to it).
+    // latency, 29 Hz: 35–70 ms of ticks).
     assert!(report.stop.time_s > 0.03 && report.stop.time_s < 0.4, "{}", report.stop);
 }
 
