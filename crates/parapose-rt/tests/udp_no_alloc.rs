@@ -1,6 +1,8 @@
 //! `UdpActuators::exchange` allocates nothing: a counting global allocator over many exchanges
 //! with a loopback robot (its own test binary with one test, so nothing else allocates
-//! meanwhile; the echo robot's loop allocates nothing either).
+//! meanwhile; the echo robot's loop allocates nothing either; the harness's thread, which on a
+//! loaded machine makes its first allocations only once the test runs, is not counted: see
+//! `support/counting_allocator.rs`).
 
 mod support;
 
@@ -17,7 +19,8 @@ fn exchanges_allocate_nothing() {
     let mut io = UdpActuators::connect("127.0.0.1:0", robot.addr).unwrap();
     let mut exchange = |sequence: u32| {
         let command = ActuatorCommand { sequence, mode: CommandMode::Setpoint, values: [0.01; 6] };
-        io.exchange(&command, 50_000_000).unwrap();
+        // A wait bound, not a timing check: the echo robot's thread may wait its turn for a CPU.
+        io.exchange(&command, 1_000_000_000).unwrap();
     };
     exchange(1);
     let before = counting_allocator::allocations();
