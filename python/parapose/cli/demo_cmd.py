@@ -15,8 +15,10 @@ import argparse
 import math
 import os
 import platform
+import shutil
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
@@ -25,6 +27,7 @@ import numpy as np
 from parapose.robot.robot import Robot
 from parapose.run import RunResult
 from parapose.run.compare import DEMO_CONTROLLERS, compare_on_emulators, run_summary
+from parapose.run.disturbance import JudgedRun, LoopDisturbance, run_judged
 from parapose.sim.controller_file import controller_preset_names
 from parapose.sim.scenario import Scenario
 from parapose.sim.trajectory import Trajectory, thesis_names, thesis_trajectory
@@ -40,12 +43,14 @@ from .common import (
     to_json,
 )
 from .demo_index import INDEX_NAME, write_index
+from .demo_verdict import Check, verdict_table, verdicts
 from .simulate_cmd import MetricRow, comparison_table, reference_json, run_comparison
 from .workspace_cmd import summary_table, write_workspace
 
 __all__ = [
     "ANGLE_TOLERANCE_RAD",
     "BEST_BOUND_M",
+    "PARTS",
     "POSITION_TOLERANCE_M",
     "THESIS_PI_BOUND_M",
     "register",
@@ -94,7 +99,10 @@ error.png: the thesis's figs 4.30-4.35) to DIR/simulation/. Exit code 1 when a t
 infeasible, a round trip errs by more than {POSITION_TOLERANCE_M:g} m or {ANGLE_TOLERANCE_RAD:g} rad,
 {_TUNED} does not reduce the x and y steady-state errors of {_BASELINE}, a real-time run does not
 finish, {_THESIS_PI}'s tracker steady-state error exceeds {THESIS_PI_BOUND_M * 1e3:g} mm on x, y or z, or
-{_BEST}'s true steady-state error exceeds {BEST_BOUND_M * 1e3:g} mm on x, y or z.
+{_BEST}'s true steady-state error exceeds {BEST_BOUND_M * 1e3:g} mm on x, y or z — judged only on a run whose
+loop timing was sound: a run the machine disturbed (overruns, skipped deadlines, steal or tracker age past
+docs/performance.md's thresholds) runs once more, and if still disturbed its figures are printed as "not
+judged: the machine disturbed the loop (...)" in the verdict table instead of failing.
 
 With --actuators dynamixel the robot emulator is six Dynamixel XM430 servos on a pty (Protocol 2.0),
 driven by the runtime's Dynamixel driver.
@@ -121,7 +129,9 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         "--out", default="out/demo", metavar="DIR", help="output directory (default out/demo)"
     )
     parser.add_argument(
-        "--only", choices=("twin", "robot"), help="run one part only (default both: twin, then robot)"
+        "--only",
+        choices=tuple(PARTS),
+        help="run one part only (default: " + ", then ".join(n for n, (_, d) in PARTS.items() if d) + ")",
     )
     parser.add_argument(
         "--duration",
@@ -381,6 +391,64 @@ def _axis_values(metrics: dict[str, dict[str, float]] | None, metric: str) -> li
     return [metrics[axis][metric] for axis in ("x", "y", "z")]
 
 
+def _checks() -> list[Check]:
+    """The figures the robot part bounds: thesis-pi's tracker and the best controller's true steady state."""
+
+    def steady(against: str) -> Callable[[JudgedRun], list[float]]:
+        return lambda judged: _axis_values(_metrics_of(judged.result, against), "steady_state")
+
+    return [
+        Check(
+            _THESIS_PI,
+            "tracker steady state x, y, z (mm)",
+            THESIS_PI_BOUND_M * 1e3,
+            steady("metrics_tracker"),
+        ),
+        Check(_BEST, "true steady state x, y, z (mm)", BEST_BOUND_M * 1e3, steady("metrics")),
+    ]
+
+
+def _judged_runs(
+    out: Path,
+    duration_s: float,
+    tracker: Literal["serial", "natnet", "vrpn", "qtm"],
+    protocol: Literal["udp", "dynamixel"],
+) -> dict[str, JudgedRun]:
+    """One run per controller of :data:`DEMO_CONTROLLERS`, each run once more when the machine disturbed
+    its loop (the first attempt's folder kept as ``<controller>-disturbed``)."""
+    import sys
+
+    def progress(line: str) -> None:
+        print(line, file=sys.stderr)
+
+    runs = {}
+    for index, controller in enumerate(DEMO_CONTROLLERS, start=1):
+        label = f"[{index}/{len(DEMO_CONTROLLERS)}] {controller}"
+
+        def attempt(number: int, controller: str = controller, label: str = label) -> RunResult:
+            if number > 1:
+                kept = out / f"{controller}-disturbed"
+                shutil.rmtree(kept, ignore_errors=True)
+                (out / controller).rename(kept)
+            progress(f"{label}: starting the emulators and the run" + (" (again)" if number > 1 else ""))
+            (result,) = compare_on_emulators(
+                out,
+                [controller],
+                duration_s=duration_s,
+                tracker="pty" if tracker == "serial" else tracker,
+                protocol=protocol,
+            )
+            stop = result.report["stop"]
+            progress(f"{label}: {stop['name']} at t = {stop['time_s']:.2f} s")
+            return result
+
+        def rerun(disturbance: LoopDisturbance, label: str = label) -> None:
+            progress(f"{label}: {disturbance}: running it once more")
+
+        runs[controller] = run_judged(attempt, on_rerun=rerun)
+    return runs
+
+
 def _robot(
     out: Path,
     duration_s: float,
@@ -388,16 +456,8 @@ def _robot(
     protocol: Literal["udp", "dynamixel"] = "udp",
 ) -> tuple[dict[str, Any], list[str], list[Path], str | None]:
     """The thesis's experiment on the emulators: JSON, text blocks, files, failure."""
-    import sys
-
-    results = compare_on_emulators(
-        out,
-        DEMO_CONTROLLERS,
-        duration_s=duration_s,
-        progress=lambda line: print(line, file=sys.stderr),
-        tracker="pty" if tracker == "serial" else tracker,
-        protocol=protocol,
-    )
+    runs = _judged_runs(out, duration_s, tracker, protocol)
+    results = [judged.result for judged in runs.values()]
     scenario = Scenario.preset(_EXPERIMENT)
     measured = [r for r in scenario.references if r.against == "measured"]
     tables = [
@@ -409,26 +469,14 @@ def _robot(
         comparison_table(_rows(results, "metrics_tracker"), measured, "nitae", "tracker pose (table 5.10)"),
         comparison_table(_rows(results, "metrics"), [], "nitae", "true pose"),
     ]
-    summaries = [run_summary(result) for result in results]
-    tables.append(_timing_table(summaries))
-    by_name = {result.run.controller.name: result for result in results}
-    problems = [
-        f"{result.run.controller.name} stopped: {result.report['stop']['name']}"
-        for result in results
-        if not result.finished
+    summaries = [
+        {**run_summary(judged.result), "timing_verdict": judged.as_json()} for judged in runs.values()
     ]
-    pi = _axis_values(_metrics_of(by_name[_THESIS_PI], "metrics_tracker"), "steady_state")
-    if max(pi) > THESIS_PI_BOUND_M * 1e3:
-        problems.append(
-            f"{_THESIS_PI}'s tracker steady-state error {[round(v, 3) for v in pi]} mm exceeds "
-            f"{THESIS_PI_BOUND_M * 1e3:g} mm"
-        )
-    best = _axis_values(_metrics_of(by_name[_BEST], "metrics"), "steady_state")
-    if max(best) > BEST_BOUND_M * 1e3:
-        problems.append(
-            f"{_BEST}'s true steady-state error {[round(v, 4) for v in best]} mm exceeds "
-            f"{BEST_BOUND_M * 1e3:g} mm"
-        )
+    tables.append(_timing_table(summaries))
+    rows = verdicts(runs, _checks())
+    tables.append(verdict_table(rows, runs))
+    problems = [problem for row in rows if (problem := row.problem())]
+    not_judged = sorted({row.controller for row in rows if row.passed is None})
     head = (
         f"real-time experiment on the emulators (thesis ch. 5): {_EXPERIMENT} trajectory, {duration_s:g} s "
         "after a jerk-limited move to its start; plant thesis-as-built "
@@ -447,14 +495,50 @@ def _robot(
         "runs": summaries,
         "reference": [reference_json(reference) for reference in measured],
         "bounds": {"thesis_pi_tracker_m": THESIS_PI_BOUND_M, "best_true_m": BEST_BOUND_M},
+        "verdicts": [row.as_json() for row in rows],
+        "not_judged": not_judged,
         "passed": not problems,
     }
     files = [path for result in results for path in result.files]
     return data, [head, *tables], files, "; ".join(problems) or None
 
 
+@dataclass(frozen=True)
+class Part:
+    """What one part of the demo gives: ``data`` merged into summary.json, its text blocks, its files, its
+    failure (None when it passed) and its notes (figures not judged, printed and on the index page)."""
+
+    data: dict[str, Any]
+    text: list[str]
+    files: list[Path]
+    failure: str | None
+    notes: list[str] = field(default_factory=list)
+
+
+def _twin_part(args: argparse.Namespace, out: Path) -> Part:
+    data, text, files, failure = _twin(out)
+    return Part(data, text, files, failure)
+
+
+def _robot_part(args: argparse.Namespace, out: Path) -> Part:
+    data, text, files, failure = _robot(out / "experiment", args.duration, args.tracker, args.actuators)
+    notes = [
+        f"{row['controller']}'s {row['check']}: {row['verdict']}"
+        for row in data["verdicts"]
+        if row["passed"] is None
+    ]
+    return Part({"experiment": data}, text, files, failure, notes)
+
+
+PARTS: dict[str, tuple[Callable[[argparse.Namespace, Path], Part], bool]] = {
+    "twin": (_twin_part, True),
+    "robot": (_robot_part, True),
+}
+"""The demo's parts in the order they run: name (``--only NAME``) → (the part, whether it runs by default)."""
+
+
 def run_demo(args: argparse.Namespace) -> Report:
-    """Run the twin part and the robot part (or one, ``--only``); exit 1 when a part failed."""
+    """Run the default parts (or one, ``--only``); exit 1 when a part failed."""
     if args.duration <= 0:
         raise UsageError("--duration must be > 0 s (see 'parapose demo --help')")
     out = output_dir(args.out)
@@ -462,28 +546,26 @@ def run_demo(args: argparse.Namespace) -> Report:
     text: list[str] = []
     files: list[Path] = []
     failures: list[str] = []
-    if args.only in (None, "twin"):
-        twin, twin_text, twin_files, failure = _twin(out)
-        data.update(twin)
-        text += twin_text
-        files += twin_files
-        failures += [failure] if failure else []
-    if args.only in (None, "robot"):
-        robot, robot_text, robot_files, failure = _robot(
-            out / "experiment", args.duration, args.tracker, args.actuators
-        )
-        data["experiment"] = robot
-        text += robot_text
-        files += robot_files
-        failures += [failure] if failure else []
+    notes: list[str] = []
+    for name, (part_of, default) in PARTS.items():
+        if args.only == name or (args.only is None and default):
+            part = part_of(args, out)
+            data.update(part.data)
+            text += part.text
+            files += part.files
+            failures += [part.failure] if part.failure else []
+            notes += part.notes
     summary_path = out / "summary.json"
     index_path = out / INDEX_NAME
     files += [index_path, summary_path]
     data["passed"] = not failures
+    data["not_judged"] = notes
     data["files"] = files
     data["index"] = index_path
     summary_path.write_text(to_json(data) + "\n", encoding="utf-8")
-    write_index(out, files, text, "; ".join(failures) or None)
+    write_index(out, files, text, "; ".join(failures) or None, notes)
     text.insert(0, f"report: {index_path}")
+    if notes:
+        text.insert(1, "\n".join(notes))
     text.append("files written:\n" + "\n".join(f"  {path}" for path in files))
     return Report(data, "\n\n".join(text), "; ".join(failures) or None)

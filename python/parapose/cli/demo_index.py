@@ -20,14 +20,18 @@ def _label(out: Path, page: Path) -> str:
     return "the demo's folder" if folder == Path() else folder.as_posix()
 
 
-def write_index(out: Path, files: Sequence[Path], text: Sequence[str], failure: str | None) -> Path:
+def write_index(
+    out: Path, files: Sequence[Path], text: Sequence[str], failure: str | None, notes: Sequence[str] = ()
+) -> Path:
     """Write ``out/index.html``: links to the reports under ``out`` and to ``files``, the text blocks
-    ``text`` as they were printed, and ``out/robot.png`` inline when it is there; return its path."""
+    ``text`` as they were printed, and ``out/robot.png`` inline when it is there; the verdict names the
+    ``notes`` (figures not judged); return its path."""
+    verdict = "passed" if failure is None else f"failed: {failure}"
     page = ReportPage(
         "Parapose demo",
         "Every part of the demo: the kinematics tour, the closed-loop simulation and the real-time "
         "experiment on the emulators, each with its own report.",
-        "passed" if failure is None else f"failed: {failure}",
+        verdict + "".join(f"; {note}" for note in notes),
         failure is None,
     )
     reports = sorted(out.rglob("report.html"))
