@@ -6,6 +6,7 @@ read relative to the ``Base`` body of a tracker frame that is not the robot's.""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -15,7 +16,8 @@ from parapose.cli.demo_cmd import THESIS_PI_BOUND_M
 from parapose.cli.main import main
 from parapose.emulate.session import EmulatorSession, SessionSettings
 from parapose.emulate.truth import read_truth
-from parapose.run import RunError, load_run_file, load_run_string, run_experiment
+from parapose.run import RunError, RunResult, load_run_file, load_run_string, run_experiment
+from parapose.run.disturbance import run_judged
 from parapose.run.log import read_run_log
 from parapose.run.metrics import run_metrics
 from parapose.run.probe import parse_tracker_url, probe_tracker
@@ -96,8 +98,10 @@ def test_an_unreachable_natnet_server_is_a_clear_refusal_before_motion() -> None
     assert caught.value.code == "tracker_unavailable" and "no NatNet server answered" in str(caught.value)
 
 
-def test_the_thesis_experiment_through_natnet_at_120_hz_relative_to_the_base_body(tmp_path) -> None:
-    truth_path = tmp_path / "truth.csv"
+def _natnet_attempt(out: Path) -> RunResult:
+    """One run of the thesis experiment through the emulated NatNet into ``out`` (fresh emulators)."""
+    out.mkdir(parents=True)
+    truth_path = out / "truth.csv"
     settings = SessionSettings(
         tracker="natnet",
         tracker_rate_hz=120.0,
@@ -130,10 +134,20 @@ check_setpoint_oscillation = false
         ).replace('use = "thesis-pi"', 'use = "parapose-cascade"')
         # The NatNet path, not timing, is under test: the shared machine (load ~10 on 2 cores) stalls the
         # 1 kHz loop for up to ~12 ms and skips most deadlines at times, whose setpoint steps trip the
-        # missed-reply and oscillation stops (seen in 2 runs of 6); without the load the run finishes.
-        path = tmp_path / "run.toml"
+        # missed-reply and oscillation stops (seen in 2 runs of 6); without the load the run finishes. So
+        # the run is judged only when its loop timing was sound (run_judged below).
+        path = out / "run.toml"
         path.write_text(text)
-        result = run_experiment(load_run_file(path), tmp_path / "out", figures=False)
+        return run_experiment(load_run_file(path), out / "out", figures=False)
+
+
+def test_the_thesis_experiment_through_natnet_at_120_hz_relative_to_the_base_body(tmp_path) -> None:
+    judged = run_judged(lambda number: _natnet_attempt(tmp_path / f"attempt-{number}"))
+    result = judged.result
+    assert result.report["tracker"]["refused"] == 0, result.report["tracker"]
+    if not judged.judged:
+        pytest.skip(f"not judged: {judged.disturbance}")
+    truth_path = result.out_dir.parent / "truth.csv"
     report = result.report
     assert result.finished, (report["stop"], report["tracker"], report.get("timing"))
     tracker = report["tracker"]

@@ -13,6 +13,7 @@ import pytest
 from parapose import ScenarioError
 from parapose.emulate.dynamixel import DynamixelEmulator
 from parapose.run import RunError, load_run_string, run_experiment
+from parapose.run.disturbance import run_judged
 from parapose.run.emulated import run_on_emulators
 from runfiles import thesis_run
 
@@ -52,8 +53,16 @@ def test_the_thesis_experiment_runs_through_the_dynamixel_and_tracker_emulators(
     text = _run_text("/dev/null").replace('kind = "none"', 'kind = "serial"\ndevice = "/dev/null"')
     run = load_run_string(text, name="dxl")
     assert run.actuators.kind == "dynamixel"
-    result = run_on_emulators(run, tmp_path / "out", protocol="dynamixel", figures=False)
+    # Real I/O is under test: the run is judged only when the machine left its loop's timing sound (a
+    # starved emulator process misses replies in a row); else once more, else "not judged".
+    judged = run_judged(
+        lambda number: run_on_emulators(run, tmp_path / f"out-{number}", protocol="dynamixel", figures=False)
+    )
+    result = judged.result
     report = result.report
+    assert report["actuators"]["kind"] == "dynamixel" and report["actuators"]["refused_commands"] == 0
+    if not judged.judged:
+        pytest.skip(f"not judged: {judged.disturbance}")
     assert result.finished, report["stop"]
     actuators = report["actuators"]
     assert actuators["kind"] == "dynamixel"

@@ -27,8 +27,9 @@ from .tracker import TrackerEmulatorConfig
 
 __all__ = ["EmulatorSession", "EmulatorSessionError", "SessionSettings"]
 
-_START_TIMEOUT_S = 30.0
-"""How long a process may take to print its addresses (a cold Python start on a busy 2-core machine)."""
+_START_TIMEOUT_S = 120.0
+"""How long a process may take to print its addresses: a cold Python start imports every command (3 s of CPU;
+41 s of wall time at load 12 on 2 cores, past the 30 s this was)."""
 _STOP_TIMEOUT_S = 5.0
 
 
