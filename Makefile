@@ -56,9 +56,11 @@ $(VIEW_CLIENT): tests/view_client/package.json tests/view_client/package-lock.js
 
 view-client: $(VIEW_CLIENT) ## Install the Foxglove WebSocket client of the live-view tests (Node, npm ci)
 
+# Timed apart: the test binaries' build, their run, and pytest with its 25 slowest tests listed.
 test: $(BUILT) browser $(VIEW_CLIENT) ## Rust tests (cargo test) and Python tests (pytest)
-	cargo test --quiet
-	$(PY) -m pytest -q
+	time cargo test --quiet --no-run
+	time cargo test --quiet
+	time $(PY) -m pytest -q --durations=25
 
 lint: $(BUILT) ## rustfmt, clippy -D warnings, ruff (check and format), the _core.pyi stub checked against the build, mypy, the import layers (import-linter)
 	cargo fmt --all --check
