@@ -18,27 +18,24 @@ struct Counting;
 
 static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
 
-/// Count one allocation of the calling thread.
-fn count() {
+/// 1 for an allocation on a thread of the test, 0 on the harness's.
+fn counted() -> u64 {
     // SAFETY: `gettid` and `getpid` cannot fail and touch no memory; the main thread's id is the
     // process's.
-    let harness = unsafe { libc::gettid() == libc::getpid() };
-    if !harness {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
+    u64::from(unsafe { libc::gettid() != libc::getpid() })
 }
 
 // SAFETY: forwards to the system allocator; counting is two system calls and one relaxed atomic add.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
+        ALLOCATIONS.fetch_add(counted(), Ordering::Relaxed);
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
+        ALLOCATIONS.fetch_add(counted(), Ordering::Relaxed);
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
