@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from .common import Parser, Report
 
-__all__ = ["build_parser", "main"]
+__all__ = ["COMMAND_MODULES", "build_parser", "main"]
 
 _DESCRIPTION = """\
 Parapose: kinematics and closed-loop simulation of 6-RSS parallel robots.
@@ -45,51 +45,61 @@ Run 'parapose COMMAND --help' for a command's options and units.
 """
 
 
-def build_parser() -> Parser:
-    """The parser of the whole command line, every sub-command registered."""
+# Each command name and the module that registers it, in the order `--help` lists them. A command
+# line names one command, and only its module is imported: a `python -m parapose emulate robot`
+# child does not pay for calibration's SciPy and Matplotlib (about a second of CPU each start).
+# `tests/test_cli_commands.py` checks this table against what each module registers.
+COMMAND_MODULES: dict[str, str] = {
+    "robot": "robot_cmd",
+    "ik": "kinematics_cmd",
+    "fk": "kinematics_cmd",
+    "workspace": "workspace_cmd",
+    "check": "check_cmd",
+    "simulate": "simulate_cmd",
+    "identify": "identify_cmd",
+    "tune": "tune_cmd",
+    "calibrate": "calibrate_cmd",
+    "emulate": "emulate_cmd",
+    "tracker": "tracker_cmd",
+    "stream": "stream_cmd",
+    "run": "run_cmd",
+    "runlog": "runlog_cmd",
+    "view": "view_cmd",
+    "demo": "demo_cmd",
+}
+
+
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The command an argument list names (its first non-option word), if it is one of ours."""
+    word = next((arg for arg in argv if not arg.startswith("-")), None)
+    return word if word in COMMAND_MODULES else None
+
+
+def build_parser(argv: Sequence[str] | None = None) -> Parser:
+    """The parser of the command line.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments to be parsed: when they name a command, only that command is registered
+        (its module alone imported); otherwise (none given, ``--help``, an unknown word) every
+        command is, so the listing and the "invalid choice" error name them all.
+    """
     # Imported here, not at the top: `main` catches a Ctrl-C during these (slow) imports.
+    import importlib
+
     from parapose import __version__
 
-    from . import (
-        calibrate_cmd,
-        check_cmd,
-        demo_cmd,
-        emulate_cmd,
-        identify_cmd,
-        kinematics_cmd,
-        robot_cmd,
-        run_cmd,
-        runlog_cmd,
-        simulate_cmd,
-        stream_cmd,
-        tracker_cmd,
-        tune_cmd,
-        view_cmd,
-        workspace_cmd,
-    )
     from .common import Parser
 
+    chosen = None if argv is None else _command_of(argv)
+    names = [chosen] if chosen is not None else list(COMMAND_MODULES)
+    modules = dict.fromkeys(COMMAND_MODULES[name] for name in names)
     parser = Parser(prog="parapose", description=_DESCRIPTION, epilog=_EPILOG)
     parser.add_argument("--version", action="version", version=f"parapose {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module in (
-        robot_cmd,
-        kinematics_cmd,
-        workspace_cmd,
-        check_cmd,
-        simulate_cmd,
-        identify_cmd,
-        tune_cmd,
-        calibrate_cmd,
-        emulate_cmd,
-        tracker_cmd,
-        stream_cmd,
-        run_cmd,
-        runlog_cmd,
-        view_cmd,
-        demo_cmd,
-    ):
-        module.register(commands)
+    for module in modules:
+        importlib.import_module(f"{__package__}.{module}").register(commands)
     return parser
 
 
@@ -159,9 +169,10 @@ def _run(argv: Sequence[str] | None) -> int:
 
         from .common import UsageError
 
-        parser = build_parser()
+        arguments = sys.argv[1:] if argv is None else list(argv)
+        parser = build_parser(arguments)
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(arguments)
         report: Report = args.run(args)
         _emit(report, args.json)
     except BrokenPipeError:  # the reader of stdout went away (`parapose ... | head`): stop quietly
