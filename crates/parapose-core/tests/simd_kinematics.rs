@@ -6,7 +6,7 @@
 //! platform's; `sin_cos` ≤ 1 ulp from `libm` and the platform's; the batch IK within 1e-14 rad of
 //! the scalar IK over the workspace with the same statuses, every kernel bit-identical.
 
-use parapose_core::kinematics::lane_math::{atan2, sin_cos, SIN_COS_MAX_ABS_RAD};
+use parapose_core::kinematics::lane_math::{atan2, map_slices, sin_cos, LaneFunction, SIN_COS_MAX_ABS_RAD};
 use parapose_core::kinematics::{
     inverse_kinematics, inverse_kinematics_angles, inverse_kinematics_angles_batch, inverse_kinematics_lanes,
     IkSolution, SimdLevel, LANES, PARALLEL_MIN_SAMPLES,
@@ -97,6 +97,47 @@ fn atan2_is_libm_bit_for_bit_and_within_an_ulp_of_the_platform() {
         differ_platform += usize::from(platform > 0);
     }
     assert!(worst_platform <= 1, "{worst_platform} ulp from the platform's atan2 ({differ_platform} differ)");
+}
+
+/// The levels whose vectors this CPU runs (the scalar one included).
+fn levels() -> impl Iterator<Item = SimdLevel> {
+    SimdLevel::VARIANTS.iter().copied().filter(|level| level.is_available())
+}
+
+#[test]
+fn every_kernel_s_atan2_is_libm_bit_for_bit() {
+    // In the SSE2, AVX2 and AVX-512 vectors (each forced), every lane position of every input.
+    let inputs = atan2_inputs();
+    for shift in 0..4 {
+        let (y, x): (Vec<f64>, Vec<f64>) = inputs[shift..].iter().copied().unzip();
+        for level in levels() {
+            let (mut angle, mut unused) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+            map_slices(level, LaneFunction::Atan2, &y, &x, &mut angle, &mut unused);
+            for ((y, x), angle) in y.iter().zip(&x).zip(&angle) {
+                let reference = libm::atan2(*y, *x);
+                let same = angle.to_bits() == reference.to_bits() || (angle.is_nan() && reference.is_nan());
+                assert!(same, "{}: atan2({y:e}, {x:e}) = {angle:e}, libm {reference:e}", level.name());
+            }
+        }
+    }
+}
+
+#[test]
+fn every_kernel_s_sin_cos_gives_the_scalar_bits() {
+    let x = sin_cos_inputs();
+    for level in levels() {
+        let (mut sine, mut cosine) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        map_slices(level, LaneFunction::SinCos, &x, &x, &mut sine, &mut cosine);
+        for ((x, s), c) in x.iter().zip(&sine).zip(&cosine) {
+            let (expected_s, expected_c) = sin_cos(*x);
+            assert_eq!(
+                (s.to_bits(), c.to_bits()),
+                (expected_s.to_bits(), expected_c.to_bits()),
+                "{}: {x:e}",
+                level.name()
+            );
+        }
+    }
 }
 
 fn sin_cos_inputs() -> Vec<f64> {
@@ -213,10 +254,13 @@ fn batch_ik_equals_the_scalar_ik_over_the_workspace() {
     let workspace = poses(20_000, 0.025, 0.015, 0.06, 1);
     let large = poses(20_000, 0.05, 0.03, 0.3, 2);
     let turning = poses(20_000, 0.01, 0.01, std::f64::consts::PI, 3);
-    for (name, set) in [("workspace", &workspace), ("large", &large), ("turning", &turning)] {
-        let (angle, margin) = compare_with_scalar(set, &solve(SimdLevel::detected(), set));
+    for (level, (name, set)) in levels().flat_map(|level| {
+        [("workspace", &workspace), ("large", &large), ("turning", &turning)].map(|set| (level, set))
+    }) {
+        let (angle, margin) = compare_with_scalar(set, &solve(level, set));
         println!(
-            "{name}: max |Δθ| {angle:.2e} rad (margin ≥ {SMOOTH_MIN_MARGIN}), max |Δmargin| {margin:.2e}"
+            "{} {name}: max |Δθ| {angle:.2e} rad (margin ≥ {SMOOTH_MIN_MARGIN}), max |Δmargin| {margin:.2e}",
+            level.name()
         );
         // The other sets reach margins of 1e-3 (and angles of ±π, where an ulp is 4e-16 rad), held
         // to near_boundary_bound (1.4e-13 rad at margin 1e-3).
@@ -258,16 +302,16 @@ fn special_poses_get_the_scalar_results_and_leave_their_neighbours_alone() {
         mirrored,
         [0.0, 0.0, 0.1185, 0.0, 0.0, 20.0 * std::f64::consts::PI],
     ];
-    for special in specials {
+    for (level, special) in levels().flat_map(|level| specials.map(|special| (level, special))) {
         for position in 0..LANES + 3 {
             for length in [position + 1, LANES + 3, 2 * LANES + 5] {
                 let mut set = vec![home; length.max(position + 1)];
                 set[position] = special;
-                let solutions = solve(SimdLevel::detected(), &set);
+                let solutions = solve(level, &set);
                 let (angle, _) = compare_with_scalar(&set, &solutions);
-                assert!(angle <= 1e-14, "{special:?} at {position}: {angle:e}");
+                assert!(angle <= 1e-14, "{} {special:?} at {position}: {angle:e}", level.name());
                 // The other poses get the bits they get without the special one beside them.
-                let alone = solve(SimdLevel::detected(), &[home])[0];
+                let alone = solve(level, &[home])[0];
                 for (index, solution) in solutions.iter().enumerate().filter(|(index, _)| *index != position)
                 {
                     assert_eq!(
@@ -281,8 +325,8 @@ fn special_poses_get_the_scalar_results_and_leave_their_neighbours_alone() {
     }
     // Every length of a partial last block, and the empty batch.
     let set = poses(3 * LANES, 0.02, 0.01, 0.05, 5);
-    for length in 0..set.len() {
-        let (angle, _) = compare_with_scalar(&set[..length], &solve(SimdLevel::detected(), &set[..length]));
+    for (level, length) in levels().flat_map(|level| (0..set.len()).map(move |length| (level, length))) {
+        let (angle, _) = compare_with_scalar(&set[..length], &solve(level, &set[..length]));
         assert!(angle <= 1e-14);
     }
 }
@@ -316,9 +360,9 @@ fn near_the_reach_boundary_the_difference_grows_as_one_over_root_margin() {
             near.push(at(lo - back_off));
         }
     }
-    let solutions = solve(SimdLevel::detected(), &near);
     let mut scaled = 0.0f64;
-    for (pose, solution) in near.iter().zip(&solutions) {
+    let solved = levels().flat_map(|level| near.iter().zip(solve(level, &near)).collect::<Vec<_>>());
+    for (pose, solution) in solved {
         let scalar = inverse_kinematics(&model, &Pose::from_array(*pose));
         for leg in 0..LEG_COUNT {
             let margin = scalar.margins[leg];

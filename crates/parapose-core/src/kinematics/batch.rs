@@ -9,7 +9,8 @@ use rayon::prelude::*;
 use super::feasibility::{assess_pose, PoseAssessment};
 use super::fk::{forward_kinematics, FkFailure, FkOptions, FkSolution, FkStatus};
 use super::ik::IkSolution;
-use super::simd_ik::{inverse_kinematics_angles, inverse_kinematics_lanes, SimdLevel};
+use super::simd_ik::{inverse_kinematics_angles, inverse_kinematics_lanes};
+use super::simd_lanes::SimdLevel;
 use crate::model::{RobotModel, LEG_COUNT};
 use crate::pose::Pose;
 

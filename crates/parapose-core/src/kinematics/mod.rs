@@ -8,7 +8,9 @@ mod fk;
 mod ik;
 mod jacobian;
 mod simd_ik;
+mod simd_lanes;
 mod simd_math;
+mod simd_ups;
 pub mod ups;
 
 pub use batch::{
@@ -24,10 +26,12 @@ pub use fk::{forward_kinematics, FkFailure, FkOptions, FkSolution, FkStatus};
 // the same pose).
 pub(crate) use fk::forward_kinematics_verified;
 pub use ik::{inverse_kinematics, solve_leg, wrap_angle, IkSolution, LegSolution, LegStatus};
-pub use simd_ik::{inverse_kinematics_angles, inverse_kinematics_lanes, SimdLevel, LANES};
+pub use simd_ik::{inverse_kinematics_angles, inverse_kinematics_lanes, LANES};
+pub use simd_lanes::SimdLevel;
+pub use simd_ups::ups_inverse_kinematics_lanes;
 /// The branch-free lane math of the SIMD batch IK, public for its accuracy tests.
 pub mod lane_math {
-    pub use super::simd_math::{atan2, sin_cos, SIN_COS_MAX_ABS_RAD};
+    pub use super::simd_math::{atan2, map_slices, sin_cos, LaneFunction, SIN_COS_MAX_ABS_RAD};
 }
 pub use jacobian::{
     condition_number, conditioning, jacobians, singularity, Conditioning, Jacobians, SingularityKind,

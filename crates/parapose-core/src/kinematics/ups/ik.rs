@@ -134,12 +134,17 @@ const NON_FINITE_LEG: UpsLegSolution = UpsLegSolution {
 
 /// Inverse kinematics of the robot at `pose`. Allocates nothing.
 pub fn inverse_kinematics(model: &UpsModel, pose: &Pose) -> UpsIkSolution {
+    inverse_kinematics_of_legs(model.legs(), pose)
+}
+
+/// [`inverse_kinematics`] over the legs alone (the reference and fallback of the batch kernels).
+pub(crate) fn inverse_kinematics_of_legs(legs: &[UpsLeg; LEG_COUNT], pose: &Pose) -> UpsIkSolution {
     let mut solution = UpsIkSolution::default();
     if !pose.is_finite() {
         return solution;
     }
     let rotation = pose.rotation();
-    for (slot, leg) in solution.legs.iter_mut().zip(model.legs()) {
+    for (slot, leg) in solution.legs.iter_mut().zip(legs) {
         let point = pose.position_m + rotation * leg.platform_joint_m;
         *slot = solve_ups_leg(leg, &point, &rotation);
     }

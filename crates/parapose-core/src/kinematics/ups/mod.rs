@@ -16,6 +16,7 @@ pub use feasibility::{
     UpsTrajectoryFailure, UpsTrajectoryFailureReason,
 };
 pub use fk::{forward_kinematics, UpsFkOptions};
+pub(crate) use ik::inverse_kinematics_of_legs;
 pub use ik::{
     inverse_kinematics, solve_ups_leg, strut_joints_m, UpsIkSolution, UpsLegSolution, UpsLegStatus,
 };
