@@ -467,7 +467,10 @@ fn check_ik_batch(count: usize, seed: u64, with_assessments: bool) {
         assess_batch(model(), &poses, &mut assessments);
         for (k, pose) in poses.iter().enumerate() {
             let single = assess_pose(model(), &Pose::from_array(*pose));
-            assert!(same_ik(&assessments[k].ik, &single.ik), "assessment sample {k}");
+            // The reach, margins and limits are the batch IK's (its lanes), the conditioning the
+            // single assessment's.
+            assert!(same_ik(&assessments[k].ik, &solutions[k]), "assessment sample {k}");
+            assert!(close_ik(&assessments[k].ik, &single.ik), "assessment sample {k}");
             let (a, b) = (assessments[k].conditioning, single.conditioning);
             assert!(
                 same_bits(&[a.joint_rates, a.platform], &[b.joint_rates, b.platform]),

@@ -4,8 +4,13 @@
 //! without touching their neighbours, and no allocation.
 
 use parapose_core::kinematics::lane_math::SIN_COS_MAX_ABS_RAD;
-use parapose_core::kinematics::ups::{inverse_kinematics, UpsIkSolution, UpsLegStatus};
-use parapose_core::kinematics::{ups_inverse_kinematics_lanes, SimdLevel, LANES};
+use parapose_core::kinematics::ups::{
+    assess_pose, inverse_kinematics, UpsIkSolution, UpsLegStatus, UpsPoseAssessment,
+};
+use parapose_core::kinematics::{
+    ups_assess_batch, ups_inverse_kinematics_batch, ups_inverse_kinematics_lanes, SimdLevel, LANES,
+    PARALLEL_MIN_SAMPLES,
+};
 use parapose_core::model_ups::UpsModel;
 use parapose_core::presets::linuxcnc_hexapod_spec;
 use parapose_core::Pose;
@@ -179,5 +184,31 @@ fn the_ups_lane_kernels_allocate_nothing() {
         let count =
             allocations_during(|| ups_inverse_kinematics_lanes(model.legs(), &poses, &mut solutions, level));
         assert_eq!(count, 0, "{}", level.name());
+    }
+}
+
+#[test]
+fn the_ups_batch_and_its_assessment_run_the_lanes_on_every_core() {
+    let model = model();
+    let set = poses(PARALLEL_MIN_SAMPLES + 77, 0.3, 0.2, 0.6, 9);
+    let mut solutions = vec![UpsIkSolution::default(); set.len()];
+    ups_inverse_kinematics_batch(&model, &set, &mut solutions);
+    let lanes = solve(SimdLevel::detected(), &set);
+    let default = UpsPoseAssessment {
+        ik: UpsIkSolution::default(),
+        conditioning: assess_pose(&model, &model.home()).conditioning,
+    };
+    let mut assessments = vec![default; set.len()];
+    ups_assess_batch(&model, &set, &mut assessments);
+    let joints_bits = |s: &UpsIkSolution| {
+        s.legs.map(|leg| (leg.joint_m.to_bits(), leg.platform_cone_cos.to_bits(), leg.status))
+    };
+    for (((pose, batch), lane), assessment) in set.iter().zip(&solutions).zip(&lanes).zip(&assessments) {
+        assert_eq!(joints_bits(batch), joints_bits(lane));
+        assert_eq!(joints_bits(&assessment.ik), joints_bits(lane));
+        let single = assess_pose(&model, &Pose::from_array(*pose)).conditioning;
+        let bits =
+            |c: parapose_core::kinematics::Conditioning| (c.joint_rates.to_bits(), c.platform.to_bits());
+        assert_eq!(bits(assessment.conditioning), bits(single), "{pose:?}");
     }
 }

@@ -5,7 +5,7 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, ToPyArray};
 use parapose_core::kinematics::ups::{
     self, UpsFeasibilityLimits, UpsFkOptions, UpsIkSolution, UpsPoseAssessment,
 };
-use parapose_core::kinematics::SingularityTolerances;
+use parapose_core::kinematics::{self, Conditioning, SingularityTolerances};
 use parapose_core::model::LEG_COUNT;
 use parapose_core::model_ups::{UpsLeg, UpsLegSpec, UpsModel as CoreModel, UpsSpec};
 use parapose_core::{presets, Pose};
@@ -106,9 +106,8 @@ impl PyUpsModel {
     /// status (N, 6) uint8)`.
     fn ik<'py>(&self, py: Python<'py>, poses: PyReadonlyArray2<'py, f64>) -> PyResult<UpsIkArrays<'py>> {
         let poses = rows::<6>(&poses, "poses")?;
-        let solutions: Vec<UpsIkSolution> = py.detach(|| {
-            poses.iter().map(|p| ups::inverse_kinematics(&self.model, &Pose::from_array(*p))).collect()
-        });
+        let mut solutions = vec![UpsIkSolution::default(); poses.len()];
+        py.detach(|| kinematics::ups_inverse_kinematics_batch(&self.model, poses, &mut solutions));
         ik_arrays(py, &solutions)
     }
 
@@ -330,7 +329,13 @@ impl PyUpsModel {
         poses: &PyReadonlyArray2<'_, f64>,
     ) -> PyResult<Vec<UpsPoseAssessment>> {
         let poses = rows::<6>(poses, "poses")?;
-        Ok(py.detach(|| poses.iter().map(|p| ups::assess_pose(&self.model, &Pose::from_array(*p))).collect()))
+        let unassessed = UpsPoseAssessment {
+            ik: UpsIkSolution::default(),
+            conditioning: Conditioning { joint_rates: f64::INFINITY, platform: f64::INFINITY },
+        };
+        let mut assessments = vec![unassessed; poses.len()];
+        py.detach(|| kinematics::ups_assess_batch(&self.model, poses, &mut assessments));
+        Ok(assessments)
     }
 
     fn leg_rows<'py>(

@@ -6,12 +6,18 @@
 
 use rayon::prelude::*;
 
-use super::feasibility::{assess_pose, PoseAssessment};
+#[cfg(doc)]
+use super::feasibility::assess_pose;
+use super::feasibility::PoseAssessment;
 use super::fk::{forward_kinematics, FkFailure, FkOptions, FkSolution, FkStatus};
 use super::ik::IkSolution;
-use super::simd_ik::{inverse_kinematics_angles, inverse_kinematics_lanes};
+use super::jacobian::{conditioning, jacobians, Conditioning};
+use super::simd_ik::{inverse_kinematics_angles, inverse_kinematics_lanes, LANES};
 use super::simd_lanes::SimdLevel;
+use super::simd_ups::ups_inverse_kinematics_lanes;
+use super::ups::{self, UpsIkSolution, UpsPoseAssessment};
 use crate::model::{RobotModel, LEG_COUNT};
+use crate::model_ups::UpsModel;
 use crate::pose::Pose;
 
 /// Batches at least this long are split across the rayon thread pool.
@@ -20,18 +26,17 @@ pub const PARALLEL_MIN_SAMPLES: usize = 4096;
 /// Samples per parallel work item.
 const CHUNK_SAMPLES: usize = 1024;
 
-fn for_each_sample<I: Sync, O: Send>(inputs: &[I], outputs: &mut [O], work: impl Fn(&I) -> O + Sync + Send) {
+/// `work` on `inputs` into `outputs`: over the rayon pool in [`CHUNK_SAMPLES`] chunks when the
+/// batch has at least [`PARALLEL_MIN_SAMPLES`] samples, else at once on the calling thread.
+fn in_chunks<I: Sync, O: Send>(inputs: &[I], outputs: &mut [O], work: impl Fn(&[I], &mut [O]) + Sync + Send) {
     assert_eq!(inputs.len(), outputs.len(), "batch input and output lengths differ");
     if inputs.len() >= PARALLEL_MIN_SAMPLES {
-        outputs.par_chunks_mut(CHUNK_SAMPLES).zip(inputs.par_chunks(CHUNK_SAMPLES)).for_each(|(out, inp)| {
-            for (o, i) in out.iter_mut().zip(inp) {
-                *o = work(i);
-            }
-        });
+        outputs
+            .par_chunks_mut(CHUNK_SAMPLES)
+            .zip(inputs.par_chunks(CHUNK_SAMPLES))
+            .for_each(|(out, inp)| work(inp, out));
     } else {
-        for (o, i) in outputs.iter_mut().zip(inputs) {
-            *o = work(i);
-        }
+        work(inputs, outputs);
     }
 }
 
@@ -40,18 +45,9 @@ fn for_each_sample<I: Sync, O: Send>(inputs: &[I], outputs: &mut [O], work: impl
 /// # Panics
 /// If `poses` and `solutions` differ in length.
 pub fn inverse_kinematics_batch(model: &RobotModel, poses: &[[f64; 6]], solutions: &mut [IkSolution]) {
-    assert_eq!(poses.len(), solutions.len(), "batch input and output lengths differ");
     // LANES poses per instruction (simd_ik.rs), on every core for a large batch.
     let (legs, level) = (model.legs(), SimdLevel::detected());
-    if poses.len() >= PARALLEL_MIN_SAMPLES {
-        solutions.par_chunks_mut(CHUNK_SAMPLES).zip(poses.par_chunks(CHUNK_SAMPLES)).for_each(
-            |(out, inp)| {
-                inverse_kinematics_lanes(legs, inp, out, level);
-            },
-        );
-    } else {
-        inverse_kinematics_lanes(legs, poses, solutions, level);
-    }
+    in_chunks(poses, solutions, |inp, out| inverse_kinematics_lanes(legs, inp, out, level));
 }
 
 /// The IK angles (rad) of every pose into `angles`, and whether every leg of every pose is ok
@@ -77,12 +73,67 @@ pub fn inverse_kinematics_angles_batch(
     }
 }
 
-/// Feasibility assessment (IK, margins, conditioning) of every pose into `assessments`.
+/// The 6-UPS IK (strut lengths, stroke and cone checks) of every pose into `solutions`, in the
+/// lanes of `simd_ups.rs`, on every core for a large batch.
+///
+/// # Panics
+/// If `poses` and `solutions` differ in length.
+pub fn ups_inverse_kinematics_batch(model: &UpsModel, poses: &[[f64; 6]], solutions: &mut [UpsIkSolution]) {
+    let (legs, level) = (model.legs(), SimdLevel::detected());
+    in_chunks(poses, solutions, |inp, out| ups_inverse_kinematics_lanes(legs, inp, out, level));
+}
+
+/// Feasibility assessment of every pose into `assessments`: the reach, margins and limits from the
+/// batch IK's lanes ([`inverse_kinematics_batch`]'s results, bit for bit), the conditioning pose
+/// by pose ([`assess_pose`]'s, bit for bit).
 ///
 /// # Panics
 /// If `poses` and `assessments` differ in length.
 pub fn assess_batch(model: &RobotModel, poses: &[[f64; 6]], assessments: &mut [PoseAssessment]) {
-    for_each_sample(poses, assessments, |pose| assess_pose(model, &Pose::from_array(*pose)));
+    let (legs, level) = (model.legs(), SimdLevel::detected());
+    in_chunks(poses, assessments, |inp, out| {
+        let mut solutions = [IkSolution::default(); LANES];
+        for (poses, out) in inp.chunks(LANES).zip(out.chunks_mut(LANES)) {
+            let solutions = &mut solutions[..poses.len()];
+            inverse_kinematics_lanes(legs, poses, solutions, level);
+            for ((assessment, pose), ik) in out.iter_mut().zip(poses).zip(solutions.iter()) {
+                let found = jacobians(model, &Pose::from_array(*pose));
+                let conditioning = conditioning_or_infinite(found, |found| conditioning(model, found));
+                *assessment = PoseAssessment { ik: *ik, conditioning };
+            }
+        }
+    });
+}
+
+/// [`assess_batch`] of a 6-UPS robot: the strokes and cones from the batch IK's lanes
+/// ([`ups_inverse_kinematics_batch`]'s results), the conditioning pose by pose
+/// ([`ups::assess_pose`]'s, bit for bit).
+///
+/// # Panics
+/// If `poses` and `assessments` differ in length.
+pub fn ups_assess_batch(model: &UpsModel, poses: &[[f64; 6]], assessments: &mut [UpsPoseAssessment]) {
+    let (legs, level) = (model.legs(), SimdLevel::detected());
+    in_chunks(poses, assessments, |inp, out| {
+        let mut solutions = [UpsIkSolution::default(); LANES];
+        for (poses, out) in inp.chunks(LANES).zip(out.chunks_mut(LANES)) {
+            let solutions = &mut solutions[..poses.len()];
+            ups_inverse_kinematics_lanes(legs, poses, solutions, level);
+            for ((assessment, pose), ik) in out.iter_mut().zip(poses).zip(solutions.iter()) {
+                let found = ups::jacobians(model, &Pose::from_array(*pose));
+                let conditioning = conditioning_or_infinite(found, |found| ups::conditioning(model, found));
+                *assessment = UpsPoseAssessment { ik: *ik, conditioning };
+            }
+        }
+    });
+}
+
+/// The conditioning of found Jacobians; both infinite when they could not be formed (as
+/// [`assess_pose`]).
+fn conditioning_or_infinite<J, E>(found: Result<J, E>, of: impl Fn(&J) -> Conditioning) -> Conditioning {
+    match found {
+        Ok(found) => of(&found),
+        Err(_) => Conditioning { joint_rates: f64::INFINITY, platform: f64::INFINITY },
+    }
 }
 
 /// How a batch of forward-kinematics solves picks its starting points.
