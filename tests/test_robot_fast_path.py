@@ -154,3 +154,43 @@ def test_a_pose_gives_the_same_bits_alone_and_in_a_batch() -> None:
     for pose, angles, good in zip(poses, batch, ok, strict=True):
         if good:
             np.testing.assert_array_equal(ROBOT.ik(pose), angles)
+
+
+# The 6-UPS robot: StewartRobot.ik's fast path (UpsModel.ik_strict) against its batch path.
+STEWART = parapose.StewartRobot.preset("linuxcnc-hexapod")
+STEWART_HOME = STEWART.home
+STEWART_GOOD = STEWART_HOME + np.array([0.01, -0.02, 0.015, 0.03, -0.02, 0.05])
+
+STEWART_POSE_INPUTS = {
+    **{name: value for name, value in POSE_INPUTS.items() if name not in ("good", "batch of two", "strided view")},
+    "good": STEWART_GOOD,
+    "good list": STEWART_GOOD.tolist(),
+    "batch of two": np.vstack([STEWART_GOOD, STEWART_HOME]),
+    "strided view": np.repeat(STEWART_GOOD, 2)[::2],
+    "2-d single row": STEWART_GOOD.reshape(1, 6),
+    "outside the stroke": STEWART_HOME + np.array([0, 0, 0.4, 0, 0, 0]),
+    "past a cone": STEWART_HOME + np.array([0.3, 0, -0.1, 0, 0, 0]),
+    "one bad row": np.vstack([STEWART_GOOD, STEWART_HOME + np.array([0, 0, 0.4, 0, 0, 0])]),
+    "strut on its base joint": np.array([*(STEWART.base_joints[0] - STEWART.platform_joints[0]), 0, 0, 0]),
+}
+
+
+@pytest.mark.parametrize("name", STEWART_POSE_INPUTS)
+def test_stewart_ik_fast_path_gives_what_the_batch_path_gives(name: str) -> None:
+    value = STEWART_POSE_INPUTS[name]
+    assert_same_outcome(lambda: STEWART.ik(value), lambda: STEWART._ik_batch(value, True))
+    assert_same_outcome(lambda: STEWART.ik(value, strict=False), lambda: STEWART._ik_batch(value, False))
+
+
+def test_good_stewart_inputs_take_the_fast_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    robot = parapose.StewartRobot.preset("linuxcnc-hexapod")
+
+    def refuse(*_: Any) -> None:
+        raise AssertionError("the batch path ran")
+
+    monkeypatch.setattr(robot, "_ik_batch", refuse)
+    batch = np.vstack([STEWART_GOOD, STEWART_HOME])
+    np.testing.assert_array_equal(robot.ik(STEWART_GOOD), STEWART._ik_batch(STEWART_GOOD, True))
+    np.testing.assert_array_equal(robot.ik(batch), STEWART._ik_batch(batch, True))
+    # A pose gives the same bits alone as in a batch.
+    np.testing.assert_array_equal(robot.ik(batch)[1], robot.ik(STEWART_HOME))

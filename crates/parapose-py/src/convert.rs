@@ -4,7 +4,9 @@
 //! and rejects NaN where it matters; these functions check the shape again so that a direct
 //! caller of `parapose._core` gets a `ValueError`, never a panic.
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods, ToPyArray,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -50,6 +52,34 @@ pub fn checked_six(value: &Bound<'_, PyAny>, max_abs: f64) -> Option<[f64; 6]> {
     let array = value.cast::<PyArray1<f64>>().ok()?.try_readonly().ok()?;
     let six: [f64; 6] = array.as_array().as_slice()?.try_into().ok()?;
     six.iter().all(|v| v.is_finite() && v.abs() <= max_abs).then_some(six)
+}
+
+/// The strict per-call path of both robot kinds' `ik(poses)`: the joint values that `solve` gives
+/// for a float64 `(6,)` pose or C-contiguous `(N, 6)` poses, shaped alike, when every value is
+/// finite and at most `max_abs` and `solve` says every leg is ok; None otherwise (the batch path
+/// then returns or raises what it always did). `solve` fills the joints of the poses and says
+/// whether all are ok; it runs without the GIL for a batch.
+pub fn strict_joints<'py>(
+    py: Python<'py>,
+    poses: &Bound<'py, PyAny>,
+    max_abs: f64,
+    solve: impl Fn(&[[f64; 6]], &mut [[f64; 6]]) -> bool + Send + Sync,
+) -> Option<Bound<'py, PyAny>> {
+    if poses.cast::<PyArray1<f64>>().is_ok() {
+        let pose = checked_six(poses, max_abs)?;
+        let mut joints = [[0.0; 6]];
+        return solve(&[pose], &mut joints).then(|| joints[0].to_pyarray(py).into_any());
+    }
+    let array = poses.cast::<PyArray2<f64>>().ok()?.try_readonly().ok()?;
+    let poses = rows::<6>(&array, "poses").ok()?;
+    if poses.is_empty() || !poses.as_flattened().iter().all(|v| v.is_finite() && v.abs() <= max_abs) {
+        return None;
+    }
+    let mut joints = vec![[0.0; 6]; poses.len()];
+    if !py.detach(|| solve(poses, &mut joints)) {
+        return None;
+    }
+    rows_to_array(py, joints).ok().map(Bound::into_any)
 }
 
 /// Read an `(R, C)` float64 array of exactly `R` rows.

@@ -13,7 +13,7 @@ use parapose_core::{presets, Pose};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{checked_six, flat_to_array, matrix, rows, rows_to_array, vector};
+use crate::convert::{checked_six, flat_to_array, matrix, rows, rows_to_array, strict_joints, vector};
 use crate::errors::{kinematics_error, model_error};
 
 /// A validated, immutable 6-RSS robot (SI units).
@@ -128,23 +128,9 @@ impl PyRobotModel {
         poses: &Bound<'py, PyAny>,
         max_abs: f64,
     ) -> Option<Bound<'py, PyAny>> {
-        if poses.cast::<PyArray1<f64>>().is_ok() {
-            let pose = checked_six(poses, max_abs)?;
-            let mut angles = [[0.0; LEG_COUNT]];
-            let ok = kinematics::inverse_kinematics_angles_batch(&self.model, &[pose], &mut angles);
-            return ok.then(|| angles[0].to_pyarray(py).into_any());
-        }
-        let array = poses.cast::<PyArray2<f64>>().ok()?.try_readonly().ok()?;
-        let poses = rows::<6>(&array, "poses").ok()?;
-        if poses.is_empty() || !poses.as_flattened().iter().all(|v| v.is_finite() && v.abs() <= max_abs) {
-            return None;
-        }
-        let mut angles = vec![[0.0; LEG_COUNT]; poses.len()];
-        let ok = py.detach(|| kinematics::inverse_kinematics_angles_batch(&self.model, poses, &mut angles));
-        if !ok {
-            return None;
-        }
-        rows_to_array(py, angles).ok().map(Bound::into_any)
+        strict_joints(py, poses, max_abs, |poses, angles| {
+            kinematics::inverse_kinematics_angles_batch(&self.model, poses, angles)
+        })
     }
 
     /// The per-call fast path of `Robot.fk(theta)` (guess: the home pose, or a float64 `(6,)`

@@ -13,7 +13,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{flat_to_array, matrix, rows, rows_to_array, vector};
+use crate::convert::{flat_to_array, matrix, rows, rows_to_array, strict_joints, vector};
 use crate::errors::{kinematics_error, model_error};
 
 /// A validated, immutable 6-UPS robot (SI units).
@@ -109,6 +109,21 @@ impl PyUpsModel {
         let mut solutions = vec![UpsIkSolution::default(); poses.len()];
         py.detach(|| kinematics::ups_inverse_kinematics_batch(&self.model, poses, &mut solutions));
         ik_arrays(py, &solutions)
+    }
+
+    /// The fast path of `StewartRobot.ik(poses)` (strict): the strut readings, m, of a float64
+    /// `(6,)` pose or C-contiguous `(N, 6)` poses, shaped alike, checked (finite, at most
+    /// `max_abs`) and solved in one pass; None whenever the batch path must decide (another type or
+    /// shape, a value to refuse, a leg outside its stroke or cones).
+    fn ik_strict<'py>(
+        &self,
+        py: Python<'py>,
+        poses: &Bound<'py, PyAny>,
+        max_abs: f64,
+    ) -> Option<Bound<'py, PyAny>> {
+        strict_joints(py, poses, max_abs, |poses, joints| {
+            kinematics::ups_joints_strict_batch(&self.model, poses, joints)
+        })
     }
 
     /// FK of `(N, 6)` joints (m): `(poses (N, 6), iterations (N,) uint32, status (N,) uint8)`;

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
-from .._arrays import as_rows, as_vector
+from .._arrays import MAX_ABS_VALUE, as_rows, as_vector
 from ..errors import ForwardKinematicsError, InvalidInputError, RobotConfigError, UnreachablePoseError
 from .results import FK_STATUS_NAMES, SINGULARITY_NAMES
 from .ups_file import (
@@ -274,6 +274,17 @@ class StewartRobot:
         UnreachablePoseError
             With ``strict=True``: the first samples and legs, each with its value and limit.
         """
+        if strict:
+            # The fast path (as Robot.ik's): a float64 (6,) pose or C-contiguous (N, 6) poses,
+            # checked and solved in one call; None for anything else, which the batch path below
+            # then returns or refuses with its error.
+            joints = self._model.ik_strict(poses, MAX_ABS_VALUE)
+            if joints is not None:
+                return joints
+        return self._ik_batch(poses, strict)
+
+    def _ik_batch(self, poses: ArrayLike, strict: bool) -> Any:
+        """:meth:`ik` through the batch call: every input, every check, every error."""
         rows, single = as_rows(poses, 6, "poses")
         joints, _, _, status = self.ik_details(rows)
         ok = (status == 0).all(axis=1)

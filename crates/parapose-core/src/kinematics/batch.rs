@@ -83,6 +83,43 @@ pub fn ups_inverse_kinematics_batch(model: &UpsModel, poses: &[[f64; 6]], soluti
     in_chunks(poses, solutions, |inp, out| ups_inverse_kinematics_lanes(legs, inp, out, level));
 }
 
+/// The 6-UPS strut readings (m) of every pose into `joints`, and whether every leg of every pose
+/// is ok (within its stroke and cones): the strict UPS IK, the values of
+/// [`ups_inverse_kinematics_batch`] bit for bit, without their cones and statuses in memory.
+///
+/// # Panics
+/// If `poses` and `joints` differ in length.
+pub fn ups_joints_strict_batch(
+    model: &UpsModel,
+    poses: &[[f64; 6]],
+    joints: &mut [[f64; LEG_COUNT]],
+) -> bool {
+    assert_eq!(poses.len(), joints.len(), "batch input and output lengths differ");
+    let (legs, level) = (model.legs(), SimdLevel::detected());
+    let strict = |poses: &[[f64; 6]], joints: &mut [[f64; LEG_COUNT]]| {
+        let mut solutions = [UpsIkSolution::default(); LANES];
+        let mut all_ok = true;
+        for (poses, joints) in poses.chunks(LANES).zip(joints.chunks_mut(LANES)) {
+            let solutions = &mut solutions[..poses.len()];
+            ups_inverse_kinematics_lanes(legs, poses, solutions, level);
+            for (joint, solution) in joints.iter_mut().zip(solutions.iter()) {
+                *joint = solution.joints_m();
+                all_ok &= solution.is_ok();
+            }
+        }
+        all_ok
+    };
+    if poses.len() >= PARALLEL_MIN_SAMPLES {
+        joints
+            .par_chunks_mut(CHUNK_SAMPLES)
+            .zip(poses.par_chunks(CHUNK_SAMPLES))
+            .map(|(out, inp)| strict(inp, out))
+            .reduce(|| true, |a, b| a && b)
+    } else {
+        strict(poses, joints)
+    }
+}
+
 /// Feasibility assessment of every pose into `assessments`: the reach, margins and limits from the
 /// batch IK's lanes ([`inverse_kinematics_batch`]'s results, bit for bit), the conditioning pose
 /// by pose ([`assess_pose`]'s, bit for bit).

@@ -15,7 +15,8 @@ pub mod ups;
 
 pub use batch::{
     assess_batch, forward_kinematics_batch, inverse_kinematics_angles_batch, inverse_kinematics_batch,
-    ups_assess_batch, ups_inverse_kinematics_batch, FkBatchMode, FkBatchSample, PARALLEL_MIN_SAMPLES,
+    ups_assess_batch, ups_inverse_kinematics_batch, ups_joints_strict_batch, FkBatchMode, FkBatchSample,
+    PARALLEL_MIN_SAMPLES,
 };
 pub use feasibility::{
     assess_pose, check_trajectory, FeasibilityLimits, PoseAssessment, TrajectoryCheck, TrajectoryFailure,
