@@ -5,6 +5,8 @@ the same poses:
 
 1. IK of 10^5 poses of the thesis workspace: ``Robot.ik`` against the vectorised NumPy IK of
    ``tests/reference_closure.py``.
+   The same for the 6-UPS ``StewartRobot.ik`` against a vectorised NumPy strut IK with the stroke
+   and cone checks.
 2. FK along a 1 kHz thesis trajectory, each solve warm-started from the previous pose:
    ``Robot.fk(theta, guess=previous)`` in a Python loop, and ``Robot.fk(theta_batch)`` (one call),
    against ``scipy.optimize.root(method="hybr")`` on the reference closure equations.
@@ -53,6 +55,11 @@ TARGET_CALL_S = 2e-6
 # division, reduction selects, degree-11 polynomial, quadrant) and status and margin (8): ~ 170 +
 # 6 x 105 ~ 800, of which 12 are divisions or square roots.
 IK_OPERATIONS_PER_POSE = 800
+# The 6-UPS batch IK (kinematics/simd_ups.rs): the rotation as above (~185), and per leg the strut
+# (18), its length and inverse (7, one sqrt and one division), the joint (1), the base cone cosine
+# (6), R nu and the platform cone cosine (21) and the status selects (8): ~ 185 + 6 x 60 ~ 550.
+# At AVX-512 it runs the AVX2 kernel (4 lanes).
+UPS_IK_OPERATIONS_PER_POSE = 550
 LANES_OF_LEVEL = {"avx512": 8, "avx2": 4, "baseline": 2}
 TARGET_FK_RATIO = 300.0
 
@@ -125,6 +132,61 @@ def bench_ik(robot: parapose.Robot, geometry: ref.Geometry, count: int, repeats:
     ]
 
 
+def numpy_ups_ik(model: Any, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vectorised NumPy 6-UPS IK a user would write: strut readings ``|p + R a - B| + o`` (m) and
+    whether every strut is within its stroke and both cones (compared as cosines), per pose."""
+    a, b = model.platform_joints, model.base_joints
+    sa, ca = np.sin(poses[:, 3]), np.cos(poses[:, 3])
+    sb, cb = np.sin(poses[:, 4]), np.cos(poses[:, 4])
+    sg, cg = np.sin(poses[:, 5]), np.cos(poses[:, 5])
+    rotation = np.empty((poses.shape[0], 3, 3))
+    rotation[:, 0] = np.stack([cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa], axis=1)
+    rotation[:, 1] = np.stack([sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa], axis=1)
+    rotation[:, 2] = np.stack([-sb, cb * sa, cb * ca], axis=1)
+    struts = poses[:, None, :3] + np.einsum("nij,lj->nli", rotation, a) - b[None]
+    length = np.linalg.norm(struts, axis=2)
+    joints = length + model.strut_offsets
+    strokes = model.strokes
+    base_cos = np.einsum("nli,li->nl", struts, model.base_neutral_axes) / length
+    platform_axes = np.einsum("nij,lj->nli", rotation, model.platform_neutral_axes)
+    platform_cos = np.einsum("nli,nli->nl", struts, platform_axes) / length
+    ok = (
+        (joints >= strokes[:, 0])
+        & (joints <= strokes[:, 1])
+        & (base_cos >= np.cos(model.base_cone_limits))
+        & (platform_cos >= np.cos(model.platform_cone_limits))
+    )
+    return joints, ok.all(axis=1)
+
+
+def bench_ups_ik(count: int, repeats: int) -> list[dict[str, Any]]:
+    """IK of ``count`` 6-UPS workspace poses: ``StewartRobot.ik`` against :func:`numpy_ups_ik`."""
+    robot = parapose.StewartRobot.preset("linuxcnc-hexapod")
+    model = robot._model
+    rng = np.random.default_rng(3)
+    home = robot.home
+    box = np.array([0.1, 0.1, 0.06, 0.1, 0.1, 0.1])
+    poses = home + rng.uniform(-box, box, (count * 2, 6))
+    poses = np.ascontiguousarray(poses[numpy_ups_ik(model, poses)[1]][:count])
+    agreement = float(np.abs(robot.ik(poses) - numpy_ups_ik(model, poses)[0]).max())
+    t_numpy = median_seconds(lambda: numpy_ups_ik(model, poses), repeats)
+    t_mine = median_seconds(lambda: robot.ik(poses), repeats)
+    t_core = median_seconds(lambda: model.ik(poses), repeats)
+    base = t_numpy[0] / count
+    note = f"max |parapose - NumPy| = {agreement:.1e} m"
+    limit_s, how = ik_limit_s_per_pose(UPS_IK_OPERATIONS_PER_POSE, max_lanes=4)
+    limit_note = f"{how} = {limit_s * 1e9:.1f} ns; this row is {t_mine[0] / count / limit_s:.1f}x the limit"
+    limit = (limit_s * count, limit_s * count)
+    return [
+        result_row(
+            "UPS IK", f"parapose StewartRobot.ik, one call of {count} poses", t_mine, count, base, None, note
+        ),
+        result_row("UPS IK", "physical limit (estimated, see note)", limit, count, base, None, limit_note),
+        result_row("UPS IK", "parapose _core.UpsModel.ik (lanes + cone angles)", t_core, count, base),
+        result_row("UPS IK", "NumPy vectorised 6-UPS IK with the checks (baseline)", t_numpy, count, base),
+    ]
+
+
 def clock_hz() -> float:
     """The CPU clock from /proc/cpuinfo (first core), Hz; 3 GHz when it does not say."""
     try:
@@ -137,17 +199,18 @@ def clock_hz() -> float:
     return 3e9
 
 
-def ik_limit_s_per_pose() -> tuple[float, str]:
-    """The batch IK's compute floor per pose on this machine, s, and how it was estimated."""
+def ik_limit_s_per_pose(operations: int = IK_OPERATIONS_PER_POSE, max_lanes: int = 8) -> tuple[float, str]:
+    """The batch IK's compute floor per pose on this machine, s, and how it was estimated:
+    ``operations`` a pose at the detected level's lanes (at most ``max_lanes``)."""
     level = _core.RobotModel.simd_level()
-    lanes = LANES_OF_LEVEL.get(level, 1)
+    lanes = min(LANES_OF_LEVEL.get(level, 1), max_lanes)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     rate = lanes * 2 * clock_hz() * cores
     how = (
-        f"limit ~{IK_OPERATIONS_PER_POSE} flop/pose / ({lanes} lanes ({level}) x 2/cycle x "
+        f"limit ~{operations} flop/pose / ({lanes} lanes ({level}) x 2/cycle x "
         f"{clock_hz() / 1e9:.2f} GHz x {cores} cores)"
     )
-    return IK_OPERATIONS_PER_POSE / rate, how
+    return operations / rate, how
 
 
 def bench_per_call(robot: parapose.Robot, geometry: ref.Geometry, repeats: int) -> list[dict[str, Any]]:
@@ -454,6 +517,7 @@ def main(argv: list[str] | None = None) -> int:
     print("'ratio' is the baseline's time over this row's (higher = faster than the baseline).\n")
 
     rows = bench_ik(robot, geometry, settings["ik_poses"], settings["repeats"])
+    rows += bench_ups_ik(settings["ik_poses"], settings["repeats"])
     rows += bench_fk_trajectory(
         robot, geometry, settings["fk_trajectory_samples"], settings["repeats"], settings["scipy_repeats"]
     )

@@ -162,7 +162,11 @@ STEWART_HOME = STEWART.home
 STEWART_GOOD = STEWART_HOME + np.array([0.01, -0.02, 0.015, 0.03, -0.02, 0.05])
 
 STEWART_POSE_INPUTS = {
-    **{name: value for name, value in POSE_INPUTS.items() if name not in ("good", "batch of two", "strided view")},
+    **{
+        name: value
+        for name, value in POSE_INPUTS.items()
+        if name not in ("good", "batch of two", "strided view")
+    },
     "good": STEWART_GOOD,
     "good list": STEWART_GOOD.tolist(),
     "batch of two": np.vstack([STEWART_GOOD, STEWART_HOME]),
