@@ -3,7 +3,7 @@
 //! Batch methods release the GIL while they compute. Statuses come back as small integer codes
 //! (the `#[repr(u8)]` values of the core enums); `parapose.robot` turns them into typed errors.
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, ToPyArray};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, ToPyArray};
 use parapose_core::kinematics::{
     self, FeasibilityLimits, FkBatchMode, FkBatchSample, FkOptions, FkStatus, IkSolution, KinematicsError,
     PoseAssessment, SingularityTolerances,

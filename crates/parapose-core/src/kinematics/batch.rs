@@ -29,14 +29,27 @@ const CHUNK_SAMPLES: usize = 1024;
 /// `work` on `inputs` into `outputs`: over the rayon pool in [`CHUNK_SAMPLES`] chunks when the
 /// batch has at least [`PARALLEL_MIN_SAMPLES`] samples, else at once on the calling thread.
 fn in_chunks<I: Sync, O: Send>(inputs: &[I], outputs: &mut [O], work: impl Fn(&[I], &mut [O]) + Sync + Send) {
+    in_chunks_all(inputs, outputs, |inp, out| {
+        work(inp, out);
+        true
+    });
+}
+
+/// [`in_chunks`] for a `work` that says whether its chunk is all good: whether every chunk is.
+fn in_chunks_all<I: Sync, O: Send>(
+    inputs: &[I],
+    outputs: &mut [O],
+    work: impl Fn(&[I], &mut [O]) -> bool + Sync + Send,
+) -> bool {
     assert_eq!(inputs.len(), outputs.len(), "batch input and output lengths differ");
     if inputs.len() >= PARALLEL_MIN_SAMPLES {
         outputs
             .par_chunks_mut(CHUNK_SAMPLES)
             .zip(inputs.par_chunks(CHUNK_SAMPLES))
-            .for_each(|(out, inp)| work(inp, out));
+            .map(|(out, inp)| work(inp, out))
+            .reduce(|| true, |a, b| a && b)
     } else {
-        work(inputs, outputs);
+        work(inputs, outputs)
     }
 }
 
@@ -62,15 +75,7 @@ pub fn inverse_kinematics_angles_batch(
 ) -> bool {
     assert_eq!(poses.len(), angles.len(), "batch input and output lengths differ");
     let (legs, level) = (model.legs(), SimdLevel::detected());
-    if poses.len() >= PARALLEL_MIN_SAMPLES {
-        angles
-            .par_chunks_mut(CHUNK_SAMPLES)
-            .zip(poses.par_chunks(CHUNK_SAMPLES))
-            .map(|(out, inp)| inverse_kinematics_angles(legs, inp, out, level))
-            .reduce(|| true, |a, b| a && b)
-    } else {
-        inverse_kinematics_angles(legs, poses, angles, level)
-    }
+    in_chunks_all(poses, angles, |inp, out| inverse_kinematics_angles(legs, inp, out, level))
 }
 
 /// The 6-UPS IK (strut lengths, stroke and cone checks) of every pose into `solutions`, in the
@@ -109,15 +114,7 @@ pub fn ups_joints_strict_batch(
         }
         all_ok
     };
-    if poses.len() >= PARALLEL_MIN_SAMPLES {
-        joints
-            .par_chunks_mut(CHUNK_SAMPLES)
-            .zip(poses.par_chunks(CHUNK_SAMPLES))
-            .map(|(out, inp)| strict(inp, out))
-            .reduce(|| true, |a, b| a && b)
-    } else {
-        strict(poses, joints)
-    }
+    in_chunks_all(poses, joints, strict)
 }
 
 /// Feasibility assessment of every pose into `assessments`: the reach, margins and limits from the
