@@ -5,7 +5,7 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, ToPyArray};
 use parapose_core::kinematics::ups::{
     self, UpsFeasibilityLimits, UpsFkOptions, UpsIkSolution, UpsPoseAssessment,
 };
-use parapose_core::kinematics::SingularityTolerances;
+use parapose_core::kinematics::{self, Conditioning, SingularityTolerances};
 use parapose_core::model::LEG_COUNT;
 use parapose_core::model_ups::{UpsLeg, UpsLegSpec, UpsModel as CoreModel, UpsSpec};
 use parapose_core::{presets, Pose};
@@ -13,7 +13,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{flat_to_array, matrix, rows, rows_to_array, vector};
+use crate::convert::{flat_to_array, matrix, rows, rows_to_array, strict_joints, vector};
 use crate::errors::{kinematics_error, model_error};
 
 /// A validated, immutable 6-UPS robot (SI units).
@@ -106,10 +106,24 @@ impl PyUpsModel {
     /// status (N, 6) uint8)`.
     fn ik<'py>(&self, py: Python<'py>, poses: PyReadonlyArray2<'py, f64>) -> PyResult<UpsIkArrays<'py>> {
         let poses = rows::<6>(&poses, "poses")?;
-        let solutions: Vec<UpsIkSolution> = py.detach(|| {
-            poses.iter().map(|p| ups::inverse_kinematics(&self.model, &Pose::from_array(*p))).collect()
-        });
+        let mut solutions = vec![UpsIkSolution::default(); poses.len()];
+        py.detach(|| kinematics::ups_inverse_kinematics_batch(&self.model, poses, &mut solutions));
         ik_arrays(py, &solutions)
+    }
+
+    /// The fast path of `StewartRobot.ik(poses)` (strict): the strut readings, m, of a float64
+    /// `(6,)` pose or C-contiguous `(N, 6)` poses, shaped alike, checked (finite, at most
+    /// `max_abs`) and solved in one pass; None whenever the batch path must decide (another type or
+    /// shape, a value to refuse, a leg outside its stroke or cones).
+    fn ik_strict<'py>(
+        &self,
+        py: Python<'py>,
+        poses: &Bound<'py, PyAny>,
+        max_abs: f64,
+    ) -> Option<Bound<'py, PyAny>> {
+        strict_joints(py, poses, max_abs, |poses, joints| {
+            kinematics::ups_joints_strict_batch(&self.model, poses, joints)
+        })
     }
 
     /// FK of `(N, 6)` joints (m): `(poses (N, 6), iterations (N,) uint32, status (N,) uint8)`;
@@ -330,7 +344,13 @@ impl PyUpsModel {
         poses: &PyReadonlyArray2<'_, f64>,
     ) -> PyResult<Vec<UpsPoseAssessment>> {
         let poses = rows::<6>(poses, "poses")?;
-        Ok(py.detach(|| poses.iter().map(|p| ups::assess_pose(&self.model, &Pose::from_array(*p))).collect()))
+        let unassessed = UpsPoseAssessment {
+            ik: UpsIkSolution::default(),
+            conditioning: Conditioning { joint_rates: f64::INFINITY, platform: f64::INFINITY },
+        };
+        let mut assessments = vec![unassessed; poses.len()];
+        py.detach(|| kinematics::ups_assess_batch(&self.model, poses, &mut assessments));
+        Ok(assessments)
     }
 
     fn leg_rows<'py>(
