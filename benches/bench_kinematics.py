@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import parapose
 import reference_closure as ref
-from benchutil import median_seconds, print_machine
+from benchutil import clock_hz, median_seconds, print_machine
 from parapose import _core  # noqa: PLC2701 - the extension itself
 from parapose._arrays import as_rows  # noqa: PLC2701 - a part of the checked path, timed alone
 
@@ -185,18 +185,6 @@ def bench_ups_ik(count: int, repeats: int) -> list[dict[str, Any]]:
         result_row("UPS IK", "parapose _core.UpsModel.ik (lanes + cone angles)", t_core, count, base),
         result_row("UPS IK", "NumPy vectorised 6-UPS IK with the checks (baseline)", t_numpy, count, base),
     ]
-
-
-def clock_hz() -> float:
-    """The CPU clock from /proc/cpuinfo (first core), Hz; 3 GHz when it does not say."""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
-            for line in cpuinfo:
-                if line.startswith("cpu MHz"):
-                    return float(line.split(":", 1)[1]) * 1e6
-    except OSError:
-        pass
-    return 3e9
 
 
 def ik_limit_s_per_pose(operations: int = IK_OPERATIONS_PER_POSE, max_lanes: int = 8) -> tuple[float, str]:
