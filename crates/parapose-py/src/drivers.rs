@@ -8,6 +8,7 @@ use std::sync::{Arc, Mutex};
 
 use parapose_core::model::LEG_COUNT;
 use parapose_core::protocol::{AngleUnit, CtrackFormat, PoseBounds, UpAxis};
+use parapose_rt::control_loop::relative_target::RelativeReport;
 use parapose_rt::control_loop::setpoint_follow::{FollowCounts, FollowLimits};
 use parapose_rt::drivers::io::Counter;
 use parapose_rt::drivers::mocap::{BodyChoice, BodySelector};
@@ -395,7 +396,8 @@ fn six(f: &mut Fields<'_>, key: &'static str, default: [f64; 6]) -> PyResult<[f6
 /// `None` (the experiment's own setpoints) or the setpoint stream's dict (docs/cooperation.md):
 /// `bind` (`"0.0.0.0:47200"`), the follower's limits — `max_velocity` (m/s, rad/s),
 /// `max_acceleration` (m/s², rad/s²), `max_jerk` (m/s³, rad/s³), each a number or six;
-/// `max_joint_speed_rad_s`, `horizon_s`, `stale_after_s`, `lost_after_s` — and the receiver's
+/// `max_joint_speed_rad_s`, `horizon_s`, `stale_after_s`, `lost_after_s`, `relative_pose` (the
+/// target is the streamed tool pose composed with it, m and rad) — and the receiver's
 /// `max_latency_s`, `clock_jump_s`, `offset_window_s`, each over its default; the limits checked
 /// here, before anything is opened.
 pub(crate) fn setpoint_stream_config(
@@ -415,6 +417,9 @@ pub(crate) fn setpoint_stream_config(
         horizon_s: f.float_or("horizon_s", d.horizon_s)?,
         stale_after_s: f.float_or("stale_after_s", d.stale_after_s)?,
         lost_after_s: f.float_or("lost_after_s", d.lost_after_s)?,
+        relative_pose: f.item("relative_pose")?.map(|v| v.extract::<[f64; 6]>()).transpose().map_err(
+            |_| invalid("setpoint.relative_pose: expected 6 numbers (x, y, z m, α, β, γ rad)".into()),
+        )?,
     };
     let t = SetpointStreamTiming::default();
     let timing = SetpointStreamTiming {
@@ -451,4 +456,12 @@ pub(crate) fn setpoint_report<'py>(
         out.set_item(name, count)?;
     }
     Ok(out)
+}
+
+/// A relative run's items of the setpoint report: `relative_pose`, the last accepted `tool_pose`
+/// and its `target_pose` (m and rad; None before any target was accepted).
+pub(crate) fn relative_report_items(out: &Bound<'_, PyDict>, relative: &RelativeReport) -> PyResult<()> {
+    out.set_item("relative_pose", relative.relative_pose.to_vec())?;
+    out.set_item("tool_pose", relative.tool_pose.map(|p| p.to_vec()))?;
+    out.set_item("target_pose", relative.target_pose.map(|p| p.to_vec()))
 }

@@ -42,7 +42,8 @@ use strum::VariantArray;
 
 use crate::convert::rows;
 use crate::drivers::{
-    no_initial_state, open_tracker, setpoint_report, setpoint_stream_config, tracker_report, Actuators,
+    no_initial_state, open_tracker, relative_report_items, setpoint_report, setpoint_stream_config,
+    tracker_report, Actuators,
 };
 use crate::fields::{floats_over, read_over_default, Fields};
 use crate::robot::PyRobotModel;
@@ -250,7 +251,13 @@ impl PyRuntimeRun {
         out.set_item("tracker", tracker)?;
         out.set_item("actuators", finished.actuators.report(py)?)?;
         if let Some(receiver) = &finished.setpoint {
-            out.set_item("setpoint", setpoint_report(py, receiver, report.stream.as_ref())?)?;
+            let setpoint = setpoint_report(py, receiver, report.stream.as_ref())?;
+            report
+                .relative
+                .as_ref()
+                .map(|relative| relative_report_items(&setpoint, relative))
+                .transpose()?;
+            out.set_item("setpoint", setpoint)?;
         }
         Ok(Some(out))
     }

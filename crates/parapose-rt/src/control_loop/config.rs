@@ -276,4 +276,6 @@ pub struct RunReport {
     pub log: Option<LogSummary>,
     /// What the setpoint follower counted, in a streamed run.
     pub stream: Option<crate::control_loop::setpoint_follow::FollowCounts>,
+    /// A relative streamed run's `T_rel`, last tool pose and target.
+    pub relative: Option<crate::control_loop::relative_target::RelativeReport>,
 }

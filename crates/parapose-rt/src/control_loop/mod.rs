@@ -4,6 +4,7 @@
 
 pub mod config;
 pub mod estimator;
+pub mod relative_target;
 pub mod runtime;
 pub mod setpoint_follow;
 mod tick;

@@ -16,6 +16,10 @@
 //! rest on it. Older than `lost_after_s` (or nothing accepted for that long since the start):
 //! the stop ([`FollowStop`]: the stream lost, or every target since refused).
 //!
+//! **Relative targets**: with [`FollowLimits::relative_pose`] the streamed pose is the tool body's
+//! `T_H` and every check above is made on the target `T_H · T_rel`
+//! ([`relative_target`](super::relative_target)).
+//!
 //! **The filter**: Ruckig's on-line jerk-limited trajectory generation (the `rsruckig` port,
 //! pure Rust, fixed six degrees of freedom on the stack) from the filter's own state to the target
 //! pose and velocity, each pose component independently within its velocity, acceleration and jerk
@@ -25,6 +29,7 @@
 
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
+use crate::control_loop::relative_target::{relative_target, RelativeReport};
 use crate::drivers::setpoint_stream::{SetpointSource, StreamTarget};
 use crate::safety::stop::{StopCode, StopReason};
 use parapose_core::kinematics::inverse_kinematics;
@@ -54,11 +59,14 @@ pub struct FollowLimits {
     pub stale_after_s: f64,
     /// Stop when no target was accepted for this long, s, `> stale_after_s`.
     pub lost_after_s: f64,
+    /// The streamed pose is the tool's `T_H` and the target `T_H · T_rel` with this `T_rel`, m and
+    /// rad (finite; [`relative_target`](super::relative_target)); None: the streamed pose is the target.
+    pub relative_pose: Option<[f64; 6]>,
 }
 
 impl Default for FollowLimits {
     /// 50 mm/s and 0.5 rad/s, 0.5 m/s² and 5 rad/s², 10 m/s³ and 100 rad/s³; joints 3 rad/s; a
-    /// 50 ms horizon; hold after 100 ms, stop after 500 ms.
+    /// 50 ms horizon; hold after 100 ms, stop after 500 ms; absolute targets.
     fn default() -> Self {
         Self {
             max_velocity: [0.05, 0.05, 0.05, 0.5, 0.5, 0.5],
@@ -68,6 +76,7 @@ impl Default for FollowLimits {
             horizon_s: 0.05,
             stale_after_s: 0.1,
             lost_after_s: 0.5,
+            relative_pose: None,
         }
     }
 }
@@ -98,7 +107,8 @@ impl FollowLimits {
         if !(self.lost_after_s.is_finite() && self.lost_after_s > self.stale_after_s) {
             return Some(("lost_after_s", self.lost_after_s, "finite and > stale_after_s"));
         }
-        None
+        let not_finite = self.relative_pose.and_then(|pose| pose.into_iter().find(|v| !v.is_finite()));
+        not_finite.map(|v| ("relative_pose", v, "finite in every component"))
     }
 }
 
@@ -178,6 +188,8 @@ pub struct SetpointFollower {
     last_refusal: Option<TargetRefusal>,
     last_offered: u64,
     counts: FollowCounts,
+    /// The last accepted target's tool pose `T_H` (a relative run), m and rad.
+    last_tool_pose: Option<[f64; 6]>,
 }
 
 impl SetpointFollower {
@@ -208,6 +220,7 @@ impl SetpointFollower {
             last_refusal: None,
             last_offered: 0,
             counts: FollowCounts::default(),
+            last_tool_pose: None,
         }
     }
 
@@ -217,16 +230,19 @@ impl SetpointFollower {
     }
 
     /// Checks a published target (a sequence already offered is ignored: `Ok`); an accepted one
-    /// becomes the target.
+    /// becomes the target. With a `relative_pose` the published pose is the tool's `T_H` and the
+    /// target checked is `T_H · T_rel`.
     pub fn offer(&mut self, model: &RobotModel, target: &StreamTarget) -> Result<(), TargetRefusal> {
         if target.sequence <= self.last_offered {
             return Ok(());
         }
         self.last_offered = target.sequence;
-        let checked = self.check(model, target);
+        let composed = self.limits.relative_pose.map(|relative| relative_target(target, &relative));
+        let checked = self.check(model, composed.as_ref().unwrap_or(target));
         match checked {
             Ok(accepted) => {
                 self.counts.accepted += 1;
+                self.last_tool_pose = composed.map(|_| target.pose);
                 self.last = Some(accepted);
                 self.last_refusal = None;
             }
@@ -314,6 +330,15 @@ impl SetpointFollower {
     /// What the follower counted.
     pub fn counts(&self) -> FollowCounts {
         self.counts
+    }
+
+    /// A relative run's `T_rel`, last tool pose and its target; None for absolute targets.
+    pub fn relative_report(&self) -> Option<RelativeReport> {
+        self.limits.relative_pose.map(|relative_pose| RelativeReport {
+            relative_pose,
+            tool_pose: self.last_tool_pose,
+            target_pose: self.last.map(|a| a.target.pose),
+        })
     }
 }
 
@@ -406,5 +431,10 @@ impl StreamFollow {
     /// What the follower counted.
     pub(super) fn counts(&self) -> FollowCounts {
         self.follower.counts()
+    }
+
+    /// A relative run's poses ([`SetpointFollower::relative_report`]).
+    pub(super) fn relative_report(&self) -> Option<RelativeReport> {
+        self.follower.relative_report()
     }
 }

@@ -269,6 +269,7 @@ impl<'r> LoopState<'r> {
             overruns,
             log: None,
             stream: self.stream.as_ref().map(StreamFollow::counts),
+            relative: self.stream.as_ref().and_then(StreamFollow::relative_report),
         }
     }
 
