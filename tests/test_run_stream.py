@@ -14,9 +14,11 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from parapose.emulate.session import EmulatorSession, SessionSettings
 from parapose.errors import RunError, ScenarioError
@@ -55,6 +57,19 @@ bind = "127.0.0.1:{port}"
 lost_after_ms = 1500
 {extra}""",
     )
+
+
+def _run_beside(run: RunFile, emulators: EmulatorSession, tmp_path, send: Callable[[threading.Event], None]):
+    """Runs ``run`` on the emulators while ``send(done)`` streams from a thread; ``done`` is set once
+    the run is over (a sender that stops by itself may ignore it)."""
+    done = threading.Event()
+    sender = threading.Thread(target=send, args=(done,))
+    sender.start()
+    try:
+        return run_experiment(_wired(run, emulators), tmp_path / "out", figures=False)
+    finally:
+        done.set()
+        sender.join()
 
 
 def _assert_tracked_at(log, pose: np.ndarray) -> None:
@@ -204,7 +219,7 @@ def test_bad_datagrams_are_counted_never_followed_and_a_lost_stream_stops(sessio
     run = load_run_string(_run_text(port, 20.0, "max_joint_speed_deg_s = 60"))
     start = run.trajectory.poses[0]
 
-    def send() -> None:
+    def send(_: threading.Event) -> None:
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as raw:
             with SetpointStream(("127.0.0.1", port)) as stream:
                 deadline = time.monotonic() + 3.0
@@ -235,12 +250,7 @@ def test_bad_datagrams_are_counted_never_followed_and_a_lost_stream_stops(sessio
                 time.sleep(0.005)
         # ... then silence: hold, then the controlled stop 30.
 
-    sender = threading.Thread(target=send)
-    sender.start()
-    try:
-        result = run_experiment(_wired(run, session), tmp_path / "out", figures=False)
-    finally:
-        sender.join()
+    result = _run_beside(run, session, tmp_path, send)
     report = result.report
     assert report["stop"]["code"] == 30 and report["stop"]["name"] == "setpoint_stream_lost", report["stop"]
     stream = report["setpoint"]
@@ -294,3 +304,64 @@ def test_thesis_pi_overshoots_a_fast_ramp_on_the_twin_without_any_stream(tmp_pat
         x_mm[controller] = (true[:, 0] - home[0]) * 1e3
     assert x_mm["thesis-pi"].max() > 7.0 and abs(x_mm["thesis-pi"][-1] - 5.0) > 1.0
     assert abs(x_mm["parapose-cascade"][-1] - 5.0) < 0.15
+
+
+RELATIVE_KEYS = "relative_pose_mm = [20.0, -10.0, 50.0]\nrelative_pose_deg = [2.0, -1.0, 5.0]"
+"""``T_rel``: the platform 20 mm along the tool's x, −10 mm along its y, 50 mm along its z, turned."""
+
+
+def _rotation(pose: np.ndarray) -> Rotation:
+    """``R = Rz(γ)·Ry(β)·Rx(α)``: SciPy's extrinsic x-y-z angles (design §2)."""
+    return Rotation.from_euler("xyz", pose[3:])
+
+
+def test_the_relative_pose_keys_are_read_in_si_and_refused_by_name() -> None:
+    base = '[tracker]\nkind = "none"\n[setpoint]\nsource = "stream"\n'
+    settings = load_run_string(thesis_run(1.0, sections=base + RELATIVE_KEYS)).setpoint
+    assert settings is not None and settings.relative_pose is not None
+    np.testing.assert_allclose(settings.relative_pose[:3], [0.02, -0.01, 0.05])
+    np.testing.assert_allclose(settings.relative_pose[3:], np.radians([2.0, -1.0, 5.0]))
+    assert settings.core_dict()["relative_pose"] == list(settings.relative_pose)
+    only_rotation = load_run_string(thesis_run(1.0, sections=base + "relative_pose_deg = [0, 0, 90]"))
+    assert only_rotation.setpoint is not None and only_rotation.setpoint.relative_pose is not None
+    assert only_rotation.setpoint.relative_pose[:3] == (0.0, 0.0, 0.0)
+    absolute = load_run_string(thesis_run(1.0, sections=base)).setpoint
+    assert absolute is not None and absolute.relative_pose is None
+    assert "relative_pose" not in absolute.core_dict()
+    with pytest.raises(ScenarioError) as caught:
+        load_run_string(thesis_run(1.0, sections=base + "relative_pose_mm = [1.0, 2.0]"))
+    assert caught.value.field == "setpoint.relative_pose_mm", caught.value
+
+
+def test_the_platform_follows_the_streamed_tool_pose_at_the_relative_pose(session, tmp_path) -> None:
+    """The stream sends the tool's ``T_H`` (SciPy's ``T_target · T_rel⁻¹``); the run's target, its
+    setpoint and the platform are at ``T_H · T_rel`` = the target, not at ``T_H``."""
+    port = _free_port()
+    run = load_run_string(_run_text(port, 4.0, RELATIVE_KEYS))
+    assert run.setpoint is not None and run.setpoint.relative_pose is not None
+    relative = np.array(run.setpoint.relative_pose)
+    target = run.trajectory.poses[0] + np.array([1.5e-3, -1.0e-3, 0.5e-3, 0.0, 0.0, np.radians(0.3)])
+    tool_rotation = _rotation(target) * _rotation(relative).inv()
+    tool = np.concatenate([target[:3] - tool_rotation.apply(relative[:3]), tool_rotation.as_euler("xyz")])
+    assert np.linalg.norm(tool[:3] - target[:3]) > 0.04  # the tool is far from the platform
+
+    def send(done: threading.Event) -> None:
+        with SetpointStream(("127.0.0.1", port)) as stream:
+            while not done.is_set():
+                stream.send(tool)
+                time.sleep(0.005)
+
+    result = _run_beside(run, session, tmp_path, send)
+    report = result.report
+    assert report["stop"]["name"] == "finished", (report["stop"], report["setpoint"])
+    stream = report["setpoint"]
+    assert stream["accepted"] > 100 and stream["unreachable"] == stream["too_fast"] == 0, stream
+    np.testing.assert_allclose(stream["relative_pose"], relative, atol=1e-12)
+    np.testing.assert_allclose(stream["tool_pose"], tool, atol=1e-12)
+    composed = stream["target_pose"]
+    assert composed is not None
+    np.testing.assert_allclose(composed, target, atol=1e-9)
+    log = read_run_log(result.log_path)
+    running = log.pose_setpoint[np.all(np.isfinite(log.pose_setpoint), axis=1)]
+    np.testing.assert_allclose(running[-1], target, atol=1e-6)
+    _assert_tracked_at(log, target)

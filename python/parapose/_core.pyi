@@ -1147,6 +1147,9 @@ class SetpointStreamReport(TypedDict):
     too_fast: int  # refused: joint speed
     held_ticks: int  # ticks that held (the stream stale)
     extrapolated_ticks: int
+    relative_pose: NotRequired[list[float]]  # a relative run only: T_rel, m and rad
+    tool_pose: NotRequired[list[float] | None]  # the last accepted target's T_H (None: none accepted)
+    target_pose: NotRequired[list[float] | None]  # its target T_H·T_rel
 
 @type_check_only
 class SetpointStreamDict(TypedDict, total=False):
@@ -1163,6 +1166,7 @@ class SetpointStreamDict(TypedDict, total=False):
     max_latency_s: float  # late above the fastest (0.05)
     clock_jump_s: float  # a jump of the sender's clock (0.25)
     offset_window_s: float  # the clock offset's windows (2)
+    relative_pose: list[float]  # T_rel (m, rad): the streamed pose is the tool's T_H, the target T_H·T_rel
 
 @type_check_only
 class RunReport(TypedDict):

@@ -19,11 +19,15 @@
     max_latency_ms = 50.0                # later than the fastest datagram by more: late, not used
     clock_jump_ms = 250.0                # arrival − sender time moved by more: the sender's clock jumped
     offset_window_s = 2.0                # the clock offset's minimum is kept over two such windows
+    relative_pose_mm = [10.0, 0.0, -40.0]  # the streamed pose is the tool's T_H, the target T_H · T_rel:
+    relative_pose_deg = [0.0, 0.0, 5.7]    # T_rel, the platform's pose in the tool's frame (default: none)
 
 With ``source = "stream"`` the trajectory still gives the start pose (the move to the start goes there,
 and the filter starts at rest on it) and the run's length; the streamed poses replace its samples tick
 by tick. :func:`read_setpoint` reads the table; the runtime opens the receiver before motion (a port in
-use is refused there, ``setpoint_unavailable``).
+use is refused there, ``setpoint_unavailable``). With ``relative_pose_mm`` or ``relative_pose_deg`` (either
+one; the other is then zero) the streamed pose is the tool body's ``T_H`` and the platform's target is
+``T_H · T_rel`` (``R = Rz(γ)·Ry(β)·Rx(α)``), checked like any streamed target.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from ..files.tables import Table
-from ..files.units import DEG_S, DEG_S2, DEG_S3, MM_S, MM_S2, MM_S3, MS, S
+from ..files.units import DEG, DEG_S, DEG_S2, DEG_S3, MM, MM_S, MM_S2, MM_S3, MS, S
 from ..ranges import Range
 from .driver_keys import read_address
 
@@ -78,6 +82,9 @@ class SetpointSettings:
     max_latency_s, clock_jump_s, offset_window_s : float
         The receiver's: a datagram later than the fastest by more is ``late``; a change of arrival −
         sender time by more is a clock jump; the clock offset's windows.
+    relative_pose : tuple of 6 float or None
+        ``T_rel``, the platform's pose in the tool's frame (m, rad): the target is the streamed
+        ``T_H · T_rel``; None: the streamed pose is the target.
     """
 
     bind: str
@@ -91,10 +98,11 @@ class SetpointSettings:
     max_latency_s: float
     clock_jump_s: float
     offset_window_s: float
+    relative_pose: tuple[float, ...] | None = None
 
     def core_dict(self) -> SetpointStreamDict:
         """The settings as ``parapose._core.start_run(setpoint=...)`` takes them."""
-        return {
+        settings: SetpointStreamDict = {
             "bind": self.bind,
             "max_velocity": list(self.max_velocity),
             "max_acceleration": list(self.max_acceleration),
@@ -107,10 +115,21 @@ class SetpointSettings:
             "clock_jump_s": self.clock_jump_s,
             "offset_window_s": self.offset_window_s,
         }
+        if self.relative_pose is not None:
+            settings["relative_pose"] = list(self.relative_pose)
+        return settings
 
 
 def _six(linear: float, angular: float) -> tuple[float, ...]:
     return (linear,) * 3 + (angular,) * 3
+
+
+def _relative_pose(table: Table) -> tuple[float, ...] | None:
+    """``relative_pose_mm`` and ``relative_pose_deg`` as ``T_rel`` (m, rad); None when neither is set."""
+    given = table.has("relative_pose_mm") or table.has("relative_pose_deg")
+    position = table.numbers("relative_pose_mm", 3, MM, (0.0,) * 3)
+    rotation = table.numbers("relative_pose_deg", 3, DEG, (0.0,) * 3)
+    return position + rotation if given else None
 
 
 def read_setpoint(table: Table) -> SetpointSettings | None:
@@ -151,6 +170,7 @@ def read_setpoint(table: Table) -> SetpointSettings | None:
         max_latency_s=table.number("max_latency_ms", MS, 0.05, within=STREAM_TIME_S),
         clock_jump_s=table.number("clock_jump_ms", MS, 0.25, within=STREAM_TIME_S),
         offset_window_s=table.number("offset_window_s", S, 2.0, within=STREAM_TIME_S),
+        relative_pose=_relative_pose(table),
     )
     for later, earlier, rule in (
         ("lost_after_ms", "stale_after_ms", "hold first, then stop"),
