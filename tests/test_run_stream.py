@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from parapose import _core  # noqa: PLC2701 - start_run's own refusal of a setpoint dict
 from parapose.emulate.session import EmulatorSession, SessionSettings
 from parapose.errors import RunError, ScenarioError
 from parapose.protocol import SetpointDatagram
@@ -219,7 +220,7 @@ def test_bad_datagrams_are_counted_never_followed_and_a_lost_stream_stops(sessio
     run = load_run_string(_run_text(port, 20.0, "max_joint_speed_deg_s = 60"))
     start = run.trajectory.poses[0]
 
-    def send(_: threading.Event) -> None:
+    def send(_done: threading.Event) -> None:
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as raw:
             with SetpointStream(("127.0.0.1", port)) as stream:
                 deadline = time.monotonic() + 3.0
@@ -365,3 +366,17 @@ def test_the_platform_follows_the_streamed_tool_pose_at_the_relative_pose(sessio
     running = log.pose_setpoint[np.all(np.isfinite(log.pose_setpoint), axis=1)]
     np.testing.assert_allclose(running[-1], target, atol=1e-6)
     _assert_tracked_at(log, target)
+
+
+@pytest.mark.parametrize(
+    ("relative_pose", "named"),
+    [([0.0, math.nan, 0.0, 0.0, 0.0, 0.0], "must be finite"), ([0.0, 0.0], "expected 6 numbers")],
+)
+def test_start_run_refuses_a_bad_relative_pose_before_anything_opens(relative_pose, named) -> None:
+    model = _core.RobotModel.builtin_thesis()
+    setpoints = np.zeros((2, 6))
+    with pytest.raises(_core.RunError) as caught:
+        _core.start_run(model, setpoints, actuators=None, setpoint={"relative_pose": relative_pose})  # type: ignore[arg-type]
+    code, message = caught.value.args
+    assert code == "invalid_argument" and message.startswith("setpoint.relative_pose: "), message
+    assert named in message, message
