@@ -15,6 +15,7 @@ from parapose.sim.controller_file import controller_preset_names, list_controlle
 from parapose.sim.scenario import Scenario, TrackerFeedback, list_scenarios, load_scenario
 
 PRESETS = [
+    "linuxcnc-hexapod-circle",
     "thesis-experiment",
     "thesis-linear",
     "thesis-linear-noise",

@@ -56,7 +56,7 @@ def test_every_preset_runs(name: str) -> None:
     for key in ("pose_setpoint", "pose_true", "pose_measured", "joint_setpoints", "joint_angles", "voltages"):
         values = getattr(result, key)
         assert values.shape == (SAMPLES, 6) and np.isfinite(values).all(), key
-    assert (result.tracker is not None) == (name == "thesis-experiment")
+    assert (result.tracker is not None) == (name in ("thesis-experiment", "linuxcnc-hexapod-circle"))
     np.testing.assert_allclose(result.time, np.arange(SAMPLES) * 1e-3, atol=1e-12)
 
 

@@ -437,6 +437,8 @@ class ActuatorsConfig(TypedDict, total=False):
     servo: tuple[float, float, float, float]  # (kp V/rad, kd V s/rad, voltage_limit V, tau s)
     sensor: tuple[float, float]  # (quantisation_step rad, noise_sigma rad)
     zero_offset_bound: float  # rad: potentiometer zero offsets drawn uniformly in +-bound
+    lead_mm_per_rev: float  # a screw: mm of joint travel per motor turn (not with ratio)
+    ratio: float  # a gearbox: motor turns per joint turn (not with lead_mm_per_rev); neither: direct
 
 @type_check_only
 class FeedbackConfig(TypedDict, total=False):
@@ -561,11 +563,11 @@ class SimulationError(ValueError):
     """
 
 def simulate(
-    plant: RobotModel,
+    plant: RobotModel | UpsModel,
     setpoints: _F64,  # (N + 1, 6)
     dt: float = 1e-3,
     *,
-    model: RobotModel | None = None,
+    model: RobotModel | UpsModel | None = None,
     controller: str | ControllerSpec | None = None,
     actuators: ActuatorsConfig | None = None,
     feedback: Literal["ideal", "tracker"] | FeedbackConfig | None = None,
@@ -581,12 +583,12 @@ def simulate(
     """One run (see SimulationSummary)."""
 
 def simulate_batch(
-    plant: RobotModel,
+    plant: RobotModel | UpsModel,
     setpoints: _F64,  # (N + 1, 6)
     variants: Sequence[BatchVariant],
     dt: float = 1e-3,
     *,
-    model: RobotModel | None = None,
+    model: RobotModel | UpsModel | None = None,
     controller: str | ControllerSpec | None = None,
     actuators: ActuatorsConfig | None = None,
     feedback: Literal["ideal", "tracker"] | FeedbackConfig | None = None,

@@ -20,7 +20,6 @@ use strum::VariantArray;
 
 use crate::convert::{rows, rows_to_array, vector};
 use crate::fields::Fields;
-use crate::robot::PyRobotModel;
 use crate::sim_config::{
     controller_spec, core_robot, disturbances, estimator_spec, feedback, invalid, measurement_noise,
     metrics_options, plant_actuators, preset_names, sim_error, stop_limits, SimulationError,
@@ -42,10 +41,10 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 /// The arguments shared by `simulate` and `simulate_batch`.
 struct Common<'a, 'py> {
-    plant: &'a Bound<'py, PyRobotModel>,
+    plant: &'a Bound<'py, PyAny>,
     setpoints: PyReadonlyArray2<'py, f64>,
     dt: f64,
-    model: Option<&'a Bound<'py, PyRobotModel>>,
+    model: Option<&'a Bound<'py, PyAny>>,
     controller: Option<&'a Bound<'py, PyAny>>,
     actuators: Option<&'a Bound<'py, PyAny>>,
     feedback: Option<&'a Bound<'py, PyAny>>,
@@ -138,10 +137,10 @@ fn summary_dict<'py>(py: Python<'py>, summary: &RunSummary) -> PyResult<Bound<'p
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
-    plant: &Bound<'py, PyRobotModel>,
+    plant: &Bound<'py, PyAny>,
     setpoints: PyReadonlyArray2<'py, f64>,
     dt: f64,
-    model: Option<&Bound<'py, PyRobotModel>>,
+    model: Option<&Bound<'py, PyAny>>,
     controller: Option<&Bound<'py, PyAny>>,
     actuators: Option<&Bound<'py, PyAny>>,
     feedback: Option<&Bound<'py, PyAny>>,
@@ -265,11 +264,11 @@ fn variant(
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_batch<'py>(
     py: Python<'py>,
-    plant: &Bound<'py, PyRobotModel>,
+    plant: &Bound<'py, PyAny>,
     setpoints: PyReadonlyArray2<'py, f64>,
     variants: &Bound<'py, PyAny>,
     dt: f64,
-    model: Option<&Bound<'py, PyRobotModel>>,
+    model: Option<&Bound<'py, PyAny>>,
     controller: Option<&Bound<'py, PyAny>>,
     actuators: Option<&Bound<'py, PyAny>>,
     feedback: Option<&Bound<'py, PyAny>>,

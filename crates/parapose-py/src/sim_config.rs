@@ -7,7 +7,7 @@
 
 use parapose_core::actuator::{
     LinearMotorParams, MotorModel, NonlinearMotorParams, SensorParams, ServoParams, Transmission,
-    DEFAULT_SIGN_EPSILON_RAD_S,
+    TransmissionError, DEFAULT_SIGN_EPSILON_RAD_S,
 };
 use parapose_core::control::{
     controller_preset, model_based_preset, AntiWindup, ControllerSpec, ControllerSpecError, FilterTarget,
@@ -30,6 +30,7 @@ use pyo3::types::PyDict;
 use crate::actuator::actuator_error;
 use crate::fields::{floats_over, read_over_default, Fields};
 use crate::robot::PyRobotModel;
+use crate::ups::PyUpsModel;
 
 create_exception!(
     _core,
@@ -74,10 +75,19 @@ pub(crate) fn core_model(robot: &Bound<'_, PyRobotModel>) -> PyResult<RobotModel
     Ok(robot.get().core().clone())
 }
 
-/// The robot of a `_core.RobotModel` as the simulator, the runtime and the emulators take it
-/// (a copy), whose kinematics they call without knowing the leg kind.
-pub(crate) fn core_robot(robot: &Bound<'_, PyRobotModel>) -> PyResult<ParallelRobot> {
-    core_model(robot).map(ParallelRobot::Rss)
+/// The robot of a `_core.RobotModel` (6-RSS) or `_core.UpsModel` (6-UPS) as the simulator, the
+/// runtime and the emulators take it (a copy), whose kinematics they call without knowing the leg
+/// kind.
+pub(crate) fn core_robot<T>(robot: &Bound<'_, T>) -> PyResult<ParallelRobot> {
+    let robot = robot.as_any();
+    if let Ok(rss) = robot.cast::<PyRobotModel>() {
+        return Ok(ParallelRobot::Rss(rss.get().core().clone()));
+    }
+    if let Ok(ups) = robot.cast::<PyUpsModel>() {
+        return Ok(ParallelRobot::Ups(ups.get().core().clone()));
+    }
+    let type_name = robot.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+    Err(invalid(format!("robot: a {type_name} is not a robot; give a _core.RobotModel or a _core.UpsModel")))
 }
 
 fn output_limits(fields: &mut Fields<'_>) -> PyResult<OutputLimits> {
@@ -265,8 +275,8 @@ fn nominal_params(kind: &str) -> Vec<f64> {
 }
 
 /// `{"kind", "params", "sign_epsilon", "spread", "models", "seed", "servo", "sensor",
-/// "zero_offset_bound"}`, all optional (default: six nominal linear motors, nominal servo, ideal
-/// sensor without zero offsets, seed 0).
+/// "zero_offset_bound", "lead_mm_per_rev" | "ratio"}`, all optional (default: six nominal linear
+/// motors, nominal servo, ideal sensor without zero offsets, seed 0, a direct drive).
 pub(crate) fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<PlantActuators> {
     let empty = object.map(|o| o.py()).map(PyDict::new);
     let object = match (object.filter(|o| !o.is_none()), &empty) {
@@ -323,6 +333,7 @@ pub(crate) fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<Pla
                 .map_err(|e| actuator_error(&e))?
         }
     };
+    let transmission = transmission(&mut f)?;
     f.finish()?;
     let motors = match models {
         Some(models) => {
@@ -335,16 +346,26 @@ pub(crate) fn plant_actuators(object: Option<&Bound<'_, PyAny>>) -> PyResult<Pla
             MotorSource::Spread { nominal: unchecked_motor(&kind, &params, sign_epsilon)?, fraction: spread }
         }
     };
-    let actuators = PlantActuators {
-        motors,
-        servo,
-        sensor,
-        seed,
-        zero_offset_bound_rad,
-        transmission: Transmission::Direct,
-    };
+    let actuators = PlantActuators { motors, servo, sensor, seed, zero_offset_bound_rad, transmission };
     actuators.zero_offsets_rad().map_err(|e| actuator_error(&e))?;
     Ok(actuators)
+}
+
+/// `"lead_mm_per_rev"` (a screw, mm of joint travel per motor turn) or `"ratio"` (a gearbox,
+/// motor turns per joint turn), at most one; neither: a direct drive.
+fn transmission(fields: &mut Fields<'_>) -> PyResult<Transmission> {
+    let refused = |e: TransmissionError| {
+        SimulationError::new_err((e.code(), None::<usize>, None::<usize>, format!("actuators.{e}")))
+    };
+    match (fields.float("lead_mm_per_rev")?, fields.float("ratio")?) {
+        (Some(_), Some(_)) => Err(invalid(
+            "actuators: give either \"lead_mm_per_rev\" (a screw) or \"ratio\" (a gearbox), not both"
+                .to_string(),
+        )),
+        (Some(lead_mm), None) => Transmission::screw(lead_mm * 1e-3).map_err(refused),
+        (None, Some(ratio)) => Transmission::gearbox(ratio).map_err(refused),
+        (None, None) => Ok(Transmission::Direct),
+    }
 }
 
 /// `None` / `"ideal"`, `"tracker"` (the thesis's tracker) or a dict of tracker parameters over the

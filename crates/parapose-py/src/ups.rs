@@ -338,6 +338,11 @@ impl PyUpsModel {
 }
 
 impl PyUpsModel {
+    /// The validated core model, for the other bindings.
+    pub(crate) fn core(&self) -> &CoreModel {
+        &self.model
+    }
+
     fn assessments(
         &self,
         py: Python<'_>,

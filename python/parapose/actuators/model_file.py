@@ -30,10 +30,17 @@ from typing import Any
 import tomli_w
 
 from ..errors import InvalidInputError
-from ..files.tables import parse_toml, read_text
+from ..files.tables import Table, parse_toml, read_text
+from ..files.units import ONE
 from . import LinearMotor, NonlinearMotor, Servo
 
-__all__ = ["ActuatorModels", "load_actuator_models", "servo_dict", "write_actuator_models"]
+__all__ = [
+    "ActuatorModels",
+    "load_actuator_models",
+    "read_transmission",
+    "servo_dict",
+    "write_actuator_models",
+]
 
 Motor = LinearMotor | NonlinearMotor
 
@@ -175,3 +182,19 @@ def load_actuator_models(path: str | os.PathLike[str]) -> ActuatorModels:
         motors.append(motor)
         servos.append(servo)
     return ActuatorModels(kind, tuple(labels), tuple(motors), tuple(servos))
+
+
+def read_transmission(table: Table) -> dict[str, float]:
+    """``[actuators] lead_mm_per_rev`` (a screw) or ``ratio`` (a gearbox), at most one; neither: a
+    direct drive (docs/scenario-file.md; docs/design.md §3b "Actuator")."""
+    if table.has("lead_mm_per_rev") and table.has("ratio"):
+        raise table.error("ratio", "conflicting_keys", "give either lead_mm_per_rev or ratio, not both")
+    for key in ("lead_mm_per_rev", "ratio"):
+        if table.has(key):
+            value = table.number(key, ONE, fix="give a finite number other than 0 (negative reverses)")
+            if value == 0.0:
+                raise table.error(
+                    key, "out_of_range", "0 drives nothing; give e.g. 40 (mm/rev) or 10 (ratio)"
+                )
+            return {key: value}
+    return {}

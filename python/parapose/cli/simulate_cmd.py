@@ -9,6 +9,7 @@ from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
 
+from parapose.robot.robot import Robot
 from parapose.run.view_keys import DEFAULT_ADDRESS, ViewSettings, parse_address, replay_simulation, start_view
 from parapose.sim.controller_file import list_controllers
 from parapose.sim.metrics import AXES, UNITS
@@ -318,7 +319,10 @@ def _show_live(result: SimulationResult, address: str) -> None:
     parsed = parse_address(address)
     if parsed is None:
         raise UsageError(f"--live {address!r} is not HOST:PORT with a port 0-65535")
-    server = start_view(result.scenario.plant, ViewSettings(host=parsed[0], port=parsed[1]))
+    plant = result.scenario.plant
+    if not isinstance(plant, Robot):
+        raise UsageError(f"--live draws 6-RSS robots; {plant.name!r} is a 6-UPS one (drop --live)")
+    server = start_view(plant, ViewSettings(host=parsed[0], port=parsed[1]))
     print(f"live view: ws://{parsed[0]}:{server.port} (Foxglove: Open connection)", file=sys.stderr)
     replay_simulation(server, result)
     server.close()

@@ -33,7 +33,7 @@ from typing import Any, cast
 from .. import _core
 from ..sim.scenario import Scenario, load_scenario
 from ..sim.simulation import actuator_arguments
-from .robot import DEFAULT_SCENARIO, BackgroundRun, RobotEmulatorError, parse_address
+from .robot import DEFAULT_SCENARIO, BackgroundRun, RobotEmulatorError, parse_address, rss_plant
 
 __all__ = ["DEFAULT_SERVOS", "DynamixelEmulator"]
 
@@ -101,7 +101,7 @@ class DynamixelEmulator(BackgroundRun):
         self.scenario = load_scenario(scenario)
         try:
             self._core = _core.DynamixelEmulator(
-                self.scenario.plant._model,
+                rss_plant(self.scenario, "Dynamixel emulator"),
                 actuator_arguments(self.scenario),
                 servos=cast("_core.DynamixelServos", dict(servos if servos is not None else DEFAULT_SERVOS)),
                 rate_hz=float(rate_hz),

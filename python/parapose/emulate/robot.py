@@ -31,6 +31,7 @@ from typing import Any, TypeVar
 
 from .. import _core
 from ..errors import ParaposeError
+from ..robot.robot import Robot
 from ..sim.scenario import Scenario, load_scenario
 from ..sim.simulation import actuator_arguments
 
@@ -55,10 +56,23 @@ class RobotEmulatorError(ParaposeError, ValueError):
 
     ``code``: ``invalid_address``, ``invalid_rate``, ``invalid_watchdog``, ``invalid_duration``,
     ``invalid_seed``, ``bind_failed`` (the port is taken or not ours), ``pose_channel_failed``,
-    ``home_unreachable``, ``invalid_plant``, ``already_running``.
+    ``home_unreachable``, ``invalid_plant``, ``unsupported_kind`` (a 6-UPS plant), ``already_running``.
     """
 
     code = "robot_emulator"
+
+
+def rss_plant(scenario: Scenario, emulator: str) -> _core.RobotModel:
+    """The scenario's 6-RSS plant; a 6-UPS one is refused (``unsupported_kind``): the emulators
+    serve crank robots (a strut plant runs on the twin, ``parapose simulate``)."""
+    plant = scenario.plant
+    if not isinstance(plant, Robot):
+        raise RobotEmulatorError(
+            f"scenario {scenario.name}: the plant {plant.name!r} is a 6-UPS robot; the {emulator} serves "
+            "6-RSS robots (give a thesis scenario, or run this one with parapose simulate)",
+            code="unsupported_kind",
+        )
+    return plant._model
 
 
 def parse_address(text: str, what: str = "address") -> tuple[str, int]:
@@ -197,7 +211,7 @@ class RobotEmulator(BackgroundRun):
         self.scenario = load_scenario(scenario)
         try:
             self._core = _core.RobotEmulator(
-                self.scenario.plant._model,
+                rss_plant(self.scenario, "robot emulator"),
                 actuator_arguments(self.scenario),
                 bind=bind,
                 rate_hz=float(rate_hz),

@@ -21,12 +21,13 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import FormatStrFormatter, MaxNLocator, NullFormatter
 from numpy.typing import ArrayLike, NDArray
 
+from ..robot.robot import Robot
 from .metrics import AXES
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-    from ..robot.robot import Robot
+    from ..robot.kinds import AnyRobot
     from ..robot.workspace import Workspace, WorkspaceSlice
     from .result import SimulationResult
 
@@ -67,19 +68,24 @@ def _closed(points: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _draw_robot(axes: Any, points: dict[str, NDArray[np.float64]], dims: int) -> None:
-    """Draw base, cranks, couplers and platform (mm) on 3-D (``dims=3``, Axes3D) or top-view (2) axes."""
+    """Draw base, cranks and couplers (6-RSS) or struts (6-UPS, no ``"tip"``) and the platform (mm)
+    on 3-D (``dims=3``, Axes3D) or top-view (2) axes."""
 
     def line(a: NDArray[np.float64], b: NDArray[np.float64], **style: object) -> None:
         axes.plot(*np.stack([a, b])[:, :dims].T, **style)
 
-    base, centre, tip, joint = points["base"], points["centre"], points["tip"], points["platform"]
+    base, joint = points["base"], points["platform"]
     axes.plot(*_closed(base)[:, :dims].T, color="0.55", linestyle="--", linewidth=1, label="base (B1…B6)")
     axes.plot(*_closed(joint)[:, :dims].T, color="tab:green", linewidth=2, label="platform (A1…A6)")
     axes.scatter(*base[:, :dims].T, color="0.3", s=18, zorder=3)
     for leg in range(6):
-        line(base[leg], centre[leg], color="0.55", linewidth=1)
-        line(centre[leg], tip[leg], color="tab:blue", linewidth=3, label="crank" if leg == 0 else None)
-        line(tip[leg], joint[leg], color="tab:orange", linewidth=1.5, label="coupler" if leg == 0 else None)
+        if "tip" not in points:
+            line(base[leg], joint[leg], color="tab:blue", linewidth=3, label="strut" if leg == 0 else None)
+            continue
+        centre, tip = points["centre"][leg], points["tip"][leg]
+        line(base[leg], centre, color="0.55", linewidth=1)
+        line(centre, tip, color="tab:blue", linewidth=3, label="crank" if leg == 0 else None)
+        line(tip, joint[leg], color="tab:orange", linewidth=1.5, label="coupler" if leg == 0 else None)
     axes.scatter(*joint[:, :dims].T, color="tab:green", s=18, zorder=3)
     axes.scatter(
         *points["origin"][:dims], color="tab:green", marker="+", s=80, label="platform origin (pose)"
@@ -93,13 +99,13 @@ def _draw_robot(axes: Any, points: dict[str, NDArray[np.float64]], dims: int) ->
             axes.text(*position, str(leg + 1), color=colour, fontsize=9, ha="center", va="center")
 
 
-def robot_figure(robot: Robot, pose: ArrayLike) -> Figure:
+def robot_figure(robot: AnyRobot, pose: ArrayLike) -> Figure:
     """The robot at ``pose``: a 3-D view and a top view side by side.
 
     Parameters
     ----------
-    robot : Robot
-        The robot.
+    robot : Robot or StewartRobot
+        The robot (cranks and couplers of a 6-RSS, struts of a 6-UPS).
     pose : array_like, shape (6,)
         A reachable pose, m and rad.
 
@@ -109,18 +115,19 @@ def robot_figure(robot: Robot, pose: ArrayLike) -> Figure:
         When the pose cannot be reached (the cranks have no position then).
     """
     pose = np.asarray(pose, dtype=np.float64)
-    theta = robot.ik(pose)
+    joints = robot.ik(pose)
     points = {
         "base": robot.base_joints * 1e3,
-        "centre": (robot.base_joints + robot.crank_offsets[:, None] * robot.crank_axes) * 1e3,
-        "tip": robot.crank_tips(theta) * 1e3,
         "platform": robot.platform_points(pose) * 1e3,
         "origin": pose[:3] * 1e3,
     }
+    if isinstance(robot, Robot):
+        points["centre"] = (robot.base_joints + robot.crank_offsets[:, None] * robot.crank_axes) * 1e3
+        points["tip"] = robot.crank_tips(joints) * 1e3
     figure = Figure(figsize=(13, 6.2), layout="constrained")
     view = figure.add_subplot(1, 2, 1, projection="3d")
     _draw_robot(view, points, 3)
-    stacked = np.vstack([points["base"], points["tip"], points["platform"]])
+    stacked = np.vstack([points["base"], points.get("tip", points["base"]), points["platform"]])
     view.set_box_aspect(tuple(np.ptp(stacked, axis=0) + 1.0))
     view.set(xlabel="x (mm)", ylabel="y (mm)", zlabel="z (mm)", title="3-D view")
     top = figure.add_subplot(1, 2, 2)

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InvalidInputError
+from ..robot.kinds import joint_unit_of
 from .metrics import AXES, UNITS, json_nulls
 from .scenario import Scenario
 
@@ -75,8 +76,8 @@ class SimulationResult:
         The setpoint, the plant's true pose (disturbance included) and the pose the controller
         saw (tracker and measurement noise), m and rad.
     joint_setpoints, joint_angles, joint_measured : ndarray, shape (n, 6), or None
-        The servos' setpoints ``θ_ff + C``, the true actuator angles and their potentiometer
-        readings, rad.
+        The servos' setpoints ``θ_ff + C``, the true joint values and their sensor readings, in the
+        joint unit: rad for a crank (6-RSS), m for a strut (6-UPS).
     voltages : ndarray, shape (n, 6), or None
         The servos' output voltages, V.
     """
@@ -199,7 +200,8 @@ class SimulationResult:
         return files
 
     def _write_csv(self, path: Path, arrays: dict[str, NDArray[np.float64]]) -> Path:
-        """The signals as CSV: ``t_s``, the three poses (mm, deg), joint signals (deg), voltages (V)."""
+        """The signals as CSV: ``t_s``, the three poses (mm, deg), joint signals (deg for cranks,
+        ``theta…_deg``; mm for struts, ``q…_mm``), voltages (V)."""
         pose_units = ["mm"] * 3 + ["deg"] * 3
         header, columns = ["t_s"], [arrays["time"][:, None]]
         for prefix, name in (
@@ -212,13 +214,11 @@ class SimulationResult:
             pose[:, :3] *= 1e3
             pose[:, 3:] = np.degrees(pose[:, 3:])
             columns.append(pose)
-        for prefix, name in (
-            ("theta_set", "joint_setpoints"),
-            ("theta", "joint_angles"),
-            ("theta_meas", "joint_measured"),
-        ):
-            header += [f"{prefix}{leg}_deg" for leg in range(1, 7)]
-            columns.append(np.degrees(arrays[name]))
+        strut = joint_unit_of(self.scenario.plant) == "m"
+        symbol, unit = ("q", "mm") if strut else ("theta", "deg")
+        for suffix, name in (("_set", "joint_setpoints"), ("", "joint_angles"), ("_meas", "joint_measured")):
+            header += [f"{symbol}{suffix}{leg}_{unit}" for leg in range(1, 7)]
+            columns.append(arrays[name] * 1e3 if strut else np.degrees(arrays[name]))
         header += [f"voltage{leg}_V" for leg in range(1, 7)]
         columns.append(arrays["voltages"])
         np.savetxt(path, np.hstack(columns), delimiter=",", header=",".join(header), comments="", fmt="%.10g")

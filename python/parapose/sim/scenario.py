@@ -31,7 +31,7 @@ from typing import Any, Literal, cast
 
 from .. import _core
 from ..actuators import MAX_SPREAD
-from ..actuators.model_file import ActuatorModels, load_actuator_models
+from ..actuators.model_file import ActuatorModels, load_actuator_models, read_transmission
 from ..errors import InvalidInputError, RobotConfigError, ScenarioError
 from ..files.tables import REQUIRED, Table, did_you_mean, looks_like_path, read_text
 from ..files.units import DEG, HZ, MM, MM2, MRAD, MRAD2, MS, ONE, PERCENT, S
@@ -43,9 +43,9 @@ from ..ranges import (
     TRACKER_RATE_HZ,
     too_many_samples,
 )
+from ..robot.kinds import AnyRobot, all_preset_names, load_any_robot, robot_kind_of
 from ..robot.robot import Robot
-from ..robot.robot_file import preset_names
-from .trajectory import Trajectory, load_trajectory_csv, thesis_names, thesis_trajectory
+from .trajectory import Sine, Trajectory, load_trajectory_csv, read_sine, thesis_names, thesis_trajectory
 
 __all__ = [
     "Disturbance",
@@ -55,6 +55,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "read_actuator_models",
+    "read_any_robot",
     "read_reference",
     "read_robot",
     "read_steady_state_fraction",
@@ -144,12 +145,13 @@ class Scenario:
     ----------
     name, description, source : str
         Name (default: the file's stem), one-line description, and where it came from.
-    plant : Robot
-        The robot that moves (its forward kinematics gives the true pose).
-    model : Robot
-        The controller's robot (inverse kinematics of the setpoint and of the estimate).
+    plant : Robot or StewartRobot
+        The robot that moves (its forward kinematics gives the true pose); a 6-RSS or a 6-UPS one.
+    model : Robot or StewartRobot
+        The controller's robot (inverse kinematics of the setpoint and of the estimate), of the
+        plant's kind.
     trajectory_name : str
-        A thesis trajectory name or the CSV file's path.
+        A thesis trajectory name, the CSV file's path, or ``"sine"``.
     duration_s : float
         Length of a run, s.
     motor_kind : {"linear", "nonlinear"}
@@ -180,14 +182,19 @@ class Scenario:
     references : tuple of Reference
         Published figures to print beside a comparison (``parapose simulate --compare``).
     csv_trajectory : Trajectory or None
-        The CSV trajectory resampled on the step grid; None for a thesis trajectory.
+        The CSV trajectory resampled on the step grid; None for a thesis or sine trajectory.
+    sine : Sine or None
+        The sine trajectory of ``[trajectory] sine_period_s`` ...; None for the others.
+    transmission : dict
+        The actuators' transmission: ``{"lead_mm_per_rev": ...}``, ``{"ratio": ...}`` or ``{}``
+        (a direct drive).
     """
 
     name: str
     description: str
     source: str
-    plant: Robot
-    model: Robot
+    plant: AnyRobot
+    model: AnyRobot
     trajectory_name: str
     duration_s: float
     motor_kind: Literal["linear", "nonlinear"]
@@ -205,6 +212,8 @@ class Scenario:
     references: tuple[Reference, ...]
     csv_trajectory: Trajectory | None = field(default=None, repr=False)
     motor_models: ActuatorModels | None = field(default=None, repr=False)
+    sine: Sine | None = field(default=None, repr=False)
+    transmission: dict[str, float] = field(default_factory=dict)
 
     # --- construction ------------------------------------------------------------------------
 
@@ -286,6 +295,8 @@ class Scenario:
         problem = too_many_samples(duration, 1.0 / self.step_s, MAX_SIMULATION_SAMPLES)
         if problem is not None:
             raise InvalidInputError(f"duration: {problem}", code="too_many_samples")
+        if self.sine is not None:
+            return self.sine.sample(duration, 1.0 / self.step_s)
         if self.csv_trajectory is None:
             return thesis_trajectory(self.trajectory_name, duration, 1.0 / self.step_s)
         return _first_part(self.csv_trajectory, duration, self.step_s)
@@ -324,16 +335,14 @@ def _refusal(path: str | os.PathLike[str]) -> Callable[[str, str], ScenarioError
 # [controller], [metrics], [[reference]]): read by these functions for both files.
 
 
-def read_robot(table: Table, key: str, base_dir: Path, default: Any = REQUIRED) -> tuple[str, Robot]:
-    """The robot of ``key``: a preset name or a robot-file path (relative to ``base_dir``), with the
-    name as written."""
+def read_any_robot(table: Table, key: str, base_dir: Path, default: Any = REQUIRED) -> tuple[str, AnyRobot]:
+    """The robot of ``key``, of either kind: a 6-RSS or 6-UPS preset, or a robot-file path (relative
+    to ``base_dir``, its ``[robot] kind`` decides), with the name as written."""
     name = table.text(key, default, fix='give a preset such as "thesis" or the path of a .toml robot file')
-    presets = preset_names()
+    presets = all_preset_names()
     try:
-        if name in presets:
-            return name, Robot.preset(name)
-        if looks_like_path(name):
-            return name, Robot.from_toml(base_dir / name)
+        if name in presets or looks_like_path(name):
+            return name, load_any_robot(name if name in presets else base_dir / name)
     except RobotConfigError as error:
         raise table.error(key, error.code, str(error)) from None
     raise table.error(
@@ -342,6 +351,16 @@ def read_robot(table: Table, key: str, base_dir: Path, default: Any = REQUIRED) 
         f"unknown robot {name!r}: not a preset ({', '.join(presets)}) and not a .toml robot file"
         f"{did_you_mean(name, presets, cutoff=0.5)}",
     )
+
+
+def read_robot(table: Table, key: str, base_dir: Path, default: Any = REQUIRED) -> tuple[str, Robot]:
+    """The 6-RSS robot of ``key`` (:func:`read_any_robot`; a 6-UPS one refused, ``unknown_robot``)."""
+    name, robot = read_any_robot(table, key, base_dir, default)
+    if not isinstance(robot, Robot):
+        raise table.error(
+            key, "unknown_robot", f'{name!r} is a 6-UPS robot; give a 6-RSS one such as "thesis"'
+        )
+    return name, robot
 
 
 def read_trajectory(
@@ -468,10 +487,17 @@ def _parse(root: Table, base_dir: Path, default_name: str) -> Scenario:
     simulation = root.table("simulation")
     step_s = simulation.finished(simulation.number("step_ms", MS, 1e-3, within=SIMULATION_STEP_S))
     robots = root.table("robots", required=True)
-    plant_name, plant = read_robot(robots, "plant", base_dir)
-    model = robots.finished(read_robot(robots, "model", base_dir, default=plant_name)[1])
+    plant_name, plant = read_any_robot(robots, "plant", base_dir)
+    model = robots.finished(read_any_robot(robots, "model", base_dir, default=plant_name)[1])
+    if robot_kind_of(plant) != robot_kind_of(model):
+        kinds = f"plant {plant.name!r}: {robot_kind_of(plant)}, model {model.name!r}: {robot_kind_of(model)}"
+        raise robots.error("model", "mixed_leg_kinds", f"{kinds}; give a model of the plant's kind")
     trajectory = root.table("trajectory", required=True)
-    trajectory_name, duration_s, csv = trajectory.finished(read_trajectory(trajectory, base_dir, step_s))
+    sine, csv = None, None
+    if trajectory.has("sine_period_s"):
+        trajectory_name, (sine, duration_s) = "sine", trajectory.finished(read_sine(trajectory, step_s))
+    else:
+        trajectory_name, duration_s, csv = trajectory.finished(read_trajectory(trajectory, base_dir, step_s))
     actuators = root.table("actuators", required=True)
     motor_models = read_actuator_models(actuators, base_dir)
     motor_kind = actuators.text(
@@ -494,7 +520,8 @@ def _parse(root: Table, base_dir: Path, default_name: str) -> Scenario:
     zero_offset_bound = actuators.number(
         "zero_offset_max_deg", DEG, 0.0, minimum=0.0, maximum=5.0, fix="give e.g. 0.5 (the thesis robot's)"
     )
-    actuator_seed = actuators.finished(actuators.integer("seed", 0))
+    actuator_seed = actuators.integer("seed", 0)
+    transmission = actuators.finished(read_transmission(actuators))
     feedback_table = root.table("feedback")
     feedback = feedback_table.finished(_feedback(feedback_table))
     noise = root.table("measurement_noise")
@@ -529,6 +556,8 @@ def _parse(root: Table, base_dir: Path, default_name: str) -> Scenario:
         seed=seed,
         references=references,
         csv_trajectory=csv,
+        sine=sine,
+        transmission=transmission,
     )
 
 

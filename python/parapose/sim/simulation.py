@@ -61,12 +61,17 @@ def _file_name(name: str) -> str:
 
 
 def actuator_arguments(scenario: Scenario) -> ActuatorsConfig:
-    """The plant's actuators: the scenario's spread, or its six given models (``[actuators] models``)."""
+    """The plant's actuators: the scenario's spread, or its six given models (``[actuators] models``),
+    behind the scenario's transmission (``lead_mm_per_rev`` or ``ratio``, none for a direct drive)."""
     out: ActuatorsConfig = {
         "kind": scenario.motor_kind,
         "seed": scenario.actuator_seed,
         "zero_offset_bound": scenario.zero_offset_bound,
     }
+    if "lead_mm_per_rev" in scenario.transmission:
+        out["lead_mm_per_rev"] = scenario.transmission["lead_mm_per_rev"]
+    if "ratio" in scenario.transmission:
+        out["ratio"] = scenario.transmission["ratio"]
     models = scenario.motor_models
     if models is None:
         out["spread"] = scenario.spread

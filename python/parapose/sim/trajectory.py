@@ -29,8 +29,11 @@ from .. import _core
 from .._arrays import as_vector
 from ..errors import InvalidInputError
 from ..files.posecsv import read_pose_csv, write_pose_csv
+from ..files.tables import Table
+from ..files.units import DEG, MM, MRAD, S
 from ..ranges import (
     MAX_RUN_SAMPLES,
+    MAX_SIMULATION_SAMPLES,
     MOVE_DURATION_S,
     RUN_DURATION_S,
     TRAJECTORY_RATE_HZ,
@@ -44,9 +47,11 @@ if TYPE_CHECKING:
     from ..robot.robot import Robot
 
 __all__ = [
+    "Sine",
     "Trajectory",
     "jerk_limited_move",
     "load_trajectory_csv",
+    "read_sine",
     "thesis_names",
     "thesis_trajectory",
 ]
@@ -183,6 +188,52 @@ def _rate(rate_hz: float) -> float:
     if not (math.isfinite(rate) and rate > 0):
         raise InvalidInputError(f"rate_hz: {rate_hz!r}, must be finite and > 0", code="invalid_rate")
     return require(rate, TRAJECTORY_RATE_HZ, "rate_hz", "Hz")
+
+
+@dataclass(frozen=True)
+class Sine:
+    """A pose that moves every axis on one sine: ``pose(t) = centre + amplitude · sin(2π t / period +
+    phase)`` (the circle of docs/design.md §3b: x = 50 sin(t/2) mm, y = 50 cos(t/2) mm, ...).
+
+    Attributes
+    ----------
+    period_s : float
+        Period, s (> 0).
+    centre, amplitude : tuple of 6 floats
+        Pose at the centre and amplitude per axis, m and rad.
+    phase_rad : tuple of 6 floats
+        Phase per axis, rad (π/2 for a cosine).
+    """
+
+    period_s: float
+    centre: tuple[float, ...]
+    amplitude: tuple[float, ...]
+    phase_rad: tuple[float, ...]
+
+    def sample(self, duration_s: float, rate_hz: float) -> Trajectory:
+        """``round(duration · rate) + 1`` samples at ``k / rate_hz`` (name ``"sine"``)."""
+        times = np.arange(round(duration_s * rate_hz) + 1, dtype=np.float64) / rate_hz
+        angle = 2.0 * math.pi / self.period_s * times[:, None] + np.asarray(self.phase_rad)
+        return Trajectory("sine", times, np.asarray(self.centre) + np.asarray(self.amplitude) * np.sin(angle))
+
+
+def read_sine(table: Table, step_s: float) -> tuple[Sine, float]:
+    """``[trajectory]`` of a sine (docs/scenario-file.md): ``sine_period_s``, ``centre_mm``,
+    ``centre_deg``, ``amplitude_mm``, ``amplitude_mrad``, ``phase_deg`` (6) and ``duration_s``;
+    returns the sine and the duration, s (at most 24 h and the simulator's sample count at
+    ``step_s``)."""
+    zero = (0.0, 0.0, 0.0)
+    sine = Sine(
+        period_s=table.number("sine_period_s", S, positive=True, fix="give the period, e.g. 12.566 (4π s)"),
+        centre=table.numbers("centre_mm", 3, MM, zero) + table.numbers("centre_deg", 3, DEG, zero),
+        amplitude=table.numbers("amplitude_mm", 3, MM, zero) + table.numbers("amplitude_mrad", 3, MRAD, zero),
+        phase_rad=table.numbers("phase_deg", 6, DEG, zero + zero),
+    )
+    duration_s = table.number("duration_s", S, within=RUN_DURATION_S, fix="give the length of the run, s")
+    problem = too_many_samples(duration_s, 1.0 / step_s, MAX_SIMULATION_SAMPLES)
+    if problem is not None:
+        raise table.error("duration_s", "too_many_samples", problem)
+    return sine, duration_s
 
 
 def thesis_names() -> list[str]:
