@@ -17,8 +17,11 @@ from parapose import (
     _core,  # noqa: PLC2701 - the core's own refusals, below the scenario's
     simulate,
 )
+from parapose.actuators import NonlinearMotor
+from parapose.actuators.model_file import load_actuator_models, write_actuator_models
 from parapose.cli.main import main
 from parapose.emulate.robot import RobotEmulator, RobotEmulatorError
+from parapose.errors import InvalidInputError
 from parapose.robot.stewart import StewartRobot
 from parapose.sim.simulation import actuator_arguments
 
@@ -170,3 +173,25 @@ def test_the_emulators_refuse_a_strut_plant_by_name() -> None:
     with pytest.raises(RobotEmulatorError) as caught:
         RobotEmulator(SCENARIO)
     assert caught.value.code == "unsupported_kind" and "6-UPS" in str(caught.value)
+
+
+def test_an_actuator_file_carries_its_transmission(tmp_path: Path) -> None:
+    """``[actuators] models = "file.toml"``: the file's ``lead_mm_per_rev`` drives the struts unless
+    the scenario gives its own; a bad one is refused naming the key."""
+    nominal = NonlinearMotor()
+    write_actuator_models(
+        tmp_path / "motors.toml",
+        [str(i) for i in range(1, 7)],
+        [nominal] * 6,
+        extra={"lead_mm_per_rev": 40.0},
+    )
+    assert load_actuator_models(tmp_path / "motors.toml").transmission == {"lead_mm_per_rev": 40.0}
+    lines = CIRCLE_TEXT.replace("spread_percent = 3.0", 'models = "motors.toml"').splitlines()
+    text = "\n".join(line for line in lines if not line.startswith("lead_mm_per_rev"))
+    (tmp_path / "from-file.toml").write_text(text, encoding="utf-8")
+    scenario = Scenario.from_toml(tmp_path / "from-file.toml")
+    assert actuator_arguments(scenario)["lead_mm_per_rev"] == 40.0
+    assert simulate(scenario, "parapose-cascade", duration=1.0, record=False).status == "completed"
+    write_actuator_models(tmp_path / "bad.toml", ["1"], [nominal], extra={"lead_mm_per_rev": 0.0})
+    with pytest.raises(InvalidInputError, match=r"lead_mm_per_rev = 0\.0"):
+        load_actuator_models(tmp_path / "bad.toml")

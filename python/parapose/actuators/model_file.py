@@ -6,6 +6,7 @@ Written by ``parapose identify`` (the identified models, ``parameters.toml``) an
 
     kind = "nonlinear"               # or "linear"
     sign_epsilon_rad_s = 0.001       # nonlinear only: the smoothing of sgn(ω)
+    lead_mm_per_rev = 40.0           # optional: a screw to the joint (or ratio = motor turns per joint turn)
 
     [[actuator]]
     label = "1"
@@ -21,9 +22,10 @@ Parameter names and units are those of :class:`~parapose.actuators.LinearMotor` 
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -59,12 +61,16 @@ class ActuatorModels:
         One per label.
     servos : tuple of (Servo or None)
         One per label: the actuator's servo if the file gives it.
+    transmission : dict
+        Between each motor and its joint: ``{"lead_mm_per_rev": ...}`` (a screw), ``{"ratio": ...}``
+        (a gearbox) or ``{}`` (a direct drive, the thesis's cranks); docs/design.md §3b.
     """
 
     kind: str
     labels: tuple[str, ...]
     motors: tuple[Motor, ...]
     servos: tuple[Servo | None, ...]
+    transmission: dict[str, float] = field(default_factory=dict)
 
 
 def servo_dict(servo: Servo) -> dict[str, float]:
@@ -139,6 +145,7 @@ def load_actuator_models(path: str | os.PathLike[str]) -> ActuatorModels:
     if not isinstance(rows, list) or not rows:
         raise _fail(where, "no [[actuator]] tables; give one per actuator")
     epsilon = document.get("sign_epsilon_rad_s", NonlinearMotor().sign_epsilon)
+    transmission = _file_transmission(document, where)
     labels, motors, servos = [], [], []
     for index, row in enumerate(rows):
         if not isinstance(row, dict):
@@ -181,12 +188,28 @@ def load_actuator_models(path: str | os.PathLike[str]) -> ActuatorModels:
         labels.append(label)
         motors.append(motor)
         servos.append(servo)
-    return ActuatorModels(kind, tuple(labels), tuple(motors), tuple(servos))
+    return ActuatorModels(kind, tuple(labels), tuple(motors), tuple(servos), transmission)
 
 
-def read_transmission(table: Table) -> dict[str, float]:
-    """``[actuators] lead_mm_per_rev`` (a screw) or ``ratio`` (a gearbox), at most one; neither: a
-    direct drive (docs/scenario-file.md; docs/design.md §3b "Actuator")."""
+def _file_transmission(document: Mapping[str, Any], where: str) -> dict[str, float]:
+    """The file's ``lead_mm_per_rev`` or ``ratio`` (at most one, a finite number other than 0)."""
+    given = {key: document[key] for key in ("lead_mm_per_rev", "ratio") if key in document}
+    if len(given) > 1:
+        raise _fail(where, "give either lead_mm_per_rev (a screw) or ratio (a gearbox), not both")
+    for key, value in given.items():
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+            or value == 0
+        ):
+            raise _fail(where, f"{key} = {value!r}: give a finite number other than 0 (e.g. 40 mm/rev)")
+    return {key: float(value) for key, value in given.items()}
+
+
+def read_transmission(table: Table, models: ActuatorModels | None = None) -> dict[str, float]:
+    """``[actuators] lead_mm_per_rev`` (a screw) or ``ratio`` (a gearbox), at most one; neither: the
+    ``models`` file's, else a direct drive (docs/scenario-file.md; docs/design.md §3b "Actuator")."""
     if table.has("lead_mm_per_rev") and table.has("ratio"):
         raise table.error("ratio", "conflicting_keys", "give either lead_mm_per_rev or ratio, not both")
     for key in ("lead_mm_per_rev", "ratio"):
@@ -197,4 +220,4 @@ def read_transmission(table: Table) -> dict[str, float]:
                     key, "out_of_range", "0 drives nothing; give e.g. 40 (mm/rev) or 10 (ratio)"
                 )
             return {key: value}
-    return {}
+    return {} if models is None else dict(models.transmission)

@@ -521,7 +521,7 @@ def _parse(root: Table, base_dir: Path, default_name: str) -> Scenario:
         "zero_offset_max_deg", DEG, 0.0, minimum=0.0, maximum=5.0, fix="give e.g. 0.5 (the thesis robot's)"
     )
     actuator_seed = actuators.integer("seed", 0)
-    transmission = actuators.finished(read_transmission(actuators))
+    transmission = actuators.finished(read_transmission(actuators, motor_models))
     feedback_table = root.table("feedback")
     feedback = feedback_table.finished(_feedback(feedback_table))
     noise = root.table("measurement_noise")
