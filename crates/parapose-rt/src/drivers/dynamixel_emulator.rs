@@ -338,6 +338,9 @@ impl DynamixelEmulator {
             self.wait_input(until.saturating_sub(now_ns));
             self.answer_input();
         }
+        // What is already on the bus when the stop comes is still acted on, as real servos would:
+        // a driver's last torque-off, written just before its owner stops the emulator, must land.
+        self.answer_input();
         release_realtime(&outcome);
         self.stats()
     }
